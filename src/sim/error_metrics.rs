@@ -1,0 +1,107 @@
+//! Error measures (paper eqs. 7, 8; SPEC "Error measures") and their summaries.
+
+use super::direction::{angle_between, normalize_angles, wrap_angle};
+use super::pose::Pose;
+use serde::Serialize;
+
+/// The errors of one estimated pose against the truth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseErrors {
+    /// `E_p = |x_est − x_true|` (eq. 7), metres.
+    pub position_m: f64,
+    /// `|Δφ| + |Δθ|` (eq. 8) after normalising both poses and wrapping each difference into
+    /// (−π, π], radians.
+    pub orientation_rad: f64,
+    /// Angle between the true and the estimated axis, radians, in [0, π].
+    pub axis_rad: f64,
+}
+
+impl PoseErrors {
+    /// Errors of `estimate` against `truth`.
+    pub fn between(truth: &Pose, estimate: &Pose) -> Self {
+        let (pt, tt) = normalize_angles(truth.phi, truth.theta);
+        let (pe, te) = normalize_angles(estimate.phi, estimate.theta);
+        Self {
+            position_m: truth.position.distance(estimate.position),
+            orientation_rad: wrap_angle(pe - pt).abs() + wrap_angle(te - tt).abs(),
+            axis_rad: angle_between(truth.axis(), estimate.axis()),
+        }
+    }
+}
+
+/// Mean, RMS, max, 95th percentile and median of a sample.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Default)]
+pub struct Stats {
+    /// Arithmetic mean.
+    pub mean: f64,
+    /// Root mean square.
+    pub rms: f64,
+    /// Maximum.
+    pub max: f64,
+    /// 95th percentile (linear interpolation between order statistics, as numpy's default).
+    pub p95: f64,
+    /// Median.
+    pub median: f64,
+}
+
+/// The `q`-quantile (0..=1) of sorted data by linear interpolation between closest ranks.
+pub fn quantile_sorted(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let h = (sorted.len() - 1) as f64 * q;
+    let lo = h.floor() as usize;
+    let hi = h.ceil() as usize;
+    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+}
+
+impl Stats {
+    /// Statistics of `values`; all NaN for an empty sample.
+    pub fn of(values: &[f64]) -> Self {
+        if values.is_empty() {
+            return Self { mean: f64::NAN, rms: f64::NAN, max: f64::NAN, p95: f64::NAN, median: f64::NAN };
+        }
+        let n = values.len() as f64;
+        let mut sorted = values.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        Self {
+            mean: values.iter().sum::<f64>() / n,
+            rms: (values.iter().map(|v| v * v).sum::<f64>() / n).sqrt(),
+            max: *sorted.last().unwrap(),
+            p95: quantile_sorted(&sorted, 0.95),
+            median: quantile_sorted(&sorted, 0.5),
+        }
+    }
+
+    /// Every statistic multiplied by `k` (unit conversion).
+    pub fn scaled(&self, k: f64) -> Self {
+        Self { mean: self.mean * k, rms: self.rms * k, max: self.max * k, p95: self.p95 * k, median: self.median * k }
+    }
+}
+
+/// The summary of an accuracy sweep, in display units (mm and degrees).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Default)]
+pub struct ErrorSummary {
+    /// Position error statistics, mm.
+    pub position_mm: Stats,
+    /// `|Δφ| + |Δθ|` statistics, degrees.
+    pub orientation_deg: Stats,
+    /// Axis angle statistics, degrees.
+    pub axis_deg: Stats,
+    /// Number of failed solves.
+    pub failed: usize,
+}
+
+impl ErrorSummary {
+    /// Summary of per-pose errors; `failed` counts solves that did not converge. Failed solves are
+    /// included in the statistics (their errors are what a user of the tracker would see).
+    pub fn of(errors: &[PoseErrors], failed: usize) -> Self {
+        let pick = |f: fn(&PoseErrors) -> f64, k: f64| Stats::of(&errors.iter().map(f).collect::<Vec<_>>()).scaled(k);
+        Self {
+            position_mm: pick(|e| e.position_m, 1e3),
+            orientation_deg: pick(|e| e.orientation_rad, 180.0 / std::f64::consts::PI),
+            axis_deg: pick(|e| e.axis_rad, 180.0 / std::f64::consts::PI),
+            failed,
+        }
+    }
+}

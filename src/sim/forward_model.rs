@@ -1,0 +1,183 @@
+//! The forward model: induced sensor voltages for every transmitter (paper eqs. 1–3, SPEC).
+//!
+//! `U_i = −ω μ_core N_s A_s G · (B_i(x) · n_s)` with the dipole field `B_i` of eq. 1 and the moment
+//! `m_i = π N_t I_t R_t² n_i` of eq. 2. All constants are folded into one scaled moment per coil,
+//! `k_i = −ω μ_core N_s A_s G · μ0/4π · m_i` (V·m³), so that
+//! `U_i = 3 (n·d)(k_i·d)/|d|⁵ − (n·k_i)/|d|³`, `d = x − r_i`.
+//!
+//! Voltages are signed amplitudes (synchronous demodulation), so `n` and `−n` differ in sign.
+//! The model is singular at a coil centre; every function returns
+//! [`SimError::PoseOnCoil`] there.
+
+use super::constants::MU0_OVER_4PI;
+use super::dipole::MIN_DISTANCE_M;
+use super::direction::{axis_derivatives, axis_from_angles};
+use super::error::{Result, SimError};
+use super::layout::Layout;
+use super::pose::Pose;
+use glam::DVec3;
+
+/// One transmitter channel, precomputed.
+#[derive(Clone, Copy, Debug)]
+struct Channel {
+    centre: DVec3,
+    /// Scaled moment `k_i` (V·m³).
+    k: DVec3,
+    /// |k_i|, for the coil-angle derivatives.
+    k_norm: f64,
+    phi: f64,
+    theta: f64,
+}
+
+/// Precomputed forward model of a [`Layout`]; cheap to evaluate (a few ns per channel).
+#[derive(Clone, Debug)]
+pub struct ForwardModel {
+    channels: Vec<Channel>,
+    volts_per_tesla: f64,
+}
+
+/// Per-channel derivatives of the voltage at one field point.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ChannelDerivatives {
+    /// `U_i`, volts.
+    pub voltage: f64,
+    /// `∂U_i/∂x` (V/m), the gradient with respect to the sensor position.
+    pub d_position: DVec3,
+    /// `∂U_i/∂n` (V), the derivative with respect to the sensor axis vector (U is linear in n:
+    /// this is the channel's scaled field `−ω μ_core N_s A_s G · B_i`).
+    pub d_axis: DVec3,
+}
+
+impl ForwardModel {
+    /// Builds the model of a validated layout.
+    pub fn new(layout: &Layout) -> Result<Self> {
+        layout.validate()?;
+        let volts_per_tesla = layout.sensor.volts_per_tesla(layout.frequency_hz);
+        let scale = volts_per_tesla * MU0_OVER_4PI;
+        let channels = layout
+            .coils
+            .iter()
+            .map(|c| {
+                let k = c.moment() * scale;
+                Channel { centre: c.position, k, k_norm: c.moment_magnitude() * scale, phi: c.phi, theta: c.theta }
+            })
+            .collect();
+        Ok(Self { channels, volts_per_tesla })
+    }
+
+    /// Number of channels (transmitter coils).
+    pub fn n_coils(&self) -> usize {
+        self.channels.len()
+    }
+
+    /// Volts per tesla of flux density along the sensor axis, `−ω μ_core N_s A_s G`.
+    pub fn volts_per_tesla(&self) -> f64 {
+        self.volts_per_tesla
+    }
+
+    #[inline]
+    fn offset(&self, i: usize, position: DVec3) -> Result<(DVec3, f64)> {
+        let d = position - self.channels[i].centre;
+        let r2 = d.length_squared();
+        if r2 < MIN_DISTANCE_M * MIN_DISTANCE_M || !r2.is_finite() {
+            return Err(SimError::PoseOnCoil { pose: 0, coil: i + 1 });
+        }
+        Ok((d, r2))
+    }
+
+    /// Voltages (V) of all channels for a sensor at `position` (m) with unit axis `axis`.
+    pub fn voltages_at(&self, position: DVec3, axis: DVec3, out: &mut [f64]) -> Result<()> {
+        debug_assert_eq!(out.len(), self.channels.len());
+        for (i, o) in out.iter_mut().enumerate() {
+            let (d, r2) = self.offset(i, position)?;
+            let ch = &self.channels[i];
+            let inv_r2 = 1.0 / r2;
+            let inv_r3 = inv_r2 * inv_r2.sqrt();
+            *o = inv_r3 * (3.0 * axis.dot(d) * ch.k.dot(d) * inv_r2 - axis.dot(ch.k));
+        }
+        Ok(())
+    }
+
+    /// Voltages (V) of all channels at a pose.
+    pub fn voltages(&self, pose: &Pose, out: &mut [f64]) -> Result<()> {
+        self.voltages_at(pose.position, pose.axis(), out)
+    }
+
+    /// Voltages as a new vector.
+    pub fn voltages_vec(&self, pose: &Pose) -> Result<Vec<f64>> {
+        let mut out = vec![0.0; self.n_coils()];
+        self.voltages(pose, &mut out)?;
+        Ok(out)
+    }
+
+    /// Scaled field `∂U_i/∂n` (V) of every channel at `position`: the voltage each channel would
+    /// induce per unit of the axis vector. Equal to `volts_per_tesla · B_i`.
+    pub fn axis_gradients_at(&self, position: DVec3, out: &mut [DVec3]) -> Result<()> {
+        for (i, o) in out.iter_mut().enumerate() {
+            let (d, r2) = self.offset(i, position)?;
+            let ch = &self.channels[i];
+            let inv_r2 = 1.0 / r2;
+            let inv_r3 = inv_r2 * inv_r2.sqrt();
+            *o = inv_r3 * (3.0 * ch.k.dot(d) * inv_r2 * d - ch.k);
+        }
+        Ok(())
+    }
+
+    /// Voltage and its derivatives with respect to sensor position and axis vector, per channel.
+    ///
+    /// `∂U/∂x = 3 [n (k·d) + k (n·d) + d (n·k)]/|d|⁵ − 15 d (k·d)(n·d)/|d|⁷` (the contraction of the
+    /// symmetric dipole gradient with n), `∂U/∂n = 3 d (k·d)/|d|⁵ − k/|d|³`.
+    pub fn derivatives_at(&self, position: DVec3, axis: DVec3, out: &mut [ChannelDerivatives]) -> Result<()> {
+        for (i, o) in out.iter_mut().enumerate() {
+            let (d, r2) = self.offset(i, position)?;
+            let k = self.channels[i].k;
+            let inv_r2 = 1.0 / r2;
+            let inv_r3 = inv_r2 * inv_r2.sqrt();
+            let inv_r5 = inv_r3 * inv_r2;
+            let kd = k.dot(d);
+            let nd = axis.dot(d);
+            let nk = axis.dot(k);
+            let d_axis = inv_r3 * (3.0 * kd * inv_r2 * d - k);
+            let d_position = inv_r5 * (3.0 * (axis * kd + k * nd + d * nk) - d * (15.0 * kd * nd * inv_r2));
+            *o = ChannelDerivatives { voltage: axis.dot(d_axis), d_position, d_axis };
+        }
+        Ok(())
+    }
+
+    /// Voltages and the analytic Jacobian `∂U_i/∂(x, y, z, φ, θ)` at a pose (units V/m and V/rad).
+    /// At θ = 0 or π the φ column vanishes: the yaw is undefined there.
+    pub fn jacobian(&self, pose: &Pose, voltages: &mut [f64], jac: &mut [[f64; 5]]) -> Result<()> {
+        let axis = axis_from_angles(pose.phi, pose.theta);
+        let (n_phi, n_theta) = axis_derivatives(pose.phi, pose.theta);
+        let mut buf = vec![ChannelDerivatives::default(); self.n_coils()];
+        self.derivatives_at(pose.position, axis, &mut buf)?;
+        for ((u, j), c) in voltages.iter_mut().zip(jac.iter_mut()).zip(&buf) {
+            *u = c.voltage;
+            *j = [c.d_position.x, c.d_position.y, c.d_position.z, c.d_axis.dot(n_phi), c.d_axis.dot(n_theta)];
+        }
+        Ok(())
+    }
+
+    /// Derivatives of channel `coil`'s voltage with respect to that coil's own pose parameters
+    /// `(X_i, Y_i, Z_i, Φ_i, Θ_i)` (V/m, V/rad): the Jacobian block of the calibration problem
+    /// (eqs. 5, 6). Position: `∂U/∂r_i = −∂U/∂x`. Angles: `∂U/∂Φ_i = |k_i| (∂n_i/∂Φ_i) · ∂U/∂k`,
+    /// with `∂U/∂k = 3 d (n·d)/|d|⁵ − n/|d|³`.
+    pub fn coil_parameter_gradient(&self, coil: usize, position: DVec3, axis: DVec3) -> Result<(f64, [f64; 5])> {
+        let (d, r2) = self.offset(coil, position)?;
+        let ch = &self.channels[coil];
+        let inv_r2 = 1.0 / r2;
+        let inv_r3 = inv_r2 * inv_r2.sqrt();
+        let inv_r5 = inv_r3 * inv_r2;
+        let kd = ch.k.dot(d);
+        let nd = axis.dot(d);
+        let nk = axis.dot(ch.k);
+        let d_position = inv_r5 * (3.0 * (axis * kd + ch.k * nd + d * nk) - d * (15.0 * kd * nd * inv_r2));
+        let d_k = inv_r3 * (3.0 * nd * inv_r2 * d - axis);
+        let (t_phi, t_theta) = axis_derivatives(ch.phi, ch.theta);
+        let u = inv_r3 * (3.0 * nd * kd * inv_r2 - nk);
+        Ok((
+            u,
+            [-d_position.x, -d_position.y, -d_position.z, ch.k_norm * t_phi.dot(d_k), ch.k_norm * t_theta.dot(d_k)],
+        ))
+    }
+}

@@ -1,0 +1,283 @@
+//! The layout TOML format (README "File formats"): lengths in mm, angles in degrees.
+//!
+//! ```toml
+//! name = "b"
+//! description = "single plane, multi-orientation"
+//! [transmitter]            # optional; defaults are the paper's (SPEC)
+//! radius_mm = 15.0
+//! height_mm = 30.0
+//! turns = 207
+//! current_a = 0.66016
+//! frequency_hz = 1000.0
+//! [sensor]                 # optional
+//! radius_mm = 0.2832
+//! turns = 500
+//! core_permeability = 898.4
+//! amplifier_gain = 144.398
+//! [[coil]]                 # one per transmitter, in channel order
+//! x_mm = -60.0
+//! y_mm = 50.0
+//! z_mm = 0.0
+//! phi_deg = 0.0
+//! theta_deg = 0.0
+//! # radius_mm, height_mm, turns, current_a: optional per-coil overrides
+//! ```
+//! Unknown keys are errors. Every error names the file, the line and the field.
+
+use super::atomic_write::write_string_atomic;
+use super::constants::*;
+use super::error::{Result, SimError};
+use super::layout::{Layout, SensorCoil, TransmitterCoil};
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+#[derive(Serialize, Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+struct LayoutDoc {
+    #[serde(default)]
+    name: String,
+    #[serde(default)]
+    description: String,
+    #[serde(default)]
+    transmitter: TransmitterDoc,
+    #[serde(default)]
+    sensor: SensorDoc,
+    #[serde(default)]
+    coil: Vec<CoilDoc>,
+}
+
+#[derive(Serialize, Deserialize, Debug)]
+#[serde(deny_unknown_fields, default)]
+struct TransmitterDoc {
+    radius_mm: f64,
+    height_mm: f64,
+    turns: f64,
+    current_a: f64,
+    frequency_hz: f64,
+}
+
+impl Default for TransmitterDoc {
+    fn default() -> Self {
+        Self {
+            radius_mm: TRANSMITTER_RADIUS_M * 1e3,
+            height_mm: TRANSMITTER_HEIGHT_M * 1e3,
+            turns: TRANSMITTER_TURNS,
+            current_a: transmitter_current_a(),
+            frequency_hz: FREQUENCY_HZ,
+        }
+    }
+}
+
+#[derive(Serialize, Deserialize, Debug)]
+#[serde(deny_unknown_fields, default)]
+struct SensorDoc {
+    radius_mm: f64,
+    turns: f64,
+    core_permeability: f64,
+    amplifier_gain: f64,
+}
+
+impl Default for SensorDoc {
+    fn default() -> Self {
+        let s = SensorCoil::default();
+        Self {
+            radius_mm: s.radius_m * 1e3,
+            turns: s.turns,
+            core_permeability: s.core_permeability,
+            amplifier_gain: s.amplifier_gain,
+        }
+    }
+}
+
+#[derive(Serialize, Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct CoilDoc {
+    x_mm: f64,
+    y_mm: f64,
+    z_mm: f64,
+    phi_deg: f64,
+    theta_deg: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    radius_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    height_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    turns: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    current_a: Option<f64>,
+}
+
+/// 1-based line of byte `offset` in `text`.
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+}
+
+/// The key assigned on line `line` (1-based), if that line is `key = value`.
+fn key_on_line(text: &str, line: usize) -> Option<String> {
+    let l = text.lines().nth(line.checked_sub(1)?)?;
+    let (k, _) = l.split_once('=')?;
+    let k = k.trim();
+    (!k.is_empty() && !k.starts_with('[')).then(|| k.to_string())
+}
+
+/// Line of `key` inside the `index`-th (0-based) `[[coil]]` table, or inside `[table]`, or at top level.
+fn find_key_line(text: &str, table: Option<&str>, index: usize, key: &str) -> usize {
+    let mut in_target = table.is_none();
+    let mut seen = 0usize;
+    for (i, raw) in text.lines().enumerate() {
+        let l = raw.trim();
+        if l.starts_with('[') {
+            in_target = match table {
+                Some("coil") if l.starts_with("[[coil]]") => {
+                    seen += 1;
+                    seen == index + 1
+                }
+                Some(t) => l == format!("[{t}]"),
+                None => false,
+            };
+            continue;
+        }
+        if in_target {
+            if let Some((k, _)) = l.split_once('=') {
+                if k.trim() == key {
+                    return i + 1;
+                }
+            }
+        }
+    }
+    0
+}
+
+/// Parses layout TOML text; `path` is used in error messages only.
+pub fn parse_layout(text: &str, path: &Path) -> Result<Layout> {
+    let doc: LayoutDoc = toml::from_str(text).map_err(|e| {
+        let line = e.span().map(|s| line_of(text, s.start)).unwrap_or(0);
+        let field = key_on_line(text, line).unwrap_or_else(|| "layout".into());
+        SimError::File { path: path.to_path_buf(), line, field, reason: e.message().trim().to_string() }
+    })?;
+    let t = &doc.transmitter;
+    let coils = doc
+        .coil
+        .iter()
+        .map(|c| TransmitterCoil {
+            position: DVec3::new(c.x_mm, c.y_mm, c.z_mm) * 1e-3,
+            phi: c.phi_deg.to_radians(),
+            theta: c.theta_deg.to_radians(),
+            radius_m: c.radius_mm.unwrap_or(t.radius_mm) * 1e-3,
+            height_m: c.height_mm.unwrap_or(t.height_mm) * 1e-3,
+            turns: c.turns.unwrap_or(t.turns),
+            current_a: c.current_a.unwrap_or(t.current_a),
+        })
+        .collect();
+    let layout = Layout {
+        name: if doc.name.is_empty() {
+            path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+        } else {
+            doc.name.clone()
+        },
+        description: doc.description.clone(),
+        coils,
+        sensor: SensorCoil {
+            radius_m: doc.sensor.radius_mm * 1e-3,
+            turns: doc.sensor.turns,
+            core_permeability: doc.sensor.core_permeability,
+            amplifier_gain: doc.sensor.amplifier_gain,
+        },
+        frequency_hz: t.frequency_hz,
+    };
+    layout.validate().map_err(|e| locate_validation_error(e, text, path, &doc))?;
+    Ok(layout)
+}
+
+/// Turns a [`Layout::validate`] error into a file error with a line number.
+fn locate_validation_error(e: SimError, text: &str, path: &Path, doc: &LayoutDoc) -> SimError {
+    let file = |line: usize, field: String, reason: String| SimError::File {
+        path: path.to_path_buf(),
+        line,
+        field,
+        reason,
+    };
+    match e {
+        SimError::InvalidValue { field, reason } => {
+            let (table, index, key) = if let Some(rest) = field.strip_prefix("coil ") {
+                let (k, key) = rest.split_once(": ").unwrap_or((rest, ""));
+                let k: usize = k.parse().unwrap_or(1);
+                // A per-coil value may come from the [transmitter] defaults.
+                let own = find_key_line(text, Some("coil"), k - 1, key);
+                if own > 0 {
+                    return file(own, format!("coil {k}: {key}"), reason);
+                }
+                (Some("transmitter"), 0, key.to_string())
+            } else if let Some(key) = field.strip_prefix("sensor: ") {
+                (Some("sensor"), 0, key.to_string())
+            } else {
+                (Some("transmitter"), 0, field.clone())
+            };
+            let line = find_key_line(text, table, index, &key);
+            file(line, field, reason)
+        }
+        SimError::TooFewCoils(n) => file(
+            0,
+            "coil".into(),
+            format!("{n} [[coil]] tables; at least 5 transmitter coils are needed to solve the 5 pose unknowns"),
+        ),
+        SimError::CoincidentCoils(a, b) => {
+            let line = find_key_line(text, Some("coil"), b - 1, "x_mm");
+            let _ = doc;
+            file(line, format!("coil {b}"), format!("at the same place as coil {a}"))
+        }
+        other => other,
+    }
+}
+
+/// Reads and validates a layout file.
+pub fn load_layout(path: &Path) -> Result<Layout> {
+    let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
+    parse_layout(&text, path)
+}
+
+/// The layout as TOML text. Coil parameters equal to the first coil's go in `[transmitter]`;
+/// others are written per coil.
+pub fn layout_to_toml(layout: &Layout) -> String {
+    let first = layout.coils.first().cloned().unwrap_or_else(|| TransmitterCoil::with_defaults(DVec3::ZERO, 0.0, 0.0));
+    let differs = |a: f64, b: f64| (a != b).then_some(a);
+    let doc = LayoutDoc {
+        name: layout.name.clone(),
+        description: layout.description.clone(),
+        transmitter: TransmitterDoc {
+            radius_mm: first.radius_m * 1e3,
+            height_mm: first.height_m * 1e3,
+            turns: first.turns,
+            current_a: first.current_a,
+            frequency_hz: layout.frequency_hz,
+        },
+        sensor: SensorDoc {
+            radius_mm: layout.sensor.radius_m * 1e3,
+            turns: layout.sensor.turns,
+            core_permeability: layout.sensor.core_permeability,
+            amplifier_gain: layout.sensor.amplifier_gain,
+        },
+        coil: layout
+            .coils
+            .iter()
+            .map(|c| CoilDoc {
+                x_mm: c.position.x * 1e3,
+                y_mm: c.position.y * 1e3,
+                z_mm: c.position.z * 1e3,
+                phi_deg: c.phi.to_degrees(),
+                theta_deg: c.theta.to_degrees(),
+                radius_mm: differs(c.radius_m * 1e3, first.radius_m * 1e3),
+                height_mm: differs(c.height_m * 1e3, first.height_m * 1e3),
+                turns: differs(c.turns, first.turns),
+                current_a: differs(c.current_a, first.current_a),
+            })
+            .collect(),
+    };
+    toml::to_string(&doc).expect("a layout always serialises")
+}
+
+/// Writes the layout TOML atomically (temporary file, then rename).
+pub fn save_layout(layout: &Layout, path: &Path) -> Result<()> {
+    write_string_atomic(path, &layout_to_toml(layout))
+}

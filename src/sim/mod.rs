@@ -1,0 +1,33 @@
+//! The headless physics core of emtsim: the paper's forward model (eqs. 1–3), the pose solver
+//! (eq. 4), test volumes, error measures (eqs. 7–8) and parallel accuracy sweeps.
+//!
+//! Everything here is in SI units (metres, radians, volts, tesla, amperes); conversion to mm and
+//! degrees happens only at the file and display boundary. Nothing in this module depends on a GUI.
+
+pub mod accuracy_sweep;
+pub mod atomic_write;
+pub mod constants;
+pub mod csv_io;
+pub mod dipole;
+pub mod direction;
+pub mod error;
+pub mod error_metrics;
+pub mod forward_model;
+pub mod global_search;
+pub mod layout;
+pub mod layout_file;
+pub mod noise;
+pub mod pose;
+pub mod pose_solver;
+pub mod presets;
+pub mod test_volume;
+
+pub use accuracy_sweep::{AccuracySweep, PoseResult, SweepResult};
+pub use error::SimError;
+pub use error_metrics::{ErrorSummary, PoseErrors, Stats};
+pub use forward_model::ForwardModel;
+pub use layout::{Layout, SensorCoil, TransmitterCoil};
+pub use noise::NoiseModel;
+pub use pose::Pose;
+pub use pose_solver::{PoseSolver, SolveReport, SolverOptions};
+pub use test_volume::TestVolume;

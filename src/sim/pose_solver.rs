@@ -1,0 +1,407 @@
+//! The pose solver: least squares over the channels (paper eq. 4) by Levenberg–Marquardt with the
+//! analytic Jacobian.
+//!
+//! Written by hand rather than with the `levenberg-marquardt` crate for two reasons, both measured
+//! in `benches/core.rs` (`solve`): speed (fixed 5×5 normal equations on the stack, no dynamic
+//! matrices; about 1–3 µs per solve against the 10 µs budget) and numerical control. The axis is
+//! not updated through (φ, θ), whose Jacobian loses rank at θ = 0 and θ = π (the φ column
+//! vanishes, e.g. at test pose 363), but on the sphere: each step rotates n by a tangent vector
+//! `a e1 + b e2` (see [`tangent_basis`]). The minimiser is the same as the paper's (φ, θ)
+//! formulation — the model is the same function of (x, n) — but the normal equations stay
+//! well-conditioned everywhere. Angles are converted and normalised only in the report.
+//!
+//! One call of [`PoseSolver::step`] is one LM iteration, so a caller can show progress and stop
+//! between iterations. [`solve_with_retries`] implements SPEC "Pose solving": start at a given
+//! pose, retry from perturbed starts when a solve fails or leaves the half-space z ≥ 0.
+
+use super::direction::{angles_from_axis, rotate_on_sphere, tangent_basis};
+use super::error::Result;
+use super::forward_model::{ChannelDerivatives, ForwardModel};
+use super::pose::Pose;
+use glam::DVec3;
+
+/// Tolerances of the LM iteration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverOptions {
+    /// Most iterations of one solve.
+    pub max_iterations: usize,
+    /// Stop when a step moves the position less than this (m) and the axis less than
+    /// `step_tol_rad`.
+    pub step_tol_m: f64,
+    /// Axis part of the step criterion, radians.
+    pub step_tol_rad: f64,
+    /// Stop when the cosine between the residual and every Jacobian column is at most this.
+    pub gradient_tol: f64,
+    /// Stop when an accepted step lowers the cost by less than this fraction.
+    pub cost_tol: f64,
+    /// A solve is *converged* only when the RMS residual per channel is at most this (V). A wrong
+    /// local minimum stops with a large residual and is reported as not converged.
+    pub residual_tol_v: f64,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        Self { max_iterations: 100, step_tol_m: 1e-12, step_tol_rad: 1e-11, gradient_tol: 1e-10, cost_tol: 1e-12, residual_tol_v: 1e-4 }
+    }
+}
+
+impl SolverOptions {
+    /// Options for voltages with white noise of standard deviation `sigma_v`: the residual
+    /// threshold is 6σ per channel (at the optimum the RMS residual is about σ√((k−5)/k)), and
+    /// 10 nV for noise-free data.
+    pub fn for_noise_sigma(sigma_v: f64) -> Self {
+        Self { residual_tol_v: (6.0 * sigma_v).max(1e-8), ..Self::default() }
+    }
+}
+
+/// The outcome of one solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveReport {
+    /// The estimated pose, normalised (θ ∈ [0, π], φ ∈ (−π, π]).
+    pub pose: Pose,
+    /// `√F` of eq. 4: the 2-norm of the residual vector, volts.
+    pub residual_v: f64,
+    /// LM iterations taken (summed over all starts by [`solve_with_retries`]).
+    pub iterations: usize,
+    /// Stopped on the step criterion with an RMS residual below the threshold.
+    pub converged: bool,
+    /// Number of starts tried (1 when the first start succeeded).
+    pub starts: usize,
+}
+
+/// State of one iterating solve. See the module documentation.
+pub struct PoseSolver<'a> {
+    model: &'a ForwardModel,
+    measured: &'a [f64],
+    options: SolverOptions,
+    position: DVec3,
+    axis: DVec3,
+    cost: f64,
+    lambda: f64,
+    nu: f64,
+    iterations: usize,
+    finished: Option<bool>,
+    derivs: Vec<ChannelDerivatives>,
+    trial: Vec<f64>,
+    rows: Vec<[f64; 5]>,
+    residuals: Vec<f64>,
+}
+
+/// What one [`PoseSolver::step`] did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepOutcome {
+    /// The iteration ran; call again.
+    Running,
+    /// The solve has stopped; `converged` as in [`SolveReport`].
+    Finished {
+        /// Whether it converged.
+        converged: bool,
+    },
+}
+
+impl<'a> PoseSolver<'a> {
+    /// Starts a solve of `measured` (one voltage per channel) from `initial`.
+    /// Errors when the start is on a coil centre.
+    pub fn new(model: &'a ForwardModel, measured: &'a [f64], initial: &Pose, options: SolverOptions) -> Result<Self> {
+        let n = model.n_coils();
+        let mut s = Self {
+            model,
+            measured,
+            options,
+            position: initial.position,
+            axis: initial.axis(),
+            cost: 0.0,
+            lambda: -1.0,
+            nu: 2.0,
+            iterations: 0,
+            finished: None,
+            derivs: vec![ChannelDerivatives::default(); n],
+            trial: vec![0.0; n],
+            rows: vec![[0.0; 5]; n],
+            residuals: vec![0.0; n],
+        };
+        s.cost = s.cost_at(s.position, s.axis)?;
+        Ok(s)
+    }
+
+    fn cost_at(&mut self, position: DVec3, axis: DVec3) -> Result<f64> {
+        self.model.voltages_at(position, axis, &mut self.trial)?;
+        Ok(self.trial.iter().zip(self.measured).map(|(u, m)| (u - m) * (u - m)).sum())
+    }
+
+    /// The current estimate (not normalised until the report).
+    pub fn current(&self) -> (DVec3, DVec3) {
+        (self.position, self.axis)
+    }
+
+    /// The current cost `F` (eq. 4), V².
+    pub fn cost(&self) -> f64 {
+        self.cost
+    }
+
+    /// The current damping λ.
+    pub fn lambda(&self) -> f64 {
+        self.lambda
+    }
+
+    /// Iterations so far.
+    pub fn iterations(&self) -> usize {
+        self.iterations
+    }
+
+    fn finish(&mut self, by_tolerance: bool) -> StepOutcome {
+        let rms = (self.cost / self.measured.len() as f64).sqrt();
+        let converged = by_tolerance && rms <= self.options.residual_tol_v;
+        self.finished = Some(converged);
+        StepOutcome::Finished { converged }
+    }
+
+    /// One Levenberg–Marquardt iteration (Nielsen's damping update): builds `JᵀJ` and `Jᵀr` in the
+    /// tangent parametrisation `(δx, δy, δz, a, b)`, solves the damped normal equations with
+    /// Marquardt scaling, and accepts or rejects the step by its gain ratio.
+    pub fn step(&mut self) -> StepOutcome {
+        if let Some(converged) = self.finished {
+            return StepOutcome::Finished { converged };
+        }
+        if self.iterations >= self.options.max_iterations {
+            return self.finish(false);
+        }
+        if self.model.derivatives_at(self.position, self.axis, &mut self.derivs).is_err() {
+            return self.finish(false);
+        }
+        let (e1, e2) = tangent_basis(self.axis);
+        let mut a = [[0.0f64; 5]; 5];
+        let mut g = [0.0f64; 5];
+        let mut cost = 0.0;
+        for (k, (c, m)) in self.derivs.iter().zip(self.measured).enumerate() {
+            let r = c.voltage - m;
+            cost += r * r;
+            let row = [c.d_position.x, c.d_position.y, c.d_position.z, c.d_axis.dot(e1), c.d_axis.dot(e2)];
+            self.rows[k] = row;
+            self.residuals[k] = r;
+            for i in 0..5 {
+                g[i] += row[i] * r;
+                for j in i..5 {
+                    a[i][j] += row[i] * row[j];
+                }
+            }
+        }
+        for i in 0..5 {
+            for j in 0..i {
+                a[i][j] = a[j][i];
+            }
+        }
+        self.cost = cost;
+        let max_diag = (0..5).map(|i| a[i][i]).fold(0.0, f64::max);
+        if max_diag == 0.0 || cost == 0.0 {
+            return self.finish(true);
+        }
+        // MINPACK's gradient test: the residual is orthogonal to every Jacobian column to within
+        // `gradient_tol` (the cosine of the angle between r and column i).
+        let r_norm = cost.sqrt();
+        let cosine = (0..5).map(|i| g[i].abs() / (a[i][i].sqrt() * r_norm).max(f64::MIN_POSITIVE)).fold(0.0, f64::max);
+        if cosine <= self.options.gradient_tol {
+            return self.finish(true);
+        }
+        if self.lambda < 0.0 {
+            self.lambda = 1e-9;
+        }
+        self.iterations += 1;
+        let diag: [f64; 5] = std::array::from_fn(|i| a[i][i].max(1e-15 * max_diag));
+        // Up to a few damping increases inside one iteration, so that an iteration is a step.
+        for _ in 0..30 {
+            let mut m = a;
+            for i in 0..5 {
+                m[i][i] += self.lambda * diag[i];
+            }
+            let Some(chol) = Cholesky5::factor(&m) else {
+                self.lambda *= self.nu;
+                self.nu *= 2.0;
+                continue;
+            };
+            let delta = chol.solve(&g.map(|v| -v));
+            let retract = |p: DVec3, n: DVec3, d: &[f64; 5]| {
+                (p + DVec3::new(d[0], d[1], d[2]), rotate_on_sphere(n, e1 * d[3] + e2 * d[4]))
+            };
+            let norm_d = |d: &[f64; 5]| (0..5).map(|i| diag[i] * d[i] * d[i]).sum::<f64>().sqrt();
+            let small_step = DVec3::new(delta[0], delta[1], delta[2]).length() <= self.options.step_tol_m
+                && delta[3].hypot(delta[4]) <= self.options.step_tol_rad;
+            // Geodesic acceleration (Transtrum & Sethna 2012): the second directional derivative
+            // of the residuals along δ, by a finite difference, gives a second-order correction
+            // `a`. It lets the step follow the curved valleys that a dominant near-field channel
+            // makes (e.g. preset g at 21 mm from a coil), where plain LM crawls.
+            let h = 0.1;
+            let probe = delta.map(|v| v * h);
+            let (pp, pn) = retract(self.position, self.axis, &probe);
+            let mut step = delta;
+            if self.cost_at(pp, pn).is_ok() {
+                let mut jtr2 = [0.0f64; 5];
+                for k in 0..self.rows.len() {
+                    let jd: f64 = (0..5).map(|i| self.rows[k][i] * delta[i]).sum();
+                    let r_probe = self.trial[k] - self.measured[k];
+                    let second = 2.0 / h * ((r_probe - self.residuals[k]) / h - jd);
+                    for i in 0..5 {
+                        jtr2[i] += self.rows[k][i] * second;
+                    }
+                }
+                let accel = chol.solve(&jtr2.map(|v| -v));
+                if 2.0 * norm_d(&accel) <= 0.75 * norm_d(&delta) {
+                    step = std::array::from_fn(|i| delta[i] + 0.5 * accel[i]);
+                }
+            }
+            let (new_position, new_axis) = retract(self.position, self.axis, &step);
+            let predicted: f64 = (0..5).map(|i| delta[i] * (self.lambda * diag[i] * delta[i] - g[i])).sum();
+            let new_cost = self.cost_at(new_position, new_axis).unwrap_or(f64::INFINITY);
+            let rho = if predicted > 0.0 { (cost - new_cost) / predicted } else { -1.0 };
+            if rho > 0.0 && new_cost.is_finite() {
+                self.position = new_position;
+                self.axis = new_axis;
+                self.cost = new_cost;
+                self.lambda *= 0.1f64.max(1.0 - (2.0 * rho - 1.0).powi(3));
+                self.nu = 2.0;
+                let tiny_gain = cost - new_cost <= self.options.cost_tol * cost;
+                if small_step || tiny_gain {
+                    return self.finish(true);
+                }
+                return StepOutcome::Running;
+            }
+            if small_step {
+                // No descent left at the resolution of the step tolerance.
+                return self.finish(true);
+            }
+            self.lambda *= self.nu;
+            self.nu *= 2.0;
+        }
+        self.finish(true)
+    }
+
+    /// Iterates until finished and reports.
+    pub fn run(mut self) -> SolveReport {
+        while let StepOutcome::Running = self.step() {}
+        self.report()
+    }
+
+    /// The report of the solve so far.
+    pub fn report(&self) -> SolveReport {
+        let (phi, theta) = angles_from_axis(self.axis).unwrap_or((0.0, 0.0));
+        SolveReport {
+            pose: Pose::new(self.position, phi, theta),
+            residual_v: self.cost.sqrt(),
+            iterations: self.iterations,
+            converged: self.finished == Some(true),
+            starts: 1,
+        }
+    }
+}
+
+/// The Cholesky factor `L` of a 5×5 symmetric positive definite matrix, `M = L Lᵀ`.
+struct Cholesky5 {
+    l: [[f64; 5]; 5],
+}
+
+impl Cholesky5 {
+    /// Factors `m`; `None` when it is not positive definite.
+    fn factor(m: &[[f64; 5]; 5]) -> Option<Self> {
+        let mut l = [[0.0f64; 5]; 5];
+        for i in 0..5 {
+            for j in 0..=i {
+                let mut s = m[i][j];
+                for k in 0..j {
+                    s -= l[i][k] * l[j][k];
+                }
+                if i == j {
+                    if !(s > 0.0) {
+                        return None;
+                    }
+                    l[i][i] = s.sqrt();
+                } else {
+                    l[i][j] = s / l[j][j];
+                }
+            }
+        }
+        Some(Self { l })
+    }
+
+    /// Solves `M x = b`.
+    fn solve(&self, b: &[f64; 5]) -> [f64; 5] {
+        let l = &self.l;
+        let mut y = [0.0f64; 5];
+        for i in 0..5 {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= l[i][k] * y[k];
+            }
+            y[i] = s / l[i][i];
+        }
+        let mut x = [0.0f64; 5];
+        for i in (0..5).rev() {
+            let mut s = y[i];
+            for k in i + 1..5 {
+                s -= l[k][i] * x[k];
+            }
+            x[i] = s / l[i][i];
+        }
+        x
+    }
+}
+
+/// One solve from `initial` to the end.
+pub fn solve(model: &ForwardModel, measured: &[f64], initial: &Pose, options: SolverOptions) -> Result<SolveReport> {
+    Ok(PoseSolver::new(model, measured, initial, options)?.run())
+}
+
+/// The perturbed starts of SPEC "Pose solving", after `initial` itself: ±10 mm with ±1°, and φ
+/// shifted by ±90°, 180°, 270° and 360°; then the axis reversed, for signals whose sign is lost.
+pub fn retry_starts(initial: &Pose) -> Vec<Pose> {
+    let mm = 1e-3;
+    let deg = 1f64.to_radians();
+    let p = initial.position;
+    let shift = DVec3::splat(10.0 * mm);
+    let mut starts = vec![
+        *initial,
+        Pose::new(p + shift, initial.phi + deg, initial.theta + deg),
+        Pose::new(p - shift, initial.phi - deg, initial.theta - deg),
+    ];
+    for dphi in [90.0f64, -90.0, 180.0, 270.0, 360.0] {
+        starts.push(Pose::new(p, initial.phi + dphi.to_radians(), initial.theta));
+    }
+    starts.push(Pose::new(p, initial.phi + std::f64::consts::PI, std::f64::consts::PI - initial.theta));
+    starts
+}
+
+/// SPEC "Pose solving": solve from `initial`; when the solve fails or ends with z < 0, retry from
+/// [`retry_starts`] and keep the first start that converges in the half-space z ≥ 0, else the
+/// lowest residual. Iterations are summed over the starts tried.
+pub fn solve_with_retries(
+    model: &ForwardModel,
+    measured: &[f64],
+    initial: &Pose,
+    options: SolverOptions,
+) -> Result<SolveReport> {
+    let mut best: Option<SolveReport> = None;
+    let mut iterations = 0;
+    let starts = retry_starts(initial);
+    for (k, start) in starts.iter().enumerate() {
+        let Ok(solver) = PoseSolver::new(model, measured, start, options) else { continue };
+        let mut r = solver.run();
+        iterations += r.iterations;
+        r.starts = k + 1;
+        let ok = r.converged && r.pose.position.z >= 0.0;
+        if ok {
+            r.iterations = iterations;
+            return Ok(r);
+        }
+        r.converged = false;
+        if best.is_none_or(|b| r.residual_v < b.residual_v) {
+            best = Some(r);
+        }
+    }
+    match best {
+        Some(mut b) => {
+            b.iterations = iterations;
+            b.starts = starts.len();
+            Ok(b)
+        }
+        None => PoseSolver::new(model, measured, initial, options).map(|s| s.report()),
+    }
+}
