@@ -5,3 +5,7 @@
 //! [`sim`] is the headless physics core (no GUI dependency).
 
 pub mod sim;
+pub mod cli;
+
+#[cfg(feature = "gui")]
+pub mod gui;

@@ -1,0 +1,63 @@
+//! `emtsim accuracy`: the accuracy experiment of paper section 3.2 for one layout.
+
+use super::common::{LayoutSource, NoiseArgs, noise_label, print_json, progress_bar, summary_json, summary_table};
+use crate::sim::csv_io::{read_poses, write_accuracy};
+use crate::sim::{AccuracySweep, TestVolume};
+use anyhow::Result;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Options of `emtsim accuracy`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    pub layout: LayoutSource,
+    #[command(flatten)]
+    pub noise: NoiseArgs,
+    /// Seed of the noise (one stream per pose).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// True poses from a CSV file (x_mm,y_mm,z_mm,phi_deg,theta_deg) instead of the paper's 726.
+    #[arg(long, value_name = "FILE")]
+    pub poses: Option<PathBuf>,
+    /// Write the per-pose report here.
+    #[arg(long, value_name = "OUT")]
+    pub csv: Option<PathBuf>,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `emtsim accuracy`.
+pub fn run(args: &Args) -> Result<()> {
+    let start = Instant::now();
+    let layout = args.layout.load()?;
+    let noise = args.noise.model()?;
+    let volume = match &args.poses {
+        Some(path) => TestVolume::from_poses(&path.display().to_string(), read_poses(path)?),
+        None => TestVolume::paper(),
+    };
+    let n = volume.len();
+    let sweep = AccuracySweep::new(&layout, volume, noise, args.seed)?;
+    let bar = progress_bar(n as u64, "accuracy");
+    let result = sweep.run_with_progress(|done, _| {
+        bar.set_position(done as u64);
+        true
+    })?;
+    bar.finish_and_clear();
+    if let Some(path) = &args.csv {
+        write_accuracy(path, &result.poses)?;
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    if args.json {
+        print_json(&summary_json(&layout.name, n, noise, args.seed, &result.summary, elapsed))?;
+    } else {
+        println!("layout {} — {} poses, {}, seed {}", layout.name, n, noise_label(noise), args.seed);
+        if !layout.description.is_empty() {
+            println!("{}", layout.description);
+        }
+        print!("{}", summary_table(&result.summary));
+        println!("elapsed {elapsed:.3} s");
+    }
+    Ok(())
+}

@@ -1,0 +1,60 @@
+//! `emtsim forward`: simulated voltages for poses (paper eqs. 1–3).
+
+use crate::sim::csv_io::{read_poses, write_voltages};
+use crate::sim::layout_file::load_layout;
+use crate::sim::{ForwardModel, NoiseModel, SimError};
+use anyhow::{Result, bail};
+use rayon::prelude::*;
+use std::path::PathBuf;
+
+/// Options of `emtsim forward`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The layout TOML file.
+    #[arg(long, value_name = "FILE")]
+    pub layout: PathBuf,
+    /// Sensor poses (x_mm,y_mm,z_mm,phi_deg,theta_deg).
+    #[arg(long, value_name = "FILE")]
+    pub poses: PathBuf,
+    /// Add white Gaussian noise at this level (dBW); noise-free without it.
+    #[arg(long, value_name = "DB", allow_hyphen_values = true)]
+    pub noise_dbw: Option<f64>,
+    /// Seed of the noise (one stream per pose).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output CSV (u1_v,…,uN_v, one row per pose).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+}
+
+/// Runs `emtsim forward`.
+pub fn run(args: &Args) -> Result<()> {
+    let layout = load_layout(&args.layout)?;
+    let poses = read_poses(&args.poses)?;
+    if let Some(db) = args.noise_dbw {
+        if !db.is_finite() {
+            bail!("--noise-dbw: {db} is not a finite number");
+        }
+    }
+    let noise = NoiseModel::from_dbw(args.noise_dbw);
+    let model = ForwardModel::new(&layout)?;
+    let voltages: Vec<Vec<f64>> = poses
+        .par_iter()
+        .enumerate()
+        .map(|(j, pose)| {
+            let mut u = model.voltages_vec(pose).map_err(|e| match e {
+                SimError::PoseOnCoil { coil, .. } => SimError::File {
+                    path: args.poses.clone(),
+                    line: j + 2,
+                    field: "x_mm,y_mm,z_mm".into(),
+                    reason: format!("the pose is at the centre of coil {coil}, where the dipole field is singular"),
+                },
+                other => other,
+            })?;
+            noise.apply_indexed(&mut u, args.seed, j as u64);
+            Ok(u)
+        })
+        .collect::<Result<_, SimError>>()?;
+    write_voltages(&args.out, &voltages)?;
+    Ok(())
+}

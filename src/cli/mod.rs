@@ -1,0 +1,49 @@
+//! The command line: every experiment headless, for scripts and batch work.
+//!
+//! One file per command (`accuracy.rs` holds `emtsim accuracy`), each with an `Args` struct and a
+//! `run` function. Shared option groups (layout source, noise) and output helpers live in
+//! [`common`]. Errors reach `main` as `anyhow::Error` and are printed on one line with exit code 2.
+
+pub mod accuracy;
+pub mod bench;
+pub mod common;
+pub mod forward;
+pub mod solve;
+pub mod table3;
+
+use clap::{Parser, Subcommand};
+
+/// emtsim — simulator and workbench for 5-DOF electromagnetic tracking systems.
+#[derive(Parser, Debug)]
+#[command(name = "emtsim", version, about, long_about = None)]
+pub struct Cli {
+    /// The command; without one, emtsim opens the workbench.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Accuracy over a test volume (paper section 3.2): solve every pose, summarise the errors.
+    Accuracy(accuracy::Args),
+    /// The paper's Table 3: the accuracy of all eight presets beside the paper's figures.
+    Table3(table3::Args),
+    /// Simulated voltages for poses (paper eqs. 1–3), optionally with noise.
+    Forward(forward::Args),
+    /// Poses from measured voltages (paper eq. 4).
+    Solve(solve::Args),
+    /// Timings: one solve, field evaluations per second, table3 wall time.
+    Bench(bench::Args),
+}
+
+/// Runs a parsed command line.
+pub fn run(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Accuracy(a) => accuracy::run(&a),
+        Command::Table3(a) => table3::run(&a),
+        Command::Forward(a) => forward::run(&a),
+        Command::Solve(a) => solve::run(&a),
+        Command::Bench(a) => bench::run(&a),
+    }
+}
