@@ -2,10 +2,16 @@
 //! Li, Hansen and Rose, "A Simulator for Advanced Analysis of a 5-DOF EM Tracking Systems in use
 //! for Image-guided Surgery".
 //!
-//! [`sim`] is the headless physics core (no GUI dependency).
+//! - [`sim`]: the headless physics core (no GUI dependency): forward model, pose solver, test
+//!   volumes, error measures, accuracy sweeps, file formats.
+//! - [`cli`]: the command line that runs every experiment headless.
+//! - `gui` (feature `gui`): the workbench.
 
-pub mod sim;
+// Index loops are the clearest form of the small dense linear algebra in the solvers.
+#![allow(clippy::needless_range_loop)]
+
 pub mod cli;
+pub mod sim;
 
 #[cfg(feature = "gui")]
 pub mod gui;

@@ -1,6 +1,8 @@
 //! `emtsim accuracy`: the accuracy experiment of paper section 3.2 for one layout.
 
-use super::common::{LayoutSource, NoiseArgs, noise_label, print_json, progress_bar, summary_json, summary_table};
+use super::common::{
+    LayoutSource, NoiseArgs, noise_label, print_json, progress_bar, summary_json, summary_table,
+};
 use crate::sim::csv_io::{read_poses, write_accuracy};
 use crate::sim::{AccuracySweep, TestVolume};
 use anyhow::Result;
@@ -50,9 +52,22 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let elapsed = start.elapsed().as_secs_f64();
     if args.json {
-        print_json(&summary_json(&layout.name, n, noise, args.seed, &result.summary, elapsed))?;
+        print_json(&summary_json(
+            &layout.name,
+            n,
+            noise,
+            args.seed,
+            &result.summary,
+            elapsed,
+        ))?;
     } else {
-        println!("layout {} — {} poses, {}, seed {}", layout.name, n, noise_label(noise), args.seed);
+        println!(
+            "layout {} — {} poses, {}, seed {}",
+            layout.name,
+            n,
+            noise_label(noise),
+            args.seed
+        );
         if !layout.description.is_empty() {
             println!("{}", layout.description);
         }

@@ -26,14 +26,21 @@ pub fn run(args: &Args) -> Result<()> {
     let layout = preset("b")?;
     let sweep = AccuracySweep::new(&layout, TestVolume::paper(), NoiseModel::Dbw(-100.0), 1)?;
     let model = ForwardModel::new(&layout)?;
-    let measured: Vec<Vec<f64>> = (0..sweep.volume.len()).map(|j| sweep.measured(j)).collect::<Result<_, _>>()?;
+    let measured: Vec<Vec<f64>> = (0..sweep.volume.len())
+        .map(|j| sweep.measured(j))
+        .collect::<Result<_, _>>()?;
 
     // One solve: the median over 5 passes of the 726 test poses, each timed per pose.
     let mut per_solve = Vec::new();
     for _ in 0..5 {
         for (j, u) in measured.iter().enumerate() {
             let t = Instant::now();
-            black_box(solve_with_retries(&model, u, &sweep.volume.poses[j], sweep.options)?);
+            black_box(solve_with_retries(
+                &model,
+                u,
+                &sweep.volume.poses[j],
+                sweep.options,
+            )?);
             per_solve.push(t.elapsed().as_secs_f64());
         }
     }
@@ -65,8 +72,15 @@ pub fn run(args: &Args) -> Result<()> {
         }))?;
     } else {
         println!("one solve (layout b, -100 dBW, median of 3630): {solve_us:.2} us");
-        println!("field evaluations (one channel at one pose):    {:.1} million/s", evals_per_s / 1e6);
-        println!("table3 (5808 solves, {} threads):               {:.1} ms", rayon::current_num_threads(), table3_s * 1e3);
+        println!(
+            "field evaluations (one channel at one pose):    {:.1} million/s",
+            evals_per_s / 1e6
+        );
+        println!(
+            "table3 (5808 solves, {} threads):               {:.1} ms",
+            rayon::current_num_threads(),
+            table3_s * 1e3
+        );
     }
     Ok(())
 }

@@ -35,7 +35,12 @@ impl LayoutSource {
 #[derive(clap::Args, Debug, Clone)]
 pub struct NoiseArgs {
     /// White Gaussian noise per channel in dBW (−100 dBW: σ = 10 µV).
-    #[arg(long, value_name = "DB", allow_hyphen_values = true, conflicts_with = "no_noise")]
+    #[arg(
+        long,
+        value_name = "DB",
+        allow_hyphen_values = true,
+        conflicts_with = "no_noise"
+    )]
     pub noise_dbw: Option<f64>,
     /// Noise-free voltages.
     #[arg(long)]
@@ -82,13 +87,20 @@ pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
 
 /// Prints a JSON value as one line on stdout.
 pub fn print_json(value: &serde_json::Value) -> Result<()> {
-    println!("{}", serde_json::to_string(value).context("serialising JSON")?);
+    println!(
+        "{}",
+        serde_json::to_string(value).context("serialising JSON")?
+    );
     Ok(())
 }
 
 /// A number for JSON: non-finite values become `null`.
 pub fn json_num(v: f64) -> serde_json::Value {
-    if v.is_finite() { serde_json::json!(v) } else { serde_json::Value::Null }
+    if v.is_finite() {
+        serde_json::json!(v)
+    } else {
+        serde_json::Value::Null
+    }
 }
 
 /// The JSON of one accuracy summary (README "JSON summary").
@@ -121,13 +133,19 @@ pub fn summary_json(
 
 /// The text table of one accuracy summary.
 pub fn summary_table(summary: &crate::sim::ErrorSummary) -> String {
-    let mut out = format!("{:<26}{:>10}{:>10}{:>10}{:>10}{:>10}\n", "", "mean", "rms", "max", "p95", "median");
+    let mut out = format!(
+        "{:<26}{:>10}{:>10}{:>10}{:>10}{:>10}\n",
+        "", "mean", "rms", "max", "p95", "median"
+    );
     for (name, s) in [
         ("position error (mm)", &summary.position_mm),
         ("|dphi|+|dtheta| (deg)", &summary.orientation_deg),
         ("axis angle error (deg)", &summary.axis_deg),
     ] {
-        out += &format!("{name:<26}{:>10.3}{:>10.3}{:>10.3}{:>10.3}{:>10.3}\n", s.mean, s.rms, s.max, s.p95, s.median);
+        out += &format!(
+            "{name:<26}{:>10.3}{:>10.3}{:>10.3}{:>10.3}{:>10.3}\n",
+            s.mean, s.rms, s.max, s.p95, s.median
+        );
     }
     out += &format!("failed solves: {}\n", summary.failed);
     out

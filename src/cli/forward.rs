@@ -31,10 +31,10 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<()> {
     let layout = load_layout(&args.layout)?;
     let poses = read_poses(&args.poses)?;
-    if let Some(db) = args.noise_dbw {
-        if !db.is_finite() {
-            bail!("--noise-dbw: {db} is not a finite number");
-        }
+    if let Some(db) = args.noise_dbw
+        && !db.is_finite()
+    {
+        bail!("--noise-dbw: {db} is not a finite number");
     }
     let noise = NoiseModel::from_dbw(args.noise_dbw);
     let model = ForwardModel::new(&layout)?;

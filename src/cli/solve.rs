@@ -49,15 +49,27 @@ pub fn run(args: &Args) -> Result<()> {
     let model = ForwardModel::new(&layout)?;
     let voltages = read_voltages(&args.voltages, model.n_coils())?;
     if !(args.residual_tol_v > 0.0 && args.residual_tol_v.is_finite()) {
-        bail!("--residual-tol-v: {} must be a positive number", args.residual_tol_v);
+        bail!(
+            "--residual-tol-v: {} must be a positive number",
+            args.residual_tol_v
+        );
     }
-    let options = SolverOptions { residual_tol_v: args.residual_tol_v, ..SolverOptions::default() };
+    let options = SolverOptions {
+        residual_tol_v: args.residual_tol_v,
+        ..SolverOptions::default()
+    };
     let bar = progress_bar(voltages.len() as u64, "solve");
     let reports: Vec<SolveReport> = match &args.init {
         Some(path) => {
             let init = read_poses(path)?;
             if init.len() != voltages.len() {
-                bail!("{}: {} poses, but {} has {} rows of voltages", path.display(), init.len(), args.voltages.display(), voltages.len());
+                bail!(
+                    "{}: {} poses, but {} has {} rows of voltages",
+                    path.display(),
+                    init.len(),
+                    args.voltages.display(),
+                    voltages.len()
+                );
             }
             voltages
                 .par_iter()
@@ -71,9 +83,11 @@ pub fn run(args: &Args) -> Result<()> {
         None => {
             let b = &args.search_mm;
             if b.iter().any(|v| !v.is_finite()) || b[0] >= b[1] || b[2] >= b[3] || b[4] >= b[5] {
-                bail!("--search-mm: expected xmin,xmax,ymin,ymax,zmin,zmax with each min below its max");
+                bail!(
+                    "--search-mm: expected xmin,xmax,ymin,ymax,zmin,zmax with each min below its max"
+                );
             }
-            if !(args.search_step_mm > 0.0) {
+            if args.search_step_mm.is_nan() || args.search_step_mm <= 0.0 {
                 bail!("--search-step-mm: {} must be positive", args.search_step_mm);
             }
             let search = GlobalSearch {

@@ -27,12 +27,20 @@ pub fn table3(seed: u64) -> Result<Vec<(String, ErrorSummary, f64)>> {
     let mut out = Vec::new();
     for id in preset_ids() {
         let start = Instant::now();
-        let sweep = AccuracySweep::new(&preset(id)?, TestVolume::paper(), NoiseModel::Dbw(-100.0), seed)?;
+        let sweep = AccuracySweep::new(
+            &preset(id)?,
+            TestVolume::paper(),
+            NoiseModel::Dbw(-100.0),
+            seed,
+        )?;
         let r = sweep.run()?;
         out.push((id.to_string(), r.summary, start.elapsed().as_secs_f64()));
     }
     Ok(out)
 }
+
+/// The paper's four figures (mean, RMS, max, p95) of one measure for a preset id.
+type PaperFigures = dyn Fn(&str) -> [f64; 4];
 
 fn stat(s: &Stats, k: usize) -> f64 {
     [s.mean, s.rms, s.max, s.p95][k]
@@ -43,18 +51,38 @@ pub fn run(args: &Args) -> Result<()> {
     let rows = table3(args.seed)?;
     let names = ["Mean", "RMS", "Max", "95th Percentile"];
     if let Some(path) = &args.csv {
-        let header: Vec<String> = ["layout", "measure", "statistic", "emtsim", "paper"].map(String::from).to_vec();
+        let header: Vec<String> = ["layout", "measure", "statistic", "emtsim", "paper"]
+            .map(String::from)
+            .to_vec();
         let mut lines = Vec::new();
         for (id, s, _) in &rows {
             let (pp, po) = paper_table3(id).unwrap_or(([f64::NAN; 4], [f64::NAN; 4]));
             for k in 0..4 {
-                lines.push(vec![id.clone(), "position_mm".into(), names[k].into(), stat(&s.position_mm, k).to_string(), pp[k].to_string()]);
+                lines.push(vec![
+                    id.clone(),
+                    "position_mm".into(),
+                    names[k].into(),
+                    stat(&s.position_mm, k).to_string(),
+                    pp[k].to_string(),
+                ]);
             }
             for k in 0..4 {
-                lines.push(vec![id.clone(), "orientation_deg".into(), names[k].into(), stat(&s.orientation_deg, k).to_string(), po[k].to_string()]);
+                lines.push(vec![
+                    id.clone(),
+                    "orientation_deg".into(),
+                    names[k].into(),
+                    stat(&s.orientation_deg, k).to_string(),
+                    po[k].to_string(),
+                ]);
             }
             for k in 0..4 {
-                lines.push(vec![id.clone(), "axis_deg".into(), names[k].into(), stat(&s.axis_deg, k).to_string(), String::new()]);
+                lines.push(vec![
+                    id.clone(),
+                    "axis_deg".into(),
+                    names[k].into(),
+                    stat(&s.axis_deg, k).to_string(),
+                    String::new(),
+                ]);
             }
         }
         write_rows(path, &header, lines)?;
@@ -62,17 +90,25 @@ pub fn run(args: &Args) -> Result<()> {
     if args.json {
         let mut layouts = serde_json::Map::new();
         for (id, s, t) in &rows {
-            layouts.insert(id.clone(), summary_json(id, 726, NoiseModel::Dbw(-100.0), args.seed, s, *t));
+            layouts.insert(
+                id.clone(),
+                summary_json(id, 726, NoiseModel::Dbw(-100.0), args.seed, s, *t),
+            );
         }
         return print_json(&serde_json::json!({ "layouts": layouts }));
     }
-    println!("Table 3 — tracking errors of the 726 test poses, -100 dBW, seed {}: emtsim (paper)", args.seed);
+    println!(
+        "Table 3 — tracking errors of the 726 test poses, -100 dBW, seed {}: emtsim (paper)",
+        args.seed
+    );
     let mut head = format!("{:<22}", "Coil arrangement");
     for (id, _, _) in &rows {
         head += &format!("{id:>16}");
     }
     println!("{head}");
-    let block = |title: &str, pick: &dyn Fn(&ErrorSummary) -> Stats, paper: Option<&dyn Fn(&str) -> [f64; 4]>| {
+    let block = |title: &str,
+                 pick: &dyn Fn(&ErrorSummary) -> Stats,
+                 paper: Option<&PaperFigures>| {
         println!("{title}");
         for (k, name) in names.iter().enumerate() {
             let mut line = format!("  {name:<20}");
@@ -89,10 +125,19 @@ pub fn run(args: &Args) -> Result<()> {
     let pos = |id: &str| paper_table3(id).map(|t| t.0).unwrap_or([f64::NAN; 4]);
     let ori = |id: &str| paper_table3(id).map(|t| t.1).unwrap_or([f64::NAN; 4]);
     block("Position error (mm)", &|s| s.position_mm, Some(&pos));
-    block("Orientation error |dphi|+|dtheta| (deg)", &|s| s.orientation_deg, Some(&ori));
+    block(
+        "Orientation error |dphi|+|dtheta| (deg)",
+        &|s| s.orientation_deg,
+        Some(&ori),
+    );
     block("Axis angle error (deg)", &|s| s.axis_deg, None);
-    let failed: Vec<String> = rows.iter().map(|(id, s, _)| format!("{id} {}", s.failed)).collect();
+    let failed: Vec<String> = rows
+        .iter()
+        .map(|(id, s, _)| format!("{id} {}", s.failed))
+        .collect();
     println!("Failed solves: {}", failed.join(", "));
-    println!("The paper's orientation figures come from unwrapped angle differences; emtsim wraps them (SPEC).");
+    println!(
+        "The paper's orientation figures come from unwrapped angle differences; emtsim wraps them (SPEC)."
+    );
     Ok(())
 }

@@ -41,7 +41,10 @@ impl SweepResult {
     pub fn from_poses(poses: Vec<PoseResult>) -> Self {
         let errors: Vec<PoseErrors> = poses.iter().map(|p| p.errors).collect();
         let failed = poses.iter().filter(|p| !p.solve.converged).count();
-        Self { summary: ErrorSummary::of(&errors, failed), poses }
+        Self {
+            summary: ErrorSummary::of(&errors, failed),
+            poses,
+        }
     }
 }
 
@@ -93,7 +96,11 @@ impl AccuracySweep {
         let truth = self.volume.poses[j];
         let measured = self.measured(j)?;
         let solve = solve_with_retries(&self.model, &measured, &truth, self.options)?;
-        Ok(PoseResult { truth: truth.normalized(), errors: PoseErrors::between(&truth, &solve.pose), solve })
+        Ok(PoseResult {
+            truth: truth.normalized(),
+            errors: PoseErrors::between(&truth, &solve.pose),
+            solve,
+        })
     }
 
     /// The results of the poses in `range`, in parallel.
@@ -108,7 +115,10 @@ impl AccuracySweep {
 
     /// The whole sweep in chunks; `progress(done, total)` is called after each chunk and stops the
     /// sweep with [`SimError::Cancelled`] when it returns false.
-    pub fn run_with_progress(&self, mut progress: impl FnMut(usize, usize) -> bool) -> Result<SweepResult> {
+    pub fn run_with_progress(
+        &self,
+        mut progress: impl FnMut(usize, usize) -> bool,
+    ) -> Result<SweepResult> {
         let n = self.volume.len();
         let chunk = 128;
         let mut poses = Vec::with_capacity(n);

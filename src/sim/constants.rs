@@ -41,7 +41,7 @@ pub const SENSOR_TURNS: f64 = 500.0;
 /// Relative permeability μ_core of the sensor's ferrite core.
 pub const SENSOR_CORE_PERMEABILITY: f64 = 898.4;
 /// Sensor amplifier gain G = 1573.9432025625 / 10.9.
-pub const SENSOR_AMPLIFIER_GAIN: f64 = 1573.943202562500 / 10.9;
+pub const SENSOR_AMPLIFIER_GAIN: f64 = 1573.9432025625 / 10.9;
 
 /// The noise level of the paper's accuracy and Kalman experiments, −100 dBW.
 pub const PAPER_NOISE_DBW: f64 = -100.0;

@@ -13,12 +13,32 @@ use std::path::Path;
 /// Header of a poses file.
 pub const POSES_HEADER: [&str; 5] = ["x_mm", "y_mm", "z_mm", "phi_deg", "theta_deg"];
 /// Header of a solve output file.
-pub const SOLVE_HEADER: [&str; 8] =
-    ["x_mm", "y_mm", "z_mm", "phi_deg", "theta_deg", "residual_v", "iterations", "converged"];
+pub const SOLVE_HEADER: [&str; 8] = [
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "phi_deg",
+    "theta_deg",
+    "residual_v",
+    "iterations",
+    "converged",
+];
 /// Header of an accuracy report.
 pub const ACCURACY_HEADER: [&str; 14] = [
-    "x_mm", "y_mm", "z_mm", "phi_deg", "theta_deg", "est_x_mm", "est_y_mm", "est_z_mm", "est_phi_deg",
-    "est_theta_deg", "pos_err_mm", "ori_err_deg", "axis_err_deg", "converged",
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "phi_deg",
+    "theta_deg",
+    "est_x_mm",
+    "est_y_mm",
+    "est_z_mm",
+    "est_phi_deg",
+    "est_theta_deg",
+    "pos_err_mm",
+    "ori_err_deg",
+    "axis_err_deg",
+    "converged",
 ];
 
 /// The voltage header `u1_v, …, u{n}_v`.
@@ -27,21 +47,39 @@ pub fn voltage_header(n: usize) -> Vec<String> {
 }
 
 fn file_err(path: &Path, line: usize, field: &str, reason: impl Into<String>) -> SimError {
-    SimError::File { path: path.to_path_buf(), line, field: field.into(), reason: reason.into() }
+    SimError::File {
+        path: path.to_path_buf(),
+        line,
+        field: field.into(),
+        reason: reason.into(),
+    }
 }
 
 /// Reads a CSV of finite numbers with exactly the header `expected`; rows of f64.
 pub fn read_numeric_csv(path: &Path, expected: &[String]) -> Result<Vec<Vec<f64>>> {
-    let file = std::fs::File::open(path).map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
-    let mut reader = csv::ReaderBuilder::new().has_headers(true).trim(csv::Trim::All).from_reader(file);
-    let header = reader.headers().map_err(|e| file_err(path, 1, "header", e.to_string()))?.clone();
+    let file = std::fs::File::open(path).map_err(|source| SimError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .from_reader(file);
+    let header = reader
+        .headers()
+        .map_err(|e| file_err(path, 1, "header", e.to_string()))?
+        .clone();
     let got: Vec<&str> = header.iter().collect();
     if got != expected.iter().map(String::as_str).collect::<Vec<_>>() {
         return Err(file_err(
             path,
             1,
             "header",
-            format!("expected '{}', found '{}'", expected.join(","), got.join(",")),
+            format!(
+                "expected '{}', found '{}'",
+                expected.join(","),
+                got.join(",")
+            ),
         ));
     }
     let mut rows = Vec::new();
@@ -49,20 +87,37 @@ pub fn read_numeric_csv(path: &Path, expected: &[String]) -> Result<Vec<Vec<f64>
         let line = i + 2;
         let rec = rec.map_err(|e| file_err(path, line, "row", e.to_string()))?;
         if rec.len() != expected.len() {
-            return Err(file_err(path, line, "row", format!("{} fields, expected {}", rec.len(), expected.len())));
+            return Err(file_err(
+                path,
+                line,
+                "row",
+                format!("{} fields, expected {}", rec.len(), expected.len()),
+            ));
         }
         let mut row = Vec::with_capacity(rec.len());
         for (field, name) in rec.iter().zip(expected) {
-            let v: f64 = field.parse().map_err(|_| file_err(path, line, name, format!("'{field}' is not a number")))?;
+            let v: f64 = field
+                .parse()
+                .map_err(|_| file_err(path, line, name, format!("'{field}' is not a number")))?;
             if !v.is_finite() {
-                return Err(file_err(path, line, name, format!("{field} is not a finite number")));
+                return Err(file_err(
+                    path,
+                    line,
+                    name,
+                    format!("{field} is not a finite number"),
+                ));
             }
             row.push(v);
         }
         rows.push(row);
     }
     if rows.is_empty() {
-        return Err(file_err(path, 2, "row", "the file has a header but no data rows"));
+        return Err(file_err(
+            path,
+            2,
+            "row",
+            "the file has a header but no data rows",
+        ));
     }
     Ok(rows)
 }
@@ -118,7 +173,13 @@ pub fn write_poses(path: &Path, poses: &[Pose]) -> Result<()> {
 /// Writes a voltages file.
 pub fn write_voltages(path: &Path, voltages: &[Vec<f64>]) -> Result<()> {
     let n = voltages.first().map_or(0, Vec::len);
-    write_rows(path, &voltage_header(n), voltages.iter().map(|r| r.iter().map(|&v| num(v)).collect::<Vec<_>>()))
+    write_rows(
+        path,
+        &voltage_header(n),
+        voltages
+            .iter()
+            .map(|r| r.iter().map(|&v| num(v)).collect::<Vec<_>>()),
+    )
 }
 
 /// Writes the solve output (`x_mm,…,residual_v,iterations,converged`).

@@ -36,7 +36,8 @@ pub fn dipole_gradient(centre: DVec3, moment: DVec3, field_point: DVec3) -> Opti
     let inv_r5 = inv_r2 * inv_r2 * inv_r2.sqrt();
     let md = moment.dot(d);
     let outer = |a: DVec3, b: DVec3| DMat3::from_cols(a * b.x, a * b.y, a * b.z);
-    let g = DMat3::from_diagonal(DVec3::splat(3.0 * md)) + (outer(d, moment) + outer(moment, d)) * 3.0
+    let g = DMat3::from_diagonal(DVec3::splat(3.0 * md))
+        + (outer(d, moment) + outer(moment, d)) * 3.0
         - outer(d, d) * (15.0 * md * inv_r2);
     Some(g * (MU0_OVER_4PI * inv_r5))
 }

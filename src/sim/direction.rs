@@ -21,7 +21,10 @@ pub fn axis_from_angles(phi: f64, theta: f64) -> DVec3 {
 pub fn axis_derivatives(phi: f64, theta: f64) -> (DVec3, DVec3) {
     let (sp, cp) = phi.sin_cos();
     let (st, ct) = theta.sin_cos();
-    (DVec3::new(-st * sp, st * cp, 0.0), DVec3::new(ct * cp, ct * sp, -st))
+    (
+        DVec3::new(-st * sp, st * cp, 0.0),
+        DVec3::new(ct * cp, ct * sp, -st),
+    )
 }
 
 /// Yaw and pitch `(φ, θ)` of a non-zero vector, canonical (θ ∈ [0, π], φ ∈ (−π, π]).
@@ -33,7 +36,11 @@ pub fn angles_from_axis(v: DVec3) -> Option<(f64, f64)> {
     }
     let u = v / len;
     let theta = u.z.clamp(-1.0, 1.0).acos();
-    let phi = if u.x == 0.0 && u.y == 0.0 { 0.0 } else { u.y.atan2(u.x) };
+    let phi = if u.x == 0.0 && u.y == 0.0 {
+        0.0
+    } else {
+        u.y.atan2(u.x)
+    };
     Some((wrap_angle(phi), theta))
 }
 

@@ -15,7 +15,9 @@ pub enum SimError {
         reason: String,
     },
     /// A layout needs at least five transmitters to determine the five pose unknowns (eq. 4).
-    #[error("the layout has {0} transmitter coils; at least 5 are needed to solve the 5 pose unknowns")]
+    #[error(
+        "the layout has {0} transmitter coils; at least 5 are needed to solve the 5 pose unknowns"
+    )]
     TooFewCoils(usize),
     /// Two transmitter centres coincide.
     #[error("coil {0} and coil {1} are at the same place")]
@@ -59,7 +61,10 @@ pub enum SimError {
 impl SimError {
     /// Shorthand for [`SimError::InvalidValue`].
     pub fn invalid(field: impl Into<String>, reason: impl Into<String>) -> Self {
-        SimError::InvalidValue { field: field.into(), reason: reason.into() }
+        SimError::InvalidValue {
+            field: field.into(),
+            reason: reason.into(),
+        }
     }
 }
 

@@ -59,7 +59,13 @@ impl Stats {
     /// Statistics of `values`; all NaN for an empty sample.
     pub fn of(values: &[f64]) -> Self {
         if values.is_empty() {
-            return Self { mean: f64::NAN, rms: f64::NAN, max: f64::NAN, p95: f64::NAN, median: f64::NAN };
+            return Self {
+                mean: f64::NAN,
+                rms: f64::NAN,
+                max: f64::NAN,
+                p95: f64::NAN,
+                median: f64::NAN,
+            };
         }
         let n = values.len() as f64;
         let mut sorted = values.to_vec();
@@ -75,7 +81,13 @@ impl Stats {
 
     /// Every statistic multiplied by `k` (unit conversion).
     pub fn scaled(&self, k: f64) -> Self {
-        Self { mean: self.mean * k, rms: self.rms * k, max: self.max * k, p95: self.p95 * k, median: self.median * k }
+        Self {
+            mean: self.mean * k,
+            rms: self.rms * k,
+            max: self.max * k,
+            p95: self.p95 * k,
+            median: self.median * k,
+        }
     }
 }
 
@@ -96,7 +108,9 @@ impl ErrorSummary {
     /// Summary of per-pose errors; `failed` counts solves that did not converge. Failed solves are
     /// included in the statistics (their errors are what a user of the tracker would see).
     pub fn of(errors: &[PoseErrors], failed: usize) -> Self {
-        let pick = |f: fn(&PoseErrors) -> f64, k: f64| Stats::of(&errors.iter().map(f).collect::<Vec<_>>()).scaled(k);
+        let pick = |f: fn(&PoseErrors) -> f64, k: f64| {
+            Stats::of(&errors.iter().map(f).collect::<Vec<_>>()).scaled(k)
+        };
         Self {
             position_mm: pick(|e| e.position_m, 1e3),
             orientation_deg: pick(|e| e.orientation_rad, 180.0 / std::f64::consts::PI),

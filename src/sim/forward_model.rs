@@ -59,10 +59,19 @@ impl ForwardModel {
             .iter()
             .map(|c| {
                 let k = c.moment() * scale;
-                Channel { centre: c.position, k, k_norm: c.moment_magnitude() * scale, phi: c.phi, theta: c.theta }
+                Channel {
+                    centre: c.position,
+                    k,
+                    k_norm: c.moment_magnitude() * scale,
+                    phi: c.phi,
+                    theta: c.theta,
+                }
             })
             .collect();
-        Ok(Self { channels, volts_per_tesla })
+        Ok(Self {
+            channels,
+            volts_per_tesla,
+        })
     }
 
     /// Number of channels (transmitter coils).
@@ -80,7 +89,10 @@ impl ForwardModel {
         let d = position - self.channels[i].centre;
         let r2 = d.length_squared();
         if r2 < MIN_DISTANCE_M * MIN_DISTANCE_M || !r2.is_finite() {
-            return Err(SimError::PoseOnCoil { pose: 0, coil: i + 1 });
+            return Err(SimError::PoseOnCoil {
+                pose: 0,
+                coil: i + 1,
+            });
         }
         Ok((d, r2))
     }
@@ -127,7 +139,12 @@ impl ForwardModel {
     ///
     /// `∂U/∂x = 3 [n (k·d) + k (n·d) + d (n·k)]/|d|⁵ − 15 d (k·d)(n·d)/|d|⁷` (the contraction of the
     /// symmetric dipole gradient with n), `∂U/∂n = 3 d (k·d)/|d|⁵ − k/|d|³`.
-    pub fn derivatives_at(&self, position: DVec3, axis: DVec3, out: &mut [ChannelDerivatives]) -> Result<()> {
+    pub fn derivatives_at(
+        &self,
+        position: DVec3,
+        axis: DVec3,
+        out: &mut [ChannelDerivatives],
+    ) -> Result<()> {
         for (i, o) in out.iter_mut().enumerate() {
             let (d, r2) = self.offset(i, position)?;
             let k = self.channels[i].k;
@@ -138,8 +155,13 @@ impl ForwardModel {
             let nd = axis.dot(d);
             let nk = axis.dot(k);
             let d_axis = inv_r3 * (3.0 * kd * inv_r2 * d - k);
-            let d_position = inv_r5 * (3.0 * (axis * kd + k * nd + d * nk) - d * (15.0 * kd * nd * inv_r2));
-            *o = ChannelDerivatives { voltage: axis.dot(d_axis), d_position, d_axis };
+            let d_position =
+                inv_r5 * (3.0 * (axis * kd + k * nd + d * nk) - d * (15.0 * kd * nd * inv_r2));
+            *o = ChannelDerivatives {
+                voltage: axis.dot(d_axis),
+                d_position,
+                d_axis,
+            };
         }
         Ok(())
     }
@@ -153,7 +175,13 @@ impl ForwardModel {
         self.derivatives_at(pose.position, axis, &mut buf)?;
         for ((u, j), c) in voltages.iter_mut().zip(jac.iter_mut()).zip(&buf) {
             *u = c.voltage;
-            *j = [c.d_position.x, c.d_position.y, c.d_position.z, c.d_axis.dot(n_phi), c.d_axis.dot(n_theta)];
+            *j = [
+                c.d_position.x,
+                c.d_position.y,
+                c.d_position.z,
+                c.d_axis.dot(n_phi),
+                c.d_axis.dot(n_theta),
+            ];
         }
         Ok(())
     }
@@ -162,7 +190,12 @@ impl ForwardModel {
     /// `(X_i, Y_i, Z_i, Φ_i, Θ_i)` (V/m, V/rad): the Jacobian block of the calibration problem
     /// (eqs. 5, 6). Position: `∂U/∂r_i = −∂U/∂x`. Angles: `∂U/∂Φ_i = |k_i| (∂n_i/∂Φ_i) · ∂U/∂k`,
     /// with `∂U/∂k = 3 d (n·d)/|d|⁵ − n/|d|³`.
-    pub fn coil_parameter_gradient(&self, coil: usize, position: DVec3, axis: DVec3) -> Result<(f64, [f64; 5])> {
+    pub fn coil_parameter_gradient(
+        &self,
+        coil: usize,
+        position: DVec3,
+        axis: DVec3,
+    ) -> Result<(f64, [f64; 5])> {
         let (d, r2) = self.offset(coil, position)?;
         let ch = &self.channels[coil];
         let inv_r2 = 1.0 / r2;
@@ -171,13 +204,20 @@ impl ForwardModel {
         let kd = ch.k.dot(d);
         let nd = axis.dot(d);
         let nk = axis.dot(ch.k);
-        let d_position = inv_r5 * (3.0 * (axis * kd + ch.k * nd + d * nk) - d * (15.0 * kd * nd * inv_r2));
+        let d_position =
+            inv_r5 * (3.0 * (axis * kd + ch.k * nd + d * nk) - d * (15.0 * kd * nd * inv_r2));
         let d_k = inv_r3 * (3.0 * nd * inv_r2 * d - axis);
         let (t_phi, t_theta) = axis_derivatives(ch.phi, ch.theta);
         let u = inv_r3 * (3.0 * nd * kd * inv_r2 - nk);
         Ok((
             u,
-            [-d_position.x, -d_position.y, -d_position.z, ch.k_norm * t_phi.dot(d_k), ch.k_norm * t_theta.dot(d_k)],
+            [
+                -d_position.x,
+                -d_position.y,
+                -d_position.z,
+                ch.k_norm * t_phi.dot(d_k),
+                ch.k_norm * t_theta.dot(d_k),
+            ],
         ))
     }
 }

@@ -29,13 +29,24 @@ pub struct GlobalSearch {
 impl Default for GlobalSearch {
     /// The paper's test volume padded by 50 mm (x, y ∈ [−300, 300] mm, z ∈ [0, 600] mm), 30 mm grid.
     fn default() -> Self {
-        Self { min: DVec3::new(-0.3, -0.3, 0.0), max: DVec3::new(0.3, 0.3, 0.6), step_m: 0.03, candidates: 12 }
+        Self {
+            min: DVec3::new(-0.3, -0.3, 0.0),
+            max: DVec3::new(0.3, 0.3, 0.6),
+            step_m: 0.03,
+            candidates: 12,
+        }
     }
 }
 
 impl GlobalSearch {
     /// The grid-search seed and its residual norm at one position.
-    fn seed_at(model: &ForwardModel, measured: &[f64], p: DVec3, fields: &mut [DVec3], u: &mut [f64]) -> Option<(Pose, f64)> {
+    fn seed_at(
+        model: &ForwardModel,
+        measured: &[f64],
+        p: DVec3,
+        fields: &mut [DVec3],
+        u: &mut [f64],
+    ) -> Option<(Pose, f64)> {
         model.axis_gradients_at(p, fields).ok()?;
         let mut mtm = DMat3::ZERO;
         let mut mtu = DVec3::ZERO;
@@ -56,9 +67,18 @@ impl GlobalSearch {
     }
 
     /// Solves `measured` without an initial guess.
-    pub fn solve(&self, model: &ForwardModel, measured: &[f64], options: SolverOptions) -> Result<SolveReport> {
+    pub fn solve(
+        &self,
+        model: &ForwardModel,
+        measured: &[f64],
+        options: SolverOptions,
+    ) -> Result<SolveReport> {
         let count = |a: f64, b: f64| ((b - a) / self.step_m).floor().max(0.0) as usize + 1;
-        let (nx, ny, nz) = (count(self.min.x, self.max.x), count(self.min.y, self.max.y), count(self.min.z, self.max.z));
+        let (nx, ny, nz) = (
+            count(self.min.x, self.max.x),
+            count(self.min.y, self.max.y),
+            count(self.min.z, self.max.z),
+        );
         let mut fields = vec![DVec3::ZERO; model.n_coils()];
         let mut u = vec![0.0; model.n_coils()];
         let mut seeds: Vec<(Pose, f64)> = Vec::with_capacity(nx * ny * nz);
@@ -76,7 +96,10 @@ impl GlobalSearch {
         // Keep distinct candidates: at least two grid steps apart.
         let mut chosen: Vec<Pose> = Vec::new();
         for (pose, _) in &seeds {
-            if chosen.iter().all(|c| c.position.distance(pose.position) > 1.5 * self.step_m) {
+            if chosen
+                .iter()
+                .all(|c| c.position.distance(pose.position) > 1.5 * self.step_m)
+            {
                 chosen.push(*pose);
                 if chosen.len() >= self.candidates {
                     break;
@@ -90,18 +113,25 @@ impl GlobalSearch {
             iterations += r.iterations;
             let better = match &best {
                 None => true,
-                Some(b) => (r.converged && !b.converged) || (r.converged == b.converged && r.residual_v < b.residual_v),
+                Some(b) => {
+                    (r.converged && !b.converged)
+                        || (r.converged == b.converged && r.residual_v < b.residual_v)
+                }
             };
             if better {
                 best = Some(r);
             }
-            if r.converged && r.residual_v / (measured.len() as f64).sqrt() <= options.residual_tol_v * 0.5 {
+            if r.converged
+                && r.residual_v / (measured.len() as f64).sqrt() <= options.residual_tol_v * 0.5
+            {
                 // A converged solve with a residual at noise level: no later candidate can be
                 // meaningfully better.
                 break;
             }
         }
-        let mut best = best.ok_or_else(|| super::error::SimError::invalid("solve", "no candidate pose in the search box"))?;
+        let mut best = best.ok_or_else(|| {
+            super::error::SimError::invalid("solve", "no candidate pose in the search box")
+        })?;
         best.iterations = iterations;
         Ok(best)
     }

@@ -93,7 +93,12 @@ impl SensorCoil {
     /// The factor `−ω μ_core N_s A_s G` (V per T) that turns `B·n_s` into the amplified
     /// signed voltage (eq. 3 with SPEC's core and gain).
     pub fn volts_per_tesla(&self, frequency_hz: f64) -> f64 {
-        -2.0 * PI * frequency_hz * self.core_permeability * self.turns * self.area_m2() * self.amplifier_gain
+        -2.0 * PI
+            * frequency_hz
+            * self.core_permeability
+            * self.turns
+            * self.area_m2()
+            * self.amplifier_gain
     }
 }
 
@@ -147,7 +152,10 @@ impl Layout {
         }
         let positive = |field: String, v: f64| -> Result<()> {
             if !v.is_finite() {
-                Err(SimError::invalid(field, format!("{v} is not a finite number")))
+                Err(SimError::invalid(
+                    field,
+                    format!("{v} is not a finite number"),
+                ))
             } else if v <= 0.0 {
                 Err(SimError::invalid(field, format!("{v} must be positive")))
             } else {
@@ -155,12 +163,22 @@ impl Layout {
             }
         };
         let finite = |field: String, v: f64| -> Result<()> {
-            if v.is_finite() { Ok(()) } else { Err(SimError::invalid(field, format!("{v} is not a finite number"))) }
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(SimError::invalid(
+                    field,
+                    format!("{v} is not a finite number"),
+                ))
+            }
         };
         positive("frequency_hz".into(), self.frequency_hz)?;
         positive("sensor: radius_mm".into(), self.sensor.radius_m)?;
         positive("sensor: turns".into(), self.sensor.turns)?;
-        positive("sensor: core_permeability".into(), self.sensor.core_permeability)?;
+        positive(
+            "sensor: core_permeability".into(),
+            self.sensor.core_permeability,
+        )?;
         positive("sensor: amplifier_gain".into(), self.sensor.amplifier_gain)?;
         for (i, c) in self.coils.iter().enumerate() {
             let k = i + 1;
@@ -176,7 +194,9 @@ impl Layout {
         }
         for i in 0..self.coils.len() {
             for j in i + 1..self.coils.len() {
-                if self.coils[i].position.distance(self.coils[j].position) < super::dipole::MIN_DISTANCE_M {
+                if self.coils[i].position.distance(self.coils[j].position)
+                    < super::dipole::MIN_DISTANCE_M
+                {
                     return Err(SimError::CoincidentCoils(i + 1, j + 1));
                 }
             }

@@ -110,7 +110,11 @@ struct CoilDoc {
 
 /// 1-based line of byte `offset` in `text`.
 fn line_of(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+    text[..offset.min(text.len())]
+        .bytes()
+        .filter(|&b| b == b'\n')
+        .count()
+        + 1
 }
 
 /// The key assigned on line `line` (1-based), if that line is `key = value`.
@@ -138,12 +142,8 @@ fn find_key_line(text: &str, table: Option<&str>, index: usize, key: &str) -> us
             };
             continue;
         }
-        if in_target {
-            if let Some((k, _)) = l.split_once('=') {
-                if k.trim() == key {
-                    return i + 1;
-                }
-            }
+        if in_target && l.split_once('=').is_some_and(|(k, _)| k.trim() == key) {
+            return i + 1;
         }
     }
     0
@@ -154,7 +154,12 @@ pub fn parse_layout(text: &str, path: &Path) -> Result<Layout> {
     let doc: LayoutDoc = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| line_of(text, s.start)).unwrap_or(0);
         let field = key_on_line(text, line).unwrap_or_else(|| "layout".into());
-        SimError::File { path: path.to_path_buf(), line, field, reason: e.message().trim().to_string() }
+        SimError::File {
+            path: path.to_path_buf(),
+            line,
+            field,
+            reason: e.message().trim().to_string(),
+        }
     })?;
     let t = &doc.transmitter;
     let coils = doc
@@ -172,7 +177,9 @@ pub fn parse_layout(text: &str, path: &Path) -> Result<Layout> {
         .collect();
     let layout = Layout {
         name: if doc.name.is_empty() {
-            path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+            path.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default()
         } else {
             doc.name.clone()
         },
@@ -186,7 +193,9 @@ pub fn parse_layout(text: &str, path: &Path) -> Result<Layout> {
         },
         frequency_hz: t.frequency_hz,
     };
-    layout.validate().map_err(|e| locate_validation_error(e, text, path, &doc))?;
+    layout
+        .validate()
+        .map_err(|e| locate_validation_error(e, text, path, &doc))?;
     Ok(layout)
 }
 
@@ -220,12 +229,18 @@ fn locate_validation_error(e: SimError, text: &str, path: &Path, doc: &LayoutDoc
         SimError::TooFewCoils(n) => file(
             0,
             "coil".into(),
-            format!("{n} [[coil]] tables; at least 5 transmitter coils are needed to solve the 5 pose unknowns"),
+            format!(
+                "{n} [[coil]] tables; at least 5 transmitter coils are needed to solve the 5 pose unknowns"
+            ),
         ),
         SimError::CoincidentCoils(a, b) => {
             let line = find_key_line(text, Some("coil"), b - 1, "x_mm");
             let _ = doc;
-            file(line, format!("coil {b}"), format!("at the same place as coil {a}"))
+            file(
+                line,
+                format!("coil {b}"),
+                format!("at the same place as coil {a}"),
+            )
         }
         other => other,
     }
@@ -233,14 +248,21 @@ fn locate_validation_error(e: SimError, text: &str, path: &Path, doc: &LayoutDoc
 
 /// Reads and validates a layout file.
 pub fn load_layout(path: &Path) -> Result<Layout> {
-    let text = std::fs::read_to_string(path).map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     parse_layout(&text, path)
 }
 
 /// The layout as TOML text. Coil parameters equal to the first coil's go in `[transmitter]`;
 /// others are written per coil.
 pub fn layout_to_toml(layout: &Layout) -> String {
-    let first = layout.coils.first().cloned().unwrap_or_else(|| TransmitterCoil::with_defaults(DVec3::ZERO, 0.0, 0.0));
+    let first = layout
+        .coils
+        .first()
+        .cloned()
+        .unwrap_or_else(|| TransmitterCoil::with_defaults(DVec3::ZERO, 0.0, 0.0));
     let differs = |a: f64, b: f64| (a != b).then_some(a);
     let doc = LayoutDoc {
         name: layout.name.clone(),

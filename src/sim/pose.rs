@@ -18,7 +18,11 @@ pub struct Pose {
 impl Pose {
     /// A pose from metres and radians.
     pub fn new(position: DVec3, phi: f64, theta: f64) -> Self {
-        Self { position, phi, theta }
+        Self {
+            position,
+            phi,
+            theta,
+        }
     }
 
     /// A pose from the file units: millimetres and degrees.
@@ -38,13 +42,23 @@ impl Pose {
     /// The same axis with θ ∈ [0, π], φ ∈ (−π, π].
     pub fn normalized(&self) -> Self {
         let (phi, theta) = normalize_angles(self.phi, self.theta);
-        Self { position: self.position, phi, theta }
+        Self {
+            position: self.position,
+            phi,
+            theta,
+        }
     }
 
     /// `[x_mm, y_mm, z_mm, phi_deg, theta_deg]`, as files and the CLI show a pose.
     pub fn to_mm_deg(&self) -> [f64; 5] {
         let p = self.position * 1e3;
-        [p.x, p.y, p.z, self.phi.to_degrees(), self.theta.to_degrees()]
+        [
+            p.x,
+            p.y,
+            p.z,
+            self.phi.to_degrees(),
+            self.theta.to_degrees(),
+        ]
     }
 
     /// True when every component is finite.

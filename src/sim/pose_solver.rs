@@ -41,7 +41,14 @@ pub struct SolverOptions {
 
 impl Default for SolverOptions {
     fn default() -> Self {
-        Self { max_iterations: 100, step_tol_m: 1e-12, step_tol_rad: 1e-11, gradient_tol: 1e-10, cost_tol: 1e-12, residual_tol_v: 1e-4 }
+        Self {
+            max_iterations: 100,
+            step_tol_m: 1e-12,
+            step_tol_rad: 1e-11,
+            gradient_tol: 1e-10,
+            cost_tol: 1e-12,
+            residual_tol_v: 1e-4,
+        }
     }
 }
 
@@ -50,7 +57,10 @@ impl SolverOptions {
     /// threshold is 6σ per channel (at the optimum the RMS residual is about σ√((k−5)/k)), and
     /// 10 nV for noise-free data.
     pub fn for_noise_sigma(sigma_v: f64) -> Self {
-        Self { residual_tol_v: (6.0 * sigma_v).max(1e-8), ..Self::default() }
+        Self {
+            residual_tol_v: (6.0 * sigma_v).max(1e-8),
+            ..Self::default()
+        }
     }
 }
 
@@ -102,7 +112,12 @@ pub enum StepOutcome {
 impl<'a> PoseSolver<'a> {
     /// Starts a solve of `measured` (one voltage per channel) from `initial`.
     /// Errors when the start is on a coil centre.
-    pub fn new(model: &'a ForwardModel, measured: &'a [f64], initial: &Pose, options: SolverOptions) -> Result<Self> {
+    pub fn new(
+        model: &'a ForwardModel,
+        measured: &'a [f64],
+        initial: &Pose,
+        options: SolverOptions,
+    ) -> Result<Self> {
         let n = model.n_coils();
         let mut s = Self {
             model,
@@ -126,7 +141,12 @@ impl<'a> PoseSolver<'a> {
 
     fn cost_at(&mut self, position: DVec3, axis: DVec3) -> Result<f64> {
         self.model.voltages_at(position, axis, &mut self.trial)?;
-        Ok(self.trial.iter().zip(self.measured).map(|(u, m)| (u - m) * (u - m)).sum())
+        Ok(self
+            .trial
+            .iter()
+            .zip(self.measured)
+            .map(|(u, m)| (u - m) * (u - m))
+            .sum())
     }
 
     /// The current estimate (not normalised until the report).
@@ -166,7 +186,11 @@ impl<'a> PoseSolver<'a> {
         if self.iterations >= self.options.max_iterations {
             return self.finish(false);
         }
-        if self.model.derivatives_at(self.position, self.axis, &mut self.derivs).is_err() {
+        if self
+            .model
+            .derivatives_at(self.position, self.axis, &mut self.derivs)
+            .is_err()
+        {
             return self.finish(false);
         }
         let (e1, e2) = tangent_basis(self.axis);
@@ -176,7 +200,13 @@ impl<'a> PoseSolver<'a> {
         for (k, (c, m)) in self.derivs.iter().zip(self.measured).enumerate() {
             let r = c.voltage - m;
             cost += r * r;
-            let row = [c.d_position.x, c.d_position.y, c.d_position.z, c.d_axis.dot(e1), c.d_axis.dot(e2)];
+            let row = [
+                c.d_position.x,
+                c.d_position.y,
+                c.d_position.z,
+                c.d_axis.dot(e1),
+                c.d_axis.dot(e2),
+            ];
             self.rows[k] = row;
             self.residuals[k] = r;
             for i in 0..5 {
@@ -199,7 +229,9 @@ impl<'a> PoseSolver<'a> {
         // MINPACK's gradient test: the residual is orthogonal to every Jacobian column to within
         // `gradient_tol` (the cosine of the angle between r and column i).
         let r_norm = cost.sqrt();
-        let cosine = (0..5).map(|i| g[i].abs() / (a[i][i].sqrt() * r_norm).max(f64::MIN_POSITIVE)).fold(0.0, f64::max);
+        let cosine = (0..5)
+            .map(|i| g[i].abs() / (a[i][i].sqrt() * r_norm).max(f64::MIN_POSITIVE))
+            .fold(0.0, f64::max);
         if cosine <= self.options.gradient_tol {
             return self.finish(true);
         }
@@ -221,10 +253,14 @@ impl<'a> PoseSolver<'a> {
             };
             let delta = chol.solve(&g.map(|v| -v));
             let retract = |p: DVec3, n: DVec3, d: &[f64; 5]| {
-                (p + DVec3::new(d[0], d[1], d[2]), rotate_on_sphere(n, e1 * d[3] + e2 * d[4]))
+                (
+                    p + DVec3::new(d[0], d[1], d[2]),
+                    rotate_on_sphere(n, e1 * d[3] + e2 * d[4]),
+                )
             };
             let norm_d = |d: &[f64; 5]| (0..5).map(|i| diag[i] * d[i] * d[i]).sum::<f64>().sqrt();
-            let small_step = DVec3::new(delta[0], delta[1], delta[2]).length() <= self.options.step_tol_m
+            let small_step = DVec3::new(delta[0], delta[1], delta[2]).length()
+                <= self.options.step_tol_m
                 && delta[3].hypot(delta[4]) <= self.options.step_tol_rad;
             // Geodesic acceleration (Transtrum & Sethna 2012): the second directional derivative
             // of the residuals along δ, by a finite difference, gives a second-order correction
@@ -250,9 +286,17 @@ impl<'a> PoseSolver<'a> {
                 }
             }
             let (new_position, new_axis) = retract(self.position, self.axis, &step);
-            let predicted: f64 = (0..5).map(|i| delta[i] * (self.lambda * diag[i] * delta[i] - g[i])).sum();
-            let new_cost = self.cost_at(new_position, new_axis).unwrap_or(f64::INFINITY);
-            let rho = if predicted > 0.0 { (cost - new_cost) / predicted } else { -1.0 };
+            let predicted: f64 = (0..5)
+                .map(|i| delta[i] * (self.lambda * diag[i] * delta[i] - g[i]))
+                .sum();
+            let new_cost = self
+                .cost_at(new_position, new_axis)
+                .unwrap_or(f64::INFINITY);
+            let rho = if predicted > 0.0 {
+                (cost - new_cost) / predicted
+            } else {
+                -1.0
+            };
             if rho > 0.0 && new_cost.is_finite() {
                 self.position = new_position;
                 self.axis = new_axis;
@@ -310,7 +354,7 @@ impl Cholesky5 {
                     s -= l[i][k] * l[j][k];
                 }
                 if i == j {
-                    if !(s > 0.0) {
+                    if s.is_nan() || s <= 0.0 {
                         return None;
                     }
                     l[i][i] = s.sqrt();
@@ -346,7 +390,12 @@ impl Cholesky5 {
 }
 
 /// One solve from `initial` to the end.
-pub fn solve(model: &ForwardModel, measured: &[f64], initial: &Pose, options: SolverOptions) -> Result<SolveReport> {
+pub fn solve(
+    model: &ForwardModel,
+    measured: &[f64],
+    initial: &Pose,
+    options: SolverOptions,
+) -> Result<SolveReport> {
     Ok(PoseSolver::new(model, measured, initial, options)?.run())
 }
 
@@ -365,7 +414,11 @@ pub fn retry_starts(initial: &Pose) -> Vec<Pose> {
     for dphi in [90.0f64, -90.0, 180.0, 270.0, 360.0] {
         starts.push(Pose::new(p, initial.phi + dphi.to_radians(), initial.theta));
     }
-    starts.push(Pose::new(p, initial.phi + std::f64::consts::PI, std::f64::consts::PI - initial.theta));
+    starts.push(Pose::new(
+        p,
+        initial.phi + std::f64::consts::PI,
+        std::f64::consts::PI - initial.theta,
+    ));
     starts
 }
 
@@ -382,7 +435,9 @@ pub fn solve_with_retries(
     let mut iterations = 0;
     let starts = retry_starts(initial);
     for (k, start) in starts.iter().enumerate() {
-        let Ok(solver) = PoseSolver::new(model, measured, start, options) else { continue };
+        let Ok(solver) = PoseSolver::new(model, measured, start, options) else {
+            continue;
+        };
         let mut r = solver.run();
         iterations += r.iterations;
         r.starts = k + 1;

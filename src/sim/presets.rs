@@ -28,14 +28,21 @@ pub fn preset(id: &str) -> Result<Layout> {
     let (_, text) = PRESETS
         .iter()
         .find(|(p, _)| p.eq_ignore_ascii_case(id))
-        .ok_or_else(|| SimError::invalid("preset", format!("unknown preset '{id}'; the presets are a, b, c, d, e, f, g, h")))?;
+        .ok_or_else(|| {
+            SimError::invalid(
+                "preset",
+                format!("unknown preset '{id}'; the presets are a, b, c, d, e, f, g, h"),
+            )
+        })?;
     parse_layout(text, Path::new(&format!("presets/{id}.toml")))
 }
 
 /// The paper's Table 3 position and orientation figures for preset `id`:
 /// `[mean, rms, max, p95]` in mm and in degrees.
 pub fn paper_table3(id: &str) -> Option<([f64; 4], [f64; 4])> {
-    let i = PRESETS.iter().position(|(p, _)| p.eq_ignore_ascii_case(id))?;
+    let i = PRESETS
+        .iter()
+        .position(|(p, _)| p.eq_ignore_ascii_case(id))?;
     const POS: [[f64; 4]; 8] = [
         [7.98, 17.02, 128.91, 36.19],
         [1.67, 3.41, 31.11, 6.75],

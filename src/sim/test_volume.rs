@@ -28,7 +28,11 @@ pub struct GridSpec {
 
 impl GridSpec {
     /// The paper's grid: x, y from −250 to 250 mm in 50 mm steps, z from 50 to 550 mm in 100 mm.
-    pub const PAPER: GridSpec = GridSpec { min_mm: [-250.0, -250.0, 50.0], step_mm: [50.0, 50.0, 100.0], count: [11, 11, 6] };
+    pub const PAPER: GridSpec = GridSpec {
+        min_mm: [-250.0, -250.0, 50.0],
+        step_mm: [50.0, 50.0, 100.0],
+        count: [11, 11, 6],
+    };
 
     /// A grid from inclusive ranges `[min, max]` and steps per axis (mm). `None` when a step is
     /// not positive or a range is empty or not finite.
@@ -41,7 +45,11 @@ impl GridSpec {
             }
             count[a] = (span / step_mm[a] + 1e-9).floor() as usize + 1;
         }
-        Some(Self { min_mm, step_mm, count })
+        Some(Self {
+            min_mm,
+            step_mm,
+            count,
+        })
     }
 
     /// The largest coordinate per axis, mm.
@@ -79,7 +87,10 @@ impl GridSpec {
     /// The axis-aligned box spanned by the grid, metres: (min, max).
     pub fn bounds_m(&self) -> (DVec3, DVec3) {
         let max = self.max_mm();
-        (DVec3::from_array(self.min_mm) * 1e-3, DVec3::from_array(max) * 1e-3)
+        (
+            DVec3::from_array(self.min_mm) * 1e-3,
+            DVec3::from_array(max) * 1e-3,
+        )
     }
 }
 
@@ -98,7 +109,11 @@ impl TestVolume {
                 Pose::new(grid.position(j), a, a)
             })
             .collect();
-        Self { name: name.into(), poses, grid: Some(grid) }
+        Self {
+            name: name.into(),
+            poses,
+            grid: Some(grid),
+        }
     }
 
     /// The optimiser's 2178 poses: the 726 positions with the sensor along z (φ=0, θ=0), along x
@@ -109,15 +124,24 @@ impl TestVolume {
         let poses = (0..grid.len())
             .flat_map(|j| {
                 let p = grid.position(j);
-                axes.iter().map(move |&(phi, theta)| Pose::new(p, phi.to_radians(), theta.to_radians()))
+                axes.iter()
+                    .map(move |&(phi, theta)| Pose::new(p, phi.to_radians(), theta.to_radians()))
             })
             .collect();
-        Self { name: "optimisation 2178".into(), poses, grid: None }
+        Self {
+            name: "optimisation 2178".into(),
+            poses,
+            grid: None,
+        }
     }
 
     /// Poses from a list (e.g. a CSV file).
     pub fn from_poses(name: &str, poses: Vec<Pose>) -> Self {
-        Self { name: name.into(), poses, grid: None }
+        Self {
+            name: name.into(),
+            poses,
+            grid: None,
+        }
     }
 
     /// Number of poses.

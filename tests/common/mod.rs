@@ -1,0 +1,47 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use emtsim::sim::{Layout, Pose, TransmitterCoil};
+use glam::DVec3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A random layout of `n` coils in a 400 mm square at z ∈ [−20, 20] mm with random axes.
+pub fn random_layout(seed: u64, n: usize) -> Layout {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let coils = (0..n)
+        .map(|_| {
+            TransmitterCoil::with_defaults(
+                DVec3::new(
+                    rng.random_range(-0.2..0.2),
+                    rng.random_range(-0.2..0.2),
+                    rng.random_range(-0.02..0.02),
+                ),
+                rng.random_range(-3.2..3.2),
+                rng.random_range(0.0..std::f64::consts::PI),
+            )
+        })
+        .collect();
+    Layout {
+        coils,
+        ..Layout::from_rows_mm_deg("random", "", &[])
+    }
+}
+
+/// A random pose above the plane, 50–450 mm high.
+pub fn random_pose(rng: &mut impl Rng) -> Pose {
+    Pose::new(
+        DVec3::new(
+            rng.random_range(-0.2..0.2),
+            rng.random_range(-0.2..0.2),
+            rng.random_range(0.05..0.45),
+        ),
+        rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
+        rng.random_range(0.05..3.09),
+    )
+}
+
+/// A temporary directory for a test's files.
+pub fn tempdir() -> tempfile::TempDir {
+    tempfile::tempdir().expect("temp dir")
+}

@@ -1,0 +1,112 @@
+//! Noise-free round trips: simulate voltages, solve, recover the pose.
+
+mod common;
+
+use emtsim::sim::direction::{normalize_angles, wrap_angle};
+use emtsim::sim::global_search::GlobalSearch;
+use emtsim::sim::pose_solver::{SolverOptions, solve_with_retries};
+use emtsim::sim::presets::{preset, preset_ids};
+use emtsim::sim::{AccuracySweep, ForwardModel, NoiseModel, Pose, TestVolume};
+use glam::DVec3;
+use rand::SeedableRng;
+
+/// Position error (mm) and the larger of the wrapped φ/θ differences and the axis angle (deg),
+/// after normalising both poses. At the poles φ is undefined and only θ and the axis count.
+fn errors_mm_deg(truth: &Pose, est: &Pose) -> (f64, f64) {
+    let (pt, tt) = normalize_angles(truth.phi, truth.theta);
+    let (pe, te) = normalize_angles(est.phi, est.theta);
+    let axis = emtsim::sim::direction::angle_between(truth.axis(), est.axis()).to_degrees();
+    let dtheta = wrap_angle(te - tt).abs().to_degrees();
+    let dphi = if tt.sin().abs() > 1e-6 {
+        wrap_angle(pe - pt).abs().to_degrees()
+    } else {
+        0.0
+    };
+    (
+        truth.position.distance(est.position) * 1e3,
+        axis.max(dtheta).max(dphi),
+    )
+}
+
+#[test]
+fn every_preset_recovers_its_726_poses_noise_free() {
+    for id in preset_ids() {
+        let sweep = AccuracySweep::new(
+            &preset(id).unwrap(),
+            TestVolume::paper(),
+            NoiseModel::None,
+            0,
+        )
+        .unwrap();
+        let result = sweep.run().unwrap();
+        let mut worst = (0.0f64, 0.0f64);
+        for (p, truth) in result.poses.iter().zip(&sweep.volume.poses) {
+            let (e_mm, e_deg) = errors_mm_deg(truth, &p.solve.pose);
+            worst = (worst.0.max(e_mm), worst.1.max(e_deg));
+            assert!(
+                p.solve.converged,
+                "preset {id}: not converged at {:?}",
+                truth.to_mm_deg()
+            );
+        }
+        assert!(
+            worst.0 < 1e-6 && worst.1 < 1e-6,
+            "preset {id}: worst {worst:?} (mm, deg)"
+        );
+    }
+}
+
+#[test]
+fn random_layouts_round_trip_from_a_perturbed_start() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    for seed in 0..30 {
+        let layout = common::random_layout(100 + seed, 8);
+        let model = ForwardModel::new(&layout).unwrap();
+        let truth = common::random_pose(&mut rng);
+        let u = model.voltages_vec(&truth).unwrap();
+        // Start 5 mm and 3° away: the solver must not rely on starting at the truth.
+        let start = Pose::new(
+            truth.position + DVec3::new(0.005, -0.003, 0.004),
+            truth.phi + 0.05,
+            truth.theta - 0.05,
+        );
+        let r =
+            solve_with_retries(&model, &u, &start, SolverOptions::for_noise_sigma(0.0)).unwrap();
+        let (e_mm, e_deg) = errors_mm_deg(&truth, &r.pose);
+        assert!(
+            r.converged && e_mm < 1e-6 && e_deg < 1e-6,
+            "seed {seed}: {e_mm} mm, {e_deg} deg, {r:?}"
+        );
+    }
+}
+
+#[test]
+fn global_search_finds_poses_without_an_initial_guess() {
+    let layout = preset("b").unwrap();
+    let model = ForwardModel::new(&layout).unwrap();
+    let volume = TestVolume::paper();
+    let search = GlobalSearch::default();
+    // Every 37th test pose: all six layers, many orientations.
+    for j in (0..volume.len()).step_by(37) {
+        let truth = volume.poses[j];
+        let u = model.voltages_vec(&truth).unwrap();
+        let r = search
+            .solve(&model, &u, SolverOptions::for_noise_sigma(0.0))
+            .unwrap();
+        let (e_mm, e_deg) = errors_mm_deg(&truth, &r.pose);
+        assert!(
+            r.converged && e_mm < 1e-6 && e_deg < 1e-6,
+            "pose {j}: {e_mm} mm {e_deg} deg"
+        );
+    }
+}
+
+#[test]
+fn solver_reports_failure_for_voltages_no_pose_explains() {
+    let model = ForwardModel::new(&preset("b").unwrap()).unwrap();
+    let u = vec![1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0];
+    let start = Pose::from_mm_deg(0.0, 0.0, 300.0, 0.0, 0.0);
+    let r = solve_with_retries(&model, &u, &start, SolverOptions::for_noise_sigma(1e-5)).unwrap();
+    assert!(!r.converged);
+    assert!(r.residual_v > 1.0);
+}
