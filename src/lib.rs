@@ -5,12 +5,14 @@
 //! - [`sim`]: the headless physics core (no GUI dependency): forward model, pose solver, test
 //!   volumes, error measures, accuracy sweeps, file formats.
 //! - [`cli`]: the command line that runs every experiment headless.
+//! - [`figures`]: PNG figures (plotters, headless) and the figures of `emtsim report`.
 //! - `gui` (feature `gui`): the workbench.
 
 // Index loops are the clearest form of the small dense linear algebra in the solvers.
 #![allow(clippy::needless_range_loop)]
 
 pub mod cli;
+pub mod figures;
 pub mod sim;
 
 #[cfg(feature = "gui")]

@@ -8,6 +8,7 @@ pub mod accuracy;
 pub mod bench;
 pub mod common;
 pub mod forward;
+pub mod report;
 pub mod solve;
 pub mod table3;
 
@@ -33,6 +34,8 @@ pub enum Command {
     Forward(forward::Args),
     /// Poses from measured voltages (paper eq. 4).
     Solve(solve::Args),
+    /// Every experiment for one layout as CSV files, PNG figures and an index page.
+    Report(report::Args),
     /// Timings: one solve, field evaluations per second, table3 wall time.
     Bench(bench::Args),
 }
@@ -44,6 +47,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Table3(a) => table3::run(&a),
         Command::Forward(a) => forward::run(&a),
         Command::Solve(a) => solve::run(&a),
+        Command::Report(a) => report::run(&a),
         Command::Bench(a) => bench::run(&a),
     }
 }
