@@ -76,12 +76,14 @@ pub struct LineChart {
     pub series: Vec<Series>,
     /// Logarithmic y axis (non-positive values are left out).
     pub log_y: bool,
+    /// Logarithmic x axis (non-positive values are left out).
+    pub log_x: bool,
     /// Fixed x range; `None` fits the data.
     pub x_range: Option<(f64, f64)>,
     /// Fixed y range (in data units, also on a log axis); `None` fits the data.
     pub y_range: Option<(f64, f64)>,
-    /// Legend position.
-    pub legend: LegendPosition,
+    /// Legend position; `None` puts it in the corner that covers the fewest points.
+    pub legend: Option<LegendPosition>,
     /// Vertical guide lines at x values, each with a short label at the top (e.g. layer
     /// boundaries).
     pub guides: Vec<(f64, String)>,
@@ -104,9 +106,10 @@ impl LineChart {
             y_label: y_label.into(),
             series: Vec::new(),
             log_y: false,
+            log_x: false,
             x_range: None,
             y_range: None,
-            legend: LegendPosition::UpperRight,
+            legend: None,
             guides: Vec::new(),
             marker_px: None,
             size: super::figure_style::DEFAULT_SIZE,
@@ -127,7 +130,7 @@ impl LineChart {
 
     /// Sets the legend position.
     pub fn legend_at(mut self, position: LegendPosition) -> Self {
-        self.legend = position;
+        self.legend = Some(position);
         self
     }
 
@@ -137,26 +140,40 @@ impl LineChart {
         render_png(self.size, |root| self.draw_on(root, sizes, sizes.title))
     }
 
+    /// Uses a logarithmic x axis.
+    pub fn log_x(mut self) -> Self {
+        self.log_x = true;
+        self
+    }
+
     /// The y value as plotted (log10 on a log axis); `None` when it cannot be shown.
     fn plotted_y(&self, y: f64) -> Option<f64> {
-        match (self.log_y, y.is_finite()) {
-            (_, false) => None,
-            (true, true) if y > 0.0 => Some(y.log10()),
-            (true, true) => None,
-            (false, true) => Some(y),
-        }
+        plotted(self.log_y, y)
+    }
+
+    /// The x value as plotted.
+    fn plotted_x(&self, x: f64) -> Option<f64> {
+        plotted(self.log_x, x)
     }
 
     /// The axis ranges in plotted units.
     fn ranges(&self) -> Result<((f64, f64), (f64, f64))> {
         let pts = || self.series.iter().flat_map(|s| s.points.iter());
-        let shown = || pts().filter(|p| p.0.is_finite() && self.plotted_y(p.1).is_some());
+        let shown =
+            || pts().filter(|p| self.plotted_x(p.0).is_some() && self.plotted_y(p.1).is_some());
         let x = self.x_range.or_else(|| finite_range(shown().map(|p| p.0)));
         let y = self.y_range.or_else(|| finite_range(shown().map(|p| p.1)));
         let (Some(x), Some(y)) = (x, y) else {
             return Err(FigureError::NoData(self.title.clone()));
         };
-        let x = if x.1 > x.0 { x } else { padded(x, 0.05) };
+        let x = if self.log_x {
+            let (lo, hi) = log_bounds(x);
+            (lo.log10(), hi.log10())
+        } else if x.1 > x.0 {
+            x
+        } else {
+            padded(x, 0.05)
+        };
         let y = if self.log_y {
             let (lo, hi) = log_bounds(y);
             (lo.log10(), hi.log10())
@@ -196,9 +213,14 @@ impl LineChart {
             .axis_desc_style(text(sizes.axis).color(&INK))
             .axis_style(INK)
             .bold_line_style(GRID)
-            .light_line_style(WHITE)
-            .x_labels(8)
-            .x_label_formatter(&tick_label);
+            .light_line_style(WHITE);
+        if self.log_x {
+            let decades = (x1 - x0).round() as usize;
+            mesh.x_labels(decades.clamp(1, 10) + 1)
+                .x_label_formatter(&power_of_ten_label);
+        } else {
+            mesh.x_labels(8).x_label_formatter(&tick_label);
+        }
         if log_y {
             mesh.y_labels(decades.clamp(1, 10) + 1)
                 .y_label_formatter(&power_of_ten_label);
@@ -209,6 +231,9 @@ impl LineChart {
 
         let guide = ShapeStyle::from(&RGBColor(150, 150, 150)).stroke_width(1);
         for (x, label) in &self.guides {
+            let Some(x) = &self.plotted_x(*x) else {
+                continue;
+            };
             chart.draw_series(DashedLineSeries::new(vec![(*x, y0), (*x, y1)], 6, 6, guide))?;
             let at = (*x + (x1 - x0) * 0.004, y1 - (y1 - y0) * 0.015);
             chart.draw_series(std::iter::once(Text::new(
@@ -273,7 +298,11 @@ impl LineChart {
         if self.series.len() > 1 {
             chart
                 .configure_series_labels()
-                .position(self.legend.clone())
+                .position(
+                    self.legend
+                        .clone()
+                        .unwrap_or_else(|| self.emptiest_corner((x0, x1), (y0, y1))),
+                )
                 .label_font(text(sizes.legend).color(&INK))
                 .background_style(WHITE.mix(0.88))
                 .border_style(INK)
@@ -284,12 +313,41 @@ impl LineChart {
         Ok(())
     }
 
+    /// The corner of the plot (in plotted units) holding the fewest points; upper corners win
+    /// ties.
+    fn emptiest_corner(&self, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> LegendPosition {
+        let (fx, fy) = (0.4, 0.35);
+        let left = |x: f64| x <= x0 + fx * (x1 - x0);
+        let right = |x: f64| x >= x1 - fx * (x1 - x0);
+        let top = |y: f64| y >= y1 - fy * (y1 - y0);
+        let bottom = |y: f64| y <= y0 + fy * (y1 - y0);
+        let pts: Vec<(f64, f64)> = self
+            .series
+            .iter()
+            .flat_map(|s| self.pieces(s).into_iter().flatten())
+            .collect();
+        let count = |fx: &dyn Fn(f64) -> bool, fy: &dyn Fn(f64) -> bool| {
+            pts.iter().filter(|p| fx(p.0) && fy(p.1)).count()
+        };
+        let corners = [
+            (count(&right, &top), LegendPosition::UpperRight),
+            (count(&left, &top), LegendPosition::UpperLeft),
+            (count(&right, &bottom), LegendPosition::LowerRight),
+            (count(&left, &bottom), LegendPosition::LowerLeft),
+        ];
+        corners
+            .into_iter()
+            .min_by_key(|c| c.0)
+            .map(|c| c.1)
+            .unwrap_or(LegendPosition::UpperRight)
+    }
+
     /// The runs of plottable points of a series (broken where a point cannot be shown).
     fn pieces(&self, s: &Series) -> Vec<Vec<(f64, f64)>> {
         let mut pieces = vec![Vec::new()];
         for &(x, y) in &s.points {
-            match (x.is_finite(), self.plotted_y(y)) {
-                (true, Some(py)) => pieces.last_mut().expect("non-empty").push((x, py)),
+            match (self.plotted_x(x), self.plotted_y(y)) {
+                (Some(px), Some(py)) => pieces.last_mut().expect("non-empty").push((px, py)),
                 _ => {
                     if !pieces.last().expect("non-empty").is_empty() {
                         pieces.push(Vec::new());
@@ -299,6 +357,16 @@ impl LineChart {
         }
         pieces.retain(|p| !p.is_empty());
         pieces
+    }
+}
+
+/// `v` as plotted on a linear (`log == false`) or log axis; `None` when it cannot be shown.
+fn plotted(log: bool, v: f64) -> Option<f64> {
+    match (log, v.is_finite()) {
+        (_, false) => None,
+        (true, true) if v > 0.0 => Some(v.log10()),
+        (true, true) => None,
+        (false, true) => Some(v),
     }
 }
 

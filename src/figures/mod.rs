@@ -7,9 +7,12 @@
 //! descriptions for `emtsim report` (and anything else that wants the same pictures).
 
 pub mod accuracy_figures;
+pub mod calibration_figures;
+pub mod crlb_figures;
 pub mod figure_style;
 pub mod heatmap;
 pub mod histogram;
+pub mod kalman_figures;
 pub mod line_chart;
 pub mod scatter3d;
 
