@@ -6,6 +6,7 @@
 
 pub mod sim;
 pub mod cli;
+pub mod experiments;
 
 #[cfg(feature = "gui")]
 pub mod gui;

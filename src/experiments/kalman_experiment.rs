@@ -1,0 +1,561 @@
+//! The paper's Kalman experiment (sections 4.3, 5.3; SPEC "Kalman experiment").
+//!
+//! Layout (b), −100 dBW, 1 Hz, 100 samples. The sensor moves from (0, 0, 350) mm at
+//! (1, 2, 3) mm/s, its angles from (φ, θ) = (−180°, −180°) at (1, 2) °/s ([`Trajectory::paper`]).
+//! At each sample k (t = k·Δt):
+//! 1. the true pose's voltages plus noise (seed, stream k);
+//! 2. the raw solve with [`solve_with_retries`] from the previous raw estimate (sample 0: from the
+//!    true start pose), as a tracker would;
+//! 3. the raw angles unwrapped with [`closest_equivalent`] to the filter's prediction (sample 0:
+//!    to the true start angles), so that the filtered (φ, θ) series is continuous;
+//! 4. the measurement covariance `R` ([`MeasurementStd`]);
+//! 5. the filter: initialised from sample 0, then predict + update.
+//!
+//! [`KalmanExperiment::finish`] runs the RTS smoother over the steps. Errors (eqs. 7, 8 and the axis
+//! angle) are computed after normalising the poses ([`PoseErrors::between`]).
+//!
+//! # Measurement noise derived from the noise level
+//! The solve is a least-squares estimate from voltages with white noise σ (V), so to first order
+//! its covariance is the Gauss–Newton / Cramér–Rao covariance `σ² (JᵀJ)⁻¹`, `J = ∂U/∂(x, y, z, φ, θ)`
+//! ([`ForwardModel::jacobian`]) at the solved pose in the unwrapped angles. It grows with the
+//! distance to the coils (≈ 0.2 mm at z = 350 mm to ≈ 3 mm at 650 mm for layout b at −100 dBW), which
+//! a constant R cannot follow. Where θ is near 0 or π the φ column of J vanishes (φ is undefined
+//! there); a weak prior of 1 m and π rad per coordinate is added to `JᵀJ/σ²` so that R stays finite
+//! and the filter then simply ignores the raw φ. For noise-free voltages σ is floored at 1 nV.
+
+use super::constant_velocity_kalman::{
+    ConstantVelocityKalman, FilterStep, Measurement, MeasurementCov, ProcessNoise, State,
+};
+use super::rts_smoother::rts_smooth;
+use crate::sim::direction::{closest_equivalent, wrap_angle};
+use crate::sim::error_metrics::PoseErrors;
+use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
+use crate::sim::{ForwardModel, Layout, NoiseModel, Pose, SimError};
+use glam::DVec3;
+use serde_json::{Value, json};
+use std::f64::consts::PI;
+
+/// The measurement covariance of the filter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MeasurementStd {
+    /// `R = (JᵀJ/σ² + prior)⁻¹` at each raw solve, σ from the noise level (module documentation).
+    FromNoiseLevel,
+    /// A constant diagonal `R`.
+    Fixed {
+        /// Standard deviation of x, y and z, m.
+        position_m: f64,
+        /// Standard deviation of φ and θ, rad.
+        angle_rad: f64,
+    },
+}
+
+/// Parameters of the filter in the experiment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KalmanConfig {
+    /// Sampling interval, s (the paper: 1 Hz).
+    pub dt_s: f64,
+    /// Process noise: white acceleration per interval.
+    pub process_accel_std: ProcessNoise,
+    /// Measurement covariance.
+    pub measurement_std: MeasurementStd,
+    /// Standard deviation of the initial rates (the filter starts with zero rates).
+    pub initial_rate_std: RateStd,
+    /// The raw φ is left out of an update when its standard deviation (√R_φφ) exceeds this, rad.
+    /// Near θ = 0 or π the raw φ error is `axis error / sin θ`, far from Gaussian; its large
+    /// innovations would act on the position through the correlations of R. The other four
+    /// components are then used with their marginal covariance.
+    pub max_phi_std_rad: f64,
+}
+
+/// Standard deviations of rates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RateStd {
+    /// Of ẋ, ẏ, ż, m/s.
+    pub position_m_s: f64,
+    /// Of φ̇, θ̇, rad/s.
+    pub angle_rad_s: f64,
+}
+
+impl Default for KalmanConfig {
+    /// Δt = 1 s; process noise 0.01 mm/s² and 0.01 °/s²; R from the noise level; initial rate
+    /// std 10 mm/s and 10 °/s; φ left out where its std exceeds 10°.
+    ///
+    /// The true motion has constant velocity, so the right process noise is small: over the 100 s
+    /// of the track 0.01 mm/s² lets the filter follow a velocity change of about 1 mm/s, five
+    /// times below the smallest velocity component, while it averages the raw jitter over tens of
+    /// samples. (The filtered RMS error falls as the process noise falls; with the truth exactly
+    /// constant-velocity, zero would be best, but a filter that can never adapt is not one a user
+    /// would run.)
+    fn default() -> Self {
+        Self {
+            dt_s: 1.0,
+            process_accel_std: ProcessNoise {
+                position_m_s2: 1e-5,
+                angle_rad_s2: 0.01f64.to_radians(),
+            },
+            measurement_std: MeasurementStd::FromNoiseLevel,
+            initial_rate_std: RateStd {
+                position_m_s: 0.01,
+                angle_rad_s: 10f64.to_radians(),
+            },
+            max_phi_std_rad: 10f64.to_radians(),
+        }
+    }
+}
+
+/// A constant-velocity trajectory of the sensor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Trajectory {
+    /// The pose at t = 0.
+    pub start: Pose,
+    /// Velocity, m/s.
+    pub velocity_m_s: DVec3,
+    /// `(φ̇, θ̇)`, rad/s.
+    pub angular_rate_rad_s: [f64; 2],
+    /// Number of samples.
+    pub samples: usize,
+}
+
+impl Trajectory {
+    /// SPEC "Kalman experiment": from (0, 0, 350) mm at (1, 2, 3) mm/s, angles from
+    /// (−180°, −180°) at (1, 2) °/s, 100 samples.
+    pub fn paper() -> Self {
+        Self {
+            start: Pose::from_mm_deg(0.0, 0.0, 350.0, -180.0, -180.0),
+            velocity_m_s: DVec3::new(1.0, 2.0, 3.0) * 1e-3,
+            angular_rate_rad_s: [1f64.to_radians(), 2f64.to_radians()],
+            samples: 100,
+        }
+    }
+
+    /// The (unnormalised) pose at time `t_s`.
+    pub fn pose(&self, t_s: f64) -> Pose {
+        Pose::new(
+            self.start.position + self.velocity_m_s * t_s,
+            self.start.phi + self.angular_rate_rad_s[0] * t_s,
+            self.start.theta + self.angular_rate_rad_s[1] * t_s,
+        )
+    }
+}
+
+/// One sample of the experiment. Poses are normalised (θ ∈ [0, π], φ ∈ (−π, π]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KalmanSample {
+    /// Time, s.
+    pub t_s: f64,
+    /// The true pose.
+    pub truth: Pose,
+    /// The raw solve.
+    pub raw: Pose,
+    /// The filtered estimate `x_{k|k}`.
+    pub filtered: Pose,
+    /// The smoothed estimate `x_{k|N}` (after [`KalmanExperiment::finish`]).
+    pub smoothed: Option<Pose>,
+    /// Errors of the raw solve.
+    pub raw_errors: PoseErrors,
+    /// Errors of the filtered estimate.
+    pub filtered_errors: PoseErrors,
+    /// Errors of the smoothed estimate.
+    pub smoothed_errors: Option<PoseErrors>,
+    /// Whether the raw solve converged.
+    pub raw_converged: bool,
+    /// The measurement standard deviations used (√diag R): m, m, m, rad, rad.
+    pub measurement_std: [f64; 5],
+    /// The filter's standard deviations (√diag P of the pose part): m, m, m, rad, rad.
+    pub filtered_std: [f64; 5],
+}
+
+/// RMS errors of one estimator over the samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RmsErrors {
+    /// RMS position error (eq. 7), mm.
+    pub position_rms_mm: f64,
+    /// RMS angle between the true and the estimated axis, degrees.
+    pub axis_rms_deg: f64,
+    /// RMS of `|Δφ| + |Δθ|` (eq. 8, normalised and wrapped), degrees.
+    pub orientation_rms_deg: f64,
+}
+
+impl RmsErrors {
+    /// The RMS of `errors` (NaN for none).
+    pub fn of<'a>(errors: impl IntoIterator<Item = &'a PoseErrors>) -> Self {
+        let (mut n, mut p, mut a, mut o) = (0usize, 0.0, 0.0, 0.0);
+        for e in errors {
+            n += 1;
+            p += e.position_m * e.position_m;
+            a += e.axis_rad * e.axis_rad;
+            o += e.orientation_rad * e.orientation_rad;
+        }
+        let rms = |s: f64| (s / n as f64).sqrt();
+        Self {
+            position_rms_mm: rms(p) * 1e3,
+            axis_rms_deg: rms(a).to_degrees(),
+            orientation_rms_deg: rms(o).to_degrees(),
+        }
+    }
+
+    fn to_json(self) -> Value {
+        let num = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+        json!({
+            "position_rms_mm": num(self.position_rms_mm),
+            "axis_rms_deg": num(self.axis_rms_deg),
+            "orientation_rms_deg": num(self.orientation_rms_deg),
+        })
+    }
+}
+
+/// The outcome of the experiment.
+#[derive(Clone, Debug)]
+pub struct KalmanResult {
+    /// Every sample, with the smoothed estimates filled in.
+    pub samples: Vec<KalmanSample>,
+    /// RMS of the raw solves.
+    pub raw: RmsErrors,
+    /// RMS of the filter.
+    pub filtered: RmsErrors,
+    /// RMS of the RTS smoother.
+    pub smoothed: RmsErrors,
+    /// Raw solves that did not converge.
+    pub failed_solves: usize,
+    /// The noise of the measurement.
+    pub noise: NoiseModel,
+    /// The seed.
+    pub seed: u64,
+    /// The filter's parameters.
+    pub config: KalmanConfig,
+}
+
+impl KalmanResult {
+    /// The JSON object of issue 3 item 6: `{"samples", "raw": {"position_rms_mm", "axis_rms_deg",
+    /// "orientation_rms_deg"}, "filtered": {…}, "smoothed": {…}}`.
+    pub fn to_json(&self) -> Value {
+        json!({
+            "samples": self.samples.len(),
+            "raw": self.raw.to_json(),
+            "filtered": self.filtered.to_json(),
+            "smoothed": self.smoothed.to_json(),
+        })
+    }
+}
+
+/// The experiment, one sample per [`Self::step`].
+#[derive(Clone, Debug)]
+pub struct KalmanExperiment {
+    model: ForwardModel,
+    noise: NoiseModel,
+    seed: u64,
+    config: KalmanConfig,
+    trajectory: Trajectory,
+    options: SolverOptions,
+    filter: Option<ConstantVelocityKalman>,
+    previous_raw: Pose,
+    steps: Vec<FilterStep>,
+    samples: Vec<KalmanSample>,
+    /// Why the run stopped early (the message of the error).
+    error: Option<String>,
+}
+
+/// The pose of the first five state components.
+fn state_pose(x: &State) -> Pose {
+    Pose::new(DVec3::new(x[0], x[1], x[2]), x[3], x[4])
+}
+
+impl KalmanExperiment {
+    /// The paper's experiment ([`Trajectory::paper`]) on `layout`.
+    pub fn new(
+        layout: &Layout,
+        noise: NoiseModel,
+        seed: u64,
+        config: KalmanConfig,
+    ) -> Result<Self, SimError> {
+        Self::with_trajectory(layout, noise, seed, config, Trajectory::paper())
+    }
+
+    /// The experiment along any constant-velocity trajectory.
+    pub fn with_trajectory(
+        layout: &Layout,
+        noise: NoiseModel,
+        seed: u64,
+        config: KalmanConfig,
+        trajectory: Trajectory,
+    ) -> Result<Self, SimError> {
+        if !(config.dt_s > 0.0 && config.dt_s.is_finite()) {
+            return Err(SimError::invalid(
+                "dt_s",
+                format!("{} must be a positive number", config.dt_s),
+            ));
+        }
+        if let MeasurementStd::Fixed {
+            position_m,
+            angle_rad,
+        } = config.measurement_std
+        {
+            if !(position_m > 0.0
+                && angle_rad > 0.0
+                && position_m.is_finite()
+                && angle_rad.is_finite())
+            {
+                return Err(SimError::invalid(
+                    "measurement std",
+                    "the fixed standard deviations must be positive",
+                ));
+            }
+        }
+        let r = config.initial_rate_std;
+        if !(r.position_m_s > 0.0
+            && r.angle_rad_s > 0.0
+            && r.position_m_s.is_finite()
+            && r.angle_rad_s.is_finite())
+        {
+            return Err(SimError::invalid("initial rate std", "must be positive"));
+        }
+        // Checks the process noise (the filter itself is built at the first sample).
+        ConstantVelocityKalman::new(
+            State::zeros(),
+            Default::default(),
+            config.dt_s,
+            config.process_accel_std,
+        )?;
+        Ok(Self {
+            model: ForwardModel::new(layout)?,
+            noise,
+            seed,
+            config,
+            options: SolverOptions::for_noise_sigma(noise.sigma_v()),
+            filter: None,
+            previous_raw: trajectory.start,
+            trajectory,
+            steps: Vec::with_capacity(trajectory.samples),
+            samples: Vec::with_capacity(trajectory.samples),
+            error: None,
+        })
+    }
+
+    /// The representation of the raw axis `(φ, θ)` to filter: of the candidates
+    /// `(φ + 2πk, θ + 2πm)` and `(φ + π + 2πk, −θ + 2πm)` nearest to the prediction (as in
+    /// [`closest_equivalent`]), the one with the smaller Mahalanobis distance
+    /// `νᵀ (P_pred + R)⁻¹ ν` over the angle block. Near θ = 0 or π, where φ is uncertain, this picks
+    /// the chart point the filter expects instead of the one with the smaller `|Δφ| + |Δθ|`.
+    fn unwrap_to_prediction(&self, f: &ConstantVelocityKalman, raw: &Pose) -> (f64, f64) {
+        let prior = f.transition() * f.state();
+        let p_pred =
+            f.transition() * f.covariance() * f.transition().transpose() + f.process_covariance();
+        let (ref_phi, ref_theta) = (prior[3], prior[4]);
+        let near = |p: f64, t: f64| {
+            (
+                ref_phi + wrap_angle(p - ref_phi),
+                ref_theta + wrap_angle(t - ref_theta),
+            )
+        };
+        let candidates = [near(raw.phi, raw.theta), near(raw.phi + PI, -raw.theta)];
+        let mut best = candidates[0];
+        let mut best_d = f64::INFINITY;
+        for c in candidates {
+            let r = self.measurement_cov(&Pose::new(raw.position, c.0, c.1));
+            let s = nalgebra::Matrix2::new(
+                p_pred[(3, 3)] + r[(3, 3)],
+                p_pred[(3, 4)] + r[(3, 4)],
+                p_pred[(4, 3)] + r[(4, 3)],
+                p_pred[(4, 4)] + r[(4, 4)],
+            );
+            let nu = nalgebra::Vector2::new(c.0 - ref_phi, c.1 - ref_theta);
+            let d = s
+                .cholesky()
+                .map_or(f64::INFINITY, |ch| nu.dot(&ch.solve(&nu)));
+            if d < best_d {
+                best_d = d;
+                best = c;
+            }
+        }
+        best
+    }
+
+    /// The measurement covariance at the raw pose `z` (unwrapped angles).
+    fn measurement_cov(&self, z: &Pose) -> MeasurementCov {
+        match self.config.measurement_std {
+            MeasurementStd::Fixed {
+                position_m,
+                angle_rad,
+            } => {
+                let (p2, a2) = (position_m * position_m, angle_rad * angle_rad);
+                MeasurementCov::from_diagonal(&Measurement::new(p2, p2, p2, a2, a2))
+            }
+            MeasurementStd::FromNoiseLevel => {
+                let sigma = self.noise.sigma_v().max(1e-9);
+                let n = self.model.n_coils();
+                let mut u = vec![0.0; n];
+                let mut jac = vec![[0.0; 5]; n];
+                let prior = Measurement::new(1.0, 1.0, 1.0, 1.0 / (PI * PI), 1.0 / (PI * PI));
+                let mut info = MeasurementCov::from_diagonal(&prior);
+                if self.model.jacobian(z, &mut u, &mut jac).is_ok() {
+                    for row in &jac {
+                        let j = Measurement::from_column_slice(row);
+                        info += j * j.transpose() / (sigma * sigma);
+                    }
+                }
+                // The prior makes `info` positive definite; the fallback is the prior itself.
+                info.cholesky().map_or_else(
+                    || MeasurementCov::from_diagonal(&prior.map(|v| 1.0 / v)),
+                    |c| c.inverse(),
+                )
+            }
+        }
+    }
+
+    /// ONE sample: measure, solve from the previous estimate, unwrap, filter. `None` when the
+    /// trajectory is done, or when the sample could not be simulated (a pose at a coil centre):
+    /// the run then stops early and [`Self::error`] says why.
+    pub fn step(&mut self) -> Option<&KalmanSample> {
+        if self.is_finished() {
+            return None;
+        }
+        match self.try_step() {
+            Ok(()) => self.samples.last(),
+            Err(e) => {
+                self.error = Some(e.to_string());
+                None
+            }
+        }
+    }
+
+    /// Why the run stopped early, if it did.
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
+
+    fn try_step(&mut self) -> Result<(), SimError> {
+        let k = self.samples.len();
+        let t_s = k as f64 * self.config.dt_s;
+        let truth = self.trajectory.pose(t_s);
+        let mut u = self.model.voltages_vec(&truth).map_err(|e| match e {
+            SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil { pose: k, coil },
+            other => other,
+        })?;
+        self.noise.apply_indexed(&mut u, self.seed, k as u64);
+        let solve = solve_with_retries(&self.model, &u, &self.previous_raw, self.options)?;
+        self.previous_raw = solve.pose;
+        let (phi, theta) = match &self.filter {
+            None => closest_equivalent(solve.pose.phi, solve.pose.theta, truth.phi, truth.theta),
+            Some(f) => self.unwrap_to_prediction(f, &solve.pose),
+        };
+        let raw_unwrapped = Pose::new(solve.pose.position, phi, theta);
+        let z = Measurement::new(
+            raw_unwrapped.position.x,
+            raw_unwrapped.position.y,
+            raw_unwrapped.position.z,
+            phi,
+            theta,
+        );
+        let r = self.measurement_cov(&raw_unwrapped);
+        let use_phi = r[(3, 3)].sqrt() <= self.config.max_phi_std_rad;
+        let cfg = &self.config;
+        let step = match &mut self.filter {
+            None => {
+                let rates = [
+                    cfg.initial_rate_std.position_m_s,
+                    cfg.initial_rate_std.angle_rad_s,
+                ];
+                let f = ConstantVelocityKalman::from_measurement(
+                    &z,
+                    &r,
+                    rates,
+                    cfg.dt_s,
+                    cfg.process_accel_std,
+                )?;
+                let step = FilterStep {
+                    prior_state: *f.state(),
+                    prior_cov: *f.covariance(),
+                    posterior_state: *f.state(),
+                    posterior_cov: *f.covariance(),
+                };
+                self.filter = Some(f);
+                step
+            }
+            Some(f) => {
+                let (prior_state, prior_cov) = {
+                    let (x, p) = f.predict();
+                    (*x, *p)
+                };
+                // A measurement the filter cannot use (non-finite R) leaves the prediction.
+                let _ = f.update_components(&z, &r, [true, true, true, use_phi, true]);
+                FilterStep {
+                    prior_state,
+                    prior_cov,
+                    posterior_state: *f.state(),
+                    posterior_cov: *f.covariance(),
+                }
+            }
+        };
+        self.steps.push(step);
+        let filtered = state_pose(&step.posterior_state);
+        let std: [f64; 5] = std::array::from_fn(|i| step.posterior_cov[(i, i)].sqrt());
+        self.samples.push(KalmanSample {
+            t_s,
+            truth: truth.normalized(),
+            raw: solve.pose.normalized(),
+            filtered: filtered.normalized(),
+            smoothed: None,
+            raw_errors: PoseErrors::between(&truth, &solve.pose),
+            filtered_errors: PoseErrors::between(&truth, &filtered),
+            smoothed_errors: None,
+            raw_converged: solve.converged,
+            measurement_std: std::array::from_fn(|i| r[(i, i)].sqrt()),
+            filtered_std: std,
+        });
+        Ok(())
+    }
+
+    /// True when every sample of the trajectory has been processed, or the run stopped early.
+    pub fn is_finished(&self) -> bool {
+        self.samples.len() >= self.trajectory.samples || self.error.is_some()
+    }
+
+    /// The samples so far.
+    pub fn samples(&self) -> &[KalmanSample] {
+        &self.samples
+    }
+
+    /// The trajectory.
+    pub fn trajectory(&self) -> &Trajectory {
+        &self.trajectory
+    }
+
+    /// The filter's parameters.
+    pub fn config(&self) -> &KalmanConfig {
+        &self.config
+    }
+
+    /// Runs the RTS smoother over the samples processed so far (step to the end first for the
+    /// whole experiment) and summarises raw, filtered and smoothed errors.
+    pub fn finish(mut self) -> KalmanResult {
+        let f = super::constant_velocity_kalman::transition(self.config.dt_s);
+        if let Ok(smoothed) = rts_smooth(&self.steps, &f) {
+            for (sample, (x, _)) in self.samples.iter_mut().zip(&smoothed) {
+                let pose = state_pose(x);
+                let truth = self.trajectory.pose(sample.t_s);
+                sample.smoothed = Some(pose.normalized());
+                sample.smoothed_errors = Some(PoseErrors::between(&truth, &pose));
+            }
+        }
+        KalmanResult {
+            raw: RmsErrors::of(self.samples.iter().map(|s| &s.raw_errors)),
+            filtered: RmsErrors::of(self.samples.iter().map(|s| &s.filtered_errors)),
+            smoothed: RmsErrors::of(
+                self.samples
+                    .iter()
+                    .filter_map(|s| s.smoothed_errors.as_ref()),
+            ),
+            failed_solves: self.samples.iter().filter(|s| !s.raw_converged).count(),
+            samples: self.samples,
+            noise: self.noise,
+            seed: self.seed,
+            config: self.config,
+        }
+    }
+
+    /// Steps to the end and finishes.
+    pub fn run(mut self) -> KalmanResult {
+        while self.step().is_some() {}
+        self.finish()
+    }
+}
