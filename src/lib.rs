@@ -5,6 +5,7 @@
 //! - [`sim`]: the headless physics core (no GUI dependency): forward model, pose solver, test
 //!   volumes, error measures, accuracy sweeps, file formats.
 //! - [`cli`]: the command line that runs every experiment headless.
+//! - [`experiments`]: calibration, Kalman filtering (and the other experiments of the paper).
 //! - [`figures`]: PNG figures (plotters, headless) and the figures of `emtsim report`.
 //! - `gui` (feature `gui`): the workbench.
 
@@ -12,6 +13,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod cli;
+pub mod experiments;
 pub mod figures;
 pub mod sim;
 
