@@ -1,15 +1,16 @@
 //! The figures of the Kalman experiment (paper section 4.3, Fig. 9): the true, raw, filtered and
 //! smoothed pose components against time, their errors against time, and the 3D trajectories.
 //!
-//! Input is plain data ([`KalmanTrace`]) so that any filter run can be drawn. Orientations are
-//! shown as the representation of each axis closest to the true one (SPEC "Conventions"), so a
-//! sign flip of the 5-DOF angles does not draw as a 360° jump.
+//! Input is plain data ([`KalmanTrace`]) so that any filter run can be drawn. The true angles are
+//! drawn as one continuous series and each estimate as the representation of its axis closest to
+//! the true one (SPEC "Conventions"), so neither a 360° wrap nor the (φ + 180°, −θ) flip of a
+//! normalised 5-DOF pose draws as a jump.
 
 use super::Figure;
 use super::figure_style::series_colour;
 use super::line_chart::{LineChart, Series, SeriesStyle};
 use super::scatter3d::Scatter3d;
-use crate::sim::direction::{closest_equivalent, unwrap_angles};
+use crate::sim::direction::closest_equivalent;
 use crate::sim::{Pose, PoseErrors, Stats};
 
 /// One run of the filter: per sample the time and the four poses.
@@ -41,13 +42,31 @@ impl KalmanTrace {
             .collect()
     }
 
-    /// The true angles unwrapped (radians).
-    fn truth_angles(&self) -> (Vec<f64>, Vec<f64>) {
-        let mut phi: Vec<f64> = self.truth.iter().map(|p| p.phi).collect();
-        let mut theta: Vec<f64> = self.truth.iter().map(|p| p.theta).collect();
-        unwrap_angles(&mut phi);
-        unwrap_angles(&mut theta);
+    /// The true angles as one continuous series (radians): each sample the representation of
+    /// its axis closest to the previous sample's, so neither a 360° wrap nor the (φ + 180°, −θ)
+    /// flip of a normalised pose near the pole shows as a jump.
+    pub fn truth_angles(&self) -> (Vec<f64>, Vec<f64>) {
+        let mut phi = Vec::with_capacity(self.truth.len());
+        let mut theta = Vec::with_capacity(self.truth.len());
+        for (k, p) in self.truth.iter().enumerate() {
+            let (a, b) = if k == 0 {
+                (p.phi, p.theta)
+            } else {
+                closest_equivalent(p.phi, p.theta, phi[k - 1], theta[k - 1])
+            };
+            phi.push(a);
+            theta.push(b);
+        }
         (phi, theta)
+    }
+
+    /// `est` with each axis written as the representation closest to the true one (radians).
+    pub fn angles_near_truth(&self, est: &[Pose]) -> Vec<(f64, f64)> {
+        let (phi_t, theta_t) = self.truth_angles();
+        est.iter()
+            .zip(phi_t.iter().zip(&theta_t))
+            .map(|(p, (&rp, &rt))| closest_equivalent(p.phi, p.theta, rp, rt))
+            .collect()
     }
 
     /// Position errors (mm) and axis-angle errors (°) of `est` per sample.
@@ -221,11 +240,18 @@ pub fn trajectory_3d(trace: &KalmanTrace, what: &str) -> Figure {
             .map(|p| (p.position * 1e3).to_array())
             .collect::<Vec<_>>()
     };
+    // Raw markers first, the true line last so that it stays visible on top of the filter's.
     let mut s = Scatter3d::new(format!("Sensor positions in 3D — {what}"))
-        .with("truth", mm(&trace.truth), SeriesStyle::Line)
-        .with("raw", mm(&trace.raw), SeriesStyle::Points);
+        .with("raw", mm(&trace.raw), SeriesStyle::Points)
+        .coloured(series_colour(1));
     if !trace.filtered.is_empty() {
-        s = s.with("filtered", mm(&trace.filtered), SeriesStyle::Line);
+        s = s
+            .with("filtered", mm(&trace.filtered), SeriesStyle::Line)
+            .coloured(series_colour(2));
     }
+    s = s
+        .with("truth", mm(&trace.truth), SeriesStyle::Line)
+        .coloured(series_colour(0))
+        .thin();
     Figure::Scatter(s)
 }

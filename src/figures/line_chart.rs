@@ -321,11 +321,21 @@ impl LineChart {
         let right = |x: f64| x >= x1 - fx * (x1 - x0);
         let top = |y: f64| y >= y1 - fy * (y1 - y0);
         let bottom = |y: f64| y <= y0 + fy * (y1 - y0);
-        let pts: Vec<(f64, f64)> = self
-            .series
-            .iter()
-            .flat_map(|s| self.pieces(s).into_iter().flatten())
-            .collect();
+        // The points, and for lines 8 more along each segment (a line crossing a corner counts).
+        let mut pts: Vec<(f64, f64)> = Vec::new();
+        for s in &self.series {
+            for piece in self.pieces(s) {
+                pts.extend(&piece);
+                if s.style != SeriesStyle::Points {
+                    for w in piece.windows(2) {
+                        pts.extend((1..9).map(|k| {
+                            let t = k as f64 / 9.0;
+                            (w[0].0 + t * (w[1].0 - w[0].0), w[0].1 + t * (w[1].1 - w[0].1))
+                        }));
+                    }
+                }
+            }
+        }
         let count = |fx: &dyn Fn(f64) -> bool, fy: &dyn Fn(f64) -> bool| {
             pts.iter().filter(|p| fx(p.0) && fy(p.1)).count()
         };

@@ -16,6 +16,10 @@ pub struct Scatter3dSeries {
     pub points: Vec<[f64; 3]>,
     /// Markers, a line, or both.
     pub style: SeriesStyle,
+    /// Its colour; `None` takes the series' index in [`super::figure_style::SERIES`].
+    pub colour: Option<RGBColor>,
+    /// Line width, px; `None` scales it with the text size.
+    pub line_px: Option<u32>,
 }
 
 /// A 3D scatter figure.
@@ -50,7 +54,25 @@ impl Scatter3d {
             name: name.into(),
             points,
             style,
+            colour: None,
+            line_px: None,
         });
+        self
+    }
+
+    /// Sets the colour of the last series added.
+    pub fn coloured(mut self, colour: RGBColor) -> Self {
+        if let Some(s) = self.series.last_mut() {
+            s.colour = Some(colour);
+        }
+        self
+    }
+
+    /// Draws the last series added with a thin (1 px) line, so that a line under it shows.
+    pub fn thin(mut self) -> Self {
+        if let Some(s) = self.series.last_mut() {
+            s.line_px = Some(1);
+        }
         self
     }
 
@@ -75,7 +97,7 @@ impl Scatter3d {
                 // plotters' 3D y axis points up: (x, z, y).
                 .build_cartesian_3d(xr.0..xr.1, zr.0..zr.1, yr.0..yr.1)?;
             chart.with_projection(|mut pb| {
-                pb.yaw = 0.65;
+                pb.yaw = -0.75;
                 pb.pitch = 0.35;
                 pb.scale = 0.82;
                 pb.into_matrix()
@@ -101,6 +123,8 @@ impl Scatter3d {
                 (yr.0 + yr.1) / 2.0,
                 (zr.0 + zr.1) / 2.0,
             );
+            // With this view (yaw −0.75) plotters puts the x ticks on the edge y = max, the y ticks
+            // on the edge x = min and the z ticks on the vertical edge at (x max, y max).
             chart.draw_series([
                 Text::new(
                     "x (mm)",
@@ -109,20 +133,20 @@ impl Scatter3d {
                 ),
                 Text::new(
                     "y (mm)",
-                    (xr.1 + (xr.1 - xr.0) * 0.22, zr.0, ym),
+                    (xr.0 - (xr.1 - xr.0) * 0.3, zr.0, ym),
                     label.clone(),
                 ),
                 Text::new(
                     "z (mm)",
-                    (xr.0, zr.1 + (zr.1 - zr.0) * 0.08, yr.0),
+                    (xr.1, zr.1 + (zr.1 - zr.0) * 0.1, yr.1),
                     label.clone(),
                 ),
             ])?;
             let _ = zm;
             let line_px = ((sizes.tick / 7.0).round() as u32).max(2);
             for (i, s) in self.series.iter().enumerate() {
-                let colour = series_colour(i);
-                let style = ShapeStyle::from(&colour).stroke_width(line_px);
+                let colour = s.colour.unwrap_or_else(|| series_colour(i));
+                let style = ShapeStyle::from(&colour).stroke_width(s.line_px.unwrap_or(line_px));
                 let pts: Vec<(f64, f64, f64)> = s
                     .points
                     .iter()

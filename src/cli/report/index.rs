@@ -155,15 +155,15 @@ impl Report {
                 }
                 md += "\n";
             }
-            for f in &s.files {
-                if f.is_png() {
-                    md += &format!(
-                        "![{}]({})\n\n*{}* — `{}`\n\n",
-                        f.caption, f.name, f.caption, f.name
-                    );
-                } else {
-                    md += &format!("- [`{}`]({}) — {}\n", f.name, f.name, f.caption);
-                }
+            let data: Vec<&ReportFile> = s.files.iter().filter(|f| !f.is_png()).collect();
+            for f in &data {
+                md += &format!("- [`{}`]({}) — {}\n", f.name, f.name, f.caption);
+            }
+            if !data.is_empty() {
+                md += "\n";
+            }
+            for f in s.files.iter().filter(|f| f.is_png()) {
+                md += &format!("![{}]({})\n\n*{}* — `{}`\n\n", f.caption, f.name, f.caption, f.name);
             }
             md += "\n";
         }

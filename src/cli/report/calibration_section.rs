@@ -1,0 +1,228 @@
+//! The calibration section of the report: the paper's calibration experiment (sections 2.2, 4.2,
+//! Fig. 7; SPEC "Calibration experiment") applied to the report's layout.
+//!
+//! The true layout is the report's layout plus the Table 2 shifts × 1, × 10 and × 100 (coil i gets
+//! row i mod 8 of the table when the layout does not have 8 coils); the "measured" voltages are the
+//! true layout's at the 726 test poses, noise-free, at −100 dBW and at −80 dBW; the calibration
+//! starts at the nominal layout. The tracking RMS (−100 dBW, seed + 1) before, after and with the
+//! true layout as model judges each result, as `emtsim experiment calibration` does.
+
+use super::{ReportFile, Section, cell, csv_text, f3};
+use crate::experiments::calibration::{
+    Calibration, CalibrationOptions, coil_errors, table2_shifts,
+};
+use crate::experiments::calibration_experiment::{TRACKING_NOISE_DBW, tracking_summary};
+use crate::figures::calibration_figures::{CalibrationPoint, CalibrationRun, convergence};
+use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
+use anyhow::{Context, Result};
+use rayon::prelude::*;
+use serde_json::{Value, json};
+
+/// The shift factors of the paper's Fig. 7.
+pub const SCALES: [f64; 3] = [1.0, 10.0, 100.0];
+/// The noise levels of the paper's Fig. 7 (dBW; `None`: noise-free).
+pub const NOISE_LEVELS: [Option<f64>; 3] = [None, Some(-100.0), Some(-80.0)];
+
+/// Header of the calibration history CSV.
+pub const HISTORY_HEADER: [&str; 8] = [
+    "scale",
+    "noise_dbw",
+    "iteration",
+    "residual_v",
+    "coil_position_error_sum_mm",
+    "coil_orientation_error_sum_deg",
+    "max_coil_position_error_mm",
+    "max_coil_orientation_error_deg",
+];
+
+/// One finished run.
+struct Run {
+    scale: f64,
+    noise: NoiseModel,
+    history: Vec<crate::experiments::calibration::CalibrationRecord>,
+    iterations: usize,
+    converged: bool,
+    max_before: (f64, f64),
+    max_after: (f64, f64),
+    tracking: (f64, f64, f64),
+}
+
+/// Table 2 × `scale` for `n` coils (row i mod 8 for coil i).
+fn shifts_for(n: usize, scale: f64) -> Vec<[f64; 5]> {
+    let t = table2_shifts();
+    (0..n).map(|i| t[i % t.len()].map(|v| v * scale)).collect()
+}
+
+fn run_one(nominal: &Layout, scale: f64, noise: NoiseModel, seed: u64) -> Result<Run, SimError> {
+    let volume = TestVolume::paper();
+    let truth = nominal.shifted(&shifts_for(nominal.coils.len(), scale));
+    let truth_model = ForwardModel::new(&truth)?;
+    let measured = volume
+        .poses
+        .iter()
+        .enumerate()
+        .map(|(j, p)| {
+            let mut u = truth_model.voltages_vec(p)?;
+            noise.apply_indexed(&mut u, seed, j as u64);
+            Ok(u)
+        })
+        .collect::<Result<Vec<_>, SimError>>()?;
+    let cal = Calibration::new(
+        nominal,
+        &volume.poses,
+        &measured,
+        CalibrationOptions::default(),
+    )?
+    .with_truth(&truth)
+    .run();
+    let calibrated = cal.current_layout();
+    let max = |l: &Layout| {
+        let e = coil_errors(l, &truth);
+        (
+            e.iter().map(|c| c.position_mm).fold(0.0, f64::max),
+            e.iter().map(|c| c.orientation_deg).fold(0.0, f64::max),
+        )
+    };
+    let tracking_noise = NoiseModel::Dbw(TRACKING_NOISE_DBW);
+    let rms = |model: &Layout| -> Result<f64, SimError> {
+        Ok(
+            tracking_summary(model, &truth, &volume, tracking_noise, seed.wrapping_add(1))?
+                .position_mm
+                .rms,
+        )
+    };
+    Ok(Run {
+        scale,
+        noise,
+        history: cal.history().to_vec(),
+        iterations: cal.iterations(),
+        converged: cal.converged(),
+        max_before: max(nominal),
+        max_after: max(&calibrated),
+        tracking: (rms(nominal)?, rms(&calibrated)?, rms(&truth)?),
+    })
+}
+
+fn run_json(r: &Run) -> Value {
+    let num = crate::cli::common::json_num;
+    json!({
+        "scale": num(r.scale),
+        "noise_dbw": r.noise.dbw(),
+        "samples": 726,
+        "iterations": r.iterations,
+        "converged": r.converged,
+        "max_coil_position_error_mm": {"before": num(r.max_before.0), "after": num(r.max_after.0)},
+        "max_coil_orientation_error_deg": {"before": num(r.max_before.1), "after": num(r.max_after.1)},
+        "tracking_position_rms_mm": {
+            "before": num(r.tracking.0), "after": num(r.tracking.1), "unshifted": num(r.tracking.2),
+        },
+    })
+}
+
+fn noise_name(noise: NoiseModel) -> String {
+    super::short_noise(noise)
+}
+
+/// Runs the nine calibrations (in parallel) and describes the section's files.
+pub fn section(layout: &Layout, seed: u64, what: &str) -> Result<Section> {
+    let jobs: Vec<(f64, NoiseModel)> = NOISE_LEVELS
+        .iter()
+        .flat_map(|&db| SCALES.iter().map(move |&s| (s, NoiseModel::from_dbw(db))))
+        .collect();
+    let runs: Vec<Run> = jobs
+        .par_iter()
+        .map(|&(scale, noise)| {
+            run_one(layout, scale, noise, seed)
+                .with_context(|| format!("calibration, shifts ×{scale}, {}", noise_name(noise)))
+        })
+        .collect::<Result<_>>()?;
+
+    let rows = runs.iter().flat_map(|r| {
+        r.history.iter().map(move |h| {
+            vec![
+                cell(r.scale),
+                r.noise.dbw().map_or(String::new(), cell),
+                h.iteration.to_string(),
+                cell(h.residual_v),
+                h.coil_position_error_sum_mm.map_or(String::new(), cell),
+                h.coil_orientation_error_sum_deg.map_or(String::new(), cell),
+                h.max_coil_position_error_mm.map_or(String::new(), cell),
+                h.max_coil_orientation_error_deg.map_or(String::new(), cell),
+            ]
+        })
+    });
+    let history_csv = csv_text(&HISTORY_HEADER, rows);
+    let fig_runs: Vec<CalibrationRun> = runs
+        .iter()
+        .map(|r| CalibrationRun {
+            scale: r.scale,
+            noise_dbw: r.noise.dbw(),
+            history: r
+                .history
+                .iter()
+                .map(|h| CalibrationPoint {
+                    iteration: h.iteration,
+                    residual_v: h.residual_v,
+                    position_error_mm: h.coil_position_error_sum_mm.unwrap_or(f64::NAN),
+                    orientation_error_deg: h.coil_orientation_error_sum_deg.unwrap_or(f64::NAN),
+                })
+                .collect(),
+        })
+        .collect();
+    let summary = json!({ "runs": runs.iter().map(run_json).collect::<Vec<_>>() });
+    let numbers = runs
+        .iter()
+        .map(|r| {
+            (
+                format!("shifts ×{}, {}: max coil error after (mm / °), iterations", r.scale, noise_name(r.noise)),
+                format!(
+                    "{} / {} (before {} / {}), {} iterations; tracking RMS {} mm (nominal {}, true layout {})",
+                    sci(r.max_after.0),
+                    sci(r.max_after.1),
+                    f3(r.max_before.0),
+                    f3(r.max_before.1),
+                    r.iterations,
+                    f3(r.tracking.1),
+                    f3(r.tracking.0),
+                    f3(r.tracking.2)
+                ),
+            )
+        })
+        .collect();
+    Ok(Section {
+        title: "Calibration of the coil poses".into(),
+        note: "The paper's calibration experiment on this layout: the true coils are the nominal ones \
+               shifted by Table 2 × 1, × 10 and × 100; the voltages measured at the 726 test poses \
+               (noise-free, −100 dBW, −80 dBW) are fitted by the 8 × 5 coil shifts, starting at the \
+               nominal layout. Errors are summed over the coils against the true layout (Fig. 7). \
+               Tracking RMS: all 726 poses at −100 dBW solved with each model."
+            .into(),
+        numbers,
+        files: vec![
+            ReportFile::text(
+                "calibration_history.csv",
+                "per run (scale, noise) and iteration: residual, summed and largest coil errors",
+                history_csv,
+            ),
+            ReportFile::text(
+                "calibration_summary.json",
+                "per run: iterations, largest coil errors before/after, tracking RMS before/after/true layout",
+                format!("{}\n", serde_json::to_string_pretty(&summary)?),
+            ),
+            ReportFile::png(
+                "calibration_convergence.png",
+                "summed coil position (top) and orientation (bottom) errors against the iteration, log scale (Fig. 7)",
+                convergence(&fig_runs, what),
+            ),
+        ],
+    })
+}
+
+/// A small number in scientific notation (`3.2e-9`), others with 3 decimals.
+fn sci(v: f64) -> String {
+    if v.is_finite() && v != 0.0 && v.abs() < 1e-2 {
+        format!("{v:.1e}")
+    } else {
+        f3(v)
+    }
+}
