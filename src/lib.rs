@@ -2,9 +2,11 @@
 //! Li, Hansen and Rose, "A Simulator for Advanced Analysis of a 5-DOF EM Tracking Systems in use
 //! for Image-guided Surgery".
 //!
-//! [`sim`] is the headless physics core (no GUI dependency).
+//! [`sim`] is the headless physics core (no GUI dependency); [`experiments`] holds the paper's
+//! further experiments built on it (also headless).
 
 pub mod sim;
+pub mod experiments;
 pub mod cli;
 
 #[cfg(feature = "gui")]

@@ -7,7 +7,10 @@
 pub mod accuracy;
 pub mod bench;
 pub mod common;
+pub mod crlb;
+pub mod evaluate_objective;
 pub mod forward;
+pub mod optimize;
 pub mod solve;
 pub mod table3;
 
@@ -35,6 +38,12 @@ pub enum Command {
     Solve(solve::Args),
     /// Timings: one solve, field evaluations per second, table3 wall time.
     Bench(bench::Args),
+    /// Layout optimisation by generalised pattern search (paper section 3.3): F1 or F2.
+    Optimize(optimize::Args),
+    /// The layout-optimisation objective of one layout (F1, eq. 9, or F2, eq. 12).
+    EvaluateObjective(evaluate_objective::Args),
+    /// Cramér–Rao lower bounds of position and axis over a grid of poses (CSV).
+    Crlb(crlb::Args),
 }
 
 /// Runs a parsed command line.
@@ -45,5 +54,8 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Forward(a) => forward::run(&a),
         Command::Solve(a) => solve::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Optimize(a) => optimize::run(&a),
+        Command::EvaluateObjective(a) => evaluate_objective::run(&a),
+        Command::Crlb(a) => crlb::run(&a),
     }
 }

@@ -1,0 +1,114 @@
+//! `emtsim crlb`: Cramér–Rao lower bounds of the pose over a grid (beyond the paper; see
+//! `experiments::crlb`).
+
+use super::common::{LayoutSource, NoiseArgs, noise_label, print_json};
+use crate::experiments::crlb::crlb_map;
+use crate::sim::csv_io::write_rows;
+use crate::sim::test_volume::GridSpec;
+use crate::sim::{Pose, Stats, TestVolume};
+use anyhow::{Result, bail};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Header of the CRLB CSV.
+pub const CRLB_HEADER: [&str; 7] = ["x_mm", "y_mm", "z_mm", "phi_deg", "theta_deg", "position_std_mm", "axis_std_deg"];
+
+/// Options of `emtsim crlb`.
+#[derive(clap::Args, Debug)]
+#[command(after_help = CRLB_HELP)]
+pub struct Args {
+    #[command(flatten)]
+    pub layout: LayoutSource,
+    #[command(flatten)]
+    pub noise: NoiseArgs,
+    /// Grid xmin,xmax,xstep,ymin,ymax,ystep,zmin,zmax,zstep in mm (inclusive ranges)
+    /// [default: the paper's 726 test poses].
+    #[arg(long, value_name = "MM", value_delimiter = ',', num_args = 9, allow_hyphen_values = true)]
+    pub grid: Option<Vec<f64>>,
+    /// Sensor yaw at every grid point, degrees (with --theta-deg). Default: the paper's sweep
+    /// phi = theta = -180 + j*360/n degrees at point j.
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true, requires = "theta_deg")]
+    pub phi_deg: Option<f64>,
+    /// Sensor pitch at every grid point, degrees (with --phi-deg).
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true, requires = "phi_deg")]
+    pub theta_deg: Option<f64>,
+    /// Output CSV: x_mm,y_mm,z_mm,phi_deg,theta_deg,position_std_mm,axis_std_deg (empty bounds
+    /// where the Fisher matrix is singular).
+    #[arg(long, value_name = "OUT")]
+    pub csv: PathBuf,
+    /// Print one JSON summary object instead of the text summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+const CRLB_HELP: &str = "\
+The Cramer-Rao lower bound: Fisher information F = J^T J / sigma^2 with J the Jacobian of the
+channel voltages in position (x, y, z) and two tangent-plane angles of the sensor axis;
+position_std = sqrt(trace of the position block of F^-1) bounds the RMS 3-D position error,
+axis_std = sqrt(trace of the angle block) the RMS axis angle error. Both scale with sigma
+(-100 dBW: sigma = 10 uV). A single z layer of the grid is a slice map.";
+
+/// The grid of `--grid` (mm values).
+pub fn parse_grid(v: &[f64]) -> Result<GridSpec> {
+    if v.len() != 9 {
+        bail!("--grid: expected 9 numbers xmin,xmax,xstep,ymin,ymax,ystep,zmin,zmax,zstep, got {}", v.len());
+    }
+    let Some(grid) = GridSpec::from_ranges([v[0], v[3], v[6]], [v[1], v[4], v[7]], [v[2], v[5], v[8]]) else {
+        bail!("--grid: every step must be positive and every max at least its min (finite numbers, mm)");
+    };
+    if grid.len() > 10_000_000 {
+        bail!("--grid: {} points is more than the 10 million allowed", grid.len());
+    }
+    Ok(grid)
+}
+
+/// Runs `emtsim crlb`.
+pub fn run(args: &Args) -> Result<()> {
+    let start = Instant::now();
+    let layout = args.layout.load()?;
+    let noise = args.noise.model()?;
+    let mut volume = match &args.grid {
+        Some(g) => TestVolume::grid_with_sweep("grid", parse_grid(g)?),
+        None => TestVolume::paper(),
+    };
+    if let (Some(phi), Some(theta)) = (args.phi_deg, args.theta_deg) {
+        if !(phi.is_finite() && theta.is_finite()) {
+            bail!("--phi-deg/--theta-deg must be finite numbers");
+        }
+        for p in &mut volume.poses {
+            *p = Pose::new(p.position, phi.to_radians(), theta.to_radians());
+        }
+    }
+    let bounds = crlb_map(&layout, &volume.poses, noise)?;
+    let header: Vec<String> = CRLB_HEADER.map(String::from).to_vec();
+    let rows = volume.poses.iter().zip(&bounds).map(|(p, b)| {
+        let mut r: Vec<String> = p.to_mm_deg().map(|v| v.to_string()).to_vec();
+        match b {
+            Some(b) => {
+                r.push((b.position_std_m * 1e3).to_string());
+                r.push(b.axis_std_rad.to_degrees().to_string());
+            }
+            None => r.extend([String::new(), String::new()]),
+        }
+        r
+    });
+    write_rows(&args.csv, &header, rows)?;
+    let pos: Vec<f64> = bounds.iter().flatten().map(|b| b.position_std_m * 1e3).collect();
+    let axis: Vec<f64> = bounds.iter().flatten().map(|b| b.axis_std_rad.to_degrees()).collect();
+    let singular = bounds.len() - pos.len();
+    let elapsed = start.elapsed().as_secs_f64();
+    let (ps, axs) = (Stats::of(&pos), Stats::of(&axis));
+    if args.json {
+        let stats = |s: &Stats| serde_json::json!({"mean": s.mean, "rms": s.rms, "max": s.max, "median": s.median});
+        print_json(&serde_json::json!({
+            "layout": layout.name, "poses": bounds.len(), "noise_dbw": noise.dbw(), "singular": singular,
+            "position_std_mm": stats(&ps), "axis_std_deg": stats(&axs), "elapsed_s": elapsed,
+        }))?;
+    } else {
+        println!("layout {}: CRLB at {} poses, {} -> {}", layout.name, bounds.len(), noise_label(noise), args.csv.display());
+        println!("position std (mm): mean {:.4}  rms {:.4}  max {:.4}  median {:.4}", ps.mean, ps.rms, ps.max, ps.median);
+        println!("axis std (deg):    mean {:.4}  rms {:.4}  max {:.4}  median {:.4}", axs.mean, axs.rms, axs.max, axs.median);
+        println!("singular poses: {singular}; elapsed {elapsed:.3} s");
+    }
+    Ok(())
+}

@@ -1,0 +1,456 @@
+//! Layout optimisation (paper section 3.3): a generalised pattern search
+//! ([`PatternSearch`]) over the 8×5 matrix of coil shifts of eq. 10, minimising F1 or F2
+//! ([`Objective`]) under the constraints of a [`Region`] ([`LayoutConstraints`]).
+//!
+//! Variables: for coil i (0-based) the five shifts `(ΔX_i, ΔY_i, ΔZ_i, ΔΦ_i, ΔΘ_i)` from the start
+//! layout are coordinates `5i … 5i+4`, positions in **millimetres** and angles in **degrees**;
+//! one mesh size serves both (a mesh of 1 moves a coil by 1 mm or turns it by 1°). Bounds: the
+//! region's bounds on the coil centres (converted to shift bounds around the start), and
+//! `|ΔΦ_i|, |ΔΘ_i| ≤ angle_bound_deg` (360° by default — angles are periodic, the bound only keeps
+//! the numbers finite). Constraints (spacing, outside the test volume) act as an extreme barrier.
+//! Internally the distance rules are tightened by 1 nm so that the result still satisfies them
+//! after the round trip through a layout file in mm and degrees.
+//!
+//! The start layout must satisfy the region's constraints: [`LayoutOptimizer::new`] returns an
+//! error that lists every violation (no repair; move the coils, or choose the other region).
+//!
+//! Restarts (basin hopping): the pattern search finds a local minimum; the mean voltage in
+//! particular has one near every grid point of the test volume that a coil can approach. When a
+//! search has converged and evaluations are left, a new one starts from the best layout so far
+//! with [`OptimizerOptions::restart_coils`] random coils moved (seeded; infeasible draws are
+//! redrawn), and its result replaces the best only when it is better. The reported best value is
+//! therefore never worse than the first search's.
+//!
+//! Work reused between polls: the objective's poses and F2's noise are prepared once
+//! ([`ObjectiveEvaluator`]); a poll point moves one coil, so its value is computed from the
+//! centre's per-coil cache with only that coil's channel recomputed
+//! ([`ObjectiveEvaluator::value_with_moved_coil`]). The poll points of one iteration are
+//! evaluated in parallel (rayon).
+
+use super::layout_constraints::{LayoutConstraints, Region};
+use super::layout_objective::{ChannelCache, DEFAULT_OBJECTIVE_SEED, Objective, ObjectiveEvaluator};
+use super::pattern_search::{PatternSearch, PatternSearchOptions, SearchProblem, StopReason};
+use crate::sim::constants::PAPER_NOISE_DBW;
+use crate::sim::direction::normalize_angles;
+use crate::sim::{Layout, NoiseModel, SimError};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Settings of a [`LayoutOptimizer`]. Mesh sizes in mm (positions) and degrees (angles).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OptimizerOptions {
+    /// Stop after this many objective evaluations (the start counts as one).
+    pub max_evals: usize,
+    /// Seed of F2's noise and of the poll order and search points.
+    pub seed: u64,
+    /// Initial mesh size, mm and degrees.
+    pub initial_mesh: f64,
+    /// Stop when the mesh falls below this, mm and degrees.
+    pub min_mesh: f64,
+    /// Largest mesh, mm and degrees.
+    pub max_mesh: f64,
+    /// Mesh factor on success (2).
+    pub expansion: f64,
+    /// Mesh factor on failure (0.5).
+    pub contraction: f64,
+    /// Bound on every angle shift `|ΔΦ|, |ΔΘ|`, degrees.
+    pub angle_bound_deg: f64,
+    /// The noise of F2's measurement (−100 dBW).
+    pub noise: NoiseModel,
+    /// Random two-coordinate search points per iteration (see [`PatternSearch`]).
+    pub search_points: usize,
+    /// Try the combined step of all improving coordinates (see [`PatternSearch`]).
+    pub combine_steps: bool,
+    /// Restarts after the first search has converged (budget permitting): each starts from the
+    /// best layout so far with `restart_coils` coils moved at random, and is kept if it ends
+    /// better (basin hopping; see the module documentation).
+    pub restarts: usize,
+    /// Coils moved per restart.
+    pub restart_coils: usize,
+    /// A moved coil's position changes by up to ± this per axis, mm (uniform); its angles by up to
+    /// ±180°.
+    pub restart_radius_mm: f64,
+}
+
+impl OptimizerOptions {
+    /// The defaults for `objective`: F1 is cheap (2178 voltages of one coil per poll point) and
+    /// gets a budget of 600 000 evaluations (the first search and about 40 restarts, seconds),
+    /// F2 (726 solves per point, about 2 ms) one of 20 000 — under a minute on two free cores in
+    /// a release build; its first search is still improving when the budget ends.
+    pub fn for_objective(objective: Objective) -> Self {
+        let max_evals = match objective {
+            Objective::MaxVoltage => 600_000,
+            Objective::MinRmse => 20_000,
+        };
+        Self { max_evals, ..Self::default() }
+    }
+}
+
+impl Default for OptimizerOptions {
+    fn default() -> Self {
+        Self {
+            max_evals: 20_000,
+            seed: DEFAULT_OBJECTIVE_SEED,
+            initial_mesh: 16.0,
+            min_mesh: 1e-3,
+            max_mesh: 256.0,
+            expansion: 2.0,
+            contraction: 0.5,
+            angle_bound_deg: 360.0,
+            noise: NoiseModel::Dbw(PAPER_NOISE_DBW),
+            search_points: 20,
+            combine_steps: true,
+            restarts: 40,
+            restart_coils: 1,
+            restart_radius_mm: 300.0,
+        }
+    }
+}
+
+/// One row of the optimisation history.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OptimizerRecord {
+    /// Iteration (0: the start layout).
+    pub iteration: usize,
+    /// Objective evaluations so far.
+    pub evaluations: usize,
+    /// Best objective value so far (F1 in 1/V, F2 in m).
+    pub best_value: f64,
+    /// Mesh size after the iteration, mm and degrees.
+    pub mesh_size: f64,
+    /// Whether the iteration found a better layout.
+    pub improved: bool,
+}
+
+/// Coordinates per coil: ΔX, ΔY, ΔZ (mm), ΔΦ, ΔΘ (deg).
+const PER_COIL: usize = 5;
+
+/// The layout of shift vector `x` (mm, degrees) from `start`.
+pub fn layout_from_shifts(start: &Layout, x: &[f64]) -> Layout {
+    let shifts: Vec<[f64; 5]> = x
+        .chunks(PER_COIL)
+        .map(|s| [s[0] * 1e-3, s[1] * 1e-3, s[2] * 1e-3, s[3].to_radians(), s[4].to_radians()])
+        .collect();
+    start.shifted(&shifts)
+}
+
+/// The search problem: shifts → objective, with the constraints as the barrier.
+struct LayoutProblem {
+    start: Layout,
+    constraints: LayoutConstraints,
+    evaluator: ObjectiveEvaluator,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    centre: Option<ChannelCache>,
+}
+
+impl SearchProblem for LayoutProblem {
+    fn lower(&self) -> &[f64] {
+        &self.lower
+    }
+    fn upper(&self) -> &[f64] {
+        &self.upper
+    }
+    fn value(&self, x: &[f64]) -> f64 {
+        self.evaluator.value(&layout_from_shifts(&self.start, x)).unwrap_or(f64::INFINITY)
+    }
+    fn is_feasible(&self, x: &[f64]) -> bool {
+        self.constraints.satisfied(&layout_from_shifts(&self.start, x))
+    }
+    fn trial_value(&self, x: &[f64], changed: &[usize]) -> f64 {
+        let coil = changed[0] / PER_COIL;
+        match &self.centre {
+            Some(cache) if changed.iter().all(|&k| k / PER_COIL == coil) => self
+                .evaluator
+                .value_with_moved_coil(&layout_from_shifts(&self.start, x), cache, coil)
+                .unwrap_or(f64::INFINITY),
+            _ => self.value(x),
+        }
+    }
+    fn set_centre(&mut self, x: &[f64], _value: f64) {
+        self.centre = self.evaluator.cache(&layout_from_shifts(&self.start, x)).ok();
+    }
+}
+
+/// A layout optimisation in progress; one [`step`](Self::step) is one poll iteration.
+pub struct LayoutOptimizer {
+    search: PatternSearch<LayoutProblem>,
+    search_options: PatternSearchOptions,
+    options: OptimizerOptions,
+    objective: Objective,
+    region: Region,
+    constraints: LayoutConstraints,
+    start_value: f64,
+    /// Evaluations of the finished searches.
+    evaluations_before: usize,
+    /// The best point over all searches and its value.
+    best_x: Vec<f64>,
+    best_value: f64,
+    restarts_done: usize,
+    rng: ChaCha8Rng,
+    history: Vec<OptimizerRecord>,
+}
+
+impl LayoutOptimizer {
+    /// Prepares the optimisation of `start` and evaluates it. Errors when the start violates the
+    /// region's constraints (the message lists them), when its objective cannot be evaluated, or
+    /// when the options are unusable.
+    pub fn new(start: &Layout, objective: Objective, region: Region, options: OptimizerOptions) -> Result<Self, SimError> {
+        start.validate()?;
+        let constraints = LayoutConstraints::for_region(region, start);
+        let violations = constraints.violations(start);
+        if !violations.is_empty() {
+            return Err(SimError::invalid(
+                "start layout",
+                format!("violates the {region} region's constraints: {}", violations.join("; ")),
+            ));
+        }
+        if !(options.angle_bound_deg > 0.0 && options.angle_bound_deg.is_finite()) {
+            return Err(SimError::invalid("angle_bound_deg", format!("{} must be positive", options.angle_bound_deg)));
+        }
+        if !(options.restart_radius_mm >= 0.0 && options.restart_radius_mm.is_finite()) {
+            return Err(SimError::invalid("restart_radius_mm", format!("{} must be a finite number ≥ 0", options.restart_radius_mm)));
+        }
+        let evaluator = ObjectiveEvaluator::new(objective, start.coils.len(), options.seed, options.noise);
+        let start_value = evaluator.value(start)?;
+        // The distance rules 1 nm stricter inside the search, so that the result survives the
+        // mm/degree round trip through a layout file (the bounds have their own 1 nm slack).
+        let mut inner = constraints.clone();
+        inner.tolerance_m -= 1e-9;
+        if !inner.satisfied(start) {
+            inner.tolerance_m = constraints.tolerance_m;
+        }
+        let mut lower = Vec::with_capacity(start.coils.len() * PER_COIL);
+        let mut upper = Vec::with_capacity(start.coils.len() * PER_COIL);
+        for c in &start.coils {
+            for a in 0..3 {
+                // The start lies within the bounds: a coordinate on a bound gets a zero-width
+                // side, never an inverted interval.
+                lower.push(((inner.lower_m[a] - c.position[a]) * 1e3).min(0.0));
+                upper.push(((inner.upper_m[a] - c.position[a]) * 1e3).max(0.0));
+            }
+            for _ in 0..2 {
+                lower.push(-options.angle_bound_deg);
+                upper.push(options.angle_bound_deg);
+            }
+        }
+        let x0 = vec![0.0; lower.len()];
+        let problem = LayoutProblem { start: start.clone(), constraints: inner, evaluator, lower, upper, centre: None };
+        let search_options = PatternSearchOptions {
+            initial_mesh: options.initial_mesh,
+            min_mesh: options.min_mesh,
+            max_mesh: options.max_mesh,
+            expansion: options.expansion,
+            contraction: options.contraction,
+            max_evals: options.max_evals,
+            search_points: options.search_points,
+            combine_steps: options.combine_steps,
+            seed: options.seed,
+        };
+        let search = PatternSearch::new(problem, &x0, search_options)?;
+        let first = search.last_report();
+        let history = vec![OptimizerRecord {
+            iteration: 0,
+            evaluations: first.evaluations,
+            best_value: first.value,
+            mesh_size: first.mesh,
+            improved: false,
+        }];
+        Ok(Self {
+            best_x: x0,
+            best_value: first.value,
+            search,
+            search_options,
+            options,
+            objective,
+            region,
+            constraints,
+            start_value,
+            evaluations_before: 0,
+            restarts_done: 0,
+            rng: ChaCha8Rng::seed_from_u64(options.seed ^ 0x5eed_4e57_a27_u64),
+            history,
+        })
+    }
+
+    fn can_restart(&self) -> bool {
+        self.restarts_done < self.options.restarts && self.evaluations() < self.options.max_evals
+    }
+
+    /// A feasible perturbation of the best point: `restart_coils` random coils moved.
+    fn perturbed_start(&mut self) -> Vec<f64> {
+        let problem = self.search.problem();
+        let n_coils = self.best_x.len() / PER_COIL;
+        let r = self.options.restart_radius_mm;
+        for _ in 0..1000 {
+            let mut x = self.best_x.clone();
+            let mut coils: Vec<usize> = (0..n_coils).collect();
+            coils.shuffle(&mut self.rng);
+            for &c in coils.iter().take(self.options.restart_coils.min(n_coils)) {
+                for a in 0..PER_COIL {
+                    let k = c * PER_COIL + a;
+                    let half = if a < 3 { r } else { 180.0 };
+                    let v = x[k] + self.rng.random_range(-1.0..=1.0) * half;
+                    x[k] = v.clamp(problem.lower[k], problem.upper[k]);
+                }
+            }
+            if problem.is_feasible(&x) {
+                return x;
+            }
+        }
+        self.best_x.clone()
+    }
+
+    /// Starts the next search from a perturbed best point.
+    fn restart(&mut self) {
+        let x0 = self.perturbed_start();
+        self.restarts_done += 1;
+        let mut options = self.search_options;
+        options.max_evals = self.options.max_evals - self.evaluations();
+        options.seed = self.options.seed.wrapping_add(self.restarts_done as u64);
+        let before = self.evaluations();
+        // The perturbed point is feasible and inside the bounds, and the options were accepted
+        // once: a failure here can only leave the old (finished) search in place, which ends
+        // the optimisation.
+        if self.search.restart(&x0, options).is_ok() {
+            self.evaluations_before = before;
+        } else {
+            self.restarts_done = self.options.restarts;
+        }
+    }
+
+    /// One poll iteration (the poll points evaluated in parallel); returns its record. When the
+    /// current search has converged and restarts and evaluations are left, the step instead
+    /// starts the next search from a perturbed best layout (one evaluation; its record shows the
+    /// mesh reset to the initial size). After the optimisation has finished it returns the last
+    /// record without evaluating.
+    pub fn step(&mut self) -> &OptimizerRecord {
+        if self.search.is_finished() && self.can_restart() {
+            self.restart();
+            self.history.push(OptimizerRecord {
+                iteration: self.history.len(),
+                evaluations: self.evaluations(),
+                best_value: self.best_value,
+                mesh_size: self.search.mesh(),
+                improved: false,
+            });
+        } else if !self.search.is_finished() {
+            let r = self.search.step();
+            let improved = r.value < self.best_value;
+            if improved {
+                self.best_value = r.value;
+                self.best_x = self.search.best_point().to_vec();
+            }
+            self.history.push(OptimizerRecord {
+                iteration: self.history.len(),
+                evaluations: self.evaluations(),
+                best_value: self.best_value,
+                mesh_size: r.mesh,
+                improved,
+            });
+        }
+        self.history.last().expect("the history holds the start")
+    }
+
+    /// Steps until finished; `progress(record)` after each step, returning false cancels
+    /// ([`SimError::Cancelled`]; the best layout so far stays available).
+    pub fn run_with_progress(&mut self, mut progress: impl FnMut(&OptimizerRecord) -> bool) -> Result<(), SimError> {
+        while !self.is_finished() {
+            let r = *self.step();
+            if !progress(&r) {
+                return Err(SimError::Cancelled);
+            }
+        }
+        Ok(())
+    }
+
+    /// True when the last search has stopped and no restart is left (restarts used up or the
+    /// evaluation budget spent).
+    pub fn is_finished(&self) -> bool {
+        self.search.is_finished() && !self.can_restart()
+    }
+
+    /// Why the last search stopped (`None` while it runs).
+    pub fn stop_reason(&self) -> Option<StopReason> {
+        self.search.stop_reason()
+    }
+
+    /// Restarts begun so far.
+    pub fn restarts_done(&self) -> usize {
+        self.restarts_done
+    }
+
+    /// The best layout so far, coil angles normalised (θ ∈ [0°, 180°], φ ∈ (−180°, 180°], the
+    /// same axes), named after the start with the suffix `-opt-<objective>-<region>`.
+    pub fn best_layout(&self) -> Layout {
+        let problem = self.search.problem();
+        let mut l = layout_from_shifts(&problem.start, &self.best_x);
+        for c in &mut l.coils {
+            (c.phi, c.theta) = normalize_angles(c.phi, c.theta);
+        }
+        l.name = format!("{}-opt-{}-{}", problem.start.name, self.objective, self.region);
+        l.description = format!(
+            "optimised from layout {} by pattern search: objective {} ({}), region {}, {} evaluations",
+            problem.start.name,
+            self.objective,
+            match self.objective {
+                Objective::MaxVoltage => "F1 = 1/mean|U|, eq. 9",
+                Objective::MinRmse => "F2 = position RMSE, eq. 12",
+            },
+            self.region,
+            self.evaluations()
+        );
+        l
+    }
+
+    /// The best shifts so far: per coil `[ΔX, ΔY, ΔZ (mm), ΔΦ, ΔΘ (deg)]` from the start.
+    pub fn best_shifts(&self) -> Vec<[f64; 5]> {
+        self.best_x.chunks(PER_COIL).map(|s| [s[0], s[1], s[2], s[3], s[4]]).collect()
+    }
+
+    /// The best objective value so far (F1 in 1/V, F2 in m).
+    pub fn best_value(&self) -> f64 {
+        self.best_value
+    }
+
+    /// The start layout's objective value.
+    pub fn start_value(&self) -> f64 {
+        self.start_value
+    }
+
+    /// One record per iteration, the start first.
+    pub fn history(&self) -> &[OptimizerRecord] {
+        &self.history
+    }
+
+    /// Objective evaluations so far, over all searches.
+    pub fn evaluations(&self) -> usize {
+        self.evaluations_before + self.search.evaluations()
+    }
+
+    /// The current search's mesh size, mm and degrees.
+    pub fn mesh_size(&self) -> f64 {
+        self.search.mesh()
+    }
+
+    /// The objective.
+    pub fn objective(&self) -> Objective {
+        self.objective
+    }
+
+    /// The region.
+    pub fn region(&self) -> Region {
+        self.region
+    }
+
+    /// The options.
+    pub fn options(&self) -> &OptimizerOptions {
+        &self.options
+    }
+
+    /// The region's constraints (as reported, without the internal 1 nm margin).
+    pub fn constraints(&self) -> &LayoutConstraints {
+        &self.constraints
+    }
+}

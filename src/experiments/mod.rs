@@ -1,0 +1,18 @@
+//! The paper's experiments beyond the accuracy sweep (issue 3), built on the core in
+//! [`crate::sim`]; headless, with step-wise APIs the workbench can drive.
+//!
+//! - [`pattern_search`]: a generic generalised pattern search (bounds, constraint callback).
+//! - [`layout_objective`], [`layout_constraints`], [`layout_optimizer`]: the layout optimisation
+//!   of paper section 3.3 (objectives F1, F2; eq. 11 and the region constraints).
+//! - [`crlb`]: Cramér–Rao lower bounds of the pose (beyond the paper).
+
+pub mod crlb;
+pub mod layout_constraints;
+pub mod layout_objective;
+pub mod layout_optimizer;
+pub mod pattern_search;
+
+pub use crlb::{CrlbStd, crlb_at, crlb_map};
+pub use layout_constraints::{LayoutConstraints, Region};
+pub use layout_objective::{Objective, evaluate_objective};
+pub use layout_optimizer::{LayoutOptimizer, OptimizerOptions, OptimizerRecord};

@@ -1,0 +1,144 @@
+//! Tests of the Cramér–Rao bounds: the Fisher matrix against finite differences, invariance
+//! under the choice of angle parametrisation, singular cases, and the bound against the
+//! Monte-Carlo spread of repeated noisy solves (the check), plus `emtsim crlb`.
+
+use emtsim::experiments::crlb::{crlb_at, crlb_map, inverse_normal_matrix, monte_carlo_spread, normal_matrix};
+use emtsim::sim::direction::{axis_derivatives, rotate_on_sphere, tangent_basis};
+use emtsim::sim::presets::preset;
+use emtsim::sim::{ForwardModel, NoiseModel, Pose, TestVolume};
+use nalgebra::{Matrix5, Matrix2};
+
+#[test]
+fn normal_matrix_matches_finite_differences() {
+    let model = ForwardModel::new(&preset("b").unwrap()).unwrap();
+    let pose = Pose::from_mm_deg(80.0, -120.0, 230.0, 35.0, 70.0);
+    let a = normal_matrix(&model, &pose).unwrap();
+    let n = pose.axis();
+    let (e1, e2) = tangent_basis(n);
+    // Central differences: 1 µm in position, 1 µrad rotations of the axis in its tangent plane.
+    let h_m = 1e-6;
+    let h_rad = 1e-6;
+    let u = |p: glam::DVec3, axis: glam::DVec3| {
+        let mut out = vec![0.0; 8];
+        model.voltages_at(p, axis, &mut out).unwrap();
+        out
+    };
+    let mut jac = vec![[0.0f64; 5]; 8];
+    for k in 0..5 {
+        let (plus, minus) = if k < 3 {
+            let mut d = glam::DVec3::ZERO;
+            d[k] = h_m;
+            (u(pose.position + d, n), u(pose.position - d, n))
+        } else {
+            let t = if k == 3 { e1 } else { e2 } * h_rad;
+            (u(pose.position, rotate_on_sphere(n, t)), u(pose.position, rotate_on_sphere(n, -t)))
+        };
+        let h = if k < 3 { h_m } else { h_rad };
+        for c in 0..8 {
+            jac[c][k] = (plus[c] - minus[c]) / (2.0 * h);
+        }
+    }
+    let fd = Matrix5::from_fn(|i, j| (0..8).map(|c| jac[c][i] * jac[c][j]).sum::<f64>());
+    for i in 0..5 {
+        for j in 0..5 {
+            let scale = (a[(i, i)] * a[(j, j)]).sqrt();
+            assert!((a[(i, j)] - fd[(i, j)]).abs() < 1e-6 * scale, "({i},{j}): {} vs {}", a[(i, j)], fd[(i, j)]);
+        }
+    }
+}
+
+#[test]
+fn bound_does_not_depend_on_the_angle_parametrisation() {
+    // Away from θ = 0, π the (φ, θ) Jacobian of the core gives the same position block of the
+    // inverse Fisher matrix, and the same axis variance once mapped through ∂n/∂(φ, θ).
+    let model = ForwardModel::new(&preset("f").unwrap()).unwrap();
+    let sigma = 1e-5;
+    for pose in [Pose::from_mm_deg(-50.0, 20.0, 300.0, 10.0, 45.0), Pose::from_mm_deg(200.0, -200.0, 500.0, -120.0, 110.0)] {
+        let mut u = vec![0.0; 8];
+        let mut jac = vec![[0.0; 5]; 8];
+        model.jacobian(&pose, &mut u, &mut jac).unwrap();
+        let a = Matrix5::from_fn(|i, j| (0..8).map(|c| jac[c][i] * jac[c][j]).sum::<f64>());
+        let inv = a.try_inverse().unwrap() * (sigma * sigma);
+        let position_std = (inv[(0, 0)] + inv[(1, 1)] + inv[(2, 2)]).sqrt();
+        let (n_phi, n_theta) = axis_derivatives(pose.phi, pose.theta);
+        let g = [n_phi, n_theta];
+        let angles = Matrix2::from_fn(|i, j| inv[(3 + i, 3 + j)]);
+        // E|δn|² = Σ_ij (g_i · g_j) C_ij.
+        let axis_var: f64 = (0..2).flat_map(|i| (0..2).map(move |j| (i, j))).map(|(i, j)| g[i].dot(g[j]) * angles[(i, j)]).sum();
+        let b = crlb_at(&model, &pose, sigma).unwrap();
+        assert!((b.position_std_m / position_std - 1.0).abs() < 1e-8, "{} vs {position_std}", b.position_std_m);
+        assert!((b.axis_std_rad / axis_var.sqrt() - 1.0).abs() < 1e-8, "{} vs {}", b.axis_std_rad, axis_var.sqrt());
+    }
+}
+
+#[test]
+fn singular_cases_have_no_bound() {
+    let l = preset("b").unwrap();
+    let model = ForwardModel::new(&l).unwrap();
+    // On a coil centre the field is singular.
+    assert!(crlb_at(&model, &Pose::new(l.coils[0].position, 0.0, 0.0), 1e-5).is_none());
+    // A rank-4 normal matrix.
+    let v = nalgebra::Vector5::new(1.0, 2.0, 0.5, -1.0, 3.0);
+    let w = nalgebra::Vector5::new(0.0, 1.0, 1.0, 2.0, 0.0);
+    let rank2 = v * v.transpose() + w * w.transpose();
+    assert!(inverse_normal_matrix(&rank2).is_none());
+    // A well-conditioned matrix is inverted.
+    let m = Matrix5::from_fn(|i, j| if i == j { 2.0 + i as f64 } else { 0.1 });
+    let inv = inverse_normal_matrix(&m).unwrap();
+    assert!(((m * inv) - Matrix5::identity()).abs().max() < 1e-12);
+}
+
+#[test]
+fn map_covers_the_paper_volume_and_scales_with_sigma() {
+    let l = preset("b").unwrap();
+    let poses = TestVolume::paper().poses;
+    let at_100 = crlb_map(&l, &poses, NoiseModel::Dbw(-100.0)).unwrap();
+    let at_80 = crlb_map(&l, &poses, NoiseModel::Dbw(-80.0)).unwrap();
+    let none = crlb_map(&l, &poses, NoiseModel::None).unwrap();
+    assert_eq!(at_100.len(), 726);
+    for ((a, b), z) in at_100.iter().zip(&at_80).zip(&none) {
+        let (a, b, z) = (a.unwrap(), b.unwrap(), z.unwrap());
+        // σ grows ×10 from −100 to −80 dBW; the bound is linear in σ.
+        assert!((b.position_std_m / a.position_std_m - 10.0).abs() < 1e-9);
+        assert!((b.axis_std_rad / a.axis_std_rad - 10.0).abs() < 1e-9);
+        assert_eq!((z.position_std_m, z.axis_std_rad), (0.0, 0.0));
+    }
+}
+
+/// The check: at five poses of layout (b) at −100 dBW, the RMS position and axis errors
+/// of 2000 noisy solves (each from the true pose, SPEC retries) are within 20% of the bound.
+///
+/// Statistical scatter: for Gaussian errors with covariance eigenvalues λ_i, the sample mean of
+/// |e|² over N draws has relative standard error √(2 Σλ_i²)/Σλ_i/√N ≤ √(2/N) = 3.2% for
+/// N = 2000, so the RMS scatters by at most 1.6% (one standard error): the 20% tolerance leaves
+/// room only for the solver's nonlinearity (the bound is first order in σ).
+#[test]
+fn bound_matches_the_monte_carlo_spread_of_noisy_solves() {
+    let model = ForwardModel::new(&preset("b").unwrap()).unwrap();
+    let noise = NoiseModel::Dbw(-100.0);
+    let poses = [
+        Pose::from_mm_deg(0.0, 0.0, 150.0, 30.0, 60.0),
+        Pose::from_mm_deg(100.0, -150.0, 250.0, 120.0, 100.0),
+        Pose::from_mm_deg(-200.0, 200.0, 350.0, -60.0, 150.0),
+        Pose::from_mm_deg(250.0, 0.0, 450.0, 0.0, 30.0),
+        // θ = 0: the (φ, θ) parametrisation is singular here, the tangent one is not.
+        Pose::from_mm_deg(0.0, 100.0, 550.0, 45.0, 0.0),
+    ];
+    for (k, pose) in poses.iter().enumerate() {
+        let bound = crlb_at(&model, pose, noise.sigma_v()).unwrap();
+        let mc = monte_carlo_spread(&model, pose, noise, 2000, 11 + k as u64).unwrap();
+        let rp = mc.position_rms_m / bound.position_std_m;
+        let ra = mc.axis_rms_rad / bound.axis_std_rad;
+        println!(
+            "pose {:?}: position CRLB {:.4} mm, MC {:.4} mm (ratio {rp:.3}); axis CRLB {:.4}°, MC {:.4}° (ratio {ra:.3}); failed {}",
+            pose.to_mm_deg(),
+            bound.position_std_m * 1e3,
+            mc.position_rms_m * 1e3,
+            bound.axis_std_rad.to_degrees(),
+            mc.axis_rms_rad.to_degrees(),
+            mc.failed
+        );
+        assert!((rp - 1.0).abs() < 0.2, "pose {k}: position ratio {rp}");
+        assert!((ra - 1.0).abs() < 0.2, "pose {k}: axis ratio {ra}");
+    }
+}

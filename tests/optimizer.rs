@@ -1,0 +1,293 @@
+//! Tests of the generalised pattern search (known test functions, bounds, constraints) and of the
+//! layout optimisation (objectives against independent computations, constraints against the
+//! paper's layouts, the optimiser's results against the paper's (c), (d), (g), (h)).
+//!
+//! The full optimisation runs of the check are `#[ignore]`d (minutes in a debug build):
+//! `cargo test --release --no-default-features --test optimizer -- --ignored`.
+
+use emtsim::experiments::layout_constraints::{LayoutConstraints, Region};
+use emtsim::experiments::layout_objective::{ChannelCache, Objective, ObjectiveEvaluator, evaluate_objective};
+use emtsim::experiments::layout_optimizer::{LayoutOptimizer, OptimizerOptions, layout_from_shifts};
+use emtsim::experiments::pattern_search::{FnProblem, PatternSearch, PatternSearchOptions, StopReason};
+use emtsim::sim::layout_file::{layout_to_toml, parse_layout};
+use emtsim::sim::presets::preset;
+use emtsim::sim::{AccuracySweep, ForwardModel, NoiseModel, TestVolume};
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+fn gps_options(max_evals: usize) -> PatternSearchOptions {
+    PatternSearchOptions { initial_mesh: 1.0, min_mesh: 1e-7, max_evals, ..Default::default() }
+}
+
+#[test]
+fn shifted_quadratic_4d_reaches_its_minimum() {
+    let centre = [1.5, -2.25, 0.75, 3.0];
+    let weights = [1.0, 10.0, 0.5, 3.0];
+    let f = |x: &[f64]| (0..4).map(|k| weights[k] * (x[k] - centre[k]).powi(2)).sum::<f64>();
+    let problem = FnProblem::new(vec![-10.0; 4], vec![10.0; 4], f);
+    let mut s = PatternSearch::new(problem, &[0.0; 4], gps_options(20_000)).unwrap();
+    let end = s.run();
+    assert_eq!(s.stop_reason(), Some(StopReason::MeshConverged));
+    for k in 0..4 {
+        // The coordinate poll on a separable quadratic converges to within the final mesh.
+        assert!((s.best_point()[k] - centre[k]).abs() < 1e-6, "x[{k}] = {}", s.best_point()[k]);
+    }
+    assert!(end.value < 1e-11, "f = {}", end.value);
+}
+
+#[test]
+fn rosenbrock_2d_and_4d() {
+    // f = Σ 100 (x_{k+1} − x_k²)² + (1 − x_k)², minimum 0 at (1, …, 1).
+    let rosenbrock =
+        |x: &[f64]| (0..x.len() - 1).map(|k| 100.0 * (x[k + 1] - x[k] * x[k]).powi(2) + (1.0 - x[k]).powi(2)).sum::<f64>();
+    for (n, start) in [(2, vec![-1.2, 1.0]), (4, vec![-1.2, 1.0, -1.2, 1.0])] {
+        let problem = FnProblem::new(vec![-5.0; n], vec![5.0; n], rosenbrock);
+        let options = PatternSearchOptions { search_points: 2 * n, min_mesh: 1e-9, ..gps_options(400_000) };
+        let mut s = PatternSearch::new(problem, &start, options).unwrap();
+        s.run();
+        for k in 0..n {
+            assert!((s.best_point()[k] - 1.0).abs() < 1e-3, "n = {n}: x[{k}] = {} after {} evaluations", s.best_point()[k], s.evaluations());
+        }
+        assert!(s.best_value() < 1e-6, "n = {n}: f = {}", s.best_value());
+    }
+}
+
+#[test]
+fn minimum_on_a_bound_is_reached_and_bounds_are_never_crossed() {
+    // Unconstrained minimum (3, −2) outside the box [−1, 1]²: the bounded minimum is (1, −1).
+    let outside = AtomicUsize::new(0);
+    let f = |x: &[f64]| {
+        if x.iter().any(|v| !(-1.0..=1.0).contains(v)) {
+            outside.fetch_add(1, Ordering::Relaxed);
+        }
+        (x[0] - 3.0).powi(2) + (x[1] + 2.0).powi(2)
+    };
+    let problem = FnProblem::new(vec![-1.0; 2], vec![1.0; 2], f);
+    let mut s = PatternSearch::new(problem, &[0.1, 0.3], gps_options(10_000)).unwrap();
+    s.run();
+    assert_eq!(outside.load(Ordering::Relaxed), 0, "points outside the bounds were evaluated");
+    // Poll steps stop at the bound, so the bound is reached exactly.
+    assert_eq!(s.best_point(), &[1.0, -1.0]);
+}
+
+#[test]
+fn nonlinear_constraint_is_respected_and_its_minimum_found() {
+    // min (x−3)² + (y−3)² subject to x² + y² ≤ 2: the minimum is (1, 1), on the circle, where
+    // the coordinate poll alone stalls; the diagonal search points slide along it.
+    let infeasible_evaluated = AtomicUsize::new(0);
+    let feasible = |x: &[f64]| x[0] * x[0] + x[1] * x[1] <= 2.0;
+    let f = |x: &[f64]| {
+        if !feasible(x) {
+            infeasible_evaluated.fetch_add(1, Ordering::Relaxed);
+        }
+        (x[0] - 3.0).powi(2) + (x[1] - 3.0).powi(2)
+    };
+    let problem = FnProblem::new(vec![-5.0; 2], vec![5.0; 2], f).with_constraint(feasible);
+    let options = PatternSearchOptions { search_points: 4, min_mesh: 1e-8, ..gps_options(50_000) };
+    let mut s = PatternSearch::new(problem, &[-1.0, 0.5], options).unwrap();
+    s.run();
+    assert_eq!(infeasible_evaluated.load(Ordering::Relaxed), 0, "the extreme barrier evaluated an infeasible point");
+    let x = s.best_point();
+    assert!(feasible(x));
+    assert!((x[0] - 1.0).abs() < 1e-3 && (x[1] - 1.0).abs() < 1e-3, "x = {x:?}");
+}
+
+#[test]
+fn start_outside_bounds_or_infeasible_is_an_error_and_budget_is_kept() {
+    let f = |x: &[f64]| x[0] * x[0];
+    assert!(PatternSearch::new(FnProblem::new(vec![0.0], vec![1.0], f), &[2.0], gps_options(10)).is_err());
+    let p = FnProblem::new(vec![-1.0], vec![1.0], f).with_constraint(|x: &[f64]| x[0] > 0.5);
+    assert!(PatternSearch::new(p, &[0.0], gps_options(10)).is_err());
+    // A budget of 7 evaluations on a 3-D problem (6 poll points per iteration) is kept exactly.
+    let g = |x: &[f64]| x.iter().map(|v| (v - 0.3).powi(2)).sum::<f64>();
+    let mut s = PatternSearch::new(FnProblem::new(vec![-1.0; 3], vec![1.0; 3], g), &[0.0; 3], gps_options(7)).unwrap();
+    s.run();
+    assert_eq!(s.evaluations(), 7);
+    assert_eq!(s.stop_reason(), Some(StopReason::EvaluationBudget));
+}
+
+#[test]
+fn min_spacing_is_eq_11() {
+    let b = preset("b").unwrap();
+    let c = LayoutConstraints::for_region(Region::Box, &b);
+    // √(15² + 15²) mm.
+    assert!((c.min_spacing_m * 1e3 - 450f64.sqrt()).abs() < 1e-12);
+}
+
+#[test]
+fn paper_layouts_satisfy_their_regions_constraints() {
+    for (id, region) in [("b", Region::Box), ("c", Region::Box), ("d", Region::Box), ("f", Region::Volume), ("g", Region::Volume), ("h", Region::Volume)]
+    {
+        let l = preset(id).unwrap();
+        let v = LayoutConstraints::for_region(region, &l).violations(&l);
+        assert!(v.is_empty(), "preset {id} in region {region}: {v:?}");
+        assert!(LayoutConstraints::for_region(region, &l).satisfied(&l));
+    }
+    // The around-volume layouts do not fit the field-generator box (z > 70 mm).
+    for id in ["e", "f", "g", "h"] {
+        let l = preset(id).unwrap();
+        let v = LayoutConstraints::for_region(Region::Box, &l).violations(&l);
+        assert!(v.iter().any(|s| s.contains("z =")), "preset {id}: {v:?}");
+    }
+}
+
+#[test]
+fn violations_name_the_coils() {
+    let mut l = preset("b").unwrap();
+    let c = LayoutConstraints::for_region(Region::Box, &l);
+    // Coil 2 10 mm from coil 1; coil 5 inside the test volume (and above the box).
+    l.coils[1].position = l.coils[0].position + glam::DVec3::new(0.010, 0.0, 0.0);
+    l.coils[4].position = glam::DVec3::new(0.0, 0.0, 0.3);
+    let v = c.violations(&l);
+    assert!(!c.satisfied(&l));
+    assert!(v.iter().any(|s| s.starts_with("coils 1 and 2: centres 10.000 mm apart")), "{v:?}");
+    assert!(v.iter().any(|s| s.starts_with("coil 5: centre 0.000 mm from the test volume")), "{v:?}");
+    assert!(v.iter().any(|s| s.starts_with("coil 5: z = 300.000 mm")), "{v:?}");
+}
+
+#[test]
+fn f1_is_one_over_the_mean_voltage_of_the_forward_model() {
+    for id in ["b", "g"] {
+        let l = preset(id).unwrap();
+        let model = ForwardModel::new(&l).unwrap();
+        let volume = TestVolume::optimisation_set();
+        assert_eq!(volume.len(), 2178);
+        let mut sum = 0.0;
+        for p in &volume.poses {
+            sum += model.voltages_vec(p).unwrap().iter().map(|u| u.abs()).sum::<f64>();
+        }
+        let expected = (volume.len() * l.coils.len()) as f64 / sum;
+        let f1 = evaluate_objective(&l, Objective::MaxVoltage, 1).unwrap();
+        assert!((f1 / expected - 1.0).abs() < 1e-12, "{id}: {f1} vs {expected}");
+    }
+}
+
+#[test]
+fn f2_is_the_rms_position_error_of_the_accuracy_sweep() {
+    for (id, seed) in [("b", 1), ("h", 7)] {
+        let l = preset(id).unwrap();
+        let sweep = AccuracySweep::new(&l, TestVolume::paper(), NoiseModel::Dbw(-100.0), seed).unwrap();
+        let rms_mm = sweep.run().unwrap().summary.position_mm.rms;
+        let f2 = evaluate_objective(&l, Objective::MinRmse, seed).unwrap();
+        assert!((f2 * 1e3 / rms_mm - 1.0).abs() < 1e-12, "{id}: {} mm vs {rms_mm} mm", f2 * 1e3);
+    }
+}
+
+#[test]
+fn cached_voltages_equal_the_forward_model_and_moved_coil_values_equal_full_ones() {
+    let b = preset("b").unwrap();
+    let ev = ObjectiveEvaluator::new(Objective::MinRmse, 8, 3, NoiseModel::Dbw(-100.0));
+    let ChannelCache::Voltages(v) = ev.cache(&b).unwrap() else { panic!("F2 caches voltages") };
+    let model = ForwardModel::new(&b).unwrap();
+    for (j, p) in ev.poses().iter().enumerate() {
+        // Same arithmetic as the core: bit-identical.
+        assert_eq!(&v[j * 8..(j + 1) * 8], model.voltages_vec(p).unwrap().as_slice(), "pose {j}");
+    }
+    // Move coil 3 (index 2) by (7 mm, −4 mm, 2 mm, 10°, −5°).
+    let mut x = vec![0.0; 40];
+    x[10..15].copy_from_slice(&[7.0, -4.0, 2.0, 10.0, -5.0]);
+    let moved = layout_from_shifts(&b, &x);
+    for objective in Objective::ALL {
+        let ev = ObjectiveEvaluator::new(objective, 8, 3, NoiseModel::Dbw(-100.0));
+        let centre = ev.cache(&b).unwrap();
+        let fast = ev.value_with_moved_coil(&moved, &centre, 2).unwrap();
+        let full = ev.value(&moved).unwrap();
+        assert!((fast / full - 1.0).abs() < 1e-13, "{objective}: {fast} vs {full}");
+        assert!(fast != ev.value(&b).unwrap(), "{objective}: moving a coil must change the value");
+    }
+}
+
+fn check_result(opt: &LayoutOptimizer, objective: Objective, region: Region, seed: u64) {
+    let best = opt.best_layout();
+    // The result survives the round trip through a layout file and satisfies every constraint.
+    let reloaded = parse_layout(&layout_to_toml(&best), Path::new("opt.toml")).unwrap();
+    let v = LayoutConstraints::for_region(region, &reloaded).violations(&reloaded);
+    assert!(v.is_empty(), "{objective} {region}: {v:?}");
+    let again = evaluate_objective(&reloaded, objective, seed).unwrap();
+    // F1 is a smooth sum; F2 is defined to the solver's tolerance only (the last-bit change of
+    // the file round trip can change a solve's iteration count, ~1e-11 m per pose).
+    let tolerance = match objective {
+        Objective::MaxVoltage => 1e-9,
+        Objective::MinRmse => 1e-6,
+    };
+    assert!((again / opt.best_value() - 1.0).abs() < tolerance, "{objective}: {again} vs {}", opt.best_value());
+    // The history starts at the start value and never gets worse.
+    let h = opt.history();
+    assert_eq!(h[0].best_value, opt.start_value());
+    assert!(h.windows(2).all(|w| w[1].best_value <= w[0].best_value && w[1].evaluations >= w[0].evaluations));
+    assert_eq!(h.last().unwrap().best_value, opt.best_value());
+    assert!(opt.evaluations() <= opt.options().max_evals);
+}
+
+#[test]
+fn short_runs_improve_and_keep_the_constraints() {
+    for (objective, region, id, max_evals) in
+        [(Objective::MaxVoltage, Region::Box, "b", 3000), (Objective::MaxVoltage, Region::Volume, "f", 3000), (Objective::MinRmse, Region::Box, "b", 250)]
+    {
+        let options = OptimizerOptions { max_evals, ..OptimizerOptions::for_objective(objective) };
+        let mut opt = LayoutOptimizer::new(&preset(id).unwrap(), objective, region, options).unwrap();
+        let mut steps = 0;
+        while !opt.is_finished() {
+            let r = *opt.step();
+            steps += 1;
+            assert_eq!(r.iteration, steps);
+        }
+        assert!(opt.best_value() < 0.9 * opt.start_value(), "{objective} {region}: {} → {}", opt.start_value(), opt.best_value());
+        check_result(&opt, objective, region, options.seed);
+    }
+}
+
+#[test]
+fn a_start_that_violates_the_region_is_refused_with_the_reasons() {
+    let err = LayoutOptimizer::new(&preset("g").unwrap(), Objective::MaxVoltage, Region::Box, OptimizerOptions::default())
+        .err()
+        .expect("g does not fit the box")
+        .to_string();
+    assert!(err.contains("coil 1: z = 571.200 mm is outside the box region's bounds"), "{err}");
+}
+
+/// The check for one objective and region: the optimised layout from `start` must be at
+/// least as good as the paper's `paper` under the same objective code and constraints.
+fn beats_paper(objective: Objective, region: Region, start: &str, paper: &str) {
+    let options = OptimizerOptions::for_objective(objective);
+    let t = std::time::Instant::now();
+    let mut opt = LayoutOptimizer::new(&preset(start).unwrap(), objective, region, options).unwrap();
+    opt.run_with_progress(|_| true).unwrap();
+    let paper_layout = preset(paper).unwrap();
+    assert!(LayoutConstraints::for_region(region, &paper_layout).satisfied(&paper_layout));
+    let paper_value = evaluate_objective(&paper_layout, objective, options.seed).unwrap();
+    println!(
+        "{objective} {region}: start {start} {:.6}, paper {paper} {:.6}, ours {:.6} ({} evaluations, {:.1} s)",
+        objective.display_value(opt.start_value()),
+        objective.display_value(paper_value),
+        objective.display_value(opt.best_value()),
+        opt.evaluations(),
+        t.elapsed().as_secs_f64()
+    );
+    assert!(opt.best_value() <= paper_value, "{objective} {region}: ours {} vs paper {paper} {paper_value}", opt.best_value());
+    check_result(&opt, objective, region, options.seed);
+}
+
+#[test]
+#[ignore = "a full optimisation; run with --release -- --ignored"]
+fn f1_box_from_b_beats_paper_c() {
+    beats_paper(Objective::MaxVoltage, Region::Box, "b", "c");
+}
+
+#[test]
+#[ignore = "a full optimisation; run with --release -- --ignored"]
+fn f1_volume_from_f_beats_paper_g() {
+    beats_paper(Objective::MaxVoltage, Region::Volume, "f", "g");
+}
+
+#[test]
+#[ignore = "a full optimisation; run with --release -- --ignored"]
+fn f2_box_from_b_beats_paper_d() {
+    beats_paper(Objective::MinRmse, Region::Box, "b", "d");
+}
+
+#[test]
+#[ignore = "a full optimisation; run with --release -- --ignored"]
+fn f2_volume_from_f_beats_paper_h() {
+    beats_paper(Objective::MinRmse, Region::Volume, "f", "h");
+}
