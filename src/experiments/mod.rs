@@ -1,10 +1,28 @@
-//! The paper's experiments beyond the accuracy sweep (sections 2.2, 2.3, 4.2, 4.3): calibration of
-//! the transmitter poses and Kalman filtering of a tracked trajectory. Headless core: nothing here
-//! depends on a GUI. Every iterative procedure advances one iteration per `step()` call so that a
-//! caller can show progress and cancel between steps.
+//! The paper's experiments beyond the accuracy sweep (issue 3), built on the core in
+//! [`crate::sim`]; headless, with step-wise APIs the workbench can drive (every iterative procedure
+//! advances one iteration per `step()` call so that a caller can show progress and cancel).
+//!
+//! - [`calibration`], [`calibration_experiment`]: calibration of the transmitter poses (sections
+//!   2.2, 4.2).
+//! - [`constant_velocity_kalman`], [`rts_smoother`], [`kalman_experiment`]: Kalman filtering of a
+//!   tracked trajectory (sections 2.3, 4.3).
+//! - [`pattern_search`]: a generic generalised pattern search (bounds, constraint callback).
+//! - [`layout_objective`], [`layout_constraints`], [`layout_optimizer`]: the layout optimisation
+//!   of paper section 3.3 (objectives F1, F2; eq. 11 and the region constraints).
+//! - [`crlb`]: Cramér–Rao lower bounds of the pose (beyond the paper).
 
 pub mod calibration;
 pub mod calibration_experiment;
 pub mod constant_velocity_kalman;
+pub mod crlb;
 pub mod kalman_experiment;
+pub mod layout_constraints;
+pub mod layout_objective;
+pub mod layout_optimizer;
+pub mod pattern_search;
 pub mod rts_smoother;
+
+pub use crlb::{CrlbStd, crlb_at, crlb_map};
+pub use layout_constraints::{LayoutConstraints, Region};
+pub use layout_objective::{Objective, evaluate_objective};
+pub use layout_optimizer::{LayoutOptimizer, OptimizerOptions, OptimizerRecord};
