@@ -7,6 +7,7 @@
 
 mod accuracy_section;
 mod calibration_section;
+mod crlb_section;
 mod index;
 mod kalman_section;
 
@@ -82,11 +83,21 @@ fn check_out_dir(dir: &Path) -> Result<()> {
 /// written yet).
 pub fn build_report(layout: &Layout, noise: NoiseModel, seed: u64) -> Result<Report> {
     let what = format!("layout {}, {}", layout.name, short_noise(noise));
-    let accuracy = accuracy_section::section(layout, noise, seed, &what)?;
+    let (accuracy, errors_mm) = accuracy_section::section(layout, noise, seed, &what)?;
+    let crlb = crlb_section::section(layout, noise, &errors_mm, &what)?;
     let kalman = kalman_section::section(layout, noise, seed, &what)?;
     let calibration =
         calibration_section::section(layout, seed, &format!("layout {}", layout.name))?;
-    let mut sections = vec![accuracy, calibration, kalman];
+    let mut sections = vec![accuracy, crlb, calibration, kalman];
+    // The measured errors and their bounds on one colour scale, so that the maps compare.
+    share_colour_range(
+        &mut sections,
+        &["accuracy_position_map.png", "crlb_position_map.png"],
+    );
+    share_colour_range(
+        &mut sections,
+        &["accuracy_axis_map.png", "crlb_axis_map.png"],
+    );
     sections.retain(|s| !s.files.is_empty());
     Ok(Report {
         title: format!("emtsim report — layout {}", layout.name),
@@ -105,6 +116,35 @@ pub fn build_report(layout: &Layout, noise: NoiseModel, seed: u64) -> Result<Rep
         ),
         sections,
     })
+}
+
+/// Gives the heat maps `names` one colour range: the union of their own.
+fn share_colour_range(sections: &mut [Section], names: &[&str]) {
+    let mut maps: Vec<&mut crate::figures::LayerMaps> = sections
+        .iter_mut()
+        .flat_map(|s| s.files.iter_mut())
+        .filter(|f| names.contains(&f.name.as_str()))
+        .filter_map(|f| match &mut f.contents {
+            Contents::Png {
+                figure: crate::figures::Figure::Maps(m),
+                ..
+            } => Some(m),
+            _ => None,
+        })
+        .collect();
+    let ranges: Vec<(f64, f64)> = maps.iter().filter_map(|m| m.colour_range().ok()).collect();
+    if ranges.len() < 2 || maps.iter().any(|m| m.scale != maps[0].scale) {
+        return;
+    }
+    let lo = ranges.iter().map(|r| r.0).fold(f64::INFINITY, f64::min);
+    let hi = ranges.iter().map(|r| r.1).fold(f64::NEG_INFINITY, f64::max);
+    let range = match maps[0].scale {
+        crate::figures::ColourScale::Log => (10f64.powf(lo), 10f64.powf(hi)),
+        crate::figures::ColourScale::Linear => (lo, hi),
+    };
+    for m in &mut maps {
+        m.range = Some(range);
+    }
 }
 
 /// `−100 dBW` or `no noise`, for figure titles.

@@ -50,8 +50,17 @@ pub fn mean_caption(unit: &'static str) -> impl Fn(&[f64]) -> String {
         if finite.is_empty() {
             String::new()
         } else {
-            format!("mean {} {unit}", short(Stats::of(&finite).mean))
+            format!("mean {}", with_unit(Stats::of(&finite).mean, unit))
         }
+    }
+}
+
+/// [`short`] followed by the unit: `1.23 mm`, `0.412°` (no space before a degree sign).
+pub fn with_unit(v: f64, unit: &str) -> String {
+    if unit.starts_with('°') {
+        format!("{}{unit}", short(v))
+    } else {
+        format!("{} {unit}", short(v))
     }
 }
 
@@ -109,15 +118,15 @@ fn stat_markers(values: &[f64], unit: &str) -> Vec<Marker> {
     let s = Stats::of(values);
     vec![
         Marker {
-            name: format!("mean {} {unit}", short(s.mean)),
+            name: format!("mean {}", with_unit(s.mean, unit)),
             value: s.mean,
         },
         Marker {
-            name: format!("RMS {} {unit}", short(s.rms)),
+            name: format!("RMS {}", with_unit(s.rms, unit)),
             value: s.rms,
         },
         Marker {
-            name: format!("95th percentile {} {unit}", short(s.p95)),
+            name: format!("95th percentile {}", with_unit(s.p95, unit)),
             value: s.p95,
         },
     ]

@@ -13,7 +13,7 @@ pub enum ColourScale {
     /// Linear from the smallest to the largest value.
     Linear,
     /// Logarithmic over whole decades around the positive values (non-positive values get the
-    /// lowest colour).
+    /// lowest colour; with no positive value at all the figure is drawn linear).
     Log,
 }
 
@@ -144,6 +144,19 @@ impl LayerMaps {
     pub fn render(&self) -> Result<Vec<u8>> {
         if self.layers.is_empty() {
             return Err(FigureError::NoData(self.title.clone()));
+        }
+        let any = |f: fn(f64) -> bool| self.layers.iter().flat_map(|l| &l.values).any(|&v| f(v));
+        if self.scale == ColourScale::Log
+            && !any(|v| v > 0.0 && v.is_finite())
+            && any(f64::is_finite)
+        {
+            // All values zero (e.g. noise-free errors): a log scale has nothing to show.
+            return LayerMaps {
+                scale: ColourScale::Linear,
+                range: None,
+                ..self.clone()
+            }
+            .render();
         }
         let range = self.colour_range()?;
         let sizes = TextSizes::for_height(self.size.1.min(self.size.0 * 2 / 3).max(800));

@@ -39,7 +39,7 @@ pub struct Histogram {
     /// Number of bins.
     pub bins: usize,
     /// Log-spaced bins on a log axis. Values at or below the lowest edge (zero included) are
-    /// counted in the first bin.
+    /// counted in the first bin; with no positive value at all the axis is drawn linear.
     pub log_x: bool,
     /// Marker lines.
     pub markers: Vec<Marker>,
@@ -117,6 +117,16 @@ impl Histogram {
 
     /// Renders the histogram as a PNG of [`Histogram::size`].
     pub fn render(&self) -> Result<Vec<u8>> {
+        let values = || self.series.iter().flat_map(|s| s.values.iter().copied());
+        if self.log_x && !values().any(|v| v > 0.0 && v.is_finite()) && values().any(f64::is_finite)
+        {
+            // All values zero: nothing for a log axis; draw them on a linear one.
+            return Histogram {
+                log_x: false,
+                ..self.clone()
+            }
+            .render();
+        }
         let edges = self.edges()?;
         let counts = self.counts(&edges);
         let top = counts.iter().flatten().copied().max().unwrap_or(0).max(1) as f64 * 1.08;

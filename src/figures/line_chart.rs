@@ -330,7 +330,10 @@ impl LineChart {
                     for w in piece.windows(2) {
                         pts.extend((1..9).map(|k| {
                             let t = k as f64 / 9.0;
-                            (w[0].0 + t * (w[1].0 - w[0].0), w[0].1 + t * (w[1].1 - w[0].1))
+                            (
+                                w[0].0 + t * (w[1].0 - w[0].0),
+                                w[0].1 + t * (w[1].1 - w[0].1),
+                            )
                         }));
                     }
                 }

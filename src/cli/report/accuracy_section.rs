@@ -9,7 +9,13 @@ use anyhow::Result;
 use std::time::Instant;
 
 /// Accuracy over the paper's 726 poses (section 3.2, Table 3, Figs. 5 and 6).
-pub fn section(layout: &Layout, noise: NoiseModel, seed: u64, what: &str) -> Result<Section> {
+/// Also returns the position error of each pose, mm.
+pub fn section(
+    layout: &Layout,
+    noise: NoiseModel,
+    seed: u64,
+    what: &str,
+) -> Result<(Section, Vec<f64>)> {
     let t = Instant::now();
     let volume = TestVolume::paper();
     let grid = volume.grid.expect("the paper's volume is a grid");
@@ -68,47 +74,55 @@ pub fn section(layout: &Layout, noise: NoiseModel, seed: u64, what: &str) -> Res
         ),
     ];
     let f = f3;
-    Ok(Section {
-        title: "Accuracy over the 726 test poses".into(),
-        note: format!(
-            "Each of the paper's 726 poses (x, y −250…250 mm step 50, z 50…550 mm step 100, \
+    let errors_mm = result
+        .poses
+        .iter()
+        .map(|p| p.errors.position_m * 1e3)
+        .collect();
+    Ok((
+        Section {
+            title: "Accuracy over the 726 test poses".into(),
+            note: format!(
+                "Each of the paper's 726 poses (x, y −250…250 mm step 50, z 50…550 mm step 100, \
              φ = θ sweeping −180°…180°) is simulated with noise and solved from the true pose \
              (SPEC \"Pose solving\"). {} poses, {} failed solves.",
-            n, s.failed
-        ),
-        numbers: vec![
-            (
-                "position error mean / RMS / max / p95 (mm)".into(),
-                format!(
-                    "{} / {} / {} / {}",
-                    f(s.position_mm.mean),
-                    f(s.position_mm.rms),
-                    f(s.position_mm.max),
-                    f(s.position_mm.p95)
-                ),
+                n, s.failed
             ),
-            (
-                "axis-angle error mean / RMS / max / p95 (°)".into(),
-                format!(
-                    "{} / {} / {} / {}",
-                    f(s.axis_deg.mean),
-                    f(s.axis_deg.rms),
-                    f(s.axis_deg.max),
-                    f(s.axis_deg.p95)
+            numbers: vec![
+                (
+                    "position error mean / RMS / max / p95 (mm)".into(),
+                    format!(
+                        "{} / {} / {} / {}",
+                        f(s.position_mm.mean),
+                        f(s.position_mm.rms),
+                        f(s.position_mm.max),
+                        f(s.position_mm.p95)
+                    ),
                 ),
-            ),
-            (
-                "|Δφ|+|Δθ| mean / RMS / max / p95 (°)".into(),
-                format!(
-                    "{} / {} / {} / {}",
-                    f(s.orientation_deg.mean),
-                    f(s.orientation_deg.rms),
-                    f(s.orientation_deg.max),
-                    f(s.orientation_deg.p95)
+                (
+                    "axis-angle error mean / RMS / max / p95 (°)".into(),
+                    format!(
+                        "{} / {} / {} / {}",
+                        f(s.axis_deg.mean),
+                        f(s.axis_deg.rms),
+                        f(s.axis_deg.max),
+                        f(s.axis_deg.p95)
+                    ),
                 ),
-            ),
-            ("failed solves".into(), s.failed.to_string()),
-        ],
-        files,
-    })
+                (
+                    "|Δφ|+|Δθ| mean / RMS / max / p95 (°)".into(),
+                    format!(
+                        "{} / {} / {} / {}",
+                        f(s.orientation_deg.mean),
+                        f(s.orientation_deg.rms),
+                        f(s.orientation_deg.max),
+                        f(s.orientation_deg.p95)
+                    ),
+                ),
+                ("failed solves".into(), s.failed.to_string()),
+            ],
+            files,
+        },
+        errors_mm,
+    ))
 }

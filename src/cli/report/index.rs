@@ -163,7 +163,10 @@ impl Report {
                 md += "\n";
             }
             for f in s.files.iter().filter(|f| f.is_png()) {
-                md += &format!("![{}]({})\n\n*{}* — `{}`\n\n", f.caption, f.name, f.caption, f.name);
+                md += &format!(
+                    "![{}]({})\n\n*{}* — `{}`\n\n",
+                    f.caption, f.name, f.caption, f.name
+                );
             }
             md += "\n";
         }
