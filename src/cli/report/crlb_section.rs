@@ -63,8 +63,7 @@ pub fn section(
             singular.to_string(),
         ),
     ];
-    let note;
-    if noise.sigma_v() > 0.0 {
+    let note = if noise.sigma_v() > 0.0 {
         let [pos_map, axis_map] = crlb_maps(&grid, &mm_deg, what);
         files.push(ReportFile::png(
             "crlb_position_map.png",
@@ -97,15 +96,14 @@ pub fn section(
             "RMS measured position error / RMS bound (1 = efficient)".into(),
             f3(ratio),
         ));
-        note = "The Cramér–Rao lower bound at each of the 726 test poses: Fisher information JᵀJ/σ² \
+        "The Cramér–Rao lower bound at each of the 726 test poses: Fisher information JᵀJ/σ² \
                 from the Jacobian of the channel voltages; position std = √(trace of the position \
                 block of its inverse) bounds the RMS 3-D position error, axis std the RMS axis-angle \
                 error. The measured errors come from the accuracy section (one noise draw per pose)."
-            .to_string();
+            .to_string()
     } else {
-        note =
-            "Noise-free: every bound is zero (the CSV lists them); no maps are drawn.".to_string();
-    }
+        "Noise-free: every bound is zero (the CSV lists them); no maps are drawn.".to_string()
+    };
     Ok(Section {
         title: "Accuracy bounds (Cramér–Rao)".into(),
         note,

@@ -5,6 +5,9 @@ use crate::sim::SimError;
 use anyhow::{Context, Result};
 use std::path::Path;
 
+/// A function that writes one file (atomically) at the path it is given.
+pub type FileWriter = Box<dyn Fn(&Path) -> std::result::Result<(), SimError> + Send + Sync>;
+
 /// What a report file holds.
 pub enum Contents {
     /// A figure, rendered before anything is written.
@@ -17,7 +20,7 @@ pub enum Contents {
     /// Text (JSON, CSV made here).
     Text(String),
     /// A file written by a core writer (e.g. `csv_io::write_accuracy`), atomically.
-    Writer(Box<dyn Fn(&Path) -> std::result::Result<(), SimError> + Send + Sync>),
+    Writer(FileWriter),
 }
 
 /// One file of the report.
