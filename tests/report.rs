@@ -18,7 +18,8 @@ fn emtsim() -> Command {
 }
 
 /// The files of a report and the (width, height) of each PNG.
-const PNGS: [(&str, (u32, u32)); 13] = [
+const PNGS: [(&str, (u32, u32)); 14] = [
+    ("layout_3d.png", (1200, 900)),
     ("accuracy_position_map.png", (1650, 1000)),
     ("accuracy_axis_map.png", (1650, 1000)),
     ("accuracy_position_hist.png", (1200, 800)),
@@ -34,7 +35,8 @@ const PNGS: [(&str, (u32, u32)); 13] = [
     ("kalman_trajectory_3d.png", (1200, 900)),
 ];
 
-const DATA: [&str; 9] = [
+const DATA: [&str; 10] = [
+    "layout.toml",
     "accuracy.csv",
     "accuracy_summary.csv",
     "accuracy_summary.json",
@@ -92,6 +94,19 @@ fn report_for_preset_b_writes_every_file() {
         assert!(out.join(name).is_file(), "{name} missing");
     }
     no_temp_files(&out);
+
+    // The layout file reloads to the preset.
+    let reloaded = emtsim::sim::layout_file::load_layout(&out.join("layout.toml")).unwrap();
+    let b = preset("b").unwrap();
+    assert_eq!(reloaded.coils.len(), b.coils.len());
+    for (r, c) in reloaded.coils.iter().zip(&b.coils) {
+        // Round trip through mm and degrees: equal to the last bits.
+        assert!(r.position.distance(c.position) < 1e-12, "{r:?} vs {c:?}");
+        assert!(
+            (r.phi - c.phi).abs() < 1e-12 && (r.theta - c.theta).abs() < 1e-12,
+            "{r:?} vs {c:?}"
+        );
+    }
 
     // CSV headers and sizes.
     assert_eq!(

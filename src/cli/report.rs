@@ -43,15 +43,20 @@ pub fn run(args: &Args) -> Result<()> {
     let layout = args.layout.load()?;
     let noise = args.noise.model()?;
     let mut report = build_report(&layout, noise, args.seed)?;
+    let computed = start.elapsed().as_secs_f64();
     report.render()?;
+    let rendered = start.elapsed().as_secs_f64();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("--out {}: cannot create the folder", args.out.display()))?;
     report.write(&args.out)?;
     let n = report.files().count() + 2;
+    let total = start.elapsed().as_secs_f64();
     println!(
-        "wrote {n} files to {} in {:.2} s; open {}",
+        "wrote {n} files to {} in {total:.2} s (experiments {computed:.2} s, figures {:.2} s, \
+         writing {:.2} s); open {}",
         args.out.display(),
-        start.elapsed().as_secs_f64(),
+        rendered - computed,
+        total - rendered,
         args.out.join("index.html").display()
     );
     Ok(())
@@ -88,7 +93,7 @@ pub fn build_report(layout: &Layout, noise: NoiseModel, seed: u64) -> Result<Rep
     let kalman = kalman_section::section(layout, noise, seed, &what)?;
     let calibration =
         calibration_section::section(layout, seed, &format!("layout {}", layout.name))?;
-    let mut sections = vec![accuracy, crlb, calibration, kalman];
+    let mut sections = vec![layout_section(layout), accuracy, crlb, calibration, kalman];
     // The measured errors and their bounds on one colour scale, so that the maps compare.
     share_colour_range(
         &mut sections,
@@ -116,6 +121,52 @@ pub fn build_report(layout: &Layout, noise: NoiseModel, seed: u64) -> Result<Rep
         ),
         sections,
     })
+}
+
+/// The layout itself: its file and a 3D picture.
+fn layout_section(layout: &Layout) -> Section {
+    let grid = crate::sim::test_volume::GridSpec::PAPER;
+    let numbers = layout
+        .coils
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let p = c.position * 1e3;
+            (
+                format!("coil {} x, y, z (mm); φ, θ (°)", i + 1),
+                format!(
+                    "{:.2}, {:.2}, {:.2}; {:.2}, {:.2}",
+                    p.x,
+                    p.y,
+                    p.z,
+                    c.phi.to_degrees(),
+                    c.theta.to_degrees()
+                ),
+            )
+        })
+        .collect();
+    Section {
+        title: "Layout".into(),
+        note: format!(
+            "{} transmitter coils, {} Hz; the test volume is the paper's grid (x, y −250…250 mm, \
+             z 50…550 mm).",
+            layout.coils.len(),
+            layout.frequency_hz
+        ),
+        numbers,
+        files: vec![
+            ReportFile::text(
+                "layout.toml",
+                "the layout of this report (reload with `--layout layout.toml`)",
+                crate::sim::layout_file::layout_to_toml(layout),
+            ),
+            ReportFile::png(
+                "layout_3d.png",
+                "coil centres and axes with the test volume (Fig. 4)",
+                crate::figures::layout_figures::layout_3d(layout, &grid),
+            ),
+        ],
+    }
 }
 
 /// Gives the heat maps `names` one colour range: the union of their own.

@@ -13,6 +13,7 @@ pub mod figure_style;
 pub mod heatmap;
 pub mod histogram;
 pub mod kalman_figures;
+pub mod layout_figures;
 pub mod line_chart;
 pub mod scatter3d;
 

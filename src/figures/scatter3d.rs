@@ -12,7 +12,7 @@ use plotters::prelude::*;
 pub struct Scatter3dSeries {
     /// The legend entry.
     pub name: String,
-    /// Points (x, y, z), mm.
+    /// Points (x, y, z), mm; a non-finite point breaks a line into separate segments.
     pub points: Vec<[f64; 3]>,
     /// Markers, a line, or both.
     pub style: SeriesStyle,
@@ -29,6 +29,8 @@ pub struct Scatter3d {
     pub title: String,
     /// The series.
     pub series: Vec<Scatter3dSeries>,
+    /// Text labels at points (x, y, z mm), e.g. coil numbers.
+    pub labels: Vec<(String, [f64; 3])>,
     /// Image size, px.
     pub size: (u32, u32),
 }
@@ -39,6 +41,7 @@ impl Scatter3d {
         Self {
             title: title.into(),
             series: Vec::new(),
+            labels: Vec::new(),
             size: (1200, 900),
         }
     }
@@ -147,17 +150,29 @@ impl Scatter3d {
             for (i, s) in self.series.iter().enumerate() {
                 let colour = s.colour.unwrap_or_else(|| series_colour(i));
                 let style = ShapeStyle::from(&colour).stroke_width(s.line_px.unwrap_or(line_px));
-                let pts: Vec<(f64, f64, f64)> = s
-                    .points
-                    .iter()
-                    .filter(finite)
-                    .map(|p| (p[0], p[2], p[1]))
-                    .collect();
+                // Runs of finite points; a non-finite point breaks a line (segments in one series).
+                let mut pieces: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new()];
+                for p in &s.points {
+                    if p.iter().all(|c| c.is_finite()) {
+                        pieces
+                            .last_mut()
+                            .expect("non-empty")
+                            .push((p[0], p[2], p[1]));
+                    } else if !pieces.last().expect("non-empty").is_empty() {
+                        pieces.push(Vec::new());
+                    }
+                }
+                let pts: Vec<(f64, f64, f64)> = pieces.concat();
                 let marker = line_px as i32 + 2;
                 let anno = match s.style {
                     SeriesStyle::Points => chart
                         .draw_series(pts.iter().map(|&p| Circle::new(p, marker, style.filled())))?,
-                    _ => chart.draw_series(LineSeries::new(pts.clone(), style))?,
+                    _ => {
+                        for piece in pieces.iter().skip(1) {
+                            chart.draw_series(LineSeries::new(piece.clone(), style))?;
+                        }
+                        chart.draw_series(LineSeries::new(pieces[0].clone(), style))?
+                    }
                 };
                 let kind = s.style;
                 anno.label(s.name.clone()).legend(move |(x, y)| match kind {
@@ -171,6 +186,13 @@ impl Scatter3d {
                         .draw_series(pts.iter().map(|&p| Circle::new(p, marker, style.filled())))?;
                 }
             }
+            let small = text(sizes.tick).color(&INK);
+            chart.draw_series(
+                self.labels
+                    .iter()
+                    .filter(|(_, p)| p.iter().all(|c| c.is_finite()))
+                    .map(|(t, p)| Text::new(t.clone(), (p[0], p[2], p[1]), small.clone())),
+            )?;
             if self.series.len() > 1 {
                 chart
                     .configure_series_labels()
