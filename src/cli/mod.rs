@@ -6,7 +6,9 @@
 
 pub mod accuracy;
 pub mod bench;
+pub mod calibrate;
 pub mod common;
+pub mod experiment;
 pub mod forward;
 pub mod solve;
 pub mod table3;
@@ -35,6 +37,10 @@ pub enum Command {
     Solve(solve::Args),
     /// Timings: one solve, field evaluations per second, table3 wall time.
     Bench(bench::Args),
+    /// Calibrate the transmitter poses from measured voltages at known poses (paper section 2.2).
+    Calibrate(calibrate::Args),
+    /// The paper's experiments: calibration (section 4.2) and Kalman filtering (section 4.3).
+    Experiment(experiment::Args),
 }
 
 /// Runs a parsed command line.
@@ -45,5 +51,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Forward(a) => forward::run(&a),
         Command::Solve(a) => solve::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Calibrate(a) => calibrate::run(&a),
+        Command::Experiment(a) => experiment::run(&a),
     }
 }

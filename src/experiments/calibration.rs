@@ -379,25 +379,62 @@ impl Calibration {
         self.history.last().expect("just pushed")
     }
 
-    /// One LM iteration of coil `i` (see the module documentation).
-    fn iterate_coil(&self, model: &ForwardModel, i: usize, fit: &mut CoilFit) {
-        let o = &self.options;
+    /// The residuals `r_j = w_j (U_i(pose_j) − measured_ji)` of coil `i` under `model` and their
+    /// Jacobian `w_j ∂U_i/∂(X_i, Y_i, Z_i, Φ_i, Θ_i)` (n_poses × 5), with the robust weights or
+    /// all weights 1.
+    fn coil_system(
+        &self,
+        model: &ForwardModel,
+        i: usize,
+        robust: bool,
+    ) -> Result<(DMatrix<f64>, DVector<f64>), SimError> {
         let n = self.positions.len();
-        let weight = |j: usize| if fit.robust { self.weights[i][j] } else { 1.0 };
         let mut jac = DMatrix::<f64>::zeros(n, 5);
         let mut res = DVector::<f64>::zeros(n);
         for j in 0..n {
-            let Ok((u, g)) = model.coil_parameter_gradient(i, self.positions[j], self.axes[j])
-            else {
-                fit.status = CoilStatus::Stopped;
-                return;
-            };
-            let w = weight(j);
+            let (u, g) = model
+                .coil_parameter_gradient(i, self.positions[j], self.axes[j])
+                .map_err(|e| match e {
+                    SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil { pose: j, coil },
+                    other => other,
+                })?;
+            let w = if robust { self.weights[i][j] } else { 1.0 };
             res[j] = w * (u - self.measured[j][i]);
             for k in 0..5 {
                 jac[(j, k)] = w * g[k];
             }
         }
+        Ok((jac, res))
+    }
+
+    /// The residuals `U_i(pose_j) − measured_ji` (V) of coil `i`'s channel at the current estimate
+    /// and their Jacobian with respect to that coil's `(X_i, Y_i, Z_i, Φ_i, Θ_i)` (V/m, V/rad),
+    /// one row per pose: the 5-column block of the calibration's (block-diagonal) Jacobian.
+    pub fn residuals_and_jacobian(
+        &self,
+        coil: usize,
+    ) -> Result<(Vec<f64>, Vec<[f64; 5]>), SimError> {
+        if coil >= self.coils.len() {
+            return Err(SimError::invalid(
+                "coil",
+                format!("{} is not a coil of the layout", coil + 1),
+            ));
+        }
+        let model = ForwardModel::new(&self.current_layout())?;
+        let (jac, res) = self.coil_system(&model, coil, false)?;
+        let rows = (0..jac.nrows())
+            .map(|j| std::array::from_fn(|k| jac[(j, k)]))
+            .collect();
+        Ok((res.iter().copied().collect(), rows))
+    }
+
+    /// One LM iteration of coil `i` (see the module documentation).
+    fn iterate_coil(&self, model: &ForwardModel, i: usize, fit: &mut CoilFit) {
+        let o = &self.options;
+        let Ok((jac, res)) = self.coil_system(model, i, fit.robust) else {
+            fit.status = CoilStatus::Stopped;
+            return;
+        };
         let cost = res.norm_squared();
         match self.lm_iteration(i, fit, &jac, &res, cost) {
             CoilStatus::Converged if fit.robust => {
@@ -659,4 +696,38 @@ fn damped_step(
         return None;
     }
     Some(std::array::from_fn(|k| y[k] / scale[k]))
+}
+
+/// Header of a calibration history CSV.
+pub const HISTORY_HEADER: [&str; 6] = [
+    "iteration",
+    "residual_v",
+    "coil_position_error_sum_mm",
+    "coil_orientation_error_sum_deg",
+    "max_coil_position_error_mm",
+    "max_coil_orientation_error_deg",
+];
+
+/// Writes a calibration history as CSV ([`HISTORY_HEADER`]; error columns empty when the true
+/// layout is unknown), atomically.
+pub fn write_history_csv(
+    path: &std::path::Path,
+    history: &[CalibrationRecord],
+) -> Result<(), SimError> {
+    let header: Vec<String> = HISTORY_HEADER.iter().map(|s| s.to_string()).collect();
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
+    crate::sim::csv_io::write_rows(
+        path,
+        &header,
+        history.iter().map(|r| {
+            vec![
+                r.iteration.to_string(),
+                format!("{}", r.residual_v),
+                opt(r.coil_position_error_sum_mm),
+                opt(r.coil_orientation_error_sum_deg),
+                opt(r.max_coil_position_error_mm),
+                opt(r.max_coil_orientation_error_deg),
+            ]
+        }),
+    )
 }

@@ -559,3 +559,81 @@ impl KalmanExperiment {
         self.finish()
     }
 }
+
+/// Header of the Kalman CSV: per sample the time, the true, raw, filtered and smoothed poses
+/// (normalised; mm and degrees), their errors (position mm, axis angle and |Δφ|+|Δθ| degrees)
+/// and whether the raw solve converged.
+pub const KALMAN_CSV_HEADER: [&str; 31] = [
+    "t_s",
+    "true_x_mm",
+    "true_y_mm",
+    "true_z_mm",
+    "true_phi_deg",
+    "true_theta_deg",
+    "raw_x_mm",
+    "raw_y_mm",
+    "raw_z_mm",
+    "raw_phi_deg",
+    "raw_theta_deg",
+    "filtered_x_mm",
+    "filtered_y_mm",
+    "filtered_z_mm",
+    "filtered_phi_deg",
+    "filtered_theta_deg",
+    "smoothed_x_mm",
+    "smoothed_y_mm",
+    "smoothed_z_mm",
+    "smoothed_phi_deg",
+    "smoothed_theta_deg",
+    "raw_pos_err_mm",
+    "raw_axis_err_deg",
+    "raw_ori_err_deg",
+    "filtered_pos_err_mm",
+    "filtered_axis_err_deg",
+    "filtered_ori_err_deg",
+    "smoothed_pos_err_mm",
+    "smoothed_axis_err_deg",
+    "smoothed_ori_err_deg",
+    "raw_converged",
+];
+
+/// Writes the samples of a Kalman run as CSV ([`KALMAN_CSV_HEADER`]), atomically. Smoothed
+/// columns are empty for samples without a smoothed estimate.
+pub fn write_kalman_csv(path: &std::path::Path, result: &KalmanResult) -> Result<(), SimError> {
+    let header: Vec<String> = KALMAN_CSV_HEADER.iter().map(|s| s.to_string()).collect();
+    let num = |v: f64| format!("{v}");
+    let pose = |p: Option<&Pose>| -> Vec<String> {
+        p.map_or_else(
+            || vec![String::new(); 5],
+            |p| p.to_mm_deg().map(num).to_vec(),
+        )
+    };
+    let errors = |e: Option<&PoseErrors>| -> Vec<String> {
+        e.map_or_else(
+            || vec![String::new(); 3],
+            |e| {
+                vec![
+                    num(e.position_m * 1e3),
+                    num(e.axis_rad.to_degrees()),
+                    num(e.orientation_rad.to_degrees()),
+                ]
+            },
+        )
+    };
+    crate::sim::csv_io::write_rows(
+        path,
+        &header,
+        result.samples.iter().map(|s| {
+            let mut row = vec![num(s.t_s)];
+            row.extend(pose(Some(&s.truth)));
+            row.extend(pose(Some(&s.raw)));
+            row.extend(pose(Some(&s.filtered)));
+            row.extend(pose(s.smoothed.as_ref()));
+            row.extend(errors(Some(&s.raw_errors)));
+            row.extend(errors(Some(&s.filtered_errors)));
+            row.extend(errors(s.smoothed_errors.as_ref()));
+            row.push(s.raw_converged.to_string());
+            row
+        }),
+    )
+}

@@ -1,0 +1,193 @@
+//! `emtsim calibrate`: estimate the transmitter coils' pose errors from measured data (paper
+//! section 2.2), for a real system with a reference tracker or for simulated data.
+
+use super::common::{json_num, print_json, progress_bar};
+use crate::experiments::calibration::{
+    Calibration, CalibrationOptions, coil_errors, write_history_csv,
+};
+use crate::sim::csv_io::{read_poses, read_voltages};
+use crate::sim::layout_file::{load_layout, save_layout};
+use anyhow::{Context, Result, bail};
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Options of `emtsim calibrate`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The nominal layout (TOML), the starting point.
+    #[arg(long, value_name = "NOMINAL.toml")]
+    pub layout: PathBuf,
+    /// The sensor poses from the reference system (x_mm,y_mm,z_mm,phi_deg,theta_deg).
+    #[arg(long, value_name = "P.csv")]
+    pub poses: PathBuf,
+    /// The voltages measured at those poses, one row per pose (u1_v,…, one column per coil).
+    #[arg(long, value_name = "U.csv")]
+    pub voltages: PathBuf,
+    /// Write the calibrated layout here (TOML).
+    #[arg(long, value_name = "CALIBRATED.toml")]
+    pub out: PathBuf,
+    /// Write the history per iteration (iteration,residual_v,coil_position_error_sum_mm,…).
+    #[arg(long, value_name = "H.csv")]
+    pub history: Option<PathBuf>,
+    /// The true layout, when known (simulated data): adds the coil errors to the history and the
+    /// summary.
+    #[arg(long, value_name = "TRUE.toml")]
+    pub truth: Option<PathBuf>,
+    /// Most Levenberg–Marquardt iterations.
+    #[arg(long, default_value_t = CalibrationOptions::default().max_iterations, value_name = "N")]
+    pub max_iterations: usize,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `emtsim calibrate`.
+pub fn run(args: &Args) -> Result<()> {
+    let nominal = load_layout(&args.layout)?;
+    let truth = args.truth.as_deref().map(load_layout).transpose()?;
+    if let Some(t) = &truth {
+        if t.coils.len() != nominal.coils.len() {
+            bail!(
+                "{}: {} coils, but the nominal layout {} has {}",
+                args.truth
+                    .as_ref()
+                    .map_or(String::new(), |p| p.display().to_string()),
+                t.coils.len(),
+                args.layout.display(),
+                nominal.coils.len()
+            );
+        }
+    }
+    let poses = read_poses(&args.poses)?;
+    let voltages = read_voltages(&args.voltages, nominal.coils.len())?;
+    if poses.len() != voltages.len() {
+        bail!(
+            "{}: {} rows of voltages, but {} has {} poses (one row per pose is needed)",
+            args.voltages.display(),
+            voltages.len(),
+            args.poses.display(),
+            poses.len()
+        );
+    }
+    if args.max_iterations == 0 {
+        bail!("--max-iterations: must be at least 1");
+    }
+    let options = CalibrationOptions {
+        max_iterations: args.max_iterations,
+        ..CalibrationOptions::default()
+    };
+    let mut cal = Calibration::new(&nominal, &poses, &voltages, options)
+        .with_context(|| format!("{} with {}", args.poses.display(), args.voltages.display()))?;
+    if let Some(t) = &truth {
+        cal = cal.with_truth(t);
+    }
+    let bar = progress_bar(args.max_iterations as u64, "calibrate");
+    while !cal.is_finished() {
+        cal.step();
+        bar.set_position(cal.iterations() as u64);
+    }
+    bar.finish_and_clear();
+    let mut calibrated = cal.current_layout();
+    calibrated.name = format!("{}-calibrated", nominal.name);
+    calibrated.description = format!(
+        "{} — calibrated from {} poses ({} iterations, RMS residual {:.3e} V)",
+        if nominal.description.is_empty() {
+            &nominal.name
+        } else {
+            &nominal.description
+        },
+        poses.len(),
+        cal.iterations(),
+        cal.residual_v()
+    );
+    save_layout(&calibrated, &args.out)?;
+    if let Some(path) = &args.history {
+        write_history_csv(path, cal.history())?;
+    }
+    let first = cal.history()[0];
+    let shifts = cal.shifts();
+    let errors = truth
+        .as_ref()
+        .map(|t| (coil_errors(&nominal, t), coil_errors(&calibrated, t)));
+    if args.json {
+        let max = |e: &[crate::experiments::calibration::CoilError], pos: bool| {
+            e.iter()
+                .map(|c| {
+                    if pos {
+                        c.position_mm
+                    } else {
+                        c.orientation_deg
+                    }
+                })
+                .fold(0.0, f64::max)
+        };
+        let mut value = json!({
+            "poses": poses.len(),
+            "iterations": cal.iterations(),
+            "converged": cal.converged(),
+            "residual_v": {"before": json_num(first.residual_v), "after": json_num(cal.residual_v())},
+            "shifts": shifts.iter().map(|s| json!({
+                "dx_mm": s[0] * 1e3, "dy_mm": s[1] * 1e3, "dz_mm": s[2] * 1e3,
+                "dphi_deg": s[3].to_degrees(), "dtheta_deg": s[4].to_degrees(),
+            })).collect::<Vec<_>>(),
+        });
+        if let Some((before, after)) = &errors {
+            value["max_coil_position_error_mm"] =
+                json!({"before": max(before, true), "after": max(after, true)});
+            value["max_coil_orientation_error_deg"] =
+                json!({"before": max(before, false), "after": max(after, false)});
+        }
+        print_json(&value)?;
+    } else {
+        println!(
+            "calibrated {} from {} poses: {} iterations, {}",
+            nominal.name,
+            poses.len(),
+            cal.iterations(),
+            if cal.converged() {
+                "converged"
+            } else {
+                "NOT converged (iteration limit or no descent)"
+            }
+        );
+        println!(
+            "RMS residual per channel: {:.4e} V before, {:.4e} V after",
+            first.residual_v,
+            cal.residual_v()
+        );
+        let mut header = format!(
+            "{:>5}{:>11}{:>11}{:>11}{:>12}{:>12}",
+            "coil", "dx_mm", "dy_mm", "dz_mm", "dphi_deg", "dtheta_deg"
+        );
+        if errors.is_some() {
+            header += &format!("{:>14}{:>14}", "pos_err_mm", "axis_err_deg");
+        }
+        println!("{header}");
+        for (i, s) in shifts.iter().enumerate() {
+            let mut line = format!(
+                "{:>5}{:>11.4}{:>11.4}{:>11.4}{:>12.4}{:>12.4}",
+                i + 1,
+                s[0] * 1e3,
+                s[1] * 1e3,
+                s[2] * 1e3,
+                s[3].to_degrees(),
+                s[4].to_degrees()
+            );
+            if let Some((_, after)) = &errors {
+                line += &format!(
+                    "{:>14.3e}{:>14.3e}",
+                    after[i].position_mm, after[i].orientation_deg
+                );
+            }
+            println!("{line}");
+        }
+        println!("wrote {}", args.out.display());
+    }
+    if !cal.converged() {
+        eprintln!(
+            "emtsim: warning: the calibration did not converge within {} iterations",
+            args.max_iterations
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,322 @@
+//! `emtsim experiment calibration|kalman`: the paper's calibration (sections 4.2, 5.2) and Kalman
+//! (sections 4.3, 5.3) experiments, as SPEC pins them down.
+
+use super::common::{NoiseArgs, noise_label, print_json, progress_bar};
+use crate::experiments::calibration::write_history_csv;
+use crate::experiments::calibration_experiment::{
+    CalibrationExperiment, CalibrationExperimentConfig, CalibrationExperimentResult,
+    PAPER_SAMPLE_COUNTS, TRACKING_NOISE_DBW,
+};
+use crate::experiments::constant_velocity_kalman::ProcessNoise;
+use crate::experiments::kalman_experiment::{
+    KalmanConfig, KalmanExperiment, MeasurementStd, RmsErrors, write_kalman_csv,
+};
+use crate::sim::layout_file::load_layout;
+use crate::sim::presets::preset;
+use anyhow::{Result, bail};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Options of `emtsim experiment`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Which experiment.
+    #[command(subcommand)]
+    pub which: Which,
+}
+
+/// The experiments.
+#[derive(clap::Subcommand, Debug)]
+pub enum Which {
+    /// Calibration of the transmitter pose errors: layout (b) shifted by Table 2 × scale,
+    /// calibrated from the 726 test poses (or a subset), judged by tracking sweeps.
+    Calibration(CalibrationArgs),
+    /// Kalman filtering of a tracked constant-velocity trajectory (100 samples at 1 Hz).
+    Kalman(KalmanArgs),
+}
+
+/// Options of `emtsim experiment calibration`.
+#[derive(clap::Args, Debug)]
+pub struct CalibrationArgs {
+    /// Factor on the Table 2 shifts (the paper uses 1, 10 and 100).
+    #[arg(long, default_value_t = 1.0, value_name = "K")]
+    pub scale: f64,
+    /// Noise on the measured voltages (default: none). The tracking sweeps that judge the result
+    /// always use −100 dBW.
+    #[command(flatten)]
+    pub noise: NoiseArgs,
+    /// How many of the 726 test poses to calibrate from, evenly spaced in index (pose ⌊k·726/N⌋).
+    /// Several comma-separated counts run the sweep over samples, e.g. 50,100,200,400,726.
+    #[arg(
+        long,
+        value_name = "N[,N…]",
+        value_delimiter = ',',
+        default_value = "726",
+        conflicts_with = "sweep_samples"
+    )]
+    pub samples: Vec<usize>,
+    /// The sweep over samples of the paper's Figure 8: 50,100,200,300,400,500,600,726.
+    #[arg(long)]
+    pub sweep_samples: bool,
+    /// Seed of the measurement noise (the tracking sweeps use seed + 1).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Write the calibration history here (one run only).
+    #[arg(long, value_name = "H.csv")]
+    pub history: Option<PathBuf>,
+    /// Print one JSON object: the run with the most samples, and with a sweep also `by_samples`,
+    /// the array of every run.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `--preset X | --layout FILE`, defaulting to preset b.
+#[derive(clap::Args, Debug, Clone)]
+#[group(required = false, multiple = false)]
+pub struct OptionalLayout {
+    /// One of the paper's layouts a–h (Table 1); default b.
+    #[arg(long, value_name = "X")]
+    pub preset: Option<String>,
+    /// A layout TOML file.
+    #[arg(long, value_name = "FILE")]
+    pub layout: Option<PathBuf>,
+}
+
+/// Options of `emtsim experiment kalman`.
+#[derive(clap::Args, Debug)]
+pub struct KalmanArgs {
+    #[command(flatten)]
+    pub layout: OptionalLayout,
+    /// Noise on the voltages (default −100 dBW).
+    #[command(flatten)]
+    pub noise: NoiseArgs,
+    /// Seed of the noise (one stream per sample).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Process noise: white acceleration std of x, y, z per interval, mm/s².
+    #[arg(long, default_value_t = KalmanConfig::default().process_accel_std.position_m_s2 * 1e3, value_name = "MM_S2")]
+    pub process_accel_mm_s2: f64,
+    /// Process noise: white angular acceleration std of φ, θ per interval, °/s².
+    #[arg(long, default_value_t = KalmanConfig::default().process_accel_std.angle_rad_s2.to_degrees(), value_name = "DEG_S2")]
+    pub process_accel_deg_s2: f64,
+    /// A constant measurement std of x, y, z (mm) instead of the one derived from the noise level
+    /// (σ²(JᵀJ)⁻¹ at each solve); give --measurement-std-deg with it.
+    #[arg(long, value_name = "MM", requires = "measurement_std_deg")]
+    pub measurement_std_mm: Option<f64>,
+    /// A constant measurement std of φ, θ (degrees); give --measurement-std-mm with it.
+    #[arg(long, value_name = "DEG", requires = "measurement_std_mm")]
+    pub measurement_std_deg: Option<f64>,
+    /// Write per sample the true, raw, filtered and smoothed poses and their errors here.
+    #[arg(long, value_name = "OUT")]
+    pub csv: Option<PathBuf>,
+    /// Print one JSON object {"samples", "raw", "filtered", "smoothed"}.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `emtsim experiment …`.
+pub fn run(args: &Args) -> Result<()> {
+    match &args.which {
+        Which::Calibration(a) => run_calibration(a),
+        Which::Kalman(a) => run_kalman(a),
+    }
+}
+
+fn run_calibration(args: &CalibrationArgs) -> Result<()> {
+    if !(args.scale.is_finite()) {
+        bail!("--scale: {} is not a finite number", args.scale);
+    }
+    let noise = args.noise.model_or(None)?;
+    let samples: Vec<usize> = if args.sweep_samples {
+        PAPER_SAMPLE_COUNTS.to_vec()
+    } else {
+        args.samples.clone()
+    };
+    if samples.is_empty() {
+        bail!("--samples: give at least one count");
+    }
+    if let Some(&n) = samples.iter().find(|&&n| !(5..=726).contains(&n)) {
+        bail!("--samples: {n} is outside 5 … 726 (the test poses)");
+    }
+    if args.history.is_some() && samples.len() > 1 {
+        bail!("--history: only with a single --samples count");
+    }
+    let start = Instant::now();
+    let bar = progress_bar(samples.len() as u64, "calibration");
+    let mut results = Vec::with_capacity(samples.len());
+    for &n in &samples {
+        let cfg = CalibrationExperimentConfig {
+            scale: args.scale,
+            noise,
+            samples: n,
+            seed: args.seed,
+        };
+        let mut exp = CalibrationExperiment::new(&cfg)?;
+        while !exp.is_finished() {
+            exp.step();
+        }
+        results.push(exp.finish()?);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if let Some(path) = &args.history {
+        write_history_csv(path, &results[0].history)?;
+    }
+    if args.json {
+        let main = results
+            .iter()
+            .max_by_key(|r| r.config.samples)
+            .expect("at least one run");
+        let mut value = main.to_json();
+        if results.len() > 1 {
+            value["by_samples"] = serde_json::Value::Array(
+                results
+                    .iter()
+                    .map(CalibrationExperimentResult::to_json)
+                    .collect(),
+            );
+        }
+        print_json(&value)?;
+        return Ok(());
+    }
+    println!(
+        "calibration experiment: layout b, Table 2 shifts x {}, measured with {}, seed {}",
+        args.scale,
+        noise_label(noise),
+        args.seed
+    );
+    println!(
+        "coil errors: max over the 8 coils (position |r_est - r_true|, orientation = angle between axes); \
+         tracking: RMS position error over the 726 test poses at {TRACKING_NOISE_DBW} dBW, measured with the true layout"
+    );
+    println!(
+        "{:>8}{:>6}{:>6} |{:>12}{:>12} |{:>12}{:>12} |{:>10}{:>10}{:>10}",
+        "samples",
+        "iter",
+        "conv",
+        "pos before",
+        "pos after",
+        "axis before",
+        "axis after",
+        "tr before",
+        "tr after",
+        "tr true"
+    );
+    println!("{:>20} |{:>24} |{:>24} |{:>30}", "", "mm", "deg", "mm");
+    for r in &results {
+        println!(
+            "{:>8}{:>6}{:>6} |{:>12.4}{:>12.3e} |{:>12.4}{:>12.3e} |{:>10.3}{:>10.3}{:>10.3}",
+            r.config.samples,
+            r.iterations,
+            if r.converged { "yes" } else { "no" },
+            r.max_coil_position_error_mm.before,
+            r.max_coil_position_error_mm.after,
+            r.max_coil_orientation_error_deg.before,
+            r.max_coil_orientation_error_deg.after,
+            r.tracking_position_rms_mm.before,
+            r.tracking_position_rms_mm.after,
+            r.tracking_position_rms_mm.unshifted
+        );
+    }
+    println!("elapsed {:.3} s", start.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn run_kalman(args: &KalmanArgs) -> Result<()> {
+    let start = Instant::now();
+    let layout = match (&args.layout.preset, &args.layout.layout) {
+        (_, Some(path)) => load_layout(path)?,
+        (Some(p), None) => preset(p)?,
+        (None, None) => preset("b")?,
+    };
+    let noise = args.noise.model()?;
+    for (name, v) in [
+        ("--process-accel-mm-s2", args.process_accel_mm_s2),
+        ("--process-accel-deg-s2", args.process_accel_deg_s2),
+    ] {
+        if !(v >= 0.0 && v.is_finite()) {
+            bail!("{name}: {v} must be a number ≥ 0");
+        }
+    }
+    let measurement_std = match (args.measurement_std_mm, args.measurement_std_deg) {
+        (Some(mm), Some(deg)) => {
+            if !(mm > 0.0 && deg > 0.0 && mm.is_finite() && deg.is_finite()) {
+                bail!("--measurement-std-mm/--measurement-std-deg: must be positive numbers");
+            }
+            MeasurementStd::Fixed {
+                position_m: mm * 1e-3,
+                angle_rad: deg.to_radians(),
+            }
+        }
+        _ => MeasurementStd::FromNoiseLevel,
+    };
+    let config = KalmanConfig {
+        process_accel_std: ProcessNoise {
+            position_m_s2: args.process_accel_mm_s2 * 1e-3,
+            angle_rad_s2: args.process_accel_deg_s2.to_radians(),
+        },
+        measurement_std,
+        ..KalmanConfig::default()
+    };
+    let mut exp = KalmanExperiment::new(&layout, noise, args.seed, config)?;
+    let n = exp.trajectory().samples;
+    let bar = progress_bar(n as u64, "kalman");
+    while exp.step().is_some() {
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if let Some(e) = exp.error() {
+        bail!("the run stopped after {} samples: {e}", exp.samples().len());
+    }
+    let result = exp.finish();
+    if let Some(path) = &args.csv {
+        write_kalman_csv(path, &result)?;
+    }
+    if args.json {
+        return print_json(&result.to_json());
+    }
+    println!(
+        "Kalman experiment: layout {}, {}, seed {}, {} samples at {} Hz",
+        layout.name,
+        noise_label(noise),
+        args.seed,
+        result.samples.len(),
+        1.0 / config.dt_s
+    );
+    println!(
+        "constant-velocity filter: process noise {} mm/s², {} °/s²; measurement noise {}",
+        args.process_accel_mm_s2,
+        args.process_accel_deg_s2,
+        match measurement_std {
+            MeasurementStd::FromNoiseLevel =>
+                "from the noise level, sigma^2 (J^T J)^-1 per solve".to_string(),
+            MeasurementStd::Fixed {
+                position_m,
+                angle_rad,
+            } => format!(
+                "fixed {} mm, {} deg",
+                position_m * 1e3,
+                angle_rad.to_degrees()
+            ),
+        }
+    );
+    println!(
+        "{:<12}{:>18}{:>18}{:>24}",
+        "RMS error", "position (mm)", "axis angle (deg)", "|dphi|+|dtheta| (deg)"
+    );
+    let row = |name: &str, r: &RmsErrors| {
+        println!(
+            "{name:<12}{:>18.3}{:>18.3}{:>24.3}",
+            r.position_rms_mm, r.axis_rms_deg, r.orientation_rms_deg
+        );
+    };
+    row("raw", &result.raw);
+    row("filtered", &result.filtered);
+    row("smoothed", &result.smoothed);
+    println!(
+        "paper: raw 5.28 mm / 5.51 deg, filtered 0.82 mm / 0.69 deg (orientation as |dphi|+|dtheta|)"
+    );
+    println!("failed raw solves: {}", result.failed_solves);
+    println!("elapsed {:.3} s", start.elapsed().as_secs_f64());
+    Ok(())
+}
