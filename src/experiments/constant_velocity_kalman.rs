@@ -198,7 +198,21 @@ impl ConstantVelocityKalman {
     /// state. Errors when `S` is not positive definite (e.g. a non-finite `r`); the state is then
     /// unchanged.
     pub fn update(&mut self, z: &Measurement, r: &MeasurementCov) -> Result<&State, SimError> {
-        self.update_components(z, r, [true; 5])
+        let (nu, s) = self.innovation(z, r);
+        let chol = s
+            .cholesky()
+            .ok_or_else(|| SimError::invalid("measurement covariance", "the innovation covariance is not positive definite"))?;
+        // K = P Hᵀ S⁻¹  ⇔  S Kᵀ = H P.
+        let hp: SMatrix<f64, 5, 10> = self.p.fixed_view::<5, 10>(0, 0).into_owned();
+        let k: SMatrix<f64, 10, 5> = chol.solve(&hp).transpose();
+        self.last_nis = Some(nu.dot(&chol.solve(&nu)));
+        self.x += k * nu;
+        let mut i_kh = StateCov::identity();
+        let mut block = i_kh.fixed_view_mut::<10, 5>(0, 0);
+        block -= k;
+        self.p = i_kh * self.p * i_kh.transpose() + k * r * k.transpose();
+        self.p = (self.p + self.p.transpose()) * 0.5;
+        Ok(&self.x)
     }
 
     /// Updates with the components of `z` marked in `used` only, with the marginal covariance of
@@ -211,6 +225,9 @@ impl ConstantVelocityKalman {
         r: &MeasurementCov,
         used: [bool; 5],
     ) -> Result<&State, SimError> {
+        if used.iter().all(|&u| u) {
+            return self.update(z, r);
+        }
         let idx: Vec<usize> = (0..5).filter(|&i| used[i]).collect();
         let m = idx.len();
         if m == 0 {
