@@ -198,14 +198,14 @@ fn rts_smoother_beats_the_filter_and_is_consistent() {
         assert_eq!(smoothed.len(), STEPS);
         // The last smoothed estimate is the last filtered one.
         assert_eq!(smoothed[STEPS - 1].0, run.steps[STEPS - 1].posterior_state);
-        for k in 0..STEPS {
+        for (k, (xs, ps)) in smoothed.iter().enumerate() {
             let ef = run.truth[k] - run.steps[k].posterior_state;
-            let es = run.truth[k] - smoothed[k].0;
+            let es = run.truth[k] - xs;
             filt_pos += ef.fixed_rows::<3>(0).norm_squared();
             smooth_pos += es.fixed_rows::<3>(0).norm_squared();
             filt_ang += ef.fixed_rows::<2>(3).norm_squared();
             smooth_ang += es.fixed_rows::<2>(3).norm_squared();
-            smooth_nees += nees(&run.truth[k], &smoothed[k].0, &smoothed[k].1);
+            smooth_nees += nees(&run.truth[k], xs, ps);
         }
     }
     assert!(

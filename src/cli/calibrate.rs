@@ -45,18 +45,16 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<()> {
     let nominal = load_layout(&args.layout)?;
     let truth = args.truth.as_deref().map(load_layout).transpose()?;
-    if let Some(t) = &truth {
-        if t.coils.len() != nominal.coils.len() {
-            bail!(
-                "{}: {} coils, but the nominal layout {} has {}",
-                args.truth
-                    .as_ref()
-                    .map_or(String::new(), |p| p.display().to_string()),
-                t.coils.len(),
-                args.layout.display(),
-                nominal.coils.len()
-            );
-        }
+    if let (Some(t), Some(path)) = (&truth, &args.truth)
+        && t.coils.len() != nominal.coils.len()
+    {
+        bail!(
+            "{}: {} coils, but the nominal layout {} has {}",
+            path.display(),
+            t.coils.len(),
+            args.layout.display(),
+            nominal.coils.len()
+        );
     }
     let poses = read_poses(&args.poses)?;
     let voltages = read_voltages(&args.voltages, nominal.coils.len())?;
@@ -185,8 +183,8 @@ pub fn run(args: &Args) -> Result<()> {
     }
     if !cal.converged() {
         eprintln!(
-            "emtsim: warning: the calibration did not converge within {} iterations",
-            args.max_iterations
+            "emtsim: warning: the calibration did not converge (stopped after {} iterations)",
+            cal.iterations()
         );
     }
     Ok(())

@@ -29,7 +29,8 @@ pub struct Args {
 #[derive(clap::Subcommand, Debug)]
 pub enum Which {
     /// Calibration of the transmitter pose errors: layout (b) shifted by Table 2 × scale,
-    /// calibrated from the 726 test poses (or a subset), judged by tracking sweeps.
+    /// calibrated from the 726 test poses (or a subset) measured without noise unless
+    /// --noise-dbw is given, judged by tracking sweeps at −100 dBW.
     Calibration(CalibrationArgs),
     /// Kalman filtering of a tracked constant-velocity trajectory (100 samples at 1 Hz).
     Kalman(KalmanArgs),

@@ -491,8 +491,8 @@ impl Calibration {
             return CoilStatus::Converged;
         }
         let mut scaled = jac.clone();
-        for k in 0..5 {
-            scaled.column_mut(k).scale_mut(1.0 / scale[k]);
+        for (k, s) in scale.iter().enumerate() {
+            scaled.column_mut(k).scale_mut(1.0 / s);
         }
         for _ in 0..=o.max_retries {
             let Some(mut delta) = damped_step(&scaled, res, fit.lambda, &scale) else {

@@ -199,9 +199,12 @@ impl ConstantVelocityKalman {
     /// unchanged.
     pub fn update(&mut self, z: &Measurement, r: &MeasurementCov) -> Result<&State, SimError> {
         let (nu, s) = self.innovation(z, r);
-        let chol = s
-            .cholesky()
-            .ok_or_else(|| SimError::invalid("measurement covariance", "the innovation covariance is not positive definite"))?;
+        let chol = s.cholesky().ok_or_else(|| {
+            SimError::invalid(
+                "measurement covariance",
+                "the innovation covariance is not positive definite",
+            )
+        })?;
         // K = P Hᵀ S⁻¹  ⇔  S Kᵀ = H P.
         let hp: SMatrix<f64, 5, 10> = self.p.fixed_view::<5, 10>(0, 0).into_owned();
         let k: SMatrix<f64, 10, 5> = chol.solve(&hp).transpose();

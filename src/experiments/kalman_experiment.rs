@@ -289,17 +289,15 @@ impl KalmanExperiment {
             position_m,
             angle_rad,
         } = config.measurement_std
-        {
-            if !(position_m > 0.0
+            && !(position_m > 0.0
                 && angle_rad > 0.0
                 && position_m.is_finite()
                 && angle_rad.is_finite())
-            {
-                return Err(SimError::invalid(
-                    "measurement std",
-                    "the fixed standard deviations must be positive",
-                ));
-            }
+        {
+            return Err(SimError::invalid(
+                "measurement std",
+                "the fixed standard deviations must be positive",
+            ));
         }
         let r = config.initial_rate_std;
         if !(r.position_m_s > 0.0
