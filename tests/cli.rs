@@ -203,3 +203,27 @@ fn no_subcommand_prints_help_without_the_gui() {
     let out = emtsim().assert().success().get_output().stdout.clone();
     assert!(String::from_utf8_lossy(&out).contains("table3"));
 }
+
+#[test]
+fn a_user_grid_sets_the_number_of_poses() {
+    let out = emtsim()
+        .args([
+            "accuracy",
+            "--preset",
+            "h",
+            "--json",
+            "--grid",
+            "-100,100,50,-100,100,100,100,300,100",
+        ])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    // 5 × 3 × 3 points.
+    assert_eq!(json(&out)["poses"], 45);
+    emtsim()
+        .args(["accuracy", "--preset", "h", "--grid", "0,1,0,0,1,1,0,1,1"])
+        .assert()
+        .code(2);
+}

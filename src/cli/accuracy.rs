@@ -1,7 +1,8 @@
 //! `emtsim accuracy`: the accuracy experiment of paper section 3.2 for one layout.
 
 use super::common::{
-    LayoutSource, NoiseArgs, noise_label, print_json, progress_bar, summary_json, summary_table,
+    LayoutSource, NoiseArgs, noise_label, parse_grid, print_json, progress_bar, summary_json,
+    summary_table,
 };
 use crate::sim::csv_io::{read_poses, write_accuracy};
 use crate::sim::{AccuracySweep, TestVolume};
@@ -22,6 +23,16 @@ pub struct Args {
     /// True poses from a CSV file (x_mm,y_mm,z_mm,phi_deg,theta_deg) instead of the paper's 726.
     #[arg(long, value_name = "FILE")]
     pub poses: Option<PathBuf>,
+    /// A user grid instead of the paper's: xmin,xmax,xstep,ymin,ymax,ystep,zmin,zmax,zstep (mm);
+    /// x varies fastest, and the orientation sweeps as in the paper (φ = θ = −180° + j·360°/n).
+    #[arg(
+        long,
+        value_name = "MM",
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        conflicts_with = "poses"
+    )]
+    pub grid: Option<Vec<f64>>,
     /// Write the per-pose report here.
     #[arg(long, value_name = "OUT")]
     pub csv: Option<PathBuf>,
@@ -35,9 +46,10 @@ pub fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     let layout = args.layout.load()?;
     let noise = args.noise.model()?;
-    let volume = match &args.poses {
-        Some(path) => TestVolume::from_poses(&path.display().to_string(), read_poses(path)?),
-        None => TestVolume::paper(),
+    let volume = match (&args.poses, &args.grid) {
+        (Some(path), _) => TestVolume::from_poses(&path.display().to_string(), read_poses(path)?),
+        (None, Some(g)) => TestVolume::grid_with_sweep("user grid", parse_grid(g)?),
+        (None, None) => TestVolume::paper(),
     };
     let n = volume.len();
     let sweep = AccuracySweep::new(&layout, volume, noise, args.seed)?;

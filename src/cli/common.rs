@@ -65,6 +65,27 @@ impl NoiseArgs {
     }
 }
 
+/// Parses `xmin,xmax,xstep,ymin,ymax,ystep,zmin,zmax,zstep` (mm) into a grid.
+pub fn parse_grid(values: &[f64]) -> Result<crate::sim::test_volume::GridSpec> {
+    if values.len() != 9 {
+        bail!(
+            "--grid: expected 9 numbers xmin,xmax,xstep,ymin,ymax,ystep,zmin,zmax,zstep (mm), got {}",
+            values.len()
+        );
+    }
+    let min = [values[0], values[3], values[6]];
+    let max = [values[1], values[4], values[7]];
+    let step = [values[2], values[5], values[8]];
+    match crate::sim::test_volume::GridSpec::from_ranges(min, max, step) {
+        Some(g) if g.len() <= 1_000_000 => Ok(g),
+        Some(g) => bail!(
+            "--grid: {} points is more than the limit of 1 000 000",
+            g.len()
+        ),
+        None => bail!("--grid: each axis needs min <= max and a positive step, all finite"),
+    }
+}
+
 /// A progress bar on stderr that shows itself only for runs over a second and only when stderr
 /// is a terminal.
 pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
