@@ -63,11 +63,26 @@ pub fn run(args: &Args) -> Result<()> {
     black_box(table3(1)?);
     let table3_s = t.elapsed().as_secs_f64();
 
+    // `emtsim table3` as a user runs it: a new process, start-up included (median of 5).
+    let exe = std::env::current_exe()?;
+    let mut runs = Vec::new();
+    for _ in 0..5 {
+        let t = Instant::now();
+        let status = std::process::Command::new(&exe)
+            .args(["table3", "--json"])
+            .stdout(std::process::Stdio::null())
+            .status()?;
+        anyhow::ensure!(status.success(), "emtsim table3 failed: {status}");
+        runs.push(t.elapsed().as_secs_f64());
+    }
+    let table3_process_s = median(runs);
+
     if args.json {
         super::common::print_json(&serde_json::json!({
             "solve_median_us": solve_us,
             "field_evaluations_per_s": evals_per_s,
             "table3_wall_s": table3_s,
+            "table3_process_wall_s": table3_process_s,
             "threads": rayon::current_num_threads(),
         }))?;
     } else {
@@ -77,9 +92,13 @@ pub fn run(args: &Args) -> Result<()> {
             evals_per_s / 1e6
         );
         println!(
-            "table3 (5808 solves, {} threads):               {:.1} ms",
+            "table3 (5808 solves, {} threads), in-process:   {:.1} ms",
             rayon::current_num_threads(),
             table3_s * 1e3
+        );
+        println!(
+            "emtsim table3 as a new process (median of 5):  {:.1} ms",
+            table3_process_s * 1e3
         );
     }
     Ok(())
