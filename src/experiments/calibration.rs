@@ -23,9 +23,24 @@
 //! - Damping follows Nielsen (1999): on an accepted step λ ← λ·max(⅓, 1 − (2ρ − 1)³), on a
 //!   rejected one λ ← λν, ν ← 2ν; one iteration retries with more damping until a step is accepted
 //!   (at most [`CalibrationOptions::max_retries`] times).
+//! - Two phases per coil: a robust phase with the residuals of channel i at pose j weighted by
+//!   `1 / max(|U_ij|, median_j |U_ij|)`, then the plain least squares from where it stopped
+//!   ([`CalibrationOptions::robust_start`]). For noise-free data both have the truth as minimiser;
+//!   the robust phase keeps the few near-field poses (voltages 100× the median when a coil is
+//!   shifted 47 mm towards the sensor layer, Table 2 × 100) from dragging the coil into a wrong
+//!   valley. Without it coil 2 of Table 2 × 100 is lost. Steps are also capped at 5 mm / 5° per
+//!   iteration (a trust region). The history's residual is always the plain RMS residual, so it
+//!   may rise briefly during the robust phase.
 //! - Where a coil's Θ is 0 or π (coils 1 and 7 of layout b) the Φ column vanishes; the column
 //!   scale then falls back to the Θ column's, the damping keeps ΔΦ at 0, and the next step (off the
 //!   pole) restores the rank.
+//!
+//! Written by hand rather than with the `levenberg-marquardt` crate: the crate runs a solve to
+//! the end in one call (the workbench needs one iteration per call, with the coil errors after
+//! each), it would treat the 40 unknowns as one dense problem instead of eight independent 5×5
+//! blocks with their own damping, and it has no place for the robust first phase. The cost of
+//! one iteration (726 poses × 8 coils) is measured in `benches/experiments.rs`
+//! (`calibration_iteration_726_poses`, ≈ 1.4 ms on 2 cores).
 //!
 //! # Orientation error
 //! The orientation error of a coil is the angle between its true and its estimated axis (degrees).
@@ -297,7 +312,8 @@ impl Calibration {
         Ok(cal)
     }
 
-    /// Enables the error fields of the history (coil errors against `truth`), from record 0 on.
+    /// Enables the error fields of the history (coil errors against `truth`) for the current
+    /// record and every later one; call it right after [`Self::new`] to have them from record 0.
     pub fn with_truth(mut self, truth: &Layout) -> Self {
         self.truth = Some(truth.clone());
         // Only the current state's errors can be computed; earlier records would need the past
