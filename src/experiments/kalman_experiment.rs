@@ -18,7 +18,8 @@
 //! The solve is a least-squares estimate from voltages with white noise σ (V), so to first order
 //! its covariance is the Gauss–Newton / Cramér–Rao covariance `σ² (JᵀJ)⁻¹`, `J = ∂U/∂(x, y, z, φ, θ)`
 //! ([`ForwardModel::jacobian`]) at the solved pose in the unwrapped angles. It grows with the
-//! distance to the coils (≈ 0.2 mm at z = 350 mm to ≈ 3 mm at 650 mm for layout b at −100 dBW), which
+//! distance to the coils (the x std is ≈ 0.3 mm at z = 350 mm and ≈ 5–6 mm at z ≈ 600 mm for
+//! layout b at −100 dBW; it also depends on the sensor axis), which
 //! a constant R cannot follow. Where θ is near 0 or π the φ column of J vanishes (φ is undefined
 //! there); a weak prior of 1 m and π rad per coordinate is added to `JᵀJ/σ²` so that R stays finite
 //! and the filter then simply ignores the raw φ. For noise-free voltages σ is floored at 1 nV.
