@@ -317,6 +317,10 @@ fn run_kalman(args: &KalmanArgs) -> Result<()> {
     println!(
         "paper: raw 5.28 mm / 5.51 deg, filtered 0.82 mm / 0.69 deg (orientation as |dphi|+|dtheta|)"
     );
+    println!(
+        "note: |dphi|+|dtheta| is dominated by the samples where the true axis sits on a pole \
+         (theta = 0 or 180 deg), where phi is undefined; the axis angle has no such trap"
+    );
     println!("failed raw solves: {}", result.failed_solves);
     println!("elapsed {:.3} s", start.elapsed().as_secs_f64());
     Ok(())
