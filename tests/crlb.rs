@@ -2,11 +2,13 @@
 //! under the choice of angle parametrisation, singular cases, and the bound against the
 //! Monte-Carlo spread of repeated noisy solves (the check), plus `emtsim crlb`.
 
-use emtsim::experiments::crlb::{crlb_at, crlb_map, inverse_normal_matrix, monte_carlo_spread, normal_matrix};
+use emtsim::experiments::crlb::{
+    crlb_at, crlb_map, inverse_normal_matrix, monte_carlo_spread, normal_matrix,
+};
 use emtsim::sim::direction::{axis_derivatives, rotate_on_sphere, tangent_basis};
 use emtsim::sim::presets::preset;
 use emtsim::sim::{ForwardModel, NoiseModel, Pose, TestVolume};
-use nalgebra::{Matrix5, Matrix2};
+use nalgebra::{Matrix2, Matrix5};
 
 #[test]
 fn normal_matrix_matches_finite_differences() {
@@ -31,7 +33,10 @@ fn normal_matrix_matches_finite_differences() {
             (u(pose.position + d, n), u(pose.position - d, n))
         } else {
             let t = if k == 3 { e1 } else { e2 } * h_rad;
-            (u(pose.position, rotate_on_sphere(n, t)), u(pose.position, rotate_on_sphere(n, -t)))
+            (
+                u(pose.position, rotate_on_sphere(n, t)),
+                u(pose.position, rotate_on_sphere(n, -t)),
+            )
         };
         let h = if k < 3 { h_m } else { h_rad };
         for c in 0..8 {
@@ -42,7 +47,12 @@ fn normal_matrix_matches_finite_differences() {
     for i in 0..5 {
         for j in 0..5 {
             let scale = (a[(i, i)] * a[(j, j)]).sqrt();
-            assert!((a[(i, j)] - fd[(i, j)]).abs() < 1e-6 * scale, "({i},{j}): {} vs {}", a[(i, j)], fd[(i, j)]);
+            assert!(
+                (a[(i, j)] - fd[(i, j)]).abs() < 1e-6 * scale,
+                "({i},{j}): {} vs {}",
+                a[(i, j)],
+                fd[(i, j)]
+            );
         }
     }
 }
@@ -53,7 +63,10 @@ fn bound_does_not_depend_on_the_angle_parametrisation() {
     // inverse Fisher matrix, and the same axis variance once mapped through ∂n/∂(φ, θ).
     let model = ForwardModel::new(&preset("f").unwrap()).unwrap();
     let sigma = 1e-5;
-    for pose in [Pose::from_mm_deg(-50.0, 20.0, 300.0, 10.0, 45.0), Pose::from_mm_deg(200.0, -200.0, 500.0, -120.0, 110.0)] {
+    for pose in [
+        Pose::from_mm_deg(-50.0, 20.0, 300.0, 10.0, 45.0),
+        Pose::from_mm_deg(200.0, -200.0, 500.0, -120.0, 110.0),
+    ] {
         let mut u = vec![0.0; 8];
         let mut jac = vec![[0.0; 5]; 8];
         model.jacobian(&pose, &mut u, &mut jac).unwrap();
@@ -64,10 +77,22 @@ fn bound_does_not_depend_on_the_angle_parametrisation() {
         let g = [n_phi, n_theta];
         let angles = Matrix2::from_fn(|i, j| inv[(3 + i, 3 + j)]);
         // E|δn|² = Σ_ij (g_i · g_j) C_ij.
-        let axis_var: f64 = (0..2).flat_map(|i| (0..2).map(move |j| (i, j))).map(|(i, j)| g[i].dot(g[j]) * angles[(i, j)]).sum();
+        let axis_var: f64 = (0..2)
+            .flat_map(|i| (0..2).map(move |j| (i, j)))
+            .map(|(i, j)| g[i].dot(g[j]) * angles[(i, j)])
+            .sum();
         let b = crlb_at(&model, &pose, sigma).unwrap();
-        assert!((b.position_std_m / position_std - 1.0).abs() < 1e-8, "{} vs {position_std}", b.position_std_m);
-        assert!((b.axis_std_rad / axis_var.sqrt() - 1.0).abs() < 1e-8, "{} vs {}", b.axis_std_rad, axis_var.sqrt());
+        assert!(
+            (b.position_std_m / position_std - 1.0).abs() < 1e-8,
+            "{} vs {position_std}",
+            b.position_std_m
+        );
+        assert!(
+            (b.axis_std_rad / axis_var.sqrt() - 1.0).abs() < 1e-8,
+            "{} vs {}",
+            b.axis_std_rad,
+            axis_var.sqrt()
+        );
     }
 }
 
@@ -141,4 +166,84 @@ fn bound_matches_the_monte_carlo_spread_of_noisy_solves() {
         assert!((rp - 1.0).abs() < 0.2, "pose {k}: position ratio {rp}");
         assert!((ra - 1.0).abs() < 0.2, "pose {k}: axis ratio {ra}");
     }
+}
+
+fn emtsim(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_emtsim"))
+        .args(args)
+        .output()
+        .expect("runs emtsim")
+}
+
+#[test]
+fn cli_crlb_writes_the_paper_poses_and_grids() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("crlb.csv");
+    let o = emtsim(&[
+        "crlb",
+        "--preset",
+        "b",
+        "--noise-dbw",
+        "-90",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("x_mm,y_mm,z_mm,phi_deg,theta_deg,position_std_mm,axis_std_deg")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 726);
+    // Row 300 against the library at σ = 10^(−90/20) V.
+    let model = ForwardModel::new(&preset("b").unwrap()).unwrap();
+    let pose = TestVolume::paper().poses[300];
+    let b = crlb_at(&model, &pose, 10f64.powf(-4.5)).unwrap();
+    let r = &rows[300];
+    assert!((r[5] / (b.position_std_m * 1e3) - 1.0).abs() < 1e-12);
+    assert!((r[6] / b.axis_std_rad.to_degrees() - 1.0).abs() < 1e-12);
+    assert!((r[2] - pose.position.z * 1e3).abs() < 1e-9);
+
+    let o = emtsim(&[
+        "crlb",
+        "--preset",
+        "f",
+        "--grid",
+        "-50,50,50,0,0,1,100,300,100",
+        "--phi-deg",
+        "0",
+        "--theta-deg",
+        "90",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 9);
+    assert_eq!(
+        (rows[0][0], rows[0][2], rows[0][3], rows[0][4]),
+        ("-50", "100", "0", "90")
+    );
+    assert_eq!((rows[8][0], rows[8][2]), ("50", "300"));
+
+    let o = emtsim(&[
+        "crlb",
+        "--preset",
+        "b",
+        "--grid",
+        "0,-10,1,0,0,1,0,0,1",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--grid"));
 }

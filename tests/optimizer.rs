@@ -6,9 +6,15 @@
 //! `cargo test --release --no-default-features --test optimizer -- --ignored`.
 
 use emtsim::experiments::layout_constraints::{LayoutConstraints, Region};
-use emtsim::experiments::layout_objective::{ChannelCache, Objective, ObjectiveEvaluator, evaluate_objective};
-use emtsim::experiments::layout_optimizer::{LayoutOptimizer, OptimizerOptions, layout_from_shifts};
-use emtsim::experiments::pattern_search::{FnProblem, PatternSearch, PatternSearchOptions, StopReason};
+use emtsim::experiments::layout_objective::{
+    ChannelCache, Objective, ObjectiveEvaluator, evaluate_objective,
+};
+use emtsim::experiments::layout_optimizer::{
+    LayoutOptimizer, OptimizerOptions, layout_from_shifts,
+};
+use emtsim::experiments::pattern_search::{
+    FnProblem, PatternSearch, PatternSearchOptions, StopReason,
+};
 use emtsim::sim::layout_file::{layout_to_toml, parse_layout};
 use emtsim::sim::presets::preset;
 use emtsim::sim::{AccuracySweep, ForwardModel, NoiseModel, TestVolume};
@@ -16,21 +22,30 @@ use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 fn gps_options(max_evals: usize) -> PatternSearchOptions {
-    PatternSearchOptions { initial_mesh: 1.0, min_mesh: 1e-7, max_evals, ..Default::default() }
+    PatternSearchOptions {
+        initial_mesh: 1.0,
+        min_mesh: 1e-7,
+        max_evals,
+        ..Default::default()
+    }
 }
 
 #[test]
 fn shifted_quadratic_4d_reaches_its_minimum() {
     let centre = [1.5, -2.25, 0.75, 3.0];
     let weights = [1.0, 10.0, 0.5, 3.0];
-    let f = |x: &[f64]| (0..4).map(|k| weights[k] * (x[k] - centre[k]).powi(2)).sum::<f64>();
+    let f = |x: &[f64]| {
+        (0..4)
+            .map(|k| weights[k] * (x[k] - centre[k]).powi(2))
+            .sum::<f64>()
+    };
     let problem = FnProblem::new(vec![-10.0; 4], vec![10.0; 4], f);
     let mut s = PatternSearch::new(problem, &[0.0; 4], gps_options(20_000)).unwrap();
     let end = s.run();
     assert_eq!(s.stop_reason(), Some(StopReason::MeshConverged));
-    for k in 0..4 {
+    for (k, (x, c)) in s.best_point().iter().zip(centre).enumerate() {
         // The coordinate poll on a separable quadratic converges to within the final mesh.
-        assert!((s.best_point()[k] - centre[k]).abs() < 1e-6, "x[{k}] = {}", s.best_point()[k]);
+        assert!((x - c).abs() < 1e-6, "x[{k}] = {x}");
     }
     assert!(end.value < 1e-11, "f = {}", end.value);
 }
@@ -38,15 +53,27 @@ fn shifted_quadratic_4d_reaches_its_minimum() {
 #[test]
 fn rosenbrock_2d_and_4d() {
     // f = Σ 100 (x_{k+1} − x_k²)² + (1 − x_k)², minimum 0 at (1, …, 1).
-    let rosenbrock =
-        |x: &[f64]| (0..x.len() - 1).map(|k| 100.0 * (x[k + 1] - x[k] * x[k]).powi(2) + (1.0 - x[k]).powi(2)).sum::<f64>();
+    let rosenbrock = |x: &[f64]| {
+        (0..x.len() - 1)
+            .map(|k| 100.0 * (x[k + 1] - x[k] * x[k]).powi(2) + (1.0 - x[k]).powi(2))
+            .sum::<f64>()
+    };
     for (n, start) in [(2, vec![-1.2, 1.0]), (4, vec![-1.2, 1.0, -1.2, 1.0])] {
         let problem = FnProblem::new(vec![-5.0; n], vec![5.0; n], rosenbrock);
-        let options = PatternSearchOptions { search_points: 2 * n, min_mesh: 1e-9, ..gps_options(400_000) };
+        let options = PatternSearchOptions {
+            search_points: 2 * n,
+            min_mesh: 1e-9,
+            ..gps_options(400_000)
+        };
         let mut s = PatternSearch::new(problem, &start, options).unwrap();
         s.run();
         for k in 0..n {
-            assert!((s.best_point()[k] - 1.0).abs() < 1e-3, "n = {n}: x[{k}] = {} after {} evaluations", s.best_point()[k], s.evaluations());
+            assert!(
+                (s.best_point()[k] - 1.0).abs() < 1e-3,
+                "n = {n}: x[{k}] = {} after {} evaluations",
+                s.best_point()[k],
+                s.evaluations()
+            );
         }
         assert!(s.best_value() < 1e-6, "n = {n}: f = {}", s.best_value());
     }
@@ -65,7 +92,11 @@ fn minimum_on_a_bound_is_reached_and_bounds_are_never_crossed() {
     let problem = FnProblem::new(vec![-1.0; 2], vec![1.0; 2], f);
     let mut s = PatternSearch::new(problem, &[0.1, 0.3], gps_options(10_000)).unwrap();
     s.run();
-    assert_eq!(outside.load(Ordering::Relaxed), 0, "points outside the bounds were evaluated");
+    assert_eq!(
+        outside.load(Ordering::Relaxed),
+        0,
+        "points outside the bounds were evaluated"
+    );
     // Poll steps stop at the bound, so the bound is reached exactly.
     assert_eq!(s.best_point(), &[1.0, -1.0]);
 }
@@ -83,24 +114,47 @@ fn nonlinear_constraint_is_respected_and_its_minimum_found() {
         (x[0] - 3.0).powi(2) + (x[1] - 3.0).powi(2)
     };
     let problem = FnProblem::new(vec![-5.0; 2], vec![5.0; 2], f).with_constraint(feasible);
-    let options = PatternSearchOptions { search_points: 4, min_mesh: 1e-8, ..gps_options(50_000) };
+    let options = PatternSearchOptions {
+        search_points: 4,
+        min_mesh: 1e-8,
+        ..gps_options(50_000)
+    };
     let mut s = PatternSearch::new(problem, &[-1.0, 0.5], options).unwrap();
     s.run();
-    assert_eq!(infeasible_evaluated.load(Ordering::Relaxed), 0, "the extreme barrier evaluated an infeasible point");
+    assert_eq!(
+        infeasible_evaluated.load(Ordering::Relaxed),
+        0,
+        "the extreme barrier evaluated an infeasible point"
+    );
     let x = s.best_point();
     assert!(feasible(x));
-    assert!((x[0] - 1.0).abs() < 1e-3 && (x[1] - 1.0).abs() < 1e-3, "x = {x:?}");
+    assert!(
+        (x[0] - 1.0).abs() < 1e-3 && (x[1] - 1.0).abs() < 1e-3,
+        "x = {x:?}"
+    );
 }
 
 #[test]
 fn start_outside_bounds_or_infeasible_is_an_error_and_budget_is_kept() {
     let f = |x: &[f64]| x[0] * x[0];
-    assert!(PatternSearch::new(FnProblem::new(vec![0.0], vec![1.0], f), &[2.0], gps_options(10)).is_err());
+    assert!(
+        PatternSearch::new(
+            FnProblem::new(vec![0.0], vec![1.0], f),
+            &[2.0],
+            gps_options(10)
+        )
+        .is_err()
+    );
     let p = FnProblem::new(vec![-1.0], vec![1.0], f).with_constraint(|x: &[f64]| x[0] > 0.5);
     assert!(PatternSearch::new(p, &[0.0], gps_options(10)).is_err());
     // A budget of 7 evaluations on a 3-D problem (6 poll points per iteration) is kept exactly.
     let g = |x: &[f64]| x.iter().map(|v| (v - 0.3).powi(2)).sum::<f64>();
-    let mut s = PatternSearch::new(FnProblem::new(vec![-1.0; 3], vec![1.0; 3], g), &[0.0; 3], gps_options(7)).unwrap();
+    let mut s = PatternSearch::new(
+        FnProblem::new(vec![-1.0; 3], vec![1.0; 3], g),
+        &[0.0; 3],
+        gps_options(7),
+    )
+    .unwrap();
     s.run();
     assert_eq!(s.evaluations(), 7);
     assert_eq!(s.stop_reason(), Some(StopReason::EvaluationBudget));
@@ -116,8 +170,14 @@ fn min_spacing_is_eq_11() {
 
 #[test]
 fn paper_layouts_satisfy_their_regions_constraints() {
-    for (id, region) in [("b", Region::Box), ("c", Region::Box), ("d", Region::Box), ("f", Region::Volume), ("g", Region::Volume), ("h", Region::Volume)]
-    {
+    for (id, region) in [
+        ("b", Region::Box),
+        ("c", Region::Box),
+        ("d", Region::Box),
+        ("f", Region::Volume),
+        ("g", Region::Volume),
+        ("h", Region::Volume),
+    ] {
         let l = preset(id).unwrap();
         let v = LayoutConstraints::for_region(region, &l).violations(&l);
         assert!(v.is_empty(), "preset {id} in region {region}: {v:?}");
@@ -140,9 +200,20 @@ fn violations_name_the_coils() {
     l.coils[4].position = glam::DVec3::new(0.0, 0.0, 0.3);
     let v = c.violations(&l);
     assert!(!c.satisfied(&l));
-    assert!(v.iter().any(|s| s.starts_with("coils 1 and 2: centres 10.000 mm apart")), "{v:?}");
-    assert!(v.iter().any(|s| s.starts_with("coil 5: centre 0.000 mm from the test volume")), "{v:?}");
-    assert!(v.iter().any(|s| s.starts_with("coil 5: z = 300.000 mm")), "{v:?}");
+    assert!(
+        v.iter()
+            .any(|s| s.starts_with("coils 1 and 2: centres 10.000 mm apart")),
+        "{v:?}"
+    );
+    assert!(
+        v.iter()
+            .any(|s| s.starts_with("coil 5: centre 0.000 mm from the test volume")),
+        "{v:?}"
+    );
+    assert!(
+        v.iter().any(|s| s.starts_with("coil 5: z = 300.000 mm")),
+        "{v:?}"
+    );
 }
 
 #[test]
@@ -154,11 +225,19 @@ fn f1_is_one_over_the_mean_voltage_of_the_forward_model() {
         assert_eq!(volume.len(), 2178);
         let mut sum = 0.0;
         for p in &volume.poses {
-            sum += model.voltages_vec(p).unwrap().iter().map(|u| u.abs()).sum::<f64>();
+            sum += model
+                .voltages_vec(p)
+                .unwrap()
+                .iter()
+                .map(|u| u.abs())
+                .sum::<f64>();
         }
         let expected = (volume.len() * l.coils.len()) as f64 / sum;
         let f1 = evaluate_objective(&l, Objective::MaxVoltage, 1).unwrap();
-        assert!((f1 / expected - 1.0).abs() < 1e-12, "{id}: {f1} vs {expected}");
+        assert!(
+            (f1 / expected - 1.0).abs() < 1e-12,
+            "{id}: {f1} vs {expected}"
+        );
     }
 }
 
@@ -166,10 +245,15 @@ fn f1_is_one_over_the_mean_voltage_of_the_forward_model() {
 fn f2_is_the_rms_position_error_of_the_accuracy_sweep() {
     for (id, seed) in [("b", 1), ("h", 7)] {
         let l = preset(id).unwrap();
-        let sweep = AccuracySweep::new(&l, TestVolume::paper(), NoiseModel::Dbw(-100.0), seed).unwrap();
+        let sweep =
+            AccuracySweep::new(&l, TestVolume::paper(), NoiseModel::Dbw(-100.0), seed).unwrap();
         let rms_mm = sweep.run().unwrap().summary.position_mm.rms;
         let f2 = evaluate_objective(&l, Objective::MinRmse, seed).unwrap();
-        assert!((f2 * 1e3 / rms_mm - 1.0).abs() < 1e-12, "{id}: {} mm vs {rms_mm} mm", f2 * 1e3);
+        assert!(
+            (f2 * 1e3 / rms_mm - 1.0).abs() < 1e-12,
+            "{id}: {} mm vs {rms_mm} mm",
+            f2 * 1e3
+        );
     }
 }
 
@@ -177,11 +261,17 @@ fn f2_is_the_rms_position_error_of_the_accuracy_sweep() {
 fn cached_voltages_equal_the_forward_model_and_moved_coil_values_equal_full_ones() {
     let b = preset("b").unwrap();
     let ev = ObjectiveEvaluator::new(Objective::MinRmse, 8, 3, NoiseModel::Dbw(-100.0));
-    let ChannelCache::Voltages(v) = ev.cache(&b).unwrap() else { panic!("F2 caches voltages") };
+    let ChannelCache::Voltages(v) = ev.cache(&b).unwrap() else {
+        panic!("F2 caches voltages")
+    };
     let model = ForwardModel::new(&b).unwrap();
     for (j, p) in ev.poses().iter().enumerate() {
         // Same arithmetic as the core: bit-identical.
-        assert_eq!(&v[j * 8..(j + 1) * 8], model.voltages_vec(p).unwrap().as_slice(), "pose {j}");
+        assert_eq!(
+            &v[j * 8..(j + 1) * 8],
+            model.voltages_vec(p).unwrap().as_slice(),
+            "pose {j}"
+        );
     }
     // Move coil 3 (index 2) by (7 mm, −4 mm, 2 mm, 10°, −5°).
     let mut x = vec![0.0; 40];
@@ -192,8 +282,14 @@ fn cached_voltages_equal_the_forward_model_and_moved_coil_values_equal_full_ones
         let centre = ev.cache(&b).unwrap();
         let fast = ev.value_with_moved_coil(&moved, &centre, 2).unwrap();
         let full = ev.value(&moved).unwrap();
-        assert!((fast / full - 1.0).abs() < 1e-13, "{objective}: {fast} vs {full}");
-        assert!(fast != ev.value(&b).unwrap(), "{objective}: moving a coil must change the value");
+        assert!(
+            (fast / full - 1.0).abs() < 1e-13,
+            "{objective}: {fast} vs {full}"
+        );
+        assert!(
+            fast != ev.value(&b).unwrap(),
+            "{objective}: moving a coil must change the value"
+        );
     }
 }
 
@@ -210,40 +306,66 @@ fn check_result(opt: &LayoutOptimizer, objective: Objective, region: Region, see
         Objective::MaxVoltage => 1e-9,
         Objective::MinRmse => 1e-6,
     };
-    assert!((again / opt.best_value() - 1.0).abs() < tolerance, "{objective}: {again} vs {}", opt.best_value());
+    assert!(
+        (again / opt.best_value() - 1.0).abs() < tolerance,
+        "{objective}: {again} vs {}",
+        opt.best_value()
+    );
     // The history starts at the start value and never gets worse.
     let h = opt.history();
     assert_eq!(h[0].best_value, opt.start_value());
-    assert!(h.windows(2).all(|w| w[1].best_value <= w[0].best_value && w[1].evaluations >= w[0].evaluations));
+    assert!(
+        h.windows(2)
+            .all(|w| w[1].best_value <= w[0].best_value && w[1].evaluations >= w[0].evaluations)
+    );
     assert_eq!(h.last().unwrap().best_value, opt.best_value());
     assert!(opt.evaluations() <= opt.options().max_evals);
 }
 
 #[test]
 fn short_runs_improve_and_keep_the_constraints() {
-    for (objective, region, id, max_evals) in
-        [(Objective::MaxVoltage, Region::Box, "b", 3000), (Objective::MaxVoltage, Region::Volume, "f", 3000), (Objective::MinRmse, Region::Box, "b", 250)]
-    {
-        let options = OptimizerOptions { max_evals, ..OptimizerOptions::for_objective(objective) };
-        let mut opt = LayoutOptimizer::new(&preset(id).unwrap(), objective, region, options).unwrap();
+    for (objective, region, id, max_evals) in [
+        (Objective::MaxVoltage, Region::Box, "b", 3000),
+        (Objective::MaxVoltage, Region::Volume, "f", 3000),
+        (Objective::MinRmse, Region::Box, "b", 250),
+    ] {
+        let options = OptimizerOptions {
+            max_evals,
+            ..OptimizerOptions::for_objective(objective)
+        };
+        let mut opt =
+            LayoutOptimizer::new(&preset(id).unwrap(), objective, region, options).unwrap();
         let mut steps = 0;
         while !opt.is_finished() {
             let r = *opt.step();
             steps += 1;
             assert_eq!(r.iteration, steps);
         }
-        assert!(opt.best_value() < 0.9 * opt.start_value(), "{objective} {region}: {} → {}", opt.start_value(), opt.best_value());
+        assert!(
+            opt.best_value() < 0.9 * opt.start_value(),
+            "{objective} {region}: {} → {}",
+            opt.start_value(),
+            opt.best_value()
+        );
         check_result(&opt, objective, region, options.seed);
     }
 }
 
 #[test]
 fn a_start_that_violates_the_region_is_refused_with_the_reasons() {
-    let err = LayoutOptimizer::new(&preset("g").unwrap(), Objective::MaxVoltage, Region::Box, OptimizerOptions::default())
-        .err()
-        .expect("g does not fit the box")
-        .to_string();
-    assert!(err.contains("coil 1: z = 571.200 mm is outside the box region's bounds"), "{err}");
+    let err = LayoutOptimizer::new(
+        &preset("g").unwrap(),
+        Objective::MaxVoltage,
+        Region::Box,
+        OptimizerOptions::default(),
+    )
+    .err()
+    .expect("g does not fit the box")
+    .to_string();
+    assert!(
+        err.contains("coil 1: z = 571.200 mm is outside the box region's bounds"),
+        "{err}"
+    );
 }
 
 /// The check for one objective and region: the optimised layout from `start` must be at
@@ -251,7 +373,8 @@ fn a_start_that_violates_the_region_is_refused_with_the_reasons() {
 fn beats_paper(objective: Objective, region: Region, start: &str, paper: &str) {
     let options = OptimizerOptions::for_objective(objective);
     let t = std::time::Instant::now();
-    let mut opt = LayoutOptimizer::new(&preset(start).unwrap(), objective, region, options).unwrap();
+    let mut opt =
+        LayoutOptimizer::new(&preset(start).unwrap(), objective, region, options).unwrap();
     opt.run_with_progress(|_| true).unwrap();
     let paper_layout = preset(paper).unwrap();
     assert!(LayoutConstraints::for_region(region, &paper_layout).satisfied(&paper_layout));
@@ -264,7 +387,11 @@ fn beats_paper(objective: Objective, region: Region, start: &str, paper: &str) {
         opt.evaluations(),
         t.elapsed().as_secs_f64()
     );
-    assert!(opt.best_value() <= paper_value, "{objective} {region}: ours {} vs paper {paper} {paper_value}", opt.best_value());
+    assert!(
+        opt.best_value() <= paper_value,
+        "{objective} {region}: ours {} vs paper {paper} {paper_value}",
+        opt.best_value()
+    );
     check_result(&opt, objective, region, options.seed);
 }
 
@@ -290,4 +417,141 @@ fn f2_box_from_b_beats_paper_d() {
 #[ignore = "a full optimisation; run with --release -- --ignored"]
 fn f2_volume_from_f_beats_paper_h() {
     beats_paper(Objective::MinRmse, Region::Volume, "f", "h");
+}
+
+fn emtsim(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_emtsim"))
+        .args(args)
+        .output()
+        .expect("runs emtsim")
+}
+
+fn json(out: &std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object")
+}
+
+#[test]
+fn cli_evaluate_objective_reports_f2_in_mm_as_accuracy_does() {
+    let v = json(&emtsim(&[
+        "evaluate-objective",
+        "--preset",
+        "d",
+        "--objective",
+        "min-rmse",
+        "--seed",
+        "4",
+        "--json",
+    ]));
+    assert_eq!(v["objective"], "min-rmse");
+    let sweep = AccuracySweep::new(
+        &preset("d").unwrap(),
+        TestVolume::paper(),
+        NoiseModel::Dbw(-100.0),
+        4,
+    )
+    .unwrap();
+    let rms_mm = sweep.run().unwrap().summary.position_mm.rms;
+    assert!((v["value"].as_f64().unwrap() / rms_mm - 1.0).abs() < 1e-12);
+    let text = emtsim(&[
+        "evaluate-objective",
+        "--preset",
+        "g",
+        "--objective",
+        "max-voltage",
+    ]);
+    let text = String::from_utf8(text.stdout).unwrap();
+    assert!(
+        text.contains("region volume: all constraints satisfied"),
+        "{text}"
+    );
+    assert!(
+        text.contains("region box: 4 constraint(s) violated"),
+        "{text}"
+    );
+}
+
+#[test]
+fn cli_optimize_writes_a_loadable_layout_and_its_history() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("opt.toml");
+    let hist = dir.path().join("h.csv");
+    let args = [
+        "optimize",
+        "--preset",
+        "b",
+        "--objective",
+        "max-voltage",
+        "--region",
+        "box",
+        "--max-evals",
+        "600",
+        "--json",
+    ];
+    let mut all: Vec<&str> = args.to_vec();
+    all.extend([
+        "--out",
+        out.to_str().unwrap(),
+        "--history",
+        hist.to_str().unwrap(),
+    ]);
+    let v = json(&emtsim(&all));
+    assert_eq!(
+        (v["objective"].as_str(), v["region"].as_str()),
+        (Some("max-voltage"), Some("box"))
+    );
+    assert_eq!(v["constraints_satisfied"], true);
+    assert!(v["evaluations"].as_u64().unwrap() <= 600);
+    let best = v["best_value"].as_f64().unwrap();
+    assert!(best < v["start_value"].as_f64().unwrap());
+    assert!(v["elapsed_s"].as_f64().unwrap() >= 0.0);
+    // The layout file is what the rest of the tool loads, and it has the reported value.
+    let e = json(&emtsim(&[
+        "evaluate-objective",
+        "--layout",
+        out.to_str().unwrap(),
+        "--objective",
+        "max-voltage",
+        "--json",
+    ]));
+    assert!((e["value"].as_f64().unwrap() / best - 1.0).abs() < 1e-9);
+    let h = std::fs::read_to_string(&hist).unwrap();
+    let mut lines = h.lines();
+    assert_eq!(
+        lines.next(),
+        Some("iteration,evaluations,best_value,mesh_size,improved")
+    );
+    let last = h.lines().last().unwrap();
+    // (serde_json's default float parser may be off by one ulp.)
+    assert!((last.split(',').nth(2).unwrap().parse::<f64>().unwrap() / best - 1.0).abs() < 1e-15);
+}
+
+#[test]
+fn cli_optimize_refuses_a_start_outside_the_region() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("opt.toml");
+    let o = emtsim(&[
+        "optimize",
+        "--preset",
+        "h",
+        "--objective",
+        "min-rmse",
+        "--region",
+        "box",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("violates the box region's constraints")
+            && err.contains("coil 2: z = 520.000 mm"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(!out.exists());
 }

@@ -11,7 +11,15 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 /// Header of the CRLB CSV.
-pub const CRLB_HEADER: [&str; 7] = ["x_mm", "y_mm", "z_mm", "phi_deg", "theta_deg", "position_std_mm", "axis_std_deg"];
+pub const CRLB_HEADER: [&str; 7] = [
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "phi_deg",
+    "theta_deg",
+    "position_std_mm",
+    "axis_std_deg",
+];
 
 /// Options of `emtsim crlb`.
 #[derive(clap::Args, Debug)]
@@ -23,14 +31,29 @@ pub struct Args {
     pub noise: NoiseArgs,
     /// Grid xmin,xmax,xstep,ymin,ymax,ystep,zmin,zmax,zstep in mm (inclusive ranges)
     /// [default: the paper's 726 test poses].
-    #[arg(long, value_name = "MM", value_delimiter = ',', num_args = 9, allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "MM,…",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
     pub grid: Option<Vec<f64>>,
     /// Sensor yaw at every grid point, degrees (with --theta-deg). Default: the paper's sweep
     /// phi = theta = -180 + j*360/n degrees at point j.
-    #[arg(long, value_name = "DEG", allow_hyphen_values = true, requires = "theta_deg")]
+    #[arg(
+        long,
+        value_name = "DEG",
+        allow_hyphen_values = true,
+        requires = "theta_deg"
+    )]
     pub phi_deg: Option<f64>,
     /// Sensor pitch at every grid point, degrees (with --phi-deg).
-    #[arg(long, value_name = "DEG", allow_hyphen_values = true, requires = "phi_deg")]
+    #[arg(
+        long,
+        value_name = "DEG",
+        allow_hyphen_values = true,
+        requires = "phi_deg"
+    )]
     pub theta_deg: Option<f64>,
     /// Output CSV: x_mm,y_mm,z_mm,phi_deg,theta_deg,position_std_mm,axis_std_deg (empty bounds
     /// where the Fisher matrix is singular).
@@ -51,13 +74,23 @@ axis_std = sqrt(trace of the angle block) the RMS axis angle error. Both scale w
 /// The grid of `--grid` (mm values).
 pub fn parse_grid(v: &[f64]) -> Result<GridSpec> {
     if v.len() != 9 {
-        bail!("--grid: expected 9 numbers xmin,xmax,xstep,ymin,ymax,ystep,zmin,zmax,zstep, got {}", v.len());
+        bail!(
+            "--grid: expected 9 numbers xmin,xmax,xstep,ymin,ymax,ystep,zmin,zmax,zstep, got {}",
+            v.len()
+        );
     }
-    let Some(grid) = GridSpec::from_ranges([v[0], v[3], v[6]], [v[1], v[4], v[7]], [v[2], v[5], v[8]]) else {
-        bail!("--grid: every step must be positive and every max at least its min (finite numbers, mm)");
+    let Some(grid) =
+        GridSpec::from_ranges([v[0], v[3], v[6]], [v[1], v[4], v[7]], [v[2], v[5], v[8]])
+    else {
+        bail!(
+            "--grid: every step must be positive and every max at least its min (finite numbers, mm)"
+        );
     };
     if grid.len() > 10_000_000 {
-        bail!("--grid: {} points is more than the 10 million allowed", grid.len());
+        bail!(
+            "--grid: {} points is more than the 10 million allowed",
+            grid.len()
+        );
     }
     Ok(grid)
 }
@@ -93,8 +126,16 @@ pub fn run(args: &Args) -> Result<()> {
         r
     });
     write_rows(&args.csv, &header, rows)?;
-    let pos: Vec<f64> = bounds.iter().flatten().map(|b| b.position_std_m * 1e3).collect();
-    let axis: Vec<f64> = bounds.iter().flatten().map(|b| b.axis_std_rad.to_degrees()).collect();
+    let pos: Vec<f64> = bounds
+        .iter()
+        .flatten()
+        .map(|b| b.position_std_m * 1e3)
+        .collect();
+    let axis: Vec<f64> = bounds
+        .iter()
+        .flatten()
+        .map(|b| b.axis_std_rad.to_degrees())
+        .collect();
     let singular = bounds.len() - pos.len();
     let elapsed = start.elapsed().as_secs_f64();
     let (ps, axs) = (Stats::of(&pos), Stats::of(&axis));
@@ -105,9 +146,21 @@ pub fn run(args: &Args) -> Result<()> {
             "position_std_mm": stats(&ps), "axis_std_deg": stats(&axs), "elapsed_s": elapsed,
         }))?;
     } else {
-        println!("layout {}: CRLB at {} poses, {} -> {}", layout.name, bounds.len(), noise_label(noise), args.csv.display());
-        println!("position std (mm): mean {:.4}  rms {:.4}  max {:.4}  median {:.4}", ps.mean, ps.rms, ps.max, ps.median);
-        println!("axis std (deg):    mean {:.4}  rms {:.4}  max {:.4}  median {:.4}", axs.mean, axs.rms, axs.max, axs.median);
+        println!(
+            "layout {}: CRLB at {} poses, {} -> {}",
+            layout.name,
+            bounds.len(),
+            noise_label(noise),
+            args.csv.display()
+        );
+        println!(
+            "position std (mm): mean {:.4}  rms {:.4}  max {:.4}  median {:.4}",
+            ps.mean, ps.rms, ps.max, ps.median
+        );
+        println!(
+            "axis std (deg):    mean {:.4}  rms {:.4}  max {:.4}  median {:.4}",
+            axs.mean, axs.rms, axs.max, axs.median
+        );
         println!("singular poses: {singular}; elapsed {elapsed:.3} s");
     }
     Ok(())

@@ -44,9 +44,16 @@ pub fn run(args: &Args) -> Result<()> {
     let value = evaluate_objective(&layout, args.objective, args.seed)?;
     let shown = args.objective.display_value(value);
     if args.json {
-        return print_json(&serde_json::json!({ "objective": args.objective.name(), "value": json_num(shown) }));
+        return print_json(
+            &serde_json::json!({ "objective": args.objective.name(), "value": json_num(shown) }),
+        );
     }
-    println!("layout {}: {} = {shown:.6} {}", layout.name, args.objective, args.objective.display_unit());
+    println!(
+        "layout {}: {} = {shown:.6} {}",
+        layout.name,
+        args.objective,
+        args.objective.display_unit()
+    );
     if args.objective == Objective::MinRmse {
         println!("(-100 dBW noise, seed {})", args.seed);
     }
@@ -55,7 +62,10 @@ pub fn run(args: &Args) -> Result<()> {
         if violations.is_empty() {
             println!("region {region}: all constraints satisfied");
         } else {
-            println!("region {region}: {} constraint(s) violated", violations.len());
+            println!(
+                "region {region}: {} constraint(s) violated",
+                violations.len()
+            );
             for v in violations {
                 println!("  {v}");
             }

@@ -113,7 +113,10 @@ pub fn run(args: &Args) -> Result<()> {
     let mut optimizer = LayoutOptimizer::new(&start, args.objective, args.region, options)
         .with_context(|| format!("cannot optimise layout {}", start.name))?;
     let unit = args.objective.display_unit();
-    let bar = ProgressBar::with_draw_target(Some(options.max_evals as u64), indicatif::ProgressDrawTarget::hidden());
+    let bar = ProgressBar::with_draw_target(
+        Some(options.max_evals as u64),
+        indicatif::ProgressDrawTarget::hidden(),
+    );
     if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
     }
@@ -124,16 +127,31 @@ pub fn run(args: &Args) -> Result<()> {
     );
     optimizer.run_with_progress(|r| {
         bar.set_position(r.evaluations as u64);
-        bar.set_message(format!("best {:.6} {unit}, mesh {:.4}", args.objective.display_value(r.best_value), r.mesh_size));
+        bar.set_message(format!(
+            "best {:.6} {unit}, mesh {:.4}",
+            args.objective.display_value(r.best_value),
+            r.mesh_size
+        ));
         true
     })?;
     bar.finish_and_clear();
     let best = optimizer.best_layout();
     save_layout(&best, &args.out)?;
     if let Some(path) = &args.history {
-        let header: Vec<String> =
-            ["iteration", "evaluations", "best_value", "mesh_size", "improved"].map(String::from).to_vec();
-        write_rows(path, &header, history_rows(optimizer.history(), args.objective))?;
+        let header: Vec<String> = [
+            "iteration",
+            "evaluations",
+            "best_value",
+            "mesh_size",
+            "improved",
+        ]
+        .map(String::from)
+        .to_vec();
+        write_rows(
+            path,
+            &header,
+            history_rows(optimizer.history(), args.objective),
+        )?;
     }
     let violations = optimizer.constraints().violations(&best);
     let elapsed = start_time.elapsed().as_secs_f64();

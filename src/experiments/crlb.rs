@@ -44,10 +44,18 @@ pub fn normal_matrix(model: &ForwardModel, pose: &Pose) -> Option<Matrix5<f64>> 
     let axis = pose.axis();
     let (e1, e2) = tangent_basis(axis);
     let mut derivs = vec![ChannelDerivatives::default(); model.n_coils()];
-    model.derivatives_at(pose.position, axis, &mut derivs).ok()?;
+    model
+        .derivatives_at(pose.position, axis, &mut derivs)
+        .ok()?;
     let mut a = Matrix5::zeros();
     for c in &derivs {
-        let row = [c.d_position.x, c.d_position.y, c.d_position.z, c.d_axis.dot(e1), c.d_axis.dot(e2)];
+        let row = [
+            c.d_position.x,
+            c.d_position.y,
+            c.d_position.z,
+            c.d_axis.dot(e1),
+            c.d_axis.dot(e2),
+        ];
         for i in 0..5 {
             for j in 0..5 {
                 a[(i, j)] += row[i] * row[j];
@@ -68,10 +76,12 @@ pub fn inverse_normal_matrix(a: &Matrix5<f64>) -> Option<Matrix5<f64>> {
     let eig = SymmetricEigen::new(b);
     let max = eig.eigenvalues.max();
     let min = eig.eigenvalues.min();
-    if !(min > MIN_RECIPROCAL_CONDITION * max) {
+    if !(min.is_finite() && max.is_finite()) || min <= MIN_RECIPROCAL_CONDITION * max {
         return None;
     }
-    let b_inv = eig.eigenvectors * Matrix5::from_diagonal(&eig.eigenvalues.map(|l| 1.0 / l)) * eig.eigenvectors.transpose();
+    let b_inv = eig.eigenvectors
+        * Matrix5::from_diagonal(&eig.eigenvalues.map(|l| 1.0 / l))
+        * eig.eigenvectors.transpose();
     Some(Matrix5::from_fn(|i, j| b_inv[(i, j)] / (d[i] * d[j])))
 }
 
@@ -82,15 +92,25 @@ pub fn crlb_at(model: &ForwardModel, pose: &Pose, sigma_v: f64) -> Option<CrlbSt
     let sigma = sigma_v.abs();
     let position_var = inv[(0, 0)] + inv[(1, 1)] + inv[(2, 2)];
     let axis_var = inv[(3, 3)] + inv[(4, 4)];
-    Some(CrlbStd { position_std_m: sigma * position_var.sqrt(), axis_std_rad: sigma * axis_var.sqrt() })
+    Some(CrlbStd {
+        position_std_m: sigma * position_var.sqrt(),
+        axis_std_rad: sigma * axis_var.sqrt(),
+    })
 }
 
 /// The bounds of `layout` at every pose, in parallel; `None` entries where singular.
 /// With [`NoiseModel::None`] every bound is 0.
-pub fn crlb_map(layout: &Layout, poses: &[Pose], noise: NoiseModel) -> Result<Vec<Option<CrlbStd>>, SimError> {
+pub fn crlb_map(
+    layout: &Layout,
+    poses: &[Pose],
+    noise: NoiseModel,
+) -> Result<Vec<Option<CrlbStd>>, SimError> {
     let model = ForwardModel::new(layout)?;
     let sigma = noise.sigma_v();
-    Ok(poses.par_iter().map(|p| crlb_at(&model, p, sigma)).collect())
+    Ok(poses
+        .par_iter()
+        .map(|p| crlb_at(&model, p, sigma))
+        .collect())
 }
 
 /// The spread of repeated noisy solves at one pose.

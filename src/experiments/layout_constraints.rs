@@ -112,7 +112,11 @@ impl LayoutConstraints {
     /// height, eq. 11) around the paper's test volume.
     pub fn for_region(region: Region, layout: &Layout) -> Self {
         let (lower_m, upper_m) = region.bounds_m();
-        let min_spacing_m = layout.coils.iter().map(|c| c.min_spacing_m()).fold(0.0, f64::max);
+        let min_spacing_m = layout
+            .coils
+            .iter()
+            .map(|c| c.min_spacing_m())
+            .fold(0.0, f64::max);
         Self {
             region,
             lower_m,
@@ -140,7 +144,9 @@ impl LayoutConstraints {
         let limit = self.limit();
         let coils = &layout.coils;
         coils.iter().all(|c| self.coil_ok(c.position))
-            && (0..coils.len()).all(|i| (i + 1..coils.len()).all(|j| coils[i].position.distance(coils[j].position) >= limit))
+            && (0..coils.len()).all(|i| {
+                (i + 1..coils.len()).all(|j| coils[i].position.distance(coils[j].position) >= limit)
+            })
     }
 
     /// Every violated constraint, in words (coils 1-based, mm); empty when all hold.

@@ -23,7 +23,9 @@
 use crate::sim::constants::{MU0_OVER_4PI, PAPER_NOISE_DBW};
 use crate::sim::dipole::MIN_DISTANCE_M;
 use crate::sim::pose_solver::solve_with_retries;
-use crate::sim::{ForwardModel, Layout, NoiseModel, Pose, SimError, SolverOptions, TestVolume, TransmitterCoil};
+use crate::sim::{
+    ForwardModel, Layout, NoiseModel, Pose, SimError, SolverOptions, TestVolume, TransmitterCoil,
+};
 use glam::DVec3;
 use rayon::prelude::*;
 use std::fmt;
@@ -90,15 +92,27 @@ impl FromStr for Objective {
         match s.to_ascii_lowercase().as_str() {
             "max-voltage" | "f1" => Ok(Objective::MaxVoltage),
             "min-rmse" | "f2" => Ok(Objective::MinRmse),
-            other => Err(format!("unknown objective '{other}'; use max-voltage or min-rmse")),
+            other => Err(format!(
+                "unknown objective '{other}'; use max-voltage or min-rmse"
+            )),
         }
     }
 }
 
 /// The objective's value for `layout` with F2's noise at the paper's −100 dBW from `seed`
 /// (F1 ignores the seed). Errors when the layout is invalid or a pose is on a coil centre.
-pub fn evaluate_objective(layout: &Layout, objective: Objective, seed: u64) -> Result<f64, SimError> {
-    ObjectiveEvaluator::new(objective, layout.coils.len(), seed, NoiseModel::Dbw(PAPER_NOISE_DBW)).value(layout)
+pub fn evaluate_objective(
+    layout: &Layout,
+    objective: Objective,
+    seed: u64,
+) -> Result<f64, SimError> {
+    ObjectiveEvaluator::new(
+        objective,
+        layout.coils.len(),
+        seed,
+        NoiseModel::Dbw(PAPER_NOISE_DBW),
+    )
+    .value(layout)
 }
 
 /// Mean |U| (V) over the 2178 poses and all channels (the denominator of eq. 9).
@@ -168,7 +182,14 @@ impl ObjectiveEvaluator {
                 v
             }
         };
-        Self { objective, poses, axes, n_coils, noise_v, options: SolverOptions::for_noise_sigma(noise.sigma_v()) }
+        Self {
+            objective,
+            poses,
+            axes,
+            n_coils,
+            noise_v,
+            options: SolverOptions::for_noise_sigma(noise.sigma_v()),
+        }
     }
 
     /// The objective.
@@ -193,7 +214,10 @@ impl ObjectiveEvaluator {
     }
 
     fn on_coil(j: usize, coil: usize) -> SimError {
-        SimError::PoseOnCoil { pose: j, coil: coil + 1 }
+        SimError::PoseOnCoil {
+            pose: j,
+            coil: coil + 1,
+        }
     }
 
     fn abs_sum(&self, layout: &Layout, coil: usize) -> Result<f64, SimError> {
@@ -201,17 +225,24 @@ impl ObjectiveEvaluator {
         let k = scaled_moment(layout, c);
         let mut sum = 0.0;
         for (j, (p, n)) in self.poses.iter().zip(&self.axes).enumerate() {
-            sum += channel_voltage(c.position, k, p.position, *n).ok_or_else(|| Self::on_coil(j, coil))?.abs();
+            sum += channel_voltage(c.position, k, p.position, *n)
+                .ok_or_else(|| Self::on_coil(j, coil))?
+                .abs();
         }
         Ok(sum)
     }
 
-    fn fill_column(&self, layout: &Layout, coil: usize, voltages: &mut [f64]) -> Result<(), SimError> {
+    fn fill_column(
+        &self,
+        layout: &Layout,
+        coil: usize,
+        voltages: &mut [f64],
+    ) -> Result<(), SimError> {
         let c = &layout.coils[coil];
         let k = scaled_moment(layout, c);
         for (j, (p, n)) in self.poses.iter().zip(&self.axes).enumerate() {
-            voltages[j * self.n_coils + coil] =
-                channel_voltage(c.position, k, p.position, *n).ok_or_else(|| Self::on_coil(j, coil))?;
+            voltages[j * self.n_coils + coil] = channel_voltage(c.position, k, p.position, *n)
+                .ok_or_else(|| Self::on_coil(j, coil))?;
         }
         Ok(())
     }
@@ -220,9 +251,11 @@ impl ObjectiveEvaluator {
     pub fn cache(&self, layout: &Layout) -> Result<ChannelCache, SimError> {
         self.check(layout)?;
         match self.objective {
-            Objective::MaxVoltage => {
-                Ok(ChannelCache::AbsSums((0..self.n_coils).map(|i| self.abs_sum(layout, i)).collect::<Result<_, _>>()?))
-            }
+            Objective::MaxVoltage => Ok(ChannelCache::AbsSums(
+                (0..self.n_coils)
+                    .map(|i| self.abs_sum(layout, i))
+                    .collect::<Result<_, _>>()?,
+            )),
             Objective::MinRmse => {
                 let mut v = vec![0.0; self.poses.len() * self.n_coils];
                 for i in 0..self.n_coils {
@@ -249,10 +282,18 @@ impl ObjectiveEvaluator {
 
     /// The objective of `layout`, which differs from the layout of `centre` only in coil `coil`:
     /// only that coil's channel is recomputed.
-    pub fn value_with_moved_coil(&self, layout: &Layout, centre: &ChannelCache, coil: usize) -> Result<f64, SimError> {
+    pub fn value_with_moved_coil(
+        &self,
+        layout: &Layout,
+        centre: &ChannelCache,
+        coil: usize,
+    ) -> Result<f64, SimError> {
         self.check(layout)?;
         if coil >= self.n_coils {
-            return Err(SimError::invalid("coil", format!("{} does not exist", coil + 1)));
+            return Err(SimError::invalid(
+                "coil",
+                format!("{} does not exist", coil + 1),
+            ));
         }
         match centre {
             ChannelCache::AbsSums(sums) => {
@@ -274,7 +315,10 @@ impl ObjectiveEvaluator {
         if mean > 0.0 && mean.is_finite() {
             Ok(1.0 / mean)
         } else {
-            Err(SimError::invalid("mean voltage", format!("{mean} V: F1 = 1/mean|U| is undefined")))
+            Err(SimError::invalid(
+                "mean voltage",
+                format!("{mean} V: F1 = 1/mean|U| is undefined"),
+            ))
         }
     }
 
@@ -284,13 +328,18 @@ impl ObjectiveEvaluator {
         let squared: Vec<f64> = (0..self.poses.len())
             .into_par_iter()
             .map(|j| {
-                let measured: Vec<f64> =
-                    clean[j * n..(j + 1) * n].iter().zip(&self.noise_v[j * n..(j + 1) * n]).map(|(u, e)| u + e).collect();
+                let measured: Vec<f64> = clean[j * n..(j + 1) * n]
+                    .iter()
+                    .zip(&self.noise_v[j * n..(j + 1) * n])
+                    .map(|(u, e)| u + e)
+                    .collect();
                 let truth = &self.poses[j];
-                let report = solve_with_retries(&model, &measured, truth, self.options).map_err(|e| match e {
-                    SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil { pose: j, coil },
-                    other => other,
-                })?;
+                let report = solve_with_retries(&model, &measured, truth, self.options).map_err(
+                    |e| match e {
+                        SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil { pose: j, coil },
+                        other => other,
+                    },
+                )?;
                 Ok(truth.position.distance_squared(report.pose.position))
             })
             .collect::<Result<_, SimError>>()?;

@@ -28,7 +28,9 @@
 //! evaluated in parallel (rayon).
 
 use super::layout_constraints::{LayoutConstraints, Region};
-use super::layout_objective::{ChannelCache, DEFAULT_OBJECTIVE_SEED, Objective, ObjectiveEvaluator};
+use super::layout_objective::{
+    ChannelCache, DEFAULT_OBJECTIVE_SEED, Objective, ObjectiveEvaluator,
+};
 use super::pattern_search::{PatternSearch, PatternSearchOptions, SearchProblem, StopReason};
 use crate::sim::constants::PAPER_NOISE_DBW;
 use crate::sim::direction::normalize_angles;
@@ -83,7 +85,10 @@ impl OptimizerOptions {
             Objective::MaxVoltage => 600_000,
             Objective::MinRmse => 20_000,
         };
-        Self { max_evals, ..Self::default() }
+        Self {
+            max_evals,
+            ..Self::default()
+        }
     }
 }
 
@@ -130,7 +135,15 @@ const PER_COIL: usize = 5;
 pub fn layout_from_shifts(start: &Layout, x: &[f64]) -> Layout {
     let shifts: Vec<[f64; 5]> = x
         .chunks(PER_COIL)
-        .map(|s| [s[0] * 1e-3, s[1] * 1e-3, s[2] * 1e-3, s[3].to_radians(), s[4].to_radians()])
+        .map(|s| {
+            [
+                s[0] * 1e-3,
+                s[1] * 1e-3,
+                s[2] * 1e-3,
+                s[3].to_radians(),
+                s[4].to_radians(),
+            ]
+        })
         .collect();
     start.shifted(&shifts)
 }
@@ -153,10 +166,13 @@ impl SearchProblem for LayoutProblem {
         &self.upper
     }
     fn value(&self, x: &[f64]) -> f64 {
-        self.evaluator.value(&layout_from_shifts(&self.start, x)).unwrap_or(f64::INFINITY)
+        self.evaluator
+            .value(&layout_from_shifts(&self.start, x))
+            .unwrap_or(f64::INFINITY)
     }
     fn is_feasible(&self, x: &[f64]) -> bool {
-        self.constraints.satisfied(&layout_from_shifts(&self.start, x))
+        self.constraints
+            .satisfied(&layout_from_shifts(&self.start, x))
     }
     fn trial_value(&self, x: &[f64], changed: &[usize]) -> f64 {
         let coil = changed[0] / PER_COIL;
@@ -169,7 +185,10 @@ impl SearchProblem for LayoutProblem {
         }
     }
     fn set_centre(&mut self, x: &[f64], _value: f64) {
-        self.centre = self.evaluator.cache(&layout_from_shifts(&self.start, x)).ok();
+        self.centre = self
+            .evaluator
+            .cache(&layout_from_shifts(&self.start, x))
+            .ok();
     }
 }
 
@@ -196,23 +215,38 @@ impl LayoutOptimizer {
     /// Prepares the optimisation of `start` and evaluates it. Errors when the start violates the
     /// region's constraints (the message lists them), when its objective cannot be evaluated, or
     /// when the options are unusable.
-    pub fn new(start: &Layout, objective: Objective, region: Region, options: OptimizerOptions) -> Result<Self, SimError> {
+    pub fn new(
+        start: &Layout,
+        objective: Objective,
+        region: Region,
+        options: OptimizerOptions,
+    ) -> Result<Self, SimError> {
         start.validate()?;
         let constraints = LayoutConstraints::for_region(region, start);
         let violations = constraints.violations(start);
         if !violations.is_empty() {
             return Err(SimError::invalid(
                 "start layout",
-                format!("violates the {region} region's constraints: {}", violations.join("; ")),
+                format!(
+                    "violates the {region} region's constraints: {}",
+                    violations.join("; ")
+                ),
             ));
         }
         if !(options.angle_bound_deg > 0.0 && options.angle_bound_deg.is_finite()) {
-            return Err(SimError::invalid("angle_bound_deg", format!("{} must be positive", options.angle_bound_deg)));
+            return Err(SimError::invalid(
+                "angle_bound_deg",
+                format!("{} must be positive", options.angle_bound_deg),
+            ));
         }
         if !(options.restart_radius_mm >= 0.0 && options.restart_radius_mm.is_finite()) {
-            return Err(SimError::invalid("restart_radius_mm", format!("{} must be a finite number ≥ 0", options.restart_radius_mm)));
+            return Err(SimError::invalid(
+                "restart_radius_mm",
+                format!("{} must be a finite number ≥ 0", options.restart_radius_mm),
+            ));
         }
-        let evaluator = ObjectiveEvaluator::new(objective, start.coils.len(), options.seed, options.noise);
+        let evaluator =
+            ObjectiveEvaluator::new(objective, start.coils.len(), options.seed, options.noise);
         let start_value = evaluator.value(start)?;
         // The distance rules 1 nm stricter inside the search, so that the result survives the
         // mm/degree round trip through a layout file (the bounds have their own 1 nm slack).
@@ -236,7 +270,14 @@ impl LayoutOptimizer {
             }
         }
         let x0 = vec![0.0; lower.len()];
-        let problem = LayoutProblem { start: start.clone(), constraints: inner, evaluator, lower, upper, centre: None };
+        let problem = LayoutProblem {
+            start: start.clone(),
+            constraints: inner,
+            evaluator,
+            lower,
+            upper,
+            centre: None,
+        };
         let search_options = PatternSearchOptions {
             initial_mesh: options.initial_mesh,
             min_mesh: options.min_mesh,
@@ -269,7 +310,7 @@ impl LayoutOptimizer {
             start_value,
             evaluations_before: 0,
             restarts_done: 0,
-            rng: ChaCha8Rng::seed_from_u64(options.seed ^ 0x5eed_4e57_a27_u64),
+            rng: ChaCha8Rng::seed_from_u64(options.seed ^ 0x05ee_d4e5_7a27_u64),
             history,
         })
     }
@@ -355,7 +396,10 @@ impl LayoutOptimizer {
 
     /// Steps until finished; `progress(record)` after each step, returning false cancels
     /// ([`SimError::Cancelled`]; the best layout so far stays available).
-    pub fn run_with_progress(&mut self, mut progress: impl FnMut(&OptimizerRecord) -> bool) -> Result<(), SimError> {
+    pub fn run_with_progress(
+        &mut self,
+        mut progress: impl FnMut(&OptimizerRecord) -> bool,
+    ) -> Result<(), SimError> {
         while !self.is_finished() {
             let r = *self.step();
             if !progress(&r) {
@@ -389,7 +433,10 @@ impl LayoutOptimizer {
         for c in &mut l.coils {
             (c.phi, c.theta) = normalize_angles(c.phi, c.theta);
         }
-        l.name = format!("{}-opt-{}-{}", problem.start.name, self.objective, self.region);
+        l.name = format!(
+            "{}-opt-{}-{}",
+            problem.start.name, self.objective, self.region
+        );
         l.description = format!(
             "optimised from layout {} by pattern search: objective {} ({}), region {}, {} evaluations",
             problem.start.name,
@@ -406,7 +453,10 @@ impl LayoutOptimizer {
 
     /// The best shifts so far: per coil `[ΔX, ΔY, ΔZ (mm), ΔΦ, ΔΘ (deg)]` from the start.
     pub fn best_shifts(&self) -> Vec<[f64; 5]> {
-        self.best_x.chunks(PER_COIL).map(|s| [s[0], s[1], s[2], s[3], s[4]]).collect()
+        self.best_x
+            .chunks(PER_COIL)
+            .map(|s| [s[0], s[1], s[2], s[3], s[4]])
+            .collect()
     }
 
     /// The best objective value so far (F1 in 1/V, F2 in m).

@@ -83,14 +83,27 @@ impl<F: Fn(&[f64]) -> f64 + Sync> FnProblem<F, fn(&[f64]) -> bool> {
         fn always(_: &[f64]) -> bool {
             true
         }
-        Self { lower, upper, objective, constraint: always }
+        Self {
+            lower,
+            upper,
+            objective,
+            constraint: always,
+        }
     }
 }
 
 impl<F: Fn(&[f64]) -> f64 + Sync, C: Fn(&[f64]) -> bool + Sync> FnProblem<F, C> {
     /// The same problem with a feasibility callback (true = feasible).
-    pub fn with_constraint<C2: Fn(&[f64]) -> bool + Sync>(self, constraint: C2) -> FnProblem<F, C2> {
-        FnProblem { lower: self.lower, upper: self.upper, objective: self.objective, constraint }
+    pub fn with_constraint<C2: Fn(&[f64]) -> bool + Sync>(
+        self,
+        constraint: C2,
+    ) -> FnProblem<F, C2> {
+        FnProblem {
+            lower: self.lower,
+            upper: self.upper,
+            objective: self.objective,
+            constraint,
+        }
     }
 }
 
@@ -214,7 +227,13 @@ impl<P: SearchProblem> PatternSearch<P> {
             iteration: 0,
             rng: ChaCha8Rng::seed_from_u64(options.seed),
             stop: Some(StopReason::EvaluationBudget),
-            last: IterationReport { iteration: 0, evaluations: 0, value: f64::INFINITY, mesh: 0.0, improved: false },
+            last: IterationReport {
+                iteration: 0,
+                evaluations: 0,
+                value: f64::INFINITY,
+                mesh: 0.0,
+                improved: false,
+            },
         };
         s.restart(x0, options)?;
         Ok(s)
@@ -233,32 +252,48 @@ impl<P: SearchProblem> PatternSearch<P> {
             )));
         }
         let o = options;
-        if !(o.initial_mesh > 0.0 && o.min_mesh > 0.0 && o.max_mesh >= o.initial_mesh && o.initial_mesh.is_finite()) {
+        if !(o.initial_mesh > 0.0
+            && o.min_mesh > 0.0
+            && o.max_mesh >= o.initial_mesh
+            && o.initial_mesh.is_finite())
+        {
             return Err(SimError::invalid(
                 "pattern search: mesh",
-                format!("need 0 < min_mesh, 0 < initial_mesh ≤ max_mesh (got {}, {}, {})", o.min_mesh, o.initial_mesh, o.max_mesh),
+                format!(
+                    "need 0 < min_mesh, 0 < initial_mesh ≤ max_mesh (got {}, {}, {})",
+                    o.min_mesh, o.initial_mesh, o.max_mesh
+                ),
             ));
         }
         if !(o.expansion >= 1.0 && o.contraction > 0.0 && o.contraction < 1.0) {
             return Err(SimError::invalid(
                 "pattern search: mesh factors",
-                format!("need expansion ≥ 1 and 0 < contraction < 1 (got {}, {})", o.expansion, o.contraction),
+                format!(
+                    "need expansion ≥ 1 and 0 < contraction < 1 (got {}, {})",
+                    o.expansion, o.contraction
+                ),
             ));
         }
         if o.max_evals == 0 {
-            return Err(SimError::invalid("pattern search: max_evals", "must be at least 1"));
+            return Err(SimError::invalid(
+                "pattern search: max_evals",
+                "must be at least 1",
+            ));
         }
-        for k in 0..n {
+        for (k, &v) in x0.iter().enumerate() {
             let (lo, hi) = (problem.lower()[k], problem.upper()[k]);
-            if !(lo <= x0[k] && x0[k] <= hi) {
+            if !(lo <= v && v <= hi) {
                 return Err(SimError::invalid(
                     format!("pattern search: coordinate {k}"),
-                    format!("start {} is outside the bounds [{lo}, {hi}]", x0[k]),
+                    format!("start {v} is outside the bounds [{lo}, {hi}]"),
                 ));
             }
         }
         if !problem.is_feasible(x0) {
-            return Err(SimError::invalid("pattern search: start point", "violates the constraints"));
+            return Err(SimError::invalid(
+                "pattern search: start point",
+                "violates the constraints",
+            ));
         }
         let value = clean(self.problem.value(x0));
         self.problem.set_centre(x0, value);
@@ -269,8 +304,18 @@ impl<P: SearchProblem> PatternSearch<P> {
         self.evaluations = 1;
         self.iteration = 0;
         self.rng = ChaCha8Rng::seed_from_u64(o.seed);
-        self.stop = if o.max_evals <= 1 { Some(StopReason::EvaluationBudget) } else { None };
-        self.last = IterationReport { iteration: 0, evaluations: 1, value, mesh: o.initial_mesh, improved: false };
+        self.stop = if o.max_evals <= 1 {
+            Some(StopReason::EvaluationBudget)
+        } else {
+            None
+        };
+        self.last = IterationReport {
+            iteration: 0,
+            evaluations: 1,
+            value,
+            mesh: o.initial_mesh,
+            improved: false,
+        };
         Ok(())
     }
 
@@ -293,7 +338,11 @@ impl<P: SearchProblem> PatternSearch<P> {
             let step = sign * self.mesh * self.problem.scale(k);
             let mut x = self.x.clone();
             if self.moved(k, step, &mut x) && self.problem.is_feasible(&x) {
-                trials.push(Trial { x, changed: vec![k], poll: Some((k, step)) });
+                trials.push(Trial {
+                    x,
+                    changed: vec![k],
+                    poll: Some((k, step)),
+                });
             }
         }
         if n >= 2 {
@@ -308,7 +357,11 @@ impl<P: SearchProblem> PatternSearch<P> {
                 }
                 if any && self.problem.is_feasible(&x) {
                     let changed = if a < b { vec![a, b] } else { vec![b, a] };
-                    trials.push(Trial { x, changed, poll: None });
+                    trials.push(Trial {
+                        x,
+                        changed,
+                        poll: None,
+                    });
                 }
             }
         }
@@ -325,7 +378,10 @@ impl<P: SearchProblem> PatternSearch<P> {
         let remaining = self.options.max_evals - self.evaluations;
         trials.truncate(remaining);
         let problem = &self.problem;
-        let values: Vec<f64> = trials.par_iter().map(|t| clean(problem.trial_value(&t.x, &t.changed))).collect();
+        let values: Vec<f64> = trials
+            .par_iter()
+            .map(|t| clean(problem.trial_value(&t.x, &t.changed)))
+            .collect();
         self.evaluations += trials.len();
 
         let mut best: Option<(usize, f64)> = None;
@@ -336,7 +392,8 @@ impl<P: SearchProblem> PatternSearch<P> {
         }
         let mut best_point = best.map(|(i, v)| (trials[i].x.clone(), v));
 
-        if self.options.combine_steps && best.is_some() && self.evaluations < self.options.max_evals {
+        if self.options.combine_steps && best.is_some() && self.evaluations < self.options.max_evals
+        {
             // The better improving step of each coordinate.
             let n = self.x.len();
             let mut per_coord: Vec<Option<(f64, f64)>> = vec![None; n];
