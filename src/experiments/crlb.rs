@@ -37,7 +37,7 @@ pub struct CrlbStd {
 
 /// Columns are scaled to unit norm before the rank test; a reciprocal condition number below
 /// this counts as singular.
-const MIN_RECIPROCAL_CONDITION: f64 = 1e-12;
+pub const MIN_RECIPROCAL_CONDITION: f64 = 1e-12;
 
 /// `JᵀJ` (no σ) in the tangent parametrisation `(x, y, z, a, b)`; `None` on a coil centre.
 pub fn normal_matrix(model: &ForwardModel, pose: &Pose) -> Option<Matrix5<f64>> {

@@ -16,7 +16,9 @@
 //! [`ChannelCache`]: F1 is a sum over coils, so a layout that differs from the centre in one coil
 //! needs only that coil's 2178 voltages (1/8 of the work); for F2 the clean voltages of the 726
 //! poses are cached per channel and only the moved coil's column is recomputed. The 726 solves
-//! of F2 cannot be reused — every channel enters every solve — and they are almost all of its cost.
+//! of F2 cannot be reused — every channel enters every solve — and they are almost all of its cost
+//! (`benches/optimizer.rs`, release, on a busy 2-core machine: F1 108 µs full, 21 µs with one
+//! coil moved; F2 3.0 ms full, 2.5 ms with one coil moved).
 //!
 //! [`AccuracySweep`]: crate::sim::AccuracySweep
 
