@@ -4,8 +4,9 @@
 //!
 //! - [`sim`]: the headless physics core (no GUI dependency): forward model, pose solver, test
 //!   volumes, error measures, accuracy sweeps, file formats.
+//! - [`experiments`]: the paper's calibration, Kalman filtering, layout optimisation and
+//!   Cramér–Rao bounds (headless, step-wise).
 //! - [`cli`]: the command line that runs every experiment headless.
-//! - [`experiments`]: calibration, Kalman filtering (and the other experiments of the paper).
 //! - [`figures`]: PNG figures (plotters, headless) and the figures of `emtsim report`.
 //! - `gui` (feature `gui`): the workbench.
 

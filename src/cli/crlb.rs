@@ -33,9 +33,8 @@ pub struct Args {
     /// [default: the paper's 726 test poses].
     #[arg(
         long,
-        value_name = "MM",
+        value_name = "MM,…",
         value_delimiter = ',',
-        num_args = 9,
         allow_hyphen_values = true
     )]
     pub grid: Option<Vec<f64>>,

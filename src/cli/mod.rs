@@ -6,9 +6,11 @@
 
 pub mod accuracy;
 pub mod bench;
+pub mod calibrate;
 pub mod common;
 pub mod crlb;
 pub mod evaluate_objective;
+pub mod experiment;
 pub mod forward;
 pub mod optimize;
 pub mod report;
@@ -41,6 +43,10 @@ pub enum Command {
     Report(report::Args),
     /// Timings: one solve, field evaluations per second, table3 wall time.
     Bench(bench::Args),
+    /// Calibrate the transmitter poses from measured voltages at known poses (paper section 2.2).
+    Calibrate(calibrate::Args),
+    /// The paper's experiments: calibration (section 4.2) and Kalman filtering (section 4.3).
+    Experiment(experiment::Args),
     /// Layout optimisation by generalised pattern search (paper section 3.3): F1 or F2.
     Optimize(optimize::Args),
     /// The layout-optimisation objective of one layout (F1, eq. 9, or F2, eq. 12).
@@ -58,6 +64,8 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Solve(a) => solve::run(&a),
         Command::Report(a) => report::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Calibrate(a) => calibrate::run(&a),
+        Command::Experiment(a) => experiment::run(&a),
         Command::Optimize(a) => optimize::run(&a),
         Command::EvaluateObjective(a) => evaluate_objective::run(&a),
         Command::Crlb(a) => crlb::run(&a),

@@ -35,8 +35,13 @@ pub struct Args {
     #[arg(long, default_value_t = 1e-4, value_name = "V")]
     pub residual_tol_v: f64,
     /// Search box without --init: xmin,xmax,ymin,ymax,zmin,zmax in mm.
-    #[arg(long, value_name = "MM", value_delimiter = ',', num_args = 6, allow_hyphen_values = true,
-          default_values_t = [-300.0, 300.0, -300.0, 300.0, 0.0, 600.0])]
+    #[arg(
+        long,
+        value_name = "MM",
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        default_value = "-300,300,-300,300,0,600"
+    )]
     pub search_mm: Vec<f64>,
     /// Grid spacing of the search without --init, mm.
     #[arg(long, default_value_t = 30.0, value_name = "MM")]
@@ -82,7 +87,12 @@ pub fn run(args: &Args) -> Result<()> {
         }
         None => {
             let b = &args.search_mm;
-            if b.iter().any(|v| !v.is_finite()) || b[0] >= b[1] || b[2] >= b[3] || b[4] >= b[5] {
+            if b.len() != 6
+                || b.iter().any(|v| !v.is_finite())
+                || b[0] >= b[1]
+                || b[2] >= b[3]
+                || b[4] >= b[5]
+            {
                 bail!(
                     "--search-mm: expected xmin,xmax,ymin,ymax,zmin,zmax with each min below its max"
                 );

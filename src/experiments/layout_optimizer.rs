@@ -310,7 +310,7 @@ impl LayoutOptimizer {
             start_value,
             evaluations_before: 0,
             restarts_done: 0,
-            rng: ChaCha8Rng::seed_from_u64(options.seed ^ 0x5eed_4e57_a27_u64),
+            rng: ChaCha8Rng::seed_from_u64(options.seed ^ 0x05ee_d4e5_7a27_u64),
             history,
         })
     }

@@ -1,14 +1,14 @@
 //! The paper's experiments beyond the accuracy sweep (issue 3), built on the core in
-//! [`crate::sim`]; headless, with step-wise APIs the workbench can drive (every iterative procedure
-//! advances one iteration per `step()` call so that a caller can show progress and cancel).
+//! [`crate::sim`]. Headless: nothing here depends on a GUI. Every iterative procedure advances one
+//! iteration per `step()` call so that a caller can show progress and cancel between steps.
 //!
-//! - [`calibration`], [`calibration_experiment`]: calibration of the transmitter poses (sections
-//!   2.2, 4.2).
+//! - [`calibration`], [`calibration_experiment`]: calibration of the transmitter poses (paper
+//!   sections 2.2, 4.2).
 //! - [`constant_velocity_kalman`], [`rts_smoother`], [`kalman_experiment`]: Kalman filtering of a
-//!   tracked trajectory (sections 2.3, 4.3).
+//!   tracked trajectory (sections 2.3, 4.3) and the offline smoother.
 //! - [`pattern_search`]: a generic generalised pattern search (bounds, constraint callback).
 //! - [`layout_objective`], [`layout_constraints`], [`layout_optimizer`]: the layout optimisation
-//!   of paper section 3.3 (objectives F1, F2; eq. 11 and the region constraints).
+//!   of section 3.3 (objectives F1, F2; eq. 11 and the region constraints).
 //! - [`crlb`]: Cramér–Rao lower bounds of the pose (beyond the paper).
 
 pub mod calibration;

@@ -280,12 +280,12 @@ impl<P: SearchProblem> PatternSearch<P> {
                 "must be at least 1",
             ));
         }
-        for k in 0..n {
+        for (k, &v) in x0.iter().enumerate() {
             let (lo, hi) = (problem.lower()[k], problem.upper()[k]);
-            if !(lo <= x0[k] && x0[k] <= hi) {
+            if !(lo <= v && v <= hi) {
                 return Err(SimError::invalid(
                     format!("pattern search: coordinate {k}"),
-                    format!("start {} is outside the bounds [{lo}, {hi}]", x0[k]),
+                    format!("start {v} is outside the bounds [{lo}, {hi}]"),
                 ));
             }
         }
