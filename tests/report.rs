@@ -173,6 +173,52 @@ fn report_for_preset_b_writes_every_file() {
         );
     }
 
+    // The same protocol as `emtsim experiment calibration` (preset b) and `experiment kalman`.
+    let direct = emtsim()
+        .args([
+            "experiment",
+            "calibration",
+            "--scale",
+            "10",
+            "--noise-dbw",
+            "-80",
+            "--seed",
+            "3",
+            "--json",
+        ])
+        .assert()
+        .success();
+    let direct: serde_json::Value = serde_json::from_slice(&direct.get_output().stdout).unwrap();
+    let ours = runs
+        .iter()
+        .find(|r| r["scale"] == 10.0 && r["noise_dbw"] == -80.0)
+        .unwrap();
+    for key in [
+        "iterations",
+        "max_coil_position_error_mm",
+        "max_coil_orientation_error_deg",
+        "tracking_position_rms_mm",
+    ] {
+        assert_eq!(ours[key], direct[key], "calibration {key}");
+    }
+    let kalman: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("kalman_summary.json")).unwrap())
+            .unwrap();
+    let direct = emtsim()
+        .args([
+            "experiment",
+            "kalman",
+            "--preset",
+            "b",
+            "--seed",
+            "3",
+            "--json",
+        ])
+        .assert()
+        .success();
+    let direct: serde_json::Value = serde_json::from_slice(&direct.get_output().stdout).unwrap();
+    assert_eq!(kalman, direct, "kalman summary");
+
     // The index pages reference every file; the HTML embeds every PNG.
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     let md = std::fs::read_to_string(out.join("index.md")).unwrap();
