@@ -20,6 +20,7 @@ use std::time::Instant;
 
 /// Options of `emtsim report`.
 #[derive(clap::Args, Debug)]
+#[command(after_help = REPORT_HELP)]
 pub struct Args {
     #[command(flatten)]
     pub layout: LayoutSource,
@@ -32,6 +33,15 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
 }
+
+const REPORT_HELP: &str = "\
+Writes into DIR, for the layout: layout.toml and layout_3d.png; the accuracy over the paper's 726
+poses (accuracy.csv, accuracy_summary.csv/.json, per-layer error maps, histograms, errors by pose);
+the Cramer-Rao bounds at the same poses (crlb.csv, maps, error against bound); the calibration
+experiment (Table 2 shifts x1/x10/x100; no noise, -100 and -80 dBW: calibration_history.csv,
+calibration_summary.json, calibration_convergence.png); the Kalman experiment (kalman.csv,
+kalman_summary.json, traces, errors, 3D); and index.html / index.md listing every file.
+--noise-dbw applies to the accuracy, bounds and Kalman parts (default -100 dBW).";
 
 /// Header of the accuracy summary CSV.
 pub const SUMMARY_HEADER: [&str; 7] = ["measure", "unit", "mean", "rms", "max", "p95", "median"];
