@@ -29,6 +29,18 @@ where
         w.flush().map_err(io_err)?;
     }
     tmp.as_file().sync_all().map_err(io_err)?;
+    // The temporary file is private (0600); give the result the permissions of the file it
+    // replaces, or the usual 0644 for a new file.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(path)
+            .map(|m| m.permissions().mode() & 0o7777)
+            .unwrap_or(0o644);
+        tmp.as_file()
+            .set_permissions(std::fs::Permissions::from_mode(mode))
+            .map_err(io_err)?;
+    }
     tmp.persist(path).map_err(|e| io_err(e.error))?;
     Ok(())
 }
