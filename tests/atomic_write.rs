@@ -3,7 +3,6 @@
 mod common;
 
 use emtsim::sim::atomic_write::{write_atomic, write_string_atomic};
-use std::io::Write;
 
 #[test]
 fn a_failed_write_leaves_the_old_file_and_no_temporary() {
