@@ -4,7 +4,6 @@
 use super::common::{LayoutSource, NoiseArgs, noise_label, print_json};
 use crate::experiments::crlb::crlb_map;
 use crate::sim::csv_io::write_rows;
-use crate::sim::test_volume::GridSpec;
 use crate::sim::{Pose, Stats, TestVolume};
 use anyhow::{Result, bail};
 use std::path::PathBuf;
@@ -71,37 +70,12 @@ position_std = sqrt(trace of the position block of F^-1) bounds the RMS 3-D posi
 axis_std = sqrt(trace of the angle block) the RMS axis angle error. Both scale with sigma
 (-100 dBW: sigma = 10 uV). A single z layer of the grid is a slice map.";
 
-/// The grid of `--grid` (mm values).
-pub fn parse_grid(v: &[f64]) -> Result<GridSpec> {
-    if v.len() != 9 {
-        bail!(
-            "--grid: expected 9 numbers xmin,xmax,xstep,ymin,ymax,ystep,zmin,zmax,zstep, got {}",
-            v.len()
-        );
-    }
-    let Some(grid) =
-        GridSpec::from_ranges([v[0], v[3], v[6]], [v[1], v[4], v[7]], [v[2], v[5], v[8]])
-    else {
-        bail!(
-            "--grid: every step must be positive and every max at least its min (finite numbers, mm)"
-        );
-    };
-    if grid.len() > 10_000_000 {
-        bail!(
-            "--grid: {} points is more than the 10 million allowed",
-            grid.len()
-        );
-    }
-    Ok(grid)
-}
-
-/// Runs `emtsim crlb`.
 pub fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     let layout = args.layout.load()?;
     let noise = args.noise.model()?;
     let mut volume = match &args.grid {
-        Some(g) => TestVolume::grid_with_sweep("grid", parse_grid(g)?),
+        Some(g) => TestVolume::grid_with_sweep("grid", super::common::parse_grid(g)?),
         None => TestVolume::paper(),
     };
     if let (Some(phi), Some(theta)) = (args.phi_deg, args.theta_deg) {

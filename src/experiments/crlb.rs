@@ -49,13 +49,7 @@ pub fn normal_matrix(model: &ForwardModel, pose: &Pose) -> Option<Matrix5<f64>> 
         .ok()?;
     let mut a = Matrix5::zeros();
     for c in &derivs {
-        let row = [
-            c.d_position.x,
-            c.d_position.y,
-            c.d_position.z,
-            c.d_axis.dot(e1),
-            c.d_axis.dot(e2),
-        ];
+        let row = c.tangent_row(e1, e2);
         for i in 0..5 {
             for j in 0..5 {
                 a[(i, j)] += row[i] * row[j];

@@ -48,6 +48,17 @@ pub struct ChannelDerivatives {
     pub d_axis: DVec3,
 }
 
+impl ChannelDerivatives {
+    /// The Jacobian row of this channel in the tangent parametrisation of the pose used by the
+    /// solver and the Cramér–Rao bound: `(∂U/∂x, ∂U/∂y, ∂U/∂z, ∂U/∂a, ∂U/∂b)` where the axis moves
+    /// as `n + a e1 + b e2` (`e1`, `e2` from [`super::direction::tangent_basis`]).
+    #[inline]
+    pub fn tangent_row(&self, e1: DVec3, e2: DVec3) -> [f64; 5] {
+        let p = self.d_position;
+        [p.x, p.y, p.z, self.d_axis.dot(e1), self.d_axis.dot(e2)]
+    }
+}
+
 impl ForwardModel {
     /// Builds the model of a validated layout.
     pub fn new(layout: &Layout) -> Result<Self> {

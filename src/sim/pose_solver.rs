@@ -200,13 +200,7 @@ impl<'a> PoseSolver<'a> {
         for (k, (c, m)) in self.derivs.iter().zip(self.measured).enumerate() {
             let r = c.voltage - m;
             cost += r * r;
-            let row = [
-                c.d_position.x,
-                c.d_position.y,
-                c.d_position.z,
-                c.d_axis.dot(e1),
-                c.d_axis.dot(e2),
-            ];
+            let row = c.tangent_row(e1, e2);
             self.rows[k] = row;
             self.residuals[k] = r;
             for i in 0..5 {
