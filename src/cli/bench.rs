@@ -14,6 +14,13 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Benchmark the workbench instead: open its window under the current display, drag a coil
+    /// for `--frames` frames and report the frame times and the latency from an edit to its map.
+    #[arg(long)]
+    pub gui: bool,
+    /// Frames of dragging for `--gui`.
+    #[arg(long, default_value_t = 600, requires = "gui")]
+    pub frames: usize,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -23,6 +30,9 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// Runs `emtsim bench`.
 pub fn run(args: &Args) -> Result<()> {
+    if args.gui {
+        return gui_bench(args);
+    }
     let layout = preset("b")?;
     let sweep = AccuracySweep::new(&layout, TestVolume::paper(), NoiseModel::Dbw(-100.0), 1)?;
     let model = ForwardModel::new(&layout)?;
@@ -69,4 +79,49 @@ pub fn run(args: &Args) -> Result<()> {
         println!("table3 (5808 solves, {} threads):               {:.1} ms", rayon::current_num_threads(), table3_s * 1e3);
     }
     Ok(())
+}
+
+/// `emtsim bench --gui`: the workbench's frame times while a coil is dragged.
+#[cfg(feature = "gui")]
+fn gui_bench(args: &Args) -> Result<()> {
+    use crate::gui::driver::{DragBench, median_p95_max, run_script};
+    let (b, adapter) = run_script(DragBench::new(args.frames.max(10)), "emtsim workbench (benchmark)")?;
+    if b.timed_out {
+        anyhow::bail!("the first accuracy result did not arrive within 60 s");
+    }
+    let ms = |v: &[f64]| {
+        let (m, p, x) = median_p95_max(v);
+        (m * 1e3, p * 1e3, x * 1e3)
+    };
+    let (fm, fp, fx) = ms(&b.frame_intervals_s);
+    let (um, up, ux) = ms(&b.ui_times_s);
+    let (lm, lp, lx) = ms(&b.latencies_s);
+    let (sm, sp, _) = ms(&b.sweep_times_s);
+    if args.json {
+        super::common::print_json(&serde_json::json!({
+            "adapter": adapter,
+            "frames": b.frame_intervals_s.len(),
+            "frame_ms": {"median": super::common::json_num(fm), "p95": super::common::json_num(fp), "max": super::common::json_num(fx)},
+            "ui_cpu_ms": {"median": super::common::json_num(um), "p95": super::common::json_num(up), "max": super::common::json_num(ux)},
+            "edit_to_map_ms": {"median": super::common::json_num(lm), "p95": super::common::json_num(lp), "max": super::common::json_num(lx)},
+            "sweep_ms": {"median": super::common::json_num(sm), "p95": super::common::json_num(sp)},
+            "results_shown": b.sweep_times_s.len(),
+            "edits": b.latencies_s.len(),
+            "compute_threads": crate::gui::worker::compute_threads(),
+        }))?;
+    } else {
+        println!("adapter: {adapter}");
+        println!("coil 1 dragged for {} frames ({} edits, {} results shown)", b.frame_intervals_s.len(), b.latencies_s.len(), b.sweep_times_s.len());
+        println!("frame time (start to start):   median {fm:.1} ms, p95 {fp:.1} ms, max {fx:.1} ms");
+        println!("UI time per frame (CPU):       median {um:.1} ms, p95 {up:.1} ms, max {ux:.1} ms");
+        println!("edit to updated map:           median {lm:.0} ms, p95 {lp:.0} ms, max {lx:.0} ms");
+        println!("accuracy sweep on the worker:  median {sm:.1} ms, p95 {sp:.1} ms ({} compute threads)", crate::gui::worker::compute_threads());
+    }
+    Ok(())
+}
+
+/// `emtsim bench --gui` in a build without the workbench.
+#[cfg(not(feature = "gui"))]
+fn gui_bench(_args: &Args) -> Result<()> {
+    anyhow::bail!("this build has no workbench (built without the `gui` feature)")
 }

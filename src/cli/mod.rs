@@ -8,6 +8,7 @@ pub mod accuracy;
 pub mod bench;
 pub mod common;
 pub mod forward;
+pub mod screenshot;
 pub mod solve;
 pub mod table3;
 
@@ -33,8 +34,11 @@ pub enum Command {
     Forward(forward::Args),
     /// Poses from measured voltages (paper eq. 4).
     Solve(solve::Args),
-    /// Timings: one solve, field evaluations per second, table3 wall time.
+    /// Timings: one solve, field evaluations per second, table3 wall time; `--gui`: frame times
+    /// of the workbench while a coil is dragged.
     Bench(bench::Args),
+    /// Screenshots of the workbench for the README (needs a display, e.g. Xvfb).
+    Screenshot(screenshot::Args),
 }
 
 /// Runs a parsed command line.
@@ -45,5 +49,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Forward(a) => forward::run(&a),
         Command::Solve(a) => solve::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Screenshot(a) => screenshot::run(&a),
     }
 }

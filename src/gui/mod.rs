@@ -1,9 +1,68 @@
 //! The workbench (eframe + wgpu + egui_plot). Drives the core from a worker thread and never
 //! computes physics itself.
+//!
+//! - [`app::WorkbenchApp`]: the application (document, worker, widgets); constructible without
+//!   eframe for tests.
+//! - [`document`]: what is saved (layout, settings); [`commands`]: what the UI asks for;
+//!   [`history`]: undo / redo; [`worker`]: the computing threads.
+//! - Panels: [`layout_panel`], [`view_panel`] (around the 3D view), [`plots`], [`status_bar`],
+//!   [`menu_bar`], [`help`].
+//! - [`export`]: PNG and CSV; [`file_dialog`]: native dialogs with a typed-path fallback.
+//! - [`driver`]: scripted runs of the real window (`emtsim bench --gui`, `emtsim screenshot`).
 
-/// Opens the workbench window. Until the workbench exists, prints the CLI help.
+pub mod accuracy_view;
+pub mod app;
+pub mod commands;
+pub mod document;
+pub mod driver;
+pub mod experiments;
+pub mod export;
+pub mod file_dialog;
+pub mod help;
+pub mod history;
+pub mod layout_panel;
+pub mod menu_bar;
+pub mod plots;
+pub mod run_options;
+pub mod runs;
+pub mod scene;
+pub mod screenshot_tour;
+pub mod status_bar;
+pub mod view_panel;
+pub mod view3d_stub;
+pub mod worker;
+
+pub use view3d_stub as view3d;
+
+pub use app::WorkbenchApp;
+
+/// The application name (window title, and eframe's storage folder).
+pub const APP_NAME: &str = "emtsim workbench";
+
+/// The native options of every window the project opens. The 3D view builds its wgpu pipelines
+/// for exactly these: the wgpu renderer, a 24-bit depth buffer, no multisampling.
+pub fn native_options() -> eframe::NativeOptions {
+    eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title(APP_NAME)
+            .with_inner_size([1560.0, 960.0])
+            .with_min_inner_size([1000.0, 640.0])
+            .with_app_id("emtsim"),
+        renderer: eframe::Renderer::Wgpu,
+        depth_buffer: 24,
+        multisampling: 1,
+        persist_window: true,
+        ..Default::default()
+    }
+}
+
+/// Opens the workbench window: preset b (or the layout saved last time), its accuracy started at
+/// once on the worker.
 pub fn run_app() -> anyhow::Result<()> {
-    use clap::CommandFactory;
-    crate::cli::Cli::command().print_help()?;
-    Ok(())
+    eframe::run_native(
+        APP_NAME,
+        native_options(),
+        Box::new(|cc| Ok(Box::new(WorkbenchApp::new(cc.storage, cc.wgpu_render_state.as_ref())))),
+    )
+    .map_err(|e| anyhow::anyhow!("the workbench window could not open: {e}"))
 }

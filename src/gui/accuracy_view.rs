@@ -1,0 +1,166 @@
+//! The accuracy results the workbench shows, and which of them are current.
+//!
+//! The worker answers accuracy requests with job ids. A result replaces the shown one only when it
+//! is newer; while the layout is invalid or a newer request is still running, the shown result
+//! stays and is marked stale. The per-pose values of the selected measure are taken from the
+//! core's results (errors from `sim::error_metrics`, statistics from `sim::Stats`); nothing here
+//! computes physics.
+
+use super::document::{ErrorMeasure, MapMode};
+use super::worker::{AccuracyResult, JobId};
+use crate::sim::Stats;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// The state of the live accuracy.
+#[derive(Default)]
+pub struct AccuracyState {
+    /// The newest job sent to the worker.
+    pub requested: Option<JobId>,
+    /// When the newest job was sent.
+    pub requested_at: Option<Instant>,
+    /// The result shown.
+    pub shown: Option<Arc<AccuracyResult>>,
+    /// The job of the shown result (or of the newest failure).
+    pub shown_job: JobId,
+    /// Why the newest computation failed (e.g. a grid point at a coil centre).
+    pub failure: Option<String>,
+    /// Why the document cannot be computed now (invalid layout or settings).
+    pub blocked: Option<String>,
+    /// Progress of the running job (done, total).
+    pub progress: Option<(usize, usize)>,
+    /// Latency from the newest request to its result, seconds.
+    pub last_latency_s: Option<f64>,
+    /// How many results arrived.
+    pub results_received: usize,
+}
+
+impl AccuracyState {
+    /// A newer job was sent.
+    pub fn requested(&mut self, job: JobId) {
+        self.requested = Some(job);
+        self.requested_at = Some(Instant::now());
+        self.blocked = None;
+    }
+
+    /// True while the newest request has not been answered.
+    pub fn is_running(&self) -> bool {
+        self.requested.is_some_and(|j| j > self.shown_job)
+    }
+
+    /// True when the shown result is not that of the current document.
+    pub fn is_stale(&self) -> bool {
+        self.blocked.is_some() || self.is_running() || self.failure.is_some()
+    }
+
+    /// Takes a result from the worker; returns false when it was older than the shown one.
+    pub fn receive(&mut self, job: JobId, outcome: Result<Arc<AccuracyResult>, String>) -> bool {
+        if job <= self.shown_job {
+            return false;
+        }
+        self.shown_job = job;
+        self.results_received += 1;
+        if self.requested == Some(job) {
+            self.progress = None;
+            self.last_latency_s = self.requested_at.map(|t| t.elapsed().as_secs_f64());
+        }
+        match outcome {
+            Ok(r) => {
+                self.shown = Some(r);
+                self.failure = None;
+            }
+            Err(e) => self.failure = Some(e),
+        }
+        true
+    }
+}
+
+/// Per-pose values of one measure, in display units (mm or degrees); NaN where undefined.
+pub fn pose_values(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode) -> Vec<f64> {
+    match mode {
+        MapMode::MonteCarlo => result
+            .sweep
+            .poses
+            .iter()
+            .map(|p| match measure {
+                ErrorMeasure::Position => p.errors.position_m * 1e3,
+                ErrorMeasure::AxisAngle => p.errors.axis_rad.to_degrees(),
+                ErrorMeasure::PhiThetaSum => p.errors.orientation_rad.to_degrees(),
+            })
+            .collect(),
+        MapMode::Crlb => match &result.crlb {
+            Some(map) => map
+                .iter()
+                .map(|c| match (c, measure) {
+                    (Some((pos, _)), ErrorMeasure::Position) => pos * 1e3,
+                    (Some((_, axis)), _) => axis.to_degrees(),
+                    (None, _) => f64::NAN,
+                })
+                .collect(),
+            None => vec![f64::NAN; result.sweep.poses.len()],
+        },
+    }
+}
+
+/// The caption of the values of [`pose_values`].
+pub fn values_caption(measure: ErrorMeasure, mode: MapMode) -> String {
+    match (mode, measure) {
+        (MapMode::MonteCarlo, m) => m.label().to_string(),
+        (MapMode::Crlb, ErrorMeasure::Position) => "CRLB position std (mm)".into(),
+        (MapMode::Crlb, _) => "CRLB axis std (°)".into(),
+    }
+}
+
+/// Statistics of the finite values (the core's [`Stats::of`]).
+pub fn finite_stats(values: &[f64]) -> Stats {
+    let v: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    Stats::of(&v)
+}
+
+/// The colour scale of a map: from 0 to the 95th percentile (larger values saturate), never empty.
+pub fn color_range(values: &[f64]) -> (f64, f64) {
+    let s = finite_stats(values);
+    let hi = if s.p95.is_finite() && s.p95 > 0.0 { s.p95 } else if s.max.is_finite() && s.max > 0.0 { s.max } else { 1.0 };
+    (0.0, hi)
+}
+
+/// Statistics of the values per z layer of a grid: `(z_mm, stats)` for each layer.
+pub fn layer_stats(result: &AccuracyResult, values: &[f64]) -> Vec<(f64, Stats)> {
+    let Some(grid) = result.request.volume.grid else { return Vec::new() };
+    let per_layer = grid.count[0] * grid.count[1];
+    (0..grid.count[2])
+        .map(|k| {
+            let z = grid.min_mm[2] + k as f64 * grid.step_mm[2];
+            let slice = &values[(k * per_layer).min(values.len())..((k + 1) * per_layer).min(values.len())];
+            (z, finite_stats(slice))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn older_results_are_dropped_and_staleness_follows_requests() {
+        let mut st = AccuracyState::default();
+        st.requested(3);
+        assert!(st.is_running() && st.is_stale());
+        assert!(st.receive(2, Err("old".into())));
+        assert!(st.is_running());
+        assert!(!st.receive(1, Err("older".into())));
+        assert_eq!(st.failure.as_deref(), Some("old"));
+        assert!(st.receive(3, Err("x".into())));
+        assert!(!st.is_running());
+        assert!(st.last_latency_s.is_some());
+    }
+
+    #[test]
+    fn color_range_is_the_p95_of_finite_values() {
+        let v: Vec<f64> = (0..=100).map(f64::from).chain([f64::NAN]).collect();
+        let (lo, hi) = color_range(&v);
+        assert_eq!(lo, 0.0);
+        assert!((hi - 95.0).abs() < 1e-9);
+        assert_eq!(color_range(&[f64::NAN]), (0.0, 1.0));
+    }
+}

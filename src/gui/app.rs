@@ -1,0 +1,586 @@
+//! The workbench application: owns the document, the worker and the widget state, draws the
+//! panels each frame and applies the commands they emit.
+//!
+//! [`WorkbenchApp::new`] needs no eframe `CreationContext`, so tests build it directly and drive
+//! [`WorkbenchApp::workbench_ui`] through egui_kittest; `eframe::App::ui` calls the same function.
+
+use super::accuracy_view::AccuracyState;
+use super::commands::{AppCommand, free_spot};
+use super::document::{Document, LayoutOrigin, PersistedDocument};
+use super::experiments::ExperimentKind;
+use super::export::{ExportKind, Screenshots};
+use super::file_dialog::{DialogMode, FileDialogs, FilePurpose};
+use super::history::History;
+use super::plots::{PlotTab, PlotsState};
+use super::run_options::RunOptions;
+use super::runs::Runs;
+use super::scene::{PointCache, scene_with};
+use super::view3d::{Scene, View3d};
+use super::worker::{Response, Worker};
+use crate::sim::layout_file::{load_layout, save_layout};
+use crate::sim::presets::preset;
+use crate::sim::{Layout, TransmitterCoil};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Instant;
+
+/// The eframe storage key of the saved state.
+pub const STORAGE_KEY: &str = "emtsim-workbench-v1";
+
+/// How long a message stays in the status bar, seconds.
+const MESSAGE_SECONDS: f64 = 8.0;
+
+/// Widget preferences kept between runs.
+#[derive(Clone, Debug, Serialize, Deserialize, Default)]
+#[serde(default)]
+pub struct UiPrefs {
+    /// The plot tab shown.
+    pub tab: PlotTab,
+    /// z layer of the slice map.
+    pub slice_layer: usize,
+    /// Native dialog or typed paths.
+    pub dialog_mode: DialogMode,
+}
+
+/// What eframe stores.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SavedState {
+    /// The document.
+    pub document: PersistedDocument,
+    /// Widget preferences.
+    pub prefs: UiPrefs,
+}
+
+/// A line for the status bar.
+#[derive(Clone, Debug)]
+pub struct Message {
+    /// The text.
+    pub text: String,
+    /// True for errors.
+    pub error: bool,
+    /// When it was posted.
+    pub at: Instant,
+}
+
+/// Per-frame widget state (not saved, except through [`UiPrefs`]).
+#[derive(Default)]
+pub struct UiState {
+    /// The coil selected in the table and the view.
+    pub selected_coil: Option<usize>,
+    /// The help window is open.
+    pub show_help: bool,
+    /// The plots panel state (tab, slice layer, plot rectangles).
+    pub plots: PlotsState,
+    /// The last status message.
+    pub message: Option<Message>,
+    /// Frames drawn.
+    pub frames: u64,
+    /// The merge key of a coil drag in the 3D view, until the drag ends.
+    pub view_drag: Option<super::history::MergeKey>,
+}
+
+/// The workbench.
+pub struct WorkbenchApp {
+    /// The layout and settings.
+    pub doc: Document,
+    /// Undo / redo.
+    pub history: History,
+    /// The live accuracy.
+    pub accuracy: AccuracyState,
+    /// Widget state.
+    pub ui_state: UiState,
+    /// Long runs.
+    pub runs: Runs,
+    /// Options of the long runs.
+    pub run_options: RunOptions,
+    /// File choosing.
+    pub dialogs: FileDialogs,
+    /// PNG exports in flight.
+    pub screenshots: Screenshots,
+    /// The 3D view.
+    pub view: View3d,
+    /// Whether a wgpu render state was given (else the 3D view says it cannot draw).
+    pub gpu_available: bool,
+    worker: Worker,
+    commands: Vec<AppCommand>,
+    doc_changed: bool,
+    scene: Scene,
+    point_cache: PointCache,
+}
+
+impl WorkbenchApp {
+    /// The app, restored from `storage` when it holds a saved state (else preset b), with the 3D
+    /// view on `render_state` when there is one. Starts the first accuracy computation at once.
+    pub fn new(storage: Option<&dyn eframe::Storage>, render_state: Option<&egui_wgpu::RenderState>) -> Self {
+        let saved: Option<SavedState> = storage.and_then(|s| eframe::get_value(s, STORAGE_KEY));
+        let (doc, prefs, restore_error) = match saved {
+            Some(s) => match s.document.to_document() {
+                Ok(doc) => (doc, s.prefs, None),
+                Err(e) => (Document::default(), s.prefs, Some(e)),
+            },
+            None => (Document::default(), UiPrefs::default(), None),
+        };
+        let mut app = Self::with_document(doc, render_state);
+        app.ui_state.plots.tab = prefs.tab;
+        app.ui_state.plots.slice_layer = prefs.slice_layer;
+        app.dialogs.mode = prefs.dialog_mode;
+        if let Some(e) = restore_error {
+            app.post_error(format!("the saved layout could not be restored ({e}); preset b loaded"));
+        }
+        app
+    }
+
+    /// The app on `doc`, without saved state.
+    pub fn with_document(doc: Document, render_state: Option<&egui_wgpu::RenderState>) -> Self {
+        let mut app = Self {
+            doc,
+            history: History::default(),
+            accuracy: AccuracyState::default(),
+            ui_state: UiState::default(),
+            runs: Runs::default(),
+            run_options: RunOptions::default(),
+            dialogs: FileDialogs::default(),
+            screenshots: Screenshots::default(),
+            view: View3d::new(render_state),
+            gpu_available: render_state.is_some(),
+            worker: Worker::new(),
+            commands: Vec::new(),
+            doc_changed: true,
+            scene: Scene::default(),
+            point_cache: PointCache::default(),
+        };
+        app.submit_if_changed();
+        app
+    }
+
+    /// The saved form of the state.
+    pub fn saved_state(&self) -> SavedState {
+        SavedState {
+            document: PersistedDocument::from_document(&self.doc),
+            prefs: UiPrefs {
+                tab: self.ui_state.plots.tab,
+                slice_layer: self.ui_state.plots.slice_layer,
+                dialog_mode: self.dialogs.mode,
+            },
+        }
+    }
+
+    /// Queues a command (applied at the end of the frame, or by [`Self::apply_pending`]).
+    pub fn push(&mut self, cmd: AppCommand) {
+        self.commands.push(cmd);
+    }
+
+    /// Posts a status-bar message.
+    pub fn post(&mut self, text: impl Into<String>) {
+        self.ui_state.message = Some(Message { text: text.into(), error: false, at: Instant::now() });
+    }
+
+    /// Posts an error to the status bar.
+    pub fn post_error(&mut self, text: impl Into<String>) {
+        self.ui_state.message = Some(Message { text: text.into(), error: true, at: Instant::now() });
+    }
+
+    /// The message to show now, if it is recent.
+    pub fn current_message(&self) -> Option<&Message> {
+        self.ui_state.message.as_ref().filter(|m| m.error || m.at.elapsed().as_secs_f64() < MESSAGE_SECONDS)
+    }
+
+    /// One frame of the workbench inside `ui` (the whole window).
+    pub fn workbench_ui(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        self.worker.set_context(&ctx);
+        self.ui_state.frames += 1;
+        self.receive_responses();
+        self.receive_files();
+        self.shortcuts(&ctx);
+        self.refresh_scene();
+
+        let mut cmds = std::mem::take(&mut self.commands);
+        super::menu_bar::menu_bar_ui(self, ui, &mut cmds);
+        super::status_bar::status_bar_ui(self, ui, &mut cmds);
+        egui::Panel::left("layout-panel")
+            .resizable(true)
+            .default_size(560.0)
+            .min_size(380.0)
+            .show(ui, |ui| super::layout_panel::layout_panel_ui(self, ui, &mut cmds));
+        egui::Panel::right("plots-panel")
+            .resizable(true)
+            .default_size(500.0)
+            .min_size(340.0)
+            .show(ui, |ui| super::plots::plots_panel_ui(self, ui, &mut cmds));
+        egui::CentralPanel::default().show(ui, |ui| super::view_panel::view_panel_ui(self, ui, &mut cmds));
+
+        super::help::help_window_ui(self, &ctx, &mut cmds);
+        if let Some((purpose, path)) = self.dialogs.typed_ui(&ctx) {
+            cmds.push(AppCommand::FileChosen(purpose, path));
+        }
+        self.commands.extend(cmds);
+        self.apply_pending();
+        self.close_finished_edits(&ctx);
+        for done in self.screenshots.frame(&ctx) {
+            match done.result {
+                Ok(()) => self.post(format!("wrote {} to {}", done.job.kind.label(), done.job.path.display())),
+                Err(e) => self.post_error(format!("could not write {}: {e}", done.job.path.display())),
+            }
+        }
+        if self.accuracy.is_running() || self.runs_running() || self.dialogs.native_open() {
+            // Keep polling the worker and the dialog thread even without input.
+            ctx.request_repaint_after(std::time::Duration::from_millis(50));
+        }
+    }
+
+    /// Rebuilds the scene of the 3D view (the grid points only when their inputs changed).
+    fn refresh_scene(&mut self) {
+        let mut cache = std::mem::take(&mut self.point_cache);
+        cache.refresh(self);
+        self.scene = scene_with(self, &cache);
+        self.point_cache = cache;
+    }
+
+    /// Takes the scene out for drawing (see [`Self::put_scene`]).
+    pub fn take_scene(&mut self) -> Scene {
+        std::mem::take(&mut self.scene)
+    }
+
+    /// Puts the drawn scene back.
+    pub fn put_scene(&mut self, scene: Scene) {
+        self.scene = scene;
+    }
+
+    /// The scene last built.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    fn runs_running(&self) -> bool {
+        ExperimentKind::ALL.iter().any(|&k| self.runs.get(k).is_running())
+    }
+
+    /// Applies the queued commands, then sends an accuracy request when the document changed.
+    pub fn apply_pending(&mut self) {
+        for cmd in std::mem::take(&mut self.commands) {
+            self.apply(cmd);
+        }
+        self.submit_if_changed();
+    }
+
+    /// Ends an undo step whose widget is no longer dragged or focused.
+    fn close_finished_edits(&mut self, ctx: &egui::Context) {
+        if let Some(key) = self.history.open_key() {
+            let active = ctx.dragged_id() == Some(key) || ctx.memory(|m| m.has_focus(key)) || ctx.is_being_dragged(key);
+            if !active && self.ui_state.view_drag != Some(key) {
+                self.history.close();
+            }
+        }
+    }
+
+    fn edit_document(&mut self, merge: Option<super::history::MergeKey>, edit: impl FnOnce(&mut Document)) {
+        let before = self.doc.clone();
+        edit(&mut self.doc);
+        if self.doc != before {
+            self.history.record(&before, merge);
+            self.doc_changed = true;
+        }
+    }
+
+    /// Applies one command.
+    pub fn apply(&mut self, cmd: AppCommand) {
+        match cmd {
+            AppCommand::EditCoil { index, coil, merge } => {
+                if index < self.doc.layout.coils.len() {
+                    self.edit_document(merge, |d| d.layout.coils[index] = coil);
+                }
+            }
+            AppCommand::EditLayout { layout, merge } => self.edit_document(merge, |d| d.layout = *layout),
+            AppCommand::AddCoil => {
+                let (near, template) = match self.doc.layout.coils.last() {
+                    Some(c) => (c.position, c.clone()),
+                    None => (glam::DVec3::ZERO, TransmitterCoil::with_defaults(glam::DVec3::ZERO, 0.0, 0.0)),
+                };
+                let gap = 2.0 * template.min_spacing_m();
+                let pos = free_spot(&self.doc.layout, near, gap);
+                let coil = TransmitterCoil { position: pos, phi: 0.0, theta: 0.0, ..template };
+                self.edit_document(None, |d| d.layout.coils.push(coil));
+                self.ui_state.selected_coil = Some(self.doc.layout.coils.len() - 1);
+            }
+            AppCommand::DuplicateCoil(index) => {
+                if let Some(c) = self.doc.layout.coils.get(index).cloned() {
+                    let pos = free_spot(&self.doc.layout, c.position, 2.0 * c.min_spacing_m());
+                    let coil = TransmitterCoil { position: pos, ..c };
+                    self.edit_document(None, |d| d.layout.coils.insert(index + 1, coil));
+                    self.ui_state.selected_coil = Some(index + 1);
+                }
+            }
+            AppCommand::RemoveCoil(index) => {
+                if index < self.doc.layout.coils.len() {
+                    self.edit_document(None, |d| {
+                        d.layout.coils.remove(index);
+                    });
+                    self.ui_state.selected_coil = match self.ui_state.selected_coil {
+                        Some(s) if s == index => None,
+                        Some(s) if s > index => Some(s - 1),
+                        other => other,
+                    };
+                }
+            }
+            AppCommand::EditSettings { settings, merge } => self.edit_document(merge, |d| d.settings = *settings),
+            AppCommand::LoadPreset(id) => match preset(&id) {
+                Ok(layout) => {
+                    self.edit_document(None, |d| {
+                        d.layout = layout;
+                        d.origin = LayoutOrigin::Preset(id.to_ascii_lowercase());
+                    });
+                    self.ui_state.selected_coil = None;
+                    self.post(format!("loaded preset {id}"));
+                }
+                Err(e) => self.post_error(e.to_string()),
+            },
+            AppCommand::LoadLayout { layout, origin } => {
+                self.edit_document(None, |d| {
+                    d.layout = *layout;
+                    d.origin = origin;
+                });
+                self.ui_state.selected_coil = None;
+            }
+            AppCommand::Undo => match self.history.undo(&self.doc) {
+                Some(prev) => {
+                    self.doc = prev;
+                    self.doc_changed = true;
+                    self.clamp_selection();
+                    self.post("undone");
+                }
+                None => self.post("nothing to undo"),
+            },
+            AppCommand::Redo => match self.history.redo(&self.doc) {
+                Some(next) => {
+                    self.doc = next;
+                    self.doc_changed = true;
+                    self.clamp_selection();
+                    self.post("redone");
+                }
+                None => self.post("nothing to redo"),
+            },
+            AppCommand::SelectCoil(sel) => {
+                self.ui_state.selected_coil = sel.filter(|&i| i < self.doc.layout.coils.len());
+            }
+            AppCommand::ShowTab(tab) => self.ui_state.plots.tab = tab,
+            AppCommand::ChooseFile(purpose) => self.dialogs.request(purpose),
+            AppCommand::ChooseFileTyped(purpose) => self.dialogs.open_typed(purpose, None),
+            AppCommand::FileChosen(purpose, path) => self.file_chosen(purpose, &path),
+            AppCommand::ExportTo(kind, path) => self.export_to(kind, &path),
+            AppCommand::StartRun(kind) => self.start_run(kind),
+            AppCommand::CancelRun(kind) => {
+                if let Some(h) = &self.runs.get(kind).handle {
+                    h.cancel();
+                    self.post(format!("cancelling the {} run…", kind.label()));
+                }
+            }
+            AppCommand::CancelAccuracy => {
+                if let Some(job) = self.accuracy.requested {
+                    self.worker.cancel_accuracy(job);
+                    self.accuracy.progress = None;
+                    self.accuracy.shown_job = self.accuracy.shown_job.max(job);
+                    self.accuracy.failure = Some("cancelled".into());
+                }
+            }
+            AppCommand::LoadRunLayout(kind) => {
+                if let Some(layout) = self.runs.get(kind).outcome.as_ref().and_then(|o| o.layout.clone()) {
+                    let origin = LayoutOrigin::Experiment(format!("{} result", kind.label()));
+                    self.apply(AppCommand::LoadLayout { layout: Box::new(layout), origin });
+                    self.post(format!("loaded the {} result as the layout", kind.label()));
+                }
+            }
+            AppCommand::BeginViewDrag(key) => self.ui_state.view_drag = Some(key),
+            AppCommand::EndEdit => {
+                self.ui_state.view_drag = None;
+                self.history.close();
+            }
+            AppCommand::ShowHelp(show) => self.ui_state.show_help = show,
+            AppCommand::SetView(v) => self.view.set_view(v),
+            AppCommand::ResetView => {
+                let scene = super::scene::build_scene(self);
+                self.view.reset_view(&scene);
+            }
+        }
+    }
+
+    fn clamp_selection(&mut self) {
+        if self.ui_state.selected_coil.is_some_and(|s| s >= self.doc.layout.coils.len()) {
+            self.ui_state.selected_coil = None;
+        }
+    }
+
+    /// The reason the current layout cannot run, if any.
+    pub fn layout_problem(&self) -> Option<String> {
+        self.doc.layout.validate().err().map(|e| e.to_string())
+    }
+
+    /// Sends the document to the worker when it changed and is valid.
+    fn submit_if_changed(&mut self) {
+        if !self.doc_changed {
+            return;
+        }
+        self.doc_changed = false;
+        let blocked = self
+            .doc
+            .layout
+            .validate()
+            .map_err(|e| e.to_string())
+            .and_then(|_| self.doc.settings.validate())
+            .and_then(|_| self.doc.settings.test_volume());
+        match blocked {
+            Ok(volume) => {
+                let s = &self.doc.settings;
+                let job = self.worker.request_accuracy(self.doc.layout.clone(), volume, s.noise(), s.seed);
+                self.accuracy.requested(job);
+            }
+            Err(e) => self.accuracy.blocked = Some(e),
+        }
+    }
+
+    fn receive_responses(&mut self) {
+        for r in self.worker.poll() {
+            match r {
+                Response::AccuracyProgress { job, done, total } => {
+                    if Some(job) == self.accuracy.requested {
+                        self.accuracy.progress = Some((done, total));
+                    }
+                }
+                Response::Accuracy { job, outcome } => {
+                    self.accuracy.receive(job, outcome);
+                }
+                Response::Experiment { job, kind, event } => {
+                    self.runs.get_mut(kind).receive(job, event);
+                }
+            }
+        }
+    }
+
+    fn receive_files(&mut self) {
+        if let Some((purpose, path)) = self.dialogs.poll_native() {
+            self.push(AppCommand::FileChosen(purpose, path));
+        }
+    }
+
+    fn shortcuts(&mut self, ctx: &egui::Context) {
+        use egui::{Key, Modifiers};
+        let typing = ctx.egui_wants_keyboard_input();
+        let mut cmds = Vec::new();
+        ctx.input_mut(|i| {
+            if !typing {
+                if i.consume_key(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z) || i.consume_key(Modifiers::COMMAND, Key::Y) {
+                    cmds.push(AppCommand::Redo);
+                }
+                if i.consume_key(Modifiers::COMMAND, Key::Z) {
+                    cmds.push(AppCommand::Undo);
+                }
+                if i.consume_key(Modifiers::NONE, Key::Delete) {
+                    if let Some(s) = self.ui_state.selected_coil {
+                        cmds.push(AppCommand::RemoveCoil(s));
+                    }
+                }
+                if i.consume_key(Modifiers::NONE, Key::F1) {
+                    cmds.push(AppCommand::ShowHelp(!self.ui_state.show_help));
+                }
+            }
+            if i.consume_key(Modifiers::COMMAND | Modifiers::SHIFT, Key::S) {
+                cmds.push(AppCommand::ChooseFileTyped(FilePurpose::SaveLayout));
+            }
+            if i.consume_key(Modifiers::COMMAND, Key::S) {
+                cmds.push(AppCommand::ChooseFile(FilePurpose::SaveLayout));
+            }
+            if i.consume_key(Modifiers::COMMAND, Key::O) {
+                cmds.push(AppCommand::ChooseFile(FilePurpose::OpenLayout));
+            }
+            if i.consume_key(Modifiers::COMMAND, Key::E) {
+                cmds.push(AppCommand::ChooseFile(FilePurpose::Export(ExportKind::PosesCsv)));
+            }
+        });
+        self.commands.extend(cmds);
+    }
+
+    fn file_chosen(&mut self, purpose: FilePurpose, path: &Path) {
+        match purpose {
+            FilePurpose::OpenLayout => match load_layout(path) {
+                Ok(layout) => {
+                    self.apply(AppCommand::LoadLayout { layout: Box::new(layout), origin: LayoutOrigin::File(path.to_path_buf()) });
+                    self.post(format!("opened {}", path.display()));
+                }
+                Err(e) => self.post_error(e.to_string()),
+            },
+            FilePurpose::SaveLayout => match save_layout(&self.doc.layout, path) {
+                Ok(()) => {
+                    self.doc.origin = LayoutOrigin::File(path.to_path_buf());
+                    self.post(format!("saved the layout to {}", path.display()));
+                }
+                Err(e) => self.post_error(e.to_string()),
+            },
+            FilePurpose::Export(kind) => self.export_to(kind, path),
+        }
+    }
+
+    /// Writes an export to `path` (PNG exports are captured a few frames later).
+    pub fn export_to(&mut self, kind: ExportKind, path: &Path) {
+        use super::export::*;
+        let result: Result<(), String> = match &kind {
+            ExportKind::WindowPng | ExportKind::ViewPng | ExportKind::PlotPng(_) => {
+                let rect = match &kind {
+                    ExportKind::ViewPng => self.view.last_rect(),
+                    ExportKind::PlotPng(id) => self.ui_state.plots.rects.get(id).copied(),
+                    _ => None,
+                };
+                if !matches!(kind, ExportKind::WindowPng) && rect.is_none() {
+                    Err("that part of the window is not on screen; show its tab first".into())
+                } else {
+                    self.screenshots.queue(PngJob { path: path.to_path_buf(), rect, kind: kind.clone() }, 2);
+                    return;
+                }
+            }
+            ExportKind::PosesCsv | ExportKind::SummaryCsv => match &self.accuracy.shown {
+                None => Err("no accuracy result yet".into()),
+                Some(r) => {
+                    if matches!(kind, ExportKind::PosesCsv) {
+                        write_poses(path, r).map_err(|e| e.to_string())
+                    } else {
+                        let paper = self.doc.paper_conditions().and_then(crate::sim::presets::paper_table3);
+                        write_summary(path, &r.sweep.summary, paper).map_err(|e| e.to_string())
+                    }
+                }
+            },
+            ExportKind::CalibrationCsv => write_calibration(path, &self.runs.calibration.calibration).map_err(|e| e.to_string()),
+            ExportKind::KalmanCsv => write_kalman(path, &self.runs.kalman.kalman).map_err(|e| e.to_string()),
+            ExportKind::OptimisationCsv => {
+                write_optimisation(path, &self.runs.optimisation.optimisation).map_err(|e| e.to_string())
+            }
+        };
+        match result {
+            Ok(()) => self.post(format!("wrote {} to {}", kind.label(), path.display())),
+            Err(e) => self.post_error(format!("export {}: {e}", kind.label())),
+        }
+    }
+
+    fn start_run(&mut self, kind: ExperimentKind) {
+        if self.runs.get(kind).is_running() {
+            return;
+        }
+        let layout: Layout = self.doc.layout.clone();
+        match super::run_options::build_run(kind, &self.run_options, &layout, &self.doc.settings) {
+            Ok(run) => {
+                let handle = self.worker.start(kind, run);
+                self.runs.get_mut(kind).started(handle);
+                self.post(format!("started the {} run", kind.label()));
+            }
+            Err(e) => self.post_error(format!("{}: {e}", kind.label())),
+        }
+    }
+}
+
+impl eframe::App for WorkbenchApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.workbench_ui(ui);
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, STORAGE_KEY, &self.saved_state());
+    }
+}

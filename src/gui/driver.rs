@@ -1,0 +1,261 @@
+//! Scripted runs of the real workbench window under the current display: the frame-time benchmark
+//! (`emtsim bench --gui`) and the screenshot tool (`emtsim screenshot`).
+//!
+//! A [`Script`] sees the app before and after every frame and pushes the same [`AppCommand`]s the
+//! widgets push, so the benchmark drags a coil exactly as a drag in the 3D view does (merged undo
+//! step, one accuracy request per frame, coalesced by the worker). Scripted runs start from the
+//! defaults and never touch the saved state.
+
+use super::app::WorkbenchApp;
+use super::commands::AppCommand;
+use super::document::Document;
+use super::view_panel::view_drag_key;
+use super::worker::JobId;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// What a script wants after a frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScriptStep {
+    /// Keep drawing.
+    Continue,
+    /// Close the window.
+    Done,
+}
+
+/// A scripted session.
+pub trait Script {
+    /// Before the frame's UI: may push commands.
+    fn before_frame(&mut self, app: &mut WorkbenchApp, ctx: &egui::Context);
+    /// After the frame's UI.
+    fn after_frame(&mut self, app: &mut WorkbenchApp, ctx: &egui::Context) -> ScriptStep;
+}
+
+/// Runs `script` in a real window until it says done; returns the script and a description of the
+/// graphics adapter.
+pub fn run_script<S: Script + 'static>(script: S, title: &str) -> anyhow::Result<(S, String)> {
+    let out: Arc<Mutex<Option<S>>> = Arc::new(Mutex::new(None));
+    let adapter = Arc::new(Mutex::new(String::from("unknown")));
+    let mut options = super::native_options();
+    options.viewport = options.viewport.with_title(title).with_inner_size([1560.0, 960.0]);
+    options.persist_window = false;
+    options.run_and_return = true;
+    // No vsync: the benchmark measures how long a frame takes, not the display's refresh.
+    options.wgpu_options.surface.present_mode = eframe::wgpu::PresentMode::AutoNoVsync;
+    let slot = ScriptSlot { script: Some(script), out: out.clone() };
+    let adapter_c = adapter.clone();
+    eframe::run_native(
+        title,
+        options,
+        Box::new(move |cc| {
+            if let Some(rs) = &cc.wgpu_render_state {
+                let info = rs.adapter.get_info();
+                if let Ok(mut a) = adapter_c.lock() {
+                    *a = format!("{} ({:?}, driver {} {})", info.name, info.backend, info.driver, info.driver_info);
+                }
+            }
+            let app = WorkbenchApp::with_document(Document::default(), cc.wgpu_render_state.as_ref());
+            Ok(Box::new(SlotApp { app, slot, closing: false }))
+        }),
+    )
+    .map_err(|e| anyhow::anyhow!("the window could not open: {e}"))?;
+    let script = out.lock().ok().and_then(|mut g| g.take()).ok_or_else(|| anyhow::anyhow!("the window closed before the script finished"))?;
+    let adapter = adapter.lock().map(|a| a.clone()).unwrap_or_default();
+    Ok((script, adapter))
+}
+
+struct ScriptSlot<S> {
+    script: Option<S>,
+    out: Arc<Mutex<Option<S>>>,
+}
+
+struct SlotApp<S: Script> {
+    app: WorkbenchApp,
+    slot: ScriptSlot<S>,
+    closing: bool,
+}
+
+impl<S: Script> eframe::App for SlotApp<S> {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        let Some(script) = self.slot.script.as_mut() else {
+            self.app.workbench_ui(ui);
+            return;
+        };
+        if !self.closing {
+            script.before_frame(&mut self.app, &ctx);
+        }
+        self.app.workbench_ui(ui);
+        if !self.closing && script.after_frame(&mut self.app, &ctx) == ScriptStep::Done {
+            self.closing = true;
+            if let (Some(s), Ok(mut g)) = (self.slot.script.take(), self.slot.out.lock()) {
+                *g = Some(s);
+            }
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+        ctx.request_repaint();
+    }
+}
+
+/// Median and 95th percentile of a sample (nearest rank), and its maximum.
+pub fn median_p95_max(v: &[f64]) -> (f64, f64, f64) {
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let at = |q: f64| s[((s.len() as f64 - 1.0) * q).round() as usize];
+    (at(0.5), at(0.95), s[s.len() - 1])
+}
+
+/// The frame-time benchmark: waits for the first result, then drags coil 1 around a circle for
+/// `drag_frames` frames (one edit per frame, as a mouse drag in the 3D view sends), then waits for
+/// the last edit's result.
+pub struct DragBench {
+    /// Frames of dragging.
+    pub drag_frames: usize,
+    phase: Phase,
+    frame_start: Option<Instant>,
+    last_frame_start: Option<Instant>,
+    /// Interval between consecutive frame starts while dragging, seconds.
+    pub frame_intervals_s: Vec<f64>,
+    /// CPU time of the app's UI function while dragging, seconds.
+    pub ui_times_s: Vec<f64>,
+    /// Time from each edit to the first frame that shows its (or a newer) result, seconds.
+    pub latencies_s: Vec<f64>,
+    /// Wall time of the sweeps on the worker, seconds.
+    pub sweep_times_s: Vec<f64>,
+    pending: Vec<(JobId, Instant)>,
+    seen_job: JobId,
+    started: Instant,
+    dragged: usize,
+    origin: glam::DVec3,
+    /// Set when the first result never came.
+    pub timed_out: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    Warmup,
+    Drag,
+    Drain,
+}
+
+impl DragBench {
+    /// A benchmark of `drag_frames` frames of dragging.
+    pub fn new(drag_frames: usize) -> Self {
+        Self {
+            drag_frames,
+            phase: Phase::Warmup,
+            frame_start: None,
+            last_frame_start: None,
+            frame_intervals_s: Vec::new(),
+            ui_times_s: Vec::new(),
+            latencies_s: Vec::new(),
+            sweep_times_s: Vec::new(),
+            pending: Vec::new(),
+            seen_job: 0,
+            started: Instant::now(),
+            dragged: 0,
+            origin: glam::DVec3::ZERO,
+            timed_out: false,
+        }
+    }
+
+    fn collect_results(&mut self, app: &WorkbenchApp) {
+        let shown = app.accuracy.shown_job;
+        if shown > self.seen_job {
+            self.seen_job = shown;
+            if let Some(r) = &app.accuracy.shown {
+                if self.phase != Phase::Warmup {
+                    self.sweep_times_s.push(r.elapsed_s);
+                }
+            }
+        }
+        let now = Instant::now();
+        self.pending.retain(|&(job, t)| {
+            if job <= shown {
+                self.latencies_s.push((now - t).as_secs_f64());
+                false
+            } else {
+                true
+            }
+        });
+    }
+}
+
+impl Script for DragBench {
+    fn before_frame(&mut self, app: &mut WorkbenchApp, _ctx: &egui::Context) {
+        let now = Instant::now();
+        if self.phase == Phase::Drag {
+            if let Some(last) = self.last_frame_start {
+                self.frame_intervals_s.push((now - last).as_secs_f64());
+            }
+            let k = self.dragged as f64;
+            let angle = k / 60.0 * std::f64::consts::TAU;
+            // Coil 1 circles its place with a 60 mm radius: one turn a second at 60 frames/s.
+            let centre = self.origin + glam::DVec3::new(0.060 * angle.cos() - 0.060, 0.060 * angle.sin(), 0.0);
+            if let Some(c) = app.doc.layout.coils.first() {
+                let mut c = c.clone();
+                c.position = centre;
+                app.push(AppCommand::BeginViewDrag(view_drag_key(0)));
+                app.push(AppCommand::EditCoil { index: 0, coil: c, merge: Some(view_drag_key(0)) });
+            }
+            self.dragged += 1;
+        }
+        self.last_frame_start = Some(now);
+        self.frame_start = Some(now);
+    }
+
+    fn after_frame(&mut self, app: &mut WorkbenchApp, _ctx: &egui::Context) -> ScriptStep {
+        let now = Instant::now();
+        if self.phase == Phase::Drag {
+            if let Some(t) = self.frame_start {
+                self.ui_times_s.push((now - t).as_secs_f64());
+            }
+            if let Some(job) = app.accuracy.requested {
+                if self.pending.last().is_none_or(|&(j, _)| j < job) {
+                    self.pending.push((job, self.frame_start.unwrap_or(now)));
+                }
+            }
+        }
+        self.collect_results(app);
+        match self.phase {
+            Phase::Warmup => {
+                if app.accuracy.shown.is_some() && app.ui_state.frames > 30 {
+                    self.phase = Phase::Drag;
+                    self.origin = app.doc.layout.coils.first().map(|c| c.position).unwrap_or_default();
+                    self.last_frame_start = None;
+                } else if self.started.elapsed() > Duration::from_secs(60) {
+                    self.timed_out = true;
+                    return ScriptStep::Done;
+                }
+            }
+            Phase::Drag => {
+                if self.dragged >= self.drag_frames {
+                    app.push(AppCommand::EndEdit);
+                    self.phase = Phase::Drain;
+                    self.started = Instant::now();
+                }
+            }
+            Phase::Drain => {
+                if self.pending.is_empty() || self.started.elapsed() > Duration::from_secs(10) {
+                    return ScriptStep::Done;
+                }
+            }
+        }
+        ScriptStep::Continue
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_p95_max_of_1_to_100() {
+        let v: Vec<f64> = (1..=100).map(f64::from).collect();
+        let (m, p, x) = median_p95_max(&v);
+        assert_eq!((m, p, x), (51.0, 95.0, 100.0));
+    }
+}

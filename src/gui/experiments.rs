@@ -1,0 +1,132 @@
+//! The long runs the workbench starts (calibration, Kalman filtering, layout optimisation), as the
+//! worker sees them: something that advances one step per call.
+//!
+//! Each run wraps a core type from `crate::experiments` (the GUI computes nothing itself) and turns
+//! its per-step record into a [`StepUpdate`] for the plots.
+
+use crate::sim::{Layout, Pose};
+
+/// Which long run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ExperimentKind {
+    /// Calibration of the transmitter pose errors (paper section 2.2).
+    Calibration,
+    /// Kalman filtering of a tracked path (section 4.3).
+    Kalman,
+    /// Layout optimisation by pattern search (section 3.3).
+    Optimisation,
+}
+
+impl ExperimentKind {
+    /// All kinds.
+    pub const ALL: [ExperimentKind; 3] = [ExperimentKind::Calibration, ExperimentKind::Kalman, ExperimentKind::Optimisation];
+
+    /// A short name.
+    pub fn label(self) -> &'static str {
+        match self {
+            ExperimentKind::Calibration => "calibration",
+            ExperimentKind::Kalman => "kalman",
+            ExperimentKind::Optimisation => "optimisation",
+        }
+    }
+}
+
+/// One iteration of the calibration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CalibrationPoint {
+    /// Iteration (0 = the nominal layout).
+    pub iteration: usize,
+    /// RMS voltage residual, volts.
+    pub residual_v: f64,
+    /// Summed coil position error against the truth, mm.
+    pub position_error_sum_mm: Option<f64>,
+    /// Summed coil orientation error against the truth, degrees.
+    pub orientation_error_sum_deg: Option<f64>,
+}
+
+/// One sample of the Kalman run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KalmanPoint {
+    /// Time, s.
+    pub t_s: f64,
+    /// The true pose.
+    pub truth: Pose,
+    /// The raw (solved) pose.
+    pub raw: Pose,
+    /// The filtered pose.
+    pub filtered: Pose,
+    /// Position error of the raw pose (the core's `PoseErrors`), mm.
+    pub raw_error_mm: f64,
+    /// Position error of the filtered pose, mm.
+    pub filtered_error_mm: f64,
+}
+
+/// One iteration of the optimiser.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OptimisationPoint {
+    /// Iteration.
+    pub iteration: usize,
+    /// Objective evaluations so far.
+    pub evaluations: usize,
+    /// The best objective value so far (display units of the objective).
+    pub best_value: f64,
+    /// Mesh size of the pattern search.
+    pub mesh: f64,
+}
+
+/// What one step produced.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StepData {
+    /// A calibration iteration.
+    Calibration(CalibrationPoint),
+    /// A Kalman sample.
+    Kalman(KalmanPoint),
+    /// An optimiser iteration.
+    Optimisation(OptimisationPoint),
+}
+
+/// Progress after one step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepUpdate {
+    /// Fraction done (0..=1) when known.
+    pub fraction: Option<f32>,
+    /// One line for the status bar.
+    pub text: String,
+    /// The step's record.
+    pub data: StepData,
+}
+
+/// The end of a run.
+#[derive(Clone, Debug)]
+pub struct RunOutcome {
+    /// One line summarising it.
+    pub text: String,
+    /// A layout the user can load (calibrated or optimised).
+    pub layout: Option<Layout>,
+    /// Named figures of the result, in display units (e.g. RMS before/after).
+    pub figures: Vec<(String, f64)>,
+}
+
+/// Events of a run, in order: progress after each step, then exactly one of finished, failed or
+/// cancelled.
+#[derive(Clone, Debug)]
+pub enum ExperimentEvent {
+    /// A step was taken.
+    Progress(StepUpdate),
+    /// The run finished.
+    Finished(RunOutcome),
+    /// The run failed.
+    Failed(String),
+    /// The run stopped because it was cancelled.
+    Cancelled,
+}
+
+/// A run the worker can drive one step at a time.
+pub trait ExperimentRun: Send {
+    /// Takes one step.
+    fn step(&mut self) -> Result<StepUpdate, String>;
+    /// True when no step is left.
+    fn is_finished(&self) -> bool;
+    /// The outcome, once finished.
+    fn finish(&mut self) -> Result<RunOutcome, String>;
+}

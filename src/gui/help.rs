@@ -1,0 +1,68 @@
+//! The help window: the panels and the keyboard and mouse shortcuts.
+
+use super::app::WorkbenchApp;
+use super::commands::AppCommand;
+
+/// Keyboard shortcuts: (keys, what they do). Also used by docs/WORKBENCH.md.
+pub const SHORTCUTS: [(&str, &str); 10] = [
+    ("Ctrl+Z", "undo the last layout or settings edit (a whole drag is one step)"),
+    ("Ctrl+Shift+Z, Ctrl+Y", "redo"),
+    ("Ctrl+O", "open a layout TOML file"),
+    ("Ctrl+S", "save the layout as TOML"),
+    ("Ctrl+Shift+S", "save the layout to a typed path"),
+    ("Ctrl+E", "export the per-pose errors as CSV"),
+    ("Delete", "remove the selected coil"),
+    ("F1", "show or hide this help"),
+    ("Enter / Esc", "confirm / cancel the typed-path dialog"),
+    ("double-click a number", "type a value instead of dragging"),
+];
+
+/// Mouse use in the 3D view: (gesture, what it does).
+pub const VIEW_MOUSE: [(&str, &str); 6] = [
+    ("left drag on empty space", "orbit the camera"),
+    ("right or middle drag", "pan"),
+    ("wheel", "zoom"),
+    ("click a coil", "select it (also selects its row in the table)"),
+    ("drag a coil", "move it in the view plane (Shift: along one axis)"),
+    ("hover a coil or grid point", "show its values"),
+];
+
+/// Draws the help window when it is open.
+pub fn help_window_ui(app: &WorkbenchApp, ctx: &egui::Context, cmds: &mut Vec<AppCommand>) {
+    let mut open = app.ui_state.show_help;
+    if !open {
+        return;
+    }
+    egui::Window::new("Help: panels and shortcuts")
+        .open(&mut open)
+        .default_width(560.0)
+        .show(ctx, |ui| {
+            ui.heading("Panels");
+            ui.label("Left — the layout: preset picker, coil table (x, y, z in mm, φ, θ in degrees, radius, turns, current), transmitter and sensor parameters, noise and seed, test volume.");
+            ui.label("Centre — the 3D view: coils at their real size along their axes, the test volume, the grid coloured by the chosen error, Kalman paths.");
+            ui.label("Right — plots: summary (Table 3), histograms, error per layer, slice map, calibration, Kalman, optimisation.");
+            ui.label("Bottom — status: accuracy progress, long runs with Cancel, messages.");
+            ui.label("Every edit re-runs the accuracy on a worker thread; results of older edits are dropped.");
+            ui.add_space(8.0);
+            ui.heading("Keyboard");
+            egui::Grid::new("help-keys").striped(true).show(ui, |ui| {
+                for (k, what) in SHORTCUTS {
+                    ui.monospace(k);
+                    ui.label(what);
+                    ui.end_row();
+                }
+            });
+            ui.add_space(8.0);
+            ui.heading("3D view");
+            egui::Grid::new("help-mouse").striped(true).show(ui, |ui| {
+                for (k, what) in VIEW_MOUSE {
+                    ui.monospace(k);
+                    ui.label(what);
+                    ui.end_row();
+                }
+            });
+        });
+    if !open {
+        cmds.push(AppCommand::ShowHelp(false));
+    }
+}

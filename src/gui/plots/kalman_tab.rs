@@ -1,0 +1,86 @@
+//! The Kalman tab: options, Start / Cancel, the true / raw / filtered traces of one pose component
+//! over time, and the position errors over time.
+
+use super::calibration_tab::run_buttons_ui;
+use super::{PlotsState, plot_title_ui, record_rect};
+use crate::gui::app::WorkbenchApp;
+use crate::gui::commands::AppCommand;
+use crate::gui::experiments::ExperimentKind;
+use crate::gui::export::ExportKind;
+use crate::gui::run_options::RunOptions;
+use crate::gui::scene::PATH_COLORS;
+use egui::RichText;
+use egui_plot::{Legend, Line, Plot, PlotPoints};
+
+const COMPONENTS: [&str; 5] = ["x (mm)", "y (mm)", "z (mm)", "φ (°)", "θ (°)"];
+
+/// Draws the tab.
+pub fn kalman_ui(app: &WorkbenchApp, plots: &mut PlotsState, options: &mut RunOptions, ui: &mut egui::Ui, cmds: &mut Vec<AppCommand>) {
+    let kind = ExperimentKind::Kalman;
+    let st = app.runs.get(kind);
+    let o = &mut options.kalman;
+    ui.label(RichText::new(
+        "Tracking a moving sensor with the current layout (paper section 4.3): 100 samples at 1 Hz from (0, 0, 350) mm at \
+         (1, 2, 3) mm/s, angles from (−180°, −180°) at (1, 2) °/s; each solve starts at the previous estimate; a \
+         constant-velocity Kalman filter smooths the raw poses.",
+    ).small());
+    ui.add_enabled_ui(!st.is_running(), |ui| {
+        ui.horizontal(|ui| {
+            let l = ui.label("noise");
+            ui.add(egui::DragValue::new(&mut o.noise_dbw).speed(0.5).range(-250.0..=0.0).suffix(" dBW"))
+                .labelled_by(l.id)
+                .on_hover_text("Noise per channel in dBW (the paper: −100 dBW)");
+            let l = ui.label("seed");
+            ui.add(egui::DragValue::new(&mut o.seed)).labelled_by(l.id).on_hover_text("Noise seed");
+        });
+    });
+    run_buttons_ui(app, kind, ui, cmds, None, ExportKind::KalmanCsv);
+    let pts = &st.kalman;
+    if pts.is_empty() {
+        return;
+    }
+    ui.horizontal(|ui| {
+        ui.label("component");
+        for (i, c) in COMPONENTS.iter().enumerate() {
+            ui.selectable_value(&mut plots.kalman_component, i, *c);
+        }
+    });
+    let comp = plots.kalman_component.min(4);
+    let h = ((ui.available_height() - 60.0) / 2.0).clamp(160.0, 360.0);
+    let id = "kalman-traces";
+    plot_title_ui(ui, id, &format!("Kalman: {} over time", COMPONENTS[comp]), cmds);
+    let series = |f: &dyn Fn(&crate::gui::experiments::KalmanPoint) -> [f64; 5]| -> Vec<[f64; 2]> {
+        pts.iter().map(|p| [p.t_s, f(p)[comp]]).collect()
+    };
+    let truth = series(&|p| p.truth.to_mm_deg());
+    let raw = series(&|p| p.raw.to_mm_deg());
+    let filt = series(&|p| p.filtered.to_mm_deg());
+    let resp = Plot::new(id)
+        .height(h)
+        .legend(Legend::default())
+        .x_axis_label("t (s)")
+        .y_axis_label(COMPONENTS[comp])
+        .allow_scroll(false)
+        .show(ui, |p| {
+            p.line(Line::new("true", PlotPoints::new(truth)).color(PATH_COLORS[0]).width(2.0));
+            p.line(Line::new("raw", PlotPoints::new(raw)).color(PATH_COLORS[1]));
+            p.line(Line::new("filtered", PlotPoints::new(filt)).color(PATH_COLORS[2]).width(2.0));
+        });
+    record_rect(plots, id, resp.response.rect);
+    let id = "kalman-errors";
+    plot_title_ui(ui, id, "Kalman: position error over time", cmds);
+    let raw_e: Vec<[f64; 2]> = pts.iter().map(|p| [p.t_s, p.raw_error_mm]).collect();
+    let filt_e: Vec<[f64; 2]> = pts.iter().map(|p| [p.t_s, p.filtered_error_mm]).collect();
+    let resp = Plot::new(id)
+        .height(h)
+        .legend(Legend::default())
+        .x_axis_label("t (s)")
+        .y_axis_label("position error (mm)")
+        .include_y(0.0)
+        .allow_scroll(false)
+        .show(ui, |p| {
+            p.line(Line::new("raw", PlotPoints::new(raw_e)).color(PATH_COLORS[1]));
+            p.line(Line::new("filtered", PlotPoints::new(filt_e)).color(PATH_COLORS[2]).width(2.0));
+        });
+    record_rect(plots, id, resp.response.rect);
+}

@@ -1,0 +1,54 @@
+//! The error per z layer of the test volume: mean and 95th percentile (the core's `Stats`) of the
+//! selected measure, against the layer height.
+
+use super::{PlotsState, plot_title_ui, record_rect};
+use crate::gui::accuracy_view::{layer_stats, pose_values, values_caption};
+use crate::gui::app::WorkbenchApp;
+use crate::gui::commands::AppCommand;
+use egui_plot::{Legend, Line, MarkerShape, Plot, PlotPoints, Points};
+
+/// Draws the per-layer plot and its table.
+pub fn layers_ui(app: &WorkbenchApp, plots: &mut PlotsState, ui: &mut egui::Ui, cmds: &mut Vec<AppCommand>) {
+    let Some(result) = &app.accuracy.shown else { return };
+    let s = &app.doc.settings;
+    let values = pose_values(result, s.measure, s.map_mode);
+    let layers = layer_stats(result, &values);
+    if layers.is_empty() {
+        ui.label("The test volume is not a grid, so it has no layers.");
+        return;
+    }
+    let caption = values_caption(s.measure, s.map_mode);
+    let id = "layers";
+    plot_title_ui(ui, id, &format!("Error per layer: {caption}"), cmds);
+    let mean: Vec<[f64; 2]> = layers.iter().map(|(z, st)| [*z, st.mean]).collect();
+    let p95: Vec<[f64; 2]> = layers.iter().map(|(z, st)| [*z, st.p95]).collect();
+    let h = (ui.available_height() * 0.6).clamp(200.0, 480.0);
+    let resp = Plot::new(id)
+        .height(h)
+        .legend(Legend::default())
+        .x_axis_label("layer z (mm)")
+        .y_axis_label(caption.clone())
+        .include_y(0.0)
+        .allow_scroll(false)
+        .show(ui, |p| {
+            p.line(Line::new("mean", PlotPoints::new(mean.clone())).width(2.0));
+            p.points(Points::new("mean", PlotPoints::new(mean)).radius(4.0).shape(MarkerShape::Circle));
+            p.line(Line::new("95th percentile", PlotPoints::new(p95.clone())).width(2.0));
+            p.points(Points::new("95th percentile", PlotPoints::new(p95)).radius(4.0).shape(MarkerShape::Square));
+        });
+    record_rect(plots, id, resp.response.rect);
+    ui.add_space(6.0);
+    egui::Grid::new("layers-table").striped(true).show(ui, |ui| {
+        for h in ["z (mm)", "mean", "rms", "p95", "max"] {
+            ui.strong(h);
+        }
+        ui.end_row();
+        for (z, st) in &layers {
+            ui.label(format!("{z:.0}"));
+            for v in [st.mean, st.rms, st.p95, st.max] {
+                ui.label(format!("{v:.3}"));
+            }
+            ui.end_row();
+        }
+    });
+}

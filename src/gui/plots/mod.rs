@@ -1,0 +1,150 @@
+//! The plots panel: tabs of plots (egui_plot) and tables. Each exportable plot records its screen
+//! rectangle so "Export plot as PNG" can crop the window screenshot to it.
+
+mod calibration_tab;
+mod histograms;
+mod kalman_tab;
+mod layers;
+mod optimisation_tab;
+mod slice;
+mod summary;
+
+pub use histograms::{Histogram, histogram};
+
+use super::app::WorkbenchApp;
+use super::commands::AppCommand;
+use super::export::{ExportKind, PlotId};
+use super::file_dialog::FilePurpose;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+
+/// The tabs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+pub enum PlotTab {
+    /// The Table 3 summary.
+    #[default]
+    Summary,
+    /// Error histograms.
+    Histograms,
+    /// Error per z layer.
+    Layers,
+    /// Heat map of one z layer.
+    Slice,
+    /// Calibration convergence.
+    Calibration,
+    /// Kalman traces.
+    Kalman,
+    /// Optimisation history.
+    Optimisation,
+}
+
+impl PlotTab {
+    /// All tabs in order.
+    pub const ALL: [PlotTab; 7] = [
+        PlotTab::Summary,
+        PlotTab::Histograms,
+        PlotTab::Layers,
+        PlotTab::Slice,
+        PlotTab::Calibration,
+        PlotTab::Kalman,
+        PlotTab::Optimisation,
+    ];
+
+    /// The tab's title.
+    pub fn label(self) -> &'static str {
+        match self {
+            PlotTab::Summary => "Summary",
+            PlotTab::Histograms => "Histograms",
+            PlotTab::Layers => "Layers",
+            PlotTab::Slice => "Slice",
+            PlotTab::Calibration => "Calibration",
+            PlotTab::Kalman => "Kalman",
+            PlotTab::Optimisation => "Optimise",
+        }
+    }
+}
+
+/// State of the plots panel.
+#[derive(Default)]
+pub struct PlotsState {
+    /// The tab shown.
+    pub tab: PlotTab,
+    /// The z layer of the slice map (0-based).
+    pub slice_layer: usize,
+    /// Which Kalman component is plotted (0..5: x, y, z, φ, θ).
+    pub kalman_component: usize,
+    /// Screen rectangles of the plots drawn in the last frame.
+    pub rects: HashMap<PlotId, egui::Rect>,
+}
+
+impl PlotsState {
+    /// The plots on screen, for the export menu.
+    pub fn visible_plot_ids(&self) -> Vec<PlotId> {
+        let mut ids: Vec<PlotId> = self.rects.keys().copied().collect();
+        ids.sort_unstable();
+        ids
+    }
+}
+
+/// Draws the plots panel.
+pub fn plots_panel_ui(app: &mut WorkbenchApp, ui: &mut egui::Ui, cmds: &mut Vec<AppCommand>) {
+    let mut plots = std::mem::take(&mut app.ui_state.plots);
+    let mut options = std::mem::take(&mut app.run_options);
+    plots.rects.clear();
+    ui.horizontal_wrapped(|ui| {
+        for tab in PlotTab::ALL {
+            if ui.selectable_label(plots.tab == tab, tab.label()).clicked() {
+                cmds.push(AppCommand::ShowTab(tab));
+            }
+        }
+    });
+    ui.separator();
+    stale_banner_ui(app, ui);
+    let app_ref: &WorkbenchApp = app;
+    egui::ScrollArea::vertical().id_salt("plots-scroll").auto_shrink([false, false]).show(ui, |ui| match plots.tab {
+        PlotTab::Summary => summary::summary_ui(app_ref, ui),
+        PlotTab::Histograms => histograms::histograms_ui(app_ref, &mut plots, ui, cmds),
+        PlotTab::Layers => layers::layers_ui(app_ref, &mut plots, ui, cmds),
+        PlotTab::Slice => slice::slice_ui(app_ref, &mut plots, ui, cmds),
+        PlotTab::Calibration => calibration_tab::calibration_ui(app_ref, &mut plots, &mut options, ui, cmds),
+        PlotTab::Kalman => kalman_tab::kalman_ui(app_ref, &mut plots, &mut options, ui, cmds),
+        PlotTab::Optimisation => optimisation_tab::optimisation_ui(app_ref, &mut plots, &mut options, ui, cmds),
+    });
+    app.ui_state.plots = plots;
+    app.run_options = options;
+}
+
+fn stale_banner_ui(app: &WorkbenchApp, ui: &mut egui::Ui) {
+    let acc = &app.accuracy;
+    if acc.shown.is_none() {
+        if acc.blocked.is_none() {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label("computing the accuracy…");
+            });
+        }
+        return;
+    }
+    if let Some(b) = &acc.blocked {
+        ui.colored_label(ui.visuals().warn_fg_color, format!("stale: these results are of the last valid layout ({b})"));
+    } else if let Some(f) = &acc.failure {
+        ui.colored_label(ui.visuals().warn_fg_color, format!("stale: the newest computation failed ({f})"));
+    }
+}
+
+/// A title row above a plot with a PNG export button.
+pub fn plot_title_ui(ui: &mut egui::Ui, id: PlotId, title: &str, cmds: &mut Vec<AppCommand>) {
+    ui.horizontal(|ui| {
+        ui.strong(title);
+        ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+            if ui.small_button("PNG").on_hover_text(format!("Export the plot '{title}' as PNG")).clicked() {
+                cmds.push(AppCommand::ChooseFile(FilePurpose::Export(ExportKind::PlotPng(id))));
+            }
+        });
+    });
+}
+
+/// Records the rectangle of a drawn plot.
+pub fn record_rect(plots: &mut PlotsState, id: PlotId, rect: egui::Rect) {
+    plots.rects.insert(id, rect);
+}

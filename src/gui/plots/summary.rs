@@ -1,0 +1,93 @@
+//! The summary table of the current layout, like the paper's Table 3, with the paper's figures
+//! beside it when the layout is an unmodified preset under the paper's conditions.
+
+use crate::gui::accuracy_view::{finite_stats, pose_values};
+use crate::gui::app::WorkbenchApp;
+use crate::gui::document::{ErrorMeasure, MapMode};
+use crate::sim::Stats;
+use crate::sim::presets::paper_table3;
+use egui::RichText;
+
+/// Formats a statistic for the table.
+pub fn fmt_stat(v: f64) -> String {
+    if v.is_finite() { format!("{v:.3}") } else { "—".into() }
+}
+
+/// Draws the summary.
+pub fn summary_ui(app: &WorkbenchApp, ui: &mut egui::Ui) {
+    let Some(result) = &app.accuracy.shown else { return };
+    let req = &result.request;
+    let sum = &result.sweep.summary;
+    ui.heading(format!("Accuracy of layout {}", req.layout.name));
+    ui.label(
+        RichText::new(format!(
+            "{} poses ({}), {}, seed {}; computed in {:.0} ms",
+            req.volume.len(),
+            req.volume.name,
+            match req.noise.dbw() {
+                Some(db) => format!("noise {db} dBW (σ = {:.2} µV)", req.noise.sigma_v() * 1e6),
+                None => "no noise".into(),
+            },
+            req.seed,
+            result.elapsed_s * 1e3
+        ))
+        .weak(),
+    );
+    if app.accuracy.is_stale() {
+        ui.colored_label(ui.visuals().warn_fg_color, "stale — these figures are not those of the layout as it is now");
+    }
+    ui.add_space(6.0);
+    let paper = app.doc.paper_conditions().filter(|_| !app.accuracy.is_stale()).and_then(|id| paper_table3(id).map(|p| (id, p)));
+    egui::Grid::new("summary-table").striped(true).spacing([12.0, 4.0]).show(ui, |ui| {
+        for h in ["", "mean", "RMS", "max", "p95", "median"] {
+            ui.strong(h);
+        }
+        ui.end_row();
+        let row = |ui: &mut egui::Ui, name: &str, s: &Stats| {
+            ui.label(name);
+            for v in [s.mean, s.rms, s.max, s.p95, s.median] {
+                ui.label(fmt_stat(v));
+            }
+            ui.end_row();
+        };
+        row(ui, "position error (mm)", &sum.position_mm);
+        if let Some((id, (pos, _))) = paper {
+            paper_row(ui, &format!("  paper, Table 3 ({id})"), pos);
+        }
+        row(ui, "|Δφ|+|Δθ| (°)", &sum.orientation_deg);
+        if let Some((id, (_, ori))) = paper {
+            paper_row(ui, &format!("  paper, Table 3 ({id})"), ori);
+        }
+        row(ui, "axis angle error (°)", &sum.axis_deg);
+        if result.crlb.is_some() {
+            let pos = finite_stats(&pose_values(result, ErrorMeasure::Position, MapMode::Crlb));
+            let axis = finite_stats(&pose_values(result, ErrorMeasure::AxisAngle, MapMode::Crlb));
+            row(ui, "CRLB position std (mm)", &pos);
+            row(ui, "CRLB axis std (°)", &axis);
+        }
+    });
+    ui.add_space(4.0);
+    ui.label(format!("failed solves: {} of {}", sum.failed, result.sweep.poses.len()));
+    if app.doc.unmodified_preset().is_some() && paper.is_none() && !app.accuracy.is_stale() {
+        ui.label(RichText::new("The paper's figures are shown for the paper's conditions only: its grid and −100 dBW.").small().weak());
+    }
+    ui.add_space(8.0);
+    ui.label(
+        RichText::new(
+            "Position error |x_est − x_true| (eq. 7); |Δφ|+|Δθ| after normalising both poses (eq. 8); \
+             axis angle: the angle between the true and estimated sensor axes. Each solve starts at the \
+             true pose (SPEC), so these are the errors due to noise.",
+        )
+        .small()
+        .weak(),
+    );
+}
+
+fn paper_row(ui: &mut egui::Ui, name: &str, v: [f64; 4]) {
+    ui.label(RichText::new(name).italics().weak());
+    for x in v {
+        ui.label(RichText::new(format!("{x:.2}")).italics().weak());
+    }
+    ui.label("");
+    ui.end_row();
+}

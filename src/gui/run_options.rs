@@ -1,0 +1,100 @@
+//! The options of the long runs as the tabs edit them, and the construction of each run from the
+//! core's step-wise experiment types.
+
+use super::document::Settings;
+use super::experiments::{ExperimentKind, ExperimentRun};
+use crate::sim::Layout;
+
+/// Calibration options (SPEC "Calibration experiment").
+#[derive(Clone, Debug, PartialEq)]
+pub struct CalibrationRunOptions {
+    /// Multiple of the Table 2 shifts that make the true layout (1, 10, 100).
+    pub scale: f64,
+    /// Noise on the measured voltages, dBW (`None`: noise-free).
+    pub noise_dbw: Option<f64>,
+    /// Number of the 726 test poses used (50…726).
+    pub samples: usize,
+    /// Noise seed.
+    pub seed: u64,
+}
+
+impl Default for CalibrationRunOptions {
+    fn default() -> Self {
+        Self { scale: 1.0, noise_dbw: None, samples: 726, seed: 1 }
+    }
+}
+
+/// Kalman options (SPEC "Kalman experiment").
+#[derive(Clone, Debug, PartialEq)]
+pub struct KalmanRunOptions {
+    /// Noise level, dBW (`None`: the layout panel's setting).
+    pub noise_dbw: f64,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Default for KalmanRunOptions {
+    fn default() -> Self {
+        Self { noise_dbw: crate::sim::constants::PAPER_NOISE_DBW, seed: 1 }
+    }
+}
+
+/// The optimiser's objective.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ObjectiveChoice {
+    /// F1 = 1 / mean |U| over the 2178 poses (eq. 9).
+    #[default]
+    MaxVoltage,
+    /// F2 = position RMSE over the test poses (eq. 12).
+    MinRmse,
+}
+
+/// The optimiser's region.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum RegionChoice {
+    /// Coils in the field-generator box, z below 70 mm.
+    #[default]
+    Box,
+    /// Coils anywhere outside the test volume.
+    Volume,
+}
+
+/// Optimisation options (SPEC "Layout optimisation").
+#[derive(Clone, Debug, PartialEq)]
+pub struct OptimisationRunOptions {
+    /// Objective.
+    pub objective: ObjectiveChoice,
+    /// Region.
+    pub region: RegionChoice,
+    /// Most objective evaluations.
+    pub max_evals: usize,
+    /// Seed of the F2 noise.
+    pub seed: u64,
+}
+
+impl Default for OptimisationRunOptions {
+    fn default() -> Self {
+        Self { objective: ObjectiveChoice::MaxVoltage, region: RegionChoice::Box, max_evals: 4000, seed: 1 }
+    }
+}
+
+/// All run options.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunOptions {
+    /// Calibration.
+    pub calibration: CalibrationRunOptions,
+    /// Kalman.
+    pub kalman: KalmanRunOptions,
+    /// Optimisation.
+    pub optimisation: OptimisationRunOptions,
+}
+
+/// Builds the run of `kind` for `layout`.
+pub fn build_run(
+    kind: ExperimentKind,
+    _options: &RunOptions,
+    _layout: &Layout,
+    _settings: &Settings,
+) -> Result<Box<dyn ExperimentRun>, String> {
+    Err(format!("the {} experiment is not in this build yet", kind.label()))
+}

@@ -1,0 +1,121 @@
+//! The state of the long runs as the UI shows them: progress, the records that arrived, the
+//! outcome. Filled from [`ExperimentEvent`]s in arrival order; events of an older job than the
+//! current one are dropped.
+
+use super::experiments::{
+    CalibrationPoint, ExperimentEvent, ExperimentKind, KalmanPoint, OptimisationPoint, RunOutcome, StepData,
+};
+use super::worker::{JobId, RunHandle};
+
+/// One kind of run.
+#[derive(Default)]
+pub struct RunState {
+    /// The run in progress.
+    pub handle: Option<RunHandle>,
+    /// The job whose records are shown.
+    pub job: Option<JobId>,
+    /// Fraction done of the run in progress.
+    pub fraction: Option<f32>,
+    /// The last status line.
+    pub status: String,
+    /// Calibration records.
+    pub calibration: Vec<CalibrationPoint>,
+    /// Kalman samples.
+    pub kalman: Vec<KalmanPoint>,
+    /// Optimiser records.
+    pub optimisation: Vec<OptimisationPoint>,
+    /// The outcome of the last finished run.
+    pub outcome: Option<RunOutcome>,
+    /// Why the last run failed.
+    pub error: Option<String>,
+}
+
+impl RunState {
+    /// True while running.
+    pub fn is_running(&self) -> bool {
+        self.handle.is_some()
+    }
+
+    /// A new run started: clear the old records.
+    pub fn started(&mut self, handle: RunHandle) {
+        *self = RunState { job: Some(handle.job), handle: Some(handle), status: "starting…".into(), ..Default::default() };
+    }
+
+    /// Applies an event; false when it belongs to an older job.
+    pub fn receive(&mut self, job: JobId, event: ExperimentEvent) -> bool {
+        if self.job != Some(job) {
+            return false;
+        }
+        match event {
+            ExperimentEvent::Progress(u) => {
+                self.fraction = u.fraction;
+                self.status = u.text;
+                match u.data {
+                    StepData::Calibration(p) => self.calibration.push(p),
+                    StepData::Kalman(p) => self.kalman.push(p),
+                    StepData::Optimisation(p) => self.optimisation.push(p),
+                }
+            }
+            ExperimentEvent::Finished(o) => {
+                self.handle = None;
+                self.fraction = None;
+                self.status = o.text.clone();
+                self.outcome = Some(o);
+            }
+            ExperimentEvent::Failed(e) => {
+                self.handle = None;
+                self.fraction = None;
+                self.status = format!("failed: {e}");
+                self.error = Some(e);
+            }
+            ExperimentEvent::Cancelled => {
+                self.handle = None;
+                self.fraction = None;
+                self.status = "cancelled".into();
+            }
+        }
+        true
+    }
+}
+
+/// The three kinds.
+#[derive(Default)]
+pub struct Runs {
+    /// Calibration.
+    pub calibration: RunState,
+    /// Kalman.
+    pub kalman: RunState,
+    /// Optimisation.
+    pub optimisation: RunState,
+}
+
+impl Runs {
+    /// The state of `kind`.
+    pub fn get(&self, kind: ExperimentKind) -> &RunState {
+        match kind {
+            ExperimentKind::Calibration => &self.calibration,
+            ExperimentKind::Kalman => &self.kalman,
+            ExperimentKind::Optimisation => &self.optimisation,
+        }
+    }
+
+    /// The state of `kind`, mutably.
+    pub fn get_mut(&mut self, kind: ExperimentKind) -> &mut RunState {
+        match kind {
+            ExperimentKind::Calibration => &mut self.calibration,
+            ExperimentKind::Kalman => &mut self.kalman,
+            ExperimentKind::Optimisation => &mut self.optimisation,
+        }
+    }
+}
+
+impl Drop for Runs {
+    /// Runs stop with the app (between steps), so no thread outlives the window for long.
+    fn drop(&mut self) {
+        for kind in ExperimentKind::ALL {
+            if let Some(h) = &self.get(kind).handle {
+                h.cancel();
+            }
+        }
+    }
+}

@@ -1,0 +1,347 @@
+//! The worker: runs the core's experiments off the UI thread.
+//!
+//! - Accuracy requests go to one long-lived thread. While it is busy, newer requests pile up in its
+//!   channel; when it is free it takes only the newest (requests coalesce while a coil is dragged).
+//!   A sweep that has run for more than [`STALE_AFTER`] while a newer request waits is abandoned.
+//! - Each long run (calibration, Kalman, optimisation) gets its own thread and advances the core's
+//!   `step()` API one iteration at a time, sending progress after every step and stopping between
+//!   steps when its cancel flag is set.
+//! - Every request carries a [`JobId`]; the UI drops results older than the ones it shows.
+//! - All computing threads share one rayon pool one thread smaller than the machine, so the UI
+//!   thread keeps a core to draw with.
+//!
+//! The UI never waits: it polls [`Worker::poll`] once per frame; the worker wakes it with
+//! `request_repaint` when something arrives.
+
+use super::experiments::{ExperimentEvent, ExperimentKind, ExperimentRun};
+use crate::sim::{AccuracySweep, Layout, NoiseModel, SimError, SweepResult, TestVolume};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Identifies one request; ids grow monotonically.
+pub type JobId = u64;
+
+/// A sweep abandoned for a newer request only after it has run this long (short sweeps finish, so
+/// the map keeps moving during a drag).
+pub const STALE_AFTER: Duration = Duration::from_millis(150);
+
+/// One accuracy computation: the Monte-Carlo sweep and the CRLB map of a layout.
+#[derive(Clone, Debug)]
+pub struct AccuracyRequest {
+    /// Job id.
+    pub job: JobId,
+    /// The (validated) layout.
+    pub layout: Layout,
+    /// True poses.
+    pub volume: TestVolume,
+    /// Noise model.
+    pub noise: NoiseModel,
+    /// Noise seed.
+    pub seed: u64,
+}
+
+/// The outcome of an accuracy request.
+#[derive(Clone, Debug)]
+pub struct AccuracyResult {
+    /// The request it answers.
+    pub request: AccuracyRequest,
+    /// The sweep (errors per pose and their summary).
+    pub sweep: SweepResult,
+    /// CRLB standard deviations per pose `(position m, axis rad)`, `None` where singular; the
+    /// whole map is `None` when the build has no CRLB or the noise is off.
+    pub crlb: Option<Vec<Option<(f64, f64)>>>,
+    /// Wall time of the computation, seconds.
+    pub elapsed_s: f64,
+}
+
+/// What the worker sends back.
+pub enum Response {
+    /// Progress of an accuracy sweep (poses done, total).
+    AccuracyProgress {
+        /// The job.
+        job: JobId,
+        /// Poses done.
+        done: usize,
+        /// Poses in all.
+        total: usize,
+    },
+    /// A finished accuracy request.
+    Accuracy {
+        /// The job.
+        job: JobId,
+        /// The result, or why it failed.
+        outcome: Result<Arc<AccuracyResult>, String>,
+    },
+    /// An event of a long run.
+    Experiment {
+        /// The job.
+        job: JobId,
+        /// Which experiment.
+        kind: ExperimentKind,
+        /// What happened.
+        event: ExperimentEvent,
+    },
+}
+
+/// A long run in progress, as the UI holds it.
+#[derive(Clone, Debug)]
+pub struct RunHandle {
+    /// Its job id.
+    pub job: JobId,
+    /// Set to stop it between steps.
+    pub cancel: Arc<AtomicBool>,
+    /// When it started.
+    pub started: Instant,
+}
+
+impl RunHandle {
+    /// Asks the run to stop after its current step.
+    pub fn cancel(&self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Wakes the UI from another thread.
+#[derive(Clone, Default)]
+pub struct Waker(Arc<Mutex<Option<egui::Context>>>);
+
+impl Waker {
+    /// Sets the context to repaint.
+    pub fn set(&self, ctx: &egui::Context) {
+        if let Ok(mut g) = self.0.lock() {
+            if g.is_none() {
+                *g = Some(ctx.clone());
+            }
+        }
+    }
+
+    /// Requests a repaint (no-op before the first frame).
+    pub fn wake(&self) {
+        if let Ok(g) = self.0.lock() {
+            if let Some(ctx) = g.as_ref() {
+                ctx.request_repaint();
+            }
+        }
+    }
+}
+
+/// The worker's handle on the UI side.
+pub struct Worker {
+    accuracy_tx: Sender<AccuracyRequest>,
+    responses_tx: Sender<Response>,
+    responses: Receiver<Response>,
+    next_job: JobId,
+    latest_accuracy: Arc<AtomicU64>,
+    cancel_accuracy_up_to: Arc<AtomicU64>,
+    pool: Arc<rayon::ThreadPool>,
+    waker: Waker,
+}
+
+/// Threads of the shared compute pool: all cores but one (at least one).
+pub fn compute_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get()).saturating_sub(1).max(1)
+}
+
+impl Worker {
+    /// Starts the accuracy thread.
+    pub fn new() -> Self {
+        let pool = Arc::new(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(compute_threads())
+                .thread_name(|i| format!("emtsim-compute-{i}"))
+                .build()
+                .expect("a rayon pool starts"),
+        );
+        let (accuracy_tx, accuracy_rx) = channel::<AccuracyRequest>();
+        let (responses_tx, responses) = channel();
+        let latest_accuracy = Arc::new(AtomicU64::new(0));
+        let cancel_accuracy_up_to = Arc::new(AtomicU64::new(0));
+        let waker = Waker::default();
+        {
+            let tx = responses_tx.clone();
+            let latest = latest_accuracy.clone();
+            let cancel = cancel_accuracy_up_to.clone();
+            let pool = pool.clone();
+            let waker = waker.clone();
+            std::thread::Builder::new()
+                .name("emtsim-accuracy".into())
+                .spawn(move || accuracy_loop(accuracy_rx, tx, latest, cancel, pool, waker))
+                .expect("the accuracy thread starts");
+        }
+        Self {
+            accuracy_tx,
+            responses_tx,
+            responses,
+            next_job: 1,
+            latest_accuracy,
+            cancel_accuracy_up_to,
+            pool,
+            waker,
+        }
+    }
+
+    /// Lets the worker wake the UI.
+    pub fn set_context(&self, ctx: &egui::Context) {
+        self.waker.set(ctx);
+    }
+
+    fn new_job(&mut self) -> JobId {
+        let job = self.next_job;
+        self.next_job += 1;
+        job
+    }
+
+    /// Queues an accuracy computation; returns its job id. Never blocks.
+    pub fn request_accuracy(&mut self, layout: Layout, volume: TestVolume, noise: NoiseModel, seed: u64) -> JobId {
+        let job = self.new_job();
+        self.latest_accuracy.store(job, Ordering::Relaxed);
+        // The thread outlives the UI; a send error would mean it panicked, and then there is
+        // nothing left to do but show no new results.
+        let _ = self.accuracy_tx.send(AccuracyRequest { job, layout, volume, noise, seed });
+        job
+    }
+
+    /// Cancels every accuracy request up to `job`.
+    pub fn cancel_accuracy(&self, job: JobId) {
+        self.cancel_accuracy_up_to.fetch_max(job, Ordering::Relaxed);
+    }
+
+    /// Starts a long run on its own thread; returns its handle. Never blocks.
+    pub fn start(&mut self, kind: ExperimentKind, run: Box<dyn ExperimentRun>) -> RunHandle {
+        let job = self.new_job();
+        let cancel = Arc::new(AtomicBool::new(false));
+        let handle = RunHandle { job, cancel: cancel.clone(), started: Instant::now() };
+        let tx = self.responses_tx.clone();
+        let pool = self.pool.clone();
+        let waker = self.waker.clone();
+        let spawned = std::thread::Builder::new()
+            .name(format!("emtsim-{}", kind.label()))
+            .spawn(move || pool.install(|| experiment_loop(job, kind, run, cancel, tx, waker)));
+        if let Err(e) = spawned {
+            let _ = self.responses_tx.send(Response::Experiment {
+                job,
+                kind,
+                event: ExperimentEvent::Failed(format!("could not start a thread: {e}")),
+            });
+        }
+        handle
+    }
+
+    /// Every response that has arrived since the last call.
+    pub fn poll(&self) -> Vec<Response> {
+        self.responses.try_iter().collect()
+    }
+}
+
+impl Default for Worker {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+fn accuracy_loop(
+    rx: Receiver<AccuracyRequest>,
+    tx: Sender<Response>,
+    latest: Arc<AtomicU64>,
+    cancel_up_to: Arc<AtomicU64>,
+    pool: Arc<rayon::ThreadPool>,
+    waker: Waker,
+) {
+    while let Ok(mut req) = rx.recv() {
+        // Coalesce: only the newest pending request runs.
+        while let Ok(newer) = rx.try_recv() {
+            req = newer;
+        }
+        let job = req.job;
+        if cancel_up_to.load(Ordering::Relaxed) >= job {
+            continue;
+        }
+        let t0 = Instant::now();
+        let outcome = pool.install(|| run_accuracy(&req, &tx, &waker, || {
+            let newer_waiting = latest.load(Ordering::Relaxed) > job && t0.elapsed() > STALE_AFTER;
+            newer_waiting || cancel_up_to.load(Ordering::Relaxed) >= job
+        }));
+        let outcome = match outcome {
+            Ok((sweep, crlb)) => Ok(Arc::new(AccuracyResult {
+                request: req,
+                sweep,
+                crlb,
+                elapsed_s: t0.elapsed().as_secs_f64(),
+            })),
+            Err(SimError::Cancelled) => continue,
+            Err(e) => Err(e.to_string()),
+        };
+        if tx.send(Response::Accuracy { job, outcome }).is_err() {
+            return;
+        }
+        waker.wake();
+    }
+}
+
+type AccuracyOutcome = (SweepResult, Option<Vec<Option<(f64, f64)>>>);
+
+fn run_accuracy(
+    req: &AccuracyRequest,
+    tx: &Sender<Response>,
+    waker: &Waker,
+    should_stop: impl Fn() -> bool,
+) -> Result<AccuracyOutcome, SimError> {
+    let sweep = AccuracySweep::new(&req.layout, req.volume.clone(), req.noise, req.seed)?;
+    let crlb = crlb_of(req)?;
+    let mut last_report = Instant::now();
+    let result = sweep.run_with_progress(|done, total| {
+        if last_report.elapsed() > Duration::from_millis(100) {
+            last_report = Instant::now();
+            let _ = tx.send(Response::AccuracyProgress { job: req.job, done, total });
+            waker.wake();
+        }
+        !should_stop()
+    })?;
+    Ok((result, crlb))
+}
+
+fn experiment_loop(
+    job: JobId,
+    kind: ExperimentKind,
+    mut run: Box<dyn ExperimentRun>,
+    cancel: Arc<AtomicBool>,
+    tx: Sender<Response>,
+    waker: Waker,
+) {
+    let send = |event: ExperimentEvent| {
+        let ok = tx.send(Response::Experiment { job, kind, event }).is_ok();
+        waker.wake();
+        ok
+    };
+    loop {
+        if cancel.load(Ordering::Relaxed) {
+            send(ExperimentEvent::Cancelled);
+            return;
+        }
+        if run.is_finished() {
+            let event = match run.finish() {
+                Ok(r) => ExperimentEvent::Finished(r),
+                Err(e) => ExperimentEvent::Failed(e),
+            };
+            send(event);
+            return;
+        }
+        let event = match run.step() {
+            Ok(update) => ExperimentEvent::Progress(update),
+            Err(e) => {
+                send(ExperimentEvent::Failed(e));
+                return;
+            }
+        };
+        if !send(event) {
+            return;
+        }
+    }
+}
+
+/// The CRLB map of the request from the core (`None` until the core provides it).
+fn crlb_of(_req: &AccuracyRequest) -> Result<Option<Vec<Option<(f64, f64)>>>, SimError> {
+    Ok(None)
+}

@@ -1,0 +1,299 @@
+//! The workbench driven through its widgets with egui_kittest (no GPU, no eframe window): presets,
+//! coil edits and the live accuracy, undo, adding and removing coils, invalid values, export and
+//! persistence. Waits on the worker are bounded loops of `step()` and a short sleep.
+
+#![cfg(feature = "gui")]
+
+use egui::{Key, Modifiers};
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use emtsim::gui::WorkbenchApp;
+use emtsim::gui::document::Document;
+use emtsim::sim::presets::preset;
+use emtsim::sim::{AccuracySweep, NoiseModel, TestVolume};
+use std::time::Duration;
+
+fn harness(app: WorkbenchApp) -> Harness<'static, WorkbenchApp> {
+    Harness::builder()
+        .with_size([1560.0, 960.0])
+        .with_max_steps(10_000)
+        .build_ui_state(|ui, app: &mut WorkbenchApp| app.workbench_ui(ui), app)
+}
+
+fn new_harness() -> Harness<'static, WorkbenchApp> {
+    harness(WorkbenchApp::with_document(Document::default(), None))
+}
+
+/// Steps until the accuracy of the current document is shown (at most ~30 s).
+fn wait_accuracy(h: &mut Harness<'static, WorkbenchApp>) {
+    for _ in 0..1500 {
+        h.step();
+        let acc = &h.state().accuracy;
+        if acc.shown.is_some() && !acc.is_running() {
+            h.step();
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    panic!("the accuracy did not arrive within 30 s");
+}
+
+fn settle(h: &mut Harness<'static, WorkbenchApp>) {
+    for _ in 0..3 {
+        h.step();
+    }
+}
+
+#[test]
+fn preset_picker_loads_a_preset_and_the_summary_changes() {
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    let b_mean = h.state().accuracy.shown.as_ref().unwrap().sweep.summary.position_mm.mean;
+    h.get_by_label(&format!("{b_mean:.3}"));
+
+    h.get_by_label("Preset").click();
+    settle(&mut h);
+    h.get_by_label_contains("(h)  ").click();
+    settle(&mut h);
+    wait_accuracy(&mut h);
+
+    let app = h.state();
+    assert_eq!(app.doc.unmodified_preset(), Some("h"));
+    let shown = app.accuracy.shown.as_ref().unwrap();
+    // The worker computed the core's sweep for the new layout: compare with the core directly.
+    let truth = AccuracySweep::new(&preset("h").unwrap(), TestVolume::paper(), NoiseModel::Dbw(-100.0), 1)
+        .unwrap()
+        .run()
+        .unwrap()
+        .summary;
+    assert_eq!(shown.sweep.summary, truth);
+    assert!((truth.position_mm.mean - b_mean).abs() > 0.1, "h ({}) and b ({b_mean}) differ", truth.position_mm.mean);
+    let h_mean = format!("{:.3}", truth.position_mm.mean);
+    h.get_by_label(&h_mean);
+    assert!(h.query_by_label(&format!("{b_mean:.3}")).is_none(), "the old mean is gone from the table");
+    // The paper's figures for (h) are beside it.
+    assert_eq!(h.get_all_by_label_contains("paper, Table 3 (h)").count(), 2, "position and orientation rows");
+}
+
+#[test]
+fn editing_a_drag_value_reruns_the_accuracy_and_undo_restores_it() {
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    let received = h.state().accuracy.results_received;
+    let x0 = h.state().doc.layout.coils[0].position.x;
+
+    h.get_by_label("coil 1 x (mm)").set_value_accesskit(-100.0);
+    settle(&mut h);
+    assert!((h.state().doc.layout.coils[0].position.x + 0.100).abs() < 1e-12);
+    wait_accuracy(&mut h);
+    let app = h.state();
+    assert!(app.accuracy.results_received > received);
+    let shown = app.accuracy.shown.as_ref().unwrap();
+    assert!((shown.request.layout.coils[0].position.x + 0.100).abs() < 1e-12, "the result is that of the edited layout");
+    assert_eq!(app.doc.unmodified_preset(), None);
+
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    settle(&mut h);
+    assert_eq!(h.state().doc.layout.coils[0].position.x, x0);
+    wait_accuracy(&mut h);
+    let shown = h.state().accuracy.shown.as_ref().unwrap();
+    assert_eq!(shown.request.layout.coils[0].position.x, x0);
+    assert_eq!(h.state().doc.unmodified_preset(), Some("b"));
+
+    // Redo brings the edit back.
+    h.key_press_modifiers(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    settle(&mut h);
+    assert!((h.state().doc.layout.coils[0].position.x + 0.100).abs() < 1e-12);
+}
+
+#[test]
+fn a_mouse_drag_on_a_drag_value_is_one_undo_step() {
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    let y0 = h.state().doc.layout.coils[1].position.y;
+    let rect = h.get_by_label("coil 2 y (mm)").rect();
+    let start = rect.center();
+    h.drag_at(start);
+    h.step();
+    for k in 1..=8 {
+        h.hover_at(start + egui::vec2(5.0 * k as f32, 0.0));
+        h.step();
+    }
+    h.drop_at(start + egui::vec2(40.0, 0.0));
+    settle(&mut h);
+    let y1 = h.state().doc.layout.coils[1].position.y;
+    assert!(y1 > y0 + 0.010, "dragging right by 40 px raised y from {y0} to {y1}");
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    settle(&mut h);
+    assert_eq!(h.state().doc.layout.coils[1].position.y, y0, "one undo undoes the whole drag");
+}
+
+#[test]
+fn adding_and_removing_coils() {
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    h.get_by_label("+ Add").click();
+    settle(&mut h);
+    {
+        let l = &h.state().doc.layout;
+        assert_eq!(l.coils.len(), 9);
+        let new = &l.coils[8];
+        for c in &l.coils[..8] {
+            assert!(c.position.distance(new.position) >= 2.0 * c.min_spacing_m() - 1e-12);
+        }
+    }
+    wait_accuracy(&mut h);
+    assert_eq!(h.state().accuracy.shown.as_ref().unwrap().request.layout.coils.len(), 9);
+
+    // Duplicate coil 3: an offset copy right after it.
+    h.get_by_label("select coil 3").click();
+    settle(&mut h);
+    h.get_by_label("Duplicate").click();
+    settle(&mut h);
+    {
+        let l = &h.state().doc.layout;
+        assert_eq!(l.coils.len(), 10);
+        assert_eq!((l.coils[3].phi, l.coils[3].theta), (l.coils[2].phi, l.coils[2].theta));
+        assert!(l.coils[3].position.distance(l.coils[2].position) >= 2.0 * l.coils[2].min_spacing_m() - 1e-12);
+    }
+
+    // Remove the selected (the duplicate) with the button, then coil 9 with the Delete key.
+    h.get_by_label("Remove").click();
+    settle(&mut h);
+    assert_eq!(h.state().doc.layout.coils.len(), 9);
+    h.get_by_label("select coil 9").click();
+    settle(&mut h);
+    h.key_press(Key::Delete);
+    settle(&mut h);
+    assert_eq!(h.state().doc.layout.coils.len(), 8);
+    wait_accuracy(&mut h);
+    // Back to preset b's coils.
+    assert_eq!(h.state().doc.unmodified_preset(), Some("b"));
+}
+
+#[test]
+fn a_bad_value_shows_its_error_in_place_and_keeps_the_last_results() {
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    let job = h.state().accuracy.shown_job;
+    // Move coil 2 from (−20, 50, 0) onto coil 1 at (−60, 50, 0) mm.
+    h.get_by_label("coil 2 x (mm)").set_value_accesskit(-60.0);
+    for _ in 0..10 {
+        h.step();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // In place under the coil table, and in the status bar.
+    h.get_by_label("Error: coil 1 and coil 2 are at the same place");
+    assert_eq!(h.get_all_by_label("(!)").count(), 2, "coils 1 and 2 are marked in their rows");
+    let app = h.state();
+    assert!(app.accuracy.blocked.is_some());
+    assert!(app.accuracy.shown.is_some() && app.accuracy.shown_job == job, "the last valid result stays");
+    assert!(!app.accuracy.is_running(), "nothing was sent to the worker");
+    assert!(h.get_all_by_label_contains("stale").count() >= 1);
+
+    // Fewer than five coils.
+    for _ in 0..4 {
+        h.get_by_label("select coil 1").click();
+        settle(&mut h);
+        h.get_by_label("Remove").click();
+        settle(&mut h);
+    }
+    assert_eq!(h.state().doc.layout.coils.len(), 4);
+    h.get_by_label("Error: the layout has 4 transmitter coils; at least 5 are needed to solve the 5 pose unknowns");
+}
+
+#[test]
+fn export_writes_csv_files_with_their_headers() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    h.state_mut().dialogs.mode = emtsim::gui::file_dialog::DialogMode::TypedPath;
+
+    // File ▸ Export report (CSV) ▸ per-pose errors, through the typed-path dialog.
+    h.get_by_label("File").click();
+    settle(&mut h);
+    h.get_by_label("Export report (CSV)").hover();
+    settle(&mut h);
+    h.get_by_label("per-pose errors (CSV)").click();
+    settle(&mut h);
+    let path = dir.path().join("poses.csv");
+    let field = h.get_by_label("path");
+    field.focus();
+    h.key_press_modifiers(Modifiers::COMMAND, Key::A);
+    h.get_by_label("path").type_text(&path.display().to_string());
+    settle(&mut h);
+    h.get_by_label("Save").click();
+    settle(&mut h);
+
+    let text = std::fs::read_to_string(&path).expect("the CSV was written");
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap(), emtsim::sim::csv_io::ACCURACY_HEADER.join(","));
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 726);
+    let first_err: f64 = rows[0].split(',').nth(10).unwrap().parse().unwrap();
+    let shown = h.state().accuracy.shown.as_ref().unwrap();
+    assert_eq!(first_err, shown.sweep.poses[0].errors.position_m * 1e3);
+
+    // The summary CSV, with the paper's Table 3 beside the unmodified preset b.
+    let summary = dir.path().join("summary.csv");
+    h.state_mut().push(emtsim::gui::commands::AppCommand::ExportTo(emtsim::gui::export::ExportKind::SummaryCsv, summary.clone()));
+    settle(&mut h);
+    let text = std::fs::read_to_string(&summary).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], emtsim::gui::export::SUMMARY_HEADER.join(","));
+    assert!(lines[1].starts_with("position,mm,"));
+    assert!(lines[1].contains(",1.67,3.41,31.11,6.75,"), "paper figures of (b): {}", lines[1]);
+    // No temporary files are left beside them.
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().ends_with(".tmp")).collect();
+    assert!(leftovers.is_empty());
+}
+
+#[test]
+fn the_app_starts_without_a_gpu_adapter_and_says_so() {
+    let mut h = new_harness();
+    h.get_by_label_contains("No GPU adapter was found");
+    wait_accuracy(&mut h);
+    assert!(!h.state().gpu_available);
+    h.get_by_label_contains("No GPU adapter was found");
+}
+
+#[derive(Default)]
+struct MemoryStorage(std::collections::HashMap<String, String>);
+
+impl eframe::Storage for MemoryStorage {
+    fn get_string(&self, key: &str) -> Option<String> {
+        self.0.get(key).cloned()
+    }
+    fn set_string(&mut self, key: &str, value: String) {
+        self.0.insert(key.to_string(), value);
+    }
+    fn remove_string(&mut self, key: &str) {
+        self.0.remove(key);
+    }
+    fn flush(&mut self) {}
+}
+
+#[test]
+fn the_layout_and_settings_are_restored_at_the_next_start() {
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    h.get_by_label("coil 4 z (mm)").set_value_accesskit(12.5);
+    h.get_by_label("noise level (dBW)").set_value_accesskit(-90.0);
+    settle(&mut h);
+    let mut storage = MemoryStorage::default();
+    eframe::App::save(h.state_mut(), &mut storage);
+    let saved_doc = h.state().doc.clone();
+    drop(h);
+
+    let app = WorkbenchApp::new(Some(&storage), None);
+    assert_eq!(app.doc.settings, saved_doc.settings);
+    assert_eq!(app.doc.settings.noise_dbw, -90.0);
+    assert!((app.doc.layout.coils[3].position.z - 0.0125).abs() < 1e-12);
+    assert_eq!(app.doc.layout.coils.len(), saved_doc.layout.coils.len());
+
+    // A corrupt saved state falls back to preset b with a message, without a panic.
+    let mut bad = MemoryStorage::default();
+    eframe::Storage::set_string(&mut bad, emtsim::gui::app::STORAGE_KEY, "{not json".into());
+    let app = WorkbenchApp::new(Some(&bad), None);
+    assert_eq!(app.doc.unmodified_preset(), Some("b"));
+}
