@@ -36,14 +36,21 @@ pub fn run(args: &Args) -> Result<()> {
     let layout = preset("b")?;
     let sweep = AccuracySweep::new(&layout, TestVolume::paper(), NoiseModel::Dbw(-100.0), 1)?;
     let model = ForwardModel::new(&layout)?;
-    let measured: Vec<Vec<f64>> = (0..sweep.volume.len()).map(|j| sweep.measured(j)).collect::<Result<_, _>>()?;
+    let measured: Vec<Vec<f64>> = (0..sweep.volume.len())
+        .map(|j| sweep.measured(j))
+        .collect::<Result<_, _>>()?;
 
     // One solve: the median over 5 passes of the 726 test poses, each timed per pose.
     let mut per_solve = Vec::new();
     for _ in 0..5 {
         for (j, u) in measured.iter().enumerate() {
             let t = Instant::now();
-            black_box(solve_with_retries(&model, u, &sweep.volume.poses[j], sweep.options)?);
+            black_box(solve_with_retries(
+                &model,
+                u,
+                &sweep.volume.poses[j],
+                sweep.options,
+            )?);
             per_solve.push(t.elapsed().as_secs_f64());
         }
     }
@@ -66,17 +73,43 @@ pub fn run(args: &Args) -> Result<()> {
     black_box(table3(1)?);
     let table3_s = t.elapsed().as_secs_f64();
 
+    // `emtsim table3` as a user runs it: a new process, start-up included (median of 5).
+    let exe = std::env::current_exe()?;
+    let mut runs = Vec::new();
+    for _ in 0..5 {
+        let t = Instant::now();
+        let status = std::process::Command::new(&exe)
+            .args(["table3", "--json"])
+            .stdout(std::process::Stdio::null())
+            .status()?;
+        anyhow::ensure!(status.success(), "emtsim table3 failed: {status}");
+        runs.push(t.elapsed().as_secs_f64());
+    }
+    let table3_process_s = median(runs);
+
     if args.json {
         super::common::print_json(&serde_json::json!({
             "solve_median_us": solve_us,
             "field_evaluations_per_s": evals_per_s,
             "table3_wall_s": table3_s,
+            "table3_process_wall_s": table3_process_s,
             "threads": rayon::current_num_threads(),
         }))?;
     } else {
         println!("one solve (layout b, -100 dBW, median of 3630): {solve_us:.2} us");
-        println!("field evaluations (one channel at one pose):    {:.1} million/s", evals_per_s / 1e6);
-        println!("table3 (5808 solves, {} threads):               {:.1} ms", rayon::current_num_threads(), table3_s * 1e3);
+        println!(
+            "field evaluations (one channel at one pose):    {:.1} million/s",
+            evals_per_s / 1e6
+        );
+        println!(
+            "table3 (5808 solves, {} threads), in-process:   {:.1} ms",
+            rayon::current_num_threads(),
+            table3_s * 1e3
+        );
+        println!(
+            "emtsim table3 as a new process (median of 5):  {:.1} ms",
+            table3_process_s * 1e3
+        );
     }
     Ok(())
 }

@@ -6,7 +6,9 @@
 
 pub mod accuracy;
 pub mod bench;
+pub mod calibrate;
 pub mod common;
+pub mod experiment;
 pub mod forward;
 pub mod screenshot;
 pub mod solve;
@@ -39,6 +41,10 @@ pub enum Command {
     Bench(bench::Args),
     /// Screenshots of the workbench for the README (needs a display, e.g. Xvfb).
     Screenshot(screenshot::Args),
+    /// Calibrate the transmitter poses from measured voltages at known poses (paper section 2.2).
+    Calibrate(calibrate::Args),
+    /// The paper's experiments: calibration (section 4.2) and Kalman filtering (section 4.3).
+    Experiment(experiment::Args),
 }
 
 /// Runs a parsed command line.
@@ -50,5 +56,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Solve(a) => solve::run(&a),
         Command::Bench(a) => bench::run(&a),
         Command::Screenshot(a) => screenshot::run(&a),
+        Command::Calibrate(a) => calibrate::run(&a),
+        Command::Experiment(a) => experiment::run(&a),
     }
 }
