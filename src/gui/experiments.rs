@@ -21,6 +21,15 @@ impl ExperimentKind {
     /// All kinds.
     pub const ALL: [ExperimentKind; 3] = [ExperimentKind::Calibration, ExperimentKind::Kalman, ExperimentKind::Optimisation];
 
+    /// The name in buttons and titles.
+    pub fn title(self) -> &'static str {
+        match self {
+            ExperimentKind::Calibration => "Calibration",
+            ExperimentKind::Kalman => "Kalman filter",
+            ExperimentKind::Optimisation => "Optimisation",
+        }
+    }
+
     /// A short name.
     pub fn label(self) -> &'static str {
         match self {
@@ -103,8 +112,8 @@ pub struct RunOutcome {
     pub text: String,
     /// A layout the user can load (calibrated or optimised).
     pub layout: Option<Layout>,
-    /// Named figures of the result, in display units (e.g. RMS before/after).
-    pub figures: Vec<(String, f64)>,
+    /// Named figures of the result, formatted in display units (e.g. RMS before/after).
+    pub figures: Vec<(String, String)>,
 }
 
 /// Events of a run, in order: progress after each step, then exactly one of finished, failed or

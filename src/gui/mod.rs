@@ -15,6 +15,7 @@ pub mod app;
 pub mod commands;
 pub mod document;
 pub mod driver;
+pub mod experiment_runs;
 pub mod experiments;
 pub mod export;
 pub mod file_dialog;

@@ -3,7 +3,9 @@
 
 use super::document::Settings;
 use super::experiments::{ExperimentKind, ExperimentRun};
-use crate::sim::Layout;
+use super::experiment_runs::{CalibrationRun, KalmanRun};
+use crate::experiments::calibration_experiment::CalibrationExperimentConfig;
+use crate::sim::{Layout, NoiseModel};
 
 /// Calibration options (SPEC "Calibration experiment").
 #[derive(Clone, Debug, PartialEq)]
@@ -27,7 +29,7 @@ impl Default for CalibrationRunOptions {
 /// Kalman options (SPEC "Kalman experiment").
 #[derive(Clone, Debug, PartialEq)]
 pub struct KalmanRunOptions {
-    /// Noise level, dBW (`None`: the layout panel's setting).
+    /// Noise level, dBW.
     pub noise_dbw: f64,
     /// Seed.
     pub seed: u64,
@@ -92,9 +94,29 @@ pub struct RunOptions {
 /// Builds the run of `kind` for `layout`.
 pub fn build_run(
     kind: ExperimentKind,
-    _options: &RunOptions,
-    _layout: &Layout,
+    options: &RunOptions,
+    layout: &Layout,
     _settings: &Settings,
 ) -> Result<Box<dyn ExperimentRun>, String> {
-    Err(format!("the {} experiment is not in this build yet", kind.label()))
+    match kind {
+        ExperimentKind::Calibration => {
+            let o = &options.calibration;
+            let config = CalibrationExperimentConfig {
+                scale: o.scale,
+                noise: NoiseModel::from_dbw(o.noise_dbw),
+                samples: o.samples,
+                seed: o.seed,
+            };
+            Ok(Box::new(CalibrationRun::new(&config)?))
+        }
+        ExperimentKind::Kalman => {
+            layout.validate().map_err(|e| e.to_string())?;
+            let o = &options.kalman;
+            if !o.noise_dbw.is_finite() {
+                return Err(format!("noise level {} dBW is not a finite number", o.noise_dbw));
+            }
+            Ok(Box::new(KalmanRun::new(layout, NoiseModel::Dbw(o.noise_dbw), o.seed)?))
+        }
+        ExperimentKind::Optimisation => Err("the optimisation is not in this build yet".into()),
+    }
 }

@@ -7,8 +7,9 @@
 //!   `step()` API one iteration at a time, sending progress after every step and stopping between
 //!   steps when its cancel flag is set.
 //! - Every request carries a [`JobId`]; the UI drops results older than the ones it shows.
-//! - All computing threads share one rayon pool one thread smaller than the machine, so the UI
-//!   thread keeps a core to draw with.
+//! - The accuracy thread and the long runs compute in two rayon pools, each one thread smaller
+//!   than the machine, so the UI thread keeps a core to draw with and a long run never holds up
+//!   the live accuracy (the OS shares the cores between them).
 //!
 //! The UI never waits: it polls [`Worker::poll`] once per frame; the worker wakes it with
 //! `request_repaint` when something arrives.
@@ -135,8 +136,18 @@ pub struct Worker {
     next_job: JobId,
     latest_accuracy: Arc<AtomicU64>,
     cancel_accuracy_up_to: Arc<AtomicU64>,
-    pool: Arc<rayon::ThreadPool>,
+    run_pool: Arc<rayon::ThreadPool>,
     waker: Waker,
+}
+
+fn compute_pool(name: &'static str) -> Arc<rayon::ThreadPool> {
+    Arc::new(
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(compute_threads())
+            .thread_name(move |i| format!("emtsim-{name}-{i}"))
+            .build()
+            .expect("a rayon pool starts"),
+    )
 }
 
 /// Threads of the shared compute pool: all cores but one (at least one).
@@ -147,13 +158,8 @@ pub fn compute_threads() -> usize {
 impl Worker {
     /// Starts the accuracy thread.
     pub fn new() -> Self {
-        let pool = Arc::new(
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(compute_threads())
-                .thread_name(|i| format!("emtsim-compute-{i}"))
-                .build()
-                .expect("a rayon pool starts"),
-        );
+        let pool = compute_pool("accuracy");
+        let run_pool = compute_pool("runs");
         let (accuracy_tx, accuracy_rx) = channel::<AccuracyRequest>();
         let (responses_tx, responses) = channel();
         let latest_accuracy = Arc::new(AtomicU64::new(0));
@@ -177,7 +183,7 @@ impl Worker {
             next_job: 1,
             latest_accuracy,
             cancel_accuracy_up_to,
-            pool,
+            run_pool,
             waker,
         }
     }
@@ -214,11 +220,11 @@ impl Worker {
         let cancel = Arc::new(AtomicBool::new(false));
         let handle = RunHandle { job, cancel: cancel.clone(), started: Instant::now() };
         let tx = self.responses_tx.clone();
-        let pool = self.pool.clone();
+        let pool = self.run_pool.clone();
         let waker = self.waker.clone();
         let spawned = std::thread::Builder::new()
             .name(format!("emtsim-{}", kind.label()))
-            .spawn(move || pool.install(|| experiment_loop(job, kind, run, cancel, tx, waker)));
+            .spawn(move || experiment_loop(job, kind, run, cancel, tx, waker, &pool));
         if let Err(e) = spawned {
             let _ = self.responses_tx.send(Response::Experiment {
                 job,
@@ -309,6 +315,7 @@ fn experiment_loop(
     cancel: Arc<AtomicBool>,
     tx: Sender<Response>,
     waker: Waker,
+    pool: &rayon::ThreadPool,
 ) {
     let send = |event: ExperimentEvent| {
         let ok = tx.send(Response::Experiment { job, kind, event }).is_ok();
@@ -321,14 +328,15 @@ fn experiment_loop(
             return;
         }
         if run.is_finished() {
-            let event = match run.finish() {
+            let event = match pool.install(|| run.finish()) {
                 Ok(r) => ExperimentEvent::Finished(r),
                 Err(e) => ExperimentEvent::Failed(e),
             };
             send(event);
             return;
         }
-        let event = match run.step() {
+        // One step at a time inside the pool: runs share it step by step.
+        let event = match pool.install(|| run.step()) {
             Ok(update) => ExperimentEvent::Progress(update),
             Err(e) => {
                 send(ExperimentEvent::Failed(e));

@@ -103,7 +103,7 @@ pub fn run_buttons_ui(app: &WorkbenchApp, kind: ExperimentKind, ui: &mut egui::U
                 None => egui::ProgressBar::new(0.0).animate(true),
             };
             ui.add(bar.desired_width(160.0));
-        } else if ui.button(format!("Start {}", kind.label())).clicked() {
+        } else if ui.button(format!("Start {}", kind.title().to_lowercase())).clicked() {
             cmds.push(AppCommand::StartRun(kind));
         }
         let has_layout = st.outcome.as_ref().is_some_and(|o| o.layout.is_some());
@@ -126,7 +126,7 @@ pub fn run_buttons_ui(app: &WorkbenchApp, kind: ExperimentKind, ui: &mut egui::U
             egui::Grid::new(("run-figures", kind.label())).striped(true).show(ui, |ui| {
                 for (name, v) in &o.figures {
                     ui.label(name);
-                    ui.label(format!("{v:.4}"));
+                    ui.label(v);
                     ui.end_row();
                 }
             });

@@ -71,6 +71,8 @@ pub struct PlotsState {
     pub tab: PlotTab,
     /// The z layer of the slice map (0-based).
     pub slice_layer: usize,
+    /// One colour scale for all layers of the slice map (else each layer its own).
+    pub slice_common_scale: bool,
     /// Which Kalman component is plotted (0..5: x, y, z, φ, θ).
     pub kalman_component: usize,
     /// Screen rectangles of the plots drawn in the last frame.

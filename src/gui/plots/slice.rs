@@ -31,13 +31,14 @@ pub fn slice_ui(app: &WorkbenchApp, plots: &mut PlotsState, ui: &mut egui::Ui, c
             .response
             .labelled_by(l.id)
             .on_hover_text("The z layer of the test grid shown in the heat map");
+        ui.checkbox(&mut plots.slice_common_scale, "same colour scale for all layers")
+            .on_hover_text("Off: each layer's colours span its own values (0 to its 95th percentile)");
     });
     let values = pose_values(result, s.measure, s.map_mode);
-    // One colour scale for all layers, so layers compare.
-    let (lo, hi) = color_range(&values);
     let per_layer = grid.count[0] * grid.count[1];
     let k = plots.slice_layer;
     let layer: Vec<f64> = values.get(k * per_layer..(k + 1) * per_layer).map(<[f64]>::to_vec).unwrap_or_default();
+    let (lo, hi) = if plots.slice_common_scale { color_range(&values) } else { color_range(&layer) };
     let caption = values_caption(s.measure, s.map_mode);
     let id = "slice";
     plot_title_ui(ui, id, &format!("Slice: {caption}"), cmds);

@@ -1,0 +1,161 @@
+//! The long runs as [`ExperimentRun`]s: thin adapters over the core's step-wise experiments
+//! (`crate::experiments`), turning each step's record into a [`StepUpdate`].
+
+use super::experiments::{
+    CalibrationPoint, ExperimentRun, KalmanPoint, RunOutcome, StepData, StepUpdate,
+};
+use crate::experiments::calibration_experiment::{CalibrationExperiment, CalibrationExperimentConfig};
+use crate::experiments::kalman_experiment::{KalmanConfig, KalmanExperiment};
+use crate::sim::{Layout, NoiseModel};
+
+fn f4(v: f64) -> String {
+    format!("{v:.4}")
+}
+
+/// The paper's calibration experiment (layout b, Table 2 shifts × scale).
+pub struct CalibrationRun {
+    experiment: Option<CalibrationExperiment>,
+    max_iterations: usize,
+    initial_sent: bool,
+}
+
+impl CalibrationRun {
+    /// Sets the experiment up (simulates the measured voltages).
+    pub fn new(config: &CalibrationExperimentConfig) -> Result<Self, String> {
+        let experiment = CalibrationExperiment::new(config).map_err(|e| e.to_string())?;
+        let max_iterations = experiment.calibration().options().max_iterations.max(1);
+        Ok(Self { experiment: Some(experiment), max_iterations, initial_sent: false })
+    }
+}
+
+fn point(r: &crate::experiments::calibration::CalibrationRecord) -> CalibrationPoint {
+    CalibrationPoint {
+        iteration: r.iteration,
+        residual_v: r.residual_v,
+        position_error_sum_mm: r.coil_position_error_sum_mm,
+        orientation_error_sum_deg: r.coil_orientation_error_sum_deg,
+    }
+}
+
+impl ExperimentRun for CalibrationRun {
+    fn step(&mut self) -> Result<StepUpdate, String> {
+        let e = self.experiment.as_mut().ok_or("the calibration has finished")?;
+        // The first "step" reports record 0 (the nominal layout), so the plots start there.
+        let r = if self.initial_sent {
+            *e.step()
+        } else {
+            self.initial_sent = true;
+            *e.calibration().history().first().ok_or("the calibration has no record 0")?
+        };
+        Ok(StepUpdate {
+            fraction: Some((r.iteration as f32 / self.max_iterations as f32).min(1.0)),
+            text: format!("iteration {}: residual {:.3e} V", r.iteration, r.residual_v),
+            data: StepData::Calibration(point(&r)),
+        })
+    }
+
+    fn is_finished(&self) -> bool {
+        self.initial_sent && self.experiment.as_ref().is_none_or(CalibrationExperiment::is_finished)
+    }
+
+    fn finish(&mut self) -> Result<RunOutcome, String> {
+        let e = self.experiment.take().ok_or("the calibration has finished")?;
+        let r = e.finish().map_err(|e| e.to_string())?;
+        let t = r.tracking_position_rms_mm;
+        Ok(RunOutcome {
+            text: format!(
+                "{} after {} iterations: max coil error {:.4} mm / {:.4}° (before {:.2} mm / {:.2}°)",
+                if r.converged { "converged" } else { "stopped" },
+                r.iterations,
+                r.max_coil_position_error_mm.after,
+                r.max_coil_orientation_error_deg.after,
+                r.max_coil_position_error_mm.before,
+                r.max_coil_orientation_error_deg.before,
+            ),
+            layout: Some(r.calibrated),
+            figures: vec![
+                ("max coil position error before (mm)".into(), f4(r.max_coil_position_error_mm.before)),
+                ("max coil position error after (mm)".into(), f4(r.max_coil_position_error_mm.after)),
+                ("max coil orientation error before (°)".into(), f4(r.max_coil_orientation_error_deg.before)),
+                ("max coil orientation error after (°)".into(), f4(r.max_coil_orientation_error_deg.after)),
+                ("tracking RMS, nominal model (mm)".into(), f4(t.before)),
+                ("tracking RMS, calibrated model (mm)".into(), f4(t.after)),
+                ("tracking RMS, true model (mm)".into(), f4(t.unshifted)),
+            ],
+        })
+    }
+}
+
+/// The paper's Kalman experiment on a layout.
+pub struct KalmanRun {
+    experiment: Option<KalmanExperiment>,
+    samples: usize,
+}
+
+impl KalmanRun {
+    /// The experiment on `layout` with `noise` and `seed` and the default filter.
+    pub fn new(layout: &Layout, noise: NoiseModel, seed: u64) -> Result<Self, String> {
+        let experiment = KalmanExperiment::new(layout, noise, seed, KalmanConfig::default()).map_err(|e| e.to_string())?;
+        let samples = experiment.trajectory().samples.max(1);
+        Ok(Self { experiment: Some(experiment), samples })
+    }
+}
+
+impl ExperimentRun for KalmanRun {
+    fn step(&mut self) -> Result<StepUpdate, String> {
+        let e = self.experiment.as_mut().ok_or("the Kalman run has finished")?;
+        let total = self.samples;
+        match e.step() {
+            Some(s) => {
+                let p = KalmanPoint {
+                    t_s: s.t_s,
+                    truth: s.truth,
+                    raw: s.raw,
+                    filtered: s.filtered,
+                    raw_error_mm: s.raw_errors.position_m * 1e3,
+                    filtered_error_mm: s.filtered_errors.position_m * 1e3,
+                };
+                let done = e.samples().len();
+                Ok(StepUpdate {
+                    fraction: Some(done as f32 / total as f32),
+                    text: format!("sample {done} of {total}: raw error {:.2} mm, filtered {:.2} mm", p.raw_error_mm, p.filtered_error_mm),
+                    data: StepData::Kalman(p),
+                })
+            }
+            None => Err(e.error().unwrap_or("the run stopped").to_string()),
+        }
+    }
+
+    fn is_finished(&self) -> bool {
+        self.experiment.as_ref().is_none_or(KalmanExperiment::is_finished)
+    }
+
+    fn finish(&mut self) -> Result<RunOutcome, String> {
+        let e = self.experiment.take().ok_or("the Kalman run has finished")?;
+        if let Some(err) = e.error() {
+            return Err(err.to_string());
+        }
+        let r = e.finish();
+        Ok(RunOutcome {
+            text: format!(
+                "{} samples: position RMS raw {:.2} mm, filtered {:.2} mm, smoothed {:.2} mm",
+                r.samples.len(),
+                r.raw.position_rms_mm,
+                r.filtered.position_rms_mm,
+                r.smoothed.position_rms_mm
+            ),
+            layout: None,
+            figures: vec![
+                ("raw position RMS (mm)".into(), f4(r.raw.position_rms_mm)),
+                ("filtered position RMS (mm)".into(), f4(r.filtered.position_rms_mm)),
+                ("smoothed position RMS (mm)".into(), f4(r.smoothed.position_rms_mm)),
+                ("raw axis RMS (°)".into(), f4(r.raw.axis_rms_deg)),
+                ("filtered axis RMS (°)".into(), f4(r.filtered.axis_rms_deg)),
+                ("smoothed axis RMS (°)".into(), f4(r.smoothed.axis_rms_deg)),
+                ("raw |Δφ|+|Δθ| RMS (°)".into(), f4(r.raw.orientation_rms_deg)),
+                ("filtered |Δφ|+|Δθ| RMS (°)".into(), f4(r.filtered.orientation_rms_deg)),
+                ("failed raw solves".into(), r.failed_solves.to_string()),
+            ],
+        })
+    }
+}
