@@ -4,7 +4,8 @@
 //!
 //! - [`sim`]: the headless physics core (no GUI dependency): forward model, pose solver, test
 //!   volumes, error measures, accuracy sweeps, file formats.
-//! - [`experiments`]: the paper's calibration and Kalman experiments (headless, step-wise).
+//! - [`experiments`]: the paper's calibration, Kalman, layout-optimisation and CRLB experiments (headless,
+//!   step-wise).
 //! - [`cli`]: the command line that runs every experiment headless.
 //! - `gui` (feature `gui`): the workbench.
 

@@ -8,8 +8,11 @@ pub mod accuracy;
 pub mod bench;
 pub mod calibrate;
 pub mod common;
+pub mod crlb;
+pub mod evaluate_objective;
 pub mod experiment;
 pub mod forward;
+pub mod optimize;
 pub mod screenshot;
 pub mod solve;
 pub mod table3;
@@ -45,6 +48,12 @@ pub enum Command {
     Calibrate(calibrate::Args),
     /// The paper's experiments: calibration (section 4.2) and Kalman filtering (section 4.3).
     Experiment(experiment::Args),
+    /// Layout optimisation by generalised pattern search (paper section 3.3): F1 or F2.
+    Optimize(optimize::Args),
+    /// The layout-optimisation objective of one layout (F1, eq. 9, or F2, eq. 12).
+    EvaluateObjective(evaluate_objective::Args),
+    /// Cramér–Rao lower bounds of position and axis over a grid of poses (CSV).
+    Crlb(crlb::Args),
 }
 
 /// Runs a parsed command line.
@@ -58,5 +67,8 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Screenshot(a) => screenshot::run(&a),
         Command::Calibrate(a) => calibrate::run(&a),
         Command::Experiment(a) => experiment::run(&a),
+        Command::Optimize(a) => optimize::run(&a),
+        Command::EvaluateObjective(a) => evaluate_objective::run(&a),
+        Command::Crlb(a) => crlb::run(&a),
     }
 }
