@@ -2,8 +2,9 @@
 //! (`crate::experiments`), turning each step's record into a [`StepUpdate`].
 
 use super::experiments::{
-    CalibrationPoint, ExperimentRun, KalmanPoint, RunOutcome, StepData, StepUpdate,
+    CalibrationPoint, ExperimentRun, KalmanPoint, OptimisationPoint, RunOutcome, StepData, StepUpdate,
 };
+use crate::experiments::{LayoutOptimizer, Objective, OptimizerOptions, OptimizerRecord, Region};
 use crate::experiments::calibration_experiment::{CalibrationExperiment, CalibrationExperimentConfig};
 use crate::experiments::kalman_experiment::{KalmanConfig, KalmanExperiment};
 use crate::sim::{Layout, NoiseModel};
@@ -157,5 +158,96 @@ impl ExperimentRun for KalmanRun {
                 ("failed raw solves".into(), r.failed_solves.to_string()),
             ],
         })
+    }
+}
+
+/// The layout optimiser (pattern search over the coil shifts), set up on the worker at its first
+/// step (evaluating the start layout takes a sweep).
+pub struct OptimisationRun {
+    start: Layout,
+    objective: Objective,
+    region: Region,
+    options: OptimizerOptions,
+    optimizer: Option<LayoutOptimizer>,
+    done: bool,
+}
+
+impl OptimisationRun {
+    /// An optimisation of `start`.
+    pub fn new(start: &Layout, objective: Objective, region: Region, options: OptimizerOptions) -> Self {
+        Self { start: start.clone(), objective, region, options, optimizer: None, done: false }
+    }
+
+    fn update(&self, r: &OptimizerRecord) -> StepUpdate {
+        let unit = self.objective.display_unit();
+        let best = self.objective.display_value(r.best_value);
+        StepUpdate {
+            fraction: Some((r.evaluations as f32 / self.options.max_evals.max(1) as f32).min(1.0)),
+            text: format!("iteration {}, {} evaluations: best {best:.6} {unit}", r.iteration, r.evaluations),
+            data: StepData::Optimisation(OptimisationPoint {
+                iteration: r.iteration,
+                evaluations: r.evaluations,
+                best_value: best,
+                mesh: r.mesh_size,
+            }),
+        }
+    }
+
+    fn outcome(&self, o: &LayoutOptimizer, finished: bool) -> RunOutcome {
+        let unit = self.objective.display_unit();
+        let start = self.objective.display_value(o.start_value());
+        let best = self.objective.display_value(o.best_value());
+        let layout = o.best_layout();
+        let ok = o.constraints().satisfied(&layout);
+        RunOutcome {
+            text: format!(
+                "{}: {} {} → {best:.6} {unit} after {} evaluations{}",
+                if finished { "finished" } else { "best so far" },
+                self.objective.name(),
+                format_args!("{start:.6}"),
+                o.evaluations(),
+                if ok { "" } else { " (constraints violated!)" }
+            ),
+            layout: Some(layout),
+            figures: vec![
+                (format!("start value ({unit})"), format!("{start:.6}")),
+                (format!("best value ({unit})"), format!("{best:.6}")),
+                ("evaluations".into(), o.evaluations().to_string()),
+                ("restarts done".into(), o.restarts_done().to_string()),
+                ("constraints satisfied".into(), if ok { "yes".into() } else { "no".into() }),
+            ],
+        }
+    }
+}
+
+impl ExperimentRun for OptimisationRun {
+    fn step(&mut self) -> Result<StepUpdate, String> {
+        match &mut self.optimizer {
+            None => {
+                let o = LayoutOptimizer::new(&self.start, self.objective, self.region, self.options.clone())
+                    .map_err(|e| e.to_string())?;
+                let first = *o.history().first().ok_or("the optimiser has no start record")?;
+                self.optimizer = Some(o);
+                Ok(self.update(&first))
+            }
+            Some(o) => {
+                let r = *o.step();
+                self.done = o.is_finished();
+                Ok(self.update(&r))
+            }
+        }
+    }
+
+    fn is_finished(&self) -> bool {
+        self.done
+    }
+
+    fn finish(&mut self) -> Result<RunOutcome, String> {
+        let o = self.optimizer.as_ref().ok_or("the optimiser did not start")?;
+        Ok(self.outcome(o, true))
+    }
+
+    fn cancelled(&mut self) -> Option<RunOutcome> {
+        self.optimizer.as_ref().map(|o| self.outcome(o, false))
     }
 }

@@ -126,8 +126,9 @@ pub enum ExperimentEvent {
     Finished(RunOutcome),
     /// The run failed.
     Failed(String),
-    /// The run stopped because it was cancelled.
-    Cancelled,
+    /// The run stopped because it was cancelled, with what it had found so far (the optimiser's
+    /// best layout).
+    Cancelled(Option<RunOutcome>),
 }
 
 /// A run the worker can drive one step at a time.
@@ -138,4 +139,8 @@ pub trait ExperimentRun: Send {
     fn is_finished(&self) -> bool;
     /// The outcome, once finished.
     fn finish(&mut self) -> Result<RunOutcome, String>;
+    /// What a cancelled run leaves (by default nothing).
+    fn cancelled(&mut self) -> Option<RunOutcome> {
+        None
+    }
 }

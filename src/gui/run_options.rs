@@ -3,7 +3,8 @@
 
 use super::document::Settings;
 use super::experiments::{ExperimentKind, ExperimentRun};
-use super::experiment_runs::{CalibrationRun, KalmanRun};
+use super::experiment_runs::{CalibrationRun, KalmanRun, OptimisationRun};
+use crate::experiments::{Objective, OptimizerOptions, Region};
 use crate::experiments::calibration_experiment::CalibrationExperimentConfig;
 use crate::sim::{Layout, NoiseModel};
 
@@ -76,7 +77,7 @@ pub struct OptimisationRunOptions {
 
 impl Default for OptimisationRunOptions {
     fn default() -> Self {
-        Self { objective: ObjectiveChoice::MaxVoltage, region: RegionChoice::Box, max_evals: 4000, seed: 1 }
+        Self { objective: ObjectiveChoice::MaxVoltage, region: RegionChoice::Box, max_evals: 20_000, seed: 1 }
     }
 }
 
@@ -117,6 +118,19 @@ pub fn build_run(
             }
             Ok(Box::new(KalmanRun::new(layout, NoiseModel::Dbw(o.noise_dbw), o.seed)?))
         }
-        ExperimentKind::Optimisation => Err("the optimisation is not in this build yet".into()),
+        ExperimentKind::Optimisation => {
+            layout.validate().map_err(|e| e.to_string())?;
+            let o = &options.optimisation;
+            let objective = match o.objective {
+                ObjectiveChoice::MaxVoltage => Objective::MaxVoltage,
+                ObjectiveChoice::MinRmse => Objective::MinRmse,
+            };
+            let region = match o.region {
+                RegionChoice::Box => Region::Box,
+                RegionChoice::Volume => Region::Volume,
+            };
+            let opts = OptimizerOptions { max_evals: o.max_evals.max(1), seed: o.seed, ..OptimizerOptions::default() };
+            Ok(Box::new(OptimisationRun::new(layout, objective, region, opts)))
+        }
     }
 }

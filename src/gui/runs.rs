@@ -68,10 +68,14 @@ impl RunState {
                 self.status = format!("failed: {e}");
                 self.error = Some(e);
             }
-            ExperimentEvent::Cancelled => {
+            ExperimentEvent::Cancelled(partial) => {
                 self.handle = None;
                 self.fraction = None;
-                self.status = "cancelled".into();
+                self.status = match &partial {
+                    Some(o) => format!("cancelled; so far: {}", o.text),
+                    None => "cancelled".into(),
+                };
+                self.outcome = partial;
             }
         }
         true

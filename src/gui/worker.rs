@@ -324,7 +324,7 @@ fn experiment_loop(
     };
     loop {
         if cancel.load(Ordering::Relaxed) {
-            send(ExperimentEvent::Cancelled);
+            send(ExperimentEvent::Cancelled(run.cancelled()));
             return;
         }
         if run.is_finished() {
@@ -349,7 +349,12 @@ fn experiment_loop(
     }
 }
 
-/// The CRLB map of the request from the core (`None` until the core provides it).
-fn crlb_of(_req: &AccuracyRequest) -> Result<Option<Vec<Option<(f64, f64)>>>, SimError> {
-    Ok(None)
+/// The CRLB map of the request from the core (`experiments::crlb_map`); `None` without noise,
+/// where every bound is zero.
+fn crlb_of(req: &AccuracyRequest) -> Result<Option<Vec<Option<(f64, f64)>>>, SimError> {
+    if req.noise.sigma_v() == 0.0 {
+        return Ok(None);
+    }
+    let map = crate::experiments::crlb_map(&req.layout, &req.volume.poses, req.noise)?;
+    Ok(Some(map.into_iter().map(|c| c.map(|c| (c.position_std_m, c.axis_std_rad))).collect()))
 }

@@ -58,7 +58,10 @@ pub fn optimisation_ui(app: &WorkbenchApp, plots: &mut PlotsState, options: &mut
     let resp = Plot::new(id)
         .height(h)
         .x_axis_label("iteration")
-        .y_axis_label("best objective")
+        .y_axis_label(match o.objective {
+            ObjectiveChoice::MaxVoltage => "best F1 = 1/mean|U| (1/V)",
+            ObjectiveChoice::MinRmse => "best F2 = position RMSE (mm)",
+        })
         .allow_scroll(false)
         .show(ui, |p| {
             p.line(Line::new("best", PlotPoints::new(best.clone())).width(2.0));
