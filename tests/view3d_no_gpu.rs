@@ -1,0 +1,197 @@
+//! The 3D view in an egui_kittest harness without a GPU renderer: it must say so instead of
+//! crashing, and its mouse interaction (which does not depend on the renderer) must produce
+//! the documented events.
+
+#![cfg(feature = "gui")]
+
+use egui::{Event, Modifiers, PointerButton, Pos2, pos2, vec2};
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable as _;
+use emtsim::gui::view3d::{PresetView, Scene, View3d, ViewEvent, demo::demo_scene};
+use emtsim::sim::{TestVolume, presets};
+
+struct State {
+    view: View3d,
+    scene: Scene,
+    events: Vec<ViewEvent>,
+}
+
+fn harness(selected: Option<usize>) -> Harness<'static, State> {
+    let layout = presets::preset("b").unwrap();
+    let volume = TestVolume::paper();
+    let values: Vec<f64> = (0..volume.poses.len()).map(|j| j as f64 * 0.001).collect();
+    let scene = demo_scene(&layout, &volume.poses, &values, "test value", selected);
+    let state = State {
+        view: View3d::new(None),
+        scene,
+        events: Vec::new(),
+    };
+    Harness::builder()
+        .with_size(vec2(900.0, 640.0))
+        .build_ui_state(
+            |ui, s: &mut State| {
+                let ev = s.view.ui(ui, &s.scene);
+                s.events.extend(ev);
+            },
+            state,
+        )
+}
+
+fn press(h: &Harness<'_, State>, pos: Pos2, pressed: bool) {
+    h.event(Event::PointerButton {
+        pos,
+        button: PointerButton::Primary,
+        pressed,
+        modifiers: Modifiers::NONE,
+    });
+}
+
+/// Presses at `from`, moves in `steps` to `to` (one frame each), releases.
+fn drag(h: &mut Harness<'_, State>, from: Pos2, to: Pos2, steps: usize) {
+    h.hover_at(from);
+    h.step();
+    press(h, from, true);
+    h.step();
+    for k in 1..=steps {
+        let p = from + (to - from) * (k as f32 / steps as f32);
+        h.hover_at(p);
+        h.step();
+    }
+    press(h, to, false);
+    h.step();
+}
+
+fn coil_screen_centre(s: &State, i: usize) -> Pos2 {
+    let p = s.view.camera.projector(s.view.last_rect().unwrap());
+    let c = &s.scene.coils[i];
+    p.project(c.centre_m + c.axis * 0.5 * c.height_m).unwrap().0
+}
+
+#[test]
+fn without_gpu_the_view_says_so_and_does_not_panic() {
+    let mut h = harness(Some(2));
+    h.run();
+    h.get_by_label_contains("No GPU renderer");
+    assert!(!h.state().view.has_gpu());
+    assert!(h.state().view.last_rect().unwrap().area() > 0.0);
+    // Preset buttons exist and work without a GPU.
+    h.get_by_label("Top").click();
+    h.run();
+    let cam = h.state().view.camera;
+    assert!((cam.forward() - glam::Vec3::NEG_Z).length() < 1e-6);
+}
+
+#[test]
+fn dragging_a_coil_selects_it_and_moves_it_under_the_pointer() {
+    let mut h = harness(None);
+    h.state_mut().view.set_view(PresetView::Top);
+    h.run();
+    let start = coil_screen_centre(h.state(), 0);
+    let to = start + vec2(120.0, 0.0);
+    drag(&mut h, start, to, 6);
+    let s = h.state();
+    assert_eq!(s.events.first(), Some(&ViewEvent::SelectCoil(Some(0))), "{:?}", s.events);
+    assert_eq!(s.events.last(), Some(&ViewEvent::DragFinished { index: 0 }));
+    let last_move = s
+        .events
+        .iter()
+        .rev()
+        .find_map(|e| match e {
+            ViewEvent::MoveCoil { index: 0, centre_m } => Some(*centre_m),
+            _ => None,
+        })
+        .expect("MoveCoil events");
+    let c = &s.scene.coils[0];
+    // From above, the grabbed point is on the top cap; it must end under the pointer.
+    let projector = s.view.camera.projector(s.view.last_rect().unwrap());
+    let grab_new = last_move.as_vec3() + c.axis * 0.5 * c.height_m;
+    let (screen, _) = projector.project(grab_new).unwrap();
+    assert!((screen - to).length() < 0.05, "{screen:?} vs {to:?}");
+    // Top view: moving right on screen is +x; y and z keep their values (to the µm).
+    let d = last_move - c.centre_m.as_dvec3();
+    assert!(d.x > 0.01, "{d}");
+    assert!(d.y.abs() < 1e-6 && d.z.abs() < 1e-6, "{d}");
+}
+
+#[test]
+fn holding_z_moves_only_z() {
+    let mut h = harness(None);
+    h.state_mut().view.set_view(PresetView::Front);
+    h.run();
+    let start = coil_screen_centre(h.state(), 3);
+    h.key_down(egui::Key::Z);
+    drag(&mut h, start, start + vec2(70.0, -90.0), 5);
+    h.key_up(egui::Key::Z);
+    h.step();
+    let s = h.state();
+    let c = s.scene.coils[3].centre_m.as_dvec3();
+    let moves: Vec<_> = s
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            ViewEvent::MoveCoil { index: 3, centre_m } => Some(*centre_m),
+            _ => None,
+        })
+        .collect();
+    assert!(!moves.is_empty(), "{:?}", s.events);
+    for m in &moves {
+        assert!((m.x - c.x).abs() < 1e-6 && (m.y - c.y).abs() < 1e-6, "{m} vs {c}");
+    }
+    // Up on the screen in the front view is +z.
+    assert!(moves.last().unwrap().z - c.z > 0.01);
+}
+
+#[test]
+fn clicking_empty_space_deselects_and_clicking_a_coil_selects() {
+    let mut h = harness(Some(1));
+    h.state_mut().view.set_view(PresetView::Top);
+    h.run();
+    let rect = h.state().view.last_rect().unwrap();
+    let empty = rect.left_bottom() + vec2(60.0, -60.0);
+    h.hover_at(empty);
+    h.step();
+    press(&h, empty, true);
+    h.step();
+    press(&h, empty, false);
+    h.step();
+    assert_eq!(h.state().events, vec![ViewEvent::SelectCoil(None)]);
+    let on_coil = coil_screen_centre(h.state(), 4);
+    h.hover_at(on_coil);
+    h.step();
+    press(&h, on_coil, true);
+    h.step();
+    press(&h, on_coil, false);
+    h.step();
+    assert_eq!(h.state().events.last(), Some(&ViewEvent::SelectCoil(Some(4))));
+}
+
+#[test]
+fn hovering_a_coil_shows_its_text() {
+    let mut h = harness(None);
+    h.state_mut().view.set_view(PresetView::Top);
+    h.run();
+    let on_coil = coil_screen_centre(h.state(), 5);
+    h.hover_at(on_coil);
+    h.run();
+    assert_eq!(
+        h.state().view.hovered(),
+        Some(emtsim::gui::view3d::PickTarget::Coil(5))
+    );
+    h.get_by_label_contains("coil 6");
+}
+
+#[test]
+fn orbit_drag_on_empty_space_turns_the_camera() {
+    let mut h = harness(None);
+    h.run();
+    let before = h.state().view.camera;
+    let rect = h.state().view.last_rect().unwrap();
+    let from = pos2(rect.left() + 40.0, rect.bottom() - 50.0);
+    drag(&mut h, from, from + vec2(50.0, 0.0), 5);
+    let after = h.state().view.camera;
+    assert!(h.state().events.is_empty(), "{:?}", h.state().events);
+    // Yaw turned by the horizontal motion (egui may swallow a few points as drag threshold).
+    let dyaw = (before.yaw_rad - after.yaw_rad).rem_euclid(std::f32::consts::TAU);
+    assert!(dyaw > 0.2 && dyaw <= 50.0 * 0.008 + 1e-4, "{dyaw}");
+    assert_eq!(before.target_m, after.target_m);
+}
