@@ -30,10 +30,8 @@ pub mod scene;
 pub mod screenshot_tour;
 pub mod status_bar;
 pub mod view_panel;
-pub mod view3d_stub;
+pub mod view3d;
 pub mod worker;
-
-pub use view3d_stub as view3d;
 
 pub use app::WorkbenchApp;
 
@@ -41,20 +39,21 @@ pub use app::WorkbenchApp;
 pub const APP_NAME: &str = "emtsim workbench";
 
 /// The native options of every window the project opens. The 3D view builds its wgpu pipelines
-/// for exactly these: the wgpu renderer, a 24-bit depth buffer, no multisampling.
+/// for exactly these: the wgpu renderer, a 24-bit depth buffer, no multisampling
+/// ([`view3d::configure_native_options`]).
 pub fn native_options() -> eframe::NativeOptions {
-    eframe::NativeOptions {
+    let mut options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title(APP_NAME)
             .with_inner_size([1560.0, 960.0])
             .with_min_inner_size([1000.0, 640.0])
             .with_app_id("emtsim"),
         renderer: eframe::Renderer::Wgpu,
-        depth_buffer: 24,
-        multisampling: 1,
         persist_window: true,
         ..Default::default()
-    }
+    };
+    view3d::configure_native_options(&mut options);
+    options
 }
 
 /// Opens the workbench window: preset b (or the layout saved last time), its accuracy started at
