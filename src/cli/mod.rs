@@ -14,6 +14,7 @@ pub mod experiment;
 pub mod forward;
 pub mod optimize;
 pub mod report;
+pub mod screenshot;
 pub mod solve;
 pub mod table3;
 
@@ -41,8 +42,11 @@ pub enum Command {
     Solve(solve::Args),
     /// Every experiment for one layout as CSV files, PNG figures and an index page.
     Report(report::Args),
-    /// Timings: one solve, field evaluations per second, table3 wall time.
+    /// Timings: one solve, field evaluations per second, table3 wall time; `--gui`: frame times
+    /// of the workbench while a coil is dragged.
     Bench(bench::Args),
+    /// Screenshots of the workbench for the README (needs a display, e.g. Xvfb).
+    Screenshot(screenshot::Args),
     /// Calibrate the transmitter poses from measured voltages at known poses (paper section 2.2).
     Calibrate(calibrate::Args),
     /// The paper's experiments: calibration (section 4.2) and Kalman filtering (section 4.3).
@@ -64,6 +68,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Solve(a) => solve::run(&a),
         Command::Report(a) => report::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Screenshot(a) => screenshot::run(&a),
         Command::Calibrate(a) => calibrate::run(&a),
         Command::Experiment(a) => experiment::run(&a),
         Command::Optimize(a) => optimize::run(&a),
