@@ -188,7 +188,8 @@ fn hovering_a_coil_shows_its_text() {
         h.state().view.hovered(),
         Some(emtsim::gui::view3d::PickTarget::Coil(5))
     );
-    h.get_by_label_contains("coil 6");
+    // The tooltip names the coil (egui may keep a second node for the tooltip's layer).
+    assert!(h.query_all_by_label_contains("coil 6").count() >= 1);
 }
 
 #[test]
