@@ -128,6 +128,7 @@ fn gui_bench(args: &Args) -> Result<()> {
     };
     let (fm, fp, fx) = ms(&b.frame_intervals_s);
     let (um, up, ux) = ms(&b.ui_times_s);
+    let (cm, cp, cx) = ms(&b.frame_cpu_s);
     let (lm, lp, lx) = ms(&b.latencies_s);
     let (sm, sp, _) = ms(&b.sweep_times_s);
     if args.json {
@@ -136,6 +137,7 @@ fn gui_bench(args: &Args) -> Result<()> {
             "frames": b.frame_intervals_s.len(),
             "frame_ms": {"median": super::common::json_num(fm), "p95": super::common::json_num(fp), "max": super::common::json_num(fx)},
             "ui_cpu_ms": {"median": super::common::json_num(um), "p95": super::common::json_num(up), "max": super::common::json_num(ux)},
+            "frame_cpu_ms": {"median": super::common::json_num(cm), "p95": super::common::json_num(cp), "max": super::common::json_num(cx)},
             "edit_to_map_ms": {"median": super::common::json_num(lm), "p95": super::common::json_num(lp), "max": super::common::json_num(lx)},
             "sweep_ms": {"median": super::common::json_num(sm), "p95": super::common::json_num(sp)},
             "results_shown": b.sweep_times_s.len(),
@@ -146,7 +148,8 @@ fn gui_bench(args: &Args) -> Result<()> {
         println!("adapter: {adapter}");
         println!("coil 1 dragged for {} frames ({} edits, {} results shown)", b.frame_intervals_s.len(), b.latencies_s.len(), b.sweep_times_s.len());
         println!("frame time (start to start):   median {fm:.1} ms, p95 {fp:.1} ms, max {fx:.1} ms");
-        println!("UI time per frame (CPU):       median {um:.1} ms, p95 {up:.1} ms, max {ux:.1} ms");
+        println!("app UI code per frame:         median {um:.1} ms, p95 {up:.1} ms, max {ux:.1} ms");
+        println!("eframe CPU per frame (no wait): median {cm:.1} ms, p95 {cp:.1} ms, max {cx:.1} ms");
         println!("edit to updated map:           median {lm:.0} ms, p95 {lp:.0} ms, max {lx:.0} ms");
         println!("accuracy sweep on the worker:  median {sm:.1} ms, p95 {sp:.1} ms ({} compute threads)", crate::gui::worker::compute_threads());
     }

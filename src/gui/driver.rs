@@ -29,6 +29,9 @@ pub trait Script {
     fn before_frame(&mut self, app: &mut WorkbenchApp, ctx: &egui::Context);
     /// After the frame's UI.
     fn after_frame(&mut self, app: &mut WorkbenchApp, ctx: &egui::Context) -> ScriptStep;
+    /// eframe's CPU time of the previous frame (UI, tessellation and painting, without the wait
+    /// for presentation), seconds.
+    fn previous_frame_cpu(&mut self, _seconds: f32) {}
 }
 
 /// Runs `script` in a real window until it says done; returns the script and a description of the
@@ -76,13 +79,17 @@ struct SlotApp<S: Script> {
 }
 
 impl<S: Script> eframe::App for SlotApp<S> {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
+        let cpu = frame.info().cpu_usage;
         let Some(script) = self.slot.script.as_mut() else {
             self.app.workbench_ui(ui);
             return;
         };
         if !self.closing {
+            if let Some(c) = cpu {
+                script.previous_frame_cpu(c);
+            }
             script.before_frame(&mut self.app, &ctx);
         }
         self.app.workbench_ui(ui);
@@ -121,6 +128,8 @@ pub struct DragBench {
     pub frame_intervals_s: Vec<f64>,
     /// CPU time of the app's UI function while dragging, seconds.
     pub ui_times_s: Vec<f64>,
+    /// eframe's CPU time per frame while dragging (UI, tessellation, painting), seconds.
+    pub frame_cpu_s: Vec<f64>,
     /// Time from each edit to the first frame that shows its (or a newer) result, seconds.
     pub latencies_s: Vec<f64>,
     /// Wall time of the sweeps on the worker, seconds.
@@ -151,6 +160,7 @@ impl DragBench {
             last_frame_start: None,
             frame_intervals_s: Vec::new(),
             ui_times_s: Vec::new(),
+            frame_cpu_s: Vec::new(),
             latencies_s: Vec::new(),
             sweep_times_s: Vec::new(),
             pending: Vec::new(),
@@ -185,6 +195,12 @@ impl DragBench {
 }
 
 impl Script for DragBench {
+    fn previous_frame_cpu(&mut self, seconds: f32) {
+        if self.phase == Phase::Drag && self.dragged > 0 {
+            self.frame_cpu_s.push(seconds as f64);
+        }
+    }
+
     fn before_frame(&mut self, app: &mut WorkbenchApp, _ctx: &egui::Context) {
         let now = Instant::now();
         if self.phase == Phase::Drag {

@@ -50,6 +50,9 @@ pub fn native_options() -> eframe::NativeOptions {
             .with_app_id("emtsim"),
         renderer: eframe::Renderer::Wgpu,
         persist_window: true,
+        // Dithering costs a few operations per pixel in egui's fragment shader, which matters
+        // with software rendering (lavapipe) and is invisible on the workbench's flat colours.
+        dithering: false,
         ..Default::default()
     };
     view3d::configure_native_options(&mut options);

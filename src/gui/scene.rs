@@ -71,7 +71,7 @@ impl PointCache {
             })
             .collect();
         self.legend = Some(ColorLegend {
-            title: format!("{} (colour clipped at p95)", values_caption(s.measure, s.map_mode)),
+            title: values_caption(s.measure, s.map_mode),
             min: lo as f32,
             max: hi as f32,
             colormap: cmap,

@@ -67,7 +67,12 @@ fn accuracy_status_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand
     }
     if let Some(r) = &acc.shown {
         let n = r.sweep.poses.len();
-        let latency = acc.last_latency_s.map(|l| format!(", shown {:.0} ms after the edit", l * 1e3)).unwrap_or_default();
+        // The first result's latency includes the window's start-up; later ones are the edits'.
+        let latency = acc
+            .last_latency_s
+            .filter(|_| acc.results_received > 1)
+            .map(|l| format!(", shown {:.0} ms after the edit", l * 1e3))
+            .unwrap_or_default();
         ui.label(format!("accuracy of {n} poses in {:.0} ms{latency}", r.elapsed_s * 1e3))
             .on_hover_text("Wall time of the sweep on the worker, and time from the edit to the result on screen");
     }

@@ -6,7 +6,7 @@ use super::commands::AppCommand;
 use super::document::{ErrorMeasure, MapMode};
 use super::export::ExportKind;
 use super::file_dialog::FilePurpose;
-use super::view3d::{PresetView, ViewEvent};
+use super::view3d::ViewEvent;
 use egui::{RichText, Ui};
 
 /// The merge key of a drag of coil `index` in the 3D view.
@@ -96,19 +96,6 @@ fn toolbar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             cmds.push(AppCommand::EditSettings { settings: Box::new(n), merge: None });
         }
         ui.separator();
-        for (name, v, tip) in [
-            ("Top", PresetView::Top, "Look down the z axis"),
-            ("Front", PresetView::Front, "Look along +y"),
-            ("Side", PresetView::Side, "Look along −x"),
-            ("Iso", PresetView::Iso, "Isometric view"),
-        ] {
-            if ui.small_button(name).on_hover_text(tip).clicked() {
-                cmds.push(AppCommand::SetView(v));
-            }
-        }
-        if ui.small_button("Reset").on_hover_text("Fit the camera to the scene").clicked() {
-            cmds.push(AppCommand::ResetView);
-        }
         if ui.small_button("PNG").on_hover_text("Export the 3D view as PNG").clicked() {
             cmds.push(AppCommand::ChooseFile(FilePurpose::Export(ExportKind::ViewPng)));
         }

@@ -29,7 +29,7 @@ use super::mesh::{CYLINDER_SEGMENTS, MeshVertex, unit_cylinder};
 pub const DEPTH_BUFFER_BITS: u8 = 24;
 
 /// MSAA sample count the view asks the app for (`NativeOptions::multisampling`).
-pub const MULTISAMPLING: u16 = 4;
+pub const MULTISAMPLING: u16 = 1;
 
 /// The colour format, depth format and sample count of the render pass the view draws into.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
