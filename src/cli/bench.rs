@@ -131,6 +131,7 @@ fn gui_bench(args: &Args) -> Result<()> {
     };
     let (fm, fp, fx) = ms(&b.frame_intervals_s);
     let (um, up, ux) = ms(&b.ui_times_s);
+    let (cm, cp, cx) = ms(&b.frame_cpu_s);
     let (lm, lp, lx) = ms(&b.latencies_s);
     let (sm, sp, _) = ms(&b.sweep_times_s);
     if args.json {
@@ -139,6 +140,7 @@ fn gui_bench(args: &Args) -> Result<()> {
             "frames": b.frame_intervals_s.len(),
             "frame_ms": {"median": super::common::json_num(fm), "p95": super::common::json_num(fp), "max": super::common::json_num(fx)},
             "ui_cpu_ms": {"median": super::common::json_num(um), "p95": super::common::json_num(up), "max": super::common::json_num(ux)},
+            "frame_cpu_ms": {"median": super::common::json_num(cm), "p95": super::common::json_num(cp), "max": super::common::json_num(cx)},
             "edit_to_map_ms": {"median": super::common::json_num(lm), "p95": super::common::json_num(lp), "max": super::common::json_num(lx)},
             "sweep_ms": {"median": super::common::json_num(sm), "p95": super::common::json_num(sp)},
             "results_shown": b.sweep_times_s.len(),
@@ -157,7 +159,10 @@ fn gui_bench(args: &Args) -> Result<()> {
             "frame time (start to start):   median {fm:.1} ms, p95 {fp:.1} ms, max {fx:.1} ms"
         );
         println!(
-            "UI time per frame (CPU):       median {um:.1} ms, p95 {up:.1} ms, max {ux:.1} ms"
+            "app UI code per frame:         median {um:.1} ms, p95 {up:.1} ms, max {ux:.1} ms"
+        );
+        println!(
+            "eframe CPU per frame (no wait): median {cm:.1} ms, p95 {cp:.1} ms, max {cx:.1} ms"
         );
         println!(
             "edit to updated map:           median {lm:.0} ms, p95 {lp:.0} ms, max {lx:.0} ms"

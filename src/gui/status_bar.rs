@@ -87,8 +87,10 @@ fn accuracy_status_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand
     }
     if let Some(r) = &acc.shown {
         let n = r.sweep.poses.len();
+        // The first result's latency includes the window's start-up; later ones are the edits'.
         let latency = acc
             .last_latency_s
+            .filter(|_| acc.results_received > 1)
             .map(|l| format!(", shown {:.0} ms after the edit", l * 1e3))
             .unwrap_or_default();
         ui.label(format!(
