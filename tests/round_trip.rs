@@ -8,7 +8,7 @@ use emtsim::sim::pose_solver::{SolverOptions, solve_with_retries};
 use emtsim::sim::presets::{preset, preset_ids};
 use emtsim::sim::{AccuracySweep, ForwardModel, NoiseModel, Pose, TestVolume};
 use glam::DVec3;
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 
 /// Position error (mm) and the larger of the wrapped φ/θ differences and the axis angle (deg),
 /// after normalising both poses. At the poles φ is undefined and only θ and the axis count.
@@ -98,6 +98,81 @@ fn global_search_finds_poses_without_an_initial_guess() {
             r.converged && e_mm < 1e-6 && e_deg < 1e-6,
             "pose {j}: {e_mm} mm {e_deg} deg"
         );
+    }
+}
+
+/// Poses the first global search got wrong with the CLI's default options (residual threshold
+/// 100 µV): it stopped at the first candidate under the threshold, a wrong minimum (a, e), or
+/// never held a start in the small basin of a pose beside a coil (g, 37 mm from coil 2).
+#[test]
+fn global_search_does_not_stop_at_a_wrong_minimum_under_the_residual_threshold() {
+    let cases = [
+        ("a", [117.26045, 89.53392, 467.45470, 66.43959, 8.00687]),
+        ("a", [93.47748, 69.43603, 526.55568, 113.48157, 168.69666]),
+        ("e", [223.91035, 81.71877, 127.01891, 46.10476, 36.26803]),
+        ("e", [-88.38768, -18.95212, 445.26943, -168.48233, 30.72228]),
+        ("g", [125.23374, 114.39857, 56.57630, 119.10258, 137.32343]),
+        (
+            "g",
+            [-238.03179, 196.22466, 459.56639, -26.16889, 164.14517],
+        ),
+        ("g", [146.75519, -18.20692, 85.20993, -53.70339, 96.44013]),
+    ];
+    for (id, t) in cases {
+        let model = ForwardModel::new(&preset(id).unwrap()).unwrap();
+        let truth = Pose::from_mm_deg(t[0], t[1], t[2], t[3], t[4]);
+        let u = model.voltages_vec(&truth).unwrap();
+        let r = GlobalSearch::default()
+            .solve(&model, &u, SolverOptions::default())
+            .unwrap();
+        let (e_mm, e_deg) = errors_mm_deg(&truth, &r.pose);
+        assert!(
+            r.converged && e_mm < 1e-6 && e_deg < 1e-6,
+            "preset {id} at {t:?}: {e_mm} mm {e_deg} deg, {r:?}"
+        );
+    }
+}
+
+/// The near field: poses of preset g 22–60 mm from a coil centre (inside the test volume), where
+/// a 30 mm grid alone is too coarse.
+#[test]
+fn global_search_finds_poses_beside_a_coil() {
+    let layout = preset("g").unwrap();
+    let model = ForwardModel::new(&layout).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let mut found = 0;
+    while found < 24 {
+        let coil = layout.coils[rng.random_range(0..layout.coils.len())].position;
+        let dir = DVec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        let Some(dir) = dir.try_normalize() else {
+            continue;
+        };
+        let p = coil + dir * rng.random_range(0.022..0.06);
+        let in_volume = p.x.abs() <= 0.25 && p.y.abs() <= 0.25 && (0.05..=0.55).contains(&p.z);
+        let clear = layout.coils.iter().all(|c| c.position.distance(p) >= 0.022);
+        if !in_volume || !clear {
+            continue;
+        }
+        let truth = Pose::new(
+            p,
+            rng.random_range(-3.1..3.1),
+            rng.random_range(0.0..std::f64::consts::PI),
+        );
+        let u = model.voltages_vec(&truth).unwrap();
+        let r = GlobalSearch::default()
+            .solve(&model, &u, SolverOptions::for_noise_sigma(0.0))
+            .unwrap();
+        let (e_mm, e_deg) = errors_mm_deg(&truth, &r.pose);
+        assert!(
+            r.converged && e_mm < 1e-6 && e_deg < 1e-6,
+            "{:?}: {e_mm} mm {e_deg} deg",
+            truth.to_mm_deg()
+        );
+        found += 1;
     }
 }
 

@@ -79,6 +79,11 @@ impl ForwardModel {
         self.channels.len()
     }
 
+    /// The centre of transmitter coil `i` (0-based), metres.
+    pub fn coil_centre(&self, i: usize) -> DVec3 {
+        self.channels[i].centre
+    }
+
     /// Volts per tesla of flux density along the sensor axis, `−ω μ_core N_s A_s G`.
     pub fn volts_per_tesla(&self) -> f64 {
         self.volts_per_tesla

@@ -2,16 +2,62 @@
 //!
 //! For a fixed position x the voltages are linear in the axis: `U = M(x) n` with the rows of
 //! `M(x)` the channels' scaled fields ([`ForwardModel::axis_gradients_at`]). So a coarse search
-//! needs to scan positions only: at every point of a grid over the search box, the best axis is
-//! the linear least-squares solution `n = (MᵀM)⁻¹ Mᵀ U`, normalised, and the residual of that pose
-//! ranks the point. The best few distinct points are refined by Levenberg–Marquardt
-//! ([`solve_with_retries`]) and the lowest residual wins.
+//! needs to scan positions only: at every point, the best axis is the linear least-squares
+//! solution `n = (MᵀM)⁻¹ Mᵀ U`, normalised, and the residual of that pose ranks the point.
+//!
+//! The points form two kinds of lattice, so that the spacing follows the length scale of the
+//! field (the distance to the nearest coil, on which a dipole field changes):
+//! - a Cartesian grid over the search box with spacing `step_m`, for the far field;
+//! - around every coil centre within `1.6 step_m` of the box, a spherical lattice of radii from
+//!   `step_m / 2` to `1.6 step_m` in steps of ×1.3 and directions every 18°, for the near field,
+//!   where a uniform grid is too coarse to hold a point in the small basin of the truth.
+//!
+//! The candidates are the best local minima of each lattice (no lower point among the 26
+//! neighbours), with a quota per lattice so that the many minima of a near-field lattice do not
+//! crowd out the far field. Every candidate is refined by Levenberg–Marquardt with the retries of
+//! SPEC ([`solve_with_retries`]; the φ-shifted and reversed-axis starts matter here, since the
+//! grid's linear axis can lie in the wrong basin), at most [`SEARCH_ITERATIONS`] iterations per
+//! start. The search stops early only on an exact fit (RMS residual below
+//! [`EXACT_FIT_RELATIVE`] of the RMS voltage): the converged flag is no stop rule, since with the
+//! default threshold (100 µV) wrong minima near a coil pass it. Otherwise the best few distinct
+//! ends are polished by longer solves (slow valleys near a coil) and the lowest residual in the
+//! half-space z ≥ 0 wins.
+//!
+//! Measured (QA, `emtsim solve` on voltages of an independent model, 1 thread): noise-free, about
+//! 2.5–3.3 ms per pose; at −100 dBW, where every candidate is refined, 4 ms (preset b) to 8 ms
+//! (preset g, coils beside the test volume). The lattice scan (about 2·10⁴ points of 8 channels)
+//! costs about 2.5 ms of that.
 
 use super::error::Result;
 use super::forward_model::ForwardModel;
 use super::pose::Pose;
-use super::pose_solver::{SolveReport, SolverOptions, solve_with_retries};
+use super::pose_solver::{PoseSolver, SolveReport, SolverOptions, solve_with_retries};
 use glam::{DMat3, DVec3};
+
+/// An RMS residual per channel below this fraction of the RMS measured voltage counts as an exact
+/// fit (noise-free data): no other candidate can do better, so the search stops there.
+pub const EXACT_FIT_RELATIVE: f64 = 1e-10;
+
+/// How many times [`SolverOptions::max_iterations`] a polishing solve may take.
+const POLISH_ITERATION_FACTOR: usize = 20;
+
+/// How many of the best distinct candidate ends are polished when none fits exactly.
+const POLISHED: usize = 3;
+
+/// Ends closer than this (m) count as the same minimum when choosing those to polish.
+const DISTINCT_M: f64 = 1e-3;
+
+/// Most iterations of each start while candidates are compared (the best are polished after).
+pub const SEARCH_ITERATIONS: usize = 40;
+
+/// Ratio of successive radii of the spherical lattice around a coil.
+const SHELL_RATIO: f64 = 1.3;
+
+/// Inner and outer radius of the spherical lattice around a coil, in grid steps.
+const SHELL_RADII_STEPS: (f64, f64) = (0.5, 1.6);
+
+/// Angular spacing of the spherical lattice, degrees (polar and azimuth).
+const SHELL_ANGLE_STEP_DEG: f64 = 18.0;
 
 /// The box searched and its grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,18 +68,80 @@ pub struct GlobalSearch {
     pub max: DVec3,
     /// Grid spacing, metres.
     pub step_m: f64,
-    /// How many of the best grid points are refined.
+    /// How many of the grid's best local minima are refined.
     pub candidates: usize,
+    /// How many of the best local minima of each coil's spherical lattice are refined.
+    pub candidates_per_coil: usize,
 }
 
 impl Default for GlobalSearch {
-    /// The paper's test volume padded by 50 mm (x, y ∈ [−300, 300] mm, z ∈ [0, 600] mm), 30 mm grid.
+    /// The paper's test volume padded by 50 mm (x, y ∈ [−300, 300] mm, z ∈ [0, 600] mm), 30 mm grid,
+    /// 16 grid minima and 3 minima per coil lattice refined.
     fn default() -> Self {
         Self {
             min: DVec3::new(-0.3, -0.3, 0.0),
             max: DVec3::new(0.3, 0.3, 0.6),
             step_m: 0.03,
-            candidates: 12,
+            candidates: 16,
+            candidates_per_coil: 3,
+        }
+    }
+}
+
+/// One scanned lattice: the seed (pose with the best axis, and its cost) of every point, `None`
+/// outside the box or where the axis is undetermined; index `(c · n1 + b) · n0 + a`.
+struct Lattice {
+    dims: [usize; 3],
+    /// Whether the fastest index `a` wraps around (azimuth).
+    wraps: bool,
+    seeds: Vec<Option<(Pose, f64)>>,
+}
+
+impl Lattice {
+    /// The points with no lower neighbour among the 26 (ties broken by index).
+    fn local_minima(&self, out: &mut Vec<(Pose, f64)>) {
+        let [n0, n1, n2] = self.dims;
+        let cost = |k: usize| self.seeds[k].map_or(f64::INFINITY, |s| s.1);
+        for c in 0..n2 {
+            for b in 0..n1 {
+                for a in 0..n0 {
+                    let k = (c * n1 + b) * n0 + a;
+                    let Some(seed) = self.seeds[k] else { continue };
+                    let mut is_min = true;
+                    'n: for dc in -1i64..=1 {
+                        for db in -1i64..=1 {
+                            for da in -1i64..=1 {
+                                if (da, db, dc) == (0, 0, 0) {
+                                    continue;
+                                }
+                                let (mut ja, jb, jc) =
+                                    (a as i64 + da, b as i64 + db, c as i64 + dc);
+                                if self.wraps {
+                                    ja = ja.rem_euclid(n0 as i64);
+                                }
+                                if ja < 0
+                                    || jb < 0
+                                    || jc < 0
+                                    || ja >= n0 as i64
+                                    || jb >= n1 as i64
+                                    || jc >= n2 as i64
+                                {
+                                    continue;
+                                }
+                                let j = (jc as usize * n1 + jb as usize) * n0 + ja as usize;
+                                let cj = cost(j);
+                                if cj < seed.1 || (cj == seed.1 && j < k) {
+                                    is_min = false;
+                                    break 'n;
+                                }
+                            }
+                        }
+                    }
+                    if is_min {
+                        out.push(seed);
+                    }
+                }
+            }
         }
     }
 }
@@ -66,6 +174,97 @@ impl GlobalSearch {
         Some((Pose::new(p, phi, theta), cost))
     }
 
+    fn in_box(&self, p: DVec3) -> bool {
+        p.cmpge(self.min).all() && p.cmple(self.max).all()
+    }
+
+    /// The Cartesian grid over the box.
+    fn grid(&self, model: &ForwardModel, measured: &[f64]) -> Lattice {
+        let count = |a: f64, b: f64| ((b - a) / self.step_m).floor().max(0.0) as usize + 1;
+        let dims = [
+            count(self.min.x, self.max.x),
+            count(self.min.y, self.max.y),
+            count(self.min.z, self.max.z),
+        ];
+        let mut fields = vec![DVec3::ZERO; model.n_coils()];
+        let mut u = vec![0.0; model.n_coils()];
+        let mut seeds = Vec::with_capacity(dims.iter().product());
+        for iz in 0..dims[2] {
+            for iy in 0..dims[1] {
+                for ix in 0..dims[0] {
+                    let p = self.min + DVec3::new(ix as f64, iy as f64, iz as f64) * self.step_m;
+                    seeds.push(Self::seed_at(model, measured, p, &mut fields, &mut u));
+                }
+            }
+        }
+        Lattice {
+            dims,
+            wraps: false,
+            seeds,
+        }
+    }
+
+    /// The spherical lattice around coil `i`: index a = azimuth, b = polar angle, c = radius.
+    /// `None` when no point of it is in the box.
+    fn shells(&self, model: &ForwardModel, measured: &[f64], i: usize) -> Option<Lattice> {
+        let centre = model.coil_centre(i);
+        let r_min = SHELL_RADII_STEPS.0 * self.step_m;
+        let r_max = SHELL_RADII_STEPS.1 * self.step_m;
+        let closest = centre.clamp(self.min, self.max);
+        if closest.distance(centre) > r_max {
+            return None;
+        }
+        let n_r = ((r_max / r_min).ln() / SHELL_RATIO.ln()).ceil() as usize + 1;
+        let n_polar = (180.0 / SHELL_ANGLE_STEP_DEG).round() as usize;
+        let n_azimuth = 2 * n_polar;
+        let step = SHELL_ANGLE_STEP_DEG.to_radians();
+        let mut fields = vec![DVec3::ZERO; model.n_coils()];
+        let mut u = vec![0.0; model.n_coils()];
+        let mut seeds = Vec::with_capacity(n_r * n_polar * n_azimuth);
+        for c in 0..n_r {
+            let r = r_min * SHELL_RATIO.powi(c as i32);
+            for b in 0..n_polar {
+                let polar = (b as f64 + 0.5) * step;
+                for a in 0..n_azimuth {
+                    let azimuth = a as f64 * step;
+                    let p = centre + r * super::direction::axis_from_angles(azimuth, polar);
+                    seeds.push(if self.in_box(p) {
+                        Self::seed_at(model, measured, p, &mut fields, &mut u)
+                    } else {
+                        None
+                    });
+                }
+            }
+        }
+        Some(Lattice {
+            dims: [n_azimuth, n_polar, n_r],
+            wraps: true,
+            seeds,
+        })
+    }
+
+    /// The starting poses, best first: the `candidates` best local minima of the grid and the
+    /// `candidates_per_coil` best of each coil's spherical lattice (a quota each, so that the many
+    /// minima of a near-field lattice do not crowd out the far field).
+    pub fn candidates(&self, model: &ForwardModel, measured: &[f64]) -> Vec<Pose> {
+        let mut all = Vec::new();
+        let mut take = |lattice: Lattice, quota: usize| {
+            let mut minima = Vec::new();
+            lattice.local_minima(&mut minima);
+            minima.sort_by(|a, b| a.1.total_cmp(&b.1));
+            minima.truncate(quota);
+            all.extend(minima);
+        };
+        take(self.grid(model, measured), self.candidates);
+        for i in 0..model.n_coils() {
+            if let Some(l) = self.shells(model, measured, i) {
+                take(l, self.candidates_per_coil);
+            }
+        }
+        all.sort_by(|a, b| a.1.total_cmp(&b.1));
+        all.into_iter().map(|s| s.0).collect()
+    }
+
     /// Solves `measured` without an initial guess.
     pub fn solve(
         &self,
@@ -73,65 +272,66 @@ impl GlobalSearch {
         measured: &[f64],
         options: SolverOptions,
     ) -> Result<SolveReport> {
-        let count = |a: f64, b: f64| ((b - a) / self.step_m).floor().max(0.0) as usize + 1;
-        let (nx, ny, nz) = (
-            count(self.min.x, self.max.x),
-            count(self.min.y, self.max.y),
-            count(self.min.z, self.max.z),
-        );
-        let mut fields = vec![DVec3::ZERO; model.n_coils()];
-        let mut u = vec![0.0; model.n_coils()];
-        let mut seeds: Vec<(Pose, f64)> = Vec::with_capacity(nx * ny * nz);
-        for iz in 0..nz {
-            for iy in 0..ny {
-                for ix in 0..nx {
-                    let p = self.min + DVec3::new(ix as f64, iy as f64, iz as f64) * self.step_m;
-                    if let Some(s) = Self::seed_at(model, measured, p, &mut fields, &mut u) {
-                        seeds.push(s);
-                    }
-                }
-            }
-        }
-        seeds.sort_by(|a, b| a.1.total_cmp(&b.1));
-        // Keep distinct candidates: at least two grid steps apart.
-        let mut chosen: Vec<Pose> = Vec::new();
-        for (pose, _) in &seeds {
-            if chosen
-                .iter()
-                .all(|c| c.position.distance(pose.position) > 1.5 * self.step_m)
-            {
-                chosen.push(*pose);
-                if chosen.len() >= self.candidates {
-                    break;
-                }
-            }
-        }
-        let mut best: Option<SolveReport> = None;
+        let starts = self.candidates(model, measured);
+        let rms_measured =
+            (measured.iter().map(|v| v * v).sum::<f64>() / measured.len().max(1) as f64).sqrt();
+        let exact = |r: &SolveReport| {
+            r.pose.position.z >= 0.0
+                && r.residual_v / (measured.len() as f64).sqrt()
+                    <= EXACT_FIT_RELATIVE * rms_measured
+        };
+        // Ranks a report: in the half-space first, then by residual.
+        let key = |r: &SolveReport| (r.pose.position.z < 0.0, r.residual_v);
         let mut iterations = 0;
-        for start in &chosen {
-            let r = solve_with_retries(model, measured, start, options)?;
+        let search = SolverOptions {
+            max_iterations: options.max_iterations.min(SEARCH_ITERATIONS),
+            ..options
+        };
+        let mut ends: Vec<SolveReport> = Vec::with_capacity(starts.len());
+        for start in &starts {
+            let r = solve_with_retries(model, measured, start, search)?;
             iterations += r.iterations;
-            let better = match &best {
-                None => true,
-                Some(b) => {
-                    (r.converged && !b.converged)
-                        || (r.converged == b.converged && r.residual_v < b.residual_v)
-                }
-            };
-            if better {
-                best = Some(r);
-            }
-            if r.converged
-                && r.residual_v / (measured.len() as f64).sqrt() <= options.residual_tol_v * 0.5
-            {
-                // A converged solve with a residual at noise level: no later candidate can be
-                // meaningfully better.
+            ends.push(r);
+            if exact(&r) {
                 break;
             }
         }
-        let mut best = best.ok_or_else(|| {
+        ends.sort_by(|a, b| {
+            key(a)
+                .partial_cmp(&key(b))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        let mut best = *ends.first().ok_or_else(|| {
             super::error::SimError::invalid("solve", "no candidate pose in the search box")
         })?;
+        if !exact(&best) || !best.converged {
+            // The best few may have run out of iterations in a slow valley near a coil: polish the
+            // best distinct ends with a longer solve and keep the lowest residual (only the best
+            // when it fits exactly but stopped at the iteration limit short of full precision).
+            let polished = if exact(&best) { 1 } else { POLISHED };
+            let long = SolverOptions {
+                max_iterations: options.max_iterations * POLISH_ITERATION_FACTOR,
+                ..options
+            };
+            let mut polished_from: Vec<DVec3> = Vec::new();
+            for end in &ends {
+                if polished_from.len() >= polished {
+                    break;
+                }
+                if polished_from
+                    .iter()
+                    .any(|p| p.distance(end.pose.position) < DISTINCT_M)
+                {
+                    continue;
+                }
+                polished_from.push(end.pose.position);
+                let r = PoseSolver::new(model, measured, &end.pose, long)?.run();
+                iterations += r.iterations;
+                if key(&r) < key(&best) {
+                    best = r;
+                }
+            }
+        }
         best.iterations = iterations;
         Ok(best)
     }
