@@ -200,3 +200,55 @@ fn an_unknown_preset_and_a_missing_file_are_clear() {
     let err = fails(&["accuracy", "--layout", "/nonexistent/layout.toml"], &[]);
     assert!(err.contains("/nonexistent/layout.toml"), "{err}");
 }
+
+#[test]
+fn a_negative_seed_is_an_invalid_value_on_one_line() {
+    // clap took "-1" for an unknown option and printed usage over several lines.
+    let err = fails(&["accuracy", "--preset", "b", "--seed", "-1"], &[]);
+    assert!(err.contains("invalid value '-1' for '--seed"), "{err}");
+    assert!(err.contains("emtsim accuracy --help"), "{err}");
+    let err = fails(&["experiment", "kalman", "--seed", "-3"], &[]);
+    assert!(err.contains("'--seed"), "{err}");
+    assert!(err.contains("emtsim experiment kalman --help"), "{err}");
+}
+
+#[test]
+fn usage_errors_are_one_line_with_exit_code_2() {
+    for args in [
+        &["accuracy", "--preset", "b", "--bogus"][..],
+        &["accuracy"][..],
+        &["experiment", "kalman", "--measurement-std-mm", "1"][..],
+        &[
+            "optimize",
+            "--preset",
+            "b",
+            "--objective",
+            "bogus",
+            "--region",
+            "box",
+            "--out",
+            "x.toml",
+        ][..],
+        &["no-such-command"][..],
+    ] {
+        let err = fails(args, &[]);
+        assert!(err.starts_with("emtsim: error: "), "{err}");
+        assert!(!err.contains("Usage:"), "{err}");
+    }
+    // Negative values still reach the commands that take them.
+    let err = fails(
+        &[
+            "solve",
+            "--layout",
+            "x.toml",
+            "--voltages",
+            "u.csv",
+            "--out",
+            "o.csv",
+            "--residual-tol-v",
+            "-1",
+        ],
+        &[],
+    );
+    assert!(err.contains("x.toml"), "{err}");
+}
