@@ -540,10 +540,10 @@ impl WorkbenchApp {
                 if i.consume_key(Modifiers::COMMAND, Key::Z) {
                     cmds.push(AppCommand::Undo);
                 }
-                if i.consume_key(Modifiers::NONE, Key::Delete) {
-                    if let Some(s) = self.ui_state.selected_coil {
-                        cmds.push(AppCommand::RemoveCoil(s));
-                    }
+                if i.consume_key(Modifiers::NONE, Key::Delete)
+                    && let Some(s) = self.ui_state.selected_coil
+                {
+                    cmds.push(AppCommand::RemoveCoil(s));
                 }
                 if i.consume_key(Modifiers::NONE, Key::F1) {
                     cmds.push(AppCommand::ShowHelp(!self.ui_state.show_help));

@@ -301,13 +301,9 @@ impl ExperimentRun for OptimisationRun {
     fn step(&mut self) -> Result<StepUpdate, String> {
         match &mut self.optimizer {
             None => {
-                let o = LayoutOptimizer::new(
-                    &self.start,
-                    self.objective,
-                    self.region,
-                    self.options.clone(),
-                )
-                .map_err(|e| e.to_string())?;
+                let o =
+                    LayoutOptimizer::new(&self.start, self.objective, self.region, self.options)
+                        .map_err(|e| e.to_string())?;
                 let first = *o
                     .history()
                     .first()

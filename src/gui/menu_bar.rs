@@ -174,10 +174,9 @@ fn edit_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     if ui
         .add_enabled(sel.is_some(), Button::new("Duplicate selected coil"))
         .clicked()
+        && let Some(s) = sel
     {
-        if let Some(s) = sel {
-            cmds.push(AppCommand::DuplicateCoil(s));
-        }
+        cmds.push(AppCommand::DuplicateCoil(s));
     }
     if ui
         .add_enabled(
@@ -185,10 +184,9 @@ fn edit_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             Button::new("Remove selected coil").shortcut_text("Del"),
         )
         .clicked()
+        && let Some(s) = sel
     {
-        if let Some(s) = sel {
-            cmds.push(AppCommand::RemoveCoil(s));
-        }
+        cmds.push(AppCommand::RemoveCoil(s));
     }
 }
 

@@ -111,19 +111,19 @@ pub struct Waker(Arc<Mutex<Option<egui::Context>>>);
 impl Waker {
     /// Sets the context to repaint.
     pub fn set(&self, ctx: &egui::Context) {
-        if let Ok(mut g) = self.0.lock() {
-            if g.is_none() {
-                *g = Some(ctx.clone());
-            }
+        if let Ok(mut g) = self.0.lock()
+            && g.is_none()
+        {
+            *g = Some(ctx.clone());
         }
     }
 
     /// Requests a repaint (no-op before the first frame).
     pub fn wake(&self) {
-        if let Ok(g) = self.0.lock() {
-            if let Some(ctx) = g.as_ref() {
-                ctx.request_repaint();
-            }
+        if let Ok(g) = self.0.lock()
+            && let Some(ctx) = g.as_ref()
+        {
+            ctx.request_repaint();
         }
     }
 }
@@ -377,7 +377,10 @@ fn experiment_loop(
 
 /// The CRLB map of the request from the core (`experiments::crlb_map`); `None` without noise,
 /// where every bound is zero.
-fn crlb_of(req: &AccuracyRequest) -> Result<Option<Vec<Option<(f64, f64)>>>, SimError> {
+/// Per pose `(position_std_m, axis_std_rad)`, `None` where the bound is singular.
+type CrlbMap = Vec<Option<(f64, f64)>>;
+
+fn crlb_of(req: &AccuracyRequest) -> Result<Option<CrlbMap>, SimError> {
     if req.noise.sigma_v() == 0.0 {
         return Ok(None);
     }

@@ -173,16 +173,15 @@ pub fn run_buttons_ui(
             cmds.push(AppCommand::StartRun(kind));
         }
         let has_layout = st.outcome.as_ref().is_some_and(|o| o.layout.is_some());
-        if let Some(load_label) = load_label {
-            if ui
+        if let Some(load_label) = load_label
+            && ui
                 .add_enabled(
                     has_layout && !st.is_running(),
                     egui::Button::new(load_label),
                 )
                 .clicked()
-            {
-                cmds.push(AppCommand::LoadRunLayout(kind));
-            }
+        {
+            cmds.push(AppCommand::LoadRunLayout(kind));
         }
         let has_data =
             !st.calibration.is_empty() || !st.kalman.is_empty() || !st.optimisation.is_empty();
@@ -202,17 +201,17 @@ pub fn run_buttons_ui(
             ui.label(text)
         };
     }
-    if let Some(o) = &st.outcome {
-        if !o.figures.is_empty() {
-            egui::Grid::new(("run-figures", kind.label()))
-                .striped(true)
-                .show(ui, |ui| {
-                    for (name, v) in &o.figures {
-                        ui.label(name);
-                        ui.label(v);
-                        ui.end_row();
-                    }
-                });
-        }
+    if let Some(o) = &st.outcome
+        && !o.figures.is_empty()
+    {
+        egui::Grid::new(("run-figures", kind.label()))
+            .striped(true)
+            .show(ui, |ui| {
+                for (name, v) in &o.figures {
+                    ui.label(name);
+                    ui.label(v);
+                    ui.end_row();
+                }
+            });
     }
 }

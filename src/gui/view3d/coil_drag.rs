@@ -372,7 +372,12 @@ mod tests {
     #[test]
     fn angles_from_axis_inverts_axis_from_angles() {
         use crate::sim::direction::axis_from_angles;
-        for (phi, theta) in [(0.3, 1.0), (-2.5, 0.2), (3.0, 2.9), (-0.1, 1.5707)] {
+        for (phi, theta) in [
+            (0.3, 1.0),
+            (-2.5, 0.2),
+            (3.0, 2.9),
+            (-0.1, std::f64::consts::FRAC_PI_2),
+        ] {
             let (p, t) = angles_from_axis(axis_from_angles(phi, theta));
             assert!(
                 (p - phi).abs() < 1e-9 && (t - theta).abs() < 1e-9,
