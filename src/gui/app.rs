@@ -189,6 +189,11 @@ impl WorkbenchApp {
     pub fn workbench_ui(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         self.worker.set_context(&ctx);
+        if self.ui_state.frames == 0 {
+            // Ask for the keyboard focus: without a window manager (e.g. under Xvfb) a new
+            // window does not get it, and the shortcuts would not reach it.
+            ctx.send_viewport_cmd(egui::ViewportCommand::Focus);
+        }
         self.ui_state.frames += 1;
         self.receive_responses();
         self.receive_files();
@@ -200,7 +205,7 @@ impl WorkbenchApp {
         super::status_bar::status_bar_ui(self, ui, &mut cmds);
         egui::Panel::left("layout-panel")
             .resizable(true)
-            .default_size(560.0)
+            .default_size(500.0)
             .min_size(380.0)
             .show(ui, |ui| super::layout_panel::layout_panel_ui(self, ui, &mut cmds));
         egui::Panel::right("plots-panel")
@@ -474,11 +479,10 @@ impl WorkbenchApp {
                 if i.consume_key(Modifiers::COMMAND, Key::Z) {
                     cmds.push(AppCommand::Undo);
                 }
-                if i.consume_key(Modifiers::NONE, Key::Delete) {
-                    if let Some(s) = self.ui_state.selected_coil {
+                if i.consume_key(Modifiers::NONE, Key::Delete)
+                    && let Some(s) = self.ui_state.selected_coil {
                         cmds.push(AppCommand::RemoveCoil(s));
                     }
-                }
                 if i.consume_key(Modifiers::NONE, Key::F1) {
                     cmds.push(AppCommand::ShowHelp(!self.ui_state.show_help));
                 }

@@ -176,11 +176,10 @@ impl DragBench {
         let shown = app.accuracy.shown_job;
         if shown > self.seen_job {
             self.seen_job = shown;
-            if let Some(r) = &app.accuracy.shown {
-                if self.phase != Phase::Warmup {
+            if let Some(r) = &app.accuracy.shown
+                && self.phase != Phase::Warmup {
                     self.sweep_times_s.push(r.elapsed_s);
                 }
-            }
         }
         let now = Instant::now();
         self.pending.retain(|&(job, t)| {
@@ -229,11 +228,10 @@ impl Script for DragBench {
             if let Some(t) = self.frame_start {
                 self.ui_times_s.push((now - t).as_secs_f64());
             }
-            if let Some(job) = app.accuracy.requested {
-                if self.pending.last().is_none_or(|&(j, _)| j < job) {
+            if let Some(job) = app.accuracy.requested
+                && self.pending.last().is_none_or(|&(j, _)| j < job) {
                     self.pending.push((job, self.frame_start.unwrap_or(now)));
                 }
-            }
         }
         self.collect_results(app);
         match self.phase {

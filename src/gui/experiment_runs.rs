@@ -201,7 +201,7 @@ impl OptimisationRun {
         let ok = o.constraints().satisfied(&layout);
         RunOutcome {
             text: format!(
-                "{}: {} {} → {best:.6} {unit} after {} evaluations{}",
+                "{}: {} from {} to {best:.6} {unit} after {} evaluations{}",
                 if finished { "finished" } else { "best so far" },
                 self.objective.name(),
                 format_args!("{start:.6}"),
@@ -224,7 +224,7 @@ impl ExperimentRun for OptimisationRun {
     fn step(&mut self) -> Result<StepUpdate, String> {
         match &mut self.optimizer {
             None => {
-                let o = LayoutOptimizer::new(&self.start, self.objective, self.region, self.options.clone())
+                let o = LayoutOptimizer::new(&self.start, self.objective, self.region, self.options)
                     .map_err(|e| e.to_string())?;
                 let first = *o.history().first().ok_or("the optimiser has no start record")?;
                 self.optimizer = Some(o);

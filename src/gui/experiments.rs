@@ -24,9 +24,9 @@ impl ExperimentKind {
     /// The name in buttons and titles.
     pub fn title(self) -> &'static str {
         match self {
-            ExperimentKind::Calibration => "Calibration",
+            ExperimentKind::Calibration => "calibration",
             ExperimentKind::Kalman => "Kalman filter",
-            ExperimentKind::Optimisation => "Optimisation",
+            ExperimentKind::Optimisation => "optimisation",
         }
     }
 

@@ -17,16 +17,6 @@ pub const SHORTCUTS: [(&str, &str); 10] = [
     ("double-click a number", "type a value instead of dragging"),
 ];
 
-/// Mouse use in the 3D view: (gesture, what it does).
-pub const VIEW_MOUSE: [(&str, &str); 6] = [
-    ("left drag on empty space", "orbit the camera"),
-    ("right or middle drag", "pan"),
-    ("wheel", "zoom"),
-    ("click a coil", "select it (also selects its row in the table)"),
-    ("drag a coil", "move it in the view plane (Shift: along one axis)"),
-    ("hover a coil or grid point", "show its values"),
-];
-
 /// Draws the help window when it is open.
 pub fn help_window_ui(app: &WorkbenchApp, ctx: &egui::Context, cmds: &mut Vec<AppCommand>) {
     let mut open = app.ui_state.show_help;
@@ -54,13 +44,9 @@ pub fn help_window_ui(app: &WorkbenchApp, ctx: &egui::Context, cmds: &mut Vec<Ap
             });
             ui.add_space(8.0);
             ui.heading("3D view");
-            egui::Grid::new("help-mouse").striped(true).show(ui, |ui| {
-                for (k, what) in VIEW_MOUSE {
-                    ui.monospace(k);
-                    ui.label(what);
-                    ui.end_row();
-                }
-            });
+            for line in super::view3d::overlay::HELP_TEXT.lines() {
+                ui.label(line);
+            }
         });
     if !open {
         cmds.push(AppCommand::ShowHelp(false));

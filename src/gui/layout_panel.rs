@@ -144,16 +144,14 @@ fn coils_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             cmds.push(AppCommand::AddCoil);
         }
         let has_sel = selected.is_some();
-        if ui.add_enabled(has_sel, egui::Button::new("Duplicate")).on_hover_text("Duplicate the selected coil, offset to a free place").clicked() {
-            if let Some(s) = selected {
+        if ui.add_enabled(has_sel, egui::Button::new("Duplicate")).on_hover_text("Duplicate the selected coil, offset to a free place").clicked()
+            && let Some(s) = selected {
                 cmds.push(AppCommand::DuplicateCoil(s));
             }
-        }
-        if ui.add_enabled(has_sel, egui::Button::new("Remove")).on_hover_text("Remove the selected coil (Delete)").clicked() {
-            if let Some(s) = selected {
+        if ui.add_enabled(has_sel, egui::Button::new("Remove")).on_hover_text("Remove the selected coil (Delete)").clicked()
+            && let Some(s) = selected {
                 cmds.push(AppCommand::RemoveCoil(s));
             }
-        }
     });
     let err = ui.visuals().error_fg_color;
     let warn = ui.visuals().warn_fg_color;

@@ -131,16 +131,14 @@ fn edit_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
         cmds.push(AppCommand::AddCoil);
     }
     let sel = app.ui_state.selected_coil;
-    if ui.add_enabled(sel.is_some(), Button::new("Duplicate selected coil")).clicked() {
-        if let Some(s) = sel {
+    if ui.add_enabled(sel.is_some(), Button::new("Duplicate selected coil")).clicked()
+        && let Some(s) = sel {
             cmds.push(AppCommand::DuplicateCoil(s));
         }
-    }
-    if ui.add_enabled(sel.is_some(), Button::new("Remove selected coil").shortcut_text("Del")).clicked() {
-        if let Some(s) = sel {
+    if ui.add_enabled(sel.is_some(), Button::new("Remove selected coil").shortcut_text("Del")).clicked()
+        && let Some(s) = sel {
             cmds.push(AppCommand::RemoveCoil(s));
         }
-    }
 }
 
 fn parse_shortcut(key: &str) -> egui::KeyboardShortcut {

@@ -31,8 +31,7 @@ pub enum TourStep {
 pub fn readme_tour() -> Vec<TourStep> {
     use TourStep::*;
     let tab = |t| Do(AppCommand::ShowTab(t));
-    let mut settings_crlb = super::document::Settings::default();
-    settings_crlb.map_mode = MapMode::Crlb;
+    let settings_crlb = super::document::Settings { map_mode: MapMode::Crlb, ..Default::default() };
     vec![
         WaitAccuracy,
         Frames(10),

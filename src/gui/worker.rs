@@ -52,7 +52,7 @@ pub struct AccuracyResult {
     pub sweep: SweepResult,
     /// CRLB standard deviations per pose `(position m, axis rad)`, `None` where singular; the
     /// whole map is `None` when the build has no CRLB or the noise is off.
-    pub crlb: Option<Vec<Option<(f64, f64)>>>,
+    pub crlb: CrlbMap,
     /// Wall time of the computation, seconds.
     pub elapsed_s: f64,
 }
@@ -111,20 +111,18 @@ pub struct Waker(Arc<Mutex<Option<egui::Context>>>);
 impl Waker {
     /// Sets the context to repaint.
     pub fn set(&self, ctx: &egui::Context) {
-        if let Ok(mut g) = self.0.lock() {
-            if g.is_none() {
+        if let Ok(mut g) = self.0.lock()
+            && g.is_none() {
                 *g = Some(ctx.clone());
             }
-        }
     }
 
     /// Requests a repaint (no-op before the first frame).
     pub fn wake(&self) {
-        if let Ok(g) = self.0.lock() {
-            if let Some(ctx) = g.as_ref() {
+        if let Ok(g) = self.0.lock()
+            && let Some(ctx) = g.as_ref() {
                 ctx.request_repaint();
             }
-        }
     }
 }
 
@@ -286,7 +284,10 @@ fn accuracy_loop(
     }
 }
 
-type AccuracyOutcome = (SweepResult, Option<Vec<Option<(f64, f64)>>>);
+/// Per-pose CRLB standard deviations `(position m, axis rad)`; see [`AccuracyResult::crlb`].
+pub type CrlbMap = Option<Vec<Option<(f64, f64)>>>;
+
+type AccuracyOutcome = (SweepResult, CrlbMap);
 
 fn run_accuracy(
     req: &AccuracyRequest,
@@ -351,7 +352,7 @@ fn experiment_loop(
 
 /// The CRLB map of the request from the core (`experiments::crlb_map`); `None` without noise,
 /// where every bound is zero.
-fn crlb_of(req: &AccuracyRequest) -> Result<Option<Vec<Option<(f64, f64)>>>, SimError> {
+fn crlb_of(req: &AccuracyRequest) -> Result<CrlbMap, SimError> {
     if req.noise.sigma_v() == 0.0 {
         return Ok(None);
     }

@@ -103,15 +103,14 @@ pub fn run_buttons_ui(app: &WorkbenchApp, kind: ExperimentKind, ui: &mut egui::U
                 None => egui::ProgressBar::new(0.0).animate(true),
             };
             ui.add(bar.desired_width(160.0));
-        } else if ui.button(format!("Start {}", kind.title().to_lowercase())).clicked() {
+        } else if ui.button(format!("Start {}", kind.title())).clicked() {
             cmds.push(AppCommand::StartRun(kind));
         }
         let has_layout = st.outcome.as_ref().is_some_and(|o| o.layout.is_some());
-        if let Some(load_label) = load_label {
-            if ui.add_enabled(has_layout && !st.is_running(), egui::Button::new(load_label)).clicked() {
+        if let Some(load_label) = load_label
+            && ui.add_enabled(has_layout && !st.is_running(), egui::Button::new(load_label)).clicked() {
                 cmds.push(AppCommand::LoadRunLayout(kind));
             }
-        }
         let has_data = !st.calibration.is_empty() || !st.kalman.is_empty() || !st.optimisation.is_empty();
         if ui.add_enabled(has_data, egui::Button::new("CSV…")).on_hover_text(csv.label()).clicked() {
             cmds.push(AppCommand::ChooseFile(FilePurpose::Export(csv)));
@@ -121,8 +120,8 @@ pub fn run_buttons_ui(app: &WorkbenchApp, kind: ExperimentKind, ui: &mut egui::U
         let text = RichText::new(&st.status).small();
         if st.error.is_some() { ui.colored_label(ui.visuals().error_fg_color, text) } else { ui.label(text) };
     }
-    if let Some(o) = &st.outcome {
-        if !o.figures.is_empty() {
+    if let Some(o) = &st.outcome
+        && !o.figures.is_empty() {
             egui::Grid::new(("run-figures", kind.label())).striped(true).show(ui, |ui| {
                 for (name, v) in &o.figures {
                     ui.label(name);
@@ -131,5 +130,4 @@ pub fn run_buttons_ui(app: &WorkbenchApp, kind: ExperimentKind, ui: &mut egui::U
                 }
             });
         }
-    }
 }
