@@ -4,9 +4,10 @@
 //!
 //! - [`sim`]: the headless physics core (no GUI dependency): forward model, pose solver, test
 //!   volumes, error measures, accuracy sweeps, file formats.
-//! - [`experiments`]: the paper's calibration, Kalman, layout-optimisation and CRLB experiments (headless,
-//!   step-wise).
+//! - [`experiments`]: the paper's calibration, Kalman filtering, layout optimisation and
+//!   Cramér–Rao bounds (headless, step-wise).
 //! - [`cli`]: the command line that runs every experiment headless.
+//! - [`figures`]: PNG figures (plotters, headless) and the figures of `emtsim report`.
 //! - `gui` (feature `gui`): the workbench.
 
 // Index loops are the clearest form of the small dense linear algebra in the solvers.
@@ -14,6 +15,7 @@
 
 pub mod cli;
 pub mod experiments;
+pub mod figures;
 pub mod sim;
 
 #[cfg(feature = "gui")]

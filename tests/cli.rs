@@ -227,3 +227,63 @@ fn a_user_grid_sets_the_number_of_poses() {
         .assert()
         .code(2);
 }
+
+#[test]
+fn solve_search_mm_accepts_comma_separated_bounds() {
+    // Regression: `num_args = 6` with a value delimiter rejected "-300,300,…" as one value.
+    let dir = common::tempdir();
+    let layout_path = dir.path().join("b.toml");
+    save_layout(&emtsim::sim::presets::preset("b").unwrap(), &layout_path).unwrap();
+    let truth = [Pose::from_mm_deg(40.0, -30.0, 200.0, 20.0, 70.0)];
+    let poses_path = dir.path().join("p.csv");
+    write_poses(&poses_path, &truth).unwrap();
+    let volts = dir.path().join("u.csv");
+    emtsim()
+        .args(["forward", "--layout"])
+        .arg(&layout_path)
+        .arg("--poses")
+        .arg(&poses_path)
+        .arg("--out")
+        .arg(&volts)
+        .assert()
+        .success();
+    let out = dir.path().join("s.csv");
+    emtsim()
+        .args([
+            "solve",
+            "--search-mm",
+            "-100,100,-100,100,100,300",
+            "--search-step-mm",
+            "20",
+            "--layout",
+        ])
+        .arg(&layout_path)
+        .arg("--voltages")
+        .arg(&volts)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(&out).unwrap();
+    let v: Vec<f64> = text
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .take(3)
+        .map(|s| s.parse().unwrap())
+        .collect();
+    assert!(
+        (v[0] - 40.0).abs() < 1e-6 && (v[1] + 30.0).abs() < 1e-6 && (v[2] - 200.0).abs() < 1e-6,
+        "{text}"
+    );
+    emtsim()
+        .args(["solve", "--search-mm", "1,2,3", "--layout"])
+        .arg(&layout_path)
+        .arg("--voltages")
+        .arg(&volts)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .code(2);
+}

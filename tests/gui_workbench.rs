@@ -48,7 +48,16 @@ fn settle(h: &mut Harness<'static, WorkbenchApp>) {
 fn preset_picker_loads_a_preset_and_the_summary_changes() {
     let mut h = new_harness();
     wait_accuracy(&mut h);
-    let b_mean = h.state().accuracy.shown.as_ref().unwrap().sweep.summary.position_mm.mean;
+    let b_mean = h
+        .state()
+        .accuracy
+        .shown
+        .as_ref()
+        .unwrap()
+        .sweep
+        .summary
+        .position_mm
+        .mean;
     h.get_by_label(&format!("{b_mean:.3}"));
 
     h.get_by_label("Preset").click();
@@ -61,18 +70,34 @@ fn preset_picker_loads_a_preset_and_the_summary_changes() {
     assert_eq!(app.doc.unmodified_preset(), Some("h"));
     let shown = app.accuracy.shown.as_ref().unwrap();
     // The worker computed the core's sweep for the new layout: compare with the core directly.
-    let truth = AccuracySweep::new(&preset("h").unwrap(), TestVolume::paper(), NoiseModel::Dbw(-100.0), 1)
-        .unwrap()
-        .run()
-        .unwrap()
-        .summary;
+    let truth = AccuracySweep::new(
+        &preset("h").unwrap(),
+        TestVolume::paper(),
+        NoiseModel::Dbw(-100.0),
+        1,
+    )
+    .unwrap()
+    .run()
+    .unwrap()
+    .summary;
     assert_eq!(shown.sweep.summary, truth);
-    assert!((truth.position_mm.mean - b_mean).abs() > 0.1, "h ({}) and b ({b_mean}) differ", truth.position_mm.mean);
+    assert!(
+        (truth.position_mm.mean - b_mean).abs() > 0.1,
+        "h ({}) and b ({b_mean}) differ",
+        truth.position_mm.mean
+    );
     let h_mean = format!("{:.3}", truth.position_mm.mean);
     h.get_by_label(&h_mean);
-    assert!(h.query_by_label(&format!("{b_mean:.3}")).is_none(), "the old mean is gone from the table");
+    assert!(
+        h.query_by_label(&format!("{b_mean:.3}")).is_none(),
+        "the old mean is gone from the table"
+    );
     // The paper's figures for (h) are beside it.
-    assert_eq!(h.get_all_by_label_contains("paper, Table 3 (h)").count(), 2, "position and orientation rows");
+    assert_eq!(
+        h.get_all_by_label_contains("paper, Table 3 (h)").count(),
+        2,
+        "position and orientation rows"
+    );
 }
 
 #[test]
@@ -89,7 +114,10 @@ fn editing_a_drag_value_reruns_the_accuracy_and_undo_restores_it() {
     let app = h.state();
     assert!(app.accuracy.results_received > received);
     let shown = app.accuracy.shown.as_ref().unwrap();
-    assert!((shown.request.layout.coils[0].position.x + 0.100).abs() < 1e-12, "the result is that of the edited layout");
+    assert!(
+        (shown.request.layout.coils[0].position.x + 0.100).abs() < 1e-12,
+        "the result is that of the edited layout"
+    );
     assert_eq!(app.doc.unmodified_preset(), None);
 
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
@@ -122,10 +150,17 @@ fn a_mouse_drag_on_a_drag_value_is_one_undo_step() {
     h.drop_at(start + egui::vec2(40.0, 0.0));
     settle(&mut h);
     let y1 = h.state().doc.layout.coils[1].position.y;
-    assert!(y1 > y0 + 0.010, "dragging right by 40 px raised y from {y0} to {y1}");
+    assert!(
+        y1 > y0 + 0.010,
+        "dragging right by 40 px raised y from {y0} to {y1}"
+    );
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     settle(&mut h);
-    assert_eq!(h.state().doc.layout.coils[1].position.y, y0, "one undo undoes the whole drag");
+    assert_eq!(
+        h.state().doc.layout.coils[1].position.y,
+        y0,
+        "one undo undoes the whole drag"
+    );
 }
 
 #[test]
@@ -143,7 +178,18 @@ fn adding_and_removing_coils() {
         }
     }
     wait_accuracy(&mut h);
-    assert_eq!(h.state().accuracy.shown.as_ref().unwrap().request.layout.coils.len(), 9);
+    assert_eq!(
+        h.state()
+            .accuracy
+            .shown
+            .as_ref()
+            .unwrap()
+            .request
+            .layout
+            .coils
+            .len(),
+        9
+    );
 
     // Duplicate coil 3: an offset copy right after it.
     h.get_by_label("select coil 3").click();
@@ -153,8 +199,14 @@ fn adding_and_removing_coils() {
     {
         let l = &h.state().doc.layout;
         assert_eq!(l.coils.len(), 10);
-        assert_eq!((l.coils[3].phi, l.coils[3].theta), (l.coils[2].phi, l.coils[2].theta));
-        assert!(l.coils[3].position.distance(l.coils[2].position) >= 2.0 * l.coils[2].min_spacing_m() - 1e-12);
+        assert_eq!(
+            (l.coils[3].phi, l.coils[3].theta),
+            (l.coils[2].phi, l.coils[2].theta)
+        );
+        assert!(
+            l.coils[3].position.distance(l.coils[2].position)
+                >= 2.0 * l.coils[2].min_spacing_m() - 1e-12
+        );
     }
 
     // Remove the selected (the duplicate) with the button, then coil 9 with the Delete key.
@@ -184,10 +236,17 @@ fn a_bad_value_shows_its_error_in_place_and_keeps_the_last_results() {
     }
     // In place under the coil table, and in the status bar.
     h.get_by_label("Error: coil 1 and coil 2 are at the same place");
-    assert_eq!(h.get_all_by_label("(!)").count(), 2, "coils 1 and 2 are marked in their rows");
+    assert_eq!(
+        h.get_all_by_label("(!)").count(),
+        2,
+        "coils 1 and 2 are marked in their rows"
+    );
     let app = h.state();
     assert!(app.accuracy.blocked.is_some());
-    assert!(app.accuracy.shown.is_some() && app.accuracy.shown_job == job, "the last valid result stays");
+    assert!(
+        app.accuracy.shown.is_some() && app.accuracy.shown_job == job,
+        "the last valid result stays"
+    );
     assert!(!app.accuracy.is_running(), "nothing was sent to the worker");
     assert!(h.get_all_by_label_contains("stale").count() >= 1);
 
@@ -220,14 +279,18 @@ fn export_writes_csv_files_with_their_headers() {
     let field = h.get_by_label("path");
     field.focus();
     h.key_press_modifiers(Modifiers::COMMAND, Key::A);
-    h.get_by_label("path").type_text(&path.display().to_string());
+    h.get_by_label("path")
+        .type_text(&path.display().to_string());
     settle(&mut h);
     h.get_by_label("Save").click();
     settle(&mut h);
 
     let text = std::fs::read_to_string(&path).expect("the CSV was written");
     let mut lines = text.lines();
-    assert_eq!(lines.next().unwrap(), emtsim::sim::csv_io::ACCURACY_HEADER.join(","));
+    assert_eq!(
+        lines.next().unwrap(),
+        emtsim::sim::csv_io::ACCURACY_HEADER.join(",")
+    );
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 726);
     let first_err: f64 = rows[0].split(',').nth(10).unwrap().parse().unwrap();
@@ -236,15 +299,27 @@ fn export_writes_csv_files_with_their_headers() {
 
     // The summary CSV, with the paper's Table 3 beside the unmodified preset b.
     let summary = dir.path().join("summary.csv");
-    h.state_mut().push(emtsim::gui::commands::AppCommand::ExportTo(emtsim::gui::export::ExportKind::SummaryCsv, summary.clone()));
+    h.state_mut()
+        .push(emtsim::gui::commands::AppCommand::ExportTo(
+            emtsim::gui::export::ExportKind::SummaryCsv,
+            summary.clone(),
+        ));
     settle(&mut h);
     let text = std::fs::read_to_string(&summary).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines[0], emtsim::gui::export::SUMMARY_HEADER.join(","));
     assert!(lines[1].starts_with("position,mm,"));
-    assert!(lines[1].contains(",1.67,3.41,31.11,6.75,"), "paper figures of (b): {}", lines[1]);
+    assert!(
+        lines[1].contains(",1.67,3.41,31.11,6.75,"),
+        "paper figures of (b): {}",
+        lines[1]
+    );
     // No temporary files are left beside them.
-    let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().ends_with(".tmp")).collect();
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
     assert!(leftovers.is_empty());
 }
 
@@ -278,7 +353,8 @@ fn the_layout_and_settings_are_restored_at_the_next_start() {
     let mut h = new_harness();
     wait_accuracy(&mut h);
     h.get_by_label("coil 4 z (mm)").set_value_accesskit(12.5);
-    h.get_by_label("noise level (dBW)").set_value_accesskit(-90.0);
+    h.get_by_label("noise level (dBW)")
+        .set_value_accesskit(-90.0);
     settle(&mut h);
     let mut storage = MemoryStorage::default();
     eframe::App::save(h.state_mut(), &mut storage);

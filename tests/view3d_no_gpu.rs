@@ -90,7 +90,12 @@ fn dragging_a_coil_selects_it_and_moves_it_under_the_pointer() {
     let to = start + vec2(120.0, 0.0);
     drag(&mut h, start, to, 6);
     let s = h.state();
-    assert_eq!(s.events.first(), Some(&ViewEvent::SelectCoil(Some(0))), "{:?}", s.events);
+    assert_eq!(
+        s.events.first(),
+        Some(&ViewEvent::SelectCoil(Some(0))),
+        "{:?}",
+        s.events
+    );
     assert_eq!(s.events.last(), Some(&ViewEvent::DragFinished { index: 0 }));
     let last_move = s
         .events
@@ -135,7 +140,10 @@ fn holding_z_moves_only_z() {
         .collect();
     assert!(!moves.is_empty(), "{:?}", s.events);
     for m in &moves {
-        assert!((m.x - c.x).abs() < 1e-6 && (m.y - c.y).abs() < 1e-6, "{m} vs {c}");
+        assert!(
+            (m.x - c.x).abs() < 1e-6 && (m.y - c.y).abs() < 1e-6,
+            "{m} vs {c}"
+        );
     }
     // Up on the screen in the front view is +z.
     assert!(moves.last().unwrap().z - c.z > 0.01);
@@ -162,7 +170,10 @@ fn clicking_empty_space_deselects_and_clicking_a_coil_selects() {
     h.step();
     press(&h, on_coil, false);
     h.step();
-    assert_eq!(h.state().events.last(), Some(&ViewEvent::SelectCoil(Some(4))));
+    assert_eq!(
+        h.state().events.last(),
+        Some(&ViewEvent::SelectCoil(Some(4)))
+    );
 }
 
 #[test]
@@ -177,7 +188,8 @@ fn hovering_a_coil_shows_its_text() {
         h.state().view.hovered(),
         Some(emtsim::gui::view3d::PickTarget::Coil(5))
     );
-    h.get_by_label_contains("coil 6");
+    // The tooltip names the coil (egui may keep a second node for the tooltip's layer).
+    assert!(h.query_all_by_label_contains("coil 6").count() >= 1);
 }
 
 #[test]

@@ -46,7 +46,12 @@ fn render(view: PresetView, name: &str) {
     let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}.png"));
     image.save(&out).expect("save");
     eprintln!("wrote {}", out.display());
-    harness.snapshot_options(name, &SnapshotOptions::new().threshold(1.0).failed_pixel_count_threshold(200));
+    harness.snapshot_options(
+        name,
+        &SnapshotOptions::new()
+            .threshold(1.0)
+            .failed_pixel_count_threshold(200),
+    );
 }
 
 #[test]

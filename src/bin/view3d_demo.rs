@@ -36,8 +36,13 @@ struct Bench {
 impl Demo {
     fn sweep(&mut self) {
         let t = Instant::now();
-        match AccuracySweep::new(&self.layout, self.volume.clone(), NoiseModel::Dbw(-100.0), 1)
-            .and_then(|s| s.run())
+        match AccuracySweep::new(
+            &self.layout,
+            self.volume.clone(),
+            NoiseModel::Dbw(-100.0),
+            1,
+        )
+        .and_then(|s| s.run())
         {
             Ok(r) => {
                 self.values_mm = r.poses.iter().map(|p| p.errors.position_m * 1e3).collect();

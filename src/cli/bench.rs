@@ -118,7 +118,10 @@ pub fn run(args: &Args) -> Result<()> {
 #[cfg(feature = "gui")]
 fn gui_bench(args: &Args) -> Result<()> {
     use crate::gui::driver::{DragBench, median_p95_max, run_script};
-    let (b, adapter) = run_script(DragBench::new(args.frames.max(10)), "emtsim workbench (benchmark)")?;
+    let (b, adapter) = run_script(
+        DragBench::new(args.frames.max(10)),
+        "emtsim workbench (benchmark)",
+    )?;
     if b.timed_out {
         anyhow::bail!("the first accuracy result did not arrive within 60 s");
     }
@@ -146,12 +149,28 @@ fn gui_bench(args: &Args) -> Result<()> {
         }))?;
     } else {
         println!("adapter: {adapter}");
-        println!("coil 1 dragged for {} frames ({} edits, {} results shown)", b.frame_intervals_s.len(), b.latencies_s.len(), b.sweep_times_s.len());
-        println!("frame time (start to start):   median {fm:.1} ms, p95 {fp:.1} ms, max {fx:.1} ms");
-        println!("app UI code per frame:         median {um:.1} ms, p95 {up:.1} ms, max {ux:.1} ms");
-        println!("eframe CPU per frame (no wait): median {cm:.1} ms, p95 {cp:.1} ms, max {cx:.1} ms");
-        println!("edit to updated map:           median {lm:.0} ms, p95 {lp:.0} ms, max {lx:.0} ms");
-        println!("accuracy sweep on the worker:  median {sm:.1} ms, p95 {sp:.1} ms ({} compute threads)", crate::gui::worker::compute_threads());
+        println!(
+            "coil 1 dragged for {} frames ({} edits, {} results shown)",
+            b.frame_intervals_s.len(),
+            b.latencies_s.len(),
+            b.sweep_times_s.len()
+        );
+        println!(
+            "frame time (start to start):   median {fm:.1} ms, p95 {fp:.1} ms, max {fx:.1} ms"
+        );
+        println!(
+            "app UI code per frame:         median {um:.1} ms, p95 {up:.1} ms, max {ux:.1} ms"
+        );
+        println!(
+            "eframe CPU per frame (no wait): median {cm:.1} ms, p95 {cp:.1} ms, max {cx:.1} ms"
+        );
+        println!(
+            "edit to updated map:           median {lm:.0} ms, p95 {lp:.0} ms, max {lx:.0} ms"
+        );
+        println!(
+            "accuracy sweep on the worker:  median {sm:.1} ms, p95 {sp:.1} ms ({} compute threads)",
+            crate::gui::worker::compute_threads()
+        );
     }
     Ok(())
 }

@@ -13,6 +13,7 @@ pub mod evaluate_objective;
 pub mod experiment;
 pub mod forward;
 pub mod optimize;
+pub mod report;
 pub mod screenshot;
 pub mod solve;
 pub mod table3;
@@ -39,6 +40,8 @@ pub enum Command {
     Forward(forward::Args),
     /// Poses from measured voltages (paper eq. 4).
     Solve(solve::Args),
+    /// Every experiment for one layout as CSV files, PNG figures and an index page.
+    Report(report::Args),
     /// Timings: one solve, field evaluations per second, table3 wall time; `--gui`: frame times
     /// of the workbench while a coil is dragged.
     Bench(bench::Args),
@@ -63,6 +66,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Table3(a) => table3::run(&a),
         Command::Forward(a) => forward::run(&a),
         Command::Solve(a) => solve::run(&a),
+        Command::Report(a) => report::run(&a),
         Command::Bench(a) => bench::run(&a),
         Command::Screenshot(a) => screenshot::run(&a),
         Command::Calibrate(a) => calibrate::run(&a),

@@ -17,9 +17,13 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<()> {
     use crate::gui::driver::run_script;
     use crate::gui::screenshot_tour::{Tour, readme_tour};
-    std::fs::create_dir_all(&args.out).map_err(|e| anyhow::anyhow!("{}: {e}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.out.display()))?;
     let out = args.out.canonicalize().unwrap_or_else(|_| args.out.clone());
-    let (tour, adapter) = run_script(Tour::new(readme_tour(), out), "emtsim workbench (screenshots)")?;
+    let (tour, adapter) = run_script(
+        Tour::new(readme_tour(), out),
+        "emtsim workbench (screenshots)",
+    )?;
     println!("adapter: {adapter}");
     for p in &tour.written {
         let state = if p.is_file() { "written" } else { "MISSING" };

@@ -120,18 +120,27 @@ pub fn finite_stats(values: &[f64]) -> Stats {
 /// The colour scale of a map: from 0 to the 95th percentile (larger values saturate), never empty.
 pub fn color_range(values: &[f64]) -> (f64, f64) {
     let s = finite_stats(values);
-    let hi = if s.p95.is_finite() && s.p95 > 0.0 { s.p95 } else if s.max.is_finite() && s.max > 0.0 { s.max } else { 1.0 };
+    let hi = if s.p95.is_finite() && s.p95 > 0.0 {
+        s.p95
+    } else if s.max.is_finite() && s.max > 0.0 {
+        s.max
+    } else {
+        1.0
+    };
     (0.0, hi)
 }
 
 /// Statistics of the values per z layer of a grid: `(z_mm, stats)` for each layer.
 pub fn layer_stats(result: &AccuracyResult, values: &[f64]) -> Vec<(f64, Stats)> {
-    let Some(grid) = result.request.volume.grid else { return Vec::new() };
+    let Some(grid) = result.request.volume.grid else {
+        return Vec::new();
+    };
     let per_layer = grid.count[0] * grid.count[1];
     (0..grid.count[2])
         .map(|k| {
             let z = grid.min_mm[2] + k as f64 * grid.step_mm[2];
-            let slice = &values[(k * per_layer).min(values.len())..((k + 1) * per_layer).min(values.len())];
+            let slice =
+                &values[(k * per_layer).min(values.len())..((k + 1) * per_layer).min(values.len())];
             (z, finite_stats(slice))
         })
         .collect()

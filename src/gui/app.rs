@@ -111,7 +111,10 @@ pub struct WorkbenchApp {
 impl WorkbenchApp {
     /// The app, restored from `storage` when it holds a saved state (else preset b), with the 3D
     /// view on `render_state` when there is one. Starts the first accuracy computation at once.
-    pub fn new(storage: Option<&dyn eframe::Storage>, render_state: Option<&egui_wgpu::RenderState>) -> Self {
+    pub fn new(
+        storage: Option<&dyn eframe::Storage>,
+        render_state: Option<&egui_wgpu::RenderState>,
+    ) -> Self {
         let saved: Option<SavedState> = storage.and_then(|s| eframe::get_value(s, STORAGE_KEY));
         let (doc, prefs, restore_error) = match saved {
             Some(s) => match s.document.to_document() {
@@ -125,7 +128,9 @@ impl WorkbenchApp {
         app.ui_state.plots.slice_layer = prefs.slice_layer;
         app.dialogs.mode = prefs.dialog_mode;
         if let Some(e) = restore_error {
-            app.post_error(format!("the saved layout could not be restored ({e}); preset b loaded"));
+            app.post_error(format!(
+                "the saved layout could not be restored ({e}); preset b loaded"
+            ));
         }
         app
     }
@@ -172,17 +177,28 @@ impl WorkbenchApp {
 
     /// Posts a status-bar message.
     pub fn post(&mut self, text: impl Into<String>) {
-        self.ui_state.message = Some(Message { text: text.into(), error: false, at: Instant::now() });
+        self.ui_state.message = Some(Message {
+            text: text.into(),
+            error: false,
+            at: Instant::now(),
+        });
     }
 
     /// Posts an error to the status bar.
     pub fn post_error(&mut self, text: impl Into<String>) {
-        self.ui_state.message = Some(Message { text: text.into(), error: true, at: Instant::now() });
+        self.ui_state.message = Some(Message {
+            text: text.into(),
+            error: true,
+            at: Instant::now(),
+        });
     }
 
     /// The message to show now, if it is recent.
     pub fn current_message(&self) -> Option<&Message> {
-        self.ui_state.message.as_ref().filter(|m| m.error || m.at.elapsed().as_secs_f64() < MESSAGE_SECONDS)
+        self.ui_state
+            .message
+            .as_ref()
+            .filter(|m| m.error || m.at.elapsed().as_secs_f64() < MESSAGE_SECONDS)
     }
 
     /// One frame of the workbench inside `ui` (the whole window).
@@ -207,13 +223,17 @@ impl WorkbenchApp {
             .resizable(true)
             .default_size(500.0)
             .min_size(380.0)
-            .show(ui, |ui| super::layout_panel::layout_panel_ui(self, ui, &mut cmds));
+            .show(ui, |ui| {
+                super::layout_panel::layout_panel_ui(self, ui, &mut cmds)
+            });
         egui::Panel::right("plots-panel")
             .resizable(true)
             .default_size(500.0)
             .min_size(340.0)
             .show(ui, |ui| super::plots::plots_panel_ui(self, ui, &mut cmds));
-        egui::CentralPanel::default().show(ui, |ui| super::view_panel::view_panel_ui(self, ui, &mut cmds));
+        egui::CentralPanel::default().show(ui, |ui| {
+            super::view_panel::view_panel_ui(self, ui, &mut cmds)
+        });
 
         super::help::help_window_ui(self, &ctx, &mut cmds);
         if let Some((purpose, path)) = self.dialogs.typed_ui(&ctx) {
@@ -224,8 +244,14 @@ impl WorkbenchApp {
         self.close_finished_edits(&ctx);
         for done in self.screenshots.frame(&ctx) {
             match done.result {
-                Ok(()) => self.post(format!("wrote {} to {}", done.job.kind.label(), done.job.path.display())),
-                Err(e) => self.post_error(format!("could not write {}: {e}", done.job.path.display())),
+                Ok(()) => self.post(format!(
+                    "wrote {} to {}",
+                    done.job.kind.label(),
+                    done.job.path.display()
+                )),
+                Err(e) => {
+                    self.post_error(format!("could not write {}: {e}", done.job.path.display()))
+                }
             }
         }
         if self.accuracy.is_running() || self.runs_running() || self.dialogs.native_open() {
@@ -258,7 +284,9 @@ impl WorkbenchApp {
     }
 
     fn runs_running(&self) -> bool {
-        ExperimentKind::ALL.iter().any(|&k| self.runs.get(k).is_running())
+        ExperimentKind::ALL
+            .iter()
+            .any(|&k| self.runs.get(k).is_running())
     }
 
     /// Applies the queued commands, then sends an accuracy request when the document changed.
@@ -272,14 +300,20 @@ impl WorkbenchApp {
     /// Ends an undo step whose widget is no longer dragged or focused.
     fn close_finished_edits(&mut self, ctx: &egui::Context) {
         if let Some(key) = self.history.open_key() {
-            let active = ctx.dragged_id() == Some(key) || ctx.memory(|m| m.has_focus(key)) || ctx.is_being_dragged(key);
+            let active = ctx.dragged_id() == Some(key)
+                || ctx.memory(|m| m.has_focus(key))
+                || ctx.is_being_dragged(key);
             if !active && self.ui_state.view_drag != Some(key) {
                 self.history.close();
             }
         }
     }
 
-    fn edit_document(&mut self, merge: Option<super::history::MergeKey>, edit: impl FnOnce(&mut Document)) {
+    fn edit_document(
+        &mut self,
+        merge: Option<super::history::MergeKey>,
+        edit: impl FnOnce(&mut Document),
+    ) {
         let before = self.doc.clone();
         edit(&mut self.doc);
         if self.doc != before {
@@ -296,15 +330,25 @@ impl WorkbenchApp {
                     self.edit_document(merge, |d| d.layout.coils[index] = coil);
                 }
             }
-            AppCommand::EditLayout { layout, merge } => self.edit_document(merge, |d| d.layout = *layout),
+            AppCommand::EditLayout { layout, merge } => {
+                self.edit_document(merge, |d| d.layout = *layout)
+            }
             AppCommand::AddCoil => {
                 let (near, template) = match self.doc.layout.coils.last() {
                     Some(c) => (c.position, c.clone()),
-                    None => (glam::DVec3::ZERO, TransmitterCoil::with_defaults(glam::DVec3::ZERO, 0.0, 0.0)),
+                    None => (
+                        glam::DVec3::ZERO,
+                        TransmitterCoil::with_defaults(glam::DVec3::ZERO, 0.0, 0.0),
+                    ),
                 };
                 let gap = 2.0 * template.min_spacing_m();
                 let pos = free_spot(&self.doc.layout, near, gap);
-                let coil = TransmitterCoil { position: pos, phi: 0.0, theta: 0.0, ..template };
+                let coil = TransmitterCoil {
+                    position: pos,
+                    phi: 0.0,
+                    theta: 0.0,
+                    ..template
+                };
                 self.edit_document(None, |d| d.layout.coils.push(coil));
                 self.ui_state.selected_coil = Some(self.doc.layout.coils.len() - 1);
             }
@@ -328,7 +372,9 @@ impl WorkbenchApp {
                     };
                 }
             }
-            AppCommand::EditSettings { settings, merge } => self.edit_document(merge, |d| d.settings = *settings),
+            AppCommand::EditSettings { settings, merge } => {
+                self.edit_document(merge, |d| d.settings = *settings)
+            }
             AppCommand::LoadPreset(id) => match preset(&id) {
                 Ok(layout) => {
                     self.edit_document(None, |d| {
@@ -389,9 +435,18 @@ impl WorkbenchApp {
                 }
             }
             AppCommand::LoadRunLayout(kind) => {
-                if let Some(layout) = self.runs.get(kind).outcome.as_ref().and_then(|o| o.layout.clone()) {
+                if let Some(layout) = self
+                    .runs
+                    .get(kind)
+                    .outcome
+                    .as_ref()
+                    .and_then(|o| o.layout.clone())
+                {
                     let origin = LayoutOrigin::Experiment(format!("{} result", kind.label()));
-                    self.apply(AppCommand::LoadLayout { layout: Box::new(layout), origin });
+                    self.apply(AppCommand::LoadLayout {
+                        layout: Box::new(layout),
+                        origin,
+                    });
                     self.post(format!("loaded the {} result as the layout", kind.label()));
                 }
             }
@@ -410,7 +465,11 @@ impl WorkbenchApp {
     }
 
     fn clamp_selection(&mut self) {
-        if self.ui_state.selected_coil.is_some_and(|s| s >= self.doc.layout.coils.len()) {
+        if self
+            .ui_state
+            .selected_coil
+            .is_some_and(|s| s >= self.doc.layout.coils.len())
+        {
             self.ui_state.selected_coil = None;
         }
     }
@@ -436,7 +495,12 @@ impl WorkbenchApp {
         match blocked {
             Ok(volume) => {
                 let s = &self.doc.settings;
-                let job = self.worker.request_accuracy(self.doc.layout.clone(), volume, s.noise(), s.seed);
+                let job = self.worker.request_accuracy(
+                    self.doc.layout.clone(),
+                    volume,
+                    s.noise(),
+                    s.seed,
+                );
                 self.accuracy.requested(job);
             }
             Err(e) => self.accuracy.blocked = Some(e),
@@ -473,16 +537,19 @@ impl WorkbenchApp {
         let mut cmds = Vec::new();
         ctx.input_mut(|i| {
             if !typing {
-                if i.consume_key(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z) || i.consume_key(Modifiers::COMMAND, Key::Y) {
+                if i.consume_key(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z)
+                    || i.consume_key(Modifiers::COMMAND, Key::Y)
+                {
                     cmds.push(AppCommand::Redo);
                 }
                 if i.consume_key(Modifiers::COMMAND, Key::Z) {
                     cmds.push(AppCommand::Undo);
                 }
                 if i.consume_key(Modifiers::NONE, Key::Delete)
-                    && let Some(s) = self.ui_state.selected_coil {
-                        cmds.push(AppCommand::RemoveCoil(s));
-                    }
+                    && let Some(s) = self.ui_state.selected_coil
+                {
+                    cmds.push(AppCommand::RemoveCoil(s));
+                }
                 if i.consume_key(Modifiers::NONE, Key::F1) {
                     cmds.push(AppCommand::ShowHelp(!self.ui_state.show_help));
                 }
@@ -497,7 +564,9 @@ impl WorkbenchApp {
                 cmds.push(AppCommand::ChooseFile(FilePurpose::OpenLayout));
             }
             if i.consume_key(Modifiers::COMMAND, Key::E) {
-                cmds.push(AppCommand::ChooseFile(FilePurpose::Export(ExportKind::PosesCsv)));
+                cmds.push(AppCommand::ChooseFile(FilePurpose::Export(
+                    ExportKind::PosesCsv,
+                )));
             }
         });
         self.commands.extend(cmds);
@@ -507,7 +576,10 @@ impl WorkbenchApp {
         match purpose {
             FilePurpose::OpenLayout => match load_layout(path) {
                 Ok(layout) => {
-                    self.apply(AppCommand::LoadLayout { layout: Box::new(layout), origin: LayoutOrigin::File(path.to_path_buf()) });
+                    self.apply(AppCommand::LoadLayout {
+                        layout: Box::new(layout),
+                        origin: LayoutOrigin::File(path.to_path_buf()),
+                    });
                     self.post(format!("opened {}", path.display()));
                 }
                 Err(e) => self.post_error(e.to_string()),
@@ -536,7 +608,14 @@ impl WorkbenchApp {
                 if !matches!(kind, ExportKind::WindowPng) && rect.is_none() {
                     Err("that part of the window is not on screen; show its tab first".into())
                 } else {
-                    self.screenshots.queue(PngJob { path: path.to_path_buf(), rect, kind: kind.clone() }, 2);
+                    self.screenshots.queue(
+                        PngJob {
+                            path: path.to_path_buf(),
+                            rect,
+                            kind: kind.clone(),
+                        },
+                        2,
+                    );
                     return;
                 }
             }
@@ -546,15 +625,24 @@ impl WorkbenchApp {
                     if matches!(kind, ExportKind::PosesCsv) {
                         write_poses(path, r).map_err(|e| e.to_string())
                     } else {
-                        let paper = self.doc.paper_conditions().and_then(crate::sim::presets::paper_table3);
+                        let paper = self
+                            .doc
+                            .paper_conditions()
+                            .and_then(crate::sim::presets::paper_table3);
                         write_summary(path, &r.sweep.summary, paper).map_err(|e| e.to_string())
                     }
                 }
             },
-            ExportKind::CalibrationCsv => write_calibration(path, &self.runs.calibration.calibration).map_err(|e| e.to_string()),
-            ExportKind::KalmanCsv => write_kalman(path, &self.runs.kalman.kalman).map_err(|e| e.to_string()),
+            ExportKind::CalibrationCsv => {
+                write_calibration(path, &self.runs.calibration.calibration)
+                    .map_err(|e| e.to_string())
+            }
+            ExportKind::KalmanCsv => {
+                write_kalman(path, &self.runs.kalman.kalman).map_err(|e| e.to_string())
+            }
             ExportKind::OptimisationCsv => {
-                write_optimisation(path, &self.runs.optimisation.optimisation).map_err(|e| e.to_string())
+                write_optimisation(path, &self.runs.optimisation.optimisation)
+                    .map_err(|e| e.to_string())
             }
         };
         match result {

@@ -95,7 +95,12 @@ pub enum AppCommand {
 /// pitch of the paper's planar layouts) that keeps at least `2·L_min` (eq. 11) to every coil.
 pub fn free_spot(layout: &Layout, near: DVec3, min_gap_m: f64) -> DVec3 {
     let step = 0.040_f64.max(min_gap_m);
-    let free = |p: DVec3| layout.coils.iter().all(|c| c.position.distance(p) >= min_gap_m);
+    let free = |p: DVec3| {
+        layout
+            .coils
+            .iter()
+            .all(|c| c.position.distance(p) >= min_gap_m)
+    };
     for ring in 1..=20 {
         let r = step * ring as f64;
         let n = 8 * ring;
@@ -122,7 +127,11 @@ mod tests {
         let gap = 2.0 * c.min_spacing_m();
         let p = free_spot(&layout, c.position, gap);
         for other in &layout.coils {
-            assert!(other.position.distance(p) >= gap - 1e-12, "{p:?} too close to {:?}", other.position);
+            assert!(
+                other.position.distance(p) >= gap - 1e-12,
+                "{p:?} too close to {:?}",
+                other.position
+            );
         }
         assert!(p.distance(c.position) < 0.2);
     }

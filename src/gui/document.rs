@@ -30,7 +30,11 @@ pub enum ErrorMeasure {
 
 impl ErrorMeasure {
     /// All measures, in the order of the selector.
-    pub const ALL: [ErrorMeasure; 3] = [ErrorMeasure::Position, ErrorMeasure::AxisAngle, ErrorMeasure::PhiThetaSum];
+    pub const ALL: [ErrorMeasure; 3] = [
+        ErrorMeasure::Position,
+        ErrorMeasure::AxisAngle,
+        ErrorMeasure::PhiThetaSum,
+    ];
 
     /// The label of the selector.
     pub fn label(self) -> &'static str {
@@ -119,7 +123,11 @@ impl Default for Settings {
 impl Settings {
     /// The noise model.
     pub fn noise(&self) -> NoiseModel {
-        if self.noise_enabled { NoiseModel::Dbw(self.noise_dbw) } else { NoiseModel::None }
+        if self.noise_enabled {
+            NoiseModel::Dbw(self.noise_dbw)
+        } else {
+            NoiseModel::None
+        }
     }
 
     /// The grid of the test volume, or why the user grid is unusable.
@@ -129,18 +137,34 @@ impl Settings {
         }
         let names = ["x", "y", "z"];
         for a in 0..3 {
-            let (lo, hi, st) = (self.grid_min_mm[a], self.grid_max_mm[a], self.grid_step_mm[a]);
+            let (lo, hi, st) = (
+                self.grid_min_mm[a],
+                self.grid_max_mm[a],
+                self.grid_step_mm[a],
+            );
             if !(lo.is_finite() && hi.is_finite() && st.is_finite()) {
-                return Err(format!("test volume {}: the range and step must be finite numbers", names[a]));
+                return Err(format!(
+                    "test volume {}: the range and step must be finite numbers",
+                    names[a]
+                ));
             }
             if hi < lo {
-                return Err(format!("test volume {}: the last point ({hi} mm) is below the first ({lo} mm)", names[a]));
+                return Err(format!(
+                    "test volume {}: the last point ({hi} mm) is below the first ({lo} mm)",
+                    names[a]
+                ));
             }
             if st <= 0.0 {
-                return Err(format!("test volume {}: the step ({st} mm) must be positive", names[a]));
+                return Err(format!(
+                    "test volume {}: the step ({st} mm) must be positive",
+                    names[a]
+                ));
             }
             if ((hi - lo) / st) > MAX_GRID_POSES as f64 {
-                return Err(format!("test volume {}: more than {MAX_GRID_POSES} points", names[a]));
+                return Err(format!(
+                    "test volume {}: more than {MAX_GRID_POSES} points",
+                    names[a]
+                ));
             }
         }
         let g = GridSpec::from_ranges(self.grid_min_mm, self.grid_max_mm, self.grid_step_mm)
@@ -163,13 +187,19 @@ impl Settings {
             return Ok(TestVolume::paper());
         }
         let g = self.grid()?;
-        Ok(TestVolume::grid_with_sweep(&format!("grid {}×{}×{}", g.count[0], g.count[1], g.count[2]), g))
+        Ok(TestVolume::grid_with_sweep(
+            &format!("grid {}×{}×{}", g.count[0], g.count[1], g.count[2]),
+            g,
+        ))
     }
 
     /// Why the settings cannot run, if they cannot.
     pub fn validate(&self) -> Result<(), String> {
         if self.noise_enabled && !self.noise_dbw.is_finite() {
-            return Err(format!("noise level: {} dBW is not a finite number", self.noise_dbw));
+            return Err(format!(
+                "noise level: {} dBW is not a finite number",
+                self.noise_dbw
+            ));
         }
         self.grid().map(|_| ())
     }
@@ -210,13 +240,20 @@ impl Document {
     /// A document holding preset `id` with default settings.
     pub fn from_preset(id: &str) -> Result<Self, String> {
         let layout = preset(id).map_err(|e| e.to_string())?;
-        Ok(Self { layout, origin: LayoutOrigin::Preset(id.to_ascii_lowercase()), settings: Settings::default() })
+        Ok(Self {
+            layout,
+            origin: LayoutOrigin::Preset(id.to_ascii_lowercase()),
+            settings: Settings::default(),
+        })
     }
 
     /// The preset id when the layout is an unmodified preset.
     pub fn unmodified_preset(&self) -> Option<&str> {
         match &self.origin {
-            LayoutOrigin::Preset(id) => preset(id).ok().filter(|p| *p == self.layout).map(|_| id.as_str()),
+            LayoutOrigin::Preset(id) => preset(id)
+                .ok()
+                .filter(|p| *p == self.layout)
+                .map(|_| id.as_str()),
             _ => None,
         }
     }
@@ -226,7 +263,8 @@ impl Document {
     pub fn paper_conditions(&self) -> Option<&str> {
         let s = &self.settings;
         let paper_noise = s.noise_enabled && s.noise_dbw == crate::sim::constants::PAPER_NOISE_DBW;
-        self.unmodified_preset().filter(|_| s.paper_grid && paper_noise)
+        self.unmodified_preset()
+            .filter(|_| s.paper_grid && paper_noise)
     }
 
     /// A short title: the layout's name and origin.
@@ -258,14 +296,23 @@ pub struct PersistedDocument {
 impl PersistedDocument {
     /// The stored form of `doc`.
     pub fn from_document(doc: &Document) -> Self {
-        Self { layout_toml: layout_to_toml(&doc.layout), origin: doc.origin.clone(), settings: doc.settings.clone() }
+        Self {
+            layout_toml: layout_to_toml(&doc.layout),
+            origin: doc.origin.clone(),
+            settings: doc.settings.clone(),
+        }
     }
 
     /// The document again; an error when the stored layout no longer parses or validates (then
     /// the caller starts from preset b).
     pub fn to_document(&self) -> Result<Document, String> {
-        let layout = parse_layout(&self.layout_toml, Path::new("<saved workbench layout>")).map_err(|e| e.to_string())?;
-        Ok(Document { layout, origin: self.origin.clone(), settings: self.settings.clone() })
+        let layout = parse_layout(&self.layout_toml, Path::new("<saved workbench layout>"))
+            .map_err(|e| e.to_string())?;
+        Ok(Document {
+            layout,
+            origin: self.origin.clone(),
+            settings: self.settings.clone(),
+        })
     }
 }
 
@@ -280,7 +327,9 @@ mod tests {
         doc.settings.seed = 77;
         doc.settings.paper_grid = false;
         doc.settings.grid_step_mm = [25.0, 50.0, 100.0];
-        let back = PersistedDocument::from_document(&doc).to_document().unwrap();
+        let back = PersistedDocument::from_document(&doc)
+            .to_document()
+            .unwrap();
         assert_eq!(back.settings, doc.settings);
         assert_eq!(back.origin, doc.origin);
         for (a, b) in back.layout.coils.iter().zip(&doc.layout.coils) {
@@ -291,7 +340,10 @@ mod tests {
 
     #[test]
     fn user_grid_counts_and_rejections() {
-        let mut s = Settings { paper_grid: false, ..Settings::default() };
+        let mut s = Settings {
+            paper_grid: false,
+            ..Settings::default()
+        };
         s.grid_min_mm = [-100.0, -100.0, 100.0];
         s.grid_max_mm = [100.0, 100.0, 300.0];
         s.grid_step_mm = [50.0, 100.0, 100.0];

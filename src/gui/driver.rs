@@ -40,12 +40,18 @@ pub fn run_script<S: Script + 'static>(script: S, title: &str) -> anyhow::Result
     let out: Arc<Mutex<Option<S>>> = Arc::new(Mutex::new(None));
     let adapter = Arc::new(Mutex::new(String::from("unknown")));
     let mut options = super::native_options();
-    options.viewport = options.viewport.with_title(title).with_inner_size([1560.0, 960.0]);
+    options.viewport = options
+        .viewport
+        .with_title(title)
+        .with_inner_size([1560.0, 960.0]);
     options.persist_window = false;
     options.run_and_return = true;
     // No vsync: the benchmark measures how long a frame takes, not the display's refresh.
     options.wgpu_options.surface.present_mode = eframe::wgpu::PresentMode::AutoNoVsync;
-    let slot = ScriptSlot { script: Some(script), out: out.clone() };
+    let slot = ScriptSlot {
+        script: Some(script),
+        out: out.clone(),
+    };
     let adapter_c = adapter.clone();
     eframe::run_native(
         title,
@@ -54,15 +60,27 @@ pub fn run_script<S: Script + 'static>(script: S, title: &str) -> anyhow::Result
             if let Some(rs) = &cc.wgpu_render_state {
                 let info = rs.adapter.get_info();
                 if let Ok(mut a) = adapter_c.lock() {
-                    *a = format!("{} ({:?}, driver {} {})", info.name, info.backend, info.driver, info.driver_info);
+                    *a = format!(
+                        "{} ({:?}, driver {} {})",
+                        info.name, info.backend, info.driver, info.driver_info
+                    );
                 }
             }
-            let app = WorkbenchApp::with_document(Document::default(), cc.wgpu_render_state.as_ref());
-            Ok(Box::new(SlotApp { app, slot, closing: false }))
+            let app =
+                WorkbenchApp::with_document(Document::default(), cc.wgpu_render_state.as_ref());
+            Ok(Box::new(SlotApp {
+                app,
+                slot,
+                closing: false,
+            }))
         }),
     )
     .map_err(|e| anyhow::anyhow!("the window could not open: {e}"))?;
-    let script = out.lock().ok().and_then(|mut g| g.take()).ok_or_else(|| anyhow::anyhow!("the window closed before the script finished"))?;
+    let script = out
+        .lock()
+        .ok()
+        .and_then(|mut g| g.take())
+        .ok_or_else(|| anyhow::anyhow!("the window closed before the script finished"))?;
     let adapter = adapter.lock().map(|a| a.clone()).unwrap_or_default();
     Ok((script, adapter))
 }
@@ -177,9 +195,10 @@ impl DragBench {
         if shown > self.seen_job {
             self.seen_job = shown;
             if let Some(r) = &app.accuracy.shown
-                && self.phase != Phase::Warmup {
-                    self.sweep_times_s.push(r.elapsed_s);
-                }
+                && self.phase != Phase::Warmup
+            {
+                self.sweep_times_s.push(r.elapsed_s);
+            }
         }
         let now = Instant::now();
         self.pending.retain(|&(job, t)| {
@@ -209,12 +228,17 @@ impl Script for DragBench {
             let k = self.dragged as f64;
             let angle = k / 60.0 * std::f64::consts::TAU;
             // Coil 1 circles its place with a 60 mm radius: one turn a second at 60 frames/s.
-            let centre = self.origin + glam::DVec3::new(0.060 * angle.cos() - 0.060, 0.060 * angle.sin(), 0.0);
+            let centre = self.origin
+                + glam::DVec3::new(0.060 * angle.cos() - 0.060, 0.060 * angle.sin(), 0.0);
             if let Some(c) = app.doc.layout.coils.first() {
                 let mut c = c.clone();
                 c.position = centre;
                 app.push(AppCommand::BeginViewDrag(view_drag_key(0)));
-                app.push(AppCommand::EditCoil { index: 0, coil: c, merge: Some(view_drag_key(0)) });
+                app.push(AppCommand::EditCoil {
+                    index: 0,
+                    coil: c,
+                    merge: Some(view_drag_key(0)),
+                });
             }
             self.dragged += 1;
         }
@@ -229,16 +253,23 @@ impl Script for DragBench {
                 self.ui_times_s.push((now - t).as_secs_f64());
             }
             if let Some(job) = app.accuracy.requested
-                && self.pending.last().is_none_or(|&(j, _)| j < job) {
-                    self.pending.push((job, self.frame_start.unwrap_or(now)));
-                }
+                && self.pending.last().is_none_or(|&(j, _)| j < job)
+            {
+                self.pending.push((job, self.frame_start.unwrap_or(now)));
+            }
         }
         self.collect_results(app);
         match self.phase {
             Phase::Warmup => {
                 if app.accuracy.shown.is_some() && app.ui_state.frames > 30 {
                     self.phase = Phase::Drag;
-                    self.origin = app.doc.layout.coils.first().map(|c| c.position).unwrap_or_default();
+                    self.origin = app
+                        .doc
+                        .layout
+                        .coils
+                        .first()
+                        .map(|c| c.position)
+                        .unwrap_or_default();
                     self.last_frame_start = None;
                 } else if self.started.elapsed() > Duration::from_secs(60) {
                     self.timed_out = true;

@@ -2,11 +2,14 @@
 //! (`crate::experiments`), turning each step's record into a [`StepUpdate`].
 
 use super::experiments::{
-    CalibrationPoint, ExperimentRun, KalmanPoint, OptimisationPoint, RunOutcome, StepData, StepUpdate,
+    CalibrationPoint, ExperimentRun, KalmanPoint, OptimisationPoint, RunOutcome, StepData,
+    StepUpdate,
 };
-use crate::experiments::{LayoutOptimizer, Objective, OptimizerOptions, OptimizerRecord, Region};
-use crate::experiments::calibration_experiment::{CalibrationExperiment, CalibrationExperimentConfig};
+use crate::experiments::calibration_experiment::{
+    CalibrationExperiment, CalibrationExperimentConfig,
+};
 use crate::experiments::kalman_experiment::{KalmanConfig, KalmanExperiment};
+use crate::experiments::{LayoutOptimizer, Objective, OptimizerOptions, OptimizerRecord, Region};
 use crate::sim::{Layout, NoiseModel};
 
 fn f4(v: f64) -> String {
@@ -25,7 +28,11 @@ impl CalibrationRun {
     pub fn new(config: &CalibrationExperimentConfig) -> Result<Self, String> {
         let experiment = CalibrationExperiment::new(config).map_err(|e| e.to_string())?;
         let max_iterations = experiment.calibration().options().max_iterations.max(1);
-        Ok(Self { experiment: Some(experiment), max_iterations, initial_sent: false })
+        Ok(Self {
+            experiment: Some(experiment),
+            max_iterations,
+            initial_sent: false,
+        })
     }
 }
 
@@ -40,13 +47,19 @@ fn point(r: &crate::experiments::calibration::CalibrationRecord) -> CalibrationP
 
 impl ExperimentRun for CalibrationRun {
     fn step(&mut self) -> Result<StepUpdate, String> {
-        let e = self.experiment.as_mut().ok_or("the calibration has finished")?;
+        let e = self
+            .experiment
+            .as_mut()
+            .ok_or("the calibration has finished")?;
         // The first "step" reports record 0 (the nominal layout), so the plots start there.
         let r = if self.initial_sent {
             *e.step()
         } else {
             self.initial_sent = true;
-            *e.calibration().history().first().ok_or("the calibration has no record 0")?
+            *e.calibration()
+                .history()
+                .first()
+                .ok_or("the calibration has no record 0")?
         };
         Ok(StepUpdate {
             fraction: Some((r.iteration as f32 / self.max_iterations as f32).min(1.0)),
@@ -56,11 +69,18 @@ impl ExperimentRun for CalibrationRun {
     }
 
     fn is_finished(&self) -> bool {
-        self.initial_sent && self.experiment.as_ref().is_none_or(CalibrationExperiment::is_finished)
+        self.initial_sent
+            && self
+                .experiment
+                .as_ref()
+                .is_none_or(CalibrationExperiment::is_finished)
     }
 
     fn finish(&mut self) -> Result<RunOutcome, String> {
-        let e = self.experiment.take().ok_or("the calibration has finished")?;
+        let e = self
+            .experiment
+            .take()
+            .ok_or("the calibration has finished")?;
         let r = e.finish().map_err(|e| e.to_string())?;
         let t = r.tracking_position_rms_mm;
         Ok(RunOutcome {
@@ -75,10 +95,22 @@ impl ExperimentRun for CalibrationRun {
             ),
             layout: Some(r.calibrated),
             figures: vec![
-                ("max coil position error before (mm)".into(), f4(r.max_coil_position_error_mm.before)),
-                ("max coil position error after (mm)".into(), f4(r.max_coil_position_error_mm.after)),
-                ("max coil orientation error before (°)".into(), f4(r.max_coil_orientation_error_deg.before)),
-                ("max coil orientation error after (°)".into(), f4(r.max_coil_orientation_error_deg.after)),
+                (
+                    "max coil position error before (mm)".into(),
+                    f4(r.max_coil_position_error_mm.before),
+                ),
+                (
+                    "max coil position error after (mm)".into(),
+                    f4(r.max_coil_position_error_mm.after),
+                ),
+                (
+                    "max coil orientation error before (°)".into(),
+                    f4(r.max_coil_orientation_error_deg.before),
+                ),
+                (
+                    "max coil orientation error after (°)".into(),
+                    f4(r.max_coil_orientation_error_deg.after),
+                ),
                 ("tracking RMS, nominal model (mm)".into(), f4(t.before)),
                 ("tracking RMS, calibrated model (mm)".into(), f4(t.after)),
                 ("tracking RMS, true model (mm)".into(), f4(t.unshifted)),
@@ -96,15 +128,22 @@ pub struct KalmanRun {
 impl KalmanRun {
     /// The experiment on `layout` with `noise` and `seed` and the default filter.
     pub fn new(layout: &Layout, noise: NoiseModel, seed: u64) -> Result<Self, String> {
-        let experiment = KalmanExperiment::new(layout, noise, seed, KalmanConfig::default()).map_err(|e| e.to_string())?;
+        let experiment = KalmanExperiment::new(layout, noise, seed, KalmanConfig::default())
+            .map_err(|e| e.to_string())?;
         let samples = experiment.trajectory().samples.max(1);
-        Ok(Self { experiment: Some(experiment), samples })
+        Ok(Self {
+            experiment: Some(experiment),
+            samples,
+        })
     }
 }
 
 impl ExperimentRun for KalmanRun {
     fn step(&mut self) -> Result<StepUpdate, String> {
-        let e = self.experiment.as_mut().ok_or("the Kalman run has finished")?;
+        let e = self
+            .experiment
+            .as_mut()
+            .ok_or("the Kalman run has finished")?;
         let total = self.samples;
         match e.step() {
             Some(s) => {
@@ -119,7 +158,10 @@ impl ExperimentRun for KalmanRun {
                 let done = e.samples().len();
                 Ok(StepUpdate {
                     fraction: Some(done as f32 / total as f32),
-                    text: format!("sample {done} of {total}: raw error {:.2} mm, filtered {:.2} mm", p.raw_error_mm, p.filtered_error_mm),
+                    text: format!(
+                        "sample {done} of {total}: raw error {:.2} mm, filtered {:.2} mm",
+                        p.raw_error_mm, p.filtered_error_mm
+                    ),
                     data: StepData::Kalman(p),
                 })
             }
@@ -128,11 +170,16 @@ impl ExperimentRun for KalmanRun {
     }
 
     fn is_finished(&self) -> bool {
-        self.experiment.as_ref().is_none_or(KalmanExperiment::is_finished)
+        self.experiment
+            .as_ref()
+            .is_none_or(KalmanExperiment::is_finished)
     }
 
     fn finish(&mut self) -> Result<RunOutcome, String> {
-        let e = self.experiment.take().ok_or("the Kalman run has finished")?;
+        let e = self
+            .experiment
+            .take()
+            .ok_or("the Kalman run has finished")?;
         if let Some(err) = e.error() {
             return Err(err.to_string());
         }
@@ -148,13 +195,25 @@ impl ExperimentRun for KalmanRun {
             layout: None,
             figures: vec![
                 ("raw position RMS (mm)".into(), f4(r.raw.position_rms_mm)),
-                ("filtered position RMS (mm)".into(), f4(r.filtered.position_rms_mm)),
-                ("smoothed position RMS (mm)".into(), f4(r.smoothed.position_rms_mm)),
+                (
+                    "filtered position RMS (mm)".into(),
+                    f4(r.filtered.position_rms_mm),
+                ),
+                (
+                    "smoothed position RMS (mm)".into(),
+                    f4(r.smoothed.position_rms_mm),
+                ),
                 ("raw axis RMS (°)".into(), f4(r.raw.axis_rms_deg)),
                 ("filtered axis RMS (°)".into(), f4(r.filtered.axis_rms_deg)),
                 ("smoothed axis RMS (°)".into(), f4(r.smoothed.axis_rms_deg)),
-                ("raw |Δφ|+|Δθ| RMS (°)".into(), f4(r.raw.orientation_rms_deg)),
-                ("filtered |Δφ|+|Δθ| RMS (°)".into(), f4(r.filtered.orientation_rms_deg)),
+                (
+                    "raw |Δφ|+|Δθ| RMS (°)".into(),
+                    f4(r.raw.orientation_rms_deg),
+                ),
+                (
+                    "filtered |Δφ|+|Δθ| RMS (°)".into(),
+                    f4(r.filtered.orientation_rms_deg),
+                ),
                 ("failed raw solves".into(), r.failed_solves.to_string()),
             ],
         })
@@ -174,8 +233,20 @@ pub struct OptimisationRun {
 
 impl OptimisationRun {
     /// An optimisation of `start`.
-    pub fn new(start: &Layout, objective: Objective, region: Region, options: OptimizerOptions) -> Self {
-        Self { start: start.clone(), objective, region, options, optimizer: None, done: false }
+    pub fn new(
+        start: &Layout,
+        objective: Objective,
+        region: Region,
+        options: OptimizerOptions,
+    ) -> Self {
+        Self {
+            start: start.clone(),
+            objective,
+            region,
+            options,
+            optimizer: None,
+            done: false,
+        }
     }
 
     fn update(&self, r: &OptimizerRecord) -> StepUpdate {
@@ -183,7 +254,10 @@ impl OptimisationRun {
         let best = self.objective.display_value(r.best_value);
         StepUpdate {
             fraction: Some((r.evaluations as f32 / self.options.max_evals.max(1) as f32).min(1.0)),
-            text: format!("iteration {}, {} evaluations: best {best:.6} {unit}", r.iteration, r.evaluations),
+            text: format!(
+                "iteration {}, {} evaluations: best {best:.6} {unit}",
+                r.iteration, r.evaluations
+            ),
             data: StepData::Optimisation(OptimisationPoint {
                 iteration: r.iteration,
                 evaluations: r.evaluations,
@@ -214,7 +288,10 @@ impl OptimisationRun {
                 (format!("best value ({unit})"), format!("{best:.6}")),
                 ("evaluations".into(), o.evaluations().to_string()),
                 ("restarts done".into(), o.restarts_done().to_string()),
-                ("constraints satisfied".into(), if ok { "yes".into() } else { "no".into() }),
+                (
+                    "constraints satisfied".into(),
+                    if ok { "yes".into() } else { "no".into() },
+                ),
             ],
         }
     }
@@ -224,9 +301,13 @@ impl ExperimentRun for OptimisationRun {
     fn step(&mut self) -> Result<StepUpdate, String> {
         match &mut self.optimizer {
             None => {
-                let o = LayoutOptimizer::new(&self.start, self.objective, self.region, self.options)
-                    .map_err(|e| e.to_string())?;
-                let first = *o.history().first().ok_or("the optimiser has no start record")?;
+                let o =
+                    LayoutOptimizer::new(&self.start, self.objective, self.region, self.options)
+                        .map_err(|e| e.to_string())?;
+                let first = *o
+                    .history()
+                    .first()
+                    .ok_or("the optimiser has no start record")?;
                 self.optimizer = Some(o);
                 Ok(self.update(&first))
             }
@@ -243,7 +324,10 @@ impl ExperimentRun for OptimisationRun {
     }
 
     fn finish(&mut self) -> Result<RunOutcome, String> {
-        let o = self.optimizer.as_ref().ok_or("the optimiser did not start")?;
+        let o = self
+            .optimizer
+            .as_ref()
+            .ok_or("the optimiser did not start")?;
         Ok(self.outcome(o, true))
     }
 

@@ -19,7 +19,11 @@ pub enum ExperimentKind {
 
 impl ExperimentKind {
     /// All kinds.
-    pub const ALL: [ExperimentKind; 3] = [ExperimentKind::Calibration, ExperimentKind::Kalman, ExperimentKind::Optimisation];
+    pub const ALL: [ExperimentKind; 3] = [
+        ExperimentKind::Calibration,
+        ExperimentKind::Kalman,
+        ExperimentKind::Optimisation,
+    ];
 
     /// The name in buttons and titles.
     pub fn title(self) -> &'static str {

@@ -65,25 +65,54 @@ impl ExportKind {
 
     /// True for pictures.
     pub fn is_png(&self) -> bool {
-        matches!(self, ExportKind::WindowPng | ExportKind::ViewPng | ExportKind::PlotPng(_))
+        matches!(
+            self,
+            ExportKind::WindowPng | ExportKind::ViewPng | ExportKind::PlotPng(_)
+        )
     }
 }
 
 /// Header of the summary CSV.
 pub const SUMMARY_HEADER: [&str; 12] = [
-    "quantity", "unit", "mean", "rms", "max", "p95", "median", "paper_mean", "paper_rms", "paper_max", "paper_p95",
+    "quantity",
+    "unit",
+    "mean",
+    "rms",
+    "max",
+    "p95",
+    "median",
+    "paper_mean",
+    "paper_rms",
+    "paper_max",
+    "paper_p95",
     "failed_solves",
 ];
 
 fn num(v: f64) -> String {
-    if v.is_finite() { format!("{v}") } else { String::new() }
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        String::new()
+    }
 }
 
 /// Writes the summary table: one row per error measure, the paper's figures beside when given.
-pub fn write_summary(path: &Path, summary: &ErrorSummary, paper: Option<([f64; 4], [f64; 4])>) -> crate::sim::error::Result<()> {
+pub fn write_summary(
+    path: &Path,
+    summary: &ErrorSummary,
+    paper: Option<([f64; 4], [f64; 4])>,
+) -> crate::sim::error::Result<()> {
     let header: Vec<String> = SUMMARY_HEADER.iter().map(|s| s.to_string()).collect();
     let row = |name: &str, unit: &str, s: &Stats, p: Option<[f64; 4]>| -> Vec<String> {
-        let mut r = vec![name.to_string(), unit.to_string(), num(s.mean), num(s.rms), num(s.max), num(s.p95), num(s.median)];
+        let mut r = vec![
+            name.to_string(),
+            unit.to_string(),
+            num(s.mean),
+            num(s.rms),
+            num(s.max),
+            num(s.p95),
+            num(s.median),
+        ];
         match p {
             Some(p) => r.extend(p.iter().map(|&v| num(v))),
             None => r.extend(std::iter::repeat_n(String::new(), 4)),
@@ -93,7 +122,12 @@ pub fn write_summary(path: &Path, summary: &ErrorSummary, paper: Option<([f64; 4
     };
     let rows = vec![
         row("position", "mm", &summary.position_mm, paper.map(|p| p.0)),
-        row("orientation_abs_dphi_plus_abs_dtheta", "deg", &summary.orientation_deg, paper.map(|p| p.1)),
+        row(
+            "orientation_abs_dphi_plus_abs_dtheta",
+            "deg",
+            &summary.orientation_deg,
+            paper.map(|p| p.1),
+        ),
         row("axis_angle", "deg", &summary.axis_deg, None),
     ];
     write_rows(path, &header, rows)
@@ -105,27 +139,54 @@ pub fn write_poses(path: &Path, result: &AccuracyResult) -> crate::sim::error::R
 }
 
 /// Header of the calibration history CSV.
-pub const CALIBRATION_HEADER: [&str; 4] =
-    ["iteration", "residual_v", "coil_position_error_sum_mm", "coil_orientation_error_sum_deg"];
+pub const CALIBRATION_HEADER: [&str; 4] = [
+    "iteration",
+    "residual_v",
+    "coil_position_error_sum_mm",
+    "coil_orientation_error_sum_deg",
+];
 
 /// Writes the calibration history.
-pub fn write_calibration(path: &Path, points: &[CalibrationPoint]) -> crate::sim::error::Result<()> {
+pub fn write_calibration(
+    path: &Path,
+    points: &[CalibrationPoint],
+) -> crate::sim::error::Result<()> {
     let header: Vec<String> = CALIBRATION_HEADER.iter().map(|s| s.to_string()).collect();
     let opt = |v: Option<f64>| v.map_or(String::new(), num);
     write_rows(
         path,
         &header,
         points.iter().map(|p| {
-            vec![p.iteration.to_string(), num(p.residual_v), opt(p.position_error_sum_mm), opt(p.orientation_error_sum_deg)]
+            vec![
+                p.iteration.to_string(),
+                num(p.residual_v),
+                opt(p.position_error_sum_mm),
+                opt(p.orientation_error_sum_deg),
+            ]
         }),
     )
 }
 
 /// Header of the Kalman traces CSV.
 pub const KALMAN_HEADER: [&str; 18] = [
-    "t_s", "true_x_mm", "true_y_mm", "true_z_mm", "true_phi_deg", "true_theta_deg", "raw_x_mm", "raw_y_mm", "raw_z_mm",
-    "raw_phi_deg", "raw_theta_deg", "filtered_x_mm", "filtered_y_mm", "filtered_z_mm", "filtered_phi_deg",
-    "filtered_theta_deg", "raw_pos_err_mm", "filtered_pos_err_mm",
+    "t_s",
+    "true_x_mm",
+    "true_y_mm",
+    "true_z_mm",
+    "true_phi_deg",
+    "true_theta_deg",
+    "raw_x_mm",
+    "raw_y_mm",
+    "raw_z_mm",
+    "raw_phi_deg",
+    "raw_theta_deg",
+    "filtered_x_mm",
+    "filtered_y_mm",
+    "filtered_z_mm",
+    "filtered_phi_deg",
+    "filtered_theta_deg",
+    "raw_pos_err_mm",
+    "filtered_pos_err_mm",
 ];
 
 /// Writes the Kalman traces.
@@ -150,20 +211,34 @@ pub fn write_kalman(path: &Path, points: &[KalmanPoint]) -> crate::sim::error::R
 pub const OPTIMISATION_HEADER: [&str; 4] = ["iteration", "evaluations", "best_value", "mesh"];
 
 /// Writes the optimisation history.
-pub fn write_optimisation(path: &Path, points: &[OptimisationPoint]) -> crate::sim::error::Result<()> {
+pub fn write_optimisation(
+    path: &Path,
+    points: &[OptimisationPoint],
+) -> crate::sim::error::Result<()> {
     let header: Vec<String> = OPTIMISATION_HEADER.iter().map(|s| s.to_string()).collect();
     write_rows(
         path,
         &header,
-        points
-            .iter()
-            .map(|p| vec![p.iteration.to_string(), p.evaluations.to_string(), num(p.best_value), num(p.mesh)]),
+        points.iter().map(|p| {
+            vec![
+                p.iteration.to_string(),
+                p.evaluations.to_string(),
+                num(p.best_value),
+                num(p.mesh),
+            ]
+        }),
     )
 }
 
 /// Crops `image` to `rect` (points) at `pixels_per_point`; the whole image when `rect` is `None`.
-pub fn crop(image: &egui::ColorImage, rect: Option<egui::Rect>, pixels_per_point: f32) -> egui::ColorImage {
-    let Some(rect) = rect else { return image.clone() };
+pub fn crop(
+    image: &egui::ColorImage,
+    rect: Option<egui::Rect>,
+    pixels_per_point: f32,
+) -> egui::ColorImage {
+    let Some(rect) = rect else {
+        return image.clone();
+    };
     let [w, h] = image.size;
     let px = |v: f32, max: usize| ((v * pixels_per_point).round().max(0.0) as usize).min(max);
     let (x0, x1) = (px(rect.min.x, w), px(rect.max.x, w));
@@ -182,7 +257,11 @@ pub fn crop(image: &egui::ColorImage, rect: Option<egui::Rect>, pixels_per_point
 pub fn write_png(path: &Path, image: &egui::ColorImage) -> crate::sim::error::Result<()> {
     use image::ImageEncoder as _;
     let [w, h] = image.size;
-    let bytes: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_srgba_unmultiplied()).collect();
+    let bytes: Vec<u8> = image
+        .pixels
+        .iter()
+        .flat_map(|c| c.to_srgba_unmultiplied())
+        .collect();
     write_atomic(path, |out| {
         image::codecs::png::PngEncoder::new(out)
             .write_image(&bytes, w as u32, h as u32, image::ExtendedColorType::Rgba8)
@@ -213,7 +292,12 @@ pub struct Screenshots {
 impl Default for Screenshots {
     fn default() -> Self {
         let (tx, rx) = channel();
-        Self { waiting: Vec::new(), in_flight: Vec::new(), tx, rx }
+        Self {
+            waiting: Vec::new(),
+            in_flight: Vec::new(),
+            tx,
+            rx,
+        }
     }
 }
 
@@ -279,7 +363,9 @@ mod tests {
     #[test]
     fn crop_takes_the_scaled_rectangle() {
         let w = 8;
-        let pixels = (0..w * 6).map(|i| egui::Color32::from_gray(i as u8)).collect();
+        let pixels = (0..w * 6)
+            .map(|i| egui::Color32::from_gray(i as u8))
+            .collect();
         let img = egui::ColorImage::new([w, 6], pixels);
         let rect = egui::Rect::from_min_max(egui::pos2(1.0, 1.0), egui::pos2(3.0, 2.0));
         let c = crop(&img, Some(rect), 2.0);

@@ -108,14 +108,30 @@ impl FileDialogs {
     }
 
     fn start_dir(&self) -> PathBuf {
-        self.last_dir.clone().or_else(|| std::env::current_dir().ok()).unwrap_or_else(|| PathBuf::from("."))
+        self.last_dir
+            .clone()
+            .or_else(|| std::env::current_dir().ok())
+            .unwrap_or_else(|| PathBuf::from("."))
     }
 
     /// Opens the typed-path dialog for `purpose`.
     pub fn open_typed(&mut self, purpose: FilePurpose, note: Option<String>) {
-        let text = self.start_dir().join(purpose.default_name()).display().to_string();
-        let text = if purpose.is_open() { self.start_dir().display().to_string() + "/" } else { text };
-        self.typed = Some(TypedPathDialog { purpose, text, note, problem: None });
+        let text = self
+            .start_dir()
+            .join(purpose.default_name())
+            .display()
+            .to_string();
+        let text = if purpose.is_open() {
+            self.start_dir().display().to_string() + "/"
+        } else {
+            text
+        };
+        self.typed = Some(TypedPathDialog {
+            purpose,
+            text,
+            note,
+            problem: None,
+        });
     }
 
     /// Asks for a file: the native dialog on its own thread, or the typed path.
@@ -142,13 +158,24 @@ impl FileDialogs {
             .set_directory(self.start_dir());
         let open = purpose.is_open();
         let name = purpose.default_name();
-        let spawned = std::thread::Builder::new().name("emtsim-file-dialog".into()).spawn(move || {
-            let path = if open { dialog.pick_file() } else { dialog.set_file_name(name).save_file() };
-            let _ = tx.send(path);
-        });
+        let spawned = std::thread::Builder::new()
+            .name("emtsim-file-dialog".into())
+            .spawn(move || {
+                let path = if open {
+                    dialog.pick_file()
+                } else {
+                    dialog.set_file_name(name).save_file()
+                };
+                let _ = tx.send(path);
+            });
         match spawned {
             Ok(_) => self.native = Some((purpose, rx, Instant::now())),
-            Err(e) => self.open_typed(purpose, Some(format!("The file dialog could not start ({e}). Type the path."))),
+            Err(e) => self.open_typed(
+                purpose,
+                Some(format!(
+                    "The file dialog could not start ({e}). Type the path."
+                )),
+            ),
         }
     }
 
@@ -201,14 +228,21 @@ impl FileDialogs {
                 if let Some(note) = &dialog.note {
                     ui.colored_label(ui.visuals().warn_fg_color, note);
                 }
-                ui.label(if dialog.purpose.is_open() { "File to open:" } else { "File to write:" });
+                ui.label(if dialog.purpose.is_open() {
+                    "File to open:"
+                } else {
+                    "File to write:"
+                });
                 let edit = ui.add(
                     egui::TextEdit::singleline(&mut dialog.text)
                         .desired_width(520.0)
                         .hint_text("/path/to/file"),
                 );
                 let edit = edit.accessible_name("path");
-                if !edit.has_focus() && dialog.problem.is_none() && ui.memory(|m| m.focused().is_none()) {
+                if !edit.has_focus()
+                    && dialog.problem.is_none()
+                    && ui.memory(|m| m.focused().is_none())
+                {
                     edit.request_focus();
                 }
                 if let Some(p) = &dialog.problem {
@@ -216,7 +250,11 @@ impl FileDialogs {
                 }
                 let enter = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
                 ui.horizontal(|ui| {
-                    let ok_label = if dialog.purpose.is_open() { "Open" } else { "Save" };
+                    let ok_label = if dialog.purpose.is_open() {
+                        "Open"
+                    } else {
+                        "Save"
+                    };
                     if ui.button(ok_label).clicked() || enter {
                         let path = PathBuf::from(dialog.text.trim());
                         match check_path(&dialog.purpose, &path) {
@@ -224,13 +262,22 @@ impl FileDialogs {
                             Err(e) => dialog.problem = Some(e),
                         }
                     }
-                    if ui.button("Cancel").clicked() || ui.input(|i| i.key_pressed(egui::Key::Escape)) {
+                    if ui.button("Cancel").clicked()
+                        || ui.input(|i| i.key_pressed(egui::Key::Escape))
+                    {
                         close = true;
                     }
                 });
-                ui.checkbox(&mut always_typed, "Always type paths (skip the system file dialog)");
+                ui.checkbox(
+                    &mut always_typed,
+                    "Always type paths (skip the system file dialog)",
+                );
             });
-        self.mode = if always_typed { DialogMode::TypedPath } else { DialogMode::Native };
+        self.mode = if always_typed {
+            DialogMode::TypedPath
+        } else {
+            DialogMode::Native
+        };
         if let Some((_, path)) = &result {
             self.remember_dir(&path.clone());
             close = true;
@@ -255,7 +302,10 @@ pub fn check_path(purpose: &FilePurpose, path: &Path) -> Result<(), String> {
         if path.is_dir() {
             return Err(format!("{} is a folder; add a file name", path.display()));
         }
-        let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let parent = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
         if !parent.is_dir() {
             return Err(format!("the folder {} does not exist", parent.display()));
         }

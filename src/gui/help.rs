@@ -5,7 +5,10 @@ use super::commands::AppCommand;
 
 /// Keyboard shortcuts: (keys, what they do). Also used by docs/WORKBENCH.md.
 pub const SHORTCUTS: [(&str, &str); 10] = [
-    ("Ctrl+Z", "undo the last layout or settings edit (a whole drag is one step)"),
+    (
+        "Ctrl+Z",
+        "undo the last layout or settings edit (a whole drag is one step)",
+    ),
     ("Ctrl+Shift+Z, Ctrl+Y", "redo"),
     ("Ctrl+O", "open a layout TOML file"),
     ("Ctrl+S", "save the layout as TOML"),

@@ -25,7 +25,12 @@ pub fn menu_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) 
             ui.menu_button("File", |ui| file_menu_ui(app, ui, cmds));
             ui.menu_button("Edit", |ui| edit_menu_ui(app, ui, cmds));
             ui.menu_button("View", |ui| {
-                for (name, v) in [("Top", PresetView::Top), ("Front", PresetView::Front), ("Side", PresetView::Side), ("Isometric", PresetView::Iso)] {
+                for (name, v) in [
+                    ("Top", PresetView::Top),
+                    ("Front", PresetView::Front),
+                    ("Side", PresetView::Side),
+                    ("Isometric", PresetView::Iso),
+                ] {
                     if ui.button(name).clicked() {
                         cmds.push(AppCommand::SetView(v));
                     }
@@ -59,7 +64,10 @@ pub fn menu_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) 
                 }
             });
             ui.menu_button("Help", |ui| {
-                if ui.add(Button::new("Shortcuts and panels").shortcut_text("F1")).clicked() {
+                if ui
+                    .add(Button::new("Shortcuts and panels").shortcut_text("F1"))
+                    .clicked()
+                {
                     cmds.push(AppCommand::ShowHelp(true));
                 }
             });
@@ -70,16 +78,30 @@ pub fn menu_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) 
 fn file_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     let ctx = ui.ctx().clone();
     let sc = |s: &str| ctx.format_shortcut(&parse_shortcut(s));
-    if ui.add(Button::new("Open layout…").shortcut_text(sc("O"))).clicked() {
+    if ui
+        .add(Button::new("Open layout…").shortcut_text(sc("O")))
+        .clicked()
+    {
         cmds.push(AppCommand::ChooseFile(FilePurpose::OpenLayout));
     }
-    if ui.button("Open layout from typed path…").on_hover_text("Type the path instead of using the system dialog").clicked() {
+    if ui
+        .button("Open layout from typed path…")
+        .on_hover_text("Type the path instead of using the system dialog")
+        .clicked()
+    {
         cmds.push(AppCommand::ChooseFileTyped(FilePurpose::OpenLayout));
     }
-    if ui.add(Button::new("Save layout…").shortcut_text(sc("S"))).clicked() {
+    if ui
+        .add(Button::new("Save layout…").shortcut_text(sc("S")))
+        .clicked()
+    {
         cmds.push(AppCommand::ChooseFile(FilePurpose::SaveLayout));
     }
-    if ui.button("Save layout to typed path…").on_hover_text("Ctrl+Shift+S").clicked() {
+    if ui
+        .button("Save layout to typed path…")
+        .on_hover_text("Ctrl+Shift+S")
+        .clicked()
+    {
         cmds.push(AppCommand::ChooseFileTyped(FilePurpose::SaveLayout));
     }
     ui.separator();
@@ -105,7 +127,10 @@ fn file_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
                 ExportKind::OptimisationCsv => !app.runs.optimisation.optimisation.is_empty(),
                 _ => true,
             };
-            if ui.add_enabled(available, Button::new(kind.label())).clicked() {
+            if ui
+                .add_enabled(available, Button::new(kind.label()))
+                .clicked()
+            {
                 cmds.push(AppCommand::ChooseFile(FilePurpose::Export(kind)));
             }
         }
@@ -119,11 +144,26 @@ fn file_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
 fn edit_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     let ctx = ui.ctx().clone();
     let undo = egui::KeyboardShortcut::new(egui::Modifiers::COMMAND, egui::Key::Z);
-    let redo = egui::KeyboardShortcut::new(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
-    if ui.add_enabled(app.history.can_undo(), Button::new("Undo").shortcut_text(ctx.format_shortcut(&undo))).clicked() {
+    let redo = egui::KeyboardShortcut::new(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::Z,
+    );
+    if ui
+        .add_enabled(
+            app.history.can_undo(),
+            Button::new("Undo").shortcut_text(ctx.format_shortcut(&undo)),
+        )
+        .clicked()
+    {
         cmds.push(AppCommand::Undo);
     }
-    if ui.add_enabled(app.history.can_redo(), Button::new("Redo").shortcut_text(ctx.format_shortcut(&redo))).clicked() {
+    if ui
+        .add_enabled(
+            app.history.can_redo(),
+            Button::new("Redo").shortcut_text(ctx.format_shortcut(&redo)),
+        )
+        .clicked()
+    {
         cmds.push(AppCommand::Redo);
     }
     ui.separator();
@@ -131,14 +171,23 @@ fn edit_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
         cmds.push(AppCommand::AddCoil);
     }
     let sel = app.ui_state.selected_coil;
-    if ui.add_enabled(sel.is_some(), Button::new("Duplicate selected coil")).clicked()
-        && let Some(s) = sel {
-            cmds.push(AppCommand::DuplicateCoil(s));
-        }
-    if ui.add_enabled(sel.is_some(), Button::new("Remove selected coil").shortcut_text("Del")).clicked()
-        && let Some(s) = sel {
-            cmds.push(AppCommand::RemoveCoil(s));
-        }
+    if ui
+        .add_enabled(sel.is_some(), Button::new("Duplicate selected coil"))
+        .clicked()
+        && let Some(s) = sel
+    {
+        cmds.push(AppCommand::DuplicateCoil(s));
+    }
+    if ui
+        .add_enabled(
+            sel.is_some(),
+            Button::new("Remove selected coil").shortcut_text("Del"),
+        )
+        .clicked()
+        && let Some(s) = sel
+    {
+        cmds.push(AppCommand::RemoveCoil(s));
+    }
 }
 
 fn parse_shortcut(key: &str) -> egui::KeyboardShortcut {

@@ -29,8 +29,8 @@ pub mod runs;
 pub mod scene;
 pub mod screenshot_tour;
 pub mod status_bar;
-pub mod view_panel;
 pub mod view3d;
+pub mod view_panel;
 pub mod worker;
 
 pub use app::WorkbenchApp;
@@ -65,7 +65,12 @@ pub fn run_app() -> anyhow::Result<()> {
     eframe::run_native(
         APP_NAME,
         native_options(),
-        Box::new(|cc| Ok(Box::new(WorkbenchApp::new(cc.storage, cc.wgpu_render_state.as_ref())))),
+        Box::new(|cc| {
+            Ok(Box::new(WorkbenchApp::new(
+                cc.storage,
+                cc.wgpu_render_state.as_ref(),
+            )))
+        }),
     )
     .map_err(|e| anyhow::anyhow!("the workbench window could not open: {e}"))
 }

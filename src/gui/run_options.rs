@@ -2,10 +2,10 @@
 //! core's step-wise experiment types.
 
 use super::document::Settings;
-use super::experiments::{ExperimentKind, ExperimentRun};
 use super::experiment_runs::{CalibrationRun, KalmanRun, OptimisationRun};
-use crate::experiments::{Objective, OptimizerOptions, Region};
+use super::experiments::{ExperimentKind, ExperimentRun};
 use crate::experiments::calibration_experiment::CalibrationExperimentConfig;
+use crate::experiments::{Objective, OptimizerOptions, Region};
 use crate::sim::{Layout, NoiseModel};
 
 /// Calibration options (SPEC "Calibration experiment").
@@ -23,7 +23,12 @@ pub struct CalibrationRunOptions {
 
 impl Default for CalibrationRunOptions {
     fn default() -> Self {
-        Self { scale: 1.0, noise_dbw: None, samples: 726, seed: 1 }
+        Self {
+            scale: 1.0,
+            noise_dbw: None,
+            samples: 726,
+            seed: 1,
+        }
     }
 }
 
@@ -38,7 +43,10 @@ pub struct KalmanRunOptions {
 
 impl Default for KalmanRunOptions {
     fn default() -> Self {
-        Self { noise_dbw: crate::sim::constants::PAPER_NOISE_DBW, seed: 1 }
+        Self {
+            noise_dbw: crate::sim::constants::PAPER_NOISE_DBW,
+            seed: 1,
+        }
     }
 }
 
@@ -77,7 +85,12 @@ pub struct OptimisationRunOptions {
 
 impl Default for OptimisationRunOptions {
     fn default() -> Self {
-        Self { objective: ObjectiveChoice::MaxVoltage, region: RegionChoice::Box, max_evals: 20_000, seed: 1 }
+        Self {
+            objective: ObjectiveChoice::MaxVoltage,
+            region: RegionChoice::Box,
+            max_evals: 20_000,
+            seed: 1,
+        }
     }
 }
 
@@ -114,9 +127,16 @@ pub fn build_run(
             layout.validate().map_err(|e| e.to_string())?;
             let o = &options.kalman;
             if !o.noise_dbw.is_finite() {
-                return Err(format!("noise level {} dBW is not a finite number", o.noise_dbw));
+                return Err(format!(
+                    "noise level {} dBW is not a finite number",
+                    o.noise_dbw
+                ));
             }
-            Ok(Box::new(KalmanRun::new(layout, NoiseModel::Dbw(o.noise_dbw), o.seed)?))
+            Ok(Box::new(KalmanRun::new(
+                layout,
+                NoiseModel::Dbw(o.noise_dbw),
+                o.seed,
+            )?))
         }
         ExperimentKind::Optimisation => {
             layout.validate().map_err(|e| e.to_string())?;
@@ -129,8 +149,14 @@ pub fn build_run(
                 RegionChoice::Box => Region::Box,
                 RegionChoice::Volume => Region::Volume,
             };
-            let opts = OptimizerOptions { max_evals: o.max_evals.max(1), seed: o.seed, ..OptimizerOptions::default() };
-            Ok(Box::new(OptimisationRun::new(layout, objective, region, opts)))
+            let opts = OptimizerOptions {
+                max_evals: o.max_evals.max(1),
+                seed: o.seed,
+                ..OptimizerOptions::default()
+            };
+            Ok(Box::new(OptimisationRun::new(
+                layout, objective, region, opts,
+            )))
         }
     }
 }

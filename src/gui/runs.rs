@@ -3,7 +3,8 @@
 //! current one are dropped.
 
 use super::experiments::{
-    CalibrationPoint, ExperimentEvent, ExperimentKind, KalmanPoint, OptimisationPoint, RunOutcome, StepData,
+    CalibrationPoint, ExperimentEvent, ExperimentKind, KalmanPoint, OptimisationPoint, RunOutcome,
+    StepData,
 };
 use super::worker::{JobId, RunHandle};
 
@@ -38,7 +39,12 @@ impl RunState {
 
     /// A new run started: clear the old records.
     pub fn started(&mut self, handle: RunHandle) {
-        *self = RunState { job: Some(handle.job), handle: Some(handle), status: "starting…".into(), ..Default::default() };
+        *self = RunState {
+            job: Some(handle.job),
+            handle: Some(handle),
+            status: "starting…".into(),
+            ..Default::default()
+        };
     }
 
     /// Applies an event; false when it belongs to an older job.

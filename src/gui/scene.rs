@@ -17,8 +17,11 @@ pub const COIL_COLOR: Color32 = Color32::from_rgb(196, 120, 62);
 /// Colour of a coil named in a layout error.
 pub const COIL_ERROR_COLOR: Color32 = Color32::from_rgb(230, 40, 40);
 /// Colours of the Kalman paths: true, raw, filtered.
-pub const PATH_COLORS: [Color32; 3] =
-    [Color32::from_rgb(240, 240, 240), Color32::from_rgb(230, 90, 70), Color32::from_rgb(80, 200, 255)];
+pub const PATH_COLORS: [Color32; 3] = [
+    Color32::from_rgb(240, 240, 240),
+    Color32::from_rgb(230, 90, 70),
+    Color32::from_rgb(80, 200, 255),
+];
 
 /// The cached grid points.
 #[derive(Default)]
@@ -125,7 +128,11 @@ pub fn scene_with(app: &WorkbenchApp, cache: &PointCache) -> Scene {
                 })
                 .map(|v| v.as_vec3())
                 .collect();
-            paths.push(Polyline { points_m, color: Rgba::from(PATH_COLORS[j]), label: name.to_string() });
+            paths.push(Polyline {
+                points_m,
+                color: Rgba::from(PATH_COLORS[j]),
+                label: name.to_string(),
+            });
         }
     }
     Scene {

@@ -31,7 +31,10 @@ pub enum TourStep {
 pub fn readme_tour() -> Vec<TourStep> {
     use TourStep::*;
     let tab = |t| Do(AppCommand::ShowTab(t));
-    let settings_crlb = super::document::Settings { map_mode: MapMode::Crlb, ..Default::default() };
+    let settings_crlb = super::document::Settings {
+        map_mode: MapMode::Crlb,
+        ..Default::default()
+    };
     vec![
         WaitAccuracy,
         Frames(10),
@@ -47,11 +50,17 @@ pub fn readme_tour() -> Vec<TourStep> {
         Frames(5),
         Shot("slice.png", ExportKind::WindowPng),
         Shot("plot-slice.png", ExportKind::PlotPng("slice")),
-        Do(AppCommand::EditSettings { settings: Box::new(settings_crlb), merge: None }),
+        Do(AppCommand::EditSettings {
+            settings: Box::new(settings_crlb),
+            merge: None,
+        }),
         WaitAccuracy,
         Frames(5),
         Shot("crlb.png", ExportKind::WindowPng),
-        Do(AppCommand::EditSettings { settings: Box::default(), merge: None }),
+        Do(AppCommand::EditSettings {
+            settings: Box::default(),
+            merge: None,
+        }),
         tab(PlotTab::Calibration),
         Do(AppCommand::StartRun(ExperimentKind::Calibration)),
         WaitRun(ExperimentKind::Calibration, 120.0),
@@ -102,7 +111,15 @@ pub struct Tour {
 impl Tour {
     /// The tour writing into `out`.
     pub fn new(steps: Vec<TourStep>, out: PathBuf) -> Self {
-        Self { steps, at: 0, out, step_started: Instant::now(), frames_left: 0, written: Vec::new(), problems: Vec::new() }
+        Self {
+            steps,
+            at: 0,
+            out,
+            step_started: Instant::now(),
+            frames_left: 0,
+            written: Vec::new(),
+            problems: Vec::new(),
+        }
     }
 
     fn next(&mut self) {
@@ -118,7 +135,9 @@ impl Script for Tour {
     fn after_frame(&mut self, app: &mut WorkbenchApp, _ctx: &egui::Context) -> ScriptStep {
         // Each frame advances through the steps that need no waiting, up to the first that does.
         for _ in 0..64 {
-            let Some(step) = self.steps.get(self.at).cloned() else { return ScriptStep::Done };
+            let Some(step) = self.steps.get(self.at).cloned() else {
+                return ScriptStep::Done;
+            };
             let waited = self.step_started.elapsed();
             match step {
                 TourStep::Do(cmd) => {
@@ -130,7 +149,8 @@ impl Script for Tour {
                     if !app.accuracy.is_running() && app.accuracy.shown.is_some() {
                         self.next();
                     } else if waited > Duration::from_secs(30) {
-                        self.problems.push("the accuracy did not arrive within 30 s".into());
+                        self.problems
+                            .push("the accuracy did not arrive within 30 s".into());
                         self.next();
                     } else {
                         return ScriptStep::Continue;
@@ -172,7 +192,8 @@ impl Script for Tour {
                         }
                         self.next();
                     } else if waited > Duration::from_secs(10) {
-                        self.problems.push(format!("{file}: the screenshot did not arrive"));
+                        self.problems
+                            .push(format!("{file}: the screenshot did not arrive"));
                         self.next();
                     }
                     return ScriptStep::Continue;

@@ -21,7 +21,14 @@ pub fn status_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>
                         None => egui::ProgressBar::new(0.0).animate(true),
                     };
                     ui.add(bar.desired_width(110.0)).on_hover_text(&st.status);
-                    if ui.small_button("Cancel").on_hover_text(format!("Stop the {} run after its current step", kind.label())).clicked() {
+                    if ui
+                        .small_button("Cancel")
+                        .on_hover_text(format!(
+                            "Stop the {} run after its current step",
+                            kind.label()
+                        ))
+                        .clicked()
+                    {
                         cmds.push(AppCommand::CancelRun(kind));
                     }
                 }
@@ -42,7 +49,8 @@ pub fn status_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>
 fn accuracy_status_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     let acc = &app.accuracy;
     if let Some(b) = &acc.blocked {
-        ui.colored_label(ui.visuals().error_fg_color, "not computed:").on_hover_text(b);
+        ui.colored_label(ui.visuals().error_fg_color, "not computed:")
+            .on_hover_text(b);
         ui.label(RichText::new(short(b, 70)).weak());
         return;
     }
@@ -50,19 +58,31 @@ fn accuracy_status_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand
         ui.spinner();
         match acc.progress {
             Some((done, total)) if total > 0 => {
-                ui.add(egui::ProgressBar::new(done as f32 / total as f32).desired_width(110.0).show_percentage());
+                ui.add(
+                    egui::ProgressBar::new(done as f32 / total as f32)
+                        .desired_width(110.0)
+                        .show_percentage(),
+                );
             }
             _ => {
                 ui.label("computing accuracy…");
             }
         }
-        if ui.small_button("Cancel").on_hover_text("Cancel the accuracy computation").clicked() {
+        if ui
+            .small_button("Cancel")
+            .on_hover_text("Cancel the accuracy computation")
+            .clicked()
+        {
             cmds.push(AppCommand::CancelAccuracy);
         }
         return;
     }
     if let Some(f) = &acc.failure {
-        ui.colored_label(ui.visuals().error_fg_color, format!("accuracy failed: {}", short(f, 80))).on_hover_text(f);
+        ui.colored_label(
+            ui.visuals().error_fg_color,
+            format!("accuracy failed: {}", short(f, 80)),
+        )
+        .on_hover_text(f);
         return;
     }
     if let Some(r) = &acc.shown {
@@ -73,11 +93,20 @@ fn accuracy_status_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand
             .filter(|_| acc.results_received > 1)
             .map(|l| format!(", shown {:.0} ms after the edit", l * 1e3))
             .unwrap_or_default();
-        ui.label(format!("accuracy of {n} poses in {:.0} ms{latency}", r.elapsed_s * 1e3))
-            .on_hover_text("Wall time of the sweep on the worker, and time from the edit to the result on screen");
+        ui.label(format!(
+            "accuracy of {n} poses in {:.0} ms{latency}",
+            r.elapsed_s * 1e3
+        ))
+        .on_hover_text(
+            "Wall time of the sweep on the worker, and time from the edit to the result on screen",
+        );
     }
 }
 
 fn short(s: &str, n: usize) -> String {
-    if s.chars().count() <= n { s.to_string() } else { s.chars().take(n - 1).collect::<String>() + "…" }
+    if s.chars().count() <= n {
+        s.to_string()
+    } else {
+        s.chars().take(n - 1).collect::<String>() + "…"
+    }
 }

@@ -33,17 +33,29 @@ pub fn view_panel_ui(app: &mut WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppComm
                     let mut c = c.clone();
                     c.position = centre_m;
                     cmds.push(AppCommand::BeginViewDrag(view_drag_key(index)));
-                    cmds.push(AppCommand::EditCoil { index, coil: c, merge: Some(view_drag_key(index)) });
+                    cmds.push(AppCommand::EditCoil {
+                        index,
+                        coil: c,
+                        merge: Some(view_drag_key(index)),
+                    });
                     cmds.push(AppCommand::SelectCoil(Some(index)));
                 }
             }
-            ViewEvent::RotateCoil { index, phi_rad, theta_rad } => {
+            ViewEvent::RotateCoil {
+                index,
+                phi_rad,
+                theta_rad,
+            } => {
                 if let Some(c) = app.doc.layout.coils.get(index) {
                     let mut c = c.clone();
                     c.phi = phi_rad;
                     c.theta = theta_rad;
                     cmds.push(AppCommand::BeginViewDrag(view_drag_key(index)));
-                    cmds.push(AppCommand::EditCoil { index, coil: c, merge: Some(view_drag_key(index)) });
+                    cmds.push(AppCommand::EditCoil {
+                        index,
+                        coil: c,
+                        merge: Some(view_drag_key(index)),
+                    });
                     cmds.push(AppCommand::SelectCoil(Some(index)));
                 }
             }
@@ -82,28 +94,50 @@ fn toolbar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             .labelled_by(label.id)
             .on_hover_text("The error measure of the map, the histograms and the slice");
         let mut mode = s.map_mode;
-        let crlb_ok = app.accuracy.shown.as_ref().is_some_and(|r| r.crlb.is_some());
+        let crlb_ok = app
+            .accuracy
+            .shown
+            .as_ref()
+            .is_some_and(|r| r.crlb.is_some());
         ui.selectable_value(&mut mode, MapMode::MonteCarlo, MapMode::MonteCarlo.label())
             .on_hover_text("Error of one noisy solve per pose (the paper's Table 3 experiment)");
         ui.add_enabled_ui(crlb_ok || mode == MapMode::Crlb, |ui| {
             ui.selectable_value(&mut mode, MapMode::Crlb, MapMode::Crlb.label())
-                .on_hover_text("Cramér–Rao lower bound of the standard deviation at each pose (needs noise)");
+                .on_hover_text(
+                    "Cramér–Rao lower bound of the standard deviation at each pose (needs noise)",
+                );
         });
         if measure != s.measure || mode != s.map_mode {
             let mut n = s.clone();
             n.measure = measure;
             n.map_mode = mode;
-            cmds.push(AppCommand::EditSettings { settings: Box::new(n), merge: None });
+            cmds.push(AppCommand::EditSettings {
+                settings: Box::new(n),
+                merge: None,
+            });
         }
         ui.separator();
-        if ui.small_button("PNG").on_hover_text("Export the 3D view as PNG").clicked() {
-            cmds.push(AppCommand::ChooseFile(FilePurpose::Export(ExportKind::ViewPng)));
+        if ui
+            .small_button("PNG")
+            .on_hover_text("Export the 3D view as PNG")
+            .clicked()
+        {
+            cmds.push(AppCommand::ChooseFile(FilePurpose::Export(
+                ExportKind::ViewPng,
+            )));
         }
     });
     if s.map_mode == MapMode::Crlb && !s.noise_enabled {
-        ui.colored_label(ui.visuals().warn_fg_color, "The CRLB needs noise: switch noise on in the layout panel.");
+        ui.colored_label(
+            ui.visuals().warn_fg_color,
+            "The CRLB needs noise: switch noise on in the layout panel.",
+        );
     }
     if s.map_mode == MapMode::Crlb && s.measure == ErrorMeasure::PhiThetaSum {
-        ui.label(RichText::new("The CRLB bounds the axis angle; |Δφ|+|Δθ| shows the axis bound.").small().weak());
+        ui.label(
+            RichText::new("The CRLB bounds the axis angle; |Δφ|+|Δθ| shows the axis bound.")
+                .small()
+                .weak(),
+        );
     }
 }

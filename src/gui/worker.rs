@@ -112,17 +112,19 @@ impl Waker {
     /// Sets the context to repaint.
     pub fn set(&self, ctx: &egui::Context) {
         if let Ok(mut g) = self.0.lock()
-            && g.is_none() {
-                *g = Some(ctx.clone());
-            }
+            && g.is_none()
+        {
+            *g = Some(ctx.clone());
+        }
     }
 
     /// Requests a repaint (no-op before the first frame).
     pub fn wake(&self) {
         if let Ok(g) = self.0.lock()
-            && let Some(ctx) = g.as_ref() {
-                ctx.request_repaint();
-            }
+            && let Some(ctx) = g.as_ref()
+        {
+            ctx.request_repaint();
+        }
     }
 }
 
@@ -150,7 +152,10 @@ fn compute_pool(name: &'static str) -> Arc<rayon::ThreadPool> {
 
 /// Threads of the shared compute pool: all cores but one (at least one).
 pub fn compute_threads() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get()).saturating_sub(1).max(1)
+    std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .saturating_sub(1)
+        .max(1)
 }
 
 impl Worker {
@@ -198,12 +203,24 @@ impl Worker {
     }
 
     /// Queues an accuracy computation; returns its job id. Never blocks.
-    pub fn request_accuracy(&mut self, layout: Layout, volume: TestVolume, noise: NoiseModel, seed: u64) -> JobId {
+    pub fn request_accuracy(
+        &mut self,
+        layout: Layout,
+        volume: TestVolume,
+        noise: NoiseModel,
+        seed: u64,
+    ) -> JobId {
         let job = self.new_job();
         self.latest_accuracy.store(job, Ordering::Relaxed);
         // The thread outlives the UI; a send error would mean it panicked, and then there is
         // nothing left to do but show no new results.
-        let _ = self.accuracy_tx.send(AccuracyRequest { job, layout, volume, noise, seed });
+        let _ = self.accuracy_tx.send(AccuracyRequest {
+            job,
+            layout,
+            volume,
+            noise,
+            seed,
+        });
         job
     }
 
@@ -216,7 +233,11 @@ impl Worker {
     pub fn start(&mut self, kind: ExperimentKind, run: Box<dyn ExperimentRun>) -> RunHandle {
         let job = self.new_job();
         let cancel = Arc::new(AtomicBool::new(false));
-        let handle = RunHandle { job, cancel: cancel.clone(), started: Instant::now() };
+        let handle = RunHandle {
+            job,
+            cancel: cancel.clone(),
+            started: Instant::now(),
+        };
         let tx = self.responses_tx.clone();
         let pool = self.run_pool.clone();
         let waker = self.waker.clone();
@@ -263,10 +284,13 @@ fn accuracy_loop(
             continue;
         }
         let t0 = Instant::now();
-        let outcome = pool.install(|| run_accuracy(&req, &tx, &waker, || {
-            let newer_waiting = latest.load(Ordering::Relaxed) > job && t0.elapsed() > STALE_AFTER;
-            newer_waiting || cancel_up_to.load(Ordering::Relaxed) >= job
-        }));
+        let outcome = pool.install(|| {
+            run_accuracy(&req, &tx, &waker, || {
+                let newer_waiting =
+                    latest.load(Ordering::Relaxed) > job && t0.elapsed() > STALE_AFTER;
+                newer_waiting || cancel_up_to.load(Ordering::Relaxed) >= job
+            })
+        });
         let outcome = match outcome {
             Ok((sweep, crlb)) => Ok(Arc::new(AccuracyResult {
                 request: req,
@@ -301,7 +325,11 @@ fn run_accuracy(
     let result = sweep.run_with_progress(|done, total| {
         if last_report.elapsed() > Duration::from_millis(100) {
             last_report = Instant::now();
-            let _ = tx.send(Response::AccuracyProgress { job: req.job, done, total });
+            let _ = tx.send(Response::AccuracyProgress {
+                job: req.job,
+                done,
+                total,
+            });
             waker.wake();
         }
         !should_stop()
@@ -357,5 +385,9 @@ fn crlb_of(req: &AccuracyRequest) -> Result<CrlbMap, SimError> {
         return Ok(None);
     }
     let map = crate::experiments::crlb_map(&req.layout, &req.volume.poses, req.noise)?;
-    Ok(Some(map.into_iter().map(|c| c.map(|c| (c.position_std_m, c.axis_std_rad))).collect()))
+    Ok(Some(
+        map.into_iter()
+            .map(|c| c.map(|c| (c.position_std_m, c.axis_std_rad)))
+            .collect(),
+    ))
 }

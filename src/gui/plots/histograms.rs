@@ -28,8 +28,16 @@ pub fn histogram(values: &[f64], bins: usize) -> Histogram {
     let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
     v.sort_by(f64::total_cmp);
     let bins = bins.max(1);
-    let q = if v.is_empty() { 1.0 } else { quantile_sorted(&v, 0.99) };
-    let upper = if q > 0.0 { q } else { v.last().copied().filter(|m| *m > 0.0).unwrap_or(1.0) };
+    let q = if v.is_empty() {
+        1.0
+    } else {
+        quantile_sorted(&v, 0.99)
+    };
+    let upper = if q > 0.0 {
+        q
+    } else {
+        v.last().copied().filter(|m| *m > 0.0).unwrap_or(1.0)
+    };
     let width = upper / bins as f64;
     let mut counts = vec![0usize; bins];
     let mut overflow = 0;
@@ -40,20 +48,40 @@ pub fn histogram(values: &[f64], bins: usize) -> Histogram {
             counts[((x / width) as usize).min(bins - 1)] += 1;
         }
     }
-    Histogram { width, counts, overflow, upper }
+    Histogram {
+        width,
+        counts,
+        overflow,
+        upper,
+    }
 }
 
 /// Draws the two histograms.
-pub fn histograms_ui(app: &WorkbenchApp, plots: &mut PlotsState, ui: &mut egui::Ui, cmds: &mut Vec<AppCommand>) {
-    let Some(result) = &app.accuracy.shown else { return };
+pub fn histograms_ui(
+    app: &WorkbenchApp,
+    plots: &mut PlotsState,
+    ui: &mut egui::Ui,
+    cmds: &mut Vec<AppCommand>,
+) {
+    let Some(result) = &app.accuracy.shown else {
+        return;
+    };
     let orientation = match app.doc.settings.measure {
         ErrorMeasure::Position => ErrorMeasure::AxisAngle,
         m => m,
     };
     let h = ((ui.available_height() - 70.0) / 2.0).clamp(160.0, 420.0);
     for (id, measure, color) in [
-        ("histogram-position", ErrorMeasure::Position, egui::Color32::from_rgb(90, 160, 230)),
-        ("histogram-orientation", orientation, egui::Color32::from_rgb(230, 150, 70)),
+        (
+            "histogram-position",
+            ErrorMeasure::Position,
+            egui::Color32::from_rgb(90, 160, 230),
+        ),
+        (
+            "histogram-orientation",
+            orientation,
+            egui::Color32::from_rgb(230, 150, 70),
+        ),
     ] {
         let values = pose_values(result, measure, MapMode::MonteCarlo);
         let hist = histogram(&values, 40);
@@ -62,7 +90,9 @@ pub fn histograms_ui(app: &WorkbenchApp, plots: &mut PlotsState, ui: &mut egui::
             .counts
             .iter()
             .enumerate()
-            .map(|(i, &c)| Bar::new((i as f64 + 0.5) * hist.width, c as f64).width(hist.width * 0.95))
+            .map(|(i, &c)| {
+                Bar::new((i as f64 + 0.5) * hist.width, c as f64).width(hist.width * 0.95)
+            })
             .collect();
         let unit = measure.unit();
         let resp = Plot::new(id)
@@ -96,12 +126,19 @@ mod tests {
 
     #[test]
     fn every_finite_value_is_counted_once() {
-        let values: Vec<f64> = (0..1000).map(|i| i as f64 * 0.01).chain([f64::NAN, 1e6]).collect();
+        let values: Vec<f64> = (0..1000)
+            .map(|i| i as f64 * 0.01)
+            .chain([f64::NAN, 1e6])
+            .collect();
         let h = histogram(&values, 20);
         assert_eq!(h.counts.iter().sum::<usize>() + h.overflow, 1001);
         assert!(h.overflow >= 1);
         // Uniform data: the bins below the cut hold about the same count.
         let mean = h.counts.iter().sum::<usize>() as f64 / 20.0;
-        assert!(h.counts.iter().all(|&c| (c as f64 - mean).abs() <= 2.0), "{:?}", h.counts);
+        assert!(
+            h.counts.iter().all(|&c| (c as f64 - mean).abs() <= 2.0),
+            "{:?}",
+            h.counts
+        );
     }
 }

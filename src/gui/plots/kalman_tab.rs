@@ -15,7 +15,13 @@ use egui_plot::{Legend, Line, Plot, PlotPoints};
 const COMPONENTS: [&str; 5] = ["x (mm)", "y (mm)", "z (mm)", "φ (°)", "θ (°)"];
 
 /// Draws the tab.
-pub fn kalman_ui(app: &WorkbenchApp, plots: &mut PlotsState, options: &mut RunOptions, ui: &mut egui::Ui, cmds: &mut Vec<AppCommand>) {
+pub fn kalman_ui(
+    app: &WorkbenchApp,
+    plots: &mut PlotsState,
+    options: &mut RunOptions,
+    ui: &mut egui::Ui,
+    cmds: &mut Vec<AppCommand>,
+) {
     let kind = ExperimentKind::Kalman;
     let st = app.runs.get(kind);
     let o = &mut options.kalman;
@@ -27,11 +33,18 @@ pub fn kalman_ui(app: &WorkbenchApp, plots: &mut PlotsState, options: &mut RunOp
     ui.add_enabled_ui(!st.is_running(), |ui| {
         ui.horizontal(|ui| {
             let l = ui.label("noise");
-            ui.add(egui::DragValue::new(&mut o.noise_dbw).speed(0.5).range(-250.0..=0.0).suffix(" dBW"))
-                .labelled_by(l.id)
-                .on_hover_text("Noise per channel in dBW (the paper: −100 dBW)");
+            ui.add(
+                egui::DragValue::new(&mut o.noise_dbw)
+                    .speed(0.5)
+                    .range(-250.0..=0.0)
+                    .suffix(" dBW"),
+            )
+            .labelled_by(l.id)
+            .on_hover_text("Noise per channel in dBW (the paper: −100 dBW)");
             let l = ui.label("seed");
-            ui.add(egui::DragValue::new(&mut o.seed)).labelled_by(l.id).on_hover_text("Noise seed");
+            ui.add(egui::DragValue::new(&mut o.seed))
+                .labelled_by(l.id)
+                .on_hover_text("Noise seed");
         });
     });
     run_buttons_ui(app, kind, ui, cmds, None, ExportKind::KalmanCsv);
@@ -48,7 +61,12 @@ pub fn kalman_ui(app: &WorkbenchApp, plots: &mut PlotsState, options: &mut RunOp
     let comp = plots.kalman_component.min(4);
     let h = ((ui.available_height() - 60.0) / 2.0).clamp(160.0, 360.0);
     let id = "kalman-traces";
-    plot_title_ui(ui, id, &format!("Kalman: {} over time", COMPONENTS[comp]), cmds);
+    plot_title_ui(
+        ui,
+        id,
+        &format!("Kalman: {} over time", COMPONENTS[comp]),
+        cmds,
+    );
     let series = |f: &dyn Fn(&crate::gui::experiments::KalmanPoint) -> [f64; 5]| -> Vec<[f64; 2]> {
         pts.iter().map(|p| [p.t_s, f(p)[comp]]).collect()
     };
@@ -62,9 +80,17 @@ pub fn kalman_ui(app: &WorkbenchApp, plots: &mut PlotsState, options: &mut RunOp
         .y_axis_label(COMPONENTS[comp])
         .allow_scroll(false)
         .show(ui, |p| {
-            p.line(Line::new("true", PlotPoints::new(truth)).color(PATH_COLORS[0]).width(2.0));
+            p.line(
+                Line::new("true", PlotPoints::new(truth))
+                    .color(PATH_COLORS[0])
+                    .width(2.0),
+            );
             p.line(Line::new("raw", PlotPoints::new(raw)).color(PATH_COLORS[1]));
-            p.line(Line::new("filtered", PlotPoints::new(filt)).color(PATH_COLORS[2]).width(2.0));
+            p.line(
+                Line::new("filtered", PlotPoints::new(filt))
+                    .color(PATH_COLORS[2])
+                    .width(2.0),
+            );
         });
     record_rect(plots, id, resp.response.rect);
     let id = "kalman-errors";
@@ -80,7 +106,11 @@ pub fn kalman_ui(app: &WorkbenchApp, plots: &mut PlotsState, options: &mut RunOp
         .allow_scroll(false)
         .show(ui, |p| {
             p.line(Line::new("raw", PlotPoints::new(raw_e)).color(PATH_COLORS[1]));
-            p.line(Line::new("filtered", PlotPoints::new(filt_e)).color(PATH_COLORS[2]).width(2.0));
+            p.line(
+                Line::new("filtered", PlotPoints::new(filt_e))
+                    .color(PATH_COLORS[2])
+                    .width(2.0),
+            );
         });
     record_rect(plots, id, resp.response.rect);
 }

@@ -8,8 +8,15 @@ use crate::gui::commands::AppCommand;
 use egui_plot::{Legend, Line, MarkerShape, Plot, PlotPoints, Points};
 
 /// Draws the per-layer plot and its table.
-pub fn layers_ui(app: &WorkbenchApp, plots: &mut PlotsState, ui: &mut egui::Ui, cmds: &mut Vec<AppCommand>) {
-    let Some(result) = &app.accuracy.shown else { return };
+pub fn layers_ui(
+    app: &WorkbenchApp,
+    plots: &mut PlotsState,
+    ui: &mut egui::Ui,
+    cmds: &mut Vec<AppCommand>,
+) {
+    let Some(result) = &app.accuracy.shown else {
+        return;
+    };
     let s = &app.doc.settings;
     let values = pose_values(result, s.measure, s.map_mode);
     let layers = layer_stats(result, &values);
@@ -32,23 +39,33 @@ pub fn layers_ui(app: &WorkbenchApp, plots: &mut PlotsState, ui: &mut egui::Ui, 
         .allow_scroll(false)
         .show(ui, |p| {
             p.line(Line::new("mean", PlotPoints::new(mean.clone())).width(2.0));
-            p.points(Points::new("mean", PlotPoints::new(mean)).radius(4.0).shape(MarkerShape::Circle));
+            p.points(
+                Points::new("mean", PlotPoints::new(mean))
+                    .radius(4.0)
+                    .shape(MarkerShape::Circle),
+            );
             p.line(Line::new("95th percentile", PlotPoints::new(p95.clone())).width(2.0));
-            p.points(Points::new("95th percentile", PlotPoints::new(p95)).radius(4.0).shape(MarkerShape::Square));
+            p.points(
+                Points::new("95th percentile", PlotPoints::new(p95))
+                    .radius(4.0)
+                    .shape(MarkerShape::Square),
+            );
         });
     record_rect(plots, id, resp.response.rect);
     ui.add_space(6.0);
-    egui::Grid::new("layers-table").striped(true).show(ui, |ui| {
-        for h in ["z (mm)", "mean", "rms", "p95", "max"] {
-            ui.strong(h);
-        }
-        ui.end_row();
-        for (z, st) in &layers {
-            ui.label(format!("{z:.0}"));
-            for v in [st.mean, st.rms, st.p95, st.max] {
-                ui.label(format!("{v:.3}"));
+    egui::Grid::new("layers-table")
+        .striped(true)
+        .show(ui, |ui| {
+            for h in ["z (mm)", "mean", "rms", "p95", "max"] {
+                ui.strong(h);
             }
             ui.end_row();
-        }
-    });
+            for (z, st) in &layers {
+                ui.label(format!("{z:.0}"));
+                for v in [st.mean, st.rms, st.p95, st.max] {
+                    ui.label(format!("{v:.3}"));
+                }
+                ui.end_row();
+            }
+        });
 }

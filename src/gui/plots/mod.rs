@@ -103,15 +103,22 @@ pub fn plots_panel_ui(app: &mut WorkbenchApp, ui: &mut egui::Ui, cmds: &mut Vec<
     ui.separator();
     stale_banner_ui(app, ui);
     let app_ref: &WorkbenchApp = app;
-    egui::ScrollArea::vertical().id_salt("plots-scroll").auto_shrink([false, false]).show(ui, |ui| match plots.tab {
-        PlotTab::Summary => summary::summary_ui(app_ref, ui),
-        PlotTab::Histograms => histograms::histograms_ui(app_ref, &mut plots, ui, cmds),
-        PlotTab::Layers => layers::layers_ui(app_ref, &mut plots, ui, cmds),
-        PlotTab::Slice => slice::slice_ui(app_ref, &mut plots, ui, cmds),
-        PlotTab::Calibration => calibration_tab::calibration_ui(app_ref, &mut plots, &mut options, ui, cmds),
-        PlotTab::Kalman => kalman_tab::kalman_ui(app_ref, &mut plots, &mut options, ui, cmds),
-        PlotTab::Optimisation => optimisation_tab::optimisation_ui(app_ref, &mut plots, &mut options, ui, cmds),
-    });
+    egui::ScrollArea::vertical()
+        .id_salt("plots-scroll")
+        .auto_shrink([false, false])
+        .show(ui, |ui| match plots.tab {
+            PlotTab::Summary => summary::summary_ui(app_ref, ui),
+            PlotTab::Histograms => histograms::histograms_ui(app_ref, &mut plots, ui, cmds),
+            PlotTab::Layers => layers::layers_ui(app_ref, &mut plots, ui, cmds),
+            PlotTab::Slice => slice::slice_ui(app_ref, &mut plots, ui, cmds),
+            PlotTab::Calibration => {
+                calibration_tab::calibration_ui(app_ref, &mut plots, &mut options, ui, cmds)
+            }
+            PlotTab::Kalman => kalman_tab::kalman_ui(app_ref, &mut plots, &mut options, ui, cmds),
+            PlotTab::Optimisation => {
+                optimisation_tab::optimisation_ui(app_ref, &mut plots, &mut options, ui, cmds)
+            }
+        });
     app.ui_state.plots = plots;
     app.run_options = options;
 }
@@ -128,9 +135,15 @@ fn stale_banner_ui(app: &WorkbenchApp, ui: &mut egui::Ui) {
         return;
     }
     if let Some(b) = &acc.blocked {
-        ui.colored_label(ui.visuals().warn_fg_color, format!("stale: these results are of the last valid layout ({b})"));
+        ui.colored_label(
+            ui.visuals().warn_fg_color,
+            format!("stale: these results are of the last valid layout ({b})"),
+        );
     } else if let Some(f) = &acc.failure {
-        ui.colored_label(ui.visuals().warn_fg_color, format!("stale: the newest computation failed ({f})"));
+        ui.colored_label(
+            ui.visuals().warn_fg_color,
+            format!("stale: the newest computation failed ({f})"),
+        );
     }
 }
 
@@ -139,8 +152,14 @@ pub fn plot_title_ui(ui: &mut egui::Ui, id: PlotId, title: &str, cmds: &mut Vec<
     ui.horizontal(|ui| {
         ui.strong(title);
         ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-            if ui.small_button("PNG").on_hover_text(format!("Export the plot '{title}' as PNG")).clicked() {
-                cmds.push(AppCommand::ChooseFile(FilePurpose::Export(ExportKind::PlotPng(id))));
+            if ui
+                .small_button("PNG")
+                .on_hover_text(format!("Export the plot '{title}' as PNG"))
+                .clicked()
+            {
+                cmds.push(AppCommand::ChooseFile(FilePurpose::Export(
+                    ExportKind::PlotPng(id),
+                )));
             }
         });
     });

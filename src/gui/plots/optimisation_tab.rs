@@ -12,7 +12,13 @@ use egui::RichText;
 use egui_plot::{Line, Plot, PlotPoints, Points};
 
 /// Draws the tab.
-pub fn optimisation_ui(app: &WorkbenchApp, plots: &mut PlotsState, options: &mut RunOptions, ui: &mut egui::Ui, cmds: &mut Vec<AppCommand>) {
+pub fn optimisation_ui(
+    app: &WorkbenchApp,
+    plots: &mut PlotsState,
+    options: &mut RunOptions,
+    ui: &mut egui::Ui,
+    cmds: &mut Vec<AppCommand>,
+) {
     let kind = ExperimentKind::Optimisation;
     let st = app.runs.get(kind);
     let o = &mut options.optimisation;
@@ -46,14 +52,24 @@ pub fn optimisation_ui(app: &WorkbenchApp, plots: &mut PlotsState, options: &mut
             ui.end_row();
         });
     });
-    run_buttons_ui(app, kind, ui, cmds, Some("Load result as layout"), ExportKind::OptimisationCsv);
+    run_buttons_ui(
+        app,
+        kind,
+        ui,
+        cmds,
+        Some("Load result as layout"),
+        ExportKind::OptimisationCsv,
+    );
     let pts = &st.optimisation;
     if pts.is_empty() {
         return;
     }
     let id = "optimisation";
     plot_title_ui(ui, id, "Optimisation: best objective per iteration", cmds);
-    let best: Vec<[f64; 2]> = pts.iter().map(|p| [p.iteration as f64, p.best_value]).collect();
+    let best: Vec<[f64; 2]> = pts
+        .iter()
+        .map(|p| [p.iteration as f64, p.best_value])
+        .collect();
     let h = (ui.available_height() - 60.0).clamp(200.0, 420.0);
     let resp = Plot::new(id)
         .height(h)

@@ -208,7 +208,8 @@ impl OrbitCamera {
         let half_fov_y = 0.5 * self.fov_y_rad;
         let half_fov_x = (half_fov_y.tan() * aspect.max(1e-3)).atan();
         let half = half_fov_y.min(half_fov_x);
-        self.distance_m = (1.05 * radius / half.sin()).clamp(Self::MIN_DISTANCE_M, Self::MAX_DISTANCE_M);
+        self.distance_m =
+            (1.05 * radius / half.sin()).clamp(Self::MIN_DISTANCE_M, Self::MAX_DISTANCE_M);
     }
 
     /// The mapping between world and screen for a viewport `rect` (in egui points).
@@ -374,13 +375,23 @@ mod tests {
         ];
         for (view, forward, screen_right, screen_up) in cases {
             c.set_preset(view);
-            assert!((c.forward() - forward).length() < 1e-6, "{view:?}: {}", c.forward());
+            assert!(
+                (c.forward() - forward).length() < 1e-6,
+                "{view:?}: {}",
+                c.forward()
+            );
             let p = c.projector(rect());
             let r = screen_dir(&p, c.target_m, screen_right);
             let u = screen_dir(&p, c.target_m, screen_up);
-            assert!((r - egui::vec2(1.0, 0.0)).length() < 1e-4, "{view:?} right {r:?}");
+            assert!(
+                (r - egui::vec2(1.0, 0.0)).length() < 1e-4,
+                "{view:?} right {r:?}"
+            );
             // Screen y grows downwards.
-            assert!((u - egui::vec2(0.0, -1.0)).length() < 1e-4, "{view:?} up {u:?}");
+            assert!(
+                (u - egui::vec2(0.0, -1.0)).length() < 1e-4,
+                "{view:?} up {u:?}"
+            );
         }
     }
 
@@ -393,7 +404,11 @@ mod tests {
         c.pan(Vec2::new(30.0, -12.0), r.height());
         // A point at the (old) target's depth moves exactly with the pointer.
         let (t1, _) = c.projector(r).project(target).unwrap();
-        assert!(((t1 - t0) - egui::vec2(30.0, -12.0)).length() < 1e-2, "{:?}", t1 - t0);
+        assert!(
+            ((t1 - t0) - egui::vec2(30.0, -12.0)).length() < 1e-2,
+            "{:?}",
+            t1 - t0
+        );
     }
 
     #[test]
@@ -425,7 +440,10 @@ mod tests {
                 if i & 4 == 0 { lo.z } else { hi.z },
             );
             let (s, d) = p.project(corner).unwrap();
-            assert!(rect().contains(s) && (0.0..1.0).contains(&d), "{corner} -> {s:?}");
+            assert!(
+                rect().contains(s) && (0.0..1.0).contains(&d),
+                "{corner} -> {s:?}"
+            );
         }
     }
 

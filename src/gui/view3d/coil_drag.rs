@@ -297,14 +297,18 @@ mod tests {
         let (grab_screen, _) = p.project(grab).unwrap();
         let drag = CoilDrag::begin(0, centre, grab, grab_screen);
         let pointer = grab_screen + egui::vec2(120.0, -45.0);
-        let new_centre = drag.centre_for(&p.ray(pointer), cam.forward(), None).unwrap();
+        let new_centre = drag
+            .centre_for(&p.ray(pointer), cam.forward(), None)
+            .unwrap();
         let depth = |w: Vec3| (w - cam.eye_m()).dot(cam.forward());
         assert!((depth(new_centre) - depth(centre)).abs() < 1e-5);
         // The grabbed point is under the pointer.
         let (s, _) = p.project(new_centre + drag.grab_offset_m).unwrap();
         assert!((s - pointer).length() < 1e-2, "{s:?}");
         // No motion → no change.
-        let same = drag.centre_for(&p.ray(grab_screen), cam.forward(), None).unwrap();
+        let same = drag
+            .centre_for(&p.ray(grab_screen), cam.forward(), None)
+            .unwrap();
         assert!((same - centre).length() < 1e-5);
     }
 
@@ -317,7 +321,9 @@ mod tests {
         let drag = CoilDrag::begin(3, centre, grab, gs);
         for axis in WorldAxis::ALL {
             let pointer = gs + egui::vec2(80.0, 60.0);
-            let c = drag.centre_for(&p.ray(pointer), cam.forward(), Some(axis)).unwrap();
+            let c = drag
+                .centre_for(&p.ray(pointer), cam.forward(), Some(axis))
+                .unwrap();
             let moved = c - centre;
             for other in WorldAxis::ALL.into_iter().filter(|&o| o != axis) {
                 assert_eq!(moved.dot(other.unit()), 0.0, "{axis:?} moved {other:?}");
@@ -355,7 +361,10 @@ mod tests {
         let target = centre + 0.05 * Vec3::new(1.0, 0.0, 1.0).normalize();
         let (s, _) = p.project(target).unwrap();
         let axis = rot.axis_for(&p.ray(s));
-        assert!((axis - Vec3::new(1.0, 0.0, 1.0).normalize()).length() < 1e-3, "{axis}");
+        assert!(
+            (axis - Vec3::new(1.0, 0.0, 1.0).normalize()).length() < 1e-3,
+            "{axis}"
+        );
         let (phi, theta) = angles_from_axis(axis.as_dvec3());
         assert!(phi.abs() < 1e-3 && (theta - std::f64::consts::FRAC_PI_4).abs() < 1e-3);
     }
@@ -363,9 +372,17 @@ mod tests {
     #[test]
     fn angles_from_axis_inverts_axis_from_angles() {
         use crate::sim::direction::axis_from_angles;
-        for (phi, theta) in [(0.3, 1.0), (-2.5, 0.2), (3.0, 2.9), (-0.1, 1.5707)] {
+        for (phi, theta) in [
+            (0.3, 1.0),
+            (-2.5, 0.2),
+            (3.0, 2.9),
+            (-0.1, std::f64::consts::FRAC_PI_2),
+        ] {
             let (p, t) = angles_from_axis(axis_from_angles(phi, theta));
-            assert!((p - phi).abs() < 1e-9 && (t - theta).abs() < 1e-9, "{phi},{theta}");
+            assert!(
+                (p - phi).abs() < 1e-9 && (t - theta).abs() < 1e-9,
+                "{phi},{theta}"
+            );
         }
         assert_eq!(angles_from_axis(DVec3::Z), (0.0, 0.0));
         let (_, t) = angles_from_axis(-DVec3::Z);

@@ -156,7 +156,9 @@ mod tests {
         let lin = Colormap::Viridis.sample(1.0);
         assert_eq!(lin.to_srgba_unmultiplied(), [0xfd, 0xe7, 0x25, 255]);
         assert_eq!(
-            Colormap::Greys.sample_value(5.0, 0.0, 10.0).to_srgba_unmultiplied()[..3],
+            Colormap::Greys
+                .sample_value(5.0, 0.0, 10.0)
+                .to_srgba_unmultiplied()[..3],
             Colormap::Greys.sample_srgb(0.5)
         );
     }

@@ -41,7 +41,10 @@ pub fn demo_scene(
     let max_value = {
         let mut v: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
         v.sort_by(f64::total_cmp);
-        v.get(((v.len() as f64) * 0.95) as usize).copied().unwrap_or(1.0).max(1e-9)
+        v.get(((v.len() as f64) * 0.95) as usize)
+            .copied()
+            .unwrap_or(1.0)
+            .max(1e-9)
     };
     let colormap = Colormap::Viridis;
     let points = poses

@@ -86,12 +86,15 @@ pub(super) fn build(
         })
         .collect();
 
-    let mut segments = Vec::with_capacity(64 + scene.paths.iter().map(|p| p.points_m.len()).sum::<usize>());
+    let mut segments =
+        Vec::with_capacity(64 + scene.paths.iter().map(|p| p.points_m.len()).sum::<usize>());
     let line_px = ppp;
     if view.options.show_ground_grid {
         let extent = view
             .last_bounds
-            .map_or(0.3, |(lo, hi)| lo.abs().max(hi.abs()).truncate().max_element())
+            .map_or(0.3, |(lo, hi)| {
+                lo.abs().max(hi.abs()).truncate().max_element()
+            })
             .clamp(0.1, 2.0);
         let half = (extent / 0.05).ceil() * 0.05 + 0.05;
         let grid = egui::Rgba::from_rgba_premultiplied(0.05, 0.055, 0.065, 0.4);
@@ -111,7 +114,13 @@ pub(super) fn build(
             (Vec3::Y, egui::Rgba::from_rgb(0.12, 0.75, 0.12)),
             (Vec3::Z, egui::Rgba::from_rgb(0.15, 0.3, 1.0)),
         ] {
-            push_segment(&mut segments, Vec3::ZERO, dir * AXIS_LENGTH_M, c, 2.5 * line_px);
+            push_segment(
+                &mut segments,
+                Vec3::ZERO,
+                dir * AXIS_LENGTH_M,
+                c,
+                2.5 * line_px,
+            );
         }
     }
     for path in &scene.paths {
@@ -124,7 +133,13 @@ pub(super) fn build(
         let axis = c.axis.normalize_or(Vec3::Z);
         let top = c.centre_m + axis * 0.5 * c.height_m;
         let stub = egui::Rgba::from_rgb(0.85, 0.85, 0.85);
-        push_segment(&mut segments, top, top + axis * 0.6 * c.height_m, stub, 1.5 * line_px);
+        push_segment(
+            &mut segments,
+            top,
+            top + axis * 0.6 * c.height_m,
+            stub,
+            1.5 * line_px,
+        );
     }
     // Selected coil: rings around its caps, the handle's stem and knob.
     if let Some(i) = scene.selected_coil
@@ -176,13 +191,18 @@ pub(super) fn build(
 /// used when there is no wgpu renderer, so the view still shows where things are and still
 /// reacts to the mouse.
 pub(super) fn flat_fallback_ui(painter: &egui::Painter, projector: &Projector, frame: &FrameData) {
-    let to_color = |c: [f32; 4]| egui::Color32::from(egui::Rgba::from_rgba_premultiplied(c[0], c[1], c[2], c[3]));
+    let to_color = |c: [f32; 4]| {
+        egui::Color32::from(egui::Rgba::from_rgba_premultiplied(c[0], c[1], c[2], c[3]))
+    };
     let ppp = (frame.uniforms.viewport_px[0] / projector.rect.width().max(1.0)).max(0.1);
     for s in &frame.segments {
         let a = Vec3::new(s.a_width[0], s.a_width[1], s.a_width[2]);
         let b = Vec3::new(s.b[0], s.b[1], s.b[2]);
         if let (Some((pa, _)), Some((pb, _))) = (projector.project(a), projector.project(b)) {
-            painter.line_segment([pa, pb], egui::Stroke::new(s.a_width[3] / ppp, to_color(s.color)));
+            painter.line_segment(
+                [pa, pb],
+                egui::Stroke::new(s.a_width[3] / ppp, to_color(s.color)),
+            );
         }
     }
     // Coils as their projected cap outlines and points as discs, far to near.
@@ -198,7 +218,11 @@ pub(super) fn flat_fallback_ui(painter: &egui::Painter, projector: &Projector, f
         }
     }
     for p in &frame.points {
-        let pos = Vec3::new(p.position_radius[0], p.position_radius[1], p.position_radius[2]);
+        let pos = Vec3::new(
+            p.position_radius[0],
+            p.position_radius[1],
+            p.position_radius[2],
+        );
         if let Some((_, d)) = projector.project(pos) {
             items.push((d, Item::Point(p)));
         }
@@ -234,7 +258,11 @@ pub(super) fn flat_fallback_ui(painter: &egui::Painter, projector: &Projector, f
                 }
             }
             Item::Point(p) => {
-                let pos = Vec3::new(p.position_radius[0], p.position_radius[1], p.position_radius[2]);
+                let pos = Vec3::new(
+                    p.position_radius[0],
+                    p.position_radius[1],
+                    p.position_radius[2],
+                );
                 if let Some((s, _)) = projector.project(pos) {
                     let r = (p.position_radius[3] * projector.points_per_metre_at(pos)).max(1.5);
                     painter.circle_filled(s, r, to_color(p.color));

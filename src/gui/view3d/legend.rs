@@ -43,7 +43,12 @@ pub fn legend_ui(ui: &egui::Ui, view_rect: egui::Rect, legend: &ColorLegend) -> 
     let labels = [legend.max, 0.5 * (legend.min + legend.max), legend.min].map(format_value);
     let label_w = labels
         .iter()
-        .map(|s| painter.layout_no_wrap(s.clone(), font.clone(), text_color).size().x)
+        .map(|s| {
+            painter
+                .layout_no_wrap(s.clone(), font.clone(), text_color)
+                .size()
+                .x
+        })
         .fold(0.0, f32::max);
     let title = painter.layout_no_wrap(legend.title.clone(), font.clone(), text_color);
     let width = (bar.x + 6.0 + label_w).max(title.size().x) + 2.0 * 8.0;
@@ -81,11 +86,10 @@ pub fn legend_ui(ui: &egui::Ui, view_rect: egui::Rect, legend: &ColorLegend) -> 
         egui::Stroke::new(1.0, egui::Color32::from_gray(200)),
         egui::StrokeKind::Outside,
     );
-    for (label, y) in labels.iter().zip([
-        bar_rect.top(),
-        bar_rect.center().y,
-        bar_rect.bottom(),
-    ]) {
+    for (label, y) in labels
+        .iter()
+        .zip([bar_rect.top(), bar_rect.center().y, bar_rect.bottom()])
+    {
         painter.text(
             egui::pos2(bar_rect.right() + 6.0, y),
             egui::Align2::LEFT_CENTER,

@@ -34,8 +34,14 @@ pub fn unit_cylinder(segments: usize) -> (Vec<MeshVertex>, Vec<u16>) {
     // Mantle: 2 vertices per segment edge.
     for i in 0..n {
         let (c, s) = ring(i);
-        v.push(MeshVertex { position: [c, s, -0.5], normal: [c, s, 0.0] });
-        v.push(MeshVertex { position: [c, s, 0.5], normal: [c, s, 0.0] });
+        v.push(MeshVertex {
+            position: [c, s, -0.5],
+            normal: [c, s, 0.0],
+        });
+        v.push(MeshVertex {
+            position: [c, s, 0.5],
+            normal: [c, s, 0.0],
+        });
     }
     for i in 0..n {
         let j = (i + 1) % n;
@@ -45,15 +51,25 @@ pub fn unit_cylinder(segments: usize) -> (Vec<MeshVertex>, Vec<u16>) {
     // Caps: centre + ring each.
     for (z, nz) in [(0.5f32, 1.0f32), (-0.5, -1.0)] {
         let centre = v.len();
-        v.push(MeshVertex { position: [0.0, 0.0, z], normal: [0.0, 0.0, nz] });
+        v.push(MeshVertex {
+            position: [0.0, 0.0, z],
+            normal: [0.0, 0.0, nz],
+        });
         let first = v.len();
         for i in 0..n {
             let (c, s) = ring(i);
-            v.push(MeshVertex { position: [c, s, z], normal: [0.0, 0.0, nz] });
+            v.push(MeshVertex {
+                position: [c, s, z],
+                normal: [0.0, 0.0, nz],
+            });
         }
         for i in 0..n {
             let (a, b) = (first + i, first + (i + 1) % n);
-            let tri = if nz > 0.0 { [centre, a, b] } else { [centre, b, a] };
+            let tri = if nz > 0.0 {
+                [centre, a, b]
+            } else {
+                [centre, b, a]
+            };
             idx.extend(tri.map(|k| k as u16));
         }
     }
@@ -84,9 +100,18 @@ pub fn box_edges(min: Vec3, max: Vec3) -> [(Vec3, Vec3); 12] {
     };
     // Pairs of corners differing in one bit.
     let pairs: [(u8, u8); 12] = [
-        (0, 1), (2, 3), (4, 5), (6, 7),
-        (0, 2), (1, 3), (4, 6), (5, 7),
-        (0, 4), (1, 5), (2, 6), (3, 7),
+        (0, 1),
+        (2, 3),
+        (4, 5),
+        (6, 7),
+        (0, 2),
+        (1, 3),
+        (4, 6),
+        (5, 7),
+        (0, 4),
+        (1, 5),
+        (2, 6),
+        (3, 7),
     ];
     pairs.map(|(i, j)| (c(i), c(j)))
 }
@@ -148,7 +173,12 @@ mod tests {
         let total: f32 = edges.iter().map(|(a, b)| (*b - *a).length()).sum();
         assert!((total - 4.0 * (0.5 + 0.5 + 0.5)).abs() < 1e-5);
         for (a, b) in edges {
-            assert_eq!(((b - a).abs().cmpgt(Vec3::splat(1e-9))).bitmask().count_ones(), 1);
+            assert_eq!(
+                ((b - a).abs().cmpgt(Vec3::splat(1e-9)))
+                    .bitmask()
+                    .count_ones(),
+                1
+            );
         }
     }
 

@@ -14,6 +14,7 @@ pub mod camera;
 pub mod coil_drag;
 pub mod colormap;
 pub mod demo;
+mod frame;
 pub mod legend;
 pub mod mesh;
 pub mod overlay;
@@ -21,7 +22,6 @@ pub mod picking;
 pub mod renderer;
 #[cfg(feature = "snapshots")]
 pub mod snapshot_renderer;
-mod frame;
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -213,11 +213,14 @@ impl View3d {
     /// and a flat outline drawing instead of crashing.
     pub fn new(render_state: Option<&egui_wgpu::RenderState>) -> Self {
         let target = render_state.map(|rs| RenderTarget::default_for(rs.target_format));
-        Self::new_with_target(render_state, target.unwrap_or(RenderTarget {
-            color_format: egui_wgpu::wgpu::TextureFormat::Rgba8Unorm,
-            depth_format: None,
-            msaa_samples: 1,
-        }))
+        Self::new_with_target(
+            render_state,
+            target.unwrap_or(RenderTarget {
+                color_format: egui_wgpu::wgpu::TextureFormat::Rgba8Unorm,
+                depth_format: None,
+                msaa_samples: 1,
+            }),
+        )
     }
 
     /// Like [`View3d::new`] with the pass's formats given explicitly (see
@@ -429,7 +432,10 @@ impl View3d {
         if !lines.is_empty() {
             // A real label (not painter text) so that tests and screen readers can find it.
             let area = egui::Rect::from_min_max(
-                egui::pos2(rect.left() + 8.0, rect.bottom() - 70.0 - 16.0 * lines.len() as f32),
+                egui::pos2(
+                    rect.left() + 8.0,
+                    rect.bottom() - 70.0 - 16.0 * lines.len() as f32,
+                ),
                 egui::pos2(rect.right() - 8.0, rect.bottom() - 40.0),
             );
             ui.scope_builder(
@@ -476,7 +482,12 @@ impl View3d {
         })
     }
 
-    fn pick_at(&self, scene: &Scene, projector: &Projector, pos: egui::Pos2) -> Option<picking::Hit> {
+    fn pick_at(
+        &self,
+        scene: &Scene,
+        projector: &Projector,
+        pos: egui::Pos2,
+    ) -> Option<picking::Hit> {
         let ray = projector.ray(pos);
         pick(
             &ray,
@@ -651,9 +662,10 @@ impl View3d {
                 events.push(ViewEvent::DragFinished { index: w.index });
                 self.wheel = None;
             } else {
-                ui.ctx().request_repaint_after(std::time::Duration::from_secs_f64(
-                    WHEEL_GESTURE_END_S - (now - w.last_time_s) + 0.01,
-                ));
+                ui.ctx()
+                    .request_repaint_after(std::time::Duration::from_secs_f64(
+                        WHEEL_GESTURE_END_S - (now - w.last_time_s) + 0.01,
+                    ));
             }
         }
         if !response.contains_pointer() {
@@ -689,12 +701,14 @@ impl View3d {
         });
         for (amount_pt, modifiers) in wheel {
             let rotating = modifiers.ctrl || modifiers.command || modifiers.shift;
-            let coil = scene
-                .selected_coil
-                .filter(|&i| i < scene.coils.len());
+            let coil = scene.selected_coil.filter(|&i| i < scene.coils.len());
             if rotating && let Some(index) = coil {
                 let step = WHEEL_ROTATION_STEP_RAD * f64::from(amount_pt) / 50.0;
-                let (dphi, dtheta) = if modifiers.shift { (0.0, step) } else { (step, 0.0) };
+                let (dphi, dtheta) = if modifiers.shift {
+                    (0.0, step)
+                } else {
+                    (step, 0.0)
+                };
                 let (phi_rad, theta_rad) = WheelRotation::step(
                     &mut self.wheel,
                     index,
@@ -708,9 +722,10 @@ impl View3d {
                     phi_rad,
                     theta_rad,
                 });
-                ui.ctx().request_repaint_after(std::time::Duration::from_secs_f64(
-                    WHEEL_GESTURE_END_S + 0.01,
-                ));
+                ui.ctx()
+                    .request_repaint_after(std::time::Duration::from_secs_f64(
+                        WHEEL_GESTURE_END_S + 0.01,
+                    ));
             } else if amount_pt != 0.0 {
                 let projector = self.camera.projector(rect);
                 let pointer = response.hover_pos().unwrap_or(rect.center());

@@ -233,8 +233,22 @@ mod tests {
         let inside = Ray::new(Vec3::new(0.0, 0.3, 0.0), Vec3::X);
         assert!(close(ray_sphere(&inside, Vec3::ZERO, 0.5).unwrap(), 0.4));
         // Misses (offset 0.6 > 0.5) and sphere behind the origin.
-        assert!(ray_sphere(&Ray::new(Vec3::new(-1.0, 0.6, 0.0), Vec3::X), Vec3::ZERO, 0.5).is_none());
-        assert!(ray_sphere(&Ray::new(Vec3::new(1.0, 0.0, 0.0), Vec3::X), Vec3::ZERO, 0.5).is_none());
+        assert!(
+            ray_sphere(
+                &Ray::new(Vec3::new(-1.0, 0.6, 0.0), Vec3::X),
+                Vec3::ZERO,
+                0.5
+            )
+            .is_none()
+        );
+        assert!(
+            ray_sphere(
+                &Ray::new(Vec3::new(1.0, 0.0, 0.0), Vec3::X),
+                Vec3::ZERO,
+                0.5
+            )
+            .is_none()
+        );
     }
 
     #[test]
@@ -246,7 +260,9 @@ mod tests {
         assert!(close(t, 1.0 - 0.012), "{t}");
         // Above the top cap (z = 0.116 > 0.115): misses.
         let above = Ray::new(Vec3::new(-1.0, 0.0, 0.116), Vec3::X);
-        assert!(ray_capped_cylinder(&above, Vec3::new(0.0, 0.0, 0.1), Vec3::Z, 0.015, 0.03).is_none());
+        assert!(
+            ray_capped_cylinder(&above, Vec3::new(0.0, 0.0, 0.1), Vec3::Z, 0.015, 0.03).is_none()
+        );
     }
 
     #[test]
@@ -257,7 +273,9 @@ mod tests {
         assert!(close(t, 1.0 - 0.115), "{t}");
         // Outside the radius: misses.
         let off = Ray::new(Vec3::new(0.016, 0.0, 1.0), -Vec3::Z);
-        assert!(ray_capped_cylinder(&off, Vec3::new(0.0, 0.0, 0.1), Vec3::Z, 0.015, 0.03).is_none());
+        assert!(
+            ray_capped_cylinder(&off, Vec3::new(0.0, 0.0, 0.1), Vec3::Z, 0.015, 0.03).is_none()
+        );
     }
 
     #[test]
@@ -311,7 +329,12 @@ mod tests {
         assert_eq!(hit.target, PickTarget::Coil(1));
         assert!(close(hit.t, 1.2 - 0.015));
         let from_right = Ray::new(Vec3::new(1.0, 0.0, 0.0), -Vec3::X);
-        assert_eq!(pick(&from_right, &coils, &points, 0.005, None).unwrap().target, PickTarget::Coil(0));
+        assert_eq!(
+            pick(&from_right, &coils, &points, 0.005, None)
+                .unwrap()
+                .target,
+            PickTarget::Coil(0)
+        );
         // The point between them, seen from above.
         let down = Ray::new(Vec3::new(0.35, 0.0, 1.0), -Vec3::Z);
         let hit = pick(&down, &coils, &points, 0.005, None).unwrap();

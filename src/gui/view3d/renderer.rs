@@ -279,7 +279,8 @@ impl View3dResources {
             6 => Float32x4, 7 => Float32x4
         ];
         let point_attrs = wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4];
-        let segment_attrs = wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4, 2 => Float32x4];
+        let segment_attrs =
+            wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4, 2 => Float32x4];
 
         let make = |label: &str,
                     vs: &str,
@@ -482,8 +483,10 @@ impl egui_wgpu::CallbackTrait for View3dCallback {
             render_pass.set_pipeline(&resources.mesh_pipeline);
             render_pass.set_vertex_buffer(0, resources.cylinder_vertices.slice(..));
             render_pass.set_vertex_buffer(1, view.coils.buffer.slice(..));
-            render_pass
-                .set_index_buffer(resources.cylinder_indices.slice(..), wgpu::IndexFormat::Uint16);
+            render_pass.set_index_buffer(
+                resources.cylinder_indices.slice(..),
+                wgpu::IndexFormat::Uint16,
+            );
             render_pass.draw_indexed(0..resources.cylinder_index_count, 0, 0..n_coils);
         }
         let n_points = self.frame.points.len() as u32;
@@ -525,7 +528,10 @@ mod tests {
         let none = RenderTarget::for_native_options(f, 0, 0, 0);
         assert_eq!((none.depth_format, none.msaa_samples), (None, 1));
         let ds = RenderTarget::for_native_options(f, 24, 8, 1);
-        assert_eq!(ds.depth_format, Some(wgpu::TextureFormat::Depth24PlusStencil8));
+        assert_eq!(
+            ds.depth_format,
+            Some(wgpu::TextureFormat::Depth24PlusStencil8)
+        );
     }
 
     #[test]

@@ -174,8 +174,11 @@ impl egui_kittest::TestRenderer for DepthMsaaRenderer {
                 .forget_lifetime();
             renderer.render(&mut pass, &tessellated, &screen);
         }
-        rs.queue
-            .submit(user_buffers.into_iter().chain(std::iter::once(encoder.finish())));
+        rs.queue.submit(
+            user_buffers
+                .into_iter()
+                .chain(std::iter::once(encoder.finish())),
+        );
         device
             .poll(wgpu::PollType::Wait {
                 submission_index: None,
