@@ -205,6 +205,11 @@ impl WorkbenchApp {
     pub fn workbench_ui(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         self.worker.set_context(&ctx);
+        if self.ui_state.frames == 0 {
+            // Ask for the keyboard focus: without a window manager (e.g. under Xvfb) a new
+            // window does not get it, and the shortcuts would not reach it.
+            ctx.send_viewport_cmd(egui::ViewportCommand::Focus);
+        }
         self.ui_state.frames += 1;
         self.receive_responses();
         self.receive_files();
@@ -216,7 +221,7 @@ impl WorkbenchApp {
         super::status_bar::status_bar_ui(self, ui, &mut cmds);
         egui::Panel::left("layout-panel")
             .resizable(true)
-            .default_size(560.0)
+            .default_size(500.0)
             .min_size(380.0)
             .show(ui, |ui| {
                 super::layout_panel::layout_panel_ui(self, ui, &mut cmds)

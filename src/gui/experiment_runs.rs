@@ -275,7 +275,7 @@ impl OptimisationRun {
         let ok = o.constraints().satisfied(&layout);
         RunOutcome {
             text: format!(
-                "{}: {} {} → {best:.6} {unit} after {} evaluations{}",
+                "{}: {} from {} to {best:.6} {unit} after {} evaluations{}",
                 if finished { "finished" } else { "best so far" },
                 self.objective.name(),
                 format_args!("{start:.6}"),

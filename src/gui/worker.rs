@@ -52,7 +52,7 @@ pub struct AccuracyResult {
     pub sweep: SweepResult,
     /// CRLB standard deviations per pose `(position m, axis rad)`, `None` where singular; the
     /// whole map is `None` when the build has no CRLB or the noise is off.
-    pub crlb: Option<Vec<Option<(f64, f64)>>>,
+    pub crlb: CrlbMap,
     /// Wall time of the computation, seconds.
     pub elapsed_s: f64,
 }
@@ -308,7 +308,10 @@ fn accuracy_loop(
     }
 }
 
-type AccuracyOutcome = (SweepResult, Option<Vec<Option<(f64, f64)>>>);
+/// Per-pose CRLB standard deviations `(position m, axis rad)`; see [`AccuracyResult::crlb`].
+pub type CrlbMap = Option<Vec<Option<(f64, f64)>>>;
+
+type AccuracyOutcome = (SweepResult, CrlbMap);
 
 fn run_accuracy(
     req: &AccuracyRequest,
@@ -377,10 +380,7 @@ fn experiment_loop(
 
 /// The CRLB map of the request from the core (`experiments::crlb_map`); `None` without noise,
 /// where every bound is zero.
-/// Per pose `(position_std_m, axis_std_rad)`, `None` where the bound is singular.
-type CrlbMap = Vec<Option<(f64, f64)>>;
-
-fn crlb_of(req: &AccuracyRequest) -> Result<Option<CrlbMap>, SimError> {
+fn crlb_of(req: &AccuracyRequest) -> Result<CrlbMap, SimError> {
     if req.noise.sigma_v() == 0.0 {
         return Ok(None);
     }

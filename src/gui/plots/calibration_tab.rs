@@ -166,10 +166,7 @@ pub fn run_buttons_ui(
                 None => egui::ProgressBar::new(0.0).animate(true),
             };
             ui.add(bar.desired_width(160.0));
-        } else if ui
-            .button(format!("Start {}", kind.title().to_lowercase()))
-            .clicked()
-        {
+        } else if ui.button(format!("Start {}", kind.title())).clicked() {
             cmds.push(AppCommand::StartRun(kind));
         }
         let has_layout = st.outcome.as_ref().is_some_and(|o| o.layout.is_some());
