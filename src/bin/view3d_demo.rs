@@ -7,7 +7,9 @@
 //! ```
 //! `--bench-frames N` moves coil 1 on a circle every frame (as a drag would, through the same
 //! scene rebuild) with continuous repainting, prints the frame-interval statistics after N
-//! frames and exits.
+//! frames and exits. For finding where a frame's time goes: `--empty` draws an empty scene,
+//! `--blank 1` no view at all (an unfilled panel), `--blank 2` a filled panel instead of the view;
+//! `--no-vsync` presents without waiting for the display; `--msaa N` sets the sample count.
 
 use std::time::Instant;
 
@@ -23,6 +25,10 @@ struct Demo {
     scene: Scene,
     bench: Option<Bench>,
     log: Vec<String>,
+    /// `--empty`: show an empty scene (to time the window without the 3D content).
+    empty: bool,
+    /// `--blank N`: no 3D view at all: 1 = nothing, 2 = a filled central panel (timing floor).
+    blank: u8,
 }
 
 struct Bench {
@@ -31,6 +37,7 @@ struct Bench {
     ui_ms: Vec<f64>,
     last: Option<Instant>,
     start_position: glam::DVec3,
+    reported: bool,
 }
 
 impl Demo {
@@ -118,19 +125,33 @@ impl eframe::App for Demo {
             self.selected = Some(0);
         }
         self.rebuild();
+        if self.empty {
+            self.scene = Scene::default();
+        }
         egui::Panel::bottom("log").show(ui, |ui| {
             for line in &self.log {
                 ui.monospace(line);
             }
         });
-        egui::CentralPanel::no_frame().show(ui, |ui| {
-            let events = self.view.ui(ui, &self.scene);
-            self.apply(events);
-        });
+        match self.blank {
+            0 => {
+                egui::CentralPanel::no_frame().show(ui, |ui| {
+                    let events = self.view.ui(ui, &self.scene);
+                    self.apply(events);
+                });
+            }
+            1 => {
+                egui::CentralPanel::no_frame().show(ui, |ui| ui.label("blank"));
+            }
+            _ => {
+                egui::CentralPanel::default().show(ui, |ui| ui.label("blank, panel fill"));
+            }
+        }
         if let Some(b) = &mut self.bench {
             b.ui_ms.push(frame_start.elapsed().as_secs_f64() * 1e3);
             ui.ctx().request_repaint();
-            if b.intervals_ms.len() >= b.frames {
+            if b.intervals_ms.len() >= b.frames && !b.reported {
+                b.reported = true;
                 report(b);
                 ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
             }
@@ -172,18 +193,23 @@ fn main() -> eframe::Result {
         .and_then(|i| args.get(i + 1))
         .and_then(|s| s.parse::<u16>().ok())
         .unwrap_or(view3d::MULTISAMPLING);
+    let vsync = !args.iter().any(|a| a == "--no-vsync");
     let mut options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1400.0, 900.0])
             .with_title("emtsim 3D view demo"),
         ..Default::default()
     };
+    if !vsync {
+        options.wgpu_options.surface.present_mode = egui_wgpu::wgpu::PresentMode::AutoNoVsync;
+    }
     view3d::configure_native_options(&mut options);
     options.multisampling = multisampling;
     eframe::run_native(
         "emtsim view3d demo",
         options,
         Box::new(move |cc| {
+            let args: Vec<String> = std::env::args().collect();
             let target = cc.wgpu_render_state.as_ref().map(|rs| {
                 let info = rs.adapter.get_info();
                 println!(
@@ -211,6 +237,13 @@ fn main() -> eframe::Result {
                 scene: Scene::default(),
                 bench: None,
                 log: Vec::new(),
+                empty: args.iter().any(|a| a == "--empty"),
+                blank: args
+                    .iter()
+                    .position(|a| a == "--blank")
+                    .and_then(|i| args.get(i + 1))
+                    .and_then(|s| s.parse().ok())
+                    .unwrap_or(0),
             };
             demo.sweep();
             if let Some(frames) = bench_frames {
@@ -219,6 +252,7 @@ fn main() -> eframe::Result {
                     intervals_ms: Vec::new(),
                     ui_ms: Vec::new(),
                     last: None,
+                    reported: false,
                     start_position: demo.layout.coils[0].position,
                 });
             }

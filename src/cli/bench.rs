@@ -21,6 +21,10 @@ pub struct Args {
     /// Frames of dragging for `--gui`.
     #[arg(long, default_value_t = 600, requires = "gui")]
     pub frames: usize,
+    /// The plots tab shown while dragging for `--gui` (summary, histograms, layers, slice,
+    /// calibration, kalman, optimise).
+    #[arg(long, default_value = "summary", requires = "gui")]
+    pub tab: String,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -118,8 +122,23 @@ pub fn run(args: &Args) -> Result<()> {
 #[cfg(feature = "gui")]
 fn gui_bench(args: &Args) -> Result<()> {
     use crate::gui::driver::{DragBench, median_p95_max, run_script};
+    use crate::gui::plots::PlotTab;
+    let Some(tab) = PlotTab::ALL
+        .into_iter()
+        .find(|t| t.label().eq_ignore_ascii_case(&args.tab))
+    else {
+        let names: Vec<String> = PlotTab::ALL
+            .iter()
+            .map(|t| t.label().to_lowercase())
+            .collect();
+        anyhow::bail!(
+            "--tab: unknown tab '{}' (one of {})",
+            args.tab,
+            names.join(", ")
+        );
+    };
     let (b, adapter) = run_script(
-        DragBench::new(args.frames.max(10)),
+        DragBench::new(args.frames.max(10)).with_tab(tab),
         "emtsim workbench (benchmark)",
     )?;
     if b.timed_out {
@@ -138,6 +157,7 @@ fn gui_bench(args: &Args) -> Result<()> {
         super::common::print_json(&serde_json::json!({
             "adapter": adapter,
             "frames": b.frame_intervals_s.len(),
+            "tab": tab.label().to_lowercase(),
             "frame_ms": {"median": super::common::json_num(fm), "p95": super::common::json_num(fp), "max": super::common::json_num(fx)},
             "ui_cpu_ms": {"median": super::common::json_num(um), "p95": super::common::json_num(up), "max": super::common::json_num(ux)},
             "frame_cpu_ms": {"median": super::common::json_num(cm), "p95": super::common::json_num(cp), "max": super::common::json_num(cx)},
@@ -148,7 +168,7 @@ fn gui_bench(args: &Args) -> Result<()> {
             "compute_threads": crate::gui::worker::compute_threads(),
         }))?;
     } else {
-        println!("adapter: {adapter}");
+        println!("adapter: {adapter}; plots tab: {}", tab.label());
         println!(
             "coil 1 dragged for {} frames ({} edits, {} results shown)",
             b.frame_intervals_s.len(),

@@ -146,7 +146,12 @@ impl WorkbenchApp {
             run_options: RunOptions::default(),
             dialogs: FileDialogs::default(),
             screenshots: Screenshots::default(),
-            view: View3d::new(render_state),
+            view: {
+                let mut view = View3d::new(render_state);
+                // The window is cleared to the view's colour (see `theme`).
+                view.options.background = None;
+                view
+            },
             gpu_available: render_state.is_some(),
             worker: Worker::new(),
             commands: Vec::new(),
@@ -209,6 +214,7 @@ impl WorkbenchApp {
             // Ask for the keyboard focus: without a window manager (e.g. under Xvfb) a new
             // window does not get it, and the shortcuts would not reach it.
             ctx.send_viewport_cmd(egui::ViewportCommand::Focus);
+            super::theme::apply(&ctx);
         }
         self.ui_state.frames += 1;
         self.receive_responses();
@@ -220,6 +226,7 @@ impl WorkbenchApp {
         super::menu_bar::menu_bar_ui(self, ui, &mut cmds);
         super::status_bar::status_bar_ui(self, ui, &mut cmds);
         egui::Panel::left("layout-panel")
+            .frame(super::theme::panel_frame(ui.style()))
             .resizable(true)
             .default_size(500.0)
             .min_size(380.0)
@@ -227,13 +234,16 @@ impl WorkbenchApp {
                 super::layout_panel::layout_panel_ui(self, ui, &mut cmds)
             });
         egui::Panel::right("plots-panel")
+            .frame(super::theme::panel_frame(ui.style()))
             .resizable(true)
             .default_size(500.0)
             .min_size(340.0)
             .show(ui, |ui| super::plots::plots_panel_ui(self, ui, &mut cmds));
-        egui::CentralPanel::default().show(ui, |ui| {
-            super::view_panel::view_panel_ui(self, ui, &mut cmds)
-        });
+        egui::CentralPanel::default()
+            .frame(super::theme::central_frame(ui.style()))
+            .show(ui, |ui| {
+                super::view_panel::view_panel_ui(self, ui, &mut cmds)
+            });
 
         super::help::help_window_ui(self, &ctx, &mut cmds);
         if let Some((purpose, path)) = self.dialogs.typed_ui(&ctx) {
@@ -668,6 +678,10 @@ impl WorkbenchApp {
 }
 
 impl eframe::App for WorkbenchApp {
+    fn clear_color(&self, _visuals: &egui::Visuals) -> [f32; 4] {
+        super::theme::clear_color()
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.workbench_ui(ui);
     }

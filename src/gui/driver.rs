@@ -9,6 +9,7 @@
 use super::app::WorkbenchApp;
 use super::commands::AppCommand;
 use super::document::Document;
+use super::plots::PlotTab;
 use super::view_panel::view_drag_key;
 use super::worker::JobId;
 use std::sync::{Arc, Mutex};
@@ -97,6 +98,10 @@ struct SlotApp<S: Script> {
 }
 
 impl<S: Script> eframe::App for SlotApp<S> {
+    fn clear_color(&self, _visuals: &egui::Visuals) -> [f32; 4] {
+        super::theme::clear_color()
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         let cpu = frame.info().cpu_usage;
@@ -159,6 +164,8 @@ pub struct DragBench {
     origin: glam::DVec3,
     /// Set when the first result never came.
     pub timed_out: bool,
+    /// The plots tab shown while dragging (the app's default when `None`).
+    tab: Option<PlotTab>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -187,7 +194,14 @@ impl DragBench {
             dragged: 0,
             origin: glam::DVec3::ZERO,
             timed_out: false,
+            tab: None,
         }
+    }
+
+    /// Shows `tab` in the plots panel during the benchmark.
+    pub fn with_tab(mut self, tab: PlotTab) -> Self {
+        self.tab = Some(tab);
+        self
     }
 
     fn collect_results(&mut self, app: &WorkbenchApp) {
@@ -221,6 +235,11 @@ impl Script for DragBench {
 
     fn before_frame(&mut self, app: &mut WorkbenchApp, _ctx: &egui::Context) {
         let now = Instant::now();
+        if self.phase == Phase::Warmup
+            && let Some(tab) = self.tab.take()
+        {
+            app.push(AppCommand::ShowTab(tab));
+        }
         if self.phase == Phase::Drag {
             if let Some(last) = self.last_frame_start {
                 self.frame_intervals_s.push((now - last).as_secs_f64());

@@ -20,59 +20,61 @@ pub const CSV_EXPORTS: [ExportKind; 5] = [
 
 /// Draws the menu bar at the top of the window.
 pub fn menu_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
-    egui::Panel::top("menu-bar").show(ui, |ui| {
-        egui::MenuBar::new().ui(ui, |ui| {
-            ui.menu_button("File", |ui| file_menu_ui(app, ui, cmds));
-            ui.menu_button("Edit", |ui| edit_menu_ui(app, ui, cmds));
-            ui.menu_button("View", |ui| {
-                for (name, v) in [
-                    ("Top", PresetView::Top),
-                    ("Front", PresetView::Front),
-                    ("Side", PresetView::Side),
-                    ("Isometric", PresetView::Iso),
-                ] {
-                    if ui.button(name).clicked() {
-                        cmds.push(AppCommand::SetView(v));
-                    }
-                }
-                if ui.button("Reset camera").clicked() {
-                    cmds.push(AppCommand::ResetView);
-                }
-                ui.separator();
-                for tab in PlotTab::ALL {
-                    if ui.button(format!("Plot: {}", tab.label())).clicked() {
-                        cmds.push(AppCommand::ShowTab(tab));
-                    }
-                }
-            });
-            ui.menu_button("Run", |ui| {
-                for kind in ExperimentKind::ALL {
-                    let running = app.runs.get(kind).is_running();
-                    let tab = match kind {
-                        ExperimentKind::Calibration => PlotTab::Calibration,
-                        ExperimentKind::Kalman => PlotTab::Kalman,
-                        ExperimentKind::Optimisation => PlotTab::Optimisation,
-                    };
-                    if running {
-                        if ui.button(format!("Cancel {}", kind.label())).clicked() {
-                            cmds.push(AppCommand::CancelRun(kind));
+    egui::Panel::top("menu-bar")
+        .frame(super::theme::panel_frame(ui.style()))
+        .show(ui, |ui| {
+            egui::MenuBar::new().ui(ui, |ui| {
+                ui.menu_button("File", |ui| file_menu_ui(app, ui, cmds));
+                ui.menu_button("Edit", |ui| edit_menu_ui(app, ui, cmds));
+                ui.menu_button("View", |ui| {
+                    for (name, v) in [
+                        ("Top", PresetView::Top),
+                        ("Front", PresetView::Front),
+                        ("Side", PresetView::Side),
+                        ("Isometric", PresetView::Iso),
+                    ] {
+                        if ui.button(name).clicked() {
+                            cmds.push(AppCommand::SetView(v));
                         }
-                    } else if ui.button(format!("Start {}", kind.label())).clicked() {
-                        cmds.push(AppCommand::ShowTab(tab));
-                        cmds.push(AppCommand::StartRun(kind));
                     }
-                }
-            });
-            ui.menu_button("Help", |ui| {
-                if ui
-                    .add(Button::new("Shortcuts and panels").shortcut_text("F1"))
-                    .clicked()
-                {
-                    cmds.push(AppCommand::ShowHelp(true));
-                }
+                    if ui.button("Reset camera").clicked() {
+                        cmds.push(AppCommand::ResetView);
+                    }
+                    ui.separator();
+                    for tab in PlotTab::ALL {
+                        if ui.button(format!("Plot: {}", tab.label())).clicked() {
+                            cmds.push(AppCommand::ShowTab(tab));
+                        }
+                    }
+                });
+                ui.menu_button("Run", |ui| {
+                    for kind in ExperimentKind::ALL {
+                        let running = app.runs.get(kind).is_running();
+                        let tab = match kind {
+                            ExperimentKind::Calibration => PlotTab::Calibration,
+                            ExperimentKind::Kalman => PlotTab::Kalman,
+                            ExperimentKind::Optimisation => PlotTab::Optimisation,
+                        };
+                        if running {
+                            if ui.button(format!("Cancel {}", kind.label())).clicked() {
+                                cmds.push(AppCommand::CancelRun(kind));
+                            }
+                        } else if ui.button(format!("Start {}", kind.label())).clicked() {
+                            cmds.push(AppCommand::ShowTab(tab));
+                            cmds.push(AppCommand::StartRun(kind));
+                        }
+                    }
+                });
+                ui.menu_button("Help", |ui| {
+                    if ui
+                        .add(Button::new("Shortcuts and panels").shortcut_text("F1"))
+                        .clicked()
+                    {
+                        cmds.push(AppCommand::ShowHelp(true));
+                    }
+                });
             });
         });
-    });
 }
 
 fn file_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {

@@ -29,6 +29,7 @@ pub mod runs;
 pub mod scene;
 pub mod screenshot_tour;
 pub mod status_bar;
+pub mod theme;
 pub mod view3d;
 pub mod view_panel;
 pub mod worker;

@@ -8,42 +8,44 @@ use egui::{RichText, Ui};
 
 /// Draws the status bar at the bottom of the window.
 pub fn status_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
-    egui::Panel::bottom("status-bar").show(ui, |ui| {
-        ui.horizontal(|ui| {
-            accuracy_status_ui(app, ui, cmds);
-            for kind in ExperimentKind::ALL {
-                let st = app.runs.get(kind);
-                if st.is_running() {
-                    ui.separator();
-                    ui.label(format!("{}:", kind.label()));
-                    let bar = match st.fraction {
-                        Some(f) => egui::ProgressBar::new(f).show_percentage(),
-                        None => egui::ProgressBar::new(0.0).animate(true),
-                    };
-                    ui.add(bar.desired_width(110.0)).on_hover_text(&st.status);
-                    if ui
-                        .small_button("Cancel")
-                        .on_hover_text(format!(
-                            "Stop the {} run after its current step",
-                            kind.label()
-                        ))
-                        .clicked()
-                    {
-                        cmds.push(AppCommand::CancelRun(kind));
+    egui::Panel::bottom("status-bar")
+        .frame(super::theme::panel_frame(ui.style()))
+        .show(ui, |ui| {
+            ui.horizontal(|ui| {
+                accuracy_status_ui(app, ui, cmds);
+                for kind in ExperimentKind::ALL {
+                    let st = app.runs.get(kind);
+                    if st.is_running() {
+                        ui.separator();
+                        ui.label(format!("{}:", kind.label()));
+                        let bar = match st.fraction {
+                            Some(f) => egui::ProgressBar::new(f).show_percentage(),
+                            None => egui::ProgressBar::new(0.0).animate(true),
+                        };
+                        ui.add(bar.desired_width(110.0)).on_hover_text(&st.status);
+                        if ui
+                            .small_button("Cancel")
+                            .on_hover_text(format!(
+                                "Stop the {} run after its current step",
+                                kind.label()
+                            ))
+                            .clicked()
+                        {
+                            cmds.push(AppCommand::CancelRun(kind));
+                        }
                     }
                 }
-            }
-            if let Some(m) = app.current_message() {
-                ui.separator();
-                let text = RichText::new(&m.text);
-                if m.error {
-                    ui.colored_label(ui.visuals().error_fg_color, text);
-                } else {
-                    ui.label(text);
+                if let Some(m) = app.current_message() {
+                    ui.separator();
+                    let text = RichText::new(&m.text);
+                    if m.error {
+                        ui.colored_label(ui.visuals().error_fg_color, text);
+                    } else {
+                        ui.label(text);
+                    }
                 }
-            }
+            });
         });
-    });
 }
 
 fn accuracy_status_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {

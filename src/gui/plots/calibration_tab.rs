@@ -83,6 +83,7 @@ pub fn calibration_ui(
         .map(|p| [p.iteration as f64, p.residual_v.log10()])
         .collect();
     let resp = Plot::new(id)
+        .show_background(false)
         .height(h)
         .x_axis_label("iteration")
         .y_axis_label("log10 residual (V)")
@@ -116,6 +117,7 @@ pub fn calibration_ui(
             cmds,
         );
         let resp = Plot::new(id)
+            .show_background(false)
             .height(h)
             .legend(Legend::default())
             .x_axis_label("iteration")

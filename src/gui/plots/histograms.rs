@@ -96,6 +96,7 @@ pub fn histograms_ui(
             .collect();
         let unit = measure.unit();
         let resp = Plot::new(id)
+            .show_background(false)
             .height(h)
             .x_axis_label(measure.label())
             .y_axis_label("poses")

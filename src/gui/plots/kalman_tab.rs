@@ -74,6 +74,7 @@ pub fn kalman_ui(
     let raw = series(&|p| p.raw.to_mm_deg());
     let filt = series(&|p| p.filtered.to_mm_deg());
     let resp = Plot::new(id)
+        .show_background(false)
         .height(h)
         .legend(Legend::default())
         .x_axis_label("t (s)")
@@ -98,6 +99,7 @@ pub fn kalman_ui(
     let raw_e: Vec<[f64; 2]> = pts.iter().map(|p| [p.t_s, p.raw_error_mm]).collect();
     let filt_e: Vec<[f64; 2]> = pts.iter().map(|p| [p.t_s, p.filtered_error_mm]).collect();
     let resp = Plot::new(id)
+        .show_background(false)
         .height(h)
         .legend(Legend::default())
         .x_axis_label("t (s)")

@@ -31,6 +31,7 @@ pub fn layers_ui(
     let p95: Vec<[f64; 2]> = layers.iter().map(|(z, st)| [*z, st.p95]).collect();
     let h = (ui.available_height() * 0.6).clamp(200.0, 480.0);
     let resp = Plot::new(id)
+        .show_background(false)
         .height(h)
         .legend(Legend::default())
         .x_axis_label("layer z (mm)")

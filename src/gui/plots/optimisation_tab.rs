@@ -72,6 +72,7 @@ pub fn optimisation_ui(
         .collect();
     let h = (ui.available_height() - 60.0).clamp(200.0, 420.0);
     let resp = Plot::new(id)
+        .show_background(false)
         .height(h)
         .x_axis_label("iteration")
         .y_axis_label(match o.objective {

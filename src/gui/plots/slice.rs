@@ -93,6 +93,7 @@ pub fn slice_ui(
         .min(ui.available_height() - 60.0)
         .max(220.0);
     let resp = Plot::new(id)
+        .show_background(false)
         .height(side)
         .data_aspect(1.0)
         .x_axis_label("x (mm)")

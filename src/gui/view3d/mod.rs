@@ -142,8 +142,13 @@ pub struct View3dOptions {
     pub show_axes: bool,
     /// Number the coils (1-based, as in the layout table).
     pub show_coil_numbers: bool,
-    /// Background colour.
-    pub background: egui::Color32,
+    /// Background fill of the view; `None` leaves what is behind the view showing (the
+    /// workbench clears the window to [`BACKGROUND`] and sets `None`).
+    ///
+    /// On a software rasteriser (llvmpipe) each full-size layer that egui shades costs tens of
+    /// milliseconds per frame at 1560 × 960, more than all the 3D content together, so a view
+    /// sitting on a panel that is already filled should not fill again.
+    pub background: Option<egui::Color32>,
 }
 
 impl Default for View3dOptions {
@@ -153,10 +158,14 @@ impl Default for View3dOptions {
             show_ground_grid: true,
             show_axes: true,
             show_coil_numbers: true,
-            background: egui::Color32::from_rgb(28, 31, 38),
+            background: Some(BACKGROUND),
         }
     }
 }
+
+/// The default background of the view (a dark blue-grey that the coil, point and line colours
+/// are chosen for).
+pub const BACKGROUND: egui::Color32 = egui::Color32::from_rgb(28, 31, 38);
 
 /// Rotation per wheel notch with Ctrl (Δφ) or Shift (Δθ), and per 50 points of smooth scroll.
 pub const WHEEL_ROTATION_STEP_RAD: f64 = 5.0 * std::f64::consts::PI / 180.0;
@@ -311,7 +320,9 @@ impl View3d {
 
         let projector = self.camera.projector(rect);
         let painter = ui.painter_at(rect);
-        painter.rect_filled(rect, 0.0, self.options.background);
+        if let Some(fill) = self.options.background {
+            painter.rect_filled(rect, 0.0, fill);
+        }
         let frame = frame::build(self, scene, &projector, ui.ctx().pixels_per_point());
         match &self.gpu {
             Gpu::Ready(_) => {
