@@ -373,3 +373,20 @@ fn the_layout_and_settings_are_restored_at_the_next_start() {
     let app = WorkbenchApp::new(Some(&bad), None);
     assert_eq!(app.doc.unmodified_preset(), Some("b"));
 }
+
+/// The coil table's horizontal scroll bar used to float over the last row and take the clicks
+/// on the lower half of its number, so the last coil could not be selected there.
+#[test]
+fn the_last_coil_row_is_selectable_over_its_whole_height() {
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    let rect = h.get_by_label("select coil 8").rect();
+    let low = egui::pos2(rect.center().x, rect.bottom() - 2.0);
+    h.hover_at(low);
+    h.step();
+    h.drag_at(low);
+    h.step();
+    h.drop_at(low);
+    settle(&mut h);
+    assert_eq!(h.state().ui_state.selected_coil, Some(7));
+}

@@ -202,9 +202,16 @@ fn coils_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     });
     let err = ui.visuals().error_fg_color;
     let warn = ui.visuals().warn_fg_color;
+    // A solid scroll bar takes its own row under the table: egui's default floating bar lies
+    // over the last row and takes the clicks on its lower half.
+    let scroll_style = std::mem::replace(
+        &mut ui.spacing_mut().scroll,
+        egui::style::ScrollStyle::solid(),
+    );
     egui::ScrollArea::horizontal()
         .id_salt("coil-table-scroll")
         .show(ui, |ui| {
+            ui.spacing_mut().scroll = scroll_style;
             egui::Grid::new("coil-table")
                 .striped(true)
                 .spacing([4.0, 3.0])
@@ -260,6 +267,7 @@ fn coils_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
                     }
                 });
         });
+    ui.spacing_mut().scroll = scroll_style;
     if let Some(is) = &issue {
         ui.colored_label(err, format!("Error: {}", is.text));
         ui.label(
