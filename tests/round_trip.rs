@@ -185,3 +185,25 @@ fn solver_reports_failure_for_voltages_no_pose_explains() {
     assert!(!r.converged);
     assert!(r.residual_v > 1.0);
 }
+
+/// Two of preset g's 726 paper poses, 21–35 mm from coils 4 and 8 (z = 50 mm over coils at
+/// z = 28.8 mm), that the single-density search missed: one ended unconverged at the coil, the
+/// other converged (residual 3 µV, under the 100 µV threshold) 1.2 mm from the truth. The second,
+/// finer pass over the coils' lattices finds both.
+#[test]
+fn global_search_finds_preset_g_paper_poses_next_to_a_coil() {
+    let model = ForwardModel::new(&preset("g").unwrap()).unwrap();
+    let volume = TestVolume::paper();
+    for j in [36, 80] {
+        let truth = volume.poses[j];
+        let u = model.voltages_vec(&truth).unwrap();
+        let r = GlobalSearch::default()
+            .solve(&model, &u, SolverOptions::default())
+            .unwrap();
+        let (e_mm, e_deg) = errors_mm_deg(&truth, &r.pose);
+        assert!(
+            r.converged && e_mm < 1e-6 && e_deg < 1e-6,
+            "paper pose {j} {truth:?}: {e_mm} mm {e_deg} deg, {r:?}"
+        );
+    }
+}

@@ -21,7 +21,10 @@
 //! [`EXACT_FIT_RELATIVE`] of the RMS voltage): the converged flag is no stop rule, since with the
 //! default threshold (100 µV) wrong minima near a coil pass it. Otherwise the best few distinct
 //! ends are polished by longer solves (slow valleys near a coil) and the lowest residual in the
-//! half-space z ≥ 0 wins.
+//! half-space z ≥ 0 wins. When the first pass finds no exact fit (always, with noise) and its best
+//! end has not converged or lies in a coil's near field (within the outer radius of its lattice),
+//! a second pass lays the coils' lattices twice as finely and refines four times as many minima
+//! before the polishing.
 //!
 //! Measured (QA, `emtsim solve` on voltages of an independent model, 1 thread): noise-free, about
 //! 2.5–3.3 ms per pose; at −100 dBW, where every candidate is refined, 4 ms (preset b) to 8 ms
@@ -50,14 +53,37 @@ const DISTINCT_M: f64 = 1e-3;
 /// Most iterations of each start while candidates are compared (the best are polished after).
 pub const SEARCH_ITERATIONS: usize = 40;
 
-/// Ratio of successive radii of the spherical lattice around a coil.
-const SHELL_RATIO: f64 = 1.3;
-
 /// Inner and outer radius of the spherical lattice around a coil, in grid steps.
 const SHELL_RADII_STEPS: (f64, f64) = (0.5, 1.6);
 
-/// Angular spacing of the spherical lattice, degrees (polar and azimuth).
-const SHELL_ANGLE_STEP_DEG: f64 = 18.0;
+/// How finely the lattices are laid and how many of their minima are refined.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Density {
+    /// Ratio of successive radii of the spherical lattice around a coil.
+    shell_ratio: f64,
+    /// Angular spacing of the spherical lattice, degrees (polar and azimuth).
+    shell_angle_step_deg: f64,
+    /// Factor on [`GlobalSearch::candidates`] and [`GlobalSearch::candidates_per_coil`].
+    quota_factor: usize,
+}
+
+/// The first pass: enough for almost every pose.
+const COARSE: Density = Density {
+    shell_ratio: 1.3,
+    shell_angle_step_deg: 18.0,
+    quota_factor: 1,
+};
+
+/// The second pass, run only when the first found no exact fit and its best end is unconverged or
+/// near a coil (see the module docs): a coil's lattice twice as fine
+/// in angle and radius and four times the minima refined. Noise-free, it finds the poses next
+/// to a coil whose basin the first pass's lattice misses (3 of the 726 paper poses of preset g,
+/// 20–35 mm from a coil, before it was added; none after).
+const FINE: Density = Density {
+    shell_ratio: 1.14,
+    shell_angle_step_deg: 9.0,
+    quota_factor: 4,
+};
 
 /// The box searched and its grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -206,7 +232,13 @@ impl GlobalSearch {
 
     /// The spherical lattice around coil `i`: index a = azimuth, b = polar angle, c = radius.
     /// `None` when no point of it is in the box.
-    fn shells(&self, model: &ForwardModel, measured: &[f64], i: usize) -> Option<Lattice> {
+    fn shells(
+        &self,
+        model: &ForwardModel,
+        measured: &[f64],
+        i: usize,
+        density: Density,
+    ) -> Option<Lattice> {
         let centre = model.coil_centre(i);
         let r_min = SHELL_RADII_STEPS.0 * self.step_m;
         let r_max = SHELL_RADII_STEPS.1 * self.step_m;
@@ -214,15 +246,15 @@ impl GlobalSearch {
         if closest.distance(centre) > r_max {
             return None;
         }
-        let n_r = ((r_max / r_min).ln() / SHELL_RATIO.ln()).ceil() as usize + 1;
-        let n_polar = (180.0 / SHELL_ANGLE_STEP_DEG).round() as usize;
+        let n_r = ((r_max / r_min).ln() / density.shell_ratio.ln()).ceil() as usize + 1;
+        let n_polar = (180.0 / density.shell_angle_step_deg).round() as usize;
         let n_azimuth = 2 * n_polar;
-        let step = SHELL_ANGLE_STEP_DEG.to_radians();
+        let step = density.shell_angle_step_deg.to_radians();
         let mut fields = vec![DVec3::ZERO; model.n_coils()];
         let mut u = vec![0.0; model.n_coils()];
         let mut seeds = Vec::with_capacity(n_r * n_polar * n_azimuth);
         for c in 0..n_r {
-            let r = r_min * SHELL_RATIO.powi(c as i32);
+            let r = r_min * density.shell_ratio.powi(c as i32);
             for b in 0..n_polar {
                 let polar = (b as f64 + 0.5) * step;
                 for a in 0..n_azimuth {
@@ -247,6 +279,10 @@ impl GlobalSearch {
     /// `candidates_per_coil` best of each coil's spherical lattice (a quota each, so that the many
     /// minima of a near-field lattice do not crowd out the far field).
     pub fn candidates(&self, model: &ForwardModel, measured: &[f64]) -> Vec<Pose> {
+        self.candidates_at(model, measured, COARSE)
+    }
+
+    fn candidates_at(&self, model: &ForwardModel, measured: &[f64], density: Density) -> Vec<Pose> {
         let mut all = Vec::new();
         let mut take = |lattice: Lattice, quota: usize| {
             let mut minima = Vec::new();
@@ -255,10 +291,12 @@ impl GlobalSearch {
             minima.truncate(quota);
             all.extend(minima);
         };
-        take(self.grid(model, measured), self.candidates);
+        let q = density.quota_factor;
+        // The grid does not depend on the density: the second pass takes more of its minima.
+        take(self.grid(model, measured), self.candidates * q);
         for i in 0..model.n_coils() {
-            if let Some(l) = self.shells(model, measured, i) {
-                take(l, self.candidates_per_coil);
+            if let Some(l) = self.shells(model, measured, i, density) {
+                take(l, self.candidates_per_coil * q);
             }
         }
         all.sort_by(|a, b| a.1.total_cmp(&b.1));
@@ -288,12 +326,39 @@ impl GlobalSearch {
             ..options
         };
         let mut ends: Vec<SolveReport> = Vec::with_capacity(starts.len());
+        let mut found_exact = false;
         for start in &starts {
             let r = solve_with_retries(model, measured, start, search)?;
             iterations += r.iterations;
             ends.push(r);
             if exact(&r) {
+                found_exact = true;
                 break;
+            }
+        }
+        let near_coil = |p: DVec3| {
+            (0..model.n_coils())
+                .any(|i| model.coil_centre(i).distance(p) <= SHELL_RADII_STEPS.1 * self.step_m)
+        };
+        let best_so_far = ends.iter().min_by(|a, b| {
+            key(a)
+                .partial_cmp(&key(b))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        let second_pass =
+            best_so_far.is_some_and(|b| !b.converged || near_coil(b.pose.position));
+        if !found_exact && second_pass {
+            // The second, finer pass (starts already tried are skipped).
+            for start in self.candidates_at(model, measured, FINE) {
+                if starts.iter().any(|s| s.position.distance(start.position) < 1e-9) {
+                    continue;
+                }
+                let r = solve_with_retries(model, measured, &start, search)?;
+                iterations += r.iterations;
+                ends.push(r);
+                if exact(&r) {
+                    break;
+                }
             }
         }
         ends.sort_by(|a, b| {
