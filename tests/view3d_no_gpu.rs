@@ -190,6 +190,12 @@ fn hovering_a_coil_shows_its_text() {
     );
     // The tooltip names the coil (egui may keep a second node for the tooltip's layer).
     assert!(h.query_all_by_label_contains("coil 6").count() >= 1);
+    // Moving off the coil onto empty space clears it.
+    let rect = h.state().view.last_rect().unwrap();
+    h.hover_at(rect.left_bottom() + vec2(40.0, -40.0));
+    h.run();
+    assert_eq!(h.state().view.hovered(), None);
+    assert_eq!(h.query_all_by_label_contains("coil 6").count(), 0);
 }
 
 #[test]
@@ -206,4 +212,99 @@ fn orbit_drag_on_empty_space_turns_the_camera() {
     let dyaw = (before.yaw_rad - after.yaw_rad).rem_euclid(std::f32::consts::TAU);
     assert!(dyaw > 0.2 && dyaw <= 50.0 * 0.008 + 1e-4, "{dyaw}");
     assert_eq!(before.target_m, after.target_m);
+}
+
+#[test]
+fn dragging_the_handle_tilts_the_selected_coil_towards_the_pointer() {
+    use emtsim::sim::direction::axis_from_angles;
+    let mut h = harness(Some(2));
+    h.state_mut().view.set_view(PresetView::Iso);
+    h.run();
+    let s = h.state();
+    let c = s.scene.coils[2].clone();
+    // The knob sits on the axis at h/2 + max(2.5 r, 25 mm) from the centre.
+    let dist = 0.5 * c.height_m + (2.5 * c.radius_m).max(0.025);
+    let projector = s.view.camera.projector(s.view.last_rect().unwrap());
+    let knob = projector.project(c.centre_m + c.axis * dist).unwrap().0;
+    let to = knob + vec2(-25.0, 10.0);
+    drag(&mut h, knob, to, 5);
+    let s = h.state();
+    let (phi, theta) = s
+        .events
+        .iter()
+        .rev()
+        .find_map(|e| match e {
+            ViewEvent::RotateCoil {
+                index: 2,
+                phi_rad,
+                theta_rad,
+            } => Some((*phi_rad, *theta_rad)),
+            _ => None,
+        })
+        .unwrap_or_else(|| panic!("no RotateCoil in {:?}", s.events));
+    assert_eq!(s.events.last(), Some(&ViewEvent::DragFinished { index: 2 }));
+    assert!(
+        !s.events
+            .iter()
+            .any(|e| matches!(e, ViewEvent::MoveCoil { .. }))
+    );
+    // The new axis puts the knob (on its sphere around the centre) under the pointer.
+    let axis = axis_from_angles(phi, theta).as_vec3();
+    let (screen, _) = projector.project(c.centre_m + axis * dist).unwrap();
+    assert!((screen - to).length() < 0.5, "{screen:?} vs {to:?}");
+    assert!(axis.dot(c.axis) < 0.999, "axis did not change");
+}
+
+#[test]
+fn ctrl_wheel_turns_the_selected_coil_about_z() {
+    use emtsim::gui::view3d::WHEEL_ROTATION_STEP_RAD;
+    let mut h = harness(Some(1));
+    h.run();
+    let rect = h.state().view.last_rect().unwrap();
+    h.hover_at(rect.center());
+    h.step();
+    let axis0 = h.state().scene.coils[1].axis;
+    let d = h.state().view.camera.distance_m;
+    h.event(Event::MouseWheel {
+        unit: egui::MouseWheelUnit::Line,
+        delta: vec2(0.0, 1.0),
+        phase: egui::TouchPhase::Move,
+        source: egui::MouseWheelSource::Unknown,
+        modifiers: Modifiers::CTRL,
+    });
+    h.step();
+    let (phi, theta) = h
+        .state()
+        .events
+        .iter()
+        .find_map(|e| match e {
+            ViewEvent::RotateCoil {
+                index: 1,
+                phi_rad,
+                theta_rad,
+            } => Some((*phi_rad, *theta_rad)),
+            _ => None,
+        })
+        .expect("RotateCoil");
+    // One notch (one line = 50 points) is +5° of φ at the same θ.
+    let phi0 = (axis0.y as f64).atan2(axis0.x as f64);
+    let theta0 = (axis0.z as f64).acos();
+    assert!(
+        (phi - phi0 - WHEEL_ROTATION_STEP_RAD).abs() < 1e-5,
+        "{phi} {phi0}"
+    );
+    assert!((theta - theta0).abs() < 1e-5);
+    // The gesture ends 0.4 s after the last notch with one DragFinished.
+    for _ in 0..60 {
+        h.step();
+    }
+    let finished = h
+        .state()
+        .events
+        .iter()
+        .filter(|e| matches!(e, ViewEvent::DragFinished { index: 1 }))
+        .count();
+    assert_eq!(finished, 1);
+    // Ctrl+wheel rotated instead of zooming.
+    assert_eq!(h.state().view.camera.distance_m, d);
 }

@@ -48,9 +48,7 @@ fn render(view: PresetView, name: &str) {
     eprintln!("wrote {}", out.display());
     harness.snapshot_options(
         name,
-        &SnapshotOptions::new()
-            .threshold(1.0)
-            .failed_pixel_count_threshold(200),
+        &SnapshotOptions::new().threshold(1.0).max_failed_pixels(200),
     );
 }
 

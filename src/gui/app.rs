@@ -228,7 +228,7 @@ impl WorkbenchApp {
         egui::Panel::left("layout-panel")
             .frame(super::theme::panel_frame(ui.style()))
             .resizable(true)
-            .default_size(500.0)
+            .default_size(520.0)
             .min_size(380.0)
             .show(ui, |ui| {
                 super::layout_panel::layout_panel_ui(self, ui, &mut cmds)

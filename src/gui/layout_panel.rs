@@ -202,16 +202,9 @@ fn coils_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     });
     let err = ui.visuals().error_fg_color;
     let warn = ui.visuals().warn_fg_color;
-    // A solid scroll bar takes its own row under the table: egui's default floating bar lies
-    // over the last row and takes the clicks on its lower half.
-    let scroll_style = std::mem::replace(
-        &mut ui.spacing_mut().scroll,
-        egui::style::ScrollStyle::solid(),
-    );
     egui::ScrollArea::horizontal()
         .id_salt("coil-table-scroll")
         .show(ui, |ui| {
-            ui.spacing_mut().scroll = scroll_style;
             egui::Grid::new("coil-table")
                 .striped(true)
                 .spacing([4.0, 3.0])
@@ -266,8 +259,10 @@ fn coils_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
                         ui.end_row();
                     }
                 });
+            // Room for egui's floating scroll bar under the last row: over the row, the bar's
+            // hover area took the clicks on the lower half of its cells.
+            ui.add_space(ui.spacing().scroll.bar_width + ui.spacing().scroll.bar_outer_margin);
         });
-    ui.spacing_mut().scroll = scroll_style;
     if let Some(is) = &issue {
         ui.colored_label(err, format!("Error: {}", is.text));
         ui.label(

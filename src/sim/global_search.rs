@@ -345,12 +345,14 @@ impl GlobalSearch {
                 .partial_cmp(&key(b))
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
-        let second_pass =
-            best_so_far.is_some_and(|b| !b.converged || near_coil(b.pose.position));
+        let second_pass = best_so_far.is_some_and(|b| !b.converged || near_coil(b.pose.position));
         if !found_exact && second_pass {
             // The second, finer pass (starts already tried are skipped).
             for start in self.candidates_at(model, measured, FINE) {
-                if starts.iter().any(|s| s.position.distance(start.position) < 1e-9) {
+                if starts
+                    .iter()
+                    .any(|s| s.position.distance(start.position) < 1e-9)
+                {
                     continue;
                 }
                 let r = solve_with_retries(model, measured, &start, search)?;

@@ -23,6 +23,9 @@ pub struct DepthMsaaRenderer {
     pub render_state: egui_wgpu::RenderState,
     /// The pass format the state was created for.
     pub target: RenderTarget,
+    /// What the colour target is cleared to before egui draws (gamma-space RGBA, as
+    /// `eframe::App::clear_color` gives it); transparent black unless set.
+    pub clear_color: [f32; 4],
 }
 
 impl DepthMsaaRenderer {
@@ -52,6 +55,7 @@ impl DepthMsaaRenderer {
         Self {
             render_state,
             target,
+            clear_color: [0.0; 4],
         }
     }
 
@@ -154,7 +158,12 @@ impl egui_kittest::TestRenderer for DepthMsaaRenderer {
                         view,
                         resolve_target,
                         ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            load: wgpu::LoadOp::Clear(wgpu::Color {
+                                r: self.clear_color[0] as f64,
+                                g: self.clear_color[1] as f64,
+                                b: self.clear_color[2] as f64,
+                                a: self.clear_color[3] as f64,
+                            }),
                             store: wgpu::StoreOp::Store,
                         },
                         depth_slice: None,
