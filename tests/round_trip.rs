@@ -207,3 +207,33 @@ fn global_search_finds_preset_g_paper_poses_next_to_a_coil() {
         );
     }
 }
+
+/// Preset g's paper pose 685 lies 21 mm from coil 7, whose channel reads 177 V beside channels of
+/// 0.01–0.08 V. From the point where the search's polish used to stop (3.8 nm and 5.6e-8 rad
+/// from the truth, residual 1.3e-10 V), the geodesic acceleration was rounding noise of the big
+/// channel, every accelerated step was rejected and the damping grew until the solve stopped.
+/// With the plain step as fallback it reaches the truth to well under a nanometre.
+#[test]
+fn the_solver_does_not_stall_beside_a_dominant_near_field_channel() {
+    let model = ForwardModel::new(&preset("g").unwrap()).unwrap();
+    let truth = TestVolume::paper().poses[685];
+    let u = model.voltages_vec(&truth).unwrap();
+    let stalled = Pose::new(
+        DVec3::new(
+            -0.10000000371422489,
+            0.09999999982183057,
+            0.5500000007424901,
+        ),
+        2.7867570383528815,
+        2.7867571368090753,
+    );
+    let r =
+        emtsim::sim::pose_solver::PoseSolver::new(&model, &u, &stalled, SolverOptions::default())
+            .unwrap()
+            .run();
+    let (e_mm, e_deg) = errors_mm_deg(&truth, &r.pose);
+    assert!(
+        r.converged && e_mm < 1e-7 && e_deg < 1e-7,
+        "{e_mm} mm {e_deg} deg, {r:?}"
+    );
+}

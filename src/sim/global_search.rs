@@ -26,10 +26,11 @@
 //! a second pass lays the coils' lattices twice as finely and refines four times as many minima
 //! before the polishing.
 //!
-//! Measured (QA, `emtsim solve` on voltages of an independent model, 1 thread): noise-free, about
-//! 2.5–3.3 ms per pose; at −100 dBW, where every candidate is refined, 4 ms (preset b) to 8 ms
-//! (preset g, coils beside the test volume). The lattice scan (about 2·10⁴ points of 8 channels)
-//! costs about 2.5 ms of that.
+//! Measured (`RAYON_NUM_THREADS=1 emtsim solve` over the 726 paper poses, release build, 2-core
+//! development machine): noise-free 2.5 ms a pose for preset b and 3.4 ms for g; at −100 dBW,
+//! where no fit is exact and poses near a coil take the second pass, 3.7 ms (b) and 9.1 ms (g,
+//! coils beside the test volume). Noise-free, all 8 × 726 poses come back within 3e-10 mm. The
+//! lattice scan (about 2·10⁴ points of 8 channels) costs about 2.5 ms of the first pass.
 
 use super::error::Result;
 use super::forward_model::ForwardModel;

@@ -279,19 +279,38 @@ impl<'a> PoseSolver<'a> {
                     step = std::array::from_fn(|i| delta[i] + 0.5 * accel[i]);
                 }
             }
-            let (new_position, new_axis) = retract(self.position, self.axis, &step);
             let predicted: f64 = (0..5)
                 .map(|i| delta[i] * (self.lambda * diag[i] * delta[i] - g[i]))
                 .sum();
-            let new_cost = self
-                .cost_at(new_position, new_axis)
-                .unwrap_or(f64::INFINITY);
-            let rho = if predicted > 0.0 {
-                (cost - new_cost) / predicted
-            } else {
-                -1.0
-            };
-            if rho > 0.0 && new_cost.is_finite() {
+            // The accelerated step first; the plain one when that is rejected or gains almost
+            // nothing. Near the minimum the finite-difference acceleration is rounding noise of
+            // the dominant channel (a 177 V channel beside 0.01 V ones, preset g 21 mm from
+            // coil 7), and without the fallback the solve stalled nanometres from the minimum.
+            let accelerated = step != delta;
+            let mut best: Option<(DVec3, DVec3, f64, f64)> = None;
+            for candidate in [Some(step), accelerated.then_some(delta)]
+                .into_iter()
+                .flatten()
+            {
+                let (new_position, new_axis) = retract(self.position, self.axis, &candidate);
+                let new_cost = self
+                    .cost_at(new_position, new_axis)
+                    .unwrap_or(f64::INFINITY);
+                let rho = if predicted > 0.0 {
+                    (cost - new_cost) / predicted
+                } else {
+                    -1.0
+                };
+                if rho > 0.0 && new_cost.is_finite() && best.is_none_or(|(_, _, c, _)| new_cost < c)
+                {
+                    best = Some((new_position, new_axis, new_cost, rho));
+                }
+                let tiny_gain = cost - new_cost <= self.options.cost_tol * cost;
+                if best.is_some() && !tiny_gain {
+                    break;
+                }
+            }
+            if let Some((new_position, new_axis, new_cost, rho)) = best {
                 self.position = new_position;
                 self.axis = new_axis;
                 self.cost = new_cost;
