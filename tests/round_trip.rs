@@ -121,16 +121,22 @@ fn global_search_does_not_stop_at_a_wrong_minimum_under_the_residual_threshold()
     for (id, t) in cases {
         let model = ForwardModel::new(&preset(id).unwrap()).unwrap();
         let truth = Pose::from_mm_deg(t[0], t[1], t[2], t[3], t[4]);
-        let u = model.voltages_vec(&truth).unwrap();
-        let r = GlobalSearch::default()
-            .solve(&model, &u, SolverOptions::default())
-            .unwrap();
-        let (e_mm, e_deg) = errors_mm_deg(&truth, &r.pose);
-        assert!(
-            r.converged && e_mm < 1e-6 && e_deg < 1e-6,
-            "preset {id} at {t:?}: {e_mm} mm {e_deg} deg, {r:?}"
-        );
+        assert_search_finds(&model, &truth, &format!("preset {id} at {t:?}"));
     }
+}
+
+/// The default global search with the CLI's default options finds `truth` from its noise-free
+/// voltages, converged, within 1e-6 mm and 1e-6°.
+fn assert_search_finds(model: &ForwardModel, truth: &Pose, what: &str) {
+    let u = model.voltages_vec(truth).unwrap();
+    let r = GlobalSearch::default()
+        .solve(model, &u, SolverOptions::default())
+        .unwrap();
+    let (e_mm, e_deg) = errors_mm_deg(truth, &r.pose);
+    assert!(
+        r.converged && e_mm < 1e-6 && e_deg < 1e-6,
+        "{what}: {e_mm} mm {e_deg} deg, {r:?}"
+    );
 }
 
 /// The near field: poses of preset g 22–60 mm from a coil centre (inside the test volume), where
@@ -195,16 +201,7 @@ fn global_search_finds_preset_g_paper_poses_next_to_a_coil() {
     let model = ForwardModel::new(&preset("g").unwrap()).unwrap();
     let volume = TestVolume::paper();
     for j in [36, 80] {
-        let truth = volume.poses[j];
-        let u = model.voltages_vec(&truth).unwrap();
-        let r = GlobalSearch::default()
-            .solve(&model, &u, SolverOptions::default())
-            .unwrap();
-        let (e_mm, e_deg) = errors_mm_deg(&truth, &r.pose);
-        assert!(
-            r.converged && e_mm < 1e-6 && e_deg < 1e-6,
-            "paper pose {j} {truth:?}: {e_mm} mm {e_deg} deg, {r:?}"
-        );
+        assert_search_finds(&model, &volume.poses[j], &format!("paper pose {j}"));
     }
 }
 

@@ -214,6 +214,18 @@ fn orbit_drag_on_empty_space_turns_the_camera() {
     assert_eq!(before.target_m, after.target_m);
 }
 
+/// The angles `(φ, θ)` of the last rotation of coil `index` among `events`.
+fn last_rotation(events: &[ViewEvent], index: usize) -> Option<(f64, f64)> {
+    events.iter().rev().find_map(|e| match e {
+        ViewEvent::RotateCoil {
+            index: i,
+            phi_rad,
+            theta_rad,
+        } if *i == index => Some((*phi_rad, *theta_rad)),
+        _ => None,
+    })
+}
+
 #[test]
 fn dragging_the_handle_tilts_the_selected_coil_towards_the_pointer() {
     use emtsim::sim::direction::axis_from_angles;
@@ -229,19 +241,8 @@ fn dragging_the_handle_tilts_the_selected_coil_towards_the_pointer() {
     let to = knob + vec2(-25.0, 10.0);
     drag(&mut h, knob, to, 5);
     let s = h.state();
-    let (phi, theta) = s
-        .events
-        .iter()
-        .rev()
-        .find_map(|e| match e {
-            ViewEvent::RotateCoil {
-                index: 2,
-                phi_rad,
-                theta_rad,
-            } => Some((*phi_rad, *theta_rad)),
-            _ => None,
-        })
-        .unwrap_or_else(|| panic!("no RotateCoil in {:?}", s.events));
+    let (phi, theta) =
+        last_rotation(&s.events, 2).unwrap_or_else(|| panic!("no RotateCoil in {:?}", s.events));
     assert_eq!(s.events.last(), Some(&ViewEvent::DragFinished { index: 2 }));
     assert!(
         !s.events
@@ -273,19 +274,14 @@ fn ctrl_wheel_turns_the_selected_coil_about_z() {
         modifiers: Modifiers::CTRL,
     });
     h.step();
-    let (phi, theta) = h
+    let rotations = h
         .state()
         .events
         .iter()
-        .find_map(|e| match e {
-            ViewEvent::RotateCoil {
-                index: 1,
-                phi_rad,
-                theta_rad,
-            } => Some((*phi_rad, *theta_rad)),
-            _ => None,
-        })
-        .expect("RotateCoil");
+        .filter(|e| matches!(e, ViewEvent::RotateCoil { .. }))
+        .count();
+    assert_eq!(rotations, 1);
+    let (phi, theta) = last_rotation(&h.state().events, 1).expect("RotateCoil");
     // One notch (one line = 50 points) is +5° of φ at the same θ.
     let phi0 = (axis0.y as f64).atan2(axis0.x as f64);
     let theta0 = (axis0.z as f64).acos();
