@@ -529,7 +529,22 @@ impl WorkbenchApp {
                     self.accuracy.receive(job, outcome);
                 }
                 Response::Experiment { job, kind, event } => {
-                    self.runs.get_mut(kind).receive(job, event);
+                    use super::experiments::ExperimentEvent as E;
+                    let ended = match &event {
+                        E::Progress(_) => None,
+                        E::Finished(_) => Some(Ok(format!("the {} run finished", kind.label()))),
+                        E::Cancelled(_) => {
+                            Some(Ok(format!("the {} run was cancelled", kind.label())))
+                        }
+                        E::Failed(e) => Some(Err(format!("the {} run failed: {e}", kind.label()))),
+                    };
+                    if self.runs.get_mut(kind).receive(job, event) {
+                        match ended {
+                            Some(Ok(text)) => self.post(text),
+                            Some(Err(text)) => self.post_error(text),
+                            None => {}
+                        }
+                    }
                 }
             }
         }

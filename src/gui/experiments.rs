@@ -38,7 +38,7 @@ impl ExperimentKind {
     pub fn label(self) -> &'static str {
         match self {
             ExperimentKind::Calibration => "calibration",
-            ExperimentKind::Kalman => "kalman",
+            ExperimentKind::Kalman => "Kalman",
             ExperimentKind::Optimisation => "optimisation",
         }
     }

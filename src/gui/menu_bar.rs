@@ -56,10 +56,10 @@ pub fn menu_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) 
                             ExperimentKind::Optimisation => PlotTab::Optimisation,
                         };
                         if running {
-                            if ui.button(format!("Cancel {}", kind.label())).clicked() {
+                            if ui.button(format!("Cancel {}", kind.title())).clicked() {
                                 cmds.push(AppCommand::CancelRun(kind));
                             }
-                        } else if ui.button(format!("Start {}", kind.label())).clicked() {
+                        } else if ui.button(format!("Start {}", kind.title())).clicked() {
                             cmds.push(AppCommand::ShowTab(tab));
                             cmds.push(AppCommand::StartRun(kind));
                         }

@@ -78,7 +78,7 @@ impl RunState {
                 self.handle = None;
                 self.fraction = None;
                 self.status = match &partial {
-                    Some(o) => format!("cancelled; so far: {}", o.text),
+                    Some(o) => format!("cancelled; {}", o.text),
                     None => "cancelled".into(),
                 };
                 self.outcome = partial;

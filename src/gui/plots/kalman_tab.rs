@@ -48,6 +48,15 @@ pub fn kalman_ui(
         });
     });
     run_buttons_ui(app, kind, ui, cmds, None, ExportKind::KalmanCsv);
+    if st.outcome.is_some() {
+        ui.label(
+            RichText::new(
+                "|Δφ|+|Δθ| is the paper's measure: where the axis passes a pole (θ = 0° or 180°, here at                  t = 0 s and 90 s) φ is undefined and a single sample can dominate its RMS. The axis angle                  is the error of the sensor's direction.",
+            )
+            .small()
+            .weak(),
+        );
+    }
     let pts = &st.kalman;
     if pts.is_empty() {
         return;

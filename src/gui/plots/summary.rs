@@ -24,7 +24,13 @@ pub fn summary_ui(app: &WorkbenchApp, ui: &mut egui::Ui) {
     };
     let req = &result.request;
     let sum = &result.sweep.summary;
-    ui.heading(format!("Accuracy of layout {}", req.layout.name));
+    // A layout that still carries a preset's name but no longer equals it says so.
+    let modified = crate::sim::presets::preset(&req.layout.name).is_ok_and(|p| p != req.layout);
+    ui.heading(format!(
+        "Accuracy of layout {}{}",
+        req.layout.name,
+        if modified { " (modified)" } else { "" }
+    ));
     ui.label(
         RichText::new(format!(
             "{} poses ({}), {}, seed {}; computed in {:.0} ms",
