@@ -51,7 +51,9 @@ pub fn kalman_ui(
     if st.outcome.is_some() {
         ui.label(
             RichText::new(
-                "|Δφ|+|Δθ| is the paper's measure: where the axis passes a pole (θ = 0° or 180°, here at                  t = 0 s and 90 s) φ is undefined and a single sample can dominate its RMS. The axis angle                  is the error of the sensor's direction.",
+                "|Δφ|+|Δθ| is the paper's measure: where the axis passes a pole (θ = 0° or 180°, \
+                 here at t = 0 s and 90 s) φ is undefined and a single sample can dominate its RMS. \
+                 The axis angle is the error of the sensor's direction.",
             )
             .small()
             .weak(),
