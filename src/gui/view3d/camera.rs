@@ -200,17 +200,34 @@ impl OrbitCamera {
         self.distance_m = new_distance;
     }
 
-    /// Centres the axis-aligned box `min..max` and backs off until its bounding sphere fits
-    /// the narrower field of view of a viewport of `aspect` = width / height.
+    /// Centres the axis-aligned box `min..max` and backs off, keeping the viewing direction,
+    /// until all eight corners lie inside the view frustum of a viewport of `aspect` =
+    /// width / height, with [`Self::FIT_MARGIN`] to spare (room for the toolbar and the legend).
+    /// A corner at camera-frame offset `(x, y, z)` from the box centre (z towards the eye) is
+    /// inside when `|x| ≤ (d − z) tan(fov_x/2)` and `|y| ≤ (d − z) tan(fov_y/2)`, so
+    /// `d = max over corners of max(z + |x|/tan_x, z + |y|/tan_y)`. (The bounding sphere this
+    /// replaced left the box at about half the view's height in the top view.)
     pub fn fit(&mut self, min_m: Vec3, max_m: Vec3, aspect: f32) {
         self.target_m = 0.5 * (min_m + max_m);
-        let radius = (0.5 * (max_m - min_m).length()).max(0.01);
-        let half_fov_y = 0.5 * self.fov_y_rad;
-        let half_fov_x = (half_fov_y.tan() * aspect.max(1e-3)).atan();
-        let half = half_fov_y.min(half_fov_x);
-        self.distance_m =
-            (1.05 * radius / half.sin()).clamp(Self::MIN_DISTANCE_M, Self::MAX_DISTANCE_M);
+        let tan_y = (0.5 * self.fov_y_rad).tan() / Self::FIT_MARGIN;
+        let tan_x = tan_y * aspect.max(1e-3);
+        let (r, u, b) = (self.right(), self.up(), self.back());
+        let mut d: f32 = 0.01;
+        for i in 0..8 {
+            let corner = Vec3::new(
+                if i & 1 == 0 { min_m.x } else { max_m.x },
+                if i & 2 == 0 { min_m.y } else { max_m.y },
+                if i & 4 == 0 { min_m.z } else { max_m.z },
+            ) - self.target_m;
+            let (x, y, z) = (corner.dot(r), corner.dot(u), corner.dot(b));
+            d = d.max(z + x.abs() / tan_x).max(z + y.abs() / tan_y);
+        }
+        self.distance_m = d.clamp(Self::MIN_DISTANCE_M, Self::MAX_DISTANCE_M);
     }
+
+    /// How much wider than the fitted box the view is after [`Self::fit`] (1.15: the outermost
+    /// corner at 1/1.15 of the half-width or half-height).
+    pub const FIT_MARGIN: f32 = 1.15;
 
     /// The mapping between world and screen for a viewport `rect` (in egui points).
     pub fn projector(&self, rect: egui::Rect) -> Projector {
@@ -428,11 +445,12 @@ mod tests {
     }
 
     #[test]
-    fn fit_contains_the_box() {
+    fn fit_contains_the_box_and_is_tight() {
         let mut c = cam();
         let (lo, hi) = (Vec3::new(-0.25, -0.25, 0.0), Vec3::new(0.25, 0.25, 0.55));
         c.fit(lo, hi, 1.6);
         let p = c.projector(rect());
+        let mut widest = 0.0f32;
         for i in 0..8 {
             let corner = Vec3::new(
                 if i & 1 == 0 { lo.x } else { hi.x },
@@ -444,7 +462,11 @@ mod tests {
                 rect().contains(s) && (0.0..1.0).contains(&d),
                 "{corner} -> {s:?}"
             );
+            let ndc = p.ndc_from_screen(s);
+            widest = widest.max(ndc.x.abs()).max(ndc.y.abs());
         }
+        // Tight: the outermost corner sits on the margin.
+        assert!((widest - 1.0 / OrbitCamera::FIT_MARGIN).abs() < 1e-3, "{widest}");
     }
 
     #[test]
