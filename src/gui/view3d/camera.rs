@@ -466,7 +466,10 @@ mod tests {
             widest = widest.max(ndc.x.abs()).max(ndc.y.abs());
         }
         // Tight: the outermost corner sits on the margin.
-        assert!((widest - 1.0 / OrbitCamera::FIT_MARGIN).abs() < 1e-3, "{widest}");
+        assert!(
+            (widest - 1.0 / OrbitCamera::FIT_MARGIN).abs() < 1e-3,
+            "{widest}"
+        );
     }
 
     #[test]
