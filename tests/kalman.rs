@@ -302,6 +302,41 @@ fn kalman_experiment_matches_the_paper() {
     );
 }
 
+/// Seeds 64, 94, 134 and 162 (layout b, −100 dBW) ended with the filtered RMS only 1.4–1.5 times
+/// below the raw one: at the pole (t = 90 s, θ = 0) the linearised measurement covariance coupled
+/// position and θ so strongly that one raw sample's position error went through in full. With the
+/// cross-covariance dropped at the pole the filter stays at least 3 times below the raw error.
+#[test]
+fn the_filter_is_not_thrown_off_at_the_pole() {
+    let layout = preset("b").unwrap();
+    for seed in [64, 94, 134, 162] {
+        let r = KalmanExperiment::new(
+            &layout,
+            NoiseModel::Dbw(-100.0),
+            seed,
+            KalmanConfig::default(),
+        )
+        .unwrap()
+        .run();
+        let (raw, filt) = (r.raw.position_rms_mm, r.filtered.position_rms_mm);
+        assert!(
+            filt * 3.0 <= raw,
+            "seed {seed}: filtered {filt} vs raw {raw}"
+        );
+        // The error after the pole stays at the level before it.
+        let worst_after = r
+            .samples
+            .iter()
+            .filter(|s| s.t_s >= 90.0)
+            .map(|s| s.filtered_errors.position_m * 1e3)
+            .fold(0.0, f64::max);
+        assert!(
+            worst_after < 3.0,
+            "seed {seed}: {worst_after} mm after the pole"
+        );
+    }
+}
+
 /// The measurement covariance derived from the noise level predicts the raw errors: the mean of
 /// Σ_{x,y,z} (e_i / σ_i)² over 5 × 100 raw solves is 3 when each σ_i is right (whatever the
 /// correlations); ±20% allows for the sampling spread (std of the mean ≈ 0.12 for Gaussian

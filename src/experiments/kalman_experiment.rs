@@ -22,7 +22,11 @@
 //! layout b at −100 dBW; it also depends on the sensor axis), which
 //! a constant R cannot follow. Where θ is near 0 or π the φ column of J vanishes (φ is undefined
 //! there); a weak prior of 1 m and π rad per coordinate is added to `JᵀJ/σ²` so that R stays finite
-//! and the filter then simply ignores the raw φ. For noise-free voltages σ is floored at 1 nV.
+//! and the filter then simply ignores the raw φ, and uses the position and θ of such a sample with
+//! their cross-covariance dropped (the linearisation's coupling is not to be trusted there: with
+//! it, about one seed in 25 ended with the filtered RMS only 1.4–3 times below the raw one, and
+//! without it none of seeds 0–230 does; mean filtered RMS 0.85 → 0.71 mm over those seeds).
+//! For noise-free voltages σ is floored at 1 nV.
 
 use super::constant_velocity_kalman::{
     ConstantVelocityKalman, FilterStep, Measurement, MeasurementCov, ProcessNoise, State,
@@ -445,8 +449,21 @@ impl KalmanExperiment {
             phi,
             theta,
         );
-        let r = self.measurement_cov(&raw_unwrapped);
+        let mut r = self.measurement_cov(&raw_unwrapped);
         let use_phi = r[(3, 3)].sqrt() <= self.config.max_phi_std_rad;
+        if !use_phi {
+            // Near a pole the linearised covariance couples position and θ strongly (the φ
+            // column of J vanishes), and the filter, trusting that coupling, let one raw sample's
+            // position error through in full (layout b, seed 64, t = 89 s: the filtered y moved
+            // 7.7 mm on a 4.5 mm-std measurement and stayed off). There the position and angle
+            // blocks are used as independent.
+            for i in 0..3 {
+                for j in 3..5 {
+                    r[(i, j)] = 0.0;
+                    r[(j, i)] = 0.0;
+                }
+            }
+        }
         let cfg = &self.config;
         let step = match &mut self.filter {
             None => {
