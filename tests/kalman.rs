@@ -6,7 +6,7 @@ use emtsim::experiments::constant_velocity_kalman::{
     ConstantVelocityKalman, FilterStep, Measurement, MeasurementCov, ProcessNoise, State, StateCov,
     process_covariance, transition,
 };
-use emtsim::experiments::kalman_experiment::{KalmanConfig, KalmanExperiment};
+use emtsim::experiments::kalman_experiment::{KalmanConfig, KalmanExperiment, KalmanResult};
 use emtsim::experiments::rts_smoother::rts_smooth;
 use emtsim::sim::NoiseModel;
 use emtsim::sim::presets::preset;
@@ -247,6 +247,18 @@ fn process_model_closed_form() {
     }
 }
 
+/// The SPEC Kalman experiment on `layout` at −100 dBW with the default configuration.
+fn paper_run(layout: &emtsim::sim::Layout, seed: u64) -> KalmanResult {
+    KalmanExperiment::new(
+        layout,
+        NoiseModel::Dbw(-100.0),
+        seed,
+        KalmanConfig::default(),
+    )
+    .unwrap()
+    .run()
+}
+
 /// SPEC "Kalman experiment" on layout b at −100 dBW with fixed seeds: the raw RMS position error
 /// within 30% of the paper's 5.28 mm, the filtered at least 3× smaller, the smoothed below the
 /// filtered on average; the axis angle errors reduced likewise.
@@ -255,14 +267,7 @@ fn kalman_experiment_matches_the_paper() {
     let layout = preset("b").unwrap();
     let (mut filt, mut smooth) = (0.0, 0.0);
     for seed in 1..=5 {
-        let r = KalmanExperiment::new(
-            &layout,
-            NoiseModel::Dbw(-100.0),
-            seed,
-            KalmanConfig::default(),
-        )
-        .unwrap()
-        .run();
+        let r = paper_run(&layout, seed);
         assert_eq!(r.samples.len(), 100);
         assert_eq!(r.failed_solves, 0);
         let raw = r.raw.position_rms_mm;
@@ -310,14 +315,7 @@ fn kalman_experiment_matches_the_paper() {
 fn the_filter_is_not_thrown_off_at_the_pole() {
     let layout = preset("b").unwrap();
     for seed in [64, 94, 134, 162] {
-        let r = KalmanExperiment::new(
-            &layout,
-            NoiseModel::Dbw(-100.0),
-            seed,
-            KalmanConfig::default(),
-        )
-        .unwrap()
-        .run();
+        let r = paper_run(&layout, seed);
         let (raw, filt) = (r.raw.position_rms_mm, r.filtered.position_rms_mm);
         assert!(
             filt * 3.0 <= raw,
@@ -347,14 +345,7 @@ fn measurement_noise_from_noise_level_predicts_raw_errors() {
     let mut sum = 0.0;
     let mut n = 0;
     for seed in 11..=15 {
-        let r = KalmanExperiment::new(
-            &layout,
-            NoiseModel::Dbw(-100.0),
-            seed,
-            KalmanConfig::default(),
-        )
-        .unwrap()
-        .run();
+        let r = paper_run(&layout, seed);
         for s in &r.samples {
             let e = s.raw.position - s.truth.position;
             sum += (e.x / s.measurement_std[0]).powi(2)
