@@ -384,24 +384,44 @@ impl View3d {
         if let Some(legend) = &scene.legend {
             below_legend = legend::legend_ui(ui, rect, legend).bottom() + 8.0;
         }
-        // Path legend under the colour legend.
-        for path in scene.paths.iter().filter(|p| !p.label.is_empty()) {
-            let pos = egui::pos2(rect.right() - 12.0, below_legend);
-            let r = painter.text(
-                pos,
-                egui::Align2::RIGHT_TOP,
-                &path.label,
-                egui::FontId::proportional(12.0),
-                egui::Color32::from_gray(230),
+        // Path legend under the colour legend, on the same dark backing so that it stays
+        // readable over the grid points.
+        let galleys: Vec<_> = scene
+            .paths
+            .iter()
+            .filter(|p| !p.label.is_empty())
+            .map(|p| {
+                let g = painter.layout_no_wrap(
+                    p.label.clone(),
+                    egui::FontId::proportional(12.0),
+                    egui::Color32::from_gray(230),
+                );
+                (g, p.color)
+            })
+            .collect();
+        if !galleys.is_empty() {
+            let width = galleys.iter().map(|(g, _)| g.size().x).fold(0.0, f32::max) + 32.0;
+            let height: f32 = galleys.iter().map(|(g, _)| g.size().y + 4.0).sum::<f32>() - 4.0;
+            let right = rect.right() - 12.0;
+            let backing = egui::Rect::from_min_max(
+                egui::pos2(right - width - 6.0, below_legend - 4.0),
+                egui::pos2(right + 6.0, below_legend + height + 4.0),
             );
-            painter.line_segment(
-                [
-                    egui::pos2(r.left() - 26.0, r.center().y),
-                    egui::pos2(r.left() - 6.0, r.center().y),
-                ],
-                egui::Stroke::new(3.0, egui::Color32::from(path.color)),
-            );
-            below_legend = r.bottom() + 4.0;
+            painter.rect_filled(backing, 4.0, egui::Color32::from_black_alpha(150));
+            for (galley, color) in galleys {
+                let size = galley.size();
+                let text_min = egui::pos2(right - size.x, below_legend);
+                let centre_y = below_legend + 0.5 * size.y;
+                painter.galley(text_min, galley, egui::Color32::from_gray(230));
+                painter.line_segment(
+                    [
+                        egui::pos2(text_min.x - 26.0, centre_y),
+                        egui::pos2(text_min.x - 6.0, centre_y),
+                    ],
+                    egui::Stroke::new(3.0, egui::Color32::from(color)),
+                );
+                below_legend += size.y + 4.0;
+            }
         }
         // Drag status line and messages, bottom right.
         let mut lines: Vec<String> = Vec::new();
