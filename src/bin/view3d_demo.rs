@@ -194,6 +194,13 @@ fn main() -> eframe::Result {
         .and_then(|s| s.parse::<u16>().ok())
         .unwrap_or(view3d::MULTISAMPLING);
     let vsync = !args.iter().any(|a| a == "--no-vsync");
+    let empty = args.iter().any(|a| a == "--empty");
+    let blank: u8 = args
+        .iter()
+        .position(|a| a == "--blank")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
     let mut options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1400.0, 900.0])
@@ -209,7 +216,6 @@ fn main() -> eframe::Result {
         "emtsim view3d demo",
         options,
         Box::new(move |cc| {
-            let args: Vec<String> = std::env::args().collect();
             let target = cc.wgpu_render_state.as_ref().map(|rs| {
                 let info = rs.adapter.get_info();
                 println!(
@@ -237,13 +243,8 @@ fn main() -> eframe::Result {
                 scene: Scene::default(),
                 bench: None,
                 log: Vec::new(),
-                empty: args.iter().any(|a| a == "--empty"),
-                blank: args
-                    .iter()
-                    .position(|a| a == "--blank")
-                    .and_then(|i| args.get(i + 1))
-                    .and_then(|s| s.parse().ok())
-                    .unwrap_or(0),
+                empty,
+                blank,
             };
             demo.sweep();
             if let Some(frames) = bench_frames {

@@ -280,24 +280,37 @@ impl GlobalSearch {
     /// `candidates_per_coil` best of each coil's spherical lattice (a quota each, so that the many
     /// minima of a near-field lattice do not crowd out the far field).
     pub fn candidates(&self, model: &ForwardModel, measured: &[f64]) -> Vec<Pose> {
-        self.candidates_at(model, measured, COARSE)
+        let grid = self.grid_minima(model, measured);
+        self.candidates_at(model, measured, COARSE, &grid)
     }
 
-    fn candidates_at(&self, model: &ForwardModel, measured: &[f64], density: Density) -> Vec<Pose> {
-        let mut all = Vec::new();
-        let mut take = |lattice: Lattice, quota: usize| {
-            let mut minima = Vec::new();
-            lattice.local_minima(&mut minima);
-            minima.sort_by(|a, b| a.1.total_cmp(&b.1));
-            minima.truncate(quota);
-            all.extend(minima);
-        };
+    /// The local minima of the Cartesian grid, best first. The grid does not depend on the
+    /// [`Density`], so both passes of [`Self::solve`] share one scan.
+    fn grid_minima(&self, model: &ForwardModel, measured: &[f64]) -> Vec<(Pose, f64)> {
+        let mut minima = Vec::new();
+        self.grid(model, measured).local_minima(&mut minima);
+        minima.sort_by(|a, b| a.1.total_cmp(&b.1));
+        minima
+    }
+
+    /// The starting poses at `density`, best first: the best of `grid` (from
+    /// [`Self::grid_minima`]) and of each coil's spherical lattice, a quota each.
+    fn candidates_at(
+        &self,
+        model: &ForwardModel,
+        measured: &[f64],
+        density: Density,
+        grid: &[(Pose, f64)],
+    ) -> Vec<Pose> {
         let q = density.quota_factor;
-        // The grid does not depend on the density: the second pass takes more of its minima.
-        take(self.grid(model, measured), self.candidates * q);
+        let mut all: Vec<(Pose, f64)> = grid.iter().take(self.candidates * q).copied().collect();
         for i in 0..model.n_coils() {
             if let Some(l) = self.shells(model, measured, i, density) {
-                take(l, self.candidates_per_coil * q);
+                let mut minima = Vec::new();
+                l.local_minima(&mut minima);
+                minima.sort_by(|a, b| a.1.total_cmp(&b.1));
+                minima.truncate(self.candidates_per_coil * q);
+                all.extend(minima);
             }
         }
         all.sort_by(|a, b| a.1.total_cmp(&b.1));
@@ -311,7 +324,8 @@ impl GlobalSearch {
         measured: &[f64],
         options: SolverOptions,
     ) -> Result<SolveReport> {
-        let starts = self.candidates(model, measured);
+        let grid = self.grid_minima(model, measured);
+        let starts = self.candidates_at(model, measured, COARSE, &grid);
         let rms_measured =
             (measured.iter().map(|v| v * v).sum::<f64>() / measured.len().max(1) as f64).sqrt();
         let exact = |r: &SolveReport| {
@@ -349,7 +363,7 @@ impl GlobalSearch {
         let second_pass = best_so_far.is_some_and(|b| !b.converged || near_coil(b.pose.position));
         if !found_exact && second_pass {
             // The second, finer pass (starts already tried are skipped).
-            for start in self.candidates_at(model, measured, FINE) {
+            for start in self.candidates_at(model, measured, FINE, &grid) {
                 if starts
                     .iter()
                     .any(|s| s.position.distance(start.position) < 1e-9)

@@ -5,6 +5,7 @@ use super::error::{Result, SimError};
 use super::layout::Layout;
 use super::layout_file::parse_layout;
 use std::path::Path;
+use std::sync::OnceLock;
 
 /// `(id, file text)` of every preset, in the paper's order.
 pub const PRESETS: [(&str, &str); 8] = [
@@ -25,16 +26,24 @@ pub fn preset_ids() -> impl Iterator<Item = &'static str> {
 
 /// The preset layout `id` (`a` … `h`).
 pub fn preset(id: &str) -> Result<Layout> {
-    let (_, text) = PRESETS
+    // Parsed once per preset: the workbench asks every frame whether the layout still equals its
+    // preset.
+    static PARSED: [OnceLock<Layout>; 8] = [const { OnceLock::new() }; 8];
+    let (k, (_, text)) = PRESETS
         .iter()
-        .find(|(p, _)| p.eq_ignore_ascii_case(id))
+        .enumerate()
+        .find(|(_, (p, _))| p.eq_ignore_ascii_case(id))
         .ok_or_else(|| {
             SimError::invalid(
                 "preset",
                 format!("unknown preset '{id}'; the presets are a, b, c, d, e, f, g, h"),
             )
         })?;
-    parse_layout(text, Path::new(&format!("presets/{id}.toml")))
+    if let Some(layout) = PARSED[k].get() {
+        return Ok(layout.clone());
+    }
+    let layout = parse_layout(text, Path::new(&format!("presets/{id}.toml")))?;
+    Ok(PARSED[k].get_or_init(|| layout).clone())
 }
 
 /// The paper's Table 3 position and orientation figures for preset `id`:
