@@ -4,8 +4,8 @@ use super::common::{
     LayoutSource, NoiseArgs, noise_label, parse_grid, print_json, progress_bar, summary_json,
     summary_table,
 };
-use crate::sim::csv_io::{read_poses, write_accuracy};
-use crate::sim::{AccuracySweep, TestVolume};
+use crate::sim::csv_io::{read_poses_with_lines, write_accuracy};
+use crate::sim::{AccuracySweep, SimError, TestVolume};
 use anyhow::Result;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -44,20 +44,41 @@ pub struct Args {
 /// Runs `emtsim accuracy`.
 pub fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
+    super::output_path::check_optional_output("--csv", args.csv.as_deref())?;
     let layout = args.layout.load()?;
     let noise = args.noise.model()?;
+    // The 1-based line of each pose of a --poses file, for an error about one pose.
+    let mut lines = Vec::new();
     let volume = match (&args.poses, &args.grid) {
-        (Some(path), _) => TestVolume::from_poses(&path.display().to_string(), read_poses(path)?),
+        (Some(path), _) => {
+            let (l, poses) = read_poses_with_lines(path)?.into_iter().unzip();
+            lines = l;
+            TestVolume::from_poses(&path.display().to_string(), poses)
+        }
         (None, Some(g)) => TestVolume::grid_with_sweep("user grid", parse_grid(g)?),
         (None, None) => TestVolume::paper(),
     };
     let n = volume.len();
     let sweep = AccuracySweep::new(&layout, volume, noise, args.seed)?;
     let bar = progress_bar(n as u64, "accuracy");
-    let result = sweep.run_with_progress(|done, _| {
-        bar.set_position(done as u64);
-        true
-    })?;
+    let result = sweep
+        .run_with_progress(|done, _| {
+            bar.set_position(done as u64);
+            true
+        })
+        .map_err(|e| match (e, &args.poses) {
+            (SimError::PoseOnCoil { pose, coil }, Some(path)) if pose < lines.len() => {
+                SimError::File {
+                    path: path.clone(),
+                    line: lines[pose],
+                    field: "x_mm,y_mm,z_mm".into(),
+                    reason: format!(
+                        "the pose is at the centre of coil {coil}, where the dipole field is singular"
+                    ),
+                }
+            }
+            (e, _) => e,
+        })?;
     bar.finish_and_clear();
     if let Some(path) = &args.csv {
         write_accuracy(path, &result.poses)?;

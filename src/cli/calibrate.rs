@@ -43,6 +43,9 @@ pub struct Args {
 
 /// Runs `emtsim calibrate`.
 pub fn run(args: &Args) -> Result<()> {
+    super::output_path::check_output("--out", &args.out)?;
+    super::output_path::check_optional_output("--history", args.history.as_deref())?;
+    crate::sim::size_limits::ITERATIONS.check(args.max_iterations as u64)?;
     let nominal = load_layout(&args.layout)?;
     let truth = args.truth.as_deref().map(load_layout).transpose()?;
     if let (Some(t), Some(path)) = (&truth, &args.truth)

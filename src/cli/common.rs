@@ -34,7 +34,7 @@ impl LayoutSource {
 /// `--noise-dbw DB | --no-noise`, defaulting to the paper's −100 dBW.
 #[derive(clap::Args, Debug, Clone)]
 pub struct NoiseArgs {
-    /// White Gaussian noise per channel in dBW (−100 dBW: σ = 10 µV).
+    /// White Gaussian noise per channel in dBW (−100 dBW: σ = 10 µV); valid −300 to −20 dBW.
     #[arg(
         long,
         value_name = "DB",
@@ -58,10 +58,11 @@ impl NoiseArgs {
         if self.no_noise {
             return Ok(NoiseModel::None);
         }
-        match self.noise_dbw.or(default) {
-            Some(db) if !db.is_finite() => bail!("--noise-dbw: {db} is not a finite number"),
-            level => Ok(NoiseModel::from_dbw(level)),
+        let level = self.noise_dbw.or(default);
+        if let Some(db) = level {
+            crate::sim::valid_range::NOISE_DBW.check_field("--noise-dbw", db)?;
         }
+        Ok(NoiseModel::from_dbw(level))
     }
 }
 
@@ -72,6 +73,9 @@ pub fn parse_grid(values: &[f64]) -> Result<crate::sim::test_volume::GridSpec> {
             "--grid: expected 9 numbers xmin,xmax,xstep,ymin,ymax,ystep,zmin,zmax,zstep (mm), got {}",
             values.len()
         );
+    }
+    for v in [0, 1, 3, 4, 6, 7].map(|k| values[k]) {
+        crate::sim::valid_range::POSITION_MM.check_field("--grid", v)?;
     }
     let min = [values[0], values[3], values[6]];
     let max = [values[1], values[4], values[7]];
@@ -163,9 +167,21 @@ pub fn summary_table(summary: &crate::sim::ErrorSummary) -> String {
         ("|dphi|+|dtheta| (deg)", &summary.orientation_deg),
         ("axis angle error (deg)", &summary.axis_deg),
     ] {
+        // Columns stay apart however large a value is (a diverged solve can be 1e21 mm off).
+        let cell = |v: f64| {
+            if v.abs() < 1e6 || !v.is_finite() {
+                format!("{v:>10.3}")
+            } else {
+                format!("{v:>10.3e}")
+            }
+        };
         out += &format!(
-            "{name:<26}{:>10.3}{:>10.3}{:>10.3}{:>10.3}{:>10.3}\n",
-            s.mean, s.rms, s.max, s.p95, s.median
+            "{name:<26}{}{}{}{}{}\n",
+            cell(s.mean),
+            cell(s.rms),
+            cell(s.max),
+            cell(s.p95),
+            cell(s.median)
         );
     }
     out += &format!("failed solves: {}\n", summary.failed);

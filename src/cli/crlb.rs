@@ -5,7 +5,7 @@ use super::common::{LayoutSource, NoiseArgs, noise_label, print_json};
 use crate::experiments::crlb::crlb_map;
 use crate::sim::csv_io::write_rows;
 use crate::sim::{Pose, Stats, TestVolume};
-use anyhow::{Result, bail};
+use anyhow::Result;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -72,6 +72,7 @@ axis_std = sqrt(trace of the angle block) the RMS axis angle error. Both scale w
 
 pub fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
+    super::output_path::check_output("--csv", &args.csv)?;
     let layout = args.layout.load()?;
     let noise = args.noise.model()?;
     let mut volume = match &args.grid {
@@ -79,9 +80,8 @@ pub fn run(args: &Args) -> Result<()> {
         None => TestVolume::paper(),
     };
     if let (Some(phi), Some(theta)) = (args.phi_deg, args.theta_deg) {
-        if !(phi.is_finite() && theta.is_finite()) {
-            bail!("--phi-deg/--theta-deg must be finite numbers");
-        }
+        crate::sim::valid_range::ANGLE_DEG.check_field("--phi-deg", phi)?;
+        crate::sim::valid_range::ANGLE_DEG.check_field("--theta-deg", theta)?;
         for p in &mut volume.poses {
             *p = Pose::new(p.position, phi.to_radians(), theta.to_radians());
         }

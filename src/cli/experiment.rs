@@ -39,7 +39,7 @@ pub enum Which {
 /// Options of `emtsim experiment calibration`.
 #[derive(clap::Args, Debug)]
 pub struct CalibrationArgs {
-    /// Factor on the Table 2 shifts (the paper uses 1, 10 and 100).
+    /// Factor on the Table 2 shifts (the paper uses 1, 10 and 100; valid 0 to 1000).
     #[arg(long, default_value_t = 1.0, value_name = "K")]
     pub scale: f64,
     /// Noise on the measured voltages (default: none). The tracking sweeps that judge the result
@@ -94,17 +94,18 @@ pub struct KalmanArgs {
     /// Seed of the noise (one stream per sample).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Process noise: white acceleration std of x, y, z per interval, mm/s².
+    /// Process noise: white acceleration std of x, y, z per interval, mm/s² (valid 0 to 1e6).
     #[arg(long, default_value_t = KalmanConfig::default().process_accel_std.position_m_s2 * 1e3, value_name = "MM_S2")]
     pub process_accel_mm_s2: f64,
-    /// Process noise: white angular acceleration std of φ, θ per interval, °/s².
+    /// Process noise: white angular acceleration std of φ, θ per interval, °/s² (valid 0 to 1e6).
     #[arg(long, default_value_t = KalmanConfig::default().process_accel_std.angle_rad_s2.to_degrees(), value_name = "DEG_S2")]
     pub process_accel_deg_s2: f64,
     /// A constant measurement std of x, y, z (mm) instead of the one derived from the noise level
-    /// (σ²(JᵀJ)⁻¹ at each solve); give --measurement-std-deg with it.
+    /// (σ²(JᵀJ)⁻¹ at each solve; valid 1e-6 to 10000 mm); give --measurement-std-deg with it.
     #[arg(long, value_name = "MM", requires = "measurement_std_deg")]
     pub measurement_std_mm: Option<f64>,
-    /// A constant measurement std of φ, θ (degrees); give --measurement-std-mm with it.
+    /// A constant measurement std of φ, θ (degrees; valid 1e-6 to 360); give --measurement-std-mm
+    /// with it.
     #[arg(long, value_name = "DEG", requires = "measurement_std_mm")]
     pub measurement_std_deg: Option<f64>,
     /// Write per sample the true, raw, filtered and smoothed poses and their errors here.
@@ -124,9 +125,8 @@ pub fn run(args: &Args) -> Result<()> {
 }
 
 fn run_calibration(args: &CalibrationArgs) -> Result<()> {
-    if !(args.scale.is_finite()) {
-        bail!("--scale: {} is not a finite number", args.scale);
-    }
+    super::output_path::check_optional_output("--history", args.history.as_deref())?;
+    crate::sim::valid_range::CALIBRATION_SCALE.check_field("--scale", args.scale)?;
     let noise = args.noise.model_or(None)?;
     let samples: Vec<usize> = if args.sweep_samples {
         PAPER_SAMPLE_COUNTS.to_vec()
@@ -225,25 +225,22 @@ fn run_calibration(args: &CalibrationArgs) -> Result<()> {
 
 fn run_kalman(args: &KalmanArgs) -> Result<()> {
     let start = Instant::now();
+    super::output_path::check_optional_output("--csv", args.csv.as_deref())?;
     let layout = match (&args.layout.preset, &args.layout.layout) {
         (_, Some(path)) => load_layout(path)?,
         (Some(p), None) => preset(p)?,
         (None, None) => preset("b")?,
     };
     let noise = args.noise.model()?;
-    for (name, v) in [
-        ("--process-accel-mm-s2", args.process_accel_mm_s2),
-        ("--process-accel-deg-s2", args.process_accel_deg_s2),
-    ] {
-        if !(v >= 0.0 && v.is_finite()) {
-            bail!("{name}: {v} must be a number ≥ 0");
-        }
-    }
+    use crate::sim::valid_range::{
+        MEASUREMENT_STD_DEG, MEASUREMENT_STD_MM, PROCESS_ACCEL_DEG_S2, PROCESS_ACCEL_MM_S2,
+    };
+    PROCESS_ACCEL_MM_S2.check_field("--process-accel-mm-s2", args.process_accel_mm_s2)?;
+    PROCESS_ACCEL_DEG_S2.check_field("--process-accel-deg-s2", args.process_accel_deg_s2)?;
     let measurement_std = match (args.measurement_std_mm, args.measurement_std_deg) {
         (Some(mm), Some(deg)) => {
-            if !(mm > 0.0 && deg > 0.0 && mm.is_finite() && deg.is_finite()) {
-                bail!("--measurement-std-mm/--measurement-std-deg: must be positive numbers");
-            }
+            MEASUREMENT_STD_MM.check_field("--measurement-std-mm", mm)?;
+            MEASUREMENT_STD_DEG.check_field("--measurement-std-deg", deg)?;
             MeasurementStd::Fixed {
                 position_m: mm * 1e-3,
                 angle_rad: deg.to_radians(),

@@ -1,9 +1,9 @@
 //! `emtsim forward`: simulated voltages for poses (paper eqs. 1–3).
 
-use crate::sim::csv_io::{read_poses, write_voltages};
+use crate::sim::csv_io::{read_poses_with_lines, write_voltages};
 use crate::sim::layout_file::load_layout;
 use crate::sim::{ForwardModel, NoiseModel, SimError};
-use anyhow::{Result, bail};
+use anyhow::Result;
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -16,7 +16,7 @@ pub struct Args {
     /// Sensor poses (x_mm,y_mm,z_mm,phi_deg,theta_deg).
     #[arg(long, value_name = "FILE")]
     pub poses: PathBuf,
-    /// Add white Gaussian noise at this level (dBW); noise-free without it.
+    /// Add white Gaussian noise at this level (dBW, valid −300 to −20); noise-free without it.
     #[arg(long, value_name = "DB", allow_hyphen_values = true)]
     pub noise_dbw: Option<f64>,
     /// Seed of the noise (one stream per pose).
@@ -29,12 +29,12 @@ pub struct Args {
 
 /// Runs `emtsim forward`.
 pub fn run(args: &Args) -> Result<()> {
+    super::output_path::check_output("--out", &args.out)?;
     let layout = load_layout(&args.layout)?;
-    let poses = read_poses(&args.poses)?;
-    if let Some(db) = args.noise_dbw
-        && !db.is_finite()
-    {
-        bail!("--noise-dbw: {db} is not a finite number");
+    let (lines, poses): (Vec<usize>, Vec<_>) =
+        read_poses_with_lines(&args.poses)?.into_iter().unzip();
+    if let Some(db) = args.noise_dbw {
+        crate::sim::valid_range::NOISE_DBW.check_field("--noise-dbw", db)?;
     }
     let noise = NoiseModel::from_dbw(args.noise_dbw);
     let model = ForwardModel::new(&layout)?;
@@ -45,7 +45,7 @@ pub fn run(args: &Args) -> Result<()> {
             let mut u = model.voltages_vec(pose).map_err(|e| match e {
                 SimError::PoseOnCoil { coil, .. } => SimError::File {
                     path: args.poses.clone(),
-                    line: j + 2,
+                    line: lines[j],
                     field: "x_mm,y_mm,z_mm".into(),
                     reason: format!("the pose is at the centre of coil {coil}, where the dipole field is singular"),
                 },

@@ -13,6 +13,7 @@ pub mod evaluate_objective;
 pub mod experiment;
 pub mod forward;
 pub mod optimize;
+pub mod output_path;
 pub mod report;
 pub mod screenshot;
 pub mod solve;

@@ -25,13 +25,14 @@ pub struct Args {
     /// box (planar field generator, z in [0, 70] mm) or volume (around the test volume).
     #[arg(long, value_name = "REGION")]
     pub region: Region,
-    /// Most objective evaluations [default: 600000 for max-voltage, 20000 for min-rmse].
+    /// Most objective evaluations, at most 100 000 000 [default: 600000 for max-voltage, 20000 for
+    /// min-rmse].
     #[arg(long, value_name = "N")]
     pub max_evals: Option<usize>,
     /// Seed of F2's noise and of the random poll order and search points.
     #[arg(long, default_value_t = DEFAULT_OBJECTIVE_SEED)]
     pub seed: u64,
-    /// Initial mesh size (mm for positions, degrees for angles).
+    /// Initial mesh size (mm for positions, degrees for angles; valid 1e-9 to 1000).
     #[arg(long, default_value_t = 16.0, value_name = "MM_DEG")]
     pub initial_mesh: f64,
     /// Stop when the mesh falls below this (mm and degrees).
@@ -42,7 +43,7 @@ pub struct Args {
     /// result if it is better [default: 40].
     #[arg(long, value_name = "N")]
     pub restarts: Option<usize>,
-    /// Coils moved per restart [default: 1].
+    /// Coils moved per restart, 1 to the number of coils [default: 1].
     #[arg(long, value_name = "K")]
     pub restart_coils: Option<usize>,
     /// How far a restart moves a coil: up to +- this per axis (uniform), mm; its angles up to
@@ -74,6 +75,39 @@ evaluations.
 
 ";
 
+/// The options' limits and ranges, checked before the work (README "Limits", "Valid ranges").
+fn check_options(args: &Args, n_coils: usize) -> Result<()> {
+    use crate::sim::size_limits::{EVALUATIONS, RESTARTS};
+    use crate::sim::valid_range::{MESH_MM_DEG, RESTART_RADIUS_MM};
+    if let Some(n) = args.max_evals {
+        EVALUATIONS.check(n as u64)?;
+        if n == 0 {
+            anyhow::bail!("--max-evals: must be at least 1");
+        }
+    }
+    if let Some(n) = args.restarts {
+        RESTARTS.check(n as u64)?;
+    }
+    if let Some(k) = args.restart_coils
+        && !(1..=n_coils).contains(&k)
+    {
+        anyhow::bail!("--restart-coils: {k} is outside 1 to {n_coils} (the coils of the layout)");
+    }
+    if let Some(r) = args.restart_radius_mm {
+        RESTART_RADIUS_MM.check_field("--restart-radius-mm", r)?;
+    }
+    MESH_MM_DEG.check_field("--initial-mesh", args.initial_mesh)?;
+    MESH_MM_DEG.check_field("--min-mesh", args.min_mesh)?;
+    if args.min_mesh > args.initial_mesh {
+        anyhow::bail!(
+            "--min-mesh: {} is larger than --initial-mesh {}",
+            args.min_mesh,
+            args.initial_mesh
+        );
+    }
+    Ok(())
+}
+
 fn history_rows(history: &[OptimizerRecord], objective: Objective) -> Vec<Vec<String>> {
     history
         .iter()
@@ -92,7 +126,10 @@ fn history_rows(history: &[OptimizerRecord], objective: Objective) -> Vec<Vec<St
 /// Runs `emtsim optimize`.
 pub fn run(args: &Args) -> Result<()> {
     let start_time = Instant::now();
+    super::output_path::check_output("--out", &args.out)?;
+    super::output_path::check_optional_output("--history", args.history.as_deref())?;
     let start = args.layout.load()?;
+    check_options(args, start.coils.len())?;
     let mut options = OptimizerOptions::for_objective(args.objective);
     if let Some(n) = args.max_evals {
         options.max_evals = n;

@@ -1,19 +1,20 @@
 //! `emtsim report`: every experiment of the paper for one layout, as CSV files, PNG figures and
 //! an index page (`index.html`, `index.md`) listing them.
 //!
-//! All experiments run and all figures are rendered in memory first; only then is the output
-//! folder created and written, file by file (each atomically), the index pages last. A failure
-//! before the write phase leaves nothing behind; a failure while writing leaves only whole files.
+//! All experiments run and all figures are rendered in memory first; only then are the files
+//! written, into a temporary folder beside the output folder that is renamed into place
+//! (`report_folder`). A failure or a signal at any point leaves the output folder as it was.
 
 mod accuracy_section;
 mod calibration_section;
 mod crlb_section;
 mod index;
 mod kalman_section;
+mod report_folder;
 
 use super::common::{LayoutSource, NoiseArgs, noise_label};
 use crate::sim::{ErrorSummary, Layout, NoiseModel, Stats};
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 pub use index::{Contents, Report, ReportFile, Section};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -24,7 +25,7 @@ use std::time::Instant;
 pub struct Args {
     #[command(flatten)]
     pub layout: LayoutSource,
-    /// The output folder (created if missing; existing report files in it are replaced).
+    /// The output folder: new, empty, or an earlier report's, which is replaced as a whole.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     #[command(flatten)]
@@ -50,15 +51,30 @@ pub const SUMMARY_HEADER: [&str; 7] = ["measure", "unit", "mean", "rms", "max", 
 pub fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     check_out_dir(&args.out)?;
+    report_folder::check_replaceable(&args.out)?;
     let layout = args.layout.load()?;
     let noise = args.noise.model()?;
-    let mut report = build_report(&layout, noise, args.seed)?;
+    let stages = [
+        "accuracy",
+        "bounds",
+        "kalman",
+        "calibration",
+        "figures",
+        "writing",
+    ];
+    let bar = super::common::progress_bar(stages.len() as u64, "report");
+    let mut stage = |k: usize| {
+        bar.set_position(k as u64);
+        bar.set_message(format!("report: {}", stages[k.min(stages.len() - 1)]));
+    };
+    let mut report = build_report_with_progress(&layout, noise, args.seed, &mut stage)?;
     let computed = start.elapsed().as_secs_f64();
+    stage(4);
     report.render()?;
     let rendered = start.elapsed().as_secs_f64();
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("--out {}: cannot create the folder", args.out.display()))?;
-    report.write(&args.out)?;
+    stage(5);
+    report_folder::write_into_place(&args.out, |dir| report.write(dir))?;
+    bar.finish_and_clear();
     let n = report.files().count() + 2;
     let total = start.elapsed().as_secs_f64();
     println!(
@@ -97,10 +113,25 @@ fn check_out_dir(dir: &Path) -> Result<()> {
 /// Runs the experiments for `layout` and describes every file of the report (nothing rendered or
 /// written yet).
 pub fn build_report(layout: &Layout, noise: NoiseModel, seed: u64) -> Result<Report> {
+    build_report_with_progress(layout, noise, seed, &mut |_| {})
+}
+
+/// [`build_report`], calling `stage(k)` before each of its four experiments (k = 0…3: accuracy,
+/// bounds, Kalman, calibration).
+pub fn build_report_with_progress(
+    layout: &Layout,
+    noise: NoiseModel,
+    seed: u64,
+    stage: &mut dyn FnMut(usize),
+) -> Result<Report> {
     let what = format!("layout {}, {}", layout.name, short_noise(noise));
+    stage(0);
     let (accuracy, errors_mm) = accuracy_section::section(layout, noise, seed, &what)?;
+    stage(1);
     let crlb = crlb_section::section(layout, noise, &errors_mm, &what)?;
+    stage(2);
     let kalman = kalman_section::section(layout, noise, seed, &what)?;
+    stage(3);
     let calibration =
         calibration_section::section(layout, seed, &format!("layout {}", layout.name))?;
     let mut sections = vec![layout_section(layout), accuracy, crlb, calibration, kalman];

@@ -10,7 +10,9 @@ use crate::sim::csv_io::{read_poses, read_voltages, write_solves};
 use crate::sim::global_search::GlobalSearch;
 use crate::sim::layout_file::load_layout;
 use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
-use crate::sim::{ForwardModel, SolveReport};
+use crate::sim::size_limits::SEARCH_GRID_POINTS;
+use crate::sim::valid_range::{POSITION_MM, RESIDUAL_TOL_V, SEARCH_STEP_MM};
+use crate::sim::{ForwardModel, SimError, SolveReport};
 use anyhow::{Result, bail};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -28,10 +30,13 @@ pub struct Args {
     /// Initial poses, one per row of voltages (x_mm,y_mm,z_mm,phi_deg,theta_deg).
     #[arg(long, value_name = "FILE")]
     pub init: Option<PathBuf>,
-    /// Output CSV (x_mm,y_mm,z_mm,phi_deg,theta_deg,residual_v,iterations,converged).
+    /// Output CSV (x_mm,y_mm,z_mm,phi_deg,theta_deg,residual_v,iterations,converged,reason). A row
+    /// that cannot be solved (no candidate pose, a pose on a coil) is written as not converged,
+    /// with empty pose fields and the reason; the other rows are solved as usual.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
-    /// A solve counts as converged when its RMS residual per channel is at most this (V).
+    /// A solve counts as converged when its RMS residual per channel is at most this (V; valid
+    /// 1e-15 to 10 V).
     #[arg(long, default_value_t = 1e-4, value_name = "V")]
     pub residual_tol_v: f64,
     /// Search box without --init: xmin,xmax,ymin,ymax,zmin,zmax in mm.
@@ -43,28 +48,32 @@ pub struct Args {
         default_value = "-300,300,-300,300,0,600"
     )]
     pub search_mm: Vec<f64>,
-    /// Grid spacing of the search without --init, mm.
+    /// Grid spacing of the search without --init, mm (valid 1 to 1000 mm; the grid may have at
+    /// most 1 000 000 points).
     #[arg(long, default_value_t = 30.0, value_name = "MM")]
     pub search_step_mm: f64,
 }
 
 /// Runs `emtsim solve`.
 pub fn run(args: &Args) -> Result<()> {
+    super::output_path::check_output("--out", &args.out)?;
     let layout = load_layout(&args.layout)?;
     let model = ForwardModel::new(&layout)?;
     let voltages = read_voltages(&args.voltages, model.n_coils())?;
-    if !(args.residual_tol_v > 0.0 && args.residual_tol_v.is_finite()) {
-        bail!(
-            "--residual-tol-v: {} must be a positive number",
-            args.residual_tol_v
-        );
-    }
+    RESIDUAL_TOL_V.check_field("--residual-tol-v", args.residual_tol_v)?;
     let options = SolverOptions {
         residual_tol_v: args.residual_tol_v,
         ..SolverOptions::default()
     };
     let bar = progress_bar(voltages.len() as u64, "solve");
-    let reports: Vec<SolveReport> = match &args.init {
+    // A row that cannot be solved gives its reason; the others go on.
+    let why = |e: SimError| match e {
+        SimError::PoseOnCoil { coil, .. } => format!(
+            "the estimate reached the centre of coil {coil}, where the dipole field is singular"
+        ),
+        e => e.to_string(),
+    };
+    let reports: Vec<Result<SolveReport, String>> = match &args.init {
         Some(path) => {
             let init = read_poses(path)?;
             if init.len() != voltages.len() {
@@ -81,9 +90,9 @@ pub fn run(args: &Args) -> Result<()> {
                 .zip(&init)
                 .map(|(u, p)| {
                     bar.inc(1);
-                    solve_with_retries(&model, u, p, options)
+                    solve_with_retries(&model, u, p, options).map_err(why)
                 })
-                .collect::<Result<_, _>>()?
+                .collect()
         }
         None => {
             let b = &args.search_mm;
@@ -97,9 +106,15 @@ pub fn run(args: &Args) -> Result<()> {
                     "--search-mm: expected xmin,xmax,ymin,ymax,zmin,zmax with each min below its max"
                 );
             }
-            if args.search_step_mm.is_nan() || args.search_step_mm <= 0.0 {
-                bail!("--search-step-mm: {} must be positive", args.search_step_mm);
+            SEARCH_STEP_MM.check_field("--search-step-mm", args.search_step_mm)?;
+            if let Some(v) = b.iter().find(|v| POSITION_MM.check(**v).is_err()) {
+                bail!("--search-mm: {v} mm is outside {}", POSITION_MM.describe());
             }
+            let points: f64 = [(b[0], b[1]), (b[2], b[3]), (b[4], b[5])]
+                .iter()
+                .map(|(lo, hi)| ((hi - lo) / args.search_step_mm).floor() + 1.0)
+                .product();
+            SEARCH_GRID_POINTS.check_f64(points)?;
             let search = GlobalSearch {
                 min: DVec3::new(b[0], b[2], b[4]) * 1e-3,
                 max: DVec3::new(b[1], b[3], b[5]) * 1e-3,
@@ -110,12 +125,27 @@ pub fn run(args: &Args) -> Result<()> {
                 .par_iter()
                 .map(|u| {
                     bar.inc(1);
-                    search.solve(&model, u, options)
+                    search.solve(&model, u, options).map_err(why)
                 })
-                .collect::<Result<_, _>>()?
+                .collect()
         }
     };
     bar.finish_and_clear();
     write_solves(&args.out, &reports)?;
+    let failed: Vec<(usize, &String)> = reports
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| r.as_ref().err().map(|e| (i, e)))
+        .collect();
+    if let Some((i, reason)) = failed.first() {
+        eprintln!(
+            "emtsim: warning: {} of {} rows could not be solved and are written as not converged \
+             with their reason (the first: {}:{}: {reason})",
+            failed.len(),
+            reports.len(),
+            args.voltages.display(),
+            i + 2
+        );
+    }
     Ok(())
 }

@@ -48,6 +48,7 @@ fn stat(s: &Stats, k: usize) -> f64 {
 
 /// Runs `emtsim table3`.
 pub fn run(args: &Args) -> Result<()> {
+    super::output_path::check_optional_output("--csv", args.csv.as_deref())?;
     let rows = table3(args.seed)?;
     let names = ["Mean", "RMS", "Max", "95th Percentile"];
     if let Some(path) = &args.csv {

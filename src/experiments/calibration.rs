@@ -352,7 +352,9 @@ impl Calibration {
 
     /// The layout of the current estimate with coil `i` at `p` (for trials).
     fn trial_model(&self, i: usize, p: &[f64; 5]) -> Option<ForwardModel> {
-        ForwardModel::new(&with_coil(&self.current_layout(), i, p)).ok()
+        // The current layout is valid; only coil i moved (validating the whole layout on every
+        // trial made a 1000-coil calibration quadratic in the coils).
+        ForwardModel::for_moved_coil(&with_coil(&self.current_layout(), i, p), i).ok()
     }
 
     /// ONE Levenberg–Marquardt iteration for every coil still running; returns the new history

@@ -144,6 +144,10 @@ fn channel_voltage(centre: DVec3, k: DVec3, position: DVec3, axis: DVec3) -> Opt
     Some(inv_r3 * (3.0 * axis.dot(d) * k.dot(d) * inv_r2 - axis.dot(k)))
 }
 
+/// F2's error of a pose whose solve failed, at least: 1 m, more than the diagonal of the test
+/// volume (0.87 m), so that an optimiser never prefers a layout where solves fail.
+pub const FAILED_SOLVE_PENALTY_M: f64 = 1.0;
+
 /// Per-coil results of one layout (see the module documentation).
 #[derive(Clone, Debug, PartialEq)]
 pub enum ChannelCache {
@@ -342,7 +346,14 @@ impl ObjectiveEvaluator {
                         other => other,
                     },
                 )?;
-                Ok(truth.position.distance_squared(report.pose.position))
+                let e2 = truth.position.distance_squared(report.pose.position);
+                // A failed solve never counts as a small error (its estimate is often its start,
+                // the truth): it counts as at least FAILED_SOLVE_PENALTY_M (NaN included).
+                Ok(if report.converged {
+                    e2
+                } else {
+                    e2.max(FAILED_SOLVE_PENALTY_M * FAILED_SOLVE_PENALTY_M)
+                })
             })
             .collect::<Result<_, SimError>>()?;
         Ok((squared.iter().sum::<f64>() / squared.len() as f64).sqrt())

@@ -284,22 +284,27 @@ fn accuracy_loop(
             continue;
         }
         let t0 = Instant::now();
-        let outcome = pool.install(|| {
-            run_accuracy(&req, &tx, &waker, || {
-                let newer_waiting =
-                    latest.load(Ordering::Relaxed) > job && t0.elapsed() > STALE_AFTER;
-                newer_waiting || cancel_up_to.load(Ordering::Relaxed) >= job
+        // A panic in the computation fails this request (the map shows the message) instead of
+        // ending the thread and leaving the map "computing…" forever.
+        let outcome = catch_panic(|| {
+            pool.install(|| {
+                run_accuracy(&req, &tx, &waker, || {
+                    let newer_waiting =
+                        latest.load(Ordering::Relaxed) > job && t0.elapsed() > STALE_AFTER;
+                    newer_waiting || cancel_up_to.load(Ordering::Relaxed) >= job
+                })
             })
         });
         let outcome = match outcome {
-            Ok((sweep, crlb)) => Ok(Arc::new(AccuracyResult {
+            Err(panic) => Err(panic),
+            Ok(Ok((sweep, crlb))) => Ok(Arc::new(AccuracyResult {
                 request: req,
                 sweep,
                 crlb,
                 elapsed_s: t0.elapsed().as_secs_f64(),
             })),
-            Err(SimError::Cancelled) => continue,
-            Err(e) => Err(e.to_string()),
+            Ok(Err(SimError::Cancelled)) => continue,
+            Ok(Err(e)) => Err(e.to_string()),
         };
         if tx.send(Response::Accuracy { job, outcome }).is_err() {
             return;
@@ -337,6 +342,18 @@ fn run_accuracy(
     Ok((result, crlb))
 }
 
+/// Runs `f`, turning a panic into `Err` with its message (`internal error: …`).
+fn catch_panic<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|payload| {
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("unknown panic");
+        format!("internal error: {msg}")
+    })
+}
+
 fn experiment_loop(
     job: JobId,
     kind: ExperimentKind,
@@ -356,16 +373,25 @@ fn experiment_loop(
             send(ExperimentEvent::Cancelled(run.cancelled()));
             return;
         }
-        if run.is_finished() {
-            let event = match pool.install(|| run.finish()) {
-                Ok(r) => ExperimentEvent::Finished(r),
-                Err(e) => ExperimentEvent::Failed(e),
-            };
-            send(event);
-            return;
+        // A panic in a step fails the run with its message (caught, so the run never stays
+        // "running" with a dead thread).
+        match catch_panic(|| run.is_finished()) {
+            Ok(true) => {
+                let event = match catch_panic(|| pool.install(|| run.finish())).and_then(|r| r) {
+                    Ok(r) => ExperimentEvent::Finished(r),
+                    Err(e) => ExperimentEvent::Failed(e),
+                };
+                send(event);
+                return;
+            }
+            Ok(false) => {}
+            Err(e) => {
+                send(ExperimentEvent::Failed(e));
+                return;
+            }
         }
         // One step at a time inside the pool: runs share it step by step.
-        let event = match pool.install(|| run.step()) {
+        let event = match catch_panic(|| pool.install(|| run.step())).and_then(|r| r) {
             Ok(update) => ExperimentEvent::Progress(update),
             Err(e) => {
                 send(ExperimentEvent::Failed(e));
@@ -390,4 +416,67 @@ fn crlb_of(req: &AccuracyRequest) -> Result<CrlbMap, SimError> {
             .map(|c| c.map(|c| (c.position_std_m, c.axis_std_rad)))
             .collect(),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::experiments::{RunOutcome, StepUpdate};
+    use super::*;
+
+    /// A run that panics in its first step, or, when `finished`, in `finish`.
+    struct PanickingRun {
+        finished: bool,
+    }
+
+    impl ExperimentRun for PanickingRun {
+        fn step(&mut self) -> Result<StepUpdate, String> {
+            panic!("injected panic in step");
+        }
+        fn is_finished(&self) -> bool {
+            self.finished
+        }
+        fn finish(&mut self) -> Result<RunOutcome, String> {
+            panic!("injected panic in finish");
+        }
+    }
+
+    /// The message of the `Failed` event of `job`, waiting for it (bounded; not a timing test).
+    fn failure_of(worker: &Worker, job: JobId) -> String {
+        for _ in 0..1000 {
+            for r in worker.poll() {
+                match r {
+                    Response::Experiment {
+                        job: j,
+                        event: ExperimentEvent::Failed(msg),
+                        ..
+                    } if j == job => return msg,
+                    Response::Experiment { job: j, .. } if j == job => {
+                        panic!("job {job} sent another event than Failed")
+                    }
+                    _ => {}
+                }
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        panic!("job {job} was never reported as failed");
+    }
+
+    #[test]
+    fn a_panicking_run_is_reported_failed_with_its_message() {
+        let mut worker = Worker::new();
+        for (finished, what) in [(false, "step"), (true, "finish")] {
+            let handle = worker.start(ExperimentKind::Kalman, Box::new(PanickingRun { finished }));
+            let msg = failure_of(&worker, handle.job);
+            assert_eq!(msg, format!("internal error: injected panic in {what}"));
+        }
+    }
+
+    #[test]
+    fn catch_panic_passes_values_and_turns_panics_into_errors() {
+        assert_eq!(catch_panic(|| 7), Ok(7));
+        let e = catch_panic(|| -> u8 { panic!("boom {}", 3) }).unwrap_err();
+        assert_eq!(e, "internal error: boom 3");
+        let e = catch_panic(|| -> u8 { std::panic::panic_any(5_i32) }).unwrap_err();
+        assert_eq!(e, "internal error: unknown panic");
+    }
 }

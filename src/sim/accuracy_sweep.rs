@@ -37,9 +37,15 @@ pub struct SweepResult {
 }
 
 impl SweepResult {
-    /// Summarises per-pose results.
+    /// Summarises per-pose results: the statistics are over the converged solves, and the failed
+    /// ones are counted beside them (a failed solve's estimate is not a measurement; counting it
+    /// would report its start, often the truth, as 0 mm error).
     pub fn from_poses(poses: Vec<PoseResult>) -> Self {
-        let errors: Vec<PoseErrors> = poses.iter().map(|p| p.errors).collect();
+        let errors: Vec<PoseErrors> = poses
+            .iter()
+            .filter(|p| p.solve.converged)
+            .map(|p| p.errors)
+            .collect();
         let failed = poses.iter().filter(|p| !p.solve.converged).count();
         Self {
             summary: ErrorSummary::of(&errors, failed),

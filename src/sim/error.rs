@@ -23,19 +23,22 @@ pub enum SimError {
     #[error("coil {0} and coil {1} are at the same place")]
     CoincidentCoils(usize, usize),
     /// The field point is at a coil centre, where the dipole field (eq. 1) is singular.
-    #[error("pose {pose} is at the centre of coil {coil}, where the dipole field is singular")]
+    #[error(
+        "pose {} of the test volume is at the centre of coil {coil}, where the dipole field is singular",
+        pose + 1
+    )]
     PoseOnCoil {
-        /// Index of the pose (0-based).
+        /// Index of the pose (0-based; shown 1-based).
         pose: usize,
         /// Index of the coil (1-based, as shown to users).
         coil: usize,
     },
     /// A file could not be read or parsed.
-    #[error("{}:{line}: {field}: {reason}", path.display())]
+    #[error("{}", file_message(path, *line, field, reason))]
     File {
         /// The file.
         path: PathBuf,
-        /// The 1-based line (0 when the whole file is concerned).
+        /// The 1-based line (0 when the whole file is concerned: then no line is shown).
         line: usize,
         /// The field or column.
         field: String,
@@ -68,5 +71,93 @@ impl SimError {
     }
 }
 
+/// `file:line: field: reason`, or `file: field: reason` without a line.
+fn file_message(path: &std::path::Path, line: usize, field: &str, reason: &str) -> String {
+    if line == 0 {
+        format!("{}: {field}: {reason}", path.display())
+    } else {
+        format!("{}:{line}: {field}: {reason}", path.display())
+    }
+}
+
 /// Result type of the core.
 pub type Result<T> = std::result::Result<T, SimError>;
+
+/// The most characters of a user's value that an error message quotes.
+pub const QUOTE_MAX_CHARS: usize = 60;
+
+/// A user's value for an error message: in single quotes, at most [`QUOTE_MAX_CHARS`] characters
+/// of it (then `…` and the full length), control characters (a NUL, a newline) escaped as `\0`,
+/// `\n`, `\u{1b}`, so that an error stays one readable line whatever the input held.
+pub fn quote(value: &str) -> String {
+    let n = value.chars().count();
+    let shown: String = value.chars().take(QUOTE_MAX_CHARS).collect();
+    let escaped = escape_controls(&shown);
+    if n > QUOTE_MAX_CHARS {
+        format!("'{escaped}…' ({n} characters)")
+    } else {
+        format!("'{escaped}'")
+    }
+}
+
+/// `text` with line breaks as spaces, other control characters escaped (`\0`, `\u{1b}`) and cut
+/// to `max_chars` characters (then `…`): the last guard that keeps an error one printable line.
+pub fn one_printable_line(text: &str, max_chars: usize) -> String {
+    let n = text.chars().count();
+    let shown: String = text
+        .chars()
+        .take(max_chars)
+        .map(|c| if c == '\n' || c == '\r' { ' ' } else { c })
+        .collect();
+    let mut out = escape_controls(&shown);
+    if n > max_chars {
+        out.push('…');
+    }
+    out
+}
+
+fn escape_controls(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '\0' => out.push_str("\\0"),
+            '\n' => out.push_str("\\n"),
+            '\r' => out.push_str("\\r"),
+            '\t' => out.push_str("\\t"),
+            c if c.is_control() => out.push_str(&c.escape_unicode().to_string()),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// `message` with every double-quoted run longer than [`QUOTE_MAX_CHARS`] cut to that many
+/// characters (then `…`), and control characters escaped: for the messages of parsers that quote
+/// the input (`invalid type: string "…", expected f64`).
+pub fn shorten_quotes(message: &str) -> String {
+    let mut out = String::with_capacity(message.len().min(512));
+    let mut rest = message;
+    while let Some(start) = rest.find('"') {
+        out.push_str(&escape_controls(&rest[..=start]));
+        let after = &rest[start + 1..];
+        let (inner, tail) = match after.find('"') {
+            Some(end) => (&after[..end], &after[end..]),
+            None => (after, ""),
+        };
+        let n = inner.chars().count();
+        let shown: String = inner.chars().take(QUOTE_MAX_CHARS).collect();
+        out.push_str(&escape_controls(&shown));
+        if n > QUOTE_MAX_CHARS {
+            out.push('…');
+        }
+        match tail.strip_prefix('"') {
+            Some(t) => {
+                out.push('"');
+                rest = t;
+            }
+            None => rest = tail,
+        }
+    }
+    out.push_str(&escape_controls(rest));
+    out
+}

@@ -105,8 +105,9 @@ pub struct ErrorSummary {
 }
 
 impl ErrorSummary {
-    /// Summary of per-pose errors; `failed` counts solves that did not converge. Failed solves are
-    /// included in the statistics (their errors are what a user of the tracker would see).
+    /// Summary of the per-pose errors of the converged solves; `failed` counts the solves that did
+    /// not converge, whose errors are left out ([`super::SweepResult::from_poses`]). With no
+    /// converged solve every statistic is NaN, which the writers show as empty or `null`.
     pub fn of(errors: &[PoseErrors], failed: usize) -> Self {
         let pick = |f: fn(&PoseErrors) -> f64, k: f64| {
             Stats::of(&errors.iter().map(f).collect::<Vec<_>>()).scaled(k)

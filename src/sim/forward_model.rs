@@ -63,6 +63,18 @@ impl ForwardModel {
     /// Builds the model of a validated layout.
     pub fn new(layout: &Layout) -> Result<Self> {
         layout.validate()?;
+        Ok(Self::build(layout))
+    }
+
+    /// The model of `layout`, which differs from an already validated layout only in coil
+    /// `coil`: only that coil is checked ([`Layout::validate_coil`], O(n) rather than the O(n²)
+    /// of a full validation), for solvers that try one coil's moves many times.
+    pub fn for_moved_coil(layout: &Layout, coil: usize) -> Result<Self> {
+        layout.validate_coil(coil)?;
+        Ok(Self::build(layout))
+    }
+
+    fn build(layout: &Layout) -> Self {
         let volts_per_tesla = layout.sensor.volts_per_tesla(layout.frequency_hz);
         let scale = volts_per_tesla * MU0_OVER_4PI;
         let channels = layout
@@ -79,10 +91,10 @@ impl ForwardModel {
                 }
             })
             .collect();
-        Ok(Self {
+        Self {
             channels,
             volts_per_tesla,
-        })
+        }
     }
 
     /// Number of channels (transmitter coils).

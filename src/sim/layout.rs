@@ -144,12 +144,15 @@ impl Layout {
         2.0 * PI * self.frequency_hz
     }
 
-    /// Checks every value against its physical domain: finite numbers, positive sizes, at least
-    /// five coils, no two coil centres within 1 µm. The error names the coil (1-based) and field.
+    /// Checks every value against its physical domain: at most [`super::size_limits::COILS`] and
+    /// at least five coils, every value within its range of [`super::valid_range`], no two coil
+    /// centres within 1 µm. The error names the coil (1-based) and field, in the user's units.
     pub fn validate(&self) -> Result<()> {
         if self.coils.len() < 5 {
             return Err(SimError::TooFewCoils(self.coils.len()));
         }
+        super::size_limits::COILS.check(self.coils.len() as u64)?;
+        super::valid_range::check_layout(self)?;
         let positive = |field: String, v: f64| -> Result<()> {
             if !v.is_finite() {
                 Err(SimError::invalid(
@@ -199,6 +202,21 @@ impl Layout {
                 {
                     return Err(SimError::CoincidentCoils(i + 1, j + 1));
                 }
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks coil `i` (0-based) alone: its values against their ranges and its distance to every
+    /// other coil (O(n), for a layout that differs from a validated one only in this coil).
+    pub fn validate_coil(&self, i: usize) -> Result<()> {
+        let c = self.coils.get(i).ok_or_else(|| {
+            SimError::invalid("coil", format!("{} is not a coil of the layout", i + 1))
+        })?;
+        super::valid_range::check_coil(i, c)?;
+        for (j, other) in self.coils.iter().enumerate() {
+            if j != i && c.position.distance(other.position) < super::dipole::MIN_DISTANCE_M {
+                return Err(SimError::CoincidentCoils(i.min(j) + 1, i.max(j) + 1));
             }
         }
         Ok(())

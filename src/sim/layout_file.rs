@@ -22,7 +22,9 @@
 //! theta_deg = 0.0
 //! # radius_mm, height_mm, turns, current_a: optional per-coil overrides
 //! ```
-//! Unknown keys are errors. Every error names the file, the line and the field.
+//! Unknown keys are errors; so is a value outside its valid range ([`super::valid_range`],
+//! README "Valid ranges", e.g. `radius_mm` 0.01 to 1000 mm) and more than 256 coils. Every error
+//! names the file, the 1-based line and the field, in the file's units.
 
 use super::atomic_write::write_string_atomic;
 use super::constants::*;
@@ -122,7 +124,8 @@ fn key_on_line(text: &str, line: usize) -> Option<String> {
     let l = text.lines().nth(line.checked_sub(1)?)?;
     let (k, _) = l.split_once('=')?;
     let k = k.trim();
-    (!k.is_empty() && !k.starts_with('[')).then(|| k.to_string())
+    (!k.is_empty() && !k.starts_with('['))
+        .then(|| super::error::one_printable_line(k, super::error::QUOTE_MAX_CHARS))
 }
 
 /// Line of `key` inside the `index`-th (0-based) `[[coil]]` table, or inside `[table]`, or at top level.
@@ -149,6 +152,21 @@ fn find_key_line(text: &str, table: Option<&str>, index: usize, key: &str) -> us
     0
 }
 
+/// The 1-based line of the `nth` (1-based) table header `header` (e.g. `[[coil]]`), the last
+/// line of the file when there are fewer.
+fn table_header_line(text: &str, header: &str, nth: usize) -> usize {
+    let mut seen = 0;
+    for (i, l) in text.lines().enumerate() {
+        if l.trim_start().starts_with(header) {
+            seen += 1;
+            if seen == nth {
+                return i + 1;
+            }
+        }
+    }
+    text.lines().count().max(1)
+}
+
 /// Parses layout TOML text; `path` is used in error messages only.
 pub fn parse_layout(text: &str, path: &Path) -> Result<Layout> {
     let doc: LayoutDoc = toml::from_str(text).map_err(|e| {
@@ -158,7 +176,7 @@ pub fn parse_layout(text: &str, path: &Path) -> Result<Layout> {
             path: path.to_path_buf(),
             line,
             field,
-            reason: e.message().trim().to_string(),
+            reason: super::error::shorten_quotes(e.message().trim()),
         }
     })?;
     let t = &doc.transmitter;
@@ -213,11 +231,20 @@ fn locate_validation_error(e: SimError, text: &str, path: &Path, doc: &LayoutDoc
                 let (k, key) = rest.split_once(": ").unwrap_or((rest, ""));
                 let k: usize = k.parse().unwrap_or(1);
                 // A per-coil value may come from the [transmitter] defaults.
-                let own = find_key_line(text, Some("coil"), k - 1, key);
+                let own = find_key_line(text, Some("coil"), k.saturating_sub(1), key);
                 if own > 0 {
                     return file(own, format!("coil {k}: {key}"), reason);
                 }
+                let shared = find_key_line(text, Some("transmitter"), 0, key);
+                if shared > 0 {
+                    // The value is the [transmitter] default that this coil inherits.
+                    return file(shared, format!("transmitter: {key}"), reason);
+                }
                 (Some("transmitter"), 0, key.to_string())
+            } else if field == "coil" {
+                // The limit on the coil count: the first [[coil]] over it.
+                let over = crate::sim::size_limits::COILS.max as usize + 1;
+                return file(table_header_line(text, "[[coil]]", over), field, reason);
             } else if let Some(key) = field.strip_prefix("sensor: ") {
                 (Some("sensor"), 0, key.to_string())
             } else {
@@ -227,7 +254,7 @@ fn locate_validation_error(e: SimError, text: &str, path: &Path, doc: &LayoutDoc
             file(line, field, reason)
         }
         SimError::TooFewCoils(n) => file(
-            0,
+            table_header_line(text, "[[coil]]", n.max(1)).max(1),
             "coil".into(),
             format!(
                 "{n} [[coil]] tables; at least 5 transmitter coils are needed to solve the 5 pose unknowns"

@@ -20,7 +20,9 @@ pub mod noise;
 pub mod pose;
 pub mod pose_solver;
 pub mod presets;
+pub mod size_limits;
 pub mod test_volume;
+pub mod valid_range;
 
 pub use accuracy_sweep::{AccuracySweep, PoseResult, SweepResult};
 pub use error::SimError;

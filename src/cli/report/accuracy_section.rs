@@ -6,7 +6,6 @@ use crate::figures::{Figure, accuracy_figures as acc};
 use crate::sim::csv_io::write_accuracy;
 use crate::sim::{AccuracySweep, Layout, NoiseModel, TestVolume};
 use anyhow::Result;
-use std::time::Instant;
 
 /// Accuracy over the paper's 726 poses (section 3.2, Table 3, Figs. 5 and 6).
 /// Also returns the position error of each pose, mm.
@@ -16,14 +15,17 @@ pub fn section(
     seed: u64,
     what: &str,
 ) -> Result<(Section, Vec<f64>)> {
-    let t = Instant::now();
     let volume = TestVolume::paper();
     let grid = volume.grid.expect("the paper's volume is a grid");
     let n = volume.len();
     let result = AccuracySweep::new(layout, volume, noise, seed)?.run()?;
-    let elapsed = t.elapsed().as_secs_f64();
     let s = result.summary;
-    let json = summary_json(&layout.name, n, noise, seed, &s, elapsed);
+    // The report's files are reproducible: the same inputs give the same bytes, so the summary
+    // leaves out `elapsed_s` (the wall time, which `emtsim accuracy --json` reports).
+    let mut json = summary_json(&layout.name, n, noise, seed, &s, 0.0);
+    if let Some(o) = json.as_object_mut() {
+        o.remove("elapsed_s");
+    }
     let poses = result.poses.clone();
     let [by_pos, by_axis] = acc::errors_by_pose(&result.poses, Some(&grid));
     let files = vec![
@@ -39,7 +41,7 @@ pub fn section(
         ),
         ReportFile::text(
             "accuracy_summary.json",
-            "the same summary as `emtsim accuracy --json`",
+            "the same summary as `emtsim accuracy --json`, without the wall time `elapsed_s`",
             format!("{}\n", serde_json::to_string_pretty(&json)?),
         ),
         ReportFile::png(

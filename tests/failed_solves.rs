@@ -1,0 +1,108 @@
+//! A failed solve never counts as zero error (issue 11, item 3), and the calibration's trials
+//! validate only the coil they move (item 4).
+
+mod common;
+
+use emtsim::sim::{ForwardModel, Pose, PoseErrors, PoseResult, SolveReport, SweepResult};
+use glam::DVec3;
+
+fn result(truth: Pose, estimate: Pose, converged: bool) -> PoseResult {
+    PoseResult {
+        truth,
+        solve: SolveReport {
+            pose: estimate,
+            residual_v: 0.0,
+            iterations: 3,
+            converged,
+            starts: 1,
+        },
+        errors: PoseErrors::between(&truth, &estimate),
+    }
+}
+
+#[test]
+fn a_failed_solve_at_its_start_does_not_count_as_zero_error() {
+    let truth = Pose::from_mm_deg(0.0, 0.0, 300.0, 10.0, 20.0);
+    let off = Pose::from_mm_deg(3.0, 4.0, 300.0, 10.0, 20.0); // 5 mm off
+    // Two converged solves 5 mm off, two failed ones that stayed at their start, the truth.
+    let sweep = SweepResult::from_poses(vec![
+        result(truth, off, true),
+        result(truth, truth, false),
+        result(truth, off, true),
+        result(truth, truth, false),
+    ]);
+    let s = sweep.summary;
+    assert_eq!(s.failed, 2);
+    assert!((s.position_mm.mean - 5.0).abs() < 1e-9, "{s:?}");
+    assert!((s.position_mm.max - 5.0).abs() < 1e-9);
+    assert!((s.position_mm.median - 5.0).abs() < 1e-9);
+    // All failed: no statistic at all rather than 0 mm.
+    let none = SweepResult::from_poses(vec![result(truth, truth, false)]).summary;
+    assert_eq!(none.failed, 1);
+    assert!(none.position_mm.mean.is_nan() && none.position_mm.rms.is_nan());
+}
+
+#[test]
+fn the_json_summary_shows_no_statistic_when_every_solve_failed() {
+    let truth = Pose::from_mm_deg(0.0, 0.0, 300.0, 10.0, 20.0);
+    let s = SweepResult::from_poses(vec![result(truth, truth, false)]).summary;
+    let j = emtsim::cli::common::summary_json("x", 1, emtsim::sim::NoiseModel::None, 1, &s, 0.0);
+    assert_eq!(j["position_mm"]["mean"], serde_json::Value::Null);
+    assert_eq!(j["failed"], 1);
+}
+
+#[test]
+fn a_moved_coil_model_equals_a_full_model_and_checks_that_coil() {
+    let mut layout = common::random_layout(11, 12);
+    let full = ForwardModel::new(&layout).unwrap();
+    layout.coils[4].position += DVec3::new(0.01, -0.02, 0.005);
+    layout.coils[4].theta += 0.3;
+    let moved = ForwardModel::for_moved_coil(&layout, 4).unwrap();
+    let fresh = ForwardModel::new(&layout).unwrap();
+    let pose = Pose::from_mm_deg(10.0, 20.0, 250.0, 30.0, 40.0);
+    assert_eq!(
+        moved.voltages_vec(&pose).unwrap(),
+        fresh.voltages_vec(&pose).unwrap()
+    );
+    assert_ne!(
+        full.voltages_vec(&pose).unwrap(),
+        fresh.voltages_vec(&pose).unwrap()
+    );
+    // Onto another coil: refused, naming both.
+    layout.coils[4].position = layout.coils[9].position;
+    let err = ForwardModel::for_moved_coil(&layout, 4)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("coil 5 and coil 10"), "{err}");
+    // Out of its range: refused in the user's units.
+    layout.coils[4].position = DVec3::new(20.0, 0.0, 0.0);
+    let err = ForwardModel::for_moved_coil(&layout, 4)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("coil 5: x_mm: 20000 mm is outside"), "{err}");
+}
+
+#[test]
+fn no_file_ever_holds_nan_or_inf() {
+    let dir = common::tempdir();
+    let path = dir.path().join("x.csv");
+    std::fs::write(&path, "old").unwrap();
+    let header = vec!["a".to_string(), "b".to_string()];
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let rows = vec![
+            vec!["1".to_string(), "2".to_string()],
+            vec!["3".into(), format!("{bad}")],
+        ];
+        let err = emtsim::sim::csv_io::write_rows(&path, &header, rows)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("line 3, column b") && err.contains("not a finite number"),
+            "{err}"
+        );
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "old");
+    }
+    let poses = [Pose::from_mm_deg(f64::NAN, 0.0, 300.0, 0.0, 0.0)];
+    assert!(emtsim::sim::csv_io::write_poses(&path, &poses).is_err());
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), "old");
+}
