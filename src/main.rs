@@ -54,7 +54,11 @@ fn parse_args() -> Result<Cli, ExitCode> {
         .mut_subcommands(negatives)
     }
     let matches = negatives(Cli::command()).try_get_matches();
-    let result = matches.and_then(|m| Cli::from_arg_matches(&m));
+    let result = matches.and_then(|m| {
+        // The arguments, for the provenance of every --json object.
+        emtsim::cli::provenance::record(&Cli::command(), &m);
+        Cli::from_arg_matches(&m)
+    });
     result.map_err(|e| {
         use clap::error::ErrorKind;
         match e.kind() {

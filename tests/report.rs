@@ -217,7 +217,15 @@ fn report_for_preset_b_writes_every_file() {
         .assert()
         .success();
     let direct: serde_json::Value = serde_json::from_slice(&direct.get_output().stdout).unwrap();
-    assert_eq!(kalman, direct, "kalman summary");
+    // The same object but for how it was made: `command` and `args` say report here.
+    let made_by = |mut v: serde_json::Value| {
+        let o = v.as_object_mut().unwrap();
+        assert!(o.remove("command").is_some() && o.remove("args").is_some());
+        v
+    };
+    assert_eq!(kalman["command"], "report");
+    assert_eq!(direct["command"], "experiment kalman");
+    assert_eq!(made_by(kalman), made_by(direct), "kalman summary");
 
     // The index pages reference every file; the HTML embeds every PNG.
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();

@@ -1,7 +1,7 @@
 //! `emtsim calibrate`: estimate the transmitter coils' pose errors from measured data (paper
 //! section 2.2), for a real system with a reference tracker or for simulated data.
 
-use super::common::{json_num, print_json, progress_bar};
+use super::common::{LayoutSource, json_num, print_json, progress_bar};
 use crate::experiments::calibration::{
     Calibration, CalibrationOptions, coil_errors, write_history_csv,
 };
@@ -14,9 +14,9 @@ use std::path::PathBuf;
 /// Options of `emtsim calibrate`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The nominal layout (TOML), the starting point.
-    #[arg(long, value_name = "NOMINAL.toml")]
-    pub layout: PathBuf,
+    /// The nominal layout, the starting point.
+    #[command(flatten)]
+    pub layout: LayoutSource,
     /// The sensor poses from the reference system (x_mm,y_mm,z_mm,phi_deg,theta_deg).
     #[arg(long, value_name = "P.csv")]
     pub poses: PathBuf,
@@ -43,7 +43,7 @@ pub struct Args {
 
 /// Runs `emtsim calibrate`.
 pub fn run(args: &Args) -> Result<()> {
-    let nominal = load_layout(&args.layout)?;
+    let nominal = args.layout.load()?;
     let truth = args.truth.as_deref().map(load_layout).transpose()?;
     if let (Some(t), Some(path)) = (&truth, &args.truth)
         && t.coils.len() != nominal.coils.len()
@@ -52,7 +52,7 @@ pub fn run(args: &Args) -> Result<()> {
             "{}: {} coils, but the nominal layout {} has {}",
             path.display(),
             t.coils.len(),
-            args.layout.display(),
+            args.layout.describe(),
             nominal.coils.len()
         );
     }

@@ -5,17 +5,19 @@ use crate::sim::presets::preset;
 use crate::sim::{Layout, NoiseModel};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-/// `--preset X | --layout FILE`.
+/// `--preset X | --layout FILE`: the layout source of every command that takes a layout (one of
+/// the two is required; [`OptionalLayoutSource`] is the variant with a default preset).
 #[derive(clap::Args, Debug, Clone)]
-#[group(required = true, multiple = false)]
+#[group(id = "layout_source", required = true, multiple = false)]
 pub struct LayoutSource {
     /// One of the paper's layouts a–h (Table 1).
     #[arg(long, value_name = "X")]
     pub preset: Option<String>,
-    /// A layout TOML file.
+    /// A layout TOML file (`emtsim layout new` writes a template, `emtsim layout check` checks
+    /// one).
     #[arg(long, value_name = "FILE")]
     pub layout: Option<PathBuf>,
 }
@@ -23,11 +25,72 @@ pub struct LayoutSource {
 impl LayoutSource {
     /// Loads the chosen layout.
     pub fn load(&self) -> Result<Layout> {
-        match (&self.preset, &self.layout) {
-            (Some(p), _) => Ok(preset(p)?),
-            (None, Some(path)) => Ok(load_layout(path)?),
-            (None, None) => bail!("give --preset X or --layout FILE"),
-        }
+        load_source(self.preset.as_deref(), self.layout.as_deref(), None)
+    }
+
+    /// The source for people: `preset b` or the file's path.
+    pub fn describe(&self) -> String {
+        describe_source(self.preset.as_deref(), self.layout.as_deref(), None)
+    }
+}
+
+/// `--preset X | --layout FILE`, both optional: a default preset when neither is given.
+#[derive(clap::Args, Debug, Clone)]
+#[group(id = "optional_layout_source", required = false, multiple = false)]
+pub struct OptionalLayoutSource {
+    /// One of the paper's layouts a–h (Table 1) [default: b].
+    #[arg(long, value_name = "X")]
+    pub preset: Option<String>,
+    /// A layout TOML file (`emtsim layout new` writes a template, `emtsim layout check` checks
+    /// one).
+    #[arg(long, value_name = "FILE")]
+    pub layout: Option<PathBuf>,
+}
+
+impl OptionalLayoutSource {
+    /// Loads the chosen layout, or the preset `default` when neither option is given.
+    pub fn load_or(&self, default: &str) -> Result<Layout> {
+        load_source(
+            self.preset.as_deref(),
+            self.layout.as_deref(),
+            Some(default),
+        )
+    }
+
+    /// The source for people: `preset b` or the file's path.
+    pub fn describe_or(&self, default: &str) -> String {
+        describe_source(
+            self.preset.as_deref(),
+            self.layout.as_deref(),
+            Some(default),
+        )
+    }
+}
+
+/// Loads a preset or a layout file and notes its name for the JSON provenance.
+fn load_source(
+    preset_id: Option<&str>,
+    file: Option<&Path>,
+    default: Option<&str>,
+) -> Result<Layout> {
+    let layout = match (preset_id, file, default) {
+        (Some(p), _, _) => preset(p)?,
+        (None, Some(path), _) => load_layout(path)?,
+        (None, None, Some(p)) => preset(p)?,
+        (None, None, None) => bail!("give --preset X or --layout FILE"),
+    };
+    super::provenance::note("layout", serde_json::json!(layout.name));
+    Ok(layout)
+}
+
+fn describe_source(preset_id: Option<&str>, file: Option<&Path>, default: Option<&str>) -> String {
+    match (
+        preset_id.or(if file.is_none() { default } else { None }),
+        file,
+    ) {
+        (Some(p), _) => format!("preset {p}"),
+        (None, Some(path)) => path.display().to_string(),
+        (None, None) => "no layout".into(),
     }
 }
 
@@ -55,13 +118,16 @@ impl NoiseArgs {
 
     /// The noise model with `default` when neither option is given.
     pub fn model_or(&self, default: Option<f64>) -> Result<NoiseModel> {
-        if self.no_noise {
-            return Ok(NoiseModel::None);
-        }
-        match self.noise_dbw.or(default) {
-            Some(db) if !db.is_finite() => bail!("--noise-dbw: {db} is not a finite number"),
-            level => Ok(NoiseModel::from_dbw(level)),
-        }
+        let model = if self.no_noise {
+            NoiseModel::None
+        } else {
+            match self.noise_dbw.or(default) {
+                Some(db) if !db.is_finite() => bail!("--noise-dbw: {db} is not a finite number"),
+                level => NoiseModel::from_dbw(level),
+            }
+        };
+        super::provenance::note("noise_dbw", serde_json::json!(model.dbw()));
+        Ok(model)
     }
 }
 
@@ -106,11 +172,12 @@ pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
     bar
 }
 
-/// Prints a JSON value as one line on stdout.
+/// Prints a JSON value as one line on stdout, with the provenance keys (`emtsim_version`,
+/// `command`, `args`, …) added to an object (see [`super::provenance`]).
 pub fn print_json(value: &serde_json::Value) -> Result<()> {
     println!(
         "{}",
-        serde_json::to_string(value).context("serialising JSON")?
+        serde_json::to_string(&super::provenance::stamp(value)).context("serialising JSON")?
     );
     Ok(())
 }

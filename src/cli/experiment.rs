@@ -1,7 +1,7 @@
 //! `emtsim experiment calibration|kalman`: the paper's calibration (sections 4.2, 5.2) and Kalman
 //! (sections 4.3, 5.3) experiments, as SPEC pins them down.
 
-use super::common::{NoiseArgs, noise_label, print_json, progress_bar};
+use super::common::{NoiseArgs, OptionalLayoutSource, noise_label, print_json, progress_bar};
 use crate::experiments::calibration::write_history_csv;
 use crate::experiments::calibration_experiment::{
     CalibrationExperiment, CalibrationExperimentConfig, CalibrationExperimentResult,
@@ -11,8 +11,6 @@ use crate::experiments::constant_velocity_kalman::ProcessNoise;
 use crate::experiments::kalman_experiment::{
     KalmanConfig, KalmanExperiment, MeasurementStd, RmsErrors, write_kalman_csv,
 };
-use crate::sim::layout_file::load_layout;
-use crate::sim::presets::preset;
 use anyhow::{Result, bail};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -71,23 +69,11 @@ pub struct CalibrationArgs {
     pub json: bool,
 }
 
-/// `--preset X | --layout FILE`, defaulting to preset b.
-#[derive(clap::Args, Debug, Clone)]
-#[group(required = false, multiple = false)]
-pub struct OptionalLayout {
-    /// One of the paper's layouts a–h (Table 1); default b.
-    #[arg(long, value_name = "X")]
-    pub preset: Option<String>,
-    /// A layout TOML file.
-    #[arg(long, value_name = "FILE")]
-    pub layout: Option<PathBuf>,
-}
-
 /// Options of `emtsim experiment kalman`.
 #[derive(clap::Args, Debug)]
 pub struct KalmanArgs {
     #[command(flatten)]
-    pub layout: OptionalLayout,
+    pub layout: OptionalLayoutSource,
     /// Noise on the voltages (default −100 dBW).
     #[command(flatten)]
     pub noise: NoiseArgs,
@@ -225,11 +211,7 @@ fn run_calibration(args: &CalibrationArgs) -> Result<()> {
 
 fn run_kalman(args: &KalmanArgs) -> Result<()> {
     let start = Instant::now();
-    let layout = match (&args.layout.preset, &args.layout.layout) {
-        (_, Some(path)) => load_layout(path)?,
-        (Some(p), None) => preset(p)?,
-        (None, None) => preset("b")?,
-    };
+    let layout = args.layout.load_or("b")?;
     let noise = args.noise.model()?;
     for (name, v) in [
         ("--process-accel-mm-s2", args.process_accel_mm_s2),

@@ -1,7 +1,7 @@
 //! `emtsim forward`: simulated voltages for poses (paper eqs. 1–3).
 
+use super::common::LayoutSource;
 use crate::sim::csv_io::{read_poses, write_voltages};
-use crate::sim::layout_file::load_layout;
 use crate::sim::{ForwardModel, NoiseModel, SimError};
 use anyhow::{Result, bail};
 use rayon::prelude::*;
@@ -10,9 +10,8 @@ use std::path::PathBuf;
 /// Options of `emtsim forward`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The layout TOML file.
-    #[arg(long, value_name = "FILE")]
-    pub layout: PathBuf,
+    #[command(flatten)]
+    pub layout: LayoutSource,
     /// Sensor poses (x_mm,y_mm,z_mm,phi_deg,theta_deg).
     #[arg(long, value_name = "FILE")]
     pub poses: PathBuf,
@@ -29,7 +28,7 @@ pub struct Args {
 
 /// Runs `emtsim forward`.
 pub fn run(args: &Args) -> Result<()> {
-    let layout = load_layout(&args.layout)?;
+    let layout = args.layout.load()?;
     let poses = read_poses(&args.poses)?;
     if let Some(db) = args.noise_dbw
         && !db.is_finite()

@@ -8,11 +8,17 @@ pub mod accuracy;
 pub mod bench;
 pub mod calibrate;
 pub mod common;
+pub mod completions;
 pub mod crlb;
 pub mod evaluate_objective;
 pub mod experiment;
 pub mod forward;
+pub mod layout;
+pub mod layout_check;
+pub mod layout_template;
+pub mod man;
 pub mod optimize;
+pub mod provenance;
 pub mod report;
 pub mod screenshot;
 pub mod solve;
@@ -57,6 +63,12 @@ pub enum Command {
     EvaluateObjective(evaluate_objective::Args),
     /// Cramér–Rao lower bounds of position and axis over a grid of poses (CSV).
     Crlb(crlb::Args),
+    /// Check a layout file and show what it holds, or write a commented template.
+    Layout(layout::Args),
+    /// A shell completion script (bash, zsh, fish, elvish, powershell) on stdout.
+    Completions(completions::Args),
+    /// Manual pages (roff): emtsim(1) on stdout, or one page per subcommand with --out DIR.
+    Man(man::Args),
 }
 
 /// Runs a parsed command line.
@@ -74,5 +86,8 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Optimize(a) => optimize::run(&a),
         Command::EvaluateObjective(a) => evaluate_objective::run(&a),
         Command::Crlb(a) => crlb::run(&a),
+        Command::Layout(a) => layout::run(&a),
+        Command::Completions(a) => completions::run(&a),
+        Command::Man(a) => man::run(&a),
     }
 }

@@ -5,10 +5,9 @@
 //! the axis at each grid point comes from linear least squares, then Levenberg–Marquardt from the
 //! best candidates (see `sim::global_search`).
 
-use super::common::progress_bar;
+use super::common::{LayoutSource, progress_bar};
 use crate::sim::csv_io::{read_poses, read_voltages, write_solves};
 use crate::sim::global_search::GlobalSearch;
-use crate::sim::layout_file::load_layout;
 use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
 use crate::sim::{ForwardModel, SolveReport};
 use anyhow::{Result, bail};
@@ -19,9 +18,8 @@ use std::path::PathBuf;
 /// Options of `emtsim solve`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The layout TOML file.
-    #[arg(long, value_name = "FILE")]
-    pub layout: PathBuf,
+    #[command(flatten)]
+    pub layout: LayoutSource,
     /// Measured voltages (u1_v,…, one column per coil).
     #[arg(long, value_name = "FILE")]
     pub voltages: PathBuf,
@@ -50,7 +48,7 @@ pub struct Args {
 
 /// Runs `emtsim solve`.
 pub fn run(args: &Args) -> Result<()> {
-    let layout = load_layout(&args.layout)?;
+    let layout = args.layout.load()?;
     let model = ForwardModel::new(&layout)?;
     let voltages = read_voltages(&args.voltages, model.n_coils())?;
     if !(args.residual_tol_v > 0.0 && args.residual_tol_v.is_finite()) {

@@ -40,7 +40,10 @@ pub fn section(
         ReportFile::text(
             "accuracy_summary.json",
             "the same summary as `emtsim accuracy --json`",
-            format!("{}\n", serde_json::to_string_pretty(&json)?),
+            format!(
+                "{}\n",
+                serde_json::to_string_pretty(&crate::cli::provenance::stamp(&json))?
+            ),
         ),
         ReportFile::png(
             "accuracy_position_map.png",

@@ -207,7 +207,7 @@ pub fn section(layout: &Layout, seed: u64, what: &str) -> Result<Section> {
             ReportFile::text(
                 "calibration_summary.json",
                 "per run: iterations, largest coil errors before/after, tracking RMS before/after/true layout",
-                format!("{}\n", serde_json::to_string_pretty(&summary)?),
+                format!("{}\n", serde_json::to_string_pretty(&crate::cli::provenance::stamp_made_by(&summary))?),
             ),
             ReportFile::png(
                 "calibration_convergence.png",

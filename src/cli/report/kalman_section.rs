@@ -141,7 +141,12 @@ pub fn section(layout: &Layout, noise: NoiseModel, seed: u64, what: &str) -> Res
             ReportFile::text(
                 "kalman_summary.json",
                 "RMS errors of the raw, filtered and smoothed estimates (as `emtsim experiment kalman --json`)",
-                format!("{}\n", serde_json::to_string_pretty(&result.to_json())?),
+                format!(
+                    "{}\n",
+                    serde_json::to_string_pretty(&crate::cli::provenance::stamp(
+                        &result.to_json()
+                    ))?
+                ),
             ),
             ReportFile::png(
                 "kalman_position.png",
