@@ -5,10 +5,9 @@
 //! the axis at each grid point comes from linear least squares, then Levenberg–Marquardt from the
 //! best candidates (see `sim::global_search`).
 
-use super::common::progress_bar;
+use super::common::{LayoutSource, progress_bar};
 use crate::sim::csv_io::{read_poses, read_voltages, write_solves};
 use crate::sim::global_search::GlobalSearch;
-use crate::sim::layout_file::load_layout;
 use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
 use crate::sim::size_limits::SEARCH_GRID_POINTS;
 use crate::sim::valid_range::{POSITION_MM, RESIDUAL_TOL_V, SEARCH_STEP_MM};
@@ -21,9 +20,8 @@ use std::path::PathBuf;
 /// Options of `emtsim solve`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The layout TOML file.
-    #[arg(long, value_name = "FILE")]
-    pub layout: PathBuf,
+    #[command(flatten)]
+    pub layout: LayoutSource,
     /// Measured voltages (u1_v,…, one column per coil).
     #[arg(long, value_name = "FILE")]
     pub voltages: PathBuf,
@@ -57,7 +55,7 @@ pub struct Args {
 /// Runs `emtsim solve`.
 pub fn run(args: &Args) -> Result<()> {
     super::output_path::check_output("--out", &args.out)?;
-    let layout = load_layout(&args.layout)?;
+    let layout = args.layout.load()?;
     let model = ForwardModel::new(&layout)?;
     let voltages = read_voltages(&args.voltages, model.n_coils())?;
     RESIDUAL_TOL_V.check_field("--residual-tol-v", args.residual_tol_v)?;
