@@ -64,13 +64,9 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let elapsed = start.elapsed().as_secs_f64();
     if args.json {
-        print_json(&summary_json(
-            &layout.name,
-            n,
-            noise,
-            args.seed,
-            &result.summary,
-            elapsed,
+        print_json(&super::common::with_model(
+            summary_json(&layout.name, n, noise, args.seed, &result.summary, elapsed),
+            &layout,
         ))?;
     } else {
         println!(

@@ -120,6 +120,7 @@ pub fn run(args: &Args) -> Result<()> {
                 .fold(0.0, f64::max)
         };
         let mut value = json!({
+            "model": nominal.model_name(),
             "poses": poses.len(),
             "iterations": cal.iterations(),
             "converged": cal.converged(),

@@ -152,6 +152,15 @@ pub fn summary_json(
     })
 }
 
+/// `value` (a JSON object) with `"model"`: the layout's field model (`dipole`, `loop`,
+/// `solenoid`, `spiral`, or `mixed`).
+pub fn with_model(mut value: serde_json::Value, layout: &Layout) -> serde_json::Value {
+    if let Some(o) = value.as_object_mut() {
+        o.insert("model".into(), serde_json::json!(layout.model_name()));
+    }
+    value
+}
+
 /// The text table of one accuracy summary.
 pub fn summary_table(summary: &crate::sim::ErrorSummary) -> String {
     let mut out = format!(

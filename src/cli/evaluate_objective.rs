@@ -45,7 +45,10 @@ pub fn run(args: &Args) -> Result<()> {
     let shown = args.objective.display_value(value);
     if args.json {
         return print_json(
-            &serde_json::json!({ "objective": args.objective.name(), "value": json_num(shown) }),
+            &serde_json::json!({
+                "objective": args.objective.name(), "value": json_num(shown),
+                "model": layout.model_name(),
+            }),
         );
     }
     println!(

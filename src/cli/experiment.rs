@@ -34,6 +34,9 @@ pub enum Which {
     Calibration(CalibrationArgs),
     /// Kalman filtering of a tracked constant-velocity trajectory (100 samples at 1 Hz).
     Kalman(KalmanArgs),
+    /// What a field model costs: voltages from the truth model (e.g. solenoid windings), solved
+    /// with the model under test (e.g. the dipole) from the true pose.
+    ModelMismatch(super::model_mismatch::Args),
 }
 
 /// Options of `emtsim experiment calibration`.
@@ -120,6 +123,7 @@ pub fn run(args: &Args) -> Result<()> {
     match &args.which {
         Which::Calibration(a) => run_calibration(a),
         Which::Kalman(a) => run_kalman(a),
+        Which::ModelMismatch(a) => super::model_mismatch::run(a),
     }
 }
 
@@ -169,6 +173,7 @@ fn run_calibration(args: &CalibrationArgs) -> Result<()> {
             .max_by_key(|r| r.config.samples)
             .expect("at least one run");
         let mut value = main.to_json();
+        value["model"] = serde_json::json!(crate::sim::presets::preset("b")?.model_name());
         if results.len() > 1 {
             value["by_samples"] = serde_json::Value::Array(
                 results
@@ -274,7 +279,7 @@ fn run_kalman(args: &KalmanArgs) -> Result<()> {
         write_kalman_csv(path, &result)?;
     }
     if args.json {
-        return print_json(&result.to_json());
+        return print_json(&super::common::with_model(result.to_json(), &layout));
     }
     println!(
         "Kalman experiment: layout {}, {}, seed {}, {} samples at {} Hz",

@@ -7,11 +7,13 @@
 pub mod accuracy;
 pub mod bench;
 pub mod calibrate;
+pub mod coil_geometry;
 pub mod common;
 pub mod crlb;
 pub mod evaluate_objective;
 pub mod experiment;
 pub mod forward;
+pub mod model_mismatch;
 pub mod optimize;
 pub mod report;
 pub mod screenshot;
@@ -57,6 +59,8 @@ pub enum Command {
     EvaluateObjective(evaluate_objective::Args),
     /// Cramér–Rao lower bounds of position and axis over a grid of poses (CSV).
     Crlb(crlb::Args),
+    /// The filaments of every transmitter coil's field model as CSV polylines.
+    CoilGeometry(coil_geometry::Args),
 }
 
 /// Runs a parsed command line.
@@ -74,5 +78,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Optimize(a) => optimize::run(&a),
         Command::EvaluateObjective(a) => evaluate_objective::run(&a),
         Command::Crlb(a) => crlb::run(&a),
+        Command::CoilGeometry(a) => coil_geometry::run(&a),
     }
 }

@@ -10,6 +10,7 @@ mod calibration_section;
 mod crlb_section;
 mod index;
 mod kalman_section;
+mod model_section;
 
 use super::common::{LayoutSource, NoiseArgs, noise_label};
 use crate::sim::{ErrorSummary, Layout, NoiseModel, Stats};
@@ -103,7 +104,8 @@ pub fn build_report(layout: &Layout, noise: NoiseModel, seed: u64) -> Result<Rep
     let kalman = kalman_section::section(layout, noise, seed, &what)?;
     let calibration =
         calibration_section::section(layout, seed, &format!("layout {}", layout.name))?;
-    let mut sections = vec![layout_section(layout), accuracy, crlb, calibration, kalman];
+    let model = model_section::section(layout)?;
+    let mut sections = vec![layout_section(layout), accuracy, crlb, calibration, kalman, model];
     // The measured errors and their bounds on one colour scale, so that the maps compare.
     share_colour_range(
         &mut sections,

@@ -92,7 +92,10 @@ pub fn run(args: &Args) -> Result<()> {
         for (id, s, t) in &rows {
             layouts.insert(
                 id.clone(),
-                summary_json(id, 726, NoiseModel::Dbw(-100.0), args.seed, s, *t),
+                super::common::with_model(
+                    summary_json(id, 726, NoiseModel::Dbw(-100.0), args.seed, s, *t),
+                    &crate::sim::presets::preset(id)?,
+                ),
             );
         }
         return print_json(&serde_json::json!({ "layouts": layouts }));

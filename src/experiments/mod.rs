@@ -10,6 +10,7 @@
 //! - [`layout_objective`], [`layout_constraints`], [`layout_optimizer`]: the layout optimisation
 //!   of section 3.3 (objectives F1, F2; eq. 11 and the region constraints).
 //! - [`crlb`]: Cramér–Rao lower bounds of the pose (beyond the paper).
+//! - [`model_mismatch`]: the error of a field model against another (the dipole's own error).
 
 pub mod calibration;
 pub mod calibration_experiment;
@@ -19,6 +20,7 @@ pub mod kalman_experiment;
 pub mod layout_constraints;
 pub mod layout_objective;
 pub mod layout_optimizer;
+pub mod model_mismatch;
 pub mod pattern_search;
 pub mod rts_smoother;
 

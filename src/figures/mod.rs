@@ -15,6 +15,7 @@ pub mod histogram;
 pub mod kalman_figures;
 pub mod layout_figures;
 pub mod line_chart;
+pub mod model_figures;
 pub mod scatter3d;
 
 pub use heatmap::{ColourScale, LayerGrid, LayerMaps};

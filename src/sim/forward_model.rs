@@ -8,17 +8,25 @@
 //! Voltages are signed amplitudes (synchronous demodulation), so `n` and `−n` differ in sign.
 //! The model is singular at a coil centre; every function returns
 //! [`SimError::PoseOnCoil`] there.
+//!
+//! Coils whose [`FieldModel`] is not the dipole (README "Field models") are evaluated per channel
+//! by their [`CoilField`]: `U_i = −ω μ_core N_s A_s G (B_i(x) · n_s)` with the model's exact field
+//! and its analytic gradient; such a model is singular on its filaments ([`SimError::PoseOnCoil`]
+//! within 1 µm of one). The dipole channels keep the closed form above.
 
 use super::constants::MU0_OVER_4PI;
 use super::dipole::MIN_DISTANCE_M;
 use super::direction::{axis_derivatives, axis_from_angles};
+use super::coil_field::CoilField;
 use super::error::{Result, SimError};
+use super::field_model::FieldModel;
 use super::layout::Layout;
 use super::pose::Pose;
 use glam::DVec3;
+use std::sync::Arc;
 
 /// One transmitter channel, precomputed.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 struct Channel {
     centre: DVec3,
     /// Scaled moment `k_i` (V·m³).
@@ -27,6 +35,8 @@ struct Channel {
     k_norm: f64,
     phi: f64,
     theta: f64,
+    /// The coil's field model when it is not the dipole.
+    field: Option<Arc<CoilField>>,
 }
 
 /// Precomputed forward model of a [`Layout`]; cheap to evaluate (a few ns per channel).
@@ -76,6 +86,7 @@ impl ForwardModel {
                     k_norm: c.moment_magnitude() * scale,
                     phi: c.phi,
                     theta: c.theta,
+                    field: (c.model != FieldModel::Dipole).then(|| Arc::new(CoilField::new(c))),
                 }
             })
             .collect();
@@ -117,13 +128,60 @@ impl ForwardModel {
     pub fn voltages_at(&self, position: DVec3, axis: DVec3, out: &mut [f64]) -> Result<()> {
         debug_assert_eq!(out.len(), self.channels.len());
         for (i, o) in out.iter_mut().enumerate() {
-            let (d, r2) = self.offset(i, position)?;
             let ch = &self.channels[i];
+            if let Some(f) = &ch.field {
+                *o = self.volts_per_tesla * axis.dot(self.model_field(i, f, position)?);
+                continue;
+            }
+            let (d, r2) = self.offset(i, position)?;
             let inv_r2 = 1.0 / r2;
             let inv_r3 = inv_r2 * inv_r2.sqrt();
             *o = inv_r3 * (3.0 * axis.dot(d) * ch.k.dot(d) * inv_r2 - axis.dot(ch.k));
         }
         Ok(())
+    }
+
+    /// The field of a non-dipole channel, or the error of a point on its filaments.
+    #[inline]
+    fn model_field(&self, i: usize, f: &CoilField, position: DVec3) -> Result<DVec3> {
+        f.field(position).ok_or(SimError::PoseOnCoil {
+            pose: 0,
+            coil: i + 1,
+        })
+    }
+
+    /// Derivatives of a non-dipole channel: `U = c B·n`, `∂U/∂n = c B`, `∂U/∂x = c (∂B/∂x)ᵀ n`.
+    #[inline]
+    fn model_derivatives(
+        &self,
+        i: usize,
+        f: &CoilField,
+        position: DVec3,
+        axis: DVec3,
+    ) -> Result<ChannelDerivatives> {
+        let (b, g) = f.field_and_gradient(position).ok_or(SimError::PoseOnCoil {
+            pose: 0,
+            coil: i + 1,
+        })?;
+        let c = self.volts_per_tesla;
+        let d_axis = b * c;
+        Ok(ChannelDerivatives {
+            voltage: axis.dot(d_axis),
+            d_position: g.transpose() * axis * c,
+            d_axis,
+        })
+    }
+
+    /// The field model of every channel (`dipole`, `loop`, `solenoid`, `spiral`) in order.
+    pub fn channel_models(&self) -> Vec<FieldModel> {
+        self.channels
+            .iter()
+            .map(|c| {
+                c.field
+                    .as_ref()
+                    .map_or(FieldModel::Dipole, |f| f.model())
+            })
+            .collect()
     }
 
     /// Voltages (V) of all channels at a pose.
@@ -142,8 +200,12 @@ impl ForwardModel {
     /// induce per unit of the axis vector. Equal to `volts_per_tesla · B_i`.
     pub fn axis_gradients_at(&self, position: DVec3, out: &mut [DVec3]) -> Result<()> {
         for (i, o) in out.iter_mut().enumerate() {
-            let (d, r2) = self.offset(i, position)?;
             let ch = &self.channels[i];
+            if let Some(f) = &ch.field {
+                *o = self.model_field(i, f, position)? * self.volts_per_tesla;
+                continue;
+            }
+            let (d, r2) = self.offset(i, position)?;
             let inv_r2 = 1.0 / r2;
             let inv_r3 = inv_r2 * inv_r2.sqrt();
             *o = inv_r3 * (3.0 * ch.k.dot(d) * inv_r2 * d - ch.k);
@@ -162,6 +224,10 @@ impl ForwardModel {
         out: &mut [ChannelDerivatives],
     ) -> Result<()> {
         for (i, o) in out.iter_mut().enumerate() {
+            if let Some(f) = &self.channels[i].field {
+                *o = self.model_derivatives(i, f, position, axis)?;
+                continue;
+            }
             let (d, r2) = self.offset(i, position)?;
             let k = self.channels[i].k;
             let inv_r2 = 1.0 / r2;
@@ -206,14 +272,36 @@ impl ForwardModel {
     /// `(X_i, Y_i, Z_i, Φ_i, Θ_i)` (V/m, V/rad): the Jacobian block of the calibration problem
     /// (eqs. 5, 6). Position: `∂U/∂r_i = −∂U/∂x`. Angles: `∂U/∂Φ_i = |k_i| (∂n_i/∂Φ_i) · ∂U/∂k`,
     /// with `∂U/∂k = 3 d (n·d)/|d|⁵ − n/|d|³`.
+    ///
+    /// For the other field models, from the field's gradient and a rotation of the coil:
+    /// `world_from_coil = R_z(Φ) R_y(Θ)` turns with angular velocity `ω_Φ = ẑ`,
+    /// `ω_Θ = (−sin Φ, cos Φ, 0)`, and `∂B/∂α = ω × B − (∂B/∂x)(ω × d)`, so
+    /// `∂U/∂α = n·(ω × ∂U/∂n) − ∂U/∂x · (ω × d)`, `d = x − r_i`.
     pub fn coil_parameter_gradient(
         &self,
         coil: usize,
         position: DVec3,
         axis: DVec3,
     ) -> Result<(f64, [f64; 5])> {
-        let (d, r2) = self.offset(coil, position)?;
         let ch = &self.channels[coil];
+        if let Some(f) = &ch.field {
+            let c = self.model_derivatives(coil, f, position, axis)?;
+            let d = position - ch.centre;
+            let (sp, cp) = ch.phi.sin_cos();
+            let rate = |w: DVec3| axis.dot(w.cross(c.d_axis)) - c.d_position.dot(w.cross(d));
+            let p = c.d_position;
+            return Ok((
+                c.voltage,
+                [
+                    -p.x,
+                    -p.y,
+                    -p.z,
+                    rate(DVec3::Z),
+                    rate(DVec3::new(-sp, cp, 0.0)),
+                ],
+            ));
+        }
+        let (d, r2) = self.offset(coil, position)?;
         let inv_r2 = 1.0 / r2;
         let inv_r3 = inv_r2 * inv_r2.sqrt();
         let inv_r5 = inv_r3 * inv_r2;

@@ -3,6 +3,7 @@
 use super::constants::*;
 use super::direction::axis_from_angles;
 use super::error::{Result, SimError};
+use super::field_model::{CoilGeometry, FieldModel};
 use glam::DVec3;
 use std::f64::consts::PI;
 
@@ -23,6 +24,10 @@ pub struct TransmitterCoil {
     pub turns: f64,
     /// Current amplitude I_t, amperes.
     pub current_a: f64,
+    /// Field model (README "Field models"); the paper's dipole by default.
+    pub model: FieldModel,
+    /// Winding geometry used by the `solenoid` and `spiral` models.
+    pub geometry: CoilGeometry,
 }
 
 impl TransmitterCoil {
@@ -36,7 +41,38 @@ impl TransmitterCoil {
             height_m: TRANSMITTER_HEIGHT_M,
             turns: TRANSMITTER_TURNS,
             current_a: transmitter_current_a(),
+            model: FieldModel::Dipole,
+            geometry: CoilGeometry::default(),
         }
+    }
+
+    /// The magnitude of the moment of the coil's own field model (A·m²): `π N_t I_t R_t²` for the
+    /// dipole, the loop and a thin solenoid, `Σ π R_l² I_t` over the turns of a thick one, and
+    /// `I_t` times the track's vector area for the spiral.
+    pub fn model_moment_magnitude(&self) -> f64 {
+        match self.model {
+            FieldModel::Dipole | FieldModel::Loop => self.moment_magnitude(),
+            _ => super::coil_field::CoilField::new(self)
+                .moment_local()
+                .length(),
+        }
+    }
+
+    /// This coil under another field model with the same moment: switching to the dipole or the
+    /// loop from a model whose moment differs from `π N_t I_t R_t²` (a spiral, a thick solenoid)
+    /// scales N_t so that the moments agree. Used by the model-mismatch experiment to compare
+    /// models of the same coil.
+    pub fn with_model(&self, model: FieldModel) -> Self {
+        let mut out = self.clone();
+        out.model = model;
+        if matches!(model, FieldModel::Dipole | FieldModel::Loop) {
+            let own = self.model_moment_magnitude();
+            let base = self.moment_magnitude();
+            if base > 0.0 && (own - base).abs() > 1e-12 * base {
+                out.turns = self.turns * own / base;
+            }
+        }
+        out
     }
 
     /// Unit axis `n_i` (eq. 2, 6).
@@ -139,6 +175,26 @@ impl Layout {
         }
     }
 
+    /// The field model of the coils for summaries (JSON `"model"`): its name when every coil
+    /// has the same one, else `mixed`.
+    pub fn model_name(&self) -> String {
+        match self.coils.first() {
+            Some(c) if self.coils.iter().all(|o| o.model == c.model) => c.model.name().into(),
+            Some(_) => "mixed".into(),
+            None => FieldModel::Dipole.name().into(),
+        }
+    }
+
+    /// The layout with every coil under `model` (same moments, see
+    /// [`TransmitterCoil::with_model`]).
+    pub fn with_model(&self, model: FieldModel) -> Layout {
+        let mut out = self.clone();
+        for c in &mut out.coils {
+            *c = c.with_model(model);
+        }
+        out
+    }
+
     /// Angular frequency ω = 2πf, rad/s.
     pub fn omega(&self) -> f64 {
         2.0 * PI * self.frequency_hz
@@ -191,6 +247,7 @@ impl Layout {
             positive(format!("coil {k}: height_mm"), c.height_m)?;
             positive(format!("coil {k}: turns"), c.turns)?;
             positive(format!("coil {k}: current_a"), c.current_a)?;
+            super::coil_validation::validate_coil_model(k, c)?;
         }
         for i in 0..self.coils.len() {
             for j in i + 1..self.coils.len() {

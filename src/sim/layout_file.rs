@@ -27,6 +27,7 @@
 use super::atomic_write::write_string_atomic;
 use super::constants::*;
 use super::error::{Result, SimError};
+use super::field_model::{CoilGeometry, FieldModel};
 use super::layout::{Layout, SensorCoil, TransmitterCoil};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -55,6 +56,25 @@ struct TransmitterDoc {
     turns: f64,
     current_a: f64,
     frequency_hz: f64,
+    // Field model keys (README "Field models"); also per [[coil]].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    model: Option<FieldModel>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    layers: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    inner_radius_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    spiral_turns: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    side_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    track_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    gap_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    board_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    spiral_angle_deg: Option<f64>,
 }
 
 impl Default for TransmitterDoc {
@@ -65,6 +85,15 @@ impl Default for TransmitterDoc {
             turns: TRANSMITTER_TURNS,
             current_a: transmitter_current_a(),
             frequency_hz: FREQUENCY_HZ,
+            model: None,
+            layers: None,
+            inner_radius_mm: None,
+            spiral_turns: None,
+            side_mm: None,
+            track_mm: None,
+            gap_mm: None,
+            board_mm: None,
+            spiral_angle_deg: None,
         }
     }
 }
@@ -106,6 +135,24 @@ struct CoilDoc {
     turns: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     current_a: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    model: Option<FieldModel>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    layers: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    inner_radius_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    spiral_turns: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    side_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    track_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    gap_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    board_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    spiral_angle_deg: Option<f64>,
 }
 
 /// 1-based line of byte `offset` in `text`.
@@ -173,6 +220,8 @@ pub fn parse_layout(text: &str, path: &Path) -> Result<Layout> {
             height_m: c.height_mm.unwrap_or(t.height_mm) * 1e-3,
             turns: c.turns.unwrap_or(t.turns),
             current_a: c.current_a.unwrap_or(t.current_a),
+            model: c.model.or(t.model).unwrap_or_default(),
+            geometry: resolve_geometry(c, t),
         })
         .collect();
     let layout = Layout {
@@ -273,6 +322,7 @@ pub fn layout_to_toml(layout: &Layout) -> String {
             turns: first.turns,
             current_a: first.current_a,
             frequency_hz: layout.frequency_hz,
+            ..transmitter_model_keys(&first)
         },
         sensor: SensorDoc {
             radius_mm: layout.sensor.radius_m * 1e3,
@@ -293,6 +343,7 @@ pub fn layout_to_toml(layout: &Layout) -> String {
                 height_mm: differs(c.height_m * 1e3, first.height_m * 1e3),
                 turns: differs(c.turns, first.turns),
                 current_a: differs(c.current_a, first.current_a),
+                ..model_keys_of(c, Some(&first))
             })
             .collect(),
     };
@@ -302,4 +353,96 @@ pub fn layout_to_toml(layout: &Layout) -> String {
 /// Writes the layout TOML atomically (temporary file, then rename).
 pub fn save_layout(layout: &Layout, path: &Path) -> Result<()> {
     write_string_atomic(path, &layout_to_toml(layout))
+}
+
+/// The geometry of a coil: its own keys, else the `[transmitter]` ones, else the defaults.
+fn resolve_geometry(c: &CoilDoc, t: &TransmitterDoc) -> CoilGeometry {
+    let d = CoilGeometry::default();
+    let mm = |own: Option<f64>, all: Option<f64>, default_m: f64| {
+        own.or(all).map_or(default_m, |v| v * 1e-3)
+    };
+    CoilGeometry {
+        layers: c.layers.or(t.layers).unwrap_or(d.layers),
+        inner_radius_m: c.inner_radius_mm.or(t.inner_radius_mm).map(|v| v * 1e-3),
+        spiral_turns: c.spiral_turns.or(t.spiral_turns).unwrap_or(d.spiral_turns),
+        side_m: mm(c.side_mm, t.side_mm, d.side_m),
+        track_m: mm(c.track_mm, t.track_mm, d.track_m),
+        gap_m: mm(c.gap_mm, t.gap_mm, d.gap_m),
+        board_m: mm(c.board_mm, t.board_mm, d.board_m),
+        spiral_angle_rad: c
+            .spiral_angle_deg
+            .or(t.spiral_angle_deg)
+            .map_or(d.spiral_angle_rad, f64::to_radians),
+    }
+}
+
+/// The field-model keys of a coil for `[[coil]]`: those that differ from `first`'s (all of its
+/// model's keys when `first` is `None`).
+fn model_keys_of(c: &TransmitterCoil, first: Option<&TransmitterCoil>) -> CoilDoc {
+    let (g, m) = (&c.geometry, c.model);
+    let f = first;
+    let differs = |mine: f64, theirs: Option<f64>| (Some(mine) != theirs).then_some(mine);
+    let solenoid = m == FieldModel::Solenoid;
+    let spiral = m == FieldModel::Spiral;
+    let fg = f.map(|f| &f.geometry);
+    let same_model = f.is_some_and(|f| f.model == m);
+    let keep = |on: bool, v: Option<f64>, theirs: Option<f64>| {
+        if !on {
+            None
+        } else if same_model {
+            v.and_then(|v| differs(v, theirs))
+        } else {
+            v
+        }
+    };
+    CoilDoc {
+        x_mm: 0.0,
+        y_mm: 0.0,
+        z_mm: 0.0,
+        phi_deg: 0.0,
+        theta_deg: 0.0,
+        radius_mm: None,
+        height_mm: None,
+        turns: None,
+        current_a: None,
+        model: (f.map(|f| f.model) != Some(m)).then_some(m),
+        layers: keep(solenoid, Some(g.layers as f64), fg.map(|g| g.layers as f64)).map(|v| v as u32),
+        inner_radius_mm: keep(
+            solenoid,
+            g.inner_radius_m.map(|r| r * 1e3),
+            fg.and_then(|g| g.inner_radius_m.map(|r| r * 1e3)),
+        ),
+        spiral_turns: keep(
+            spiral,
+            Some(g.spiral_turns as f64),
+            fg.map(|g| g.spiral_turns as f64),
+        )
+        .map(|v| v as u32),
+        side_mm: keep(spiral, Some(g.side_m * 1e3), fg.map(|g| g.side_m * 1e3)),
+        track_mm: keep(spiral, Some(g.track_m * 1e3), fg.map(|g| g.track_m * 1e3)),
+        gap_mm: keep(spiral, Some(g.gap_m * 1e3), fg.map(|g| g.gap_m * 1e3)),
+        board_mm: keep(spiral, Some(g.board_m * 1e3), fg.map(|g| g.board_m * 1e3)),
+        spiral_angle_deg: keep(
+            spiral,
+            Some(g.spiral_angle_rad.to_degrees()),
+            fg.map(|g| g.spiral_angle_rad.to_degrees()),
+        ),
+    }
+}
+
+/// The `[transmitter]` field-model keys of the first coil (none for the default dipole).
+fn transmitter_model_keys(first: &TransmitterCoil) -> TransmitterDoc {
+    let k = model_keys_of(first, None);
+    TransmitterDoc {
+        model: (first.model != FieldModel::Dipole).then_some(first.model),
+        layers: k.layers,
+        inner_radius_mm: k.inner_radius_mm,
+        spiral_turns: k.spiral_turns,
+        side_mm: k.side_mm,
+        track_mm: k.track_mm,
+        gap_mm: k.gap_mm,
+        board_mm: k.board_mm,
+        spiral_angle_deg: k.spiral_angle_deg,
+        ..TransmitterDoc::default()
+    }
 }

@@ -6,25 +6,32 @@
 
 pub mod accuracy_sweep;
 pub mod atomic_write;
+pub mod coil_field;
+pub mod coil_validation;
 pub mod constants;
 pub mod csv_io;
 pub mod dipole;
 pub mod direction;
 pub mod error;
 pub mod error_metrics;
+pub mod field_model;
 pub mod forward_model;
 pub mod global_search;
 pub mod layout;
 pub mod layout_file;
+pub mod loop_field;
 pub mod noise;
 pub mod pose;
 pub mod pose_solver;
 pub mod presets;
+pub mod solenoid;
+pub mod spiral;
 pub mod test_volume;
 
 pub use accuracy_sweep::{AccuracySweep, PoseResult, SweepResult};
 pub use error::SimError;
 pub use error_metrics::{ErrorSummary, PoseErrors, Stats};
+pub use field_model::{CoilGeometry, FieldModel};
 pub use forward_model::ForwardModel;
 pub use layout::{Layout, SensorCoil, TransmitterCoil};
 pub use noise::NoiseModel;

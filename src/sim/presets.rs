@@ -19,13 +19,28 @@ pub const PRESETS: [(&str, &str); 8] = [
     ("h", include_str!("../../presets/h.toml")),
 ];
 
+/// Presets beyond the paper (not in Table 3): the Anser EMT field generator.
+pub const EXTRA_PRESETS: [(&str, &str); 1] = [("anser", include_str!("../../presets/anser.toml"))];
+
 /// The ids `a` … `h`.
 pub fn preset_ids() -> impl Iterator<Item = &'static str> {
     PRESETS.iter().map(|(id, _)| *id)
 }
 
-/// The preset layout `id` (`a` … `h`).
+/// The preset layout `id` (`a` … `h`, or `anser`).
 pub fn preset(id: &str) -> Result<Layout> {
+    if let Some(k) = EXTRA_PRESETS
+        .iter()
+        .position(|(p, _)| p.eq_ignore_ascii_case(id))
+    {
+        static EXTRA: [OnceLock<Layout>; 1] = [const { OnceLock::new() }; 1];
+        if let Some(layout) = EXTRA[k].get() {
+            return Ok(layout.clone());
+        }
+        let (name, text) = EXTRA_PRESETS[k];
+        let layout = parse_layout(text, Path::new(&format!("presets/{name}.toml")))?;
+        return Ok(EXTRA[k].get_or_init(|| layout).clone());
+    }
     // Parsed once per preset: the workbench asks every frame whether the layout still equals its
     // preset.
     static PARSED: [OnceLock<Layout>; 8] = [const { OnceLock::new() }; 8];
@@ -36,7 +51,7 @@ pub fn preset(id: &str) -> Result<Layout> {
         .ok_or_else(|| {
             SimError::invalid(
                 "preset",
-                format!("unknown preset '{id}'; the presets are a, b, c, d, e, f, g, h"),
+                format!("unknown preset '{id}'; the presets are a, b, c, d, e, f, g, h and anser"),
             )
         })?;
     if let Some(layout) = PARSED[k].get() {

@@ -34,6 +34,14 @@ impl GridSpec {
         count: [11, 11, 6],
     };
 
+    /// The Anser EMT test grid: 7 × 7 positions 31.75 mm apart (x, y from −95.25 to 95.25 mm),
+    /// here in five layers z = 50 … 250 mm (50 mm steps).
+    pub const ANSER: GridSpec = GridSpec {
+        min_mm: [-95.25, -95.25, 50.0],
+        step_mm: [31.75, 31.75, 50.0],
+        count: [7, 7, 5],
+    };
+
     /// A grid from inclusive ranges `[min, max]` and steps per axis (mm). `None` when a step is
     /// not positive or a range is empty or not finite.
     pub fn from_ranges(min_mm: [f64; 3], max_mm: [f64; 3], step_mm: [f64; 3]) -> Option<Self> {

@@ -23,7 +23,10 @@ pub fn section(
     let result = AccuracySweep::new(layout, volume, noise, seed)?.run()?;
     let elapsed = t.elapsed().as_secs_f64();
     let s = result.summary;
-    let json = summary_json(&layout.name, n, noise, seed, &s, elapsed);
+    let json = crate::cli::common::with_model(
+        summary_json(&layout.name, n, noise, seed, &s, elapsed),
+        layout,
+    );
     let poses = result.poses.clone();
     let [by_pos, by_axis] = acc::errors_by_pose(&result.poses, Some(&grid));
     let files = vec![

@@ -1,0 +1,154 @@
+//! What a field model costs: voltages simulated with a *truth* model (e.g. the coils as real
+//! solenoid windings), solved with the *model under test* (e.g. the paper's dipole), each solve
+//! started at the true pose (README "Field models"). Noise-free, the position error is the model's
+//! own error; with noise, the two add.
+//!
+//! The model under test carries the truth's moment ([`Layout::with_model`]), so only the shape of
+//! the field differs. One Levenberg–Marquardt solve per pose from the true pose, to its minimum
+//! (no retries: a retry would hunt for a different minimum); a solve that stops on the iteration
+//! limit, fails, or ends below z = 0 counts as failed. The poses run in parallel; results do not
+//! depend on the thread count (one noise stream per pose).
+
+use crate::sim::accuracy_sweep::{PoseResult, SweepResult};
+use crate::sim::error::{Result, SimError};
+use crate::sim::error_metrics::PoseErrors;
+use crate::sim::field_model::FieldModel;
+use crate::sim::forward_model::ForwardModel;
+use crate::sim::layout::Layout;
+use crate::sim::noise::NoiseModel;
+use crate::sim::pose_solver::{SolverOptions, solve};
+use crate::sim::test_volume::TestVolume;
+use rayon::prelude::*;
+
+/// A configured model-mismatch run.
+#[derive(Clone, Debug)]
+pub struct ModelMismatch {
+    truth_model: ForwardModel,
+    test_model: ForwardModel,
+    /// The truth model's name.
+    pub truth: FieldModel,
+    /// The name of the model under test.
+    pub model: FieldModel,
+    /// The true poses.
+    pub volume: TestVolume,
+    /// Noise on the simulated voltages.
+    pub noise: NoiseModel,
+    /// Seed of the noise streams.
+    pub seed: u64,
+    options: SolverOptions,
+}
+
+/// Mean, 95th percentile and maximum position error of one z layer (mm).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LayerError {
+    /// The layer's z, mm.
+    pub z_mm: f64,
+    /// Mean position error, mm.
+    pub mean_mm: f64,
+    /// 95th percentile, mm.
+    pub p95_mm: f64,
+    /// Maximum, mm.
+    pub max_mm: f64,
+}
+
+impl ModelMismatch {
+    /// Truth: `layout` with every coil under `truth`; tested: the truth's coils under `model`
+    /// (same moments).
+    pub fn new(
+        layout: &Layout,
+        truth: FieldModel,
+        model: FieldModel,
+        volume: TestVolume,
+        noise: NoiseModel,
+        seed: u64,
+    ) -> Result<Self> {
+        let truth_layout = layout.with_model(truth);
+        let test_layout = truth_layout.with_model(model);
+        let mut options = SolverOptions::for_noise_sigma(noise.sigma_v());
+        // The residual at the optimum is the model's error, not noise: judge by the stop alone.
+        options.residual_tol_v = f64::INFINITY;
+        options.max_iterations = 200;
+        Ok(Self {
+            truth_model: ForwardModel::new(&truth_layout)?,
+            test_model: ForwardModel::new(&test_layout)?,
+            truth,
+            model,
+            volume,
+            noise,
+            seed,
+            options,
+        })
+    }
+
+    /// The result at pose `j`.
+    pub fn run_pose(&self, j: usize) -> Result<PoseResult> {
+        let truth = self.volume.poses[j];
+        let mut u = vec![0.0; self.truth_model.n_coils()];
+        let located = |e: SimError| match e {
+            SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil { pose: j, coil },
+            other => other,
+        };
+        self.truth_model.voltages(&truth, &mut u).map_err(located)?;
+        self.noise.apply_indexed(&mut u, self.seed, j as u64);
+        let mut solve = solve(&self.test_model, &u, &truth, self.options).map_err(located)?;
+        solve.converged &= solve.pose.position.z >= 0.0;
+        Ok(PoseResult {
+            truth: truth.normalized(),
+            errors: PoseErrors::between(&truth, &solve.pose),
+            solve,
+        })
+    }
+
+    /// Every pose, in parallel; `progress(done, total)` after each chunk, cancelling on false.
+    pub fn run_with_progress(
+        &self,
+        mut progress: impl FnMut(usize, usize) -> bool,
+    ) -> Result<SweepResult> {
+        let n = self.volume.len();
+        let mut poses = Vec::with_capacity(n);
+        let mut start = 0;
+        while start < n {
+            let end = (start + 256).min(n);
+            let chunk: Result<Vec<PoseResult>> =
+                (start..end).into_par_iter().map(|j| self.run_pose(j)).collect();
+            poses.extend(chunk?);
+            start = end;
+            if !progress(start, n) {
+                return Err(SimError::Cancelled);
+            }
+        }
+        Ok(SweepResult::from_poses(poses))
+    }
+
+    /// Every pose.
+    pub fn run(&self) -> Result<SweepResult> {
+        self.run_with_progress(|_, _| true)
+    }
+}
+
+/// Position error per z layer (layers in increasing z; a layer is the poses whose z agrees to
+/// 1 µm), mean, p95 and max in mm.
+pub fn errors_by_layer(results: &[PoseResult]) -> Vec<LayerError> {
+    let mut layers: Vec<(f64, Vec<f64>)> = Vec::new();
+    for r in results {
+        let z = r.truth.position.z;
+        match layers.iter_mut().find(|(lz, _)| (lz - z).abs() < 1e-6) {
+            Some((_, v)) => v.push(r.errors.position_m * 1e3),
+            None => layers.push((z, vec![r.errors.position_m * 1e3])),
+        }
+    }
+    layers.sort_by(|a, b| a.0.total_cmp(&b.0));
+    layers
+        .into_iter()
+        .map(|(z, mut v)| {
+            v.sort_by(f64::total_cmp);
+            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            LayerError {
+                z_mm: z * 1e3,
+                mean_mm: mean,
+                p95_mm: crate::sim::error_metrics::quantile_sorted(&v, 0.95),
+                max_mm: *v.last().unwrap_or(&f64::NAN),
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,327 @@
+//! The exact field of a circular current filament and its spatial gradient.
+//!
+//! A loop of radius `a` in the plane z = 0, centred on the origin, carrying current `I`
+//! counter-clockwise about +z. With ρ, z in units of `a`, `α² = (1 − ρ)² + z²`,
+//! `β² = (1 + ρ)² + z²`, `k_c = α/β` and Bulirsch's complete elliptic integral
+//! `cel(k_c, p, c, s) = ∫₀^{π/2} (c cos²φ + s sin²φ) / ((cos²φ + p sin²φ) √(cos²φ + k_c² sin²φ)) dφ`:
+//!
+//! `B_z = μ0 I/(π a) · cel(k_c, 1, 1 − ρ, (1 + ρ) k_c²) / (β α²)`,
+//! `B_ρ = μ0 I/(π a) · 4 ρ z · X / (β³ α²)`, `X = cel(k_c, 1, 1, −k_c²) / k²`, `k² = 4ρ/β²`.
+//!
+//! These follow from the textbook form (Smythe; Simpson et al. 2001,
+//! `B_z ∝ [K + (a² − ρ² − z²) E/α²]/β`, `B_ρ ∝ z [−K + (a² + ρ² + z²) E/α²]/(ρβ)`) by writing each
+//! bracket as one `cel` (as Ortner, Leitner & Slanovc 2023 do). The textbook form cancels
+//! catastrophically near the axis (`B_ρ` is a difference of O(1) terms divided by ρ) and far away;
+//! here the first step of Bulirsch's iteration is done by hand so that every later step adds
+//! positive terms only: `B_ρ/ρ` has no 1/ρ and no cancellation on or near the axis, `B_z` none in
+//! the far field. The relative accuracy is about 1e-15 of |B| everywhere off the wire (tests:
+//! against a direct Biot–Savart quadrature, on the axis, in the plane, at 1e4·a).
+//!
+//! The gradient comes from forward-mode derivatives of the same iteration in (ρ, z) for `B_z`,
+//! and the field's symmetry for the rest: with `h = B_ρ/ρ`, `∂B_ρ/∂z = ∂B_z/∂ρ` (curl-free) and
+//! `∂B_ρ/∂ρ = −h − ∂B_z/∂z` (divergence-free). The field is singular on the wire: every function
+//! returns `None` within [`MIN_WIRE_DISTANCE_M`] of it.
+//!
+//! Written by hand rather than with a general elliptic-integral crate: the stable form needs the
+//! first iteration step rewritten, and the two integrals share one iteration (one `sqrt` per step);
+//! `benches/field_models.rs` measures the cost (README "Speed").
+
+use super::constants::MU0;
+use glam::{DMat3, DVec3};
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::ops::{Add, Div, Mul, Sub};
+
+/// Field points closer than this (1 µm) to a filament are treated as on it (singular).
+pub const MIN_WIRE_DISTANCE_M: f64 = 1e-6;
+
+/// Convergence of Bulirsch's iteration: it stops when the arithmetic-geometric means agree to
+/// this; the error of the result is about its square (the iteration converges quadratically).
+const CEL_TOLERANCE: f64 = 1e-8;
+
+/// A number with its derivatives in (ρ, z): forward-mode automatic differentiation of the
+/// iteration. Two components only, so the `B_z` gradient costs about twice its value.
+#[derive(Clone, Copy, Debug)]
+struct D2 {
+    v: f64,
+    r: f64,
+    z: f64,
+}
+
+impl D2 {
+    #[inline]
+    fn constant(v: f64) -> Self {
+        Self { v, r: 0.0, z: 0.0 }
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        let s = self.v.sqrt();
+        let d = 0.5 / s;
+        Self {
+            v: s,
+            r: self.r * d,
+            z: self.z * d,
+        }
+    }
+}
+
+impl Add for D2 {
+    type Output = D2;
+    #[inline]
+    fn add(self, o: D2) -> D2 {
+        D2 {
+            v: self.v + o.v,
+            r: self.r + o.r,
+            z: self.z + o.z,
+        }
+    }
+}
+impl Sub for D2 {
+    type Output = D2;
+    #[inline]
+    fn sub(self, o: D2) -> D2 {
+        D2 {
+            v: self.v - o.v,
+            r: self.r - o.r,
+            z: self.z - o.z,
+        }
+    }
+}
+impl Mul for D2 {
+    type Output = D2;
+    #[inline]
+    fn mul(self, o: D2) -> D2 {
+        D2 {
+            v: self.v * o.v,
+            r: self.r * o.v + self.v * o.r,
+            z: self.z * o.v + self.v * o.z,
+        }
+    }
+}
+impl Div for D2 {
+    type Output = D2;
+    #[inline]
+    fn div(self, o: D2) -> D2 {
+        let inv = 1.0 / o.v;
+        let q = self.v * inv;
+        D2 {
+            v: q,
+            r: (self.r - q * o.r) * inv,
+            z: (self.z - q * o.z) * inv,
+        }
+    }
+}
+impl Add<f64> for D2 {
+    type Output = D2;
+    #[inline]
+    fn add(self, o: f64) -> D2 {
+        D2 { v: self.v + o, ..self }
+    }
+}
+impl Mul<f64> for D2 {
+    type Output = D2;
+    #[inline]
+    fn mul(self, o: f64) -> D2 {
+        D2 {
+            v: self.v * o,
+            r: self.r * o,
+            z: self.z * o,
+        }
+    }
+}
+
+/// The arithmetic the iteration needs, for plain numbers and for [`D2`].
+trait Real:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
+{
+    fn c(v: f64) -> Self;
+    fn re(self) -> f64;
+    fn sqrt_(self) -> Self;
+}
+impl Real for f64 {
+    #[inline]
+    fn c(v: f64) -> Self {
+        v
+    }
+    #[inline]
+    fn re(self) -> f64 {
+        self
+    }
+    #[inline]
+    fn sqrt_(self) -> Self {
+        self.sqrt()
+    }
+}
+impl Real for D2 {
+    #[inline]
+    fn c(v: f64) -> Self {
+        D2::constant(v)
+    }
+    #[inline]
+    fn re(self) -> f64 {
+        self.v
+    }
+    #[inline]
+    fn sqrt_(self) -> Self {
+        self.sqrt()
+    }
+}
+
+/// The two normalised field functions of a unit loop at (ρ, z) (units of the radius):
+/// `(B_z, B_ρ/ρ)` divided by `μ0 I/(π a)`. `None` within `min_dist` of the wire.
+#[inline]
+fn unit_loop<T: Real>(rho: T, z: T, min_dist: f64) -> Option<(T, T)> {
+    let one = T::c(1.0);
+    let two = T::c(2.0);
+    let omr = one - rho;
+    let opr = one + rho;
+    let z2 = z * z;
+    let alpha2 = omr * omr + z2;
+    let beta2 = opr * opr + z2;
+    if !(alpha2.re() >= min_dist * min_dist) || !beta2.re().is_finite() {
+        return None;
+    }
+    let alpha = alpha2.sqrt_();
+    let beta = beta2.sqrt_();
+    let kc = alpha / beta;
+    let opk = one + kc;
+    // First step of Bulirsch's iteration (p = 1), rewritten without cancellation.
+    // B_z: c = 1 − ρ, s = (1 + ρ) k_c²: a₁ = c + s, b₁ = 2 (s + c k_c).
+    let mut az = two * (one - rho * rho + z2) / beta2;
+    let mut bz = T::c(4.0) * kc * (one - two * rho * opr / (beta2 * opk));
+    // X: cel(k_c, 1, 1, −k_c²)/k², whose first step is a₁ = 1, b₁ = 2 k_c/(1 + k_c).
+    let mut ax = one;
+    let mut bx = two * kc / opk;
+    let mut p = opk;
+    let mut em = opk;
+    let mut e = kc;
+    if (1.0 - kc.re()).abs() > CEL_TOLERANCE {
+        for _ in 0..40 {
+            let qc = two * e.sqrt_();
+            e = qc * em;
+            let fz = az;
+            let fx = ax;
+            az = az + bz / p;
+            ax = ax + bx / p;
+            let g = e / p;
+            bz = two * (bz + fz * g);
+            bx = two * (bx + fx * g);
+            p = p + g;
+            let g = em;
+            em = em + qc;
+            if (g.re() - qc.re()).abs() <= g.re() * CEL_TOLERANCE {
+                break;
+            }
+        }
+    }
+    let denom = em * (em + p);
+    let half_pi = T::c(FRAC_PI_2);
+    let cz = half_pi * (bz + az * em) / denom;
+    let x = half_pi * (bx + ax * em) / denom;
+    let inv = one / (beta * alpha2);
+    Some((cz * inv, T::c(4.0) * z * x * inv / beta2))
+}
+
+/// A circular filament: radius (m) and total current (A, N_t·I_t for the `loop` model), centred
+/// on the origin of its own frame with its normal along +z.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoopFilament {
+    /// Radius `a`, metres.
+    pub radius_m: f64,
+    /// Current `I` (A), counter-clockwise about +z.
+    pub current_a: f64,
+}
+
+impl LoopFilament {
+    /// Magnetic moment `π a² I` (A·m²) along +z.
+    pub fn moment(&self) -> f64 {
+        PI * self.radius_m * self.radius_m * self.current_a
+    }
+
+    /// Flux density (T) at `p` (m, the loop's frame). `None` within 1 µm of the wire.
+    #[inline]
+    pub fn field(&self, p: DVec3) -> Option<DVec3> {
+        let a = self.radius_m;
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
+        let (bz, h) = unit_loop(rho / a, p.z / a, MIN_WIRE_DISTANCE_M / a)?;
+        let scale = MU0 * self.current_a / (PI * a);
+        let hs = scale * h / a;
+        Some(DVec3::new(hs * p.x, hs * p.y, scale * bz))
+    }
+
+    /// Flux density (T) and its gradient `G_ab = ∂B_a/∂x_b` (T/m) at `p` (the loop's frame).
+    /// `None` within 1 µm of the wire.
+    #[inline]
+    pub fn field_and_gradient(&self, p: DVec3) -> Option<(DVec3, DMat3)> {
+        let a = self.radius_m;
+        let inv_a = 1.0 / a;
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
+        let rn = D2 {
+            v: rho * inv_a,
+            r: 1.0,
+            z: 0.0,
+        };
+        let zn = D2 {
+            v: p.z * inv_a,
+            r: 0.0,
+            z: 1.0,
+        };
+        let (bz, h) = unit_loop(rn, zn, MIN_WIRE_DISTANCE_M * inv_a)?;
+        let scale = MU0 * self.current_a / (PI * a);
+        // Per metre: h and the derivatives carry one more 1/a.
+        let hs = scale * h.v * inv_a;
+        let bzz = scale * bz.z * inv_a;
+        let bzr = scale * bz.r * inv_a;
+        let b = DVec3::new(hs * p.x, hs * p.y, scale * bz.v);
+        let brr = -hs - bzz; // ∂B_ρ/∂ρ from ∇·B = 0
+        let (c, s) = if rho > 0.0 {
+            (p.x / rho, p.y / rho)
+        } else {
+            (1.0, 0.0)
+        };
+        let gxx = brr * c * c + hs * s * s;
+        let gyy = brr * s * s + hs * c * c;
+        let gxy = (brr - hs) * c * s;
+        let gxz = bzr * c;
+        let gyz = bzr * s;
+        let g = DMat3::from_cols(
+            DVec3::new(gxx, gxy, gxz),
+            DVec3::new(gxy, gyy, gyz),
+            DVec3::new(gxz, gyz, bzz),
+        );
+        Some((b, g))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn on_axis_matches_closed_form() {
+        let l = LoopFilament {
+            radius_m: 0.015,
+            current_a: 2.0,
+        };
+        for z in [0.0, 1e-3, 0.015, 0.2, 150.0] {
+            let b = l.field(DVec3::new(0.0, 0.0, z)).unwrap();
+            let a = l.radius_m;
+            let exact = MU0 * l.current_a * a * a / (2.0 * (a * a + z * z).powf(1.5));
+            assert!((b.z - exact).abs() <= 1e-14 * exact, "{z}: {} {exact}", b.z);
+            assert_eq!(b.x, 0.0);
+        }
+    }
+
+    #[test]
+    fn on_the_wire_is_none() {
+        let l = LoopFilament {
+            radius_m: 0.015,
+            current_a: 1.0,
+        };
+        assert!(l.field(DVec3::new(0.015, 0.0, 0.0)).is_none());
+        assert!(
+            l.field_and_gradient(DVec3::new(0.0, 0.015, 1e-7))
+                .is_none()
+        );
+        assert!(l.field(DVec3::new(0.015, 0.0, 2e-6)).is_some());
+    }
+}

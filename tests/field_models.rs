@@ -1,0 +1,560 @@
+//! The field models beyond the dipole (README "Field models"): each against an independent
+//! computation, the far-field limit, the Jacobians, the round trip and the model-mismatch
+//! experiment.
+
+mod common;
+
+use emtsim::experiments::model_mismatch::{ModelMismatch, errors_by_layer};
+use emtsim::sim::coil_field::CoilField;
+use emtsim::sim::constants::MU0_OVER_4PI;
+use emtsim::sim::field_model::FieldModel;
+use emtsim::sim::forward_model::ChannelDerivatives;
+use emtsim::sim::pose_solver::{SolverOptions, solve};
+use emtsim::sim::presets::preset;
+use emtsim::sim::spiral::spiral_vertices;
+use emtsim::sim::test_volume::{GridSpec, TestVolume};
+use emtsim::sim::{ForwardModel, Layout, NoiseModel, Pose};
+use glam::DVec3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// An orthonormal pair perpendicular to `n` (Gram–Schmidt, independent of the model's frame).
+fn perpendicular_basis(n: DVec3) -> (DVec3, DVec3) {
+    let t = if n.x.abs() < 0.6 { DVec3::X } else { DVec3::Y };
+    let u = (t - n * n.dot(t)).normalize();
+    (u, n.cross(u))
+}
+
+/// Biot–Savart of a circle (centre `c`, normal `n`, radius `r`, current `i`) at `x` by the
+/// periodic trapezoidal rule over `m` points of the exact circle (exponentially convergent off
+/// the wire): `B = μ0 I/4π ∮ dl × (x − l)/|x − l|³`.
+fn circle_biot_savart(c: DVec3, n: DVec3, r: f64, i: f64, x: DVec3, m: usize) -> DVec3 {
+    let (u, v) = perpendicular_basis(n);
+    let mut b = DVec3::ZERO;
+    let h = std::f64::consts::TAU / m as f64;
+    for k in 0..m {
+        let t = k as f64 * h;
+        let (s, co) = t.sin_cos();
+        let l = c + (u * co + v * s) * r;
+        let dl = (v * co - u * s) * (r * h);
+        let d = x - l;
+        b += dl.cross(d) / d.length().powi(3);
+    }
+    b * (MU0_OVER_4PI * i)
+}
+
+/// Straight segment A→B at x by the textbook angle form `μ0 I/(4π ρ) (cos θ1 − cos θ2) φ̂`.
+fn segment_textbook(a: DVec3, b: DVec3, i: f64, x: DVec3) -> DVec3 {
+    let l = b - a;
+    let e = l.normalize();
+    let foot = a + e * (x - a).dot(e);
+    let perp = x - foot;
+    let rho = perp.length();
+    if rho < 1e-15 {
+        return DVec3::ZERO;
+    }
+    let cos1 = (x - a).dot(e) / (x - a).length();
+    let cos2 = (x - b).dot(e) / (x - b).length();
+    e.cross(perp / rho) * (MU0_OVER_4PI * i / rho * (cos1 - cos2))
+}
+
+fn with_model(layout: &Layout, model: FieldModel) -> Layout {
+    let mut l = layout.clone();
+    for c in &mut l.coils {
+        c.model = model;
+    }
+    l
+}
+
+fn rel(a: f64, b: f64, scale: f64) -> f64 {
+    (a - b).abs() / scale
+}
+
+/// The field points of a check around coil `c`: random, 1e-8·R from the axis, in the coil's
+/// plane, and at 1e4·R.
+fn check_points(rng: &mut ChaCha8Rng, c: &emtsim::sim::TransmitterCoil) -> Vec<DVec3> {
+    let n = c.axis();
+    let (u, v) = perpendicular_basis(n);
+    let r = c.radius_m;
+    let mut pts = vec![
+        c.position + n * (0.7 * r) + u * (1e-8 * r),
+        c.position - n * (3.0 * r) + v * (1e-8 * r),
+        c.position + u * (0.4 * r),
+        c.position + v * (2.5 * r),
+        c.position + (u + n * 0.3).normalize() * (1e4 * r),
+    ];
+    for _ in 0..4 {
+        let dir = DVec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        )
+        .normalize();
+        pts.push(c.position + dir * rng.random_range(2.0 * r..30.0 * r));
+    }
+    pts
+}
+
+#[test]
+fn loop_voltages_match_a_direct_biot_savart_quadrature() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for seed in 0..3 {
+        let mut layout = with_model(&common::random_layout(seed, 6), FieldModel::Loop);
+        for c in &mut layout.coils {
+            c.radius_m = rng.random_range(0.005..0.05);
+            c.turns = rng.random_range(10.0..300.0f64).round();
+        }
+        let model = ForwardModel::new(&layout).unwrap();
+        let vpt = model.volts_per_tesla();
+        let mut grads = vec![DVec3::ZERO; layout.coils.len()];
+        for (i, c) in layout.coils.iter().enumerate() {
+            for x in check_points(&mut rng, c) {
+                model.axis_gradients_at(x, &mut grads).unwrap();
+                let b_ref = circle_biot_savart(
+                    c.position,
+                    c.axis(),
+                    c.radius_m,
+                    c.turns * c.current_a,
+                    x,
+                    4096,
+                );
+                let scale = (b_ref * vpt).length();
+                let axis = DVec3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                )
+                .normalize();
+                let mut u = vec![0.0; layout.coils.len()];
+                model.voltages_at(x, axis, &mut u).unwrap();
+                let err = rel(u[i], vpt * axis.dot(b_ref), scale);
+                assert!(err <= 1e-9, "coil {i} at {x}: relative error {err:e}");
+                let err_vec = (grads[i] - b_ref * vpt).length() / scale;
+                assert!(err_vec <= 1e-9, "coil {i} at {x}: field error {err_vec:e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn solenoid_voltages_match_an_independent_sum_of_turns() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut layout = with_model(&common::random_layout(3, 5), FieldModel::Solenoid);
+    // One coil thin (the paper's 207 turns), one in 3 layers with an inner radius.
+    layout.coils[1].turns = 60.0;
+    layout.coils[1].geometry.layers = 3;
+    layout.coils[1].geometry.inner_radius_m = Some(0.008);
+    let model = ForwardModel::new(&layout).unwrap();
+    let vpt = model.volts_per_tesla();
+    let mut grads = vec![DVec3::ZERO; 5];
+    for i in [0usize, 1] {
+        let c = &layout.coils[i];
+        let n_layers = c.geometry.layers as usize;
+        let per_layer = c.turns as usize / n_layers;
+        let r_in = c.geometry.inner_radius_m.unwrap_or(c.radius_m);
+        let mut pts = check_points(&mut rng, c);
+        // Inside the bore, off the axis by 1e-8 R, and at the winding's end.
+        pts.push(c.position + c.axis() * 0.004 + perpendicular_basis(c.axis()).0 * 1.5e-10);
+        pts.push(c.position + c.axis() * 0.02);
+        for x in pts {
+            let mut b_ref = DVec3::ZERO;
+            for l in 0..n_layers {
+                let r = r_in + (l as f64 + 0.5) * (c.radius_m - r_in) / n_layers as f64;
+                for k in 0..per_layer {
+                    let off = (k as f64 + 0.5) * c.height_m / per_layer as f64 - 0.5 * c.height_m;
+                    b_ref += circle_biot_savart(
+                        c.position + c.axis() * off,
+                        c.axis(),
+                        r,
+                        c.current_a,
+                        x,
+                        512,
+                    );
+                }
+            }
+            model.axis_gradients_at(x, &mut grads).unwrap();
+            let err = (grads[i] - b_ref * vpt).length() / (b_ref * vpt).length();
+            assert!(err <= 1e-9, "coil {i} at {x}: relative error {err:e}");
+        }
+    }
+}
+
+#[test]
+fn spiral_matches_the_polyline_of_coil_geometry() {
+    // The polyline as `emtsim coil-geometry` writes it (CSV, mm), summed by the textbook form.
+    let dir = common::tempdir();
+    let csv = dir.path().join("anser.csv");
+    assert_cmd::Command::cargo_bin("emtsim")
+        .unwrap()
+        .args(["coil-geometry", "--preset", "anser", "--csv"])
+        .arg(&csv)
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("coil,filament,x_mm,y_mm,z_mm"));
+    let mut polylines: Vec<Vec<DVec3>> = vec![Vec::new(); 8];
+    for l in lines {
+        let v: Vec<f64> = l.split(',').map(|s| s.parse().unwrap()).collect();
+        polylines[v[0] as usize - 1].push(DVec3::new(v[2], v[3], v[4]) * 1e-3);
+    }
+    let layout = preset("anser").unwrap();
+    // 25 turns per layer: 100 segments a layer, the via and the closing segment.
+    assert_eq!(polylines[0].len(), 2 * 100 + 3);
+    let model = ForwardModel::new(&layout).unwrap();
+    let vpt = model.volts_per_tesla();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut grads = vec![DVec3::ZERO; 8];
+    for _ in 0..25 {
+        let x = DVec3::new(
+            rng.random_range(-0.2..0.2),
+            rng.random_range(-0.2..0.2),
+            rng.random_range(0.005..0.3),
+        );
+        model.axis_gradients_at(x, &mut grads).unwrap();
+        for (i, pl) in polylines.iter().enumerate() {
+            let current = layout.coils[i].current_a;
+            let b_ref: DVec3 = pl
+                .windows(2)
+                .map(|w| segment_textbook(w[0], w[1], current, x))
+                .sum();
+            // The CSV rounds to the shortest exact decimal of each f64, so the geometry is the
+            // same to the last bit.
+            let err = (grads[i] - b_ref * vpt).length() / (b_ref * vpt).length();
+            assert!(err <= 1e-9, "coil {i} at {x}: relative error {err:e}");
+        }
+    }
+    // Far away (1e4 side lengths): still exact.
+    let x = DVec3::new(300.0, 500.0, 400.0);
+    model.axis_gradients_at(x, &mut grads).unwrap();
+    let b_ref: DVec3 = polylines[3]
+        .windows(2)
+        .map(|w| segment_textbook(w[0], w[1], layout.coils[3].current_a, x))
+        .sum();
+    let err = (grads[3] - b_ref * vpt).length() / (b_ref * vpt).length();
+    assert!(err <= 1e-9, "far: relative error {err:e}");
+}
+
+/// Least-squares slope of log(rel. difference) against log(d).
+fn far_field_slope(field: &CoilField, moment: DVec3, centre: DVec3, r: f64) -> (f64, Vec<f64>) {
+    let dir = DVec3::new(0.48, -0.36, 0.8).normalize();
+    let mut xs = Vec::new();
+    let mut ys = Vec::new();
+    let mut diffs = Vec::new();
+    let mut d = 3.0 * r;
+    while d <= 1e4 * r * 1.0001 {
+        let x = centre + dir * d;
+        let b = field.field(x).unwrap();
+        let bd = emtsim::sim::dipole::dipole_field(centre, moment, x).unwrap();
+        let diff = (b - bd).length() / bd.length();
+        xs.push(d.ln());
+        ys.push(diff.ln());
+        diffs.push(diff);
+        d *= 10f64.powf(0.25);
+    }
+    let n = xs.len() as f64;
+    let mx = xs.iter().sum::<f64>() / n;
+    let my = ys.iter().sum::<f64>() / n;
+    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
+    (sxy / sxx, diffs)
+}
+
+#[test]
+fn far_field_tends_to_the_dipole_as_r_over_d_squared() {
+    let mut coil = preset("b").unwrap().coils[2].clone();
+    for model in [FieldModel::Loop, FieldModel::Solenoid] {
+        coil.model = model;
+        let f = CoilField::new(&coil);
+        // Same moment as the paper's dipole.
+        assert!((f.moment().length() / coil.moment_magnitude() - 1.0).abs() < 1e-12);
+        let (slope, diffs) = far_field_slope(&f, f.moment(), coil.position, coil.radius_m);
+        assert!((slope + 2.0).abs() < 0.05, "{model}: slope {slope}, {diffs:?}");
+    }
+    // The spiral against the dipole of its own moment. Its track is not symmetric about its
+    // centre, so a quadrupole term (R/d)¹ would show up: it must not be larger than (R/d)².
+    let anser = preset("anser").unwrap();
+    let c = &anser.coils[1];
+    let f = CoilField::new(c);
+    let (slope, diffs) = far_field_slope(&f, f.moment(), c.position, 0.5 * c.geometry.side_m);
+    assert!(slope < -0.95, "spiral: slope {slope}, {diffs:?}");
+}
+
+fn random_pose(rng: &mut ChaCha8Rng) -> Pose {
+    Pose::new(
+        DVec3::new(
+            rng.random_range(-0.15..0.15),
+            rng.random_range(-0.15..0.15),
+            rng.random_range(0.03..0.3),
+        ),
+        rng.random_range(-3.1..3.1),
+        rng.random_range(0.1..3.0),
+    )
+}
+
+fn layouts_of_every_model() -> Vec<Layout> {
+    let b = preset("b").unwrap();
+    let mut thick = with_model(&b, FieldModel::Solenoid);
+    for c in &mut thick.coils {
+        c.turns = 207.0;
+        c.geometry.layers = 3;
+        c.geometry.inner_radius_m = Some(0.01);
+    }
+    vec![
+        b.clone(),
+        with_model(&b, FieldModel::Loop),
+        with_model(&b, FieldModel::Solenoid),
+        thick,
+        preset("anser").unwrap(),
+    ]
+}
+
+#[test]
+fn jacobians_match_finite_differences_for_every_model() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for layout in layouts_of_every_model() {
+        let model = ForwardModel::new(&layout).unwrap();
+        let n = model.n_coils();
+        for _ in 0..12 {
+            let pose = random_pose(&mut rng);
+            let axis = pose.axis();
+            let mut d = vec![ChannelDerivatives::default(); n];
+            model.derivatives_at(pose.position, axis, &mut d).unwrap();
+            let h = 1e-6;
+            for k in 0..3 {
+                let mut e = DVec3::ZERO;
+                e[k] = h;
+                let mut up = vec![0.0; n];
+                let mut um = vec![0.0; n];
+                model.voltages_at(pose.position + e, axis, &mut up).unwrap();
+                model.voltages_at(pose.position - e, axis, &mut um).unwrap();
+                for i in 0..n {
+                    let fd = (up[i] - um[i]) / (2.0 * h);
+                    let scale = d[i].d_position.length().max(1e-30);
+                    assert!(
+                        (fd - d[i].d_position[k]).abs() <= 1e-6 * scale,
+                        "{} coil {i} axis {k}: {} vs fd {fd}",
+                        layout.model_name(),
+                        d[i].d_position[k]
+                    );
+                }
+            }
+            // The calibration's coil-parameter gradient against shifted layouts.
+            for coil in 0..n {
+                let (u0, g) = model
+                    .coil_parameter_gradient(coil, pose.position, axis)
+                    .unwrap();
+                assert!((u0 - d[coil].voltage).abs() <= 1e-12 * u0.abs().max(1e-12));
+                for p in 0..5 {
+                    let step = if p < 3 { 1e-6 } else { 1e-6 };
+                    let mut s = vec![[0.0; 5]; n];
+                    s[coil][p] = step;
+                    let plus = ForwardModel::new(&layout.shifted(&s)).unwrap();
+                    s[coil][p] = -step;
+                    let minus = ForwardModel::new(&layout.shifted(&s)).unwrap();
+                    let mut up = vec![0.0; n];
+                    let mut um = vec![0.0; n];
+                    plus.voltages_at(pose.position, axis, &mut up).unwrap();
+                    minus.voltages_at(pose.position, axis, &mut um).unwrap();
+                    let fd = (up[coil] - um[coil]) / (2.0 * step);
+                    let scale = g.iter().map(|v| v.abs()).fold(0.0, f64::max).max(1e-30);
+                    assert!(
+                        (fd - g[p]).abs() <= 1e-5 * scale,
+                        "{} coil {coil} parameter {p}: {} vs fd {fd}",
+                        layout.model_name(),
+                        g[p]
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn noise_free_round_trip_with_every_model() {
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    for layout in layouts_of_every_model() {
+        let model = ForwardModel::new(&layout).unwrap();
+        for _ in 0..10 {
+            let truth = random_pose(&mut rng);
+            let u = model.voltages_vec(&truth).unwrap();
+            let start = Pose::new(
+                truth.position + DVec3::new(0.004, -0.003, 0.005),
+                truth.phi + 0.05,
+                truth.theta - 0.04,
+            );
+            let r = solve(&model, &u, &start, SolverOptions::for_noise_sigma(0.0)).unwrap();
+            let err_mm = r.pose.position.distance(truth.position) * 1e3;
+            assert!(
+                err_mm <= 1e-6,
+                "{}: {err_mm} mm from {truth:?}",
+                layout.model_name()
+            );
+        }
+    }
+}
+
+#[test]
+fn global_search_finds_a_loop_pose_without_a_start() {
+    let layout = with_model(&preset("b").unwrap(), FieldModel::Loop);
+    let model = ForwardModel::new(&layout).unwrap();
+    let search = emtsim::sim::global_search::GlobalSearch::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    for _ in 0..4 {
+        let truth = random_pose(&mut rng);
+        let u = model.voltages_vec(&truth).unwrap();
+        let r = search
+            .solve(&model, &u, SolverOptions::for_noise_sigma(0.0))
+            .unwrap();
+        let err_mm = r.pose.position.distance(truth.position) * 1e3;
+        assert!(err_mm <= 1e-6, "{err_mm} mm from {truth:?}");
+    }
+}
+
+#[test]
+fn model_mismatch_vanishes_when_truth_and_model_agree() {
+    let volume = TestVolume::grid_with_sweep(
+        "close",
+        GridSpec::from_ranges([-100.0, -100.0, 10.0], [100.0, 100.0, 210.0], [50.0, 50.0, 100.0])
+            .unwrap(),
+    );
+    for (layout, m) in [
+        (preset("b").unwrap(), FieldModel::Solenoid),
+        (preset("anser").unwrap(), FieldModel::Spiral),
+    ] {
+        let exp = ModelMismatch::new(&layout, m, m, volume.clone(), NoiseModel::None, 1).unwrap();
+        let r = exp.run().unwrap();
+        assert!(
+            r.summary.position_mm.max <= 1e-6,
+            "{m}: {}",
+            r.summary.position_mm.max
+        );
+    }
+}
+
+#[test]
+fn dipole_error_on_preset_b_against_solenoid_windings() {
+    // The figures: 0.55–1.0 mm mean per layer from z = 50 to 550 mm. Tolerance: every
+    // layer mean within 0.4–1.3 mm.
+    let layout = preset("b").unwrap();
+    let exp = ModelMismatch::new(
+        &layout,
+        FieldModel::Solenoid,
+        FieldModel::Dipole,
+        TestVolume::paper(),
+        NoiseModel::None,
+        1,
+    )
+    .unwrap();
+    let r = exp.run().unwrap();
+    let layers = errors_by_layer(&r.poses);
+    assert_eq!(layers.len(), 6);
+    for l in &layers {
+        assert!(
+            (0.4..=1.3).contains(&l.mean_mm),
+            "layer z = {} mm: mean {} mm",
+            l.z_mm,
+            l.mean_mm
+        );
+    }
+    // An independent solve of a few poses: Gauss–Newton with finite-difference Jacobians on
+    // the dipole formula, the truth summed turn by turn with the quadrature of this file.
+    for j in [40usize, 300, 650] {
+        let truth = exp.volume.poses[j];
+        let u: Vec<f64> = layout
+            .coils
+            .iter()
+            .map(|c| {
+                let mut b = DVec3::ZERO;
+                for k in 0..207 {
+                    let off = (k as f64 + 0.5) * c.height_m / 207.0 - 0.5 * c.height_m;
+                    b += circle_biot_savart(
+                        c.position + c.axis() * off,
+                        c.axis(),
+                        c.radius_m,
+                        c.current_a,
+                        truth.position,
+                        256,
+                    );
+                }
+                layout.sensor.volts_per_tesla(layout.frequency_hz) * truth.axis().dot(b)
+            })
+            .collect();
+        let est = independent_dipole_solve(&layout, &u, truth);
+        let mine = r.poses[j].solve.pose.position;
+        assert!(
+            (est.position.distance(mine)) * 1e3 < 1e-3,
+            "pose {j}: independent {:?} vs {:?}",
+            est.position,
+            mine
+        );
+    }
+}
+
+/// Gauss–Newton on (x, y, z, φ, θ) with central-difference Jacobians of the dipole formula.
+fn independent_dipole_solve(layout: &Layout, u: &[f64], start: Pose) -> Pose {
+    let vpt = layout.sensor.volts_per_tesla(layout.frequency_hz);
+    let model = |p: &[f64; 5]| -> Vec<f64> {
+        let x = DVec3::new(p[0], p[1], p[2]);
+        let n = Pose::new(x, p[3], p[4]).axis();
+        layout
+            .coils
+            .iter()
+            .map(|c| {
+                let b = emtsim::sim::dipole::dipole_field(c.position, c.moment(), x).unwrap();
+                vpt * n.dot(b)
+            })
+            .collect()
+    };
+    let mut p = [
+        start.position.x,
+        start.position.y,
+        start.position.z,
+        start.phi,
+        start.theta,
+    ];
+    for _ in 0..60 {
+        let f0 = model(&p);
+        let r: Vec<f64> = f0.iter().zip(u).map(|(a, b)| a - b).collect();
+        let mut jac = nalgebra::DMatrix::<f64>::zeros(u.len(), 5);
+        for k in 0..5 {
+            let h = if k < 3 { 1e-7 } else { 1e-7 };
+            let mut pp = p;
+            let mut pm = p;
+            pp[k] += h;
+            pm[k] -= h;
+            let (fp, fm) = (model(&pp), model(&pm));
+            for i in 0..u.len() {
+                jac[(i, k)] = (fp[i] - fm[i]) / (2.0 * h);
+            }
+        }
+        let rv = nalgebra::DVector::from_vec(r);
+        let step = (jac.transpose() * &jac)
+            .lu()
+            .solve(&(jac.transpose() * rv))
+            .unwrap();
+        for k in 0..5 {
+            p[k] -= step[k];
+        }
+        if step.norm() < 1e-13 {
+            break;
+        }
+    }
+    Pose::new(DVec3::new(p[0], p[1], p[2]), p[3], p[4])
+}
+
+#[test]
+fn spiral_vertices_close_and_wind_inwards() {
+    let g = emtsim::sim::field_model::CoilGeometry::default();
+    let v = spiral_vertices(&g);
+    assert_eq!(v.first(), v.last());
+    // The outer square is centred: its first three corners are ±side/2.
+    let s = 0.5 * g.side_m;
+    assert!((v[0].x + s).abs() < 1e-15 && (v[0].y + s).abs() < 1e-15);
+    assert!((v[2].x - s).abs() < 1e-15 && (v[2].y - s).abs() < 1e-15);
+    // The innermost side on the top layer is side − (2T − 1)·pitch.
+    let last = 4 * g.spiral_turns as usize;
+    let inner = (v[last] - v[last - 1]).length();
+    let expect = g.side_m - (2.0 * g.spiral_turns as f64 - 1.0) * g.spiral_pitch_m();
+    assert!((inner - expect).abs() < 1e-12, "{inner} vs {expect}");
+}
