@@ -224,8 +224,10 @@ fn spiral_matches_the_polyline_of_coil_geometry() {
             assert!(err <= 1e-9, "coil {i} at {x}: relative error {err:e}");
         }
     }
-    // Far away (1e4 side lengths): still exact.
-    let x = DVec3::new(300.0, 500.0, 400.0);
+    // Far away (100 side lengths; farther, the textbook form itself loses digits: its
+    // cos θ1 − cos θ2 cancels like (d/L)², and the segments' sum like d/L. The 1e4·R limit is
+    // checked against the dipole in `far_field_tends_to_the_dipole_as_r_over_d_squared`).
+    let x = DVec3::new(3.0, 5.0, 4.0);
     model.axis_gradients_at(x, &mut grads).unwrap();
     let b_ref: DVec3 = polylines[3]
         .windows(2)

@@ -18,7 +18,7 @@ fn emtsim() -> Command {
 }
 
 /// The files of a report and the (width, height) of each PNG.
-const PNGS: [(&str, (u32, u32)); 14] = [
+const PNGS: [(&str, (u32, u32)); 15] = [
     ("layout_3d.png", (1200, 900)),
     ("accuracy_position_map.png", (1650, 1000)),
     ("accuracy_axis_map.png", (1650, 1000)),
@@ -33,9 +33,11 @@ const PNGS: [(&str, (u32, u32)); 14] = [
     ("kalman_angles.png", (1400, 1000)),
     ("kalman_errors.png", (1400, 1000)),
     ("kalman_trajectory_3d.png", (1200, 900)),
+    ("model_error_by_layer.png", (1200, 800)),
 ];
 
-const DATA: [&str; 10] = [
+const DATA: [&str; 11] = [
+    "model_error.csv",
     "layout.toml",
     "accuracy.csv",
     "accuracy_summary.csv",

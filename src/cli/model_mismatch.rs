@@ -15,7 +15,9 @@ use std::time::Instant;
 const AFTER_HELP: &str = "Models: dipole, loop, solenoid, spiral (README \"Field models\"). The \
 model under test carries the truth's moment, so only the shape of the field differs. Each pose is \
 one Levenberg-Marquardt solve from the true pose to its minimum; noise-free (the default) the \
-position error is the model's own error.
+position error is the model's own error. The statistics cover the converged solves; \
+\"failed\" counts the others (solves that hit the iteration limit or left z >= 0, e.g. inside a \
+coil).
 
 --json prints {\"truth\", \"model\", \"layout\", \"poses\", \"noise_dbw\", \"seed\", \
 \"position_mm\": {mean, rms, max, p95, median}, \"orientation_deg\": {...}, \"axis_deg\": {...}, \

@@ -6,12 +6,12 @@
 //! The model under test carries the truth's moment ([`Layout::with_model`]), so only the shape of
 //! the field differs. One Levenberg–Marquardt solve per pose from the true pose, to its minimum
 //! (no retries: a retry would hunt for a different minimum); a solve that stops on the iteration
-//! limit, fails, or ends below z = 0 counts as failed. The poses run in parallel; results do not
+//! limit, fails, ends below z = 0 or leaves a residual over a quarter of the signal counts as failed and is left out of the statistics. The poses run in parallel; results do not
 //! depend on the thread count (one noise stream per pose).
 
 use crate::sim::accuracy_sweep::{PoseResult, SweepResult};
 use crate::sim::error::{Result, SimError};
-use crate::sim::error_metrics::PoseErrors;
+use crate::sim::error_metrics::{ErrorSummary, PoseErrors};
 use crate::sim::field_model::FieldModel;
 use crate::sim::forward_model::ForwardModel;
 use crate::sim::layout::Layout;
@@ -91,7 +91,11 @@ impl ModelMismatch {
         self.truth_model.voltages(&truth, &mut u).map_err(located)?;
         self.noise.apply_indexed(&mut u, self.seed, j as u64);
         let mut solve = solve(&self.test_model, &u, &truth, self.options).map_err(located)?;
-        solve.converged &= solve.pose.position.z >= 0.0;
+        // A solve that ran away (towards infinity, where every voltage vanishes, the gradient
+        // test passes too) explains little of the signal: failed when the residual is more than
+        // a quarter of the measured vector (a model's error leaves a few per cent).
+        let norm = u.iter().map(|v| v * v).sum::<f64>().sqrt();
+        solve.converged &= solve.pose.position.z >= 0.0 && solve.residual_v <= 0.25 * norm;
         Ok(PoseResult {
             truth: truth.normalized(),
             errors: PoseErrors::between(&truth, &solve.pose),
@@ -117,7 +121,18 @@ impl ModelMismatch {
                 return Err(SimError::Cancelled);
             }
         }
-        Ok(SweepResult::from_poses(poses))
+        // The statistics cover the converged solves: a failed one near a coil can run off by
+        // metres and would swamp them; `failed` counts the rest.
+        let errors: Vec<PoseErrors> = poses
+            .iter()
+            .filter(|p| p.solve.converged)
+            .map(|p| p.errors)
+            .collect();
+        let failed = poses.len() - errors.len();
+        Ok(SweepResult {
+            summary: ErrorSummary::of(&errors, failed),
+            poses,
+        })
     }
 
     /// Every pose.
@@ -126,11 +141,11 @@ impl ModelMismatch {
     }
 }
 
-/// Position error per z layer (layers in increasing z; a layer is the poses whose z agrees to
-/// 1 µm), mean, p95 and max in mm.
+/// Position error per z layer of the converged solves (layers in increasing z; a layer is the
+/// poses whose z agrees to 1 µm), mean, p95 and max in mm.
 pub fn errors_by_layer(results: &[PoseResult]) -> Vec<LayerError> {
     let mut layers: Vec<(f64, Vec<f64>)> = Vec::new();
-    for r in results {
+    for r in results.iter().filter(|r| r.solve.converged) {
         let z = r.truth.position.z;
         match layers.iter_mut().find(|(lz, _)| (lz - z).abs() < 1e-6) {
             Some((_, v)) => v.push(r.errors.position_m * 1e3),
