@@ -560,3 +560,135 @@ fn spiral_vertices_close_and_wind_inwards() {
     let expect = g.side_m - (2.0 * g.spiral_turns as f64 - 1.0) * g.spiral_pitch_m();
     assert!((inner - expect).abs() < 1e-12, "{inner} vs {expect}");
 }
+
+/// Runs emtsim, expects exit code 2 and returns the single stderr line.
+fn fails(args: &[&str]) -> String {
+    let out = assert_cmd::Command::cargo_bin("emtsim")
+        .unwrap()
+        .args(args)
+        .assert()
+        .code(2)
+        .get_output()
+        .clone();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    err
+}
+
+fn line_of(text: &str, needle: &str) -> usize {
+    text.lines().position(|l| l.contains(needle)).unwrap() + 1
+}
+
+#[test]
+fn bad_field_model_input_names_file_line_and_field() {
+    let dir = common::tempdir();
+    let b = emtsim::sim::layout_file::layout_to_toml(&preset("b").unwrap());
+    let cases = [
+        // An unknown model.
+        (
+            b.replacen("frequency_hz = 1000.0", "frequency_hz = 1000.0\nmodel = \"helix\"", 1),
+            "model = \"helix\"",
+            "model",
+        ),
+        // Layers that do not divide the turns (207 = 9 · 23).
+        (
+            b.replacen(
+                "frequency_hz = 1000.0",
+                "frequency_hz = 1000.0\nmodel = \"solenoid\"\nlayers = 2",
+                1,
+            ),
+            "layers = 2",
+            "layers",
+        ),
+    ];
+    let anser = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("presets/anser.toml"),
+    )
+    .unwrap();
+    let too_many = anser.replacen("spiral_turns = 25", "spiral_turns = 47", 1);
+    for (k, (text, needle, field)) in cases
+        .iter()
+        .cloned()
+        .chain([(too_many, "spiral_turns = 47".to_string().leak() as &str, "spiral_turns")])
+        .enumerate()
+    {
+        let p = dir.path().join(format!("bad{k}.toml"));
+        std::fs::write(&p, &text).unwrap();
+        let out = dir.path().join(format!("out{k}.csv"));
+        let err = fails(&[
+            "coil-geometry",
+            "--layout",
+            p.to_str().unwrap(),
+            "--csv",
+            out.to_str().unwrap(),
+        ]);
+        let line = line_of(&text, needle);
+        assert!(
+            err.contains(&format!("bad{k}.toml:{line}:")) && err.contains(field),
+            "{err}"
+        );
+        assert!(!out.exists(), "{out:?} written");
+    }
+}
+
+#[test]
+fn pose_on_a_loop_filament_is_an_error_naming_the_pose() {
+    let dir = common::tempdir();
+    let layout = with_model(&preset("b").unwrap(), FieldModel::Loop);
+    let lp = dir.path().join("loop.toml");
+    emtsim::sim::layout_file::save_layout(&layout, &lp).unwrap();
+    // Coil 1 (axis +z at (−60, 50, 0) mm, radius 15 mm): a point on its wire.
+    let poses = dir.path().join("poses.csv");
+    std::fs::write(
+        &poses,
+        "x_mm,y_mm,z_mm,phi_deg,theta_deg\n0,0,200,0,0\n-45,50,0,0,0\n",
+    )
+    .unwrap();
+    let out = dir.path().join("u.csv");
+    let err = fails(&[
+        "forward",
+        "--layout",
+        lp.to_str().unwrap(),
+        "--poses",
+        poses.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(err.contains("poses.csv:3:") && err.contains("coil 1"), "{err}");
+    assert!(!out.exists());
+    // In the core: an error, never inf or NaN.
+    let model = ForwardModel::new(&layout).unwrap();
+    let mut u = vec![0.0; 8];
+    assert!(
+        model
+            .voltages_at(DVec3::new(-0.045, 0.05, 0.0), DVec3::Z, &mut u)
+            .is_err()
+    );
+}
+
+#[test]
+fn field_model_keys_survive_save_and_load() {
+    let dir = common::tempdir();
+    let mut layout = preset("anser").unwrap();
+    layout.coils[2].model = FieldModel::Solenoid;
+    layout.coils[2].turns = 60.0;
+    layout.coils[2].geometry.layers = 3;
+    layout.coils[2].geometry.inner_radius_m = Some(0.02);
+    layout.coils[4].model = FieldModel::Loop;
+    layout.coils[5].geometry.side_m = 0.06;
+    let p = dir.path().join("mixed.toml");
+    emtsim::sim::layout_file::save_layout(&layout, &p).unwrap();
+    let back = emtsim::sim::layout_file::load_layout(&p).unwrap();
+    for (a, b) in layout.coils.iter().zip(&back.coils) {
+        assert_eq!(a.model, b.model);
+        assert_eq!(a.turns, b.turns);
+        if a.model != FieldModel::Dipole {
+            let (fa, fb) = (CoilField::new(a), CoilField::new(b));
+            let x = DVec3::new(0.03, 0.02, 0.1);
+            let (ba, bb) = (fa.field(x).unwrap(), fb.field(x).unwrap());
+            assert!((ba - bb).length() <= 1e-12 * ba.length(), "{ba} vs {bb}");
+        }
+    }
+    assert_eq!(back.model_name(), "mixed");
+}

@@ -47,7 +47,7 @@ pub fn run(args: &Args) -> Result<()> {
                     path: args.poses.clone(),
                     line: j + 2,
                     field: "x_mm,y_mm,z_mm".into(),
-                    reason: format!("the pose is at the centre of coil {coil}, where the dipole field is singular"),
+                    reason: format!("the pose is on coil {coil} (at its centre for the dipole model, within 1 um of a filament otherwise), where the field is singular"),
                 },
                 other => other,
             })?;

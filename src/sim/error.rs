@@ -22,8 +22,11 @@ pub enum SimError {
     /// Two transmitter centres coincide.
     #[error("coil {0} and coil {1} are at the same place")]
     CoincidentCoils(usize, usize),
-    /// The field point is at a coil centre, where the dipole field (eq. 1) is singular.
-    #[error("pose {pose} is at the centre of coil {coil}, where the dipole field is singular")]
+    /// The field point is at a coil centre, where the dipole field (eq. 1) is singular, or, for the
+    /// other field models, within 1 µm of one of the coil's filaments.
+    #[error(
+        "pose {pose} is on coil {coil} (at its centre for the dipole model, within 1 um of a filament otherwise), where the field is singular"
+    )]
     PoseOnCoil {
         /// Index of the pose (0-based).
         pose: usize,

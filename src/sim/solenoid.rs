@@ -259,4 +259,34 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    fn solenoid_quadrature_matches_sum_of_turns() {
+        // The paper's winding (207 turns over 30 mm, R = 15 mm) and a 3-layer one, at points from
+        // 1 mm off the winding to 10 m away: the quadrature against the exact sum of turns.
+        let windings = [
+            Solenoid::new(0.015, 0.015, 0.030, 207, 1, 0.66),
+            Solenoid::new(0.015, 0.008, 0.030, 207, 3, 0.66),
+        ];
+        let mut worst: f64 = 0.0;
+        let mut k = 0u32;
+        for s in &windings {
+            for &r in &[0.0, 1e-10, 0.004, 0.014, 0.016, 0.03, 0.1, 1.0] {
+                for &z in &[-0.5, -0.05, -0.016, 0.0, 0.01, 0.017, 0.03, 0.2, 10.0] {
+                    k += 1;
+                    let a = f64::from(k) * 0.7;
+                    let p = DVec3::new(r * a.cos(), r * a.sin(), z);
+                    let (Some(q), Some(e)) = (s.field(p), s.field_exact_sum(p)) else {
+                        continue;
+                    };
+                    let err = (q - e).length() / e.length();
+                    worst = worst.max(err);
+                    assert!(err <= 1e-11, "rho {r} z {z}: {err:e}");
+                    let (_, g) = s.field_and_gradient(p).unwrap();
+                    assert!(g.is_finite());
+                }
+            }
+        }
+        assert!(worst > 0.0);
+    }
 }
