@@ -7,6 +7,7 @@
 pub mod accuracy;
 pub mod bench;
 pub mod calibrate;
+pub mod coil_geometry;
 pub mod common;
 pub mod completions;
 pub mod crlb;
@@ -17,6 +18,7 @@ pub mod layout;
 pub mod layout_check;
 pub mod layout_template;
 pub mod man;
+pub mod model_mismatch;
 pub mod optimize;
 pub mod output_path;
 pub mod provenance;
@@ -70,6 +72,8 @@ pub enum Command {
     Completions(completions::Args),
     /// Manual pages (roff): emtsim(1) on stdout, or one page per subcommand with --out DIR.
     Man(man::Args),
+    /// The filaments of every transmitter coil's field model as CSV polylines.
+    CoilGeometry(coil_geometry::Args),
 }
 
 /// Runs a parsed command line.
@@ -90,5 +94,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Layout(a) => layout::run(&a),
         Command::Completions(a) => completions::run(&a),
         Command::Man(a) => man::run(&a),
+        Command::CoilGeometry(a) => coil_geometry::run(&a),
     }
 }

@@ -11,6 +11,7 @@ mod crlb_section;
 mod index;
 mod kalman_section;
 mod report_folder;
+mod model_section;
 
 use super::common::{LayoutSource, NoiseArgs, noise_label};
 use crate::sim::{ErrorSummary, Layout, NoiseModel, Stats};
@@ -134,7 +135,8 @@ pub fn build_report_with_progress(
     stage(3);
     let calibration =
         calibration_section::section(layout, seed, &format!("layout {}", layout.name))?;
-    let mut sections = vec![layout_section(layout), accuracy, crlb, calibration, kalman];
+    let model = model_section::section(layout)?;
+    let mut sections = vec![layout_section(layout), accuracy, crlb, calibration, kalman, model];
     // The measured errors and their bounds on one colour scale, so that the maps compare.
     share_colour_range(
         &mut sections,

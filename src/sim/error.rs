@@ -22,9 +22,10 @@ pub enum SimError {
     /// Two transmitter centres coincide.
     #[error("coil {0} and coil {1} are at the same place")]
     CoincidentCoils(usize, usize),
-    /// The field point is at a coil centre, where the dipole field (eq. 1) is singular.
+    /// The field point is at a coil centre, where the dipole field (eq. 1) is singular, or, for the
+    /// other field models, within 1 µm of one of the coil's filaments.
     #[error(
-        "pose {} of the test volume is at the centre of coil {coil}, where the dipole field is singular",
+        "pose {} is on coil {coil} (at its centre for the dipole model, within 1 um of a filament otherwise), where the field is singular",
         pose + 1
     )]
     PoseOnCoil {

@@ -144,7 +144,7 @@ pub fn section(layout: &Layout, noise: NoiseModel, seed: u64, what: &str) -> Res
                 format!(
                     "{}\n",
                     serde_json::to_string_pretty(&crate::cli::provenance::stamp(
-                        &result.to_json()
+                        &crate::cli::common::with_model(result.to_json(), layout)
                     ))?
                 ),
             ),
