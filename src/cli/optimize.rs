@@ -1,10 +1,13 @@
 //! `emtsim optimize`: layout optimisation by generalised pattern search (paper section 3.3).
 
 use super::common::{LayoutSource, json_num, print_json};
-use super::evaluate_objective::OBJECTIVE_HELP;
+use super::evaluate_objective::{OBJECTIVE_HELP, noise_model, weighted_objective};
 use crate::experiments::layout_constraints::Region;
-use crate::experiments::layout_objective::{DEFAULT_OBJECTIVE_SEED, Objective};
+use crate::experiments::layout_objective::{
+    DEFAULT_OBJECTIVE_SEED, HeldOut, Objective, ObjectiveWeights,
+};
 use crate::experiments::layout_optimizer::{LayoutOptimizer, OptimizerOptions, OptimizerRecord};
+use crate::experiments::pattern_search::StopReason;
 use crate::sim::csv_io::write_rows;
 use crate::sim::layout_file::save_layout;
 use anyhow::{Context, Result};
@@ -19,16 +22,27 @@ pub struct Args {
     /// The start layout; it must satisfy the region's constraints (violations are listed).
     #[command(flatten)]
     pub layout: LayoutSource,
-    /// max-voltage (F1, eq. 9) or min-rmse (F2, eq. 12); see below.
+    /// max-voltage (F1, eq. 9), min-rmse (F2, eq. 12), min-axis-rmse, min-combined,
+    /// expected-rmse, expected-axis or combined; see below.
     #[arg(long, value_name = "OBJECTIVE")]
     pub objective: Objective,
+    /// Weights of combined and min-combined: position per mm, axis per degree
+    /// [default: position=1,axis=0.5].
+    #[arg(long, value_name = "position=W,axis=W")]
+    pub weights: Option<ObjectiveWeights>,
+    /// Noise per channel in dBW: the Monte-Carlo forms' noise, the CRLB forms' sigma.
+    #[arg(long, default_value_t = crate::sim::constants::PAPER_NOISE_DBW, value_name = "DB",
+        allow_hyphen_values = true)]
+    pub noise_dbw: f64,
     /// box (planar field generator, z in [0, 70] mm) or volume (around the test volume).
     #[arg(long, value_name = "REGION")]
     pub region: Region,
-    /// Most objective evaluations [default: 600000 for max-voltage, 20000 for min-rmse].
+    /// Most objective evaluations [default: 600000 for max-voltage, 20000 for the Monte-Carlo
+    /// forms, 100000 for the Cramer-Rao forms].
     #[arg(long, value_name = "N")]
     pub max_evals: Option<usize>,
-    /// Seed of F2's noise and of the random poll order and search points.
+    /// Seed of the Monte-Carlo forms' noise and of the random poll order and search points; the
+    /// held-out figures use seeds SEED+1 ... SEED+5.
     #[arg(long, default_value_t = DEFAULT_OBJECTIVE_SEED)]
     pub seed: u64,
     /// Initial mesh size (mm for positions, degrees for angles).
@@ -45,6 +59,10 @@ pub struct Args {
     /// Coils moved per restart [default: 1].
     #[arg(long, value_name = "K")]
     pub restart_coils: Option<usize>,
+    /// Stop restarting after this many restarts in a row that each gained less than 1e-4 of the
+    /// best value (0: use every restart) [default: 5].
+    #[arg(long, value_name = "N")]
+    pub restart_patience: Option<usize>,
     /// How far a restart moves a coil: up to +- this per axis (uniform), mm; its angles up to
     /// +-180 deg [default: 300].
     #[arg(long, value_name = "MM")]
@@ -52,11 +70,16 @@ pub struct Args {
     /// The optimised layout (TOML, loadable with --layout).
     #[arg(long, value_name = "OPT.toml")]
     pub out: PathBuf,
-    /// Per-iteration history CSV: iteration,evaluations,best_value,mesh_size,improved.
+    /// Per-iteration history CSV: iteration,evaluations,best_value,mesh_size,improved,
+    /// held_out_mean,held_out_min,held_out_max (the held-out columns only on the last row).
     #[arg(long, value_name = "H.csv")]
     pub history: Option<PathBuf>,
-    /// Print one JSON object {"objective", "region", "evaluations", "start_value", "best_value",
-    /// "constraints_satisfied", "elapsed_s"} (values F1 in 1/V, F2 in mm).
+    /// Print one JSON object {"objective", "region", "noise_dbw", "seed", "evaluations",
+    /// "iterations", "restarts", "stop_reason" ("mesh" or "budget"), "converged", "start_value",
+    /// "best_value", "held_out": {"mean", "min", "max", "seeds"}, "constraints_satisfied",
+    /// "elapsed_s"} (F1 in 1/V, positions in mm, axes in degrees); the Cramer-Rao forms add
+    /// "monte_carlo_held_out": {"objective", "mean", "min", "max", "seeds"}, their Monte-Carlo
+    /// counterpart on the held-out seeds, and the combined ones "weights".
     #[arg(long)]
     pub json: bool,
 }
@@ -70,30 +93,60 @@ failure (at most 256). Points outside the bounds are clipped to them; points tha
 constraint are rejected unevaluated. A search stops when the mesh falls below --min-mesh; then,
 while evaluations are left, up to --restarts new searches start from the best layout with one coil
 moved at random (seeded), and a better result replaces the best. It all stops after --max-evals
-evaluations.
+evaluations, or when --restart-patience restarts in a row gained less than 1e-4 of the best
+value (restarts that stopped paying).
+Held-out figures: after the search, the best layout's objective under 5 fresh noise seeds
+(SEED+1 ... SEED+5): a Monte-Carlo optimum partly fits its seed's noise, and the held-out mean is
+what it is worth on new noise. A deterministic objective reports its value for each.
 
 ";
 
-fn history_rows(history: &[OptimizerRecord], objective: Objective) -> Vec<Vec<String>> {
+fn history_rows(
+    history: &[OptimizerRecord],
+    objective: Objective,
+    held_out: &HeldOut,
+) -> Vec<Vec<String>> {
+    let last = history.len().saturating_sub(1);
     history
         .iter()
-        .map(|r| {
-            vec![
+        .enumerate()
+        .map(|(i, r)| {
+            let mut row = vec![
                 r.iteration.to_string(),
                 r.evaluations.to_string(),
                 objective.display_value(r.best_value).to_string(),
                 r.mesh_size.to_string(),
                 r.improved.to_string(),
-            ]
+            ];
+            for v in [held_out.mean(), held_out.min(), held_out.max()] {
+                row.push(if i == last {
+                    objective.display_value(v).to_string()
+                } else {
+                    String::new()
+                });
+            }
+            row
         })
         .collect()
+}
+
+fn held_out_json(objective: Objective, h: &HeldOut) -> serde_json::Value {
+    serde_json::json!({
+        "mean": json_num(objective.display_value(h.mean())),
+        "min": json_num(objective.display_value(h.min())),
+        "max": json_num(objective.display_value(h.max())),
+        "seeds": h.seeds,
+    })
 }
 
 /// Runs `emtsim optimize`.
 pub fn run(args: &Args) -> Result<()> {
     let start_time = Instant::now();
+    let objective = weighted_objective(args.objective, args.weights)?;
+    let noise = noise_model(args.noise_dbw)?;
     let start = args.layout.load()?;
-    let mut options = OptimizerOptions::for_objective(args.objective);
+    let mut options = OptimizerOptions::for_objective(objective);
+    options.noise = noise;
     if let Some(n) = args.max_evals {
         options.max_evals = n;
     }
@@ -110,9 +163,12 @@ pub fn run(args: &Args) -> Result<()> {
     if let Some(r) = args.restart_radius_mm {
         options.restart_radius_mm = r;
     }
-    let mut optimizer = LayoutOptimizer::new(&start, args.objective, args.region, options)
+    if let Some(n) = args.restart_patience {
+        options.restart_patience = n;
+    }
+    let mut optimizer = LayoutOptimizer::new(&start, objective, args.region, options)
         .with_context(|| format!("cannot optimise layout {}", start.name))?;
-    let unit = args.objective.display_unit();
+    let unit = objective.display_unit();
     let bar = ProgressBar::with_draw_target(
         Some(options.max_evals as u64),
         indicatif::ProgressDrawTarget::hidden(),
@@ -129,13 +185,20 @@ pub fn run(args: &Args) -> Result<()> {
         bar.set_position(r.evaluations as u64);
         bar.set_message(format!(
             "best {:.6} {unit}, mesh {:.4}",
-            args.objective.display_value(r.best_value),
+            objective.display_value(r.best_value),
             r.mesh_size
         ));
         true
     })?;
     bar.finish_and_clear();
     let best = optimizer.best_layout();
+    let held_out = optimizer
+        .held_out()
+        .context("cannot evaluate the best layout on the held-out seeds")?;
+    let monte_carlo = optimizer
+        .held_out_monte_carlo()
+        .transpose()
+        .context("cannot evaluate the best layout's Monte-Carlo counterpart")?;
     save_layout(&best, &args.out)?;
     if let Some(path) = &args.history {
         let header: Vec<String> = [
@@ -144,43 +207,88 @@ pub fn run(args: &Args) -> Result<()> {
             "best_value",
             "mesh_size",
             "improved",
+            "held_out_mean",
+            "held_out_min",
+            "held_out_max",
         ]
         .map(String::from)
         .to_vec();
         write_rows(
             path,
             &header,
-            history_rows(optimizer.history(), args.objective),
+            history_rows(optimizer.history(), objective, &held_out),
         )?;
     }
     let violations = optimizer.constraints().violations(&best);
     let elapsed = start_time.elapsed().as_secs_f64();
-    let shown = |v: f64| args.objective.display_value(v);
+    let shown = |v: f64| objective.display_value(v);
+    let stop = match optimizer.stop_reason() {
+        Some(StopReason::MeshConverged) => "mesh",
+        _ => "budget",
+    };
     if args.json {
-        print_json(&serde_json::json!({
-            "objective": args.objective.name(),
+        let mut v = serde_json::json!({
+            "objective": objective.name(),
             "region": args.region.name(),
+            "noise_dbw": args.noise_dbw,
+            "seed": args.seed,
             "evaluations": optimizer.evaluations(),
+            "iterations": optimizer.history().len() - 1,
+            "restarts": optimizer.restarts_done(),
+            "stop_reason": stop,
+            "converged": stop == "mesh",
             "start_value": json_num(shown(optimizer.start_value())),
             "best_value": json_num(shown(optimizer.best_value())),
+            "held_out": held_out_json(objective, &held_out),
             "constraints_satisfied": violations.is_empty(),
             "elapsed_s": elapsed,
-        }))?;
+        });
+        if let Some((mc, h)) = &monte_carlo {
+            let mut m = held_out_json(*mc, h);
+            m["objective"] = mc.name().into();
+            v["monte_carlo_held_out"] = m;
+        }
+        if let Some(w) = objective.weights() {
+            v["weights"] = serde_json::json!({ "position": w.position, "axis": w.axis });
+        }
+        print_json(&v)?;
     } else {
         println!(
             "layout {} -> {}: objective {}, region {}",
             start.name,
             args.out.display(),
-            args.objective,
+            objective,
             args.region
         );
         println!("start value {:.6} {unit}", shown(optimizer.start_value()));
         println!("best value  {:.6} {unit}", shown(optimizer.best_value()));
         println!(
-            "{} evaluations in {} iterations ({:?}), {elapsed:.1} s",
+            "held out    {:.6} {unit} mean, {:.6} to {:.6} (seeds {:?})",
+            shown(held_out.mean()),
+            shown(held_out.min()),
+            shown(held_out.max()),
+            held_out.seeds
+        );
+        if let Some((mc, h)) = &monte_carlo {
+            println!(
+                "{mc} held out {:.6} {} mean, {:.6} to {:.6}",
+                mc.display_value(h.mean()),
+                mc.display_unit(),
+                mc.display_value(h.min()),
+                mc.display_value(h.max())
+            );
+        }
+        println!(
+            "{} evaluations in {} iterations, {} restarts, stopped on the {}{}, {elapsed:.1} s",
             optimizer.evaluations(),
             optimizer.history().len() - 1,
-            optimizer.stop_reason()
+            optimizer.restarts_done(),
+            if stop == "mesh" { "mesh" } else { "evaluation budget" },
+            if optimizer.restarts_stopped_early() {
+                " (restarts stopped paying)"
+            } else {
+                ""
+            }
         );
         if violations.is_empty() {
             println!("all {} constraints satisfied", args.region);

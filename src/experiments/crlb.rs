@@ -23,7 +23,7 @@ use crate::sim::direction::{angle_between, tangent_basis};
 use crate::sim::forward_model::ChannelDerivatives;
 use crate::sim::pose_solver::solve_with_retries;
 use crate::sim::{ForwardModel, Layout, NoiseModel, Pose, SimError, SolverOptions};
-use nalgebra::{Matrix5, SymmetricEigen};
+use nalgebra::{Cholesky, Matrix5};
 use rayon::prelude::*;
 
 /// The lower bounds at one pose.
@@ -61,21 +61,27 @@ pub fn normal_matrix(model: &ForwardModel, pose: &Pose) -> Option<Matrix5<f64>> 
 
 /// `(JᵀJ)⁻¹`, or `None` when JᵀJ is singular to within [`MIN_RECIPROCAL_CONDITION`] after
 /// scaling its columns to unit norm (so that metres and radians do not bias the test).
+///
+/// The scaled matrix `B` (unit diagonal) is inverted by Cholesky; its reciprocal condition number
+/// is estimated as `1 / (tr B · tr B⁻¹)`, which lies within a factor 25 below the 2-norm one
+/// `λ_min / λ_max` (for a 5×5 positive definite matrix `λ_max ≤ tr B ≤ 5 λ_max` and
+/// `1/λ_min ≤ tr B⁻¹ ≤ 5/λ_min`). Cholesky rather than an eigendecomposition because the layout
+/// objectives invert one matrix per pose and evaluation: it is several times cheaper
+/// (`benches/optimizer.rs`, `crlb_726`).
 pub fn inverse_normal_matrix(a: &Matrix5<f64>) -> Option<Matrix5<f64>> {
     let d: [f64; 5] = std::array::from_fn(|i| a[(i, i)].sqrt());
     if d.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
         return None;
     }
     let b = Matrix5::from_fn(|i, j| a[(i, j)] / (d[i] * d[j]));
-    let eig = SymmetricEigen::new(b);
-    let max = eig.eigenvalues.max();
-    let min = eig.eigenvalues.min();
-    if !(min.is_finite() && max.is_finite()) || min <= MIN_RECIPROCAL_CONDITION * max {
+    let b_inv = Cholesky::new(b)?.inverse();
+    let trace_inv = b_inv.trace();
+    if !(trace_inv.is_finite() && trace_inv > 0.0)
+        || 1.0 / (5.0 * trace_inv) <= MIN_RECIPROCAL_CONDITION
+        || (0..5).any(|i| b_inv[(i, i)] <= 0.0)
+    {
         return None;
     }
-    let b_inv = eig.eigenvectors
-        * Matrix5::from_diagonal(&eig.eigenvalues.map(|l| 1.0 / l))
-        * eig.eigenvectors.transpose();
     Some(Matrix5::from_fn(|i, j| b_inv[(i, j)] / (d[i] * d[j])))
 }
 

@@ -29,7 +29,8 @@
 
 use super::layout_constraints::{LayoutConstraints, Region};
 use super::layout_objective::{
-    ChannelCache, DEFAULT_OBJECTIVE_SEED, Objective, ObjectiveEvaluator,
+    ChannelCache, DEFAULT_OBJECTIVE_SEED, HeldOut, Objective, ObjectiveEvaluator, held_out,
+    held_out_seeds,
 };
 use super::pattern_search::{PatternSearch, PatternSearchOptions, SearchProblem, StopReason};
 use crate::sim::constants::PAPER_NOISE_DBW;
@@ -73,7 +74,15 @@ pub struct OptimizerOptions {
     /// A moved coil's position changes by up to ± this per axis, mm (uniform); its angles by up to
     /// ±180°.
     pub restart_radius_mm: f64,
+    /// The rule that stops restarting once restarts stop paying: after this many consecutive
+    /// restarts that each lowered the best value by less than [`RESTART_MIN_GAIN`] (relative),
+    /// no further restart begins (0: never stop early; see the module documentation).
+    pub restart_patience: usize,
 }
+
+/// The relative gain below which a restart counts as not paying (see
+/// [`OptimizerOptions::restart_patience`]).
+pub const RESTART_MIN_GAIN: f64 = 1e-4;
 
 impl OptimizerOptions {
     /// The defaults for `objective`: F1 is cheap (2178 voltages of one coil per poll point) and
@@ -83,7 +92,8 @@ impl OptimizerOptions {
     pub fn for_objective(objective: Objective) -> Self {
         let max_evals = match objective {
             Objective::MaxVoltage => 600_000,
-            Objective::MinRmse => 20_000,
+            o if o.is_monte_carlo() => 20_000,
+            _ => 100_000,
         };
         Self {
             max_evals,
@@ -109,6 +119,7 @@ impl Default for OptimizerOptions {
             restarts: 40,
             restart_coils: 1,
             restart_radius_mm: 300.0,
+            restart_patience: 5,
         }
     }
 }
@@ -207,6 +218,10 @@ pub struct LayoutOptimizer {
     best_x: Vec<f64>,
     best_value: f64,
     restarts_done: usize,
+    /// The best value when the current restart began (`None` for the first search).
+    best_at_restart: Option<f64>,
+    /// Consecutive finished restarts that gained less than [`RESTART_MIN_GAIN`].
+    restarts_without_gain: usize,
     rng: ChaCha8Rng,
     history: Vec<OptimizerRecord>,
 }
@@ -310,13 +325,42 @@ impl LayoutOptimizer {
             start_value,
             evaluations_before: 0,
             restarts_done: 0,
+            best_at_restart: None,
+            restarts_without_gain: 0,
             rng: ChaCha8Rng::seed_from_u64(options.seed ^ 0x05ee_d4e5_7a27_u64),
             history,
         })
     }
 
     fn can_restart(&self) -> bool {
-        self.restarts_done < self.options.restarts && self.evaluations() < self.options.max_evals
+        self.restarts_done < self.options.restarts
+            && self.evaluations() < self.options.max_evals
+            && !self.restarts_stopped_paying()
+    }
+
+    /// The stopping rule of [`OptimizerOptions::restart_patience`], counting the restart that
+    /// has just finished (if any).
+    fn restarts_stopped_paying(&self) -> bool {
+        let patience = self.options.restart_patience;
+        if patience == 0 {
+            return false;
+        }
+        let mut misses = self.restarts_without_gain;
+        if self.search.is_finished()
+            && let Some(before) = self.best_at_restart
+            && self.best_value > before * (1.0 - RESTART_MIN_GAIN)
+        {
+            misses += 1;
+        }
+        misses >= patience
+    }
+
+    /// Whether restarting stopped because restarts stopped paying
+    /// ([`OptimizerOptions::restart_patience`]).
+    pub fn restarts_stopped_early(&self) -> bool {
+        self.is_finished()
+            && self.restarts_done < self.options.restarts
+            && self.evaluations() < self.options.max_evals
     }
 
     /// A feasible perturbation of the best point: `restart_coils` random coils moved.
@@ -345,6 +389,14 @@ impl LayoutOptimizer {
 
     /// Starts the next search from a perturbed best point.
     fn restart(&mut self) {
+        if let Some(before) = self.best_at_restart {
+            if self.best_value > before * (1.0 - RESTART_MIN_GAIN) {
+                self.restarts_without_gain += 1;
+            } else {
+                self.restarts_without_gain = 0;
+            }
+        }
+        self.best_at_restart = Some(self.best_value);
         let x0 = self.perturbed_start();
         self.restarts_done += 1;
         let mut options = self.search_options;
@@ -441,14 +493,46 @@ impl LayoutOptimizer {
             "optimised from layout {} by pattern search: objective {} ({}), region {}, {} evaluations",
             problem.start.name,
             self.objective,
-            match self.objective {
-                Objective::MaxVoltage => "F1 = 1/mean|U|, eq. 9",
-                Objective::MinRmse => "F2 = position RMSE, eq. 12",
-            },
+            self.objective.description(),
             self.region,
             self.evaluations()
         );
         l
+    }
+
+    /// The objective of [`best_layout`](Self::best_layout) under the 5 held-out seeds
+    /// ([`held_out_seeds`] of the run's seed) at the run's noise; a deterministic objective
+    /// reports its value for each.
+    pub fn held_out(&self) -> Result<HeldOut, SimError> {
+        let seeds = held_out_seeds(self.options.seed);
+        if self.objective.is_deterministic() {
+            // The same value under every seed: the best value itself, to the last bit.
+            return Ok(HeldOut {
+                values: vec![self.best_value; seeds.len()],
+                seeds,
+            });
+        }
+        held_out(
+            &self.best_layout(),
+            self.objective,
+            self.options.noise,
+            &held_out_seeds(self.options.seed),
+        )
+    }
+
+    /// For a CRLB objective, its Monte-Carlo counterpart ([`Objective::monte_carlo_counterpart`])
+    /// of the best layout under the held-out seeds: what the expectation predicts, measured.
+    pub fn held_out_monte_carlo(&self) -> Option<Result<(Objective, HeldOut), SimError>> {
+        let mc = self.objective.monte_carlo_counterpart()?;
+        Some(
+            held_out(
+                &self.best_layout(),
+                mc,
+                self.options.noise,
+                &held_out_seeds(self.options.seed),
+            )
+            .map(|h| (mc, h)),
+        )
     }
 
     /// The best shifts so far: per coil `[ΔX, ΔY, ΔZ (mm), ΔΦ, ΔΘ (deg)]` from the start.
