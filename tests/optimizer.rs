@@ -555,3 +555,201 @@ fn cli_optimize_refuses_a_start_outside_the_region() {
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn expected_objectives_are_the_rms_of_the_crlb_map() {
+    use emtsim::experiments::crlb::crlb_map;
+    use emtsim::experiments::layout_objective::{ObjectiveWeights, evaluate_objective_with_noise};
+    for (id, dbw) in [("b", -100.0), ("g", -90.0)] {
+        let l = preset(id).unwrap();
+        let noise = NoiseModel::Dbw(dbw);
+        let map = crlb_map(&l, &TestVolume::paper().poses, noise).unwrap();
+        let n = map.len() as f64;
+        let pos = (map.iter().map(|b| b.unwrap().position_std_m.powi(2)).sum::<f64>() / n).sqrt();
+        let axis = (map.iter().map(|b| b.unwrap().axis_std_rad.powi(2)).sum::<f64>() / n).sqrt();
+        let e = |o| evaluate_objective_with_noise(&l, o, 9, noise).unwrap();
+        assert!((e(Objective::ExpectedRmse) / pos - 1.0).abs() < 1e-12, "{id}");
+        assert!((e(Objective::ExpectedAxis) / axis - 1.0).abs() < 1e-12, "{id}");
+        let w = ObjectiveWeights {
+            position: 2.0,
+            axis: 0.25,
+        };
+        let combined = 2.0 * pos * 1e3 + 0.25 * axis.to_degrees();
+        assert!((e(Objective::Combined(w)) / combined - 1.0).abs() < 1e-12, "{id}");
+        // Deterministic: no seed enters.
+        assert_eq!(
+            evaluate_objective_with_noise(&l, Objective::ExpectedRmse, 1, noise).unwrap(),
+            evaluate_objective_with_noise(&l, Objective::ExpectedRmse, 2, noise).unwrap()
+        );
+        // The bound scales with σ: 20 dB less noise, a tenth of the value.
+        let quiet = evaluate_objective_with_noise(
+            &l,
+            Objective::ExpectedRmse,
+            1,
+            NoiseModel::Dbw(dbw - 20.0),
+        )
+        .unwrap();
+        assert!((quiet * 10.0 / pos - 1.0).abs() < 1e-9, "{id}");
+    }
+    // Without noise there is no bound to optimise.
+    let b = preset("b").unwrap();
+    assert!(evaluate_objective_with_noise(&b, Objective::ExpectedRmse, 1, NoiseModel::None).is_err());
+}
+
+#[test]
+fn axis_rmse_and_min_combined_are_the_accuracy_sweeps_figures() {
+    use emtsim::experiments::layout_objective::ObjectiveWeights;
+    let l = preset("d").unwrap();
+    let report = AccuracySweep::new(&l, TestVolume::paper(), NoiseModel::Dbw(-100.0), 5)
+        .unwrap()
+        .run()
+        .unwrap();
+    let axis_rms_deg = report.summary.axis_deg.rms;
+    let pos_rms_mm = report.summary.position_mm.rms;
+    let axis = evaluate_objective(&l, Objective::MinAxisRmse, 5).unwrap();
+    assert!((axis.to_degrees() / axis_rms_deg - 1.0).abs() < 1e-9, "{axis_rms_deg}");
+    let w = ObjectiveWeights {
+        position: 1.0,
+        axis: 3.0,
+    };
+    let c = evaluate_objective(&l, Objective::MinCombined(w), 5).unwrap();
+    assert!((c / (pos_rms_mm + 3.0 * axis_rms_deg) - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn weights_parse_and_reject_bad_input() {
+    use emtsim::experiments::layout_objective::ObjectiveWeights;
+    let w: ObjectiveWeights = "position=1,axis=0.5".parse().unwrap();
+    assert_eq!((w.position, w.axis), (1.0, 0.5));
+    let w: ObjectiveWeights = "axis=2".parse().unwrap();
+    assert_eq!((w.position, w.axis), (0.0, 2.0));
+    for bad in ["position=-1", "roll=1", "position", "position=x", "position=0,axis=0"] {
+        assert!(bad.parse::<ObjectiveWeights>().is_err(), "{bad}");
+    }
+    for o in Objective::ALL {
+        assert_eq!(o.name().parse::<Objective>().unwrap(), o);
+    }
+}
+
+/// The expectation E[F2²] = expected-rmse² of an efficient estimator, checked against F2 over 20
+/// seeds on the presets whose errors stay small against the distances to the coils; layout a's
+/// errors (up to 200 mm) are far outside the bound's linear regime.
+#[test]
+fn expected_rmse_predicts_the_seed_averaged_f2_on_b_to_h() {
+    for id in ["a", "b", "c", "d", "e", "f", "g", "h"] {
+        let l = preset(id).unwrap();
+        let expected = evaluate_objective(&l, Objective::ExpectedRmse, 0).unwrap();
+        let f2: Vec<f64> = (1..=20)
+            .map(|s| evaluate_objective(&l, Objective::MinRmse, s).unwrap())
+            .collect();
+        let rms = (f2.iter().map(|v| v * v).sum::<f64>() / 20.0).sqrt();
+        let ratio = rms / expected;
+        println!("{id}: expected-rmse {:.4} mm, F2 over 20 seeds (RMS) {:.4} mm, ratio {ratio:.3}", expected * 1e3, rms * 1e3);
+        if id == "a" {
+            assert!(ratio > 1.1 || ratio < 0.9, "a: ratio {ratio}");
+        } else {
+            assert!((ratio - 1.0).abs() < 0.1, "{id}: ratio {ratio}");
+        }
+    }
+}
+
+#[test]
+fn held_out_figures_are_the_objective_on_fresh_seeds() {
+    use emtsim::experiments::layout_objective::held_out_seeds;
+    assert_eq!(held_out_seeds(1), vec![2, 3, 4, 5, 6]);
+    for objective in [Objective::MinRmse, Objective::ExpectedRmse, Objective::MaxVoltage] {
+        let options = OptimizerOptions {
+            max_evals: 120,
+            seed: 4,
+            ..OptimizerOptions::for_objective(objective)
+        };
+        let mut opt =
+            LayoutOptimizer::new(&preset("b").unwrap(), objective, Region::Box, options).unwrap();
+        opt.run_with_progress(|_| true).unwrap();
+        let h = opt.held_out().unwrap();
+        assert_eq!(h.seeds, vec![5, 6, 7, 8, 9]);
+        let best = opt.best_layout();
+        for (s, v) in h.seeds.iter().zip(&h.values) {
+            if objective.is_deterministic() {
+                assert_eq!(*v, opt.best_value(), "{objective}");
+            } else {
+                let again = evaluate_objective(&best, objective, *s).unwrap();
+                assert!((v / again - 1.0).abs() < 1e-12, "{objective} seed {s}");
+                assert_ne!(*v, opt.best_value(), "{objective}: a fresh seed is other noise");
+            }
+        }
+        assert!(h.min() <= h.mean() && h.mean() <= h.max());
+    }
+}
+
+#[test]
+fn objectives_and_runs_are_byte_identical_at_one_and_two_threads() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let b = preset("b").unwrap();
+            let values: Vec<u64> = Objective::ALL
+                .iter()
+                .map(|&o| evaluate_objective(&b, o, 3).unwrap().to_bits())
+                .collect();
+            let options = OptimizerOptions {
+                max_evals: 400,
+                ..OptimizerOptions::for_objective(Objective::ExpectedRmse)
+            };
+            let mut opt =
+                LayoutOptimizer::new(&b, Objective::ExpectedRmse, Region::Box, options).unwrap();
+            opt.run_with_progress(|_| true).unwrap();
+            (values, opt.best_value().to_bits(), opt.best_shifts())
+        })
+    };
+    assert_eq!(run(1), run(2));
+}
+
+#[test]
+fn restarts_stop_when_they_stop_paying() {
+    use emtsim::experiments::layout_optimizer::RESTART_MIN_GAIN;
+    let b = preset("b").unwrap();
+    let base = OptimizerOptions {
+        max_evals: 60_000,
+        restarts: 40,
+        ..OptimizerOptions::for_objective(Objective::MaxVoltage)
+    };
+    let run = |patience| {
+        let mut o = LayoutOptimizer::new(
+            &b,
+            Objective::MaxVoltage,
+            Region::Box,
+            OptimizerOptions {
+                restart_patience: patience,
+                ..base
+            },
+        )
+        .unwrap();
+        o.run_with_progress(|_| true).unwrap();
+        o
+    };
+    let patient = run(2);
+    let unlimited = run(0);
+    assert!(patient.restarts_stopped_early());
+    assert!(patient.restarts_done() < unlimited.restarts_done());
+    // The same seeded trajectory up to where the patient run stopped.
+    let h = patient.history();
+    assert_eq!(h, &unlimited.history()[..h.len()]);
+    // Its last two restarts each gained less than the stated share, and the ones before did not
+    // both fail to (or it would have stopped earlier).
+    let starts: Vec<usize> = h.iter().enumerate().filter(|(_, r)| r.restart).map(|(i, _)| i).collect();
+    let gain = |k: usize| {
+        let before = h[starts[k] - 1].best_value;
+        let after = starts.get(k + 1).map_or(h.last().unwrap().best_value, |&i| h[i].best_value);
+        1.0 - after / before
+    };
+    let n = starts.len();
+    assert!(n >= 2);
+    assert!(gain(n - 1) < RESTART_MIN_GAIN && gain(n - 2) < RESTART_MIN_GAIN);
+    if n >= 3 {
+        assert!(gain(n - 3) >= RESTART_MIN_GAIN);
+    }
+}

@@ -51,6 +51,9 @@ pub struct OptimizerOptions {
     pub initial_mesh: f64,
     /// Stop when the mesh falls below this, mm and degrees.
     pub min_mesh: f64,
+    /// Sufficient decrease of a success, relative (see [`PatternSearchOptions`]); 0 for F1,
+    /// [`NOISY_MIN_REL_DECREASE`] for the others.
+    pub min_rel_decrease: f64,
     /// Largest mesh, mm and degrees.
     pub max_mesh: f64,
     /// Mesh factor on success (2).
@@ -95,8 +98,13 @@ impl OptimizerOptions {
             o if o.is_monte_carlo() => 20_000,
             _ => 100_000,
         };
+        let min_rel_decrease = match objective {
+            Objective::MaxVoltage => 0.0,
+            _ => NOISY_MIN_REL_DECREASE,
+        };
         Self {
             max_evals,
+            min_rel_decrease,
             ..Self::default()
         }
     }
@@ -109,6 +117,7 @@ impl Default for OptimizerOptions {
             seed: DEFAULT_OBJECTIVE_SEED,
             initial_mesh: 16.0,
             min_mesh: 1e-3,
+            min_rel_decrease: 0.0,
             max_mesh: 256.0,
             expansion: 2.0,
             contraction: 0.5,
@@ -124,6 +133,12 @@ impl Default for OptimizerOptions {
     }
 }
 
+/// The sufficient decrease of the accuracy objectives (F2 and the rest): a step must gain a
+/// relative 1e-6 (0.4 nm on an F2 of 0.4 mm, far below the spread between noise seeds), or the
+/// mesh contracts. Without it the search creeps at small meshes on ever smaller gains and ends on
+/// the evaluation budget instead of converging.
+pub const NOISY_MIN_REL_DECREASE: f64 = 1e-6;
+
 /// One row of the optimisation history.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OptimizerRecord {
@@ -137,6 +152,8 @@ pub struct OptimizerRecord {
     pub mesh_size: f64,
     /// Whether the iteration found a better layout.
     pub improved: bool,
+    /// Whether this step began a restart (a new search from a perturbed best layout).
+    pub restart: bool,
 }
 
 /// Coordinates per coil: ΔX, ΔY, ΔZ (mm), ΔΦ, ΔΘ (deg).
@@ -303,6 +320,7 @@ impl LayoutOptimizer {
             search_points: options.search_points,
             combine_steps: options.combine_steps,
             seed: options.seed,
+            min_rel_decrease: options.min_rel_decrease,
         };
         let search = PatternSearch::new(problem, &x0, search_options)?;
         let first = search.last_report();
@@ -312,6 +330,7 @@ impl LayoutOptimizer {
             best_value: first.value,
             mesh_size: first.mesh,
             improved: false,
+            restart: false,
         }];
         Ok(Self {
             best_x: x0,
@@ -427,6 +446,7 @@ impl LayoutOptimizer {
                 best_value: self.best_value,
                 mesh_size: self.search.mesh(),
                 improved: false,
+                restart: true,
             });
         } else if !self.search.is_finished() {
             let r = self.search.step();
@@ -441,6 +461,7 @@ impl LayoutOptimizer {
                 best_value: self.best_value,
                 mesh_size: r.mesh,
                 improved,
+                restart: false,
             });
         }
         self.history.last().expect("the history holds the start")

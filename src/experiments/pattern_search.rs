@@ -144,6 +144,12 @@ pub struct PatternSearchOptions {
     pub combine_steps: bool,
     /// Seed of the poll order and of the search points.
     pub seed: u64,
+    /// Sufficient decrease: a trial point counts as a success only when its value is below
+    /// `f(x) − min_rel_decrease · |f(x)|` (0: any decrease, plain GPS). A positive share stops
+    /// the search from creeping at small meshes on gains below what matters, so the mesh
+    /// contracts and the search converges (a relative form of the forcing function of
+    /// Kolda, Lewis & Torczon 2003, section 3.7).
+    pub min_rel_decrease: f64,
 }
 
 impl Default for PatternSearchOptions {
@@ -158,6 +164,7 @@ impl Default for PatternSearchOptions {
             search_points: 0,
             combine_steps: true,
             seed: 1,
+            min_rel_decrease: 0.0,
         }
     }
 }
@@ -263,6 +270,12 @@ impl<P: SearchProblem> PatternSearch<P> {
                     "need 0 < min_mesh, 0 < initial_mesh ≤ max_mesh (got {}, {}, {})",
                     o.min_mesh, o.initial_mesh, o.max_mesh
                 ),
+            ));
+        }
+        if !(o.min_rel_decrease >= 0.0 && o.min_rel_decrease < 1.0) {
+            return Err(SimError::invalid(
+                "pattern search: min_rel_decrease",
+                format!("need 0 ≤ min_rel_decrease < 1 (got {})", o.min_rel_decrease),
             ));
         }
         if !(o.expansion >= 1.0 && o.contraction > 0.0 && o.contraction < 1.0) {
@@ -384,9 +397,11 @@ impl<P: SearchProblem> PatternSearch<P> {
             .collect();
         self.evaluations += trials.len();
 
+        // A success must reach below this (sufficient decrease; the centre itself when 0).
+        let threshold = self.value - self.options.min_rel_decrease * self.value.abs();
         let mut best: Option<(usize, f64)> = None;
         for (i, &v) in values.iter().enumerate() {
-            if v < self.value && best.is_none_or(|(_, b)| v < b) {
+            if v < threshold && best.is_none_or(|(_, b)| v < b) {
                 best = Some((i, v));
             }
         }
@@ -399,7 +414,7 @@ impl<P: SearchProblem> PatternSearch<P> {
             let mut per_coord: Vec<Option<(f64, f64)>> = vec![None; n];
             for (t, &v) in trials.iter().zip(&values) {
                 if let Some((k, step)) = t.poll
-                    && v < self.value
+                    && v < threshold
                     && per_coord[k].is_none_or(|(_, b)| v < b)
                 {
                     per_coord[k] = Some((step, v));
