@@ -7,6 +7,7 @@
 //! - [`experiments`]: the paper's calibration, Kalman filtering, layout optimisation and
 //!   Cramér–Rao bounds (headless, step-wise).
 //! - [`cli`]: the command line that runs every experiment headless.
+//! - [`igtl`]: OpenIGTLink messages and the virtual tracker of `emtsim stream`.
 //! - [`figures`]: PNG figures (plotters, headless) and the figures of `emtsim report`.
 //! - `gui` (feature `gui`): the workbench.
 
@@ -16,6 +17,7 @@
 pub mod cli;
 pub mod experiments;
 pub mod figures;
+pub mod igtl;
 pub mod sim;
 
 #[cfg(feature = "gui")]

@@ -46,6 +46,21 @@ pub fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     let layout = args.layout.load()?;
     let noise = args.noise.model()?;
+    if !layout.sensor_coils.is_empty() {
+        let volume = match &args.grid {
+            Some(g) => Some(TestVolume::grid_with_sweep("user grid", parse_grid(g)?)),
+            None => None,
+        };
+        return super::sixdof::accuracy6_cli(
+            &layout,
+            volume,
+            args.poses.as_ref(),
+            noise,
+            args.seed,
+            args.csv.as_ref(),
+            args.json,
+        );
+    }
     let volume = match (&args.poses, &args.grid) {
         (Some(path), _) => TestVolume::from_poses(&path.display().to_string(), read_poses(path)?),
         (None, Some(g)) => TestVolume::grid_with_sweep("user grid", parse_grid(g)?),

@@ -34,6 +34,9 @@ pub enum Which {
     Calibration(CalibrationArgs),
     /// Kalman filtering of a tracked constant-velocity trajectory (100 samples at 1 Hz).
     Kalman(KalmanArgs),
+    /// The roll error of a two-coil 6-DOF sensor against the angle between its coils, by
+    /// Monte-Carlo beside the Cramér–Rao bound.
+    Roll(super::sixdof::RollArgs),
 }
 
 /// Options of `emtsim experiment calibration`.
@@ -120,6 +123,7 @@ pub fn run(args: &Args) -> Result<()> {
     match &args.which {
         Which::Calibration(a) => run_calibration(a),
         Which::Kalman(a) => run_kalman(a),
+        Which::Roll(a) => super::sixdof::run_roll(a),
     }
 }
 

@@ -13,7 +13,7 @@ pub struct Args {
     /// The layout TOML file.
     #[arg(long, value_name = "FILE")]
     pub layout: PathBuf,
-    /// Sensor poses (x_mm,y_mm,z_mm,phi_deg,theta_deg).
+    /// Sensor poses (x_mm,y_mm,z_mm,phi_deg,theta_deg; for a 6-DOF sensor x_mm,y_mm,z_mm,qw,qx,qy,qz).
     #[arg(long, value_name = "FILE")]
     pub poses: PathBuf,
     /// Add white Gaussian noise at this level (dBW); noise-free without it.
@@ -22,7 +22,7 @@ pub struct Args {
     /// Seed of the noise (one stream per pose).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Output CSV (u1_v,…,uN_v, one row per pose).
+    /// Output CSV (u1_v,…,uN_v, one row per pose; for a 6-DOF sensor u<c>_<i>_v).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
 }
@@ -30,13 +30,16 @@ pub struct Args {
 /// Runs `emtsim forward`.
 pub fn run(args: &Args) -> Result<()> {
     let layout = load_layout(&args.layout)?;
-    let poses = read_poses(&args.poses)?;
     if let Some(db) = args.noise_dbw
         && !db.is_finite()
     {
         bail!("--noise-dbw: {db} is not a finite number");
     }
     let noise = NoiseModel::from_dbw(args.noise_dbw);
+    if !layout.sensor_coils.is_empty() {
+        return super::sixdof::forward6(&layout, &args.poses, noise, args.seed, &args.out);
+    }
+    let poses = read_poses(&args.poses)?;
     let model = ForwardModel::new(&layout)?;
     let voltages: Vec<Vec<f64>> = poses
         .par_iter()

@@ -15,7 +15,9 @@ pub mod forward;
 pub mod optimize;
 pub mod report;
 pub mod screenshot;
+pub mod sixdof;
 pub mod solve;
+pub mod stream;
 pub mod table3;
 
 use clap::{Parser, Subcommand};
@@ -57,6 +59,8 @@ pub enum Command {
     EvaluateObjective(evaluate_objective::Args),
     /// Cramér–Rao lower bounds of position and axis over a grid of poses (CSV).
     Crlb(crlb::Args),
+    /// A virtual tracker: simulated poses streamed as OpenIGTLink TRANSFORM messages on TCP.
+    Stream(stream::Args),
 }
 
 /// Runs a parsed command line.
@@ -74,5 +78,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Optimize(a) => optimize::run(&a),
         Command::EvaluateObjective(a) => evaluate_objective::run(&a),
         Command::Crlb(a) => crlb::run(&a),
+        Command::Stream(a) => stream::run(&a),
     }
 }

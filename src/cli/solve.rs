@@ -22,10 +22,11 @@ pub struct Args {
     /// The layout TOML file.
     #[arg(long, value_name = "FILE")]
     pub layout: PathBuf,
-    /// Measured voltages (u1_v,…, one column per coil).
+    /// Measured voltages (u1_v,…, one column per coil; for a 6-DOF sensor u<c>_<i>_v).
     #[arg(long, value_name = "FILE")]
     pub voltages: PathBuf,
-    /// Initial poses, one per row of voltages (x_mm,y_mm,z_mm,phi_deg,theta_deg).
+    /// Initial poses, one per row of voltages (x_mm,y_mm,z_mm,phi_deg,theta_deg; for a 6-DOF
+    /// sensor x_mm,y_mm,z_mm,qw,qx,qy,qz).
     #[arg(long, value_name = "FILE")]
     pub init: Option<PathBuf>,
     /// Output CSV (x_mm,y_mm,z_mm,phi_deg,theta_deg,residual_v,iterations,converged).
@@ -52,6 +53,9 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<()> {
     let layout = load_layout(&args.layout)?;
     let model = ForwardModel::new(&layout)?;
+    if !layout.sensor_coils.is_empty() {
+        return super::sixdof::solve6_cli(&layout, args);
+    }
     let voltages = read_voltages(&args.voltages, model.n_coils())?;
     if !(args.residual_tol_v > 0.0 && args.residual_tol_v.is_finite()) {
         bail!(

@@ -10,6 +10,8 @@
 //! - [`layout_objective`], [`layout_constraints`], [`layout_optimizer`]: the layout optimisation
 //!   of section 3.3 (objectives F1, F2; eq. 11 and the region constraints).
 //! - [`crlb`]: Cramér–Rao lower bounds of the pose (beyond the paper).
+//! - [`sixdof_accuracy`], [`roll_experiment`]: 6-DOF sensors (two or more coils): accuracy and
+//!   the roll error against the angle between the coils.
 
 pub mod calibration;
 pub mod calibration_experiment;
@@ -20,7 +22,9 @@ pub mod layout_constraints;
 pub mod layout_objective;
 pub mod layout_optimizer;
 pub mod pattern_search;
+pub mod roll_experiment;
 pub mod rts_smoother;
+pub mod sixdof_accuracy;
 
 pub use crlb::{CrlbStd, crlb_at, crlb_map};
 pub use layout_constraints::{LayoutConstraints, Region};

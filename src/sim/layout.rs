@@ -113,6 +113,9 @@ pub struct Layout {
     pub coils: Vec<TransmitterCoil>,
     /// The sensor coil.
     pub sensor: SensorCoil,
+    /// The coils of a 6-DOF sensor in the sensor frame (`[[sensor.coil]]`); empty for a 5-DOF
+    /// sensor. Each coil has the electrical parameters of [`Self::sensor`].
+    pub sensor_coils: Vec<super::sensor_coils::SensorCoilPlacement>,
     /// Excitation frequency f, Hz.
     pub frequency_hz: f64,
 }
@@ -135,6 +138,7 @@ impl Layout {
             description: description.into(),
             coils,
             sensor: SensorCoil::default(),
+            sensor_coils: Vec::new(),
             frequency_hz: FREQUENCY_HZ,
         }
     }
@@ -180,6 +184,7 @@ impl Layout {
             self.sensor.core_permeability,
         )?;
         positive("sensor: amplifier_gain".into(), self.sensor.amplifier_gain)?;
+        super::sensor_coils::SensorCoilPlacement::check_all(&self.sensor_coils)?;
         for (i, c) in self.coils.iter().enumerate() {
             let k = i + 1;
             finite(format!("coil {k}: x_mm"), c.position.x)?;

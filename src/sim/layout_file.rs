@@ -76,6 +76,9 @@ struct SensorDoc {
     turns: f64,
     core_permeability: f64,
     amplifier_gain: f64,
+    /// The coils of a 6-DOF sensor (`[[sensor.coil]]`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    coil: Vec<super::sensor_coils::SensorCoilDoc>,
 }
 
 impl Default for SensorDoc {
@@ -86,6 +89,7 @@ impl Default for SensorDoc {
             turns: s.turns,
             core_permeability: s.core_permeability,
             amplifier_gain: s.amplifier_gain,
+            coil: Vec::new(),
         }
     }
 }
@@ -191,6 +195,7 @@ pub fn parse_layout(text: &str, path: &Path) -> Result<Layout> {
             core_permeability: doc.sensor.core_permeability,
             amplifier_gain: doc.sensor.amplifier_gain,
         },
+        sensor_coils: doc.sensor.coil.iter().map(|c| c.placement()).collect(),
         frequency_hz: t.frequency_hz,
     };
     layout
@@ -218,6 +223,11 @@ fn locate_validation_error(e: SimError, text: &str, path: &Path, doc: &LayoutDoc
                     return file(own, format!("coil {k}: {key}"), reason);
                 }
                 (Some("transmitter"), 0, key.to_string())
+            } else if let Some(rest) = field.strip_prefix("sensor coil ") {
+                let (k, key) = rest.split_once(": ").unwrap_or((rest, ""));
+                let k: usize = k.parse().unwrap_or(1);
+                let line = super::sensor_coils::sensor_coil_key_line(text, k - 1, key);
+                return file(line, field.clone(), reason);
             } else if let Some(key) = field.strip_prefix("sensor: ") {
                 (Some("sensor"), 0, key.to_string())
             } else {
@@ -279,6 +289,11 @@ pub fn layout_to_toml(layout: &Layout) -> String {
             turns: layout.sensor.turns,
             core_permeability: layout.sensor.core_permeability,
             amplifier_gain: layout.sensor.amplifier_gain,
+            coil: layout
+                .sensor_coils
+                .iter()
+                .map(super::sensor_coils::SensorCoilDoc::of)
+                .collect(),
         },
         coil: layout
             .coils

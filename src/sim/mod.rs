@@ -18,8 +18,12 @@ pub mod layout;
 pub mod layout_file;
 pub mod noise;
 pub mod pose;
+pub mod pose6;
+pub mod pose6_csv;
+pub mod pose6_solver;
 pub mod pose_solver;
 pub mod presets;
+pub mod sensor_coils;
 pub mod test_volume;
 
 pub use accuracy_sweep::{AccuracySweep, PoseResult, SweepResult};

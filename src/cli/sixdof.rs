@@ -1,0 +1,297 @@
+//! The 6-DOF branches of `forward`, `solve` and `accuracy` (taken when the layout's sensor has
+//! `[[sensor.coil]]` tables), and `emtsim experiment roll`.
+//!
+//! Files: poses `x_mm,y_mm,z_mm,qw,qx,qy,qz`; voltages `u<c>_<i>_v` (sensor coil c, transmitter
+//! i); solve output `x_mm,y_mm,z_mm,qw,qx,qy,qz,residual_v,iterations,converged`.
+
+use super::common::{NoiseArgs, json_num, noise_label, print_json, progress_bar};
+use crate::experiments::roll_experiment::roll_experiment;
+use crate::experiments::sixdof_accuracy::{Accuracy6Summary, accuracy6, poses6_of};
+use crate::sim::error_metrics::Stats;
+use crate::sim::global_search::GlobalSearch;
+use crate::sim::pose6::Pose6;
+use crate::sim::pose6_csv::{read_poses6, read_voltages6, write_solves6, write_voltages6};
+use crate::sim::pose6_solver::{Solve6Report, initial_pose_from_coils, voltages6};
+use crate::sim::pose_solver::SolverOptions;
+use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
+use anyhow::{Result, bail};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// `forward` with a 6-DOF sensor.
+pub fn forward6(
+    layout: &Layout,
+    poses_path: &Path,
+    noise: NoiseModel,
+    seed: u64,
+    out: &Path,
+) -> Result<()> {
+    let poses = read_poses6(poses_path)?;
+    let model = ForwardModel::new(layout)?;
+    let coils = &layout.sensor_coils;
+    let m = model.n_coils() * coils.len();
+    let voltages: Vec<Vec<f64>> = poses
+        .par_iter()
+        .enumerate()
+        .map(|(j, pose)| {
+            let mut u = vec![0.0; m];
+            voltages6(&model, coils, pose, &mut u).map_err(|e| match e {
+                SimError::PoseOnCoil { coil, .. } => SimError::File {
+                    path: poses_path.to_path_buf(),
+                    line: j + 2,
+                    field: "x_mm,y_mm,z_mm".into(),
+                    reason: format!(
+                        "a sensor coil is at the centre of transmitter {coil}, where the dipole field is singular"
+                    ),
+                },
+                other => other,
+            })?;
+            noise.apply_indexed(&mut u, seed, j as u64);
+            Ok(u)
+        })
+        .collect::<Result<_, SimError>>()?;
+    write_voltages6(out, coils.len(), model.n_coils(), &voltages)?;
+    Ok(())
+}
+
+/// `solve` with a 6-DOF sensor: from `--init` poses, or from the coils' 5-DOF solutions (the
+/// global search of `solve` over `--search-mm` per coil).
+pub fn solve6_cli(layout: &Layout, args: &super::solve::Args) -> Result<()> {
+    if !(args.residual_tol_v > 0.0 && args.residual_tol_v.is_finite()) {
+        bail!("--residual-tol-v: {} must be a positive number", args.residual_tol_v);
+    }
+    let options = SolverOptions {
+        residual_tol_v: args.residual_tol_v,
+        ..SolverOptions::default()
+    };
+    let b = &args.search_mm;
+    if b.len() != 6 || b.iter().any(|v| !v.is_finite()) || b[0] >= b[1] || b[2] >= b[3] || b[4] >= b[5] {
+        bail!("--search-mm: expected xmin,xmax,ymin,ymax,zmin,zmax with each min below its max");
+    }
+    if args.search_step_mm.is_nan() || args.search_step_mm <= 0.0 {
+        bail!("--search-step-mm: {} must be positive", args.search_step_mm);
+    }
+    let search = GlobalSearch {
+        min: glam::DVec3::new(b[0], b[2], b[4]) * 1e-3,
+        max: glam::DVec3::new(b[1], b[3], b[5]) * 1e-3,
+        step_m: args.search_step_mm * 1e-3,
+        ..GlobalSearch::default()
+    };
+    let (voltages_path, init, out) = (&args.voltages, args.init.as_ref(), &args.out);
+    let model = ForwardModel::new(layout)?;
+    let coils = &layout.sensor_coils;
+    let voltages = read_voltages6(voltages_path, coils.len(), model.n_coils())?;
+    let starts: Vec<Option<Pose6>> = match init {
+        Some(path) => {
+            let init = read_poses6(path)?;
+            if init.len() != voltages.len() {
+                bail!(
+                    "{}: {} poses, but {} has {} rows of voltages",
+                    path.display(),
+                    init.len(),
+                    voltages_path.display(),
+                    voltages.len()
+                );
+            }
+            init.into_iter().map(Some).collect()
+        }
+        None => vec![None; voltages.len()],
+    };
+    let bar = progress_bar(voltages.len() as u64, "solve");
+    let reports: Vec<Solve6Report> = voltages
+        .par_iter()
+        .zip(&starts)
+        .map(|(u, start)| {
+            bar.inc(1);
+            let start = match start {
+                Some(p) => *p,
+                None => initial_pose_from_coils(&model, coils, u, &search, options)?,
+            };
+            crate::sim::pose6_solver::solve6(&model, coils, u, &start, options)
+        })
+        .collect::<Result<_, SimError>>()?;
+    bar.finish_and_clear();
+    write_solves6(out, &reports)?;
+    Ok(())
+}
+
+fn stats_json(s: &Stats) -> serde_json::Value {
+    serde_json::json!({
+        "mean": json_num(s.mean), "rms": json_num(s.rms), "max": json_num(s.max),
+        "p95": json_num(s.p95), "median": json_num(s.median),
+    })
+}
+
+/// `accuracy` with a 6-DOF sensor: the test volume's poses with a roll (`poses6_of`) or a 6-DOF
+/// poses file; table or JSON; per-pose CSV.
+pub fn accuracy6_cli(
+    layout: &Layout,
+    volume: Option<TestVolume>,
+    poses_path: Option<&PathBuf>,
+    noise: NoiseModel,
+    seed: u64,
+    csv: Option<&PathBuf>,
+    json: bool,
+) -> Result<()> {
+    let start = std::time::Instant::now();
+    let poses = match poses_path {
+        Some(p) => read_poses6(p)?,
+        None => poses6_of(&volume.unwrap_or_else(TestVolume::paper)),
+    };
+    let results = accuracy6(layout, &poses, noise, seed)?;
+    let summary = Accuracy6Summary::of(&results);
+    if let Some(path) = csv {
+        let header: Vec<String> = [
+            "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz", "est_x_mm", "est_y_mm", "est_z_mm",
+            "est_qw", "est_qx", "est_qy", "est_qz", "pos_err_mm", "rot_err_deg", "roll_err_deg",
+            "converged",
+        ]
+        .map(String::from)
+        .to_vec();
+        crate::sim::csv_io::write_rows(
+            path,
+            &header,
+            results.iter().map(|r| {
+                let mut row: Vec<String> = r.truth.to_mm_quat().map(|v| format!("{v}")).to_vec();
+                row.extend(r.solve.pose.to_mm_quat().map(|v| format!("{v}")));
+                row.push(format!("{}", r.errors.position_m * 1e3));
+                row.push(format!("{}", r.errors.rotation_rad.to_degrees()));
+                row.push(format!("{}", r.errors.roll_rad.to_degrees()));
+                row.push(r.solve.converged.to_string());
+                row
+            }),
+        )?;
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    if json {
+        print_json(&serde_json::json!({
+            "layout": layout.name,
+            "sensor_coils": layout.sensor_coils.len(),
+            "poses": poses.len(),
+            "noise_dbw": noise.dbw(),
+            "seed": seed,
+            "position_mm": stats_json(&summary.position_mm),
+            "rotation_deg": stats_json(&summary.rotation_deg),
+            "roll_deg": stats_json(&summary.roll_deg),
+            "failed": summary.failed,
+            "elapsed_s": elapsed,
+        }))?;
+    } else {
+        println!(
+            "layout {} — 6-DOF sensor of {} coils, {} poses, {}, seed {}",
+            layout.name,
+            layout.sensor_coils.len(),
+            poses.len(),
+            noise_label(noise),
+            seed
+        );
+        println!(
+            "{:<26}{:>10}{:>10}{:>10}{:>10}{:>10}",
+            "", "mean", "rms", "max", "p95", "median"
+        );
+        for (name, s) in [
+            ("position error (mm)", &summary.position_mm),
+            ("rotation error (deg)", &summary.rotation_deg),
+            ("|roll error| (deg)", &summary.roll_deg),
+        ] {
+            println!(
+                "{name:<26}{:>10.4}{:>10.4}{:>10.4}{:>10.4}{:>10.4}",
+                s.mean, s.rms, s.max, s.p95, s.median
+            );
+        }
+        println!("failed solves: {}", summary.failed);
+        println!("elapsed {elapsed:.3} s");
+    }
+    Ok(())
+}
+
+/// Options of `emtsim experiment roll`.
+#[derive(clap::Args, Debug)]
+pub struct RollArgs {
+    /// One of the paper's layouts a–h for the transmitters (default b).
+    #[arg(long, value_name = "X", default_value = "b", conflicts_with = "layout")]
+    pub preset: String,
+    /// A layout TOML file for the transmitters (its sensor coils are replaced).
+    #[arg(long, value_name = "FILE")]
+    pub layout: Option<PathBuf>,
+    /// Angles between the two coils, degrees.
+    #[arg(long, value_delimiter = ',', default_value = "5,10,20,45,90", value_name = "DEG")]
+    pub coil_angles: Vec<f64>,
+    /// Noise on the voltages (default −100 dBW).
+    #[command(flatten)]
+    pub noise: NoiseArgs,
+    /// Noisy measurements per pose.
+    #[arg(long, default_value_t = 20)]
+    pub draws: usize,
+    /// Use every k-th of the paper's 726 test poses (with the roll of `accuracy`).
+    #[arg(long, default_value_t = 11, value_name = "K")]
+    pub pose_stride: usize,
+    /// Seed of the noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print one JSON object {"rows": [...]}.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `emtsim experiment roll`.
+pub fn run_roll(args: &RollArgs) -> Result<()> {
+    let layout = match &args.layout {
+        Some(p) => crate::sim::layout_file::load_layout(p)?,
+        None => crate::sim::presets::preset(&args.preset)?,
+    };
+    if args.pose_stride == 0 {
+        bail!("--pose-stride: must be at least 1");
+    }
+    let noise = args.noise.model()?;
+    let poses: Vec<Pose6> = poses6_of(&TestVolume::paper())
+        .into_iter()
+        .step_by(args.pose_stride)
+        .collect();
+    let rows = roll_experiment(&layout, &args.coil_angles, &poses, args.draws, noise, args.seed)?;
+    if args.json {
+        let rows: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|r| {
+                serde_json::json!({
+                    "coil_angle_deg": r.coil_angle_deg,
+                    "roll_rms_deg": json_num(r.roll_rms_deg),
+                    "roll_crlb_deg": json_num(r.roll_crlb_deg),
+                    "roll_approx_deg": json_num(r.roll_approx_deg),
+                    "rotation_rms_deg": json_num(r.rotation_rms_deg),
+                    "position_rms_mm": json_num(r.position_rms_mm),
+                    "failed": r.failed,
+                    "solves": r.solves,
+                })
+            })
+            .collect();
+        print_json(&serde_json::json!({ "layout": layout.name, "poses": poses.len(),
+            "draws": args.draws, "noise_dbw": noise.dbw(), "rows": rows }))?;
+    } else {
+        println!(
+            "roll error of a two-coil sensor, layout {}, {} poses × {} draws, {}",
+            layout.name,
+            poses.len(),
+            args.draws,
+            noise_label(noise)
+        );
+        println!(
+            "{:>10}{:>14}{:>14}{:>16}{:>14}{:>12}{:>8}",
+            "angle deg", "roll rms deg", "CRLB deg", "approx deg", "rot rms deg", "pos rms mm", "failed"
+        );
+        for r in &rows {
+            println!(
+                "{:>10}{:>14.5}{:>14.5}{:>16.5}{:>14.5}{:>12.4}{:>8}",
+                r.coil_angle_deg,
+                r.roll_rms_deg,
+                r.roll_crlb_deg,
+                r.roll_approx_deg,
+                r.rotation_rms_deg,
+                r.position_rms_mm,
+                r.failed
+            );
+        }
+        println!("approx: sigma_axis/(sqrt2 sin(alpha/2)), sigma_axis of one coil per component");
+    }
+    Ok(())
+}

@@ -1,0 +1,103 @@
+//! The accuracy experiment with a 6-DOF sensor (SPEC "6-DOF sensors"): every pose solved from the
+//! truth (as the paper's Table 3 sweeps do), errors in position, rotation angle and roll.
+//!
+//! The 6-DOF test poses of a 5-DOF test volume ([`poses6_of`]) keep each pose's position and
+//! axis and add a roll equal to its yaw: `R = Rz(φ) Ry(θ) Rz(φ)`, so the paper's 726 poses sweep
+//! the roll through the full circle as they sweep the axis.
+
+use crate::sim::error_metrics::Stats;
+use crate::sim::pose6::{Pose6, Pose6Errors};
+use crate::sim::pose6_solver::{Solve6Report, solve6, voltages6};
+use crate::sim::pose_solver::SolverOptions;
+use crate::sim::sensor_coils::SensorCoilPlacement;
+use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
+use rayon::prelude::*;
+
+/// The 6-DOF poses of a test volume (module documentation).
+pub fn poses6_of(volume: &TestVolume) -> Vec<Pose6> {
+    volume
+        .poses
+        .iter()
+        .map(|p| Pose6::from_zyz(p.position, p.phi, p.theta, p.phi))
+        .collect()
+}
+
+/// One pose of the sweep.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose6Result {
+    /// The true pose.
+    pub truth: Pose6,
+    /// The solve.
+    pub solve: Solve6Report,
+    /// Its errors.
+    pub errors: Pose6Errors,
+}
+
+/// Statistics of a 6-DOF sweep in display units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Accuracy6Summary {
+    /// Position error, mm.
+    pub position_mm: Stats,
+    /// Rotation angle of `R_est R_trueᵀ`, degrees.
+    pub rotation_deg: Stats,
+    /// |roll error| about the mean coil axis, degrees.
+    pub roll_deg: Stats,
+    /// Solves that did not converge (included in the statistics).
+    pub failed: usize,
+}
+
+impl Accuracy6Summary {
+    /// The summary of `results`.
+    pub fn of(results: &[Pose6Result]) -> Self {
+        let pick = |f: &dyn Fn(&Pose6Result) -> f64| {
+            Stats::of(&results.iter().map(f).collect::<Vec<_>>())
+        };
+        Self {
+            position_mm: pick(&|r| r.errors.position_m * 1e3),
+            rotation_deg: pick(&|r| r.errors.rotation_rad.to_degrees()),
+            roll_deg: pick(&|r| r.errors.roll_rad.abs().to_degrees()),
+            failed: results.iter().filter(|r| !r.solve.converged).count(),
+        }
+    }
+}
+
+/// Solves every pose of `poses` from the truth with the noise of pose j (seed, stream j), in
+/// parallel (the result does not depend on the number of threads). Errors for a layout without
+/// a 6-DOF sensor or a pose on a transmitter centre.
+pub fn accuracy6(
+    layout: &Layout,
+    poses: &[Pose6],
+    noise: NoiseModel,
+    seed: u64,
+) -> Result<Vec<Pose6Result>, SimError> {
+    let coils = &layout.sensor_coils;
+    if coils.is_empty() {
+        return Err(SimError::invalid(
+            "sensor",
+            "the layout has a 5-DOF sensor; a 6-DOF sweep needs [[sensor.coil]] tables",
+        ));
+    }
+    let model = ForwardModel::new(layout)?;
+    let mean_axis = SensorCoilPlacement::mean_axis(coils)
+        .ok_or_else(|| SimError::invalid("sensor", "the coil axes cancel out"))?;
+    let options = SolverOptions::for_noise_sigma(noise.sigma_v());
+    let m = model.n_coils() * coils.len();
+    poses
+        .par_iter()
+        .enumerate()
+        .map(|(j, truth)| {
+            let mut u = vec![0.0; m];
+            voltages6(&model, coils, truth, &mut u).map_err(|e| match e {
+                SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil { pose: j, coil },
+                other => other,
+            })?;
+            noise.apply_indexed(&mut u, seed, j as u64);
+            let solve = solve6(&model, coils, &u, truth, options)?;
+            Ok(Pose6Result {
+                truth: *truth,
+                solve,
+                errors: Pose6Errors::between(truth, &solve.pose, mean_axis),
+            })
+        })
+        .collect()
+}

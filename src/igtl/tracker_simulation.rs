@@ -1,0 +1,276 @@
+//! The simulated tracker behind `emtsim stream`: what a real 5-DOF tracker does at each update.
+//!
+//! At sample k (time `t_k`), from the true pose of the trajectory:
+//! 1. the layout's voltages at the true pose plus the noise of sample k (seed, stream k, as in
+//!    every experiment);
+//! 2. a dropout with probability `dropout_rate` (its own random stream): the solve is lost and
+//!    nothing is reported, as a real tracker marks a missing sample;
+//! 3. the solve ([`solve_with_retries`]) from the previous estimate (the first sample and the
+//!    first after [`TrackerSimulation::reset`]: from the true pose); a solve that does not
+//!    converge is lost too;
+//! 4. optionally a constant-velocity Kalman filter on `(x, y, z, φ, θ)`
+//!    ([`ConstantVelocityKalman`]) at the stream's interval: the raw angles are unwrapped to the
+//!    prediction ([`closest_equivalent`]), `R = (JᵀJ/σ² + prior)⁻¹` at the raw pose (as the Kalman
+//!    experiment's `FromNoiseLevel`), φ left out of an update where its std exceeds 10° (near the
+//!    poles) with the position–angle coupling of `R` dropped there. A lost sample only predicts.
+
+use crate::experiments::constant_velocity_kalman::{
+    ConstantVelocityKalman, Measurement, MeasurementCov, ProcessNoise,
+};
+use crate::sim::direction::{axis_from_angles, closest_equivalent};
+use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
+use crate::sim::{ForwardModel, Layout, NoiseModel, Pose, SimError};
+use glam::DVec3;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::PI;
+
+/// The random stream of the dropouts (the noise uses streams 0, 1, 2, … per sample).
+const DROPOUT_STREAM: u64 = 1 << 63;
+
+/// Parameters of the stream's Kalman filter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StreamFilter {
+    /// White acceleration per interval (position m/s², angles rad/s²).
+    pub process: ProcessNoise,
+    /// Standard deviation of the initial rates, `[m/s, rad/s]` (the filter starts at rest).
+    pub initial_rate_std: [f64; 2],
+}
+
+impl Default for StreamFilter {
+    /// 50 mm/s² and 50 °/s² of white acceleration (hand motion, not the paper's constant
+    /// velocity), initial rates ±50 mm/s and ±50 °/s.
+    fn default() -> Self {
+        Self {
+            process: ProcessNoise {
+                position_m_s2: 0.05,
+                angle_rad_s2: 50f64.to_radians(),
+            },
+            initial_rate_std: [0.05, 50f64.to_radians()],
+        }
+    }
+}
+
+/// What the tracker reports for one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackedSample {
+    /// The raw solve: position (m) and unit axis.
+    pub raw: (DVec3, DVec3),
+    /// The filtered estimate, when a filter runs.
+    pub filtered: Option<(DVec3, DVec3)>,
+}
+
+/// The simulated tracker (module documentation).
+pub struct TrackerSimulation {
+    model: ForwardModel,
+    noise: NoiseModel,
+    seed: u64,
+    dropout_rate: f64,
+    dt_s: f64,
+    options: SolverOptions,
+    filter_config: Option<StreamFilter>,
+    filter: Option<ConstantVelocityKalman>,
+    previous: Option<Pose>,
+    dropout_rng: ChaCha8Rng,
+    voltages: Vec<f64>,
+}
+
+impl TrackerSimulation {
+    /// A tracker over `layout` sampling every `dt_s` seconds. Errors for a dropout rate outside
+    /// [0, 1) or a non-positive interval.
+    pub fn new(
+        layout: &Layout,
+        noise: NoiseModel,
+        seed: u64,
+        dropout_rate: f64,
+        dt_s: f64,
+        filter: Option<StreamFilter>,
+    ) -> Result<Self, SimError> {
+        if !(0.0..1.0).contains(&dropout_rate) {
+            return Err(SimError::invalid(
+                "dropout rate",
+                format!("{dropout_rate} must be in [0, 1)"),
+            ));
+        }
+        if !(dt_s > 0.0 && dt_s.is_finite()) {
+            return Err(SimError::invalid("interval", format!("{dt_s} s must be positive")));
+        }
+        let model = ForwardModel::new(layout)?;
+        let n = model.n_coils();
+        Ok(Self {
+            model,
+            noise,
+            seed,
+            dropout_rate,
+            dt_s,
+            options: SolverOptions::for_noise_sigma(noise.sigma_v()),
+            filter_config: filter,
+            filter: None,
+            previous: None,
+            dropout_rng: NoiseModel::stream(seed, DROPOUT_STREAM),
+            voltages: vec![0.0; n],
+        })
+    }
+
+    /// Forgets the previous estimate and the filter (the trajectory starts over, `--loop`).
+    pub fn reset(&mut self) {
+        self.previous = None;
+        self.filter = None;
+    }
+
+    /// Sample `k` of the true pose `position` (m), `axis`: `None` when the sample is lost
+    /// (dropout or a failed solve). Errors when the true pose is on a transmitter centre.
+    pub fn sample(
+        &mut self,
+        k: u64,
+        position: DVec3,
+        axis: DVec3,
+    ) -> Result<Option<TrackedSample>, SimError> {
+        self.model.voltages_at(position, axis, &mut self.voltages)?;
+        self.noise.apply_indexed(&mut self.voltages, self.seed, k);
+        let lost = self.dropout_rate > 0.0 && self.dropout_rng.random::<f64>() < self.dropout_rate;
+        let raw = if lost {
+            None
+        } else {
+            let start = self.previous.unwrap_or_else(|| {
+                let (phi, theta) =
+                    crate::sim::direction::angles_from_axis(axis).unwrap_or((0.0, 0.0));
+                Pose::new(position, phi, theta)
+            });
+            let r = solve_with_retries(&self.model, &self.voltages, &start, self.options)?;
+            (r.converged && r.pose.is_finite()).then_some(r.pose)
+        };
+        if let Some(p) = raw {
+            self.previous = Some(p);
+        }
+        let filtered = match self.filter_config {
+            None => None,
+            Some(cfg) => self.filter_step(cfg, raw)?,
+        };
+        Ok(raw.map(|p| TrackedSample {
+            raw: (p.position, p.axis()),
+            filtered,
+        }))
+    }
+
+    fn filter_step(
+        &mut self,
+        cfg: StreamFilter,
+        raw: Option<Pose>,
+    ) -> Result<Option<(DVec3, DVec3)>, SimError> {
+        let state_pose = |f: &ConstantVelocityKalman| {
+            let x = f.state();
+            (DVec3::new(x[0], x[1], x[2]), axis_from_angles(x[3], x[4]))
+        };
+        let Some(raw) = raw else {
+            if let Some(f) = &mut self.filter {
+                f.predict();
+            }
+            return Ok(None);
+        };
+        match &mut self.filter {
+            None => {
+                let z = Measurement::new(
+                    raw.position.x,
+                    raw.position.y,
+                    raw.position.z,
+                    raw.phi,
+                    raw.theta,
+                );
+                let r = self.measurement_cov(&raw);
+                let f = ConstantVelocityKalman::from_measurement(
+                    &z,
+                    &r,
+                    cfg.initial_rate_std,
+                    self.dt_s,
+                    cfg.process,
+                )?;
+                let out = state_pose(&f);
+                self.filter = Some(f);
+                Ok(Some(out))
+            }
+            Some(_) => {
+                let prior = {
+                    let f = self.filter.as_mut().expect("filter present");
+                    f.predict();
+                    *f.state()
+                };
+                let (phi, theta) = closest_equivalent(raw.phi, raw.theta, prior[3], prior[4]);
+                let unwrapped = Pose::new(raw.position, phi, theta);
+                let mut r = self.measurement_cov(&unwrapped);
+                let use_phi = r[(3, 3)].sqrt() <= 10f64.to_radians();
+                if !use_phi {
+                    for i in 0..3 {
+                        for j in 3..5 {
+                            r[(i, j)] = 0.0;
+                            r[(j, i)] = 0.0;
+                        }
+                    }
+                }
+                let z = Measurement::new(
+                    raw.position.x,
+                    raw.position.y,
+                    raw.position.z,
+                    phi,
+                    theta,
+                );
+                let f = self.filter.as_mut().expect("filter present");
+                // A measurement the filter cannot use (non-finite R) leaves the prediction.
+                let _ = f.update_components(&z, &r, [true, true, true, use_phi, true]);
+                Ok(Some(state_pose(f)))
+            }
+        }
+    }
+
+    /// `R = (JᵀJ/σ² + prior)⁻¹` at `z` (σ floored at 1 nV; prior 1 m and π rad per coordinate).
+    fn measurement_cov(&self, z: &Pose) -> MeasurementCov {
+        let sigma = self.noise.sigma_v().max(1e-9);
+        let n = self.model.n_coils();
+        let mut u = vec![0.0; n];
+        let mut jac = vec![[0.0; 5]; n];
+        let prior = Measurement::new(1.0, 1.0, 1.0, 1.0 / (PI * PI), 1.0 / (PI * PI));
+        let mut info = MeasurementCov::from_diagonal(&prior);
+        if self.model.jacobian(z, &mut u, &mut jac).is_ok() {
+            for row in &jac {
+                let j = Measurement::from_column_slice(row);
+                info += j * j.transpose() / (sigma * sigma);
+            }
+        }
+        info.cholesky().map_or_else(
+            || MeasurementCov::from_diagonal(&prior.map(|v| 1.0 / v)),
+            |c| c.inverse(),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::presets::preset;
+
+    #[test]
+    fn noise_free_samples_are_the_true_pose() {
+        let layout = preset("b").unwrap();
+        let mut t = TrackerSimulation::new(&layout, NoiseModel::None, 1, 0.0, 0.025, None).unwrap();
+        let axis = DVec3::new(0.3, 0.4, 0.5).normalize();
+        let p = DVec3::new(0.01, -0.02, 0.3);
+        let s = t.sample(0, p, axis).unwrap().unwrap();
+        assert!((s.raw.0 - p).length() < 1e-9);
+        assert!((s.raw.1 - axis).length() < 1e-9);
+        assert!(s.filtered.is_none());
+    }
+
+    #[test]
+    fn dropout_rate_loses_that_fraction_of_samples() {
+        let layout = preset("b").unwrap();
+        let mut t = TrackerSimulation::new(&layout, NoiseModel::None, 3, 0.25, 0.025, None).unwrap();
+        let axis = DVec3::Z;
+        let p = DVec3::new(0.0, 0.0, 0.3);
+        let n = 2000;
+        let lost = (0..n)
+            .filter(|&k| t.sample(k, p, axis).unwrap().is_none())
+            .count();
+        // Binomial(2000, 0.25): std 19.4, so ±4.5 std is ±87.
+        assert!((lost as i64 - 500).abs() < 87, "{lost}");
+    }
+}

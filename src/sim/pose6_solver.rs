@@ -1,0 +1,476 @@
+//! The 6-DOF pose solver: one least-squares fit of position and rotation over all channels of
+//! every sensor coil (SPEC "6-DOF sensors"), Levenberg–Marquardt on ℝ³ × SO(3) with the analytic
+//! Jacobian.
+//!
+//! The model follows [`super::pose_solver`]: channel `(c, i)` (sensor coil c, transmitter i) is
+//! `U_i(x + R o_c, R a_c)` ([`ForwardModel::voltages_at`]); measured voltages are coil-major
+//! (`u1_1_v … u1_N_v, u2_1_v …`). The rotation is updated on SO(3), never through angles: each
+//! step is `x ← x + δ`, `R ← exp([ω]×) R` with `ω` a rotation vector in the world frame. With
+//! `w_c = R o_c` and `n_c = R a_c`, to first order `w_c → w_c + ω × w_c` and `n_c → n_c + ω × n_c`,
+//! so the Jacobian row of channel (c, i) is
+//!
+//! `∂U/∂δ = g_x`, `∂U/∂ω = w_c × g_x + n_c × g_n`,
+//!
+//! with `g_x = ∂U_i/∂x` and `g_n = ∂U_i/∂n` at the coil's world pose
+//! ([`ForwardModel::derivatives_at`]). Any field model that provides those derivatives works
+//! unchanged.
+//!
+//! Observability: with every coil axis parallel the roll about it leaves all voltages unchanged
+//! and `JᵀJ` is singular; [`SensorCoilPlacement::check_all`] rejects such sensors. For two coils
+//! at an angle α the roll is measured through the difference of their axes, so its noise grows
+//! as `σ_axis / (√2 sin(α/2))` (SPEC); the Cramér–Rao bound is [`crlb6_at`].
+//!
+//! One [`Pose6Solver::step`] is one LM iteration (Nielsen's damping update, Marquardt scaling).
+//! Without an initial pose, [`initial_pose_from_coils`] solves every coil alone as a 5-DOF
+//! sensor (the global search of `solve`) and aligns the sensor frame to those axes and
+//! positions (Kabsch).
+
+use super::error::{Result, SimError};
+use super::forward_model::{ChannelDerivatives, ForwardModel};
+use super::global_search::GlobalSearch;
+use super::pose6::{Pose6, quat_exp};
+use super::pose_solver::SolverOptions;
+use super::sensor_coils::SensorCoilPlacement;
+use glam::{DMat3, DQuat, DVec3};
+
+/// Voltages of all channels of a 6-DOF sensor at `pose`, coil-major (`out.len() = C·N`).
+pub fn voltages6(
+    model: &ForwardModel,
+    coils: &[SensorCoilPlacement],
+    pose: &Pose6,
+    out: &mut [f64],
+) -> Result<()> {
+    let n = model.n_coils();
+    debug_assert_eq!(out.len(), n * coils.len());
+    for (coil, block) in coils.iter().zip(out.chunks_exact_mut(n)) {
+        let (p, a) = pose.coil_in_world(coil);
+        model.voltages_at(p, a, block)?;
+    }
+    Ok(())
+}
+
+/// Voltages and the analytic Jacobian rows `∂U/∂(δx, δy, δz, ωx, ωy, ωz)` (V/m, V/rad; module
+/// documentation), coil-major.
+pub fn jacobian6(
+    model: &ForwardModel,
+    coils: &[SensorCoilPlacement],
+    pose: &Pose6,
+    voltages: &mut [f64],
+    rows: &mut [[f64; 6]],
+) -> Result<()> {
+    let n = model.n_coils();
+    let mut buf = vec![ChannelDerivatives::default(); n];
+    for (c, coil) in coils.iter().enumerate() {
+        let (p, a) = pose.coil_in_world(coil);
+        let w = p - pose.position;
+        model.derivatives_at(p, a, &mut buf)?;
+        for (i, d) in buf.iter().enumerate() {
+            voltages[c * n + i] = d.voltage;
+            rows[c * n + i] = row6(d, w, a);
+        }
+    }
+    Ok(())
+}
+
+#[inline]
+fn row6(d: &ChannelDerivatives, w: DVec3, n: DVec3) -> [f64; 6] {
+    let g = d.d_position;
+    let r = w.cross(g) + n.cross(d.d_axis);
+    [g.x, g.y, g.z, r.x, r.y, r.z]
+}
+
+/// The outcome of one 6-DOF solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Solve6Report {
+    /// The estimate.
+    pub pose: Pose6,
+    /// 2-norm of the residual vector, volts.
+    pub residual_v: f64,
+    /// LM iterations.
+    pub iterations: usize,
+    /// Stopped on a tolerance with an RMS residual at most `residual_tol_v`.
+    pub converged: bool,
+}
+
+/// State of one iterating 6-DOF solve (module documentation).
+pub struct Pose6Solver<'a> {
+    model: &'a ForwardModel,
+    coils: &'a [SensorCoilPlacement],
+    measured: &'a [f64],
+    options: SolverOptions,
+    pose: Pose6,
+    cost: f64,
+    lambda: f64,
+    nu: f64,
+    iterations: usize,
+    finished: Option<bool>,
+    voltages: Vec<f64>,
+    rows: Vec<[f64; 6]>,
+    trial: Vec<f64>,
+}
+
+impl<'a> Pose6Solver<'a> {
+    /// Starts a solve of `measured` (coil-major, `C·N` values) from `initial`. Errors for a
+    /// sensor whose roll is unobservable, a wrong number of voltages or a start on a coil.
+    pub fn new(
+        model: &'a ForwardModel,
+        coils: &'a [SensorCoilPlacement],
+        measured: &'a [f64],
+        initial: &Pose6,
+        options: SolverOptions,
+    ) -> Result<Self> {
+        if coils.is_empty() {
+            return Err(SimError::invalid("sensor", "a 6-DOF solve needs [[sensor.coil]] tables"));
+        }
+        SensorCoilPlacement::check_all(coils)?;
+        let m = model.n_coils() * coils.len();
+        if measured.len() != m {
+            return Err(SimError::Mismatch(format!(
+                "{} voltages for a 6-DOF sensor of {} coils × {} transmitters ({m} channels)",
+                measured.len(),
+                coils.len(),
+                model.n_coils()
+            )));
+        }
+        let mut s = Self {
+            model,
+            coils,
+            measured,
+            options,
+            pose: *initial,
+            cost: 0.0,
+            lambda: -1.0,
+            nu: 2.0,
+            iterations: 0,
+            finished: None,
+            voltages: vec![0.0; m],
+            rows: vec![[0.0; 6]; m],
+            trial: vec![0.0; m],
+        };
+        s.cost = s.cost_at(&s.pose.clone())?;
+        Ok(s)
+    }
+
+    fn cost_at(&mut self, pose: &Pose6) -> Result<f64> {
+        voltages6(self.model, self.coils, pose, &mut self.trial)?;
+        Ok(self
+            .trial
+            .iter()
+            .zip(self.measured)
+            .map(|(u, m)| (u - m) * (u - m))
+            .sum())
+    }
+
+    /// The current estimate.
+    pub fn current(&self) -> Pose6 {
+        self.pose
+    }
+
+    /// The current cost (sum of squared residuals), V².
+    pub fn cost(&self) -> f64 {
+        self.cost
+    }
+
+    fn finish(&mut self, by_tolerance: bool) -> super::pose_solver::StepOutcome {
+        let rms = (self.cost / self.measured.len() as f64).sqrt();
+        let converged = by_tolerance && rms <= self.options.residual_tol_v;
+        self.finished = Some(converged);
+        super::pose_solver::StepOutcome::Finished { converged }
+    }
+
+    /// One Levenberg–Marquardt iteration in `(δx, δy, δz, ωx, ωy, ωz)`.
+    pub fn step(&mut self) -> super::pose_solver::StepOutcome {
+        use super::pose_solver::StepOutcome;
+        if let Some(converged) = self.finished {
+            return StepOutcome::Finished { converged };
+        }
+        if self.iterations >= self.options.max_iterations {
+            return self.finish(false);
+        }
+        let pose = self.pose;
+        if jacobian6(self.model, self.coils, &pose, &mut self.voltages, &mut self.rows).is_err() {
+            return self.finish(false);
+        }
+        let mut a = [[0.0f64; 6]; 6];
+        let mut g = [0.0f64; 6];
+        let mut cost = 0.0;
+        for ((u, m), row) in self.voltages.iter().zip(self.measured).zip(&self.rows) {
+            let r = u - m;
+            cost += r * r;
+            for i in 0..6 {
+                g[i] += row[i] * r;
+                for j in i..6 {
+                    a[i][j] += row[i] * row[j];
+                }
+            }
+        }
+        for i in 0..6 {
+            for j in 0..i {
+                a[i][j] = a[j][i];
+            }
+        }
+        self.cost = cost;
+        let max_diag = (0..6).map(|i| a[i][i]).fold(0.0, f64::max);
+        if max_diag == 0.0 || cost == 0.0 {
+            return self.finish(true);
+        }
+        let r_norm = cost.sqrt();
+        let cosine = (0..6)
+            .map(|i| g[i].abs() / (a[i][i].sqrt() * r_norm).max(f64::MIN_POSITIVE))
+            .fold(0.0, f64::max);
+        if cosine <= self.options.gradient_tol {
+            return self.finish(true);
+        }
+        if self.lambda < 0.0 {
+            self.lambda = 1e-9;
+        }
+        self.iterations += 1;
+        let diag: [f64; 6] = std::array::from_fn(|i| a[i][i].max(1e-15 * max_diag));
+        for _ in 0..30 {
+            let mut m = a;
+            for i in 0..6 {
+                m[i][i] += self.lambda * diag[i];
+            }
+            let Some(delta) = cholesky_solve(&m, &g.map(|v| -v)) else {
+                self.lambda *= self.nu;
+                self.nu *= 2.0;
+                continue;
+            };
+            let dp = DVec3::new(delta[0], delta[1], delta[2]);
+            let omega = DVec3::new(delta[3], delta[4], delta[5]);
+            let small_step =
+                dp.length() <= self.options.step_tol_m && omega.length() <= self.options.step_tol_rad;
+            let candidate = Pose6::new(pose.position + dp, quat_exp(omega) * pose.rotation);
+            let new_cost = self.cost_at(&candidate).unwrap_or(f64::INFINITY);
+            let predicted: f64 = (0..6)
+                .map(|i| delta[i] * (self.lambda * diag[i] * delta[i] - g[i]))
+                .sum();
+            let rho = if predicted > 0.0 {
+                (cost - new_cost) / predicted
+            } else {
+                -1.0
+            };
+            if rho > 0.0 && new_cost.is_finite() {
+                self.pose = candidate;
+                self.cost = new_cost;
+                self.lambda *= 0.1f64.max(1.0 - (2.0 * rho - 1.0).powi(3));
+                self.nu = 2.0;
+                let tiny_gain = cost - new_cost <= self.options.cost_tol * cost;
+                if small_step || tiny_gain {
+                    return self.finish(true);
+                }
+                return StepOutcome::Running;
+            }
+            if small_step {
+                return self.finish(true);
+            }
+            self.lambda *= self.nu;
+            self.nu *= 2.0;
+        }
+        self.finish(true)
+    }
+
+    /// Iterates until finished and reports.
+    pub fn run(mut self) -> Solve6Report {
+        while let super::pose_solver::StepOutcome::Running = self.step() {}
+        self.report()
+    }
+
+    /// The report of the solve so far.
+    pub fn report(&self) -> Solve6Report {
+        Solve6Report {
+            pose: self.pose,
+            residual_v: self.cost.sqrt(),
+            iterations: self.iterations,
+            converged: self.finished == Some(true),
+        }
+    }
+}
+
+/// Solves `m x = b` for a symmetric positive definite 6×6 `m` by Cholesky; `None` when `m` is
+/// not positive definite.
+fn cholesky_solve(m: &[[f64; 6]; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
+    let mut l = [[0.0f64; 6]; 6];
+    for i in 0..6 {
+        for j in 0..=i {
+            let mut s = m[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                if s.is_nan() || s <= 0.0 {
+                    return None;
+                }
+                l[i][i] = s.sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    let mut y = [0.0f64; 6];
+    for i in 0..6 {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i][k] * y[k];
+        }
+        y[i] = s / l[i][i];
+    }
+    let mut x = [0.0f64; 6];
+    for i in (0..6).rev() {
+        let mut s = y[i];
+        for k in i + 1..6 {
+            s -= l[k][i] * x[k];
+        }
+        x[i] = s / l[i][i];
+    }
+    Some(x)
+}
+
+/// One 6-DOF solve from `initial`; when it does not converge, again from starts 10 mm and 1°
+/// away (as SPEC's retries), keeping the first that converges, else the lowest residual.
+pub fn solve6(
+    model: &ForwardModel,
+    coils: &[SensorCoilPlacement],
+    measured: &[f64],
+    initial: &Pose6,
+    options: SolverOptions,
+) -> Result<Solve6Report> {
+    let shift = DVec3::splat(0.01);
+    let tilt = DVec3::new(1.0, -1.0, 1.0).normalize() * 1f64.to_radians();
+    let starts = [
+        *initial,
+        Pose6::new(initial.position + shift, quat_exp(tilt) * initial.rotation),
+        Pose6::new(initial.position - shift, quat_exp(-tilt) * initial.rotation),
+    ];
+    let mut best: Option<Solve6Report> = None;
+    let mut iterations = 0;
+    for start in &starts {
+        let Ok(solver) = Pose6Solver::new(model, coils, measured, start, options) else {
+            continue;
+        };
+        let mut r = solver.run();
+        iterations += r.iterations;
+        r.iterations = iterations;
+        if r.converged {
+            return Ok(r);
+        }
+        if best.is_none_or(|b| r.residual_v < b.residual_v) {
+            best = Some(r);
+        }
+    }
+    match best {
+        Some(b) => Ok(b),
+        // No start could be evaluated: report the reason of the first.
+        None => Pose6Solver::new(model, coils, measured, initial, options).map(|s| s.report()),
+    }
+}
+
+/// The sensor pose without an initial guess: every coil's channels are solved alone as a 5-DOF
+/// sensor ([`GlobalSearch::solve`]), giving its world position `p_c` and axis `n_c`; the rotation
+/// is the one that best turns the sensor-frame axes `a_c` onto `n_c` and the offsets `o_c − ō`
+/// onto `p_c − p̄` (Kabsch: the SVD of `Σ n_c a_cᵀ + Σ (p_c−p̄)(o_c−ō)ᵀ/L²`, `L` = 10 mm, a proper
+/// rotation), and the position the mean of `p_c − R o_c`.
+pub fn initial_pose_from_coils(
+    model: &ForwardModel,
+    coils: &[SensorCoilPlacement],
+    measured: &[f64],
+    search: &GlobalSearch,
+    options: SolverOptions,
+) -> Result<Pose6> {
+    SensorCoilPlacement::check_all(coils)?;
+    let n = model.n_coils();
+    if measured.len() != n * coils.len() {
+        return Err(SimError::Mismatch(format!(
+            "{} voltages for {} × {} channels",
+            measured.len(),
+            coils.len(),
+            n
+        )));
+    }
+    let mut found = Vec::with_capacity(coils.len());
+    for block in measured.chunks_exact(n) {
+        let r = search.solve(model, block, options)?;
+        found.push((r.pose.position, r.pose.axis()));
+    }
+    let p_mean = found.iter().map(|f| f.0).sum::<DVec3>() / coils.len() as f64;
+    let o_mean = coils.iter().map(|c| c.offset_m).sum::<DVec3>() / coils.len() as f64;
+    let scale = 1.0 / (0.01 * 0.01);
+    let mut b = nalgebra::Matrix3::<f64>::zeros();
+    let v = |d: DVec3| nalgebra::Vector3::new(d.x, d.y, d.z);
+    for (coil, (p, axis)) in coils.iter().zip(&found) {
+        b += v(*axis) * v(coil.axis).transpose();
+        b += v(*p - p_mean) * v(coil.offset_m - o_mean).transpose() * scale;
+    }
+    let svd = b.svd(true, true);
+    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+        return Err(SimError::invalid("sensor", "the coils' axes could not be aligned"));
+    };
+    let d = (u * vt).determinant().signum();
+    let r = u * nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, d)) * vt;
+    let m = DMat3::from_cols_array(&[
+        r[(0, 0)],
+        r[(1, 0)],
+        r[(2, 0)],
+        r[(0, 1)],
+        r[(1, 1)],
+        r[(2, 1)],
+        r[(0, 2)],
+        r[(1, 2)],
+        r[(2, 2)],
+    ]);
+    let rotation = DQuat::from_mat3(&m).normalize();
+    let position = found
+        .iter()
+        .zip(coils)
+        .map(|((p, _), c)| *p - rotation * c.offset_m)
+        .sum::<DVec3>()
+        / coils.len() as f64;
+    Ok(Pose6::new(position, rotation))
+}
+
+/// Cramér–Rao standard deviations of a 6-DOF pose for white noise σ (V) per channel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Crlb6 {
+    /// Of x, y, z, metres.
+    pub position_m: [f64; 3],
+    /// Of the small rotations about the world x, y and z axes, radians.
+    pub rotation_rad: [f64; 3],
+    /// Of the roll about the sensor's mean coil axis, radians.
+    pub roll_rad: f64,
+}
+
+/// The Cramér–Rao bound at `pose`: the covariance `σ² (JᵀJ)⁻¹` of the unbiased estimators of
+/// `(δx, δy, δz, ωx, ωy, ωz)` ([`jacobian6`]); the roll std is `√(mᵀ Σ_ω m)` with `m` the
+/// world mean axis `R ā`. `None` where `JᵀJ` is singular (an unobservable roll).
+pub fn crlb6_at(
+    model: &ForwardModel,
+    coils: &[SensorCoilPlacement],
+    pose: &Pose6,
+    sigma_v: f64,
+) -> Result<Option<Crlb6>> {
+    let m = model.n_coils() * coils.len();
+    let mut u = vec![0.0; m];
+    let mut rows = vec![[0.0; 6]; m];
+    jacobian6(model, coils, pose, &mut u, &mut rows)?;
+    let mut info = nalgebra::Matrix6::<f64>::zeros();
+    for r in &rows {
+        let j = nalgebra::Vector6::from_column_slice(r);
+        info += j * j.transpose();
+    }
+    let Some(chol) = info.cholesky() else {
+        return Ok(None);
+    };
+    let cov = chol.inverse() * (sigma_v * sigma_v);
+    let Some(axis) = SensorCoilPlacement::mean_axis(coils) else {
+        return Ok(None);
+    };
+    let w = pose.rotation * axis;
+    let wv = nalgebra::Vector3::new(w.x, w.y, w.z);
+    let rot = cov.fixed_view::<3, 3>(3, 3);
+    let roll_var = (wv.transpose() * rot * wv)[(0, 0)];
+    Ok(Some(Crlb6 {
+        position_m: std::array::from_fn(|i| cov[(i, i)].sqrt()),
+        rotation_rad: std::array::from_fn(|i| cov[(i + 3, i + 3)].sqrt()),
+        roll_rad: roll_var.max(0.0).sqrt(),
+    }))
+}
