@@ -7,11 +7,13 @@ use emtsim::sim::global_search::GlobalSearch;
 use emtsim::sim::layout_file::load_layout;
 use emtsim::sim::pose6::{Pose6, Pose6Errors, quat_exp};
 use emtsim::sim::pose6_solver::{
-    Pose6Solver, crlb6_at, initial_pose_from_coils, jacobian6, voltages6,
+    Pose6Solver, initial_pose_from_coils, jacobian6, voltages6,
 };
 use emtsim::sim::pose_solver::SolverOptions;
 use emtsim::sim::sensor_coils::SensorCoilPlacement;
-use emtsim::sim::{Layout, presets::preset};
+use emtsim::experiments::roll_experiment::roll_experiment;
+use emtsim::experiments::sixdof_accuracy::poses6_of;
+use emtsim::sim::{Layout, NoiseModel, TestVolume, presets::preset};
 use glam::DVec3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -128,25 +130,23 @@ fn round_trip_noise_free_without_a_start_is_exact() {
 }
 
 #[test]
-fn crlb_of_the_roll_follows_the_coil_angle() {
-    // SPEC: σ_roll ≈ σ_axis/(√2 sin(α/2)) for two coils at angle α. The ratio σ_roll·sin(α/2)
-    // must stay nearly constant from 5° to 20° (the small-angle regime of that formula).
+fn monte_carlo_roll_error_is_within_10_percent_of_the_crlb() {
+    // 24 of the paper's poses (every 30th, with the roll of `accuracy`), 100 noisy draws each at
+    // −100 dBW: the RMS roll error over 2400 solves has a relative standard error of about
+    // 1/√(2·2400) ≈ 1.5 % for equal variances (more with the spread of the poses' variances).
     let base = preset("b").unwrap();
-    let truth = Pose6::from_zyz(DVec3::new(0.02, -0.03, 0.25), 0.3, 0.8, 0.5);
-    let mut ratios = Vec::new();
-    for alpha_deg in [5.0f64, 10.0, 20.0] {
-        let mut layout = base.clone();
-        let h = alpha_deg / 2.0;
-        layout.sensor_coils = vec![
-            SensorCoilPlacement::from_mm_deg(0.0, h, [0.0; 3]),
-            SensorCoilPlacement::from_mm_deg(180.0, h, [0.0; 3]),
-        ];
-        let model = ForwardModel::new(&layout).unwrap();
-        let c = crlb6_at(&model, &layout.sensor_coils, &truth, 1e-5).unwrap().unwrap();
-        ratios.push(c.roll_rad * (alpha_deg / 2.0).to_radians().sin());
+    let poses: Vec<Pose6> = poses6_of(&TestVolume::paper()).into_iter().step_by(30).collect();
+    let angles = [5.0, 10.0, 20.0, 45.0, 90.0];
+    let rows = roll_experiment(&base, &angles, &poses, 100, NoiseModel::Dbw(-100.0), 3).unwrap();
+    for r in &rows {
+        let ratio = r.roll_rms_deg / r.roll_crlb_deg;
+        eprintln!("{r:?} ratio {ratio}");
+        assert!((ratio - 1.0).abs() <= 0.10, "{r:?}: Monte-Carlo/CRLB = {ratio}");
+        assert_eq!(r.failed, 0);
     }
-    for r in &ratios {
-        assert!((r / ratios[0] - 1.0).abs() < 0.15, "{ratios:?}");
+    // The roll noise falls as the coils open up (SPEC: ∝ 1/sin(α/2)).
+    for w in rows.windows(2) {
+        assert!(w[1].roll_crlb_deg < w[0].roll_crlb_deg);
     }
 }
 
@@ -160,4 +160,42 @@ fn coincident_coil_axes_are_a_clear_error_in_a_layout_file() {
     std::fs::write(&path, text).unwrap();
     let e = load_layout(&path).unwrap_err().to_string();
     assert!(e.contains("bad.toml:") && e.contains("sensor coil 2") && e.contains("roll"), "{e}");
+}
+
+#[test]
+fn forward_then_solve_without_init_through_the_cli_round_trips_6dof_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
+    let poses = dir.path().join("poses.csv");
+    let u = dir.path().join("u.csv");
+    let est = dir.path().join("est.csv");
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let truth: Vec<Pose6> = (0..4).map(|_| random_pose(&mut rng)).collect();
+    emtsim::sim::pose6_csv::write_poses6(&poses, &truth).unwrap();
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_emtsim"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    };
+    let p = |x: &std::path::PathBuf| x.to_str().unwrap().to_string();
+    run(&["forward", "--layout", layout, "--poses", &p(&poses), "--out", &p(&u)]);
+    let header = std::fs::read_to_string(&u).unwrap();
+    assert!(header.starts_with("u1_1_v,u1_2_v,"), "{}", &header[..40]);
+    assert!(header.lines().next().unwrap().ends_with(",u2_8_v"));
+    run(&["solve", "--layout", layout, "--voltages", &p(&u), "--out", &p(&est)]);
+    let text = std::fs::read_to_string(&est).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("x_mm,y_mm,z_mm,qw,qx,qy,qz,residual_v,iterations,converged")
+    );
+    let layout = layout_6dof();
+    for (line, t) in lines.zip(&truth) {
+        let v: Vec<f64> = line.split(',').take(7).map(|s| s.parse().unwrap()).collect();
+        let e = Pose6::from_mm_quat(v.try_into().unwrap()).unwrap();
+        let (pe, ae) = errors_deg_mm(t, &e, &layout);
+        assert!(pe <= 1e-6 && ae <= 1e-6, "{pe} mm {ae}°");
+    }
 }

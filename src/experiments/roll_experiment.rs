@@ -6,15 +6,17 @@
 //! sensor. At every test pose, `draws` noisy measurements (seed, stream `pose · draws + draw`)
 //! are solved from the truth. Reported per α: the RMS roll error over all solves, the RMS over the
 //! poses of the Cramér–Rao roll std ([`crlb6_at`]), and SPEC's approximation
-//! `σ_axis / (√2 sin(α/2))` with `σ_axis` the per-component axis bound of one coil
-//! ([`crate::experiments::crlb_at`] / √2) at the sensor pose.
+//! `σ_axis / (√2 sin(α/2))` with `σ_axis` the per-component axis bound of one coil at the
+//! sensor pose with its position known ([`axis_std_known_position`]: the two coils share the
+//! position, which the 6-DOF fit then measures from both).
 
-use crate::experiments::crlb_at;
 use crate::sim::pose6::{Pose6, Pose6Errors};
 use crate::sim::pose6_solver::{crlb6_at, solve6, voltages6};
 use crate::sim::pose_solver::SolverOptions;
 use crate::sim::sensor_coils::SensorCoilPlacement;
-use crate::sim::{ForwardModel, Layout, NoiseModel, Pose, SimError};
+use crate::sim::direction::tangent_basis;
+use crate::sim::forward_model::ChannelDerivatives;
+use crate::sim::{ForwardModel, Layout, NoiseModel, SimError};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -89,9 +91,7 @@ pub fn roll_experiment(
             })?;
             crlb2 += c.roll_rad * c.roll_rad;
             let (cp, ca) = p.coil_in_world(&coils[0]);
-            let (phi, theta) = crate::sim::direction::angles_from_axis(ca).unwrap_or((0.0, 0.0));
-            let axis = crlb_at(&model, &Pose::new(cp, phi, theta), sigma)
-                .map_or(f64::NAN, |s| s.axis_std_rad / 2f64.sqrt());
+            let axis = axis_std_known_position(&model, cp, ca, sigma)?;
             let a = axis / (2f64.sqrt() * (alpha.to_radians() / 2.0).sin());
             approx2 += a * a;
         }
@@ -122,4 +122,31 @@ pub fn roll_experiment(
         });
     }
     Ok(rows)
+}
+
+/// The per-component Cramér–Rao std (rad) of one coil's axis at `position` (m) with axis `axis`
+/// when the position is known: `σ √(tr(A⁻¹)/2)` with `A` the 2×2 normal matrix of the axis
+/// tangent columns `∂U/∂n · e1`, `∂U/∂n · e2`. Errors on a coil centre; NaN where `A` is
+/// singular.
+pub fn axis_std_known_position(
+    model: &ForwardModel,
+    position: DVec3,
+    axis: DVec3,
+    sigma_v: f64,
+) -> Result<f64, SimError> {
+    let mut d = vec![ChannelDerivatives::default(); model.n_coils()];
+    model.derivatives_at(position, axis, &mut d)?;
+    let (e1, e2) = tangent_basis(axis);
+    let (mut a11, mut a12, mut a22) = (0.0, 0.0, 0.0);
+    for c in &d {
+        let r = c.tangent_row(e1, e2);
+        a11 += r[3] * r[3];
+        a12 += r[3] * r[4];
+        a22 += r[4] * r[4];
+    }
+    let det = a11 * a22 - a12 * a12;
+    if det <= 0.0 {
+        return Ok(f64::NAN);
+    }
+    Ok(sigma_v * ((a11 + a22) / det / 2.0).sqrt())
 }
