@@ -349,3 +349,39 @@ fn latency_and_dropouts_are_applied() {
     assert!(got > 0 && got as u64 <= 100 - lost, "{got}");
     assert!(min_delay_s >= 1.0, "a message came {min_delay_s} s after its time");
 }
+
+#[test]
+fn a_six_dof_sensor_streams_its_rotation_with_roll() {
+    // A fixed pose with roll, noise-free: every message carries exactly it (to float32).
+    let dir = tempfile::tempdir().unwrap();
+    let track = dir.path().join("track.csv");
+    // q = rotation by 60° about (1, 1, 1)/√3 (qw = cos 30°).
+    let (c, s3) = (30f64.to_radians().cos(), 30f64.to_radians().sin() / 3f64.sqrt());
+    std::fs::write(
+        &track,
+        format!("t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n0,10,-20,250,{c},{s3},{s3},{s3}\n1,10,-20,250,{c},{s3},{s3},{s3}\n"),
+    )
+    .unwrap();
+    let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
+    let s = start(&[
+        "--layout", layout, "--no-noise", "--rate-hz", "50", "--trajectory", track.to_str().unwrap(),
+    ]);
+    let mut client = connect(s.port);
+    let mut got = 0;
+    while let Ok(m) = read_message(&mut client) {
+        got += 1;
+        let v = m.values.map(f64::from);
+        let r = [[v[0], v[1], v[2]], [v[3], v[4], v[5]], [v[6], v[7], v[8]]];
+        let q = quaternion(&r);
+        for (a, b) in q.iter().zip([c, s3, s3, s3]) {
+            assert!((a - b).abs() < 1e-6, "{q:?}");
+        }
+        for (a, b) in v[9..].iter().zip([10.0, -20.0, 250.0]) {
+            assert!((a - b).abs() < 1e-4, "{v:?}");
+        }
+    }
+    let (code, out) = finish(s);
+    assert_eq!(code, 0, "{out}");
+    assert!(got > 0);
+    assert_eq!(json(&out)["samples"], 51);
+}

@@ -7,17 +7,21 @@
 //! (`--dropout-rate`, failed solves) are not sent. SIGINT or SIGTERM ends the stream cleanly
 //! (exit 0). At the end one JSON line on stdout summarises the session, including how late the
 //! messages were handed to the clients' queues against their schedule.
+//!
+//! A 5-DOF sensor is sent with the shortest rotation from z to its axis; a 6-DOF sensor (a
+//! layout with `[[sensor.coil]]` tables) with its solved rotation, from a trajectory CSV with
+//! quaternions (`t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz`) or the shortest rotations of a 5-DOF one.
 
 use super::common::{LayoutSource, NoiseArgs, json_num, print_json};
 use crate::igtl::client_queue::Frame;
 use crate::igtl::message::{TransformMessage, check_device_name};
 use crate::igtl::server::Server;
-use crate::igtl::shortest_rotation::{quaternion_from_matrix, rotation_z_to};
+use crate::igtl::shortest_rotation::quaternion_from_matrix;
 use crate::igtl::tracker_simulation::{StreamFilter, TrackerSimulation};
 use crate::igtl::trajectory::TimedTrajectory;
 use crate::sim::error_metrics::quantile_sorted;
 use anyhow::{Context, Result, bail};
-use glam::{DMat3, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 use std::collections::VecDeque;
 use std::io::Write;
 use std::net::{IpAddr, SocketAddr};
@@ -208,15 +212,15 @@ pub fn run(args: &Args) -> Result<()> {
             let t_s = t_first + k as f64 * dt;
             let truth = trajectory.at(t_first + j as f64 * dt);
             let sample = tracker
-                .sample(k, truth.position, truth.axis)
+                .sample(k, truth.position, truth.rotation)
                 .with_context(|| format!("trajectory at {:.3} s", t_first + j as f64 * dt))?;
             match sample {
                 None => lost += 1,
                 Some(s) => {
-                    let message = |device: &str, (p, n): (DVec3, DVec3)| TransformMessage {
+                    let message = |device: &str, (p, q): (DVec3, DQuat)| TransformMessage {
                         device: device.to_string(),
                         t_s,
-                        rotation: DMat3::from_quat(rotation_z_to(n)),
+                        rotation: DMat3::from_quat(q),
                         translation_mm: p * 1e3,
                     };
                     let mut sent = Vec::new();

@@ -20,7 +20,11 @@ use crate::experiments::constant_velocity_kalman::{
 use crate::sim::direction::{axis_from_angles, closest_equivalent};
 use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
 use crate::sim::{ForwardModel, Layout, NoiseModel, Pose, SimError};
-use glam::DVec3;
+use super::shortest_rotation::rotation_z_to;
+use crate::sim::pose6::Pose6;
+use crate::sim::pose6_solver::{solve6, voltages6};
+use crate::sim::sensor_coils::SensorCoilPlacement;
+use glam::{DQuat, DVec3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
@@ -54,10 +58,10 @@ impl Default for StreamFilter {
 /// What the tracker reports for one sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrackedSample {
-    /// The raw solve: position (m) and unit axis.
-    pub raw: (DVec3, DVec3),
+    /// The raw solve: position (m) and rotation `world_from_sensor`.
+    pub raw: (DVec3, DQuat),
     /// The filtered estimate, when a filter runs.
-    pub filtered: Option<(DVec3, DVec3)>,
+    pub filtered: Option<(DVec3, DQuat)>,
 }
 
 /// The simulated tracker (module documentation).
@@ -71,6 +75,8 @@ pub struct TrackerSimulation {
     filter_config: Option<StreamFilter>,
     filter: Option<ConstantVelocityKalman>,
     previous: Option<Pose>,
+    coils: Vec<SensorCoilPlacement>,
+    previous6: Option<Pose6>,
     dropout_rng: ChaCha8Rng,
     voltages: Vec<f64>,
 }
@@ -95,8 +101,14 @@ impl TrackerSimulation {
         if !(dt_s > 0.0 && dt_s.is_finite()) {
             return Err(SimError::invalid("interval", format!("{dt_s} s must be positive")));
         }
+        if filter.is_some() && !layout.sensor_coils.is_empty() {
+            return Err(SimError::invalid(
+                "filter",
+                "the Kalman filter runs on 5-DOF poses; a 6-DOF sensor streams its raw solves",
+            ));
+        }
         let model = ForwardModel::new(layout)?;
-        let n = model.n_coils();
+        let n = model.n_coils() * layout.sensor_coils.len().max(1);
         Ok(Self {
             model,
             noise,
@@ -107,6 +119,8 @@ impl TrackerSimulation {
             filter_config: filter,
             filter: None,
             previous: None,
+            coils: layout.sensor_coils.clone(),
+            previous6: None,
             dropout_rng: NoiseModel::stream(seed, DROPOUT_STREAM),
             voltages: vec![0.0; n],
         })
@@ -115,17 +129,47 @@ impl TrackerSimulation {
     /// Forgets the previous estimate and the filter (the trajectory starts over, `--loop`).
     pub fn reset(&mut self) {
         self.previous = None;
+        self.previous6 = None;
         self.filter = None;
     }
 
-    /// Sample `k` of the true pose `position` (m), `axis`: `None` when the sample is lost
-    /// (dropout or a failed solve). Errors when the true pose is on a transmitter centre.
+    /// True for a 6-DOF sensor.
+    pub fn is_six_dof(&self) -> bool {
+        !self.coils.is_empty()
+    }
+
+    /// Sample `k` of a 6-DOF sensor at the true pose: `None` when lost (module documentation).
+    fn sample6(&mut self, k: u64, truth: Pose6) -> Result<Option<TrackedSample>, SimError> {
+        voltages6(&self.model, &self.coils, &truth, &mut self.voltages)?;
+        self.noise.apply_indexed(&mut self.voltages, self.seed, k);
+        if self.dropout_rate > 0.0 && self.dropout_rng.random::<f64>() < self.dropout_rate {
+            return Ok(None);
+        }
+        let start = self.previous6.unwrap_or(truth);
+        let r = solve6(&self.model, &self.coils, &self.voltages, &start, self.options)?;
+        if !(r.converged && r.pose.is_finite()) {
+            return Ok(None);
+        }
+        self.previous6 = Some(r.pose);
+        Ok(Some(TrackedSample {
+            raw: (r.pose.position, r.pose.rotation),
+            filtered: None,
+        }))
+    }
+
+    /// Sample `k` of the true pose `position` (m), `rotation` (`world_from_sensor`; a 5-DOF
+    /// sensor uses only its axis `rotation · z`): `None` when the sample is lost (dropout or a
+    /// failed solve). Errors when the true pose is on a transmitter centre.
     pub fn sample(
         &mut self,
         k: u64,
         position: DVec3,
-        axis: DVec3,
+        rotation: DQuat,
     ) -> Result<Option<TrackedSample>, SimError> {
+        if self.is_six_dof() {
+            return self.sample6(k, Pose6::new(position, rotation));
+        }
+        let axis = rotation * DVec3::Z;
         self.model.voltages_at(position, axis, &mut self.voltages)?;
         self.noise.apply_indexed(&mut self.voltages, self.seed, k);
         let lost = self.dropout_rate > 0.0 && self.dropout_rng.random::<f64>() < self.dropout_rate;
@@ -148,8 +192,8 @@ impl TrackerSimulation {
             Some(cfg) => self.filter_step(cfg, raw)?,
         };
         Ok(raw.map(|p| TrackedSample {
-            raw: (p.position, p.axis()),
-            filtered,
+            raw: (p.position, rotation_z_to(p.axis())),
+            filtered: filtered.map(|(x, n)| (x, rotation_z_to(n))),
         }))
     }
 
@@ -254,9 +298,9 @@ mod tests {
         let mut t = TrackerSimulation::new(&layout, NoiseModel::None, 1, 0.0, 0.025, None).unwrap();
         let axis = DVec3::new(0.3, 0.4, 0.5).normalize();
         let p = DVec3::new(0.01, -0.02, 0.3);
-        let s = t.sample(0, p, axis).unwrap().unwrap();
+        let s = t.sample(0, p, rotation_z_to(axis)).unwrap().unwrap();
         assert!((s.raw.0 - p).length() < 1e-9);
-        assert!((s.raw.1 - axis).length() < 1e-9);
+        assert!((s.raw.1 * DVec3::Z - axis).length() < 1e-9);
         assert!(s.filtered.is_none());
     }
 
@@ -264,13 +308,33 @@ mod tests {
     fn dropout_rate_loses_that_fraction_of_samples() {
         let layout = preset("b").unwrap();
         let mut t = TrackerSimulation::new(&layout, NoiseModel::None, 3, 0.25, 0.025, None).unwrap();
-        let axis = DVec3::Z;
         let p = DVec3::new(0.0, 0.0, 0.3);
         let n = 2000;
         let lost = (0..n)
-            .filter(|&k| t.sample(k, p, axis).unwrap().is_none())
+            .filter(|&k| t.sample(k, p, DQuat::IDENTITY).unwrap().is_none())
             .count();
         // Binomial(2000, 0.25): std 19.4, so ±4.5 std is ±87.
         assert!((lost as i64 - 500).abs() < 87, "{lost}");
+    }
+}
+
+#[cfg(test)]
+mod six_dof_tests {
+    use super::*;
+
+    #[test]
+    fn a_six_dof_sensor_reports_its_rotation_with_roll() {
+        let mut layout = crate::sim::presets::preset("b").unwrap();
+        layout.sensor_coils = vec![
+            SensorCoilPlacement::from_mm_deg(0.0, 5.0, [0.0; 3]),
+            SensorCoilPlacement::from_mm_deg(180.0, 5.0, [0.0; 3]),
+        ];
+        let mut t = TrackerSimulation::new(&layout, NoiseModel::None, 1, 0.0, 0.025, None).unwrap();
+        let q = Pose6::from_zyz(DVec3::ZERO, 0.4, 1.0, 2.0).rotation;
+        let p = DVec3::new(0.01, 0.02, 0.25);
+        let s = t.sample(0, p, q).unwrap().unwrap();
+        assert!((s.raw.0 - p).length() < 1e-9);
+        assert!(s.raw.1.angle_between(q) < 1e-9);
+        assert!(TrackerSimulation::new(&layout, NoiseModel::None, 1, 0.0, 0.025, Some(StreamFilter::default())).is_err());
     }
 }
