@@ -47,6 +47,21 @@ pub fn run(args: &Args) -> Result<()> {
     super::output_path::check_optional_output("--csv", args.csv.as_deref())?;
     let layout = args.layout.load()?;
     let noise = args.noise.model()?;
+    if !layout.sensor_coils.is_empty() {
+        let volume = match &args.grid {
+            Some(g) => Some(TestVolume::grid_with_sweep("user grid", parse_grid(g)?)),
+            None => None,
+        };
+        return super::sixdof::accuracy6_cli(
+            &layout,
+            volume,
+            args.poses.as_ref(),
+            noise,
+            args.seed,
+            args.csv.as_ref(),
+            args.json,
+        );
+    }
     // The 1-based line of each pose of a --poses file, for an error about one pose.
     let mut lines = Vec::new();
     let volume = match (&args.poses, &args.grid) {

@@ -35,6 +35,9 @@ pub enum Which {
     /// What a field model costs: voltages from the truth model (e.g. solenoid windings), solved
     /// with the model under test (e.g. the dipole) from the true pose.
     ModelMismatch(super::model_mismatch::Args),
+    /// The roll error of a two-coil 6-DOF sensor against the angle between its coils, by
+    /// Monte-Carlo beside the Cramér–Rao bound.
+    Roll(super::sixdof::RollArgs),
 }
 
 /// Options of `emtsim experiment calibration`.
@@ -111,6 +114,7 @@ pub fn run(args: &Args) -> Result<()> {
         Which::Calibration(a) => run_calibration(a),
         Which::Kalman(a) => run_kalman(a),
         Which::ModelMismatch(a) => super::model_mismatch::run(a),
+        Which::Roll(a) => super::sixdof::run_roll(a),
     }
 }
 

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     pub layout: LayoutSource,
-    /// Sensor poses (x_mm,y_mm,z_mm,phi_deg,theta_deg).
+    /// Sensor poses (x_mm,y_mm,z_mm,phi_deg,theta_deg; for a 6-DOF sensor x_mm,y_mm,z_mm,qw,qx,qy,qz).
     #[arg(long, value_name = "FILE")]
     pub poses: PathBuf,
     /// Add white Gaussian noise at this level (dBW, valid −300 to −20); noise-free without it.
@@ -21,7 +21,7 @@ pub struct Args {
     /// Seed of the noise (one stream per pose).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Output CSV (u1_v,…,uN_v, one row per pose).
+    /// Output CSV (u1_v,…,uN_v, one row per pose; for a 6-DOF sensor u<c>_<i>_v).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
 }
@@ -30,12 +30,15 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<()> {
     super::output_path::check_output("--out", &args.out)?;
     let layout = args.layout.load()?;
-    let (lines, poses): (Vec<usize>, Vec<_>) =
-        read_poses_with_lines(&args.poses)?.into_iter().unzip();
     if let Some(db) = args.noise_dbw {
         crate::sim::valid_range::NOISE_DBW.check_field("--noise-dbw", db)?;
     }
     let noise = NoiseModel::from_dbw(args.noise_dbw);
+    if !layout.sensor_coils.is_empty() {
+        return super::sixdof::forward6(&layout, &args.poses, noise, args.seed, &args.out);
+    }
+    let (lines, poses): (Vec<usize>, Vec<_>) =
+        read_poses_with_lines(&args.poses)?.into_iter().unzip();
     let model = ForwardModel::new(&layout)?;
     let voltages: Vec<Vec<f64>> = poses
         .par_iter()

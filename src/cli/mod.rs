@@ -24,7 +24,9 @@ pub mod output_path;
 pub mod provenance;
 pub mod report;
 pub mod screenshot;
+pub mod sixdof;
 pub mod solve;
+pub mod stream;
 pub mod table3;
 
 use clap::{Parser, Subcommand};
@@ -74,6 +76,8 @@ pub enum Command {
     Man(man::Args),
     /// The filaments of every transmitter coil's field model as CSV polylines.
     CoilGeometry(coil_geometry::Args),
+    /// A virtual tracker: simulated poses streamed as OpenIGTLink TRANSFORM messages on TCP.
+    Stream(stream::Args),
 }
 
 /// Runs a parsed command line.
@@ -95,5 +99,6 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Completions(a) => completions::run(&a),
         Command::Man(a) => man::run(&a),
         Command::CoilGeometry(a) => coil_geometry::run(&a),
+        Command::Stream(a) => stream::run(&a),
     }
 }

@@ -22,10 +22,11 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     pub layout: LayoutSource,
-    /// Measured voltages (u1_v,…, one column per coil).
+    /// Measured voltages (u1_v,…, one column per coil; for a 6-DOF sensor u<c>_<i>_v).
     #[arg(long, value_name = "FILE")]
     pub voltages: PathBuf,
-    /// Initial poses, one per row of voltages (x_mm,y_mm,z_mm,phi_deg,theta_deg).
+    /// Initial poses, one per row of voltages (x_mm,y_mm,z_mm,phi_deg,theta_deg; for a 6-DOF
+    /// sensor x_mm,y_mm,z_mm,qw,qx,qy,qz).
     #[arg(long, value_name = "FILE")]
     pub init: Option<PathBuf>,
     /// Output CSV (x_mm,y_mm,z_mm,phi_deg,theta_deg,residual_v,iterations,converged,reason). A row
@@ -57,6 +58,9 @@ pub fn run(args: &Args) -> Result<()> {
     super::output_path::check_output("--out", &args.out)?;
     let layout = args.layout.load()?;
     let model = ForwardModel::new(&layout)?;
+    if !layout.sensor_coils.is_empty() {
+        return super::sixdof::solve6_cli(&layout, args);
+    }
     let voltages = read_voltages(&args.voltages, model.n_coils())?;
     RESIDUAL_TOL_V.check_field("--residual-tol-v", args.residual_tol_v)?;
     let options = SolverOptions {

@@ -11,6 +11,8 @@
 //!   of section 3.3 (objectives F1, F2; eq. 11 and the region constraints).
 //! - [`crlb`]: Cramér–Rao lower bounds of the pose (beyond the paper).
 //! - [`model_mismatch`]: the error of a field model against another (the dipole's own error).
+//! - [`sixdof_accuracy`], [`roll_experiment`]: 6-DOF sensors (two or more coils): accuracy and
+//!   the roll error against the angle between the coils.
 
 pub mod calibration;
 pub mod calibration_experiment;
@@ -22,7 +24,9 @@ pub mod layout_objective;
 pub mod layout_optimizer;
 pub mod model_mismatch;
 pub mod pattern_search;
+pub mod roll_experiment;
 pub mod rts_smoother;
+pub mod sixdof_accuracy;
 
 pub use crlb::{CrlbStd, crlb_at, crlb_map};
 pub use layout_constraints::{LayoutConstraints, Region};

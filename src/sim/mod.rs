@@ -22,11 +22,15 @@ pub mod layout_file;
 pub mod loop_field;
 pub mod noise;
 pub mod pose;
+pub mod pose6;
+pub mod pose6_csv;
+pub mod pose6_solver;
 pub mod pose_solver;
 pub mod presets;
 pub mod size_limits;
 pub mod solenoid;
 pub mod spiral;
+pub mod sensor_coils;
 pub mod test_volume;
 pub mod valid_range;
 

@@ -1,0 +1,201 @@
+//! 6-DOF sensors: the analytic Jacobian against finite differences, noise-free round trips from a
+//! near start and without one, the Cramér–Rao bound of the roll against its closed-form
+//! approximation, and bad sensors.
+
+use emtsim::sim::ForwardModel;
+use emtsim::sim::global_search::GlobalSearch;
+use emtsim::sim::layout_file::load_layout;
+use emtsim::sim::pose6::{Pose6, Pose6Errors, quat_exp};
+use emtsim::sim::pose6_solver::{
+    Pose6Solver, initial_pose_from_coils, jacobian6, voltages6,
+};
+use emtsim::sim::pose_solver::SolverOptions;
+use emtsim::sim::sensor_coils::SensorCoilPlacement;
+use emtsim::experiments::roll_experiment::roll_experiment;
+use emtsim::experiments::sixdof_accuracy::poses6_of;
+use emtsim::sim::{Layout, NoiseModel, TestVolume, presets::preset};
+use glam::DVec3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::path::Path;
+
+fn layout_6dof() -> Layout {
+    load_layout(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml"))).unwrap()
+}
+
+fn random_pose(rng: &mut impl Rng) -> Pose6 {
+    Pose6::from_zyz(
+        DVec3::new(
+            rng.random_range(-0.2..0.2),
+            rng.random_range(-0.2..0.2),
+            rng.random_range(0.08..0.45),
+        ),
+        rng.random_range(-3.1..3.1),
+        rng.random_range(0.05..3.09),
+        rng.random_range(-3.1..3.1),
+    )
+}
+
+#[test]
+fn jacobian6_matches_central_finite_differences() {
+    let layout = layout_6dof();
+    let model = ForwardModel::new(&layout).unwrap();
+    let coils = &layout.sensor_coils;
+    let m = model.n_coils() * coils.len();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for _ in 0..20 {
+        let pose = random_pose(&mut rng);
+        let mut u = vec![0.0; m];
+        let mut rows = vec![[0.0; 6]; m];
+        jacobian6(&model, coils, &pose, &mut u, &mut rows).unwrap();
+        let mut plain = vec![0.0; m];
+        voltages6(&model, coils, &pose, &mut plain).unwrap();
+        for k in 0..m {
+            assert!((u[k] - plain[k]).abs() <= 1e-15 * (1.0 + plain[k].abs()));
+        }
+        let (hp, hr) = (1e-6, 1e-6);
+        for j in 0..6 {
+            let perturb = |s: f64| {
+                let mut d = [0.0; 6];
+                d[j] = s;
+                Pose6::new(
+                    pose.position + DVec3::new(d[0], d[1], d[2]),
+                    quat_exp(DVec3::new(d[3], d[4], d[5])) * pose.rotation,
+                )
+            };
+            let h = if j < 3 { hp } else { hr };
+            let (mut up, mut um) = (vec![0.0; m], vec![0.0; m]);
+            voltages6(&model, coils, &perturb(h), &mut up).unwrap();
+            voltages6(&model, coils, &perturb(-h), &mut um).unwrap();
+            let scale = rows.iter().map(|r| r[j].abs()).fold(0.0, f64::max);
+            for k in 0..m {
+                let fd = (up[k] - um[k]) / (2.0 * h);
+                assert!(
+                    (fd - rows[k][j]).abs() <= 1e-6 * scale,
+                    "column {j} row {k}: analytic {} fd {fd}",
+                    rows[k][j]
+                );
+            }
+        }
+    }
+}
+
+fn errors_deg_mm(truth: &Pose6, est: &Pose6, layout: &Layout) -> (f64, f64) {
+    let axis = SensorCoilPlacement::mean_axis(&layout.sensor_coils).unwrap();
+    let e = Pose6Errors::between(truth, est, axis);
+    (e.position_m * 1e3, e.rotation_rad.to_degrees())
+}
+
+#[test]
+fn round_trip_noise_free_from_a_near_start_is_exact() {
+    let layout = layout_6dof();
+    let model = ForwardModel::new(&layout).unwrap();
+    let coils = &layout.sensor_coils;
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let opts = SolverOptions::for_noise_sigma(0.0);
+    for _ in 0..100 {
+        let truth = random_pose(&mut rng);
+        let mut u = vec![0.0; model.n_coils() * coils.len()];
+        voltages6(&model, coils, &truth, &mut u).unwrap();
+        // 5 mm and 3° away.
+        let start = Pose6::new(
+            truth.position + DVec3::new(0.003, -0.004, 0.0),
+            quat_exp(DVec3::new(0.03, 0.02, -0.03)) * truth.rotation,
+        );
+        let r = Pose6Solver::new(&model, coils, &u, &start, opts).unwrap().run();
+        assert!(r.converged, "{truth:?}");
+        let (p, a) = errors_deg_mm(&truth, &r.pose, &layout);
+        assert!(p <= 1e-6 && a <= 1e-6, "{truth:?}: {p} mm, {a}°");
+        assert!(r.pose.rotation.w >= 0.0);
+    }
+}
+
+#[test]
+fn round_trip_noise_free_without_a_start_is_exact() {
+    let layout = layout_6dof();
+    let model = ForwardModel::new(&layout).unwrap();
+    let coils = &layout.sensor_coils;
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let opts = SolverOptions::for_noise_sigma(0.0);
+    let search = GlobalSearch::default();
+    for _ in 0..10 {
+        let truth = random_pose(&mut rng);
+        let mut u = vec![0.0; model.n_coils() * coils.len()];
+        voltages6(&model, coils, &truth, &mut u).unwrap();
+        let start = initial_pose_from_coils(&model, coils, &u, &search, opts).unwrap();
+        let r = Pose6Solver::new(&model, coils, &u, &start, opts).unwrap().run();
+        let (p, a) = errors_deg_mm(&truth, &r.pose, &layout);
+        assert!(p <= 1e-6 && a <= 1e-6, "{truth:?}: {p} mm, {a}°");
+    }
+}
+
+#[test]
+fn monte_carlo_roll_error_is_within_10_percent_of_the_crlb() {
+    // 24 of the paper's poses (every 30th, with the roll of `accuracy`), 100 noisy draws each at
+    // −100 dBW: the RMS roll error over 2400 solves has a relative standard error of about
+    // 1/√(2·2400) ≈ 1.5 % for equal variances (more with the spread of the poses' variances).
+    let base = preset("b").unwrap();
+    let poses: Vec<Pose6> = poses6_of(&TestVolume::paper()).into_iter().step_by(30).collect();
+    let angles = [5.0, 10.0, 20.0, 45.0, 90.0];
+    let rows = roll_experiment(&base, &angles, &poses, 100, NoiseModel::Dbw(-100.0), 3).unwrap();
+    for r in &rows {
+        let ratio = r.roll_rms_deg / r.roll_crlb_deg;
+        eprintln!("{r:?} ratio {ratio}");
+        assert!((ratio - 1.0).abs() <= 0.10, "{r:?}: Monte-Carlo/CRLB = {ratio}");
+        assert_eq!(r.failed, 0);
+    }
+    // The roll noise falls as the coils open up (SPEC: ∝ 1/sin(α/2)).
+    for w in rows.windows(2) {
+        assert!(w[1].roll_crlb_deg < w[0].roll_crlb_deg);
+    }
+}
+
+#[test]
+fn coincident_coil_axes_are_a_clear_error_in_a_layout_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml"))
+        .unwrap()
+        .replace("axis_phi_deg = 180.0", "axis_phi_deg = 0.0");
+    std::fs::write(&path, text).unwrap();
+    let e = load_layout(&path).unwrap_err().to_string();
+    assert!(e.contains("bad.toml:") && e.contains("sensor coil 2") && e.contains("roll"), "{e}");
+}
+
+#[test]
+fn forward_then_solve_without_init_through_the_cli_round_trips_6dof_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
+    let poses = dir.path().join("poses.csv");
+    let u = dir.path().join("u.csv");
+    let est = dir.path().join("est.csv");
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let truth: Vec<Pose6> = (0..4).map(|_| random_pose(&mut rng)).collect();
+    emtsim::sim::pose6_csv::write_poses6(&poses, &truth).unwrap();
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_emtsim"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    };
+    let p = |x: &std::path::PathBuf| x.to_str().unwrap().to_string();
+    run(&["forward", "--layout", layout, "--poses", &p(&poses), "--out", &p(&u)]);
+    let header = std::fs::read_to_string(&u).unwrap();
+    assert!(header.starts_with("u1_1_v,u1_2_v,"), "{}", &header[..40]);
+    assert!(header.lines().next().unwrap().ends_with(",u2_8_v"));
+    run(&["solve", "--layout", layout, "--voltages", &p(&u), "--out", &p(&est)]);
+    let text = std::fs::read_to_string(&est).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("x_mm,y_mm,z_mm,qw,qx,qy,qz,residual_v,iterations,converged")
+    );
+    let layout = layout_6dof();
+    for (line, t) in lines.zip(&truth) {
+        let v: Vec<f64> = line.split(',').take(7).map(|s| s.parse().unwrap()).collect();
+        let e = Pose6::from_mm_quat(v.try_into().unwrap()).unwrap();
+        let (pe, ae) = errors_deg_mm(t, &e, &layout);
+        assert!(pe <= 1e-6 && ae <= 1e-6, "{pe} mm {ae}°");
+    }
+}
