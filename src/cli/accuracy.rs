@@ -1,8 +1,7 @@
 //! `emtsim accuracy`: the accuracy experiment of paper section 3.2 for one layout.
 
 use super::common::{
-    LayoutSource, NoiseArgs, noise_label, parse_grid, print_json, progress_bar, summary_json,
-    summary_table,
+    LayoutSource, NoiseArgs, parse_grid, print_json, progress_bar, summary_json, summary_table,
 };
 use crate::sim::csv_io::{read_poses, write_accuracy};
 use crate::sim::{AccuracySweep, TestVolume};
@@ -45,7 +44,7 @@ pub struct Args {
 pub fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     let layout = args.layout.load()?;
-    let noise = args.noise.model()?;
+    let noise = args.noise.model_for(&layout)?;
     let volume = match (&args.poses, &args.grid) {
         (Some(path), _) => TestVolume::from_poses(&path.display().to_string(), read_poses(path)?),
         (None, Some(g)) => TestVolume::grid_with_sweep("user grid", parse_grid(g)?),
@@ -63,21 +62,21 @@ pub fn run(args: &Args) -> Result<()> {
         write_accuracy(path, &result.poses)?;
     }
     let elapsed = start.elapsed().as_secs_f64();
+    let sim = sweep.simulator();
+    super::experiment_protocol::print_chain_warnings(sim);
     if args.json {
-        print_json(&summary_json(
-            &layout.name,
-            n,
-            noise,
-            args.seed,
-            &result.summary,
-            elapsed,
-        ))?;
+        let mut v = summary_json(&layout.name, n, noise, args.seed, &result.summary, elapsed);
+        if let Some(e) = sim.electronics_json() {
+            v["noise_dbw"] = serde_json::json!(sim.noise_dbw());
+            v["electronics"] = e;
+        }
+        print_json(&v)?;
     } else {
         println!(
             "layout {} — {} poses, {}, seed {}",
             layout.name,
             n,
-            noise_label(noise),
+            super::experiment_protocol::simulator_noise_label(sim),
             args.seed
         );
         if !layout.description.is_empty() {

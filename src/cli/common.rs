@@ -53,6 +53,26 @@ impl NoiseArgs {
         self.model_or(Some(crate::sim::constants::PAPER_NOISE_DBW))
     }
 
+    /// The explicit choice: `Some(None)` for --no-noise, `Some(level)` for --noise-dbw, `None`
+    /// when neither is given.
+    pub fn requested(&self) -> Result<Option<NoiseModel>> {
+        if self.no_noise || self.noise_dbw.is_some() {
+            Ok(Some(self.model_or(None)?))
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// The noise of a run on `layout`: with a measurement chain (`[electronics]`) the chain's
+    /// noise unless --no-noise (an explicit --noise-dbw is an error), else [`Self::model`].
+    pub fn model_for(&self, layout: &Layout) -> Result<NoiseModel> {
+        Ok(crate::sim::measurement_simulator::noise_for_layout(
+            layout,
+            self.requested()?,
+            self.model()?,
+        )?)
+    }
+
     /// The noise model with `default` when neither option is given.
     pub fn model_or(&self, default: Option<f64>) -> Result<NoiseModel> {
         if self.no_noise {

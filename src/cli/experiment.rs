@@ -34,6 +34,12 @@ pub enum Which {
     Calibration(CalibrationArgs),
     /// Kalman filtering of a tracked constant-velocity trajectory (100 samples at 1 Hz).
     Kalman(KalmanArgs),
+    /// The standard accuracy protocol (Hummel et al. 2005): jitter, 50 mm grid distance errors,
+    /// the 32-step rotation test, trueness and precision.
+    Protocol(super::experiment_protocol::ProtocolArgs),
+    /// Accuracy with metal near the tracker against without, its detection by the fit residual
+    /// and the quadrature, and the error against the sensor–metal distance.
+    Distortion(super::experiment_distortion::DistortionArgs),
 }
 
 /// Options of `emtsim experiment calibration`.
@@ -120,6 +126,8 @@ pub fn run(args: &Args) -> Result<()> {
     match &args.which {
         Which::Calibration(a) => run_calibration(a),
         Which::Kalman(a) => run_kalman(a),
+        Which::Protocol(a) => super::experiment_protocol::run(a),
+        Which::Distortion(a) => super::experiment_distortion::run(a),
     }
 }
 

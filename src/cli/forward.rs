@@ -1,8 +1,9 @@
 //! `emtsim forward`: simulated voltages for poses (paper eqs. 1–3).
 
-use crate::sim::csv_io::{read_poses, write_voltages};
+use crate::sim::csv_io::{read_poses, voltage_header, write_rows, write_voltages};
 use crate::sim::layout_file::load_layout;
-use crate::sim::{ForwardModel, NoiseModel, SimError};
+use crate::sim::measurement_simulator::{Measured, MeasurementSimulator};
+use crate::sim::{NoiseModel, SimError};
 use anyhow::{Result, bail};
 use rayon::prelude::*;
 use std::path::PathBuf;
@@ -25,6 +26,10 @@ pub struct Args {
     /// Output CSV (u1_v,…,uN_v, one row per pose).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
+    /// Add the quadrature voltages q1_v,…,qN_v after the in-phase ones (non-zero with
+    /// distorters or a measurement chain).
+    #[arg(long)]
+    pub quadrature: bool,
 }
 
 /// Runs `emtsim forward`.
@@ -36,13 +41,28 @@ pub fn run(args: &Args) -> Result<()> {
     {
         bail!("--noise-dbw: {db} is not a finite number");
     }
-    let noise = NoiseModel::from_dbw(args.noise_dbw);
-    let model = ForwardModel::new(&layout)?;
-    let voltages: Vec<Vec<f64>> = poses
+    let noise = if layout.electronics.is_some() {
+        if args.noise_dbw.is_some() {
+            bail!(
+                "--noise-dbw: the layout's [electronics] sets the noise (its chain is sampled); drop --noise-dbw"
+            );
+        }
+        crate::sim::measurement_simulator::CHAIN_NOISE
+    } else {
+        NoiseModel::from_dbw(args.noise_dbw)
+    };
+    let sim = MeasurementSimulator::new(&layout, noise, args.seed)?;
+    if let Some(c) = sim.chain() {
+        for w in c.warnings() {
+            eprintln!("warning: {w}");
+        }
+    }
+    let measured: Vec<Measured> = poses
         .par_iter()
         .enumerate()
         .map(|(j, pose)| {
-            let mut u = model.voltages_vec(pose).map_err(|e| match e {
+            let mut m = Measured::zeros(sim.n_coils());
+            sim.measure(pose, j as u64, &mut m).map_err(|e| match e {
                 SimError::PoseOnCoil { coil, .. } => SimError::File {
                     path: args.poses.clone(),
                     line: j + 2,
@@ -51,10 +71,27 @@ pub fn run(args: &Args) -> Result<()> {
                 },
                 other => other,
             })?;
-            noise.apply_indexed(&mut u, args.seed, j as u64);
-            Ok(u)
+            Ok(m)
         })
         .collect::<Result<_, SimError>>()?;
-    write_voltages(&args.out, &voltages)?;
+    if args.quadrature {
+        let n = sim.n_coils();
+        let mut header = voltage_header(n);
+        header.extend((1..=n).map(|i| format!("q{i}_v")));
+        write_rows(
+            &args.out,
+            &header,
+            measured.iter().map(|m| {
+                m.in_phase
+                    .iter()
+                    .chain(&m.quadrature)
+                    .map(|v| format!("{v}"))
+                    .collect::<Vec<_>>()
+            }),
+        )?;
+    } else {
+        let voltages: Vec<Vec<f64>> = measured.into_iter().map(|m| m.in_phase).collect();
+        write_voltages(&args.out, &voltages)?;
+    }
     Ok(())
 }

@@ -11,6 +11,8 @@ pub mod common;
 pub mod crlb;
 pub mod evaluate_objective;
 pub mod experiment;
+pub mod experiment_distortion;
+pub mod experiment_protocol;
 pub mod forward;
 pub mod optimize;
 pub mod report;

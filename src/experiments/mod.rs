@@ -10,11 +10,15 @@
 //! - [`layout_objective`], [`layout_constraints`], [`layout_optimizer`]: the layout optimisation
 //!   of section 3.3 (objectives F1, F2; eq. 11 and the region constraints).
 //! - [`crlb`]: Cramér–Rao lower bounds of the pose (beyond the paper).
+//! - [`distortion_experiment`]: accuracy with metal against without, and its detection.
+//! - [`accuracy_protocol`]: the standard accuracy protocol of trackers (Hummel et al. 2005).
 
+pub mod accuracy_protocol;
 pub mod calibration;
 pub mod calibration_experiment;
 pub mod constant_velocity_kalman;
 pub mod crlb;
+pub mod distortion_experiment;
 pub mod kalman_experiment;
 pub mod layout_constraints;
 pub mod layout_objective;

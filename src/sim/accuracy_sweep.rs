@@ -9,6 +9,7 @@ use super::error::{Result, SimError};
 use super::error_metrics::{ErrorSummary, PoseErrors};
 use super::forward_model::ForwardModel;
 use super::layout::Layout;
+use super::measurement_simulator::{Measured, MeasurementSimulator};
 use super::noise::NoiseModel;
 use super::pose::Pose;
 use super::pose_solver::{SolveReport, SolverOptions, solve_with_retries};
@@ -52,6 +53,8 @@ impl SweepResult {
 #[derive(Clone, Debug)]
 pub struct AccuracySweep {
     model: ForwardModel,
+    /// The true system: distorters and measurement chain of the layout, if any.
+    simulator: MeasurementSimulator,
     /// The true sensor poses.
     pub volume: TestVolume,
     /// The noise added to the simulated measurement.
@@ -65,9 +68,11 @@ pub struct AccuracySweep {
 impl AccuracySweep {
     /// A sweep of `layout` over `volume`.
     pub fn new(layout: &Layout, volume: TestVolume, noise: NoiseModel, seed: u64) -> Result<Self> {
+        let simulator = MeasurementSimulator::new(layout, noise, seed)?;
         Ok(Self {
             model: ForwardModel::new(layout)?,
-            options: SolverOptions::for_noise_sigma(noise.sigma_v()),
+            options: SolverOptions::for_noise_sigma(simulator.solver_sigma_v()),
+            simulator,
             volume,
             noise,
             seed,
@@ -79,16 +84,19 @@ impl AccuracySweep {
         &self.model
     }
 
-    /// The simulated measurement at pose `j`: the model's voltages plus that pose's noise.
+    /// The simulated measurement: distorters and measurement chain of the layout, if any.
+    pub fn simulator(&self) -> &MeasurementSimulator {
+        &self.simulator
+    }
+
+    /// The simulated measurement at pose `j`: the true system's in-phase voltages (with the
+    /// layout's distorters) plus that pose's noise (the AWGN, or the layout's chain).
     pub fn measured(&self, j: usize) -> Result<Vec<f64>> {
         let pose = &self.volume.poses[j];
-        let mut u = vec![0.0; self.model.n_coils()];
-        self.model.voltages(pose, &mut u).map_err(|e| match e {
-            SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil { pose: j, coil },
-            other => other,
-        })?;
-        self.noise.apply_indexed(&mut u, self.seed, j as u64);
-        Ok(u)
+        let mut m = Measured::zeros(self.model.n_coils());
+        self.simulator
+            .measure_with(self.noise, self.seed, pose, j as u64, &mut m)?;
+        Ok(m.in_phase)
     }
 
     /// The result at pose `j`.

@@ -64,11 +64,14 @@ impl ForwardModel {
     pub fn new(layout: &Layout) -> Result<Self> {
         layout.validate()?;
         let volts_per_tesla = layout.sensor.volts_per_tesla(layout.frequency_hz);
-        let scale = volts_per_tesla * MU0_OVER_4PI;
         let channels = layout
             .coils
             .iter()
-            .map(|c| {
+            .enumerate()
+            .map(|(i, c)| {
+                // Each coil's voltage scales with its own ω (frequency multiplexing).
+                let scale =
+                    layout.sensor.volts_per_tesla(layout.coil_frequency_hz(i)) * MU0_OVER_4PI;
                 let k = c.moment() * scale;
                 Channel {
                     centre: c.position,
@@ -95,7 +98,8 @@ impl ForwardModel {
         self.channels[i].centre
     }
 
-    /// Volts per tesla of flux density along the sensor axis, `−ω μ_core N_s A_s G`.
+    /// Volts per tesla of flux density along the sensor axis, `−ω μ_core N_s A_s G`, at the
+    /// layout's f (a coil with its own `frequency_hz` scales by `f_i/f`).
     pub fn volts_per_tesla(&self) -> f64 {
         self.volts_per_tesla
     }
@@ -139,7 +143,7 @@ impl ForwardModel {
     }
 
     /// Scaled field `∂U_i/∂n` (V) of every channel at `position`: the voltage each channel would
-    /// induce per unit of the axis vector. Equal to `volts_per_tesla · B_i`.
+    /// induce per unit of the axis vector. Equal to `−ω_i μ_core N_s A_s G · B_i` (coil i's own ω).
     pub fn axis_gradients_at(&self, position: DVec3, out: &mut [DVec3]) -> Result<()> {
         for (i, o) in out.iter_mut().enumerate() {
             let (d, r2) = self.offset(i, position)?;

@@ -23,6 +23,8 @@ pub struct TransmitterCoil {
     pub turns: f64,
     /// Current amplitude I_t, amperes.
     pub current_a: f64,
+    /// Drive frequency of this coil (frequency multiplexing), Hz; `None`: the layout's f.
+    pub frequency_hz: Option<f64>,
 }
 
 impl TransmitterCoil {
@@ -36,6 +38,7 @@ impl TransmitterCoil {
             height_m: TRANSMITTER_HEIGHT_M,
             turns: TRANSMITTER_TURNS,
             current_a: transmitter_current_a(),
+            frequency_hz: None,
         }
     }
 
@@ -115,6 +118,10 @@ pub struct Layout {
     pub sensor: SensorCoil,
     /// Excitation frequency f, Hz.
     pub frequency_hz: f64,
+    /// Metal near the tracker (SPEC "Distorters"); empty: none.
+    pub distorters: Vec<super::distorter::Distorter>,
+    /// The measurement chain (`[electronics]`); `None`: the paper's AWGN on the amplitudes.
+    pub electronics: Option<super::measurement_chain::Electronics>,
 }
 
 impl Layout {
@@ -136,7 +143,14 @@ impl Layout {
             coils,
             sensor: SensorCoil::default(),
             frequency_hz: FREQUENCY_HZ,
+            distorters: Vec::new(),
+            electronics: None,
         }
+    }
+
+    /// Drive frequency of coil `i` (0-based), Hz: its own `frequency_hz` or the layout's f.
+    pub fn coil_frequency_hz(&self, i: usize) -> f64 {
+        self.coils[i].frequency_hz.unwrap_or(self.frequency_hz)
     }
 
     /// Angular frequency ω = 2πf, rad/s.
@@ -191,6 +205,9 @@ impl Layout {
             positive(format!("coil {k}: height_mm"), c.height_m)?;
             positive(format!("coil {k}: turns"), c.turns)?;
             positive(format!("coil {k}: current_a"), c.current_a)?;
+            if let Some(f) = c.frequency_hz {
+                positive(format!("coil {k}: frequency_hz"), f)?;
+            }
         }
         for i in 0..self.coils.len() {
             for j in i + 1..self.coils.len() {
@@ -200,6 +217,10 @@ impl Layout {
                     return Err(SimError::CoincidentCoils(i + 1, j + 1));
                 }
             }
+        }
+        super::distorter::validate_distorters(self)?;
+        if let Some(e) = &self.electronics {
+            e.validate()?;
         }
         Ok(())
     }

@@ -20,8 +20,10 @@
 //! z_mm = 0.0
 //! phi_deg = 0.0
 //! theta_deg = 0.0
-//! # radius_mm, height_mm, turns, current_a: optional per-coil overrides
+//! # radius_mm, height_mm, turns, current_a, frequency_hz: optional per-coil overrides
 //! ```
+//! Optional: `[electronics]` (the measurement chain, [`super::electronics_file`]) and
+//! `[[distorter]]` tables (metal, [`super::distorter_file`]).
 //! Unknown keys are errors. Every error names the file, the line and the field.
 
 use super::atomic_write::write_string_atomic;
@@ -45,6 +47,10 @@ struct LayoutDoc {
     sensor: SensorDoc,
     #[serde(default)]
     coil: Vec<CoilDoc>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    electronics: Option<super::electronics_file::ElectronicsDoc>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    distorter: Vec<super::distorter_file::DistorterDoc>,
 }
 
 #[derive(Serialize, Deserialize, Debug)]
@@ -106,6 +112,8 @@ struct CoilDoc {
     turns: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     current_a: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    frequency_hz: Option<f64>,
 }
 
 /// 1-based line of byte `offset` in `text`.
@@ -134,6 +142,10 @@ fn find_key_line(text: &str, table: Option<&str>, index: usize, key: &str) -> us
         if l.starts_with('[') {
             in_target = match table {
                 Some("coil") if l.starts_with("[[coil]]") => {
+                    seen += 1;
+                    seen == index + 1
+                }
+                Some("distorter") if l.starts_with("[[distorter]]") => {
                     seen += 1;
                     seen == index + 1
                 }
@@ -173,6 +185,7 @@ pub fn parse_layout(text: &str, path: &Path) -> Result<Layout> {
             height_m: c.height_mm.unwrap_or(t.height_mm) * 1e-3,
             turns: c.turns.unwrap_or(t.turns),
             current_a: c.current_a.unwrap_or(t.current_a),
+            frequency_hz: c.frequency_hz,
         })
         .collect();
     let layout = Layout {
@@ -192,9 +205,12 @@ pub fn parse_layout(text: &str, path: &Path) -> Result<Layout> {
             amplifier_gain: doc.sensor.amplifier_gain,
         },
         frequency_hz: t.frequency_hz,
+        distorters: doc.distorter.iter().map(Into::into).collect(),
+        electronics: doc.electronics.as_ref().map(Into::into),
     };
     layout
         .validate()
+        .and_then(|_| super::measurement_chain::MeasurementChain::new(&layout).map(|_| ()))
         .map_err(|e| locate_validation_error(e, text, path, &doc))?;
     Ok(layout)
 }
@@ -220,6 +236,12 @@ fn locate_validation_error(e: SimError, text: &str, path: &Path, doc: &LayoutDoc
                 (Some("transmitter"), 0, key.to_string())
             } else if let Some(key) = field.strip_prefix("sensor: ") {
                 (Some("sensor"), 0, key.to_string())
+            } else if let Some(key) = field.strip_prefix("electronics: ") {
+                (Some("electronics"), 0, key.to_string())
+            } else if let Some(rest) = field.strip_prefix("distorter ") {
+                let (k, key) = rest.split_once(": ").unwrap_or((rest, "kind"));
+                let k: usize = k.parse().unwrap_or(1);
+                (Some("distorter"), k - 1, key.to_string())
             } else {
                 (Some("transmitter"), 0, field.clone())
             };
@@ -293,8 +315,11 @@ pub fn layout_to_toml(layout: &Layout) -> String {
                 height_mm: differs(c.height_m * 1e3, first.height_m * 1e3),
                 turns: differs(c.turns, first.turns),
                 current_a: differs(c.current_a, first.current_a),
+                frequency_hz: c.frequency_hz,
             })
             .collect(),
+        electronics: layout.electronics.as_ref().map(Into::into),
+        distorter: layout.distorters.iter().map(Into::into).collect(),
     };
     toml::to_string(&doc).expect("a layout always serialises")
 }

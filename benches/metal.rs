@@ -1,0 +1,136 @@
+//! Benchmarks of issue 8: the distorted forward model against the undistorted one, a 726-pose
+//! accuracy map with two distorters on one core, and the measurement chain at a 5000-sample
+//! window. Run with `cargo bench --no-default-features --bench metal`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use emtsim::sim::distorted_model::DistortedModel;
+use emtsim::sim::distorter::{Distorter, PlaneDistorter, PlaneMaterial, SphereDistorter};
+use emtsim::sim::measurement_chain::Electronics;
+use emtsim::sim::measurement_simulator::{CHAIN_NOISE, Measured, MeasurementSimulator};
+use emtsim::sim::presets::preset;
+use emtsim::sim::{AccuracySweep, ForwardModel, Layout, NoiseModel, TestVolume};
+use glam::DVec3;
+use std::hint::black_box;
+
+fn sphere() -> Distorter {
+    Distorter::Sphere(SphereDistorter {
+        centre: DVec3::new(0.3, 0.0, 0.3),
+        radius_m: 0.02,
+        conductivity_s_per_m: 3.5e7,
+        relative_permeability: 1.0,
+    })
+}
+
+fn plane() -> Distorter {
+    Distorter::Plane(PlaneDistorter {
+        point: DVec3::new(0.0, 0.0, -0.1),
+        normal: DVec3::Z,
+        material: PlaneMaterial::Conductor,
+    })
+}
+
+fn layout_with(d: Vec<Distorter>) -> Layout {
+    let mut l = preset("b").unwrap();
+    l.distorters = d;
+    l
+}
+
+fn forward(c: &mut Criterion) {
+    let poses = TestVolume::paper().poses;
+    let plain = ForwardModel::new(&preset("b").unwrap()).unwrap();
+    let mut u = vec![0.0; 8];
+    let mut q = vec![0.0; 8];
+    c.bench_function("forward_undistorted_8ch", |b| {
+        let mut j = 0;
+        b.iter(|| {
+            j = (j + 1) % poses.len();
+            plain.voltages(black_box(&poses[j]), &mut u).unwrap();
+            black_box(&u);
+        })
+    });
+    for (name, d) in [
+        ("forward_sphere_8ch", vec![sphere()]),
+        ("forward_plane_8ch", vec![plane()]),
+        ("forward_sphere_plane_8ch", vec![sphere(), plane()]),
+    ] {
+        let model = DistortedModel::new(&layout_with(d)).unwrap();
+        c.bench_function(name, |b| {
+            let mut j = 0;
+            b.iter(|| {
+                j = (j + 1) % poses.len();
+                let p = &poses[j];
+                model
+                    .voltages_at(black_box(p.position), p.axis(), &mut u, &mut q)
+                    .unwrap();
+                black_box((&u, &q));
+            })
+        });
+    }
+}
+
+fn map_two_distorters(c: &mut Criterion) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    for (name, d) in [
+        ("map_726_undistorted_1core", vec![]),
+        ("map_726_two_distorters_1core", vec![sphere(), plane()]),
+    ] {
+        let sweep = AccuracySweep::new(
+            &layout_with(d),
+            TestVolume::paper(),
+            NoiseModel::Dbw(-100.0),
+            1,
+        )
+        .unwrap();
+        c.bench_function(name, |b| {
+            b.iter(|| pool.install(|| black_box(sweep.run().unwrap())))
+        });
+    }
+}
+
+fn chain(c: &mut Criterion) {
+    let mut l = preset("b").unwrap();
+    for (i, coil) in l.coils.iter_mut().enumerate() {
+        coil.frequency_hz = Some(1000.0 + 100.0 * i as f64);
+    }
+    let base = Electronics {
+        sample_rate_hz: 100_000.0,
+        window_samples: 5000,
+        noise_density_v_per_sqrt_hz: 4.5e-8,
+        adc_bits: None,
+        adc_range_v: None,
+        mains_hz: None,
+        mains_amplitude_v: 0.0,
+    };
+    let pose = emtsim::sim::Pose::from_mm_deg(0.0, 0.0, 200.0, 10.0, 60.0);
+    for (name, e) in [
+        ("chain_5000_white", base.clone()),
+        (
+            "chain_5000_adc16_mains",
+            Electronics {
+                adc_bits: Some(16),
+                adc_range_v: Some(2.0),
+                mains_hz: Some(50.0),
+                mains_amplitude_v: 1e-4,
+                ..base.clone()
+            },
+        ),
+    ] {
+        l.electronics = Some(e);
+        let sim = MeasurementSimulator::new(&l, CHAIN_NOISE, 1).unwrap();
+        let mut m = Measured::zeros(8);
+        c.bench_function(name, |b| {
+            let mut k = 0u64;
+            b.iter(|| {
+                k += 1;
+                sim.measure(black_box(&pose), k, &mut m).unwrap();
+                black_box(&m);
+            })
+        });
+    }
+}
+
+criterion_group!(benches, forward, map_two_distorters, chain);
+criterion_main!(benches);

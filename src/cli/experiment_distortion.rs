@@ -1,0 +1,359 @@
+//! `emtsim experiment distortion`: accuracy with metal against without, its detection, and the
+//! error against the sensor–metal distance.
+
+use super::common::{NoiseArgs, json_num, parse_grid, print_json, progress_bar};
+use super::experiment::OptionalLayout;
+use crate::experiments::distortion_experiment::{
+    DETECTION_ERROR_M, Detection, DistortionPose, DistortionSetup, SWEEP_DISTANCES_M, SweepPoint,
+    error_stats_mm, sweep_distance,
+};
+use crate::sim::csv_io::write_rows;
+use crate::sim::distorter::{Distorter, PlaneDistorter, PlaneMaterial, SphereDistorter};
+use crate::sim::distorter_file::{distorter_key_line, parse_distorters};
+use crate::sim::layout_file::load_layout;
+use crate::sim::presets::preset;
+use crate::sim::{Pose, SimError, TestVolume};
+use anyhow::{Context, Result, bail};
+use glam::DVec3;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Options of `emtsim experiment distortion`.
+#[derive(clap::Args, Debug)]
+pub struct DistortionArgs {
+    #[command(flatten)]
+    pub layout: OptionalLayout,
+    /// A TOML file of `[[distorter]]` tables, added to the layout's own.
+    #[arg(long, value_name = "FILE")]
+    pub distorter: Option<PathBuf>,
+    /// A sphere: x,y,z,radius (mm),conductivity (S/m),relative permeability.
+    #[arg(
+        long,
+        value_name = "X,Y,Z,R,SIGMA,MUR",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    pub sphere: Vec<f64>,
+    /// A plane: x,y,z (a point, mm),nx,ny,nz (normal, towards the tracker),conductor|ferromagnetic.
+    #[arg(
+        long,
+        value_name = "X,Y,Z,NX,NY,NZ,MATERIAL",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    pub plane: Vec<String>,
+    /// Noise on the voltages (default −100 dBW).
+    #[command(flatten)]
+    pub noise: NoiseArgs,
+    /// Seed of the noise (one stream per pose; with and without metal draw the same noise).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// A user grid instead of the paper's 726 poses: xmin,xmax,xstep,ymin,ymax,ystep,zmin,zmax,zstep (mm).
+    #[arg(
+        long,
+        value_name = "MM",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    pub grid: Option<Vec<f64>>,
+    /// Also sweep the distance between the sensor and the (first) distorter: 5 … 300 mm.
+    #[arg(long)]
+    pub sweep_distance: bool,
+    /// The sensor pose of the distance sweep: x,y,z (mm),phi,theta (deg).
+    #[arg(
+        long,
+        value_name = "X,Y,Z,PHI,THETA",
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        default_value = "0,0,200,0,90"
+    )]
+    pub sensor: Vec<f64>,
+    /// Write the per-pose report here.
+    #[arg(long, value_name = "OUT")]
+    pub csv: Option<PathBuf>,
+    /// Print one JSON object instead of the tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn cli_sphere(v: &[f64]) -> Result<Distorter> {
+    if v.len() != 6 {
+        bail!(
+            "--sphere: expected 6 numbers x,y,z,radius (mm),conductivity (S/m),relative permeability, got {}",
+            v.len()
+        );
+    }
+    Ok(Distorter::Sphere(SphereDistorter {
+        centre: DVec3::new(v[0], v[1], v[2]) * 1e-3,
+        radius_m: v[3] * 1e-3,
+        conductivity_s_per_m: v[4],
+        relative_permeability: v[5],
+    }))
+}
+
+fn cli_plane(v: &[String]) -> Result<Distorter> {
+    if v.len() != 7 {
+        bail!(
+            "--plane: expected x,y,z (mm),nx,ny,nz,conductor|ferromagnetic (7 values), got {}",
+            v.len()
+        );
+    }
+    let mut n = [0.0; 6];
+    for (i, s) in v[..6].iter().enumerate() {
+        n[i] = s
+            .trim()
+            .parse()
+            .with_context(|| format!("--plane: value {} '{s}' is not a number", i + 1))?;
+    }
+    let material = match v[6].trim() {
+        "conductor" => PlaneMaterial::Conductor,
+        "ferromagnetic" => PlaneMaterial::Ferromagnetic,
+        other => bail!("--plane: material '{other}' is neither conductor nor ferromagnetic"),
+    };
+    let normal = DVec3::new(n[3], n[4], n[5]);
+    Ok(Distorter::Plane(PlaneDistorter {
+        point: DVec3::new(n[0], n[1], n[2]) * 1e-3,
+        normal: normal.try_normalize().unwrap_or(normal),
+        material,
+    }))
+}
+
+fn pose_row(p: &DistortionPose) -> Vec<String> {
+    let mut r: Vec<String> = p.truth.to_mm_deg().iter().map(|v| v.to_string()).collect();
+    r.extend([
+        (p.with_metal.position_m * 1e3).to_string(),
+        (p.without_metal.position_m * 1e3).to_string(),
+        p.with_metal.axis_rad.to_degrees().to_string(),
+        p.without_metal.axis_rad.to_degrees().to_string(),
+        p.residual_v.to_string(),
+        p.quadrature_v.to_string(),
+        p.flagged.to_string(),
+        p.converged.to_string(),
+    ]);
+    r
+}
+
+/// The CSV header of the per-pose report.
+pub const CSV_HEADER: [&str; 13] = [
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "phi_deg",
+    "theta_deg",
+    "pos_err_metal_mm",
+    "pos_err_clean_mm",
+    "axis_err_metal_deg",
+    "axis_err_clean_deg",
+    "residual_v",
+    "quadrature_v",
+    "flagged",
+    "converged",
+];
+
+fn sweep_json(points: &[SweepPoint]) -> serde_json::Value {
+    serde_json::Value::Array(
+        points
+            .iter()
+            .map(|p| match &p.result {
+                Ok(r) => serde_json::json!({
+                    "distance_mm": p.distance_m * 1e3,
+                    "position_error_mm": json_num(r.with_metal.position_m * 1e3),
+                    "axis_error_deg": json_num(r.with_metal.axis_rad.to_degrees()),
+                    "residual_v": json_num(r.residual_v),
+                    "quadrature_v": json_num(r.quadrature_v),
+                    "flagged": r.flagged,
+                }),
+                Err(why) => serde_json::json!({"distance_mm": p.distance_m * 1e3, "skipped": why}),
+            })
+            .collect(),
+    )
+}
+
+/// Runs `emtsim experiment distortion`.
+pub fn run(args: &DistortionArgs) -> Result<()> {
+    let start = Instant::now();
+    let mut layout = match (&args.layout.preset, &args.layout.layout) {
+        (_, Some(path)) => load_layout(path)?,
+        (Some(p), None) => preset(p)?,
+        (None, None) => preset("b")?,
+    };
+    let own = layout.distorters.len();
+    let mut file_text = None;
+    if let Some(path) = &args.distorter {
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        layout.distorters.extend(parse_distorters(&text, path)?);
+        file_text = Some((path.clone(), text));
+    }
+    if !args.sphere.is_empty() {
+        layout.distorters.push(cli_sphere(&args.sphere)?);
+    }
+    if !args.plane.is_empty() {
+        layout.distorters.push(cli_plane(&args.plane)?);
+    }
+    if let Err(e) = layout.validate() {
+        // Errors of the distorters from the file name its line.
+        if let (SimError::InvalidValue { field, reason }, Some((path, text))) = (&e, &file_text)
+            && let Some(rest) = field.strip_prefix("distorter ")
+        {
+            let (k, key) = rest.split_once(": ").unwrap_or((rest, ""));
+            let k: usize = k.parse().unwrap_or(0);
+            let from_file = layout.distorters.len()
+                - own
+                - usize::from(!args.sphere.is_empty())
+                - usize::from(!args.plane.is_empty());
+            if k > own && k <= own + from_file {
+                let line = distorter_key_line(text, k - own - 1, key);
+                bail!(SimError::File {
+                    path: path.clone(),
+                    line,
+                    field: format!("distorter {}: {key}", k - own),
+                    reason: reason.clone(),
+                });
+            }
+        }
+        return Err(e.into());
+    }
+    let noise = args.noise.model_for(&layout)?;
+    let volume = match &args.grid {
+        Some(g) => TestVolume::grid_with_sweep("user grid", parse_grid(g)?),
+        None => TestVolume::paper(),
+    };
+    let setup = DistortionSetup::new(&layout, noise, args.seed)?;
+    super::experiment_protocol::print_chain_warnings(setup.simulator());
+    let bar = progress_bar(volume.len() as u64, "distortion");
+    let poses = setup.run_volume(&volume, |done, _| {
+        bar.set_position(done as u64);
+        true
+    })?;
+    bar.finish_and_clear();
+    let sweep = if args.sweep_distance {
+        if args.sensor.len() != 5 {
+            bail!("--sensor: expected 5 numbers x,y,z (mm),phi,theta (deg)");
+        }
+        let s = &args.sensor;
+        let sensor = Pose::from_mm_deg(s[0], s[1], s[2], s[3], s[4]);
+        let mut base = layout.clone();
+        base.distorters.clear();
+        Some(sweep_distance(
+            &base,
+            &layout.distorters[0],
+            &sensor,
+            &SWEEP_DISTANCES_M,
+            noise,
+            args.seed,
+        )?)
+    } else {
+        None
+    };
+    if let Some(path) = &args.csv {
+        let header: Vec<String> = CSV_HEADER.iter().map(|s| s.to_string()).collect();
+        write_rows(path, &header, poses.iter().map(pose_row))?;
+    }
+    let detection = Detection::of(&poses);
+    let (with, without) = error_stats_mm(&poses);
+    let th = setup.thresholds;
+    let sim = setup.simulator();
+    if args.json {
+        let stats = |s: &crate::sim::Stats| {
+            serde_json::json!({"mean": json_num(s.mean), "rms": json_num(s.rms), "max": json_num(s.max),
+                "p95": json_num(s.p95), "median": json_num(s.median)})
+        };
+        let mut v = serde_json::json!({
+            "layout": layout.name,
+            "noise_dbw": sim.noise_dbw(),
+            "seed": args.seed,
+            "poses": poses.len(),
+            "distorters": layout.distorters.len(),
+            "position_mm_with_metal": stats(&with),
+            "position_mm_without_metal": stats(&without),
+            "detection": {
+                "error_threshold_mm": DETECTION_ERROR_M * 1e3,
+                "residual_threshold_v": th.residual_v,
+                "quadrature_threshold_v": th.quadrature_v,
+                "poses_over_1mm": detection.over_1mm,
+                "flagged": detection.flagged,
+                "recall": detection.recall,
+                "false_alarms": detection.false_alarms,
+            },
+            "failed": poses.iter().filter(|p| !p.converged).count(),
+            "elapsed_s": start.elapsed().as_secs_f64(),
+        });
+        if let Some(e) = sim.electronics_json() {
+            v["electronics"] = e;
+        }
+        if let Some(s) = &sweep {
+            v["sweep"] = sweep_json(s);
+        }
+        return print_json(&v);
+    }
+    println!(
+        "distortion: layout {}, {} distorter(s), {} poses, {}, seed {}",
+        layout.name,
+        layout.distorters.len(),
+        poses.len(),
+        super::experiment_protocol::simulator_noise_label(sim),
+        args.seed
+    );
+    println!(
+        "{:<28}{:>10}{:>10}{:>10}{:>10}{:>10}",
+        "position error (mm)", "mean", "rms", "max", "p95", "median"
+    );
+    for (name, s) in [("with metal", &with), ("without metal", &without)] {
+        println!(
+            "{name:<28}{:>10.3}{:>10.3}{:>10.3}{:>10.3}{:>10.3}",
+            s.mean, s.rms, s.max, s.p95, s.median
+        );
+    }
+    println!(
+        "flag: residual > {:.3e} V or quadrature > {:.3e} V (noise alone exceeds each with probability 1e-3)",
+        th.residual_v, th.quadrature_v
+    );
+    println!(
+        "poses with error > 1 mm: {}, flagged {} (recall {}); flagged with error <= 1 mm (false alarms): {}; flagged in all: {}",
+        detection.over_1mm,
+        detection.over_1mm_flagged,
+        detection
+            .recall
+            .map_or("n/a".into(), |r| format!("{:.1} %", r * 100.0)),
+        detection.false_alarms,
+        detection.flagged
+    );
+    println!(
+        "failed solves with metal: {}",
+        poses.iter().filter(|p| !p.converged).count()
+    );
+    if let Some(points) = &sweep {
+        println!(
+            "distance sweep (first distorter, sensor at {:?} mm/deg):",
+            args.sensor
+        );
+        println!(
+            "{:>14}{:>18}{:>18}{:>14}{:>14}{:>9}",
+            "distance (mm)",
+            "pos error (mm)",
+            "axis error (deg)",
+            "residual (V)",
+            "quad (V)",
+            "flag"
+        );
+        for p in points {
+            match &p.result {
+                Ok(r) => println!(
+                    "{:>14.1}{:>18.4}{:>18.4}{:>14.3e}{:>14.3e}{:>9}",
+                    p.distance_m * 1e3,
+                    r.with_metal.position_m * 1e3,
+                    r.with_metal.axis_rad.to_degrees(),
+                    r.residual_v,
+                    r.quadrature_v,
+                    if r.flagged { "yes" } else { "no" }
+                ),
+                Err(why) => println!("{:>14.1}  skipped: {why}", p.distance_m * 1e3),
+            }
+        }
+    }
+    println!("elapsed {:.3} s", start.elapsed().as_secs_f64());
+    Ok(())
+}

@@ -1,0 +1,180 @@
+//! `emtsim experiment protocol`: the standard accuracy protocol (Hummel et al. 2005) on a layout.
+
+use super::common::{NoiseArgs, noise_label, print_json, progress_bar};
+use super::experiment::OptionalLayout;
+use crate::experiments::accuracy_protocol::{AccuracyProtocol, ProtocolConfig, aurora};
+use crate::sim::constants::PAPER_NOISE_DBW;
+use crate::sim::layout_file::load_layout;
+use crate::sim::measurement_simulator::MeasurementSimulator;
+use crate::sim::presets::preset;
+use anyhow::{Result, bail};
+use std::time::Instant;
+
+/// Options of `emtsim experiment protocol`.
+#[derive(clap::Args, Debug)]
+pub struct ProtocolArgs {
+    #[command(flatten)]
+    pub layout: OptionalLayout,
+    /// Noise on the voltages (default −100 dBW).
+    #[command(flatten)]
+    pub noise: NoiseArgs,
+    /// Seed of the noise (one stream per sample).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Solves per grid position and per rotation step.
+    #[arg(long, default_value_t = 100, value_name = "N")]
+    pub samples: usize,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The noise of a run for people: the chain's update rate and white-noise σ, or the AWGN level.
+pub fn simulator_noise_label(sim: &MeasurementSimulator) -> String {
+    match sim.chain() {
+        Some(c) => format!(
+            "measurement chain (update rate {:.3} Hz, white-noise amplitude sigma {:.3e} V = AWGN at {:.2} dBW)",
+            c.update_rate_hz(),
+            c.amplitude_sigma_v(),
+            sim.noise_dbw().unwrap_or(f64::NAN)
+        ),
+        None => noise_label(sim.noise),
+    }
+}
+
+/// Prints the chain's warnings on stderr.
+pub fn print_chain_warnings(sim: &MeasurementSimulator) {
+    if let Some(c) = sim.chain() {
+        for w in c.warnings() {
+            eprintln!("warning: {w}");
+        }
+    }
+}
+
+/// Runs `emtsim experiment protocol`.
+pub fn run(args: &ProtocolArgs) -> Result<()> {
+    let start = Instant::now();
+    let (layout, is_preset) = match (&args.layout.preset, &args.layout.layout) {
+        (_, Some(path)) => (load_layout(path)?, false),
+        (Some(p), None) => (preset(p)?, true),
+        (None, None) => (preset("b")?, true),
+    };
+    let noise = args.noise.model_for(&layout)?;
+    if args.samples < 2 {
+        bail!("--samples: {} is fewer than 2", args.samples);
+    }
+    let config = ProtocolConfig {
+        samples: args.samples,
+        ..ProtocolConfig::standard()
+    };
+    let simulator = MeasurementSimulator::new(&layout, noise, args.seed)?;
+    print_chain_warnings(&simulator);
+    let label = simulator_noise_label(&simulator);
+    let mut protocol = AccuracyProtocol::new(&layout, simulator, config)?;
+    let bar = progress_bar(protocol.total_steps() as u64, "protocol");
+    while let Some((done, _)) = protocol.step() {
+        bar.set_position(done as u64);
+    }
+    bar.finish_and_clear();
+    let result = protocol.finish()?;
+    if args.json {
+        return print_json(&result.to_json());
+    }
+    let c = &result.config;
+    let comparable = is_preset && noise.dbw() == Some(PAPER_NOISE_DBW);
+    println!(
+        "accuracy protocol (Hummel et al. 2005): layout {}, {label}, seed {}",
+        layout.name, args.seed
+    );
+    println!(
+        "grid {}x{}x{} positions {} mm apart from ({}, {}, {}) mm, sensor axis phi {} deg theta {} deg, {} samples each; \
+         rotation {} steps of {} deg about z at ({}, {}, {}) mm",
+        c.grid_count[0],
+        c.grid_count[1],
+        c.grid_count[2],
+        c.grid_step_m * 1e3,
+        c.grid_min.x * 1e3,
+        c.grid_min.y * 1e3,
+        c.grid_min.z * 1e3,
+        c.grid_axis.0.to_degrees(),
+        c.grid_axis.1.to_degrees(),
+        c.samples,
+        c.rotation_steps,
+        c.rotation_step_rad.to_degrees(),
+        c.rotation_centre.x * 1e3,
+        c.rotation_centre.y * 1e3,
+        c.rotation_centre.z * 1e3,
+    );
+    let (jm, jx) = result.per_position_mm(|p| p.jitter_m);
+    let (tm, tx) = result.per_position_mm(|p| p.trueness_m);
+    let (pm, px) = result.per_position_mm(|p| p.precision_m);
+    let d = result.distance_error_mm();
+    let r = result.rotation_error_deg();
+    let aurora_col = |s: String| if comparable { s } else { String::new() };
+    println!(
+        "{:<34}{:>34}{:>30}",
+        "",
+        "emtsim",
+        aurora_col("NDI Aurora (Hummel 2005)".into())
+    );
+    println!(
+        "{:<34}{:>34}{:>30}",
+        "jitter (mm), mean / max",
+        format!("{jm:.4} / {jx:.4}"),
+        aurora_col(format!("{:.2}", aurora::JITTER_MM))
+    );
+    println!(
+        "{:<34}{:>34}{:>30}",
+        "distance error (mm), mean ± SD",
+        format!("{:.4} ± {:.4}", d.mean, d.sd),
+        aurora_col(format!(
+            "{:.2} ± {:.2}",
+            aurora::DISTANCE_ERROR_MEAN_MM,
+            aurora::DISTANCE_ERROR_SD_MM
+        ))
+    );
+    println!(
+        "{:<34}{:>34}{:>30}",
+        "distance error (mm), range",
+        format!("{:.4} … {:.4}", d.min, d.max),
+        aurora_col(format!(
+            "{:.2} … {:.2}",
+            aurora::DISTANCE_ERROR_RANGE_MM.0,
+            aurora::DISTANCE_ERROR_RANGE_MM.1
+        ))
+    );
+    println!(
+        "{:<34}{:>34}",
+        "rotation error (deg), mean ± SD",
+        format!("{:.4} ± {:.4}", r.mean, r.sd)
+    );
+    println!(
+        "{:<34}{:>34}",
+        "rotation error (deg), max |err|",
+        format!("{:.4}", r.max_abs)
+    );
+    println!(
+        "{:<34}{:>34}",
+        "trueness (mm), mean / max",
+        format!("{tm:.4} / {tx:.4}")
+    );
+    println!(
+        "{:<34}{:>34}",
+        "precision (mm), mean / max",
+        format!("{pm:.4} / {px:.4}")
+    );
+    println!(
+        "{} neighbour pairs, {} positions, failed solves: {}",
+        result.distance_errors_m.len(),
+        result.positions.len(),
+        result.failed()
+    );
+    if comparable {
+        println!(
+            "the Aurora figures are a real tracker's, measured with its own field generator and \
+             electronics: a reference for scale, not a prediction of this layout"
+        );
+    }
+    println!("elapsed {:.3} s", start.elapsed().as_secs_f64());
+    Ok(())
+}

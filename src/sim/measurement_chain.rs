@@ -1,0 +1,421 @@
+//! The measurement chain of a tracker (SPEC "The measurement chain", optional `[electronics]`):
+//! the sensor signal sampled, digitised and demodulated into one in-phase and one quadrature
+//! amplitude per transmitter.
+//!
+//! Signal, time dependence `e^{jωt}`: `s(t_n) = Σ_i Re(Ũ_i e^{jω_i t_n}) + w_n + mains(t_n)`, so
+//! `s = Σ_i (U_i cos ω_i t_n − Q_i sin ω_i t_n) + …`, `t_n = n/f_s`, n = 0…N−1:
+//! - `w_n` white Gaussian noise of `σ = density · √(f_s/2)` per sample;
+//! - mains: `Σ_{h=1}^{3} (A/h) cos(2π h f_m t_n + φ_h)`, the fundamental and its first two
+//!   harmonics at half and a third of its amplitude, with phases `φ_h` drawn uniformly per update
+//!   (mains is not synchronous with the window);
+//! - optional ADC: `adc_bits` over `±adc_range_v`, mid-tread rounding to the step
+//!   `2·range/2^bits`; a sample beyond the range is clipping, an error (never silent).
+//!
+//! Demodulation is the least-squares fit of a cosine and a sine at every coil frequency over the
+//! window, `y = (AᵀA)⁻¹ Aᵀ s` with the precomputed tables `A` (N × 2K) and normal matrix; for
+//! integer cycles and distinct bins `AᵀA = (N/2) I`, so white noise alone gives each amplitude
+//! `σ_amp = σ √(2/N)`, the paper's AWGN model at that σ.
+//!
+//! Multiplexing: every coil at its own `frequency_hz` is frequency division (FDM, one window for
+//! all, update rate `f_s/N`); all coils at one frequency is time division (TDM, one window per
+//! coil in turn, update rate `f_s/(N K)`); a mixture is an error. FDM frequencies closer than
+//! `1/window = f_s/N` cannot be separated: an error. Frequencies with a non-integer number of
+//! cycles in the window still separate (the joint fit accounts for the leakage, at some noise
+//! cost): a warning.
+
+use super::error::{Result, SimError};
+use super::layout::Layout;
+use nalgebra::DMatrix;
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+use std::f64::consts::PI;
+
+/// The keys of `[electronics]` (SI units).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Electronics {
+    /// Sampling rate f_s, Hz.
+    pub sample_rate_hz: f64,
+    /// Samples per window N.
+    pub window_samples: usize,
+    /// White-noise density at the ADC input, V/√Hz.
+    pub noise_density_v_per_sqrt_hz: f64,
+    /// ADC resolution (bits); `None`: no quantisation.
+    pub adc_bits: Option<u32>,
+    /// ADC full scale ±range, V (needed with `adc_bits`).
+    pub adc_range_v: Option<f64>,
+    /// Mains frequency, Hz; `None`: no mains interference.
+    pub mains_hz: Option<f64>,
+    /// Mains amplitude at the fundamental, V.
+    pub mains_amplitude_v: f64,
+}
+
+impl Electronics {
+    /// White noise per sample `σ = density · √(f_s/2)`, V.
+    pub fn sample_sigma_v(&self) -> f64 {
+        self.noise_density_v_per_sqrt_hz * (0.5 * self.sample_rate_hz).sqrt()
+    }
+
+    /// The ADC step `2·range/2^bits`, V, if an ADC is modelled.
+    pub fn adc_step_v(&self) -> Option<f64> {
+        Some(2.0 * self.adc_range_v? / 2f64.powi(self.adc_bits? as i32))
+    }
+
+    /// Checks the keys; field names `electronics: key`.
+    pub fn validate(&self) -> Result<()> {
+        let field = |k: &str| format!("electronics: {k}");
+        let positive = |k: &str, v: f64| -> Result<()> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(SimError::invalid(
+                    field(k),
+                    format!("{v} must be a positive number"),
+                ))
+            }
+        };
+        positive("sample_rate_hz", self.sample_rate_hz)?;
+        if self.window_samples < 2 {
+            return Err(SimError::invalid(
+                field("window_samples"),
+                format!("{} must be at least 2", self.window_samples),
+            ));
+        }
+        if !(self.noise_density_v_per_sqrt_hz.is_finite()
+            && self.noise_density_v_per_sqrt_hz >= 0.0)
+        {
+            return Err(SimError::invalid(
+                field("noise_density_v_per_sqrt_hz"),
+                format!("{} must be a number ≥ 0", self.noise_density_v_per_sqrt_hz),
+            ));
+        }
+        match (self.adc_bits, self.adc_range_v) {
+            (Some(b), Some(r)) => {
+                if !(1..=32).contains(&b) {
+                    return Err(SimError::invalid(
+                        field("adc_bits"),
+                        format!("{b} is outside 1 … 32"),
+                    ));
+                }
+                positive("adc_range_v", r)?;
+            }
+            (Some(_), None) => {
+                return Err(SimError::invalid(
+                    field("adc_bits"),
+                    "give adc_range_v with adc_bits",
+                ));
+            }
+            (None, Some(_)) => {
+                return Err(SimError::invalid(
+                    field("adc_range_v"),
+                    "give adc_bits with adc_range_v",
+                ));
+            }
+            (None, None) => {}
+        }
+        if let Some(f) = self.mains_hz {
+            positive("mains_hz", f)?;
+        }
+        if !(self.mains_amplitude_v.is_finite() && self.mains_amplitude_v >= 0.0) {
+            return Err(SimError::invalid(
+                field("mains_amplitude_v"),
+                format!("{} must be a number ≥ 0", self.mains_amplitude_v),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// How the coils share the sensor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Multiplexing {
+    /// Every coil at its own frequency, one window for all.
+    Frequency,
+    /// All coils at one frequency, one window per coil.
+    Time,
+}
+
+/// A prepared chain: tables, normal matrix, mode.
+#[derive(Clone, Debug)]
+pub struct MeasurementChain {
+    electronics: Electronics,
+    mode: Multiplexing,
+    n_coils: usize,
+    /// Number of fitted frequencies (K in FDM, 1 in TDM).
+    bins: usize,
+    /// Row n: `cos ω_k t_n, sin ω_k t_n` for every fitted frequency k (N × 2·bins, row-major).
+    basis: Vec<f64>,
+    /// `(AᵀA)⁻¹` (2·bins × 2·bins, row-major).
+    normal_inverse: Vec<f64>,
+    /// Mains tables per harmonic h: row n `cos, sin` of `2π h f_m t_n` (N × 6), if mains.
+    mains: Option<Vec<f64>>,
+    warnings: Vec<String>,
+    amplitude_sigma_v: f64,
+}
+
+/// Scratch buffers of one evaluation.
+#[derive(Clone, Debug, Default)]
+pub struct ChainScratch {
+    signal: Vec<f64>,
+    coef: Vec<f64>,
+    proj: Vec<f64>,
+}
+
+impl MeasurementChain {
+    /// The chain of `layout.electronics` for the coil frequencies of `layout`; `None` without
+    /// `[electronics]`. Errors for mixed multiplexing, frequencies at or above f_s/2, or FDM
+    /// frequencies closer than `f_s/N`; [`warnings`](Self::warnings) lists non-integer cycles.
+    pub fn new(layout: &Layout) -> Result<Option<Self>> {
+        let Some(e) = layout.electronics.clone() else {
+            return Ok(None);
+        };
+        e.validate()?;
+        let n = e.window_samples;
+        let fs = e.sample_rate_hz;
+        let k = layout.coils.len();
+        let freqs: Vec<f64> = (0..k).map(|i| layout.coil_frequency_hz(i)).collect();
+        for (i, &f) in freqs.iter().enumerate() {
+            if f >= 0.5 * fs {
+                return Err(SimError::invalid(
+                    format!("coil {}: frequency_hz", i + 1),
+                    format!(
+                        "{f} Hz is at or above half the sample rate ({} Hz)",
+                        0.5 * fs
+                    ),
+                ));
+            }
+        }
+        let all_equal = freqs.iter().all(|&f| f == freqs[0]);
+        let mode = if all_equal && k > 1 {
+            Multiplexing::Time
+        } else {
+            Multiplexing::Frequency
+        };
+        let resolution = fs / n as f64;
+        if mode == Multiplexing::Frequency {
+            for i in 0..k {
+                for j in i + 1..k {
+                    if (freqs[i] - freqs[j]).abs() < resolution * (1.0 - 1e-9) {
+                        let what = if freqs[i] == freqs[j] {
+                            "share a frequency: give every coil its own frequency_hz (frequency multiplexing) or none (time multiplexing)".to_string()
+                        } else {
+                            format!(
+                                "are {} Hz apart, closer than 1/window = {resolution} Hz: the fit cannot separate them",
+                                (freqs[i] - freqs[j]).abs()
+                            )
+                        };
+                        return Err(SimError::invalid(
+                            format!("coil {}: frequency_hz", j + 1),
+                            format!("coils {} and {} {what}", i + 1, j + 1),
+                        ));
+                    }
+                }
+            }
+        }
+        let fitted: Vec<f64> = match mode {
+            Multiplexing::Frequency => freqs.clone(),
+            Multiplexing::Time => vec![freqs[0]],
+        };
+        let mut warnings = Vec::new();
+        for (i, &f) in fitted.iter().enumerate() {
+            let cycles = f * n as f64 / fs;
+            if (cycles - cycles.round()).abs() > 1e-6 {
+                let who = match mode {
+                    Multiplexing::Frequency => format!("coil {}", i + 1),
+                    Multiplexing::Time => "the coils".into(),
+                };
+                warnings.push(format!(
+                    "{who}: {f} Hz makes {cycles:.4} cycles in the {n}-sample window, not an integer: \
+                     the fit separates the frequencies but its amplitudes are noisier than σ√(2/N)"
+                ));
+            }
+        }
+        let bins = fitted.len();
+        let m = 2 * bins;
+        let mut basis = vec![0.0; n * m];
+        for s in 0..n {
+            let t = s as f64 / fs;
+            for (b, &f) in fitted.iter().enumerate() {
+                let (sn, cs) = (2.0 * PI * f * t).sin_cos();
+                basis[s * m + 2 * b] = cs;
+                basis[s * m + 2 * b + 1] = sn;
+            }
+        }
+        let a = DMatrix::from_row_slice(n, m, &basis);
+        let normal = a.transpose() * &a;
+        let inverse = normal.clone().cholesky().map(|c| c.inverse()).ok_or_else(|| {
+            SimError::invalid(
+                "electronics: window_samples",
+                "the coil frequencies cannot be fitted over this window (singular normal matrix)",
+            )
+        })?;
+        let normal_inverse: Vec<f64> = (0..m)
+            .flat_map(|r| (0..m).map(move |c| (r, c)))
+            .map(|(r, c)| inverse[(r, c)])
+            .collect();
+        let mains = e.mains_hz.filter(|_| e.mains_amplitude_v > 0.0).map(|fm| {
+            let mut t6 = vec![0.0; n * 6];
+            for s in 0..n {
+                let t = s as f64 / fs;
+                for h in 0..3 {
+                    let (sn, cs) = (2.0 * PI * (h + 1) as f64 * fm * t).sin_cos();
+                    t6[s * 6 + 2 * h] = cs;
+                    t6[s * 6 + 2 * h + 1] = sn;
+                }
+            }
+            t6
+        });
+        let sigma = e.sample_sigma_v();
+        let worst = (0..bins)
+            .map(|b| normal_inverse[2 * b * m + 2 * b])
+            .fold(0.0f64, f64::max);
+        Ok(Some(Self {
+            amplitude_sigma_v: sigma * worst.sqrt(),
+            electronics: e,
+            mode,
+            n_coils: k,
+            bins,
+            basis,
+            normal_inverse,
+            mains,
+            warnings,
+        }))
+    }
+
+    /// The electronics.
+    pub fn electronics(&self) -> &Electronics {
+        &self.electronics
+    }
+
+    /// Frequency or time multiplexing.
+    pub fn multiplexing(&self) -> Multiplexing {
+        self.mode
+    }
+
+    /// What the chain's frequencies cost (non-integer cycles), one line each.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Updates (complete sets of K amplitudes) per second: `f_s/N` (FDM) or `f_s/(N K)` (TDM).
+    pub fn update_rate_hz(&self) -> f64 {
+        let windows = match self.mode {
+            Multiplexing::Frequency => 1,
+            Multiplexing::Time => self.n_coils,
+        };
+        self.electronics.sample_rate_hz / (self.electronics.window_samples * windows) as f64
+    }
+
+    /// The white-noise prediction of each amplitude's standard deviation, V:
+    /// `σ √((AᵀA)⁻¹_kk)`, the largest over the coils; `σ √(2/N)` for integer cycles.
+    pub fn amplitude_sigma_v(&self) -> f64 {
+        self.amplitude_sigma_v
+    }
+
+    /// A noise scale for the solver's convergence test, V: the white-noise σ_amp with the ADC's
+    /// quantisation (`step²/12` per sample) and the mains power (`Σ A_h²/2`) spread like white
+    /// noise over the window.
+    pub fn solver_sigma_v(&self) -> f64 {
+        let n = self.electronics.window_samples as f64;
+        let q = self.electronics.adc_step_v().map_or(0.0, |s| s * s / 12.0);
+        let a = self.electronics.mains_amplitude_v;
+        let mains = if self.mains.is_some() {
+            0.5 * a * a * (1.0 + 0.25 + 1.0 / 9.0)
+        } else {
+            0.0
+        };
+        (self.amplitude_sigma_v.powi(2) + (q + mains) * 2.0 / n).sqrt()
+    }
+
+    /// Samples the window(s) of clean amplitudes `in_phase`, `quadrature` with noise drawn from
+    /// `rng` and demodulates them in place. Errors when a sample clips the ADC.
+    pub fn apply(
+        &self,
+        in_phase: &mut [f64],
+        quadrature: &mut [f64],
+        rng: &mut impl Rng,
+        scratch: &mut ChainScratch,
+    ) -> Result<()> {
+        match self.mode {
+            Multiplexing::Frequency => self.window(in_phase, quadrature, rng, scratch),
+            Multiplexing::Time => {
+                for i in 0..self.n_coils {
+                    self.window(
+                        &mut in_phase[i..i + 1],
+                        &mut quadrature[i..i + 1],
+                        rng,
+                        scratch,
+                    )?;
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// One window of the `bins` amplitudes in `in_phase`, `quadrature`.
+    fn window(
+        &self,
+        in_phase: &mut [f64],
+        quadrature: &mut [f64],
+        rng: &mut impl Rng,
+        sc: &mut ChainScratch,
+    ) -> Result<()> {
+        let e = &self.electronics;
+        let n = e.window_samples;
+        let m = 2 * self.bins;
+        sc.coef.clear();
+        for (u, q) in in_phase.iter().zip(quadrature.iter()) {
+            sc.coef.push(*u);
+            sc.coef.push(-*q);
+        }
+        sc.signal.resize(n, 0.0);
+        let sigma = e.sample_sigma_v();
+        for (s, row) in sc.signal.iter_mut().zip(self.basis.chunks_exact(m)) {
+            let clean: f64 = row.iter().zip(&sc.coef).map(|(a, c)| a * c).sum();
+            let z: f64 = StandardNormal.sample(rng);
+            *s = clean + sigma * z;
+        }
+        if let Some(t6) = &self.mains {
+            let a = e.mains_amplitude_v;
+            let mut w = [0.0; 6];
+            for h in 0..3 {
+                let phase: f64 = rng.random_range(0.0..2.0 * PI);
+                let (sp, cp) = phase.sin_cos();
+                let amp = a / (h + 1) as f64;
+                w[2 * h] = amp * cp;
+                w[2 * h + 1] = -amp * sp;
+            }
+            for (s, row) in sc.signal.iter_mut().zip(t6.chunks_exact(6)) {
+                *s += row.iter().zip(&w).map(|(a, c)| a * c).sum::<f64>();
+            }
+        }
+        if let (Some(step), Some(range)) = (e.adc_step_v(), e.adc_range_v) {
+            let mut peak = 0.0f64;
+            for s in sc.signal.iter_mut() {
+                peak = peak.max(s.abs());
+                *s = (*s / step).round() * step;
+            }
+            if peak > range {
+                return Err(SimError::invalid(
+                    "electronics: adc_range_v",
+                    format!(
+                        "the sensor signal reaches {peak:.6e} V, beyond the ADC range ±{range} V: it clips"
+                    ),
+                ));
+            }
+        }
+        sc.proj.clear();
+        sc.proj.resize(m, 0.0);
+        for (s, row) in sc.signal.iter().zip(self.basis.chunks_exact(m)) {
+            for (p, a) in sc.proj.iter_mut().zip(row) {
+                *p += a * s;
+            }
+        }
+        for (b, (u, q)) in in_phase.iter_mut().zip(quadrature.iter_mut()).enumerate() {
+            let row_c = &self.normal_inverse[2 * b * m..(2 * b + 1) * m];
+            let row_s = &self.normal_inverse[(2 * b + 1) * m..(2 * b + 2) * m];
+            *u = row_c.iter().zip(&sc.proj).map(|(a, p)| a * p).sum();
+            *q = -row_s.iter().zip(&sc.proj).map(|(a, p)| a * p).sum::<f64>();
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,230 @@
+//! The simulated measurement of a tracker: the true system's voltages at a pose, as its
+//! electronics deliver them to the pose solver.
+//!
+//! 1. The clean complex voltages `Ũ_i`: eq. 3 from the layout's [`ForwardModel`], with the
+//!    distorters of the layout added by [`DistortedModel`] (in-phase and quadrature parts).
+//! 2. The noise, one of
+//!    - the paper's white Gaussian noise per amplitude ([`NoiseModel`], the default): σ on each
+//!      in-phase amplitude, then σ on each quadrature amplitude, from the same stream (so the
+//!      in-phase noise is the paper's draw whether or not the quadrature is used);
+//!    - the layout's measurement chain (`[electronics]`, [`MeasurementChain`]): the signal
+//!      sampled with its noise, ADC and mains, and demodulated. The chain replaces the AWGN; with
+//!      [`NoiseModel::None`] the measurement is noise-free (the chain is bypassed).
+//!
+//! The solver fits the in-phase amplitudes with the tracker's own model: the undistorted,
+//! noise-free [`ForwardModel`] of the same layout. Sample `index` of a run draws its noise from
+//! its own stream ([`NoiseModel::stream`]), so runs are repeatable for a seed whatever the thread
+//! count.
+
+use super::distorted_model::DistortedModel;
+use super::error::{Result, SimError};
+use super::forward_model::ForwardModel;
+use super::layout::Layout;
+use super::measurement_chain::{ChainScratch, MeasurementChain};
+use super::noise::NoiseModel;
+use super::pose::Pose;
+
+/// The noise model that turns a layout's measurement chain on (with a chain, any level other
+/// than [`NoiseModel::None`] means "the chain's own noise"; the level itself is not used).
+pub const CHAIN_NOISE: NoiseModel = NoiseModel::Dbw(0.0);
+
+/// The noise of a run: `requested` (the `--noise-dbw`/`--no-noise` choice, `None` when neither was
+/// given) against the layout's chain. With `[electronics]`: [`CHAIN_NOISE`], or no noise when
+/// `requested` is `Some(NoiseModel::None)`; an explicit level is an error (the chain sets the
+/// noise). Without: `requested`, else `default`.
+pub fn noise_for_layout(
+    layout: &Layout,
+    requested: Option<NoiseModel>,
+    default: NoiseModel,
+) -> Result<NoiseModel> {
+    match (layout.electronics.is_some(), requested) {
+        (true, Some(NoiseModel::None)) => Ok(NoiseModel::None),
+        (true, Some(NoiseModel::Dbw(_))) => Err(SimError::invalid(
+            "--noise-dbw",
+            "the layout's [electronics] sets the noise (its measurement chain); drop --noise-dbw or use --no-noise",
+        )),
+        (true, None) => Ok(CHAIN_NOISE),
+        (false, r) => Ok(r.unwrap_or(default)),
+    }
+}
+
+/// One simulated measurement and its scratch space.
+#[derive(Clone, Debug, Default)]
+pub struct Measured {
+    /// In-phase amplitude per channel (V): what the solver fits.
+    pub in_phase: Vec<f64>,
+    /// Quadrature amplitude per channel (V), reported only.
+    pub quadrature: Vec<f64>,
+    scratch: ChainScratch,
+}
+
+impl Measured {
+    /// Zeroed buffers for `n` channels.
+    pub fn zeros(n: usize) -> Self {
+        Self {
+            in_phase: vec![0.0; n],
+            quadrature: vec![0.0; n],
+            scratch: ChainScratch::default(),
+        }
+    }
+
+    /// `√(Σ q_i²)`, volts: the magnitude of the quadrature part.
+    pub fn quadrature_norm_v(&self) -> f64 {
+        self.quadrature.iter().map(|q| q * q).sum::<f64>().sqrt()
+    }
+}
+
+#[derive(Clone, Debug)]
+enum Truth {
+    Plain(ForwardModel),
+    Distorted(DistortedModel),
+}
+
+/// The true system of a layout and its noise.
+#[derive(Clone, Debug)]
+pub struct MeasurementSimulator {
+    truth: Truth,
+    chain: Option<MeasurementChain>,
+    /// The white Gaussian noise per amplitude (without a chain), or `None` for noise-free.
+    pub noise: NoiseModel,
+    /// Seed of the noise streams.
+    pub seed: u64,
+}
+
+impl MeasurementSimulator {
+    /// The measurement of `layout` (with its distorters and chain) with `noise` under `seed`.
+    pub fn new(layout: &Layout, noise: NoiseModel, seed: u64) -> Result<Self> {
+        let truth = if layout.distorters.is_empty() {
+            Truth::Plain(ForwardModel::new(layout)?)
+        } else {
+            Truth::Distorted(DistortedModel::new(layout)?)
+        };
+        let chain = MeasurementChain::new(layout)?;
+        Ok(Self {
+            truth,
+            chain,
+            noise,
+            seed,
+        })
+    }
+
+    /// Number of channels.
+    pub fn n_coils(&self) -> usize {
+        match &self.truth {
+            Truth::Plain(m) => m.n_coils(),
+            Truth::Distorted(m) => m.n_coils(),
+        }
+    }
+
+    /// Whether the layout has distorters.
+    pub fn is_distorted(&self) -> bool {
+        matches!(self.truth, Truth::Distorted(_))
+    }
+
+    /// The chain in use: the layout's, unless the noise is off.
+    pub fn chain(&self) -> Option<&MeasurementChain> {
+        self.chain
+            .as_ref()
+            .filter(|_| self.noise != NoiseModel::None)
+    }
+
+    /// The white-noise standard deviation of each amplitude (V): the chain's prediction
+    /// `σ √(2/N)` or the AWGN σ.
+    pub fn amplitude_sigma_v(&self) -> f64 {
+        match self.chain() {
+            Some(c) => c.amplitude_sigma_v(),
+            None => self.noise.sigma_v(),
+        }
+    }
+
+    /// The noise scale of the solver's convergence test (V): with a chain, its white noise with
+    /// quantisation and mains ([`MeasurementChain::solver_sigma_v`]).
+    pub fn solver_sigma_v(&self) -> f64 {
+        match self.chain() {
+            Some(c) => c.solver_sigma_v(),
+            None => self.noise.sigma_v(),
+        }
+    }
+
+    /// The AWGN level (dBW) of the amplitude noise: the noise model's, or with a chain the level
+    /// whose σ equals the chain's white-noise prediction, `20 log10 σ_amp`. `None`: noise-free.
+    pub fn noise_dbw(&self) -> Option<f64> {
+        match self.chain() {
+            Some(c) if c.amplitude_sigma_v() > 0.0 => Some(20.0 * c.amplitude_sigma_v().log10()),
+            Some(_) => None,
+            None => self.noise.dbw(),
+        }
+    }
+
+    /// `{"update_rate_hz", "amplitude_sigma_v"}` of the chain in use, for JSON summaries.
+    pub fn electronics_json(&self) -> Option<serde_json::Value> {
+        self.chain().map(|c| {
+            serde_json::json!({
+                "update_rate_hz": c.update_rate_hz(),
+                "amplitude_sigma_v": c.amplitude_sigma_v(),
+            })
+        })
+    }
+
+    /// The noise-free measurement at `pose` into `out`.
+    pub fn clean(&self, pose: &Pose, out: &mut Measured) -> Result<()> {
+        let n = self.n_coils();
+        out.in_phase.resize(n, 0.0);
+        out.quadrature.resize(n, 0.0);
+        match &self.truth {
+            Truth::Plain(m) => {
+                m.voltages(pose, &mut out.in_phase)?;
+                out.quadrature.iter_mut().for_each(|q| *q = 0.0);
+                Ok(())
+            }
+            Truth::Distorted(m) => m.voltages_at(
+                pose.position,
+                pose.axis(),
+                &mut out.in_phase,
+                &mut out.quadrature,
+            ),
+        }
+    }
+
+    /// Sample `index` of the run at `pose` into `out`, with this simulator's noise and seed.
+    pub fn measure(&self, pose: &Pose, index: u64, out: &mut Measured) -> Result<()> {
+        self.measure_with(self.noise, self.seed, pose, index, out)
+    }
+
+    /// Sample `index` at `pose` with the given noise model and seed (a chain, if any, is used
+    /// unless `noise` is `None`). A pose on a coil centre is [`SimError::PoseOnCoil`] with
+    /// `pose = index`.
+    pub fn measure_with(
+        &self,
+        noise: NoiseModel,
+        seed: u64,
+        pose: &Pose,
+        index: u64,
+        out: &mut Measured,
+    ) -> Result<()> {
+        self.clean(pose, out).map_err(|e| match e {
+            SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil {
+                pose: index as usize,
+                coil,
+            },
+            other => other,
+        })?;
+        if noise == NoiseModel::None {
+            return Ok(());
+        }
+        let mut rng = NoiseModel::stream(seed, index);
+        match &self.chain {
+            Some(c) => c.apply(
+                &mut out.in_phase,
+                &mut out.quadrature,
+                &mut rng,
+                &mut out.scratch,
+            ),
+            None => {
+                noise.apply(&mut out.in_phase, &mut rng);
+                noise.apply(&mut out.quadrature, &mut rng);
+                Ok(())
+            }
+        }
+    }
+}
