@@ -117,30 +117,37 @@ fn runs_with_a_chain_report_the_electronics() {
 
 #[test]
 fn distortion_experiment_reports_detection_and_the_sweep() {
+    // Noise-free: every error comes from the metal, and any distortion shows in the residual or
+    // the quadrature, so every pose over 1 mm is flagged.
     let v = ok_json(&[
-        "experiment",
-        "distortion",
-        "--preset",
-        "b",
-        "--sphere",
-        "0,150,200,20,3.5e7,1",
-        "--sweep-distance",
-        "--json",
+        "experiment", "distortion", "--preset", "b", "--sphere", "0,150,200,20,3.5e7,1",
+        "--sweep-distance", "--no-noise", "--json",
     ]);
     assert_eq!(v["poses"], 726);
     let with = v["position_mm_with_metal"]["mean"].as_f64().unwrap();
-    let without = v["position_mm_without_metal"]["mean"].as_f64().unwrap();
-    assert!(with > without, "{with} vs {without}");
+    let without = v["position_mm_without_metal"]["max"].as_f64().unwrap();
+    assert!(without < 1e-6 && with > 0.1, "{with} vs {without}");
     let d = &v["detection"];
-    let over = d["poses_over_1mm"].as_u64().unwrap();
-    assert!(over > 0);
-    assert!(d["recall"].as_f64().unwrap() > 0.5, "{d}");
+    assert!(d["poses_over_1mm"].as_u64().unwrap() > 0);
+    assert_eq!(d["recall"].as_f64().unwrap(), 1.0, "{d}");
     let sweep = v["sweep"].as_array().unwrap();
     assert_eq!(sweep.len(), 12);
     // The error falls with the distance (Hummel): nearest against farthest.
     let e0 = sweep[0]["position_error_mm"].as_f64().unwrap();
     let e1 = sweep[11]["position_error_mm"].as_f64().unwrap();
     assert!(e0 > 10.0 * e1, "{e0} vs {e1}");
+}
+
+/// With noise and a sphere too far to matter, only the noise raises flags: each test exceeds
+/// its threshold with probability 1e-3, so about 1.5 of 726 poses are flagged; more than 8 has
+/// a Poisson probability below 1e-4.
+#[test]
+fn distortion_flags_calibrated_to_the_noise() {
+    let v = ok_json(&[
+        "experiment", "distortion", "--preset", "b", "--sphere", "0,0,5000,10,3.5e7,1", "--json",
+    ]);
+    let flagged = v["detection"]["flagged"].as_u64().unwrap();
+    assert!(flagged <= 8, "{}", v["detection"]);
 }
 
 #[test]

@@ -277,6 +277,8 @@ pub fn run(args: &DistortionArgs) -> Result<()> {
                 "flagged": detection.flagged,
                 "recall": detection.recall,
                 "false_alarms": detection.false_alarms,
+                "poses_raised_over_1mm": detection.raised_over_1mm,
+                "raised_recall": detection.raised_recall,
             },
             "failed": poses.iter().filter(|p| !p.converged).count(),
             "elapsed_s": start.elapsed().as_secs_f64(),
@@ -320,6 +322,14 @@ pub fn run(args: &DistortionArgs) -> Result<()> {
             .map_or("n/a".into(), |r| format!("{:.1} %", r * 100.0)),
         detection.false_alarms,
         detection.flagged
+    );
+    println!(
+        "poses whose error the metal raised by > 1 mm: {}, flagged {} (recall {})",
+        detection.raised_over_1mm,
+        detection.raised_flagged,
+        detection
+            .raised_recall
+            .map_or("n/a".into(), |r| format!("{:.1} %", r * 100.0)),
     );
     println!(
         "failed solves with metal: {}",

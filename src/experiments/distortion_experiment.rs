@@ -13,7 +13,9 @@
 //! `σ √χ²_k(0.999)` (quantiles by the Wilson–Hilferty approximation, within 2 % of the exact
 //! ones for ν ≥ 3), never below 1 nV (the noise-free case). A clean pose is thus flagged with
 //! probability about 0.2 %. **Recall** is the share of poses with error > 1 mm that are flagged;
-//! **false alarms** the flagged poses with error ≤ 1 mm.
+//! **false alarms** the flagged poses with error ≤ 1 mm. Where noise alone gives errors over
+//! 1 mm (preset b at −100 dBW: 40 % of the poses), the recall of the errors the metal *raised*
+//! by over 1 mm is reported beside.
 
 use crate::sim::distorter::Distorter;
 use crate::sim::error::{Result, SimError};
@@ -150,6 +152,13 @@ pub struct Detection {
     pub false_alarms: usize,
     /// All flagged poses.
     pub flagged: usize,
+    /// Poses whose error the metal raised by more than 1 mm (with minus without): the errors
+    /// the metal caused, where noise alone already gives errors over 1 mm.
+    pub raised_over_1mm: usize,
+    /// Of those, flagged.
+    pub raised_flagged: usize,
+    /// `raised_flagged / raised_over_1mm`; `None` when there are none.
+    pub raised_recall: Option<f64>,
 }
 
 impl Detection {
@@ -161,7 +170,16 @@ impl Detection {
             .collect();
         let over_flagged = over.iter().filter(|p| p.flagged).count();
         let flagged = poses.iter().filter(|p| p.flagged).count();
+        let raised: Vec<_> = poses
+            .iter()
+            .filter(|p| p.with_metal.position_m - p.without_metal.position_m > DETECTION_ERROR_M)
+            .collect();
+        let raised_flagged = raised.iter().filter(|p| p.flagged).count();
         Self {
+            raised_over_1mm: raised.len(),
+            raised_flagged,
+            raised_recall: (!raised.is_empty())
+                .then(|| raised_flagged as f64 / raised.len() as f64),
             over_1mm: over.len(),
             over_1mm_flagged: over_flagged,
             recall: (!over.is_empty()).then(|| over_flagged as f64 / over.len() as f64),
