@@ -1,8 +1,7 @@
 //! `emtsim accuracy`: the accuracy experiment of paper section 3.2 for one layout.
 
 use super::common::{
-    LayoutSource, NoiseArgs, noise_label, parse_grid, print_json, progress_bar, summary_json,
-    summary_table,
+    LayoutSource, NoiseArgs, parse_grid, print_json, progress_bar, summary_json, summary_table,
 };
 use crate::sim::csv_io::{read_poses_with_lines, write_accuracy};
 use crate::sim::{AccuracySweep, SimError, TestVolume};
@@ -46,7 +45,7 @@ pub fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     super::output_path::check_optional_output("--csv", args.csv.as_deref())?;
     let layout = args.layout.load()?;
-    let noise = args.noise.model()?;
+    let noise = args.noise.model_for(&layout)?;
     if !layout.sensor_coils.is_empty() {
         let volume = match &args.grid {
             Some(g) => Some(TestVolume::grid_with_sweep("user grid", parse_grid(g)?)),
@@ -99,17 +98,24 @@ pub fn run(args: &Args) -> Result<()> {
         write_accuracy(path, &result.poses)?;
     }
     let elapsed = start.elapsed().as_secs_f64();
+    let sim = sweep.simulator();
+    super::experiment_protocol::print_chain_warnings(sim);
     if args.json {
-        print_json(&super::common::with_model(
+        let mut v = super::common::with_model(
             summary_json(&layout.name, n, noise, args.seed, &result.summary, elapsed),
             &layout,
-        ))?;
+        );
+        if let Some(e) = sim.electronics_json() {
+            v["noise_dbw"] = serde_json::json!(sim.noise_dbw());
+            v["electronics"] = e;
+        }
+        print_json(&v)?;
     } else {
         println!(
             "layout {} — {} poses, {}, seed {}",
             layout.name,
             n,
-            noise_label(noise),
+            super::experiment_protocol::simulator_noise_label(sim),
             args.seed
         );
         if !layout.description.is_empty() {

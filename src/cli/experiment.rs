@@ -38,6 +38,12 @@ pub enum Which {
     /// The roll error of a two-coil 6-DOF sensor against the angle between its coils, by
     /// Monte-Carlo beside the Cramér–Rao bound.
     Roll(super::sixdof::RollArgs),
+    /// The standard accuracy protocol (Hummel et al. 2005): jitter, 50 mm grid distance errors,
+    /// the 32-step rotation test, trueness and precision.
+    Protocol(super::experiment_protocol::ProtocolArgs),
+    /// Accuracy with metal near the tracker against without, its detection by the fit residual
+    /// and the quadrature, and the error against the sensor–metal distance.
+    Distortion(super::experiment_distortion::DistortionArgs),
 }
 
 /// Options of `emtsim experiment calibration`.
@@ -115,6 +121,8 @@ pub fn run(args: &Args) -> Result<()> {
         Which::Kalman(a) => run_kalman(a),
         Which::ModelMismatch(a) => super::model_mismatch::run(a),
         Which::Roll(a) => super::sixdof::run_roll(a),
+        Which::Protocol(a) => super::experiment_protocol::run(a),
+        Which::Distortion(a) => super::experiment_distortion::run(a),
     }
 }
 

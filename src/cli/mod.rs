@@ -13,6 +13,8 @@ pub mod completions;
 pub mod crlb;
 pub mod evaluate_objective;
 pub mod experiment;
+pub mod experiment_distortion;
+pub mod experiment_protocol;
 pub mod forward;
 pub mod layout;
 pub mod layout_check;

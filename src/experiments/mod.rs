@@ -13,11 +13,15 @@
 //! - [`model_mismatch`]: the error of a field model against another (the dipole's own error).
 //! - [`sixdof_accuracy`], [`roll_experiment`]: 6-DOF sensors (two or more coils): accuracy and
 //!   the roll error against the angle between the coils.
+//! - [`distortion_experiment`]: accuracy with metal against without, and its detection.
+//! - [`accuracy_protocol`]: the standard accuracy protocol of trackers (Hummel et al. 2005).
 
+pub mod accuracy_protocol;
 pub mod calibration;
 pub mod calibration_experiment;
 pub mod constant_velocity_kalman;
 pub mod crlb;
+pub mod distortion_experiment;
 pub mod kalman_experiment;
 pub mod layout_constraints;
 pub mod layout_objective;

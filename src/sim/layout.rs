@@ -28,6 +28,8 @@ pub struct TransmitterCoil {
     pub model: FieldModel,
     /// Winding geometry used by the `solenoid` and `spiral` models.
     pub geometry: CoilGeometry,
+    /// Drive frequency of this coil (frequency multiplexing), Hz; `None`: the layout's f.
+    pub frequency_hz: Option<f64>,
 }
 
 impl TransmitterCoil {
@@ -43,6 +45,7 @@ impl TransmitterCoil {
             current_a: transmitter_current_a(),
             model: FieldModel::Dipole,
             geometry: CoilGeometry::default(),
+            frequency_hz: None,
         }
     }
 
@@ -154,6 +157,10 @@ pub struct Layout {
     pub sensor_coils: Vec<super::sensor_coils::SensorCoilPlacement>,
     /// Excitation frequency f, Hz.
     pub frequency_hz: f64,
+    /// Metal near the tracker (SPEC "Distorters"); empty: none.
+    pub distorters: Vec<super::distorter::Distorter>,
+    /// The measurement chain (`[electronics]`); `None`: the paper's AWGN on the amplitudes.
+    pub electronics: Option<super::measurement_chain::Electronics>,
 }
 
 impl Layout {
@@ -176,6 +183,8 @@ impl Layout {
             sensor: SensorCoil::default(),
             sensor_coils: Vec::new(),
             frequency_hz: FREQUENCY_HZ,
+            distorters: Vec::new(),
+            electronics: None,
         }
     }
 
@@ -197,6 +206,11 @@ impl Layout {
             *c = c.with_model(model);
         }
         out
+    }
+
+    /// Drive frequency of coil `i` (0-based), Hz: its own `frequency_hz` or the layout's f.
+    pub fn coil_frequency_hz(&self, i: usize) -> f64 {
+        self.coils[i].frequency_hz.unwrap_or(self.frequency_hz)
     }
 
     /// Angular frequency ω = 2πf, rad/s.
@@ -256,6 +270,9 @@ impl Layout {
             positive(format!("coil {k}: turns"), c.turns)?;
             positive(format!("coil {k}: current_a"), c.current_a)?;
             super::coil_validation::validate_coil_model(k, c)?;
+            if let Some(f) = c.frequency_hz {
+                positive(format!("coil {k}: frequency_hz"), f)?;
+            }
         }
         for i in 0..self.coils.len() {
             for j in i + 1..self.coils.len() {
@@ -265,6 +282,10 @@ impl Layout {
                     return Err(SimError::CoincidentCoils(i + 1, j + 1));
                 }
             }
+        }
+        super::distorter::validate_distorters(self)?;
+        if let Some(e) = &self.electronics {
+            e.validate()?;
         }
         Ok(())
     }

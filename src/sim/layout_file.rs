@@ -20,11 +20,13 @@
 //! z_mm = 0.0
 //! phi_deg = 0.0
 //! theta_deg = 0.0
-//! # radius_mm, height_mm, turns, current_a: optional per-coil overrides
+//! # radius_mm, height_mm, turns, current_a, frequency_hz: optional per-coil overrides
 //! ```
 //! Unknown keys are errors; so is a value outside its valid range ([`super::valid_range`],
 //! README "Valid ranges", e.g. `radius_mm` 0.01 to 1000 mm) and more than 256 coils. Every error
 //! names the file, the 1-based line and the field, in the file's units.
+//! Optional: `[electronics]` (the measurement chain, [`super::electronics_file`]) and
+//! `[[distorter]]` tables (metal, [`super::distorter_file`]).
 
 use super::atomic_write::write_string_atomic;
 use super::constants::*;
@@ -48,6 +50,10 @@ struct LayoutDoc {
     sensor: SensorDoc,
     #[serde(default)]
     coil: Vec<CoilDoc>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    electronics: Option<super::electronics_file::ElectronicsDoc>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    distorter: Vec<super::distorter_file::DistorterDoc>,
 }
 
 #[derive(Serialize, Deserialize, Debug)]
@@ -159,6 +165,8 @@ struct CoilDoc {
     board_mm: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     spiral_angle_deg: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    frequency_hz: Option<f64>,
 }
 
 /// 1-based line of byte `offset` in `text`.
@@ -188,6 +196,10 @@ fn find_key_line(text: &str, table: Option<&str>, index: usize, key: &str) -> us
         if l.starts_with('[') {
             in_target = match table {
                 Some("coil") if l.starts_with("[[coil]]") => {
+                    seen += 1;
+                    seen == index + 1
+                }
+                Some("distorter") if l.starts_with("[[distorter]]") => {
                     seen += 1;
                     seen == index + 1
                 }
@@ -244,6 +256,7 @@ pub fn parse_layout(text: &str, path: &Path) -> Result<Layout> {
             current_a: c.current_a.unwrap_or(t.current_a),
             model: c.model.or(t.model).unwrap_or_default(),
             geometry: resolve_geometry(c, t),
+            frequency_hz: c.frequency_hz,
         })
         .collect();
     let layout = Layout {
@@ -264,9 +277,12 @@ pub fn parse_layout(text: &str, path: &Path) -> Result<Layout> {
         },
         sensor_coils: doc.sensor.coil.iter().map(|c| c.placement()).collect(),
         frequency_hz: t.frequency_hz,
+        distorters: doc.distorter.iter().map(Into::into).collect(),
+        electronics: doc.electronics.as_ref().map(Into::into),
     };
     layout
         .validate()
+        .and_then(|_| super::measurement_chain::MeasurementChain::new(&layout).map(|_| ()))
         .map_err(|e| locate_validation_error(e, text, path, &doc))?;
     Ok(layout)
 }
@@ -306,6 +322,12 @@ fn locate_validation_error(e: SimError, text: &str, path: &Path, doc: &LayoutDoc
                 return file(line, field.clone(), reason);
             } else if let Some(key) = field.strip_prefix("sensor: ") {
                 (Some("sensor"), 0, key.to_string())
+            } else if let Some(key) = field.strip_prefix("electronics: ") {
+                (Some("electronics"), 0, key.to_string())
+            } else if let Some(rest) = field.strip_prefix("distorter ") {
+                let (k, key) = rest.split_once(": ").unwrap_or((rest, "kind"));
+                let k: usize = k.parse().unwrap_or(1);
+                (Some("distorter"), k - 1, key.to_string())
             } else {
                 (Some("transmitter"), 0, field.clone())
             };
@@ -385,9 +407,12 @@ pub fn layout_to_toml(layout: &Layout) -> String {
                 height_mm: differs(c.height_m * 1e3, first.height_m * 1e3),
                 turns: differs(c.turns, first.turns),
                 current_a: differs(c.current_a, first.current_a),
+                frequency_hz: c.frequency_hz,
                 ..model_keys_of(c, Some(&first))
             })
             .collect(),
+        electronics: layout.electronics.as_ref().map(Into::into),
+        distorter: layout.distorters.iter().map(Into::into).collect(),
     };
     toml::to_string(&doc).expect("a layout always serialises")
 }
@@ -447,6 +472,7 @@ fn model_keys_of(c: &TransmitterCoil, first: Option<&TransmitterCoil>) -> CoilDo
         height_mm: None,
         turns: None,
         current_a: None,
+        frequency_hz: None,
         model: (f.map(|f| f.model) != Some(m)).then_some(m),
         layers: keep(solenoid, Some(g.layers as f64), fg.map(|g| g.layers as f64)).map(|v| v as u32),
         inner_radius_mm: keep(
