@@ -7,10 +7,12 @@
 //!   layout (a field model, a distorter, a multi-coil sensor) adds one line there.
 //! - [`COIL_COLUMNS`]: the columns of the coil table, the same in the text and in the JSON; a new
 //!   per-coil value adds one line there.
-//! - [`CHECKS`]: the warnings, one function each; a new warning adds one line there.
+//! - [`CHECKS`] (in `layout_warnings.rs`): the warnings, one function each; a new warning adds
+//!   one line there.
 //!
 //! Lengths are mm and angles degrees, as in the layout file.
 
+pub use super::layout_warnings::{CHECKS, Warning};
 use crate::experiments::layout_constraints::{
     LayoutConstraints, Region, TABLE1_TOLERANCE_M, distance_to_box,
 };
@@ -34,24 +36,6 @@ pub struct Section {
     pub json: Value,
 }
 
-/// A warning: the layout is valid, but probably not what was meant.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Warning {
-    /// Which check gave it (`coil_inside_test_volume`, …).
-    pub check: &'static str,
-    /// The coils concerned, 1-based.
-    pub coils: Vec<usize>,
-    /// The warning in words.
-    pub message: String,
-}
-
-impl Warning {
-    /// The warning as JSON: `{"check", "coils", "message"}`.
-    pub fn to_json(&self) -> Value {
-        json!({"check": self.check, "coils": self.coils, "message": self.message})
-    }
-}
-
 /// The sections of the report, in order (module documentation).
 pub const SECTIONS: &[fn(&Layout) -> Section] = &[
     coils_section,
@@ -59,15 +43,6 @@ pub const SECTIONS: &[fn(&Layout) -> Section] = &[
     sensor_section,
     spacing_section,
     regions_section,
-];
-
-/// The warnings, in order (module documentation).
-pub const CHECKS: &[fn(&Layout) -> Vec<Warning>] = &[
-    coils_inside_test_volume,
-    coils_near_test_volume,
-    coils_closer_than_l_min,
-    coils_below_plane_facing_away,
-    planar_parallel_axes,
 ];
 
 /// One column of the coil table: the JSON key (also the header), the decimals shown in the text,
@@ -278,7 +253,9 @@ fn uniform(layout: &Layout, f: fn(&TransmitterCoil) -> f64) -> Option<f64> {
 
 /// The excitation and the coil parameters shared by all coils (or that they differ).
 pub fn transmitter_section(layout: &Layout) -> Section {
-    let params: [(&str, fn(&TransmitterCoil) -> f64, f64, f64); 4] = [
+    // (key, value of a coil in SI, the paper's value, factor to the key's unit)
+    type Param = (&'static str, fn(&TransmitterCoil) -> f64, f64, f64);
+    let params: [Param; 4] = [
         ("radius_mm", |c| c.radius_m, TRANSMITTER_RADIUS_M, 1e3),
         ("height_mm", |c| c.height_m, TRANSMITTER_HEIGHT_M, 1e3),
         ("turns", |c| c.turns, TRANSMITTER_TURNS, 1.0),
@@ -353,7 +330,7 @@ pub fn sensor_section(layout: &Layout) -> Section {
 }
 
 /// `L_min` of eq. 11 for the layout (the largest coil's) and the limit with Table 1's tolerance.
-fn l_min(layout: &Layout) -> (f64, f64) {
+pub(crate) fn l_min(layout: &Layout) -> (f64, f64) {
     let l = layout
         .coils
         .iter()
@@ -363,7 +340,7 @@ fn l_min(layout: &Layout) -> (f64, f64) {
 }
 
 /// The pairs of coils (1-based) whose centres are closer than `L_min`, with their distance (m).
-fn close_pairs(layout: &Layout) -> Vec<(usize, usize, f64)> {
+pub(crate) fn close_pairs(layout: &Layout) -> Vec<(usize, usize, f64)> {
     let (_, limit) = l_min(layout);
     let c = &layout.coils;
     let mut out = Vec::new();
@@ -379,7 +356,7 @@ fn close_pairs(layout: &Layout) -> Vec<(usize, usize, f64)> {
 }
 
 /// The paper's test-volume box (min, max), metres.
-fn test_volume() -> (DVec3, DVec3) {
+pub(crate) fn test_volume() -> (DVec3, DVec3) {
     GridSpec::PAPER.bounds_m()
 }
 
@@ -480,116 +457,6 @@ pub fn regions_section(layout: &Layout) -> Section {
         lines,
         json: Value::Object(json),
     }
-}
-
-/// Coils whose centre lies inside the test volume: poses near them see a near-singular field.
-pub fn coils_inside_test_volume(layout: &Layout) -> Vec<Warning> {
-    let (lo, hi) = test_volume();
-    layout
-        .coils
-        .iter()
-        .enumerate()
-        .filter(|(_, c)| distance_to_box(c.position, lo, hi) == 0.0)
-        .map(|(i, _)| Warning {
-            check: "coil_inside_test_volume",
-            coils: vec![i + 1],
-            message: format!(
-                "coil {} lies inside the test volume; the sweeps' poses near it see a near-singular dipole field",
-                i + 1
-            ),
-        })
-        .collect()
-}
-
-/// Coils outside the test volume but closer to it than `L_min` (eq. 11).
-pub fn coils_near_test_volume(layout: &Layout) -> Vec<Warning> {
-    let (lo, hi) = test_volume();
-    let (l, limit) = l_min(layout);
-    layout
-        .coils
-        .iter()
-        .enumerate()
-        .filter_map(|(i, c)| {
-            let d = distance_to_box(c.position, lo, hi);
-            (d > 0.0 && d < limit).then(|| Warning {
-                check: "coil_near_test_volume",
-                coils: vec![i + 1],
-                message: format!(
-                    "coil {} is {:.3} mm from the test volume, less than L_min = {:.3} mm (eq. 11)",
-                    i + 1,
-                    d * 1e3,
-                    l * 1e3
-                ),
-            })
-        })
-        .collect()
-}
-
-/// Pairs of coils closer than `L_min` (eq. 11): real coils of this size would overlap.
-pub fn coils_closer_than_l_min(layout: &Layout) -> Vec<Warning> {
-    let (l, _) = l_min(layout);
-    close_pairs(layout)
-        .into_iter()
-        .map(|(i, j, d)| Warning {
-            check: "coils_closer_than_l_min",
-            coils: vec![i, j],
-            message: format!(
-                "coils {i} and {j} are {:.3} mm apart, closer than L_min = {:.3} mm (eq. 11): coils of this size would overlap",
-                d * 1e3,
-                l * 1e3
-            ),
-        })
-        .collect()
-}
-
-/// Coils below the z = 0 plane whose axis points away from the test volume's centre: often a
-/// sign slip in θ (θ and 180° − θ). The model accepts it; only the sign of that channel flips.
-pub fn coils_below_plane_facing_away(layout: &Layout) -> Vec<Warning> {
-    let (lo, hi) = test_volume();
-    let centre = (lo + hi) * 0.5;
-    layout
-        .coils
-        .iter()
-        .enumerate()
-        .filter_map(|(i, c)| {
-            let facing = c.axis().dot((centre - c.position).normalize_or_zero());
-            (c.position.z < 0.0 && facing < 0.0).then(|| Warning {
-                check: "coil_below_plane_facing_away",
-                coils: vec![i + 1],
-                message: format!(
-                    "coil {} is below z = 0 (z = {:.2} mm) with its axis pointing away from the test volume \
-                     (theta = {:.2} deg); if it should face the volume, theta is {:.2} deg — only the sign of its channel changes",
-                    i + 1,
-                    c.position.z * 1e3,
-                    c.theta.to_degrees(),
-                    180.0 - c.theta.to_degrees()
-                ),
-            })
-        })
-        .collect()
-}
-
-/// Every coil in one plane with its axis parallel (or antiparallel) to the plane's normal: the
-/// arrangement of the paper's (a), the least accurate of Table 3. (Parallel axes alone are no
-/// cause for concern: (e) has them around the volume and is among the best.)
-pub fn planar_parallel_axes(layout: &Layout) -> Vec<Warning> {
-    let Some(first) = layout.coils.first() else {
-        return Vec::new();
-    };
-    let n = first.axis();
-    let flagged = layout.coils.iter().all(|c| {
-        c.axis().cross(n).length() < 1e-9 && n.dot(c.position - first.position).abs() < 1e-9
-    });
-    if !flagged {
-        return Vec::new();
-    }
-    vec![Warning {
-        check: "planar_parallel_axes",
-        coils: (1..=layout.coils.len()).collect(),
-        message: "every coil lies in one plane with its axis normal to it, as in the paper's layout (a), \
-                  the least accurate of Table 3"
-            .into(),
-    }]
 }
 
 #[cfg(test)]

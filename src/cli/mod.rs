@@ -16,6 +16,7 @@ pub mod forward;
 pub mod layout;
 pub mod layout_check;
 pub mod layout_template;
+pub mod layout_warnings;
 pub mod man;
 pub mod optimize;
 pub mod provenance;
