@@ -13,6 +13,7 @@ use std::path::PathBuf;
 
 /// Options of `emtsim calibrate`.
 #[derive(clap::Args, Debug)]
+#[command(after_help = "--preset or --layout gives the nominal layout, the starting point.")]
 pub struct Args {
     /// The nominal layout, the starting point.
     #[command(flatten)]
