@@ -271,7 +271,10 @@ fn far_field_tends_to_the_dipole_as_r_over_d_squared() {
         // Same moment as the paper's dipole.
         assert!((f.moment().length() / coil.moment_magnitude() - 1.0).abs() < 1e-12);
         let (slope, diffs) = far_field_slope(&f, f.moment(), coil.position, coil.radius_m);
-        assert!((slope + 2.0).abs() < 0.05, "{model}: slope {slope}, {diffs:?}");
+        assert!(
+            (slope + 2.0).abs() < 0.05,
+            "{model}: slope {slope}, {diffs:?}"
+        );
     }
     // The spiral against the dipole of its own moment. Its track is not symmetric about its
     // centre, so a quadrupole term (R/d)¹ would show up: it must not be larger than (R/d)².
@@ -348,7 +351,7 @@ fn jacobians_match_finite_differences_for_every_model() {
                     .unwrap();
                 assert!((u0 - d[coil].voltage).abs() <= 1e-12 * u0.abs().max(1e-12));
                 for p in 0..5 {
-                    let step = if p < 3 { 1e-6 } else { 1e-6 };
+                    let step = 1e-6;
                     let mut s = vec![[0.0; 5]; n];
                     s[coil][p] = step;
                     let plus = ForwardModel::new(&layout.shifted(&s)).unwrap();
@@ -417,8 +420,12 @@ fn global_search_finds_a_loop_pose_without_a_start() {
 fn model_mismatch_vanishes_when_truth_and_model_agree() {
     let volume = TestVolume::grid_with_sweep(
         "close",
-        GridSpec::from_ranges([-100.0, -100.0, 10.0], [100.0, 100.0, 210.0], [50.0, 50.0, 100.0])
-            .unwrap(),
+        GridSpec::from_ranges(
+            [-100.0, -100.0, 10.0],
+            [100.0, 100.0, 210.0],
+            [50.0, 50.0, 100.0],
+        )
+        .unwrap(),
     );
     for (layout, m) in [
         (preset("b").unwrap(), FieldModel::Solenoid),
@@ -520,7 +527,7 @@ fn independent_dipole_solve(layout: &Layout, u: &[f64], start: Pose) -> Pose {
         let r: Vec<f64> = f0.iter().zip(u).map(|(a, b)| a - b).collect();
         let mut jac = nalgebra::DMatrix::<f64>::zeros(u.len(), 5);
         for k in 0..5 {
-            let h = if k < 3 { 1e-7 } else { 1e-7 };
+            let h = 1e-7;
             let mut pp = p;
             let mut pm = p;
             pp[k] += h;
@@ -587,7 +594,11 @@ fn bad_field_model_input_names_file_line_and_field() {
     let cases = [
         // An unknown model.
         (
-            b.replacen("frequency_hz = 1000.0", "frequency_hz = 1000.0\nmodel = \"helix\"", 1),
+            b.replacen(
+                "frequency_hz = 1000.0",
+                "frequency_hz = 1000.0\nmodel = \"helix\"",
+                1,
+            ),
             "model = \"helix\"",
             "model",
         ),
@@ -610,7 +621,11 @@ fn bad_field_model_input_names_file_line_and_field() {
     for (k, (text, needle, field)) in cases
         .iter()
         .cloned()
-        .chain([(too_many, "spiral_turns = 47".to_string().leak() as &str, "spiral_turns")])
+        .chain([(
+            too_many,
+            "spiral_turns = 47".to_string().leak() as &str,
+            "spiral_turns",
+        )])
         .enumerate()
     {
         let p = dir.path().join(format!("bad{k}.toml"));
@@ -655,7 +670,10 @@ fn pose_on_a_loop_filament_is_an_error_naming_the_pose() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(err.contains("poses.csv:3:") && err.contains("coil 1"), "{err}");
+    assert!(
+        err.contains("poses.csv:3:") && err.contains("coil 1"),
+        "{err}"
+    );
     assert!(!out.exists());
     // In the core: an error, never inf or NaN.
     let model = ForwardModel::new(&layout).unwrap();

@@ -115,10 +115,13 @@ pub fn run(args: &Args) -> Result<()> {
     let (ps, axs) = (Stats::of(&pos), Stats::of(&axis));
     if args.json {
         let stats = |s: &Stats| serde_json::json!({"mean": s.mean, "rms": s.rms, "max": s.max, "median": s.median});
-        print_json(&super::common::with_model(serde_json::json!({
-            "layout": layout.name, "poses": bounds.len(), "noise_dbw": noise.dbw(), "singular": singular,
-            "position_std_mm": stats(&ps), "axis_std_deg": stats(&axs), "elapsed_s": elapsed,
-        }), &layout))?;
+        print_json(&super::common::with_model(
+            serde_json::json!({
+                "layout": layout.name, "poses": bounds.len(), "noise_dbw": noise.dbw(), "singular": singular,
+                "position_std_mm": stats(&ps), "axis_std_deg": stats(&axs), "elapsed_s": elapsed,
+            }),
+            &layout,
+        ))?;
     } else {
         println!(
             "layout {}: CRLB at {} poses, {} -> {}",

@@ -44,12 +44,10 @@ pub fn run(args: &Args) -> Result<()> {
     let value = evaluate_objective(&layout, args.objective, args.seed)?;
     let shown = args.objective.display_value(value);
     if args.json {
-        return print_json(
-            &serde_json::json!({
-                "objective": args.objective.name(), "value": json_num(shown),
-                "model": layout.model_name(),
-            }),
-        );
+        return print_json(&serde_json::json!({
+            "objective": args.objective.name(), "value": json_num(shown),
+            "model": layout.model_name(),
+        }));
     }
     println!(
         "layout {}: {} = {shown:.6} {}",

@@ -64,12 +64,15 @@ pub fn parse_volume(grid: Option<&str>) -> Result<TestVolume> {
             let values: Vec<f64> = text
                 .split(',')
                 .map(|v| {
-                    v.trim()
-                        .parse::<f64>()
-                        .map_err(|_| anyhow!("--grid: '{v}' is not a number (or give paper, anser)"))
+                    v.trim().parse::<f64>().map_err(|_| {
+                        anyhow!("--grid: '{v}' is not a number (or give paper, anser)")
+                    })
                 })
                 .collect::<Result<_>>()?;
-            Ok(TestVolume::grid_with_sweep("user grid", parse_grid(&values)?))
+            Ok(TestVolume::grid_with_sweep(
+                "user grid",
+                parse_grid(&values)?,
+            ))
         }
     }
 }
@@ -149,7 +152,10 @@ pub fn run(args: &Args) -> Result<()> {
         noise_label(noise)
     );
     print!("{}", super::common::summary_table(s));
-    println!("{:>10}{:>12}{:>12}{:>12}", "z (mm)", "mean (mm)", "p95 (mm)", "max (mm)");
+    println!(
+        "{:>10}{:>12}{:>12}{:>12}",
+        "z (mm)", "mean (mm)", "p95 (mm)", "max (mm)"
+    );
     for l in &layers {
         println!(
             "{:>10.1}{:>12.3}{:>12.3}{:>12.3}",

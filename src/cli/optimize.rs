@@ -157,15 +157,18 @@ pub fn run(args: &Args) -> Result<()> {
     let elapsed = start_time.elapsed().as_secs_f64();
     let shown = |v: f64| args.objective.display_value(v);
     if args.json {
-        print_json(&super::common::with_model(serde_json::json!({
-            "objective": args.objective.name(),
-            "region": args.region.name(),
-            "evaluations": optimizer.evaluations(),
-            "start_value": json_num(shown(optimizer.start_value())),
-            "best_value": json_num(shown(optimizer.best_value())),
-            "constraints_satisfied": violations.is_empty(),
-            "elapsed_s": elapsed,
-        }), &start))?;
+        print_json(&super::common::with_model(
+            serde_json::json!({
+                "objective": args.objective.name(),
+                "region": args.region.name(),
+                "evaluations": optimizer.evaluations(),
+                "start_value": json_num(shown(optimizer.start_value())),
+                "best_value": json_num(shown(optimizer.best_value())),
+                "constraints_satisfied": violations.is_empty(),
+                "elapsed_s": elapsed,
+            }),
+            &start,
+        ))?;
     } else {
         println!(
             "layout {} -> {}: objective {}, region {}",

@@ -105,7 +105,14 @@ pub fn build_report(layout: &Layout, noise: NoiseModel, seed: u64) -> Result<Rep
     let calibration =
         calibration_section::section(layout, seed, &format!("layout {}", layout.name))?;
     let model = model_section::section(layout)?;
-    let mut sections = vec![layout_section(layout), accuracy, crlb, calibration, kalman, model];
+    let mut sections = vec![
+        layout_section(layout),
+        accuracy,
+        crlb,
+        calibration,
+        kalman,
+        model,
+    ];
     // The measured errors and their bounds on one colour scale, so that the maps compare.
     share_colour_range(
         &mut sections,

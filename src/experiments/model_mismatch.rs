@@ -113,8 +113,10 @@ impl ModelMismatch {
         let mut start = 0;
         while start < n {
             let end = (start + 256).min(n);
-            let chunk: Result<Vec<PoseResult>> =
-                (start..end).into_par_iter().map(|j| self.run_pose(j)).collect();
+            let chunk: Result<Vec<PoseResult>> = (start..end)
+                .into_par_iter()
+                .map(|j| self.run_pose(j))
+                .collect();
             poses.extend(chunk?);
             start = end;
             if !progress(start, n) {

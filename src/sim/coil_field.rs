@@ -21,7 +21,10 @@ enum Source {
     Dipole(f64),
     Loop(LoopFilament),
     Solenoid(Solenoid),
-    Spiral { vertices: Vec<DVec3>, current_a: f64 },
+    Spiral {
+        vertices: Vec<DVec3>,
+        current_a: f64,
+    },
 }
 
 /// One coil's field model, ready to evaluate.
@@ -116,7 +119,9 @@ impl CoilField {
             Source::Dipole(_) => Vec::new(),
             Source::Loop(l) => vec![circle(l.radius_m, 0.0)],
             Source::Solenoid(s) => s.turns().map(|(r, z)| circle(r, z)).collect(),
-            Source::Spiral { vertices, .. } => vec![vertices.iter().map(|&p| to_world(p)).collect()],
+            Source::Spiral { vertices, .. } => {
+                vec![vertices.iter().map(|&p| to_world(p)).collect()]
+            }
         }
     }
 

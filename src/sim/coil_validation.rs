@@ -10,7 +10,8 @@ use super::spiral::spiral_fits;
 /// Checks the keys of `coil`'s model; `k` is the 1-based coil number.
 pub fn validate_coil_model(k: usize, coil: &TransmitterCoil) -> Result<()> {
     let g = &coil.geometry;
-    let bad = |key: &str, reason: String| Err(SimError::invalid(format!("coil {k}: {key}"), reason));
+    let bad =
+        |key: &str, reason: String| Err(SimError::invalid(format!("coil {k}: {key}"), reason));
     match coil.model {
         FieldModel::Dipole | FieldModel::Loop => Ok(()),
         FieldModel::Solenoid => {
@@ -18,13 +19,13 @@ pub fn validate_coil_model(k: usize, coil: &TransmitterCoil) -> Result<()> {
                 return bad("layers", "0 layers; a solenoid needs at least 1".into());
             }
             let turns = coil.turns;
-            if turns.fract() != 0.0 || turns < 1.0 || turns > 1e6 {
+            if turns.fract() != 0.0 || !(1.0..=1e6).contains(&turns) {
                 return bad(
                     "turns",
                     format!("{turns} turns; a solenoid needs a whole number of turns (1 to 1e6)"),
                 );
             }
-            if (turns as u64) % g.layers as u64 != 0 {
+            if !(turns as u64).is_multiple_of(g.layers as u64) {
                 return bad(
                     "layers",
                     format!("{} layers do not divide the {turns} turns", g.layers),
@@ -55,7 +56,10 @@ pub fn validate_coil_model(k: usize, coil: &TransmitterCoil) -> Result<()> {
                 }
             }
             if !(g.gap_m.is_finite() && g.gap_m >= 0.0) {
-                return bad("gap_mm", format!("{} must be zero or positive", g.gap_m * 1e3));
+                return bad(
+                    "gap_mm",
+                    format!("{} must be zero or positive", g.gap_m * 1e3),
+                );
             }
             if !g.spiral_angle_rad.is_finite() {
                 return bad("spiral_angle_deg", "not a finite number".into());
@@ -63,7 +67,10 @@ pub fn validate_coil_model(k: usize, coil: &TransmitterCoil) -> Result<()> {
             if g.spiral_turns == 0 || g.spiral_turns > 10_000 {
                 return bad(
                     "spiral_turns",
-                    format!("{} turns; a spiral needs 1 to 10000 per layer", g.spiral_turns),
+                    format!(
+                        "{} turns; a spiral needs 1 to 10000 per layer",
+                        g.spiral_turns
+                    ),
                 );
             }
             if !spiral_fits(g) {

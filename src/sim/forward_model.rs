@@ -14,10 +14,10 @@
 //! and its analytic gradient; such a model is singular on its filaments ([`SimError::PoseOnCoil`]
 //! within 1 µm of one). The dipole channels keep the closed form above.
 
+use super::coil_field::CoilField;
 use super::constants::MU0_OVER_4PI;
 use super::dipole::MIN_DISTANCE_M;
 use super::direction::{axis_derivatives, axis_from_angles};
-use super::coil_field::CoilField;
 use super::error::{Result, SimError};
 use super::field_model::FieldModel;
 use super::layout::Layout;
@@ -176,11 +176,7 @@ impl ForwardModel {
     pub fn channel_models(&self) -> Vec<FieldModel> {
         self.channels
             .iter()
-            .map(|c| {
-                c.field
-                    .as_ref()
-                    .map_or(FieldModel::Dipole, |f| f.model())
-            })
+            .map(|c| c.field.as_ref().map_or(FieldModel::Dipole, |f| f.model()))
             .collect()
     }
 

@@ -21,6 +21,8 @@
 //! phi_deg = 0.0
 //! theta_deg = 0.0
 //! # radius_mm, height_mm, turns, current_a: optional per-coil overrides
+//! # model, layers, inner_radius_mm, spiral_turns, side_mm, track_mm, gap_mm, board_mm,
+//! # spiral_angle_deg: the field model (README "Field models"), in [transmitter] or per coil
 //! ```
 //! Unknown keys are errors. Every error names the file, the line and the field.
 
@@ -406,7 +408,8 @@ fn model_keys_of(c: &TransmitterCoil, first: Option<&TransmitterCoil>) -> CoilDo
         turns: None,
         current_a: None,
         model: (f.map(|f| f.model) != Some(m)).then_some(m),
-        layers: keep(solenoid, Some(g.layers as f64), fg.map(|g| g.layers as f64)).map(|v| v as u32),
+        layers: keep(solenoid, Some(g.layers as f64), fg.map(|g| g.layers as f64))
+            .map(|v| v as u32),
         inner_radius_mm: keep(
             solenoid,
             g.inner_radius_m.map(|r| r * 1e3),

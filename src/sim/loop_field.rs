@@ -114,7 +114,10 @@ impl Add<f64> for D2 {
     type Output = D2;
     #[inline]
     fn add(self, o: f64) -> D2 {
-        D2 { v: self.v + o, ..self }
+        D2 {
+            v: self.v + o,
+            ..self
+        }
     }
 }
 impl Mul<f64> for D2 {
@@ -177,7 +180,12 @@ fn unit_loop<T: Real>(rho: T, z: T, min_dist: f64) -> Option<(T, T)> {
     let z2 = z * z;
     let alpha2 = omr * omr + z2;
     let beta2 = opr * opr + z2;
-    if !(alpha2.re() >= min_dist * min_dist) || !beta2.re().is_finite() {
+    // NaN compares as None: also on "the wire".
+    let near = alpha2
+        .re()
+        .partial_cmp(&(min_dist * min_dist))
+        .is_none_or(|o| o == std::cmp::Ordering::Less);
+    if near || !beta2.re().is_finite() {
         return None;
     }
     let alpha = alpha2.sqrt_();
@@ -318,10 +326,7 @@ mod tests {
             current_a: 1.0,
         };
         assert!(l.field(DVec3::new(0.015, 0.0, 0.0)).is_none());
-        assert!(
-            l.field_and_gradient(DVec3::new(0.0, 0.015, 1e-7))
-                .is_none()
-        );
+        assert!(l.field_and_gradient(DVec3::new(0.0, 0.015, 1e-7)).is_none());
         assert!(l.field(DVec3::new(0.015, 0.0, 2e-6)).is_some());
     }
 }

@@ -37,7 +37,8 @@ struct DiscreteRule {
 
 /// The M-point Gauss rule of the uniform discrete measure on n points (M ≤ n), cached.
 fn discrete_rule(n: usize, m: usize) -> Arc<DiscreteRule> {
-    static CACHE: OnceLock<Mutex<HashMap<(usize, usize), Arc<DiscreteRule>>>> = OnceLock::new();
+    type Rules = HashMap<(usize, usize), Arc<DiscreteRule>>;
+    static CACHE: OnceLock<Mutex<Rules>> = OnceLock::new();
     let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
     if let Some(r) = cache.lock().ok().and_then(|c| c.get(&(n, m)).cloned()) {
         return r;
@@ -141,9 +142,9 @@ impl Solenoid {
 
     /// The turns as (radius, axial offset) pairs, metres.
     pub fn turns(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
-        self.layers.iter().flat_map(|l| {
-            (0..l.turns).map(move |k| (l.filament.radius_m, l.z0 + k as f64 * l.dz))
-        })
+        self.layers
+            .iter()
+            .flat_map(|l| (0..l.turns).map(move |k| (l.filament.radius_m, l.z0 + k as f64 * l.dz)))
     }
 
     /// The rule to use for `layer` at `p`: `Some(index into rules)` or `None` for the exact sum.

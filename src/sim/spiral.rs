@@ -74,11 +74,7 @@ pub fn spiral_fits(geometry: &CoilGeometry) -> bool {
 
 /// Vector area `½ Σ v_k × v_{k+1}` (m²) of a closed polyline; times I it is the moment.
 pub fn polyline_vector_area(vertices: &[DVec3]) -> DVec3 {
-    vertices
-        .windows(2)
-        .map(|w| w[0].cross(w[1]))
-        .sum::<DVec3>()
-        * 0.5
+    vertices.windows(2).map(|w| w[0].cross(w[1])).sum::<DVec3>() * 0.5
 }
 
 /// Field (T) of straight filaments along `vertices` (m) carrying `current_a` at `p`.
@@ -137,7 +133,7 @@ pub fn polyline_field_and_gradient(
         if on_segment(l, r1, v, a, c) {
             return None;
         }
-        if !(q > 0.0) {
+        if q.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             continue;
         }
         let inv_a = 1.0 / a;

@@ -141,10 +141,13 @@ pub fn section(layout: &Layout, noise: NoiseModel, seed: u64, what: &str) -> Res
             ReportFile::text(
                 "kalman_summary.json",
                 "RMS errors of the raw, filtered and smoothed estimates (as `emtsim experiment kalman --json`)",
-                format!("{}\n", serde_json::to_string_pretty(&crate::cli::common::with_model(
-                    result.to_json(),
-                    layout
-                ))?),
+                format!(
+                    "{}\n",
+                    serde_json::to_string_pretty(&crate::cli::common::with_model(
+                        result.to_json(),
+                        layout
+                    ))?
+                ),
             ),
             ReportFile::png(
                 "kalman_position.png",

@@ -46,7 +46,10 @@ pub fn section(layout: &Layout) -> Result<Section> {
             format!("{} / {} / {}", f3(l.mean_mm), f3(l.p95_mm), f3(l.max_mm)),
         ));
     }
-    let what = format!("layout {}, {truth} truth, dipole model, no noise", layout.name);
+    let what = format!(
+        "layout {}, {truth} truth, dipole model, no noise",
+        layout.name
+    );
     Ok(Section {
         title: "Field model".into(),
         note: format!(
@@ -58,7 +61,9 @@ pub fn section(layout: &Layout) -> Result<Section> {
         files: vec![
             ReportFile::writer(
                 "model_error.csv",
-                format!("per pose: the dipole model's error against the {truth} truth (accuracy format)"),
+                format!(
+                    "per pose: the dipole model's error against the {truth} truth (accuracy format)"
+                ),
                 move |p| write_accuracy(p, &poses),
             ),
             ReportFile::png(
