@@ -9,16 +9,19 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use emtsim::experiments::sixdof_accuracy::poses6_of;
 use emtsim::igtl::TransformMessage;
 use emtsim::sim::layout_file::load_layout;
-use emtsim::sim::pose6_solver::{solve6, voltages6};
 use emtsim::sim::pose_solver::SolverOptions;
+use emtsim::sim::pose6_solver::{solve6, voltages6};
 use emtsim::sim::{ForwardModel, NoiseModel, TestVolume};
 use glam::{DMat3, DVec3};
 use std::hint::black_box;
 use std::path::Path;
 
 fn solve6_near_start(c: &mut Criterion) {
-    let layout =
-        load_layout(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml"))).unwrap();
+    let layout = load_layout(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/presets/b-6dof.toml"
+    )))
+    .unwrap();
     let model = ForwardModel::new(&layout).unwrap();
     let coils = layout.sensor_coils.clone();
     let poses = poses6_of(&TestVolume::paper());

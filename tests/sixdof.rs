@@ -2,17 +2,15 @@
 //! near start and without one, the Cramér–Rao bound of the roll against its closed-form
 //! approximation, and bad sensors.
 
+use emtsim::experiments::roll_experiment::roll_experiment;
+use emtsim::experiments::sixdof_accuracy::poses6_of;
 use emtsim::sim::ForwardModel;
 use emtsim::sim::global_search::GlobalSearch;
 use emtsim::sim::layout_file::load_layout;
-use emtsim::sim::pose6::{Pose6, Pose6Errors, quat_exp};
-use emtsim::sim::pose6_solver::{
-    Pose6Solver, initial_pose_from_coils, jacobian6, voltages6,
-};
 use emtsim::sim::pose_solver::SolverOptions;
+use emtsim::sim::pose6::{Pose6, Pose6Errors, quat_exp};
+use emtsim::sim::pose6_solver::{Pose6Solver, initial_pose_from_coils, jacobian6, voltages6};
 use emtsim::sim::sensor_coils::SensorCoilPlacement;
-use emtsim::experiments::roll_experiment::roll_experiment;
-use emtsim::experiments::sixdof_accuracy::poses6_of;
 use emtsim::sim::{Layout, NoiseModel, TestVolume, presets::preset};
 use glam::DVec3;
 use rand::{Rng, SeedableRng};
@@ -20,7 +18,11 @@ use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 
 fn layout_6dof() -> Layout {
-    load_layout(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml"))).unwrap()
+    load_layout(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/presets/b-6dof.toml"
+    )))
+    .unwrap()
 }
 
 fn random_pose(rng: &mut impl Rng) -> Pose6 {
@@ -102,7 +104,9 @@ fn round_trip_noise_free_from_a_near_start_is_exact() {
             truth.position + DVec3::new(0.003, -0.004, 0.0),
             quat_exp(DVec3::new(0.03, 0.02, -0.03)) * truth.rotation,
         );
-        let r = Pose6Solver::new(&model, coils, &u, &start, opts).unwrap().run();
+        let r = Pose6Solver::new(&model, coils, &u, &start, opts)
+            .unwrap()
+            .run();
         assert!(r.converged, "{truth:?}");
         let (p, a) = errors_deg_mm(&truth, &r.pose, &layout);
         assert!(p <= 1e-6 && a <= 1e-6, "{truth:?}: {p} mm, {a}°");
@@ -123,7 +127,9 @@ fn round_trip_noise_free_without_a_start_is_exact() {
         let mut u = vec![0.0; model.n_coils() * coils.len()];
         voltages6(&model, coils, &truth, &mut u).unwrap();
         let start = initial_pose_from_coils(&model, coils, &u, &search, opts).unwrap();
-        let r = Pose6Solver::new(&model, coils, &u, &start, opts).unwrap().run();
+        let r = Pose6Solver::new(&model, coils, &u, &start, opts)
+            .unwrap()
+            .run();
         let (p, a) = errors_deg_mm(&truth, &r.pose, &layout);
         assert!(p <= 1e-6 && a <= 1e-6, "{truth:?}: {p} mm, {a}°");
     }
@@ -135,13 +141,19 @@ fn monte_carlo_roll_error_is_within_10_percent_of_the_crlb() {
     // −100 dBW: the RMS roll error over 2400 solves has a relative standard error of about
     // 1/√(2·2400) ≈ 1.5 % for equal variances (more with the spread of the poses' variances).
     let base = preset("b").unwrap();
-    let poses: Vec<Pose6> = poses6_of(&TestVolume::paper()).into_iter().step_by(30).collect();
+    let poses: Vec<Pose6> = poses6_of(&TestVolume::paper())
+        .into_iter()
+        .step_by(30)
+        .collect();
     let angles = [5.0, 10.0, 20.0, 45.0, 90.0];
     let rows = roll_experiment(&base, &angles, &poses, 100, NoiseModel::Dbw(-100.0), 3).unwrap();
     for r in &rows {
         let ratio = r.roll_rms_deg / r.roll_crlb_deg;
         eprintln!("{r:?} ratio {ratio}");
-        assert!((ratio - 1.0).abs() <= 0.10, "{r:?}: Monte-Carlo/CRLB = {ratio}");
+        assert!(
+            (ratio - 1.0).abs() <= 0.10,
+            "{r:?}: Monte-Carlo/CRLB = {ratio}"
+        );
         assert_eq!(r.failed, 0);
     }
     // The roll noise falls as the coils open up (SPEC: ∝ 1/sin(α/2)).
@@ -159,7 +171,10 @@ fn coincident_coil_axes_are_a_clear_error_in_a_layout_file() {
         .replace("axis_phi_deg = 180.0", "axis_phi_deg = 0.0");
     std::fs::write(&path, text).unwrap();
     let e = load_layout(&path).unwrap_err().to_string();
-    assert!(e.contains("bad.toml:") && e.contains("sensor coil 2") && e.contains("roll"), "{e}");
+    assert!(
+        e.contains("bad.toml:") && e.contains("sensor coil 2") && e.contains("roll"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -177,14 +192,34 @@ fn forward_then_solve_without_init_through_the_cli_round_trips_6dof_poses() {
             .args(args)
             .output()
             .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     };
     let p = |x: &std::path::PathBuf| x.to_str().unwrap().to_string();
-    run(&["forward", "--layout", layout, "--poses", &p(&poses), "--out", &p(&u)]);
+    run(&[
+        "forward",
+        "--layout",
+        layout,
+        "--poses",
+        &p(&poses),
+        "--out",
+        &p(&u),
+    ]);
     let header = std::fs::read_to_string(&u).unwrap();
     assert!(header.starts_with("u1_1_v,u1_2_v,"), "{}", &header[..40]);
     assert!(header.lines().next().unwrap().ends_with(",u2_8_v"));
-    run(&["solve", "--layout", layout, "--voltages", &p(&u), "--out", &p(&est)]);
+    run(&[
+        "solve",
+        "--layout",
+        layout,
+        "--voltages",
+        &p(&u),
+        "--out",
+        &p(&est),
+    ]);
     let text = std::fs::read_to_string(&est).unwrap();
     let mut lines = text.lines();
     assert_eq!(
@@ -193,7 +228,11 @@ fn forward_then_solve_without_init_through_the_cli_round_trips_6dof_poses() {
     );
     let layout = layout_6dof();
     for (line, t) in lines.zip(&truth) {
-        let v: Vec<f64> = line.split(',').take(7).map(|s| s.parse().unwrap()).collect();
+        let v: Vec<f64> = line
+            .split(',')
+            .take(7)
+            .map(|s| s.parse().unwrap())
+            .collect();
         let e = Pose6::from_mm_quat(v.try_into().unwrap()).unwrap();
         let (pe, ae) = errors_deg_mm(t, &e, &layout);
         assert!(pe <= 1e-6 && ae <= 1e-6, "{pe} mm {ae}°");

@@ -64,7 +64,11 @@ fn read_message(stream: &mut TcpStream) -> std::io::Result<Message> {
         *v = f32::from_be_bytes(c.try_into().unwrap());
     }
     let t_s = (stamp >> 32) as f64 + (stamp & 0xFFFF_FFFF) as f64 / 4_294_967_296.0;
-    Ok(Message { device, t_s, values })
+    Ok(Message {
+        device,
+        t_s,
+        values,
+    })
 }
 
 /// A running `emtsim stream` and the port it serves.
@@ -122,7 +126,12 @@ fn finish(mut s: Stream) -> (i32, String) {
     loop {
         if let Some(status) = s.child.try_wait().unwrap() {
             let mut out = String::new();
-            s.child.stdout.take().unwrap().read_to_string(&mut out).unwrap();
+            s.child
+                .stdout
+                .take()
+                .unwrap()
+                .read_to_string(&mut out)
+                .unwrap();
             return (status.code().unwrap_or(-1), out);
         }
         assert!(Instant::now() < deadline, "emtsim stream did not end");
@@ -144,7 +153,11 @@ fn read_record(path: &Path) -> Vec<(f64, String, [f64; 7])> {
             let f: Vec<&str> = l.split(',').collect();
             assert_eq!(f.len(), 9, "{l}");
             let v: Vec<f64> = f[2..].iter().map(|s| s.parse().unwrap()).collect();
-            (f[0].parse().unwrap(), f[1].to_string(), v.try_into().unwrap())
+            (
+                f[0].parse().unwrap(),
+                f[1].to_string(),
+                v.try_into().unwrap(),
+            )
         })
         .collect()
 }
@@ -156,16 +169,36 @@ fn quaternion(r: &[[f64; 3]; 3]) -> [f64; 4] {
     let tr = m(0, 0) + m(1, 1) + m(2, 2);
     let q = if tr > 0.0 {
         let s = (tr + 1.0).sqrt() * 2.0;
-        [0.25 * s, (m(2, 1) - m(1, 2)) / s, (m(0, 2) - m(2, 0)) / s, (m(1, 0) - m(0, 1)) / s]
+        [
+            0.25 * s,
+            (m(2, 1) - m(1, 2)) / s,
+            (m(0, 2) - m(2, 0)) / s,
+            (m(1, 0) - m(0, 1)) / s,
+        ]
     } else if m(0, 0) > m(1, 1) && m(0, 0) > m(2, 2) {
         let s = (1.0 + m(0, 0) - m(1, 1) - m(2, 2)).sqrt() * 2.0;
-        [(m(2, 1) - m(1, 2)) / s, 0.25 * s, (m(0, 1) + m(1, 0)) / s, (m(0, 2) + m(2, 0)) / s]
+        [
+            (m(2, 1) - m(1, 2)) / s,
+            0.25 * s,
+            (m(0, 1) + m(1, 0)) / s,
+            (m(0, 2) + m(2, 0)) / s,
+        ]
     } else if m(1, 1) > m(2, 2) {
         let s = (1.0 + m(1, 1) - m(0, 0) - m(2, 2)).sqrt() * 2.0;
-        [(m(0, 2) - m(2, 0)) / s, (m(0, 1) + m(1, 0)) / s, 0.25 * s, (m(1, 2) + m(2, 1)) / s]
+        [
+            (m(0, 2) - m(2, 0)) / s,
+            (m(0, 1) + m(1, 0)) / s,
+            0.25 * s,
+            (m(1, 2) + m(2, 1)) / s,
+        ]
     } else {
         let s = (1.0 + m(2, 2) - m(0, 0) - m(1, 1)).sqrt() * 2.0;
-        [(m(1, 0) - m(0, 1)) / s, (m(0, 2) + m(2, 0)) / s, (m(1, 2) + m(2, 1)) / s, 0.25 * s]
+        [
+            (m(1, 0) - m(0, 1)) / s,
+            (m(0, 2) + m(2, 0)) / s,
+            (m(1, 2) + m(2, 1)) / s,
+            0.25 * s,
+        ]
     };
     if q[0] < 0.0 { q.map(|v| -v) } else { q }
 }
@@ -176,8 +209,18 @@ fn messages_read_by_an_independent_client_match_the_record_and_the_truth() {
     let record = dir.path().join("sent.csv");
     let rate = 100.0;
     let s = start(&[
-        "--preset", "b", "--rate-hz", "100", "--duration-s", "1.5", "--seed", "5",
-        "--filter", "kalman", "--record", record.to_str().unwrap(),
+        "--preset",
+        "b",
+        "--rate-hz",
+        "100",
+        "--duration-s",
+        "1.5",
+        "--seed",
+        "5",
+        "--filter",
+        "kalman",
+        "--record",
+        record.to_str().unwrap(),
     ]);
     let mut client = connect(s.port);
     let mut got = Vec::new();
@@ -193,7 +236,11 @@ fn messages_read_by_an_independent_client_match_the_record_and_the_truth() {
     assert_eq!(rows.len() as u64, summary["messages"].as_u64().unwrap());
     let mut last_sensor_t = None;
     for m in &got {
-        assert!(m.device == "Sensor" || m.device == "SensorRaw", "{}", m.device);
+        assert!(
+            m.device == "Sensor" || m.device == "SensorRaw",
+            "{}",
+            m.device
+        );
         let v = m.values.map(f64::from);
         let r = [[v[0], v[1], v[2]], [v[3], v[4], v[5]], [v[6], v[7], v[8]]];
         // A proper rotation: orthonormal columns, determinant +1.
@@ -212,8 +259,16 @@ fn messages_read_by_an_independent_client_match_the_record_and_the_truth() {
         // No roll: the rotation is the shortest one from z to its third column n, i.e. its
         // rotation axis u is ⟂ z (R − Rᵀ = 2 sin β [u]×, so R01 = R10) and its angle β is the
         // angle between z and n (trace R = 1 + 2 cos β with cos β = R22). r[col][row].
-        assert!((r[1][0] - r[0][1]).abs() < 1e-6, "roll: R01 {} R10 {}", r[1][0], r[0][1]);
-        assert!((r[0][0] + r[1][1] - 1.0 - r[2][2]).abs() < 1e-6, "rotation angle");
+        assert!(
+            (r[1][0] - r[0][1]).abs() < 1e-6,
+            "roll: R01 {} R10 {}",
+            r[1][0],
+            r[0][1]
+        );
+        assert!(
+            (r[0][0] + r[1][1] - 1.0 - r[2][2]).abs() < 1e-6,
+            "rotation angle"
+        );
         // The paper's track: (0, 0, 350) mm + (1, 2, 3) mm/s · t; noise of a few tenths of a mm.
         let truth = [1.0 * m.t_s, 2.0 * m.t_s, 350.0 + 3.0 * m.t_s];
         for i in 0..3 {
@@ -229,7 +284,12 @@ fn messages_read_by_an_independent_client_match_the_record_and_the_truth() {
         }
         let q = quaternion(&r);
         for i in 0..4 {
-            assert!((row.2[3 + i] - q[i]).abs() < 1e-5, "q{i}: {} vs {}", row.2[3 + i], q[i]);
+            assert!(
+                (row.2[3 + i] - q[i]).abs() < 1e-5,
+                "q{i}: {} vs {}",
+                row.2[3 + i],
+                q[i]
+            );
         }
         if m.device == "Sensor" {
             if let Some(prev) = last_sensor_t {
@@ -261,7 +321,10 @@ fn the_stream_keeps_going_when_a_client_disconnects_mid_message() {
     let (code, out) = finish(s);
     assert_eq!(code, 0, "{out}");
     assert_eq!(json(&out)["clients_disconnected"], 1, "{out}");
-    assert!(after > 100, "only {after} messages after the other client left");
+    assert!(
+        after > 100,
+        "only {after} messages after the other client left"
+    );
     for w in stamps.windows(2) {
         assert!((w[1] - w[0] - 0.005).abs() < 1e-9, "a gap at {}", w[0]);
     }
@@ -296,13 +359,24 @@ fn a_port_in_use_is_a_one_line_error_with_exit_2() {
     let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let port = taken.local_addr().unwrap().port().to_string();
     let out = Command::new(env!("CARGO_BIN_EXE_emtsim"))
-        .args(["stream", "--preset", "b", "--duration-s", "1", "--port", &port])
+        .args([
+            "stream",
+            "--preset",
+            "b",
+            "--duration-s",
+            "1",
+            "--port",
+            &port,
+        ])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8(out.stderr).unwrap();
     assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(err.contains(&format!("--port {port}")) && err.contains("in use"), "{err}");
+    assert!(
+        err.contains(&format!("--port {port}")) && err.contains("in use"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -329,8 +403,16 @@ fn latency_and_dropouts_are_applied() {
     // 20 % dropouts: about 80 of 100 samples sent; every sent one at least 1 s after its time
     // (counted from before the process started, so the start-up cannot make up for it).
     let s = start(&[
-        "--preset", "b", "--rate-hz", "50", "--duration-s", "2", "--dropout-rate", "0.2",
-        "--latency-ms", "1000",
+        "--preset",
+        "b",
+        "--rate-hz",
+        "50",
+        "--duration-s",
+        "2",
+        "--dropout-rate",
+        "0.2",
+        "--latency-ms",
+        "1000",
     ]);
     let mut client = connect(s.port);
     let mut got = 0;
@@ -347,7 +429,10 @@ fn latency_and_dropouts_are_applied() {
     assert!((2..=38).contains(&lost), "{lost}");
     assert_eq!(summary["messages"].as_u64().unwrap(), 100 - lost);
     assert!(got > 0 && got as u64 <= 100 - lost, "{got}");
-    assert!(min_delay_s >= 1.0, "a message came {min_delay_s} s after its time");
+    assert!(
+        min_delay_s >= 1.0,
+        "a message came {min_delay_s} s after its time"
+    );
 }
 
 #[test]
@@ -356,7 +441,10 @@ fn a_six_dof_sensor_streams_its_rotation_with_roll() {
     let dir = tempfile::tempdir().unwrap();
     let track = dir.path().join("track.csv");
     // q = rotation by 60° about (1, 1, 1)/√3 (qw = cos 30°).
-    let (c, s3) = (30f64.to_radians().cos(), 30f64.to_radians().sin() / 3f64.sqrt());
+    let (c, s3) = (
+        30f64.to_radians().cos(),
+        30f64.to_radians().sin() / 3f64.sqrt(),
+    );
     std::fs::write(
         &track,
         format!("t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n0,10,-20,250,{c},{s3},{s3},{s3}\n1,10,-20,250,{c},{s3},{s3},{s3}\n"),
@@ -364,7 +452,13 @@ fn a_six_dof_sensor_streams_its_rotation_with_roll() {
     .unwrap();
     let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
     let s = start(&[
-        "--layout", layout, "--no-noise", "--rate-hz", "50", "--trajectory", track.to_str().unwrap(),
+        "--layout",
+        layout,
+        "--no-noise",
+        "--rate-hz",
+        "50",
+        "--trajectory",
+        track.to_str().unwrap(),
     ]);
     let mut client = connect(s.port);
     let mut got = 0;

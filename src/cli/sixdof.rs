@@ -9,10 +9,10 @@ use crate::experiments::roll_experiment::roll_experiment;
 use crate::experiments::sixdof_accuracy::{Accuracy6Summary, accuracy6, poses6_of};
 use crate::sim::error_metrics::Stats;
 use crate::sim::global_search::GlobalSearch;
+use crate::sim::pose_solver::SolverOptions;
 use crate::sim::pose6::Pose6;
 use crate::sim::pose6_csv::{read_poses6, read_voltages6, write_solves6, write_voltages6};
 use crate::sim::pose6_solver::{Solve6Report, initial_pose_from_coils, voltages6};
-use crate::sim::pose_solver::SolverOptions;
 use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
 use anyhow::{Result, bail};
 use rayon::prelude::*;
@@ -58,14 +58,22 @@ pub fn forward6(
 /// global search of `solve` over `--search-mm` per coil).
 pub fn solve6_cli(layout: &Layout, args: &super::solve::Args) -> Result<()> {
     if !(args.residual_tol_v > 0.0 && args.residual_tol_v.is_finite()) {
-        bail!("--residual-tol-v: {} must be a positive number", args.residual_tol_v);
+        bail!(
+            "--residual-tol-v: {} must be a positive number",
+            args.residual_tol_v
+        );
     }
     let options = SolverOptions {
         residual_tol_v: args.residual_tol_v,
         ..SolverOptions::default()
     };
     let b = &args.search_mm;
-    if b.len() != 6 || b.iter().any(|v| !v.is_finite()) || b[0] >= b[1] || b[2] >= b[3] || b[4] >= b[5] {
+    if b.len() != 6
+        || b.iter().any(|v| !v.is_finite())
+        || b[0] >= b[1]
+        || b[2] >= b[3]
+        || b[4] >= b[5]
+    {
         bail!("--search-mm: expected xmin,xmax,ymin,ymax,zmin,zmax with each min below its max");
     }
     if args.search_step_mm.is_nan() || args.search_step_mm <= 0.0 {
@@ -142,8 +150,23 @@ pub fn accuracy6_cli(
     let summary = Accuracy6Summary::of(&results);
     if let Some(path) = csv {
         let header: Vec<String> = [
-            "x_mm", "y_mm", "z_mm", "qw", "qx", "qy", "qz", "est_x_mm", "est_y_mm", "est_z_mm",
-            "est_qw", "est_qx", "est_qy", "est_qz", "pos_err_mm", "rot_err_deg", "roll_err_deg",
+            "x_mm",
+            "y_mm",
+            "z_mm",
+            "qw",
+            "qx",
+            "qy",
+            "qz",
+            "est_x_mm",
+            "est_y_mm",
+            "est_z_mm",
+            "est_qw",
+            "est_qx",
+            "est_qy",
+            "est_qz",
+            "pos_err_mm",
+            "rot_err_deg",
+            "roll_err_deg",
             "converged",
         ]
         .map(String::from)
@@ -215,7 +238,12 @@ pub struct RollArgs {
     #[arg(long, value_name = "FILE")]
     pub layout: Option<PathBuf>,
     /// Angles between the two coils, degrees.
-    #[arg(long, value_delimiter = ',', default_value = "5,10,20,45,90", value_name = "DEG")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "5,10,20,45,90",
+        value_name = "DEG"
+    )]
     pub coil_angles: Vec<f64>,
     /// Noise on the voltages (default −100 dBW).
     #[command(flatten)]
@@ -248,7 +276,14 @@ pub fn run_roll(args: &RollArgs) -> Result<()> {
         .into_iter()
         .step_by(args.pose_stride)
         .collect();
-    let rows = roll_experiment(&layout, &args.coil_angles, &poses, args.draws, noise, args.seed)?;
+    let rows = roll_experiment(
+        &layout,
+        &args.coil_angles,
+        &poses,
+        args.draws,
+        noise,
+        args.seed,
+    )?;
     if args.json {
         let rows: Vec<serde_json::Value> = rows
             .iter()
@@ -265,8 +300,10 @@ pub fn run_roll(args: &RollArgs) -> Result<()> {
                 })
             })
             .collect();
-        print_json(&serde_json::json!({ "layout": layout.name, "poses": poses.len(),
-            "draws": args.draws, "noise_dbw": noise.dbw(), "rows": rows }))?;
+        print_json(
+            &serde_json::json!({ "layout": layout.name, "poses": poses.len(),
+            "draws": args.draws, "noise_dbw": noise.dbw(), "rows": rows }),
+        )?;
     } else {
         println!(
             "roll error of a two-coil sensor, layout {}, {} poses × {} draws, {}",
@@ -277,7 +314,13 @@ pub fn run_roll(args: &RollArgs) -> Result<()> {
         );
         println!(
             "{:>10}{:>14}{:>14}{:>16}{:>14}{:>12}{:>8}",
-            "angle deg", "roll rms deg", "CRLB deg", "approx deg", "rot rms deg", "pos rms mm", "failed"
+            "angle deg",
+            "roll rms deg",
+            "CRLB deg",
+            "approx deg",
+            "rot rms deg",
+            "pos rms mm",
+            "failed"
         );
         for r in &rows {
             println!(

@@ -113,7 +113,10 @@ pub fn run(args: &Args) -> Result<()> {
         bail!("--rate-hz: {} must be in (0, 100000]", args.rate_hz);
     }
     if !(args.latency_ms >= 0.0 && args.latency_ms.is_finite()) {
-        bail!("--latency-ms: {} must be a finite number ≥ 0", args.latency_ms);
+        bail!(
+            "--latency-ms: {} must be a finite number ≥ 0",
+            args.latency_ms
+        );
     }
     if let Some(d) = args.duration_s
         && !(d > 0.0 && d.is_finite())

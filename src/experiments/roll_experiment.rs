@@ -10,12 +10,12 @@
 //! sensor pose with its position known ([`axis_std_known_position`]: the two coils share the
 //! position, which the 6-DOF fit then measures from both).
 
-use crate::sim::pose6::{Pose6, Pose6Errors};
-use crate::sim::pose6_solver::{crlb6_at, solve6, voltages6};
-use crate::sim::pose_solver::SolverOptions;
-use crate::sim::sensor_coils::SensorCoilPlacement;
 use crate::sim::direction::tangent_basis;
 use crate::sim::forward_model::ChannelDerivatives;
+use crate::sim::pose_solver::SolverOptions;
+use crate::sim::pose6::{Pose6, Pose6Errors};
+use crate::sim::pose6_solver::{crlb6_at, solve6, voltages6};
+use crate::sim::sensor_coils::SensorCoilPlacement;
 use crate::sim::{ForwardModel, Layout, NoiseModel, SimError};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -62,10 +62,16 @@ pub fn roll_experiment(
 ) -> Result<Vec<RollRow>, SimError> {
     let sigma = noise.sigma_v();
     if sigma == 0.0 {
-        return Err(SimError::invalid("noise", "the roll experiment needs noise"));
+        return Err(SimError::invalid(
+            "noise",
+            "the roll experiment needs noise",
+        ));
     }
     if draws == 0 || poses.is_empty() {
-        return Err(SimError::invalid("draws", "needs at least one pose and one draw"));
+        return Err(SimError::invalid(
+            "draws",
+            "needs at least one pose and one draw",
+        ));
     }
     let options = SolverOptions::for_noise_sigma(sigma);
     let model = ForwardModel::new(&Layout {

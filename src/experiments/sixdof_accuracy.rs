@@ -6,9 +6,9 @@
 //! the roll through the full circle as they sweep the axis.
 
 use crate::sim::error_metrics::Stats;
+use crate::sim::pose_solver::SolverOptions;
 use crate::sim::pose6::{Pose6, Pose6Errors};
 use crate::sim::pose6_solver::{Solve6Report, solve6, voltages6};
-use crate::sim::pose_solver::SolverOptions;
 use crate::sim::sensor_coils::SensorCoilPlacement;
 use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
 use rayon::prelude::*;
@@ -49,9 +49,8 @@ pub struct Accuracy6Summary {
 impl Accuracy6Summary {
     /// The summary of `results`.
     pub fn of(results: &[Pose6Result]) -> Self {
-        let pick = |f: &dyn Fn(&Pose6Result) -> f64| {
-            Stats::of(&results.iter().map(f).collect::<Vec<_>>())
-        };
+        let pick =
+            |f: &dyn Fn(&Pose6Result) -> f64| Stats::of(&results.iter().map(f).collect::<Vec<_>>());
         Self {
             position_mm: pick(&|r| r.errors.position_m * 1e3),
             rotation_deg: pick(&|r| r.errors.rotation_rad.to_degrees()),

@@ -41,7 +41,9 @@ pub fn timestamp_from_seconds(t_s: f64) -> Option<u64> {
         return None;
     }
     let secs = t_s.floor();
-    let frac = ((t_s - secs) * 4_294_967_296.0).round().min(4_294_967_295.0);
+    let frac = ((t_s - secs) * 4_294_967_296.0)
+        .round()
+        .min(4_294_967_295.0);
     Some(((secs as u64) << 32) | frac as u64)
 }
 

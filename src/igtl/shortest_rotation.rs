@@ -57,13 +57,19 @@ mod tests {
             // Shortest: the rotation angle equals the angle between z and the axis.
             let angle = 2.0 * q.w.clamp(-1.0, 1.0).acos();
             let expected = DVec3::Z.angle_between(axis);
-            assert!((angle - expected).abs() < 1e-7, "{axis}: {angle} vs {expected}");
+            assert!(
+                (angle - expected).abs() < 1e-7,
+                "{axis}: {angle} vs {expected}"
+            );
         }
     }
 
     #[test]
     fn quaternion_from_matrix_inverts_the_matrix_of_a_quaternion() {
-        let q = canonical(DQuat::from_axis_angle(DVec3::new(1.0, 2.0, -0.5).normalize(), 2.7));
+        let q = canonical(DQuat::from_axis_angle(
+            DVec3::new(1.0, 2.0, -0.5).normalize(),
+            2.7,
+        ));
         let back = quaternion_from_matrix(DMat3::from_quat(q));
         assert!((back - q).length() < 1e-12);
     }

@@ -14,16 +14,16 @@
 //!    experiment's `FromNoiseLevel`), φ left out of an update where its std exceeds 10° (near the
 //!    poles) with the position–angle coupling of `R` dropped there. A lost sample only predicts.
 
+use super::shortest_rotation::rotation_z_to;
 use crate::experiments::constant_velocity_kalman::{
     ConstantVelocityKalman, Measurement, MeasurementCov, ProcessNoise,
 };
 use crate::sim::direction::{axis_from_angles, closest_equivalent};
 use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
-use crate::sim::{ForwardModel, Layout, NoiseModel, Pose, SimError};
-use super::shortest_rotation::rotation_z_to;
 use crate::sim::pose6::Pose6;
 use crate::sim::pose6_solver::{solve6, voltages6};
 use crate::sim::sensor_coils::SensorCoilPlacement;
+use crate::sim::{ForwardModel, Layout, NoiseModel, Pose, SimError};
 use glam::{DQuat, DVec3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -99,7 +99,10 @@ impl TrackerSimulation {
             ));
         }
         if !(dt_s > 0.0 && dt_s.is_finite()) {
-            return Err(SimError::invalid("interval", format!("{dt_s} s must be positive")));
+            return Err(SimError::invalid(
+                "interval",
+                format!("{dt_s} s must be positive"),
+            ));
         }
         if filter.is_some() && !layout.sensor_coils.is_empty() {
             return Err(SimError::invalid(
@@ -146,7 +149,13 @@ impl TrackerSimulation {
             return Ok(None);
         }
         let start = self.previous6.unwrap_or(truth);
-        let r = solve6(&self.model, &self.coils, &self.voltages, &start, self.options)?;
+        let r = solve6(
+            &self.model,
+            &self.coils,
+            &self.voltages,
+            &start,
+            self.options,
+        )?;
         if !(r.converged && r.pose.is_finite()) {
             return Ok(None);
         }
@@ -251,13 +260,8 @@ impl TrackerSimulation {
                         }
                     }
                 }
-                let z = Measurement::new(
-                    raw.position.x,
-                    raw.position.y,
-                    raw.position.z,
-                    phi,
-                    theta,
-                );
+                let z =
+                    Measurement::new(raw.position.x, raw.position.y, raw.position.z, phi, theta);
                 let f = self.filter.as_mut().expect("filter present");
                 // A measurement the filter cannot use (non-finite R) leaves the prediction.
                 let _ = f.update_components(&z, &r, [true, true, true, use_phi, true]);
@@ -307,7 +311,8 @@ mod tests {
     #[test]
     fn dropout_rate_loses_that_fraction_of_samples() {
         let layout = preset("b").unwrap();
-        let mut t = TrackerSimulation::new(&layout, NoiseModel::None, 3, 0.25, 0.025, None).unwrap();
+        let mut t =
+            TrackerSimulation::new(&layout, NoiseModel::None, 3, 0.25, 0.025, None).unwrap();
         let p = DVec3::new(0.0, 0.0, 0.3);
         let n = 2000;
         let lost = (0..n)
@@ -335,6 +340,16 @@ mod six_dof_tests {
         let s = t.sample(0, p, q).unwrap().unwrap();
         assert!((s.raw.0 - p).length() < 1e-9);
         assert!(s.raw.1.angle_between(q) < 1e-9);
-        assert!(TrackerSimulation::new(&layout, NoiseModel::None, 1, 0.0, 0.025, Some(StreamFilter::default())).is_err());
+        assert!(
+            TrackerSimulation::new(
+                &layout,
+                NoiseModel::None,
+                1,
+                0.0,
+                0.025,
+                Some(StreamFilter::default())
+            )
+            .is_err()
+        );
     }
 }

@@ -82,7 +82,12 @@ impl TimedTrajectory {
         for (i, r) in rows.iter().enumerate() {
             let line = i + 2;
             if r[0] < 0.0 {
-                return Err(file_err(path, line, "t_s", format!("{} s is negative", r[0])));
+                return Err(file_err(
+                    path,
+                    line,
+                    "t_s",
+                    format!("{} s is negative", r[0]),
+                ));
             }
             if r[0] <= last_t {
                 return Err(file_err(
@@ -217,7 +222,9 @@ mod tests {
 
     #[test]
     fn non_increasing_time_is_an_error_with_its_line() {
-        let f = write("t_s,x_mm,y_mm,z_mm,phi_deg,theta_deg\n0,0,0,300,0,0\n1,0,0,300,0,0\n1,0,0,300,0,0\n");
+        let f = write(
+            "t_s,x_mm,y_mm,z_mm,phi_deg,theta_deg\n0,0,0,300,0,0\n1,0,0,300,0,0\n1,0,0,300,0,0\n",
+        );
         let e = TimedTrajectory::read_csv(f.path()).unwrap_err().to_string();
         assert!(e.contains(":4: t_s:"), "{e}");
     }

@@ -50,7 +50,9 @@ impl Pose6 {
     /// The pose with the sensor z axis along `n(φ, θ)` and the roll ψ about it:
     /// `R = Rz(φ) Ry(θ) Rz(ψ)` (ZYZ Euler angles, radians).
     pub fn from_zyz(position: DVec3, phi: f64, theta: f64, psi: f64) -> Self {
-        let r = DQuat::from_rotation_z(phi) * DQuat::from_rotation_y(theta) * DQuat::from_rotation_z(psi);
+        let r = DQuat::from_rotation_z(phi)
+            * DQuat::from_rotation_y(theta)
+            * DQuat::from_rotation_z(psi);
         debug_assert!((r * DVec3::Z - axis_from_angles(phi, theta)).length() < 1e-9);
         Self::new(position, r)
     }
@@ -91,7 +93,11 @@ impl Pose6Errors {
         let v = DVec3::new(delta.x, delta.y, delta.z);
         let s = v.length();
         let angle = 2.0 * s.atan2(delta.w);
-        let rotvec = if s > 0.0 { v * (angle / s) } else { DVec3::ZERO };
+        let rotvec = if s > 0.0 {
+            v * (angle / s)
+        } else {
+            DVec3::ZERO
+        };
         Self {
             position_m: truth.position.distance(estimate.position),
             rotation_rad: angle,

@@ -57,7 +57,11 @@ pub fn write_poses6(path: &Path, poses: &[Pose6]) -> Result<()> {
 }
 
 /// Reads 6-DOF voltages (`u<c>_<i>_v` columns).
-pub fn read_voltages6(path: &Path, sensor_coils: usize, transmitters: usize) -> Result<Vec<Vec<f64>>> {
+pub fn read_voltages6(
+    path: &Path,
+    sensor_coils: usize,
+    transmitters: usize,
+) -> Result<Vec<Vec<f64>>> {
     read_numeric_csv(path, &voltage6_header(sensor_coils, transmitters))
 }
 

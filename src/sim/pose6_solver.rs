@@ -28,8 +28,8 @@
 use super::error::{Result, SimError};
 use super::forward_model::{ChannelDerivatives, ForwardModel};
 use super::global_search::GlobalSearch;
-use super::pose6::{Pose6, quat_exp};
 use super::pose_solver::SolverOptions;
+use super::pose6::{Pose6, quat_exp};
 use super::sensor_coils::SensorCoilPlacement;
 use glam::{DMat3, DQuat, DVec3};
 
@@ -120,7 +120,10 @@ impl<'a> Pose6Solver<'a> {
         options: SolverOptions,
     ) -> Result<Self> {
         if coils.is_empty() {
-            return Err(SimError::invalid("sensor", "a 6-DOF solve needs [[sensor.coil]] tables"));
+            return Err(SimError::invalid(
+                "sensor",
+                "a 6-DOF solve needs [[sensor.coil]] tables",
+            ));
         }
         SensorCoilPlacement::check_all(coils)?;
         let m = model.n_coils() * coils.len();
@@ -188,7 +191,15 @@ impl<'a> Pose6Solver<'a> {
             return self.finish(false);
         }
         let pose = self.pose;
-        if jacobian6(self.model, self.coils, &pose, &mut self.voltages, &mut self.rows).is_err() {
+        if jacobian6(
+            self.model,
+            self.coils,
+            &pose,
+            &mut self.voltages,
+            &mut self.rows,
+        )
+        .is_err()
+        {
             return self.finish(false);
         }
         let mut a = [[0.0f64; 6]; 6];
@@ -238,8 +249,8 @@ impl<'a> Pose6Solver<'a> {
             };
             let dp = DVec3::new(delta[0], delta[1], delta[2]);
             let omega = DVec3::new(delta[3], delta[4], delta[5]);
-            let small_step =
-                dp.length() <= self.options.step_tol_m && omega.length() <= self.options.step_tol_rad;
+            let small_step = dp.length() <= self.options.step_tol_m
+                && omega.length() <= self.options.step_tol_rad;
             let candidate = Pose6::new(pose.position + dp, quat_exp(omega) * pose.rotation);
             let new_cost = self.cost_at(&candidate).unwrap_or(f64::INFINITY);
             let predicted: f64 = (0..6)
@@ -403,7 +414,10 @@ pub fn initial_pose_from_coils(
     }
     let svd = b.svd(true, true);
     let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
-        return Err(SimError::invalid("sensor", "the coils' axes could not be aligned"));
+        return Err(SimError::invalid(
+            "sensor",
+            "the coils' axes could not be aligned",
+        ));
     };
     let d = (u * vt).determinant().signum();
     let r = u * nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, d)) * vt;

@@ -16,7 +16,7 @@
 //! offset_z_mm = 0.0
 //! ```
 
-use super::direction::{angle_between, axis_from_angles, angles_from_axis};
+use super::direction::{angle_between, angles_from_axis, axis_from_angles};
 use super::error::{Result, SimError};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -150,7 +150,9 @@ mod tests {
         let same = SensorCoilPlacement::from_mm_deg(0.0, 5.0, [1.0, 0.0, 0.0]);
         let reversed = SensorCoilPlacement::from_mm_deg(180.0, 175.0, [0.0; 3]);
         let apart = SensorCoilPlacement::from_mm_deg(180.0, 5.0, [0.0; 3]);
-        let e = SensorCoilPlacement::check_all(&[a, same]).unwrap_err().to_string();
+        let e = SensorCoilPlacement::check_all(&[a, same])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("roll"), "{e}");
         assert!(SensorCoilPlacement::check_all(&[a, reversed]).is_err());
         assert!(SensorCoilPlacement::check_all(&[a, apart]).is_ok());
