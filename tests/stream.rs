@@ -283,13 +283,8 @@ fn messages_read_by_an_independent_client_match_the_record_and_the_truth() {
             assert!((row.2[i] - v[9 + i]).abs() < 1e-4, "translation {i}");
         }
         let q = quaternion(&r);
-        for i in 0..4 {
-            assert!(
-                (row.2[3 + i] - q[i]).abs() < 1e-5,
-                "q{i}: {} vs {}",
-                row.2[3 + i],
-                q[i]
-            );
+        for (i, (recorded, sent)) in row.2[3..].iter().zip(q).enumerate() {
+            assert!((recorded - sent).abs() < 1e-5, "q{i}: {recorded} vs {sent}");
         }
         if m.device == "Sensor" {
             if let Some(prev) = last_sensor_t {

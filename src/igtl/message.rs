@@ -37,7 +37,7 @@ pub fn crc64(bytes: &[u8]) -> u64 {
 /// The header's time stamp of `t_s` seconds: the whole seconds in the upper 32 bits, the
 /// fraction · 2³² in the lower. `None` for a negative, non-finite or too large time (≥ 2³² s).
 pub fn timestamp_from_seconds(t_s: f64) -> Option<u64> {
-    if !(t_s >= 0.0 && t_s < 4_294_967_296.0) {
+    if !(0.0..4_294_967_296.0).contains(&t_s) {
         return None;
     }
     let secs = t_s.floor();
@@ -151,7 +151,7 @@ mod tests {
 
     #[test]
     fn timestamp_round_trips_to_a_quarter_nanosecond() {
-        for t in [0.0, 0.025, 1.5, 12345.678_901] {
+        for t in [0.0, 0.025, 1.5, 12_345.678_901] {
             let ts = timestamp_from_seconds(t).unwrap();
             assert!((seconds_from_timestamp(ts) - t).abs() < 2.4e-10, "{t}");
         }

@@ -140,27 +140,6 @@ impl SensorCoilDoc {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn coincident_coil_axes_are_rejected_and_reversed_ones_too() {
-        let a = SensorCoilPlacement::from_mm_deg(0.0, 5.0, [0.0; 3]);
-        let same = SensorCoilPlacement::from_mm_deg(0.0, 5.0, [1.0, 0.0, 0.0]);
-        let reversed = SensorCoilPlacement::from_mm_deg(180.0, 175.0, [0.0; 3]);
-        let apart = SensorCoilPlacement::from_mm_deg(180.0, 5.0, [0.0; 3]);
-        let e = SensorCoilPlacement::check_all(&[a, same])
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("roll"), "{e}");
-        assert!(SensorCoilPlacement::check_all(&[a, reversed]).is_err());
-        assert!(SensorCoilPlacement::check_all(&[a, apart]).is_ok());
-        assert!(SensorCoilPlacement::check_all(&[a]).is_err());
-        assert!(SensorCoilPlacement::check_all(&[]).is_ok());
-    }
-}
-
 /// The 1-based line of `key` in the `index`-th (0-based) `[[sensor.coil]]` table of layout
 /// TOML `text`, else the line of that table's header, else 0 (for error messages).
 pub fn sensor_coil_key_line(text: &str, index: usize, key: &str) -> usize {
@@ -184,4 +163,25 @@ pub fn sensor_coil_key_line(text: &str, index: usize, key: &str) -> usize {
         }
     }
     header
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coincident_coil_axes_are_rejected_and_reversed_ones_too() {
+        let a = SensorCoilPlacement::from_mm_deg(0.0, 5.0, [0.0; 3]);
+        let same = SensorCoilPlacement::from_mm_deg(0.0, 5.0, [1.0, 0.0, 0.0]);
+        let reversed = SensorCoilPlacement::from_mm_deg(180.0, 175.0, [0.0; 3]);
+        let apart = SensorCoilPlacement::from_mm_deg(180.0, 5.0, [0.0; 3]);
+        let e = SensorCoilPlacement::check_all(&[a, same])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("roll"), "{e}");
+        assert!(SensorCoilPlacement::check_all(&[a, reversed]).is_err());
+        assert!(SensorCoilPlacement::check_all(&[a, apart]).is_ok());
+        assert!(SensorCoilPlacement::check_all(&[a]).is_err());
+        assert!(SensorCoilPlacement::check_all(&[]).is_ok());
+    }
 }
