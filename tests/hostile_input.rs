@@ -200,7 +200,10 @@ fn a_duplicate_table_names_its_line() {
         + 1;
     let p = write(dir.path(), "dup.toml", &dup);
     let err = fails(&["accuracy", "--layout", s(&p)]);
-    assert!(err.contains(&format!("dup.toml:{want}:")), "{err}");
+    assert!(
+        err.contains(&format!("dup.toml:{want}: [transmitter]: ")),
+        "{err}"
+    );
 }
 
 #[test]

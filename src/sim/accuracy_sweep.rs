@@ -69,8 +69,12 @@ pub struct AccuracySweep {
 }
 
 impl AccuracySweep {
-    /// A sweep of `layout` over `volume`.
+    /// A sweep of `layout` over `volume`. Errors: an invalid layout, a noise level outside
+    /// [`super::valid_range::NOISE_DBW`].
     pub fn new(layout: &Layout, volume: TestVolume, noise: NoiseModel, seed: u64) -> Result<Self> {
+        if let Some(db) = noise.dbw() {
+            super::valid_range::NOISE_DBW.check_field("noise_dbw", db)?;
+        }
         Ok(Self {
             model: ForwardModel::new(layout)?,
             options: SolverOptions::for_noise_sigma(noise.sigma_v()),

@@ -119,9 +119,17 @@ fn line_of(text: &str, offset: usize) -> usize {
         + 1
 }
 
-/// The key assigned on line `line` (1-based), if that line is `key = value`.
+/// The key assigned on line `line` (1-based), if that line is `key = value`, or the table header
+/// (`[transmitter]`) if it is one.
 fn key_on_line(text: &str, line: usize) -> Option<String> {
     let l = text.lines().nth(line.checked_sub(1)?)?;
+    let header = l.split('#').next().unwrap_or("").trim();
+    if header.starts_with('[') && header.ends_with(']') {
+        return Some(super::error::one_printable_line(
+            header,
+            super::error::QUOTE_MAX_CHARS,
+        ));
+    }
     let (k, _) = l.split_once('=')?;
     let k = k.trim();
     (!k.is_empty() && !k.starts_with('['))
