@@ -390,3 +390,173 @@ fn the_last_coil_row_is_selectable_over_its_whole_height() {
     settle(&mut h);
     assert_eq!(h.state().ui_state.selected_coil, Some(7));
 }
+
+/// Presses the primary button at `from`, moves to `to` in `steps` frames, releases.
+fn mouse_drag(h: &mut Harness<'static, WorkbenchApp>, from: egui::Pos2, to: egui::Pos2, steps: usize) {
+    let press = |h: &mut Harness<'static, WorkbenchApp>, pos, pressed| {
+        h.event(egui::Event::PointerButton {
+            pos,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: Modifiers::NONE,
+        })
+    };
+    h.hover_at(from);
+    h.step();
+    press(h, from, true);
+    h.step();
+    for k in 1..=steps {
+        h.hover_at(from + (to - from) * (k as f32 / steps as f32));
+        h.step();
+    }
+    press(h, to, false);
+    h.step();
+    h.step();
+}
+
+/// The app with coil `index` of preset b selected, seen from `view`.
+fn app_looking_at(index: usize, view: emtsim::gui::view3d::PresetView) -> Harness<'static, WorkbenchApp> {
+    use emtsim::gui::commands::AppCommand;
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    h.state_mut().push(AppCommand::SelectCoil(Some(index)));
+    h.state_mut().push(AppCommand::SetView(view));
+    settle(&mut h);
+    h
+}
+
+#[test]
+fn a_coil_dragged_in_the_3d_view_of_the_app_moves_in_the_layout_and_undo_restores_it() {
+    // Coil 1 of preset b points straight up, at the camera of the top view: its body (not the
+    // rotation handle) must take the press, without a GPU (the view's flat fallback).
+    use emtsim::gui::view3d::PresetView;
+    let mut h = app_looking_at(0, PresetView::Top);
+    let before = h.state().doc.layout.coils[0].clone();
+    let (from, right, ppm) = {
+        let app = h.state();
+        let p = app.view.camera.projector(app.view.last_rect().expect("the view was drawn"));
+        let c = &app.scene().coils[0];
+        let top = c.centre_m + c.axis * 0.5 * c.height_m;
+        let from = p.project(top).unwrap().0;
+        // The handle is off the body on screen.
+        let knob = p.project(app.view.handle_position_m(app.scene()).unwrap()).unwrap().0;
+        assert!((knob - from).length() > 15.0, "handle {knob:?} on the body {from:?}");
+        (from, app.view.camera.right(), p.points_per_metre_at(top))
+    };
+    mouse_drag(&mut h, from, from + egui::vec2(60.0, 0.0), 6);
+    let app = h.state();
+    let after = &app.doc.layout.coils[0];
+    let moved = after.position - before.position;
+    // 60 points to the right on the plane of the grabbed cap: 60 / (points per metre) metres
+    // along the camera's right, depth kept (z is the depth in the top view).
+    let expected = 60.0 / f64::from(ppm);
+    let along = moved.dot(right.as_dvec3());
+    assert!((along - expected).abs() < 0.03 * expected, "moved {moved:?}, expected {expected} m");
+    assert!(moved.z.abs() < 2e-6, "{moved:?}");
+    assert_eq!((after.phi, after.theta), (before.phi, before.theta), "the press tilted the coil");
+    assert_eq!(app.ui_state.selected_coil, Some(0));
+    // The whole drag is one undo step.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    settle(&mut h);
+    let back = &h.state().doc.layout.coils[0];
+    assert_eq!(back.position, before.position);
+    assert!(!h.state().history.can_undo());
+}
+
+#[test]
+fn tilting_coil_8_with_its_handle_keeps_its_angles_continuous() {
+    // Coil 8 of preset b is at φ = 140°, θ = 210°; the handle gives normalised angles
+    // (about −40°, 150° for the same axis), which the app must bring back next to the coil's own.
+    use emtsim::gui::view3d::PresetView;
+    let mut h = app_looking_at(7, PresetView::Iso);
+    let before = h.state().doc.layout.coils[7].clone();
+    let knob = {
+        let app = h.state();
+        let p = app.view.camera.projector(app.view.last_rect().unwrap());
+        p.project(app.view.handle_position_m(app.scene()).unwrap()).unwrap().0
+    };
+    mouse_drag(&mut h, knob, knob + egui::vec2(12.0, -8.0), 4);
+    let after = &h.state().doc.layout.coils[7];
+    let axis_turn = after.axis().angle_between(before.axis()).to_degrees();
+    assert!(axis_turn > 0.5, "the axis did not turn ({axis_turn}°)");
+    // Continuous: each angle moved by no more than the axis turned (plus the φ stretch near
+    // the pole, 1/sin θ = 2 at θ = 210°), not by 180° or 60°.
+    let dphi = (after.phi - before.phi).to_degrees().abs();
+    let dtheta = (after.theta - before.theta).to_degrees().abs();
+    assert!(dtheta <= 1.05 * axis_turn, "θ jumped by {dtheta}° for a {axis_turn}° turn");
+    assert!(dphi <= 2.2 * axis_turn, "φ jumped by {dphi}° for a {axis_turn}° turn");
+    assert!(h.state().history.can_undo());
+}
+
+#[test]
+fn switching_the_shown_measure_is_not_an_undo_step_and_runs_nothing() {
+    use emtsim::gui::commands::AppCommand;
+    use emtsim::gui::document::{ErrorMeasure, MapMode};
+    use emtsim::gui::state::DisplaySettings;
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    let job = h.state().accuracy.shown_job;
+    h.state_mut().push(AppCommand::SetDisplay(DisplaySettings {
+        measure: ErrorMeasure::AxisAngle,
+        map_mode: MapMode::Crlb,
+    }));
+    settle(&mut h);
+    let app = h.state();
+    assert_eq!(app.ui_state.display.measure, ErrorMeasure::AxisAngle);
+    assert!(!app.history.can_undo(), "a display switch became an undo step");
+    assert_eq!(app.accuracy.shown_job, job);
+    assert!(!app.accuracy.is_running(), "a display switch re-ran the sweep");
+    // The map legend follows at once.
+    let legend = app.scene().legend.as_ref().unwrap();
+    assert!(legend.title.contains("CRLB"), "{}", legend.title);
+}
+
+#[test]
+fn the_kalman_export_is_the_cores_format_with_the_smoothed_track() {
+    use emtsim::experiments::kalman_experiment::KALMAN_CSV_HEADER;
+    use emtsim::gui::commands::AppCommand;
+    use emtsim::gui::export::ExportKind;
+    use emtsim::gui::run_events::ExperimentKind;
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    let path = dir.path().join("kalman.csv");
+    // Before the run has finished there is no smoothed track: the export says so, writes nothing.
+    h.state_mut()
+        .push(AppCommand::ExportTo(ExportKind::KalmanCsv, path.clone()));
+    settle(&mut h);
+    assert!(!path.exists());
+    assert!(h.state().current_message().is_some_and(|m| m.error));
+    h.state_mut()
+        .push(AppCommand::StartRun(ExperimentKind::Kalman));
+    for _ in 0..3000 {
+        h.step();
+        let st = h.state().runs.get(ExperimentKind::Kalman);
+        if !st.is_running() && st.outcome.is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let result = h
+        .state()
+        .runs
+        .kalman
+        .outcome
+        .as_ref()
+        .and_then(|o| o.kalman.clone())
+        .expect("the Kalman run finished within 60 s");
+    h.state_mut()
+        .push(AppCommand::ExportTo(ExportKind::KalmanCsv, path.clone()));
+    settle(&mut h);
+    let text = std::fs::read_to_string(&path).expect("the Kalman CSV was written");
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap(), KALMAN_CSV_HEADER.join(","));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), result.samples.len());
+    // The smoothed x (column 17) of the middle sample is the run's, to the last digit.
+    let k = rows.len() / 2;
+    assert_eq!(rows[k].len(), 31);
+    let smoothed_x_mm: f64 = rows[k][16].parse().unwrap();
+    let expected = result.samples[k].smoothed.unwrap().position.x * 1e3;
+    assert_eq!(smoothed_x_mm, expected);
+}

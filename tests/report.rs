@@ -129,14 +129,10 @@ fn report_for_preset_b_writes_every_file() {
         "scale,noise_dbw,iteration,residual_v,coil_position_error_sum_mm,coil_orientation_error_sum_deg,\
          max_coil_position_error_mm,max_coil_orientation_error_deg"
     );
-    let kalman_header = header_of(&out.join("kalman.csv"));
-    assert!(
-        kalman_header.starts_with("t_s,true_x_mm,"),
-        "{kalman_header}"
-    );
-    assert!(
-        kalman_header.ends_with("smoothed_axis_err_deg,raw_converged"),
-        "{kalman_header}"
+    // The core's Kalman format, the same as `experiment kalman --csv` and the workbench's.
+    assert_eq!(
+        header_of(&out.join("kalman.csv")),
+        emtsim::experiments::kalman_experiment::KALMAN_CSV_HEADER.join(",")
     );
     assert_eq!(rows_of(&out.join("kalman.csv")), 100);
 

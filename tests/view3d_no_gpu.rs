@@ -237,7 +237,10 @@ fn dragging_the_handle_tilts_the_selected_coil_towards_the_pointer() {
     // The knob sits on the axis at h/2 + max(2.5 r, 25 mm) from the centre.
     let dist = 0.5 * c.height_m + (2.5 * c.radius_m).max(0.025);
     let projector = s.view.camera.projector(s.view.last_rect().unwrap());
-    let knob = projector.project(c.centre_m + c.axis * dist).unwrap().0;
+    // Seen from the side (not end-on) the handle is on the axis.
+    let knob_m = s.view.handle_position_m(&s.scene).unwrap();
+    assert!((knob_m - (c.centre_m + c.axis * dist)).length() < 1e-6);
+    let knob = projector.project(knob_m).unwrap().0;
     let to = knob + vec2(-25.0, 10.0);
     drag(&mut h, knob, to, 5);
     let s = h.state();
@@ -303,4 +306,35 @@ fn ctrl_wheel_turns_the_selected_coil_about_z() {
     assert_eq!(finished, 1);
     // Ctrl+wheel rotated instead of zooming.
     assert_eq!(h.state().view.camera.distance_m, d);
+}
+
+#[test]
+fn the_colour_legend_does_not_cover_the_volume_at_the_default_camera() {
+    let mut h = harness(None);
+    h.run();
+    let s = h.state();
+    let legend = s.view.last_legend_rect().expect("the demo scene has a legend");
+    let projector = s.view.camera.projector(s.view.last_rect().unwrap());
+    let (lo, hi) = s.scene.volume_box_m.unwrap();
+    let mut covered = Vec::new();
+    let mut right_edge = f32::NEG_INFINITY;
+    for i in 0..8 {
+        let corner = glam::Vec3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        );
+        let (p, _) = projector.project(corner).unwrap();
+        right_edge = right_edge.max(p.x);
+        if legend.contains(p) {
+            covered.push((corner, p));
+        }
+    }
+    assert!(covered.is_empty(), "legend {legend:?} covers {covered:?}");
+    // The whole box lies left of the legend (the camera keeps the legend's strip free).
+    assert!(right_edge < legend.left(), "box reaches x = {right_edge}, legend {legend:?}");
+    // And the box is still inside the view.
+    let rect = s.view.last_rect().unwrap();
+    let (p, _) = projector.project(hi).unwrap();
+    assert!(rect.contains(p));
 }

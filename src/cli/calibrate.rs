@@ -80,10 +80,9 @@ pub fn run(args: &Args) -> Result<()> {
         cal = cal.with_truth(t);
     }
     let bar = progress_bar(args.max_iterations as u64, "calibrate");
-    while !cal.is_finished() {
-        cal.step();
-        bar.set_position(cal.iterations() as u64);
-    }
+    crate::experiments::run_steps(&mut cal, &crate::experiments::Cancel::new(), |_, p| {
+        bar.set_position(p.done as u64)
+    })?;
     bar.finish_and_clear();
     let mut calibrated = cal.current_layout();
     calibrated.name = format!("{}-calibrated", nominal.name);

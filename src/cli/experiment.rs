@@ -153,9 +153,7 @@ fn run_calibration(args: &CalibrationArgs) -> Result<()> {
             seed: args.seed,
         };
         let mut exp = CalibrationExperiment::new(&cfg)?;
-        while !exp.is_finished() {
-            exp.step();
-        }
+        crate::experiments::run_steps(&mut exp, &crate::experiments::Cancel::new(), |_, _| {})?;
         results.push(exp.finish()?);
         bar.inc(1);
     }
@@ -262,13 +260,15 @@ fn run_kalman(args: &KalmanArgs) -> Result<()> {
     let mut exp = KalmanExperiment::new(&layout, noise, args.seed, config)?;
     let n = exp.trajectory().samples;
     let bar = progress_bar(n as u64, "kalman");
-    while exp.step().is_some() {
-        bar.inc(1);
-    }
+    let stepped =
+        crate::experiments::run_steps(&mut exp, &crate::experiments::Cancel::new(), |_, _| {
+            bar.inc(1)
+        });
     bar.finish_and_clear();
     if let Some(e) = exp.error() {
         bail!("the run stopped after {} samples: {e}", exp.samples().len());
     }
+    stepped?;
     let result = exp.finish();
     if let Some(path) = &args.csv {
         write_kalman_csv(path, &result)?;

@@ -724,26 +724,27 @@ pub const HISTORY_HEADER: [&str; 6] = [
     "max_coil_orientation_error_deg",
 ];
 
-/// Writes a calibration history as CSV ([`HISTORY_HEADER`]; error columns empty when the true
-/// layout is unknown), atomically.
+/// The CSV row of one calibration record, in the columns of [`HISTORY_HEADER`] (error columns
+/// empty when the true layout is unknown). The one calibration CSV format of the project:
+/// `calibrate --history`, `experiment calibration`, the report (which puts the run's shift scale
+/// and noise level in front) and the workbench's export all write these rows.
+pub fn history_csv_row(r: &CalibrationRecord) -> Vec<String> {
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
+    vec![
+        r.iteration.to_string(),
+        format!("{}", r.residual_v),
+        opt(r.coil_position_error_sum_mm),
+        opt(r.coil_orientation_error_sum_deg),
+        opt(r.max_coil_position_error_mm),
+        opt(r.max_coil_orientation_error_deg),
+    ]
+}
+
+/// Writes a calibration history as CSV ([`HISTORY_HEADER`], [`history_csv_row`]), atomically.
 pub fn write_history_csv(
     path: &std::path::Path,
     history: &[CalibrationRecord],
 ) -> Result<(), SimError> {
     let header: Vec<String> = HISTORY_HEADER.iter().map(|s| s.to_string()).collect();
-    let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
-    crate::sim::csv_io::write_rows(
-        path,
-        &header,
-        history.iter().map(|r| {
-            vec![
-                r.iteration.to_string(),
-                format!("{}", r.residual_v),
-                opt(r.coil_position_error_sum_mm),
-                opt(r.coil_orientation_error_sum_deg),
-                opt(r.max_coil_position_error_mm),
-                opt(r.max_coil_orientation_error_deg),
-            ]
-        }),
-    )
+    crate::sim::csv_io::write_rows(path, &header, history.iter().map(history_csv_row))
 }

@@ -613,10 +613,11 @@ pub const KALMAN_CSV_HEADER: [&str; 31] = [
     "raw_converged",
 ];
 
-/// Writes the samples of a Kalman run as CSV ([`KALMAN_CSV_HEADER`]), atomically. Smoothed
-/// columns are empty for samples without a smoothed estimate.
-pub fn write_kalman_csv(path: &std::path::Path, result: &KalmanResult) -> Result<(), SimError> {
-    let header: Vec<String> = KALMAN_CSV_HEADER.iter().map(|s| s.to_string()).collect();
+/// The CSV rows of a Kalman run, one per sample, in the columns of [`KALMAN_CSV_HEADER`]
+/// (smoothed columns empty for samples without a smoothed estimate). The one Kalman CSV format
+/// of the project: `experiment kalman --csv`, the report's `kalman.csv` and the workbench's
+/// export all write these rows.
+pub fn kalman_csv_rows(result: &KalmanResult) -> Vec<Vec<String>> {
     let num = |v: f64| format!("{v}");
     let pose = |p: Option<&Pose>| -> Vec<String> {
         p.map_or_else(
@@ -636,10 +637,10 @@ pub fn write_kalman_csv(path: &std::path::Path, result: &KalmanResult) -> Result
             },
         )
     };
-    crate::sim::csv_io::write_rows(
-        path,
-        &header,
-        result.samples.iter().map(|s| {
+    result
+        .samples
+        .iter()
+        .map(|s| {
             let mut row = vec![num(s.t_s)];
             row.extend(pose(Some(&s.truth)));
             row.extend(pose(Some(&s.raw)));
@@ -650,6 +651,13 @@ pub fn write_kalman_csv(path: &std::path::Path, result: &KalmanResult) -> Result
             row.extend(errors(s.smoothed_errors.as_ref()));
             row.push(s.raw_converged.to_string());
             row
-        }),
-    )
+        })
+        .collect()
+}
+
+/// Writes the samples of a Kalman run as CSV ([`KALMAN_CSV_HEADER`], [`kalman_csv_rows`]),
+/// atomically.
+pub fn write_kalman_csv(path: &std::path::Path, result: &KalmanResult) -> Result<(), SimError> {
+    let header: Vec<String> = KALMAN_CSV_HEADER.iter().map(|s| s.to_string()).collect();
+    crate::sim::csv_io::write_rows(path, &header, kalman_csv_rows(result))
 }

@@ -10,6 +10,8 @@
 //! - [`layout_objective`], [`layout_constraints`], [`layout_optimizer`]: the layout optimisation
 //!   of section 3.3 (objectives F1, F2; eq. 11 and the region constraints).
 //! - [`crlb`]: Cramér–Rao lower bounds of the pose (beyond the paper).
+//! - [`stepper`]: the one stepping interface ([`Stepper`]: one step, progress; [`Cancel`];
+//!   [`run_steps`]) that the CLI and the workbench drive every iterative experiment through.
 
 pub mod calibration;
 pub mod calibration_experiment;
@@ -21,8 +23,10 @@ pub mod layout_objective;
 pub mod layout_optimizer;
 pub mod pattern_search;
 pub mod rts_smoother;
+pub mod stepper;
 
 pub use crlb::{CrlbStd, crlb_at, crlb_map};
 pub use layout_constraints::{LayoutConstraints, Region};
 pub use layout_objective::{Objective, evaluate_objective};
 pub use layout_optimizer::{LayoutOptimizer, OptimizerOptions, OptimizerRecord};
+pub use stepper::{Cancel, Progress, Stepper, run_steps};

@@ -77,32 +77,27 @@ impl AccuracyState {
 
 /// Per-pose values of one measure, in display units (mm or degrees); NaN where undefined.
 pub fn pose_values(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode) -> Vec<f64> {
+    (0..result.sweep.poses.len())
+        .map(|i| pose_value(result, measure, mode, i))
+        .collect()
+}
+
+/// The value of pose `i` in [`pose_values`] (NaN where there is none).
+pub fn pose_value(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode, i: usize) -> f64 {
     match mode {
-        MapMode::MonteCarlo => result
-            .sweep
-            .poses
-            .iter()
-            .map(|p| match measure {
-                ErrorMeasure::Position => p.errors.position_m * 1e3,
-                ErrorMeasure::AxisAngle => p.errors.axis_rad.to_degrees(),
-                ErrorMeasure::PhiThetaSum => p.errors.orientation_rad.to_degrees(),
-            })
-            .collect(),
-        MapMode::Crlb => match &result.crlb {
-            Some(map) => map
-                .iter()
-                .map(|c| match (c, measure) {
-                    (Some((pos, _)), ErrorMeasure::Position) => pos * 1e3,
-                    (Some((_, axis)), _) => axis.to_degrees(),
-                    (None, _) => f64::NAN,
-                })
-                .collect(),
-            None => vec![f64::NAN; result.sweep.poses.len()],
+        MapMode::MonteCarlo => result.sweep.poses.get(i).map_or(f64::NAN, |p| match measure {
+            ErrorMeasure::Position => p.errors.position_m * 1e3,
+            ErrorMeasure::AxisAngle => p.errors.axis_rad.to_degrees(),
+            ErrorMeasure::PhiThetaSum => p.errors.orientation_rad.to_degrees(),
+        }),
+        MapMode::Crlb => match result.crlb.as_ref().and_then(|m| m.get(i)) {
+            Some(Some((pos, _))) if measure == ErrorMeasure::Position => pos * 1e3,
+            Some(Some((_, axis))) => axis.to_degrees(),
+            _ => f64::NAN,
         },
     }
 }
 
-/// The caption of the values of [`pose_values`].
 pub fn values_caption(measure: ErrorMeasure, mode: MapMode) -> String {
     match (mode, measure) {
         (MapMode::MonteCarlo, m) => m.label().to_string(),

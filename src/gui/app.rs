@@ -5,79 +5,28 @@
 //! [`WorkbenchApp::workbench_ui`] through egui_kittest; `eframe::App::ui` calls the same function.
 
 use super::accuracy_view::AccuracyState;
+pub use super::state::{Message, SavedState, UiPrefs, UiState};
 use super::commands::{AppCommand, free_spot};
 use super::document::{Document, LayoutOrigin, PersistedDocument};
-use super::experiments::ExperimentKind;
+use super::run_events::ExperimentKind;
 use super::export::{ExportKind, Screenshots};
-use super::file_dialog::{DialogMode, FileDialogs, FilePurpose};
+use super::file_dialog::{FileDialogs, FilePurpose};
 use super::history::History;
-use super::plots::{PlotTab, PlotsState};
+use super::panel_context::PanelContext;
 use super::run_options::RunOptions;
-use super::runs::Runs;
+use super::run_state::Runs;
 use super::scene::{PointCache, scene_with};
 use super::view3d::{Scene, View3d};
 use super::worker::{Response, Worker};
 use crate::sim::layout_file::{load_layout, save_layout};
 use crate::sim::presets::preset;
 use crate::sim::{Layout, TransmitterCoil};
-use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
 
 /// The eframe storage key of the saved state.
 pub const STORAGE_KEY: &str = "emtsim-workbench-v1";
 
-/// How long a message stays in the status bar, seconds.
-const MESSAGE_SECONDS: f64 = 8.0;
-
-/// Widget preferences kept between runs.
-#[derive(Clone, Debug, Serialize, Deserialize, Default)]
-#[serde(default)]
-pub struct UiPrefs {
-    /// The plot tab shown.
-    pub tab: PlotTab,
-    /// z layer of the slice map.
-    pub slice_layer: usize,
-    /// Native dialog or typed paths.
-    pub dialog_mode: DialogMode,
-}
-
-/// What eframe stores.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct SavedState {
-    /// The document.
-    pub document: PersistedDocument,
-    /// Widget preferences.
-    pub prefs: UiPrefs,
-}
-
-/// A line for the status bar.
-#[derive(Clone, Debug)]
-pub struct Message {
-    /// The text.
-    pub text: String,
-    /// True for errors.
-    pub error: bool,
-    /// When it was posted.
-    pub at: Instant,
-}
-
-/// Per-frame widget state (not saved, except through [`UiPrefs`]).
-#[derive(Default)]
-pub struct UiState {
-    /// The coil selected in the table and the view.
-    pub selected_coil: Option<usize>,
-    /// The help window is open.
-    pub show_help: bool,
-    /// The plots panel state (tab, slice layer, plot rectangles).
-    pub plots: PlotsState,
-    /// The last status message.
-    pub message: Option<Message>,
-    /// Frames drawn.
-    pub frames: u64,
-    /// The merge key of a coil drag in the 3D view, until the drag ends.
-    pub view_drag: Option<super::history::MergeKey>,
-}
 
 /// The workbench.
 pub struct WorkbenchApp {
@@ -127,6 +76,7 @@ impl WorkbenchApp {
         app.ui_state.plots.tab = prefs.tab;
         app.ui_state.plots.slice_layer = prefs.slice_layer;
         app.dialogs.mode = prefs.dialog_mode;
+        app.ui_state.display = prefs.display;
         if let Some(e) = restore_error {
             app.post_error(format!(
                 "the saved layout could not be restored ({e}); preset b loaded"
@@ -171,6 +121,7 @@ impl WorkbenchApp {
                 tab: self.ui_state.plots.tab,
                 slice_layer: self.ui_state.plots.slice_layer,
                 dialog_mode: self.dialogs.mode,
+                display: self.ui_state.display,
             },
         }
     }
@@ -200,10 +151,7 @@ impl WorkbenchApp {
 
     /// The message to show now, if it is recent.
     pub fn current_message(&self) -> Option<&Message> {
-        self.ui_state
-            .message
-            .as_ref()
-            .filter(|m| m.error || m.at.elapsed().as_secs_f64() < MESSAGE_SECONDS)
+        self.ui_state.current_message()
     }
 
     /// One frame of the workbench inside `ui` (the whole window).
@@ -220,37 +168,60 @@ impl WorkbenchApp {
         self.receive_responses();
         self.receive_files();
         self.shortcuts(&ctx);
+        // Commands from the shortcuts and the dialogs, then the scene of what is now the state.
+        self.apply_pending();
         self.refresh_scene();
 
         let mut cmds = std::mem::take(&mut self.commands);
-        super::menu_bar::menu_bar_ui(self, ui, &mut cmds);
-        super::status_bar::status_bar_ui(self, ui, &mut cmds);
-        egui::Panel::left("layout-panel")
-            .frame(super::theme::panel_frame(ui.style()))
-            .resizable(true)
-            .default_size(520.0)
-            .min_size(380.0)
-            .show(ui, |ui| {
-                super::layout_panel::layout_panel_ui(self, ui, &mut cmds)
-            });
-        egui::Panel::right("plots-panel")
-            .frame(super::theme::panel_frame(ui.style()))
-            .resizable(true)
-            .default_size(500.0)
-            .min_size(340.0)
-            .show(ui, |ui| super::plots::plots_panel_ui(self, ui, &mut cmds));
-        egui::CentralPanel::default()
-            .frame(super::theme::central_frame(ui.style()))
-            .show(ui, |ui| {
-                super::view_panel::view_panel_ui(self, ui, &mut cmds)
-            });
-
-        super::help::help_window_ui(self, &ctx, &mut cmds);
+        // The panels draw from a read-only context and their own widget state (the plots' and
+        // the runs' options, the 3D view), and push commands; nothing here changes the state.
+        let mut plots = std::mem::take(&mut self.ui_state.plots);
+        let mut options = std::mem::take(&mut self.run_options);
+        {
+            let cx = PanelContext {
+                doc: &self.doc,
+                history: &self.history,
+                accuracy: &self.accuracy,
+                runs: &self.runs,
+                ui_state: &self.ui_state,
+                gpu_available: self.gpu_available,
+            };
+            super::menu_bar::menu_bar_ui(&cx, &plots, ui, &mut cmds);
+            super::status_bar::status_bar_ui(&cx, ui, &mut cmds);
+            egui::Panel::left("layout-panel")
+                .frame(super::theme::panel_frame(ui.style()))
+                .resizable(true)
+                .default_size(520.0)
+                .min_size(380.0)
+                .show(ui, |ui| {
+                    super::layout_panel::layout_panel_ui(&cx, ui, &mut cmds)
+                });
+            egui::Panel::right("plots-panel")
+                .frame(super::theme::panel_frame(ui.style()))
+                .resizable(true)
+                .default_size(500.0)
+                .min_size(340.0)
+                .show(ui, |ui| {
+                    super::plots::plots_panel_ui(&cx, &mut plots, &mut options, ui, &mut cmds)
+                });
+            let (view, scene) = (&mut self.view, &self.scene);
+            egui::CentralPanel::default()
+                .frame(super::theme::central_frame(ui.style()))
+                .show(ui, |ui| {
+                    super::view_panel::view_panel_ui(&cx, view, scene, ui, &mut cmds)
+                });
+            super::help::help_window_ui(&cx, &ctx, &mut cmds);
+        }
+        self.ui_state.plots = plots;
+        self.run_options = options;
         if let Some((purpose, path)) = self.dialogs.typed_ui(&ctx) {
             cmds.push(AppCommand::FileChosen(purpose, path));
         }
         self.commands.extend(cmds);
+        // One place applies the frame's commands; the scene follows at once, so that what is
+        // read after the frame (the next frame's view, tests, exports) is never one frame behind.
         self.apply_pending();
+        self.refresh_scene();
         self.close_finished_edits(&ctx);
         for done in self.screenshots.frame(&ctx) {
             match done.result {
@@ -273,19 +244,21 @@ impl WorkbenchApp {
     /// Rebuilds the scene of the 3D view (the grid points only when their inputs changed).
     fn refresh_scene(&mut self) {
         let mut cache = std::mem::take(&mut self.point_cache);
-        cache.refresh(self);
-        self.scene = scene_with(self, &cache);
+        cache.refresh(&self.panel_context());
+        self.scene = scene_with(&self.panel_context(), &cache);
         self.point_cache = cache;
     }
 
-    /// Takes the scene out for drawing (see [`Self::put_scene`]).
-    pub fn take_scene(&mut self) -> Scene {
-        std::mem::take(&mut self.scene)
-    }
-
-    /// Puts the drawn scene back.
-    pub fn put_scene(&mut self, scene: Scene) {
-        self.scene = scene;
+    /// The read-only view of the state that panels and the scene are built from.
+    pub fn panel_context(&self) -> PanelContext<'_> {
+        PanelContext {
+            doc: &self.doc,
+            history: &self.history,
+            accuracy: &self.accuracy,
+            runs: &self.runs,
+            ui_state: &self.ui_state,
+            gpu_available: self.gpu_available,
+        }
     }
 
     /// The scene last built.
@@ -425,6 +398,7 @@ impl WorkbenchApp {
                 self.ui_state.selected_coil = sel.filter(|&i| i < self.doc.layout.coils.len());
             }
             AppCommand::ShowTab(tab) => self.ui_state.plots.tab = tab,
+            AppCommand::SetDisplay(display) => self.ui_state.display = display,
             AppCommand::ChooseFile(purpose) => self.dialogs.request(purpose),
             AppCommand::ChooseFileTyped(purpose) => self.dialogs.open_typed(purpose, None),
             AppCommand::FileChosen(purpose, path) => self.file_chosen(purpose, &path),
@@ -468,7 +442,7 @@ impl WorkbenchApp {
             AppCommand::ShowHelp(show) => self.ui_state.show_help = show,
             AppCommand::SetView(v) => self.view.set_view(v),
             AppCommand::ResetView => {
-                let scene = super::scene::build_scene(self);
+                let scene = super::scene::build_scene(&self.panel_context());
                 self.view.reset_view(&scene);
             }
         }
@@ -529,7 +503,7 @@ impl WorkbenchApp {
                     self.accuracy.receive(job, outcome);
                 }
                 Response::Experiment { job, kind, event } => {
-                    use super::experiments::ExperimentEvent as E;
+                    use super::run_events::ExperimentEvent as E;
                     let ended = match &event {
                         E::Progress(_) => None,
                         E::Finished(_) => Some(Ok(format!("the {} run finished", kind.label()))),
@@ -659,14 +633,26 @@ impl WorkbenchApp {
                 }
             },
             ExportKind::CalibrationCsv => {
-                write_calibration(path, &self.runs.calibration.calibration)
-                    .map_err(|e| e.to_string())
+                // The core's format (the CLI's `calibrate --history`).
+                crate::experiments::calibration::write_history_csv(
+                    path,
+                    &self.runs.calibration.calibration_records,
+                )
+                .map_err(|e| e.to_string())
             }
             ExportKind::KalmanCsv => {
-                write_kalman(path, &self.runs.kalman.kalman).map_err(|e| e.to_string())
+                // The core's format (the CLI's `experiment kalman --csv`), smoothed track
+                // included: written from the finished run.
+                match self.runs.kalman.outcome.as_ref().and_then(|o| o.kalman.as_deref()) {
+                    Some(r) => crate::experiments::kalman_experiment::write_kalman_csv(path, r)
+                        .map_err(|e| e.to_string()),
+                    None => Err("the Kalman run has not finished (the smoothed track is computed at \
+                                 its end)"
+                        .into()),
+                }
             }
             ExportKind::OptimisationCsv => {
-                write_optimisation(path, &self.runs.optimisation.optimisation)
+                write_optimisation(path, &self.runs.optimisation.optimisation_points)
                     .map_err(|e| e.to_string())
             }
         };

@@ -2,11 +2,12 @@
 //! applies them in one place ([`super::app::WorkbenchApp::apply`]), which also records undo steps.
 
 use super::document::{LayoutOrigin, Settings};
-use super::experiments::ExperimentKind;
+use super::run_events::ExperimentKind;
 use super::export::ExportKind;
 use super::file_dialog::FilePurpose;
 use super::history::MergeKey;
 use super::plots::PlotTab;
+use super::state::DisplaySettings;
 use super::view3d::PresetView;
 use crate::sim::{Layout, TransmitterCoil};
 use glam::DVec3;
@@ -38,7 +39,7 @@ pub enum AppCommand {
     DuplicateCoil(usize),
     /// Remove coil `index`.
     RemoveCoil(usize),
-    /// Replace the settings (noise, seed, volume, measure, map mode).
+    /// Replace the settings (noise, seed, test volume).
     EditSettings {
         /// The new settings.
         settings: Box<Settings>,
@@ -67,6 +68,8 @@ pub enum AppCommand {
     SelectCoil(Option<usize>),
     /// Show a plot tab.
     ShowTab(PlotTab),
+    /// Show another error measure or map mode (a view setting: no undo step, no new run).
+    SetDisplay(DisplaySettings),
     /// Ask for a file (native dialog or typed path).
     ChooseFile(FilePurpose),
     /// Open the typed-path dialog directly.

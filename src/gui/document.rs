@@ -16,70 +16,10 @@ use std::path::{Path, PathBuf};
 /// cores in a release build).
 pub const MAX_GRID_POSES: usize = 20_000;
 
-/// Which error the map, the plots and the table show.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-pub enum ErrorMeasure {
-    /// `|x_est − x_true|` (eq. 7), mm.
-    #[default]
-    Position,
-    /// Angle between the true and the estimated sensor axis, degrees.
-    AxisAngle,
-    /// `|Δφ| + |Δθ|` after normalising both poses (eq. 8), degrees.
-    PhiThetaSum,
-}
+pub use super::state::{ErrorMeasure, MapMode};
 
-impl ErrorMeasure {
-    /// All measures, in the order of the selector.
-    pub const ALL: [ErrorMeasure; 3] = [
-        ErrorMeasure::Position,
-        ErrorMeasure::AxisAngle,
-        ErrorMeasure::PhiThetaSum,
-    ];
-
-    /// The label of the selector.
-    pub fn label(self) -> &'static str {
-        match self {
-            ErrorMeasure::Position => "position error (mm)",
-            ErrorMeasure::AxisAngle => "axis angle error (°)",
-            ErrorMeasure::PhiThetaSum => "|Δφ|+|Δθ| (°)",
-        }
-    }
-
-    /// The unit shown beside values.
-    pub fn unit(self) -> &'static str {
-        match self {
-            ErrorMeasure::Position => "mm",
-            _ => "°",
-        }
-    }
-
-    /// True for the orientation measures.
-    pub fn is_orientation(self) -> bool {
-        self != ErrorMeasure::Position
-    }
-}
-
-/// What the grid points of the 3D view and the slice map show.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-pub enum MapMode {
-    /// The error of the noisy solves (Monte-Carlo, one noise draw per pose).
-    #[default]
-    MonteCarlo,
-    /// The Cramér–Rao lower bound of the standard deviation at each pose (instant).
-    Crlb,
-}
-
-impl MapMode {
-    /// The label of the selector.
-    pub fn label(self) -> &'static str {
-        match self {
-            MapMode::MonteCarlo => "Monte-Carlo error",
-            MapMode::Crlb => "CRLB (std. dev.)",
-        }
-    }
-}
-
-/// The settings of the accuracy experiment and of the views.
+/// The settings of the accuracy experiment (what is shown is [`super::state::DisplaySettings`],
+/// not part of the document: switching it is not an undo step and runs nothing).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Settings {
@@ -97,10 +37,6 @@ pub struct Settings {
     pub grid_max_mm: [f64; 3],
     /// User grid: step per axis, mm.
     pub grid_step_mm: [f64; 3],
-    /// The error measure shown.
-    pub measure: ErrorMeasure,
-    /// Monte-Carlo error or CRLB on the map.
-    pub map_mode: MapMode,
 }
 
 impl Default for Settings {
@@ -114,8 +50,6 @@ impl Default for Settings {
             grid_min_mm: g.min_mm,
             grid_max_mm: g.max_mm(),
             grid_step_mm: g.step_mm,
-            measure: ErrorMeasure::Position,
-            map_mode: MapMode::MonteCarlo,
         }
     }
 }

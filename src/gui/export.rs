@@ -1,7 +1,7 @@
 //! Export: PNG pictures of the window, the 3D view and each plot (cropped from a screenshot of the
 //! window), and CSV reports. Every file is written whole or not at all (`sim::atomic_write`).
 
-use super::experiments::{CalibrationPoint, KalmanPoint, OptimisationPoint};
+use super::run_events::OptimisationPoint;
 use super::worker::AccuracyResult;
 use crate::sim::atomic_write::write_atomic;
 use crate::sim::csv_io::{write_accuracy, write_rows};
@@ -136,75 +136,6 @@ pub fn write_summary(
 /// Writes the per-pose report of a sweep (`sim::csv_io::write_accuracy`).
 pub fn write_poses(path: &Path, result: &AccuracyResult) -> crate::sim::error::Result<()> {
     write_accuracy(path, &result.sweep.poses)
-}
-
-/// Header of the calibration history CSV.
-pub const CALIBRATION_HEADER: [&str; 4] = [
-    "iteration",
-    "residual_v",
-    "coil_position_error_sum_mm",
-    "coil_orientation_error_sum_deg",
-];
-
-/// Writes the calibration history.
-pub fn write_calibration(
-    path: &Path,
-    points: &[CalibrationPoint],
-) -> crate::sim::error::Result<()> {
-    let header: Vec<String> = CALIBRATION_HEADER.iter().map(|s| s.to_string()).collect();
-    let opt = |v: Option<f64>| v.map_or(String::new(), num);
-    write_rows(
-        path,
-        &header,
-        points.iter().map(|p| {
-            vec![
-                p.iteration.to_string(),
-                num(p.residual_v),
-                opt(p.position_error_sum_mm),
-                opt(p.orientation_error_sum_deg),
-            ]
-        }),
-    )
-}
-
-/// Header of the Kalman traces CSV.
-pub const KALMAN_HEADER: [&str; 18] = [
-    "t_s",
-    "true_x_mm",
-    "true_y_mm",
-    "true_z_mm",
-    "true_phi_deg",
-    "true_theta_deg",
-    "raw_x_mm",
-    "raw_y_mm",
-    "raw_z_mm",
-    "raw_phi_deg",
-    "raw_theta_deg",
-    "filtered_x_mm",
-    "filtered_y_mm",
-    "filtered_z_mm",
-    "filtered_phi_deg",
-    "filtered_theta_deg",
-    "raw_pos_err_mm",
-    "filtered_pos_err_mm",
-];
-
-/// Writes the Kalman traces.
-pub fn write_kalman(path: &Path, points: &[KalmanPoint]) -> crate::sim::error::Result<()> {
-    let header: Vec<String> = KALMAN_HEADER.iter().map(|s| s.to_string()).collect();
-    write_rows(
-        path,
-        &header,
-        points.iter().map(|p| {
-            let mut r = vec![num(p.t_s)];
-            for pose in [p.truth, p.raw, p.filtered] {
-                r.extend(pose.to_mm_deg().map(num));
-            }
-            r.push(num(p.raw_error_mm));
-            r.push(num(p.filtered_error_mm));
-            r
-        }),
-    )
 }
 
 /// Header of the optimisation history CSV.

@@ -1,6 +1,6 @@
 //! The help window: the panels and the keyboard and mouse shortcuts.
 
-use super::app::WorkbenchApp;
+use super::panel_context::PanelContext;
 use super::commands::AppCommand;
 
 /// Keyboard shortcuts: (keys, what they do). Also used by docs/WORKBENCH.md.
@@ -21,8 +21,8 @@ pub const SHORTCUTS: [(&str, &str); 10] = [
 ];
 
 /// Draws the help window when it is open.
-pub fn help_window_ui(app: &WorkbenchApp, ctx: &egui::Context, cmds: &mut Vec<AppCommand>) {
-    let mut open = app.ui_state.show_help;
+pub fn help_window_ui(cx: &PanelContext<'_>, ctx: &egui::Context, cmds: &mut Vec<AppCommand>) {
+    let mut open = cx.ui_state.show_help;
     if !open {
         return;
     }

@@ -1,7 +1,7 @@
 //! The layout panel: preset picker, coil table, transmitter and sensor parameters, noise and seed,
 //! test volume, and the layout file buttons. It only draws and pushes [`AppCommand`]s.
 
-use super::app::WorkbenchApp;
+use super::panel_context::PanelContext;
 use super::commands::AppCommand;
 use super::document::{MAX_GRID_POSES, Settings};
 use super::file_dialog::FilePurpose;
@@ -21,18 +21,9 @@ pub struct LayoutIssue {
 /// Locates a [`Layout::validate`] error.
 pub fn layout_issue(layout: &Layout) -> Option<LayoutIssue> {
     let e = layout.validate().err()?;
-    let coils = match &e {
-        SimError::InvalidValue { field, .. } => field
-            .strip_prefix("coil ")
-            .and_then(|r| r.split(':').next())
-            .and_then(|k| k.trim().parse::<usize>().ok())
-            .map(|k| vec![k - 1])
-            .unwrap_or_default(),
-        SimError::CoincidentCoils(a, b) => vec![a - 1, b - 1],
-        _ => Vec::new(),
-    };
+    // The core's error names its coils (1-based); no parsing of the message.
     Some(LayoutIssue {
-        coils,
+        coils: e.coils().into_iter().map(|k| k - 1).collect(),
         text: e.to_string(),
     })
 }
@@ -85,37 +76,37 @@ pub fn number_field(
 }
 
 /// Draws the layout panel.
-pub fn layout_panel_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
+pub fn layout_panel_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     egui::ScrollArea::vertical()
         .auto_shrink([false, false])
         .show(ui, |ui| {
             ui.add_space(4.0);
-            preset_ui(app, ui, cmds);
+            preset_ui(cx, ui, cmds);
             ui.separator();
-            coils_ui(app, ui, cmds);
+            coils_ui(cx, ui, cmds);
             ui.separator();
             egui::CollapsingHeader::new("Transmitter and sensor")
                 .default_open(false)
                 .show(ui, |ui| {
-                    transmitter_ui(&app.doc.layout, ui, cmds);
+                    transmitter_ui(&cx.doc.layout, ui, cmds);
                     ui.add_space(6.0);
-                    sensor_ui(&app.doc.layout, ui, cmds);
+                    sensor_ui(&cx.doc.layout, ui, cmds);
                 });
             ui.separator();
-            noise_ui(&app.doc.settings, ui, cmds);
+            noise_ui(&cx.doc.settings, ui, cmds);
             ui.separator();
-            volume_ui(&app.doc.settings, ui, cmds);
+            volume_ui(&cx.doc.settings, ui, cmds);
         });
 }
 
-fn preset_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
+fn preset_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     ui.horizontal(|ui| {
         ui.heading("Layout");
-        ui.label(RichText::new(app.doc.title()).weak());
+        ui.label(RichText::new(cx.doc.title()).weak());
     });
     ui.horizontal(|ui| {
         let label = ui.label("Preset");
-        let current = app.doc.unmodified_preset().map(str::to_string);
+        let current = cx.doc.unmodified_preset().map(str::to_string);
         let selected = match &current {
             Some(id) => format!("({id})"),
             None => "choose…".into(),
@@ -155,8 +146,8 @@ fn preset_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             cmds.push(AppCommand::ChooseFile(FilePurpose::SaveLayout));
         }
     });
-    if !app.doc.layout.description.is_empty() {
-        ui.label(RichText::new(&app.doc.layout.description).small());
+    if !cx.doc.layout.description.is_empty() {
+        ui.label(RichText::new(&cx.doc.layout.description).small());
     }
 }
 
@@ -168,11 +159,11 @@ fn short(s: &str, n: usize) -> String {
     }
 }
 
-fn coils_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
-    let layout = &app.doc.layout;
+fn coils_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
+    let layout = &cx.doc.layout;
     let issue = layout_issue(layout);
     let warnings = spacing_warnings(layout);
-    let selected = app.ui_state.selected_coil;
+    let selected = cx.ui_state.selected_coil;
     ui.horizontal(|ui| {
         ui.strong(format!("Transmitter coils ({})", layout.coils.len()));
         if ui
@@ -590,6 +581,12 @@ mod tests {
         let is = layout_issue(&l).unwrap();
         assert!(is.coils.is_empty() && is.text.contains("at least 5"));
         assert!(layout_issue(&preset("b").unwrap()).is_none());
+        // A bad value of one coil marks that coil (from the error's coil index).
+        let mut l = preset("b").unwrap();
+        l.coils[6].radius_m = -1e-3;
+        let is = layout_issue(&l).unwrap();
+        assert_eq!(is.coils, vec![6]);
+        assert!(is.text.starts_with("coil 7: radius_mm:"), "{}", is.text);
     }
 
     #[test]

@@ -1,11 +1,11 @@
 //! The menu bar: File (open, save, export), Edit (undo, redo, coils), View, Run, Help.
 
-use super::app::WorkbenchApp;
+use super::panel_context::PanelContext;
 use super::commands::AppCommand;
-use super::experiments::ExperimentKind;
+use super::run_events::ExperimentKind;
 use super::export::ExportKind;
 use super::file_dialog::FilePurpose;
-use super::plots::PlotTab;
+use super::plots::{PlotTab, PlotsState};
 use super::view3d::PresetView;
 use egui::{Button, Ui};
 
@@ -19,13 +19,19 @@ pub const CSV_EXPORTS: [ExportKind; 5] = [
 ];
 
 /// Draws the menu bar at the top of the window.
-pub fn menu_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
+/// `plots` is the plots panel's state (which plots are on screen, for the picture export).
+pub fn menu_bar_ui(
+    cx: &PanelContext<'_>,
+    plots: &PlotsState,
+    ui: &mut Ui,
+    cmds: &mut Vec<AppCommand>,
+) {
     egui::Panel::top("menu-bar")
         .frame(super::theme::panel_frame(ui.style()))
         .show(ui, |ui| {
             egui::MenuBar::new().ui(ui, |ui| {
-                ui.menu_button("File", |ui| file_menu_ui(app, ui, cmds));
-                ui.menu_button("Edit", |ui| edit_menu_ui(app, ui, cmds));
+                ui.menu_button("File", |ui| file_menu_ui(cx, plots, ui, cmds));
+                ui.menu_button("Edit", |ui| edit_menu_ui(cx, ui, cmds));
                 ui.menu_button("View", |ui| {
                     for (name, v) in [
                         ("Top", PresetView::Top),
@@ -49,7 +55,7 @@ pub fn menu_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) 
                 });
                 ui.menu_button("Run", |ui| {
                     for kind in ExperimentKind::ALL {
-                        let running = app.runs.get(kind).is_running();
+                        let running = cx.runs.get(kind).is_running();
                         let tab = match kind {
                             ExperimentKind::Calibration => PlotTab::Calibration,
                             ExperimentKind::Kalman => PlotTab::Kalman,
@@ -77,7 +83,12 @@ pub fn menu_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) 
         });
 }
 
-fn file_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
+fn file_menu_ui(
+    cx: &PanelContext<'_>,
+    plots: &PlotsState,
+    ui: &mut Ui,
+    cmds: &mut Vec<AppCommand>,
+) {
     let ctx = ui.ctx().clone();
     let sc = |s: &str| ctx.format_shortcut(&parse_shortcut(s));
     if ui
@@ -113,7 +124,7 @@ fn file_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
                 cmds.push(AppCommand::ChooseFile(FilePurpose::Export(kind)));
             }
         }
-        for id in app.ui_state.plots.visible_plot_ids() {
+        for id in plots.visible_plot_ids() {
             let kind = ExportKind::PlotPng(id);
             if ui.button(kind.label()).clicked() {
                 cmds.push(AppCommand::ChooseFile(FilePurpose::Export(kind)));
@@ -123,10 +134,10 @@ fn file_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     ui.menu_button("Export report (CSV)", |ui| {
         for kind in CSV_EXPORTS {
             let available = match kind {
-                ExportKind::PosesCsv | ExportKind::SummaryCsv => app.accuracy.shown.is_some(),
-                ExportKind::CalibrationCsv => !app.runs.calibration.calibration.is_empty(),
-                ExportKind::KalmanCsv => !app.runs.kalman.kalman.is_empty(),
-                ExportKind::OptimisationCsv => !app.runs.optimisation.optimisation.is_empty(),
+                ExportKind::PosesCsv | ExportKind::SummaryCsv => cx.accuracy.shown.is_some(),
+                ExportKind::CalibrationCsv => !cx.runs.calibration.calibration_records.is_empty(),
+                ExportKind::KalmanCsv => cx.runs.kalman.outcome.as_ref().is_some_and(|o| o.kalman.is_some()),
+                ExportKind::OptimisationCsv => !cx.runs.optimisation.optimisation_points.is_empty(),
                 _ => true,
             };
             if ui
@@ -143,7 +154,7 @@ fn file_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     }
 }
 
-fn edit_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
+fn edit_menu_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     let ctx = ui.ctx().clone();
     let undo = egui::KeyboardShortcut::new(egui::Modifiers::COMMAND, egui::Key::Z);
     let redo = egui::KeyboardShortcut::new(
@@ -152,7 +163,7 @@ fn edit_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     );
     if ui
         .add_enabled(
-            app.history.can_undo(),
+            cx.history.can_undo(),
             Button::new("Undo").shortcut_text(ctx.format_shortcut(&undo)),
         )
         .clicked()
@@ -161,7 +172,7 @@ fn edit_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     }
     if ui
         .add_enabled(
-            app.history.can_redo(),
+            cx.history.can_redo(),
             Button::new("Redo").shortcut_text(ctx.format_shortcut(&redo)),
         )
         .clicked()
@@ -172,7 +183,7 @@ fn edit_menu_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     if ui.button("Add coil").clicked() {
         cmds.push(AppCommand::AddCoil);
     }
-    let sel = app.ui_state.selected_coil;
+    let sel = cx.ui_state.selected_coil;
     if ui
         .add_enabled(sel.is_some(), Button::new("Duplicate selected coil"))
         .clicked()

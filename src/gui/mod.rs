@@ -3,10 +3,14 @@
 //!
 //! - [`app::WorkbenchApp`]: the application (document, worker, widgets); constructible without
 //!   eframe for tests.
-//! - [`document`]: what is saved (layout, settings); [`commands`]: what the UI asks for;
+//! - [`document`]: what is saved (layout, settings); [`state`]: the widget state, preferences,
+//!   messages and display settings below the app; [`commands`]: what the UI asks for;
 //!   [`history`]: undo / redo; [`worker`]: the computing threads.
 //! - Panels: [`layout_panel`], [`view_panel`] (around the 3D view), [`plots`], [`status_bar`],
 //!   [`menu_bar`], [`help`].
+//! - Long runs: [`run_events`] (what a run reports to the UI, and the worker's
+//!   `ExperimentRun`), [`run_adapters`] (the core's experiments behind it), [`run_state`] (what
+//!   the UI shows of each run), [`run_options`] (the options set in the tabs).
 //! - [`export`]: PNG and CSV; [`file_dialog`]: native dialogs with a typed-path fallback.
 //! - [`driver`]: scripted runs of the real window (`emtsim bench --gui`, `emtsim screenshot`).
 
@@ -15,19 +19,21 @@ pub mod app;
 pub mod commands;
 pub mod document;
 pub mod driver;
-pub mod experiment_runs;
-pub mod experiments;
 pub mod export;
 pub mod file_dialog;
 pub mod help;
 pub mod history;
 pub mod layout_panel;
 pub mod menu_bar;
+pub mod panel_context;
 pub mod plots;
+pub mod run_adapters;
+pub mod run_events;
 pub mod run_options;
-pub mod runs;
+pub mod run_state;
 pub mod scene;
 pub mod screenshot_tour;
+pub mod state;
 pub mod status_bar;
 pub mod theme;
 pub mod view3d;

@@ -2,13 +2,13 @@
 //! core's step-wise experiment types.
 
 use super::document::Settings;
-use super::experiment_runs::{CalibrationRun, KalmanRun, OptimisationRun};
-use super::experiments::{ExperimentKind, ExperimentRun};
+use super::run_adapters::{CalibrationRun, KalmanRun, OptimisationRun};
+use super::run_events::{ExperimentKind, ExperimentRun};
 use crate::experiments::calibration_experiment::CalibrationExperimentConfig;
 use crate::experiments::{Objective, OptimizerOptions, Region};
 use crate::sim::{Layout, NoiseModel};
 
-/// Calibration options (SPEC "Calibration experiment").
+/// Calibration options (docs/MODEL.md, "Calibration").
 #[derive(Clone, Debug, PartialEq)]
 pub struct CalibrationRunOptions {
     /// Multiple of the Table 2 shifts that make the true layout (1, 10, 100).
@@ -32,7 +32,7 @@ impl Default for CalibrationRunOptions {
     }
 }
 
-/// Kalman options (SPEC "Kalman experiment").
+/// Kalman options (docs/MODEL.md, "Kalman filtering").
 #[derive(Clone, Debug, PartialEq)]
 pub struct KalmanRunOptions {
     /// Noise level, dBW.
@@ -70,7 +70,7 @@ pub enum RegionChoice {
     Volume,
 }
 
-/// Optimisation options (SPEC "Layout optimisation").
+/// Optimisation options (docs/MODEL.md, "Layout optimisation").
 #[derive(Clone, Debug, PartialEq)]
 pub struct OptimisationRunOptions {
     /// Objective.

@@ -3,8 +3,9 @@
 //!
 //! The grid points are rebuilt only when their inputs change (a new result, another measure).
 
-use super::accuracy_view::{color_range, pose_values, values_caption};
-use super::app::WorkbenchApp;
+use super::accuracy_view::{AccuracyState, color_range, pose_value, pose_values, values_caption};
+use super::state::DisplaySettings;
+use super::panel_context::PanelContext;
 use super::document::{ErrorMeasure, MapMode};
 use super::layout_panel::layout_issue;
 use super::view3d::{CoilInstance, ColorLegend, Colormap, PointInstance, Polyline, Scene};
@@ -16,6 +17,16 @@ use glam::Vec3;
 pub const COIL_COLOR: Color32 = Color32::from_rgb(196, 120, 62);
 /// Colour of a coil named in a layout error.
 pub const COIL_ERROR_COLOR: Color32 = Color32::from_rgb(230, 40, 40);
+/// Colour of the ghost coils (optimiser's best so far, calibration estimate).
+pub const GHOST_COLOR: Color32 = Color32::from_rgb(120, 220, 255);
+/// Colour of the calibration's coil-error arrows.
+pub const ERROR_ARROW_COLOR: Color32 = Color32::from_rgb(255, 90, 200);
+/// How much the calibration's coil-error arrows magnify the position error (a Table 2 shift of
+/// 0.5 mm is drawn 10 mm long), and the longest arrow drawn (m).
+pub const ERROR_ARROW_GAIN: f64 = 20.0;
+/// The longest error arrow (m); longer errors are drawn this long, in their direction.
+pub const ERROR_ARROW_MAX_M: f64 = 0.06;
+
 /// Colours of the Kalman paths: true, raw, filtered.
 pub const PATH_COLORS: [Color32; 3] = [
     Color32::from_rgb(240, 240, 240),
@@ -33,14 +44,14 @@ pub struct PointCache {
 
 impl PointCache {
     /// Rebuilds the points when the shown result or the measure changed.
-    pub fn refresh(&mut self, app: &WorkbenchApp) {
+    pub fn refresh(&mut self, app: &PanelContext<'_>) {
         let Some(result) = &app.accuracy.shown else {
             self.key = None;
             self.points.clear();
             self.legend = None;
             return;
         };
-        let s = &app.doc.settings;
+        let s = app.ui_state.display;
         let key = (app.accuracy.shown_job, s.measure, s.map_mode);
         if self.key == Some(key) {
             return;
@@ -49,27 +60,18 @@ impl PointCache {
         let values = pose_values(result, s.measure, s.map_mode);
         let (lo, hi) = color_range(&values);
         let cmap = Colormap::Viridis;
-        let unit = s.measure.unit();
         self.points = result
             .sweep
             .poses
             .iter()
             .zip(&values)
             .map(|(p, &v)| {
-                let [x, y, z, phi, theta] = p.truth.to_mm_deg();
                 let t = ((v - lo) / (hi - lo)) as f32;
                 PointInstance {
                     position_m: p.truth.position.as_vec3(),
                     color: if v.is_finite() { cmap.sample(t) } else { Rgba::from(Color32::GRAY) },
-                    hover_text: format!(
-                        "({x:.0}, {y:.0}, {z:.0}) mm, φ {phi:.1}°, θ {theta:.1}°\nposition error {:.3} mm, axis error {:.3}°, |Δφ|+|Δθ| {:.3}°{}\n{}: {}",
-                        p.errors.position_m * 1e3,
-                        p.errors.axis_rad.to_degrees(),
-                        p.errors.orientation_rad.to_degrees(),
-                        if p.solve.converged { "" } else { " (solve failed)" },
-                        values_caption(s.measure, s.map_mode),
-                        if v.is_finite() { format!("{v:.3} {unit}") } else { "—".into() },
-                    ),
+                    // Built on hover only (`point_hover_text`).
+                    hover_text: String::new(),
                 }
             })
             .collect();
@@ -82,8 +84,98 @@ impl PointCache {
     }
 }
 
+/// The tooltip of grid point `i` of the shown result: its pose, its three errors and the value
+/// the map shows. Built only while the pointer rests on the point.
+pub fn point_hover_text(
+    accuracy: &AccuracyState,
+    s: DisplaySettings,
+    i: usize,
+) -> Option<String> {
+    let result = accuracy.shown.as_ref()?;
+    let p = result.sweep.poses.get(i)?;
+    let v = pose_value(result, s.measure, s.map_mode, i);
+    let [x, y, z, phi, theta] = p.truth.to_mm_deg();
+    Some(format!(
+        "({x:.0}, {y:.0}, {z:.0}) mm, φ {phi:.1}°, θ {theta:.1}°\nposition error {:.3} mm, axis error {:.3}°, |Δφ|+|Δθ| {:.3}°{}\n{}: {}",
+        p.errors.position_m * 1e3,
+        p.errors.axis_rad.to_degrees(),
+        p.errors.orientation_rad.to_degrees(),
+        if p.solve.converged { "" } else { " (solve failed)" },
+        values_caption(s.measure, s.map_mode),
+        if v.is_finite() { format!("{v:.3} {}", s.measure.unit()) } else { "—".into() },
+    ))
+}
+
+/// The ghost coils and error arrows of the runs that hold a layout (calibration, optimisation):
+/// shown while the run computes and while its tab is open.
+fn run_overlays(app: &PanelContext<'_>) -> (Vec<CoilInstance>, Vec<Polyline>) {
+    use super::plots::PlotTab;
+    use super::run_events::ExperimentKind;
+    let mut ghosts = Vec::new();
+    let mut arrows = Vec::new();
+    for (kind, tab) in [
+        (ExperimentKind::Calibration, PlotTab::Calibration),
+        (ExperimentKind::Optimisation, PlotTab::Optimisation),
+    ] {
+        let st = app.runs.get(kind);
+        if !(st.is_running() || app.ui_state.plots.tab == tab) {
+            continue;
+        }
+        let Some(ghost) = &st.ghost else { continue };
+        let color = Rgba::from(GHOST_COLOR);
+        ghosts.extend(ghost.coils.iter().map(|c| CoilInstance {
+            centre_m: c.position.as_vec3(),
+            axis: c.axis().as_vec3(),
+            radius_m: c.radius_m as f32,
+            height_m: c.height_m as f32,
+            color,
+            hover_text: String::new(),
+        }));
+        if let Some(target) = &st.target {
+            for (k, (g, t)) in ghost.coils.iter().zip(&target.coils).enumerate() {
+                let label = if k == 0 {
+                    format!("coil position error ×{ERROR_ARROW_GAIN:.0}")
+                } else {
+                    String::new()
+                };
+                arrows.extend(error_arrow(g.position, t.position, label));
+            }
+        }
+    }
+    (ghosts, arrows)
+}
+
+/// An arrow from `from` towards `to`, magnified by [`ERROR_ARROW_GAIN`] and at most
+/// [`ERROR_ARROW_MAX_M`] long, as polylines (shaft with one barb, the other barb); none for a
+/// vanishing error.
+pub fn error_arrow(from: glam::DVec3, to: glam::DVec3, label: String) -> Vec<Polyline> {
+    let err = to - from;
+    let len = (err.length() * ERROR_ARROW_GAIN).min(ERROR_ARROW_MAX_M);
+    if len < 1e-4 {
+        return Vec::new();
+    }
+    let dir = err.normalize();
+    let tip = from + dir * len;
+    let side = dir.any_orthonormal_vector();
+    let barb = 0.25 * len;
+    let color = Rgba::from(ERROR_ARROW_COLOR);
+    let v = |p: glam::DVec3| p.as_vec3();
+    vec![
+        Polyline {
+            points_m: vec![v(from), v(tip), v(tip - dir * barb + side * 0.5 * barb)],
+            color,
+            label,
+        },
+        Polyline {
+            points_m: vec![v(tip), v(tip - dir * barb - side * 0.5 * barb)],
+            color,
+            label: String::new(),
+        },
+    ]
+}
+
 /// The scene of the current state (the grid points from `cache`).
-pub fn scene_with(app: &WorkbenchApp, cache: &PointCache) -> Scene {
+pub fn scene_with(app: &PanelContext<'_>, cache: &PointCache) -> Scene {
     let layout = &app.doc.layout;
     let bad: Vec<usize> = layout_issue(layout).map(|i| i.coils).unwrap_or_default();
     let coils = layout
@@ -115,7 +207,7 @@ pub fn scene_with(app: &WorkbenchApp, cache: &PointCache) -> Scene {
         (lo.as_vec3(), hi.as_vec3())
     });
     let mut paths = Vec::new();
-    let k = &app.runs.kalman.kalman;
+    let k = &app.runs.kalman.kalman_points;
     if !k.is_empty() {
         let names = ["true path", "raw (solved)", "filtered"];
         for (j, name) in names.iter().enumerate() {
@@ -135,6 +227,8 @@ pub fn scene_with(app: &WorkbenchApp, cache: &PointCache) -> Scene {
             });
         }
     }
+    let (ghost_coils, arrows) = run_overlays(app);
+    paths.extend(arrows);
     Scene {
         coils,
         volume_box_m,
@@ -142,12 +236,35 @@ pub fn scene_with(app: &WorkbenchApp, cache: &PointCache) -> Scene {
         paths,
         selected_coil: app.ui_state.selected_coil,
         legend: cache.legend.clone(),
+        ghost_coils,
     }
 }
 
 /// The scene of the current state, building the grid points afresh.
-pub fn build_scene(app: &WorkbenchApp) -> Scene {
+pub fn build_scene(app: &PanelContext<'_>) -> Scene {
     let mut cache = PointCache::default();
     cache.refresh(app);
     scene_with(app, &cache)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    #[test]
+    fn error_arrows_magnify_the_error_cap_its_length_and_vanish_at_zero() {
+        // 0.5 mm error along +x: drawn 20 × 0.5 = 10 mm long, towards the target.
+        let from = DVec3::new(0.1, 0.0, 0.0);
+        let a = error_arrow(from, from + DVec3::new(0.0005, 0.0, 0.0), "e".into());
+        let tip = a[0].points_m[1];
+        assert!((tip - Vec3::new(0.11, 0.0, 0.0)).length() < 1e-6, "{tip}");
+        assert_eq!(a[0].label, "e");
+        // 50 mm error: capped at 60 mm, still pointing at the target.
+        let b = error_arrow(DVec3::ZERO, DVec3::new(0.0, 0.05, 0.0), String::new());
+        let tip = b[0].points_m[1];
+        assert!((tip - Vec3::new(0.0, ERROR_ARROW_MAX_M as f32, 0.0)).length() < 1e-6);
+        // Converged: no arrow.
+        assert!(error_arrow(from, from, String::new()).is_empty());
+    }
 }

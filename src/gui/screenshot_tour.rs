@@ -6,7 +6,7 @@ use super::app::WorkbenchApp;
 use super::commands::AppCommand;
 use super::document::MapMode;
 use super::driver::{Script, ScriptStep};
-use super::experiments::ExperimentKind;
+use super::run_events::ExperimentKind;
 use super::export::ExportKind;
 use super::plots::PlotTab;
 use std::path::PathBuf;
@@ -31,7 +31,7 @@ pub enum TourStep {
 pub fn readme_tour() -> Vec<TourStep> {
     use TourStep::*;
     let tab = |t| Do(AppCommand::ShowTab(t));
-    let settings_crlb = super::document::Settings {
+    let crlb = super::state::DisplaySettings {
         map_mode: MapMode::Crlb,
         ..Default::default()
     };
@@ -50,17 +50,10 @@ pub fn readme_tour() -> Vec<TourStep> {
         Frames(5),
         Shot("slice.png", ExportKind::WindowPng),
         Shot("plot-slice.png", ExportKind::PlotPng("slice")),
-        Do(AppCommand::EditSettings {
-            settings: Box::new(settings_crlb),
-            merge: None,
-        }),
-        WaitAccuracy,
+        Do(AppCommand::SetDisplay(crlb)),
         Frames(5),
         Shot("crlb.png", ExportKind::WindowPng),
-        Do(AppCommand::EditSettings {
-            settings: Box::default(),
-            merge: None,
-        }),
+        Do(AppCommand::SetDisplay(Default::default())),
         tab(PlotTab::Calibration),
         Do(AppCommand::StartRun(ExperimentKind::Calibration)),
         WaitRun(ExperimentKind::Calibration, 120.0),

@@ -1,20 +1,20 @@
 //! The status bar: what the accuracy computation is doing (with progress and Cancel), the long
 //! runs in progress (each with a progress bar and Cancel), and the last message.
 
-use super::app::WorkbenchApp;
+use super::panel_context::PanelContext;
 use super::commands::AppCommand;
-use super::experiments::ExperimentKind;
+use super::run_events::ExperimentKind;
 use egui::{RichText, Ui};
 
 /// Draws the status bar at the bottom of the window.
-pub fn status_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
+pub fn status_bar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     egui::Panel::bottom("status-bar")
         .frame(super::theme::panel_frame(ui.style()))
         .show(ui, |ui| {
             ui.horizontal(|ui| {
-                accuracy_status_ui(app, ui, cmds);
+                accuracy_status_ui(cx, ui, cmds);
                 for kind in ExperimentKind::ALL {
-                    let st = app.runs.get(kind);
+                    let st = cx.runs.get(kind);
                     if st.is_running() {
                         ui.separator();
                         ui.label(format!("{}:", kind.label()));
@@ -35,7 +35,7 @@ pub fn status_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>
                         }
                     }
                 }
-                if let Some(m) = app.current_message() {
+                if let Some(m) = cx.current_message() {
                     ui.separator();
                     let text = RichText::new(&m.text);
                     if m.error {
@@ -48,8 +48,8 @@ pub fn status_bar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>
         });
 }
 
-fn accuracy_status_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
-    let acc = &app.accuracy;
+fn accuracy_status_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
+    let acc = &cx.accuracy;
     if let Some(b) = &acc.blocked {
         ui.colored_label(ui.visuals().error_fg_color, "not computed:")
             .on_hover_text(b);

@@ -1,12 +1,14 @@
 //! The central panel: a toolbar (error measure, map mode, camera presets, PNG export) above the 3D
 //! view. The view's events become [`AppCommand`]s; a coil drag is one undo step.
 
-use super::app::WorkbenchApp;
+use super::panel_context::PanelContext;
 use super::commands::AppCommand;
 use super::document::{ErrorMeasure, MapMode};
 use super::export::ExportKind;
 use super::file_dialog::FilePurpose;
-use super::view3d::ViewEvent;
+use super::state::DisplaySettings;
+use super::view3d::{Scene, View3d, ViewEvent};
+use crate::sim::direction::closest_equivalent;
 use egui::{RichText, Ui};
 
 /// The merge key of a drag of coil `index` in the 3D view.
@@ -14,75 +16,88 @@ pub fn view_drag_key(index: usize) -> egui::Id {
     egui::Id::unique(("view3d-coil-drag", index))
 }
 
-/// Draws the toolbar and the view.
-pub fn view_panel_ui(app: &mut WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
-    toolbar_ui(app, ui, cmds);
+/// Draws the toolbar and the view of `scene` from the read-only context `cx`; the view's
+/// events become commands. Without a GPU adapter the view draws its flat fallback (no lighting,
+/// no depth) and still moves, tilts and selects coils.
+pub fn view_panel_ui(
+    cx: &PanelContext<'_>,
+    view: &mut View3d,
+    scene: &Scene,
+    ui: &mut Ui,
+    cmds: &mut Vec<AppCommand>,
+) {
+    toolbar_ui(cx, ui, cmds);
     ui.separator();
-    if !app.gpu_available {
+    if !cx.gpu_available {
         no_gpu_ui(ui);
-        return;
     }
-    let scene = app.take_scene();
-    let events = app.view.ui(ui, &scene);
-    app.put_scene(scene);
-    for e in events {
-        match e {
-            ViewEvent::SelectCoil(s) => cmds.push(AppCommand::SelectCoil(s)),
-            ViewEvent::MoveCoil { index, centre_m } => {
-                if let Some(c) = app.doc.layout.coils.get(index) {
-                    let mut c = c.clone();
-                    c.position = centre_m;
-                    cmds.push(AppCommand::BeginViewDrag(view_drag_key(index)));
-                    cmds.push(AppCommand::EditCoil {
-                        index,
-                        coil: c,
-                        merge: Some(view_drag_key(index)),
-                    });
-                    cmds.push(AppCommand::SelectCoil(Some(index)));
-                }
-            }
-            ViewEvent::RotateCoil {
+    let (accuracy, display) = (cx.accuracy, cx.ui_state.display);
+    let hover = |i: usize| super::scene::point_hover_text(accuracy, display, i);
+    for e in view.ui_with_hover(ui, scene, &hover) {
+        cmds.extend(view_event_commands(&cx.doc.layout, e));
+    }
+}
+
+/// The commands of one event of the 3D view on `layout`. A move or tilt is an [`AppCommand::EditCoil`]
+/// merged into one undo step per drag; a tilt's axis angles become the representation closest
+/// to the coil's own (`sim::direction::closest_equivalent`), so the table's φ and θ move
+/// continuously instead of jumping to the normalised pair.
+pub fn view_event_commands(layout: &crate::sim::Layout, e: ViewEvent) -> Vec<AppCommand> {
+    let edit = |index: usize, coil: crate::sim::TransmitterCoil| {
+        vec![
+            AppCommand::BeginViewDrag(view_drag_key(index)),
+            AppCommand::EditCoil {
                 index,
-                phi_rad,
-                theta_rad,
-            } => {
-                if let Some(c) = app.doc.layout.coils.get(index) {
-                    let mut c = c.clone();
-                    c.phi = phi_rad;
-                    c.theta = theta_rad;
-                    cmds.push(AppCommand::BeginViewDrag(view_drag_key(index)));
-                    cmds.push(AppCommand::EditCoil {
-                        index,
-                        coil: c,
-                        merge: Some(view_drag_key(index)),
-                    });
-                    cmds.push(AppCommand::SelectCoil(Some(index)));
-                }
+                coil,
+                merge: Some(view_drag_key(index)),
+            },
+            AppCommand::SelectCoil(Some(index)),
+        ]
+    };
+    match e {
+        ViewEvent::SelectCoil(s) => vec![AppCommand::SelectCoil(s)],
+        ViewEvent::MoveCoil { index, centre_m } => match layout.coils.get(index) {
+            Some(c) => {
+                let mut c = c.clone();
+                c.position = centre_m;
+                edit(index, c)
             }
-            ViewEvent::DragFinished { .. } => cmds.push(AppCommand::EndEdit),
-        }
+            None => Vec::new(),
+        },
+        ViewEvent::RotateCoil {
+            index,
+            phi_rad,
+            theta_rad,
+        } => match layout.coils.get(index) {
+            Some(c) => {
+                let mut c = c.clone();
+                (c.phi, c.theta) = closest_equivalent(phi_rad, theta_rad, c.phi, c.theta);
+                edit(index, c)
+            }
+            None => Vec::new(),
+        },
+        ViewEvent::DragFinished { .. } => vec![AppCommand::EndEdit],
     }
 }
 
 fn no_gpu_ui(ui: &mut Ui) {
-    ui.centered_and_justified(|ui| {
-        ui.label(
-            RichText::new(
-                "No GPU adapter was found, so the 3D view cannot draw.\n\
-                 (wgpu needs Vulkan, OpenGL ES or Metal; on Linux without a GPU install the \
-                 lavapipe software driver, e.g. `apt-get install mesa-vulkan-drivers`.)\n\n\
-                 Everything else — editing, live accuracy, plots, export — works.",
-            )
-            .size(15.0),
-        );
-    });
+    ui.label(
+        RichText::new(
+            "No GPU adapter was found: the 3D view is drawn flat, without lighting or depth \
+             (wgpu needs Vulkan, OpenGL ES or Metal; on Linux install the lavapipe software \
+             driver, e.g. `apt-get install mesa-vulkan-drivers`). Everything else works.",
+        )
+        .small()
+        .color(ui.visuals().warn_fg_color),
+    );
 }
 
-fn toolbar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
-    let s = &app.doc.settings;
+fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
+    let s = &cx.doc.settings;
+    let shown = cx.ui_state.display;
     ui.horizontal_wrapped(|ui| {
         let label = ui.label("Show");
-        let mut measure = s.measure;
+        let mut measure = shown.measure;
         egui::ComboBox::from_id_salt("measure-picker")
             .selected_text(measure.label())
             .show_ui(ui, |ui| {
@@ -93,8 +108,8 @@ fn toolbar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             .response
             .labelled_by(label.id)
             .on_hover_text("The error measure of the map, the histograms and the slice");
-        let mut mode = s.map_mode;
-        let crlb_ok = app
+        let mut mode = shown.map_mode;
+        let crlb_ok = cx
             .accuracy
             .shown
             .as_ref()
@@ -107,14 +122,11 @@ fn toolbar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
                     "Cramér–Rao lower bound of the standard deviation at each pose (needs noise)",
                 );
         });
-        if measure != s.measure || mode != s.map_mode {
-            let mut n = s.clone();
-            n.measure = measure;
-            n.map_mode = mode;
-            cmds.push(AppCommand::EditSettings {
-                settings: Box::new(n),
-                merge: None,
-            });
+        if measure != shown.measure || mode != shown.map_mode {
+            cmds.push(AppCommand::SetDisplay(DisplaySettings {
+                measure,
+                map_mode: mode,
+            }));
         }
         ui.separator();
         if ui
@@ -127,13 +139,13 @@ fn toolbar_ui(app: &WorkbenchApp, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             )));
         }
     });
-    if s.map_mode == MapMode::Crlb && !s.noise_enabled {
+    if shown.map_mode == MapMode::Crlb && !s.noise_enabled {
         ui.colored_label(
             ui.visuals().warn_fg_color,
             "The CRLB needs noise: switch noise on in the layout panel.",
         );
     }
-    if s.map_mode == MapMode::Crlb && s.measure == ErrorMeasure::PhiThetaSum {
+    if shown.map_mode == MapMode::Crlb && shown.measure == ErrorMeasure::PhiThetaSum {
         ui.label(
             RichText::new("The CRLB bounds the axis angle; |Δφ|+|Δθ| shows the axis bound.")
                 .small()

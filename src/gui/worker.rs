@@ -14,7 +14,7 @@
 //! The UI never waits: it polls [`Worker::poll`] once per frame; the worker wakes it with
 //! `request_repaint` when something arrives.
 
-use super::experiments::{ExperimentEvent, ExperimentKind, ExperimentRun};
+use super::run_events::{ExperimentEvent, ExperimentKind, ExperimentRun};
 use crate::sim::{AccuracySweep, Layout, NoiseModel, SimError, SweepResult, TestVolume};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};

@@ -14,6 +14,17 @@ pub enum SimError {
         /// Why the value is rejected.
         reason: String,
     },
+    /// A value of one transmitter coil is outside its physical domain; `coil` says which, so a
+    /// user interface can mark its row without reading the message.
+    #[error("coil {coil}: {field}: {reason}")]
+    InvalidCoilValue {
+        /// The coil (1-based, as shown to users).
+        coil: usize,
+        /// The field in user units, e.g. `radius_mm`.
+        field: String,
+        /// Why the value is rejected.
+        reason: String,
+    },
     /// A layout needs at least five transmitters to determine the five pose unknowns (eq. 4).
     #[error(
         "the layout has {0} transmitter coils; at least 5 are needed to solve the 5 pose unknowns"
@@ -64,6 +75,19 @@ impl SimError {
         SimError::InvalidValue {
             field: field.into(),
             reason: reason.into(),
+        }
+    }
+}
+
+impl SimError {
+    /// The transmitter coils (1-based) an error is about: the coil of an invalid coil value,
+    /// both coils of a coincident pair, the coil a pose sits on; empty for the others.
+    pub fn coils(&self) -> Vec<usize> {
+        match self {
+            SimError::InvalidCoilValue { coil, .. } => vec![*coil],
+            SimError::CoincidentCoils(a, b) => vec![*a, *b],
+            SimError::PoseOnCoil { coil, .. } => vec![*coil],
+            _ => Vec::new(),
         }
     }
 }

@@ -181,16 +181,27 @@ impl Layout {
         )?;
         positive("sensor: amplifier_gain".into(), self.sensor.amplifier_gain)?;
         for (i, c) in self.coils.iter().enumerate() {
-            let k = i + 1;
-            finite(format!("coil {k}: x_mm"), c.position.x)?;
-            finite(format!("coil {k}: y_mm"), c.position.y)?;
-            finite(format!("coil {k}: z_mm"), c.position.z)?;
-            finite(format!("coil {k}: phi_deg"), c.phi)?;
-            finite(format!("coil {k}: theta_deg"), c.theta)?;
-            positive(format!("coil {k}: radius_mm"), c.radius_m)?;
-            positive(format!("coil {k}: height_mm"), c.height_m)?;
-            positive(format!("coil {k}: turns"), c.turns)?;
-            positive(format!("coil {k}: current_a"), c.current_a)?;
+            // A coil's error carries its index (SimError::InvalidCoilValue).
+            let in_coil = |e: SimError| match e {
+                SimError::InvalidValue { field, reason } => SimError::InvalidCoilValue {
+                    coil: i + 1,
+                    field,
+                    reason,
+                },
+                other => other,
+            };
+            let check = || -> Result<()> {
+                finite("x_mm".into(), c.position.x)?;
+                finite("y_mm".into(), c.position.y)?;
+                finite("z_mm".into(), c.position.z)?;
+                finite("phi_deg".into(), c.phi)?;
+                finite("theta_deg".into(), c.theta)?;
+                positive("radius_mm".into(), c.radius_m)?;
+                positive("height_mm".into(), c.height_m)?;
+                positive("turns".into(), c.turns)?;
+                positive("current_a".into(), c.current_a)
+            };
+            check().map_err(in_coil)?;
         }
         for i in 0..self.coils.len() {
             for j in i + 1..self.coils.len() {

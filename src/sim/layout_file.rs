@@ -208,6 +208,15 @@ fn locate_validation_error(e: SimError, text: &str, path: &Path, doc: &LayoutDoc
         reason,
     };
     match e {
+        SimError::InvalidCoilValue { coil, field, reason } => {
+            // A per-coil value may come from the [transmitter] defaults.
+            let own = find_key_line(text, Some("coil"), coil - 1, &field);
+            if own > 0 {
+                return file(own, format!("coil {coil}: {field}"), reason);
+            }
+            let line = find_key_line(text, Some("transmitter"), 0, &field);
+            file(line, format!("coil {coil}: {field}"), reason)
+        }
         SimError::InvalidValue { field, reason } => {
             let (table, index, key) = if let Some(rest) = field.strip_prefix("coil ") {
                 let (k, key) = rest.split_once(": ").unwrap_or((rest, ""));

@@ -23,17 +23,13 @@ pub const SCALES: [f64; 3] = [1.0, 10.0, 100.0];
 /// The noise levels of the paper's Fig. 7 (dBW; `None`: noise-free).
 pub const NOISE_LEVELS: [Option<f64>; 3] = [None, Some(-100.0), Some(-80.0)];
 
-/// Header of the calibration history CSV.
-pub const HISTORY_HEADER: [&str; 8] = [
-    "scale",
-    "noise_dbw",
-    "iteration",
-    "residual_v",
-    "coil_position_error_sum_mm",
-    "coil_orientation_error_sum_deg",
-    "max_coil_position_error_mm",
-    "max_coil_orientation_error_deg",
-];
+/// Header of the calibration history CSV: the run's shift scale and noise level, then the
+/// core's columns ([`crate::experiments::calibration::HISTORY_HEADER`]).
+pub fn history_header() -> Vec<&'static str> {
+    let mut h = vec!["scale", "noise_dbw"];
+    h.extend(crate::experiments::calibration::HISTORY_HEADER);
+    h
+}
 
 /// One finished run.
 struct Run {
@@ -139,19 +135,12 @@ pub fn section(layout: &Layout, seed: u64, what: &str) -> Result<Section> {
 
     let rows = runs.iter().flat_map(|r| {
         r.history.iter().map(move |h| {
-            vec![
-                cell(r.scale),
-                r.noise.dbw().map_or(String::new(), cell),
-                h.iteration.to_string(),
-                cell(h.residual_v),
-                h.coil_position_error_sum_mm.map_or(String::new(), cell),
-                h.coil_orientation_error_sum_deg.map_or(String::new(), cell),
-                h.max_coil_position_error_mm.map_or(String::new(), cell),
-                h.max_coil_orientation_error_deg.map_or(String::new(), cell),
-            ]
+            let mut row = vec![cell(r.scale), r.noise.dbw().map_or(String::new(), cell)];
+            row.extend(crate::experiments::calibration::history_csv_row(h));
+            row
         })
     });
-    let history_csv = csv_text(&HISTORY_HEADER, rows);
+    let history_csv = csv_text(&history_header(), rows);
     let fig_runs: Vec<CalibrationRun> = runs
         .iter()
         .map(|r| CalibrationRun {

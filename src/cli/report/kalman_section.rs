@@ -1,32 +1,13 @@
 //! The Kalman section of the report: the paper's tracking experiment (section 4.3, Fig. 9; SPEC
 //! "Kalman experiment") on the report's layout with the report's noise level.
 
-use super::{ReportFile, Section, cell, csv_text, f3};
+use super::{ReportFile, Section, csv_text, f3};
 use crate::experiments::kalman_experiment::{
-    KalmanConfig, KalmanExperiment, KalmanResult, Trajectory,
+    KALMAN_CSV_HEADER, KalmanConfig, KalmanExperiment, KalmanResult, Trajectory, kalman_csv_rows,
 };
 use crate::figures::kalman_figures::{self as kf, KalmanTrace};
-use crate::sim::{Layout, NoiseModel, Pose};
+use crate::sim::{Layout, NoiseModel};
 use anyhow::Result;
-
-/// Header of the Kalman CSV: time, the true/raw/filtered/smoothed poses (mm, degrees), their
-/// errors, and whether the raw solve converged. The true angles are the trajectory's continuous
-/// ones (not normalised) and every estimate's angles the representation of its axis closest to the
-/// truth, so each angle column is a continuous series that plots without jumps.
-pub fn kalman_header() -> Vec<String> {
-    let mut h = vec!["t_s".to_string()];
-    for who in ["true", "raw", "filtered", "smoothed"] {
-        for c in ["x_mm", "y_mm", "z_mm", "phi_deg", "theta_deg"] {
-            h.push(format!("{who}_{c}"));
-        }
-    }
-    for who in ["raw", "filtered", "smoothed"] {
-        h.push(format!("{who}_pos_err_mm"));
-        h.push(format!("{who}_axis_err_deg"));
-    }
-    h.push("raw_converged".into());
-    h
-}
 
 /// The trace the figures draw; the truth from the paper's trajectory (continuous angles), which
 /// is the one [`KalmanExperiment::new`] runs.
@@ -46,54 +27,10 @@ fn trace_of(r: &KalmanResult) -> KalmanTrace {
     }
 }
 
-/// The cells of `p` with the angles `angles` (radians).
-fn pose_cells(p: Option<(&Pose, (f64, f64))>) -> Vec<String> {
-    match p {
-        Some((p, (phi, theta))) => Pose::new(p.position, phi, theta)
-            .to_mm_deg()
-            .iter()
-            .map(|&v| cell(v))
-            .collect(),
-        None => vec![String::new(); 5],
-    }
-}
-
-/// The Kalman CSV text.
-fn kalman_csv(r: &KalmanResult, trace: &KalmanTrace) -> String {
-    let header = kalman_header();
-    let header: Vec<&str> = header.iter().map(String::as_str).collect();
-    let (phi_t, theta_t) = trace.truth_angles();
-    let near = |v: &[Pose]| trace.angles_near_truth(v);
-    let (raw, filtered, smoothed) = (
-        near(&trace.raw),
-        near(&trace.filtered),
-        near(&trace.smoothed),
-    );
-    let rows = r.samples.iter().enumerate().map(|(k, s)| {
-        let mut row = vec![cell(s.t_s)];
-        row.extend(pose_cells(Some((&trace.truth[k], (phi_t[k], theta_t[k])))));
-        row.extend(pose_cells(Some((&s.raw, raw[k]))));
-        row.extend(pose_cells(Some((&s.filtered, filtered[k]))));
-        row.extend(pose_cells(
-            s.smoothed.as_ref().zip(smoothed.get(k).copied()),
-        ));
-        for e in [
-            Some(s.raw_errors),
-            Some(s.filtered_errors),
-            s.smoothed_errors,
-        ] {
-            match e {
-                Some(e) => {
-                    row.push(cell(e.position_m * 1e3));
-                    row.push(cell(e.axis_rad.to_degrees()));
-                }
-                None => row.extend([String::new(), String::new()]),
-            }
-        }
-        row.push(s.raw_converged.to_string());
-        row
-    });
-    csv_text(&header, rows)
+/// The Kalman CSV text: the core's format ([`KALMAN_CSV_HEADER`], [`kalman_csv_rows`]), the same
+/// as `experiment kalman --csv` and the workbench's export.
+fn kalman_csv(r: &KalmanResult) -> String {
+    csv_text(&KALMAN_CSV_HEADER, kalman_csv_rows(r))
 }
 
 /// Runs the tracking experiment and describes the section's files.
@@ -136,7 +73,7 @@ pub fn section(layout: &Layout, noise: NoiseModel, seed: u64, what: &str) -> Res
             ReportFile::text(
                 "kalman.csv",
                 "per sample: true, raw, filtered and smoothed pose, their position and axis-angle errors",
-                kalman_csv(&result, &trace),
+                kalman_csv(&result),
             ),
             ReportFile::text(
                 "kalman_summary.json",

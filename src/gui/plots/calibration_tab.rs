@@ -2,9 +2,9 @@
 //! per iteration), the outcome, and loading the calibrated layout.
 
 use super::{PlotsState, plot_title_ui, record_rect};
-use crate::gui::app::WorkbenchApp;
+use crate::gui::panel_context::PanelContext;
 use crate::gui::commands::AppCommand;
-use crate::gui::experiments::ExperimentKind;
+use crate::gui::run_events::ExperimentKind;
 use crate::gui::export::ExportKind;
 use crate::gui::file_dialog::FilePurpose;
 use crate::gui::run_options::RunOptions;
@@ -13,14 +13,14 @@ use egui_plot::{Legend, Line, Plot, PlotPoints};
 
 /// Draws the tab.
 pub fn calibration_ui(
-    app: &WorkbenchApp,
+    cx: &PanelContext<'_>,
     plots: &mut PlotsState,
     options: &mut RunOptions,
     ui: &mut egui::Ui,
     cmds: &mut Vec<AppCommand>,
 ) {
     let kind = ExperimentKind::Calibration;
-    let st = app.runs.get(kind);
+    let st = cx.runs.get(kind);
     let o = &mut options.calibration;
     ui.label(RichText::new(
         "Bien & Rose calibration (paper section 2.2): the true layout is layout (b) shifted by the paper's Table 2 shifts × scale; \
@@ -58,14 +58,14 @@ pub fn calibration_ui(
             });
     });
     run_buttons_ui(
-        app,
+        cx,
         kind,
         ui,
         cmds,
         Some("Load calibrated layout"),
         ExportKind::CalibrationCsv,
     );
-    let pts = &st.calibration;
+    let pts = &st.calibration_records;
     if pts.is_empty() {
         return;
     }
@@ -95,7 +95,7 @@ pub fn calibration_ui(
     let pos: Vec<[f64; 2]> = pts
         .iter()
         .filter_map(|p| {
-            p.position_error_sum_mm
+            p.coil_position_error_sum_mm
                 .filter(|v| *v > 0.0)
                 .map(|v| [p.iteration as f64, v.log10()])
         })
@@ -103,7 +103,7 @@ pub fn calibration_ui(
     let ori: Vec<[f64; 2]> = pts
         .iter()
         .filter_map(|p| {
-            p.orientation_error_sum_deg
+            p.coil_orientation_error_sum_deg
                 .filter(|v| *v > 0.0)
                 .map(|v| [p.iteration as f64, v.log10()])
         })
@@ -134,10 +134,10 @@ pub fn calibration_ui(
             "iteration {}: residual {:.3e} V{}{}",
             last.iteration,
             last.residual_v,
-            last.position_error_sum_mm
+            last.coil_position_error_sum_mm
                 .map(|v| format!(", Σ position error {v:.4} mm"))
                 .unwrap_or_default(),
-            last.orientation_error_sum_deg
+            last.coil_orientation_error_sum_deg
                 .map(|v| format!(", Σ orientation error {v:.4}°"))
                 .unwrap_or_default(),
         ));
@@ -146,14 +146,14 @@ pub fn calibration_ui(
 
 /// Start / Cancel, progress, the outcome's figures, and the result buttons of a run tab.
 pub fn run_buttons_ui(
-    app: &WorkbenchApp,
+    cx: &PanelContext<'_>,
     kind: ExperimentKind,
     ui: &mut egui::Ui,
     cmds: &mut Vec<AppCommand>,
     load_label: Option<&str>,
     csv: ExportKind,
 ) {
-    let st = app.runs.get(kind);
+    let st = cx.runs.get(kind);
     ui.horizontal(|ui| {
         if st.is_running() {
             if ui
@@ -183,7 +183,9 @@ pub fn run_buttons_ui(
             cmds.push(AppCommand::LoadRunLayout(kind));
         }
         let has_data =
-            !st.calibration.is_empty() || !st.kalman.is_empty() || !st.optimisation.is_empty();
+            !st.calibration_records.is_empty()
+                || !st.kalman_points.is_empty()
+                || !st.optimisation_points.is_empty();
         if ui
             .add_enabled(has_data, egui::Button::new("CSV…"))
             .on_hover_text(csv.label())

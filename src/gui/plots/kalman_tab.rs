@@ -3,9 +3,9 @@
 
 use super::calibration_tab::run_buttons_ui;
 use super::{PlotsState, plot_title_ui, record_rect};
-use crate::gui::app::WorkbenchApp;
+use crate::gui::panel_context::PanelContext;
 use crate::gui::commands::AppCommand;
-use crate::gui::experiments::ExperimentKind;
+use crate::gui::run_events::ExperimentKind;
 use crate::gui::export::ExportKind;
 use crate::gui::run_options::RunOptions;
 use crate::gui::scene::PATH_COLORS;
@@ -16,14 +16,14 @@ const COMPONENTS: [&str; 5] = ["x (mm)", "y (mm)", "z (mm)", "φ (°)", "θ (°)
 
 /// Draws the tab.
 pub fn kalman_ui(
-    app: &WorkbenchApp,
+    cx: &PanelContext<'_>,
     plots: &mut PlotsState,
     options: &mut RunOptions,
     ui: &mut egui::Ui,
     cmds: &mut Vec<AppCommand>,
 ) {
     let kind = ExperimentKind::Kalman;
-    let st = app.runs.get(kind);
+    let st = cx.runs.get(kind);
     let o = &mut options.kalman;
     ui.label(RichText::new(
         "Tracking a moving sensor with the current layout (paper section 4.3): 100 samples at 1 Hz from (0, 0, 350) mm at \
@@ -47,7 +47,7 @@ pub fn kalman_ui(
                 .on_hover_text("Noise seed");
         });
     });
-    run_buttons_ui(app, kind, ui, cmds, None, ExportKind::KalmanCsv);
+    run_buttons_ui(cx, kind, ui, cmds, None, ExportKind::KalmanCsv);
     if st.outcome.is_some() {
         ui.label(
             RichText::new(
@@ -59,7 +59,7 @@ pub fn kalman_ui(
             .weak(),
         );
     }
-    let pts = &st.kalman;
+    let pts = &st.kalman_points;
     if pts.is_empty() {
         return;
     }
@@ -78,7 +78,7 @@ pub fn kalman_ui(
         &format!("Kalman: {} over time", COMPONENTS[comp]),
         cmds,
     );
-    let series = |f: &dyn Fn(&crate::gui::experiments::KalmanPoint) -> [f64; 5]| -> Vec<[f64; 2]> {
+    let series = |f: &dyn Fn(&crate::gui::run_events::KalmanPoint) -> [f64; 5]| -> Vec<[f64; 2]> {
         pts.iter().map(|p| [p.t_s, f(p)[comp]]).collect()
     };
     let truth = series(&|p| p.truth.to_mm_deg());

@@ -3,21 +3,21 @@
 
 use super::{PlotsState, plot_title_ui, record_rect};
 use crate::gui::accuracy_view::{layer_stats, pose_values, values_caption};
-use crate::gui::app::WorkbenchApp;
+use crate::gui::panel_context::PanelContext;
 use crate::gui::commands::AppCommand;
 use egui_plot::{Legend, Line, MarkerShape, Plot, PlotPoints, Points};
 
 /// Draws the per-layer plot and its table.
 pub fn layers_ui(
-    app: &WorkbenchApp,
+    cx: &PanelContext<'_>,
     plots: &mut PlotsState,
     ui: &mut egui::Ui,
     cmds: &mut Vec<AppCommand>,
 ) {
-    let Some(result) = &app.accuracy.shown else {
+    let Some(result) = &cx.accuracy.shown else {
         return;
     };
-    let s = &app.doc.settings;
+    let s = cx.ui_state.display;
     let values = pose_values(result, s.measure, s.map_mode);
     let layers = layer_stats(result, &values);
     if layers.is_empty() {

@@ -11,7 +11,8 @@ mod summary;
 
 pub use histograms::{Histogram, histogram};
 
-use super::app::WorkbenchApp;
+use super::panel_context::PanelContext;
+use super::run_options::RunOptions;
 use super::commands::AppCommand;
 use super::export::{ExportKind, PlotId};
 use super::file_dialog::FilePurpose;
@@ -75,6 +76,8 @@ pub struct PlotsState {
     pub slice_common_scale: bool,
     /// Which Kalman component is plotted (0..5: x, y, z, φ, θ).
     pub kalman_component: usize,
+    /// Linear bins, log bins or CDF in the histograms tab.
+    pub histogram_scale: histograms::HistogramScale,
     /// Screen rectangles of the plots drawn in the last frame.
     pub rects: HashMap<PlotId, egui::Rect>,
 }
@@ -89,9 +92,15 @@ impl PlotsState {
 }
 
 /// Draws the plots panel.
-pub fn plots_panel_ui(app: &mut WorkbenchApp, ui: &mut egui::Ui, cmds: &mut Vec<AppCommand>) {
-    let mut plots = std::mem::take(&mut app.ui_state.plots);
-    let mut options = std::mem::take(&mut app.run_options);
+/// Draws the plots panel from `cx`, with the panel's own state `plots` and the runs' options
+/// `options` (both edited in place: they are widget state, not the document).
+pub fn plots_panel_ui(
+    cx: &PanelContext<'_>,
+    plots: &mut PlotsState,
+    options: &mut RunOptions,
+    ui: &mut egui::Ui,
+    cmds: &mut Vec<AppCommand>,
+) {
     plots.rects.clear();
     ui.horizontal_wrapped(|ui| {
         for tab in PlotTab::ALL {
@@ -101,30 +110,27 @@ pub fn plots_panel_ui(app: &mut WorkbenchApp, ui: &mut egui::Ui, cmds: &mut Vec<
         }
     });
     ui.separator();
-    stale_banner_ui(app, ui);
-    let app_ref: &WorkbenchApp = app;
+    stale_banner_ui(cx, ui);
     egui::ScrollArea::vertical()
         .id_salt("plots-scroll")
         .auto_shrink([false, false])
         .show(ui, |ui| match plots.tab {
-            PlotTab::Summary => summary::summary_ui(app_ref, ui),
-            PlotTab::Histograms => histograms::histograms_ui(app_ref, &mut plots, ui, cmds),
-            PlotTab::Layers => layers::layers_ui(app_ref, &mut plots, ui, cmds),
-            PlotTab::Slice => slice::slice_ui(app_ref, &mut plots, ui, cmds),
+            PlotTab::Summary => summary::summary_ui(cx, ui),
+            PlotTab::Histograms => histograms::histograms_ui(cx, plots, ui, cmds),
+            PlotTab::Layers => layers::layers_ui(cx, plots, ui, cmds),
+            PlotTab::Slice => slice::slice_ui(cx, plots, ui, cmds),
             PlotTab::Calibration => {
-                calibration_tab::calibration_ui(app_ref, &mut plots, &mut options, ui, cmds)
+                calibration_tab::calibration_ui(cx, plots, options, ui, cmds)
             }
-            PlotTab::Kalman => kalman_tab::kalman_ui(app_ref, &mut plots, &mut options, ui, cmds),
+            PlotTab::Kalman => kalman_tab::kalman_ui(cx, plots, options, ui, cmds),
             PlotTab::Optimisation => {
-                optimisation_tab::optimisation_ui(app_ref, &mut plots, &mut options, ui, cmds)
+                optimisation_tab::optimisation_ui(cx, plots, options, ui, cmds)
             }
         });
-    app.ui_state.plots = plots;
-    app.run_options = options;
 }
 
-fn stale_banner_ui(app: &WorkbenchApp, ui: &mut egui::Ui) {
-    let acc = &app.accuracy;
+fn stale_banner_ui(cx: &PanelContext<'_>, ui: &mut egui::Ui) {
+    let acc = &cx.accuracy;
     if acc.shown.is_none() {
         if acc.blocked.is_none() {
             ui.horizontal(|ui| {

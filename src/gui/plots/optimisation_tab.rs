@@ -3,9 +3,9 @@
 
 use super::calibration_tab::run_buttons_ui;
 use super::{PlotsState, plot_title_ui, record_rect};
-use crate::gui::app::WorkbenchApp;
+use crate::gui::panel_context::PanelContext;
 use crate::gui::commands::AppCommand;
-use crate::gui::experiments::ExperimentKind;
+use crate::gui::run_events::ExperimentKind;
 use crate::gui::export::ExportKind;
 use crate::gui::run_options::{ObjectiveChoice, RegionChoice, RunOptions};
 use egui::RichText;
@@ -13,14 +13,14 @@ use egui_plot::{Line, Plot, PlotPoints, Points};
 
 /// Draws the tab.
 pub fn optimisation_ui(
-    app: &WorkbenchApp,
+    cx: &PanelContext<'_>,
     plots: &mut PlotsState,
     options: &mut RunOptions,
     ui: &mut egui::Ui,
     cmds: &mut Vec<AppCommand>,
 ) {
     let kind = ExperimentKind::Optimisation;
-    let st = app.runs.get(kind);
+    let st = cx.runs.get(kind);
     let o = &mut options.optimisation;
     ui.label(RichText::new(
         "Pattern search over the 8 × 5 coil shifts (paper section 3.3), starting from the current layout, under the \
@@ -53,14 +53,14 @@ pub fn optimisation_ui(
         });
     });
     run_buttons_ui(
-        app,
+        cx,
         kind,
         ui,
         cmds,
         Some("Load result as layout"),
         ExportKind::OptimisationCsv,
     );
-    let pts = &st.optimisation;
+    let pts = &st.optimisation_points;
     if pts.is_empty() {
         return;
     }

@@ -2,7 +2,7 @@
 
 use super::{PlotsState, plot_title_ui, record_rect};
 use crate::gui::accuracy_view::{color_range, pose_values, values_caption};
-use crate::gui::app::WorkbenchApp;
+use crate::gui::panel_context::PanelContext;
 use crate::gui::commands::AppCommand;
 use crate::gui::view3d::Colormap;
 use egui::Color32;
@@ -10,19 +10,19 @@ use egui_plot::{Heatmap, Plot, PlotPoint};
 
 /// Draws the layer picker and the heat map.
 pub fn slice_ui(
-    app: &WorkbenchApp,
+    cx: &PanelContext<'_>,
     plots: &mut PlotsState,
     ui: &mut egui::Ui,
     cmds: &mut Vec<AppCommand>,
 ) {
-    let Some(result) = &app.accuracy.shown else {
+    let Some(result) = &cx.accuracy.shown else {
         return;
     };
     let Some(grid) = result.request.volume.grid else {
         ui.label("The test volume is not a grid, so it has no slices.");
         return;
     };
-    let s = &app.doc.settings;
+    let s = cx.ui_state.display;
     let nz = grid.count[2];
     plots.slice_layer = plots.slice_layer.min(nz.saturating_sub(1));
     ui.horizontal(|ui| {

@@ -2,7 +2,7 @@
 //! beside it when the layout is an unmodified preset under the paper's conditions.
 
 use crate::gui::accuracy_view::{finite_stats, pose_values};
-use crate::gui::app::WorkbenchApp;
+use crate::gui::panel_context::PanelContext;
 use crate::gui::document::{ErrorMeasure, MapMode};
 use crate::sim::Stats;
 use crate::sim::presets::paper_table3;
@@ -18,8 +18,8 @@ pub fn fmt_stat(v: f64) -> String {
 }
 
 /// Draws the summary.
-pub fn summary_ui(app: &WorkbenchApp, ui: &mut egui::Ui) {
-    let Some(result) = &app.accuracy.shown else {
+pub fn summary_ui(cx: &PanelContext<'_>, ui: &mut egui::Ui) {
+    let Some(result) = &cx.accuracy.shown else {
         return;
     };
     let req = &result.request;
@@ -45,17 +45,17 @@ pub fn summary_ui(app: &WorkbenchApp, ui: &mut egui::Ui) {
         ))
         .weak(),
     );
-    if app.accuracy.is_stale() {
+    if cx.accuracy.is_stale() {
         ui.colored_label(
             ui.visuals().warn_fg_color,
             "stale — these figures are not those of the layout as it is now",
         );
     }
     ui.add_space(6.0);
-    let paper = app
+    let paper = cx
         .doc
         .paper_conditions()
-        .filter(|_| !app.accuracy.is_stale())
+        .filter(|_| !cx.accuracy.is_stale())
         .and_then(|id| paper_table3(id).map(|p| (id, p)));
     egui::Grid::new("summary-table")
         .striped(true)
@@ -95,7 +95,7 @@ pub fn summary_ui(app: &WorkbenchApp, ui: &mut egui::Ui) {
         sum.failed,
         result.sweep.poses.len()
     ));
-    if app.doc.unmodified_preset().is_some() && paper.is_none() && !app.accuracy.is_stale() {
+    if cx.doc.unmodified_preset().is_some() && paper.is_none() && !cx.accuracy.is_stale() {
         ui.label(RichText::new("The paper's figures are shown for the paper's conditions only: its grid and −100 dBW.").small().weak());
     }
     ui.add_space(8.0);
@@ -103,7 +103,7 @@ pub fn summary_ui(app: &WorkbenchApp, ui: &mut egui::Ui) {
         RichText::new(
             "Position error |x_est − x_true| (eq. 7); |Δφ|+|Δθ| after normalising both poses (eq. 8); \
              axis angle: the angle between the true and estimated sensor axes. Each solve starts at the \
-             true pose (SPEC), so these are the errors due to noise.",
+             true pose (docs/MODEL.md, "Pose solving"), so these are the errors due to noise.",
         )
         .small()
         .weak(),

@@ -152,6 +152,12 @@ pub fn dominant_axis(projector: &Projector, at_m: Vec3, delta_pt: Vec2) -> World
 }
 
 /// A coil's axis being tilted with its rotation handle.
+///
+/// The handle lies on the sphere of radius `handle_distance_m` around the coil centre, in the
+/// direction `start_handle_dir`, which is the coil's axis unless the axis points (nearly) at the
+/// camera (see [`handle_direction`]). Dragging the handle to a new point of the sphere turns the
+/// axis by the same rotation (the shortest arc from the old handle direction to the new one), so
+/// with the handle on the axis the axis points at the pointer.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RotateDrag {
     /// Index of the coil in the scene.
@@ -160,48 +166,100 @@ pub struct RotateDrag {
     pub centre_m: Vec3,
     /// Distance from the centre to the handle (m): the radius of the sphere the handle moves on.
     pub handle_distance_m: f32,
-    /// Axis the last frame (unit), to pick the sphere intersection that continues the motion.
+    /// The coil's axis when the drag began (unit).
+    pub start_axis: Vec3,
+    /// The handle's direction from the centre when the drag began (unit).
+    pub start_handle_dir: Vec3,
+    /// The handle's direction in the last frame (unit), to pick the sphere intersection that
+    /// continues the motion.
+    pub last_handle_dir: Vec3,
+    /// The axis the last frame gave (unit).
     pub last_axis: Vec3,
 }
 
 impl RotateDrag {
     /// Begins tilting coil `index` whose axis is `axis` (unit), with its handle at
-    /// `centre + handle_distance · axis`.
-    pub fn begin(index: usize, centre_m: Vec3, axis: Vec3, handle_distance_m: f32) -> Self {
+    /// `centre + handle_distance · handle_dir`.
+    pub fn begin(
+        index: usize,
+        centre_m: Vec3,
+        axis: Vec3,
+        handle_dir: Vec3,
+        handle_distance_m: f32,
+    ) -> Self {
+        let axis = axis.normalize_or(Vec3::Z);
+        let handle_dir = handle_dir.normalize_or(axis);
         Self {
             index,
             centre_m,
             handle_distance_m,
-            last_axis: axis.normalize_or(Vec3::Z),
+            start_axis: axis,
+            start_handle_dir: handle_dir,
+            last_handle_dir: handle_dir,
+            last_axis: axis,
         }
     }
 
-    /// The new unit axis for the pointer's ray: towards the ray's intersection with the
-    /// handle sphere that is closer to the last axis (so the axis never jumps to the other
-    /// side of the sphere); when the ray misses the sphere, towards the ray's closest point to
-    /// the centre. Updates `last_axis`.
+    /// The new unit axis for the pointer's ray. The handle goes to the ray's intersection with
+    /// the handle sphere that is closer to its last direction (so it never jumps to the other
+    /// side of the sphere), or, when the ray misses the sphere, towards the ray's closest point
+    /// to the centre; the axis turns with it. Updates `last_handle_dir` and `last_axis`.
     pub fn axis_for(&mut self, ray: &Ray) -> Vec3 {
-        let candidate = match ray_sphere_both(ray, self.centre_m, self.handle_distance_m) {
+        let last = self.last_handle_dir;
+        let dir = match ray_sphere_both(ray, self.centre_m, self.handle_distance_m) {
             Some((t0, t1)) => {
-                let a = (ray.at(t0) - self.centre_m).normalize_or(self.last_axis);
-                let b = (ray.at(t1) - self.centre_m).normalize_or(self.last_axis);
-                if a.dot(self.last_axis) >= b.dot(self.last_axis) {
-                    a
-                } else {
-                    b
-                }
+                let a = (ray.at(t0) - self.centre_m).normalize_or(last);
+                let b = (ray.at(t1) - self.centre_m).normalize_or(last);
+                if a.dot(last) >= b.dot(last) { a } else { b }
             }
             None => {
                 let t = (self.centre_m - ray.origin).dot(ray.dir);
-                (ray.at(t) - self.centre_m).normalize_or(self.last_axis)
+                (ray.at(t) - self.centre_m).normalize_or(last)
             }
         };
-        self.last_axis = candidate;
-        candidate
+        let turn = glam::Quat::from_rotation_arc(self.start_handle_dir, dir);
+        let axis = (turn * self.start_axis).normalize_or(self.last_axis);
+        self.last_handle_dir = dir;
+        self.last_axis = axis;
+        axis
+    }
+
+    /// Where the handle is now (m).
+    pub fn handle_m(&self) -> Vec3 {
+        self.centre_m + self.last_handle_dir * self.handle_distance_m
     }
 }
 
-/// `(φ, θ)` of a unit axis `n = (sin θ cos φ, sin θ sin φ, cos θ)` (SPEC conventions): θ in
+/// The smallest angle (rad) between a coil's axis and the line of sight at which its rotation
+/// handle sits on the axis. Closer to the line of sight the handle on the axis would be drawn
+/// over the coil's body, so [`handle_direction`] tilts it away.
+pub const HANDLE_MIN_SIGHT_ANGLE_RAD: f32 = 50.0 * std::f32::consts::PI / 180.0;
+
+/// The direction (unit) from a coil's centre to its rotation handle, for a coil with axis `axis`
+/// seen along `forward` with the screen's up `up`: the axis itself where it makes at least
+/// [`HANDLE_MIN_SIGHT_ANGLE_RAD`] with the line of sight, else the direction at exactly that
+/// angle from the line of sight, on the axis' side of it (towards the screen's up for an axis
+/// seen end-on). Continuous where the axis crosses that angle, so the handle never jumps while
+/// the camera orbits; off the body in every view, so that pressing the body moves the coil.
+pub fn handle_direction(axis: Vec3, forward: Vec3, up: Vec3) -> Vec3 {
+    let axis = axis.normalize_or(Vec3::Z);
+    let f = forward.normalize_or(-Vec3::Z);
+    let along = axis.dot(f);
+    let across = axis - along * f;
+    let (sin_min, cos_min) = HANDLE_MIN_SIGHT_ANGLE_RAD.sin_cos();
+    if across.length() >= sin_min {
+        return axis;
+    }
+    let side = if across.length() > 1e-4 {
+        across.normalize()
+    } else {
+        (up - up.dot(f) * f).normalize_or(Vec3::Z)
+    };
+    let sign = if along >= 0.0 { 1.0 } else { -1.0 };
+    (side * sin_min + f * (sign * cos_min)).normalize()
+}
+
+/// `(φ, θ)` of a unit axis `n = (sin θ cos φ, sin θ sin φ, cos θ)` (docs/MODEL.md, "Conventions"): θ in
 /// [0, π], φ in (−π, π]; on the poles (sin θ ≈ 0) φ is arbitrary and 0 is returned.
 pub fn angles_from_axis(n: DVec3) -> (f64, f64) {
     let n = n.normalize_or(DVec3::Z);
@@ -356,7 +414,7 @@ mod tests {
     fn rotate_drag_points_axis_at_pointer_on_sphere() {
         let (_, p) = setup();
         let centre = Vec3::new(0.0, 0.0, 0.1);
-        let mut rot = RotateDrag::begin(1, centre, Vec3::Z, 0.05);
+        let mut rot = RotateDrag::begin(1, centre, Vec3::Z, Vec3::Z, 0.05);
         // Pointer over the world point centre + 0.05·(x + z)/√2, which lies on the sphere.
         let target = centre + 0.05 * Vec3::new(1.0, 0.0, 1.0).normalize();
         let (s, _) = p.project(target).unwrap();
@@ -367,6 +425,62 @@ mod tests {
         );
         let (phi, theta) = angles_from_axis(axis.as_dvec3());
         assert!(phi.abs() < 1e-3 && (theta - std::f64::consts::FRAC_PI_4).abs() < 1e-3);
+    }
+
+    #[test]
+    fn an_off_axis_handle_turns_the_axis_by_the_handles_rotation() {
+        let (_, p) = setup();
+        let centre = Vec3::new(0.0, 0.0, 0.1);
+        // Axis +z, handle towards +x: moving the handle from +x to +z turns the axis by the
+        // same quarter turn about −y, from +z to −x.
+        let mut rot = RotateDrag::begin(0, centre, Vec3::Z, Vec3::X, 0.05);
+        let mut axis = Vec3::Z;
+        // In steps of 10° (as a pointer moves), so that each step's sphere point is the one
+        // near the last.
+        for k in 1..=9 {
+            let a = (10.0 * k as f32).to_radians();
+            let handle = centre + 0.05 * Vec3::new(a.cos(), 0.0, a.sin());
+            let (s, _) = p.project(handle).unwrap();
+            axis = rot.axis_for(&p.ray(s));
+        }
+        assert!((axis - -Vec3::X).length() < 1e-3, "{axis}");
+        for k in (0..9).rev() {
+            let a = (10.0 * k as f32).to_radians();
+            let handle = centre + 0.05 * Vec3::new(a.cos(), 0.0, a.sin());
+            let (s, _) = p.project(handle).unwrap();
+            axis = rot.axis_for(&p.ray(s));
+        }
+        // Back to the start: the axis comes back.
+        assert!((axis - Vec3::Z).length() < 1e-3, "{axis}");
+    }
+
+    #[test]
+    fn the_handle_of_an_axis_seen_end_on_is_off_the_line_of_sight() {
+        let forward = -Vec3::Z; // top view
+        let up = Vec3::Y;
+        for axis in [Vec3::Z, -Vec3::Z, Vec3::new(0.1, 0.0, 1.0).normalize()] {
+            let h = handle_direction(axis, forward, up);
+            let sight = h.dot(forward).abs().acos();
+            assert!(
+                (sight - HANDLE_MIN_SIGHT_ANGLE_RAD).abs() < 1e-4,
+                "{axis}: {sight}"
+            );
+            // On the same side of the screen plane as the axis.
+            assert!(h.dot(forward) * axis.dot(forward) > 0.0);
+        }
+        // Seen end-on the handle goes towards the screen's up.
+        assert!(handle_direction(Vec3::Z, forward, up).y > 0.0);
+        // An axis across the line of sight keeps its handle on the axis.
+        let across = Vec3::new(1.0, 0.0, 0.2).normalize();
+        assert_eq!(handle_direction(across, forward, up), across);
+        // Continuous at the threshold angle.
+        let at = |deg: f32| {
+            let a = deg.to_radians();
+            Vec3::new(a.sin(), 0.0, -a.cos())
+        };
+        let lo = handle_direction(at(49.99), Vec3::Z * -1.0, up);
+        let hi = handle_direction(at(50.01), Vec3::Z * -1.0, up);
+        assert!((lo - hi).length() < 1e-3, "{lo} {hi}");
     }
 
     #[test]

@@ -7,7 +7,7 @@ use super::{CoilInstance, ColorLegend, Colormap, PointInstance, Polyline, Scene}
 use crate::sim::{Layout, Pose};
 
 /// The coils of `layout`, the paper's volume of interest, the test grid `poses` coloured by
-/// `values` (one per pose; e.g. position error in mm) on `0..=max_value`, and the SPEC's
+/// `values` (one per pose; e.g. position error in mm) on `0..=max_value`, and docs/MODEL.md's
 /// Kalman trajectory as a path.
 pub fn demo_scene(
     layout: &Layout,
@@ -61,7 +61,7 @@ pub fn demo_scene(
             ),
         })
         .collect();
-    // SPEC's Kalman run: from (0, 0, 350) mm at (1, 2, 3) mm/s for 100 s.
+    // The paper's Kalman run (docs/MODEL.md): from (0, 0, 350) mm at (1, 2, 3) mm/s for 100 s.
     let truth: Vec<Vec3> = (0..=100)
         .map(|k| Vec3::new(0.001, 0.002, 0.003) * k as f32 + Vec3::new(0.0, 0.0, 0.35))
         .collect();
@@ -96,5 +96,6 @@ pub fn demo_scene(
             max: max_value as f32,
             colormap,
         }),
+        ghost_coils: Vec::new(),
     }
 }

@@ -123,6 +123,21 @@ pub(super) fn build(
             );
         }
     }
+    // Ghost coils: the outline of each (both caps and four lines along the side).
+    for g in &scene.ghost_coils {
+        let axis = g.axis.normalize_or(Vec3::Z);
+        let caps = [-0.5, 0.5].map(|h| g.centre_m + axis * h * g.height_m);
+        for cap in caps {
+            for (a, b) in circle(cap, axis, g.radius_m, CYLINDER_SEGMENTS) {
+                push_segment(&mut segments, a, b, g.color, 1.5 * line_px);
+            }
+        }
+        let (u, w) = axis.any_orthonormal_pair();
+        for side in [u, w, -u, -w] {
+            let r = side * g.radius_m;
+            push_segment(&mut segments, caps[0] + r, caps[1] + r, g.color, 1.5 * line_px);
+        }
+    }
     for path in &scene.paths {
         for pair in path.points_m.windows(2) {
             push_segment(&mut segments, pair[0], pair[1], path.color, 2.0 * line_px);
@@ -156,10 +171,16 @@ pub(super) fn build(
                 push_segment(&mut segments, a, b, HIGHLIGHT, 2.0 * line_px);
             }
         }
-        let knob = c.centre_m + axis * handle_distance_m(c);
+        let dir = view.handle_direction(scene).map_or(axis, |(_, d)| d);
+        let knob = c.centre_m + dir * handle_distance_m(c);
+        // The stem leaves the body at the rim (or cap) nearest the handle.
+        let across = dir - dir.dot(axis) * axis;
+        let base = c.centre_m
+            + axis * (0.5 * c.height_m * dir.dot(axis).signum())
+            + across.normalize_or_zero() * c.radius_m * across.length().min(1.0);
         push_segment(
             &mut segments,
-            c.centre_m + axis * 0.5 * c.height_m,
+            base,
             knob,
             HIGHLIGHT,
             2.0 * line_px,

@@ -55,6 +55,9 @@ pub struct Scene {
     pub selected_coil: Option<usize>,
     /// Legend of the points' colours.
     pub legend: Option<ColorLegend>,
+    /// Ghost coils: another layout drawn as outlines beside the real one (the optimiser's best
+    /// layout so far, the calibration's current estimate). Not picked.
+    pub ghost_coils: Vec<CoilInstance>,
 }
 
 /// One transmitter coil, drawn as a closed cylinder of its real size.
@@ -81,7 +84,8 @@ pub struct PointInstance {
     pub position_m: Vec3,
     /// Colour (linear, premultiplied), usually `legend.colormap.sample(t)`.
     pub color: egui::Rgba,
-    /// Tooltip shown when hovered.
+    /// Tooltip shown when hovered (empty where the app builds it on hover, see
+    /// [`View3d::ui_with_hover`]).
     pub hover_text: String,
 }
 
@@ -109,7 +113,7 @@ pub enum ViewEvent {
         /// New centre (m).
         centre_m: DVec3,
     },
-    /// A coil is being rotated; the new *absolute* axis angles (rad, SPEC convention
+    /// A coil is being rotated; the new *absolute* axis angles (rad, docs/MODEL.md convention
     /// `n = (sin θ cos φ, sin θ sin φ, cos θ)`). From the handle they are normalised (θ in
     /// [0, π], φ in (−π, π]); from the wheel they accumulate unnormalised within one gesture.
     /// The view only knows the axis, not the layout's own (φ, θ) representation: apply them
@@ -167,6 +171,10 @@ impl Default for View3dOptions {
 /// are chosen for).
 pub const BACKGROUND: egui::Color32 = egui::Color32::from_rgb(28, 31, 38);
 
+/// The width (points) kept free on the right of the view for the colour legend when the camera
+/// fits the scene (the legend is at most about this wide with its margin).
+pub const LEGEND_RESERVE_PT: f32 = 180.0;
+
 /// Rotation per wheel notch with Ctrl (Δφ) or Shift (Δθ), and per 50 points of smooth scroll.
 pub const WHEEL_ROTATION_STEP_RAD: f64 = 5.0 * std::f64::consts::PI / 180.0;
 
@@ -209,6 +217,8 @@ pub struct View3d {
     last_rect: Option<egui::Rect>,
     last_bounds: Option<(Vec3, Vec3)>,
     needs_fit: bool,
+    legend_shown: bool,
+    last_legend_rect: Option<egui::Rect>,
 }
 
 static NEXT_VIEW_ID: AtomicU64 = AtomicU64::new(1);
@@ -261,6 +271,8 @@ impl View3d {
             last_rect: None,
             last_bounds: None,
             needs_fit: true,
+            legend_shown: false,
+            last_legend_rect: None,
         }
     }
 
@@ -279,6 +291,7 @@ impl View3d {
     pub fn reset_view(&mut self, scene: &Scene) {
         self.camera.set_preset(PresetView::Iso);
         self.last_bounds = scene_bounds(scene);
+        self.legend_shown = scene.legend.is_some();
         self.fit_last_bounds();
     }
 
@@ -297,20 +310,51 @@ impl View3d {
             .map_or(1.6, |r| r.width() / r.height().max(1.0))
     }
 
+    /// Fits the last bounds into the view, leaving the strip on the right where the colour
+    /// legend sits (when the scene has one) free, so that the legend does not cover the volume.
     fn fit_last_bounds(&mut self) {
         if let Some((lo, hi)) = self.last_bounds {
-            let aspect = self.aspect();
-            self.camera.fit(lo, hi, aspect);
+            let reserve = if self.legend_shown { LEGEND_RESERVE_PT } else { 0.0 };
+            match self.last_rect {
+                Some(r) if reserve > 0.0 && r.width() > 2.0 * reserve => {
+                    let aspect = (r.width() - reserve) / r.height().max(1.0);
+                    self.camera.fit(lo, hi, aspect);
+                    // Centre the box in what is left: move the picture left by half the strip.
+                    self.camera.pan(Vec2::new(-0.5 * reserve, 0.0), r.height());
+                }
+                _ => {
+                    let aspect = self.aspect();
+                    self.camera.fit(lo, hi, aspect);
+                }
+            }
             self.needs_fit = false;
         }
     }
 
+    /// The rectangle the colour legend covered in the last frame (points), if one was drawn.
+    pub fn last_legend_rect(&self) -> Option<egui::Rect> {
+        self.last_legend_rect
+    }
+
     /// Shows the view in all of the space `ui` has left and returns what the user did.
     pub fn ui(&mut self, ui: &mut egui::Ui, scene: &Scene) -> Vec<ViewEvent> {
+        self.ui_with_hover(ui, scene, &|_| None)
+    }
+
+    /// Like [`View3d::ui`], with the tooltip of grid point `i` built by `point_hover(i)` only
+    /// while the pointer rests on it (`None`: the point's own [`PointInstance::hover_text`]), so
+    /// that a scene of thousands of points carries no text.
+    pub fn ui_with_hover(
+        &mut self,
+        ui: &mut egui::Ui,
+        scene: &Scene,
+        point_hover: &dyn Fn(usize) -> Option<String>,
+    ) -> Vec<ViewEvent> {
         let size = ui.available_size().max(egui::vec2(64.0, 64.0));
         let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
         self.last_rect = Some(rect);
         self.last_bounds = scene_bounds(scene).or(self.last_bounds);
+        self.legend_shown = scene.legend.is_some();
         if self.needs_fit {
             self.fit_last_bounds();
         }
@@ -344,12 +388,12 @@ impl View3d {
         if action.reset {
             self.reset_view(scene);
         }
-        self.tooltip(response, scene);
+        self.tooltip(response, scene, point_hover);
         events
     }
 
     fn overlays_ui(
-        &self,
+        &mut self,
         ui: &mut egui::Ui,
         painter: &egui::Painter,
         projector: &Projector,
@@ -381,8 +425,11 @@ impl View3d {
             projector.points_per_metre_at(self.camera.target_m),
         );
         let mut below_legend = rect.top() + 8.0;
+        self.last_legend_rect = None;
         if let Some(legend) = &scene.legend {
-            below_legend = legend::legend_ui(ui, rect, legend).bottom() + 8.0;
+            let r = legend::legend_ui(ui, rect, legend);
+            self.last_legend_rect = Some(r);
+            below_legend = r.bottom() + 8.0;
         }
         // Path legend under the colour legend, on the same dark backing so that it stays
         // readable over the grid points.
@@ -482,15 +529,21 @@ impl View3d {
         }
     }
 
-    fn tooltip(&self, response: egui::Response, scene: &Scene) {
+    fn tooltip(
+        &self,
+        response: egui::Response,
+        scene: &Scene,
+        point_hover: &dyn Fn(usize) -> Option<String>,
+    ) {
         if self.interaction != Interaction::Idle {
             return;
         }
         let text = match self.hovered {
-            Some(PickTarget::Coil(i)) => scene.coils.get(i).map(|c| c.hover_text.as_str()),
-            Some(PickTarget::Point(i)) => scene.points.get(i).map(|p| p.hover_text.as_str()),
+            Some(PickTarget::Coil(i)) => scene.coils.get(i).map(|c| c.hover_text.clone()),
+            Some(PickTarget::Point(i)) => point_hover(i)
+                .or_else(|| scene.points.get(i).map(|p| p.hover_text.clone())),
             Some(PickTarget::RotateHandle(_)) => {
-                Some("Drag to tilt the coil's axis (or Ctrl/Shift + wheel)")
+                Some("Drag to tilt the coil's axis (or Ctrl/Shift + wheel)".to_owned())
             }
             None => None,
         };
@@ -501,9 +554,9 @@ impl View3d {
 
     /// The rotation handle of the selected coil: where it is and how big it is picked.
     fn handle(&self, scene: &Scene, projector: &Projector) -> Option<HandleSphere> {
-        let i = scene.selected_coil?;
+        let (i, dir) = self.handle_direction(scene)?;
         let c = scene.coils.get(i)?;
-        let centre_m = c.centre_m + c.axis * handle_distance_m(c);
+        let centre_m = c.centre_m + dir * handle_distance_m(c);
         let ppm = projector.points_per_metre_at(centre_m);
         let radius_m = (9.0 / ppm).max(0.4 * c.radius_m);
         Some(HandleSphere {
@@ -511,6 +564,29 @@ impl View3d {
             centre_m,
             radius_m,
         })
+    }
+
+    /// The selected coil and the direction from its centre to its rotation handle: where the
+    /// rotation drag has it, else off the body as [`coil_drag::handle_direction`] places it.
+    pub(crate) fn handle_direction(&self, scene: &Scene) -> Option<(usize, Vec3)> {
+        if let Interaction::Rotate(rot) = &self.interaction
+            && rot.index < scene.coils.len()
+        {
+            return Some((rot.index, rot.last_handle_dir));
+        }
+        let i = scene.selected_coil?;
+        let c = scene.coils.get(i)?;
+        Some((
+            i,
+            coil_drag::handle_direction(c.axis, self.camera.forward(), self.camera.up()),
+        ))
+    }
+
+    /// Where the rotation handle of the selected coil is now (m), for tests and tools.
+    pub fn handle_position_m(&self, scene: &Scene) -> Option<Vec3> {
+        let (i, dir) = self.handle_direction(scene)?;
+        let c = scene.coils.get(i)?;
+        Some(c.centre_m + dir * handle_distance_m(c))
     }
 
     fn pick_at(
@@ -567,10 +643,14 @@ impl View3d {
                     Some(hit) => match hit.target {
                         PickTarget::RotateHandle(i) => {
                             let c = &scene.coils[i];
+                            let dir = self
+                                .handle_direction(scene)
+                                .map_or(c.axis, |(_, d)| d);
                             Interaction::Rotate(RotateDrag::begin(
                                 i,
                                 c.centre_m,
                                 c.axis,
+                                dir,
                                 handle_distance_m(c),
                             ))
                         }

@@ -16,7 +16,8 @@ Click a coil: select it · Click empty space: deselect
 Drag a coil: move it in the view plane (it keeps its distance from the camera)
   hold X, Y or Z while dragging: move along that world axis only
   hold Alt while dragging: move along the world axis closest to the mouse motion
-Drag the yellow knob on the selected coil's axis: tilt the coil
+Drag the yellow knob beside the selected coil (on its axis, or off the body when the axis
+  points at the camera): tilt the coil
 Ctrl+wheel over the view: turn the selected coil about z (Δφ = 5° per notch)
 Shift+wheel over the view: tilt the selected coil (Δθ = 5° per notch)
 Hover a coil or a grid point: its values";

@@ -176,8 +176,8 @@ pub struct HandleSphere {
 }
 
 /// The nearest coil, grid point or handle on the ray. Grid points are spheres of
-/// `point_radius_m`. The handle wins over anything else it overlaps on screen, because it is
-/// small and drawn on top.
+/// `point_radius_m`. The handle wins over anything else it overlaps on screen (it is small and
+/// drawn on top) except its own coil's body.
 pub fn pick(
     ray: &Ray,
     coils: &[super::CoilInstance],
@@ -185,13 +185,20 @@ pub fn pick(
     point_radius_m: f32,
     handle: Option<HandleSphere>,
 ) -> Option<Hit> {
+    // The handle sits off its coil's body (see `coil_drag::handle_direction`); where the two
+    // overlap on screen the body wins, so that a coil can always be moved from its body.
     if let Some(h) = handle
         && let Some(t) = ray_sphere(ray, h.centre_m, h.radius_m)
     {
-        return Some(Hit {
-            target: PickTarget::RotateHandle(h.coil),
-            t,
+        let on_body = coils.get(h.coil).is_some_and(|c| {
+            ray_capped_cylinder(ray, c.centre_m, c.axis, c.radius_m, c.height_m).is_some()
         });
+        if !on_body {
+            return Some(Hit {
+                target: PickTarget::RotateHandle(h.coil),
+                t,
+            });
+        }
     }
     let mut best: Option<Hit> = None;
     for (i, c) in coils.iter().enumerate() {

@@ -2,10 +2,11 @@
 //! outcome. Filled from [`ExperimentEvent`]s in arrival order; events of an older job than the
 //! current one are dropped.
 
-use super::experiments::{
-    CalibrationPoint, ExperimentEvent, ExperimentKind, KalmanPoint, OptimisationPoint, RunOutcome,
-    StepData,
+use super::run_events::{
+    ExperimentEvent, ExperimentKind, KalmanPoint, OptimisationPoint, RunOutcome, StepData,
 };
+use crate::experiments::calibration::CalibrationRecord;
+use crate::sim::Layout;
 use super::worker::{JobId, RunHandle};
 
 /// One kind of run.
@@ -20,11 +21,16 @@ pub struct RunState {
     /// The last status line.
     pub status: String,
     /// Calibration records.
-    pub calibration: Vec<CalibrationPoint>,
+    pub calibration_records: Vec<CalibrationRecord>,
     /// Kalman samples.
-    pub kalman: Vec<KalmanPoint>,
+    pub kalman_points: Vec<KalmanPoint>,
     /// Optimiser records.
-    pub optimisation: Vec<OptimisationPoint>,
+    pub optimisation_points: Vec<OptimisationPoint>,
+    /// The layout the run holds now (calibration estimate, optimiser's best so far), for the
+    /// 3D view's ghost coils.
+    pub ghost: Option<Layout>,
+    /// Where the ghost should arrive, when known (the calibration's true layout).
+    pub target: Option<Layout>,
     /// The outcome of the last finished run.
     pub outcome: Option<RunOutcome>,
     /// Why the last run failed.
@@ -56,10 +62,16 @@ impl RunState {
             ExperimentEvent::Progress(u) => {
                 self.fraction = u.fraction;
                 self.status = u.text;
+                if u.ghost.is_some() {
+                    self.ghost = u.ghost;
+                }
+                if u.target.is_some() {
+                    self.target = u.target;
+                }
                 match u.data {
-                    StepData::Calibration(p) => self.calibration.push(p),
-                    StepData::Kalman(p) => self.kalman.push(p),
-                    StepData::Optimisation(p) => self.optimisation.push(p),
+                    StepData::Calibration(p) => self.calibration_records.push(p),
+                    StepData::Kalman(p) => self.kalman_points.push(p),
+                    StepData::Optimisation(p) => self.optimisation_points.push(p),
                 }
             }
             ExperimentEvent::Finished(o) => {

@@ -4,6 +4,8 @@
 //! Each run wraps a core type from `crate::experiments` (the GUI computes nothing itself) and turns
 //! its per-step record into a [`StepUpdate`] for the plots.
 
+use crate::experiments::calibration::CalibrationRecord;
+use crate::experiments::kalman_experiment::KalmanResult;
 use crate::sim::{Layout, Pose};
 
 /// Which long run.
@@ -44,19 +46,6 @@ impl ExperimentKind {
     }
 }
 
-/// One iteration of the calibration.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CalibrationPoint {
-    /// Iteration (0 = the nominal layout).
-    pub iteration: usize,
-    /// RMS voltage residual, volts.
-    pub residual_v: f64,
-    /// Summed coil position error against the truth, mm.
-    pub position_error_sum_mm: Option<f64>,
-    /// Summed coil orientation error against the truth, degrees.
-    pub orientation_error_sum_deg: Option<f64>,
-}
-
 /// One sample of the Kalman run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct KalmanPoint {
@@ -91,7 +80,7 @@ pub struct OptimisationPoint {
 #[derive(Clone, Debug, PartialEq)]
 pub enum StepData {
     /// A calibration iteration.
-    Calibration(CalibrationPoint),
+    Calibration(CalibrationRecord),
     /// A Kalman sample.
     Kalman(KalmanPoint),
     /// An optimiser iteration.
@@ -107,6 +96,12 @@ pub struct StepUpdate {
     pub text: String,
     /// The step's record.
     pub data: StepData,
+    /// The layout the run holds now, shown as ghost coils in the 3D view: the calibration's
+    /// current estimate, the optimiser's best layout so far.
+    pub ghost: Option<Layout>,
+    /// The layout the ghost should reach, where the run knows it (the calibration's true
+    /// layout): the 3D view draws each coil's remaining error as an arrow towards it.
+    pub target: Option<Layout>,
 }
 
 /// The end of a run.
@@ -118,6 +113,8 @@ pub struct RunOutcome {
     pub layout: Option<Layout>,
     /// Named figures of the result, formatted in display units (e.g. RMS before/after).
     pub figures: Vec<(String, String)>,
+    /// The finished Kalman run (with the smoothed track), for the core's CSV writer.
+    pub kalman: Option<Box<KalmanResult>>,
 }
 
 /// Events of a run, in order: progress after each step, then exactly one of finished, failed or

@@ -1,15 +1,17 @@
-//! The long runs as [`ExperimentRun`]s: thin adapters over the core's step-wise experiments
-//! (`crate::experiments`), turning each step's record into a [`StepUpdate`].
+//! The long runs as [`ExperimentRun`]s: thin adapters over the core's step-wise experiments,
+//! driven through the core's one stepping interface ([`Stepper`]: one step, progress), turning
+//! each step's record into a [`StepUpdate`] for the plots.
 
-use super::experiments::{
-    CalibrationPoint, ExperimentRun, KalmanPoint, OptimisationPoint, RunOutcome, StepData,
-    StepUpdate,
+use super::run_events::{
+    ExperimentRun, KalmanPoint, OptimisationPoint, RunOutcome, StepData, StepUpdate,
 };
 use crate::experiments::calibration_experiment::{
     CalibrationExperiment, CalibrationExperimentConfig,
 };
 use crate::experiments::kalman_experiment::{KalmanConfig, KalmanExperiment};
-use crate::experiments::{LayoutOptimizer, Objective, OptimizerOptions, OptimizerRecord, Region};
+use crate::experiments::{
+    LayoutOptimizer, Objective, OptimizerOptions, OptimizerRecord, Region, Stepper,
+};
 use crate::sim::{Layout, NoiseModel};
 
 fn f4(v: f64) -> String {
@@ -19,7 +21,6 @@ fn f4(v: f64) -> String {
 /// The paper's calibration experiment (layout b, Table 2 shifts × scale).
 pub struct CalibrationRun {
     experiment: Option<CalibrationExperiment>,
-    max_iterations: usize,
     initial_sent: bool,
 }
 
@@ -27,21 +28,10 @@ impl CalibrationRun {
     /// Sets the experiment up (simulates the measured voltages).
     pub fn new(config: &CalibrationExperimentConfig) -> Result<Self, String> {
         let experiment = CalibrationExperiment::new(config).map_err(|e| e.to_string())?;
-        let max_iterations = experiment.calibration().options().max_iterations.max(1);
         Ok(Self {
             experiment: Some(experiment),
-            max_iterations,
             initial_sent: false,
         })
-    }
-}
-
-fn point(r: &crate::experiments::calibration::CalibrationRecord) -> CalibrationPoint {
-    CalibrationPoint {
-        iteration: r.iteration,
-        residual_v: r.residual_v,
-        position_error_sum_mm: r.coil_position_error_sum_mm,
-        orientation_error_sum_deg: r.coil_orientation_error_sum_deg,
     }
 }
 
@@ -53,7 +43,7 @@ impl ExperimentRun for CalibrationRun {
             .ok_or("the calibration has finished")?;
         // The first "step" reports record 0 (the nominal layout), so the plots start there.
         let r = if self.initial_sent {
-            *e.step()
+            Stepper::step(e).map_err(|e| e.to_string())?
         } else {
             self.initial_sent = true;
             *e.calibration()
@@ -62,9 +52,11 @@ impl ExperimentRun for CalibrationRun {
                 .ok_or("the calibration has no record 0")?
         };
         Ok(StepUpdate {
-            fraction: Some((r.iteration as f32 / self.max_iterations as f32).min(1.0)),
+            fraction: Some(Stepper::progress(e).fraction() as f32),
             text: format!("iteration {}: residual {:.3e} V", r.iteration, r.residual_v),
-            data: StepData::Calibration(point(&r)),
+            data: StepData::Calibration(r),
+            ghost: Some(e.calibration().current_layout()),
+            target: Some(e.truth().clone()),
         })
     }
 
@@ -94,6 +86,7 @@ impl ExperimentRun for CalibrationRun {
                 r.max_coil_orientation_error_deg.before,
             ),
             layout: Some(r.calibrated),
+            kalman: None,
             figures: vec![
                 (
                     "max coil position error before (mm)".into(),
@@ -145,8 +138,8 @@ impl ExperimentRun for KalmanRun {
             .as_mut()
             .ok_or("the Kalman run has finished")?;
         let total = self.samples;
-        match e.step() {
-            Some(s) => {
+        match Stepper::step(e) {
+            Ok(s) => {
                 let p = KalmanPoint {
                     t_s: s.t_s,
                     truth: s.truth,
@@ -155,17 +148,20 @@ impl ExperimentRun for KalmanRun {
                     raw_error_mm: s.raw_errors.position_m * 1e3,
                     filtered_error_mm: s.filtered_errors.position_m * 1e3,
                 };
-                let done = e.samples().len();
+                let progress = Stepper::progress(e);
+                let done = progress.done;
                 Ok(StepUpdate {
-                    fraction: Some(done as f32 / total as f32),
+                    fraction: Some(progress.fraction() as f32),
                     text: format!(
                         "sample {done} of {total}: raw error {:.2} mm, filtered {:.2} mm",
                         p.raw_error_mm, p.filtered_error_mm
                     ),
                     data: StepData::Kalman(p),
+                    ghost: None,
+                    target: None,
                 })
             }
-            None => Err(e.error().unwrap_or("the run stopped").to_string()),
+            Err(err) => Err(err.to_string()),
         }
     }
 
@@ -184,7 +180,7 @@ impl ExperimentRun for KalmanRun {
             return Err(err.to_string());
         }
         let r = e.finish();
-        Ok(RunOutcome {
+        let mut outcome = RunOutcome {
             text: format!(
                 "{} samples: position RMS raw {:.2} mm, filtered {:.2} mm, smoothed {:.2} mm",
                 r.samples.len(),
@@ -193,6 +189,7 @@ impl ExperimentRun for KalmanRun {
                 r.smoothed.position_rms_mm
             ),
             layout: None,
+            kalman: None,
             figures: vec![
                 ("raw position RMS (mm)".into(), f4(r.raw.position_rms_mm)),
                 (
@@ -216,7 +213,9 @@ impl ExperimentRun for KalmanRun {
                 ),
                 ("failed raw solves".into(), r.failed_solves.to_string()),
             ],
-        })
+        };
+        outcome.kalman = Some(Box::new(r));
+        Ok(outcome)
     }
 }
 
@@ -249,11 +248,11 @@ impl OptimisationRun {
         }
     }
 
-    fn update(&self, r: &OptimizerRecord) -> StepUpdate {
-        let unit = self.objective.display_unit();
-        let best = self.objective.display_value(r.best_value);
+    fn update(objective: Objective, o: &LayoutOptimizer, r: &OptimizerRecord) -> StepUpdate {
+        let unit = objective.display_unit();
+        let best = objective.display_value(r.best_value);
         StepUpdate {
-            fraction: Some((r.evaluations as f32 / self.options.max_evals.max(1) as f32).min(1.0)),
+            fraction: Some(Stepper::progress(o).fraction() as f32),
             text: format!(
                 "iteration {}, {} evaluations: best {best:.6} {unit}",
                 r.iteration, r.evaluations
@@ -264,6 +263,8 @@ impl OptimisationRun {
                 best_value: best,
                 mesh: r.mesh_size,
             }),
+            ghost: Some(o.best_layout()),
+            target: None,
         }
     }
 
@@ -283,6 +284,7 @@ impl OptimisationRun {
                 if ok { "" } else { " (constraints violated!)" }
             ),
             layout: Some(layout),
+            kalman: None,
             figures: vec![
                 (format!("start value ({unit})"), format!("{start:.6}")),
                 (format!("best value ({unit})"), format!("{best:.6}")),
@@ -308,13 +310,14 @@ impl ExperimentRun for OptimisationRun {
                     .history()
                     .first()
                     .ok_or("the optimiser has no start record")?;
+                let update = Self::update(self.objective, &o, &first);
                 self.optimizer = Some(o);
-                Ok(self.update(&first))
+                Ok(update)
             }
             Some(o) => {
-                let r = *o.step();
-                self.done = o.is_finished();
-                Ok(self.update(&r))
+                let r = Stepper::step(o).map_err(|e| e.to_string())?;
+                self.done = Stepper::is_finished(o);
+                Ok(Self::update(self.objective, o, &r))
             }
         }
     }

@@ -1,0 +1,149 @@
+//! The state types of the workbench that sit below the app: the widget state, the preferences
+//! kept between runs, status messages and what is displayed. Panels read them; only the app
+//! changes them, by applying commands.
+
+use super::document::PersistedDocument;
+use super::file_dialog::DialogMode;
+use super::plots::{PlotTab, PlotsState};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Which error the map, the plots and the table show.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum ErrorMeasure {
+    /// `|x_est − x_true|` (eq. 7), mm.
+    #[default]
+    Position,
+    /// Angle between the true and the estimated sensor axis, degrees.
+    AxisAngle,
+    /// `|Δφ| + |Δθ|` after normalising both poses (eq. 8), degrees.
+    PhiThetaSum,
+}
+
+impl ErrorMeasure {
+    /// All measures, in the order of the selector.
+    pub const ALL: [ErrorMeasure; 3] = [
+        ErrorMeasure::Position,
+        ErrorMeasure::AxisAngle,
+        ErrorMeasure::PhiThetaSum,
+    ];
+
+    /// The label of the selector.
+    pub fn label(self) -> &'static str {
+        match self {
+            ErrorMeasure::Position => "position error (mm)",
+            ErrorMeasure::AxisAngle => "axis angle error (°)",
+            ErrorMeasure::PhiThetaSum => "|Δφ|+|Δθ| (°)",
+        }
+    }
+
+    /// The unit shown beside values.
+    pub fn unit(self) -> &'static str {
+        match self {
+            ErrorMeasure::Position => "mm",
+            _ => "°",
+        }
+    }
+
+    /// True for the orientation measures.
+    pub fn is_orientation(self) -> bool {
+        self != ErrorMeasure::Position
+    }
+}
+
+/// What the grid points of the 3D view and the slice map show.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum MapMode {
+    /// The error of the noisy solves (Monte-Carlo, one noise draw per pose).
+    #[default]
+    MonteCarlo,
+    /// The Cramér–Rao lower bound of the standard deviation at each pose (instant).
+    Crlb,
+}
+
+impl MapMode {
+    /// The label of the selector.
+    pub fn label(self) -> &'static str {
+        match self {
+            MapMode::MonteCarlo => "Monte-Carlo error",
+            MapMode::Crlb => "CRLB (std. dev.)",
+        }
+    }
+}
+
+/// What the map, the histograms and the slice show: a view setting, not part of the document
+/// (changing it is not an undo step and does not re-run the accuracy).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(default)]
+pub struct DisplaySettings {
+    /// The error measure shown.
+    pub measure: ErrorMeasure,
+    /// Monte-Carlo error or CRLB on the map.
+    pub map_mode: MapMode,
+}
+
+/// Widget preferences kept between runs.
+#[derive(Clone, Debug, Serialize, Deserialize, Default)]
+#[serde(default)]
+pub struct UiPrefs {
+    /// The plot tab shown.
+    pub tab: PlotTab,
+    /// z layer of the slice map.
+    pub slice_layer: usize,
+    /// Native dialog or typed paths.
+    pub dialog_mode: DialogMode,
+    /// What is shown (measure, map mode).
+    pub display: DisplaySettings,
+}
+
+/// What eframe stores.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SavedState {
+    /// The document.
+    pub document: PersistedDocument,
+    /// Widget preferences.
+    pub prefs: UiPrefs,
+}
+
+/// A line for the status bar.
+#[derive(Clone, Debug)]
+pub struct Message {
+    /// The text.
+    pub text: String,
+    /// True for errors.
+    pub error: bool,
+    /// When it was posted.
+    pub at: Instant,
+}
+
+/// Per-frame widget state (not saved, except through [`UiPrefs`]).
+#[derive(Default)]
+pub struct UiState {
+    /// The coil selected in the table and the view.
+    pub selected_coil: Option<usize>,
+    /// The help window is open.
+    pub show_help: bool,
+    /// The plots panel state (tab, slice layer, plot rectangles).
+    pub plots: PlotsState,
+    /// The last status message.
+    pub message: Option<Message>,
+    /// Frames drawn.
+    pub frames: u64,
+    /// The merge key of a coil drag in the 3D view, until the drag ends.
+    pub view_drag: Option<super::history::MergeKey>,
+    /// What is shown (measure, map mode).
+    pub display: DisplaySettings,
+}
+
+
+/// How long a message stays in the status bar, seconds (errors stay until the next message).
+pub const MESSAGE_SECONDS: f64 = 8.0;
+
+impl UiState {
+    /// The message to show now, if it is recent (errors stay).
+    pub fn current_message(&self) -> Option<&Message> {
+        self.message
+            .as_ref()
+            .filter(|m| m.error || m.at.elapsed().as_secs_f64() < MESSAGE_SECONDS)
+    }
+}
