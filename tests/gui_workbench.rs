@@ -392,7 +392,12 @@ fn the_last_coil_row_is_selectable_over_its_whole_height() {
 }
 
 /// Presses the primary button at `from`, moves to `to` in `steps` frames, releases.
-fn mouse_drag(h: &mut Harness<'static, WorkbenchApp>, from: egui::Pos2, to: egui::Pos2, steps: usize) {
+fn mouse_drag(
+    h: &mut Harness<'static, WorkbenchApp>,
+    from: egui::Pos2,
+    to: egui::Pos2,
+    steps: usize,
+) {
     let press = |h: &mut Harness<'static, WorkbenchApp>, pos, pressed| {
         h.event(egui::Event::PointerButton {
             pos,
@@ -415,7 +420,10 @@ fn mouse_drag(h: &mut Harness<'static, WorkbenchApp>, from: egui::Pos2, to: egui
 }
 
 /// The app with coil `index` of preset b selected, seen from `view`.
-fn app_looking_at(index: usize, view: emtsim::gui::view3d::PresetView) -> Harness<'static, WorkbenchApp> {
+fn app_looking_at(
+    index: usize,
+    view: emtsim::gui::view3d::PresetView,
+) -> Harness<'static, WorkbenchApp> {
     use emtsim::gui::commands::AppCommand;
     let mut h = new_harness();
     wait_accuracy(&mut h);
@@ -434,13 +442,22 @@ fn a_coil_dragged_in_the_3d_view_of_the_app_moves_in_the_layout_and_undo_restore
     let before = h.state().doc.layout.coils[0].clone();
     let (from, right, ppm) = {
         let app = h.state();
-        let p = app.view.camera.projector(app.view.last_rect().expect("the view was drawn"));
+        let p = app
+            .view
+            .camera
+            .projector(app.view.last_rect().expect("the view was drawn"));
         let c = &app.scene().coils[0];
         let top = c.centre_m + c.axis * 0.5 * c.height_m;
         let from = p.project(top).unwrap().0;
         // The handle is off the body on screen.
-        let knob = p.project(app.view.handle_position_m(app.scene()).unwrap()).unwrap().0;
-        assert!((knob - from).length() > 15.0, "handle {knob:?} on the body {from:?}");
+        let knob = p
+            .project(app.view.handle_position_m(app.scene()).unwrap())
+            .unwrap()
+            .0;
+        assert!(
+            (knob - from).length() > 15.0,
+            "handle {knob:?} on the body {from:?}"
+        );
         (from, app.view.camera.right(), p.points_per_metre_at(top))
     };
     mouse_drag(&mut h, from, from + egui::vec2(60.0, 0.0), 6);
@@ -451,9 +468,16 @@ fn a_coil_dragged_in_the_3d_view_of_the_app_moves_in_the_layout_and_undo_restore
     // along the camera's right, depth kept (z is the depth in the top view).
     let expected = 60.0 / f64::from(ppm);
     let along = moved.dot(right.as_dvec3());
-    assert!((along - expected).abs() < 0.03 * expected, "moved {moved:?}, expected {expected} m");
+    assert!(
+        (along - expected).abs() < 0.03 * expected,
+        "moved {moved:?}, expected {expected} m"
+    );
     assert!(moved.z.abs() < 2e-6, "{moved:?}");
-    assert_eq!((after.phi, after.theta), (before.phi, before.theta), "the press tilted the coil");
+    assert_eq!(
+        (after.phi, after.theta),
+        (before.phi, before.theta),
+        "the press tilted the coil"
+    );
     assert_eq!(app.ui_state.selected_coil, Some(0));
     // The whole drag is one undo step.
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
@@ -473,7 +497,9 @@ fn tilting_coil_8_with_its_handle_keeps_its_angles_continuous() {
     let knob = {
         let app = h.state();
         let p = app.view.camera.projector(app.view.last_rect().unwrap());
-        p.project(app.view.handle_position_m(app.scene()).unwrap()).unwrap().0
+        p.project(app.view.handle_position_m(app.scene()).unwrap())
+            .unwrap()
+            .0
     };
     mouse_drag(&mut h, knob, knob + egui::vec2(12.0, -8.0), 4);
     let after = &h.state().doc.layout.coils[7];
@@ -483,8 +509,14 @@ fn tilting_coil_8_with_its_handle_keeps_its_angles_continuous() {
     // the pole, 1/sin θ = 2 at θ = 210°), not by 180° or 60°.
     let dphi = (after.phi - before.phi).to_degrees().abs();
     let dtheta = (after.theta - before.theta).to_degrees().abs();
-    assert!(dtheta <= 1.05 * axis_turn, "θ jumped by {dtheta}° for a {axis_turn}° turn");
-    assert!(dphi <= 2.2 * axis_turn, "φ jumped by {dphi}° for a {axis_turn}° turn");
+    assert!(
+        dtheta <= 1.05 * axis_turn,
+        "θ jumped by {dtheta}° for a {axis_turn}° turn"
+    );
+    assert!(
+        dphi <= 2.2 * axis_turn,
+        "φ jumped by {dphi}° for a {axis_turn}° turn"
+    );
     assert!(h.state().history.can_undo());
 }
 
@@ -503,9 +535,15 @@ fn switching_the_shown_measure_is_not_an_undo_step_and_runs_nothing() {
     settle(&mut h);
     let app = h.state();
     assert_eq!(app.ui_state.display.measure, ErrorMeasure::AxisAngle);
-    assert!(!app.history.can_undo(), "a display switch became an undo step");
+    assert!(
+        !app.history.can_undo(),
+        "a display switch became an undo step"
+    );
     assert_eq!(app.accuracy.shown_job, job);
-    assert!(!app.accuracy.is_running(), "a display switch re-ran the sweep");
+    assert!(
+        !app.accuracy.is_running(),
+        "a display switch re-ran the sweep"
+    );
     // The map legend follows at once.
     let legend = app.scene().legend.as_ref().unwrap();
     assert!(legend.title.contains("CRLB"), "{}", legend.title);

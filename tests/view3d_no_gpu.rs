@@ -313,7 +313,10 @@ fn the_colour_legend_does_not_cover_the_volume_at_the_default_camera() {
     let mut h = harness(None);
     h.run();
     let s = h.state();
-    let legend = s.view.last_legend_rect().expect("the demo scene has a legend");
+    let legend = s
+        .view
+        .last_legend_rect()
+        .expect("the demo scene has a legend");
     let projector = s.view.camera.projector(s.view.last_rect().unwrap());
     let (lo, hi) = s.scene.volume_box_m.unwrap();
     let mut covered = Vec::new();
@@ -332,7 +335,10 @@ fn the_colour_legend_does_not_cover_the_volume_at_the_default_camera() {
     }
     assert!(covered.is_empty(), "legend {legend:?} covers {covered:?}");
     // The whole box lies left of the legend (the camera keeps the legend's strip free).
-    assert!(right_edge < legend.left(), "box reaches x = {right_edge}, legend {legend:?}");
+    assert!(
+        right_edge < legend.left(),
+        "box reaches x = {right_edge}, legend {legend:?}"
+    );
     // And the box is still inside the view.
     let rect = s.view.last_rect().unwrap();
     let (p, _) = projector.project(hi).unwrap();

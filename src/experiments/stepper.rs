@@ -148,7 +148,7 @@ impl Stepper for KalmanExperiment {
             });
         }
         match KalmanExperiment::step(self) {
-            Some(s) => Ok(s.clone()),
+            Some(s) => Ok(*s),
             None => Err(SimError::invalid(
                 "Kalman run",
                 self.error().unwrap_or("the run stopped").to_string(),
@@ -237,7 +237,11 @@ mod tests {
         })
         .unwrap_err();
         assert!(matches!(err, SimError::Cancelled));
-        assert_eq!(c.progress().done, 3, "stopped between steps, after the third");
+        assert_eq!(
+            c.progress().done,
+            3,
+            "stopped between steps, after the third"
+        );
         assert!((c.progress().fraction() - 0.3).abs() < 1e-12);
     }
 
@@ -250,7 +254,7 @@ mod tests {
         let mut a = KalmanExperiment::new(&layout, NoiseModel::Dbw(-100.0), 3, config).unwrap();
         let mut b = a.clone();
         let mut records = Vec::new();
-        run_steps(&mut a, &Cancel::new(), |s, _| records.push(s.clone())).unwrap();
+        run_steps(&mut a, &Cancel::new(), |s, _| records.push(*s)).unwrap();
         while KalmanExperiment::step(&mut b).is_some() {}
         assert_eq!(records.len(), b.samples().len());
         assert_eq!(Stepper::progress(&a).done, a.trajectory().samples);

@@ -85,11 +85,15 @@ pub fn pose_values(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode
 /// The value of pose `i` in [`pose_values`] (NaN where there is none).
 pub fn pose_value(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode, i: usize) -> f64 {
     match mode {
-        MapMode::MonteCarlo => result.sweep.poses.get(i).map_or(f64::NAN, |p| match measure {
-            ErrorMeasure::Position => p.errors.position_m * 1e3,
-            ErrorMeasure::AxisAngle => p.errors.axis_rad.to_degrees(),
-            ErrorMeasure::PhiThetaSum => p.errors.orientation_rad.to_degrees(),
-        }),
+        MapMode::MonteCarlo => result
+            .sweep
+            .poses
+            .get(i)
+            .map_or(f64::NAN, |p| match measure {
+                ErrorMeasure::Position => p.errors.position_m * 1e3,
+                ErrorMeasure::AxisAngle => p.errors.axis_rad.to_degrees(),
+                ErrorMeasure::PhiThetaSum => p.errors.orientation_rad.to_degrees(),
+            }),
         MapMode::Crlb => match result.crlb.as_ref().and_then(|m| m.get(i)) {
             Some(Some((pos, _))) if measure == ErrorMeasure::Position => pos * 1e3,
             Some(Some((_, axis))) => axis.to_degrees(),

@@ -5,17 +5,17 @@
 //! [`WorkbenchApp::workbench_ui`] through egui_kittest; `eframe::App::ui` calls the same function.
 
 use super::accuracy_view::AccuracyState;
-pub use super::state::{Message, SavedState, UiPrefs, UiState};
 use super::commands::{AppCommand, free_spot};
 use super::document::{Document, LayoutOrigin, PersistedDocument};
-use super::run_events::ExperimentKind;
 use super::export::{ExportKind, Screenshots};
 use super::file_dialog::{FileDialogs, FilePurpose};
 use super::history::History;
 use super::panel_context::PanelContext;
+use super::run_events::ExperimentKind;
 use super::run_options::RunOptions;
 use super::run_state::Runs;
 use super::scene::{PointCache, scene_with};
+pub use super::state::{Message, SavedState, UiPrefs, UiState};
 use super::view3d::{Scene, View3d};
 use super::worker::{Response, Worker};
 use crate::sim::layout_file::{load_layout, save_layout};
@@ -26,7 +26,6 @@ use std::time::Instant;
 
 /// The eframe storage key of the saved state.
 pub const STORAGE_KEY: &str = "emtsim-workbench-v1";
-
 
 /// The workbench.
 pub struct WorkbenchApp {
@@ -643,12 +642,20 @@ impl WorkbenchApp {
             ExportKind::KalmanCsv => {
                 // The core's format (the CLI's `experiment kalman --csv`), smoothed track
                 // included: written from the finished run.
-                match self.runs.kalman.outcome.as_ref().and_then(|o| o.kalman.as_deref()) {
+                match self
+                    .runs
+                    .kalman
+                    .outcome
+                    .as_ref()
+                    .and_then(|o| o.kalman.as_deref())
+                {
                     Some(r) => crate::experiments::kalman_experiment::write_kalman_csv(path, r)
                         .map_err(|e| e.to_string()),
-                    None => Err("the Kalman run has not finished (the smoothed track is computed at \
+                    None => Err(
+                        "the Kalman run has not finished (the smoothed track is computed at \
                                  its end)"
-                        .into()),
+                            .into(),
+                    ),
                 }
             }
             ExportKind::OptimisationCsv => {

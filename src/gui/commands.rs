@@ -2,11 +2,11 @@
 //! applies them in one place ([`super::app::WorkbenchApp::apply`]), which also records undo steps.
 
 use super::document::{LayoutOrigin, Settings};
-use super::run_events::ExperimentKind;
 use super::export::ExportKind;
 use super::file_dialog::FilePurpose;
 use super::history::MergeKey;
 use super::plots::PlotTab;
+use super::run_events::ExperimentKind;
 use super::state::DisplaySettings;
 use super::view3d::PresetView;
 use crate::sim::{Layout, TransmitterCoil};

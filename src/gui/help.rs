@@ -1,7 +1,7 @@
 //! The help window: the panels and the keyboard and mouse shortcuts.
 
-use super::panel_context::PanelContext;
 use super::commands::AppCommand;
+use super::panel_context::PanelContext;
 
 /// Keyboard shortcuts: (keys, what they do). Also used by docs/WORKBENCH.md.
 pub const SHORTCUTS: [(&str, &str); 10] = [

@@ -1,12 +1,12 @@
 //! The layout panel: preset picker, coil table, transmitter and sensor parameters, noise and seed,
 //! test volume, and the layout file buttons. It only draws and pushes [`AppCommand`]s.
 
-use super::panel_context::PanelContext;
 use super::commands::AppCommand;
 use super::document::{MAX_GRID_POSES, Settings};
 use super::file_dialog::FilePurpose;
+use super::panel_context::PanelContext;
 use crate::sim::presets::{preset, preset_ids};
-use crate::sim::{Layout, SimError, TransmitterCoil};
+use crate::sim::{Layout, TransmitterCoil};
 use egui::{RichText, Ui};
 
 /// What is wrong with the layout, located for display in the table.

@@ -1,11 +1,11 @@
 //! The menu bar: File (open, save, export), Edit (undo, redo, coils), View, Run, Help.
 
-use super::panel_context::PanelContext;
 use super::commands::AppCommand;
-use super::run_events::ExperimentKind;
 use super::export::ExportKind;
 use super::file_dialog::FilePurpose;
+use super::panel_context::PanelContext;
 use super::plots::{PlotTab, PlotsState};
+use super::run_events::ExperimentKind;
 use super::view3d::PresetView;
 use egui::{Button, Ui};
 
@@ -136,7 +136,12 @@ fn file_menu_ui(
             let available = match kind {
                 ExportKind::PosesCsv | ExportKind::SummaryCsv => cx.accuracy.shown.is_some(),
                 ExportKind::CalibrationCsv => !cx.runs.calibration.calibration_records.is_empty(),
-                ExportKind::KalmanCsv => cx.runs.kalman.outcome.as_ref().is_some_and(|o| o.kalman.is_some()),
+                ExportKind::KalmanCsv => cx
+                    .runs
+                    .kalman
+                    .outcome
+                    .as_ref()
+                    .is_some_and(|o| o.kalman.is_some()),
                 ExportKind::OptimisationCsv => !cx.runs.optimisation.optimisation_points.is_empty(),
                 _ => true,
             };

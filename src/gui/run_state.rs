@@ -5,9 +5,9 @@
 use super::run_events::{
     ExperimentEvent, ExperimentKind, KalmanPoint, OptimisationPoint, RunOutcome, StepData,
 };
+use super::worker::{JobId, RunHandle};
 use crate::experiments::calibration::CalibrationRecord;
 use crate::sim::Layout;
-use super::worker::{JobId, RunHandle};
 
 /// One kind of run.
 #[derive(Default)]

@@ -4,10 +4,10 @@
 //! The grid points are rebuilt only when their inputs change (a new result, another measure).
 
 use super::accuracy_view::{AccuracyState, color_range, pose_value, pose_values, values_caption};
-use super::state::DisplaySettings;
-use super::panel_context::PanelContext;
 use super::document::{ErrorMeasure, MapMode};
 use super::layout_panel::layout_issue;
+use super::panel_context::PanelContext;
+use super::state::DisplaySettings;
 use super::view3d::{CoilInstance, ColorLegend, Colormap, PointInstance, Polyline, Scene};
 use super::worker::JobId;
 use egui::{Color32, Rgba};
@@ -69,7 +69,11 @@ impl PointCache {
                 let t = ((v - lo) / (hi - lo)) as f32;
                 PointInstance {
                     position_m: p.truth.position.as_vec3(),
-                    color: if v.is_finite() { cmap.sample(t) } else { Rgba::from(Color32::GRAY) },
+                    color: if v.is_finite() {
+                        cmap.sample(t)
+                    } else {
+                        Rgba::from(Color32::GRAY)
+                    },
                     // Built on hover only (`point_hover_text`).
                     hover_text: String::new(),
                 }
@@ -86,11 +90,7 @@ impl PointCache {
 
 /// The tooltip of grid point `i` of the shown result: its pose, its three errors and the value
 /// the map shows. Built only while the pointer rests on the point.
-pub fn point_hover_text(
-    accuracy: &AccuracyState,
-    s: DisplaySettings,
-    i: usize,
-) -> Option<String> {
+pub fn point_hover_text(accuracy: &AccuracyState, s: DisplaySettings, i: usize) -> Option<String> {
     let result = accuracy.shown.as_ref()?;
     let p = result.sweep.poses.get(i)?;
     let v = pose_value(result, s.measure, s.map_mode, i);
@@ -100,9 +100,17 @@ pub fn point_hover_text(
         p.errors.position_m * 1e3,
         p.errors.axis_rad.to_degrees(),
         p.errors.orientation_rad.to_degrees(),
-        if p.solve.converged { "" } else { " (solve failed)" },
+        if p.solve.converged {
+            ""
+        } else {
+            " (solve failed)"
+        },
         values_caption(s.measure, s.map_mode),
-        if v.is_finite() { format!("{v:.3} {}", s.measure.unit()) } else { "—".into() },
+        if v.is_finite() {
+            format!("{v:.3} {}", s.measure.unit())
+        } else {
+            "—".into()
+        },
     ))
 }
 

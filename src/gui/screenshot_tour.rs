@@ -6,9 +6,9 @@ use super::app::WorkbenchApp;
 use super::commands::AppCommand;
 use super::document::MapMode;
 use super::driver::{Script, ScriptStep};
-use super::run_events::ExperimentKind;
 use super::export::ExportKind;
 use super::plots::PlotTab;
+use super::run_events::ExperimentKind;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 

@@ -135,7 +135,6 @@ pub struct UiState {
     pub display: DisplaySettings,
 }
 
-
 /// How long a message stays in the status bar, seconds (errors stay until the next message).
 pub const MESSAGE_SECONDS: f64 = 8.0;
 

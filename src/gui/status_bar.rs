@@ -1,8 +1,8 @@
 //! The status bar: what the accuracy computation is doing (with progress and Cancel), the long
 //! runs in progress (each with a progress bar and Cancel), and the last message.
 
-use super::panel_context::PanelContext;
 use super::commands::AppCommand;
+use super::panel_context::PanelContext;
 use super::run_events::ExperimentKind;
 use egui::{RichText, Ui};
 

@@ -1,11 +1,11 @@
 //! The central panel: a toolbar (error measure, map mode, camera presets, PNG export) above the 3D
 //! view. The view's events become [`AppCommand`]s; a coil drag is one undo step.
 
-use super::panel_context::PanelContext;
 use super::commands::AppCommand;
 use super::document::{ErrorMeasure, MapMode};
 use super::export::ExportKind;
 use super::file_dialog::FilePurpose;
+use super::panel_context::PanelContext;
 use super::state::DisplaySettings;
 use super::view3d::{Scene, View3d, ViewEvent};
 use crate::sim::direction::closest_equivalent;
@@ -109,11 +109,7 @@ fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             .labelled_by(label.id)
             .on_hover_text("The error measure of the map, the histograms and the slice");
         let mut mode = shown.map_mode;
-        let crlb_ok = cx
-            .accuracy
-            .shown
-            .as_ref()
-            .is_some_and(|r| r.crlb.is_some());
+        let crlb_ok = cx.accuracy.shown.as_ref().is_some_and(|r| r.crlb.is_some());
         ui.selectable_value(&mut mode, MapMode::MonteCarlo, MapMode::MonteCarlo.label())
             .on_hover_text("Error of one noisy solve per pose (the paper's Table 3 experiment)");
         ui.add_enabled_ui(crlb_ok || mode == MapMode::Crlb, |ui| {

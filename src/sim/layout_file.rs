@@ -208,7 +208,11 @@ fn locate_validation_error(e: SimError, text: &str, path: &Path, doc: &LayoutDoc
         reason,
     };
     match e {
-        SimError::InvalidCoilValue { coil, field, reason } => {
+        SimError::InvalidCoilValue {
+            coil,
+            field,
+            reason,
+        } => {
             // A per-coil value may come from the [transmitter] defaults.
             let own = find_key_line(text, Some("coil"), coil - 1, &field);
             if own > 0 {

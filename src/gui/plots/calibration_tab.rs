@@ -2,11 +2,11 @@
 //! per iteration), the outcome, and loading the calibrated layout.
 
 use super::{PlotsState, plot_title_ui, record_rect};
-use crate::gui::panel_context::PanelContext;
 use crate::gui::commands::AppCommand;
-use crate::gui::run_events::ExperimentKind;
 use crate::gui::export::ExportKind;
 use crate::gui::file_dialog::FilePurpose;
+use crate::gui::panel_context::PanelContext;
+use crate::gui::run_events::ExperimentKind;
 use crate::gui::run_options::RunOptions;
 use egui::RichText;
 use egui_plot::{Legend, Line, Plot, PlotPoints};
@@ -182,10 +182,9 @@ pub fn run_buttons_ui(
         {
             cmds.push(AppCommand::LoadRunLayout(kind));
         }
-        let has_data =
-            !st.calibration_records.is_empty()
-                || !st.kalman_points.is_empty()
-                || !st.optimisation_points.is_empty();
+        let has_data = !st.calibration_records.is_empty()
+            || !st.kalman_points.is_empty()
+            || !st.optimisation_points.is_empty();
         if ui
             .add_enabled(has_data, egui::Button::new("CSV…"))
             .on_hover_text(csv.label())

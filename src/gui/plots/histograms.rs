@@ -3,9 +3,9 @@
 
 use super::{PlotsState, plot_title_ui, record_rect};
 use crate::gui::accuracy_view::pose_values;
-use crate::gui::panel_context::PanelContext;
 use crate::gui::commands::AppCommand;
 use crate::gui::document::{ErrorMeasure, MapMode};
+use crate::gui::panel_context::PanelContext;
 use crate::sim::error_metrics::quantile_sorted;
 use egui_plot::{Bar, BarChart, Line, Plot, PlotPoints, VLine};
 
@@ -114,7 +114,11 @@ pub fn log_histogram(values: &[f64], bins: usize) -> LogHistogram {
     let lo = logs.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
-    let width = if hi > lo { (hi - lo) / bins as f64 } else { 1.0 / bins as f64 };
+    let width = if hi > lo {
+        (hi - lo) / bins as f64
+    } else {
+        1.0 / bins as f64
+    };
     let mut counts = vec![0usize; bins];
     for l in logs {
         counts[(((l - lo) / width) as usize).min(bins - 1)] += 1;
@@ -294,7 +298,10 @@ pub fn histograms_ui(
             }
             HistogramScale::Cdf => {
                 let pts = cdf_points(&values);
-                note = format!("{} poses; the step at x is the share of poses below x", pts.len());
+                note = format!(
+                    "{} poses; the step at x is the share of poses below x",
+                    pts.len()
+                );
                 plot.include_y(1.0).show(ui, |p| {
                     p.line(Line::new(measure.label(), PlotPoints::from(pts)).color(color));
                     marks_ui(p, marks, mark_x, unit);
@@ -305,7 +312,11 @@ pub fn histograms_ui(
         let quantiles = marks.map_or(String::new(), |[p50, p95, p99]| {
             format!("p50 {p50:.3} {unit}, p95 {p95:.3} {unit}, p99 {p99:.3} {unit}. ")
         });
-        ui.label(egui::RichText::new(format!("{quantiles}{note}")).small().weak());
+        ui.label(
+            egui::RichText::new(format!("{quantiles}{note}"))
+                .small()
+                .weak(),
+        );
     }
 }
 
@@ -319,7 +330,11 @@ fn marks_ui(
     let Some(marks) = marks else {
         return;
     };
-    for (name, v, gray) in [("p50", marks[0], 230), ("p95", marks[1], 190), ("p99", marks[2], 150)] {
+    for (name, v, gray) in [
+        ("p50", marks[0], 230),
+        ("p95", marks[1], 190),
+        ("p99", marks[2], 150),
+    ] {
         p.vline(
             VLine::new(format!("{name} = {v:.3} {unit}"), x(v))
                 .color(egui::Color32::from_gray(gray))
@@ -351,7 +366,10 @@ mod tests {
         // F(50) = 0.5, F(100) = 1, rising.
         assert!((cdf[49][0] - 50f64.log10()).abs() < 1e-12 && (cdf[49][1] - 0.5).abs() < 1e-12);
         assert_eq!(cdf[99][1], 1.0);
-        assert!(cdf.windows(2).all(|w| w[1][0] > w[0][0] && w[1][1] > w[0][1]));
+        assert!(
+            cdf.windows(2)
+                .all(|w| w[1][0] > w[0][0] && w[1][1] > w[0][1])
+        );
         // The core's quantiles (linear interpolation): p50 = 50.5, p95 = 95.05, p99 = 99.01.
         let [p50, p95, p99] = percentiles(&values).unwrap();
         assert!((p50 - 50.5).abs() < 1e-9, "{p50}");

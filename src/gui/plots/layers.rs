@@ -3,8 +3,8 @@
 
 use super::{PlotsState, plot_title_ui, record_rect};
 use crate::gui::accuracy_view::{layer_stats, pose_values, values_caption};
-use crate::gui::panel_context::PanelContext;
 use crate::gui::commands::AppCommand;
+use crate::gui::panel_context::PanelContext;
 use egui_plot::{Legend, Line, MarkerShape, Plot, PlotPoints, Points};
 
 /// Draws the per-layer plot and its table.

@@ -11,11 +11,11 @@ mod summary;
 
 pub use histograms::{Histogram, histogram};
 
-use super::panel_context::PanelContext;
-use super::run_options::RunOptions;
 use super::commands::AppCommand;
 use super::export::{ExportKind, PlotId};
 use super::file_dialog::FilePurpose;
+use super::panel_context::PanelContext;
+use super::run_options::RunOptions;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
@@ -119,9 +119,7 @@ pub fn plots_panel_ui(
             PlotTab::Histograms => histograms::histograms_ui(cx, plots, ui, cmds),
             PlotTab::Layers => layers::layers_ui(cx, plots, ui, cmds),
             PlotTab::Slice => slice::slice_ui(cx, plots, ui, cmds),
-            PlotTab::Calibration => {
-                calibration_tab::calibration_ui(cx, plots, options, ui, cmds)
-            }
+            PlotTab::Calibration => calibration_tab::calibration_ui(cx, plots, options, ui, cmds),
             PlotTab::Kalman => kalman_tab::kalman_ui(cx, plots, options, ui, cmds),
             PlotTab::Optimisation => {
                 optimisation_tab::optimisation_ui(cx, plots, options, ui, cmds)

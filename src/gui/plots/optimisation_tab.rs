@@ -3,10 +3,10 @@
 
 use super::calibration_tab::run_buttons_ui;
 use super::{PlotsState, plot_title_ui, record_rect};
-use crate::gui::panel_context::PanelContext;
 use crate::gui::commands::AppCommand;
-use crate::gui::run_events::ExperimentKind;
 use crate::gui::export::ExportKind;
+use crate::gui::panel_context::PanelContext;
+use crate::gui::run_events::ExperimentKind;
 use crate::gui::run_options::{ObjectiveChoice, RegionChoice, RunOptions};
 use egui::RichText;
 use egui_plot::{Line, Plot, PlotPoints, Points};

@@ -2,8 +2,8 @@
 
 use super::{PlotsState, plot_title_ui, record_rect};
 use crate::gui::accuracy_view::{color_range, pose_values, values_caption};
-use crate::gui::panel_context::PanelContext;
 use crate::gui::commands::AppCommand;
+use crate::gui::panel_context::PanelContext;
 use crate::gui::view3d::Colormap;
 use egui::Color32;
 use egui_plot::{Heatmap, Plot, PlotPoint};

@@ -2,8 +2,8 @@
 //! beside it when the layout is an unmodified preset under the paper's conditions.
 
 use crate::gui::accuracy_view::{finite_stats, pose_values};
-use crate::gui::panel_context::PanelContext;
 use crate::gui::document::{ErrorMeasure, MapMode};
+use crate::gui::panel_context::PanelContext;
 use crate::sim::Stats;
 use crate::sim::presets::paper_table3;
 use egui::RichText;
@@ -103,7 +103,7 @@ pub fn summary_ui(cx: &PanelContext<'_>, ui: &mut egui::Ui) {
         RichText::new(
             "Position error |x_est − x_true| (eq. 7); |Δφ|+|Δθ| after normalising both poses (eq. 8); \
              axis angle: the angle between the true and estimated sensor axes. Each solve starts at the \
-             true pose (docs/MODEL.md, "Pose solving"), so these are the errors due to noise.",
+             true pose (docs/MODEL.md, Pose solving), so these are the errors due to noise.",
         )
         .small()
         .weak(),

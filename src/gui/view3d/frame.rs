@@ -135,7 +135,13 @@ pub(super) fn build(
         let (u, w) = axis.any_orthonormal_pair();
         for side in [u, w, -u, -w] {
             let r = side * g.radius_m;
-            push_segment(&mut segments, caps[0] + r, caps[1] + r, g.color, 1.5 * line_px);
+            push_segment(
+                &mut segments,
+                caps[0] + r,
+                caps[1] + r,
+                g.color,
+                1.5 * line_px,
+            );
         }
     }
     for path in &scene.paths {
@@ -178,13 +184,7 @@ pub(super) fn build(
         let base = c.centre_m
             + axis * (0.5 * c.height_m * dir.dot(axis).signum())
             + across.normalize_or_zero() * c.radius_m * across.length().min(1.0);
-        push_segment(
-            &mut segments,
-            base,
-            knob,
-            HIGHLIGHT,
-            2.0 * line_px,
-        );
+        push_segment(&mut segments, base, knob, HIGHLIGHT, 2.0 * line_px);
         let ppm = projector.points_per_metre_at(knob);
         let radius = (6.0 / ppm).max(0.3 * c.radius_m);
         let hot = matches!(view.hovered, Some(PickTarget::RotateHandle(_)))

@@ -314,7 +314,11 @@ impl View3d {
     /// legend sits (when the scene has one) free, so that the legend does not cover the volume.
     fn fit_last_bounds(&mut self) {
         if let Some((lo, hi)) = self.last_bounds {
-            let reserve = if self.legend_shown { LEGEND_RESERVE_PT } else { 0.0 };
+            let reserve = if self.legend_shown {
+                LEGEND_RESERVE_PT
+            } else {
+                0.0
+            };
             match self.last_rect {
                 Some(r) if reserve > 0.0 && r.width() > 2.0 * reserve => {
                     let aspect = (r.width() - reserve) / r.height().max(1.0);
@@ -540,8 +544,9 @@ impl View3d {
         }
         let text = match self.hovered {
             Some(PickTarget::Coil(i)) => scene.coils.get(i).map(|c| c.hover_text.clone()),
-            Some(PickTarget::Point(i)) => point_hover(i)
-                .or_else(|| scene.points.get(i).map(|p| p.hover_text.clone())),
+            Some(PickTarget::Point(i)) => {
+                point_hover(i).or_else(|| scene.points.get(i).map(|p| p.hover_text.clone()))
+            }
             Some(PickTarget::RotateHandle(_)) => {
                 Some("Drag to tilt the coil's axis (or Ctrl/Shift + wheel)".to_owned())
             }
@@ -643,9 +648,7 @@ impl View3d {
                     Some(hit) => match hit.target {
                         PickTarget::RotateHandle(i) => {
                             let c = &scene.coils[i];
-                            let dir = self
-                                .handle_direction(scene)
-                                .map_or(c.axis, |(_, d)| d);
+                            let dir = self.handle_direction(scene).map_or(c.axis, |(_, d)| d);
                             Interaction::Rotate(RotateDrag::begin(
                                 i,
                                 c.centre_m,
