@@ -15,6 +15,8 @@
 //!   the roll error against the angle between the coils.
 //! - [`distortion_experiment`]: accuracy with metal against without, and its detection.
 //! - [`accuracy_protocol`]: the standard accuracy protocol of trackers (Hummel et al. 2005).
+//! - [`stepper`]: the one stepping interface ([`Stepper`]: one step, progress; [`Cancel`];
+//!   [`run_steps`]) that the CLI and the workbench drive every iterative experiment through.
 
 pub mod accuracy_protocol;
 pub mod calibration;
@@ -31,8 +33,10 @@ pub mod pattern_search;
 pub mod roll_experiment;
 pub mod rts_smoother;
 pub mod sixdof_accuracy;
+pub mod stepper;
 
 pub use crlb::{CrlbStd, crlb_at, crlb_map};
 pub use layout_constraints::{LayoutConstraints, Region};
 pub use layout_objective::{Objective, evaluate_objective};
 pub use layout_optimizer::{LayoutOptimizer, OptimizerOptions, OptimizerRecord};
+pub use stepper::{Cancel, Progress, Stepper, run_steps};

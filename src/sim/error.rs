@@ -14,6 +14,17 @@ pub enum SimError {
         /// Why the value is rejected.
         reason: String,
     },
+    /// A value of one transmitter coil is outside its physical domain; `coil` says which, so a
+    /// user interface can mark its row without reading the message.
+    #[error("coil {coil}: {field}: {reason}")]
+    InvalidCoilValue {
+        /// The coil (1-based, as shown to users).
+        coil: usize,
+        /// The field in user units, e.g. `radius_mm`.
+        field: String,
+        /// Why the value is rejected.
+        reason: String,
+    },
     /// A layout needs at least five transmitters to determine the five pose unknowns (eq. 4).
     #[error(
         "the layout has {0} transmitter coils; at least 5 are needed to solve the 5 pose unknowns"
@@ -78,6 +89,37 @@ fn file_message(path: &std::path::Path, line: usize, field: &str, reason: &str) 
         format!("{}: {field}: {reason}", path.display())
     } else {
         format!("{}:{line}: {field}: {reason}", path.display())
+    }
+}
+
+impl SimError {
+    /// The transmitter coils (1-based) an error is about: the coil of an invalid coil value,
+    /// both coils of a coincident pair, the coil a pose sits on; empty for the others.
+    pub fn coils(&self) -> Vec<usize> {
+        match self {
+            SimError::InvalidCoilValue { coil, .. } => vec![*coil],
+            SimError::CoincidentCoils(a, b) => vec![*a, *b],
+            SimError::PoseOnCoil { coil, .. } => vec![*coil],
+            _ => Vec::new(),
+        }
+    }
+
+    /// This error with a per-coil [`SimError::InvalidValue`] (field `coil K: key`) turned into
+    /// [`SimError::InvalidCoilValue`], so that the coil's index travels as a number. The message
+    /// stays the same.
+    pub fn with_coil_index(self) -> SimError {
+        if let SimError::InvalidValue { field, reason } = &self
+            && let Some(rest) = field.strip_prefix("coil ")
+            && let Some((k, key)) = rest.split_once(": ")
+            && let Ok(coil) = k.parse::<usize>()
+        {
+            return SimError::InvalidCoilValue {
+                coil,
+                field: key.to_string(),
+                reason: reason.clone(),
+            };
+        }
+        self
     }
 }
 

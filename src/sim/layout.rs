@@ -222,6 +222,10 @@ impl Layout {
     /// at least five coils, every value within its range of [`super::valid_range`], no two coil
     /// centres within 1 µm. The error names the coil (1-based) and field, in the user's units.
     pub fn validate(&self) -> Result<()> {
+        self.validate_values().map_err(SimError::with_coil_index)
+    }
+
+    fn validate_values(&self) -> Result<()> {
         if self.coils.len() < 5 {
             return Err(SimError::TooFewCoils(self.coils.len()));
         }
@@ -293,6 +297,11 @@ impl Layout {
     /// Checks coil `i` (0-based) alone: its values against their ranges and its distance to every
     /// other coil (O(n), for a layout that differs from a validated one only in this coil).
     pub fn validate_coil(&self, i: usize) -> Result<()> {
+        self.validate_coil_values(i)
+            .map_err(SimError::with_coil_index)
+    }
+
+    fn validate_coil_values(&self, i: usize) -> Result<()> {
         let c = self.coils.get(i).ok_or_else(|| {
             SimError::invalid("coil", format!("{} is not a coil of the layout", i + 1))
         })?;

@@ -305,6 +305,18 @@ fn locate_validation_error(e: SimError, text: &str, path: &Path, doc: &LayoutDoc
         field,
         reason,
     };
+    // A coil's value is located like any `coil K: key` field.
+    let e = match e {
+        SimError::InvalidCoilValue {
+            coil,
+            field,
+            reason,
+        } => SimError::InvalidValue {
+            field: format!("coil {coil}: {field}"),
+            reason,
+        },
+        other => other,
+    };
     match e {
         SimError::InvalidValue { field, reason } => {
             let (table, index, key) = if let Some(rest) = field.strip_prefix("coil ") {
