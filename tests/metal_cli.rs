@@ -120,8 +120,15 @@ fn distortion_experiment_reports_detection_and_the_sweep() {
     // Noise-free: every error comes from the metal, and any distortion shows in the residual or
     // the quadrature, so every pose over 1 mm is flagged.
     let v = ok_json(&[
-        "experiment", "distortion", "--preset", "b", "--sphere", "0,150,200,20,3.5e7,1",
-        "--sweep-distance", "--no-noise", "--json",
+        "experiment",
+        "distortion",
+        "--preset",
+        "b",
+        "--sphere",
+        "0,150,200,20,3.5e7,1",
+        "--sweep-distance",
+        "--no-noise",
+        "--json",
     ]);
     assert_eq!(v["poses"], 726);
     let with = v["position_mm_with_metal"]["mean"].as_f64().unwrap();
@@ -144,7 +151,13 @@ fn distortion_experiment_reports_detection_and_the_sweep() {
 #[test]
 fn distortion_flags_calibrated_to_the_noise() {
     let v = ok_json(&[
-        "experiment", "distortion", "--preset", "b", "--sphere", "0,0,5000,10,3.5e7,1", "--json",
+        "experiment",
+        "distortion",
+        "--preset",
+        "b",
+        "--sphere",
+        "0,0,5000,10,3.5e7,1",
+        "--json",
     ]);
     let flagged = v["detection"]["flagged"].as_u64().unwrap();
     assert!(flagged <= 8, "{}", v["detection"]);

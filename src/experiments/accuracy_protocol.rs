@@ -133,7 +133,11 @@ impl ProtocolConfig {
                 "at least 2 samples per position are needed for a spread",
             ));
         }
-        if self.positions() < 2 || !(self.grid_step_m > 0.0) || self.rotation_steps == 0 {
+        if self.positions() < 2
+            || self.grid_step_m.is_nan()
+            || self.grid_step_m <= 0.0
+            || self.rotation_steps == 0
+        {
             return Err(SimError::invalid(
                 "grid",
                 "the protocol needs at least two grid positions, a positive step and one rotation step",
