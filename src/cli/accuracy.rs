@@ -65,7 +65,10 @@ pub fn run(args: &Args) -> Result<()> {
     let sim = sweep.simulator();
     super::experiment_protocol::print_chain_warnings(sim);
     if args.json {
-        let mut v = summary_json(&layout.name, n, noise, args.seed, &result.summary, elapsed);
+        let mut v = super::common::with_model(
+            summary_json(&layout.name, n, noise, args.seed, &result.summary, elapsed),
+            &layout,
+        );
         if let Some(e) = sim.electronics_json() {
             v["noise_dbw"] = serde_json::json!(sim.noise_dbw());
             v["electronics"] = e;

@@ -40,6 +40,9 @@ pub enum Which {
     /// Accuracy with metal near the tracker against without, its detection by the fit residual
     /// and the quadrature, and the error against the sensor–metal distance.
     Distortion(super::experiment_distortion::DistortionArgs),
+    /// What a field model costs: voltages from the truth model (e.g. solenoid windings), solved
+    /// with the model under test (e.g. the dipole) from the true pose.
+    ModelMismatch(super::model_mismatch::Args),
 }
 
 /// Options of `emtsim experiment calibration`.
@@ -128,6 +131,7 @@ pub fn run(args: &Args) -> Result<()> {
         Which::Kalman(a) => run_kalman(a),
         Which::Protocol(a) => super::experiment_protocol::run(a),
         Which::Distortion(a) => super::experiment_distortion::run(a),
+        Which::ModelMismatch(a) => super::model_mismatch::run(a),
     }
 }
 
@@ -177,6 +181,7 @@ fn run_calibration(args: &CalibrationArgs) -> Result<()> {
             .max_by_key(|r| r.config.samples)
             .expect("at least one run");
         let mut value = main.to_json();
+        value["model"] = serde_json::json!(crate::sim::presets::preset("b")?.model_name());
         if results.len() > 1 {
             value["by_samples"] = serde_json::Value::Array(
                 results
@@ -282,7 +287,7 @@ fn run_kalman(args: &KalmanArgs) -> Result<()> {
         write_kalman_csv(path, &result)?;
     }
     if args.json {
-        return print_json(&result.to_json());
+        return print_json(&super::common::with_model(result.to_json(), &layout));
     }
     println!(
         "Kalman experiment: layout {}, {}, seed {}, {} samples at {} Hz",

@@ -12,6 +12,7 @@
 //! - [`crlb`]: Cramér–Rao lower bounds of the pose (beyond the paper).
 //! - [`distortion_experiment`]: accuracy with metal against without, and its detection.
 //! - [`accuracy_protocol`]: the standard accuracy protocol of trackers (Hummel et al. 2005).
+//! - [`model_mismatch`]: the error of a field model against another (the dipole's own error).
 
 pub mod accuracy_protocol;
 pub mod calibration;
@@ -23,6 +24,7 @@ pub mod kalman_experiment;
 pub mod layout_constraints;
 pub mod layout_objective;
 pub mod layout_optimizer;
+pub mod model_mismatch;
 pub mod pattern_search;
 pub mod rts_smoother;
 

@@ -5,7 +5,8 @@
 //! - `U_i` is the undistorted voltage of eq. 3 from the layout's [`ForwardModel`] (any field
 //!   model the forward model implements);
 //! - a plane adds the field of coil i's mirror image. The image of a coil whose field is
-//!   symmetric about its axis (the dipole; also a loop or solenoid) is the same coil at the
+//!   symmetric about its axis (the dipole, a loop, a solenoid: its turns are symmetric about
+//!   its centre plane) is the same coil at the
 //!   mirrored centre with axis `M n_i` (conductor) or `−M n_i` (ferromagnetic),
 //!   [`PlaneDistorter::image_moment`]; the images of a layout form an image layout with its own
 //!   forward model, so they use the coil's field model unchanged. Plane images are real (in phase);
@@ -57,6 +58,13 @@ pub fn image_layout(layout: &Layout, plane: &super::distorter::PlaneDistorter) -
     out.electronics = None;
     out.name = format!("{} (image)", layout.name);
     for (i, c) in out.coils.iter_mut().enumerate() {
+        if c.model == super::field_model::FieldModel::Spiral {
+            return Err(SimError::invalid(
+                format!("coil {}: model", i + 1),
+                "a plane distorter cannot image a spiral yet (its mirror image winds the other way: \
+                 its filaments must be mirrored one by one); use dipole, loop or solenoid coils",
+            ));
+        }
         let axis = plane.image_moment(c.axis());
         let (phi, theta) = angles_from_axis(axis).ok_or_else(|| {
             SimError::invalid(format!("coil {}", i + 1), "the coil axis has no direction")
