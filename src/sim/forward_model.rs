@@ -37,6 +37,8 @@ struct Channel {
     theta: f64,
     /// The coil's field model when it is not the dipole.
     field: Option<Arc<CoilField>>,
+    /// `−ω_i μ_core N_s A_s G` at this coil's own frequency, V/T.
+    volts_per_tesla: f64,
 }
 
 /// Precomputed forward model of a [`Layout`]; cheap to evaluate (a few ns per channel).
@@ -92,8 +94,8 @@ impl ForwardModel {
             .enumerate()
             .map(|(i, c)| {
                 // Each coil's voltage scales with its own ω (frequency multiplexing).
-                let scale =
-                    layout.sensor.volts_per_tesla(layout.coil_frequency_hz(i)) * MU0_OVER_4PI;
+                let vpt_i = layout.sensor.volts_per_tesla(layout.coil_frequency_hz(i));
+                let scale = vpt_i * MU0_OVER_4PI;
                 let k = c.moment() * scale;
                 Channel {
                     centre: c.position,
@@ -102,6 +104,7 @@ impl ForwardModel {
                     phi: c.phi,
                     theta: c.theta,
                     field: (c.model != FieldModel::Dipole).then(|| Arc::new(CoilField::new(c))),
+                    volts_per_tesla: vpt_i,
                 }
             })
             .collect();
@@ -146,7 +149,7 @@ impl ForwardModel {
         for (i, o) in out.iter_mut().enumerate() {
             let ch = &self.channels[i];
             if let Some(f) = &ch.field {
-                *o = self.volts_per_tesla * axis.dot(self.model_field(i, f, position)?);
+                *o = ch.volts_per_tesla * axis.dot(self.model_field(i, f, position)?);
                 continue;
             }
             let (d, r2) = self.offset(i, position)?;
@@ -179,7 +182,7 @@ impl ForwardModel {
             pose: 0,
             coil: i + 1,
         })?;
-        let c = self.volts_per_tesla;
+        let c = self.channels[i].volts_per_tesla;
         let d_axis = b * c;
         Ok(ChannelDerivatives {
             voltage: axis.dot(d_axis),
@@ -214,7 +217,7 @@ impl ForwardModel {
         for (i, o) in out.iter_mut().enumerate() {
             let ch = &self.channels[i];
             if let Some(f) = &ch.field {
-                *o = self.model_field(i, f, position)? * self.volts_per_tesla;
+                *o = self.model_field(i, f, position)? * ch.volts_per_tesla;
                 continue;
             }
             let (d, r2) = self.offset(i, position)?;

@@ -35,9 +35,9 @@ pub mod pose_solver;
 pub mod presets;
 pub mod size_limits;
 pub mod solenoid;
+pub mod sphere_polarizability;
 pub mod spiral;
 pub mod sensor_coils;
-pub mod sphere_polarizability;
 pub mod test_volume;
 pub mod valid_range;
 
