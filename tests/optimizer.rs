@@ -302,10 +302,7 @@ fn check_result(opt: &LayoutOptimizer, objective: Objective, region: Region, see
     let again = evaluate_objective(&reloaded, objective, seed).unwrap();
     // F1 is a smooth sum; F2 is defined to the solver's tolerance only (the last-bit change of
     // the file round trip can change a solve's iteration count, ~1e-11 m per pose).
-    let tolerance = match objective {
-        Objective::MaxVoltage => 1e-9,
-        Objective::MinRmse => 1e-6,
-    };
+    let tolerance = if objective.is_monte_carlo() { 1e-6 } else { 1e-9 };
     assert!(
         (again / opt.best_value() - 1.0).abs() < tolerance,
         "{objective}: {again} vs {}",

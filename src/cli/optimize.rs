@@ -75,7 +75,8 @@ pub struct Args {
     #[arg(long, value_name = "H.csv")]
     pub history: Option<PathBuf>,
     /// Print one JSON object {"objective", "region", "noise_dbw", "seed", "evaluations",
-    /// "iterations", "restarts", "stop_reason" ("mesh" or "budget"), "converged", "start_value",
+    /// "iterations", "restarts", "stop_reason" ("mesh" or "budget": how the last search ended),
+    /// "converged", "first_search_converged_at" (evaluations, or null), "start_value",
     /// "best_value", "held_out": {"mean", "min", "max", "seeds"}, "constraints_satisfied",
     /// "elapsed_s"} (F1 in 1/V, positions in mm, axes in degrees); the Cramer-Rao forms add
     /// "monte_carlo_held_out": {"objective", "mean", "min", "max", "seeds"}, their Monte-Carlo
@@ -237,6 +238,7 @@ pub fn run(args: &Args) -> Result<()> {
             "restarts": optimizer.restarts_done(),
             "stop_reason": stop,
             "converged": stop == "mesh",
+            "first_search_converged_at": optimizer.first_search_converged_at(),
             "start_value": json_num(shown(optimizer.start_value())),
             "best_value": json_num(shown(optimizer.best_value())),
             "held_out": held_out_json(objective, &held_out),

@@ -19,7 +19,16 @@
 //! search has converged and evaluations are left, a new one starts from the best layout so far
 //! with [`OptimizerOptions::restart_coils`] random coils moved (seeded; infeasible draws are
 //! redrawn), and its result replaces the best only when it is better. The reported best value is
-//! therefore never worse than the first search's.
+//! therefore never worse than the first search's. Restarts stop when they stop paying: after
+//! [`OptimizerOptions::restart_patience`] (5) restarts in a row that each lowered the best value
+//! by less than [`RESTART_MIN_GAIN`] (a relative 1e-4), no further one begins.
+//!
+//! Sufficient decrease: the Monte-Carlo objectives accept a step only when it gains a relative
+//! [`MONTE_CARLO_MIN_REL_DECREASE`] (1e-4), the Cramér–Rao ones [`EXPECTED_MIN_REL_DECREASE`]
+//! (1e-6); F1 accepts any gain, as MATLAB's `patternsearch` does.
+//!
+//! Held-out figures ([`LayoutOptimizer::held_out`]): the best layout's objective under the seeds
+//! `seed + 1 … seed + 5`, which the search never saw.
 //!
 //! Work reused between polls: the objective's poses and F2's noise are prepared once
 //! ([`ObjectiveEvaluator`]); a poll point moves one coil, so its value is computed from the
@@ -52,7 +61,7 @@ pub struct OptimizerOptions {
     /// Stop when the mesh falls below this, mm and degrees.
     pub min_mesh: f64,
     /// Sufficient decrease of a success, relative (see [`PatternSearchOptions`]); 0 for F1,
-    /// [`NOISY_MIN_REL_DECREASE`] for the others.
+    /// [`MONTE_CARLO_MIN_REL_DECREASE`] or [`EXPECTED_MIN_REL_DECREASE`] for the others.
     pub min_rel_decrease: f64,
     /// Largest mesh, mm and degrees.
     pub max_mesh: f64,
@@ -100,7 +109,8 @@ impl OptimizerOptions {
         };
         let min_rel_decrease = match objective {
             Objective::MaxVoltage => 0.0,
-            _ => NOISY_MIN_REL_DECREASE,
+            o if o.is_monte_carlo() => MONTE_CARLO_MIN_REL_DECREASE,
+            _ => EXPECTED_MIN_REL_DECREASE,
         };
         Self {
             max_evals,
@@ -133,11 +143,15 @@ impl Default for OptimizerOptions {
     }
 }
 
-/// The sufficient decrease of the accuracy objectives (F2 and the rest): a step must gain a
-/// relative 1e-6 (0.4 nm on an F2 of 0.4 mm, far below the spread between noise seeds), or the
-/// mesh contracts. Without it the search creeps at small meshes on ever smaller gains and ends on
-/// the evaluation budget instead of converging.
-pub const NOISY_MIN_REL_DECREASE: f64 = 1e-6;
+/// The sufficient decrease of the Monte-Carlo objectives (F2 and the other `min-*`): a step must
+/// gain a relative 1e-4 (40 nm on an F2 of 0.4 mm, a thousandth of the 10 % spread between noise
+/// seeds), or the mesh contracts. Without it F2's search keeps finding gains of a few 1e-5 at
+/// 2–8 mm meshes (it fits the seed's noise) and ends on the evaluation budget unconverged.
+pub const MONTE_CARLO_MIN_REL_DECREASE: f64 = 1e-4;
+
+/// The sufficient decrease of the Cramér–Rao objectives (smooth and noise-free): a relative 1e-6.
+/// Without it the search creeps on gains of 1e-7 per iteration at meshes of 0.01–0.1 mm.
+pub const EXPECTED_MIN_REL_DECREASE: f64 = 1e-6;
 
 /// One row of the optimisation history.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -239,6 +253,8 @@ pub struct LayoutOptimizer {
     best_at_restart: Option<f64>,
     /// Consecutive finished restarts that gained less than [`RESTART_MIN_GAIN`].
     restarts_without_gain: usize,
+    /// Evaluations (over all searches) when the first search converged on the mesh.
+    first_converged_at: Option<usize>,
     rng: ChaCha8Rng,
     history: Vec<OptimizerRecord>,
 }
@@ -346,6 +362,7 @@ impl LayoutOptimizer {
             restarts_done: 0,
             best_at_restart: None,
             restarts_without_gain: 0,
+            first_converged_at: None,
             rng: ChaCha8Rng::seed_from_u64(options.seed ^ 0x05ee_d4e5_7a27_u64),
             history,
         })
@@ -450,6 +467,10 @@ impl LayoutOptimizer {
             });
         } else if !self.search.is_finished() {
             let r = self.search.step();
+            if self.restarts_done == 0 && self.search.stop_reason() == Some(StopReason::MeshConverged)
+            {
+                self.first_converged_at = Some(self.evaluations());
+            }
             let improved = r.value < self.best_value;
             if improved {
                 self.best_value = r.value;
@@ -491,6 +512,12 @@ impl LayoutOptimizer {
     /// Why the last search stopped (`None` while it runs).
     pub fn stop_reason(&self) -> Option<StopReason> {
         self.search.stop_reason()
+    }
+
+    /// The evaluations (all searches counted) after which the first search converged on the mesh
+    /// (`min_mesh`), or `None` when it ended on the budget or still runs.
+    pub fn first_search_converged_at(&self) -> Option<usize> {
+        self.first_converged_at
     }
 
     /// Restarts begun so far.
