@@ -368,7 +368,21 @@ fn a_start_that_violates_the_region_is_refused_with_the_reasons() {
 /// The issue's check for one objective and region: the optimised layout from `start` must be at
 /// least as good as the paper's `paper` under the same objective code and constraints.
 fn beats_paper(objective: Objective, region: Region, start: &str, paper: &str) {
-    let options = OptimizerOptions::for_objective(objective);
+    beats_paper_within(objective, region, start, paper, None);
+}
+
+/// [`beats_paper`] with at most `max_evals` evaluations (the default budget when `None`).
+fn beats_paper_within(
+    objective: Objective,
+    region: Region,
+    start: &str,
+    paper: &str,
+    max_evals: Option<usize>,
+) {
+    let mut options = OptimizerOptions::for_objective(objective);
+    if let Some(n) = max_evals {
+        options.max_evals = n;
+    }
     let t = std::time::Instant::now();
     let mut opt =
         LayoutOptimizer::new(&preset(start).unwrap(), objective, region, options).unwrap();
@@ -390,6 +404,20 @@ fn beats_paper(objective: Objective, region: Region, start: &str, paper: &str) {
         opt.best_value()
     );
     check_result(&opt, objective, region, options.seed);
+}
+
+// Fast versions of the paper's comparisons (issue 10, item 15): the same check on a reduced
+// budget, run by `cargo test`. F1 from f against g (over 40 000 evaluations, restarts) and F2 from
+// f against h need the full budget and stay ignored.
+
+#[test]
+fn f1_box_from_b_beats_paper_c_within_2000_evaluations() {
+    beats_paper_within(Objective::MaxVoltage, Region::Box, "b", "c", Some(2000));
+}
+
+#[test]
+fn f2_box_from_b_beats_paper_d_within_400_evaluations() {
+    beats_paper_within(Objective::MinRmse, Region::Box, "b", "d", Some(400));
 }
 
 #[test]
@@ -520,8 +548,12 @@ fn cli_optimize_writes_a_loadable_layout_and_its_history() {
     let mut lines = h.lines();
     assert_eq!(
         lines.next(),
-        Some("iteration,evaluations,best_value,mesh_size,improved")
+        Some("iteration,evaluations,best_value,mesh_size,improved,held_out_mean,held_out_min,held_out_max")
     );
+    // F1 is deterministic: its held-out figures (last row only) equal the best value.
+    let held = v["held_out"]["mean"].as_f64().unwrap();
+    assert_eq!(held, best);
+    assert!(h.lines().nth(1).unwrap().ends_with(",,,"));
     let last = h.lines().last().unwrap();
     // (serde_json's default float parser may be off by one ulp.)
     assert!((last.split(',').nth(2).unwrap().parse::<f64>().unwrap() / best - 1.0).abs() < 1e-15);
@@ -629,10 +661,10 @@ fn weights_parse_and_reject_bad_input() {
 }
 
 /// The expectation E[F2²] = expected-rmse² of an efficient estimator, checked against F2 over 20
-/// seeds on the presets whose errors stay small against the distances to the coils; layout a's
-/// errors (up to 200 mm) are far outside the bound's linear regime.
+/// seeds (RMS over the seeds) on every preset: within 10 %. Measured: a 0.949 (its per-pose errors
+/// up to 200 mm are outside the bound's linear regime, but the RMS over 726 poses still agrees).
 #[test]
-fn expected_rmse_predicts_the_seed_averaged_f2_on_b_to_h() {
+fn expected_rmse_predicts_the_seed_averaged_f2_on_every_preset() {
     for id in ["a", "b", "c", "d", "e", "f", "g", "h"] {
         let l = preset(id).unwrap();
         let expected = evaluate_objective(&l, Objective::ExpectedRmse, 0).unwrap();
@@ -642,11 +674,7 @@ fn expected_rmse_predicts_the_seed_averaged_f2_on_b_to_h() {
         let rms = (f2.iter().map(|v| v * v).sum::<f64>() / 20.0).sqrt();
         let ratio = rms / expected;
         println!("{id}: expected-rmse {:.4} mm, F2 over 20 seeds (RMS) {:.4} mm, ratio {ratio:.3}", expected * 1e3, rms * 1e3);
-        if id == "a" {
-            assert!(ratio > 1.1 || ratio < 0.9, "a: ratio {ratio}");
-        } else {
-            assert!((ratio - 1.0).abs() < 0.1, "{id}: ratio {ratio}");
-        }
+        assert!((ratio - 1.0).abs() < 0.1, "{id}: ratio {ratio}");
     }
 }
 
@@ -749,4 +777,40 @@ fn restarts_stop_when_they_stop_paying() {
     if n >= 3 {
         assert!(gain(n - 3) >= RESTART_MIN_GAIN);
     }
+}
+
+/// Issue 14's check on a reduced budget (800 evaluations each, from preset b in the box, seed 1):
+/// the expected-rmse optimum scores on the 5 held-out seeds at most what the min-rmse optimum
+/// scores there, and its own value predicts its held-out F2 within 10 %. (At the full budgets,
+/// `emtsim optimize`: 0.411 mm against 0.465 mm; see README.)
+#[test]
+fn expected_rmse_optimum_generalises_at_least_as_well_as_the_f2_optimum() {
+    use emtsim::experiments::layout_objective::{held_out, held_out_seeds};
+    let b = preset("b").unwrap();
+    let run = |objective| {
+        let options = OptimizerOptions {
+            max_evals: 800,
+            ..OptimizerOptions::for_objective(objective)
+        };
+        let mut o = LayoutOptimizer::new(&b, objective, Region::Box, options).unwrap();
+        o.run_with_progress(|_| true).unwrap();
+        o
+    };
+    let expected = run(Objective::ExpectedRmse);
+    let f2 = run(Objective::MinRmse);
+    let seeds = held_out_seeds(1);
+    let noise = NoiseModel::Dbw(-100.0);
+    let e_held = held_out(&expected.best_layout(), Objective::MinRmse, noise, &seeds).unwrap();
+    let f_held = f2.held_out().unwrap();
+    println!(
+        "expected-rmse optimum: {:.4} mm, held-out F2 {:.4} mm; min-rmse optimum: {:.4} mm, held-out {:.4} mm",
+        expected.best_value() * 1e3,
+        e_held.mean() * 1e3,
+        f2.best_value() * 1e3,
+        f_held.mean() * 1e3
+    );
+    assert!(e_held.mean() <= f_held.mean());
+    assert!((e_held.mean() / expected.best_value() - 1.0).abs() < 0.1);
+    // The F2 optimum fitted its seed: its own value is optimistic against its held-out mean.
+    assert!(f2.best_value() < f_held.mean());
 }

@@ -24,7 +24,7 @@
 //! by less than [`RESTART_MIN_GAIN`] (a relative 1e-4), no further one begins.
 //!
 //! Sufficient decrease: the Monte-Carlo objectives accept a step only when it gains a relative
-//! [`MONTE_CARLO_MIN_REL_DECREASE`] (1e-4), the Cramér–Rao ones [`EXPECTED_MIN_REL_DECREASE`]
+//! [`MONTE_CARLO_MIN_REL_DECREASE`] (1e-6), the Cramér–Rao ones [`EXPECTED_MIN_REL_DECREASE`]
 //! (1e-6); F1 accepts any gain, as MATLAB's `patternsearch` does.
 //!
 //! Held-out figures ([`LayoutOptimizer::held_out`]): the best layout's objective under the seeds
@@ -144,10 +144,11 @@ impl Default for OptimizerOptions {
 }
 
 /// The sufficient decrease of the Monte-Carlo objectives (F2 and the other `min-*`): a step must
-/// gain a relative 1e-4 (40 nm on an F2 of 0.4 mm, a thousandth of the 10 % spread between noise
-/// seeds), or the mesh contracts. Without it F2's search keeps finding gains of a few 1e-5 at
-/// 2–8 mm meshes (it fits the seed's noise) and ends on the evaluation budget unconverged.
-pub const MONTE_CARLO_MIN_REL_DECREASE: f64 = 1e-4;
+/// gain a relative 1e-6 (0.4 nm on an F2 of 0.4 mm). Measured from preset b (box, 20 000
+/// evaluations): 0.375 mm with it against 0.408 mm without, and 0.388 mm with 1e-4; F2's search
+/// still ends on the budget (it keeps finding gains of a few 1e-5 at 2–8 mm meshes, fitting the
+/// seed's noise).
+pub const MONTE_CARLO_MIN_REL_DECREASE: f64 = 1e-6;
 
 /// The sufficient decrease of the Cramér–Rao objectives (smooth and noise-free): a relative 1e-6.
 /// Without it the search creeps on gains of 1e-7 per iteration at meshes of 0.01–0.1 mm.
