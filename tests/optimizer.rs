@@ -302,7 +302,11 @@ fn check_result(opt: &LayoutOptimizer, objective: Objective, region: Region, see
     let again = evaluate_objective(&reloaded, objective, seed).unwrap();
     // F1 is a smooth sum; F2 is defined to the solver's tolerance only (the last-bit change of
     // the file round trip can change a solve's iteration count, ~1e-11 m per pose).
-    let tolerance = if objective.is_monte_carlo() { 1e-6 } else { 1e-9 };
+    let tolerance = if objective.is_monte_carlo() {
+        1e-6
+    } else {
+        1e-9
+    };
     assert!(
         (again / opt.best_value() - 1.0).abs() < tolerance,
         "{objective}: {again} vs {}",
@@ -548,7 +552,9 @@ fn cli_optimize_writes_a_loadable_layout_and_its_history() {
     let mut lines = h.lines();
     assert_eq!(
         lines.next(),
-        Some("iteration,evaluations,best_value,mesh_size,improved,held_out_mean,held_out_min,held_out_max")
+        Some(
+            "iteration,evaluations,best_value,mesh_size,improved,held_out_mean,held_out_min,held_out_max"
+        )
     );
     // F1 is deterministic: its held-out figures (last row only) equal the best value.
     let held = v["held_out"]["mean"].as_f64().unwrap();
@@ -594,17 +600,36 @@ fn expected_objectives_are_the_rms_of_the_crlb_map() {
         let noise = NoiseModel::Dbw(dbw);
         let map = crlb_map(&l, &TestVolume::paper().poses, noise).unwrap();
         let n = map.len() as f64;
-        let pos = (map.iter().map(|b| b.unwrap().position_std_m.powi(2)).sum::<f64>() / n).sqrt();
-        let axis = (map.iter().map(|b| b.unwrap().axis_std_rad.powi(2)).sum::<f64>() / n).sqrt();
+        let pos = (map
+            .iter()
+            .map(|b| b.unwrap().position_std_m.powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt();
+        let axis = (map
+            .iter()
+            .map(|b| b.unwrap().axis_std_rad.powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt();
         let e = |o| evaluate_objective_with_noise(&l, o, 9, noise).unwrap();
-        assert!((e(Objective::ExpectedRmse) / pos - 1.0).abs() < 1e-12, "{id}");
-        assert!((e(Objective::ExpectedAxis) / axis - 1.0).abs() < 1e-12, "{id}");
+        assert!(
+            (e(Objective::ExpectedRmse) / pos - 1.0).abs() < 1e-12,
+            "{id}"
+        );
+        assert!(
+            (e(Objective::ExpectedAxis) / axis - 1.0).abs() < 1e-12,
+            "{id}"
+        );
         let w = ObjectiveWeights {
             position: 2.0,
             axis: 0.25,
         };
         let combined = 2.0 * pos * 1e3 + 0.25 * axis.to_degrees();
-        assert!((e(Objective::Combined(w)) / combined - 1.0).abs() < 1e-12, "{id}");
+        assert!(
+            (e(Objective::Combined(w)) / combined - 1.0).abs() < 1e-12,
+            "{id}"
+        );
         // Deterministic: no seed enters.
         assert_eq!(
             evaluate_objective_with_noise(&l, Objective::ExpectedRmse, 1, noise).unwrap(),
@@ -622,7 +647,9 @@ fn expected_objectives_are_the_rms_of_the_crlb_map() {
     }
     // Without noise there is no bound to optimise.
     let b = preset("b").unwrap();
-    assert!(evaluate_objective_with_noise(&b, Objective::ExpectedRmse, 1, NoiseModel::None).is_err());
+    assert!(
+        evaluate_objective_with_noise(&b, Objective::ExpectedRmse, 1, NoiseModel::None).is_err()
+    );
 }
 
 #[test]
@@ -636,7 +663,10 @@ fn axis_rmse_and_min_combined_are_the_accuracy_sweeps_figures() {
     let axis_rms_deg = report.summary.axis_deg.rms;
     let pos_rms_mm = report.summary.position_mm.rms;
     let axis = evaluate_objective(&l, Objective::MinAxisRmse, 5).unwrap();
-    assert!((axis.to_degrees() / axis_rms_deg - 1.0).abs() < 1e-9, "{axis_rms_deg}");
+    assert!(
+        (axis.to_degrees() / axis_rms_deg - 1.0).abs() < 1e-9,
+        "{axis_rms_deg}"
+    );
     let w = ObjectiveWeights {
         position: 1.0,
         axis: 3.0,
@@ -652,7 +682,13 @@ fn weights_parse_and_reject_bad_input() {
     assert_eq!((w.position, w.axis), (1.0, 0.5));
     let w: ObjectiveWeights = "axis=2".parse().unwrap();
     assert_eq!((w.position, w.axis), (0.0, 2.0));
-    for bad in ["position=-1", "roll=1", "position", "position=x", "position=0,axis=0"] {
+    for bad in [
+        "position=-1",
+        "roll=1",
+        "position",
+        "position=x",
+        "position=0,axis=0",
+    ] {
         assert!(bad.parse::<ObjectiveWeights>().is_err(), "{bad}");
     }
     for o in Objective::ALL {
@@ -673,7 +709,11 @@ fn expected_rmse_predicts_the_seed_averaged_f2_on_every_preset() {
             .collect();
         let rms = (f2.iter().map(|v| v * v).sum::<f64>() / 20.0).sqrt();
         let ratio = rms / expected;
-        println!("{id}: expected-rmse {:.4} mm, F2 over 20 seeds (RMS) {:.4} mm, ratio {ratio:.3}", expected * 1e3, rms * 1e3);
+        println!(
+            "{id}: expected-rmse {:.4} mm, F2 over 20 seeds (RMS) {:.4} mm, ratio {ratio:.3}",
+            expected * 1e3,
+            rms * 1e3
+        );
         assert!((ratio - 1.0).abs() < 0.1, "{id}: ratio {ratio}");
     }
 }
@@ -682,7 +722,11 @@ fn expected_rmse_predicts_the_seed_averaged_f2_on_every_preset() {
 fn held_out_figures_are_the_objective_on_fresh_seeds() {
     use emtsim::experiments::layout_objective::held_out_seeds;
     assert_eq!(held_out_seeds(1), vec![2, 3, 4, 5, 6]);
-    for objective in [Objective::MinRmse, Objective::ExpectedRmse, Objective::MaxVoltage] {
+    for objective in [
+        Objective::MinRmse,
+        Objective::ExpectedRmse,
+        Objective::MaxVoltage,
+    ] {
         let options = OptimizerOptions {
             max_evals: 120,
             seed: 4,
@@ -700,7 +744,11 @@ fn held_out_figures_are_the_objective_on_fresh_seeds() {
             } else {
                 let again = evaluate_objective(&best, objective, *s).unwrap();
                 assert!((v / again - 1.0).abs() < 1e-12, "{objective} seed {s}");
-                assert_ne!(*v, opt.best_value(), "{objective}: a fresh seed is other noise");
+                assert_ne!(
+                    *v,
+                    opt.best_value(),
+                    "{objective}: a fresh seed is other noise"
+                );
             }
         }
         assert!(h.min() <= h.mean() && h.mean() <= h.max());
@@ -765,10 +813,17 @@ fn restarts_stop_when_they_stop_paying() {
     assert_eq!(h, &unlimited.history()[..h.len()]);
     // Its last two restarts each gained less than the stated share, and the ones before did not
     // both fail to (or it would have stopped earlier).
-    let starts: Vec<usize> = h.iter().enumerate().filter(|(_, r)| r.restart).map(|(i, _)| i).collect();
+    let starts: Vec<usize> = h
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.restart)
+        .map(|(i, _)| i)
+        .collect();
     let gain = |k: usize| {
         let before = h[starts[k] - 1].best_value;
-        let after = starts.get(k + 1).map_or(h.last().unwrap().best_value, |&i| h[i].best_value);
+        let after = starts
+            .get(k + 1)
+            .map_or(h.last().unwrap().best_value, |&i| h[i].best_value);
         1.0 - after / before
     };
     let n = starts.len();

@@ -285,7 +285,11 @@ pub fn run(args: &Args) -> Result<()> {
             optimizer.evaluations(),
             optimizer.history().len() - 1,
             optimizer.restarts_done(),
-            if stop == "mesh" { "mesh" } else { "evaluation budget" },
+            if stop == "mesh" {
+                "mesh"
+            } else {
+                "evaluation budget"
+            },
             if optimizer.restarts_stopped_early() {
                 " (restarts stopped paying)"
             } else {

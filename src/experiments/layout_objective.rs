@@ -39,9 +39,9 @@
 //!
 //! [`AccuracySweep`]: crate::sim::AccuracySweep
 
+use super::crlb::crlb_at;
 use crate::sim::constants::{MU0_OVER_4PI, PAPER_NOISE_DBW};
 use crate::sim::dipole::MIN_DISTANCE_M;
-use super::crlb::crlb_at;
 use crate::sim::direction::angle_between;
 use crate::sim::pose_solver::solve_with_retries;
 use crate::sim::{
@@ -308,7 +308,10 @@ impl HeldOut {
 
     /// Largest value.
     pub fn max(&self) -> f64 {
-        self.values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        self.values
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 }
 
@@ -609,7 +612,10 @@ impl ObjectiveEvaluator {
                 } else {
                     0.0
                 };
-                Ok((truth.position.distance_squared(report.pose.position), axis_sq))
+                Ok((
+                    truth.position.distance_squared(report.pose.position),
+                    axis_sq,
+                ))
             })
             .collect::<Result<_, SimError>>()?;
         let count = squared.len() as f64;
@@ -637,7 +643,10 @@ impl ObjectiveEvaluator {
         if !(self.sigma_v > 0.0 && self.sigma_v.is_finite()) {
             return Err(SimError::invalid(
                 "noise",
-                format!("{} needs noise (σ > 0): without it every bound is 0", self.objective),
+                format!(
+                    "{} needs noise (σ > 0): without it every bound is 0",
+                    self.objective
+                ),
             ));
         }
         let model = ForwardModel::new(layout)?;

@@ -468,7 +468,8 @@ impl LayoutOptimizer {
             });
         } else if !self.search.is_finished() {
             let r = self.search.step();
-            if self.restarts_done == 0 && self.search.stop_reason() == Some(StopReason::MeshConverged)
+            if self.restarts_done == 0
+                && self.search.stop_reason() == Some(StopReason::MeshConverged)
             {
                 self.first_converged_at = Some(self.evaluations());
             }
