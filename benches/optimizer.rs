@@ -23,7 +23,11 @@ fn objectives(c: &mut Criterion) {
     let moved = layout_from_shifts(&b, &x);
     let mut g = c.benchmark_group("objective");
     g.sample_size(20);
-    for (objective, name) in [(Objective::MaxVoltage, "f1"), (Objective::MinRmse, "f2")] {
+    for (objective, name) in [
+        (Objective::MaxVoltage, "f1"),
+        (Objective::MinRmse, "f2"),
+        (Objective::ExpectedRmse, "expected_rmse"),
+    ] {
         let ev = ObjectiveEvaluator::new(objective, 8, 1, NoiseModel::Dbw(-100.0));
         let centre = ev.cache(&b).unwrap();
         g.bench_function(format!("{name}_full"), |bench| {

@@ -52,8 +52,9 @@ Objectives (paper section 3.3, and beyond it):
                  solves, no seed. For an efficient estimator E[F2^2] = expected-rmse^2: it is
                  what F2 averaged over many seeds gives, valid while errors stay small against
                  the distances to the coils (the bound is first-order in the noise) and no solve
-                 fails. Within 10 % of the 20-seed mean of F2 on presets b-h; on layout a (errors
-                 up to 200 mm) F2 departs from it.
+                 fails. Measured: the RMS of F2 over 20 seeds is within 5 % of it on every
+                 preset (a: 0.95, though a's per-pose errors of up to 200 mm are far outside the
+                 linear regime).
   expected-axis  the same for the axis: RMS of the Cramer-Rao axis std, deg.
   combined       W_pos * expected-rmse (mm) + W_axis * expected-axis (deg); --weights
                  position=1,axis=0.5 (the default): 2 deg of axis error weigh as 1 mm.
