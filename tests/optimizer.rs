@@ -302,9 +302,10 @@ fn check_result(opt: &LayoutOptimizer, objective: Objective, region: Region, see
     let again = evaluate_objective(&reloaded, objective, seed).unwrap();
     // F1 is a smooth sum; F2 is defined to the solver's tolerance only (the last-bit change of
     // the file round trip can change a solve's iteration count, ~1e-11 m per pose).
-    let tolerance = match objective {
-        Objective::MaxVoltage => 1e-9,
-        Objective::MinRmse => 1e-6,
+    let tolerance = if objective.is_monte_carlo() {
+        1e-6
+    } else {
+        1e-9
     };
     assert!(
         (again / opt.best_value() - 1.0).abs() < tolerance,
@@ -371,7 +372,21 @@ fn a_start_that_violates_the_region_is_refused_with_the_reasons() {
 /// The issue's check for one objective and region: the optimised layout from `start` must be at
 /// least as good as the paper's `paper` under the same objective code and constraints.
 fn beats_paper(objective: Objective, region: Region, start: &str, paper: &str) {
-    let options = OptimizerOptions::for_objective(objective);
+    beats_paper_within(objective, region, start, paper, None);
+}
+
+/// [`beats_paper`] with at most `max_evals` evaluations (the default budget when `None`).
+fn beats_paper_within(
+    objective: Objective,
+    region: Region,
+    start: &str,
+    paper: &str,
+    max_evals: Option<usize>,
+) {
+    let mut options = OptimizerOptions::for_objective(objective);
+    if let Some(n) = max_evals {
+        options.max_evals = n;
+    }
     let t = std::time::Instant::now();
     let mut opt =
         LayoutOptimizer::new(&preset(start).unwrap(), objective, region, options).unwrap();
@@ -393,6 +408,20 @@ fn beats_paper(objective: Objective, region: Region, start: &str, paper: &str) {
         opt.best_value()
     );
     check_result(&opt, objective, region, options.seed);
+}
+
+// Fast versions of the paper's comparisons (issue 10, item 15): the same check on a reduced
+// budget, run by `cargo test`. F1 from f against g (over 40 000 evaluations, restarts) and F2 from
+// f against h need the full budget and stay ignored.
+
+#[test]
+fn f1_box_from_b_beats_paper_c_within_2000_evaluations() {
+    beats_paper_within(Objective::MaxVoltage, Region::Box, "b", "c", Some(2000));
+}
+
+#[test]
+fn f2_box_from_b_beats_paper_d_within_400_evaluations() {
+    beats_paper_within(Objective::MinRmse, Region::Box, "b", "d", Some(400));
 }
 
 #[test]
@@ -523,8 +552,14 @@ fn cli_optimize_writes_a_loadable_layout_and_its_history() {
     let mut lines = h.lines();
     assert_eq!(
         lines.next(),
-        Some("iteration,evaluations,best_value,mesh_size,improved")
+        Some(
+            "iteration,evaluations,best_value,mesh_size,improved,held_out_mean,held_out_min,held_out_max"
+        )
     );
+    // F1 is deterministic: its held-out figures (last row only) equal the best value.
+    let held = v["held_out"]["mean"].as_f64().unwrap();
+    assert_eq!(held, best);
+    assert!(h.lines().nth(1).unwrap().ends_with(",,,"));
     let last = h.lines().last().unwrap();
     // (serde_json's default float parser may be off by one ulp.)
     assert!((last.split(',').nth(2).unwrap().parse::<f64>().unwrap() / best - 1.0).abs() < 1e-15);
@@ -565,17 +600,36 @@ fn expected_objectives_are_the_rms_of_the_crlb_map() {
         let noise = NoiseModel::Dbw(dbw);
         let map = crlb_map(&l, &TestVolume::paper().poses, noise).unwrap();
         let n = map.len() as f64;
-        let pos = (map.iter().map(|b| b.unwrap().position_std_m.powi(2)).sum::<f64>() / n).sqrt();
-        let axis = (map.iter().map(|b| b.unwrap().axis_std_rad.powi(2)).sum::<f64>() / n).sqrt();
+        let pos = (map
+            .iter()
+            .map(|b| b.unwrap().position_std_m.powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt();
+        let axis = (map
+            .iter()
+            .map(|b| b.unwrap().axis_std_rad.powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt();
         let e = |o| evaluate_objective_with_noise(&l, o, 9, noise).unwrap();
-        assert!((e(Objective::ExpectedRmse) / pos - 1.0).abs() < 1e-12, "{id}");
-        assert!((e(Objective::ExpectedAxis) / axis - 1.0).abs() < 1e-12, "{id}");
+        assert!(
+            (e(Objective::ExpectedRmse) / pos - 1.0).abs() < 1e-12,
+            "{id}"
+        );
+        assert!(
+            (e(Objective::ExpectedAxis) / axis - 1.0).abs() < 1e-12,
+            "{id}"
+        );
         let w = ObjectiveWeights {
             position: 2.0,
             axis: 0.25,
         };
         let combined = 2.0 * pos * 1e3 + 0.25 * axis.to_degrees();
-        assert!((e(Objective::Combined(w)) / combined - 1.0).abs() < 1e-12, "{id}");
+        assert!(
+            (e(Objective::Combined(w)) / combined - 1.0).abs() < 1e-12,
+            "{id}"
+        );
         // Deterministic: no seed enters.
         assert_eq!(
             evaluate_objective_with_noise(&l, Objective::ExpectedRmse, 1, noise).unwrap(),
@@ -593,7 +647,9 @@ fn expected_objectives_are_the_rms_of_the_crlb_map() {
     }
     // Without noise there is no bound to optimise.
     let b = preset("b").unwrap();
-    assert!(evaluate_objective_with_noise(&b, Objective::ExpectedRmse, 1, NoiseModel::None).is_err());
+    assert!(
+        evaluate_objective_with_noise(&b, Objective::ExpectedRmse, 1, NoiseModel::None).is_err()
+    );
 }
 
 #[test]
@@ -607,7 +663,10 @@ fn axis_rmse_and_min_combined_are_the_accuracy_sweeps_figures() {
     let axis_rms_deg = report.summary.axis_deg.rms;
     let pos_rms_mm = report.summary.position_mm.rms;
     let axis = evaluate_objective(&l, Objective::MinAxisRmse, 5).unwrap();
-    assert!((axis.to_degrees() / axis_rms_deg - 1.0).abs() < 1e-9, "{axis_rms_deg}");
+    assert!(
+        (axis.to_degrees() / axis_rms_deg - 1.0).abs() < 1e-9,
+        "{axis_rms_deg}"
+    );
     let w = ObjectiveWeights {
         position: 1.0,
         axis: 3.0,
@@ -623,7 +682,13 @@ fn weights_parse_and_reject_bad_input() {
     assert_eq!((w.position, w.axis), (1.0, 0.5));
     let w: ObjectiveWeights = "axis=2".parse().unwrap();
     assert_eq!((w.position, w.axis), (0.0, 2.0));
-    for bad in ["position=-1", "roll=1", "position", "position=x", "position=0,axis=0"] {
+    for bad in [
+        "position=-1",
+        "roll=1",
+        "position",
+        "position=x",
+        "position=0,axis=0",
+    ] {
         assert!(bad.parse::<ObjectiveWeights>().is_err(), "{bad}");
     }
     for o in Objective::ALL {
@@ -632,10 +697,10 @@ fn weights_parse_and_reject_bad_input() {
 }
 
 /// The expectation E[F2²] = expected-rmse² of an efficient estimator, checked against F2 over 20
-/// seeds on the presets whose errors stay small against the distances to the coils; layout a's
-/// errors (up to 200 mm) are far outside the bound's linear regime.
+/// seeds (RMS over the seeds) on every preset: within 10 %. Measured: a 0.949 (its per-pose errors
+/// up to 200 mm are outside the bound's linear regime, but the RMS over 726 poses still agrees).
 #[test]
-fn expected_rmse_predicts_the_seed_averaged_f2_on_b_to_h() {
+fn expected_rmse_predicts_the_seed_averaged_f2_on_every_preset() {
     for id in ["a", "b", "c", "d", "e", "f", "g", "h"] {
         let l = preset(id).unwrap();
         let expected = evaluate_objective(&l, Objective::ExpectedRmse, 0).unwrap();
@@ -644,12 +709,12 @@ fn expected_rmse_predicts_the_seed_averaged_f2_on_b_to_h() {
             .collect();
         let rms = (f2.iter().map(|v| v * v).sum::<f64>() / 20.0).sqrt();
         let ratio = rms / expected;
-        println!("{id}: expected-rmse {:.4} mm, F2 over 20 seeds (RMS) {:.4} mm, ratio {ratio:.3}", expected * 1e3, rms * 1e3);
-        if id == "a" {
-            assert!(ratio > 1.1 || ratio < 0.9, "a: ratio {ratio}");
-        } else {
-            assert!((ratio - 1.0).abs() < 0.1, "{id}: ratio {ratio}");
-        }
+        println!(
+            "{id}: expected-rmse {:.4} mm, F2 over 20 seeds (RMS) {:.4} mm, ratio {ratio:.3}",
+            expected * 1e3,
+            rms * 1e3
+        );
+        assert!((ratio - 1.0).abs() < 0.1, "{id}: ratio {ratio}");
     }
 }
 
@@ -657,7 +722,11 @@ fn expected_rmse_predicts_the_seed_averaged_f2_on_b_to_h() {
 fn held_out_figures_are_the_objective_on_fresh_seeds() {
     use emtsim::experiments::layout_objective::held_out_seeds;
     assert_eq!(held_out_seeds(1), vec![2, 3, 4, 5, 6]);
-    for objective in [Objective::MinRmse, Objective::ExpectedRmse, Objective::MaxVoltage] {
+    for objective in [
+        Objective::MinRmse,
+        Objective::ExpectedRmse,
+        Objective::MaxVoltage,
+    ] {
         let options = OptimizerOptions {
             max_evals: 120,
             seed: 4,
@@ -675,7 +744,11 @@ fn held_out_figures_are_the_objective_on_fresh_seeds() {
             } else {
                 let again = evaluate_objective(&best, objective, *s).unwrap();
                 assert!((v / again - 1.0).abs() < 1e-12, "{objective} seed {s}");
-                assert_ne!(*v, opt.best_value(), "{objective}: a fresh seed is other noise");
+                assert_ne!(
+                    *v,
+                    opt.best_value(),
+                    "{objective}: a fresh seed is other noise"
+                );
             }
         }
         assert!(h.min() <= h.mean() && h.mean() <= h.max());
@@ -740,10 +813,17 @@ fn restarts_stop_when_they_stop_paying() {
     assert_eq!(h, &unlimited.history()[..h.len()]);
     // Its last two restarts each gained less than the stated share, and the ones before did not
     // both fail to (or it would have stopped earlier).
-    let starts: Vec<usize> = h.iter().enumerate().filter(|(_, r)| r.restart).map(|(i, _)| i).collect();
+    let starts: Vec<usize> = h
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.restart)
+        .map(|(i, _)| i)
+        .collect();
     let gain = |k: usize| {
         let before = h[starts[k] - 1].best_value;
-        let after = starts.get(k + 1).map_or(h.last().unwrap().best_value, |&i| h[i].best_value);
+        let after = starts
+            .get(k + 1)
+            .map_or(h.last().unwrap().best_value, |&i| h[i].best_value);
         1.0 - after / before
     };
     let n = starts.len();
@@ -752,4 +832,40 @@ fn restarts_stop_when_they_stop_paying() {
     if n >= 3 {
         assert!(gain(n - 3) >= RESTART_MIN_GAIN);
     }
+}
+
+/// Issue 14's check on a reduced budget (800 evaluations each, from preset b in the box, seed 1):
+/// the expected-rmse optimum scores on the 5 held-out seeds at most what the min-rmse optimum
+/// scores there, and its own value predicts its held-out F2 within 10 %. (At the full budgets,
+/// `emtsim optimize`: 0.411 mm against 0.465 mm; see README.)
+#[test]
+fn expected_rmse_optimum_generalises_at_least_as_well_as_the_f2_optimum() {
+    use emtsim::experiments::layout_objective::{held_out, held_out_seeds};
+    let b = preset("b").unwrap();
+    let run = |objective| {
+        let options = OptimizerOptions {
+            max_evals: 800,
+            ..OptimizerOptions::for_objective(objective)
+        };
+        let mut o = LayoutOptimizer::new(&b, objective, Region::Box, options).unwrap();
+        o.run_with_progress(|_| true).unwrap();
+        o
+    };
+    let expected = run(Objective::ExpectedRmse);
+    let f2 = run(Objective::MinRmse);
+    let seeds = held_out_seeds(1);
+    let noise = NoiseModel::Dbw(-100.0);
+    let e_held = held_out(&expected.best_layout(), Objective::MinRmse, noise, &seeds).unwrap();
+    let f_held = f2.held_out().unwrap();
+    println!(
+        "expected-rmse optimum: {:.4} mm, held-out F2 {:.4} mm; min-rmse optimum: {:.4} mm, held-out {:.4} mm",
+        expected.best_value() * 1e3,
+        e_held.mean() * 1e3,
+        f2.best_value() * 1e3,
+        f_held.mean() * 1e3
+    );
+    assert!(e_held.mean() <= f_held.mean());
+    assert!((e_held.mean() / expected.best_value() - 1.0).abs() < 0.1);
+    // The F2 optimum fitted its seed: its own value is optimistic against its held-out mean.
+    assert!(f2.best_value() < f_held.mean());
 }
