@@ -106,3 +106,39 @@ fn no_file_ever_holds_nan_or_inf() {
     assert!(emtsim::sim::csv_io::write_poses(&path, &poses).is_err());
     assert_eq!(std::fs::read_to_string(&path).unwrap(), "old");
 }
+
+#[test]
+fn f2_counts_a_failed_solve_as_at_least_a_metre_not_as_its_small_error() {
+    use emtsim::experiments::layout_objective::{FAILED_SOLVE_PENALTY_M, Objective};
+    use emtsim::sim::{AccuracySweep, NoiseModel, TestVolume};
+    // Layout b with a weak amplifier: at -100 dBW some solves from the truth fail.
+    let mut layout = emtsim::sim::presets::preset("b").unwrap();
+    layout.sensor.amplifier_gain = 1e-3;
+    let seed = 7;
+    let f2 = emtsim::experiments::evaluate_objective(&layout, Objective::MinRmse, seed).unwrap();
+    // The same solves through the accuracy sweep (F2 is its RMS), with the penalty by hand.
+    let sweep = AccuracySweep::new(&layout, TestVolume::paper(), NoiseModel::Dbw(-100.0), seed)
+        .unwrap()
+        .run()
+        .unwrap();
+    let failed = sweep.poses.iter().filter(|p| !p.solve.converged).count();
+    assert!(failed > 0, "the case needs failed solves");
+    let sum: f64 = sweep
+        .poses
+        .iter()
+        .map(|p| {
+            let e2 = p.errors.position_m.powi(2);
+            if p.solve.converged {
+                e2
+            } else {
+                e2.max(FAILED_SOLVE_PENALTY_M.powi(2))
+            }
+        })
+        .sum();
+    let expected = (sum / sweep.poses.len() as f64).sqrt();
+    assert!(
+        (f2 - expected).abs() <= 1e-12 * expected,
+        "F2 {f2} m, expected {expected} m"
+    );
+    assert!(f2 >= FAILED_SOLVE_PENALTY_M * (failed as f64 / 726.0).sqrt());
+}
