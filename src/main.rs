@@ -14,7 +14,11 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(e) => return e,
     };
-    remove_temporaries_on_signals();
+    // `stream` handles SIGINT/SIGTERM itself: it stops serving and exits 0 (its --record file is
+    // written as it goes, not through a temporary).
+    if !matches!(cli.command, Some(emtsim::cli::Command::Stream(_))) {
+        remove_temporaries_on_signals();
+    }
     if cli.command.is_some() && !stdout_is_open() {
         eprintln!(
             "emtsim: error: standard output is closed; the results would be lost (redirect it to \

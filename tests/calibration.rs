@@ -1,4 +1,4 @@
-//! Tests of the transmitter-pose calibration (paper section 2.2, SPEC "Calibration experiment").
+//! Tests of the transmitter-pose calibration (paper section 2.2, docs/MODEL.md "Calibration").
 
 use assert_cmd::Command;
 use emtsim::experiments::calibration::{

@@ -32,8 +32,14 @@ fn subcommands() -> Vec<(String, clap::Command)> {
 }
 
 /// The commands known to take a layout; the walk must find at least these.
-const TAKE_A_LAYOUT: [&str; 10] = [
+const TAKE_A_LAYOUT: [&str; 16] = [
     "accuracy",
+    "coil-geometry",
+    "stream",
+    "experiment model-mismatch",
+    "experiment roll",
+    "experiment protocol",
+    "experiment distortion",
     "forward",
     "solve",
     "calibrate",

@@ -131,7 +131,7 @@ fn map_covers_the_paper_volume_and_scales_with_sigma() {
 }
 
 /// The check: at five poses of layout (b) at −100 dBW, the RMS position and axis errors
-/// of 2000 noisy solves (each from the true pose, SPEC retries) are within 20% of the bound.
+/// of 2000 noisy solves (each from the true pose, docs/MODEL.md retries) are within 20% of the bound.
 ///
 /// Statistical scatter: for Gaussian errors with covariance eigenvalues λ_i, the sample mean of
 /// |e|² over N draws has relative standard error √(2 Σλ_i²)/Σλ_i/√N ≤ √(2/N) = 3.2% for

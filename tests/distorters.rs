@@ -1,4 +1,4 @@
-//! Distorters (SPEC "Distorters"): the sphere's polarizability against its closed form and
+//! Distorters (docs/MODEL.md "Beyond the paper"): the sphere's polarizability against its closed form and
 //! limits, the induced dipole and the plane images against direct computations, the boundary
 //! conditions on the plane, and the checks of bad input.
 
@@ -49,7 +49,7 @@ fn sphere_polarizability_matches_the_closed_form_from_ka_001_to_100() {
             let z2 = z * z;
             let want = z2 / 10.0 + z2 * z2 / 105.0;
             assert!(rel(alpha, want) < 0.05 * x.powi(4) + 1e-15, "a/δ = {x}");
-            // The SPEC limit α ≈ −j (a/δ)²/5, to its own order (a/δ)².
+            // The docs/MODEL.md limit α ≈ −j (a/δ)²/5, to its own order (a/δ)².
             let lim = Complex64::new(0.0, -x * x / 5.0);
             assert!(rel(alpha, lim) < 0.2 * x * x + 1e-12, "a/δ = {x}");
         }
@@ -70,7 +70,7 @@ fn sphere_polarizability_matches_the_closed_form_from_ka_001_to_100() {
 
 #[test]
 fn skin_depths_of_spec() {
-    // Aluminium 3.5e7 S/m: 2.7 mm; stainless steel 304 1.4e6 S/m: 13.4 mm (SPEC, at 1 kHz).
+    // Aluminium 3.5e7 S/m: 2.7 mm; stainless steel 304 1.4e6 S/m: 13.4 mm (docs/MODEL.md, at 1 kHz).
     assert!((skin_depth_m(1000.0, 3.5e7) * 1e3 - 2.69).abs() < 0.01);
     assert!((skin_depth_m(1000.0, 1.41e6) * 1e3 - 13.4).abs() < 0.05);
     assert_eq!(ferrite_polarizability(1.0), Complex64::new(0.0, 0.0));

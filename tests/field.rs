@@ -1,4 +1,4 @@
-//! The forward model against closed forms and against an independent implementation of SPEC.
+//! The forward model against closed forms and against an independent implementation of docs/MODEL.md.
 
 mod common;
 
@@ -71,13 +71,13 @@ fn field_gradient_matches_finite_differences_and_is_traceless() {
 
 #[test]
 fn spec_constants_are_reproduced() {
-    // SPEC: I_t = 10.9 V / |14.8 + j·2π·1000·1.165e-3| Ω = 0.66016 A.
+    // docs/MODEL.md: I_t = 10.9 V / |14.8 + j·2π·1000·1.165e-3| Ω = 0.66016 A.
     assert!(rel(transmitter_current_a(), 0.66016) < 1e-5);
     let layout = preset("b").unwrap();
     let coil = &layout.coils[0];
-    // SPEC: moment magnitude π N_t I_t R_t² = 0.0965939 A·m².
+    // docs/MODEL.md: moment magnitude π N_t I_t R_t² = 0.0965939 A·m².
     assert!(rel(coil.moment_magnitude(), 0.0965939) < 1e-6);
-    // SPEC: −ω μ_core N_s A_s G · μ0/4π = −0.0102688 V per (A·m²/m³).
+    // docs/MODEL.md: −ω μ_core N_s A_s G · μ0/4π = −0.0102688 V per (A·m²/m³).
     let combined = layout.sensor.volts_per_tesla(layout.frequency_hz) * MU0_OVER_4PI;
     assert!(rel(combined, -0.0102688) < 1e-5, "{combined}");
     assert!(rel(SENSOR_AMPLIFIER_GAIN, 144.398) < 1e-5);
@@ -85,7 +85,7 @@ fn spec_constants_are_reproduced() {
 
 #[test]
 fn mean_voltage_of_layout_b_is_about_59_mv() {
-    // SPEC: "the mean |U| over the 726 test poses of layout (b) is about 59 mV".
+    // docs/MODEL.md: "the mean |U| over the 726 test poses of layout (b) is about 59 mV".
     let model = ForwardModel::new(&preset("b").unwrap()).unwrap();
     let vol = TestVolume::paper();
     let mut u = vec![0.0; 8];
@@ -98,7 +98,7 @@ fn mean_voltage_of_layout_b_is_about_59_mv() {
     assert!((mean_mv - 59.0).abs() < 1.0, "mean |U| = {mean_mv} mV");
 }
 
-/// SPEC's forward model written out independently: no shared code with `ForwardModel`, plain
+/// the model's (docs/MODEL.md) forward model written out independently: no shared code with `ForwardModel`, plain
 /// component arithmetic, constants from their definitions.
 fn independent_voltage(layout: &Layout, coil: usize, pose: &Pose) -> f64 {
     let c = &layout.coils[coil];

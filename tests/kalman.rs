@@ -1,5 +1,5 @@
 //! Tests of the constant-velocity Kalman filter, the RTS smoother and the paper's Kalman experiment
-//! (SPEC "Kalman experiment").
+//! (docs/MODEL.md "Kalman filtering").
 
 use assert_cmd::Command;
 use emtsim::experiments::constant_velocity_kalman::{
@@ -247,7 +247,7 @@ fn process_model_closed_form() {
     }
 }
 
-/// The SPEC Kalman experiment on `layout` at −100 dBW with the default configuration.
+/// The Kalman experiment of docs/MODEL.md on `layout` at −100 dBW with the default configuration.
 fn paper_run(layout: &emtsim::sim::Layout, seed: u64) -> KalmanResult {
     KalmanExperiment::new(
         layout,
@@ -259,7 +259,7 @@ fn paper_run(layout: &emtsim::sim::Layout, seed: u64) -> KalmanResult {
     .run()
 }
 
-/// SPEC "Kalman experiment" on layout b at −100 dBW with fixed seeds: the raw RMS position error
+/// docs/MODEL.md "Kalman filtering" on layout b at −100 dBW with fixed seeds: the raw RMS position error
 /// within 30% of the paper's 5.28 mm, the filtered at least 3× smaller, the smoothed below the
 /// filtered on average; the axis angle errors reduced likewise.
 #[test]
@@ -293,7 +293,7 @@ fn kalman_experiment_matches_the_paper() {
         );
         filt += r.filtered.position_rms_mm;
         smooth += r.smoothed.position_rms_mm;
-        // The samples follow the SPEC trajectory at 1 Hz.
+        // The samples follow the docs/MODEL.md trajectory at 1 Hz.
         let last = r.samples.last().unwrap();
         assert_eq!(last.t_s, 99.0);
         let p = last.truth.position * 1e3;

@@ -1,4 +1,4 @@
-//! The measurement chain (SPEC "The measurement chain"): the demodulator's exactness, its
+//! The measurement chain (docs/MODEL.md "Beyond the paper"): the demodulator's exactness, its
 //! white-noise limit σ√(2/N) (the paper's AWGN model), quantisation and mains, frequency checks,
 //! clipping, and per-coil frequencies.
 

@@ -156,7 +156,7 @@ fn monte_carlo_roll_error_is_within_10_percent_of_the_crlb() {
         );
         assert_eq!(r.failed, 0);
     }
-    // The roll noise falls as the coils open up (SPEC: ∝ 1/sin(α/2)).
+    // The roll noise falls as the coils open up (docs/MODEL.md: ∝ 1/sin(α/2)).
     for w in rows.windows(2) {
         assert!(w[1].roll_crlb_deg < w[0].roll_crlb_deg);
     }

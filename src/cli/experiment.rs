@@ -1,5 +1,5 @@
 //! `emtsim experiment calibration|kalman`: the paper's calibration (sections 4.2, 5.2) and Kalman
-//! (sections 4.3, 5.3) experiments, as SPEC pins them down.
+//! (sections 4.3, 5.3) experiments, as docs/MODEL.md pins them down.
 
 use super::common::{NoiseArgs, OptionalLayoutSource, noise_label, print_json, progress_bar};
 use crate::experiments::calibration::write_history_csv;

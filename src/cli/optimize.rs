@@ -70,8 +70,8 @@ pub struct Args {
     /// The optimised layout (TOML, loadable with --layout).
     #[arg(long, value_name = "OPT.toml")]
     pub out: PathBuf,
-    /// Per-iteration history CSV: iteration,evaluations,best_value,mesh_size,improved,
-    /// held_out_mean,held_out_min,held_out_max (the held-out columns only on the last row).
+    /// Per-iteration history CSV, columns iteration, evaluations, best_value, mesh_size, improved,
+    /// held_out_mean, held_out_min, held_out_max (the held-out columns only on the last row).
     #[arg(long, value_name = "H.csv")]
     pub history: Option<PathBuf>,
     /// Print one JSON object {"objective", "region", "noise_dbw", "seed", "evaluations",

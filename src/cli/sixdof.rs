@@ -231,12 +231,10 @@ pub fn accuracy6_cli(
 /// Options of `emtsim experiment roll`.
 #[derive(clap::Args, Debug)]
 pub struct RollArgs {
-    /// One of the paper's layouts a–h for the transmitters (default b).
-    #[arg(long, value_name = "X", default_value = "b", conflicts_with = "layout")]
-    pub preset: String,
-    /// A layout TOML file for the transmitters (its sensor coils are replaced).
-    #[arg(long, value_name = "FILE")]
-    pub layout: Option<PathBuf>,
+    /// The transmitters (`--preset`, default b, or `--layout`; a layout's sensor coils are
+    /// replaced).
+    #[command(flatten)]
+    pub layout: super::common::OptionalLayoutSource,
     /// Angles between the two coils, degrees.
     #[arg(
         long,
@@ -264,10 +262,7 @@ pub struct RollArgs {
 
 /// Runs `emtsim experiment roll`.
 pub fn run_roll(args: &RollArgs) -> Result<()> {
-    let layout = match &args.layout {
-        Some(p) => crate::sim::layout_file::load_layout(p)?,
-        None => crate::sim::presets::preset(&args.preset)?,
-    };
+    let layout = args.layout.load_or("b")?;
     if args.pose_stride == 0 {
         bail!("--pose-stride: must be at least 1");
     }

@@ -1,6 +1,6 @@
 //! `emtsim solve`: poses from measured voltages (paper eq. 4).
 //!
-//! With `--init`, each row is solved from its initial pose (with the retries of SPEC). Without it,
+//! With `--init`, each row is solved from its initial pose (with the retries of docs/MODEL.md). Without it,
 //! each pose is found without knowing the truth: a coarse grid search over the search box in which
 //! the axis at each grid point comes from linear least squares, then Levenberg–Marquardt from the
 //! best candidates (see `sim::global_search`).

@@ -141,7 +141,7 @@ pub fn run(args: &Args) -> Result<()> {
         .collect();
     println!("Failed solves: {}", failed.join(", "));
     println!(
-        "The paper's orientation figures come from unwrapped angle differences; emtsim wraps them (SPEC)."
+        "The paper's orientation figures come from unwrapped angle differences; emtsim wraps them (docs/MODEL.md)."
     );
     Ok(())
 }

@@ -21,7 +21,7 @@
 //!   is the angle between the mean measured axes of orientations k and k + 1, and its error the
 //!   measured step minus 11.25°: mean, SD (signed) and the largest |error|.
 //!
-//! Every solve starts at the true pose with the retries of SPEC "Pose solving", as the accuracy
+//! Every solve starts at the true pose with the retries of docs/MODEL.md "Pose solving", as the accuracy
 //! experiment does: the figures measure noise and model error, not a lost track. Sample `s` of
 //! grid position `p` draws noise stream `p · samples + s`; the rotation's streams follow the
 //! grid's. The protocol advances one grid position or one orientation per [`AccuracyProtocol::step`].
@@ -33,7 +33,7 @@ use crate::sim::{ForwardModel, Layout, NoiseModel, Pose};
 use glam::DVec3;
 use rayon::prelude::*;
 
-/// Published figures of the NDI Aurora under this protocol (Hummel et al. 2005, SPEC).
+/// Published figures of the NDI Aurora under this protocol (Hummel et al. 2005, docs/MODEL.md).
 pub mod aurora {
     /// Jitter, mm.
     pub const JITTER_MM: f64 = 0.14;

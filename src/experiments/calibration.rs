@@ -1,4 +1,4 @@
-//! Calibration of the transmitter coils' pose errors (paper section 2.2, Bien & Rose 2012; SPEC
+//! Calibration of the transmitter coils' pose errors (paper section 2.2, Bien & Rose 2012; docs/MODEL.md
 //! "Calibration experiment").
 //!
 //! Given the nominal layout, sensor poses known from a reference system and the voltages measured

@@ -1,4 +1,4 @@
-//! The paper's calibration experiment (sections 4.2, 5.2; SPEC "Calibration experiment").
+//! The paper's calibration experiment (sections 4.2, 5.2; docs/MODEL.md "Calibration").
 //!
 //! - Nominal layout: preset (b). True layout: nominal shifted by the Table 2 shifts × `scale`.
 //! - "Measured" voltages: the true layout's voltages at the chosen test poses, plus the noise of
@@ -12,7 +12,7 @@
 //!   angle between the estimated and the true axis (degrees); "before" is the nominal layout.
 //! - Tracking error ([`tracking_summary`]): all 726 test poses, measured with the TRUE layout at
 //!   −100 dBW ([`TRACKING_NOISE_DBW`], seed `seed + 1`, the same noise for the three models),
-//!   solved from the true pose with retries (SPEC "Pose solving") using as model
+//!   solved from the true pose with retries (docs/MODEL.md "Pose solving") using as model
 //!   - `before`: the nominal layout (what a user has without calibration),
 //!   - `after`: the calibrated layout,
 //!   - `unshifted`: the true layout itself, i.e. a system whose model has no pose error: the
@@ -157,7 +157,7 @@ pub fn scaled_table2(scale: f64) -> Vec<[f64; 5]> {
 }
 
 /// The accuracy sweep of `volume` measured with `truth` (plus `noise` with `seed`, stream = pose
-/// index) and solved with `model` from the true pose with retries (SPEC "Pose solving").
+/// index) and solved with `model` from the true pose with retries (docs/MODEL.md "Pose solving").
 pub fn tracking_summary(
     model: &Layout,
     truth: &Layout,

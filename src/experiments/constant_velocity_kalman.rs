@@ -1,5 +1,5 @@
-//! A constant-velocity Kalman filter over the 5-DOF pose (paper section 2.3; SPEC "Kalman
-//! experiment").
+//! A constant-velocity Kalman filter over the 5-DOF pose (paper section 2.3; docs/MODEL.md "Kalman
+//! filtering").
 //!
 //! State `x = (x, y, z, φ, θ, ẋ, ẏ, ż, φ̇, θ̇)` (m, rad, m/s, rad/s); measurement `z = (x, y, z, φ, θ)`
 //! of a pose solve, with its covariance `R` given per update (it varies strongly over a track).

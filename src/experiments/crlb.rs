@@ -127,7 +127,7 @@ pub struct MonteCarloSpread {
 }
 
 /// Solves `draws` noisy measurements of `pose` (noise from [`NoiseModel::stream`]`(seed, d)` for
-/// draw d), each from the true pose with the SPEC retries, and returns the RMS errors: the
+/// draw d), each from the true pose with the retries of docs/MODEL.md, and returns the RMS errors: the
 /// empirical counterpart of [`crlb_at`]. In parallel.
 pub fn monte_carlo_spread(
     model: &ForwardModel,

@@ -1,9 +1,8 @@
 //! The distortion experiment: the accuracy of a layout with metal against the same layout
-//! without, per pose, and whether the tracker could tell (SPEC "Distorters", issue 8).
+//! without, per pose, and whether the tracker could tell (docs/MODEL.md "Beyond the paper", issue 8).
 //!
 //! At every pose the measurement with the distorters and the one without draw the same noise
-//! (same seed and stream), and each is solved from the true pose with the retries of SPEC "Pose
-//! solving", with the tracker's undistorted model. Reported per pose: the position error with and
+//! (same seed and stream), and each is solved from the true pose with the retries of docs/MODEL.md "Pose solving", with the tracker's undistorted model. Reported per pose: the position error with and
 //! without the metal, the fit residual `√F` (eq. 4) of the distorted solve, the quadrature
 //! magnitude `|q| = √(Σ q_i²)` and a distortion flag.
 //!

@@ -1,4 +1,4 @@
-//! The paper's Kalman experiment (sections 4.3, 5.3; SPEC "Kalman experiment").
+//! The paper's Kalman experiment (sections 4.3, 5.3; docs/MODEL.md "Kalman filtering").
 //!
 //! Layout (b), −100 dBW, 1 Hz, 100 samples. The sensor moves from (0, 0, 350) mm at
 //! (1, 2, 3) mm/s, its angles from (φ, θ) = (−180°, −180°) at (1, 2) °/s ([`Trajectory::paper`]).
@@ -122,7 +122,7 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
-    /// SPEC "Kalman experiment": from (0, 0, 350) mm at (1, 2, 3) mm/s, angles from
+    /// docs/MODEL.md "Kalman filtering": from (0, 0, 350) mm at (1, 2, 3) mm/s, angles from
     /// (−180°, −180°) at (1, 2) °/s, 100 samples.
     pub fn paper() -> Self {
         Self {

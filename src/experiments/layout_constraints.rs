@@ -1,4 +1,4 @@
-//! The constraints of the layout optimisation (paper section 3.3, eq. 11; SPEC "Layout
+//! The constraints of the layout optimisation (paper section 3.3, eq. 11; docs/MODEL.md "Layout
 //! optimisation").
 //!
 //! For every layout, both regions:

@@ -1,4 +1,4 @@
-//! The objectives of the layout optimisation (paper section 3.3, SPEC "Layout optimisation").
+//! The objectives of the layout optimisation (paper section 3.3, docs/MODEL.md "Layout optimisation").
 //!
 //! - **F1** ([`Objective::MaxVoltage`], eq. 9): `F1 = 1 / mean|U|`, the mean over the 2178 poses of
 //!   [`TestVolume::optimisation_set`] (the 726 positions with the sensor along z, x and y) and over
@@ -9,7 +9,7 @@
 //!   seed — pose j's stream [`NoiseModel::stream`]`(seed, j)`, exactly as [`AccuracySweep`] draws
 //!   it — so the objective is a deterministic function of the layout, and equal to the RMS
 //!   position error that `emtsim accuracy` reports for the same seed. Each pose is solved from its
-//!   true pose with the SPEC retries ([`solve_with_retries`]); an unconverged solve counts with
+//!   true pose with the retries of docs/MODEL.md ([`solve_with_retries`]); an unconverged solve counts with
 //!   the error it ended with.
 //! - **Axis RMSE** ([`Objective::MinAxisRmse`]): the RMS over the same solves of the angle between
 //!   the true and the estimated sensor axis, radians (degrees at the CLI);

@@ -5,7 +5,7 @@
 //! its x–z plane (`n(0°, α/2)` and `n(180°, α/2)`), the electrical parameters of the layout's
 //! sensor. At every test pose, `draws` noisy measurements (seed, stream `pose · draws + draw`)
 //! are solved from the truth. Reported per α: the RMS roll error over all solves, the RMS over the
-//! poses of the Cramér–Rao roll std ([`crlb6_at`]), and SPEC's approximation
+//! poses of the Cramér–Rao roll std ([`crlb6_at`]), and the model's (docs/MODEL.md) approximation
 //! `σ_axis / (√2 sin(α/2))` with `σ_axis` the per-component axis bound of one coil at the
 //! sensor pose with its position known ([`axis_std_known_position`]: the two coils share the
 //! position, which the 6-DOF fit then measures from both).

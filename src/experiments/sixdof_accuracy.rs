@@ -1,4 +1,4 @@
-//! The accuracy experiment with a 6-DOF sensor (SPEC "6-DOF sensors"): every pose solved from the
+//! The accuracy experiment with a 6-DOF sensor (docs/MODEL.md "Beyond the paper"): every pose solved from the
 //! truth (as the paper's Table 3 sweeps do), errors in position, rotation angle and roll.
 //!
 //! The 6-DOF test poses of a 5-DOF test volume ([`poses6_of`]) keep each pose's position and

@@ -3,7 +3,7 @@
 //!
 //! Input is plain data ([`KalmanTrace`]) so that any filter run can be drawn. The true angles are
 //! drawn as one continuous series and each estimate as the representation of its axis closest to
-//! the true one (SPEC "Conventions"), so neither a 360° wrap nor the (φ + 180°, −θ) flip of a
+//! the true one (docs/MODEL.md "Conventions"), so neither a 360° wrap nor the (φ + 180°, −θ) flip of a
 //! normalised 5-DOF pose draws as a jump.
 
 use super::Figure;

@@ -420,7 +420,7 @@ fn crlb_of(req: &AccuracyRequest) -> Result<CrlbMap, SimError> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::experiments::{RunOutcome, StepUpdate};
+    use super::super::run_events::{RunOutcome, StepUpdate};
     use super::*;
 
     /// A run that panics in its first step, or, when `finished`, in `finish`.

@@ -1,6 +1,5 @@
 //! The accuracy experiment (paper section 3.2, Table 3): for every true pose of a test volume,
-//! simulate the measured voltages (plus noise), solve from the true pose with retries (SPEC "Pose
-//! solving"), and compare.
+//! simulate the measured voltages (plus noise), solve from the true pose with retries (docs/MODEL.md "Pose solving"), and compare.
 //!
 //! Poses run in parallel with rayon. Each pose draws its noise from its own stream
 //! ([`NoiseModel::stream`]), so results are identical for a seed whatever the thread count.
@@ -75,7 +74,11 @@ impl AccuracySweep {
     /// A sweep of `layout` over `volume`. Errors: an invalid layout, a noise level outside
     /// [`super::valid_range::NOISE_DBW`].
     pub fn new(layout: &Layout, volume: TestVolume, noise: NoiseModel, seed: u64) -> Result<Self> {
-        if let Some(db) = noise.dbw() {
+        // With a measurement chain the noise comes from the chain (the sentinel level of
+        // `measurement_simulator::CHAIN_NOISE`), not from a user's dBW.
+        if let Some(db) = noise.dbw()
+            && layout.electronics.is_none()
+        {
             super::valid_range::NOISE_DBW.check_field("noise_dbw", db)?;
         }
         let simulator = MeasurementSimulator::new(layout, noise, seed)?;

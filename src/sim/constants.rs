@@ -1,7 +1,6 @@
-//! Physical constants and the paper's default system parameters (SPEC "The paper's system
-//! constants"). All values SI.
+//! Physical constants and the paper's default system parameters (docs/MODEL.md "Default constants"). All values SI.
 
-/// Vacuum permeability μ0 = 4π·10⁻⁷ H/m (SPEC; the classical value, not the 2019 SI re-measurement).
+/// Vacuum permeability μ0 = 4π·10⁻⁷ H/m (docs/MODEL.md; the classical value, not the 2019 SI re-measurement).
 pub const MU0: f64 = 4.0e-7 * std::f64::consts::PI;
 
 /// μ0 / 4π, the prefactor of the dipole field (eq. 1), in H/m.

@@ -1,6 +1,6 @@
 //! The magnetic dipole field (paper eq. 1) and its spatial gradient.
 //!
-//! `B(x) = μ0/4π · (3 d (m·d)/|d|⁵ − m/|d|³)`, `d = x − r` (SPEC "Forward model"). The field is
+//! `B(x) = μ0/4π · (3 d (m·d)/|d|⁵ − m/|d|³)`, `d = x − r` (docs/MODEL.md "Forward model"). The field is
 //! singular at `d = 0`; these functions return `None` there (|d| below [`MIN_DISTANCE_M`]).
 
 use super::constants::MU0_OVER_4PI;

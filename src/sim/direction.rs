@@ -1,4 +1,4 @@
-//! Axis directions from yaw φ and pitch θ, and the angle conventions of SPEC "Conventions".
+//! Axis directions from yaw φ and pitch θ, and the angle conventions of docs/MODEL.md "Conventions".
 //!
 //! `n(φ, θ) = (sin θ cos φ, sin θ sin φ, cos θ)`. The pairs `(φ, θ)`, `(φ + π, −θ)` and
 //! `(φ + 2πk, θ + 2πm)` describe the same axis; [`normalize_angles`] maps every pair to the
@@ -64,7 +64,7 @@ pub fn wrap_deg(a: f64) -> f64 {
     w
 }
 
-/// Canonical `(φ, θ)` of the same axis: θ ∈ [0, π], φ ∈ (−π, π] (SPEC "Conventions").
+/// Canonical `(φ, θ)` of the same axis: θ ∈ [0, π], φ ∈ (−π, π] (docs/MODEL.md "Conventions").
 pub fn normalize_angles(phi: f64, theta: f64) -> (f64, f64) {
     let t = wrap_angle(theta); // (−π, π]
     if t < 0.0 {
@@ -103,7 +103,7 @@ pub fn rotate_on_sphere(n: DVec3, t: DVec3) -> DVec3 {
 }
 
 /// Unwraps a sequence of angles (radians) so that consecutive values differ by at most π, as a
-/// time series must be before it is filtered (SPEC "Conventions").
+/// time series must be before it is filtered (docs/MODEL.md "Conventions").
 pub fn unwrap_angles(values: &mut [f64]) {
     for i in 1..values.len() {
         let d = wrap_angle(values[i] - values[i - 1]);

@@ -1,4 +1,4 @@
-//! The forward model with distorters (SPEC "Distorters"): complex voltages, time dependence
+//! The forward model with distorters (docs/MODEL.md "Beyond the paper"): complex voltages, time dependence
 //! `e^{jωt}`, demodulated against the coil current.
 //!
 //! `Ũ_i = U_i + Σ_planes U_i^image + Σ_spheres Ũ_i^sphere`, where

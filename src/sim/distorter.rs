@@ -1,4 +1,4 @@
-//! Distorters: metal near the tracker (SPEC "Distorters"), a conducting or ferrite sphere and a
+//! Distorters: metal near the tracker (docs/MODEL.md "Beyond the paper"), a conducting or ferrite sphere and a
 //! perfectly conducting or ideally ferromagnetic half-space. The fields they add are computed by
 //! [`super::distorted_model::DistortedModel`]; this file holds their geometry, materials and
 //! checks.

@@ -1,4 +1,4 @@
-//! Error measures (paper eqs. 7, 8; SPEC "Error measures") and their summaries.
+//! Error measures (paper eqs. 7, 8; docs/MODEL.md "Error measures") and their summaries.
 
 use super::direction::{angle_between, normalize_angles, wrap_angle};
 use super::pose::Pose;

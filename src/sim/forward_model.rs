@@ -1,4 +1,4 @@
-//! The forward model: induced sensor voltages for every transmitter (paper eqs. 1–3, SPEC).
+//! The forward model: induced sensor voltages for every transmitter (paper eqs. 1–3, docs/MODEL.md).
 //!
 //! `U_i = −ω μ_core N_s A_s G · (B_i(x) · n_s)` with the dipole field `B_i` of eq. 1 and the moment
 //! `m_i = π N_t I_t R_t² n_i` of eq. 2. All constants are folded into one scaled moment per coil,

@@ -15,7 +15,7 @@
 //! The candidates are the best local minima of each lattice (no lower point among the 26
 //! neighbours), with a quota per lattice so that the many minima of a near-field lattice do not
 //! crowd out the far field. Every candidate is refined by Levenberg–Marquardt with the retries of
-//! SPEC ([`solve_with_retries`]; the φ-shifted and reversed-axis starts matter here, since the
+//! docs/MODEL.md ([`solve_with_retries`]; the φ-shifted and reversed-axis starts matter here, since the
 //! grid's linear axis can lie in the wrong basin), at most [`SEARCH_ITERATIONS`] iterations per
 //! start. The search stops early only on an exact fit (RMS residual below
 //! [`EXACT_FIT_RELATIVE`] of the RMS voltage): the converged flag is no stop rule, since with the

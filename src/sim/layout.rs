@@ -83,7 +83,7 @@ impl TransmitterCoil {
         axis_from_angles(self.phi, self.theta)
     }
 
-    /// Moment magnitude `π N_t I_t R_t²` in A·m² (eq. 2 without the typo factor, SPEC).
+    /// Moment magnitude `π N_t I_t R_t²` in A·m² (eq. 2 without the typo factor, docs/MODEL.md).
     pub fn moment_magnitude(&self) -> f64 {
         PI * self.turns * self.current_a * self.radius_m * self.radius_m
     }
@@ -99,7 +99,7 @@ impl TransmitterCoil {
     }
 }
 
-/// The sensor coil (eq. 3 and SPEC).
+/// The sensor coil (eq. 3 and docs/MODEL.md).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SensorCoil {
     /// Radius R_s, metres.
@@ -130,7 +130,7 @@ impl SensorCoil {
     }
 
     /// The factor `−ω μ_core N_s A_s G` (V per T) that turns `B·n_s` into the amplified
-    /// signed voltage (eq. 3 with SPEC's core and gain).
+    /// signed voltage (eq. 3 with the model's (docs/MODEL.md) core and gain).
     pub fn volts_per_tesla(&self, frequency_hz: f64) -> f64 {
         -2.0 * PI
             * frequency_hz
@@ -157,7 +157,7 @@ pub struct Layout {
     pub sensor_coils: Vec<super::sensor_coils::SensorCoilPlacement>,
     /// Excitation frequency f, Hz.
     pub frequency_hz: f64,
-    /// Metal near the tracker (SPEC "Distorters"); empty: none.
+    /// Metal near the tracker (docs/MODEL.md "Beyond the paper"); empty: none.
     pub distorters: Vec<super::distorter::Distorter>,
     /// The measurement chain (`[electronics]`); `None`: the paper's AWGN on the amplitudes.
     pub electronics: Option<super::measurement_chain::Electronics>,

@@ -3,7 +3,7 @@
 //! ```toml
 //! name = "b"
 //! description = "single plane, multi-orientation"
-//! [transmitter]            # optional; defaults are the paper's (SPEC)
+//! [transmitter]            # optional; defaults are the paper's (docs/MODEL.md)
 //! radius_mm = 15.0
 //! height_mm = 30.0
 //! turns = 207

@@ -1,4 +1,4 @@
-//! The measurement chain of a tracker (SPEC "The measurement chain", optional `[electronics]`):
+//! The measurement chain of a tracker (docs/MODEL.md "Beyond the paper", optional `[electronics]`):
 //! the sensor signal sampled, digitised and demodulated into one in-phase and one quadrature
 //! amplitude per transmitter.
 //!

@@ -1,4 +1,4 @@
-//! Additive white Gaussian noise on the channel voltages (SPEC "Noise").
+//! Additive white Gaussian noise on the channel voltages (docs/MODEL.md "Noise").
 //!
 //! A level of L dBW is a power of 10^(L/10) W into 1 Ω, so σ = √(10^(L/10)) V; −100 dBW gives
 //! σ = 10 µV. Every pose draws from its own stream (ChaCha8, stream = pose index) so a sweep gives

@@ -1,4 +1,4 @@
-//! The 5-DOF sensor pose `(x, y, z, φ, θ)` (SPEC "Conventions").
+//! The 5-DOF sensor pose `(x, y, z, φ, θ)` (docs/MODEL.md "Conventions").
 
 use super::direction::{axis_from_angles, normalize_angles};
 use glam::DVec3;

@@ -1,4 +1,4 @@
-//! The 6-DOF sensor pose: position and rotation `world_from_sensor` (SPEC "6-DOF sensors").
+//! The 6-DOF sensor pose: position and rotation `world_from_sensor` (docs/MODEL.md "Beyond the paper").
 //!
 //! In files a pose is `x_mm,y_mm,z_mm,qw,qx,qy,qz`: the quaternion scalar first with `qw ≥ 0`
 //! (of the two quaternions `q`, `−q` of one rotation, the one with `qw ≥ 0`).
@@ -72,7 +72,7 @@ impl Pose6 {
     }
 }
 
-/// The errors of a 6-DOF estimate (SPEC "6-DOF sensors").
+/// The errors of a 6-DOF estimate (docs/MODEL.md "Beyond the paper").
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose6Errors {
     /// `|x_est − x_true|`, metres.

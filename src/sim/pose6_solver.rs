@@ -1,5 +1,5 @@
 //! The 6-DOF pose solver: one least-squares fit of position and rotation over all channels of
-//! every sensor coil (SPEC "6-DOF sensors"), Levenberg–Marquardt on ℝ³ × SO(3) with the analytic
+//! every sensor coil (docs/MODEL.md "Beyond the paper"), Levenberg–Marquardt on ℝ³ × SO(3) with the analytic
 //! Jacobian.
 //!
 //! The model follows [`super::pose_solver`]: channel `(c, i)` (sensor coil c, transmitter i) is
@@ -18,7 +18,7 @@
 //! Observability: with every coil axis parallel the roll about it leaves all voltages unchanged
 //! and `JᵀJ` is singular; [`SensorCoilPlacement::check_all`] rejects such sensors. For two coils
 //! at an angle α the roll is measured through the difference of their axes, so its noise grows
-//! as `σ_axis / (√2 sin(α/2))` (SPEC); the Cramér–Rao bound is [`crlb6_at`].
+//! as `σ_axis / (√2 sin(α/2))` (docs/MODEL.md); the Cramér–Rao bound is [`crlb6_at`].
 //!
 //! One [`Pose6Solver::step`] is one LM iteration (Nielsen's damping update, Marquardt scaling).
 //! Without an initial pose, [`initial_pose_from_coils`] solves every coil alone as a 5-DOF
@@ -338,7 +338,7 @@ fn cholesky_solve(m: &[[f64; 6]; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
 }
 
 /// One 6-DOF solve from `initial`; when it does not converge, again from starts 10 mm and 1°
-/// away (as SPEC's retries), keeping the first that converges, else the lowest residual.
+/// away (as the model's (docs/MODEL.md) retries), keeping the first that converges, else the lowest residual.
 pub fn solve6(
     model: &ForwardModel,
     coils: &[SensorCoilPlacement],

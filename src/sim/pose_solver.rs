@@ -11,7 +11,7 @@
 //! well-conditioned everywhere. Angles are converted and normalised only in the report.
 //!
 //! One call of [`PoseSolver::step`] is one LM iteration, so a caller can show progress and stop
-//! between iterations. [`solve_with_retries`] implements SPEC "Pose solving": start at a given
+//! between iterations. [`solve_with_retries`] implements docs/MODEL.md "Pose solving": start at a given
 //! pose, retry from perturbed starts when a solve fails or leaves the half-space z ≥ 0.
 
 use super::direction::{angles_from_axis, rotate_on_sphere, tangent_basis};
@@ -412,7 +412,7 @@ pub fn solve(
     Ok(PoseSolver::new(model, measured, initial, options)?.run())
 }
 
-/// The perturbed starts of SPEC "Pose solving", after `initial` itself: ±10 mm with ±1°, and φ
+/// The perturbed starts of docs/MODEL.md "Pose solving", after `initial` itself: ±10 mm with ±1°, and φ
 /// shifted by ±90°, 180°, 270° and 360°; then the axis reversed, for signals whose sign is lost.
 pub fn retry_starts(initial: &Pose) -> Vec<Pose> {
     let mm = 1e-3;
@@ -435,7 +435,7 @@ pub fn retry_starts(initial: &Pose) -> Vec<Pose> {
     starts
 }
 
-/// SPEC "Pose solving": solve from `initial`; when the solve fails or ends with z < 0, retry from
+/// docs/MODEL.md "Pose solving": solve from `initial`; when the solve fails or ends with z < 0, retry from
 /// [`retry_starts`] and keep the first start that converges in the half-space z ≥ 0, else the
 /// lowest residual. Iterations are summed over the starts tried.
 pub fn solve_with_retries(

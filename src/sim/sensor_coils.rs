@@ -1,4 +1,4 @@
-//! The coils of a 6-DOF sensor (SPEC "6-DOF sensors"): two or more 5-DOF coils at a fixed pose
+//! The coils of a 6-DOF sensor (docs/MODEL.md "Beyond the paper"): two or more 5-DOF coils at a fixed pose
 //! in the sensor frame, as in the NDI Aurora 6DOF tools and the Anser EMT sensor.
 //!
 //! Coil c has the unit axis `a_c = n(φ_c, θ_c)` and the offset `o_c` (m) in the sensor frame. At

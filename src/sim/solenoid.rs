@@ -1,4 +1,4 @@
-//! The field of a solenoid winding: N_t circular turns coaxial with the coil axis (SPEC/README
+//! The field of a solenoid winding: N_t circular turns coaxial with the coil axis (docs/MODEL.md/README
 //! "Field models"): `layers` radial layers of `n = N_t/layers` turns; layer l = 0…L−1 at radius
 //! `R_in + (l + ½)(R_t − R_in)/L`; turn k = 0…n−1 of each layer at axial offset
 //! `(k + ½)·D_t/n − D_t/2`; every turn carries I_t.

@@ -1,4 +1,4 @@
-//! The magnetic polarizability α of a small sphere in a uniform AC field (SPEC "Distorters"),
+//! The magnetic polarizability α of a small sphere in a uniform AC field (docs/MODEL.md "Beyond the paper"),
 //! time dependence `e^{jωt}`: the sphere of radius a in `H0` carries the moment `m = α V H0`,
 //! `V = 4πa³/3`.
 //!

@@ -1,4 +1,4 @@
-//! Sets of sensor poses: the paper's 726-pose test volume (section 3.2, SPEC "Test volume"), the
+//! Sets of sensor poses: the paper's 726-pose test volume (section 3.2, docs/MODEL.md "Test volumes"), the
 //! 2178-pose optimisation set, user grids, and poses read from CSV.
 
 use super::pose::Pose;

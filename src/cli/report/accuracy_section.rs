@@ -93,7 +93,7 @@ pub fn section(
             note: format!(
                 "Each of the paper's 726 poses (x, y −250…250 mm step 50, z 50…550 mm step 100, \
              φ = θ sweeping −180°…180°) is simulated with noise and solved from the true pose \
-             (SPEC \"Pose solving\"). {} poses, {} failed solves.",
+             (docs/MODEL.md \"Pose solving\"). {} poses, {} failed solves.",
                 n, s.failed
             ),
             numbers: vec![

@@ -1,5 +1,5 @@
 //! The calibration section of the report: the paper's calibration experiment (sections 2.2, 4.2,
-//! Fig. 7; SPEC "Calibration experiment") applied to the report's layout.
+//! Fig. 7; docs/MODEL.md "Calibration") applied to the report's layout.
 //!
 //! The true layout is the report's layout plus the Table 2 shifts × 1, × 10 and × 100 (coil i gets
 //! row i mod 8 of the table when the layout does not have 8 coils); the "measured" voltages are the

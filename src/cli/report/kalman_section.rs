@@ -1,4 +1,4 @@
-//! The Kalman section of the report: the paper's tracking experiment (section 4.3, Fig. 9; SPEC
+//! The Kalman section of the report: the paper's tracking experiment (section 4.3, Fig. 9; docs/MODEL.md
 //! "Kalman experiment") on the report's layout with the report's noise level.
 
 use super::{ReportFile, Section, csv_text, f3};

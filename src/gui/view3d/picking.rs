@@ -177,7 +177,7 @@ pub struct HandleSphere {
 
 /// The nearest coil, grid point or handle on the ray. Grid points are spheres of
 /// `point_radius_m`. The handle wins over anything else it overlaps on screen (it is small and
-/// drawn on top) except its own coil's body.
+/// drawn on top) except its own coil's body, and a coil wins over the grid points in front of it.
 pub fn pick(
     ray: &Ray,
     coils: &[super::CoilInstance],
@@ -209,6 +209,12 @@ pub fn pick(
             };
             best = Some(hit.nearer(best));
         }
+    }
+    // A coil under the pointer wins over the grid points in front of it (in the top view every
+    // z layer of the test volume lies over the coils): coils are what a user drags, points only
+    // show their values.
+    if best.is_some() {
+        return best;
     }
     for (i, p) in points.iter().enumerate() {
         if let Some(t) = ray_sphere(ray, p.position_m, point_radius_m) {
@@ -347,5 +353,35 @@ mod tests {
         let hit = pick(&down, &coils, &points, 0.005, None).unwrap();
         assert_eq!(hit.target, PickTarget::Point(0));
         assert!(close(hit.t, 0.995));
+    }
+
+    /// In the top view the grid points of every z layer lie over the coils; pressing a coil's
+    /// body there grabbed the point in front of it, so the drag orbited instead of moving the
+    /// coil (preset b coil 1 under the point at (−50, 50, 550) mm).
+    #[test]
+    fn a_coil_under_a_grid_point_is_picked_in_the_top_view() {
+        let coils = [super::super::CoilInstance {
+            centre_m: Vec3::new(-0.06, 0.05, 0.0),
+            axis: Vec3::Z,
+            radius_m: 0.015,
+            height_m: 0.03,
+            color: egui::Rgba::WHITE,
+            hover_text: String::new(),
+        }];
+        let point = |x: f32| super::super::PointInstance {
+            position_m: Vec3::new(x, 0.05, 0.55),
+            color: egui::Rgba::WHITE,
+            hover_text: String::new(),
+        };
+        let points = [point(-0.055), point(0.05)];
+        let down = Ray::new(Vec3::new(-0.056, 0.05, 2.0), -Vec3::Z);
+        let hit = pick(&down, &coils, &points, 0.006, None).unwrap();
+        assert_eq!(hit.target, PickTarget::Coil(0));
+        assert!(close(hit.t, 2.0 - 0.015), "{}", hit.t);
+        // Off the coils, a point is still picked.
+        let off = Ray::new(Vec3::new(0.05, 0.05, 2.0), -Vec3::Z);
+        let hit = pick(&off, &coils, &points, 0.006, None).unwrap();
+        assert_eq!(hit.target, PickTarget::Point(1));
+        assert!(close(hit.t, 2.0 - 0.556), "{}", hit.t);
     }
 }
