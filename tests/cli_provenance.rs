@@ -96,8 +96,8 @@ fn quick_args(path: &str, dir: &Path) -> Option<Vec<String>> {
             "--noise-dbw",
             "-100",
         ]
-            .map(String::from)
-            .to_vec(),
+        .map(String::from)
+        .to_vec(),
         "experiment distortion" => vec![
             "--preset".into(),
             "b".into(),

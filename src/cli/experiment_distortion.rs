@@ -1,8 +1,8 @@
 //! `emtsim experiment distortion`: accuracy with metal against without, its detection, and the
 //! error against the sensor–metal distance.
 
-use super::common::{NoiseArgs, json_num, parse_grid, print_json, progress_bar};
 use super::common::OptionalLayoutSource;
+use super::common::{NoiseArgs, json_num, parse_grid, print_json, progress_bar};
 use crate::experiments::distortion_experiment::{
     DETECTION_ERROR_M, Detection, DistortionPose, DistortionSetup, SWEEP_DISTANCES_M, SweepPoint,
     error_stats_mm, sweep_distance,

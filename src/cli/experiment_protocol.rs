@@ -1,7 +1,7 @@
 //! `emtsim experiment protocol`: the standard accuracy protocol (Hummel et al. 2005) on a layout.
 
-use super::common::{NoiseArgs, noise_label, print_json, progress_bar};
 use super::common::OptionalLayoutSource;
+use super::common::{NoiseArgs, noise_label, print_json, progress_bar};
 use crate::experiments::accuracy_protocol::{AccuracyProtocol, ProtocolConfig, aurora};
 use crate::sim::constants::PAPER_NOISE_DBW;
 use crate::sim::measurement_simulator::MeasurementSimulator;

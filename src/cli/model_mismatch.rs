@@ -1,7 +1,7 @@
 //! `emtsim experiment model-mismatch`: the error of a field model against a truth model.
 
-use super::common::{NoiseArgs, json_num, noise_label, parse_grid, print_json, progress_bar};
 use super::common::OptionalLayoutSource;
+use super::common::{NoiseArgs, json_num, noise_label, parse_grid, print_json, progress_bar};
 use crate::experiments::model_mismatch::{ModelMismatch, errors_by_layer};
 use crate::sim::csv_io::write_accuracy;
 use crate::sim::field_model::FieldModel;

@@ -264,23 +264,26 @@ pub fn run(args: &Args) -> Result<()> {
         _ => "budget",
     };
     if args.json {
-        let mut v = super::common::with_model(serde_json::json!({
-            "objective": objective.name(),
-            "region": args.region.name(),
-            "noise_dbw": args.noise_dbw,
-            "seed": args.seed,
-            "evaluations": optimizer.evaluations(),
-            "iterations": optimizer.history().len() - 1,
-            "restarts": optimizer.restarts_done(),
-            "stop_reason": stop,
-            "converged": stop == "mesh",
-            "first_search_converged_at": optimizer.first_search_converged_at(),
-            "start_value": json_num(shown(optimizer.start_value())),
-            "best_value": json_num(shown(optimizer.best_value())),
-            "held_out": held_out_json(objective, &held_out),
-            "constraints_satisfied": violations.is_empty(),
-            "elapsed_s": elapsed,
-        }), &start);
+        let mut v = super::common::with_model(
+            serde_json::json!({
+                "objective": objective.name(),
+                "region": args.region.name(),
+                "noise_dbw": args.noise_dbw,
+                "seed": args.seed,
+                "evaluations": optimizer.evaluations(),
+                "iterations": optimizer.history().len() - 1,
+                "restarts": optimizer.restarts_done(),
+                "stop_reason": stop,
+                "converged": stop == "mesh",
+                "first_search_converged_at": optimizer.first_search_converged_at(),
+                "start_value": json_num(shown(optimizer.start_value())),
+                "best_value": json_num(shown(optimizer.best_value())),
+                "held_out": held_out_json(objective, &held_out),
+                "constraints_satisfied": violations.is_empty(),
+                "elapsed_s": elapsed,
+            }),
+            &start,
+        );
         if let Some((mc, h)) = &monte_carlo {
             let mut m = held_out_json(*mc, h);
             m["objective"] = mc.name().into();

@@ -10,8 +10,8 @@ mod calibration_section;
 mod crlb_section;
 mod index;
 mod kalman_section;
-mod report_folder;
 mod model_section;
+mod report_folder;
 
 use super::common::{LayoutSource, NoiseArgs, noise_label};
 use crate::sim::{ErrorSummary, Layout, NoiseModel, Stats};

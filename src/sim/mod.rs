@@ -33,11 +33,11 @@ pub mod pose6_csv;
 pub mod pose6_solver;
 pub mod pose_solver;
 pub mod presets;
+pub mod sensor_coils;
 pub mod size_limits;
 pub mod solenoid;
 pub mod sphere_polarizability;
 pub mod spiral;
-pub mod sensor_coils;
 pub mod test_volume;
 pub mod valid_range;
 

@@ -22,10 +22,8 @@ pub fn section(
     let s = result.summary;
     // The report's files are reproducible: the same inputs give the same bytes, so the summary
     // leaves out `elapsed_s` (the wall time, which `emtsim accuracy --json` reports).
-    let mut json = crate::cli::common::with_model(
-        summary_json(&layout.name, n, noise, seed, &s, 0.0),
-        layout,
-    );
+    let mut json =
+        crate::cli::common::with_model(summary_json(&layout.name, n, noise, seed, &s, 0.0), layout);
     if let Some(o) = json.as_object_mut() {
         o.remove("elapsed_s");
     }
