@@ -119,6 +119,8 @@ pub struct RunOutcome {
 
 /// Events of a run, in order: progress after each step, then exactly one of finished, failed or
 /// cancelled.
+// A few events a second cross the channel; boxing the large variants would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum ExperimentEvent {
     /// A step was taken.

@@ -58,6 +58,8 @@ pub struct AccuracyResult {
 }
 
 /// What the worker sends back.
+// A few responses a second cross the channel; boxing the large variants would buy nothing.
+#[allow(clippy::large_enum_variant)]
 pub enum Response {
     /// Progress of an accuracy sweep (poses done, total).
     AccuracyProgress {
