@@ -384,23 +384,7 @@ impl KalmanExperiment {
                 MeasurementCov::from_diagonal(&Measurement::new(p2, p2, p2, a2, a2))
             }
             MeasurementStd::FromNoiseLevel => {
-                let sigma = self.noise.sigma_v().max(1e-9);
-                let n = self.model.n_coils();
-                let mut u = vec![0.0; n];
-                let mut jac = vec![[0.0; 5]; n];
-                let prior = Measurement::new(1.0, 1.0, 1.0, 1.0 / (PI * PI), 1.0 / (PI * PI));
-                let mut info = MeasurementCov::from_diagonal(&prior);
-                if self.model.jacobian(z, &mut u, &mut jac).is_ok() {
-                    for row in &jac {
-                        let j = Measurement::from_column_slice(row);
-                        info += j * j.transpose() / (sigma * sigma);
-                    }
-                }
-                // The prior makes `info` positive definite; the fallback is the prior itself.
-                info.cholesky().map_or_else(
-                    || MeasurementCov::from_diagonal(&prior.map(|v| 1.0 / v)),
-                    |c| c.inverse(),
-                )
+                measurement_cov_from_noise(&self.model, self.noise, z)
             }
         }
     }
@@ -660,4 +644,32 @@ pub fn kalman_csv_rows(result: &KalmanResult) -> Vec<Vec<String>> {
 pub fn write_kalman_csv(path: &std::path::Path, result: &KalmanResult) -> Result<(), SimError> {
     let header: Vec<String> = KALMAN_CSV_HEADER.iter().map(|s| s.to_string()).collect();
     crate::sim::csv_io::write_rows(path, &header, kalman_csv_rows(result))
+}
+
+/// The linearised measurement covariance of a 5-DOF solve at the pose `z` (unwrapped angles):
+/// `R = (JᵀJ/σ² + prior)⁻¹`, with `J` the analytic Jacobian of the voltages (eq. 4), σ the
+/// noise per channel (floored at 1 nV) and a prior of 1 m and π rad per coordinate that keeps the
+/// information matrix positive definite (the fallback is the prior itself, e.g. on a coil).
+/// Units m² and rad².
+pub fn measurement_cov_from_noise(
+    model: &ForwardModel,
+    noise: NoiseModel,
+    z: &Pose,
+) -> MeasurementCov {
+    let sigma = noise.sigma_v().max(1e-9);
+    let n = model.n_coils();
+    let mut u = vec![0.0; n];
+    let mut jac = vec![[0.0; 5]; n];
+    let prior = Measurement::new(1.0, 1.0, 1.0, 1.0 / (PI * PI), 1.0 / (PI * PI));
+    let mut info = MeasurementCov::from_diagonal(&prior);
+    if model.jacobian(z, &mut u, &mut jac).is_ok() {
+        for row in &jac {
+            let j = Measurement::from_column_slice(row);
+            info += j * j.transpose() / (sigma * sigma);
+        }
+    }
+    info.cholesky().map_or_else(
+        || MeasurementCov::from_diagonal(&prior.map(|v| 1.0 / v)),
+        |c| c.inverse(),
+    )
 }

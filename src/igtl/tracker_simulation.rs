@@ -18,6 +18,7 @@ use super::shortest_rotation::rotation_z_to;
 use crate::experiments::constant_velocity_kalman::{
     ConstantVelocityKalman, Measurement, MeasurementCov, ProcessNoise,
 };
+use crate::experiments::kalman_experiment::measurement_cov_from_noise;
 use crate::sim::direction::{axis_from_angles, closest_equivalent};
 use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
 use crate::sim::pose6::Pose6;
@@ -27,7 +28,6 @@ use crate::sim::{ForwardModel, Layout, NoiseModel, Pose, SimError};
 use glam::{DQuat, DVec3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use std::f64::consts::PI;
 
 /// The random stream of the dropouts (the noise uses streams 0, 1, 2, … per sample).
 const DROPOUT_STREAM: u64 = 1 << 63;
@@ -270,24 +270,9 @@ impl TrackerSimulation {
         }
     }
 
-    /// `R = (JᵀJ/σ² + prior)⁻¹` at `z` (σ floored at 1 nV; prior 1 m and π rad per coordinate).
+    /// `R` at `z`: [`measurement_cov_from_noise`], as the Kalman experiment linearises it.
     fn measurement_cov(&self, z: &Pose) -> MeasurementCov {
-        let sigma = self.noise.sigma_v().max(1e-9);
-        let n = self.model.n_coils();
-        let mut u = vec![0.0; n];
-        let mut jac = vec![[0.0; 5]; n];
-        let prior = Measurement::new(1.0, 1.0, 1.0, 1.0 / (PI * PI), 1.0 / (PI * PI));
-        let mut info = MeasurementCov::from_diagonal(&prior);
-        if self.model.jacobian(z, &mut u, &mut jac).is_ok() {
-            for row in &jac {
-                let j = Measurement::from_column_slice(row);
-                info += j * j.transpose() / (sigma * sigma);
-            }
-        }
-        info.cholesky().map_or_else(
-            || MeasurementCov::from_diagonal(&prior.map(|v| 1.0 / v)),
-            |c| c.inverse(),
-        )
+        measurement_cov_from_noise(&self.model, self.noise, z)
     }
 }
 
