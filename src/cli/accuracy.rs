@@ -54,14 +54,24 @@ pub fn run(args: &Args) -> Result<()> {
     let n = volume.len();
     let sweep = AccuracySweep::new(&layout, volume, noise, args.seed)?;
     let bar = progress_bar(n as u64, "accuracy");
-    let result = sweep.run_with_progress(|done, _| {
+    let report = |done: usize, _| {
         bar.set_position(done as u64);
         true
-    })?;
-    bar.finish_and_clear();
-    if let Some(path) = &args.csv {
-        write_accuracy(path, &result.poses)?;
-    }
+    };
+    // Without --csv only the summary is kept (24 bytes a pose, see `run_summary_with_progress`).
+    let summary = match &args.csv {
+        Some(path) => {
+            let result = sweep.run_with_progress(report)?;
+            bar.finish_and_clear();
+            write_accuracy(path, &result.poses)?;
+            result.summary
+        }
+        None => {
+            let summary = sweep.run_summary_with_progress(report)?;
+            bar.finish_and_clear();
+            summary
+        }
+    };
     let elapsed = start.elapsed().as_secs_f64();
     if args.json {
         print_json(&summary_json(
@@ -69,7 +79,7 @@ pub fn run(args: &Args) -> Result<()> {
             n,
             noise,
             args.seed,
-            &result.summary,
+            &summary,
             elapsed,
         ))?;
     } else {
@@ -83,7 +93,7 @@ pub fn run(args: &Args) -> Result<()> {
         if !layout.description.is_empty() {
             println!("{}", layout.description);
         }
-        print!("{}", summary_table(&result.summary));
+        print!("{}", summary_table(&summary));
         println!("elapsed {elapsed:.3} s");
     }
     Ok(())

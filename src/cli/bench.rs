@@ -1,7 +1,8 @@
 //! `emtsim bench`: the speed figures of the core, measured in-process.
 
 use super::table3::table3;
-use crate::sim::pose_solver::solve_with_retries;
+use crate::sim::global_search::GlobalSearch;
+use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
 use crate::sim::presets::preset;
 use crate::sim::{AccuracySweep, ForwardModel, NoiseModel, TestVolume};
 use anyhow::Result;
@@ -14,6 +15,10 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Also measure each fast path beside the code it replaced, in this process (CSV writing and
+    /// reading, the search's lattice scan, the sweep's loop).
+    #[arg(long, conflicts_with = "gui")]
+    pub compare: bool,
     /// Benchmark the workbench instead: open its window under the current display, drag a coil
     /// for `--frames` frames and report the frame times and the latency from an edit to its map.
     #[arg(long)]
@@ -32,6 +37,25 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// Seconds of the fastest of `reps` runs of `f`.
+fn best_of(reps: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
+    let mut best = f64::INFINITY;
+    for _ in 0..reps {
+        let t = Instant::now();
+        f()?;
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    Ok(best)
+}
+
+/// Runs `f` on a pool of one thread (the per-core figures).
+fn one_thread<T: Send>(f: impl FnOnce() -> T + Send) -> Result<T> {
+    Ok(rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()?
+        .install(f))
+}
+
 /// Runs `emtsim bench`.
 pub fn run(args: &Args) -> Result<()> {
     if args.gui {
@@ -44,8 +68,10 @@ pub fn run(args: &Args) -> Result<()> {
         .map(|j| sweep.measured(j))
         .collect::<Result<_, _>>()?;
 
-    // One solve: the median over 5 passes of the 726 test poses, each timed per pose.
+    // One solve from the true pose (a near start): the median over 5 passes of the 726 test
+    // poses, each timed per pose, and the mean of the whole passes.
     let mut per_solve = Vec::new();
+    let t_all = Instant::now();
     for _ in 0..5 {
         for (j, u) in measured.iter().enumerate() {
             let t = Instant::now();
@@ -58,6 +84,7 @@ pub fn run(args: &Args) -> Result<()> {
             per_solve.push(t.elapsed().as_secs_f64());
         }
     }
+    let solve_mean_us = t_all.elapsed().as_secs_f64() / per_solve.len() as f64 * 1e6;
     let solve_us = median(per_solve) * 1e6;
 
     // Field evaluations: one channel's voltage at one pose.
@@ -72,6 +99,24 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let evals = (reps * sweep.volume.len() * model.n_coils()) as f64;
     let evals_per_s = evals / t.elapsed().as_secs_f64();
+
+    // The 726-pose sweep on one thread, per pose (best of 5), against the mean solve.
+    let sweep_s = one_thread(|| best_of(5, || Ok(drop(black_box(sweep.run()?)))))??;
+    let sweep_us = sweep_s / sweep.volume.len() as f64 * 1e6;
+
+    // `solve` without --init at -100 dBW, one thread, the first 100 paper poses.
+    let search = GlobalSearch::default();
+    let search_ms = one_thread(|| -> Result<f64> {
+        let prepared = search.prepare(&model);
+        let t = Instant::now();
+        for u in measured.iter().take(100) {
+            black_box(prepared.solve(u, SolverOptions::default())?);
+        }
+        Ok(t.elapsed().as_secs_f64() / 100.0 * 1e3)
+    })??;
+
+    // `emtsim forward` on 10^6 poses, in-process: read, compute, write (all threads).
+    let csv = csv_figures(&layout)?;
 
     let t = Instant::now();
     black_box(table3(1)?);
@@ -90,20 +135,46 @@ pub fn run(args: &Args) -> Result<()> {
         runs.push(t.elapsed().as_secs_f64());
     }
     let table3_process_s = median(runs);
+    let compare = if args.compare {
+        Some(super::bench_compare::compare(&layout, &sweep, &measured)?)
+    } else {
+        None
+    };
 
     if args.json {
-        super::common::print_json(&serde_json::json!({
+        let mut v = serde_json::json!({
             "solve_median_us": solve_us,
+            "solve_mean_us": solve_mean_us,
             "field_evaluations_per_s": evals_per_s,
+            "sweep_us_per_pose_one_thread": sweep_us,
+            "sweep_to_solve_ratio": sweep_us / solve_mean_us,
+            "solve_search_ms_per_pose": search_ms,
+            "forward_1e6_poses_s": csv.forward_s,
+            "csv_write_1e6x8_s": csv.write_s,
+            "csv_read_1e6x5_s": csv.read_s,
             "table3_wall_s": table3_s,
             "table3_process_wall_s": table3_process_s,
             "threads": rayon::current_num_threads(),
-        }))?;
+            "avx2": cfg!(target_arch = "x86_64") && avx2(),
+        });
+        if let Some(c) = compare {
+            v["compare"] = c.json();
+        }
+        super::common::print_json(&v)?;
     } else {
-        println!("one solve (layout b, -100 dBW, median of 3630): {solve_us:.2} us");
+        println!("one solve (layout b, -100 dBW, median of 3630): {solve_us:.2} us (mean {solve_mean_us:.2} us)");
         println!(
             "field evaluations (one channel at one pose):    {:.1} million/s",
             evals_per_s / 1e6
+        );
+        println!(
+            "726-pose sweep on one thread:                   {sweep_us:.2} us a pose ({:.2}x the mean solve)",
+            sweep_us / solve_mean_us
+        );
+        println!("solve without --init (b, -100 dBW, 1 thread):   {search_ms:.3} ms a pose");
+        println!(
+            "emtsim forward, 10^6 poses, in-process:         {:.3} s (write 8e6 numbers {:.3} s, read 5e6 {:.3} s)",
+            csv.forward_s, csv.write_s, csv.read_s
         );
         println!(
             "table3 (5808 solves, {} threads), in-process:   {:.1} ms",
@@ -114,8 +185,83 @@ pub fn run(args: &Args) -> Result<()> {
             "emtsim table3 as a new process (median of 5):  {:.1} ms",
             table3_process_s * 1e3
         );
+        if let Some(c) = compare {
+            print!("{}", c.table());
+        }
     }
     Ok(())
+}
+
+fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The CSV figures: `emtsim forward` on 10^6 poses in-process, and the writer and reader alone.
+struct CsvFigures {
+    forward_s: f64,
+    write_s: f64,
+    read_s: f64,
+}
+
+/// 10^6 poses over the paper's volume (a 100×100×100 grid with the paper's orientation sweep).
+pub(super) fn million_poses() -> Vec<crate::sim::Pose> {
+    let grid = crate::sim::test_volume::GridSpec::from_ranges(
+        [-250.0, -250.0, 50.0],
+        [245.0, 245.0, 545.0],
+        [5.0, 5.0, 5.0],
+    )
+    .expect("a valid grid");
+    TestVolume::grid_with_sweep("bench", grid).poses
+}
+
+fn csv_figures(layout: &crate::sim::Layout) -> Result<CsvFigures> {
+    let dir = tempfile::tempdir()?;
+    let layout_path = dir.path().join("layout.toml");
+    let poses_path = dir.path().join("poses.csv");
+    let out_path = dir.path().join("voltages.csv");
+    crate::sim::layout_file::save_layout(layout, &layout_path)?;
+    let poses = million_poses();
+    crate::sim::csv_io::write_poses(&poses_path, &poses)?;
+    let args = super::forward::Args {
+        layout: layout_path,
+        poses: poses_path.clone(),
+        noise_dbw: None,
+        seed: 1,
+        out: out_path.clone(),
+    };
+    let forward_s = best_of(3, || super::forward::run(&args))?;
+    let voltages = crate::sim::csv_io::read_numeric_csv_flat(
+        &out_path,
+        &crate::sim::csv_io::voltage_header(8),
+    )?;
+    let write_s = best_of(3, || {
+        Ok(crate::sim::csv_io::write_voltages_flat(
+            &out_path, 8, &voltages,
+        )?)
+    })?;
+    let header: Vec<String> = crate::sim::csv_io::POSES_HEADER
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let read_s = best_of(3, || {
+        black_box(crate::sim::csv_io::read_numeric_csv_flat(
+            &poses_path,
+            &header,
+        )?);
+        Ok(())
+    })?;
+    Ok(CsvFigures {
+        forward_s,
+        write_s,
+        read_s,
+    })
 }
 
 /// `emtsim bench --gui`: the workbench's frame times while a coil is dragged.

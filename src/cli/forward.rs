@@ -1,6 +1,6 @@
 //! `emtsim forward`: simulated voltages for poses (paper eqs. 1–3).
 
-use crate::sim::csv_io::{read_poses, write_voltages};
+use crate::sim::csv_io::{read_poses, write_voltages_flat};
 use crate::sim::layout_file::load_layout;
 use crate::sim::{ForwardModel, NoiseModel, SimError};
 use anyhow::{Result, bail};
@@ -38,23 +38,35 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let noise = NoiseModel::from_dbw(args.noise_dbw);
     let model = ForwardModel::new(&layout)?;
-    let voltages: Vec<Vec<f64>> = poses
-        .par_iter()
+    let k = model.n_coils();
+    let mut voltages = vec![0.0; poses.len() * k];
+    // The first pose on a coil centre, if any (the lowest index, whatever the thread count).
+    let on_coil = voltages
+        .par_chunks_mut(k.max(1))
+        .zip(poses.par_iter())
         .enumerate()
-        .map(|(j, pose)| {
-            let mut u = model.voltages_vec(pose).map_err(|e| match e {
-                SimError::PoseOnCoil { coil, .. } => SimError::File {
-                    path: args.poses.clone(),
-                    line: j + 2,
-                    field: "x_mm,y_mm,z_mm".into(),
-                    reason: format!("the pose is at the centre of coil {coil}, where the dipole field is singular"),
-                },
-                other => other,
-            })?;
-            noise.apply_indexed(&mut u, args.seed, j as u64);
-            Ok(u)
+        .filter_map(|(j, (u, pose))| match model.voltages(pose, u) {
+            Ok(()) => {
+                noise.apply_indexed(u, args.seed, j as u64);
+                None
+            }
+            Err(e) => Some((j, e)),
         })
-        .collect::<Result<_, SimError>>()?;
-    write_voltages(&args.out, &voltages)?;
+        .min_by_key(|(j, _)| *j);
+    if let Some((j, e)) = on_coil {
+        return Err(match e {
+            SimError::PoseOnCoil { coil, .. } => SimError::File {
+                path: args.poses.clone(),
+                line: j + 2,
+                field: "x_mm,y_mm,z_mm".into(),
+                reason: format!(
+                    "the pose is at the centre of coil {coil}, where the dipole field is singular"
+                ),
+            },
+            other => other,
+        }
+        .into());
+    }
+    write_voltages_flat(&args.out, k, &voltages)?;
     Ok(())
 }

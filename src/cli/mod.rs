@@ -6,6 +6,7 @@
 
 pub mod accuracy;
 pub mod bench;
+pub mod bench_compare;
 pub mod calibrate;
 pub mod common;
 pub mod crlb;

@@ -1,15 +1,16 @@
 //! `emtsim solve`: poses from measured voltages (paper eq. 4).
 //!
-//! With `--init`, each row is solved from its initial pose (with the retries of SPEC). Without it,
+//! With `--init`, each row is solved from its initial pose (with the retries of SPEC); when every
+//! start from it fails, the row is solved as without `--init` and the better of the two kept. Without it,
 //! each pose is found without knowing the truth: a coarse grid search over the search box in which
 //! the axis at each grid point comes from linear least squares, then Levenberg–Marquardt from the
 //! best candidates (see `sim::global_search`).
 
 use super::common::progress_bar;
 use crate::sim::csv_io::{read_poses, read_voltages, write_solves};
-use crate::sim::global_search::GlobalSearch;
+use crate::sim::global_search::{GlobalSearch, solve_from_guess};
 use crate::sim::layout_file::load_layout;
-use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
+use crate::sim::pose_solver::SolverOptions;
 use crate::sim::{ForwardModel, SolveReport};
 use anyhow::{Result, bail};
 use glam::DVec3;
@@ -63,8 +64,25 @@ pub fn run(args: &Args) -> Result<()> {
         residual_tol_v: args.residual_tol_v,
         ..SolverOptions::default()
     };
-    let bar = progress_bar(voltages.len() as u64, "solve");
-    let reports: Vec<SolveReport> = match &args.init {
+    let b = &args.search_mm;
+    if b.len() != 6
+        || b.iter().any(|v| !v.is_finite())
+        || b[0] >= b[1]
+        || b[2] >= b[3]
+        || b[4] >= b[5]
+    {
+        bail!("--search-mm: expected xmin,xmax,ymin,ymax,zmin,zmax with each min below its max");
+    }
+    if args.search_step_mm.is_nan() || args.search_step_mm <= 0.0 {
+        bail!("--search-step-mm: {} must be positive", args.search_step_mm);
+    }
+    let search = GlobalSearch {
+        min: DVec3::new(b[0], b[2], b[4]) * 1e-3,
+        max: DVec3::new(b[1], b[3], b[5]) * 1e-3,
+        step_m: args.search_step_mm * 1e-3,
+        ..GlobalSearch::default()
+    };
+    let init = match &args.init {
         Some(path) => {
             let init = read_poses(path)?;
             if init.len() != voltages.len() {
@@ -76,41 +94,31 @@ pub fn run(args: &Args) -> Result<()> {
                     voltages.len()
                 );
             }
-            voltages
-                .par_iter()
-                .zip(&init)
-                .map(|(u, p)| {
-                    bar.inc(1);
-                    solve_with_retries(&model, u, p, options)
-                })
-                .collect::<Result<_, _>>()?
+            Some(init)
         }
+        None => None,
+    };
+    let bar = progress_bar(voltages.len() as u64, "solve");
+    // The lattices of the search depend only on the layout: prepared once for all rows, and only
+    // built with --init when some row needs the fallback.
+    let prepared = std::sync::OnceLock::new();
+    let prepared = || prepared.get_or_init(|| search.prepare(&model));
+    let reports: Vec<SolveReport> = match &init {
+        Some(init) => voltages
+            .par_iter()
+            .zip(init)
+            .map(|(u, p)| {
+                bar.inc(1);
+                solve_from_guess(&model, u, p, options, prepared)
+            })
+            .collect::<Result<_, _>>()?,
         None => {
-            let b = &args.search_mm;
-            if b.len() != 6
-                || b.iter().any(|v| !v.is_finite())
-                || b[0] >= b[1]
-                || b[2] >= b[3]
-                || b[4] >= b[5]
-            {
-                bail!(
-                    "--search-mm: expected xmin,xmax,ymin,ymax,zmin,zmax with each min below its max"
-                );
-            }
-            if args.search_step_mm.is_nan() || args.search_step_mm <= 0.0 {
-                bail!("--search-step-mm: {} must be positive", args.search_step_mm);
-            }
-            let search = GlobalSearch {
-                min: DVec3::new(b[0], b[2], b[4]) * 1e-3,
-                max: DVec3::new(b[1], b[3], b[5]) * 1e-3,
-                step_m: args.search_step_mm * 1e-3,
-                ..GlobalSearch::default()
-            };
+            let prepared = prepared();
             voltages
                 .par_iter()
                 .map(|u| {
                     bar.inc(1);
-                    search.solve(&model, u, options)
+                    prepared.solve(u, options)
                 })
                 .collect::<Result<_, _>>()?
         }

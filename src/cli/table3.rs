@@ -33,8 +33,8 @@ pub fn table3(seed: u64) -> Result<Vec<(String, ErrorSummary, f64)>> {
             NoiseModel::Dbw(-100.0),
             seed,
         )?;
-        let r = sweep.run()?;
-        out.push((id.to_string(), r.summary, start.elapsed().as_secs_f64()));
+        let summary = sweep.run_summary_with_progress(|_, _| true)?;
+        out.push((id.to_string(), summary, start.elapsed().as_secs_f64()));
     }
     Ok(out)
 }

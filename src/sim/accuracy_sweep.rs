@@ -2,11 +2,14 @@
 //! simulate the measured voltages (plus noise), solve from the true pose with retries (SPEC "Pose
 //! solving"), and compare.
 //!
-//! Poses run in parallel with rayon. Each pose draws its noise from its own stream
-//! ([`NoiseModel::stream`]), so results are identical for a seed whatever the thread count.
+//! Poses run in one parallel loop with rayon (progress from an atomic counter). Each pose draws
+//! its noise from its own stream ([`NoiseModel::stream`]) and results are stored by pose index, so
+//! they are identical for a seed whatever the thread count. Without per-pose output,
+//! [`AccuracySweep::run_summary_with_progress`] keeps only the three errors of each pose.
 
 use super::error::{Result, SimError};
-use super::error_metrics::{ErrorSummary, PoseErrors};
+use super::channel_buf::ChannelBuf;
+use super::error_metrics::{ErrorColumns, ErrorSummary, PoseErrors};
 use super::forward_model::ForwardModel;
 use super::layout::Layout;
 use super::noise::NoiseModel;
@@ -15,6 +18,8 @@ use super::pose_solver::{SolveReport, SolverOptions, solve_with_retries};
 use super::test_volume::TestVolume;
 use rayon::prelude::*;
 use std::ops::Range;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Duration;
 
 /// The result at one true pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,20 +86,27 @@ impl AccuracySweep {
 
     /// The simulated measurement at pose `j`: the model's voltages plus that pose's noise.
     pub fn measured(&self, j: usize) -> Result<Vec<f64>> {
-        let pose = &self.volume.poses[j];
         let mut u = vec![0.0; self.model.n_coils()];
-        self.model.voltages(pose, &mut u).map_err(|e| match e {
+        self.measured_into(j, &mut u)?;
+        Ok(u)
+    }
+
+    /// [`Self::measured`] into `u` (one value per channel), without allocating.
+    pub fn measured_into(&self, j: usize, u: &mut [f64]) -> Result<()> {
+        let pose = &self.volume.poses[j];
+        self.model.voltages(pose, u).map_err(|e| match e {
             SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil { pose: j, coil },
             other => other,
         })?;
-        self.noise.apply_indexed(&mut u, self.seed, j as u64);
-        Ok(u)
+        self.noise.apply_indexed(u, self.seed, j as u64);
+        Ok(())
     }
 
     /// The result at pose `j`.
     pub fn run_pose(&self, j: usize) -> Result<PoseResult> {
         let truth = self.volume.poses[j];
-        let measured = self.measured(j)?;
+        let mut measured = ChannelBuf::<f64>::new(self.model.n_coils());
+        self.measured_into(j, &mut measured)?;
         let solve = solve_with_retries(&self.model, &measured, &truth, self.options)?;
         Ok(PoseResult {
             truth: truth.normalized(),
@@ -110,27 +122,103 @@ impl AccuracySweep {
 
     /// The whole sweep.
     pub fn run(&self) -> Result<SweepResult> {
-        self.run_with_progress(|_, _| true)
+        Ok(SweepResult::from_poses(self.run_range(0..self.volume.len())?))
     }
 
-    /// The whole sweep in chunks; `progress(done, total)` is called after each chunk and stops the
-    /// sweep with [`SimError::Cancelled`] when it returns false.
+    /// The whole sweep in one parallel loop; `progress(done, total)` is called on the calling
+    /// thread about every 20 ms while it runs (from an atomic counter the workers increment) and
+    /// once at the end, and stops the sweep with [`SimError::Cancelled`] when it returns false.
+    /// Called from inside a rayon pool, it is called once, at the end.
     pub fn run_with_progress(
         &self,
-        mut progress: impl FnMut(usize, usize) -> bool,
+        progress: impl FnMut(usize, usize) -> bool,
     ) -> Result<SweepResult> {
         let n = self.volume.len();
-        let chunk = 128;
-        let mut poses = Vec::with_capacity(n);
-        let mut start = 0;
-        while start < n {
-            let end = (start + chunk).min(n);
-            poses.extend(self.run_range(start..end)?);
-            start = end;
-            if !progress(start, n) {
-                return Err(SimError::Cancelled);
-            }
-        }
+        let poses = with_progress(n, progress, |done, cancel| {
+            (0..n)
+                .into_par_iter()
+                .map(|j| {
+                    if cancel.load(Ordering::Relaxed) {
+                        return Err(SimError::Cancelled);
+                    }
+                    let r = self.run_pose(j);
+                    done.fetch_add(1, Ordering::Relaxed);
+                    r
+                })
+                .collect::<Result<Vec<_>>>()
+        })?;
         Ok(SweepResult::from_poses(poses))
     }
+
+    /// The summary of the whole sweep without keeping the per-pose results: 24 bytes a pose (the
+    /// three errors, for exact medians and percentiles), not the `PoseResult`'s 160. The same
+    /// numbers as `run_with_progress(progress)?.summary`, bit for bit.
+    pub fn run_summary_with_progress(
+        &self,
+        progress: impl FnMut(usize, usize) -> bool,
+    ) -> Result<ErrorSummary> {
+        let n = self.volume.len();
+        let mut columns = ErrorColumns::zeroed(n);
+        let failed = AtomicUsize::new(0);
+        with_progress(n, progress, |done, cancel| {
+            columns.par_rows().enumerate().try_for_each(|(j, row)| {
+                if cancel.load(Ordering::Relaxed) {
+                    return Err(SimError::Cancelled);
+                }
+                let r = self.run_pose(j)?;
+                row.set(&r.errors);
+                if !r.solve.converged {
+                    failed.fetch_add(1, Ordering::Relaxed);
+                }
+                done.fetch_add(1, Ordering::Relaxed);
+                Ok(())
+            })
+        })?;
+        Ok(columns.summary(failed.into_inner()))
+    }
+}
+
+/// Runs `work(done, cancel)` and reports progress on the calling thread (see
+/// [`AccuracySweep::run_with_progress`]). `work` increments `done` per pose and stops early when
+/// `cancel` is set.
+fn with_progress<T: Send>(
+    n: usize,
+    mut progress: impl FnMut(usize, usize) -> bool,
+    work: impl FnOnce(&AtomicUsize, &AtomicBool) -> Result<T> + Send,
+) -> Result<T> {
+    let done = AtomicUsize::new(0);
+    let cancel = AtomicBool::new(false);
+    let result = if rayon::current_thread_index().is_some() {
+        // Inside a pool: this thread is one of its workers and must take part in the loop.
+        work(&done, &cancel)
+    } else {
+        let finished = AtomicBool::new(false);
+        let me = std::thread::current();
+        let mut result = None;
+        rayon::in_place_scope(|s| {
+            s.spawn(|_| {
+                result = Some(work(&done, &cancel));
+                finished.store(true, Ordering::Release);
+                me.unpark();
+            });
+            while !finished.load(Ordering::Acquire) {
+                std::thread::park_timeout(Duration::from_millis(20));
+                if !finished.load(Ordering::Acquire)
+                    && !cancel.load(Ordering::Relaxed)
+                    && !progress(done.load(Ordering::Relaxed), n)
+                {
+                    cancel.store(true, Ordering::Relaxed);
+                }
+            }
+        });
+        result.unwrap_or(Err(SimError::Cancelled))
+    };
+    if cancel.load(Ordering::Relaxed) {
+        return Err(SimError::Cancelled);
+    }
+    let value = result?;
+    if !progress(n, n) {
+        return Err(SimError::Cancelled);
+    }
+    Ok(value)
 }

@@ -5,6 +5,7 @@
 use super::accuracy_sweep::PoseResult;
 use super::atomic_write::write_atomic;
 use super::error::{Result, SimError};
+use super::float_format::{push_bool, push_f64, push_usize};
 use super::pose::Pose;
 use super::pose_solver::SolveReport;
 use std::io::Write;
@@ -57,6 +58,29 @@ fn file_err(path: &Path, line: usize, field: &str, reason: impl Into<String>) ->
 
 /// Reads a CSV of finite numbers with exactly the header `expected`; rows of f64.
 pub fn read_numeric_csv(path: &Path, expected: &[String]) -> Result<Vec<Vec<f64>>> {
+    let flat = read_numeric_csv_flat(path, expected)?;
+    Ok(flat.chunks(expected.len().max(1)).map(<[f64]>::to_vec).collect())
+}
+
+/// [`read_numeric_csv`] with the values row-major in one vector (`expected.len()` per row).
+///
+/// A file in the plain form emtsim writes is parsed in parallel chunks
+/// ([`super::csv_fast_path::parse_numeric`]); any other file, and every bad one, goes through the
+/// `csv` crate, which names the line and field of an error.
+pub fn read_numeric_csv_flat(path: &Path, expected: &[String]) -> Result<Vec<f64>> {
+    if let Ok(bytes) = std::fs::read(path)
+        && let Some(values) = super::csv_fast_path::parse_numeric(&bytes, expected)
+    {
+        return Ok(values);
+    }
+    Ok(read_numeric_csv_checked(path, expected)?
+        .into_iter()
+        .flatten()
+        .collect())
+}
+
+/// The `csv` crate path of [`read_numeric_csv`]: every error message comes from here.
+fn read_numeric_csv_checked(path: &Path, expected: &[String]) -> Result<Vec<Vec<f64>>> {
     let file = std::fs::File::open(path).map_err(|source| SimError::Io {
         path: path.to_path_buf(),
         source,
@@ -125,8 +149,8 @@ pub fn read_numeric_csv(path: &Path, expected: &[String]) -> Result<Vec<Vec<f64>
 /// Reads a poses file (`x_mm,y_mm,z_mm,phi_deg,theta_deg`).
 pub fn read_poses(path: &Path) -> Result<Vec<Pose>> {
     let header: Vec<String> = POSES_HEADER.iter().map(|s| s.to_string()).collect();
-    Ok(read_numeric_csv(path, &header)?
-        .into_iter()
+    Ok(read_numeric_csv_flat(path, &header)?
+        .chunks_exact(5)
         .map(|r| Pose::from_mm_deg(r[0], r[1], r[2], r[3], r[4]))
         .collect())
 }
@@ -164,38 +188,85 @@ fn num(v: f64) -> String {
     format!("{v}")
 }
 
+/// Writes `n_rows` rows under `header`, atomically, formatting in parallel chunks:
+/// `row(j, buf)` appends row `j` (comma-separated, no line end). The bytes are those of
+/// [`write_rows`] for the same fields (no field of these files needs quoting).
+fn write_rows_fast<F>(path: &Path, header: &[String], n_rows: usize, row: F) -> Result<()>
+where
+    F: Fn(usize, &mut Vec<u8>) + Sync,
+{
+    let chunks = super::csv_fast_path::format_rows(n_rows, row);
+    write_atomic(path, |w| {
+        w.write_all(header.join(",").as_bytes())?;
+        w.write_all(b"\n")?;
+        for c in &chunks {
+            w.write_all(c)?;
+        }
+        Ok(())
+    })
+}
+
+/// Appends `values` comma-separated.
+fn push_fields(buf: &mut Vec<u8>, values: &[f64]) {
+    for (i, &v) in values.iter().enumerate() {
+        if i > 0 {
+            buf.push(b',');
+        }
+        push_f64(buf, v);
+    }
+}
+
 /// Writes a poses file.
 pub fn write_poses(path: &Path, poses: &[Pose]) -> Result<()> {
     let header: Vec<String> = POSES_HEADER.iter().map(|s| s.to_string()).collect();
-    write_rows(path, &header, poses.iter().map(|p| p.to_mm_deg().map(num)))
+    write_rows_fast(path, &header, poses.len(), |j, buf| {
+        push_fields(buf, &poses[j].to_mm_deg());
+    })
 }
 
 /// Writes a voltages file.
 pub fn write_voltages(path: &Path, voltages: &[Vec<f64>]) -> Result<()> {
     let n = voltages.first().map_or(0, Vec::len);
-    write_rows(
+    if n == 0 {
+        return write_rows(
+            path,
+            &voltage_header(n),
+            voltages
+                .iter()
+                .map(|r| r.iter().map(|&v| num(v)).collect::<Vec<_>>()),
+        );
+    }
+    write_rows_fast(path, &voltage_header(n), voltages.len(), |j, buf| {
+        push_fields(buf, &voltages[j]);
+    })
+}
+
+/// Writes a voltages file from row-major values, `n_coils` per row.
+pub fn write_voltages_flat(path: &Path, n_coils: usize, voltages: &[f64]) -> Result<()> {
+    if n_coils == 0 {
+        return write_voltages(path, &[]);
+    }
+    write_rows_fast(
         path,
-        &voltage_header(n),
-        voltages
-            .iter()
-            .map(|r| r.iter().map(|&v| num(v)).collect::<Vec<_>>()),
+        &voltage_header(n_coils),
+        voltages.len() / n_coils,
+        |j, buf| push_fields(buf, &voltages[j * n_coils..(j + 1) * n_coils]),
     )
 }
 
 /// Writes the solve output (`x_mm,…,residual_v,iterations,converged`).
 pub fn write_solves(path: &Path, solves: &[SolveReport]) -> Result<()> {
     let header: Vec<String> = SOLVE_HEADER.iter().map(|s| s.to_string()).collect();
-    write_rows(
-        path,
-        &header,
-        solves.iter().map(|s| {
-            let mut r: Vec<String> = s.pose.to_mm_deg().map(num).to_vec();
-            r.push(num(s.residual_v));
-            r.push(s.iterations.to_string());
-            r.push(s.converged.to_string());
-            r
-        }),
-    )
+    write_rows_fast(path, &header, solves.len(), |j, buf| {
+        let s = &solves[j];
+        push_fields(buf, &s.pose.to_mm_deg());
+        buf.push(b',');
+        push_f64(buf, s.residual_v);
+        buf.push(b',');
+        push_usize(buf, s.iterations);
+        buf.push(b',');
+        push_bool(buf, s.converged);
+    })
 }
 
 /// One accuracy-report row: true pose, estimate, errors (mm, degrees), converged.
@@ -209,8 +280,28 @@ pub fn accuracy_row(p: &PoseResult) -> Vec<String> {
     r
 }
 
+/// [`accuracy_row`] appended to a byte buffer, comma-separated.
+fn push_accuracy_row(buf: &mut Vec<u8>, p: &PoseResult) {
+    push_fields(buf, &p.truth.to_mm_deg());
+    buf.push(b',');
+    push_fields(buf, &p.solve.pose.to_mm_deg());
+    buf.push(b',');
+    push_fields(
+        buf,
+        &[
+            p.errors.position_m * 1e3,
+            p.errors.orientation_rad.to_degrees(),
+            p.errors.axis_rad.to_degrees(),
+        ],
+    );
+    buf.push(b',');
+    push_bool(buf, p.solve.converged);
+}
+
 /// Writes the accuracy report of a sweep.
 pub fn write_accuracy(path: &Path, results: &[PoseResult]) -> Result<()> {
     let header: Vec<String> = ACCURACY_HEADER.iter().map(|s| s.to_string()).collect();
-    write_rows(path, &header, results.iter().map(accuracy_row))
+    write_rows_fast(path, &header, results.len(), |j, buf| {
+        push_accuracy_row(buf, &results[j]);
+    })
 }

@@ -2,6 +2,7 @@
 
 use super::direction::{angle_between, normalize_angles, wrap_angle};
 use super::pose::Pose;
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// The errors of one estimated pose against the truth.
@@ -67,15 +68,26 @@ impl Stats {
                 median: f64::NAN,
             };
         }
+        Self::of_in_place(&mut values.to_vec())
+    }
+
+    /// [`Self::of`] without a copy: `values` is left sorted. The sums run in the given order
+    /// first, so the figures are those of [`Self::of`] bit for bit.
+    pub fn of_in_place(values: &mut [f64]) -> Self {
+        if values.is_empty() {
+            return Self::of(values);
+        }
         let n = values.len() as f64;
-        let mut sorted = values.to_vec();
-        sorted.sort_by(f64::total_cmp);
+        let mean = values.iter().sum::<f64>() / n;
+        let rms = (values.iter().map(|v| v * v).sum::<f64>() / n).sqrt();
+        // Equal keys under `total_cmp` are equal bits, so an unstable sort gives the same order.
+        values.par_sort_unstable_by(f64::total_cmp);
         Self {
-            mean: values.iter().sum::<f64>() / n,
-            rms: (values.iter().map(|v| v * v).sum::<f64>() / n).sqrt(),
-            max: *sorted.last().unwrap(),
-            p95: quantile_sorted(&sorted, 0.95),
-            median: quantile_sorted(&sorted, 0.5),
+            mean,
+            rms,
+            max: values[values.len() - 1],
+            p95: quantile_sorted(values, 0.95),
+            median: quantile_sorted(values, 0.5),
         }
     }
 
@@ -115,6 +127,66 @@ impl ErrorSummary {
             position_mm: pick(|e| e.position_m, 1e3),
             orientation_deg: pick(|e| e.orientation_rad, 180.0 / std::f64::consts::PI),
             axis_deg: pick(|e| e.axis_rad, 180.0 / std::f64::consts::PI),
+            failed,
+        }
+    }
+}
+
+/// The three errors of every pose of a sweep, one column each (24 bytes a pose): what an exact
+/// [`ErrorSummary`] needs, without the rest of the per-pose results.
+#[derive(Clone, Debug, Default)]
+pub struct ErrorColumns {
+    position_m: Vec<f64>,
+    orientation_rad: Vec<f64>,
+    axis_rad: Vec<f64>,
+}
+
+/// One pose's place in [`ErrorColumns`].
+pub struct ErrorRow<'a> {
+    position_m: &'a mut f64,
+    orientation_rad: &'a mut f64,
+    axis_rad: &'a mut f64,
+}
+
+impl ErrorRow<'_> {
+    /// Stores `e`.
+    pub fn set(self, e: &PoseErrors) {
+        *self.position_m = e.position_m;
+        *self.orientation_rad = e.orientation_rad;
+        *self.axis_rad = e.axis_rad;
+    }
+}
+
+impl ErrorColumns {
+    /// Columns for `n` poses, all zero.
+    pub fn zeroed(n: usize) -> Self {
+        Self {
+            position_m: vec![0.0; n],
+            orientation_rad: vec![0.0; n],
+            axis_rad: vec![0.0; n],
+        }
+    }
+
+    /// The rows in pose order, to fill in parallel.
+    pub fn par_rows(&mut self) -> impl IndexedParallelIterator<Item = ErrorRow<'_>> {
+        self.position_m
+            .par_iter_mut()
+            .zip(self.orientation_rad.par_iter_mut())
+            .zip(self.axis_rad.par_iter_mut())
+            .map(|((p, o), a)| ErrorRow {
+                position_m: p,
+                orientation_rad: o,
+                axis_rad: a,
+            })
+    }
+
+    /// The summary, equal bit for bit to [`ErrorSummary::of`] of the same errors in the same order.
+    pub fn summary(mut self, failed: usize) -> ErrorSummary {
+        let deg = 180.0 / std::f64::consts::PI;
+        ErrorSummary {
+            position_mm: Stats::of_in_place(&mut self.position_m).scaled(1e3),
+            orientation_deg: Stats::of_in_place(&mut self.orientation_rad).scaled(deg),
+            axis_deg: Stats::of_in_place(&mut self.axis_rad).scaled(deg),
             failed,
         }
     }

@@ -187,9 +187,9 @@ impl ForwardModel {
     pub fn jacobian(&self, pose: &Pose, voltages: &mut [f64], jac: &mut [[f64; 5]]) -> Result<()> {
         let axis = axis_from_angles(pose.phi, pose.theta);
         let (n_phi, n_theta) = axis_derivatives(pose.phi, pose.theta);
-        let mut buf = vec![ChannelDerivatives::default(); self.n_coils()];
+        let mut buf = super::channel_buf::ChannelBuf::<ChannelDerivatives>::new(self.n_coils());
         self.derivatives_at(pose.position, axis, &mut buf)?;
-        for ((u, j), c) in voltages.iter_mut().zip(jac.iter_mut()).zip(&buf) {
+        for ((u, j), c) in voltages.iter_mut().zip(jac.iter_mut()).zip(buf.iter()) {
             *u = c.voltage;
             *j = [
                 c.d_position.x,

@@ -36,7 +36,9 @@ use super::error::Result;
 use super::forward_model::ForwardModel;
 use super::pose::Pose;
 use super::pose_solver::{PoseSolver, SolveReport, SolverOptions, solve_with_retries};
-use glam::{DMat3, DVec3};
+use super::search_lattice::PreparedLattice;
+use glam::DVec3;
+use std::sync::OnceLock;
 
 /// An RMS residual per channel below this fraction of the RMS measured voltage counts as an exact
 /// fit (noise-free data): no other candidate can do better, so the search stops there.
@@ -115,131 +117,32 @@ impl Default for GlobalSearch {
     }
 }
 
-/// One scanned lattice: the seed (pose with the best axis, and its cost) of every point, `None`
-/// outside the box or where the axis is undetermined; index `(c · n1 + b) · n0 + a`.
-struct Lattice {
-    dims: [usize; 3],
-    /// Whether the fastest index `a` wraps around (azimuth).
-    wraps: bool,
-    seeds: Vec<Option<(Pose, f64)>>,
-}
-
-impl Lattice {
-    /// The points with no lower neighbour among the 26 (ties broken by index).
-    fn local_minima(&self, out: &mut Vec<(Pose, f64)>) {
-        let [n0, n1, n2] = self.dims;
-        let cost = |k: usize| self.seeds[k].map_or(f64::INFINITY, |s| s.1);
-        for c in 0..n2 {
-            for b in 0..n1 {
-                for a in 0..n0 {
-                    let k = (c * n1 + b) * n0 + a;
-                    let Some(seed) = self.seeds[k] else { continue };
-                    let mut is_min = true;
-                    'n: for dc in -1i64..=1 {
-                        for db in -1i64..=1 {
-                            for da in -1i64..=1 {
-                                if (da, db, dc) == (0, 0, 0) {
-                                    continue;
-                                }
-                                let (mut ja, jb, jc) =
-                                    (a as i64 + da, b as i64 + db, c as i64 + dc);
-                                if self.wraps {
-                                    ja = ja.rem_euclid(n0 as i64);
-                                }
-                                if ja < 0
-                                    || jb < 0
-                                    || jc < 0
-                                    || ja >= n0 as i64
-                                    || jb >= n1 as i64
-                                    || jc >= n2 as i64
-                                {
-                                    continue;
-                                }
-                                let j = (jc as usize * n1 + jb as usize) * n0 + ja as usize;
-                                let cj = cost(j);
-                                if cj < seed.1 || (cj == seed.1 && j < k) {
-                                    is_min = false;
-                                    break 'n;
-                                }
-                            }
-                        }
-                    }
-                    if is_min {
-                        out.push(seed);
-                    }
-                }
-            }
-        }
-    }
-}
-
 impl GlobalSearch {
-    /// The grid-search seed and its residual norm at one position.
-    fn seed_at(
-        model: &ForwardModel,
-        measured: &[f64],
-        p: DVec3,
-        fields: &mut [DVec3],
-        u: &mut [f64],
-    ) -> Option<(Pose, f64)> {
-        model.axis_gradients_at(p, fields).ok()?;
-        let mut mtm = DMat3::ZERO;
-        let mut mtu = DVec3::ZERO;
-        for (f, m) in fields.iter().zip(measured) {
-            mtm += DMat3::from_cols(*f * f.x, *f * f.y, *f * f.z);
-            mtu += *f * *m;
-        }
-        if mtm.determinant().abs() < 1e-300 {
-            return None;
-        }
-        let n = (mtm.inverse() * mtu).try_normalize()?;
-        for (o, f) in u.iter_mut().zip(fields.iter()) {
-            *o = f.dot(n);
-        }
-        let cost: f64 = u.iter().zip(measured).map(|(a, b)| (a - b) * (a - b)).sum();
-        let (phi, theta) = super::direction::angles_from_axis(n)?;
-        Some((Pose::new(p, phi, theta), cost))
-    }
-
     fn in_box(&self, p: DVec3) -> bool {
         p.cmpge(self.min).all() && p.cmple(self.max).all()
     }
 
     /// The Cartesian grid over the box.
-    fn grid(&self, model: &ForwardModel, measured: &[f64]) -> Lattice {
+    fn grid(&self, model: &ForwardModel) -> PreparedLattice {
         let count = |a: f64, b: f64| ((b - a) / self.step_m).floor().max(0.0) as usize + 1;
         let dims = [
             count(self.min.x, self.max.x),
             count(self.min.y, self.max.y),
             count(self.min.z, self.max.z),
         ];
-        let mut fields = vec![DVec3::ZERO; model.n_coils()];
-        let mut u = vec![0.0; model.n_coils()];
-        let mut seeds = Vec::with_capacity(dims.iter().product());
-        for iz in 0..dims[2] {
-            for iy in 0..dims[1] {
-                for ix in 0..dims[0] {
-                    let p = self.min + DVec3::new(ix as f64, iy as f64, iz as f64) * self.step_m;
-                    seeds.push(Self::seed_at(model, measured, p, &mut fields, &mut u));
-                }
-            }
-        }
-        Lattice {
-            dims,
-            wraps: false,
-            seeds,
-        }
+        let points = (0..dims[2]).flat_map(move |iz| {
+            (0..dims[1]).flat_map(move |iy| {
+                (0..dims[0]).map(move |ix| {
+                    Some(self.min + DVec3::new(ix as f64, iy as f64, iz as f64) * self.step_m)
+                })
+            })
+        });
+        PreparedLattice::new(model, dims, false, points)
     }
 
     /// The spherical lattice around coil `i`: index a = azimuth, b = polar angle, c = radius.
     /// `None` when no point of it is in the box.
-    fn shells(
-        &self,
-        model: &ForwardModel,
-        measured: &[f64],
-        i: usize,
-        density: Density,
-    ) -> Option<Lattice> {
+    fn shells(&self, model: &ForwardModel, i: usize, density: Density) -> Option<PreparedLattice> {
         let centre = model.coil_centre(i);
         let r_min = SHELL_RADII_STEPS.0 * self.step_m;
         let r_max = SHELL_RADII_STEPS.1 * self.step_m;
@@ -251,81 +154,136 @@ impl GlobalSearch {
         let n_polar = (180.0 / density.shell_angle_step_deg).round() as usize;
         let n_azimuth = 2 * n_polar;
         let step = density.shell_angle_step_deg.to_radians();
-        let mut fields = vec![DVec3::ZERO; model.n_coils()];
-        let mut u = vec![0.0; model.n_coils()];
-        let mut seeds = Vec::with_capacity(n_r * n_polar * n_azimuth);
-        for c in 0..n_r {
+        let points = (0..n_r).flat_map(move |c| {
             let r = r_min * density.shell_ratio.powi(c as i32);
-            for b in 0..n_polar {
+            (0..n_polar).flat_map(move |b| {
                 let polar = (b as f64 + 0.5) * step;
-                for a in 0..n_azimuth {
+                (0..n_azimuth).map(move |a| {
                     let azimuth = a as f64 * step;
                     let p = centre + r * super::direction::axis_from_angles(azimuth, polar);
-                    seeds.push(if self.in_box(p) {
-                        Self::seed_at(model, measured, p, &mut fields, &mut u)
-                    } else {
-                        None
-                    });
-                }
-            }
+                    self.in_box(p).then_some(p)
+                })
+            })
+        });
+        Some(PreparedLattice::new(
+            model,
+            [n_azimuth, n_polar, n_r],
+            true,
+            points,
+        ))
+    }
+
+    /// Precomputes the lattices of this search for `model` (the fine pass's on first use), to
+    /// solve many measurements of one layout.
+    pub fn prepare<'a>(&self, model: &'a ForwardModel) -> PreparedSearch<'a> {
+        PreparedSearch {
+            search: *self,
+            model,
+            grid: self.grid(model),
+            coarse: (0..model.n_coils())
+                .map(|i| self.shells(model, i, COARSE))
+                .collect(),
+            fine: OnceLock::new(),
         }
-        Some(Lattice {
-            dims: [n_azimuth, n_polar, n_r],
-            wraps: true,
-            seeds,
-        })
     }
 
     /// The starting poses, best first: the `candidates` best local minima of the grid and the
     /// `candidates_per_coil` best of each coil's spherical lattice (a quota each, so that the many
     /// minima of a near-field lattice do not crowd out the far field).
     pub fn candidates(&self, model: &ForwardModel, measured: &[f64]) -> Vec<Pose> {
-        let grid = self.grid_minima(model, measured);
-        self.candidates_at(model, measured, COARSE, &grid)
+        let prepared = self.prepare(model);
+        let grid = prepared.grid_minima(measured);
+        prepared.candidates_at(measured, COARSE, &grid)
     }
 
-    /// The local minima of the Cartesian grid, best first. The grid does not depend on the
-    /// [`Density`], so both passes of [`Self::solve`] share one scan.
-    fn grid_minima(&self, model: &ForwardModel, measured: &[f64]) -> Vec<(Pose, f64)> {
-        let mut minima = Vec::new();
-        self.grid(model, measured).local_minima(&mut minima);
-        minima.sort_by(|a, b| a.1.total_cmp(&b.1));
-        minima
-    }
-
-    /// The starting poses at `density`, best first: the best of `grid` (from
-    /// [`Self::grid_minima`]) and of each coil's spherical lattice, a quota each.
-    fn candidates_at(
-        &self,
-        model: &ForwardModel,
-        measured: &[f64],
-        density: Density,
-        grid: &[(Pose, f64)],
-    ) -> Vec<Pose> {
-        let q = density.quota_factor;
-        let mut all: Vec<(Pose, f64)> = grid.iter().take(self.candidates * q).copied().collect();
-        for i in 0..model.n_coils() {
-            if let Some(l) = self.shells(model, measured, i, density) {
-                let mut minima = Vec::new();
-                l.local_minima(&mut minima);
-                minima.sort_by(|a, b| a.1.total_cmp(&b.1));
-                minima.truncate(self.candidates_per_coil * q);
-                all.extend(minima);
-            }
-        }
-        all.sort_by(|a, b| a.1.total_cmp(&b.1));
-        all.into_iter().map(|s| s.0).collect()
-    }
-
-    /// Solves `measured` without an initial guess.
+    /// Solves `measured` without an initial guess. To solve many measurements of one layout,
+    /// [`Self::prepare`] once and call [`PreparedSearch::solve`].
     pub fn solve(
         &self,
         model: &ForwardModel,
         measured: &[f64],
         options: SolverOptions,
     ) -> Result<SolveReport> {
-        let grid = self.grid_minima(model, measured);
-        let starts = self.candidates_at(model, measured, COARSE, &grid);
+        self.prepare(model).solve(measured, options)
+    }
+}
+
+/// A [`GlobalSearch`] with the lattices of one layout precomputed ([`PreparedLattice`]): the
+/// fields and `(MᵀM)⁻¹` at every point, which do not depend on the measurement.
+#[derive(Debug)]
+pub struct PreparedSearch<'a> {
+    search: GlobalSearch,
+    model: &'a ForwardModel,
+    grid: PreparedLattice,
+    coarse: Vec<Option<PreparedLattice>>,
+    fine: OnceLock<Vec<Option<PreparedLattice>>>,
+}
+
+impl PreparedSearch<'_> {
+    /// The spherical lattices of every coil at `density`.
+    fn shells(&self, density: Density) -> &[Option<PreparedLattice>] {
+        if density == COARSE {
+            &self.coarse
+        } else {
+            self.fine.get_or_init(|| {
+                (0..self.model.n_coils())
+                    .map(|i| self.search.shells(self.model, i, FINE))
+                    .collect()
+            })
+        }
+    }
+
+    /// The local minima of `lattice` for `measured`, best first.
+    fn minima(lattice: &PreparedLattice, measured: &[f64]) -> Vec<(u32, f64)> {
+        let mut costs = Vec::new();
+        lattice.scan(measured, &mut costs);
+        let mut minima = Vec::new();
+        lattice.local_minima(&costs, &mut minima);
+        minima.sort_by(|a, b| a.1.total_cmp(&b.1));
+        minima
+    }
+
+    /// The local minima of the Cartesian grid, best first. The grid does not depend on the
+    /// [`Density`], so both passes of [`Self::solve`] share one scan.
+    fn grid_minima(&self, measured: &[f64]) -> Vec<(Pose, f64)> {
+        Self::minima(&self.grid, measured)
+            .into_iter()
+            .filter_map(|(s, c)| Some((self.grid.seed(s, measured)?, c)))
+            .collect()
+    }
+
+    /// The starting poses at `density`, best first: the best of `grid` (from
+    /// [`Self::grid_minima`]) and of each coil's spherical lattice, a quota each.
+    fn candidates_at(
+        &self,
+        measured: &[f64],
+        density: Density,
+        grid: &[(Pose, f64)],
+    ) -> Vec<Pose> {
+        let q = density.quota_factor;
+        let mut all: Vec<(Pose, f64)> = grid
+            .iter()
+            .take(self.search.candidates * q)
+            .copied()
+            .collect();
+        for l in self.shells(density).iter().flatten() {
+            let mut minima = Self::minima(l, measured);
+            minima.truncate(self.search.candidates_per_coil * q);
+            all.extend(
+                minima
+                    .into_iter()
+                    .filter_map(|(s, c)| Some((l.seed(s, measured)?, c))),
+            );
+        }
+        all.sort_by(|a, b| a.1.total_cmp(&b.1));
+        all.into_iter().map(|s| s.0).collect()
+    }
+
+    /// Solves `measured` without an initial guess.
+    pub fn solve(&self, measured: &[f64], options: SolverOptions) -> Result<SolveReport> {
+        let model = self.model;
+        let grid = self.grid_minima(measured);
+        let starts = self.candidates_at(measured, COARSE, &grid);
         let rms_measured =
             (measured.iter().map(|v| v * v).sum::<f64>() / measured.len().max(1) as f64).sqrt();
         let exact = |r: &SolveReport| {
@@ -353,7 +311,7 @@ impl GlobalSearch {
         }
         let near_coil = |p: DVec3| {
             (0..model.n_coils())
-                .any(|i| model.coil_centre(i).distance(p) <= SHELL_RADII_STEPS.1 * self.step_m)
+                .any(|i| model.coil_centre(i).distance(p) <= SHELL_RADII_STEPS.1 * self.search.step_m)
         };
         let best_so_far = ends.iter().min_by(|a, b| {
             key(a)
@@ -363,7 +321,7 @@ impl GlobalSearch {
         let second_pass = best_so_far.is_some_and(|b| !b.converged || near_coil(b.pose.position));
         if !found_exact && second_pass {
             // The second, finer pass (starts already tried are skipped).
-            for start in self.candidates_at(model, measured, FINE, &grid) {
+            for start in self.candidates_at(measured, FINE, &grid) {
                 if starts
                     .iter()
                     .any(|s| s.position.distance(start.position) < 1e-9)
@@ -417,4 +375,29 @@ impl GlobalSearch {
         best.iterations = iterations;
         Ok(best)
     }
+}
+
+/// `solve --init`: [`solve_with_retries`] from `initial`; when every start fails (no end converged
+/// in the half-space z ≥ 0), the search without a guess (`search()`, prepared on first need) and
+/// the better of the two: the search's end when it converged or has the lower residual.
+///
+/// On random layouts, noise-free, from guesses 10 mm / 5° off, about one pose in 36,600 ended
+/// unconverged 11 mm away (residual 23 mV) before this fallback (issue 12); the search finds it.
+pub fn solve_from_guess<'p, 'm: 'p>(
+    model: &ForwardModel,
+    measured: &[f64],
+    initial: &Pose,
+    options: SolverOptions,
+    search: impl FnOnce() -> &'p PreparedSearch<'m>,
+) -> Result<SolveReport> {
+    let r = solve_with_retries(model, measured, initial, options)?;
+    if r.converged {
+        return Ok(r);
+    }
+    let s = search().solve(measured, options)?;
+    Ok(if s.converged || s.residual_v < r.residual_v {
+        s
+    } else {
+        r
+    })
 }

@@ -6,12 +6,15 @@
 
 pub mod accuracy_sweep;
 pub mod atomic_write;
+pub mod channel_buf;
 pub mod constants;
+pub mod csv_fast_path;
 pub mod csv_io;
 pub mod dipole;
 pub mod direction;
 pub mod error;
 pub mod error_metrics;
+pub mod float_format;
 pub mod forward_model;
 pub mod global_search;
 pub mod layout;
@@ -20,6 +23,7 @@ pub mod noise;
 pub mod pose;
 pub mod pose_solver;
 pub mod presets;
+pub mod search_lattice;
 pub mod test_volume;
 
 pub use accuracy_sweep::{AccuracySweep, PoseResult, SweepResult};

@@ -15,6 +15,7 @@
 //! pose, retry from perturbed starts when a solve fails or leaves the half-space z ≥ 0.
 
 use super::direction::{angles_from_axis, rotate_on_sphere, tangent_basis};
+use super::channel_buf::ChannelBuf;
 use super::error::Result;
 use super::forward_model::{ChannelDerivatives, ForwardModel};
 use super::pose::Pose;
@@ -79,7 +80,9 @@ pub struct SolveReport {
     pub starts: usize,
 }
 
-/// State of one iterating solve. See the module documentation.
+/// State of one iterating solve. See the module documentation. Its per-channel scratch lives on
+/// the stack for layouts of up to [`super::channel_buf::INLINE_CHANNELS`] coils, so a solve
+/// allocates nothing.
 pub struct PoseSolver<'a> {
     model: &'a ForwardModel,
     measured: &'a [f64],
@@ -91,10 +94,10 @@ pub struct PoseSolver<'a> {
     nu: f64,
     iterations: usize,
     finished: Option<bool>,
-    derivs: Vec<ChannelDerivatives>,
-    trial: Vec<f64>,
-    rows: Vec<[f64; 5]>,
-    residuals: Vec<f64>,
+    derivs: ChannelBuf<ChannelDerivatives>,
+    trial: ChannelBuf<f64>,
+    rows: ChannelBuf<[f64; 5]>,
+    residuals: ChannelBuf<f64>,
 }
 
 /// What one [`PoseSolver::step`] did.
@@ -130,10 +133,10 @@ impl<'a> PoseSolver<'a> {
             nu: 2.0,
             iterations: 0,
             finished: None,
-            derivs: vec![ChannelDerivatives::default(); n],
-            trial: vec![0.0; n],
-            rows: vec![[0.0; 5]; n],
-            residuals: vec![0.0; n],
+            derivs: ChannelBuf::new(n),
+            trial: ChannelBuf::new(n),
+            rows: ChannelBuf::new(n),
+            residuals: ChannelBuf::new(n),
         };
         s.cost = s.cost_at(s.position, s.axis)?;
         Ok(s)
@@ -412,27 +415,32 @@ pub fn solve(
     Ok(PoseSolver::new(model, measured, initial, options)?.run())
 }
 
+/// How many starts [`retry_starts`] gives.
+pub const RETRY_STARTS: usize = 9;
+
 /// The perturbed starts of SPEC "Pose solving", after `initial` itself: ±10 mm with ±1°, and φ
 /// shifted by ±90°, 180°, 270° and 360°; then the axis reversed, for signals whose sign is lost.
-pub fn retry_starts(initial: &Pose) -> Vec<Pose> {
+pub fn retry_starts(initial: &Pose) -> [Pose; RETRY_STARTS] {
     let mm = 1e-3;
     let deg = 1f64.to_radians();
     let p = initial.position;
     let shift = DVec3::splat(10.0 * mm);
-    let mut starts = vec![
+    let phi_shift = |dphi: f64| Pose::new(p, initial.phi + dphi.to_radians(), initial.theta);
+    [
         *initial,
         Pose::new(p + shift, initial.phi + deg, initial.theta + deg),
         Pose::new(p - shift, initial.phi - deg, initial.theta - deg),
-    ];
-    for dphi in [90.0f64, -90.0, 180.0, 270.0, 360.0] {
-        starts.push(Pose::new(p, initial.phi + dphi.to_radians(), initial.theta));
-    }
-    starts.push(Pose::new(
-        p,
-        initial.phi + std::f64::consts::PI,
-        std::f64::consts::PI - initial.theta,
-    ));
-    starts
+        phi_shift(90.0),
+        phi_shift(-90.0),
+        phi_shift(180.0),
+        phi_shift(270.0),
+        phi_shift(360.0),
+        Pose::new(
+            p,
+            initial.phi + std::f64::consts::PI,
+            std::f64::consts::PI - initial.theta,
+        ),
+    ]
 }
 
 /// SPEC "Pose solving": solve from `initial`; when the solve fails or ends with z < 0, retry from
