@@ -66,8 +66,9 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
         out.push(b'0');
         return;
     }
+    let mut point = int_digits + exp;
+    round_ties_up(v, &mut digits, &mut n, &mut point);
     let digits = &digits[..n];
-    let point = int_digits + exp;
     let n = n as i32;
     if point <= 0 {
         out.extend_from_slice(b"0.");
@@ -80,6 +81,66 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
     } else {
         out.extend_from_slice(digits);
         out.extend(std::iter::repeat_n(b'0', (point - n) as usize));
+    }
+}
+
+/// Ryū breaks an exact tie between two shortest candidates towards the even digit; Rust's
+/// `Display` rounds it away from zero (`2⁻²⁵` is `…695313`, not `…695312`). A tie needs the exact
+/// value to have one digit more than the shortest form, the last a 5: only `v = M·2⁻ᵏ` with
+/// `M·5ᵏ < 10¹⁸` (`M` odd). Then the exact digits `M·5ᵏ` are known, and the rounded-down
+/// candidate is replaced by the rounded-up one.
+fn round_ties_up(v: f64, digits: &mut [u8; 24], n: &mut usize, point: &mut i32) {
+    let bits = v.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i32;
+    let frac = bits & ((1u64 << 52) - 1);
+    let (mut m, mut e2) = if biased == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1u64 << 52), biased - 1075)
+    };
+    if m == 0 {
+        return;
+    }
+    let tz = m.trailing_zeros();
+    m >>= tz;
+    e2 += tz as i32;
+    if e2 >= 0 || e2 < -27 {
+        return;
+    }
+    let k = (-e2) as u32;
+    let Some(exact) = 5u128.checked_pow(k).and_then(|p| p.checked_mul(u128::from(m))) else {
+        return;
+    };
+    if exact >= 1_000_000_000_000_000_000 {
+        return;
+    }
+    let len = exact.ilog10() as usize + 1;
+    if len != *n + 1 {
+        return;
+    }
+    let shortest = digits[..*n]
+        .iter()
+        .fold(0u128, |a, &c| a * 10 + u128::from(c - b'0'));
+    if shortest != exact / 10 || *point != len as i32 - k as i32 {
+        return;
+    }
+    // Add one in the last place, carrying; `99…9` becomes `1` one place up.
+    let mut i = *n;
+    while i > 0 {
+        i -= 1;
+        if digits[i] == b'9' {
+            digits[i] = b'0';
+        } else {
+            digits[i] += 1;
+            break;
+        }
+        if i == 0 {
+            digits[0] = b'1';
+            *point += 1;
+        }
+    }
+    while *n > 0 && digits[*n - 1] == b'0' {
+        *n -= 1;
     }
 }
 
