@@ -8,8 +8,8 @@ use emtsim::sim::csv_io::POSES_HEADER;
 use emtsim::sim::float_format::push_f64;
 use emtsim::sim::global_search::GlobalSearch;
 use emtsim::sim::pose_solver::{SolverOptions, solve_with_retries};
-use emtsim::sim::test_volume::GridSpec;
 use emtsim::sim::presets::{preset, preset_ids};
+use emtsim::sim::test_volume::GridSpec;
 use emtsim::sim::{AccuracySweep, ForwardModel, NoiseModel, TestVolume};
 use std::hint::black_box;
 
@@ -115,7 +115,11 @@ fn search_solve(c: &mut Criterion) {
         let mut j = 0;
         b.iter(|| {
             j = (j + 37) % 726;
-            black_box(prepared.solve(&measured[j], SolverOptions::default()).unwrap())
+            black_box(
+                prepared
+                    .solve(&measured[j], SolverOptions::default())
+                    .unwrap(),
+            )
         })
     });
     g.finish();
@@ -126,8 +130,12 @@ fn csv(c: &mut Criterion) {
     let model = ForwardModel::new(&preset("b").unwrap()).unwrap();
     let poses = TestVolume::grid_with_sweep(
         "bench",
-        GridSpec::from_ranges([-250.0, -250.0, 50.0], [245.0, 245.0, 95.0], [5.0, 5.0, 5.0])
-            .unwrap(),
+        GridSpec::from_ranges(
+            [-250.0, -250.0, 50.0],
+            [245.0, 245.0, 95.0],
+            [5.0, 5.0, 5.0],
+        )
+        .unwrap(),
     )
     .poses;
     let mut volts = vec![0.0; poses.len() * 8];

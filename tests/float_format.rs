@@ -36,8 +36,8 @@ fn push_f64_writes_the_bytes_of_display_for_the_values_emtsim_writes() {
         let mag = 10f64.powi(rng.random_range(-20..20));
         check(rng.random_range(-1.0..1.0) * mag, &mut buf);
         let decimals = rng.random_range(0..8);
-        let v: f64 = (rng.random_range(-1e6..1e6f64) * 10f64.powi(decimals)).round()
-            / 10f64.powi(decimals);
+        let v: f64 =
+            (rng.random_range(-1e6..1e6f64) * 10f64.powi(decimals)).round() / 10f64.powi(decimals);
         check(v, &mut buf);
     }
 }
@@ -68,7 +68,7 @@ fn push_f64_writes_the_bytes_of_display_for_edge_cases() {
         f64::EPSILON,
         5e-324,
         -5e-324,
-        2.2250738585072009e-308,
+        f64::from_bits(0x000f_ffff_ffff_ffff), // the largest subnormal
         f64::NAN,
         f64::INFINITY,
         f64::NEG_INFINITY,
@@ -121,7 +121,11 @@ fn the_fast_reader_gives_the_values_of_str_parse_for_plain_files() {
     }
     let got = parse_numeric(text.as_bytes(), &h).expect("a plain file takes the fast path");
     assert_eq!(got.len(), expected.len());
-    assert!(got.iter().zip(&expected).all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert!(
+        got.iter()
+            .zip(&expected)
+            .all(|(a, b)| a.to_bits() == b.to_bits())
+    );
     // The last line without its line end.
     let got = parse_numeric(b"a,b,c\n1,2,3\n4,5,6", &h).unwrap();
     assert_eq!(got, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
@@ -131,21 +135,21 @@ fn the_fast_reader_gives_the_values_of_str_parse_for_plain_files() {
 fn the_fast_reader_leaves_every_unusual_file_to_the_csv_crate() {
     let h = header(&["a", "b"]);
     for text in [
-        "a,b\n",                 // no rows
-        "a,b",                   // no line end, no rows
-        "a, b\n1,2\n",           // header with a space
-        "a,c\n1,2\n",            // other header
-        "a,b\n1, 2\n",           // a space in a field
-        "a,b\n\"1\",2\n",        // quotes
-        "a,b\n1,2\n\n3,4\n",     // a blank line
-        "a,b\n1\n",              // a short row
-        "a,b\n1,2,3\n",          // a long row
-        "a,b\n1,x\n",            // not a number
-        "a,b\n1,1e999\n",        // not finite
-        "a,b\n1,inf\n",          // not finite
-        "a,b\n1,2\r3,4\n",       // a lone carriage return
-        "\u{feff}a,b\n1,2\n",    // a byte-order mark
-        "a,b\n1,\n",             // an empty field
+        "a,b\n",              // no rows
+        "a,b",                // no line end, no rows
+        "a, b\n1,2\n",        // header with a space
+        "a,c\n1,2\n",         // other header
+        "a,b\n1, 2\n",        // a space in a field
+        "a,b\n\"1\",2\n",     // quotes
+        "a,b\n1,2\n\n3,4\n",  // a blank line
+        "a,b\n1\n",           // a short row
+        "a,b\n1,2,3\n",       // a long row
+        "a,b\n1,x\n",         // not a number
+        "a,b\n1,1e999\n",     // not finite
+        "a,b\n1,inf\n",       // not finite
+        "a,b\n1,2\r3,4\n",    // a lone carriage return
+        "\u{feff}a,b\n1,2\n", // a byte-order mark
+        "a,b\n1,\n",          // an empty field
     ] {
         assert_eq!(parse_numeric(text.as_bytes(), &h), None, "{text:?}");
     }

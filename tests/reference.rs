@@ -44,12 +44,7 @@ fn emtsim(threads: usize, args: &[&str], out: &Path) -> String {
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut lines = text.lines();
-    let header = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(String::from)
-        .collect();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
     let rows = lines
         .map(|l| l.split(',').map(String::from).collect())
         .collect();
@@ -107,7 +102,10 @@ fn compare_json(reference: &Value, got: &Value, rel: f64, at: &str) {
         }
         (Value::Number(a), Value::Number(b)) => {
             let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
-            assert!(close(a, b, rel, 1e-12), "{at}: {b} against the recorded {a}");
+            assert!(
+                close(a, b, rel, 1e-12),
+                "{at}: {b} against the recorded {a}"
+            );
         }
         (a, b) => assert_eq!(a, b, "{at}"),
     }
@@ -126,17 +124,15 @@ fn without_timings(mut v: Value) -> Value {
 
 /// Runs `args` (writing `{out}`) at 1, 2 and 7 threads; asserts the same file bytes and the same
 /// JSON (timings aside) at each; returns the stdout and the output path of the 2-thread run.
-fn at_three_thread_counts(
-    dir: &Path,
-    name: &str,
-    args: &[&str],
-) -> (String, PathBuf) {
+fn at_three_thread_counts(dir: &Path, name: &str, args: &[&str]) -> (String, PathBuf) {
     let mut first: Option<(Vec<u8>, Option<Value>, String, PathBuf)> = None;
     for threads in [2, 1, 7] {
         let out = dir.join(format!("{threads}-{name}"));
         let stdout = emtsim(threads, args, &out);
         let bytes = std::fs::read(&out).unwrap_or_default();
-        let json = serde_json::from_str::<Value>(&stdout).ok().map(without_timings);
+        let json = serde_json::from_str::<Value>(&stdout)
+            .ok()
+            .map(without_timings);
         match &first {
             None => first = Some((bytes, json, stdout, out)),
             Some((b, j, _, _)) => {
@@ -186,9 +182,21 @@ fn unconverged_rows(path: &Path) -> Vec<usize> {
 fn solves_from_a_guess_equal_the_recorded_ones_and_failed_rows_only_improve() {
     let dir = common::tempdir();
     for (name, layout, voltages) in [
-        ("solve_init_random1.csv", "random1.toml", "forward_random1.csv"),
-        ("solve_init_random2.csv", "random2.toml", "forward_random2.csv"),
-        ("solve_init_random3.csv", "random3.toml", "forward_random3.csv"),
+        (
+            "solve_init_random1.csv",
+            "random1.toml",
+            "forward_random1.csv",
+        ),
+        (
+            "solve_init_random2.csv",
+            "random2.toml",
+            "forward_random2.csv",
+        ),
+        (
+            "solve_init_random3.csv",
+            "random3.toml",
+            "forward_random3.csv",
+        ),
         (
             "solve_init_random1_noise.csv",
             "random1.toml",
@@ -201,7 +209,14 @@ fn solves_from_a_guess_equal_the_recorded_ones_and_failed_rows_only_improve() {
             data("init.csv").display().to_string(),
         );
         let args = [
-            "solve", "--layout", &layout, "--voltages", &voltages, "--init", &init, "--out",
+            "solve",
+            "--layout",
+            &layout,
+            "--voltages",
+            &voltages,
+            "--init",
+            &init,
+            "--out",
             "{out}",
         ];
         let (_, out) = at_three_thread_counts(dir.path(), name, &args);
@@ -234,7 +249,13 @@ fn solves_without_a_guess_equal_the_recorded_ones() {
             data(voltages).display().to_string(),
         );
         let args = [
-            "solve", "--layout", &layout, "--voltages", &voltages, "--out", "{out}",
+            "solve",
+            "--layout",
+            &layout,
+            "--voltages",
+            &voltages,
+            "--out",
+            "{out}",
         ];
         let (_, out) = at_three_thread_counts(dir.path(), name, &args);
         compare_csv(&data(name), &out, 1e-9, 0.0, &[]);
@@ -268,11 +289,21 @@ fn accuracy_reports_and_summaries_equal_the_recorded_ones() {
         args.extend(["--json", "--csv", "{out}"]);
         let (stdout, out) = at_three_thread_counts(dir.path(), &format!("{name}.csv"), &args);
         compare_csv(&data(&format!("{name}.csv")), &out, 1e-9, 1e-12, &[]);
-        compare_json(&reference, &serde_json::from_str(&stdout).unwrap(), 1e-9, name);
+        compare_json(
+            &reference,
+            &serde_json::from_str(&stdout).unwrap(),
+            1e-9,
+            name,
+        );
         let mut args = base.to_vec();
         args.push("--json");
         let (stdout, _) = at_three_thread_counts(dir.path(), &format!("{name}.none"), &args);
-        compare_json(&reference, &serde_json::from_str(&stdout).unwrap(), 1e-9, name);
+        compare_json(
+            &reference,
+            &serde_json::from_str(&stdout).unwrap(),
+            1e-9,
+            name,
+        );
     }
 }
 

@@ -43,7 +43,10 @@ fn guesses_10_mm_and_5_degrees_off_find_every_random_pose_noise_free() {
                 prepared.get_or_init(|| search.prepare(&model))
             })
             .unwrap();
-            assert!(r.converged, "layout {seed}: {truth:?} from {guess:?}: {r:?}");
+            assert!(
+                r.converged,
+                "layout {seed}: {truth:?} from {guess:?}: {r:?}"
+            );
             assert!(
                 r.pose.position.distance(truth.position) < 1e-9,
                 "layout {seed}: {} m from {truth:?}",
@@ -78,5 +81,8 @@ fn solve_from_a_guess_falls_back_to_the_search_when_every_start_fails() {
             assert!(r.pose.position.distance(truth.position) < 1e-9);
         }
     }
-    assert!(fell_back > 0, "no guess failed, so the fallback was not tested");
+    assert!(
+        fell_back > 0,
+        "no guess failed, so the fallback was not tested"
+    );
 }

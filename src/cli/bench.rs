@@ -101,7 +101,12 @@ pub fn run(args: &Args) -> Result<()> {
     let evals_per_s = evals / t.elapsed().as_secs_f64();
 
     // The 726-pose sweep on one thread, per pose (best of 5), against the mean solve.
-    let sweep_s = one_thread(|| best_of(5, || Ok(drop(black_box(sweep.run()?)))))??;
+    let sweep_s = one_thread(|| {
+        best_of(5, || {
+            black_box(sweep.run()?);
+            Ok(())
+        })
+    })??;
     let sweep_us = sweep_s / sweep.volume.len() as f64 * 1e6;
 
     // `solve` without --init at -100 dBW, one thread, the first 100 paper poses.
@@ -162,7 +167,9 @@ pub fn run(args: &Args) -> Result<()> {
         }
         super::common::print_json(&v)?;
     } else {
-        println!("one solve (layout b, -100 dBW, median of 3630): {solve_us:.2} us (mean {solve_mean_us:.2} us)");
+        println!(
+            "one solve (layout b, -100 dBW, median of 3630): {solve_us:.2} us (mean {solve_mean_us:.2} us)"
+        );
         println!(
             "field evaluations (one channel at one pose):    {:.1} million/s",
             evals_per_s / 1e6

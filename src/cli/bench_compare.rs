@@ -30,7 +30,8 @@ impl Comparison {
 
     /// A text table.
     pub fn table(&self) -> String {
-        let mut out = String::from("side by side (best of 3):        before      after   speedup\n");
+        let mut out =
+            String::from("side by side (best of 3):        before      after   speedup\n");
         for (name, old, new) in &self.rows {
             out += &format!(
                 "  {name:<30}{:>8.2} ms{:>8.2} ms{:>8.1}x\n",
@@ -54,7 +55,11 @@ fn best_of_3(mut f: impl FnMut()) -> f64 {
 }
 
 /// Runs the comparisons.
-pub fn compare(layout: &Layout, sweep: &AccuracySweep, measured: &[Vec<f64>]) -> Result<Comparison> {
+pub fn compare(
+    layout: &Layout,
+    sweep: &AccuracySweep,
+    measured: &[Vec<f64>],
+) -> Result<Comparison> {
     let model = ForwardModel::new(layout)?;
     let mut rows = Vec::new();
 
@@ -72,14 +77,17 @@ pub fn compare(layout: &Layout, sweep: &AccuracySweep, measured: &[Vec<f64>]) ->
         black_box(w.into_inner().unwrap());
     });
     let new = best_of_3(|| {
-        black_box(crate::sim::csv_fast_path::format_rows(volts.len() / 8, |j, buf| {
-            for (i, v) in volts[j * 8..(j + 1) * 8].iter().enumerate() {
-                if i > 0 {
-                    buf.push(b',');
+        black_box(crate::sim::csv_fast_path::format_rows(
+            volts.len() / 8,
+            |j, buf| {
+                for (i, v) in volts[j * 8..(j + 1) * 8].iter().enumerate() {
+                    if i > 0 {
+                        buf.push(b',');
+                    }
+                    crate::sim::float_format::push_f64(buf, *v);
                 }
-                crate::sim::float_format::push_f64(buf, *v);
-            }
-        }));
+            },
+        ));
     });
     rows.push(("csv_write_1e6x8", old, new));
 
@@ -124,7 +132,8 @@ pub fn compare(layout: &Layout, sweep: &AccuracySweep, measured: &[Vec<f64>]) ->
             })
         })
         .collect();
-    let lattice = PreparedLattice::new(&model, [21, 21, 21], false, points.iter().map(|p| Some(*p)));
+    let lattice =
+        PreparedLattice::new(&model, [21, 21, 21], false, points.iter().map(|p| Some(*p)));
     let mut fields = vec![DVec3::ZERO; 8];
     let old = best_of_3(|| {
         for u in measured.iter().take(20) {

@@ -7,8 +7,8 @@
 //! they are identical for a seed whatever the thread count. Without per-pose output,
 //! [`AccuracySweep::run_summary_with_progress`] keeps only the three errors of each pose.
 
-use super::error::{Result, SimError};
 use super::channel_buf::ChannelBuf;
+use super::error::{Result, SimError};
 use super::error_metrics::{ErrorColumns, ErrorSummary, PoseErrors};
 use super::forward_model::ForwardModel;
 use super::layout::Layout;
@@ -122,7 +122,9 @@ impl AccuracySweep {
 
     /// The whole sweep.
     pub fn run(&self) -> Result<SweepResult> {
-        Ok(SweepResult::from_poses(self.run_range(0..self.volume.len())?))
+        Ok(SweepResult::from_poses(
+            self.run_range(0..self.volume.len())?,
+        ))
     }
 
     /// The whole sweep in one parallel loop; `progress(done, total)` is called on the calling

@@ -59,10 +59,7 @@ pub fn parse_numeric(bytes: &[u8], expected: &[String]) -> Option<Vec<f64>> {
 
 fn header_matches(header: &[u8], expected: &[String]) -> bool {
     let mut fields = header.split(|&c| c == b',');
-    expected
-        .iter()
-        .all(|e| fields.next() == Some(e.as_bytes()))
-        && fields.next().is_none()
+    expected.iter().all(|e| fields.next() == Some(e.as_bytes())) && fields.next().is_none()
 }
 
 /// A line without its `\r` (for `\r\n` ends); `None` when a `\r` appears anywhere else.

@@ -59,7 +59,10 @@ fn file_err(path: &Path, line: usize, field: &str, reason: impl Into<String>) ->
 /// Reads a CSV of finite numbers with exactly the header `expected`; rows of f64.
 pub fn read_numeric_csv(path: &Path, expected: &[String]) -> Result<Vec<Vec<f64>>> {
     let flat = read_numeric_csv_flat(path, expected)?;
-    Ok(flat.chunks(expected.len().max(1)).map(<[f64]>::to_vec).collect())
+    Ok(flat
+        .chunks(expected.len().max(1))
+        .map(<[f64]>::to_vec)
+        .collect())
 }
 
 /// [`read_numeric_csv`] with the values row-major in one vector (`expected.len()` per row).

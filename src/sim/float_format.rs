@@ -104,11 +104,14 @@ fn round_ties_up(v: f64, digits: &mut [u8; 24], n: &mut usize, point: &mut i32) 
     let tz = m.trailing_zeros();
     m >>= tz;
     e2 += tz as i32;
-    if e2 >= 0 || e2 < -27 {
+    if !(-27..0).contains(&e2) {
         return;
     }
     let k = (-e2) as u32;
-    let Some(exact) = 5u128.checked_pow(k).and_then(|p| p.checked_mul(u128::from(m))) else {
+    let Some(exact) = 5u128
+        .checked_pow(k)
+        .and_then(|p| p.checked_mul(u128::from(m)))
+    else {
         return;
     };
     if exact >= 1_000_000_000_000_000_000 {

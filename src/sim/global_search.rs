@@ -254,12 +254,7 @@ impl PreparedSearch<'_> {
 
     /// The starting poses at `density`, best first: the best of `grid` (from
     /// [`Self::grid_minima`]) and of each coil's spherical lattice, a quota each.
-    fn candidates_at(
-        &self,
-        measured: &[f64],
-        density: Density,
-        grid: &[(Pose, f64)],
-    ) -> Vec<Pose> {
+    fn candidates_at(&self, measured: &[f64], density: Density, grid: &[(Pose, f64)]) -> Vec<Pose> {
         let q = density.quota_factor;
         let mut all: Vec<(Pose, f64)> = grid
             .iter()
@@ -310,8 +305,9 @@ impl PreparedSearch<'_> {
             }
         }
         let near_coil = |p: DVec3| {
-            (0..model.n_coils())
-                .any(|i| model.coil_centre(i).distance(p) <= SHELL_RADII_STEPS.1 * self.search.step_m)
+            (0..model.n_coils()).any(|i| {
+                model.coil_centre(i).distance(p) <= SHELL_RADII_STEPS.1 * self.search.step_m
+            })
         };
         let best_so_far = ends.iter().min_by(|a, b| {
             key(a)

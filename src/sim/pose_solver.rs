@@ -14,8 +14,8 @@
 //! between iterations. [`solve_with_retries`] implements SPEC "Pose solving": start at a given
 //! pose, retry from perturbed starts when a solve fails or leaves the half-space z ≥ 0.
 
-use super::direction::{angles_from_axis, rotate_on_sphere, tangent_basis};
 use super::channel_buf::ChannelBuf;
+use super::direction::{angles_from_axis, rotate_on_sphere, tangent_basis};
 use super::error::Result;
 use super::forward_model::{ChannelDerivatives, ForwardModel};
 use super::pose::Pose;

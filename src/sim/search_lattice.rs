@@ -102,7 +102,10 @@ impl PreparedLattice {
     /// axis is undetermined (`MᵀU` in the null space).
     pub fn scan(&self, measured: &[f64], costs: &mut Vec<f64>) {
         costs.clear();
-        costs.resize(self.data.len() / ((3 * self.n_coils + 9) * LANES) * LANES, f64::NAN);
+        costs.resize(
+            self.data.len() / ((3 * self.n_coils + 9) * LANES) * LANES,
+            f64::NAN,
+        );
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
