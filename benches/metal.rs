@@ -106,7 +106,17 @@ fn chain(c: &mut Criterion) {
     };
     let pose = emtsim::sim::Pose::from_mm_deg(0.0, 0.0, 200.0, 10.0, 60.0);
     for (name, e) in [
+        // Without an ADC the chain takes its linear path (measurement_chain.rs).
         ("chain_5000_white", base.clone()),
+        (
+            "chain_5000_white_mains",
+            Electronics {
+                mains_hz: Some(50.0),
+                mains_amplitude_v: 1e-4,
+                ..base.clone()
+            },
+        ),
+        // With an ADC every window is sampled.
         (
             "chain_5000_adc16_mains",
             Electronics {

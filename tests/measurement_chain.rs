@@ -57,15 +57,85 @@ fn noise_free_chain_demodulates_exactly() {
         l.electronics.as_mut().unwrap().window_samples = n;
         let chain = MeasurementChain::new(&l).unwrap().unwrap();
         assert_eq!(!chain.warnings().is_empty(), warns);
-        let mut u: Vec<f64> = (0..8).map(|i| 0.01 * (i as f64 - 3.5)).collect();
-        let mut q: Vec<f64> = (0..8).map(|i| 0.003 * (i as f64 * 0.7).sin()).collect();
+        let u: Vec<f64> = (0..8).map(|i| 0.01 * (i as f64 - 3.5)).collect();
+        let q: Vec<f64> = (0..8).map(|i| 0.003 * (i as f64 * 0.7).sin()).collect();
         let (u0, q0) = (u.clone(), q.clone());
-        let mut rng = NoiseModel::stream(1, 0);
-        let mut sc = Default::default();
-        chain.apply(&mut u, &mut q, &mut rng, &mut sc).unwrap();
-        for i in 0..8 {
-            assert!((u[i] - u0[i]).abs() < 1e-14, "{n}: {} {}", u[i], u0[i]);
-            assert!((q[i] - q0[i]).abs() < 1e-14, "{n}: {} {}", q[i], q0[i]);
+        // The sampled window demodulated, and the linear path (exact by construction).
+        for sampled in [true, false] {
+            let (mut u, mut q) = (u.clone(), q.clone());
+            let mut rng = NoiseModel::stream(1, 0);
+            let mut sc = Default::default();
+            if sampled {
+                chain
+                    .apply_sampled(&mut u, &mut q, &mut rng, &mut sc)
+                    .unwrap();
+            } else {
+                chain.apply(&mut u, &mut q, &mut rng, &mut sc).unwrap();
+            }
+            for i in 0..8 {
+                assert!((u[i] - u0[i]).abs() < 1e-14, "{n}: {} {}", u[i], u0[i]);
+                assert!((q[i] - q0[i]).abs() < 1e-14, "{n}: {} {}", q[i], q0[i]);
+            }
+        }
+    }
+}
+
+/// The covariance of the 16 demodulated deviations from `draws` windows of one path.
+fn chain_covariance(chain: &MeasurementChain, sampled: bool, seed: u64, draws: u64) -> Vec<f64> {
+    let u0: Vec<f64> = (0..8).map(|i| 0.01 * (i as f64 - 3.5)).collect();
+    let q0: Vec<f64> = (0..8).map(|i| 0.003 * (i as f64 * 0.7).sin()).collect();
+    let mut sum = vec![0.0; 16];
+    let mut sum2 = vec![0.0; 256];
+    let mut sc = Default::default();
+    for k in 0..draws {
+        let (mut u, mut q) = (u0.clone(), q0.clone());
+        let mut rng = NoiseModel::stream(seed, k);
+        if sampled {
+            chain
+                .apply_sampled(&mut u, &mut q, &mut rng, &mut sc)
+                .unwrap();
+        } else {
+            chain.apply(&mut u, &mut q, &mut rng, &mut sc).unwrap();
+        }
+        let d: Vec<f64> = (0..8)
+            .map(|i| u[i] - u0[i])
+            .chain((0..8).map(|i| q[i] - q0[i]))
+            .collect();
+        for a in 0..16 {
+            sum[a] += d[a];
+            for b in 0..16 {
+                sum2[a * 16 + b] += d[a] * d[b];
+            }
+        }
+    }
+    let n = draws as f64;
+    (0..256)
+        .map(|ab| sum2[ab] / n - sum[ab / 16] * sum[ab % 16] / (n * n))
+        .collect()
+}
+
+/// Without an ADC, `apply` draws the fitted noise and mains directly (the linear path); it must
+/// have the distribution of the sampled window. 3000 windows of each path, in a window with
+/// non-integer cycles (correlated amplitudes) with mains: a variance estimate's relative SE is
+/// √(2/3000) = 2.6 %, the ratio of two about 3.7 %, so 15 % is 4 SE; a correlation's SE is about
+/// 1/√3000 = 1.8 %, the difference of two 2.6 %, so 0.11 is 4 SE.
+#[test]
+fn the_linear_chain_path_has_the_sampled_windows_distribution() {
+    let mut l = fdm_layout(2e-7);
+    let e = l.electronics.as_mut().unwrap();
+    e.window_samples = 537;
+    e.mains_hz = Some(50.0);
+    e.mains_amplitude_v = 2e-4;
+    let chain = MeasurementChain::new(&l).unwrap().unwrap();
+    let sampled = chain_covariance(&chain, true, 11, 3000);
+    let linear = chain_covariance(&chain, false, 12, 3000);
+    for a in 0..16 {
+        let ratio = linear[a * 17] / sampled[a * 17];
+        assert!((ratio - 1.0).abs() < 0.15, "variance {a}: ratio {ratio}");
+        for b in 0..a {
+            let corr = |c: &[f64]| c[a * 16 + b] / (c[a * 17] * c[b * 17]).sqrt();
+            let (cs, cl) = (corr(&sampled), corr(&linear));
+            assert!((cs - cl).abs() < 0.11, "correlation {a},{b}: {cs} vs {cl}");
         }
     }
 }

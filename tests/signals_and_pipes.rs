@@ -23,14 +23,17 @@ fn a_closed_pipe_ends_quietly_with_141_not_a_panic() {
         &["experiment", "kalman"][..],
         &["table3"][..],
     ] {
-        let mut child = Command::new(bin())
+        // The reading end is closed before the program starts, as `| head -0` would close it:
+        // every write gets EPIPE. (Closing it after the spawn raced with a quick command that
+        // wrote its few lines into the pipe's buffer first and exited 0.)
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let child = Command::new(bin())
             .args(args)
-            .stdout(Stdio::piped())
+            .stdout(writer)
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
-        // Close the reading end at once, as `| head -0` would: every write gets EPIPE.
-        drop(child.stdout.take());
         let out = child.wait_with_output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(141), "{args:?}: {err}");

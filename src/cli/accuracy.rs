@@ -75,34 +75,41 @@ pub fn run(args: &Args) -> Result<()> {
     let n = volume.len();
     let sweep = AccuracySweep::new(&layout, volume, noise, args.seed)?;
     let bar = progress_bar(n as u64, "accuracy");
-    let result = sweep
-        .run_with_progress(|done, _| {
-            bar.set_position(done as u64);
-            true
-        })
-        .map_err(|e| match (e, &args.poses) {
-            (SimError::PoseOnCoil { pose, coil }, Some(path)) if pose < lines.len() => {
-                SimError::File {
-                    path: path.clone(),
-                    line: lines[pose],
-                    field: "x_mm,y_mm,z_mm".into(),
-                    reason: format!(
-                        "the pose is at the centre of coil {coil}, where the dipole field is singular"
-                    ),
-                }
-            }
-            (e, _) => e,
-        })?;
-    bar.finish_and_clear();
-    if let Some(path) = &args.csv {
-        write_accuracy(path, &result.poses)?;
-    }
+    let report = |done: usize, _| {
+        bar.set_position(done as u64);
+        true
+    };
+    let on_file = |e: SimError| match (e, &args.poses) {
+        (SimError::PoseOnCoil { pose, coil }, Some(path)) if pose < lines.len() => SimError::File {
+            path: path.clone(),
+            line: lines[pose],
+            field: "x_mm,y_mm,z_mm".into(),
+            reason: format!(
+                "the pose is at the centre of coil {coil}, where the dipole field is singular"
+            ),
+        },
+        (e, _) => e,
+    };
+    // Without --csv only the summary is kept (24 bytes a pose, see `run_summary_with_progress`).
+    let summary = match &args.csv {
+        Some(path) => {
+            let result = sweep.run_with_progress(report).map_err(on_file)?;
+            bar.finish_and_clear();
+            write_accuracy(path, &result.poses)?;
+            result.summary
+        }
+        None => {
+            let summary = sweep.run_summary_with_progress(report).map_err(on_file)?;
+            bar.finish_and_clear();
+            summary
+        }
+    };
     let elapsed = start.elapsed().as_secs_f64();
     let sim = sweep.simulator();
     super::experiment_protocol::print_chain_warnings(sim);
     if args.json {
         let mut v = super::common::with_model(
-            summary_json(&layout.name, n, noise, args.seed, &result.summary, elapsed),
+            summary_json(&layout.name, n, noise, args.seed, &summary, elapsed),
             &layout,
         );
         if let Some(e) = sim.electronics_json() {
@@ -121,7 +128,7 @@ pub fn run(args: &Args) -> Result<()> {
         if !layout.description.is_empty() {
             println!("{}", layout.description);
         }
-        print!("{}", summary_table(&result.summary));
+        print!("{}", summary_table(&summary));
         println!("elapsed {elapsed:.3} s");
     }
     Ok(())

@@ -1,7 +1,7 @@
 //! `emtsim forward`: simulated voltages for poses (paper eqs. 1–3).
 
 use super::common::LayoutSource;
-use crate::sim::csv_io::{read_poses_with_lines, voltage_header, write_rows, write_voltages};
+use crate::sim::csv_io::{read_poses_with_lines, voltage_header, write_numeric_flat};
 use crate::sim::measurement_simulator::{Measured, MeasurementSimulator};
 use crate::sim::{NoiseModel, SimError};
 use anyhow::{Result, bail};
@@ -59,41 +59,45 @@ pub fn run(args: &Args) -> Result<()> {
             eprintln!("warning: {w}");
         }
     }
-    let measured: Vec<Measured> = poses
-        .par_iter()
+    let n = sim.n_coils();
+    let width = if args.quadrature { 2 * n } else { n };
+    let mut values = vec![0.0; poses.len() * width];
+    // The first pose on a coil, if any (the lowest index, whatever the thread count).
+    let on_coil = values
+        .par_chunks_mut(width.max(1))
+        .zip(poses.par_iter())
         .enumerate()
-        .map(|(j, pose)| {
-            let mut m = Measured::zeros(sim.n_coils());
-            sim.measure(pose, j as u64, &mut m).map_err(|e| match e {
-                SimError::PoseOnCoil { coil, .. } => SimError::File {
-                    path: args.poses.clone(),
-                    line: lines[j],
-                    field: "x_mm,y_mm,z_mm".into(),
-                    reason: format!("the pose is on coil {coil} (at its centre for the dipole model, within 1 um of a filament otherwise), where the field is singular"),
-                },
-                other => other,
-            })?;
-            Ok(m)
-        })
-        .collect::<Result<_, SimError>>()?;
-    if args.quadrature {
-        let n = sim.n_coils();
-        let mut header = voltage_header(n);
-        header.extend((1..=n).map(|i| format!("q{i}_v")));
-        write_rows(
-            &args.out,
-            &header,
-            measured.iter().map(|m| {
-                m.in_phase
-                    .iter()
-                    .chain(&m.quadrature)
-                    .map(|v| format!("{v}"))
-                    .collect::<Vec<_>>()
-            }),
-        )?;
-    } else {
-        let voltages: Vec<Vec<f64>> = measured.into_iter().map(|m| m.in_phase).collect();
-        write_voltages(&args.out, &voltages)?;
+        .map_init(
+            || Measured::zeros(n),
+            |m, (j, (row, pose))| match sim.measure(pose, j as u64, m) {
+                Ok(()) => {
+                    row[..n].copy_from_slice(&m.in_phase);
+                    if args.quadrature {
+                        row[n..].copy_from_slice(&m.quadrature);
+                    }
+                    None
+                }
+                Err(e) => Some((j, e)),
+            },
+        )
+        .flatten()
+        .min_by_key(|(j, _)| *j);
+    if let Some((j, e)) = on_coil {
+        return Err(match e {
+            SimError::PoseOnCoil { coil, .. } => SimError::File {
+                path: args.poses.clone(),
+                line: lines[j],
+                field: "x_mm,y_mm,z_mm".into(),
+                reason: format!("the pose is on coil {coil} (at its centre for the dipole model, within 1 um of a filament otherwise), where the field is singular"),
+            },
+            other => other,
+        }
+        .into());
     }
+    let mut header = voltage_header(n);
+    if args.quadrature {
+        header.extend((1..=n).map(|i| format!("q{i}_v")));
+    }
+    write_numeric_flat(&args.out, &header, &values)?;
     Ok(())
 }

@@ -1,14 +1,16 @@
 //! `emtsim solve`: poses from measured voltages (paper eq. 4).
 //!
-//! With `--init`, each row is solved from its initial pose (with the retries of docs/MODEL.md). Without it,
+//! With `--init`, each row is solved from its initial pose (with the retries of docs/MODEL.md); when
+//! every start from it fails, the row is solved as without `--init` and the better of the two kept.
+//! Without it,
 //! each pose is found without knowing the truth: a coarse grid search over the search box in which
 //! the axis at each grid point comes from linear least squares, then Levenberg–Marquardt from the
 //! best candidates (see `sim::global_search`).
 
 use super::common::{LayoutSource, progress_bar};
 use crate::sim::csv_io::{read_poses, read_voltages, write_solves};
-use crate::sim::global_search::GlobalSearch;
-use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
+use crate::sim::global_search::{GlobalSearch, solve_from_guess};
+use crate::sim::pose_solver::SolverOptions;
 use crate::sim::size_limits::SEARCH_GRID_POINTS;
 use crate::sim::valid_range::{POSITION_MM, RESIDUAL_TOL_V, SEARCH_STEP_MM};
 use crate::sim::{ForwardModel, SimError, SolveReport};
@@ -67,15 +69,31 @@ pub fn run(args: &Args) -> Result<()> {
         residual_tol_v: args.residual_tol_v,
         ..SolverOptions::default()
     };
-    let bar = progress_bar(voltages.len() as u64, "solve");
-    // A row that cannot be solved gives its reason; the others go on.
-    let why = |e: SimError| match e {
-        SimError::PoseOnCoil { coil, .. } => format!(
-            "the estimate reached the centre of coil {coil}, where the dipole field is singular"
-        ),
-        e => e.to_string(),
+    let b = &args.search_mm;
+    if b.len() != 6
+        || b.iter().any(|v| !v.is_finite())
+        || b[0] >= b[1]
+        || b[2] >= b[3]
+        || b[4] >= b[5]
+    {
+        bail!("--search-mm: expected xmin,xmax,ymin,ymax,zmin,zmax with each min below its max");
+    }
+    SEARCH_STEP_MM.check_field("--search-step-mm", args.search_step_mm)?;
+    if let Some(v) = b.iter().find(|v| POSITION_MM.check(**v).is_err()) {
+        bail!("--search-mm: {v} mm is outside {}", POSITION_MM.describe());
+    }
+    let points: f64 = [(b[0], b[1]), (b[2], b[3]), (b[4], b[5])]
+        .iter()
+        .map(|(lo, hi)| ((hi - lo) / args.search_step_mm).floor() + 1.0)
+        .product();
+    SEARCH_GRID_POINTS.check_f64(points)?;
+    let search = GlobalSearch {
+        min: DVec3::new(b[0], b[2], b[4]) * 1e-3,
+        max: DVec3::new(b[1], b[3], b[5]) * 1e-3,
+        step_m: args.search_step_mm * 1e-3,
+        ..GlobalSearch::default()
     };
-    let reports: Vec<Result<SolveReport, String>> = match &args.init {
+    let init = match &args.init {
         Some(path) => {
             let init = read_poses(path)?;
             if init.len() != voltages.len() {
@@ -87,47 +105,38 @@ pub fn run(args: &Args) -> Result<()> {
                     voltages.len()
                 );
             }
-            voltages
-                .par_iter()
-                .zip(&init)
-                .map(|(u, p)| {
-                    bar.inc(1);
-                    solve_with_retries(&model, u, p, options).map_err(why)
-                })
-                .collect()
+            Some(init)
         }
+        None => None,
+    };
+    let bar = progress_bar(voltages.len() as u64, "solve");
+    // A row that cannot be solved gives its reason; the others go on.
+    let why = |e: SimError| match e {
+        SimError::PoseOnCoil { coil, .. } => format!(
+            "the estimate reached the centre of coil {coil}, where the dipole field is singular"
+        ),
+        e => e.to_string(),
+    };
+    // The lattices of the search depend only on the layout: prepared once for all rows, and with
+    // --init only when some row needs the fallback.
+    let prepared = std::sync::OnceLock::new();
+    let prepared = || prepared.get_or_init(|| search.prepare(&model));
+    let reports: Vec<Result<SolveReport, String>> = match &init {
+        Some(init) => voltages
+            .par_iter()
+            .zip(init)
+            .map(|(u, p)| {
+                bar.inc(1);
+                solve_from_guess(&model, u, p, options, prepared).map_err(why)
+            })
+            .collect(),
         None => {
-            let b = &args.search_mm;
-            if b.len() != 6
-                || b.iter().any(|v| !v.is_finite())
-                || b[0] >= b[1]
-                || b[2] >= b[3]
-                || b[4] >= b[5]
-            {
-                bail!(
-                    "--search-mm: expected xmin,xmax,ymin,ymax,zmin,zmax with each min below its max"
-                );
-            }
-            SEARCH_STEP_MM.check_field("--search-step-mm", args.search_step_mm)?;
-            if let Some(v) = b.iter().find(|v| POSITION_MM.check(**v).is_err()) {
-                bail!("--search-mm: {v} mm is outside {}", POSITION_MM.describe());
-            }
-            let points: f64 = [(b[0], b[1]), (b[2], b[3]), (b[4], b[5])]
-                .iter()
-                .map(|(lo, hi)| ((hi - lo) / args.search_step_mm).floor() + 1.0)
-                .product();
-            SEARCH_GRID_POINTS.check_f64(points)?;
-            let search = GlobalSearch {
-                min: DVec3::new(b[0], b[2], b[4]) * 1e-3,
-                max: DVec3::new(b[1], b[3], b[5]) * 1e-3,
-                step_m: args.search_step_mm * 1e-3,
-                ..GlobalSearch::default()
-            };
+            let prepared = prepared();
             voltages
                 .par_iter()
                 .map(|u| {
                     bar.inc(1);
-                    search.solve(&model, u, options).map_err(why)
+                    prepared.solve(u, options).map_err(why)
                 })
                 .collect()
         }

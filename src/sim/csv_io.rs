@@ -5,6 +5,7 @@
 use super::accuracy_sweep::PoseResult;
 use super::atomic_write::write_atomic;
 use super::error::{Result, SimError};
+use super::float_format::{push_bool, push_f64, push_usize};
 use super::pose::Pose;
 use super::pose_solver::SolveReport;
 use std::io::Write;
@@ -58,14 +59,92 @@ fn file_err(path: &Path, line: usize, field: &str, reason: impl Into<String>) ->
 
 /// Reads a CSV of finite numbers with exactly the header `expected`; rows of f64.
 pub fn read_numeric_csv(path: &Path, expected: &[String]) -> Result<Vec<Vec<f64>>> {
-    Ok(read_csv_lines(path, expected, &[])?
-        .into_iter()
-        .map(|(_, r)| r)
-        .collect())
+    Ok(read_numeric_rows(path, expected, &[])?.to_rows())
+}
+
+/// The rows of a numeric CSV file: values row-major, `width` per row, and the 1-based line of
+/// each row.
+#[derive(Clone, Debug)]
+pub struct NumericRows {
+    /// The values, row-major.
+    pub values: Vec<f64>,
+    /// Values per row (the header's length).
+    pub width: usize,
+    /// The line of each row; `None` when row `j` is on line `j + 2` (a plain file).
+    lines: Option<Vec<usize>>,
+}
+
+impl NumericRows {
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.values.len() / self.width.max(1)
+    }
+
+    /// Whether there are no rows (never, for a file that was read: it is an error).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Row `j`.
+    pub fn row(&self, j: usize) -> &[f64] {
+        &self.values[j * self.width..(j + 1) * self.width]
+    }
+
+    /// The 1-based line of row `j` in its file.
+    pub fn line(&self, j: usize) -> usize {
+        self.lines.as_ref().map_or(j + 2, |l| l[j])
+    }
+
+    /// The rows as vectors.
+    pub fn to_rows(&self) -> Vec<Vec<f64>> {
+        self.values
+            .chunks(self.width.max(1))
+            .map(<[f64]>::to_vec)
+            .collect()
+    }
+}
+
+/// Reads a CSV of finite numbers with the header `expected`, column `k` checked against
+/// `ranges[k]` where given.
+///
+/// A file in the plain form emtsim writes is parsed in parallel chunks
+/// ([`super::csv_fast_path::parse_numeric`]) and its values checked against the size limit and
+/// the ranges; any other file, and every bad one, is read again by the `csv` crate path
+/// ([`read_csv_lines`]), which names the line and field of an error. Both give the same values.
+pub fn read_numeric_rows(
+    path: &Path,
+    expected: &[String],
+    ranges: &[&super::valid_range::ValidRange],
+) -> Result<NumericRows> {
+    let width = expected.len();
+    if width > 0
+        && let Ok(bytes) = std::fs::read(path)
+        && let Some(values) = super::csv_fast_path::parse_numeric(&bytes, expected)
+        && super::size_limits::CSV_ROWS
+            .check((values.len() / width) as u64)
+            .is_ok()
+        && values
+            .chunks_exact(width)
+            .all(|row| row.iter().zip(ranges).all(|(&v, r)| r.check(v).is_ok()))
+    {
+        return Ok(NumericRows {
+            values,
+            width,
+            lines: None,
+        });
+    }
+    let rows = read_csv_lines(path, expected, ranges)?;
+    let lines = rows.iter().map(|(l, _)| *l).collect();
+    Ok(NumericRows {
+        values: rows.into_iter().flat_map(|(_, r)| r).collect(),
+        width,
+        lines: Some(lines),
+    })
 }
 
 /// [`read_numeric_csv`] with each row's 1-based line, and column `k` checked against
 /// `ranges[k]` where given (the error names the file, line and column, in the file's units).
+/// This is the `csv` crate path: every error message of the numeric files comes from here.
 pub fn read_csv_lines(
     path: &Path,
     expected: &[String],
@@ -161,14 +240,16 @@ pub fn read_csv_lines(
 /// Reads a poses file (`x_mm,y_mm,z_mm,phi_deg,theta_deg`); every value within its range of
 /// [`super::valid_range`].
 pub fn read_poses(path: &Path) -> Result<Vec<Pose>> {
-    Ok(read_poses_with_lines(path)?
-        .into_iter()
-        .map(|(_, p)| p)
+    let rows = read_pose_rows(path)?;
+    Ok(rows
+        .values
+        .chunks_exact(5)
+        .map(|r| Pose::from_mm_deg(r[0], r[1], r[2], r[3], r[4]))
         .collect())
 }
 
-/// [`read_poses`] with the 1-based line of each pose, for errors that concern one pose.
-pub fn read_poses_with_lines(path: &Path) -> Result<Vec<(usize, Pose)>> {
+/// The rows of a poses file (mm, degrees) with their lines, every value within its range.
+fn read_pose_rows(path: &Path) -> Result<NumericRows> {
     use super::valid_range::{ANGLE_DEG, POSITION_MM};
     let header: Vec<String> = POSES_HEADER.iter().map(|s| s.to_string()).collect();
     let ranges = [
@@ -178,20 +259,33 @@ pub fn read_poses_with_lines(path: &Path) -> Result<Vec<(usize, Pose)>> {
         &ANGLE_DEG,
         &ANGLE_DEG,
     ];
-    Ok(read_csv_lines(path, &header, &ranges)?
-        .into_iter()
-        .map(|(line, r)| (line, Pose::from_mm_deg(r[0], r[1], r[2], r[3], r[4])))
+    read_numeric_rows(path, &header, &ranges)
+}
+
+/// [`read_poses`] with the 1-based line of each pose, for errors that concern one pose.
+pub fn read_poses_with_lines(path: &Path) -> Result<Vec<(usize, Pose)>> {
+    let rows = read_pose_rows(path)?;
+    Ok((0..rows.len())
+        .map(|j| {
+            let r = rows.row(j);
+            (
+                rows.line(j),
+                Pose::from_mm_deg(r[0], r[1], r[2], r[3], r[4]),
+            )
+        })
         .collect())
 }
 
 /// Reads a voltages file with one column per coil (`u1_v,…`), each within
 /// [`super::valid_range::VOLTAGE_V`].
 pub fn read_voltages(path: &Path, n_coils: usize) -> Result<Vec<Vec<f64>>> {
+    Ok(read_voltage_rows(path, n_coils)?.to_rows())
+}
+
+/// [`read_voltages`] as [`NumericRows`] (row-major, with lines).
+pub fn read_voltage_rows(path: &Path, n_coils: usize) -> Result<NumericRows> {
     let ranges = vec![&super::valid_range::VOLTAGE_V; n_coils];
-    Ok(read_csv_lines(path, &voltage_header(n_coils), &ranges)?
-        .into_iter()
-        .map(|(_, r)| r)
-        .collect())
+    read_numeric_rows(path, &voltage_header(n_coils), &ranges)
 }
 
 fn csv_writer(w: &mut dyn Write) -> csv::Writer<&mut dyn Write> {
@@ -234,22 +328,142 @@ fn num(v: f64) -> String {
     format!("{v}")
 }
 
+/// The error of a file that would hold a non-finite number (the same text as [`write_rows`]'s).
+fn non_finite_error(line: usize, column: &str, v: f64) -> std::io::Error {
+    std::io::Error::other(format!(
+        "line {line}, column {column}: {v} is not a finite number; nothing was written"
+    ))
+}
+
+/// The first non-finite value of `n_rows` rows (`row(j)` gives row `j`'s numbers as (header
+/// index, value)): the error naming its line and column, in the lowest row.
+fn first_non_finite<F, I>(header: &[String], n_rows: usize, row: F) -> Option<std::io::Error>
+where
+    F: Fn(usize) -> I + Sync + Send,
+    I: IntoIterator<Item = (usize, f64)>,
+{
+    use rayon::prelude::*;
+    (0..n_rows)
+        .into_par_iter()
+        .find_first(|&j| row(j).into_iter().any(|(_, v)| !v.is_finite()))
+        .and_then(|j| {
+            row(j)
+                .into_iter()
+                .find(|(_, v)| !v.is_finite())
+                .map(|(k, v)| non_finite_error(j + 2, header.get(k).map_or("?", String::as_str), v))
+        })
+}
+
+/// Writes `n_rows` rows under `header`, atomically, formatting in parallel chunks
+/// ([`super::csv_fast_path::format_rows`]): `row(j, buf)` appends row `j` (comma-separated, no
+/// line end). The bytes are those of [`write_rows`] for the same fields; the caller quotes text
+/// fields as the `csv` crate would ([`push_text`]) and checks that every number is finite first.
+fn write_rows_fast<F>(path: &Path, header: &[String], n_rows: usize, row: F) -> Result<()>
+where
+    F: Fn(usize, &mut Vec<u8>) + Sync,
+{
+    let chunks = super::csv_fast_path::format_rows(n_rows, row);
+    write_atomic(path, |w| {
+        w.write_all(header.join(",").as_bytes())?;
+        w.write_all(b"\n")?;
+        for c in &chunks {
+            w.write_all(c)?;
+        }
+        Ok(())
+    })
+}
+
+/// Appends `values` comma-separated.
+fn push_fields(buf: &mut Vec<u8>, values: &[f64]) {
+    for (i, &v) in values.iter().enumerate() {
+        if i > 0 {
+            buf.push(b',');
+        }
+        push_f64(buf, v);
+    }
+}
+
+/// Appends a text field as the `csv` crate writes it: in double quotes (with inner quotes
+/// doubled) when it holds a comma, a quote or a line end, as it is otherwise.
+fn push_text(buf: &mut Vec<u8>, text: &str) {
+    if text.contains([',', '"', '\n', '\r']) {
+        buf.push(b'"');
+        buf.extend_from_slice(text.replace('"', "\"\"").as_bytes());
+        buf.push(b'"');
+    } else {
+        buf.extend_from_slice(text.as_bytes());
+    }
+}
+
 /// Writes a poses file.
 pub fn write_poses(path: &Path, poses: &[Pose]) -> Result<()> {
     let header: Vec<String> = POSES_HEADER.iter().map(|s| s.to_string()).collect();
-    write_rows(path, &header, poses.iter().map(|p| p.to_mm_deg().map(num)))
+    if let Some(e) = first_non_finite(&header, poses.len(), |j| {
+        poses[j].to_mm_deg().into_iter().enumerate()
+    }) {
+        return write_atomic(path, |_| Err(e));
+    }
+    write_rows_fast(path, &header, poses.len(), |j, buf| {
+        push_fields(buf, &poses[j].to_mm_deg());
+    })
 }
 
 /// Writes a voltages file.
 pub fn write_voltages(path: &Path, voltages: &[Vec<f64>]) -> Result<()> {
     let n = voltages.first().map_or(0, Vec::len);
-    write_rows(
-        path,
-        &voltage_header(n),
-        voltages
+    if n == 0 || voltages.iter().any(|r| r.len() != n) {
+        return write_rows(
+            path,
+            &voltage_header(n),
+            voltages
+                .iter()
+                .map(|r| r.iter().map(|&v| num(v)).collect::<Vec<_>>()),
+        );
+    }
+    let header = voltage_header(n);
+    if let Some(e) = first_non_finite(&header, voltages.len(), |j| {
+        voltages[j].iter().copied().enumerate()
+    }) {
+        return write_atomic(path, |_| Err(e));
+    }
+    write_rows_fast(path, &header, voltages.len(), |j, buf| {
+        push_fields(buf, &voltages[j]);
+    })
+}
+
+/// Writes rows of `width` numbers from row-major `values` under `header` (`header.len() ==
+/// width`), formatted in parallel; a non-finite value is an error and nothing is written.
+pub fn write_numeric_flat(path: &Path, header: &[String], values: &[f64]) -> Result<()> {
+    let width = header.len();
+    if width == 0 || values.len() % width != 0 {
+        return Err(SimError::invalid(
+            "rows",
+            format!(
+                "{} values do not fill rows of {width} columns",
+                values.len()
+            ),
+        ));
+    }
+    let n_rows = values.len() / width;
+    if let Some(e) = first_non_finite(header, n_rows, |j| {
+        values[j * width..(j + 1) * width]
             .iter()
-            .map(|r| r.iter().map(|&v| num(v)).collect::<Vec<_>>()),
-    )
+            .copied()
+            .enumerate()
+    }) {
+        return write_atomic(path, |_| Err(e));
+    }
+    write_rows_fast(path, header, n_rows, |j, buf| {
+        push_fields(buf, &values[j * width..(j + 1) * width])
+    })
+}
+
+/// Writes a voltages file from row-major values, `n_coils` per row.
+pub fn write_voltages_flat(path: &Path, n_coils: usize, voltages: &[f64]) -> Result<()> {
+    if n_coils == 0 {
+        return write_voltages(path, &[]);
+    }
+    write_numeric_flat(path, &voltage_header(n_coils), voltages)
 }
 
 /// Writes the solve output (`x_mm,…,residual_v,iterations,converged,reason`): a solved row with
@@ -260,27 +474,37 @@ pub fn write_solves(
     solves: &[std::result::Result<SolveReport, String>],
 ) -> Result<()> {
     let header: Vec<String> = SOLVE_HEADER.iter().map(|s| s.to_string()).collect();
-    write_rows(
-        path,
-        &header,
-        solves.iter().map(|s| match s {
-            Ok(s) => {
-                let mut r: Vec<String> = s.pose.to_mm_deg().map(num).to_vec();
-                r.push(num(s.residual_v));
-                r.push(s.iterations.to_string());
-                r.push(s.converged.to_string());
-                r.push(String::new());
-                r
-            }
-            Err(reason) => {
-                let mut r = vec![String::new(); 6];
-                r.push("0".into());
-                r.push("false".into());
-                r.push(reason.replace(['\n', '\r'], " "));
-                r
-            }
-        }),
-    )
+    if let Some(e) = first_non_finite(&header, solves.len(), |j| {
+        let values: Vec<(usize, f64)> = match &solves[j] {
+            Ok(s) => s
+                .pose
+                .to_mm_deg()
+                .into_iter()
+                .chain([s.residual_v])
+                .enumerate()
+                .collect(),
+            Err(_) => Vec::new(),
+        };
+        values
+    }) {
+        return write_atomic(path, |_| Err(e));
+    }
+    write_rows_fast(path, &header, solves.len(), |j, buf| match &solves[j] {
+        Ok(s) => {
+            push_fields(buf, &s.pose.to_mm_deg());
+            buf.push(b',');
+            push_f64(buf, s.residual_v);
+            buf.push(b',');
+            push_usize(buf, s.iterations);
+            buf.push(b',');
+            push_bool(buf, s.converged);
+            buf.push(b',');
+        }
+        Err(reason) => {
+            buf.extend_from_slice(b",,,,,,0,false,");
+            push_text(buf, &reason.replace(['\n', '\r'], " "));
+        }
+    })
 }
 
 /// One accuracy-report row: true pose, estimate, errors (mm, degrees), converged.
@@ -294,8 +518,38 @@ pub fn accuracy_row(p: &PoseResult) -> Vec<String> {
     r
 }
 
+/// [`accuracy_row`]'s numbers in column order (the last column, `converged`, is not a number).
+fn accuracy_numbers(p: &PoseResult) -> [f64; 13] {
+    let t = p.truth.to_mm_deg();
+    let e = p.solve.pose.to_mm_deg();
+    [
+        t[0],
+        t[1],
+        t[2],
+        t[3],
+        t[4],
+        e[0],
+        e[1],
+        e[2],
+        e[3],
+        e[4],
+        p.errors.position_m * 1e3,
+        p.errors.orientation_rad.to_degrees(),
+        p.errors.axis_rad.to_degrees(),
+    ]
+}
+
 /// Writes the accuracy report of a sweep.
 pub fn write_accuracy(path: &Path, results: &[PoseResult]) -> Result<()> {
     let header: Vec<String> = ACCURACY_HEADER.iter().map(|s| s.to_string()).collect();
-    write_rows(path, &header, results.iter().map(accuracy_row))
+    if let Some(e) = first_non_finite(&header, results.len(), |j| {
+        accuracy_numbers(&results[j]).into_iter().enumerate()
+    }) {
+        return write_atomic(path, |_| Err(e));
+    }
+    write_rows_fast(path, &header, results.len(), |j, buf| {
+        push_fields(buf, &accuracy_numbers(&results[j]));
+        buf.push(b',');
+        push_bool(buf, results[j].solve.converged);
+    })
 }

@@ -16,6 +16,14 @@
 //! integer cycles and distinct bins `AᵀA = (N/2) I`, so white noise alone gives each amplitude
 //! `σ_amp = σ √(2/N)`, the paper's AWGN model at that σ.
 //!
+//! Without an ADC the chain is linear in the samples, so its result is exactly the clean
+//! amplitudes plus Gaussian noise of covariance `σ² (AᵀA)⁻¹` plus the mains' projection
+//! `(AᵀA)⁻¹ Aᵀ T_mains w(φ)`: [`MeasurementChain::apply`] then draws the 2K fitted noises through
+//! the Cholesky factor of that covariance and projects the mains through a precomputed 2K × 6
+//! matrix (about 1 µs a pose instead of ~40 µs at N = 5000), the same distribution as sampling
+//! the window (checked in tests/measurement_chain.rs against [`MeasurementChain::apply_sampled`]);
+//! with an ADC the quantisation is not linear and the window is sampled.
+//!
 //! Multiplexing: every coil at its own `frequency_hz` is frequency division (FDM, one window for
 //! all, update rate `f_s/N`); all coils at one frequency is time division (TDM, one window per
 //! coil in turn, update rate `f_s/(N K)`); a mixture is an error. FDM frequencies closer than
@@ -148,6 +156,11 @@ pub struct MeasurementChain {
     normal_inverse: Vec<f64>,
     /// Mains tables per harmonic h: row n `cos, sin` of `2π h f_m t_n` (N × 6), if mains.
     mains: Option<Vec<f64>>,
+    /// Lower Cholesky factor of `σ² (AᵀA)⁻¹` (2·bins × 2·bins, row-major): the fitted white
+    /// noise of the linear path.
+    noise_factor: Vec<f64>,
+    /// `(AᵀA)⁻¹ Aᵀ T_mains` (2·bins × 6, row-major), if mains: the fitted mains of the linear path.
+    mains_projection: Option<Vec<f64>>,
     warnings: Vec<String>,
     amplitude_sigma_v: f64,
 }
@@ -265,6 +278,29 @@ impl MeasurementChain {
             t6
         });
         let sigma = e.sample_sigma_v();
+        let noise_factor = if sigma > 0.0 {
+            let cov = &inverse * (sigma * sigma);
+            let l = cov.cholesky().map(|c| c.l()).ok_or_else(|| {
+                SimError::invalid(
+                    "electronics: window_samples",
+                    "the fitted noise covariance is not positive definite",
+                )
+            })?;
+            (0..m)
+                .flat_map(|r| (0..m).map(move |c| (r, c)))
+                .map(|(r, c)| l[(r, c)])
+                .collect()
+        } else {
+            vec![0.0; m * m]
+        };
+        let mains_projection = mains.as_ref().map(|t6| {
+            let t = DMatrix::from_row_slice(n, 6, t6);
+            let p = &inverse * (a.transpose() * t);
+            (0..m)
+                .flat_map(|r| (0..6).map(move |c| (r, c)))
+                .map(|(r, c)| p[(r, c)])
+                .collect()
+        });
         let worst = (0..bins)
             .map(|b| normal_inverse[2 * b * m + 2 * b])
             .fold(0.0f64, f64::max);
@@ -277,6 +313,8 @@ impl MeasurementChain {
             basis,
             normal_inverse,
             mains,
+            noise_factor,
+            mains_projection,
             warnings,
         }))
     }
@@ -326,8 +364,9 @@ impl MeasurementChain {
         (self.amplitude_sigma_v.powi(2) + (q + mains) * 2.0 / n).sqrt()
     }
 
-    /// Samples the window(s) of clean amplitudes `in_phase`, `quadrature` with noise drawn from
-    /// `rng` and demodulates them in place. Errors when a sample clips the ADC.
+    /// The chain's measurement of the clean amplitudes `in_phase`, `quadrature`, in place, with
+    /// noise drawn from `rng`: the linear path without an ADC, the sampled window with one (see
+    /// the module documentation). Errors when a sample clips the ADC.
     pub fn apply(
         &self,
         in_phase: &mut [f64],
@@ -335,19 +374,95 @@ impl MeasurementChain {
         rng: &mut impl Rng,
         scratch: &mut ChainScratch,
     ) -> Result<()> {
+        if self.electronics.adc_step_v().is_some() {
+            return self.apply_sampled(in_phase, quadrature, rng, scratch);
+        }
+        self.each_window(in_phase, quadrature, |u, q| {
+            self.window_linear(u, q, rng, scratch);
+            Ok(())
+        })
+    }
+
+    /// [`Self::apply`] by sampling every window and demodulating it, whatever the chain (the path
+    /// with an ADC; public so that tests and benchmarks can compare it with the linear path).
+    pub fn apply_sampled(
+        &self,
+        in_phase: &mut [f64],
+        quadrature: &mut [f64],
+        rng: &mut impl Rng,
+        scratch: &mut ChainScratch,
+    ) -> Result<()> {
+        self.each_window(in_phase, quadrature, |u, q| self.window(u, q, rng, scratch))
+    }
+
+    /// Calls `f` on the amplitudes of each window: all of them (FDM) or one coil at a time (TDM).
+    fn each_window(
+        &self,
+        in_phase: &mut [f64],
+        quadrature: &mut [f64],
+        mut f: impl FnMut(&mut [f64], &mut [f64]) -> Result<()>,
+    ) -> Result<()> {
         match self.mode {
-            Multiplexing::Frequency => self.window(in_phase, quadrature, rng, scratch),
+            Multiplexing::Frequency => f(in_phase, quadrature),
             Multiplexing::Time => {
                 for i in 0..self.n_coils {
-                    self.window(
-                        &mut in_phase[i..i + 1],
-                        &mut quadrature[i..i + 1],
-                        rng,
-                        scratch,
-                    )?;
+                    f(&mut in_phase[i..i + 1], &mut quadrature[i..i + 1])?;
                 }
                 Ok(())
             }
+        }
+    }
+
+    /// The mains weights of one window: per harmonic h, `(A/h) cos φ_h` and `−(A/h) sin φ_h` with
+    /// `φ_h` uniform, so that the mains signal is `T_mains · w`.
+    fn mains_weights(&self, rng: &mut impl Rng) -> [f64; 6] {
+        let a = self.electronics.mains_amplitude_v;
+        let mut w = [0.0; 6];
+        for h in 0..3 {
+            let phase: f64 = rng.random_range(0.0..2.0 * PI);
+            let (sp, cp) = phase.sin_cos();
+            let amp = a / (h + 1) as f64;
+            w[2 * h] = amp * cp;
+            w[2 * h + 1] = -amp * sp;
+        }
+        w
+    }
+
+    /// One window by the linear path: the fitted coefficients are the clean ones plus
+    /// `L z` (z standard normal, `L Lᵀ = σ² (AᵀA)⁻¹`) plus the projected mains.
+    fn window_linear(
+        &self,
+        in_phase: &mut [f64],
+        quadrature: &mut [f64],
+        rng: &mut impl Rng,
+        sc: &mut ChainScratch,
+    ) {
+        let m = 2 * self.bins;
+        sc.proj.clear();
+        sc.proj
+            .extend((0..m).map(|_| -> f64 { StandardNormal.sample(&mut *rng) }));
+        sc.coef.clear();
+        for (u, q) in in_phase.iter().zip(quadrature.iter()) {
+            sc.coef.push(*u);
+            sc.coef.push(-*q);
+        }
+        for (r, c) in sc.coef.iter_mut().enumerate() {
+            let row = &self.noise_factor[r * m..r * m + r + 1];
+            *c += row.iter().zip(&sc.proj).map(|(l, z)| l * z).sum::<f64>();
+        }
+        if let Some(p) = &self.mains_projection {
+            let w = self.mains_weights(rng);
+            for (r, c) in sc.coef.iter_mut().enumerate() {
+                *c += p[r * 6..r * 6 + 6]
+                    .iter()
+                    .zip(&w)
+                    .map(|(a, b)| a * b)
+                    .sum::<f64>();
+            }
+        }
+        for (b, (u, q)) in in_phase.iter_mut().zip(quadrature.iter_mut()).enumerate() {
+            *u = sc.coef[2 * b];
+            *q = -sc.coef[2 * b + 1];
         }
     }
 
@@ -375,15 +490,7 @@ impl MeasurementChain {
             *s = clean + sigma * z;
         }
         if let Some(t6) = &self.mains {
-            let a = e.mains_amplitude_v;
-            let mut w = [0.0; 6];
-            for h in 0..3 {
-                let phase: f64 = rng.random_range(0.0..2.0 * PI);
-                let (sp, cp) = phase.sin_cos();
-                let amp = a / (h + 1) as f64;
-                w[2 * h] = amp * cp;
-                w[2 * h + 1] = -amp * sp;
-            }
+            let w = self.mains_weights(rng);
             for (s, row) in sc.signal.iter_mut().zip(t6.chunks_exact(6)) {
                 *s += row.iter().zip(&w).map(|(a, c)| a * c).sum::<f64>();
             }

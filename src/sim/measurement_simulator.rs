@@ -191,6 +191,38 @@ impl MeasurementSimulator {
         self.measure_with(self.noise, self.seed, pose, index, out)
     }
 
+    /// The in-phase part of [`Self::measure_with`] into `u` (one value per channel), the same
+    /// numbers: without allocating when the layout has no distorters and no chain is in use (the
+    /// sweeps' common case), through a [`Measured`] otherwise.
+    pub fn measure_in_phase(
+        &self,
+        noise: NoiseModel,
+        seed: u64,
+        pose: &Pose,
+        index: u64,
+        u: &mut [f64],
+    ) -> Result<()> {
+        match &self.truth {
+            Truth::Plain(m) if self.chain.is_none() || noise == NoiseModel::None => {
+                m.voltages(pose, u).map_err(|e| match e {
+                    SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil {
+                        pose: index as usize,
+                        coil,
+                    },
+                    other => other,
+                })?;
+                noise.apply_indexed(u, seed, index);
+                Ok(())
+            }
+            _ => {
+                let mut m = Measured::zeros(u.len());
+                self.measure_with(noise, seed, pose, index, &mut m)?;
+                u.copy_from_slice(&m.in_phase);
+                Ok(())
+            }
+        }
+    }
+
     /// Sample `index` at `pose` with the given noise model and seed (a chain, if any, is used
     /// unless `noise` is `None`). A pose on a coil centre is [`SimError::PoseOnCoil`] with
     /// `pose = index`.

@@ -6,9 +6,11 @@
 
 pub mod accuracy_sweep;
 pub mod atomic_write;
+pub mod channel_buf;
 pub mod coil_field;
 pub mod coil_validation;
 pub mod constants;
+pub mod csv_fast_path;
 pub mod csv_io;
 pub mod dipole;
 pub mod direction;
@@ -19,6 +21,7 @@ pub mod electronics_file;
 pub mod error;
 pub mod error_metrics;
 pub mod field_model;
+pub mod float_format;
 pub mod forward_model;
 pub mod global_search;
 pub mod layout;
@@ -33,6 +36,7 @@ pub mod pose6_csv;
 pub mod pose6_solver;
 pub mod pose_solver;
 pub mod presets;
+pub mod search_lattice;
 pub mod sensor_coils;
 pub mod size_limits;
 pub mod solenoid;
