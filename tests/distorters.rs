@@ -4,6 +4,7 @@
 
 mod common;
 
+use emtsim::sim::coil_field::CoilField;
 use emtsim::sim::constants::MU0;
 use emtsim::sim::dipole::dipole_field;
 use emtsim::sim::distorted_model::DistortedModel;
@@ -12,6 +13,7 @@ use emtsim::sim::presets::preset;
 use emtsim::sim::sphere_polarizability::{
     conductor_polarizability, conductor_shape_function, ferrite_polarizability, skin_depth_m,
 };
+use emtsim::sim::spiral::polyline_field;
 use emtsim::sim::{ForwardModel, Layout, Pose};
 use glam::DVec3;
 use num_complex::Complex64;
@@ -252,11 +254,18 @@ fn boundary_conditions_on_the_plane_surface() {
     let n = DVec3::new(0.2, 0.1, 1.0).normalize();
     let t1 = n.any_orthonormal_vector();
     let t2 = n.cross(t1);
-    for material in [PlaneMaterial::Conductor, PlaneMaterial::Ferromagnetic] {
+    // The paper's dipoles (b) and the Anser spirals, whose images are mirrored tracks.
+    for (name, material) in [
+        ("b", PlaneMaterial::Conductor),
+        ("b", PlaneMaterial::Ferromagnetic),
+        ("anser", PlaneMaterial::Conductor),
+        ("anser", PlaneMaterial::Ferromagnetic),
+    ] {
         let pl = plane([0.0, 0.0, -30.0], n.to_array(), material);
-        let layout = with_distorters(vec![Distorter::Plane(pl.clone())]);
+        let mut layout = preset(name).unwrap();
+        layout.distorters = vec![Distorter::Plane(pl.clone())];
         let model = DistortedModel::new(&layout).unwrap();
-        let direct = ForwardModel::new(&preset("b").unwrap()).unwrap();
+        let direct = ForwardModel::new(&preset(name).unwrap()).unwrap();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         for _ in 0..30 {
             let p = common::random_pose(&mut rng);
@@ -278,6 +287,52 @@ fn boundary_conditions_on_the_plane_surface() {
                         u[i],
                         g[i].length()
                     );
+                }
+            }
+        }
+    }
+}
+
+/// A spiral's image in a plane is its track mirrored point by point, the current reversed for a
+/// conductor and kept for a ferromagnet: the distorted voltage minus the direct one against
+/// Biot–Savart of the mirrored polyline, mirrored here by hand from the coil's filaments (what
+/// `coil-geometry` writes), for the Anser field generator over a table and beside a tilted wall.
+#[test]
+fn spiral_coils_image_their_mirrored_track_in_a_plane() {
+    let anser = preset("anser").unwrap();
+    let direct = ForwardModel::new(&anser).unwrap();
+    for material in [PlaneMaterial::Conductor, PlaneMaterial::Ferromagnetic] {
+        let sign = match material {
+            PlaneMaterial::Conductor => -1.0,
+            PlaneMaterial::Ferromagnetic => 1.0,
+        };
+        for pl in [
+            plane([0.0, 0.0, -40.0], [0.0, 0.0, 1.0], material),
+            plane([0.0, -250.0, 0.0], [0.1, 1.0, 0.2], material),
+        ] {
+            let mut layout = anser.clone();
+            layout.distorters = vec![Distorter::Plane(pl.clone())];
+            let model = DistortedModel::new(&layout).unwrap();
+            let n = pl.normal;
+            for p in poses(10, 8) {
+                let (u, q) = voltages(&model, &p);
+                let u0 = direct.voltages_vec(&p).unwrap();
+                for (i, coil) in anser.coils.iter().enumerate() {
+                    let track = &CoilField::new(coil).filaments(360)[0];
+                    let mirrored: Vec<DVec3> = track
+                        .iter()
+                        .map(|&v| v - 2.0 * (v - pl.point).dot(n) * n)
+                        .collect();
+                    let b = polyline_field(&mirrored, sign * coil.current_a, p.position).unwrap();
+                    let vpt = anser.sensor.volts_per_tesla(anser.coil_frequency_hz(i));
+                    let want = u0[i] + vpt * b.dot(p.axis());
+                    assert!(
+                        (u[i] - want).abs() <= 1e-9 * u0[i].abs().max(want.abs()),
+                        "{material:?} coil {}: {} vs {want}",
+                        i + 1,
+                        u[i]
+                    );
+                    assert_eq!(q[i], 0.0);
                 }
             }
         }

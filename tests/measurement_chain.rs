@@ -84,7 +84,7 @@ fn noise_free_chain_demodulates_exactly() {
 fn chain_covariance(chain: &MeasurementChain, sampled: bool, seed: u64, draws: u64) -> Vec<f64> {
     let u0: Vec<f64> = (0..8).map(|i| 0.01 * (i as f64 - 3.5)).collect();
     let q0: Vec<f64> = (0..8).map(|i| 0.003 * (i as f64 * 0.7).sin()).collect();
-    let mut sum = vec![0.0; 16];
+    let mut sum = [0.0; 16];
     let mut sum2 = vec![0.0; 256];
     let mut sc = Default::default();
     for k in 0..draws {

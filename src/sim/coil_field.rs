@@ -78,6 +78,42 @@ impl CoilField {
         }
     }
 
+    /// The mirror image of this coil in the plane through `point` with unit normal `normal`, its
+    /// current times `current_sign` (−1: the image in a perfect conductor, +1: in a
+    /// ferromagnetic half-space). Every filament point `x` goes to `M x` about the plane
+    /// (`M = I − 2 n̂n̂ᵀ`, a reflection, so no rotation of the coil reproduces it): the image's
+    /// frame is the rotation `R' = M R D` with `D = diag(1, 1, −1)` and its own-frame vertices
+    /// are `D p`, so that `centre' + R' D p = M (centre + R p)` about the plane. The
+    /// axisymmetric models are symmetric under `D` (a loop maps onto itself, a solenoid's turns
+    /// lie symmetric about its centre plane); a spiral's layers swap. Exact for every model:
+    /// the image moment is `−current_sign · M m`.
+    pub fn mirrored(&self, point: DVec3, normal: DVec3, current_sign: f64) -> CoilField {
+        let n = normal.normalize();
+        let m = DMat3::IDENTITY - 2.0 * DMat3::from_cols(n * n.x, n * n.y, n * n.z);
+        let d = DMat3::from_diagonal(DVec3::new(1.0, 1.0, -1.0));
+        let source = match &self.source {
+            Source::Dipole(k) => Source::Dipole(k * current_sign),
+            Source::Loop(l) => Source::Loop(LoopFilament {
+                radius_m: l.radius_m,
+                current_a: l.current_a * current_sign,
+            }),
+            Source::Solenoid(s) => Source::Solenoid(s.with_current_scaled(current_sign)),
+            Source::Spiral {
+                vertices,
+                current_a,
+            } => Source::Spiral {
+                vertices: vertices.iter().map(|&p| d * p).collect(),
+                current_a: current_a * current_sign,
+            },
+        };
+        CoilField {
+            model: self.model,
+            source,
+            centre: self.centre - 2.0 * (self.centre - point).dot(n) * n,
+            world_from_coil: m * self.world_from_coil * d,
+        }
+    }
+
     /// The field model.
     pub fn model(&self) -> FieldModel {
         self.model

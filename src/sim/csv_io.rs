@@ -435,7 +435,7 @@ pub fn write_voltages(path: &Path, voltages: &[Vec<f64>]) -> Result<()> {
 /// width`), formatted in parallel; a non-finite value is an error and nothing is written.
 pub fn write_numeric_flat(path: &Path, header: &[String], values: &[f64]) -> Result<()> {
     let width = header.len();
-    if width == 0 || values.len() % width != 0 {
+    if width == 0 || !values.len().is_multiple_of(width) {
         return Err(SimError::invalid(
             "rows",
             format!(

@@ -9,7 +9,9 @@
 //!   its centre plane) is the same coil at the
 //!   mirrored centre with axis `M n_i` (conductor) or `−M n_i` (ferromagnetic),
 //!   [`PlaneDistorter::image_moment`]; the images of a layout form an image layout with its own
-//!   forward model, so they use the coil's field model unchanged. Plane images are real (in phase);
+//!   forward model, so they use the coil's field model unchanged. A spiral's image is its track
+//!   mirrored point by point with the current reversed (conductor) or kept (ferromagnetic),
+//!   [`CoilField::mirrored`]: a spiral of the other winding sense. Plane images are real (in phase);
 //! - a sphere adds the field of its induced dipole `m̃ = α V H0`, `H0 = B_i(c)/μ0` at its centre c
 //!   (taken uniform over the sphere), `α` of [`super::sphere_polarizability`] at coil i's
 //!   frequency. `B_i(c)` comes from the forward model ([`ForwardModel::axis_gradients_at`] /
@@ -20,6 +22,7 @@
 //! image and sphere moment is precomputed, so one evaluation costs one dipole per channel and
 //! distorter on top of the undistorted model.
 
+use super::coil_field::CoilField;
 use super::constants::{MU0, MU0_OVER_4PI};
 use super::direction::angles_from_axis;
 use super::distorter::{Distorter, check_sensor_position};
@@ -46,25 +49,17 @@ pub struct DistortedModel {
 }
 
 /// The image of a layout's coils across a plane: the same coils at the mirrored centres with the
-/// image axes. `None` for the image moment of [`PlaneDistorter`](super::distorter::PlaneDistorter).
+/// image axes, [`PlaneDistorter::image_moment`](super::distorter::PlaneDistorter::image_moment).
 ///
-/// Hook for finite-size models: a coil whose field is not symmetric about its axis (a square
-/// spiral) images its filaments (mirrored points, currents reversed for a conductor), which a
-/// coil of the same model at the mirrored centre cannot represent (the mirror of a spiral winds
-/// the other way).
+/// This is exact for coils whose field is symmetric about their axis (dipole, loop, solenoid). A
+/// square spiral's mirror image winds the other way, which no coil of a layout describes: its
+/// channel in [`image_model`] carries the mirrored filaments ([`CoilField::mirrored`]) instead.
 pub fn image_layout(layout: &Layout, plane: &super::distorter::PlaneDistorter) -> Result<Layout> {
     let mut out = layout.clone();
     out.distorters.clear();
     out.electronics = None;
     out.name = format!("{} (image)", layout.name);
     for (i, c) in out.coils.iter_mut().enumerate() {
-        if c.model == super::field_model::FieldModel::Spiral {
-            return Err(SimError::invalid(
-                format!("coil {}: model", i + 1),
-                "a plane distorter cannot image a spiral yet (its mirror image winds the other way: \
-                 its filaments must be mirrored one by one); use dipole, loop or solenoid coils",
-            ));
-        }
         let axis = plane.image_moment(c.axis());
         let (phi, theta) = angles_from_axis(axis).ok_or_else(|| {
             SimError::invalid(format!("coil {}", i + 1), "the coil axis has no direction")
@@ -74,6 +69,29 @@ pub fn image_layout(layout: &Layout, plane: &super::distorter::PlaneDistorter) -
         c.theta = theta;
     }
     Ok(out)
+}
+
+/// The forward model of the images of `layout`'s coils in `plane`: [`image_layout`], with every
+/// spiral channel's field replaced by the spiral's exact mirror image (its filaments mirrored,
+/// the current reversed for a conductor).
+pub fn image_model(
+    layout: &Layout,
+    plane: &super::distorter::PlaneDistorter,
+) -> Result<ForwardModel> {
+    let mut model = ForwardModel::new(&image_layout(layout, plane)?)?;
+    let sign = match plane.material {
+        super::distorter::PlaneMaterial::Conductor => -1.0,
+        super::distorter::PlaneMaterial::Ferromagnetic => 1.0,
+    };
+    for (i, c) in layout.coils.iter().enumerate() {
+        if c.model == super::field_model::FieldModel::Spiral {
+            model.set_channel_field(
+                i,
+                CoilField::new(c).mirrored(plane.point, plane.normal, sign),
+            );
+        }
+    }
+    Ok(model)
 }
 
 impl DistortedModel {
@@ -86,7 +104,7 @@ impl DistortedModel {
         let mut b = vec![DVec3::ZERO; n];
         for d in &layout.distorters {
             match d {
-                Distorter::Plane(p) => images.push(ForwardModel::new(&image_layout(layout, p)?)?),
+                Distorter::Plane(p) => images.push(image_model(layout, p)?),
                 Distorter::Sphere(s) => {
                     direct.axis_gradients_at(s.centre, &mut b)?;
                     let mut k_re = Vec::with_capacity(n);

@@ -114,6 +114,13 @@ impl ForwardModel {
         }
     }
 
+    /// Replaces channel `i`'s field by `field` (a coil's exact image in a plane, which no coil of
+    /// a layout describes; see [`CoilField::mirrored`]). Its voltage is then
+    /// `U_i = −ω_i μ_core N_s A_s G (B(x) · n_s)` with that field.
+    pub(crate) fn set_channel_field(&mut self, i: usize, field: CoilField) {
+        self.channels[i].field = Some(Arc::new(field));
+    }
+
     /// Number of channels (transmitter coils).
     pub fn n_coils(&self) -> usize {
         self.channels.len()

@@ -132,6 +132,15 @@ impl Solenoid {
         }
     }
 
+    /// The same winding with every turn's current times `k` (an image's reversed current).
+    pub fn with_current_scaled(&self, k: f64) -> Self {
+        let mut out = self.clone();
+        for l in &mut out.layers {
+            l.filament.current_a *= k;
+        }
+        out
+    }
+
     /// Magnetic moment (A·m², along +z): `Σ_turns π R_l² I`.
     pub fn moment(&self) -> f64 {
         self.layers
