@@ -95,9 +95,11 @@ pub struct KalmanArgs {
     /// Process noise: white acceleration std of x, y, z per interval, mm/s² (valid 0 to 1e6).
     #[arg(long, default_value_t = KalmanConfig::default().process_accel_std.position_m_s2 * 1e3, value_name = "MM_S2")]
     pub process_accel_mm_s2: f64,
-    /// Process noise: white angular acceleration std of φ, θ per interval, °/s² (valid 0 to 1e6).
-    #[arg(long, default_value_t = KalmanConfig::default().process_accel_std.angle_rad_s2.to_degrees(), value_name = "DEG_S2")]
-    pub process_accel_deg_s2: f64,
+    /// Process noise: white angular acceleration std per interval, °/s² (valid 0 to 1e6): of φ,
+    /// θ for a 5-DOF sensor (default 0.01), of the rotation vector for a 6-DOF sensor (default
+    /// 0.1: the paper's trajectory with roll turns its angular velocity by about 0.09 °/s²).
+    #[arg(long, value_name = "DEG_S2")]
+    pub process_accel_deg_s2: Option<f64>,
     /// A constant measurement std of x, y, z (mm) instead of the one derived from the noise level
     /// (σ²(JᵀJ)⁻¹ at each solve; valid 1e-6 to 10000 mm); give --measurement-std-deg with it.
     #[arg(long, value_name = "MM", requires = "measurement_std_deg")]
@@ -106,7 +108,8 @@ pub struct KalmanArgs {
     /// with it.
     #[arg(long, value_name = "DEG", requires = "measurement_std_mm")]
     pub measurement_std_deg: Option<f64>,
-    /// Write per sample the true, raw, filtered and smoothed poses and their errors here.
+    /// Write per sample the true, raw, filtered and smoothed poses and their errors here (a
+    /// 6-DOF sensor: poses as x_mm,y_mm,z_mm,qw,qx,qy,qz, errors as position, rotation, roll).
     #[arg(long, value_name = "OUT")]
     pub csv: Option<PathBuf>,
     /// Print one JSON object {"samples", "raw", "filtered", "smoothed"}.
@@ -233,7 +236,9 @@ fn run_kalman(args: &KalmanArgs) -> Result<()> {
         MEASUREMENT_STD_DEG, MEASUREMENT_STD_MM, PROCESS_ACCEL_DEG_S2, PROCESS_ACCEL_MM_S2,
     };
     PROCESS_ACCEL_MM_S2.check_field("--process-accel-mm-s2", args.process_accel_mm_s2)?;
-    PROCESS_ACCEL_DEG_S2.check_field("--process-accel-deg-s2", args.process_accel_deg_s2)?;
+    if let Some(v) = args.process_accel_deg_s2 {
+        PROCESS_ACCEL_DEG_S2.check_field("--process-accel-deg-s2", v)?;
+    }
     let measurement_std = match (args.measurement_std_mm, args.measurement_std_deg) {
         (Some(mm), Some(deg)) => {
             MEASUREMENT_STD_MM.check_field("--measurement-std-mm", mm)?;
@@ -245,10 +250,19 @@ fn run_kalman(args: &KalmanArgs) -> Result<()> {
         }
         _ => MeasurementStd::FromNoiseLevel,
     };
+    if !layout.sensor_coils.is_empty() {
+        return super::kalman6::run_kalman6(args, &layout, noise, measurement_std, start);
+    }
+    let process_accel_deg_s2 = args.process_accel_deg_s2.unwrap_or_else(|| {
+        KalmanConfig::default()
+            .process_accel_std
+            .angle_rad_s2
+            .to_degrees()
+    });
     let config = KalmanConfig {
         process_accel_std: ProcessNoise {
             position_m_s2: args.process_accel_mm_s2 * 1e-3,
-            angle_rad_s2: args.process_accel_deg_s2.to_radians(),
+            angle_rad_s2: process_accel_deg_s2.to_radians(),
         },
         measurement_std,
         ..KalmanConfig::default()
@@ -283,7 +297,7 @@ fn run_kalman(args: &KalmanArgs) -> Result<()> {
     println!(
         "constant-velocity filter: process noise {} mm/s², {} °/s²; measurement noise {}",
         args.process_accel_mm_s2,
-        args.process_accel_deg_s2,
+        process_accel_deg_s2,
         match measurement_std {
             MeasurementStd::FromNoiseLevel =>
                 "from the noise level, sigma^2 (J^T J)^-1 per solve".to_string(),

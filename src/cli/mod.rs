@@ -16,6 +16,7 @@ pub mod experiment;
 pub mod experiment_distortion;
 pub mod experiment_protocol;
 pub mod forward;
+pub mod kalman6;
 pub mod layout;
 pub mod layout_check;
 pub mod layout_template;

@@ -6,6 +6,8 @@
 //!   sections 2.2, 4.2).
 //! - [`constant_velocity_kalman`], [`rts_smoother`], [`kalman_experiment`]: Kalman filtering of a
 //!   tracked trajectory (sections 2.3, 4.3) and the offline smoother.
+//! - [`error_state_kalman6`], [`kalman6_experiment`]: the same with a 6-DOF sensor (a
+//!   multiplicative filter with a rotation-vector error on SO(3), and its smoother).
 //! - [`pattern_search`]: a generic generalised pattern search (bounds, constraint callback).
 //! - [`layout_objective`], [`layout_constraints`], [`layout_optimizer`]: the layout optimisation
 //!   of section 3.3 (objectives F1, F2; eq. 11 and the region constraints).
@@ -24,6 +26,8 @@ pub mod calibration_experiment;
 pub mod constant_velocity_kalman;
 pub mod crlb;
 pub mod distortion_experiment;
+pub mod error_state_kalman6;
+pub mod kalman6_experiment;
 pub mod kalman_experiment;
 pub mod layout_constraints;
 pub mod layout_objective;

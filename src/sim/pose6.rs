@@ -116,6 +116,19 @@ pub fn quat_exp(omega: DVec3) -> DQuat {
     DQuat::from_axis_angle(omega / angle, angle)
 }
 
+/// The rotation vector `log(q)` (radians, angle in [0, π]) of a unit quaternion: the inverse of
+/// [`quat_exp`] (of `q` and `−q`, the one with `w ≥ 0`).
+#[inline]
+pub fn quat_log(q: DQuat) -> DVec3 {
+    let q = if q.w < 0.0 { -q } else { q };
+    let v = DVec3::new(q.x, q.y, q.z);
+    let s = v.length();
+    if s < 1e-300 {
+        return DVec3::ZERO;
+    }
+    v * (2.0 * s.atan2(q.w) / s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -133,6 +146,18 @@ mod tests {
         assert!((e.position_m - 0.001).abs() < 1e-15);
         assert!((e.rotation_rad - 0.02).abs() < 1e-12);
         assert!((e.roll_rad - 0.02).abs() < 1e-12);
+    }
+
+    #[test]
+    fn quat_log_inverts_quat_exp() {
+        for omega in [
+            DVec3::new(0.3, -0.2, 0.1),
+            DVec3::new(0.0, 3.0, 0.0),
+            DVec3::ZERO,
+        ] {
+            let back = quat_log(quat_exp(omega));
+            assert!((back - omega).length() < 1e-14, "{back} vs {omega}");
+        }
     }
 
     #[test]

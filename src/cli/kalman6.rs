@@ -1,0 +1,102 @@
+//! `emtsim experiment kalman` with a 6-DOF sensor (a layout with `[[sensor.coil]]` tables): the
+//! multiplicative filter of [`crate::experiments::kalman6_experiment`] on the paper's trajectory
+//! with roll.
+
+use super::common::{noise_label, print_json, progress_bar};
+use super::experiment::KalmanArgs;
+use crate::experiments::constant_velocity_kalman::ProcessNoise;
+use crate::experiments::kalman_experiment::MeasurementStd;
+use crate::experiments::kalman6_experiment::{
+    Kalman6Config, Kalman6Experiment, Rms6Errors, write_kalman6_csv,
+};
+use crate::sim::{Layout, NoiseModel};
+use anyhow::Result;
+use std::time::Instant;
+
+/// Runs the 6-DOF Kalman experiment with the options of `experiment kalman` (checked by the
+/// caller).
+pub fn run_kalman6(
+    args: &KalmanArgs,
+    layout: &Layout,
+    noise: NoiseModel,
+    measurement_std: MeasurementStd,
+    start: Instant,
+) -> Result<()> {
+    let defaults = Kalman6Config::default();
+    let deg_s2 = args
+        .process_accel_deg_s2
+        .unwrap_or_else(|| defaults.process_accel_std.angle_rad_s2.to_degrees());
+    let config = Kalman6Config {
+        process_accel_std: ProcessNoise {
+            position_m_s2: args.process_accel_mm_s2 * 1e-3,
+            angle_rad_s2: deg_s2.to_radians(),
+        },
+        measurement_std,
+        ..defaults
+    };
+    let mut exp = Kalman6Experiment::new(layout, noise, args.seed, config)?;
+    let n = exp.trajectory().base.samples;
+    let bar = progress_bar(n as u64, "kalman");
+    let mut stepped = Ok(());
+    while !exp.is_finished() {
+        if let Err(e) = exp.step() {
+            stepped = Err(e);
+            break;
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if let Err(e) = stepped {
+        anyhow::bail!("the run stopped after {} samples: {e}", exp.samples().len());
+    }
+    let result = exp.finish();
+    if let Some(path) = &args.csv {
+        write_kalman6_csv(path, &result)?;
+    }
+    if args.json {
+        return print_json(&super::common::with_model(result.to_json(), layout));
+    }
+    println!(
+        "Kalman experiment (6-DOF sensor of {} coils): layout {}, {}, seed {}, {} samples at {} Hz",
+        result.sensor_coils,
+        layout.name,
+        noise_label(noise),
+        args.seed,
+        result.samples.len(),
+        1.0 / config.dt_s
+    );
+    println!(
+        "the paper's trajectory with the roll following the yaw; error-state filter on SO(3): \
+         process noise {} mm/s², {} °/s²; measurement noise {}",
+        args.process_accel_mm_s2,
+        deg_s2,
+        match measurement_std {
+            MeasurementStd::FromNoiseLevel =>
+                "from the noise level, sigma^2 (J^T J)^-1 per solve".to_string(),
+            MeasurementStd::Fixed {
+                position_m,
+                angle_rad,
+            } => format!(
+                "fixed {} mm, {} deg",
+                position_m * 1e3,
+                angle_rad.to_degrees()
+            ),
+        }
+    );
+    println!(
+        "{:<12}{:>18}{:>18}{:>18}",
+        "RMS error", "position (mm)", "rotation (deg)", "roll (deg)"
+    );
+    let row = |name: &str, r: &Rms6Errors| {
+        println!(
+            "{name:<12}{:>18.3}{:>18.3}{:>18.3}",
+            r.position_rms_mm, r.rotation_rms_deg, r.roll_rms_deg
+        );
+    };
+    row("raw", &result.raw);
+    row("filtered", &result.filtered);
+    row("smoothed", &result.smoothed);
+    println!("failed raw solves: {}", result.failed_solves);
+    println!("elapsed {:.3} s", start.elapsed().as_secs_f64());
+    Ok(())
+}
