@@ -65,15 +65,29 @@ pub fn run(args: &ProtocolArgs) -> Result<()> {
     let simulator = MeasurementSimulator::new(&layout, noise, args.seed)?;
     print_chain_warnings(&simulator);
     let label = simulator_noise_label(&simulator);
-    let mut protocol = AccuracyProtocol::new(&layout, simulator, config)?;
+    let mut protocol = AccuracyProtocol::new(&layout, simulator, config.clone())?;
     let bar = progress_bar(protocol.total_steps() as u64, "protocol");
     while let Some((done, _)) = protocol.step() {
         bar.set_position(done as u64);
     }
     bar.finish_and_clear();
     let result = protocol.finish()?;
+    // A 6-DOF sensor: the rotation test of its full rotation, with the streams after the 5-DOF
+    // protocol's.
+    let rotation6 = if layout.sensor_coils.is_empty() {
+        None
+    } else {
+        let first = (config.positions() + config.rotation_steps + 1) as u64 * config.samples as u64;
+        Some(crate::experiments::protocol_rotation6::rotation_test6(
+            &layout, noise, args.seed, first, &config,
+        )?)
+    };
     if args.json {
-        return print_json(&result.to_json());
+        let mut v = result.to_json();
+        if let Some(r) = &rotation6 {
+            v["rotation6"] = r.to_json();
+        }
+        return print_json(&v);
     }
     let c = &result.config;
     let comparable = is_preset && noise.dbw() == Some(PAPER_NOISE_DBW);
@@ -168,6 +182,21 @@ pub fn run(args: &ProtocolArgs) -> Result<()> {
         println!(
             "the Aurora figures are a real tracker's, measured with its own field generator and \
              electronics: a reference for scale, not a prediction of this layout"
+        );
+    }
+    if let Some(r) = &rotation6 {
+        let (z, l) = (r.about_z_deg(), r.roll_deg());
+        println!(
+            "6-DOF sensor ({} coils), white noise: rotation step error about z {:.4} ± {:.4} deg (max {:.4}), \
+             about its own axis (roll) {:.4} ± {:.4} deg (max {:.4}), failed {}",
+            layout.sensor_coils.len(),
+            z.mean,
+            z.sd,
+            z.max_abs,
+            l.mean,
+            l.sd,
+            l.max_abs,
+            r.failed
         );
     }
     println!("elapsed {:.3} s", start.elapsed().as_secs_f64());

@@ -32,6 +32,7 @@ pub mod sixdof;
 pub mod solve;
 pub mod stream;
 pub mod table3;
+pub mod table3_6dof;
 
 use clap::{Parser, Subcommand};
 

@@ -20,6 +20,11 @@ pub struct Args {
     /// Print one JSON object `{"layouts": {"a": summary, …}}`.
     #[arg(long)]
     pub json: bool,
+    /// The table for a 6-DOF sensor: every preset's transmitters with the two-coil sensor of
+    /// presets/b-6dof.toml (axes 10° apart), the 726 poses with a roll equal to the yaw;
+    /// position, rotation angle and |roll| errors (no paper figures: the paper is 5-DOF).
+    #[arg(long)]
+    pub sixdof: bool,
 }
 
 /// The summaries of all eight presets at −100 dBW, in the paper's order.
@@ -49,6 +54,9 @@ fn stat(s: &Stats, k: usize) -> f64 {
 /// Runs `emtsim table3`.
 pub fn run(args: &Args) -> Result<()> {
     super::output_path::check_optional_output("--csv", args.csv.as_deref())?;
+    if args.sixdof {
+        return super::table3_6dof::run(args);
+    }
     let rows = table3(args.seed)?;
     let names = ["Mean", "RMS", "Max", "95th Percentile"];
     if let Some(path) = &args.csv {

@@ -16,7 +16,8 @@
 //! - [`sixdof_accuracy`], [`roll_experiment`]: 6-DOF sensors (two or more coils): accuracy and
 //!   the roll error against the angle between the coils.
 //! - [`distortion_experiment`]: accuracy with metal against without, and its detection.
-//! - [`accuracy_protocol`]: the standard accuracy protocol of trackers (Hummel et al. 2005).
+//! - [`accuracy_protocol`]: the standard accuracy protocol of trackers (Hummel et al. 2005);
+//!   [`protocol_rotation6`]: its rotation test for 6-DOF sensors (about z and about the own axis).
 //! - [`stepper`]: the one stepping interface ([`Stepper`]: one step, progress; [`Cancel`];
 //!   [`run_steps`]) that the CLI and the workbench drive every iterative experiment through.
 
@@ -34,6 +35,7 @@ pub mod layout_objective;
 pub mod layout_optimizer;
 pub mod model_mismatch;
 pub mod pattern_search;
+pub mod protocol_rotation6;
 pub mod roll_experiment;
 pub mod rts_smoother;
 pub mod sixdof_accuracy;

@@ -100,3 +100,32 @@ pub fn accuracy6(
         })
         .collect()
 }
+
+/// The two-coil sensor of `presets/b-6dof.toml` (axes ±5° from the sensor z axis, 4 mm apart).
+pub fn reference_sensor_coils() -> Result<Vec<SensorCoilPlacement>, SimError> {
+    let layout = crate::sim::layout_file::parse_layout(
+        include_str!("../../presets/b-6dof.toml"),
+        std::path::Path::new("presets/b-6dof.toml"),
+    )?;
+    Ok(layout.sensor_coils)
+}
+
+/// Table 3 for a 6-DOF sensor: every preset a–h with the sensor `coils`, the paper's 726 test
+/// poses with roll ([`poses6_of`]), −100 dBW, noise `seed`. Returns `(preset id, summary)` in
+/// the paper's order.
+pub fn table3_6dof(
+    coils: &[SensorCoilPlacement],
+    seed: u64,
+) -> Result<Vec<(String, Accuracy6Summary)>, SimError> {
+    let poses = poses6_of(&TestVolume::paper());
+    crate::sim::presets::preset_ids()
+        .map(|id| {
+            let layout = Layout {
+                sensor_coils: coils.to_vec(),
+                ..crate::sim::presets::preset(id)?
+            };
+            let results = accuracy6(&layout, &poses, NoiseModel::Dbw(-100.0), seed)?;
+            Ok((id.to_string(), Accuracy6Summary::of(&results)))
+        })
+        .collect()
+}
