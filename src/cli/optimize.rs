@@ -99,6 +99,11 @@ value (restarts that stopped paying).
 Held-out figures: after the search, the best layout's objective under 5 fresh noise seeds
 (SEED+1 ... SEED+5): a Monte-Carlo optimum partly fits its seed's noise, and the held-out mean is
 what it is worth on new noise. A deterministic objective reports its value for each.
+6-DOF sensors (a layout with [[sensor.coil]] tables): every objective but max-voltage uses the
+6-DOF sensor over the 726 test poses with roll = yaw, and the orientation terms add the roll:
+expected-axis is sqrt(mean tr S_w), S_w the CRLB covariance of the rotation vector (the mean
+coil axis's angular variance plus the roll's), min-axis-rmse the RMS rotation angle of the 6-DOF
+solves (axis and roll error together), and combined / min-combined weigh those in degrees.
 
 ";
 

@@ -425,6 +425,9 @@ pub struct ObjectiveEvaluator {
     /// σ per channel, V.
     sigma_v: f64,
     options: SolverOptions,
+    /// The seed and noise (for a 6-DOF sensor's solves, [`super::layout_objective6`]).
+    seed: u64,
+    noise: NoiseModel,
 }
 
 impl ObjectiveEvaluator {
@@ -453,6 +456,8 @@ impl ObjectiveEvaluator {
             noise_v,
             sigma_v: noise.sigma_v(),
             options: SolverOptions::for_noise_sigma(noise.sigma_v()),
+            seed,
+            noise,
         }
     }
 
@@ -514,6 +519,9 @@ impl ObjectiveEvaluator {
     /// The per-coil results of `layout`.
     pub fn cache(&self, layout: &Layout) -> Result<ChannelCache, SimError> {
         self.check(layout)?;
+        if self.is_sixdof(layout) {
+            return Ok(ChannelCache::Nothing);
+        }
         match self.objective {
             Objective::MaxVoltage => Ok(ChannelCache::AbsSums(
                 (0..self.n_coils)
@@ -540,6 +548,9 @@ impl ObjectiveEvaluator {
 
     /// The objective of `layout` given its own per-coil results.
     pub fn value_from_cache(&self, layout: &Layout, cache: &ChannelCache) -> Result<f64, SimError> {
+        if self.is_sixdof(layout) {
+            return self.value6(layout);
+        }
         match cache {
             ChannelCache::AbsSums(sums) => self.f1_from_sums(sums),
             ChannelCache::Voltages(v) => self.monte_carlo_from_voltages(layout, v),
@@ -562,6 +573,9 @@ impl ObjectiveEvaluator {
                 format!("{} does not exist", coil + 1),
             ));
         }
+        if self.is_sixdof(layout) {
+            return self.value6(layout);
+        }
         match centre {
             ChannelCache::AbsSums(sums) => {
                 let mut s = sums.clone();
@@ -575,6 +589,19 @@ impl ObjectiveEvaluator {
             }
             ChannelCache::Nothing => self.expected(layout),
         }
+    }
+
+    /// Whether `layout` is evaluated with its 6-DOF sensor: every objective but F1 when the
+    /// layout has `[[sensor.coil]]` tables ([`super::layout_objective6`]).
+    fn is_sixdof(&self, layout: &Layout) -> bool {
+        !layout.sensor_coils.is_empty() && self.objective != Objective::MaxVoltage
+    }
+
+    /// The objective with the 6-DOF sensor: its orientation terms include the roll.
+    fn value6(&self, layout: &Layout) -> Result<f64, SimError> {
+        let (position_m, orientation_rad) =
+            super::layout_objective6::figures6(self.objective, layout, self.seed, self.noise)?;
+        Ok(self.combine(position_m, orientation_rad))
     }
 
     fn f1_from_sums(&self, sums: &[f64]) -> Result<f64, SimError> {

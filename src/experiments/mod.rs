@@ -10,7 +10,8 @@
 //!   multiplicative filter with a rotation-vector error on SO(3), and its smoother).
 //! - [`pattern_search`]: a generic generalised pattern search (bounds, constraint callback).
 //! - [`layout_objective`], [`layout_constraints`], [`layout_optimizer`]: the layout optimisation
-//!   of section 3.3 (objectives F1, F2; eq. 11 and the region constraints).
+//!   of section 3.3 (objectives F1, F2; eq. 11 and the region constraints);
+//!   [`layout_objective6`]: the objectives of a 6-DOF sensor (orientation with the roll).
 //! - [`crlb`]: Cramér–Rao lower bounds of the pose (beyond the paper).
 //! - [`model_mismatch`]: the error of a field model against another (the dipole's own error).
 //! - [`sixdof_accuracy`], [`roll_experiment`]: 6-DOF sensors (two or more coils): accuracy and
@@ -32,6 +33,7 @@ pub mod kalman6_experiment;
 pub mod kalman_experiment;
 pub mod layout_constraints;
 pub mod layout_objective;
+pub mod layout_objective6;
 pub mod layout_optimizer;
 pub mod model_mismatch;
 pub mod pattern_search;
