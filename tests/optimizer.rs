@@ -2,7 +2,8 @@
 //! layout optimisation (objectives against independent computations, constraints against the
 //! paper's layouts, the optimiser's results against the paper's (c), (d), (g), (h)).
 //!
-//! The full optimisation runs of the issue's check are `#[ignore]`d (minutes in a debug build):
+//! The full optimisation runs of the issue's check are `#[ignore]`d in `cargo test` (minutes in a
+//! debug build) and run by `.ci/run` in a release build:
 //! `cargo test --release --no-default-features --test optimizer -- --ignored`.
 
 use emtsim::experiments::layout_constraints::{LayoutConstraints, Region};
@@ -425,25 +426,25 @@ fn f2_box_from_b_beats_paper_d_within_400_evaluations() {
 }
 
 #[test]
-#[ignore = "a full optimisation; run with --release -- --ignored"]
+#[ignore = "a full optimisation: .ci/run runs it in release (--release -- --ignored)"]
 fn f1_box_from_b_beats_paper_c() {
     beats_paper(Objective::MaxVoltage, Region::Box, "b", "c");
 }
 
 #[test]
-#[ignore = "a full optimisation; run with --release -- --ignored"]
+#[ignore = "a full optimisation: .ci/run runs it in release (--release -- --ignored)"]
 fn f1_volume_from_f_beats_paper_g() {
     beats_paper(Objective::MaxVoltage, Region::Volume, "f", "g");
 }
 
 #[test]
-#[ignore = "a full optimisation; run with --release -- --ignored"]
+#[ignore = "a full optimisation: .ci/run runs it in release (--release -- --ignored)"]
 fn f2_box_from_b_beats_paper_d() {
     beats_paper(Objective::MinRmse, Region::Box, "b", "d");
 }
 
 #[test]
-#[ignore = "a full optimisation; run with --release -- --ignored"]
+#[ignore = "a full optimisation: .ci/run runs it in release (--release -- --ignored)"]
 fn f2_volume_from_f_beats_paper_h() {
     beats_paper(Objective::MinRmse, Region::Volume, "f", "h");
 }
@@ -868,4 +869,45 @@ fn expected_rmse_optimum_generalises_at_least_as_well_as_the_f2_optimum() {
     assert!((e_held.mean() / expected.best_value() - 1.0).abs() < 0.1);
     // The F2 optimum fitted its seed: its own value is optimistic against its held-out mean.
     assert!(f2.best_value() < f_held.mean());
+}
+
+/// Issue 14 item 4: `expected-rmse` converges — its first search ends with the mesh below
+/// `--min-mesh` (1e-3 mm and degrees), not on the budget — within the default budget (100 000
+/// evaluations) from every preset a–h, in the box (a–e) or the volume region (f–h, which do not
+/// fit the box), without restarts. Measured on a debug build from b: 53 057 evaluations.
+#[test]
+#[ignore = "eight full searches: .ci/run runs it in release (--release -- --ignored)"]
+fn expected_rmse_converges_from_every_preset() {
+    use emtsim::experiments::pattern_search::StopReason;
+    for id in emtsim::sim::presets::preset_ids() {
+        let start = preset(id).unwrap();
+        let region = if LayoutConstraints::for_region(Region::Box, &start).satisfied(&start) {
+            Region::Box
+        } else {
+            Region::Volume
+        };
+        let options = OptimizerOptions {
+            restarts: 0,
+            ..OptimizerOptions::for_objective(Objective::ExpectedRmse)
+        };
+        let mut o = LayoutOptimizer::new(&start, Objective::ExpectedRmse, region, options).unwrap();
+        o.run_with_progress(|_| true).unwrap();
+        println!(
+            "{id} {region}: {:.4} -> {:.4} mm, {} evaluations, mesh {:.2e}, {:?}",
+            o.start_value() * 1e3,
+            o.best_value() * 1e3,
+            o.evaluations(),
+            o.mesh_size(),
+            o.stop_reason()
+        );
+        assert_eq!(o.stop_reason(), Some(StopReason::MeshConverged), "{id}");
+        assert!(
+            o.mesh_size() < options.min_mesh,
+            "{id}: mesh {}",
+            o.mesh_size()
+        );
+        assert!(o.evaluations() <= options.max_evals, "{id}");
+        assert_eq!(o.first_search_converged_at(), Some(o.evaluations()), "{id}");
+        assert!(o.best_value() <= o.start_value(), "{id}");
+    }
 }
