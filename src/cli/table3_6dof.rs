@@ -3,10 +3,13 @@
 
 use super::common::{json_num, print_json};
 use super::table3::Args;
-use crate::experiments::sixdof_accuracy::{reference_sensor_coils, table3_6dof};
+use crate::experiments::sixdof_accuracy::{Accuracy6Summary, reference_sensor_coils, table3_6dof};
 use crate::sim::Stats;
 use crate::sim::csv_io::write_rows;
 use anyhow::Result;
+
+/// A measure of the table: JSON/CSV key, title, and the statistics it picks.
+type Measure = (&'static str, &'static str, fn(&Accuracy6Summary) -> Stats);
 
 fn stat(s: &Stats, k: usize) -> f64 {
     [s.mean, s.rms, s.max, s.p95][k]
@@ -16,11 +19,7 @@ fn stat(s: &Stats, k: usize) -> f64 {
 pub fn run(args: &Args) -> Result<()> {
     let rows = table3_6dof(&reference_sensor_coils()?, args.seed)?;
     let names = ["Mean", "RMS", "Max", "95th Percentile"];
-    let measures: [(
-        &str,
-        &str,
-        fn(&crate::experiments::sixdof_accuracy::Accuracy6Summary) -> Stats,
-    ); 3] = [
+    let measures: [Measure; 3] = [
         ("position_mm", "Position error (mm)", |s| s.position_mm),
         ("rotation_deg", "Rotation error (deg)", |s| s.rotation_deg),
         (
