@@ -17,6 +17,7 @@ pub mod experiment;
 pub mod experiment_distortion;
 pub mod experiment_protocol;
 pub mod forward;
+pub mod kalman6;
 pub mod layout;
 pub mod layout_check;
 pub mod layout_template;
@@ -32,6 +33,7 @@ pub mod sixdof;
 pub mod solve;
 pub mod stream;
 pub mod table3;
+pub mod table3_6dof;
 
 use clap::{Parser, Subcommand};
 
