@@ -95,6 +95,8 @@ impl Demo {
                     c.theta = t;
                 }
                 ViewEvent::DragFinished { .. } => finished = true,
+                // The demo has no distorters.
+                ViewEvent::MoveDistorter { .. } | ViewEvent::DistorterDragFinished { .. } => {}
             }
             self.log.push(format!("{e:?}"));
         }

@@ -189,11 +189,16 @@ pub fn run(args: &DistortionArgs) -> Result<()> {
     }
     if let Err(e) = layout.validate() {
         // Errors of the distorters from the file name its line.
-        if let (SimError::InvalidValue { field, reason }, Some((path, text))) = (&e, &file_text)
-            && let Some(rest) = field.strip_prefix("distorter ")
+        if let (
+            SimError::InvalidDistorterValue {
+                distorter: k,
+                field: key,
+                reason,
+            },
+            Some((path, text)),
+        ) = (&e, &file_text)
         {
-            let (k, key) = rest.split_once(": ").unwrap_or((rest, ""));
-            let k: usize = k.parse().unwrap_or(0);
+            let (k, key) = (*k, key.as_str());
             let from_file = layout.distorters.len()
                 - own
                 - usize::from(!args.sphere.is_empty())

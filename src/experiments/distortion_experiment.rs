@@ -337,6 +337,7 @@ pub fn sweep_distance(
         let result = match DistortionSetup::new(&l, noise, seed) {
             Ok(setup) => Ok(setup.run_pose(sensor, 0)?),
             Err(SimError::InvalidValue { field, reason }) => Err(format!("{field}: {reason}")),
+            Err(e @ SimError::InvalidDistorterValue { .. }) => Err(e.to_string()),
             Err(e) => return Err(e),
         };
         out.push(SweepPoint {

@@ -92,6 +92,13 @@ pub fn layout_panel_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCom
                     ui.add_space(6.0);
                     sensor_ui(&cx.doc.layout, ui, cmds);
                 });
+            egui::CollapsingHeader::new("Electronics")
+                .default_open(false)
+                .show(ui, |ui| {
+                    super::electronics_panel::electronics_ui(&cx.doc.layout, ui, cmds)
+                });
+            ui.separator();
+            super::distorter_panel::distorters_ui(cx, ui, cmds);
             ui.separator();
             noise_ui(&cx.doc.settings, ui, cmds);
             ui.separator();

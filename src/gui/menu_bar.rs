@@ -60,6 +60,7 @@ pub fn menu_bar_ui(
                             ExperimentKind::Calibration => PlotTab::Calibration,
                             ExperimentKind::Kalman => PlotTab::Kalman,
                             ExperimentKind::Optimisation => PlotTab::Optimisation,
+                            ExperimentKind::Protocol => PlotTab::Protocol,
                         };
                         if running {
                             if ui.button(format!("Cancel {}", kind.title())).clicked() {

@@ -87,6 +87,7 @@ impl ExperimentRun for CalibrationRun {
             ),
             layout: Some(r.calibrated),
             kalman: None,
+            protocol: None,
             figures: vec![
                 (
                     "max coil position error before (mm)".into(),
@@ -190,6 +191,7 @@ impl ExperimentRun for KalmanRun {
             ),
             layout: None,
             kalman: None,
+            protocol: None,
             figures: vec![
                 ("raw position RMS (mm)".into(), f4(r.raw.position_rms_mm)),
                 (
@@ -285,6 +287,7 @@ impl OptimisationRun {
             ),
             layout: Some(layout),
             kalman: None,
+            protocol: None,
             figures: vec![
                 (format!("start value ({unit})"), format!("{start:.6}")),
                 (format!("best value ({unit})"), format!("{best:.6}")),

@@ -17,14 +17,17 @@ pub enum ExperimentKind {
     Kalman,
     /// Layout optimisation by pattern search (section 3.3).
     Optimisation,
+    /// The standard accuracy protocol (Hummel et al. 2005).
+    Protocol,
 }
 
 impl ExperimentKind {
     /// All kinds.
-    pub const ALL: [ExperimentKind; 3] = [
+    pub const ALL: [ExperimentKind; 4] = [
         ExperimentKind::Calibration,
         ExperimentKind::Kalman,
         ExperimentKind::Optimisation,
+        ExperimentKind::Protocol,
     ];
 
     /// The name in buttons and titles.
@@ -33,6 +36,7 @@ impl ExperimentKind {
             ExperimentKind::Calibration => "calibration",
             ExperimentKind::Kalman => "Kalman filter",
             ExperimentKind::Optimisation => "optimisation",
+            ExperimentKind::Protocol => "accuracy protocol",
         }
     }
 
@@ -42,6 +46,7 @@ impl ExperimentKind {
             ExperimentKind::Calibration => "calibration",
             ExperimentKind::Kalman => "Kalman",
             ExperimentKind::Optimisation => "optimisation",
+            ExperimentKind::Protocol => "protocol",
         }
     }
 }
@@ -85,6 +90,8 @@ pub enum StepData {
     Kalman(KalmanPoint),
     /// An optimiser iteration.
     Optimisation(OptimisationPoint),
+    /// A protocol step (a grid position or a rotation orientation measured): steps done.
+    Protocol(usize),
 }
 
 /// Progress after one step.
@@ -115,6 +122,8 @@ pub struct RunOutcome {
     pub figures: Vec<(String, String)>,
     /// The finished Kalman run (with the smoothed track), for the core's CSV writer.
     pub kalman: Option<Box<KalmanResult>>,
+    /// The finished accuracy protocol, for its tab's figures and plots.
+    pub protocol: Option<Box<crate::experiments::accuracy_protocol::ProtocolResult>>,
 }
 
 /// Events of a run, in order: progress after each step, then exactly one of finished, failed or

@@ -103,6 +103,8 @@ pub struct RunOptions {
     pub kalman: KalmanRunOptions,
     /// Optimisation.
     pub optimisation: OptimisationRunOptions,
+    /// The accuracy protocol.
+    pub protocol: super::protocol_run::ProtocolRunOptions,
 }
 
 /// Builds the run of `kind` for `layout`.
@@ -110,7 +112,7 @@ pub fn build_run(
     kind: ExperimentKind,
     options: &RunOptions,
     layout: &Layout,
-    _settings: &Settings,
+    settings: &Settings,
 ) -> Result<Box<dyn ExperimentRun>, String> {
     match kind {
         ExperimentKind::Calibration => {
@@ -158,5 +160,10 @@ pub fn build_run(
                 layout, objective, region, opts,
             )))
         }
+        ExperimentKind::Protocol => Ok(Box::new(super::protocol_run::ProtocolRun::new(
+            layout,
+            settings,
+            &options.protocol,
+        )?)),
     }
 }

@@ -72,6 +72,7 @@ impl RunState {
                     StepData::Calibration(p) => self.calibration_records.push(p),
                     StepData::Kalman(p) => self.kalman_points.push(p),
                     StepData::Optimisation(p) => self.optimisation_points.push(p),
+                    StepData::Protocol(_) => {}
                 }
             }
             ExperimentEvent::Finished(o) => {
@@ -109,6 +110,8 @@ pub struct Runs {
     pub kalman: RunState,
     /// Optimisation.
     pub optimisation: RunState,
+    /// The accuracy protocol.
+    pub protocol: RunState,
 }
 
 impl Runs {
@@ -118,6 +121,7 @@ impl Runs {
             ExperimentKind::Calibration => &self.calibration,
             ExperimentKind::Kalman => &self.kalman,
             ExperimentKind::Optimisation => &self.optimisation,
+            ExperimentKind::Protocol => &self.protocol,
         }
     }
 
@@ -127,6 +131,7 @@ impl Runs {
             ExperimentKind::Calibration => &mut self.calibration,
             ExperimentKind::Kalman => &mut self.kalman,
             ExperimentKind::Optimisation => &mut self.optimisation,
+            ExperimentKind::Protocol => &mut self.protocol,
         }
     }
 }

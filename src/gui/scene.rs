@@ -40,6 +40,8 @@ pub struct PointCache {
     key: Option<(JobId, ErrorMeasure, MapMode)>,
     points: Vec<PointInstance>,
     legend: Option<ColorLegend>,
+    /// Flagged poses ringed in the distortion map mode.
+    rings: Vec<usize>,
 }
 
 impl PointCache {
@@ -49,6 +51,7 @@ impl PointCache {
             self.key = None;
             self.points.clear();
             self.legend = None;
+            self.rings.clear();
             return;
         };
         let s = app.ui_state.display;
@@ -79,6 +82,10 @@ impl PointCache {
                 }
             })
             .collect();
+        self.rings = match (&result.distortion, s.map_mode) {
+            (Some(m), MapMode::Distortion) => m.flagged(),
+            _ => Vec::new(),
+        };
         self.legend = Some(ColorLegend {
             title: values_caption(s.measure, s.map_mode),
             min: lo as f32,
@@ -95,8 +102,10 @@ pub fn point_hover_text(accuracy: &AccuracyState, s: DisplaySettings, i: usize) 
     let p = result.sweep.poses.get(i)?;
     let v = pose_value(result, s.measure, s.map_mode, i);
     let [x, y, z, phi, theta] = p.truth.to_mm_deg();
+    let metal = super::distortion_map::distortion_hover_line(result, i)
+        .map_or(String::new(), |l| format!("\n{l}"));
     Some(format!(
-        "({x:.0}, {y:.0}, {z:.0}) mm, φ {phi:.1}°, θ {theta:.1}°\nposition error {:.3} mm, axis error {:.3}°, |Δφ|+|Δθ| {:.3}°{}\n{}: {}",
+        "({x:.0}, {y:.0}, {z:.0}) mm, φ {phi:.1}°, θ {theta:.1}°\nposition error {:.3} mm, axis error {:.3}°, |Δφ|+|Δθ| {:.3}°{}\n{}: {}{metal}",
         p.errors.position_m * 1e3,
         p.errors.axis_rad.to_degrees(),
         p.errors.orientation_rad.to_degrees(),
@@ -245,6 +254,8 @@ pub fn scene_with(app: &PanelContext<'_>, cache: &PointCache) -> Scene {
         selected_coil: app.ui_state.selected_coil,
         legend: cache.legend.clone(),
         ghost_coils,
+        distorters: super::distorter_panel::distorter_instances(layout),
+        point_rings: cache.rings.clone(),
     }
 }
 

@@ -59,6 +59,9 @@ pub enum MapMode {
     MonteCarlo,
     /// The Cramér–Rao lower bound of the standard deviation at each pose (instant).
     Crlb,
+    /// The error with the layout's distorters minus the error without (same noise draw), with
+    /// the distortion flag ringed (`gui::distortion_map`).
+    Distortion,
 }
 
 impl MapMode {
@@ -67,6 +70,7 @@ impl MapMode {
         match self {
             MapMode::MonteCarlo => "Monte-Carlo error",
             MapMode::Crlb => "CRLB (std. dev.)",
+            MapMode::Distortion => "distortion (metal)",
         }
     }
 }

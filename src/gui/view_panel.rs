@@ -16,6 +16,11 @@ pub fn view_drag_key(index: usize) -> egui::Id {
     egui::Id::unique(("view3d-coil-drag", index))
 }
 
+/// The merge key of a drag of distorter `index` in the 3D view.
+pub fn view_distorter_drag_key(index: usize) -> egui::Id {
+    egui::Id::unique(("view3d-distorter-drag", index))
+}
+
 /// Draws the toolbar and the view of `scene` from the read-only context `cx`; the view's
 /// events become commands. Without a GPU adapter the view draws its flat fallback (no lighting,
 /// no depth) and still moves, tilts and selects coils.
@@ -76,7 +81,24 @@ pub fn view_event_commands(layout: &crate::sim::Layout, e: ViewEvent) -> Vec<App
             }
             None => Vec::new(),
         },
-        ViewEvent::DragFinished { .. } => vec![AppCommand::EndEdit],
+        ViewEvent::DragFinished { .. } | ViewEvent::DistorterDragFinished { .. } => {
+            vec![AppCommand::EndEdit]
+        }
+        ViewEvent::MoveDistorter { index, centre_m } => {
+            match super::distorter_panel::moved_distorter(layout, index, centre_m) {
+                Some(l) => {
+                    let key = view_distorter_drag_key(index);
+                    vec![
+                        AppCommand::BeginViewDrag(key),
+                        AppCommand::EditLayout {
+                            layout: Box::new(l),
+                            merge: Some(key),
+                        },
+                    ]
+                }
+                None => Vec::new(),
+            }
+        }
     }
 }
 
@@ -118,6 +140,18 @@ fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
                     "Cramér–Rao lower bound of the standard deviation at each pose (needs noise)",
                 );
         });
+        let metal_ok = cx
+            .accuracy
+            .shown
+            .as_ref()
+            .is_some_and(|r| r.distortion.is_some());
+        ui.add_enabled_ui(metal_ok || mode == MapMode::Distortion, |ui| {
+            ui.selectable_value(&mut mode, MapMode::Distortion, MapMode::Distortion.label())
+                .on_hover_text(
+                    "Error with the layout's distorters minus the error without (same noise \
+                     draw); rings mark the poses the tracker flags (needs a distorter)",
+                );
+        });
         if measure != shown.measure || mode != shown.map_mode {
             cmds.push(AppCommand::SetDisplay(DisplaySettings {
                 measure,
@@ -140,6 +174,25 @@ fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             ui.visuals().warn_fg_color,
             "The CRLB needs noise: switch noise on in the layout panel.",
         );
+    }
+    if shown.map_mode == MapMode::Distortion {
+        match cx.accuracy.shown.as_ref().and_then(|r| r.distortion.as_ref()) {
+            Some(m) => {
+                ui.label(
+                    RichText::new(format!(
+                        "{} (rings: flagged)",
+                        super::distortion_map::detection_line(m)
+                    ))
+                    .small(),
+                );
+            }
+            None => {
+                ui.colored_label(
+                    ui.visuals().warn_fg_color,
+                    "The distortion map needs a distorter: add one in the layout panel.",
+                );
+            }
+        }
     }
     if shown.map_mode == MapMode::Crlb && shown.measure == ErrorMeasure::PhiThetaSum {
         ui.label(

@@ -55,6 +55,9 @@ pub struct AccuracyResult {
     pub crlb: CrlbMap,
     /// Wall time of the computation, seconds.
     pub elapsed_s: f64,
+    /// The error with the layout's metal minus without, and the distortion flag, per pose
+    /// (the core's distortion experiment); `None` without distorters.
+    pub distortion: Option<Arc<super::distortion_map::DistortionMap>>,
 }
 
 /// What the worker sends back.
@@ -299,11 +302,12 @@ fn accuracy_loop(
         });
         let outcome = match outcome {
             Err(panic) => Err(panic),
-            Ok(Ok((sweep, crlb))) => Ok(Arc::new(AccuracyResult {
+            Ok(Ok((sweep, crlb, distortion))) => Ok(Arc::new(AccuracyResult {
                 request: req,
                 sweep,
                 crlb,
                 elapsed_s: t0.elapsed().as_secs_f64(),
+                distortion: distortion.map(Arc::new),
             })),
             Ok(Err(SimError::Cancelled)) => continue,
             Ok(Err(e)) => Err(e.to_string()),
@@ -318,7 +322,11 @@ fn accuracy_loop(
 /// Per-pose CRLB standard deviations `(position m, axis rad)`; see [`AccuracyResult::crlb`].
 pub type CrlbMap = Option<Vec<Option<(f64, f64)>>>;
 
-type AccuracyOutcome = (SweepResult, CrlbMap);
+type AccuracyOutcome = (
+    SweepResult,
+    CrlbMap,
+    Option<super::distortion_map::DistortionMap>,
+);
 
 fn run_accuracy(
     req: &AccuracyRequest,
@@ -329,19 +337,29 @@ fn run_accuracy(
     let sweep = AccuracySweep::new(&req.layout, req.volume.clone(), req.noise, req.seed)?;
     let crlb = crlb_of(req)?;
     let mut last_report = Instant::now();
-    let result = sweep.run_with_progress(|done, total| {
+    // With distorters the distortion experiment follows the sweep; progress counts both.
+    let phases = if req.layout.distorters.is_empty() { 1 } else { 2 };
+    let mut report = |phase: usize, done: usize, total: usize| {
         if last_report.elapsed() > Duration::from_millis(100) {
             last_report = Instant::now();
             let _ = tx.send(Response::AccuracyProgress {
                 job: req.job,
-                done,
-                total,
+                done: phase * total + done,
+                total: phases * total,
             });
             waker.wake();
         }
         !should_stop()
-    })?;
-    Ok((result, crlb))
+    };
+    let result = sweep.run_with_progress(|done, total| report(0, done, total))?;
+    let distortion = super::distortion_map::DistortionMap::compute(
+        &req.layout,
+        &req.volume,
+        req.noise,
+        req.seed,
+        |done, total| report(1, done, total),
+    )?;
+    Ok((result, crlb, distortion))
 }
 
 /// Runs `f`, turning a panic into `Err` with its message (`internal error: …`).

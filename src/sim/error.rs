@@ -25,6 +25,17 @@ pub enum SimError {
         /// Why the value is rejected.
         reason: String,
     },
+    /// A value of one distorter is outside its domain (or the distorter overlaps a coil);
+    /// `distorter` says which, so a user interface can mark its row without reading the message.
+    #[error("distorter {distorter}: {field}: {reason}")]
+    InvalidDistorterValue {
+        /// The distorter (1-based, as shown to users).
+        distorter: usize,
+        /// The field in user units, e.g. `radius_mm`.
+        field: String,
+        /// Why the value is rejected.
+        reason: String,
+    },
     /// A layout needs at least five transmitters to determine the five pose unknowns (eq. 4).
     #[error(
         "the layout has {0} transmitter coils; at least 5 are needed to solve the 5 pose unknowns"
@@ -102,6 +113,31 @@ impl SimError {
             SimError::PoseOnCoil { coil, .. } => vec![*coil],
             _ => Vec::new(),
         }
+    }
+
+    /// The distorters an error names (1-based; empty for other errors).
+    pub fn distorters(&self) -> Vec<usize> {
+        match self {
+            SimError::InvalidDistorterValue { distorter, .. } => vec![*distorter],
+            _ => Vec::new(),
+        }
+    }
+
+    /// This error with a per-distorter [`SimError::InvalidValue`] (field `distorter K: key`)
+    /// turned into [`SimError::InvalidDistorterValue`]; the message stays the same.
+    pub fn with_distorter_index(self) -> SimError {
+        if let SimError::InvalidValue { field, reason } = &self
+            && let Some(rest) = field.strip_prefix("distorter ")
+            && let Some((k, key)) = rest.split_once(": ")
+            && let Ok(distorter) = k.parse::<usize>()
+        {
+            return SimError::InvalidDistorterValue {
+                distorter,
+                field: key.to_string(),
+                reason: reason.clone(),
+            };
+        }
+        self
     }
 
     /// This error with a per-coil [`SimError::InvalidValue`] (field `coil K: key`) turned into

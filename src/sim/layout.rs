@@ -287,7 +287,7 @@ impl Layout {
                 }
             }
         }
-        super::distorter::validate_distorters(self)?;
+        super::distorter::validate_distorters(self).map_err(SimError::with_distorter_index)?;
         if let Some(e) = &self.electronics {
             e.validate()?;
         }

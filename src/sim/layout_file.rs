@@ -315,6 +315,14 @@ fn locate_validation_error(e: SimError, text: &str, path: &Path, doc: &LayoutDoc
             field: format!("coil {coil}: {field}"),
             reason,
         },
+        SimError::InvalidDistorterValue {
+            distorter,
+            field,
+            reason,
+        } => SimError::InvalidValue {
+            field: format!("distorter {distorter}: {field}"),
+            reason,
+        },
         other => other,
     };
     match e {

@@ -6,6 +6,7 @@ mod histograms;
 mod kalman_tab;
 mod layers;
 mod optimisation_tab;
+mod protocol_tab;
 mod slice;
 mod summary;
 
@@ -37,11 +38,13 @@ pub enum PlotTab {
     Kalman,
     /// Optimisation history.
     Optimisation,
+    /// The standard accuracy protocol.
+    Protocol,
 }
 
 impl PlotTab {
     /// All tabs in order.
-    pub const ALL: [PlotTab; 7] = [
+    pub const ALL: [PlotTab; 8] = [
         PlotTab::Summary,
         PlotTab::Histograms,
         PlotTab::Layers,
@@ -49,6 +52,7 @@ impl PlotTab {
         PlotTab::Calibration,
         PlotTab::Kalman,
         PlotTab::Optimisation,
+        PlotTab::Protocol,
     ];
 
     /// The tab's title.
@@ -61,6 +65,7 @@ impl PlotTab {
             PlotTab::Calibration => "Calibration",
             PlotTab::Kalman => "Kalman",
             PlotTab::Optimisation => "Optimise",
+            PlotTab::Protocol => "Protocol",
         }
     }
 }
@@ -124,6 +129,7 @@ pub fn plots_panel_ui(
             PlotTab::Optimisation => {
                 optimisation_tab::optimisation_ui(cx, plots, options, ui, cmds)
             }
+            PlotTab::Protocol => protocol_tab::protocol_ui(cx, plots, options, ui, cmds),
         });
 }
 

@@ -14,6 +14,7 @@ pub mod camera;
 pub mod coil_drag;
 pub mod colormap;
 pub mod demo;
+pub mod distorters;
 mod frame;
 pub mod legend;
 pub mod mesh;
@@ -30,6 +31,7 @@ use glam::{DVec3, Vec2, Vec3};
 pub use camera::{OrbitCamera, PresetView, Projector};
 pub use coil_drag::{DragConstraint, WorldAxis};
 pub use colormap::Colormap;
+pub use distorters::{DistorterInstance, DistorterShape};
 pub use legend::ColorLegend;
 pub use picking::PickTarget;
 pub use renderer::{
@@ -58,6 +60,10 @@ pub struct Scene {
     /// Ghost coils: another layout drawn as outlines beside the real one (the optimiser's best
     /// layout so far, the calibration's current estimate). Not picked.
     pub ghost_coils: Vec<CoilInstance>,
+    /// Distorters (metal spheres, planes): drawn, picked and dragged like coils.
+    pub distorters: Vec<DistorterInstance>,
+    /// Grid points (indices into [`Scene::points`]) drawn with a ring: the distortion flag.
+    pub point_rings: Vec<usize>,
 }
 
 /// One transmitter coil, drawn as a closed cylinder of its real size.
@@ -133,6 +139,19 @@ pub enum ViewEvent {
         /// Coil index in [`Scene::coils`].
         index: usize,
     },
+    /// A distorter is being dragged; `centre_m` is the new absolute position of its anchor
+    /// (a sphere's centre, a plane's point; m, rounded to 1 µm), from where the drag began.
+    MoveDistorter {
+        /// Index in [`Scene::distorters`].
+        index: usize,
+        /// New anchor (m).
+        centre_m: DVec3,
+    },
+    /// A distorter drag ended: the app records one undo step.
+    DistorterDragFinished {
+        /// Index in [`Scene::distorters`].
+        index: usize,
+    },
 }
 
 /// Display options of the view (not part of the layout).
@@ -199,6 +218,10 @@ enum Interaction {
         last_centre: Option<Vec3>,
     },
     Rotate(RotateDrag),
+    MoveDistorter {
+        drag: CoilDrag,
+        last_centre: Option<Vec3>,
+    },
 }
 
 /// The 3D view widget: camera and interaction state. Per-frame widget state only — never saved
@@ -371,6 +394,7 @@ impl View3d {
         if let Some(fill) = self.options.background {
             painter.rect_filled(rect, 0.0, fill);
         }
+        distorters::draw_planes_ui(&painter, &projector, &scene.distorters);
         let frame = frame::build(self, scene, &projector, ui.ctx().pixels_per_point());
         match &self.gpu {
             Gpu::Ready(_) => {
@@ -384,6 +408,18 @@ impl View3d {
             }
             Gpu::Unavailable(_) => frame::flat_fallback_ui(&painter, &projector, &frame),
         }
+        distorters::draw_rings_ui(
+            &painter,
+            &projector,
+            &scene.points,
+            &scene.point_rings,
+            self.options.point_radius_m,
+        );
+        let hovered_distorter = match self.hovered {
+            Some(PickTarget::Distorter(i)) => Some(i),
+            _ => None,
+        };
+        distorters::draw_distorters_ui(&painter, &projector, &scene.distorters, hovered_distorter);
         self.overlays_ui(ui, &painter, &projector, scene);
         let action = overlay::toolbar_ui(ui, rect);
         if let Some(view) = action.preset {
@@ -500,6 +536,16 @@ impl View3d {
                     c.z
                 ));
             }
+            (Interaction::MoveDistorter { drag, last_centre }, _) => {
+                let c = last_centre.unwrap_or(drag.start_centre_m) * 1000.0;
+                lines.push(format!(
+                    "Moving distorter {}: ({:.1}, {:.1}, {:.1}) mm",
+                    drag.index + 1,
+                    c.x,
+                    c.y,
+                    c.z
+                ));
+            }
             (Interaction::Rotate(rot), _) => {
                 let (phi, theta) = angles_from_axis(rot.last_axis.as_dvec3());
                 lines.push(format!(
@@ -550,6 +596,7 @@ impl View3d {
             Some(PickTarget::RotateHandle(_)) => {
                 Some("Drag to tilt the coil's axis (or Ctrl/Shift + wheel)".to_owned())
             }
+            Some(PickTarget::Distorter(i)) => scene.distorters.get(i).map(|d| d.hover_text.clone()),
             None => None,
         };
         if let Some(text) = text.filter(|t| !t.is_empty()) {
@@ -601,13 +648,34 @@ impl View3d {
         pos: egui::Pos2,
     ) -> Option<picking::Hit> {
         let ray = projector.ray(pos);
-        pick(
+        let hit = pick(
             &ray,
             &scene.coils,
             &scene.points,
             self.options.point_radius_m,
             self.handle(scene, projector),
-        )
+        );
+        // A distorter wins over the grid points (like a coil) and over a coil behind it, not
+        // over the selected coil's rotation handle.
+        let Some((i, t)) = distorters::pick_distorter(&ray, projector, &scene.distorters) else {
+            return hit;
+        };
+        let distorter_wins = match hit {
+            None => true,
+            Some(h) => match h.target {
+                PickTarget::Point(_) => true,
+                PickTarget::Coil(_) => t < h.t,
+                PickTarget::RotateHandle(_) | PickTarget::Distorter(_) => false,
+            },
+        };
+        if distorter_wins {
+            Some(picking::Hit {
+                target: PickTarget::Distorter(i),
+                t,
+            })
+        } else {
+            hit
+        }
     }
 
     fn pointer_input(
@@ -667,6 +735,18 @@ impl View3d {
                                 last_centre: None,
                             }
                         }
+                        PickTarget::Distorter(i) => {
+                            let grab = projector.ray(origin).at(hit.t);
+                            Interaction::MoveDistorter {
+                                drag: CoilDrag::begin(
+                                    i,
+                                    scene.distorters[i].anchor_m(),
+                                    grab,
+                                    origin,
+                                ),
+                                last_centre: None,
+                            }
+                        }
                         PickTarget::Point(_) => Interaction::Orbit,
                     },
                     None => Interaction::Orbit,
@@ -695,6 +775,25 @@ impl View3d {
                         {
                             *last_centre = Some(c);
                             events.push(ViewEvent::MoveCoil {
+                                index: drag.index,
+                                centre_m: round_to_micrometre(c),
+                            });
+                        }
+                    }
+                }
+                Interaction::MoveDistorter { drag, last_centre } => {
+                    if drag.index >= scene.distorters.len() {
+                        self.interaction = Interaction::Idle;
+                    } else {
+                        let constraint = constraint_from_input(ui);
+                        self.constraint_shown = Some(constraint);
+                        let axis = drag.axis_for(constraint, &projector, pointer);
+                        let ray: Ray = projector.ray(pointer);
+                        if let Some(c) = drag.centre_for(&ray, self.camera.forward(), axis)
+                            && *last_centre != Some(c)
+                        {
+                            *last_centre = Some(c);
+                            events.push(ViewEvent::MoveDistorter {
                                 index: drag.index,
                                 centre_m: round_to_micrometre(c),
                             });
@@ -731,6 +830,9 @@ impl View3d {
                 Interaction::Rotate(rot) => {
                     events.push(ViewEvent::DragFinished { index: rot.index });
                 }
+                Interaction::MoveDistorter { drag, .. } => {
+                    events.push(ViewEvent::DistorterDragFinished { index: drag.index });
+                }
                 _ => {}
             }
             self.interaction = Interaction::Idle;
@@ -749,7 +851,7 @@ impl View3d {
                         events.push(ViewEvent::SelectCoil(Some(i)));
                     }
                 }
-                Some(PickTarget::RotateHandle(_)) => {}
+                Some(PickTarget::RotateHandle(_)) | Some(PickTarget::Distorter(_)) => {}
                 Some(PickTarget::Point(_)) | None => {
                     if scene.selected_coil.is_some() {
                         events.push(ViewEvent::SelectCoil(None));
@@ -895,6 +997,11 @@ pub fn scene_bounds(scene: &Scene) -> Option<(Vec3, Vec3)> {
     }
     for c in &scene.coils {
         add(c.centre_m, c.radius_m.max(0.5 * c.height_m));
+    }
+    for d in &scene.distorters {
+        if let DistorterShape::Sphere { centre_m, radius_m } = d.shape {
+            add(centre_m, radius_m);
+        }
     }
     for p in &scene.points {
         add(p.position_m, 0.0);

@@ -144,6 +144,8 @@ pub enum PickTarget {
     Point(usize),
     /// The rotation handle of the i-th coil (only the selected coil has one).
     RotateHandle(usize),
+    /// The i-th distorter of the scene (a sphere's body, a plane's handle).
+    Distorter(usize),
 }
 
 /// The nearest thing a ray meets, with its ray parameter (m from the eye).

@@ -1,0 +1,153 @@
+//! The map mode *distortion*: per grid point, the error of the solve with the layout's metal
+//! minus the error of the solve without it (same noise draw), and the core's distortion flag
+//! (fit residual or quadrature above its noise threshold), from the core's distortion experiment
+//! ([`crate::experiments::distortion_experiment`]). The worker computes it beside the sweep when
+//! the layout has distorters; this file only reads the per-pose records.
+
+use super::document::ErrorMeasure;
+use super::worker::AccuracyResult;
+use crate::experiments::distortion_experiment::{
+    Detection, DistortionPose, DistortionSetup, FlagThresholds,
+};
+use crate::sim::error_metrics::PoseErrors;
+use crate::sim::{Layout, NoiseModel, SimError, TestVolume};
+
+/// The distortion experiment over the shown grid.
+#[derive(Clone, Debug)]
+pub struct DistortionMap {
+    /// One record per pose of the volume, in its order.
+    pub poses: Vec<DistortionPose>,
+    /// Recall and false alarms of the flag (the core's [`Detection`]).
+    pub detection: Detection,
+    /// The thresholds the flag used.
+    pub thresholds: FlagThresholds,
+}
+
+impl DistortionMap {
+    /// The experiment on every pose of `volume` (stream = pose index, as the sweep's noise), or
+    /// `None` when `layout` has no distorters. `progress(done, total)` after each chunk; false
+    /// cancels with [`SimError::Cancelled`].
+    pub fn compute(
+        layout: &Layout,
+        volume: &TestVolume,
+        noise: NoiseModel,
+        seed: u64,
+        progress: impl FnMut(usize, usize) -> bool,
+    ) -> Result<Option<Self>, SimError> {
+        if layout.distorters.is_empty() {
+            return Ok(None);
+        }
+        let setup = DistortionSetup::new(layout, noise, seed)?;
+        let poses = setup.run_volume(volume, progress)?;
+        Ok(Some(Self {
+            detection: Detection::of(&poses),
+            thresholds: setup.thresholds,
+            poses,
+        }))
+    }
+
+    /// Indices of the flagged poses.
+    pub fn flagged(&self) -> Vec<usize> {
+        (0..self.poses.len())
+            .filter(|&i| self.poses[i].flagged)
+            .collect()
+    }
+}
+
+/// `measure` of `e` in display units (mm or degrees).
+fn measure_of(e: &PoseErrors, measure: ErrorMeasure) -> f64 {
+    match measure {
+        ErrorMeasure::Position => e.position_m * 1e3,
+        ErrorMeasure::AxisAngle => e.axis_rad.to_degrees(),
+        ErrorMeasure::PhiThetaSum => e.orientation_rad.to_degrees(),
+    }
+}
+
+/// Error with the metal minus error without at pose `i`, display units; NaN without a
+/// distortion map (no distorters) or where the solve with the metal failed.
+pub fn distortion_value(result: &AccuracyResult, measure: ErrorMeasure, i: usize) -> f64 {
+    match result.distortion.as_ref().and_then(|m| m.poses.get(i)) {
+        Some(p) if p.converged => {
+            measure_of(&p.with_metal, measure) - measure_of(&p.without_metal, measure)
+        }
+        _ => f64::NAN,
+    }
+}
+
+/// The hover line of pose `i`: errors with and without the metal, residual, quadrature, flag.
+pub fn distortion_hover_line(result: &AccuracyResult, i: usize) -> Option<String> {
+    let m = result.distortion.as_ref()?;
+    let p = m.poses.get(i)?;
+    Some(format!(
+        "metal: position error {:.3} mm (without {:.3} mm), residual {:.3} µV, quadrature {:.3} µV{}",
+        p.with_metal.position_m * 1e3,
+        p.without_metal.position_m * 1e3,
+        p.residual_v * 1e6,
+        p.quadrature_v * 1e6,
+        if p.flagged {
+            format!(
+                " — FLAGGED (threshold {:.3} / {:.3} µV)",
+                m.thresholds.residual_v * 1e6,
+                m.thresholds.quadrature_v * 1e6
+            )
+        } else {
+            String::new()
+        }
+    ))
+}
+
+/// One line of the detection figures for the map's caption.
+pub fn detection_line(m: &DistortionMap) -> String {
+    let d = &m.detection;
+    let pct = |r: Option<f64>| r.map_or("—".into(), |r| format!("{:.0} %", 100.0 * r));
+    format!(
+        "{} of {} poses flagged; errors > 1 mm: {} ({} flagged, recall {}); false alarms {}",
+        d.flagged,
+        m.poses.len(),
+        d.over_1mm,
+        d.over_1mm_flagged,
+        pct(d.recall),
+        d.false_alarms
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::presets::preset;
+    use crate::sim::test_volume::GridSpec;
+
+    fn small_volume() -> TestVolume {
+        let g = GridSpec::from_ranges([-100.0, -100.0, 150.0], [100.0, 100.0, 250.0], [100.0; 3])
+            .unwrap();
+        TestVolume::grid_with_sweep("small", g)
+    }
+
+    #[test]
+    fn no_distorters_no_map_and_the_values_are_the_cores_differences() {
+        let l = preset("b").unwrap();
+        let v = small_volume();
+        let none = DistortionMap::compute(&l, &v, NoiseModel::None, 1, |_, _| true).unwrap();
+        assert!(none.is_none());
+        let mut l = preset("b").unwrap();
+        l.distorters
+            .push(super::super::distorter_panel::new_sphere(&l));
+        let map = DistortionMap::compute(&l, &v, NoiseModel::Dbw(-100.0), 3, |_, _| true)
+            .unwrap()
+            .unwrap();
+        assert_eq!(map.poses.len(), v.len());
+        // Independent truth: the core's experiment at one pose, run directly.
+        let setup = DistortionSetup::new(&l, NoiseModel::Dbw(-100.0), 3).unwrap();
+        let j = 5;
+        let direct = setup.run_pose(&v.poses[j], j as u64).unwrap();
+        assert_eq!(map.poses[j], direct);
+        assert_eq!(
+            map.flagged().len(),
+            map.poses.iter().filter(|p| p.flagged).count()
+        );
+        assert_eq!(map.detection, Detection::of(&map.poses));
+        // Cancelling stops it.
+        let r = DistortionMap::compute(&l, &v, NoiseModel::None, 1, |_, _| false);
+        assert!(matches!(r, Err(SimError::Cancelled)));
+    }
+}

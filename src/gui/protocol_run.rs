@@ -1,0 +1,253 @@
+//! The standard accuracy protocol (Hummel et al. 2005; README "Metal and electronics") as a long
+//! run of the workbench: a thin adapter over the core's step-wise
+//! [`AccuracyProtocol`] (one grid position or one rotation orientation per step), on the
+//! document's layout (with its distorters and chain), noise and seed. The rows of its figures
+//! beside the published NDI Aurora figures are built here for the Protocol tab.
+
+use super::document::Settings;
+use super::run_events::{ExperimentRun, RunOutcome, StepData, StepUpdate};
+use crate::experiments::accuracy_protocol::{
+    AccuracyProtocol, ProtocolConfig, ProtocolResult, aurora,
+};
+use crate::sim::Layout;
+use crate::sim::measurement_simulator::MeasurementSimulator;
+
+/// Options of the protocol run (the layout, noise and seed are the document's).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProtocolRunOptions {
+    /// Solves per grid position and per rotation orientation (the CLI's `--samples`).
+    pub samples: usize,
+}
+
+impl Default for ProtocolRunOptions {
+    fn default() -> Self {
+        Self { samples: 100 }
+    }
+}
+
+/// The protocol in progress.
+pub struct ProtocolRun {
+    protocol: Option<AccuracyProtocol>,
+}
+
+impl ProtocolRun {
+    /// The standard protocol ([`ProtocolConfig::standard`], `options.samples` per position) of
+    /// `layout` with the document's noise and seed.
+    pub fn new(
+        layout: &Layout,
+        settings: &Settings,
+        options: &ProtocolRunOptions,
+    ) -> Result<Self, String> {
+        layout.validate().map_err(|e| e.to_string())?;
+        settings.validate()?;
+        if options.samples < 2 {
+            return Err(format!(
+                "samples: {} is fewer than 2 (the spread needs two solves)",
+                options.samples
+            ));
+        }
+        let config = ProtocolConfig {
+            samples: options.samples,
+            ..ProtocolConfig::standard()
+        };
+        let simulator = MeasurementSimulator::new(layout, settings.noise(), settings.seed)
+            .map_err(|e| e.to_string())?;
+        let protocol =
+            AccuracyProtocol::new(layout, simulator, config).map_err(|e| e.to_string())?;
+        Ok(Self {
+            protocol: Some(protocol),
+        })
+    }
+}
+
+impl ExperimentRun for ProtocolRun {
+    fn step(&mut self) -> Result<StepUpdate, String> {
+        let p = self
+            .protocol
+            .as_mut()
+            .ok_or("the protocol has finished")?;
+        let (done, total) = p.step().ok_or("the protocol has finished")?;
+        if let Some(e) = p.error() {
+            return Err(e.to_string());
+        }
+        let grid = total - (ProtocolConfig::standard().rotation_steps + 1);
+        let what = if done <= grid {
+            format!("grid position {done} of {grid}")
+        } else {
+            format!("rotation step {} of {}", done - grid, total - grid)
+        };
+        Ok(StepUpdate {
+            fraction: Some(done as f32 / total.max(1) as f32),
+            text: format!("{what} measured"),
+            data: StepData::Protocol(done),
+            ghost: None,
+            target: None,
+        })
+    }
+
+    fn is_finished(&self) -> bool {
+        self.protocol
+            .as_ref()
+            .is_none_or(AccuracyProtocol::is_finished)
+    }
+
+    fn finish(&mut self) -> Result<RunOutcome, String> {
+        let p = self
+            .protocol
+            .take()
+            .ok_or("the protocol has finished")?;
+        let r = p.finish().map_err(|e| e.to_string())?;
+        let d = r.distance_error_mm();
+        let (jm, _) = r.per_position_mm(|p| p.jitter_m);
+        Ok(RunOutcome {
+            text: format!(
+                "{} positions × {} samples: jitter {jm:.4} mm, distance error {:.4} ± {:.4} mm",
+                r.positions.len(),
+                r.config.samples,
+                d.mean,
+                d.sd
+            ),
+            layout: None,
+            figures: Vec::new(),
+            kalman: None,
+            protocol: Some(Box::new(r)),
+        })
+    }
+}
+
+/// One row of the figures table: name, emtsim's value, the Aurora's (empty where Hummel gives
+/// none).
+pub type FigureRow = (String, String, String);
+
+/// The protocol's figures beside the published NDI Aurora figures (Hummel et al. 2005), as the
+/// CLI prints them.
+pub fn figure_rows(r: &ProtocolResult) -> Vec<FigureRow> {
+    let (jm, jx) = r.per_position_mm(|p| p.jitter_m);
+    let (tm, tx) = r.per_position_mm(|p| p.trueness_m);
+    let (pm, px) = r.per_position_mm(|p| p.precision_m);
+    let d = r.distance_error_mm();
+    let rot = r.rotation_error_deg();
+    vec![
+        (
+            "jitter (mm), mean / max".into(),
+            format!("{jm:.4} / {jx:.4}"),
+            format!("{:.2}", aurora::JITTER_MM),
+        ),
+        (
+            "distance error (mm), mean ± SD".into(),
+            format!("{:.4} ± {:.4}", d.mean, d.sd),
+            format!(
+                "{:.2} ± {:.2}",
+                aurora::DISTANCE_ERROR_MEAN_MM,
+                aurora::DISTANCE_ERROR_SD_MM
+            ),
+        ),
+        (
+            "distance error (mm), range".into(),
+            format!("{:.4} … {:.4}", d.min, d.max),
+            format!(
+                "{:.2} … {:.2}",
+                aurora::DISTANCE_ERROR_RANGE_MM.0,
+                aurora::DISTANCE_ERROR_RANGE_MM.1
+            ),
+        ),
+        (
+            "rotation error (°), mean ± SD".into(),
+            format!("{:.4} ± {:.4}", rot.mean, rot.sd),
+            String::new(),
+        ),
+        (
+            "rotation error (°), max |err|".into(),
+            format!("{:.4}", rot.max_abs),
+            String::new(),
+        ),
+        (
+            "trueness (mm), mean / max".into(),
+            format!("{tm:.4} / {tx:.4}"),
+            String::new(),
+        ),
+        (
+            "precision (mm), mean / max".into(),
+            format!("{pm:.4} / {px:.4}"),
+            String::new(),
+        ),
+        ("failed solves".into(), r.failed().to_string(), String::new()),
+    ]
+}
+
+/// Whether the Aurora's figures are meant to be compared: an unmodified preset at the paper's
+/// noise (−100 dBW), without a chain, as the CLI decides.
+pub fn comparable(doc: &super::document::Document) -> bool {
+    doc.unmodified_preset().is_some()
+        && doc.layout.electronics.is_none()
+        && doc.settings.noise_enabled
+        && doc.settings.noise_dbw == crate::sim::constants::PAPER_NOISE_DBW
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::presets::preset;
+
+    /// Runs `run` to its end through the worker's interface.
+    fn drive(mut run: ProtocolRun) -> (usize, RunOutcome) {
+        let mut steps = 0;
+        while !run.is_finished() {
+            run.step().unwrap();
+            steps += 1;
+        }
+        (steps, run.finish().unwrap())
+    }
+
+    #[test]
+    fn the_run_steps_through_the_cores_protocol_and_gives_its_result() {
+        let layout = preset("b").unwrap();
+        let settings = Settings {
+            seed: 4,
+            ..Settings::default()
+        };
+        let opts = ProtocolRunOptions { samples: 3 };
+        let (steps, outcome) = drive(ProtocolRun::new(&layout, &settings, &opts).unwrap());
+        let c = ProtocolConfig::standard();
+        assert_eq!(steps, c.positions() + c.rotation_steps + 1);
+        let got = outcome.protocol.unwrap();
+        // Independent: the core's protocol run directly with the same inputs.
+        let direct = AccuracyProtocol::with_noise(
+            &layout,
+            settings.noise(),
+            4,
+            ProtocolConfig {
+                samples: 3,
+                ..ProtocolConfig::standard()
+            },
+        )
+        .unwrap()
+        .finish()
+        .unwrap();
+        assert_eq!(got.to_json(), direct.to_json());
+        let rows = figure_rows(&got);
+        let d = direct.distance_error_mm();
+        assert_eq!(rows[1].1, format!("{:.4} ± {:.4}", d.mean, d.sd));
+        assert_eq!(rows[1].2, "0.96 ± 0.68");
+    }
+
+    #[test]
+    fn noise_free_protocol_has_no_jitter_and_bad_options_are_refused() {
+        let layout = preset("b").unwrap();
+        let settings = Settings {
+            noise_enabled: false,
+            ..Settings::default()
+        };
+        let (_, outcome) = drive(
+            ProtocolRun::new(&layout, &settings, &ProtocolRunOptions { samples: 2 }).unwrap(),
+        );
+        let r = outcome.protocol.unwrap();
+        let (jm, jx) = r.per_position_mm(|p| p.jitter_m);
+        assert_eq!((jm, jx), (0.0, 0.0));
+        assert!(r.distance_error_mm().max_abs <= 1e-6);
+        let e = ProtocolRun::new(&layout, &settings, &ProtocolRunOptions { samples: 1 })
+            .err()
+            .unwrap();
+        assert!(e.contains("fewer than 2"), "{e}");
+    }
+}
