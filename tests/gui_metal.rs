@@ -303,7 +303,7 @@ fn the_electronics_section_switches_the_chain_and_shows_its_rate_and_sigma() {
     h.get_by_label("20.000 Hz");
     h.get_by_label_contains(&format!("{:.3} µV", chain.amplitude_sigma_v() * 1e6));
 
-    h.get_by_label("window (samples)").set_value_accesskit(10_000.0);
+    h.get_by_label("electronics: window (samples)").set_value_accesskit(10_000.0);
     settle(&mut h);
     assert_eq!(
         h.state().doc.layout.electronics.as_ref().unwrap().window_samples,

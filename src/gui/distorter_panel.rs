@@ -230,7 +230,7 @@ pub fn distorters_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppComma
                     .on_hover_text(&is.text);
             }
             if ui
-                .small_button("✖")
+                .small_button("Remove")
                 .accessible_name(format!("remove distorter {}", i + 1))
                 .on_hover_text(format!("remove distorter {}", i + 1))
                 .clicked()
@@ -246,6 +246,11 @@ pub fn distorters_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppComma
     }
     if let Some(is) = &issue {
         ui.colored_label(err, format!("Error: {}", is.text));
+        ui.label(
+            RichText::new("The accuracy shown is that of the last valid layout (stale).")
+                .small()
+                .weak(),
+        );
     }
     if !layout.distorters.is_empty() {
         ui.label(

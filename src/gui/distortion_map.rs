@@ -63,14 +63,13 @@ fn measure_of(e: &PoseErrors, measure: ErrorMeasure) -> f64 {
     }
 }
 
-/// Error with the metal minus error without at pose `i`, display units; NaN without a
-/// distortion map (no distorters) or where the solve with the metal failed.
+/// Error with the metal minus error without at pose `i`, display units (also where the solve
+/// with the metal did not converge: its error is what the tracker would report, as in the
+/// Monte-Carlo map); NaN without a distortion map (no distorters).
 pub fn distortion_value(result: &AccuracyResult, measure: ErrorMeasure, i: usize) -> f64 {
     match result.distortion.as_ref().and_then(|m| m.poses.get(i)) {
-        Some(p) if p.converged => {
-            measure_of(&p.with_metal, measure) - measure_of(&p.without_metal, measure)
-        }
-        _ => f64::NAN,
+        Some(p) => measure_of(&p.with_metal, measure) - measure_of(&p.without_metal, measure),
+        None => f64::NAN,
     }
 }
 
@@ -79,9 +78,10 @@ pub fn distortion_hover_line(result: &AccuracyResult, i: usize) -> Option<String
     let m = result.distortion.as_ref()?;
     let p = m.poses.get(i)?;
     Some(format!(
-        "metal: position error {:.3} mm (without {:.3} mm), residual {:.3} µV, quadrature {:.3} µV{}",
+        "metal: position error {:.3} mm (without {:.3} mm){}, residual {:.3} µV, quadrature {:.3} µV{}",
         p.with_metal.position_m * 1e3,
         p.without_metal.position_m * 1e3,
+        if p.converged { "" } else { " (solve failed)" },
         p.residual_v * 1e6,
         p.quadrature_v * 1e6,
         if p.flagged {

@@ -110,7 +110,7 @@ fn chain_fields_ui(layout: &Layout, e: &Electronics, ui: &mut Ui, cmds: &mut Vec
         .show(ui, |ui| {
             let mut field = |ui: &mut Ui, name: &str, v: &mut f64, speed: f64, range| {
                 ui.label(name);
-                let r = number_field(ui, v, speed, range, name, 90.0);
+                let r = number_field(ui, v, speed, range, &format!("electronics: {name}"), 90.0);
                 if r.changed() {
                     merge = Some(r.id);
                     changed = true;

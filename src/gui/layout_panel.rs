@@ -261,7 +261,9 @@ fn coils_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             // hover area took the clicks on the lower half of its cells.
             ui.add_space(ui.spacing().scroll.bar_width + ui.spacing().scroll.bar_outer_margin);
         });
-    if let Some(is) = &issue {
+    // A distorter's error is shown at the distorter (`distorter_panel`).
+    let distorter_error = super::distorter_panel::distorter_issue(layout).is_some();
+    if let Some(is) = issue.as_ref().filter(|_| !distorter_error) {
         ui.colored_label(err, format!("Error: {}", is.text));
         ui.label(
             RichText::new("The accuracy below is that of the last valid layout (stale).")
