@@ -173,6 +173,33 @@ pub fn moved_distorter(layout: &Layout, index: usize, anchor_m: DVec3) -> Option
     Some(with_distorter(layout, index, d))
 }
 
+/// Preset b with an aluminium sphere beside the test volume, a conducting table under the
+/// coils and the default measurement chain in frequency multiplexing: the scene of the README's
+/// metal screenshots.
+pub fn demo_layout() -> Layout {
+    let mut l = crate::sim::presets::preset("b").expect("preset b exists");
+    let sphere = Distorter::Sphere(SphereDistorter {
+        centre: DVec3::new(0.0, 0.300, 0.250),
+        radius_m: 0.040,
+        conductivity_s_per_m: NEW_SPHERE_CONDUCTIVITY_S_PER_M,
+        relative_permeability: 1.0,
+    });
+    let plane = Distorter::Plane(PlaneDistorter {
+        point: DVec3::new(0.0, 0.0, -0.400),
+        normal: DVec3::Z,
+        material: PlaneMaterial::Conductor,
+    });
+    l.distorters = vec![sphere, plane];
+    let e = super::electronics_panel::default_electronics();
+    let freqs = super::electronics_panel::spread_frequencies(&l, &e);
+    for (c, f) in l.coils.iter_mut().zip(freqs) {
+        c.frequency_hz = Some(f);
+    }
+    l.electronics = Some(e);
+    l.name = "b with metal".into();
+    l
+}
+
 /// The layout with distorter `index` replaced by `d`.
 fn with_distorter(layout: &Layout, index: usize, d: Distorter) -> Layout {
     let mut l = layout.clone();
@@ -215,16 +242,12 @@ pub fn distorters_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppComma
     let err = ui.visuals().error_fg_color;
     for (i, d) in layout.distorters.iter().enumerate() {
         let bad = issue.as_ref().filter(|is| is.index == i);
-        ui.horizontal_wrapped(|ui| {
-            let mut num = RichText::new(format!("{}", i + 1));
-            if bad.is_some() {
-                num = num.color(err).strong();
-            }
-            ui.label(num);
-            match d {
-                Distorter::Sphere(s) => sphere_row_ui(layout, i, s, bad, ui, cmds),
-                Distorter::Plane(p) => plane_row_ui(layout, i, p, bad, ui, cmds),
-            }
+        let mut num = RichText::new(format!("{:>2}", i + 1));
+        if bad.is_some() {
+            num = num.color(err).strong();
+        }
+        // Two lines per distorter: where it is, then what it is (with the remove button).
+        let remove = |ui: &mut Ui, cmds: &mut Vec<AppCommand>| {
             if let Some(is) = bad {
                 ui.label(RichText::new("(!)").color(err))
                     .on_hover_text(&is.text);
@@ -242,7 +265,11 @@ pub fn distorters_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppComma
                     merge: None,
                 });
             }
-        });
+        };
+        match d {
+            Distorter::Sphere(s) => sphere_row_ui(layout, i, s, bad, num, remove, ui, cmds),
+            Distorter::Plane(p) => plane_row_ui(layout, i, p, bad, num, remove, ui, cmds),
+        }
     }
     if let Some(is) = &issue {
         ui.colored_label(err, format!("Error: {}", is.text));
@@ -274,16 +301,33 @@ fn field_label(ui: &mut Ui, text: &str, field: &str, bad: Option<&DistorterIssue
     ui.label(t);
 }
 
+/// A number field for a conductivity (S/m, shown as `3.500e7`), speed 1 % of its value.
+fn conductivity_field(ui: &mut Ui, value: &mut f64, name: &str) -> egui::Response {
+    let speed = (value.abs() * 0.01).max(1.0);
+    ui.add(
+        egui::DragValue::new(value)
+            .speed(speed)
+            .range(-1.0e9..=1.0e9)
+            .custom_formatter(|v, _| format!("{v:.3e}"))
+            .custom_parser(|t| t.trim().parse::<f64>().ok())
+            .min_size(egui::vec2(70.0, 0.0)),
+    )
+    .accessible_name(name)
+    .on_hover_text(format!("{name}: aluminium 3.5e7, copper 5.8e7, stainless steel 1.4e6; 0 for a ferrite"))
+}
+
+#[allow(clippy::too_many_arguments)]
 fn sphere_row_ui(
     layout: &Layout,
     i: usize,
     s: &SphereDistorter,
     bad: Option<&DistorterIssue>,
+    num: RichText,
+    remove: impl FnOnce(&mut Ui, &mut Vec<AppCommand>),
     ui: &mut Ui,
     cmds: &mut Vec<AppCommand>,
 ) {
     let k = i + 1;
-    ui.label(RichText::new("sphere").weak());
     let mut v = [
         s.centre.x * 1e3,
         s.centre.y * 1e3,
@@ -292,44 +336,64 @@ fn sphere_row_ui(
         s.conductivity_s_per_m,
         s.relative_permeability,
     ];
-    let sigma_speed = (s.conductivity_s_per_m.abs() * 0.01).max(1.0);
-    let specs: [(&str, &str, &str, f64, std::ops::RangeInclusive<f64>, f32); 6] = [
-        ("x", "x_mm", "x (mm)", 1.0, -5000.0..=5000.0, 50.0),
-        ("y", "y_mm", "y (mm)", 1.0, -5000.0..=5000.0, 50.0),
-        ("z", "z_mm", "z (mm)", 1.0, -5000.0..=5000.0, 50.0),
-        ("R", "radius_mm", "radius (mm)", 0.1, -1000.0..=1000.0, 40.0),
-        (
-            "σ",
-            "conductivity_s_per_m",
-            "conductivity (S/m)",
-            sigma_speed,
-            -1.0e9..=1.0e9,
-            70.0,
-        ),
-        (
-            "μr",
-            "relative_permeability",
-            "relative permeability",
-            1.0,
-            -1.0e6..=1.0e6,
-            44.0,
-        ),
-    ];
     let mut changed = None;
-    for (j, (short, field, name, speed, range, width)) in specs.into_iter().enumerate() {
-        field_label(ui, short, field, bad);
+    ui.horizontal(|ui| {
+        ui.label(num);
+        ui.label(RichText::new("sphere").weak());
+        for (j, (short, field)) in [("x", "x_mm"), ("y", "y_mm"), ("z", "z_mm")]
+            .into_iter()
+            .enumerate()
+        {
+            field_label(ui, short, field, bad);
+            let r = number_field(
+                ui,
+                &mut v[j],
+                1.0,
+                -5000.0..=5000.0,
+                &format!("distorter {k} {short} (mm)"),
+                50.0,
+            );
+            if r.changed() {
+                changed = Some(r.id);
+            }
+        }
+        ui.label("mm");
+    });
+    ui.horizontal(|ui| {
+        ui.add_space(28.0);
+        field_label(ui, "R", "radius_mm", bad);
         let r = number_field(
             ui,
-            &mut v[j],
-            speed,
-            range,
-            &format!("distorter {k} {name}"),
-            width,
+            &mut v[3],
+            0.1,
+            -1000.0..=1000.0,
+            &format!("distorter {k} radius (mm)"),
+            40.0,
         );
         if r.changed() {
             changed = Some(r.id);
         }
-    }
+        ui.label("mm");
+        field_label(ui, "σ", "conductivity_s_per_m", bad);
+        let r = conductivity_field(ui, &mut v[4], &format!("distorter {k} conductivity (S/m)"));
+        if r.changed() {
+            changed = Some(r.id);
+        }
+        ui.label("S/m");
+        field_label(ui, "μr", "relative_permeability", bad);
+        let r = number_field(
+            ui,
+            &mut v[5],
+            1.0,
+            -1.0e6..=1.0e6,
+            &format!("distorter {k} relative permeability"),
+            40.0,
+        );
+        if r.changed() {
+            changed = Some(r.id);
+        }
+        remove(ui, cmds);
+    });
     if let Some(id) = changed {
         let d = Distorter::Sphere(SphereDistorter {
             centre: DVec3::new(v[0], v[1], v[2]) * 1e-3,
@@ -344,16 +408,18 @@ fn sphere_row_ui(
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn plane_row_ui(
     layout: &Layout,
     i: usize,
     p: &PlaneDistorter,
     bad: Option<&DistorterIssue>,
+    num: RichText,
+    remove: impl FnOnce(&mut Ui, &mut Vec<AppCommand>),
     ui: &mut Ui,
     cmds: &mut Vec<AppCommand>,
 ) {
     let k = i + 1;
-    ui.label(RichText::new("plane").weak());
     let mut v = [
         p.point.x * 1e3,
         p.point.y * 1e3,
@@ -362,55 +428,64 @@ fn plane_row_ui(
         p.normal.y,
         p.normal.z,
     ];
-    let specs: [(&str, &str, &str, f64, f32); 6] = [
-        ("x", "x_mm", "point x (mm)", 1.0, 50.0),
-        ("y", "y_mm", "point y (mm)", 1.0, 50.0),
-        ("z", "z_mm", "point z (mm)", 1.0, 50.0),
-        ("n", "normal_x", "normal x", 0.01, 40.0),
-        ("", "normal_y", "normal y", 0.01, 40.0),
-        ("", "normal_z", "normal z", 0.01, 40.0),
-    ];
     let mut changed = None;
     let mut normal_edited = None;
-    for (j, (short, field, name, speed, width)) in specs.into_iter().enumerate() {
-        if !short.is_empty() {
+    ui.horizontal(|ui| {
+        ui.label(num);
+        ui.label(RichText::new("plane").weak())
+            .on_hover_text("A half-space of metal: the tracker is on the side its normal points to");
+        for (j, (short, field)) in [("x", "x_mm"), ("y", "y_mm"), ("z", "z_mm")]
+            .into_iter()
+            .enumerate()
+        {
             field_label(ui, short, field, bad);
-        }
-        let range = if j < 3 {
-            -5000.0..=5000.0
-        } else {
-            -1.0..=1.0
-        };
-        let r = number_field(
-            ui,
-            &mut v[j],
-            speed,
-            range,
-            &format!("distorter {k} {name}"),
-            width,
-        );
-        if r.changed() {
-            changed = Some(r.id);
-            if j >= 3 {
-                normal_edited = Some(j - 3);
+            let r = number_field(
+                ui,
+                &mut v[j],
+                1.0,
+                -5000.0..=5000.0,
+                &format!("distorter {k} point {short} (mm)"),
+                50.0,
+            );
+            if r.changed() {
+                changed = Some(r.id);
             }
         }
-    }
+        ui.label("mm");
+    });
     let mut material = p.material;
-    let m = egui::ComboBox::from_id_salt(("distorter-material", i))
-        .selected_text(material.name())
-        .width(110.0)
-        .show_ui(ui, |ui| {
-            for m in [PlaneMaterial::Conductor, PlaneMaterial::Ferromagnetic] {
-                ui.selectable_value(&mut material, m, m.name());
+    ui.horizontal(|ui| {
+        ui.add_space(28.0);
+        field_label(ui, "normal", "normal_x", bad);
+        for (j, axis) in ["x", "y", "z"].into_iter().enumerate() {
+            let r = number_field(
+                ui,
+                &mut v[3 + j],
+                0.01,
+                -1.0..=1.0,
+                &format!("distorter {k} normal {axis}"),
+                40.0,
+            );
+            if r.changed() {
+                changed = Some(r.id);
+                normal_edited = Some(j);
             }
-        })
-        .response
-        .on_hover_text(
-            "conductor: the normal field vanishes on the surface (eddy currents at high \
-             frequency); ferromagnetic: the tangential field vanishes (μ → ∞)",
-        );
-    let _ = m;
+        }
+        egui::ComboBox::from_id_salt(("distorter-material", i))
+            .selected_text(material.name())
+            .width(110.0)
+            .show_ui(ui, |ui| {
+                for m in [PlaneMaterial::Conductor, PlaneMaterial::Ferromagnetic] {
+                    ui.selectable_value(&mut material, m, m.name());
+                }
+            })
+            .response
+            .on_hover_text(
+                "conductor: the normal field vanishes on the surface (eddy currents at high \
+                 frequency); ferromagnetic: the tangential field vanishes (μ → ∞)",
+            );
+        remove(ui, cmds);
+    });
     if changed.is_some() || material != p.material {
         // The normal is kept of unit length: the component typed stays, the other two scale.
         let mut n = DVec3::new(v[3], v[4], v[5]);

@@ -11,13 +11,17 @@ use crate::sim::Layout;
 use crate::sim::measurement_chain::{Electronics, MeasurementChain, Multiplexing};
 use egui::{RichText, Ui};
 
-/// The chain a user switches on: README's example (100 kHz, 5000-sample windows, 45 nV/√Hz)
-/// without ADC and mains.
+/// The chain a user switches on: 100 kHz, 5000-sample windows (20 updates a second with
+/// frequency multiplexing), no ADC, no mains, and the white-noise density whose amplitude σ is
+/// the paper's (−100 dBW, 10 µV): `σ_amp = density·√(f_s/2)·√(2/N)`, so
+/// `density = σ_amp·√(N/f_s)` ≈ 2.24 µV/√Hz. Switching the chain on keeps the jitter.
 pub fn default_electronics() -> Electronics {
+    let (fs, n) = (100_000.0, 5000);
+    let sigma_amp = crate::sim::NoiseModel::Dbw(crate::sim::constants::PAPER_NOISE_DBW).sigma_v();
     Electronics {
-        sample_rate_hz: 100_000.0,
-        window_samples: 5000,
-        noise_density_v_per_sqrt_hz: 4.5e-8,
+        sample_rate_hz: fs,
+        window_samples: n,
+        noise_density_v_per_sqrt_hz: sigma_amp * (n as f64 / fs).sqrt(),
         adc_bits: None,
         adc_range_v: None,
         mains_hz: None,
@@ -97,7 +101,10 @@ pub fn electronics_ui(layout: &Layout, ui: &mut Ui, cmds: &mut Vec<AppCommand>) 
     if let Some(e) = &layout.electronics {
         chain_fields_ui(layout, e, ui, cmds);
     }
-    frequencies_ui(layout, ui, cmds);
+    // The per-coil frequencies matter with a chain (FDM or TDM) or once a coil has its own.
+    if layout.electronics.is_some() || layout.coils.iter().any(|c| c.frequency_hz.is_some()) {
+        frequencies_ui(layout, ui, cmds);
+    }
     summary_ui(layout, ui);
 }
 
@@ -128,11 +135,12 @@ fn chain_fields_ui(layout: &Layout, e: &Electronics, ui: &mut Ui, cmds: &mut Vec
             field(ui, "window (samples)", &mut window, 10.0, 2.0..=1.0e7);
             n.window_samples = window.round() as usize;
             let mut density_nv = n.noise_density_v_per_sqrt_hz * 1e9;
+            let speed = (density_nv * 0.01).max(0.01);
             field(
                 ui,
                 "white noise (nV/√Hz)",
                 &mut density_nv,
-                0.5,
+                speed,
                 0.0..=1.0e9,
             );
             n.noise_density_v_per_sqrt_hz = density_nv * 1e-9;

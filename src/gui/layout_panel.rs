@@ -93,7 +93,7 @@ pub fn layout_panel_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCom
                     sensor_ui(&cx.doc.layout, ui, cmds);
                 });
             egui::CollapsingHeader::new("Electronics")
-                .default_open(false)
+                .default_open(true)
                 .show(ui, |ui| {
                     super::electronics_panel::electronics_ui(&cx.doc.layout, ui, cmds)
                 });

@@ -85,6 +85,23 @@ pub fn readme_tour() -> Vec<TourStep> {
         Do(AppCommand::ShowHelp(true)),
         Frames(5),
         Shot("help.png", ExportKind::WindowPng),
+        Do(AppCommand::ShowHelp(false)),
+        Do(AppCommand::LoadLayout {
+            layout: Box::new(super::distorter_panel::demo_layout()),
+            origin: super::document::LayoutOrigin::New,
+        }),
+        WaitAccuracy,
+        Do(AppCommand::SetDisplay(super::state::DisplaySettings {
+            map_mode: MapMode::Distortion,
+            ..Default::default()
+        })),
+        Frames(5),
+        Shot("distortion.png", ExportKind::WindowPng),
+        tab(PlotTab::Protocol),
+        Do(AppCommand::StartRun(ExperimentKind::Protocol)),
+        WaitRun(ExperimentKind::Protocol, 120.0),
+        Frames(5),
+        Shot("protocol.png", ExportKind::WindowPng),
     ]
 }
 
