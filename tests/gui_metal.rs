@@ -103,7 +103,8 @@ fn distorters_are_added_edited_and_removed_each_edit_one_undo_step() {
     h.get_by_label("distorter 2 point z (mm)")
         .set_value_accesskit(-120.0);
     settle(&mut h);
-    h.get_by_label("distorter 2 normal x").set_value_accesskit(0.6);
+    h.get_by_label("distorter 2 normal x")
+        .set_value_accesskit(0.6);
     settle(&mut h);
     let l = h.state().doc.layout.clone();
     let Distorter::Sphere(s) = &l.distorters[0] else {
@@ -182,8 +183,7 @@ fn the_distortion_map_is_the_cores_error_difference_and_flagged_points_are_ringe
             MapMode::Distortion,
             j,
         );
-        let expected =
-            (direct.with_metal.position_m - direct.without_metal.position_m) * 1e3;
+        let expected = (direct.with_metal.position_m - direct.without_metal.position_m) * 1e3;
         assert!((v - expected).abs() < 1e-12, "{v} vs {expected}");
     }
     // A conducting table 30 mm under the coils distorts every pose far beyond the noise.
@@ -191,13 +191,22 @@ fn the_distortion_map_is_the_cores_error_difference_and_flagged_points_are_ringe
     assert!(!flagged.is_empty());
     assert_eq!(app.scene().point_rings, flagged);
     assert!(
-        app.scene().legend.as_ref().unwrap().title.contains("with metal"),
+        app.scene()
+            .legend
+            .as_ref()
+            .unwrap()
+            .title
+            .contains("with metal"),
         "{:?}",
         app.scene().legend
     );
-    let hover = emtsim::gui::scene::point_hover_text(&app.accuracy, app.ui_state.display, flagged[0])
-        .unwrap();
-    assert!(hover.contains("metal: position error") && hover.contains("FLAGGED"), "{hover}");
+    let hover =
+        emtsim::gui::scene::point_hover_text(&app.accuracy, app.ui_state.display, flagged[0])
+            .unwrap();
+    assert!(
+        hover.contains("metal: position error") && hover.contains("FLAGGED"),
+        "{hover}"
+    );
     h.get_by_label_contains("poses flagged; errors > 1 mm:");
 }
 
@@ -262,10 +271,7 @@ fn a_sphere_dragged_in_the_3d_view_moves_and_the_map_follows() {
     );
     assert!(moved.z.abs() < 2e-6, "{moved:?}");
     // The coils stayed, and the map follows: the shown result is that of the moved sphere.
-    assert_eq!(
-        h.state().doc.layout.coils,
-        Document::default().layout.coils
-    );
+    assert_eq!(h.state().doc.layout.coils, Document::default().layout.coils);
     wait_accuracy(&mut h);
     let moved_layout = h.state().doc.layout.clone();
     assert_eq!(
@@ -303,10 +309,17 @@ fn the_electronics_section_switches_the_chain_and_shows_its_rate_and_sigma() {
     h.get_by_label("20.000 Hz");
     h.get_by_label_contains(&format!("{:.3} µV", chain.amplitude_sigma_v() * 1e6));
 
-    h.get_by_label("electronics: window (samples)").set_value_accesskit(10_000.0);
+    h.get_by_label("electronics: window (samples)")
+        .set_value_accesskit(10_000.0);
     settle(&mut h);
     assert_eq!(
-        h.state().doc.layout.electronics.as_ref().unwrap().window_samples,
+        h.state()
+            .doc
+            .layout
+            .electronics
+            .as_ref()
+            .unwrap()
+            .window_samples,
         10_000
     );
     let longer = MeasurementChain::new(&h.state().doc.layout)
@@ -314,9 +327,7 @@ fn the_electronics_section_switches_the_chain_and_shows_its_rate_and_sigma() {
         .unwrap();
     h.get_by_label("10.000 Hz");
     // A window twice as long: σ·√(2/N) falls by √2.
-    assert!(
-        (chain.amplitude_sigma_v() / longer.amplitude_sigma_v() - 2f64.sqrt()).abs() < 1e-9
-    );
+    assert!((chain.amplitude_sigma_v() / longer.amplitude_sigma_v() - 2f64.sqrt()).abs() < 1e-9);
     h.get_by_label_contains(&format!("{:.3} µV", longer.amplitude_sigma_v() * 1e6));
     // The accuracy runs with the chain.
     wait_accuracy(&mut h);
@@ -333,7 +344,13 @@ fn the_electronics_section_switches_the_chain_and_shows_its_rate_and_sigma() {
     );
     undo(&mut h);
     assert_eq!(
-        h.state().doc.layout.electronics.as_ref().unwrap().window_samples,
+        h.state()
+            .doc
+            .layout
+            .electronics
+            .as_ref()
+            .unwrap()
+            .window_samples,
         5000
     );
     h.get_by_label("measurement chain ([electronics])").click();
@@ -397,8 +414,9 @@ fn the_protocol_tab_runs_the_cores_protocol_beside_the_aurora_and_cancels() {
     h.get_by_label("Start accuracy protocol").click();
     settle(&mut h);
     assert!(h.state().runs.protocol.is_running());
-    h.state_mut()
-        .push(AppCommand::CancelRun(emtsim::gui::run_events::ExperimentKind::Protocol));
+    h.state_mut().push(AppCommand::CancelRun(
+        emtsim::gui::run_events::ExperimentKind::Protocol,
+    ));
     wait_protocol(&mut h);
     let st = &h.state().runs.protocol;
     assert!(st.outcome.is_none(), "a cancelled run has no result");

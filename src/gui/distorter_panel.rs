@@ -173,9 +173,10 @@ pub fn moved_distorter(layout: &Layout, index: usize, anchor_m: DVec3) -> Option
     Some(with_distorter(layout, index, d))
 }
 
-/// Preset b with an aluminium sphere beside the test volume, a conducting table under the
-/// coils and the default measurement chain in frequency multiplexing: the scene of the README's
-/// metal screenshots.
+/// Preset b with an aluminium sphere (R 40 mm) beside the test volume and the default
+/// measurement chain in frequency multiplexing: the scene of the README's metal screenshots. (A
+/// conducting table even 400 mm under the coils raises preset b's mean error from 1.8 to 43 mm,
+/// the sphere to 2.2 mm: `emtsim experiment distortion --preset b --plane 0,0,-400,0,0,1,conductor`.)
 pub fn demo_layout() -> Layout {
     let mut l = crate::sim::presets::preset("b").expect("preset b exists");
     let sphere = Distorter::Sphere(SphereDistorter {
@@ -184,12 +185,7 @@ pub fn demo_layout() -> Layout {
         conductivity_s_per_m: NEW_SPHERE_CONDUCTIVITY_S_PER_M,
         relative_permeability: 1.0,
     });
-    let plane = Distorter::Plane(PlaneDistorter {
-        point: DVec3::new(0.0, 0.0, -0.400),
-        normal: DVec3::Z,
-        material: PlaneMaterial::Conductor,
-    });
-    l.distorters = vec![sphere, plane];
+    l.distorters = vec![sphere];
     let e = super::electronics_panel::default_electronics();
     let freqs = super::electronics_panel::spread_frequencies(&l, &e);
     for (c, f) in l.coils.iter_mut().zip(freqs) {
@@ -313,7 +309,9 @@ fn conductivity_field(ui: &mut Ui, value: &mut f64, name: &str) -> egui::Respons
             .min_size(egui::vec2(70.0, 0.0)),
     )
     .accessible_name(name)
-    .on_hover_text(format!("{name}: aluminium 3.5e7, copper 5.8e7, stainless steel 1.4e6; 0 for a ferrite"))
+    .on_hover_text(format!(
+        "{name}: aluminium 3.5e7, copper 5.8e7, stainless steel 1.4e6; 0 for a ferrite"
+    ))
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -432,8 +430,9 @@ fn plane_row_ui(
     let mut normal_edited = None;
     ui.horizontal(|ui| {
         ui.label(num);
-        ui.label(RichText::new("plane").weak())
-            .on_hover_text("A half-space of metal: the tracker is on the side its normal points to");
+        ui.label(RichText::new("plane").weak()).on_hover_text(
+            "A half-space of metal: the tracker is on the side its normal points to",
+        );
         for (j, (short, field)) in [("x", "x_mm"), ("y", "y_mm"), ("z", "z_mm")]
             .into_iter()
             .enumerate()

@@ -153,7 +153,11 @@ fn chain_fields_ui(layout: &Layout, e: &Electronics, ui: &mut Ui, cmds: &mut Vec
             .changed()
         {
             changed = true;
-            (n.adc_bits, n.adc_range_v) = if adc { (Some(16), Some(2.0)) } else { (None, None) };
+            (n.adc_bits, n.adc_range_v) = if adc {
+                (Some(16), Some(2.0))
+            } else {
+                (None, None)
+            };
         }
         if let (Some(bits), Some(range)) = (n.adc_bits, n.adc_range_v) {
             let mut b = f64::from(bits);
@@ -186,7 +190,14 @@ fn chain_fields_ui(layout: &Layout, e: &Electronics, ui: &mut Ui, cmds: &mut Vec
             let r = number_field(ui, &mut fv, 1.0, 1.0..=1.0e4, "mains frequency (Hz)", 44.0);
             ui.label("Hz");
             let mut a_uv = n.mains_amplitude_v * 1e6;
-            let r2 = number_field(ui, &mut a_uv, 1.0, 0.0..=1.0e9, "mains amplitude (µV)", 60.0);
+            let r2 = number_field(
+                ui,
+                &mut a_uv,
+                1.0,
+                0.0..=1.0e9,
+                "mains amplitude (µV)",
+                60.0,
+            );
             ui.label("µV");
             if r.changed() || r2.changed() {
                 changed = true;
@@ -294,27 +305,29 @@ fn summary_ui(layout: &Layout, ui: &mut Ui) {
                 Multiplexing::Frequency => "frequency multiplexing",
                 Multiplexing::Time => "time multiplexing",
             };
-            egui::Grid::new("chain-summary").num_columns(2).show(ui, |ui| {
-                ui.strong("update rate");
-                ui.strong("amplitude σ (white noise)");
-                ui.end_row();
-                ui.label(format!("{update_rate_hz:.3} Hz"))
-                    .on_hover_text(format!("{how}: f_s/N per update (FDM) or f_s/(N·K) (TDM)"));
-                // The level of the paper's AWGN with this σ (σ = 10^(L/20) V), as the core's
-                // summaries give it.
-                let dbw = if amplitude_sigma_v > 0.0 {
-                    format!("  (= AWGN at {:.2} dBW)", 20.0 * amplitude_sigma_v.log10())
-                } else {
-                    String::new()
-                };
-                ui.label(format!("{:.3} µV{dbw}", amplitude_sigma_v * 1e6))
-                .on_hover_text(
-                    "The chain's white-noise prediction σ·√(2/N) of each demodulated \
+            egui::Grid::new("chain-summary")
+                .num_columns(2)
+                .show(ui, |ui| {
+                    ui.strong("update rate");
+                    ui.strong("amplitude σ (white noise)");
+                    ui.end_row();
+                    ui.label(format!("{update_rate_hz:.3} Hz"))
+                        .on_hover_text(format!("{how}: f_s/N per update (FDM) or f_s/(N·K) (TDM)"));
+                    // The level of the paper's AWGN with this σ (σ = 10^(L/20) V), as the core's
+                    // summaries give it.
+                    let dbw = if amplitude_sigma_v > 0.0 {
+                        format!("  (= AWGN at {:.2} dBW)", 20.0 * amplitude_sigma_v.log10())
+                    } else {
+                        String::new()
+                    };
+                    ui.label(format!("{:.3} µV{dbw}", amplitude_sigma_v * 1e6))
+                        .on_hover_text(
+                            "The chain's white-noise prediction σ·√(2/N) of each demodulated \
                      amplitude: the jitter this update rate buys (a longer window: slower \
                      updates, less jitter)",
-                );
-                ui.end_row();
-            });
+                        );
+                    ui.end_row();
+                });
             ui.label(
                 RichText::new(format!(
                     "{how}; while noise is on, the chain's noise replaces the noise level below"
@@ -343,7 +356,11 @@ mod tests {
         assert_eq!(chain_summary(&l), ChainSummary::Off);
         let e = default_electronics();
         l.electronics = Some(e.clone());
-        for (c, f) in l.coils.iter_mut().zip(spread_frequencies(&preset("b").unwrap(), &e)) {
+        for (c, f) in l
+            .coils
+            .iter_mut()
+            .zip(spread_frequencies(&preset("b").unwrap(), &e))
+        {
             c.frequency_hz = Some(f);
         }
         match chain_summary(&l) {

@@ -62,10 +62,7 @@ impl ProtocolRun {
 
 impl ExperimentRun for ProtocolRun {
     fn step(&mut self) -> Result<StepUpdate, String> {
-        let p = self
-            .protocol
-            .as_mut()
-            .ok_or("the protocol has finished")?;
+        let p = self.protocol.as_mut().ok_or("the protocol has finished")?;
         let (done, total) = p.step().ok_or("the protocol has finished")?;
         if let Some(e) = p.error() {
             return Err(e.to_string());
@@ -92,10 +89,7 @@ impl ExperimentRun for ProtocolRun {
     }
 
     fn finish(&mut self) -> Result<RunOutcome, String> {
-        let p = self
-            .protocol
-            .take()
-            .ok_or("the protocol has finished")?;
+        let p = self.protocol.take().ok_or("the protocol has finished")?;
         let r = p.finish().map_err(|e| e.to_string())?;
         let d = r.distance_error_mm();
         let (jm, _) = r.per_position_mm(|p| p.jitter_m);
@@ -171,7 +165,11 @@ pub fn figure_rows(r: &ProtocolResult) -> Vec<FigureRow> {
             format!("{pm:.4} / {px:.4}"),
             String::new(),
         ),
-        ("failed solves".into(), r.failed().to_string(), String::new()),
+        (
+            "failed solves".into(),
+            r.failed().to_string(),
+            String::new(),
+        ),
     ]
 }
 

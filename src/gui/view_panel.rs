@@ -176,7 +176,12 @@ fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
         );
     }
     if shown.map_mode == MapMode::Distortion {
-        match cx.accuracy.shown.as_ref().and_then(|r| r.distortion.as_ref()) {
+        match cx
+            .accuracy
+            .shown
+            .as_ref()
+            .and_then(|r| r.distortion.as_ref())
+        {
             Some(m) => {
                 ui.label(
                     RichText::new(format!(

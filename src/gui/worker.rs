@@ -338,7 +338,11 @@ fn run_accuracy(
     let crlb = crlb_of(req)?;
     let mut last_report = Instant::now();
     // With distorters the distortion experiment follows the sweep; progress counts both.
-    let phases = if req.layout.distorters.is_empty() { 1 } else { 2 };
+    let phases = if req.layout.distorters.is_empty() {
+        1
+    } else {
+        2
+    };
     let mut report = |phase: usize, done: usize, total: usize| {
         if last_report.elapsed() > Duration::from_millis(100) {
             last_report = Instant::now();

@@ -41,9 +41,15 @@ pub fn protocol_ui(
             let l = ui.label("samples per position");
             let mut n = options.protocol.samples as f64;
             if ui
-                .add(egui::DragValue::new(&mut n).speed(1.0).range(2.0..=10_000.0))
+                .add(
+                    egui::DragValue::new(&mut n)
+                        .speed(1.0)
+                        .range(2.0..=10_000.0),
+                )
                 .labelled_by(l.id)
-                .on_hover_text("Solves per grid position and per rotation step (the CLI's --samples)")
+                .on_hover_text(
+                    "Solves per grid position and per rotation step (the CLI's --samples)",
+                )
                 .changed()
             {
                 options.protocol.samples = n.round() as usize;

@@ -245,7 +245,10 @@ mod tests {
             assert_eq!(hit.0, i);
             // The hit is in front of the anchor, at most a radius (or the handle's) nearer.
             let along = (d.anchor_m() - p.ray(c).origin).length();
-            assert!(hit.1 <= along + 1e-4 && hit.1 > along - 0.05, "{hit:?} {along}");
+            assert!(
+                hit.1 <= along + 1e-4 && hit.1 > along - 0.05,
+                "{hit:?} {along}"
+            );
         }
         // 40 points beside the plane's handle: the plane is not picked.
         let (c, _) = p.project(ds[1].anchor_m()).unwrap();
