@@ -291,8 +291,7 @@ fn a_sphere_dragged_in_the_3d_view_moves_and_the_map_follows() {
 fn the_electronics_section_switches_the_chain_and_shows_its_rate_and_sigma() {
     let mut h = harness(WorkbenchApp::with_document(small_doc(Vec::new()), None));
     wait_accuracy(&mut h);
-    h.get_by_label("Electronics").click();
-    settle(&mut h);
+    // The Electronics section is open from the start.
     h.get_by_label("measurement chain ([electronics])").click();
     settle(&mut h);
     assert_eq!(
@@ -307,7 +306,12 @@ fn the_electronics_section_switches_the_chain_and_shows_its_rate_and_sigma() {
     // FDM: one 5000-sample window at 100 kHz per update.
     assert_eq!(chain.update_rate_hz(), 20.0);
     h.get_by_label("20.000 Hz");
-    h.get_by_label_contains(&format!("{:.3} µV", chain.amplitude_sigma_v() * 1e6));
+    // The chain a user switches on has the paper's white noise: σ_amp = 10 µV (−100 dBW).
+    assert!((chain.amplitude_sigma_v() / 1e-5 - 1.0).abs() < 1e-9);
+    h.get_by_label_contains(&format!(
+        "{:.3} µV  (= AWGN at",
+        chain.amplitude_sigma_v() * 1e6
+    ));
 
     h.get_by_label("electronics: window (samples)")
         .set_value_accesskit(10_000.0);
