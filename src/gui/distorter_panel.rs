@@ -27,22 +27,18 @@ pub struct DistorterIssue {
 /// The distorter a [`Layout::validate`] error names, from the error's index (no parsing of the
 /// message).
 pub fn distorter_issue(layout: &Layout) -> Option<DistorterIssue> {
-    match layout.validate().err()? {
-        e @ SimError::InvalidDistorterValue { .. } => {
-            let SimError::InvalidDistorterValue {
-                distorter, field, ..
-            } = &e
-            else {
-                return None;
-            };
-            Some(DistorterIssue {
-                index: distorter - 1,
-                field: field.clone(),
-                text: e.to_string(),
-            })
-        }
-        _ => None,
-    }
+    let e = layout.validate().err()?;
+    let SimError::InvalidDistorterValue {
+        distorter, field, ..
+    } = &e
+    else {
+        return None;
+    };
+    Some(DistorterIssue {
+        index: distorter - 1,
+        field: field.clone(),
+        text: e.to_string(),
+    })
 }
 
 /// Conductivity of the sphere a user adds: aluminium, S/m.
