@@ -412,6 +412,22 @@ fn the_protocol_tab_runs_the_cores_protocol_beside_the_aurora_and_cancels() {
     let rects = &h.state().ui_state.plots.rects;
     assert!(rects.contains_key("protocol-distance-errors"));
     assert!(rects.contains_key("protocol-rotation-errors"));
+    // The CSV is the core's writer's, of the run shown.
+    let dir = std::env::temp_dir().join(format!("emtsim-gui-protocol-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("protocol.csv");
+    h.state_mut().push(AppCommand::ExportTo(
+        emtsim::gui::export::ExportKind::ProtocolCsv,
+        path.clone(),
+    ));
+    settle(&mut h);
+    let core = dir.join("core.csv");
+    emtsim::experiments::protocol_csv::write_protocol_csv(&core, &direct).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(&path).unwrap(),
+        std::fs::read_to_string(&core).unwrap()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 
     // Cancel: the run stops between steps and its (older) result is not shown as new.
     h.state_mut().run_options.protocol.samples = 2000;

@@ -30,6 +30,7 @@ pub mod layout_objective;
 pub mod layout_optimizer;
 pub mod model_mismatch;
 pub mod pattern_search;
+pub mod protocol_csv;
 pub mod roll_experiment;
 pub mod rts_smoother;
 pub mod sixdof_accuracy;

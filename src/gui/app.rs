@@ -658,6 +658,20 @@ impl WorkbenchApp {
                     ),
                 }
             }
+            ExportKind::ProtocolCsv => {
+                // The core's format, from the finished run.
+                match self
+                    .runs
+                    .protocol
+                    .outcome
+                    .as_ref()
+                    .and_then(|o| o.protocol.as_deref())
+                {
+                    Some(r) => crate::experiments::protocol_csv::write_protocol_csv(path, r)
+                        .map_err(|e| e.to_string()),
+                    None => Err("the protocol run has not finished".into()),
+                }
+            }
             ExportKind::OptimisationCsv => {
                 write_optimisation(path, &self.runs.optimisation.optimisation_points)
                     .map_err(|e| e.to_string())

@@ -32,6 +32,8 @@ pub enum ExportKind {
     KalmanCsv,
     /// The optimisation history.
     OptimisationCsv,
+    /// The accuracy protocol's per-position, per-pair and per-step figures.
+    ProtocolCsv,
 }
 
 impl ExportKind {
@@ -46,6 +48,7 @@ impl ExportKind {
             ExportKind::CalibrationCsv => "calibration history (CSV)".into(),
             ExportKind::KalmanCsv => "Kalman traces (CSV)".into(),
             ExportKind::OptimisationCsv => "optimisation history (CSV)".into(),
+            ExportKind::ProtocolCsv => "accuracy protocol (CSV)".into(),
         }
     }
 
@@ -60,6 +63,7 @@ impl ExportKind {
             ExportKind::CalibrationCsv => "calibration-history.csv".into(),
             ExportKind::KalmanCsv => "kalman-traces.csv".into(),
             ExportKind::OptimisationCsv => "optimisation-history.csv".into(),
+            ExportKind::ProtocolCsv => "protocol.csv".into(),
         }
     }
 

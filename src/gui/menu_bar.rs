@@ -10,12 +10,13 @@ use super::view3d::PresetView;
 use egui::{Button, Ui};
 
 /// The CSV exports, in menu order.
-pub const CSV_EXPORTS: [ExportKind; 5] = [
+pub const CSV_EXPORTS: [ExportKind; 6] = [
     ExportKind::PosesCsv,
     ExportKind::SummaryCsv,
     ExportKind::CalibrationCsv,
     ExportKind::KalmanCsv,
     ExportKind::OptimisationCsv,
+    ExportKind::ProtocolCsv,
 ];
 
 /// Draws the menu bar at the top of the window.
@@ -144,6 +145,12 @@ fn file_menu_ui(
                     .as_ref()
                     .is_some_and(|o| o.kalman.is_some()),
                 ExportKind::OptimisationCsv => !cx.runs.optimisation.optimisation_points.is_empty(),
+                ExportKind::ProtocolCsv => cx
+                    .runs
+                    .protocol
+                    .outcome
+                    .as_ref()
+                    .is_some_and(|o| o.protocol.is_some()),
                 _ => true,
             };
             if ui

@@ -7,6 +7,8 @@
 use super::{PlotsState, plot_title_ui, record_rect};
 use crate::experiments::accuracy_protocol::aurora;
 use crate::gui::commands::AppCommand;
+use crate::gui::export::ExportKind;
+use crate::gui::file_dialog::FilePurpose;
 use crate::gui::panel_context::PanelContext;
 use crate::gui::protocol_run::{comparable, figure_rows};
 use crate::gui::run_events::ExperimentKind;
@@ -72,6 +74,15 @@ pub fn protocol_ui(
             ui.add(bar.desired_width(160.0));
         } else if ui.button(format!("Start {}", kind.title())).clicked() {
             cmds.push(AppCommand::StartRun(kind));
+        }
+        let done = st.outcome.as_ref().is_some_and(|o| o.protocol.is_some());
+        let csv = ExportKind::ProtocolCsv;
+        if ui
+            .add_enabled(done, egui::Button::new("CSV…"))
+            .on_hover_text(csv.label())
+            .clicked()
+        {
+            cmds.push(AppCommand::ChooseFile(FilePurpose::Export(csv)));
         }
     });
     if !st.status.is_empty() {
