@@ -37,6 +37,7 @@ pub mod layout_objective6;
 pub mod layout_optimizer;
 pub mod model_mismatch;
 pub mod pattern_search;
+pub mod protocol_csv;
 pub mod protocol_rotation6;
 pub mod roll_experiment;
 pub mod rts_smoother;

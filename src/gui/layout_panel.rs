@@ -92,6 +92,13 @@ pub fn layout_panel_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCom
                     ui.add_space(6.0);
                     sensor_ui(&cx.doc.layout, ui, cmds);
                 });
+            egui::CollapsingHeader::new("Electronics")
+                .default_open(true)
+                .show(ui, |ui| {
+                    super::electronics_panel::electronics_ui(&cx.doc.layout, ui, cmds)
+                });
+            ui.separator();
+            super::distorter_panel::distorters_ui(cx, ui, cmds);
             ui.separator();
             noise_ui(&cx.doc.settings, ui, cmds);
             ui.separator();
@@ -254,7 +261,9 @@ fn coils_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             // hover area took the clicks on the lower half of its cells.
             ui.add_space(ui.spacing().scroll.bar_width + ui.spacing().scroll.bar_outer_margin);
         });
-    if let Some(is) = &issue {
+    // A distorter's error is shown at the distorter (`distorter_panel`).
+    let distorter_error = super::distorter_panel::distorter_issue(layout).is_some();
+    if let Some(is) = issue.as_ref().filter(|_| !distorter_error) {
         ui.colored_label(err, format!("Error: {}", is.text));
         ui.label(
             RichText::new("The accuracy below is that of the last valid layout (stale).")
