@@ -59,7 +59,7 @@ struct MeshIn {
     @location(4) m2: vec4<f32>,
     @location(5) m3: vec4<f32>,
     @location(6) color: vec4<f32>,
-    @location(7) params: vec4<f32>, // x: highlight strength 0..1
+    @location(7) params: vec4<f32>, // x: highlight strength 0..1, y: 1 for a square body
 };
 
 struct MeshOut {
@@ -72,11 +72,28 @@ struct MeshOut {
 @vertex
 fn vs_mesh(v: MeshIn) -> MeshOut {
     let world_from_local = mat4x4<f32>(v.m0, v.m1, v.m2, v.m3);
-    let world = world_from_local * vec4<f32>(v.position, 1.0);
+    var p = v.position;
+    var nl = v.normal;
+    if (v.params.y > 0.5) {
+        // A square body (printed spiral): the rim pushed out onto max(|x|, |y|) = 1, the mantle's
+        // normals onto the side's.
+        let m = max(abs(p.x), abs(p.y));
+        if (m > 1e-6) {
+            p = vec3<f32>(p.xy / m, p.z);
+        }
+        if (abs(nl.z) < 0.5) {
+            if (abs(nl.x) >= abs(nl.y)) {
+                nl = vec3<f32>(sign(nl.x), 0.0, 0.0);
+            } else {
+                nl = vec3<f32>(0.0, sign(nl.y), 0.0);
+            }
+        }
+    }
+    let world = world_from_local * vec4<f32>(p, 1.0);
     // Normal matrix of R·S (columns c_i = s_i R e_i) is R·S⁻¹: Σ n_i c_i / |c_i|².
-    let n = v.m0.xyz * (v.normal.x / dot(v.m0.xyz, v.m0.xyz))
-          + v.m1.xyz * (v.normal.y / dot(v.m1.xyz, v.m1.xyz))
-          + v.m2.xyz * (v.normal.z / dot(v.m2.xyz, v.m2.xyz));
+    let n = v.m0.xyz * (nl.x / dot(v.m0.xyz, v.m0.xyz))
+          + v.m1.xyz * (nl.y / dot(v.m1.xyz, v.m1.xyz))
+          + v.m2.xyz * (nl.z / dot(v.m2.xyz, v.m2.xyz));
     var out: MeshOut;
     out.clip = u.clip_from_world * world;
     out.normal = normalize(n);

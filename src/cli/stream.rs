@@ -13,22 +13,21 @@
 //! quaternions (`t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz`) or the shortest rotations of a 5-DOF one.
 
 use super::common::{LayoutSource, NoiseArgs, json_num, print_json};
-use crate::igtl::client_queue::Frame;
 use crate::igtl::message::{TransformMessage, check_device_name};
 use crate::igtl::server::Server;
 use crate::igtl::shortest_rotation::quaternion_from_matrix;
+use crate::igtl::stream_server::{
+    StreamError, StreamLive, StreamOptions, StreamSummary, run_stream,
+};
 use crate::igtl::tracker_simulation::{StreamFilter, TrackerSimulation};
 use crate::igtl::trajectory::TimedTrajectory;
 use crate::sim::error_metrics::quantile_sorted;
 use anyhow::{Context, Result, bail};
-use glam::{DMat3, DQuat, DVec3};
-use std::collections::VecDeque;
 use std::io::Write;
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::sync::atomic::AtomicBool;
 
 /// The filter applied before sending.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -90,13 +89,6 @@ pub struct Args {
 /// Header of the `--record` file.
 pub const RECORD_HEADER: &str = "t_s,device,x_mm,y_mm,z_mm,qw,qx,qy,qz";
 
-/// Messages of one sample waiting for their sending time.
-struct Pending {
-    due: Instant,
-    frames: Vec<Frame>,
-    rows: Vec<String>,
-}
-
 /// One record row of a message (the quaternion of the sent rotation, `qw ≥ 0`).
 fn record_row(m: &TransformMessage) -> String {
     let q = quaternion_from_matrix(m.rotation);
@@ -137,9 +129,8 @@ pub fn run(args: &Args) -> Result<()> {
     };
     let dt = 1.0 / args.rate_hz;
     let filter = (args.filter == FilterKind::Kalman).then(StreamFilter::default);
-    let mut tracker =
-        TrackerSimulation::new(&layout, noise, args.seed, args.dropout_rate, dt, filter)
-            .context("--dropout-rate")?;
+    let tracker = TrackerSimulation::new(&layout, noise, args.seed, args.dropout_rate, dt, filter)
+        .context("--dropout-rate")?;
     let mut record = match &args.record {
         Some(path) => {
             let f = std::fs::File::create(path)
@@ -152,7 +143,7 @@ pub fn run(args: &Args) -> Result<()> {
         None => None,
     };
     let addr = SocketAddr::new(args.bind, args.port);
-    let mut server =
+    let server =
         Server::bind(addr).with_context(|| format!("--bind {} --port {}", args.bind, args.port))?;
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
@@ -168,105 +159,56 @@ pub fn run(args: &Args) -> Result<()> {
         args.rate_hz, layout.name
     );
 
-    let t_first = trajectory.start_s();
-    let span = trajectory.end_s() - t_first;
-    let per_pass = (span / dt + 1e-9).floor() as u64 + 1;
-    let max_samples = args
-        .duration_s
-        .map(|d| (d / dt - 1e-9).ceil().max(1.0) as u64);
-    let latency = Duration::from_secs_f64(args.latency_ms * 1e-3);
-    let start = Instant::now();
-    let mut pending: VecDeque<Pending> = VecDeque::new();
-    let mut lateness_s: Vec<f64> = Vec::new();
-    let (mut k, mut lost, mut messages) = (0u64, 0u64, 0u64);
-    let mut interrupted = false;
-    loop {
-        if stop.load(Ordering::Relaxed) {
-            interrupted = true;
-            break;
-        }
-        let samples_done = max_samples.is_some_and(|m| k >= m) || (!args.repeat && k >= per_pass);
-        if samples_done && pending.is_empty() {
-            break;
-        }
-        server.accept_pending();
-        server.remove_dead();
-        let now = Instant::now();
-        // Send what is due, in order.
-        while pending.front().is_some_and(|p| p.due <= now) {
-            let p = pending.pop_front().expect("front exists");
-            lateness_s.push(Instant::now().duration_since(p.due).as_secs_f64());
-            server.broadcast(&p.frames);
-            messages += p.frames.len() as u64;
-            if let Some((path, w)) = &mut record {
-                for row in &p.rows {
-                    writeln!(w, "{row}").with_context(|| format!("--record {}", path.display()))?;
-                }
-                w.flush()
-                    .with_context(|| format!("--record {}", path.display()))?;
+    let options = StreamOptions {
+        rate_hz: args.rate_hz,
+        device: args.device.clone(),
+        raw_device: filter.is_some().then(|| raw_device.clone()),
+        repeat: args.repeat,
+        latency_s: args.latency_ms * 1e-3,
+        duration_s: args.duration_s,
+    };
+    let live = StreamLive::default();
+    let mut on_sent = |sent: &[TransformMessage]| -> std::io::Result<()> {
+        if let Some((_, w)) = &mut record {
+            for m in sent {
+                writeln!(w, "{}", record_row(m))?;
             }
+            w.flush()?;
         }
-        let scheduled = start + Duration::from_secs_f64(k as f64 * dt);
-        if !samples_done && scheduled <= now {
-            let j = k % per_pass;
-            if j == 0 && k > 0 {
-                tracker.reset();
-            }
-            let t_s = t_first + k as f64 * dt;
-            let truth = trajectory.at(t_first + j as f64 * dt);
-            let sample = tracker
-                .sample(k, truth.position, truth.rotation)
-                .with_context(|| format!("trajectory at {:.3} s", t_first + j as f64 * dt))?;
-            match sample {
-                None => lost += 1,
-                Some(s) => {
-                    let message = |device: &str, (p, q): (DVec3, DQuat)| TransformMessage {
-                        device: device.to_string(),
-                        t_s,
-                        rotation: DMat3::from_quat(q),
-                        translation_mm: p * 1e3,
-                    };
-                    let mut sent = Vec::new();
-                    match s.filtered {
-                        Some(f) => {
-                            sent.push(message(&args.device, f));
-                            sent.push(message(&raw_device, s.raw));
-                        }
-                        None => sent.push(message(&args.device, s.raw)),
-                    }
-                    let mut frames = Vec::with_capacity(sent.len());
-                    for m in &sent {
-                        frames.push(Frame::from(m.encode()?));
-                    }
-                    pending.push_back(Pending {
-                        due: scheduled + latency,
-                        frames,
-                        rows: sent.iter().map(record_row).collect(),
-                    });
-                }
-            }
-            k += 1;
-            continue;
+        Ok(())
+    };
+    let summary = run_stream(
+        server,
+        tracker,
+        &trajectory,
+        &options,
+        &stop,
+        &live,
+        &mut on_sent,
+    )
+    .map_err(|e| match e {
+        StreamError::Sample { t_s, source } => {
+            anyhow::Error::new(source).context(format!("trajectory at {t_s:.3} s"))
         }
-        // Sleep until the next sample or the next sending, at most 20 ms (to see signals and
-        // new clients).
-        let mut next = now + Duration::from_millis(20);
-        if !samples_done {
-            next = next.min(scheduled);
+        StreamError::Record(io) => {
+            let path = args.record.as_deref().unwrap_or(std::path::Path::new(""));
+            anyhow::Error::new(io).context(format!("--record {}", path.display()))
         }
-        if let Some(p) = pending.front() {
-            next = next.min(p.due);
-        }
-        if let Some(wait) = next.checked_duration_since(Instant::now()) {
-            std::thread::sleep(wait);
-        }
-    }
-    let wall_s = start.elapsed().as_secs_f64();
-    let stats = server.shutdown(Duration::from_millis(200));
+        StreamError::Sim(sim) => anyhow::Error::new(sim),
+        other => anyhow::Error::new(other),
+    })?;
     if let Some((_, w)) = &mut record {
         w.flush()?;
     }
-    lateness_s.sort_by(f64::total_cmp);
+    let StreamSummary {
+        samples: k,
+        lost,
+        messages,
+        interrupted,
+        wall_s,
+        stats,
+        lateness_s,
+    } = summary;
     let ms = |v: f64| json_num(v * 1e3);
     let mean = if lateness_s.is_empty() {
         f64::NAN

@@ -63,13 +63,43 @@ impl ModelMismatch {
         seed: u64,
     ) -> Result<Self> {
         let truth_layout = layout.with_model(truth);
+        Self::from_truth_layout(&truth_layout, truth, model, volume, noise, seed)
+    }
+
+    /// Truth: `layout` as it is, each coil under its own model (mixed layouts too; the
+    /// workbench's *model error* map); tested: every coil under `model` (same moments).
+    /// [`Self::truth`] is the first coil's model that differs from `model` (else `model`).
+    pub fn against_own_models(
+        layout: &Layout,
+        model: FieldModel,
+        volume: TestVolume,
+        noise: NoiseModel,
+        seed: u64,
+    ) -> Result<Self> {
+        let truth = layout
+            .coils
+            .iter()
+            .map(|c| c.model)
+            .find(|&m| m != model)
+            .unwrap_or(model);
+        Self::from_truth_layout(layout, truth, model, volume, noise, seed)
+    }
+
+    fn from_truth_layout(
+        truth_layout: &Layout,
+        truth: FieldModel,
+        model: FieldModel,
+        volume: TestVolume,
+        noise: NoiseModel,
+        seed: u64,
+    ) -> Result<Self> {
         let test_layout = truth_layout.with_model(model);
         let mut options = SolverOptions::for_noise_sigma(noise.sigma_v());
         // The residual at the optimum is the model's error, not noise: judge by the stop alone.
         options.residual_tol_v = f64::INFINITY;
         options.max_iterations = 200;
         Ok(Self {
-            truth_model: ForwardModel::new(&truth_layout)?,
+            truth_model: ForwardModel::new(truth_layout)?,
             test_model: ForwardModel::new(&test_layout)?,
             truth,
             model,

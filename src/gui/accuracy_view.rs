@@ -99,6 +99,7 @@ pub fn pose_value(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode,
             Some(Some((_, axis))) => axis.to_degrees(),
             _ => f64::NAN,
         },
+        MapMode::ModelError => super::model_error::model_error_value(result, measure, i),
     }
 }
 
@@ -107,6 +108,7 @@ pub fn values_caption(measure: ErrorMeasure, mode: MapMode) -> String {
         (MapMode::MonteCarlo, m) => m.label().to_string(),
         (MapMode::Crlb, ErrorMeasure::Position) => "CRLB position std (mm)".into(),
         (MapMode::Crlb, _) => "CRLB axis std (°)".into(),
+        (MapMode::ModelError, m) => format!("dipole model error: {}", m.label()),
     }
 }
 

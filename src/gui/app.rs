@@ -49,6 +49,8 @@ pub struct WorkbenchApp {
     pub view: View3d,
     /// Whether a wgpu render state was given (else the 3D view says it cannot draw).
     pub gpu_available: bool,
+    /// The virtual tracker of Run ▸ Stream (stopped when the app is dropped).
+    pub stream: super::stream_control::StreamControl,
     worker: Worker,
     commands: Vec<AppCommand>,
     doc_changed: bool,
@@ -102,6 +104,7 @@ impl WorkbenchApp {
                 view
             },
             gpu_available: render_state.is_some(),
+            stream: Default::default(),
             worker: Worker::new(),
             commands: Vec::new(),
             doc_changed: true,
@@ -184,6 +187,7 @@ impl WorkbenchApp {
                 runs: &self.runs,
                 ui_state: &self.ui_state,
                 gpu_available: self.gpu_available,
+                stream: &self.stream,
             };
             super::menu_bar::menu_bar_ui(&cx, &plots, ui, &mut cmds);
             super::status_bar::status_bar_ui(&cx, ui, &mut cmds);
@@ -234,6 +238,13 @@ impl WorkbenchApp {
                 }
             }
         }
+        if let Some(e) = self.stream.take_failure() {
+            self.post_error(format!("the stream stopped: {e}"));
+        }
+        if self.stream.is_running() {
+            // The status bar's client count and messages.
+            ctx.request_repaint_after(std::time::Duration::from_millis(250));
+        }
         if self.accuracy.is_running() || self.runs_running() || self.dialogs.native_open() {
             // Keep polling the worker and the dialog thread even without input.
             ctx.request_repaint_after(std::time::Duration::from_millis(50));
@@ -257,6 +268,7 @@ impl WorkbenchApp {
             runs: &self.runs,
             ui_state: &self.ui_state,
             gpu_available: self.gpu_available,
+            stream: &self.stream,
         }
     }
 
@@ -444,6 +456,19 @@ impl WorkbenchApp {
                 let scene = super::scene::build_scene(&self.panel_context());
                 self.view.reset_view(&scene);
             }
+            AppCommand::StartStream => match self.stream.start(&self.doc) {
+                Ok(addr) => self.post(format!("streaming OpenIGTLink on {addr}")),
+                Err(e) => self.post_error(format!("stream: {e}")),
+            },
+            AppCommand::StopStream => match self.stream.stop() {
+                Some(Ok(s)) => self.post(format!(
+                    "stream stopped: {} messages to {} clients",
+                    s.messages, s.stats.accepted
+                )),
+                Some(Err(e)) => self.post_error(format!("the stream stopped: {e}")),
+                None => {}
+            },
+            AppCommand::SetStreamSettings(s) => self.stream.settings = s,
         }
     }
 

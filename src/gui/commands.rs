@@ -92,6 +92,12 @@ pub enum AppCommand {
     SetView(PresetView),
     /// Fit the camera to the scene.
     ResetView,
+    /// Start the virtual tracker (Run ▸ Stream) with the stream settings.
+    StartStream,
+    /// Stop the virtual tracker.
+    StopStream,
+    /// Set the stream's port, rate and device name (a view setting: no undo step).
+    SetStreamSettings(super::stream_control::StreamSettings),
 }
 
 /// Where to put a new coil near `near`: the first of a ring of candidate places 40 mm apart (the

@@ -89,8 +89,10 @@ pub fn layout_panel_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCom
                 .default_open(false)
                 .show(ui, |ui| {
                     transmitter_ui(&cx.doc.layout, ui, cmds);
+                    super::model_picker::field_model_ui(cx, ui, cmds);
                     ui.add_space(6.0);
                     sensor_ui(&cx.doc.layout, ui, cmds);
+                    super::sensor_panel::sensor_coils_ui(&cx.doc.layout, ui, cmds);
                 });
             ui.separator();
             noise_ui(&cx.doc.settings, ui, cmds);
@@ -127,6 +129,7 @@ fn preset_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
                         cmds.push(AppCommand::LoadPreset(id.to_string()));
                     }
                 }
+                super::extra_presets::extra_presets_ui(current.as_deref(), ui, cmds);
             })
             .response
             .labelled_by(label.id)
@@ -495,6 +498,7 @@ fn volume_ui(settings: &Settings, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
         changed |= ui
             .radio_value(&mut s.paper_grid, false, "user grid")
             .changed();
+        changed |= super::extra_presets::anser_grid_button_ui(&mut s, ui);
     });
     ui.add_enabled_ui(!s.paper_grid, |ui| {
         egui::Grid::new("volume-grid")

@@ -70,6 +70,8 @@ pub fn menu_bar_ui(
                             cmds.push(AppCommand::StartRun(kind));
                         }
                     }
+                    ui.separator();
+                    super::stream_control::stream_menu_ui(cx, ui, cmds);
                 });
                 ui.menu_button("Help", |ui| {
                     if ui

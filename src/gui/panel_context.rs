@@ -24,6 +24,8 @@ pub struct PanelContext<'a> {
     pub ui_state: &'a UiState,
     /// Whether the 3D view draws with a GPU.
     pub gpu_available: bool,
+    /// The virtual tracker (Run ▸ Stream).
+    pub stream: &'a super::stream_control::StreamControl,
 }
 
 impl PanelContext<'_> {

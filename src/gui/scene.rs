@@ -237,7 +237,7 @@ pub fn scene_with(app: &PanelContext<'_>, cache: &PointCache) -> Scene {
     }
     let (ghost_coils, arrows) = run_overlays(app);
     paths.extend(arrows);
-    Scene {
+    let mut scene = Scene {
         coils,
         volume_box_m,
         points: cache.points.clone(),
@@ -245,7 +245,10 @@ pub fn scene_with(app: &PanelContext<'_>, cache: &PointCache) -> Scene {
         selected_coil: app.ui_state.selected_coil,
         legend: cache.legend.clone(),
         ghost_coils,
-    }
+        coil_shapes: Vec::new(),
+    };
+    super::scene_models::add_model_geometry(app, &mut scene);
+    scene
 }
 
 /// The scene of the current state, building the grid points afresh.

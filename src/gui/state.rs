@@ -59,6 +59,9 @@ pub enum MapMode {
     MonteCarlo,
     /// The Cramér–Rao lower bound of the standard deviation at each pose (instant).
     Crlb,
+    /// What the dipole model costs: noise-free voltages of the layout's own field models solved
+    /// with the dipole model (the core's model-mismatch experiment), per pose.
+    ModelError,
 }
 
 impl MapMode {
@@ -67,6 +70,7 @@ impl MapMode {
         match self {
             MapMode::MonteCarlo => "Monte-Carlo error",
             MapMode::Crlb => "CRLB (std. dev.)",
+            MapMode::ModelError => "model error (dipole)",
         }
     }
 }

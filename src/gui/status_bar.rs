@@ -35,6 +35,7 @@ pub fn status_bar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppComma
                         }
                     }
                 }
+                super::stream_control::stream_status_ui(cx, ui, cmds);
                 if let Some(m) = cx.current_message() {
                     ui.separator();
                     let text = RichText::new(&m.text);

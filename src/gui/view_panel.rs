@@ -118,6 +118,7 @@ fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
                     "Cramér–Rao lower bound of the standard deviation at each pose (needs noise)",
                 );
         });
+        super::model_error_ui::map_mode_button_ui(cx, &mut mode, ui);
         if measure != shown.measure || mode != shown.map_mode {
             cmds.push(AppCommand::SetDisplay(DisplaySettings {
                 measure,
@@ -141,6 +142,7 @@ fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             "The CRLB needs noise: switch noise on in the layout panel.",
         );
     }
+    super::model_error_ui::map_mode_note_ui(cx, ui);
     if shown.map_mode == MapMode::Crlb && shown.measure == ErrorMeasure::PhiThetaSum {
         ui.label(
             RichText::new("The CRLB bounds the axis angle; |Δφ|+|Δθ| shows the axis bound.")

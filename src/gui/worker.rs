@@ -53,6 +53,9 @@ pub struct AccuracyResult {
     /// CRLB standard deviations per pose `(position m, axis rad)`, `None` where singular; the
     /// whole map is `None` when the build has no CRLB or the noise is off.
     pub crlb: CrlbMap,
+    /// The dipole model's own error per pose (noise-free, truth = the layout's models); `None`
+    /// when every coil is a dipole (no model error by definition). See [`super::model_error`].
+    pub model_error: super::model_error::ModelErrorMap,
     /// Wall time of the computation, seconds.
     pub elapsed_s: f64,
 }
@@ -299,10 +302,11 @@ fn accuracy_loop(
         });
         let outcome = match outcome {
             Err(panic) => Err(panic),
-            Ok(Ok((sweep, crlb))) => Ok(Arc::new(AccuracyResult {
+            Ok(Ok((sweep, crlb, model_error))) => Ok(Arc::new(AccuracyResult {
                 request: req,
                 sweep,
                 crlb,
+                model_error,
                 elapsed_s: t0.elapsed().as_secs_f64(),
             })),
             Ok(Err(SimError::Cancelled)) => continue,
@@ -318,7 +322,7 @@ fn accuracy_loop(
 /// Per-pose CRLB standard deviations `(position m, axis rad)`; see [`AccuracyResult::crlb`].
 pub type CrlbMap = Option<Vec<Option<(f64, f64)>>>;
 
-type AccuracyOutcome = (SweepResult, CrlbMap);
+type AccuracyOutcome = (SweepResult, CrlbMap, super::model_error::ModelErrorMap);
 
 fn run_accuracy(
     req: &AccuracyRequest,
@@ -341,7 +345,8 @@ fn run_accuracy(
         }
         !should_stop()
     })?;
-    Ok((result, crlb))
+    let model_error = super::model_error::model_error_map(req, &should_stop)?;
+    Ok((result, crlb, model_error))
 }
 
 /// Runs `f`, turning a panic into `Err` with its message (`internal error: …`).

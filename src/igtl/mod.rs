@@ -11,12 +11,16 @@
 //! - [`client_queue`], [`server`]: the TCP side: one writer thread per client with a bounded
 //!   queue that drops the oldest message, so that a stalled client never holds up the others.
 //!
+//! - [`stream_server`]: the sending loop shared by `emtsim stream` and the workbench's *Stream*
+//!   toggle ([`stream_server::StreamServer`]: the loop on a background thread).
+//!
 //! Headless and independent of the GUI; only `std` networking.
 
 pub mod client_queue;
 pub mod message;
 pub mod server;
 pub mod shortest_rotation;
+pub mod stream_server;
 pub mod tracker_simulation;
 pub mod trajectory;
 

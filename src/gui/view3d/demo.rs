@@ -97,5 +97,6 @@ pub fn demo_scene(
             colormap,
         }),
         ghost_coils: Vec::new(),
+        coil_shapes: Vec::new(),
     }
 }

@@ -22,6 +22,34 @@ fn push_segment(out: &mut Vec<SegmentGpu>, a: Vec3, b: Vec3, color: egui::Rgba, 
     });
 }
 
+/// The in-plane directions `(u, w)` of a coil's body and the shader's square flag
+/// (`params[1]`: 1 maps the unit cylinder's rim onto the square `max(|x|, |y|) = 1`).
+pub(super) fn shape_frame(axis: Vec3, shape: super::CoilShape) -> (Vec3, Vec3, f32) {
+    match shape {
+        super::CoilShape::Square { side_dir } => {
+            let u =
+                (side_dir - side_dir.dot(axis) * axis).normalize_or(axis.any_orthonormal_vector());
+            (u, axis.cross(u), 1.0)
+        }
+        super::CoilShape::Cylinder => {
+            let (u, w) = axis.any_orthonormal_pair();
+            (u, w, 0.0)
+        }
+    }
+}
+
+/// A point of the unit cylinder's rim at angle `a`, on the square when `square` (as the shader
+/// maps it).
+pub(super) fn rim_point(a: f32, square: bool) -> (f32, f32) {
+    let (c, s) = (a.cos(), a.sin());
+    if square {
+        let m = c.abs().max(s.abs());
+        (c / m, s / m)
+    } else {
+        (c, s)
+    }
+}
+
 /// The frame's instance data: coils with highlight, grid points, the selected coil's handle,
 /// and line segments for the ground grid, box, axes, paths and selection rings.
 pub(super) fn build(
@@ -55,7 +83,8 @@ pub(super) fn build(
         .enumerate()
         .map(|(i, c)| {
             let axis = c.axis.normalize_or(Vec3::Z);
-            let (u, w) = axis.any_orthonormal_pair();
+            let shape = scene.coil_shapes.get(i).copied().unwrap_or_default();
+            let (u, w, square) = shape_frame(axis, shape);
             let m = glam::Mat4::from_cols(
                 (u * c.radius_m).extend(0.0),
                 (w * c.radius_m).extend(0.0),
@@ -72,7 +101,7 @@ pub(super) fn build(
             CoilGpu {
                 world_from_local: m.to_cols_array_2d(),
                 color: rgba(c.color),
-                params: [highlight, 0.0, 0.0, 0.0],
+                params: [highlight, square, 0.0, 0.0],
             }
         })
         .collect();
@@ -266,7 +295,8 @@ pub(super) fn flat_fallback_ui(painter: &egui::Painter, projector: &Projector, f
                     (0..CYLINDER_SEGMENTS)
                         .filter_map(|k| {
                             let a = std::f32::consts::TAU * k as f32 / CYLINDER_SEGMENTS as f32;
-                            let p = m.transform_point3(Vec3::new(a.cos(), a.sin(), z));
+                            let (x, y) = rim_point(a, c.params[1] > 0.5);
+                            let p = m.transform_point3(Vec3::new(x, y, z));
                             projector.project(p).map(|(s, _)| s)
                         })
                         .collect()
@@ -290,5 +320,39 @@ pub(super) fn flat_fallback_ui(painter: &egui::Painter, projector: &Projector, f
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_square_body_has_its_rim_on_the_square_and_its_sides_along_side_dir() {
+        // Every rim vertex of the cylinder mesh lands on max(|x|, |y|) = 1, the corners included
+        // (24 segments: 45° is a vertex).
+        for k in 0..CYLINDER_SEGMENTS {
+            let a = std::f32::consts::TAU * k as f32 / CYLINDER_SEGMENTS as f32;
+            let (x, y) = rim_point(a, true);
+            assert!((x.abs().max(y.abs()) - 1.0).abs() < 1e-6, "{k}: ({x}, {y})");
+            let (cx, cy) = rim_point(a, false);
+            assert!(((cx * cx + cy * cy).sqrt() - 1.0).abs() < 1e-6);
+        }
+        let (x, y) = rim_point(std::f32::consts::FRAC_PI_4, true);
+        assert!((x - 1.0).abs() < 1e-6 && (y - 1.0).abs() < 1e-6);
+        // The square's u is side_dir (made perpendicular to the axis), (u, w, axis) right-handed.
+        let axis = Vec3::new(0.0, 0.6, 0.8);
+        let (u, w, flag) = shape_frame(
+            axis,
+            super::super::CoilShape::Square {
+                side_dir: Vec3::new(1.0, 0.0, 0.1),
+            },
+        );
+        assert_eq!(flag, 1.0);
+        assert!(u.dot(axis).abs() < 1e-6 && (u.length() - 1.0).abs() < 1e-6);
+        assert!(u.x > 0.99, "{u}");
+        assert!((u.cross(w) - axis).length() < 1e-6);
+        let (_, _, flag) = shape_frame(axis, super::super::CoilShape::Cylinder);
+        assert_eq!(flag, 0.0);
     }
 }

@@ -58,6 +58,23 @@ pub struct Scene {
     /// Ghost coils: another layout drawn as outlines beside the real one (the optimiser's best
     /// layout so far, the calibration's current estimate). Not picked.
     pub ghost_coils: Vec<CoilInstance>,
+    /// How each coil's body is drawn, parallel to `coils` (a missing entry: a cylinder).
+    pub coil_shapes: Vec<CoilShape>,
+}
+
+/// How a coil's body is drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum CoilShape {
+    /// A closed cylinder of the instance's radius and height.
+    #[default]
+    Cylinder,
+    /// A flat square prism (a printed spiral): half its side is the instance's radius, its height
+    /// the instance's height, `side_dir` (unit, perpendicular to the axis) the direction of its
+    /// first side.
+    Square {
+        /// Direction of the first side.
+        side_dir: Vec3,
+    },
 }
 
 /// One transmitter coil, drawn as a closed cylinder of its real size.

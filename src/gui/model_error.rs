@@ -1,0 +1,117 @@
+//! The *model error* map of the 3D view: what the paper's dipole model costs for the layout being
+//! edited. The worker simulates noise-free voltages with the layout's own field models (the truth:
+//! loop, solenoid, spiral, mixed) and solves them with every coil as a dipole of the same moment,
+//! each solve started at the true pose — the core's model-mismatch experiment
+//! ([`crate::experiments::model_mismatch::ModelMismatch::against_own_models`]). The GUI only
+//! shows the result.
+
+use super::state::ErrorMeasure;
+use super::worker::{AccuracyRequest, AccuracyResult};
+use crate::experiments::model_mismatch::ModelMismatch;
+use crate::sim::field_model::FieldModel;
+use crate::sim::{NoiseModel, SimError, SweepResult};
+
+/// The per-pose result of the dipole solves of the truth's voltages; `None` when every coil is a
+/// dipole (truth and model agree: no model error by definition).
+pub type ModelErrorMap = Option<SweepResult>;
+
+/// True when some coil of the request's layout has another model than the dipole.
+pub fn has_model_error(req: &AccuracyRequest) -> bool {
+    req.layout
+        .coils
+        .iter()
+        .any(|c| c.model != FieldModel::Dipole)
+}
+
+/// Runs the model-mismatch experiment for the request (noise-free, the request's poses) on the
+/// worker; cancelled (`SimError::Cancelled`) when `should_stop` says so between chunks.
+pub fn model_error_map(
+    req: &AccuracyRequest,
+    should_stop: &dyn Fn() -> bool,
+) -> Result<ModelErrorMap, SimError> {
+    if !has_model_error(req) {
+        return Ok(None);
+    }
+    let run = ModelMismatch::against_own_models(
+        &req.layout,
+        FieldModel::Dipole,
+        req.volume.clone(),
+        NoiseModel::None,
+        req.seed,
+    )?;
+    Ok(Some(run.run_with_progress(|_, _| !should_stop())?))
+}
+
+/// The value the map shows at pose `i` in display units (mm or degrees): the error of the dipole
+/// solve; NaN without a map or where the solve failed.
+pub fn model_error_value(result: &AccuracyResult, measure: ErrorMeasure, i: usize) -> f64 {
+    let Some(p) = result.model_error.as_ref().and_then(|m| m.poses.get(i)) else {
+        return f64::NAN;
+    };
+    if !p.solve.converged {
+        return f64::NAN;
+    }
+    match measure {
+        ErrorMeasure::Position => p.errors.position_m * 1e3,
+        ErrorMeasure::AxisAngle => p.errors.axis_rad.to_degrees(),
+        ErrorMeasure::PhiThetaSum => p.errors.orientation_rad.to_degrees(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::TestVolume;
+    use crate::sim::presets::preset;
+    use crate::sim::test_volume::GridSpec;
+
+    fn request(layout: crate::sim::Layout) -> AccuracyRequest {
+        let grid =
+            GridSpec::from_ranges([-100.0, -100.0, 150.0], [100.0, 100.0, 250.0], [100.0; 3])
+                .unwrap();
+        AccuracyRequest {
+            job: 1,
+            layout,
+            volume: TestVolume::grid_with_sweep("small", grid),
+            noise: NoiseModel::Dbw(-100.0),
+            seed: 1,
+        }
+    }
+
+    #[test]
+    fn dipole_layouts_have_no_model_error_map() {
+        let req = request(preset("b").unwrap());
+        assert!(!has_model_error(&req));
+        assert!(model_error_map(&req, &|| false).unwrap().is_none());
+    }
+
+    #[test]
+    fn the_map_is_the_cores_mismatch_of_the_layouts_own_model_and_noise_free() {
+        let layout = preset("b").unwrap().with_model(FieldModel::Loop);
+        let req = request(layout.clone());
+        let map = model_error_map(&req, &|| false).unwrap().unwrap();
+        // Independently: the core's experiment with the truth named explicitly, noise off.
+        let core = ModelMismatch::new(
+            &layout,
+            FieldModel::Loop,
+            FieldModel::Dipole,
+            req.volume.clone(),
+            NoiseModel::None,
+            7,
+        )
+        .unwrap()
+        .run()
+        .unwrap();
+        assert_eq!(map.poses.len(), 18);
+        for (a, b) in map.poses.iter().zip(&core.poses) {
+            assert!((a.errors.position_m - b.errors.position_m).abs() < 1e-12);
+        }
+        // The loop is not a dipole: a visible error (README: 1.6–2.7 mm mean on the paper grid).
+        assert!(map.summary.position_mm.mean > 0.1, "{:?}", map.summary);
+        // Cancelling between chunks is reported as such.
+        assert!(matches!(
+            model_error_map(&req, &|| true),
+            Err(SimError::Cancelled)
+        ));
+    }
+}

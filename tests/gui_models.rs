@@ -1,0 +1,402 @@
+//! The workbench's field models, model-error map, Anser preset, 6-DOF sensor coils and the
+//! Stream toggle, driven through the widgets with egui_kittest (no GPU, no eframe window). Every
+//! wait on the worker or the stream thread is a bounded loop of `step()` and a short sleep.
+
+#![cfg(feature = "gui")]
+
+use egui::{Key, Modifiers};
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use emtsim::experiments::model_mismatch::ModelMismatch;
+use emtsim::gui::WorkbenchApp;
+use emtsim::gui::accuracy_view::pose_values;
+use emtsim::gui::document::{Document, ErrorMeasure, MapMode};
+use emtsim::gui::view3d::CoilShape;
+use emtsim::sim::field_model::FieldModel;
+use emtsim::sim::presets::preset;
+use emtsim::sim::{AccuracySweep, NoiseModel};
+use std::io::Read;
+use std::net::TcpStream;
+use std::time::Duration;
+
+fn harness(app: WorkbenchApp) -> Harness<'static, WorkbenchApp> {
+    Harness::builder()
+        .with_size([1560.0, 960.0])
+        .with_max_steps(10_000)
+        .build_ui_state(|ui, app: &mut WorkbenchApp| app.workbench_ui(ui), app)
+}
+
+fn harness_on(doc: Document) -> Harness<'static, WorkbenchApp> {
+    harness(WorkbenchApp::with_document(doc, None))
+}
+
+/// Steps until the accuracy of the current document is shown (at most ~60 s); returns how many
+/// frames were drawn while the worker computed.
+fn wait_accuracy(h: &mut Harness<'static, WorkbenchApp>) -> usize {
+    let mut frames_while_computing = 0;
+    for _ in 0..3000 {
+        h.step();
+        let acc = &h.state().accuracy;
+        if acc.shown.is_some() && !acc.is_running() {
+            h.step();
+            return frames_while_computing;
+        }
+        frames_while_computing += 1;
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    panic!("the accuracy did not arrive within 60 s");
+}
+
+fn settle(h: &mut Harness<'static, WorkbenchApp>) {
+    for _ in 0..3 {
+        h.step();
+    }
+}
+
+/// A document on `layout` with a small user grid (3 × 3 × 2 poses), to keep the debug build quick.
+fn small_doc(layout: emtsim::sim::Layout) -> Document {
+    let mut doc = Document::default();
+    doc.layout = layout;
+    doc.origin = emtsim::gui::document::LayoutOrigin::New;
+    let s = &mut doc.settings;
+    s.paper_grid = false;
+    s.grid_min_mm = [-100.0, -100.0, 150.0];
+    s.grid_max_mm = [100.0, 100.0, 250.0];
+    s.grid_step_mm = [100.0, 100.0, 100.0];
+    doc
+}
+
+fn open_transmitter_section(h: &mut Harness<'static, WorkbenchApp>) {
+    h.get_by_label("Transmitter and sensor").click();
+    settle(h);
+}
+
+#[test]
+fn the_field_model_picker_sets_every_coil_validates_with_the_core_and_undoes() {
+    let mut h = harness_on(small_doc(preset("b").unwrap()));
+    wait_accuracy(&mut h);
+    open_transmitter_section(&mut h);
+
+    h.get_by_label("field model (every coil)").click();
+    settle(&mut h);
+    h.get_by_label("solenoid").click();
+    settle(&mut h);
+    let layout = h.state().doc.layout.clone();
+    assert!(layout.coils.iter().all(|c| c.model == FieldModel::Solenoid));
+    assert!(h.state().history.can_undo());
+    wait_accuracy(&mut h);
+    // The worker computed the core's sweep of the solenoid layout.
+    let app = h.state();
+    let shown = app.accuracy.shown.as_ref().unwrap();
+    assert_eq!(shown.request.layout, layout);
+    let volume = app.doc.settings.test_volume().unwrap();
+    let truth = AccuracySweep::new(&layout, volume, NoiseModel::Dbw(-100.0), 1)
+        .unwrap()
+        .run()
+        .unwrap();
+    assert_eq!(
+        shown.sweep.summary.position_mm.mean,
+        truth.summary.position_mm.mean
+    );
+
+    // Layers that do not divide the 207 turns: the core's error, the layout is not computed.
+    h.get_by_label("every coil layers").set_value_accesskit(2.0);
+    settle(&mut h);
+    assert!(
+        h.state()
+            .doc
+            .layout
+            .coils
+            .iter()
+            .all(|c| c.geometry.layers == 2)
+    );
+    h.get_by_label_contains("layers do not divide the 207 turns");
+    assert!(h.state().accuracy.blocked.is_some());
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    settle(&mut h);
+    assert!(
+        h.state()
+            .doc
+            .layout
+            .coils
+            .iter()
+            .all(|c| c.geometry.layers == 1)
+    );
+    assert!(h.query_by_label_contains("layers do not divide").is_none());
+
+    // The selected coil's own model overrides the transmitter's.
+    h.get_by_label("select coil 3").click();
+    settle(&mut h);
+    h.get_by_label("field model (coil 3)").click();
+    settle(&mut h);
+    h.get_by_label("spiral").click();
+    settle(&mut h);
+    let l = &h.state().doc.layout;
+    assert_eq!(l.coils[2].model, FieldModel::Spiral);
+    assert!(
+        l.coils
+            .iter()
+            .enumerate()
+            .all(|(i, c)| i == 2 || c.model == FieldModel::Solenoid)
+    );
+    assert_eq!(l.model_name(), "mixed");
+    h.get_by_label("coil 3 side (mm)").set_value_accesskit(30.0);
+    settle(&mut h);
+    h.get_by_label_contains("coil 3: spiral_turns");
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    settle(&mut h);
+    assert_eq!(h.state().doc.layout.coils[2].model, FieldModel::Solenoid);
+}
+
+#[test]
+fn the_paper_map_with_a_spiral_model_keeps_the_window_drawing() {
+    // 726 poses of the paper's grid with every coil a spiral: the worker computes, the UI draws.
+    let mut h = harness_on(Document::default());
+    wait_accuracy(&mut h);
+    let mut doc_layout = h.state().doc.layout.with_model(FieldModel::Spiral);
+    for c in &mut doc_layout.coils {
+        c.geometry.side_m = 0.040;
+        c.geometry.spiral_turns = 10;
+    }
+    h.state_mut()
+        .push(emtsim::gui::commands::AppCommand::EditLayout {
+            layout: Box::new(doc_layout.clone()),
+            merge: None,
+        });
+    h.step();
+    let frames = wait_accuracy(&mut h);
+    assert!(frames >= 1, "no frame was drawn while the worker computed");
+    let shown = h.state().accuracy.shown.as_ref().unwrap();
+    assert_eq!(shown.request.layout, doc_layout);
+    assert_eq!(shown.sweep.poses.len(), 726);
+    let map = shown
+        .model_error
+        .as_ref()
+        .expect("a spiral has a model error");
+    assert_eq!(map.poses.len(), 726);
+}
+
+#[test]
+fn the_model_error_map_is_the_cores_mismatch_of_the_layouts_own_model() {
+    let layout = preset("b").unwrap().with_model(FieldModel::Loop);
+    let mut h = harness_on(small_doc(layout.clone()));
+    wait_accuracy(&mut h);
+    let job = h.state().accuracy.shown_job;
+    h.get_by_label("model error (dipole)").click();
+    settle(&mut h);
+    let app = h.state();
+    assert_eq!(app.ui_state.display.map_mode, MapMode::ModelError);
+    assert!(!app.history.can_undo(), "a map mode is not an undo step");
+    assert_eq!(app.accuracy.shown_job, job, "switching ran nothing");
+    let legend = app.scene().legend.as_ref().unwrap();
+    assert!(
+        legend.title.contains("dipole model error"),
+        "{}",
+        legend.title
+    );
+    // Independently: the core's experiment, truth = loop, model = dipole, noise-free.
+    let result = app.accuracy.shown.as_ref().unwrap();
+    let volume = app.doc.settings.test_volume().unwrap();
+    let core = ModelMismatch::new(
+        &layout,
+        FieldModel::Loop,
+        FieldModel::Dipole,
+        volume,
+        NoiseModel::None,
+        1,
+    )
+    .unwrap()
+    .run()
+    .unwrap();
+    let shown = pose_values(result, ErrorMeasure::Position, MapMode::ModelError);
+    assert_eq!(shown.len(), core.poses.len());
+    for (v, p) in shown.iter().zip(&core.poses) {
+        if p.solve.converged {
+            assert!((v - p.errors.position_m * 1e3).abs() < 1e-9, "{v} vs {p:?}");
+        } else {
+            assert!(v.is_nan());
+        }
+    }
+    assert!(
+        core.summary.position_mm.mean > 0.1,
+        "a loop is not a dipole"
+    );
+    h.get_by_label_contains("Noise-free, loop truth solved as dipoles");
+
+    // Back to dipoles: no model error, and the view says why.
+    h.state_mut()
+        .push(emtsim::gui::commands::AppCommand::EditLayout {
+            layout: Box::new(preset("b").unwrap()),
+            merge: None,
+        });
+    wait_accuracy(&mut h);
+    assert!(
+        h.state()
+            .accuracy
+            .shown
+            .as_ref()
+            .unwrap()
+            .model_error
+            .is_none()
+    );
+    h.get_by_label_contains("Every coil is a dipole");
+}
+
+#[test]
+fn anser_is_in_the_preset_picker_and_its_test_grid_is_offered() {
+    let mut h = harness_on(Document::default());
+    wait_accuracy(&mut h);
+    h.get_by_label("Preset").click();
+    settle(&mut h);
+    h.get_by_label_contains("(anser)  ").click();
+    settle(&mut h);
+    assert_eq!(h.state().doc.unmodified_preset(), Some("anser"));
+    assert!(
+        h.state()
+            .doc
+            .layout
+            .coils
+            .iter()
+            .all(|c| c.model == FieldModel::Spiral)
+    );
+    h.get_by_label("Anser grid (245 poses)").click();
+    settle(&mut h);
+    let g = h.state().doc.settings.grid().unwrap();
+    assert_eq!(g.count, [7, 7, 5]);
+    assert_eq!(g.step_mm, [31.75, 31.75, 50.0]);
+    wait_accuracy(&mut h);
+    let app = h.state();
+    assert_eq!(app.accuracy.shown.as_ref().unwrap().sweep.poses.len(), 245);
+    // The 3D view: eight flat squares of 70 mm with their printed tracks.
+    let scene = app.scene();
+    assert_eq!(scene.coil_shapes.len(), 8);
+    assert!(
+        scene
+            .coil_shapes
+            .iter()
+            .all(|s| matches!(s, CoilShape::Square { .. }))
+    );
+    assert!(
+        scene
+            .coils
+            .iter()
+            .all(|c| (c.radius_m - 0.035).abs() < 1e-6)
+    );
+    let tracks = scene
+        .paths
+        .iter()
+        .filter(|p| p.points_m.len() == 203)
+        .count();
+    assert_eq!(tracks, 8);
+}
+
+#[test]
+fn six_dof_sensor_coils_are_listed_edited_and_coincident_axes_are_marked() {
+    let mut h = harness_on(small_doc(preset("b").unwrap()));
+    wait_accuracy(&mut h);
+    open_transmitter_section(&mut h);
+    h.get_by_label("Make 6-DOF").click();
+    settle(&mut h);
+    assert_eq!(h.state().doc.layout.sensor_coils.len(), 2);
+    // The view draws the sensor's frame (before a Kalman run: at the volume's centre).
+    assert!(
+        h.state()
+            .scene()
+            .paths
+            .iter()
+            .any(|p| p.label == "6-DOF sensor frame (x, y, z)")
+    );
+    // Coil 2 onto coil 1's axis (φ 0°, θ 5°): the roll cannot be measured.
+    h.get_by_label("sensor coil 2 axis φ (°)")
+        .set_value_accesskit(0.0);
+    settle(&mut h);
+    let c = &h.state().doc.layout.sensor_coils;
+    assert!((c[0].axis - c[1].axis).length() < 1e-9);
+    h.get_by_label("⚠ roll unobservable: coincident coil axes");
+    assert!(h.state().accuracy.blocked.is_some());
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    settle(&mut h);
+    assert!(
+        h.query_by_label("⚠ roll unobservable: coincident coil axes")
+            .is_none()
+    );
+    // An offset in mm.
+    h.get_by_label("sensor coil 1 offset x (mm)")
+        .set_value_accesskit(1.5);
+    settle(&mut h);
+    let o = h.state().doc.layout.sensor_coils[0].offset_m;
+    assert!((o.x - 0.0015).abs() < 1e-12, "{o}");
+    h.get_by_label("＋ coil").click();
+    settle(&mut h);
+    assert_eq!(h.state().doc.layout.sensor_coils.len(), 3);
+    h.get_by_label("5-DOF").click();
+    settle(&mut h);
+    assert!(h.state().doc.layout.sensor_coils.is_empty());
+}
+
+/// Reads one OpenIGTLink header (58 bytes) from `addr`.
+fn read_header(addr: std::net::SocketAddr) -> (TcpStream, [u8; 58]) {
+    let mut client = TcpStream::connect(addr).expect("the stream listens");
+    client
+        .set_read_timeout(Some(Duration::from_secs(30)))
+        .unwrap();
+    let mut header = [0u8; 58];
+    client.read_exact(&mut header).expect("a message arrives");
+    (client, header)
+}
+
+#[test]
+fn the_stream_toggle_serves_transforms_shows_its_clients_and_stops() {
+    let mut h = harness_on(Document::default());
+    wait_accuracy(&mut h);
+    h.get_by_label("Run").click();
+    settle(&mut h);
+    h.get_by_label("stream port").set_value_accesskit(0.0);
+    settle(&mut h);
+    h.get_by_label("Stream (OpenIGTLink)").click();
+    settle(&mut h);
+    let status = h.state().stream.status().expect("the stream runs");
+    assert_ne!(status.addr.port(), 0);
+    let (_client, header) = read_header(status.addr);
+    // Version 1, type TRANSFORM, device Sensor, body 48 bytes (SPEC's header, read here alone).
+    assert_eq!(u16::from_be_bytes([header[0], header[1]]), 1);
+    assert_eq!(&header[2..14], b"TRANSFORM\0\0\0");
+    assert_eq!(&header[14..20], b"Sensor");
+    assert!(header[20..34].iter().all(|&b| b == 0));
+    assert_eq!(u64::from_be_bytes(header[42..50].try_into().unwrap()), 48);
+    // The status bar shows the port, the client and the rate.
+    let port = status.addr.port();
+    let mut shown = false;
+    for _ in 0..500 {
+        h.step();
+        if h.query_by_label(&format!(
+            "streaming Sensor on port {port} · 1 client · 40 Hz"
+        ))
+        .is_some()
+        {
+            shown = true;
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(shown, "the status bar never showed the client");
+    h.get_by_label("Stop").click();
+    settle(&mut h);
+    assert!(!h.state().stream.is_running());
+    assert!(
+        TcpStream::connect(status.addr).is_err(),
+        "the port is closed"
+    );
+
+    // Closing the app stops a running stream too.
+    h.state_mut()
+        .push(emtsim::gui::commands::AppCommand::StartStream);
+    settle(&mut h);
+    let addr = h.state().stream.status().expect("runs again").addr;
+    drop(h);
+    assert!(
+        TcpStream::connect(addr).is_err(),
+        "the app's exit closed the port"
+    );
+}
