@@ -110,7 +110,12 @@ fn the_field_model_picker_sets_every_coil_validates_with_the_core_and_undoes() {
             .iter()
             .all(|c| c.geometry.layers == 2)
     );
-    h.get_by_label_contains("layers do not divide the 207 turns");
+    // Shown in the Transmitter section and under the coil table.
+    assert!(
+        h.query_all_by_label_contains("coil 1: layers: 2 layers do not divide the 207 turns")
+            .count()
+            >= 1
+    );
     assert!(h.state().accuracy.blocked.is_some());
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     settle(&mut h);
@@ -142,7 +147,7 @@ fn the_field_model_picker_sets_every_coil_validates_with_the_core_and_undoes() {
     assert_eq!(l.model_name(), "mixed");
     h.get_by_label("coil 3 side (mm)").set_value_accesskit(30.0);
     settle(&mut h);
-    h.get_by_label_contains("coil 3: spiral_turns");
+    assert!(h.query_all_by_label_contains("coil 3: spiral_turns").count() >= 1);
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     settle(&mut h);
@@ -313,12 +318,12 @@ fn six_dof_sensor_coils_are_listed_edited_and_coincident_axes_are_marked() {
     settle(&mut h);
     let c = &h.state().doc.layout.sensor_coils;
     assert!((c[0].axis - c[1].axis).length() < 1e-9);
-    h.get_by_label("⚠ roll unobservable: coincident coil axes");
+    h.get_by_label("(!) roll unobservable: coincident coil axes");
     assert!(h.state().accuracy.blocked.is_some());
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     settle(&mut h);
     assert!(
-        h.query_by_label("⚠ roll unobservable: coincident coil axes")
+        h.query_by_label("(!) roll unobservable: coincident coil axes")
             .is_none()
     );
     // An offset in mm.
@@ -327,7 +332,7 @@ fn six_dof_sensor_coils_are_listed_edited_and_coincident_axes_are_marked() {
     settle(&mut h);
     let o = h.state().doc.layout.sensor_coils[0].offset_m;
     assert!((o.x - 0.0015).abs() < 1e-12, "{o}");
-    h.get_by_label("＋ coil").click();
+    h.get_by_label("+ coil").click();
     settle(&mut h);
     assert_eq!(h.state().doc.layout.sensor_coils.len(), 3);
     h.get_by_label("5-DOF").click();

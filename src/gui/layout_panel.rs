@@ -116,6 +116,7 @@ fn preset_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
         egui::ComboBox::from_id_salt("preset-picker")
             .selected_text(selected)
             .width(90.0)
+            .height(600.0)
             .show_ui(ui, |ui| {
                 for id in preset_ids() {
                     let desc = preset(id).map(|l| l.description).unwrap_or_default();

@@ -10,7 +10,7 @@ pub fn map_mode_button_ui(_cx: &PanelContext<'_>, mode: &mut MapMode, ui: &mut U
     ui.selectable_value(mode, MapMode::ModelError, MapMode::ModelError.label())
         .on_hover_text(
             "What the paper's dipole model costs for this layout: noise-free voltages of the \
-             coils' own field models (Transmitter ▸ field model), solved with the dipole model",
+             coils' own field models (Transmitter and sensor, field model), solved with the dipole model",
         );
 }
 

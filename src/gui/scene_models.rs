@@ -209,13 +209,18 @@ mod tests {
                 unit(first).dot(side_dir) > 1.0 - 1e-6,
                 "{first} vs {side_dir}"
             );
-            // Every vertex lies within the square (half side 35 mm) around the centre.
+            // Every vertex lies within the square (half side 35 mm) around the centre, but the
+            // bottom layer's lead, which runs one pitch (0.75 mm) outside beside the top's.
             let u = side_dir.as_dvec3();
             let w = c.axis().cross(u);
+            let bound = 0.035 + c.geometry.spiral_pitch_m() + 1e-7;
+            let mut outside = 0;
             for p in &track {
                 let d = *p - c.position;
-                assert!(d.dot(u).abs() <= 0.035 + 1e-9 && d.dot(w).abs() <= 0.035 + 1e-9);
+                assert!(d.dot(u).abs() <= bound && d.dot(w).abs() <= bound, "{d}");
+                outside += usize::from(d.dot(u).abs().max(d.dot(w).abs()) > 0.035 + 1e-7);
             }
+            assert!(outside <= 3, "{outside} vertices outside the square");
         }
         let tracks = spiral_tracks(&layout);
         assert_eq!(tracks.len(), 8);

@@ -20,7 +20,7 @@ pub fn default_six_dof_coils() -> Vec<SensorCoilPlacement> {
     ]
 }
 
-/// The coil added by *＋ coil*: 10° from z, a quarter turn on from the last coil's φ, 2 mm
+/// The coil added by *+ coil*: 10° from z, a quarter turn on from the last coil's φ, 2 mm
 /// beyond its offset.
 pub fn next_coil(coils: &[SensorCoilPlacement]) -> SensorCoilPlacement {
     let last = coils.last().map(SensorCoilDoc::of);
@@ -72,7 +72,7 @@ pub fn sensor_coils_ui(layout: &Layout, ui: &mut Ui, cmds: &mut Vec<AppCommand>)
         } else {
             ui.label(RichText::new(format!("{} coils (6-DOF)", coils.len())).weak());
             if ui
-                .small_button("＋ coil")
+                .small_button("+ coil")
                 .on_hover_text("Add a sensor coil")
                 .clicked()
             {
@@ -154,7 +154,7 @@ pub fn sensor_coils_ui(layout: &Layout, ui: &mut Ui, cmds: &mut Vec<AppCommand>)
                     cmds.push(push_coils(layout, all, Some(id)));
                 }
                 if ui
-                    .small_button("✖")
+                    .small_button("remove")
                     .on_hover_text(format!("Remove sensor coil {k}"))
                     .clicked()
                 {
@@ -173,7 +173,7 @@ pub fn sensor_coils_ui(layout: &Layout, ui: &mut Ui, cmds: &mut Vec<AppCommand>)
         if roll_unobservable(layout) {
             ui.colored_label(
                 err,
-                RichText::new("⚠ roll unobservable: coincident coil axes").strong(),
+                RichText::new("(!) roll unobservable: coincident coil axes").strong(),
             );
         }
         ui.colored_label(err, format!("Error: {e}"));
