@@ -147,7 +147,11 @@ fn the_field_model_picker_sets_every_coil_validates_with_the_core_and_undoes() {
     assert_eq!(l.model_name(), "mixed");
     h.get_by_label("coil 3 side (mm)").set_value_accesskit(30.0);
     settle(&mut h);
-    assert!(h.query_all_by_label_contains("coil 3: spiral_turns").count() >= 1);
+    assert!(
+        h.query_all_by_label_contains("coil 3: spiral_turns")
+            .count()
+            >= 1
+    );
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     settle(&mut h);

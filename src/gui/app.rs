@@ -217,6 +217,8 @@ impl WorkbenchApp {
         }
         self.ui_state.plots = plots;
         self.run_options = options;
+        // The section was drawn open this frame; from now on the user opens and closes it.
+        self.ui_state.open_transmitter_section = false;
         if let Some((purpose, path)) = self.dialogs.typed_ui(&ctx) {
             cmds.push(AppCommand::FileChosen(purpose, path));
         }
@@ -469,6 +471,7 @@ impl WorkbenchApp {
                 None => {}
             },
             AppCommand::SetStreamSettings(s) => self.stream.settings = s,
+            AppCommand::OpenTransmitterSection => self.ui_state.open_transmitter_section = true,
         }
     }
 

@@ -92,6 +92,8 @@ pub enum AppCommand {
     SetView(PresetView),
     /// Fit the camera to the scene.
     ResetView,
+    /// Open the *Transmitter and sensor* section of the layout panel (field models, 6-DOF coils).
+    OpenTransmitterSection,
     /// Start the virtual tracker (Run ▸ Stream) with the stream settings.
     StartStream,
     /// Stop the virtual tracker.

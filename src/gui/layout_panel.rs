@@ -87,6 +87,7 @@ pub fn layout_panel_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCom
             ui.separator();
             egui::CollapsingHeader::new("Transmitter and sensor")
                 .default_open(false)
+                .open(cx.ui_state.open_transmitter_section.then_some(true))
                 .show(ui, |ui| {
                     transmitter_ui(&cx.doc.layout, ui, cmds);
                     super::model_picker::field_model_ui(cx, ui, cmds);

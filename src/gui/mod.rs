@@ -37,6 +37,7 @@ pub mod run_options;
 pub mod run_state;
 pub mod scene;
 pub mod scene_models;
+pub mod screenshot_models;
 pub mod screenshot_tour;
 pub mod sensor_panel;
 pub mod state;

@@ -171,7 +171,7 @@ fn geometry_rows_ui(
         ui.label(k.label);
         let mut v = geometry_value(coil, k.key);
         let (speed, range) = match k.key {
-            "layers" | "spiral_turns" => (0.2, 1.0..=10_000.0),
+            "layers" | "spiral_turns" => (1.0, 1.0..=10_000.0),
             "spiral_angle_deg" => (1.0, -360.0..=360.0),
             "gap_mm" => (0.01, 0.0..=100.0),
             _ => (0.05, 0.001..=1000.0),

@@ -7,7 +7,7 @@
 //! - a `loop` coil as a thin ring of its radius R_t (a tenth of R_t high);
 //! - a `solenoid` and the `dipole` as the cylinder of R_t × D_t (the winding's real size);
 //! - a 6-DOF sensor (`[[sensor.coil]]`) as a small frame — x, y, z of the sensor in red, green,
-//!   blue, 25 mm long — with its coils' axes (yellow, at their offsets), along the Kalman run's
+//!   blue, 40 mm long — with its coils' axes (yellow, at their offsets), along the Kalman run's
 //!   true path (the rotation that turns z onto the path's axis, as `emtsim stream` sends a 5-DOF
 //!   track), or, before a Kalman run, at the centre of the test volume.
 //!
@@ -23,12 +23,14 @@ use crate::sim::{Layout, TransmitterCoil};
 use egui::{Color32, Rgba};
 use glam::{DQuat, DVec3, Vec3};
 
-/// Colour of a spiral's printed track.
-pub const TRACK_COLOR: Color32 = Color32::from_rgb(255, 196, 120);
+/// Colour of a spiral's printed track (copper).
+pub const TRACK_COLOR: Color32 = Color32::from_rgb(255, 170, 90);
+/// Colour of a spiral's board (printed-circuit green), unless the coil is marked as an error.
+pub const BOARD_COLOR: Color32 = Color32::from_rgb(40, 110, 60);
 /// Length of the axes of a 6-DOF sensor's frame (m).
-pub const FRAME_AXIS_M: f64 = 0.025;
+pub const FRAME_AXIS_M: f64 = 0.040;
 /// Length of a sensor coil's axis in the frame (m).
-pub const COIL_AXIS_M: f64 = 0.018;
+pub const COIL_AXIS_M: f64 = 0.030;
 /// How many frames are drawn along a Kalman path (plus one at its last sample).
 pub const FRAMES_ON_PATH: usize = 8;
 /// Colour of the sensor coils' axes.
@@ -176,6 +178,9 @@ pub fn add_model_geometry(cx: &PanelContext<'_>, scene: &mut Scene) {
             inst.height_m = h;
             inst.hover_text
                 .push_str(&format!("\nfield model: {}", c.model));
+            if c.model == FieldModel::Spiral && inst.color == Rgba::from(super::scene::COIL_COLOR) {
+                inst.color = Rgba::from(BOARD_COLOR);
+            }
             shape
         })
         .collect();

@@ -85,7 +85,11 @@ pub fn readme_tour() -> Vec<TourStep> {
         Do(AppCommand::ShowHelp(true)),
         Frames(5),
         Shot("help.png", ExportKind::WindowPng),
+        Do(AppCommand::ShowHelp(false)),
     ]
+    .into_iter()
+    .chain(super::screenshot_models::models_tour())
+    .collect()
 }
 
 /// The tour as a [`Script`].

@@ -137,6 +137,8 @@ pub struct UiState {
     pub view_drag: Option<super::history::MergeKey>,
     /// What is shown (measure, map mode).
     pub display: DisplaySettings,
+    /// Open the *Transmitter and sensor* section at the next frame (then cleared).
+    pub open_transmitter_section: bool,
 }
 
 /// How long a message stays in the status bar, seconds (errors stay until the next message).
