@@ -33,15 +33,13 @@ fn harness_on(doc: Document) -> Harness<'static, WorkbenchApp> {
 /// Steps until the accuracy of the current document is shown (at most ~60 s); returns how many
 /// frames were drawn while the worker computed.
 fn wait_accuracy(h: &mut Harness<'static, WorkbenchApp>) -> usize {
-    let mut frames_while_computing = 0;
-    for _ in 0..3000 {
+    for frames_while_computing in 0..3000 {
         h.step();
         let acc = &h.state().accuracy;
         if acc.shown.is_some() && !acc.is_running() {
             h.step();
             return frames_while_computing;
         }
-        frames_while_computing += 1;
         std::thread::sleep(Duration::from_millis(20));
     }
     panic!("the accuracy did not arrive within 60 s");
@@ -55,9 +53,11 @@ fn settle(h: &mut Harness<'static, WorkbenchApp>) {
 
 /// A document on `layout` with a small user grid (3 × 3 × 2 poses), to keep the debug build quick.
 fn small_doc(layout: emtsim::sim::Layout) -> Document {
-    let mut doc = Document::default();
-    doc.layout = layout;
-    doc.origin = emtsim::gui::document::LayoutOrigin::New;
+    let mut doc = Document {
+        layout,
+        origin: emtsim::gui::document::LayoutOrigin::New,
+        ..Document::default()
+    };
     let s = &mut doc.settings;
     s.paper_grid = false;
     s.grid_min_mm = [-100.0, -100.0, 150.0];
