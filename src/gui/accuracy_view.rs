@@ -100,6 +100,7 @@ pub fn pose_value(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode,
             _ => f64::NAN,
         },
         MapMode::Distortion => super::distortion_map::distortion_value(result, measure, i),
+        MapMode::ModelError => super::model_error::model_error_value(result, measure, i),
     }
 }
 
@@ -109,6 +110,7 @@ pub fn values_caption(measure: ErrorMeasure, mode: MapMode) -> String {
         (MapMode::Crlb, ErrorMeasure::Position) => "CRLB position std (mm)".into(),
         (MapMode::Crlb, _) => "CRLB axis std (°)".into(),
         (MapMode::Distortion, m) => format!("{} with metal − without", m.label()),
+        (MapMode::ModelError, m) => format!("dipole model error: {}", m.label()),
     }
 }
 

@@ -87,10 +87,13 @@ pub fn layout_panel_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCom
             ui.separator();
             egui::CollapsingHeader::new("Transmitter and sensor")
                 .default_open(false)
+                .open(cx.ui_state.open_transmitter_section.then_some(true))
                 .show(ui, |ui| {
                     transmitter_ui(&cx.doc.layout, ui, cmds);
+                    super::model_picker::field_model_ui(cx, ui, cmds);
                     ui.add_space(6.0);
                     sensor_ui(&cx.doc.layout, ui, cmds);
+                    super::sensor_panel::sensor_coils_ui(&cx.doc.layout, ui, cmds);
                 });
             egui::CollapsingHeader::new("Electronics")
                 .default_open(true)
@@ -121,6 +124,7 @@ fn preset_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
         egui::ComboBox::from_id_salt("preset-picker")
             .selected_text(selected)
             .width(90.0)
+            .height(600.0)
             .show_ui(ui, |ui| {
                 for id in preset_ids() {
                     let desc = preset(id).map(|l| l.description).unwrap_or_default();
@@ -134,6 +138,7 @@ fn preset_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
                         cmds.push(AppCommand::LoadPreset(id.to_string()));
                     }
                 }
+                super::extra_presets::extra_presets_ui(current.as_deref(), ui, cmds);
             })
             .response
             .labelled_by(label.id)
@@ -504,6 +509,7 @@ fn volume_ui(settings: &Settings, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
         changed |= ui
             .radio_value(&mut s.paper_grid, false, "user grid")
             .changed();
+        changed |= super::extra_presets::anser_grid_button_ui(&mut s, ui);
     });
     ui.add_enabled_ui(!s.paper_grid, |ui| {
         egui::Grid::new("volume-grid")

@@ -246,7 +246,7 @@ pub fn scene_with(app: &PanelContext<'_>, cache: &PointCache) -> Scene {
     }
     let (ghost_coils, arrows) = run_overlays(app);
     paths.extend(arrows);
-    Scene {
+    let mut scene = Scene {
         coils,
         volume_box_m,
         points: cache.points.clone(),
@@ -256,7 +256,10 @@ pub fn scene_with(app: &PanelContext<'_>, cache: &PointCache) -> Scene {
         ghost_coils,
         distorters: super::distorter_panel::distorter_instances(layout),
         point_rings: cache.rings.clone(),
-    }
+        coil_shapes: Vec::new(),
+    };
+    super::scene_models::add_model_geometry(app, &mut scene);
+    scene
 }
 
 /// The scene of the current state, building the grid points afresh.

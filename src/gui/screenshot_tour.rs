@@ -103,6 +103,9 @@ pub fn readme_tour() -> Vec<TourStep> {
         Frames(5),
         Shot("protocol.png", ExportKind::WindowPng),
     ]
+    .into_iter()
+    .chain(super::screenshot_models::models_tour())
+    .collect()
 }
 
 /// The tour as a [`Script`].

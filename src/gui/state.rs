@@ -62,6 +62,9 @@ pub enum MapMode {
     /// The error with the layout's distorters minus the error without (same noise draw), with
     /// the distortion flag ringed (`gui::distortion_map`).
     Distortion,
+    /// What the dipole model costs: noise-free voltages of the layout's own field models solved
+    /// with the dipole model (the core's model-mismatch experiment), per pose.
+    ModelError,
 }
 
 impl MapMode {
@@ -71,6 +74,7 @@ impl MapMode {
             MapMode::MonteCarlo => "Monte-Carlo error",
             MapMode::Crlb => "CRLB (std. dev.)",
             MapMode::Distortion => "distortion (metal)",
+            MapMode::ModelError => "model error (dipole)",
         }
     }
 }
@@ -137,6 +141,8 @@ pub struct UiState {
     pub view_drag: Option<super::history::MergeKey>,
     /// What is shown (measure, map mode).
     pub display: DisplaySettings,
+    /// Open the *Transmitter and sensor* section at the next frame (then cleared).
+    pub open_transmitter_section: bool,
 }
 
 /// How long a message stays in the status bar, seconds (errors stay until the next message).

@@ -152,6 +152,7 @@ fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
                      draw); rings mark the poses the tracker flags (needs a distorter)",
                 );
         });
+        super::model_error_ui::map_mode_button_ui(cx, &mut mode, ui);
         if measure != shown.measure || mode != shown.map_mode {
             cmds.push(AppCommand::SetDisplay(DisplaySettings {
                 measure,
@@ -199,6 +200,7 @@ fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             }
         }
     }
+    super::model_error_ui::map_mode_note_ui(cx, ui);
     if shown.map_mode == MapMode::Crlb && shown.measure == ErrorMeasure::PhiThetaSum {
         ui.label(
             RichText::new("The CRLB bounds the axis angle; |Δφ|+|Δθ| shows the axis bound.")

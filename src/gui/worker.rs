@@ -53,6 +53,9 @@ pub struct AccuracyResult {
     /// CRLB standard deviations per pose `(position m, axis rad)`, `None` where singular; the
     /// whole map is `None` when the build has no CRLB or the noise is off.
     pub crlb: CrlbMap,
+    /// The dipole model's own error per pose (noise-free, truth = the layout's models); `None`
+    /// when every coil is a dipole (no model error by definition). See [`super::model_error`].
+    pub model_error: super::model_error::ModelErrorMap,
     /// Wall time of the computation, seconds.
     pub elapsed_s: f64,
     /// The error with the layout's metal minus without, and the distortion flag, per pose
@@ -302,10 +305,11 @@ fn accuracy_loop(
         });
         let outcome = match outcome {
             Err(panic) => Err(panic),
-            Ok(Ok((sweep, crlb, distortion))) => Ok(Arc::new(AccuracyResult {
+            Ok(Ok((sweep, crlb, model_error, distortion))) => Ok(Arc::new(AccuracyResult {
                 request: req,
                 sweep,
                 crlb,
+                model_error,
                 elapsed_s: t0.elapsed().as_secs_f64(),
                 distortion: distortion.map(Arc::new),
             })),
@@ -325,6 +329,7 @@ pub type CrlbMap = Option<Vec<Option<(f64, f64)>>>;
 type AccuracyOutcome = (
     SweepResult,
     CrlbMap,
+    super::model_error::ModelErrorMap,
     Option<super::distortion_map::DistortionMap>,
 );
 
@@ -363,7 +368,8 @@ fn run_accuracy(
         req.seed,
         |done, total| report(1, done, total),
     )?;
-    Ok((result, crlb, distortion))
+    let model_error = super::model_error::model_error_map(req, &should_stop)?;
+    Ok((result, crlb, model_error, distortion))
 }
 
 /// Runs `f`, turning a panic into `Err` with its message (`internal error: …`).
