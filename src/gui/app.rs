@@ -49,6 +49,8 @@ pub struct WorkbenchApp {
     pub view: View3d,
     /// Whether a wgpu render state was given (else the 3D view says it cannot draw).
     pub gpu_available: bool,
+    /// The accuracy of the optimisation's candidate, for the map ([`super::candidate_map`]).
+    pub candidate: super::candidate_map::CandidateMap,
     worker: Worker,
     commands: Vec<AppCommand>,
     doc_changed: bool,
@@ -102,6 +104,7 @@ impl WorkbenchApp {
                 view
             },
             gpu_available: render_state.is_some(),
+            candidate: Default::default(),
             worker: Worker::new(),
             commands: Vec::new(),
             doc_changed: true,
@@ -165,6 +168,7 @@ impl WorkbenchApp {
         }
         self.ui_state.frames += 1;
         self.receive_responses();
+        self.update_candidate(Some(&ctx));
         self.receive_files();
         self.shortcuts(&ctx);
         // Commands from the shortcuts and the dialogs, then the scene of what is now the state.
@@ -181,6 +185,12 @@ impl WorkbenchApp {
                 doc: &self.doc,
                 history: &self.history,
                 accuracy: &self.accuracy,
+                map_accuracy: super::candidate_map::map_accuracy(
+                    &self.accuracy,
+                    &self.candidate,
+                    &self.runs,
+                    &self.ui_state,
+                ),
                 runs: &self.runs,
                 ui_state: &self.ui_state,
                 gpu_available: self.gpu_available,
@@ -234,7 +244,11 @@ impl WorkbenchApp {
                 }
             }
         }
-        if self.accuracy.is_running() || self.runs_running() || self.dialogs.native_open() {
+        if self.accuracy.is_running()
+            || self.runs_running()
+            || self.candidate.is_running()
+            || self.dialogs.native_open()
+        {
             // Keep polling the worker and the dialog thread even without input.
             ctx.request_repaint_after(std::time::Duration::from_millis(50));
         }
@@ -246,6 +260,18 @@ impl WorkbenchApp {
         cache.refresh(&self.panel_context());
         self.scene = scene_with(&self.panel_context(), &cache);
         self.point_cache = cache;
+        if !std::ptr::eq(self.panel_context().map_accuracy, &self.accuracy)
+            && let Some(legend) = &mut self.scene.legend
+        {
+            legend.title = super::candidate_map::candidate_legend_title(&legend.title);
+        }
+    }
+
+    /// Takes the candidate map's results and asks for the candidate's accuracy when the best
+    /// layout changed ([`super::candidate_map`]).
+    pub fn update_candidate(&mut self, ctx: Option<&egui::Context>) {
+        let candidate = super::candidate_map::candidate_layout(&self.runs, &self.ui_state);
+        self.candidate.update(candidate, &self.doc.settings, ctx);
     }
 
     /// The read-only view of the state that panels and the scene are built from.
@@ -254,6 +280,12 @@ impl WorkbenchApp {
             doc: &self.doc,
             history: &self.history,
             accuracy: &self.accuracy,
+            map_accuracy: super::candidate_map::map_accuracy(
+                &self.accuracy,
+                &self.candidate,
+                &self.runs,
+                &self.ui_state,
+            ),
             runs: &self.runs,
             ui_state: &self.ui_state,
             gpu_available: self.gpu_available,
@@ -438,6 +470,7 @@ impl WorkbenchApp {
                 self.ui_state.view_drag = None;
                 self.history.close();
             }
+            AppCommand::ShowCandidateMap(on) => self.ui_state.candidate_map = on,
             AppCommand::ShowHelp(show) => self.ui_state.show_help = show,
             AppCommand::SetView(v) => self.view.set_view(v),
             AppCommand::ResetView => {

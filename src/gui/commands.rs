@@ -86,6 +86,8 @@ pub enum AppCommand {
     CancelAccuracy,
     /// Load the layout a finished run produced.
     LoadRunLayout(ExperimentKind),
+    /// Show the optimisation candidate's accuracy on the map (or the document's again).
+    ShowCandidateMap(bool),
     /// Show or hide the help window.
     ShowHelp(bool),
     /// Set a preset camera view.

@@ -16,11 +16,13 @@
 
 pub mod accuracy_view;
 pub mod app;
+pub mod candidate_map;
 pub mod commands;
 pub mod document;
 pub mod driver;
 pub mod export;
 pub mod file_dialog;
+pub mod held_out_live;
 pub mod help;
 pub mod history;
 pub mod layout_panel;

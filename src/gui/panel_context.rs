@@ -18,6 +18,9 @@ pub struct PanelContext<'a> {
     pub history: &'a History,
     /// The live accuracy.
     pub accuracy: &'a AccuracyState,
+    /// The accuracy the 3D view's map shows: the optimisation candidate's while it is shown
+    /// ([`super::candidate_map`]), else `accuracy`.
+    pub map_accuracy: &'a AccuracyState,
     /// The long runs.
     pub runs: &'a Runs,
     /// Selection, display settings, messages (the plots' own state is passed to them apart).

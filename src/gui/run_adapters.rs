@@ -2,6 +2,7 @@
 //! driven through the core's one stepping interface ([`Stepper`]: one step, progress), turning
 //! each step's record into a [`StepUpdate`] for the plots.
 
+use super::held_out_live::{HeldOutFigures, LiveHeldOut};
 use super::run_events::{
     ExperimentRun, KalmanPoint, OptimisationPoint, RunOutcome, StepData, StepUpdate,
 };
@@ -220,13 +221,15 @@ impl ExperimentRun for KalmanRun {
 }
 
 /// The layout optimiser (pattern search over the coil shifts), set up on the worker at its first
-/// step (evaluating the start layout takes a sweep).
+/// step (evaluating the start layout takes a sweep). After each step that changed the best
+/// layout it computes the held-out figures of the new best ([`LiveHeldOut`]), on the worker.
 pub struct OptimisationRun {
     start: Layout,
     objective: Objective,
     region: Region,
     options: OptimizerOptions,
     optimizer: Option<LayoutOptimizer>,
+    held_out: LiveHeldOut,
     done: bool,
 }
 
@@ -244,58 +247,100 @@ impl OptimisationRun {
             region,
             options,
             optimizer: None,
+            held_out: LiveHeldOut::default(),
             done: false,
         }
     }
 
-    fn update(objective: Objective, o: &LayoutOptimizer, r: &OptimizerRecord) -> StepUpdate {
+    /// The optimiser's settings.
+    pub fn options(&self) -> &OptimizerOptions {
+        &self.options
+    }
+
+    fn update(
+        objective: Objective,
+        o: &LayoutOptimizer,
+        r: &OptimizerRecord,
+        held_out: HeldOutFigures,
+    ) -> StepUpdate {
         let unit = objective.display_unit();
         let best = objective.display_value(r.best_value);
         StepUpdate {
             fraction: Some(Stepper::progress(o).fraction() as f32),
             text: format!(
-                "iteration {}, {} evaluations: best {best:.6} {unit}",
-                r.iteration, r.evaluations
+                "iteration {}, {} evaluations: best {best:.6} {unit}, held-out mean {:.6}",
+                r.iteration, r.evaluations, held_out.mean
             ),
             data: StepData::Optimisation(OptimisationPoint {
                 iteration: r.iteration,
                 evaluations: r.evaluations,
                 best_value: best,
                 mesh: r.mesh_size,
+                held_out: Some(held_out),
             }),
             ghost: Some(o.best_layout()),
             target: None,
         }
     }
 
-    fn outcome(&self, o: &LayoutOptimizer, finished: bool) -> RunOutcome {
+    fn outcome(&mut self, finished: bool) -> Result<RunOutcome, String> {
+        let o = self
+            .optimizer
+            .as_ref()
+            .ok_or("the optimiser did not start")?;
         let unit = self.objective.display_unit();
         let start = self.objective.display_value(o.start_value());
         let best = self.objective.display_value(o.best_value());
         let layout = o.best_layout();
         let ok = o.constraints().satisfied(&layout);
-        RunOutcome {
+        let h = self.held_out.refresh(o)?;
+        let mut figures = vec![
+            (format!("start value ({unit})"), format!("{start:.6}")),
+            (format!("best value ({unit})"), format!("{best:.6}")),
+            (
+                format!("held-out mean, {} ({unit})", h.seeds_text()),
+                format!("{:.6}", h.mean),
+            ),
+            (
+                format!("held-out min … max ({unit})"),
+                format!("{:.6} … {:.6}", h.min, h.max),
+            ),
+        ];
+        // A CRLB objective's prediction, measured: its Monte-Carlo form on the same seeds.
+        if let Some(mc) = o.held_out_monte_carlo() {
+            let (mc, m) = mc.map_err(|e| e.to_string())?;
+            let m = HeldOutFigures::from_core(mc, &m);
+            figures.push((
+                format!("held-out {} mean ({})", mc.name(), mc.display_unit()),
+                format!("{:.6}", m.mean),
+            ));
+            figures.push((
+                format!("held-out {} min … max ({})", mc.name(), mc.display_unit()),
+                format!("{:.6} … {:.6}", m.min, m.max),
+            ));
+        }
+        figures.extend([
+            ("evaluations".into(), o.evaluations().to_string()),
+            ("restarts done".into(), o.restarts_done().to_string()),
+            (
+                "constraints satisfied".into(),
+                if ok { "yes".into() } else { "no".into() },
+            ),
+        ]);
+        Ok(RunOutcome {
             text: format!(
-                "{}: {} from {} to {best:.6} {unit} after {} evaluations{}",
+                "{}: {} from {} to {best:.6} {unit} (held-out {:.6}) after {} evaluations{}",
                 if finished { "finished" } else { "best so far" },
                 self.objective.name(),
                 format_args!("{start:.6}"),
+                h.mean,
                 o.evaluations(),
                 if ok { "" } else { " (constraints violated!)" }
             ),
             layout: Some(layout),
             kalman: None,
-            figures: vec![
-                (format!("start value ({unit})"), format!("{start:.6}")),
-                (format!("best value ({unit})"), format!("{best:.6}")),
-                ("evaluations".into(), o.evaluations().to_string()),
-                ("restarts done".into(), o.restarts_done().to_string()),
-                (
-                    "constraints satisfied".into(),
-                    if ok { "yes".into() } else { "no".into() },
-                ),
-            ],
-        }
+            figures,
+        })
     }
 }
 
@@ -310,14 +355,16 @@ impl ExperimentRun for OptimisationRun {
                     .history()
                     .first()
                     .ok_or("the optimiser has no start record")?;
-                let update = Self::update(self.objective, &o, &first);
+                let h = self.held_out.refresh(&o)?;
+                let update = Self::update(self.objective, &o, &first, h);
                 self.optimizer = Some(o);
                 Ok(update)
             }
             Some(o) => {
                 let r = Stepper::step(o).map_err(|e| e.to_string())?;
                 self.done = Stepper::is_finished(o);
-                Ok(Self::update(self.objective, o, &r))
+                let h = self.held_out.refresh(o)?;
+                Ok(Self::update(self.objective, o, &r, h))
             }
         }
     }
@@ -327,14 +374,10 @@ impl ExperimentRun for OptimisationRun {
     }
 
     fn finish(&mut self) -> Result<RunOutcome, String> {
-        let o = self
-            .optimizer
-            .as_ref()
-            .ok_or("the optimiser did not start")?;
-        Ok(self.outcome(o, true))
+        self.outcome(true)
     }
 
     fn cancelled(&mut self) -> Option<RunOutcome> {
-        self.optimizer.as_ref().map(|o| self.outcome(o, false))
+        self.outcome(false).ok()
     }
 }

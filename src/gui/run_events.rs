@@ -74,6 +74,9 @@ pub struct OptimisationPoint {
     pub best_value: f64,
     /// Mesh size of the pattern search.
     pub mesh: f64,
+    /// The best layout's objective under the 5 held-out seeds (computed on the worker when the
+    /// best layout changed), display units.
+    pub held_out: Option<super::held_out_live::HeldOutFigures>,
 }
 
 /// What one step produced.

@@ -5,6 +5,9 @@ use super::document::Settings;
 use super::run_adapters::{CalibrationRun, KalmanRun, OptimisationRun};
 use super::run_events::{ExperimentKind, ExperimentRun};
 use crate::experiments::calibration_experiment::CalibrationExperimentConfig;
+use crate::experiments::layout_objective::{
+    DEFAULT_OBJECTIVE_SEED, DEFAULT_WEIGHTS, ObjectiveWeights,
+};
 use crate::experiments::{Objective, OptimizerOptions, Region};
 use crate::sim::{Layout, NoiseModel};
 
@@ -50,7 +53,8 @@ impl Default for KalmanRunOptions {
     }
 }
 
-/// The optimiser's objective.
+/// The optimiser's objective, as the tab picks it (the core's [`Objective`] without its
+/// weights, which [`OptimisationRunOptions::weights`] holds).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum ObjectiveChoice {
     /// F1 = 1 / mean |U| over the 2178 poses (eq. 9).
@@ -58,6 +62,63 @@ pub enum ObjectiveChoice {
     MaxVoltage,
     /// F2 = position RMSE over the test poses (eq. 12).
     MinRmse,
+    /// RMS axis angle error of the same noisy solves as F2.
+    MinAxisRmse,
+    /// Weighted F2 (mm) and axis RMSE (deg) of the same solves.
+    MinCombined,
+    /// RMS of the CRLB position standard deviation (deterministic, no solves).
+    ExpectedRmse,
+    /// RMS of the CRLB axis standard deviation.
+    ExpectedAxis,
+    /// Weighted CRLB RMS position (mm) and axis (deg).
+    Combined,
+}
+
+impl ObjectiveChoice {
+    /// Every objective of the core, in the order of the selector.
+    pub const ALL: [ObjectiveChoice; 7] = [
+        ObjectiveChoice::MaxVoltage,
+        ObjectiveChoice::MinRmse,
+        ObjectiveChoice::MinAxisRmse,
+        ObjectiveChoice::MinCombined,
+        ObjectiveChoice::ExpectedRmse,
+        ObjectiveChoice::ExpectedAxis,
+        ObjectiveChoice::Combined,
+    ];
+
+    /// The core's objective, with `weights` for the combined ones.
+    pub fn objective(self, weights: ObjectiveWeights) -> Objective {
+        match self {
+            ObjectiveChoice::MaxVoltage => Objective::MaxVoltage,
+            ObjectiveChoice::MinRmse => Objective::MinRmse,
+            ObjectiveChoice::MinAxisRmse => Objective::MinAxisRmse,
+            ObjectiveChoice::MinCombined => Objective::MinCombined(weights),
+            ObjectiveChoice::ExpectedRmse => Objective::ExpectedRmse,
+            ObjectiveChoice::ExpectedAxis => Objective::ExpectedAxis,
+            ObjectiveChoice::Combined => Objective::Combined(weights),
+        }
+    }
+
+    /// The label of the selector: the CLI name, with the paper's name where there is one.
+    pub fn label(self) -> &'static str {
+        match self {
+            ObjectiveChoice::MaxVoltage => "F1: max-voltage",
+            ObjectiveChoice::MinRmse => "F2: min-rmse",
+            ObjectiveChoice::MinAxisRmse => "min-axis-rmse",
+            ObjectiveChoice::MinCombined => "min-combined",
+            ObjectiveChoice::ExpectedRmse => "expected-rmse",
+            ObjectiveChoice::ExpectedAxis => "expected-axis",
+            ObjectiveChoice::Combined => "combined",
+        }
+    }
+
+    /// Whether the objective takes [`OptimisationRunOptions::weights`].
+    pub fn is_weighted(self) -> bool {
+        matches!(
+            self,
+            ObjectiveChoice::MinCombined | ObjectiveChoice::Combined
+        )
+    }
 }
 
 /// The optimiser's region.
@@ -73,11 +134,15 @@ pub enum RegionChoice {
 /// Optimisation options (docs/MODEL.md, "Layout optimisation").
 #[derive(Clone, Debug, PartialEq)]
 pub struct OptimisationRunOptions {
-    /// Objective.
+    /// Objective (set it with [`OptimisationRunOptions::set_objective`], which also resets the
+    /// budget to the objective's default).
     pub objective: ObjectiveChoice,
+    /// Weights of the combined objectives (per mm of position, per degree of axis error).
+    pub weights: ObjectiveWeights,
     /// Region.
     pub region: RegionChoice,
-    /// Most objective evaluations.
+    /// Most objective evaluations (the core's default of the objective unless changed:
+    /// [`OptimizerOptions::for_objective`]).
     pub max_evals: usize,
     /// Seed of the F2 noise.
     pub seed: u64,
@@ -85,11 +150,42 @@ pub struct OptimisationRunOptions {
 
 impl Default for OptimisationRunOptions {
     fn default() -> Self {
+        let objective = ObjectiveChoice::default();
         Self {
-            objective: ObjectiveChoice::MaxVoltage,
+            objective,
+            weights: DEFAULT_WEIGHTS,
             region: RegionChoice::Box,
-            max_evals: 20_000,
-            seed: 1,
+            max_evals: OptimizerOptions::for_objective(objective.objective(DEFAULT_WEIGHTS))
+                .max_evals,
+            seed: DEFAULT_OBJECTIVE_SEED,
+        }
+    }
+}
+
+impl OptimisationRunOptions {
+    /// The core's objective of these options.
+    pub fn objective(&self) -> Objective {
+        self.objective.objective(self.weights)
+    }
+
+    /// Picks `choice`; when it is another objective, the budget becomes that objective's
+    /// default ([`OptimizerOptions::for_objective`]: 600 000 for F1, 20 000 for the
+    /// Monte-Carlo forms, 100 000 for the CRLB forms).
+    pub fn set_objective(&mut self, choice: ObjectiveChoice) {
+        if choice != self.objective {
+            self.objective = choice;
+            self.max_evals = OptimizerOptions::for_objective(self.objective()).max_evals;
+        }
+    }
+
+    /// The optimiser's settings: the core's defaults for the objective
+    /// ([`OptimizerOptions::for_objective`]: budget, sufficient decrease) with the tab's budget
+    /// and seed.
+    pub fn optimizer_options(&self) -> OptimizerOptions {
+        OptimizerOptions {
+            max_evals: self.max_evals.max(1),
+            seed: self.seed,
+            ..OptimizerOptions::for_objective(self.objective())
         }
     }
 }
@@ -141,22 +237,96 @@ pub fn build_run(
         ExperimentKind::Optimisation => {
             layout.validate().map_err(|e| e.to_string())?;
             let o = &options.optimisation;
-            let objective = match o.objective {
-                ObjectiveChoice::MaxVoltage => Objective::MaxVoltage,
-                ObjectiveChoice::MinRmse => Objective::MinRmse,
-            };
+            if o.objective.is_weighted() && !(o.weights.position > 0.0 || o.weights.axis > 0.0) {
+                return Err("at least one weight must be positive (position=1,axis=0.5)".into());
+            }
+            let objective = o.objective();
             let region = match o.region {
                 RegionChoice::Box => Region::Box,
                 RegionChoice::Volume => Region::Volume,
             };
-            let opts = OptimizerOptions {
-                max_evals: o.max_evals.max(1),
-                seed: o.seed,
-                ..OptimizerOptions::default()
-            };
             Ok(Box::new(OptimisationRun::new(
-                layout, objective, region, opts,
+                layout,
+                objective,
+                region,
+                o.optimizer_options(),
             )))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiments::layout_optimizer::{
+        EXPECTED_MIN_REL_DECREASE, MONTE_CARLO_MIN_REL_DECREASE,
+    };
+
+    /// The bug: the tab built its runs from `OptimizerOptions::default()`, so an F2 run accepted
+    /// steps of any gain (sufficient decrease 0 instead of the Monte-Carlo 1e-6) and every CRLB
+    /// run got F2's budget.
+    #[test]
+    fn f2_runs_from_the_tab_get_the_cores_defaults_for_their_objective() {
+        let mut o = OptimisationRunOptions::default();
+        for choice in ObjectiveChoice::ALL {
+            o.set_objective(choice);
+            let objective = o.objective();
+            let built = o.optimizer_options();
+            let core = OptimizerOptions::for_objective(objective);
+            assert_eq!(
+                built,
+                OptimizerOptions {
+                    seed: o.seed,
+                    ..core
+                },
+                "{choice:?}"
+            );
+            let expected_decrease = if objective.is_monte_carlo() {
+                MONTE_CARLO_MIN_REL_DECREASE
+            } else if objective.is_expected() {
+                EXPECTED_MIN_REL_DECREASE
+            } else {
+                0.0
+            };
+            assert_eq!(built.min_rel_decrease, expected_decrease, "{choice:?}");
+        }
+        o.set_objective(ObjectiveChoice::MinRmse);
+        assert_eq!(o.optimizer_options().min_rel_decrease, 1e-6);
+        assert_eq!(o.optimizer_options().max_evals, 20_000);
+        // A budget typed in the tab is kept until another objective is picked.
+        o.max_evals = 500;
+        o.seed = 9;
+        o.set_objective(ObjectiveChoice::MinRmse);
+        assert_eq!(
+            (o.optimizer_options().max_evals, o.optimizer_options().seed),
+            (500, 9)
+        );
+        o.set_objective(ObjectiveChoice::ExpectedRmse);
+        assert_eq!(o.optimizer_options().max_evals, 100_000);
+    }
+
+    #[test]
+    fn every_objective_of_the_core_is_selectable_with_its_weights() {
+        let w = ObjectiveWeights {
+            position: 2.0,
+            axis: 0.25,
+        };
+        let mut names: Vec<&str> = ObjectiveChoice::ALL
+            .iter()
+            .map(|c| c.objective(w).name())
+            .collect();
+        let mut core: Vec<&str> = Objective::ALL.iter().map(|o| o.name()).collect();
+        names.sort_unstable();
+        core.sort_unstable();
+        assert_eq!(names, core);
+        assert_eq!(ObjectiveChoice::Combined.objective(w).weights(), Some(w));
+        assert_eq!(ObjectiveChoice::MinCombined.objective(w).weights(), Some(w));
+        assert!(
+            ObjectiveChoice::ALL
+                .iter()
+                .filter(|c| c.is_weighted())
+                .count()
+                == 2
+        );
     }
 }

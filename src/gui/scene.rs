@@ -38,6 +38,9 @@ pub const PATH_COLORS: [Color32; 3] = [
 #[derive(Default)]
 pub struct PointCache {
     key: Option<(JobId, ErrorMeasure, MapMode)>,
+    /// The result the points were built from (job ids of the document's and the candidate's
+    /// workers may coincide, so the result itself is compared).
+    source: Option<std::sync::Arc<super::worker::AccuracyResult>>,
     points: Vec<PointInstance>,
     legend: Option<ColorLegend>,
 }
@@ -45,18 +48,24 @@ pub struct PointCache {
 impl PointCache {
     /// Rebuilds the points when the shown result or the measure changed.
     pub fn refresh(&mut self, app: &PanelContext<'_>) {
-        let Some(result) = &app.accuracy.shown else {
+        let Some(result) = &app.map_accuracy.shown else {
             self.key = None;
+            self.source = None;
             self.points.clear();
             self.legend = None;
             return;
         };
         let s = app.ui_state.display;
-        let key = (app.accuracy.shown_job, s.measure, s.map_mode);
-        if self.key == Some(key) {
+        let key = (app.map_accuracy.shown_job, s.measure, s.map_mode);
+        let same_source = self
+            .source
+            .as_ref()
+            .is_some_and(|r| std::sync::Arc::ptr_eq(r, result));
+        if self.key == Some(key) && same_source {
             return;
         }
         self.key = Some(key);
+        self.source = Some(result.clone());
         let values = pose_values(result, s.measure, s.map_mode);
         let (lo, hi) = color_range(&values);
         let cmap = Colormap::Viridis;

@@ -133,6 +133,9 @@ pub struct UiState {
     pub view_drag: Option<super::history::MergeKey>,
     /// What is shown (measure, map mode).
     pub display: DisplaySettings,
+    /// The map shows the optimisation candidate's accuracy while the Optimise tab is open or the
+    /// run computes (`candidate_map`); not saved.
+    pub candidate_map: bool,
 }
 
 /// How long a message stays in the status bar, seconds (errors stay until the next message).

@@ -31,7 +31,7 @@ pub fn view_panel_ui(
     if !cx.gpu_available {
         no_gpu_ui(ui);
     }
-    let (accuracy, display) = (cx.accuracy, cx.ui_state.display);
+    let (accuracy, display) = (cx.map_accuracy, cx.ui_state.display);
     let hover = |i: usize| super::scene::point_hover_text(accuracy, display, i);
     for e in view.ui_with_hover(ui, scene, &hover) {
         cmds.extend(view_event_commands(&cx.doc.layout, e));
