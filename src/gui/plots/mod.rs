@@ -10,6 +10,7 @@ mod slice;
 mod summary;
 
 pub use histograms::{Histogram, histogram};
+pub use optimisation_tab::best_and_held_out_text;
 
 use super::commands::AppCommand;
 use super::export::{ExportKind, PlotId};
