@@ -70,7 +70,8 @@ fn an_f2_run_shows_its_held_out_figures_live_and_at_the_end_and_loading_it_is_on
         o.set_objective(ObjectiveChoice::MinRmse);
         o.max_evals = 300;
     }
-    h.state_mut().push(AppCommand::ShowTab(PlotTab::Optimisation));
+    h.state_mut()
+        .push(AppCommand::ShowTab(PlotTab::Optimisation));
     h.state_mut().push(AppCommand::StartRun(OPT));
     let mut live = 0;
     step_until(
@@ -84,7 +85,10 @@ fn an_f2_run_shows_its_held_out_figures_live_and_at_the_end_and_loading_it_is_on
         },
         run_finished,
     );
-    assert!(live > 0, "no held-out figure arrived while the run computed");
+    assert!(
+        live > 0,
+        "no held-out figure arrived while the run computed"
+    );
     let app = h.state();
     let st = app.runs.get(OPT);
     let outcome = st.outcome.as_ref().unwrap();
@@ -112,7 +116,10 @@ fn an_f2_run_shows_its_held_out_figures_live_and_at_the_end_and_loading_it_is_on
             .map(|(_, v)| v.clone())
             .unwrap_or_else(|| panic!("no figure '{name}' in {:?}", outcome.figures))
     };
-    assert_eq!(fig("held-out mean, seeds 2–6"), format!("{:.6}", expected.mean));
+    assert_eq!(
+        fig("held-out mean, seeds 2–6"),
+        format!("{:.6}", expected.mean)
+    );
     assert_eq!(
         fig("held-out min … max"),
         format!("{:.6} … {:.6}", expected.min, expected.max)
@@ -129,7 +136,10 @@ fn an_f2_run_shows_its_held_out_figures_live_and_at_the_end_and_loading_it_is_on
     h.state_mut().push(AppCommand::LoadRunLayout(OPT));
     h.step();
     assert_eq!(h.state().doc.layout, best);
-    assert_ne!(best, before, "the optimiser found no better layout in 300 evaluations");
+    assert_ne!(
+        best, before,
+        "the optimiser found no better layout in 300 evaluations"
+    );
     h.state_mut().push(AppCommand::Undo);
     h.step();
     assert_eq!(h.state().doc.layout, before);
@@ -142,13 +152,14 @@ fn an_f2_run_shows_its_held_out_figures_live_and_at_the_end_and_loading_it_is_on
 fn the_map_shows_the_candidates_accuracy_computed_on_the_worker_and_back_the_documents() {
     let mut h = new_harness();
     step_until(&mut h, 30.0, |_| {}, accuracy_shown);
-    let doc_summary = h.state().accuracy.shown.as_ref().unwrap().sweep.summary.clone();
+    let doc_summary = h.state().accuracy.shown.as_ref().unwrap().sweep.summary;
     {
         let o = &mut h.state_mut().run_options.optimisation;
         o.set_objective(ObjectiveChoice::ExpectedRmse);
         o.max_evals = 400;
     }
-    h.state_mut().push(AppCommand::ShowTab(PlotTab::Optimisation));
+    h.state_mut()
+        .push(AppCommand::ShowTab(PlotTab::Optimisation));
     h.state_mut().push(AppCommand::ShowCandidateMap(true));
     h.state_mut().push(AppCommand::StartRun(OPT));
     // Until the run ends and the candidate's map is that of its final best layout.
@@ -203,7 +214,10 @@ fn the_map_shows_the_candidates_accuracy_computed_on_the_worker_and_back_the_doc
     h.state_mut().push(AppCommand::ShowCandidateMap(false));
     h.step();
     let app = h.state();
-    assert!(std::ptr::eq(app.panel_context().map_accuracy, &app.accuracy));
+    assert!(std::ptr::eq(
+        app.panel_context().map_accuracy,
+        &app.accuracy
+    ));
     let legend = app.scene().legend.clone().unwrap();
     assert!(!legend.title.starts_with("best layout so far"));
     let p95 = doc_summary.position_mm.p95 as f32;

@@ -25,6 +25,15 @@ pub struct Args {
     /// calibration, kalman, optimise).
     #[arg(long, default_value = "summary", requires = "gui")]
     pub tab: String,
+    /// For `--gui`: measure one drawing setting side by side in the same run, the frames
+    /// alternating in blocks of 20 between the workbench as it is (A) and with the setting
+    /// switched (B): no-feathering, no-ground-grid, no-map, no-view-text or opaque-view.
+    #[arg(long, value_name = "VARIANT", requires = "gui")]
+    pub compare: Option<String>,
+    /// For `--gui`: print, for one frame, what egui hands the rasteriser per panel (shapes,
+    /// triangles, draw calls, pixels of triangles) and the layout panel's shapes by kind.
+    #[arg(long, requires = "gui")]
+    pub census: bool,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -137,10 +146,25 @@ fn gui_bench(args: &Args) -> Result<()> {
             names.join(", ")
         );
     };
-    let (b, adapter) = run_script(
-        DragBench::new(args.frames.max(10)).with_tab(tab),
-        "emtsim workbench (benchmark)",
-    )?;
+    let mut bench = DragBench::new(args.frames.max(10)).with_tab(tab);
+    if let Some(name) = &args.compare {
+        use crate::gui::frame_budget::Variant;
+        let Some(v) = Variant::from_name(name) else {
+            let names: Vec<&str> = Variant::ALL.iter().map(|v| v.name()).collect();
+            anyhow::bail!(
+                "--compare: unknown variant '{name}' (one of {})",
+                names.join(", ")
+            );
+        };
+        bench = bench.comparing(v);
+    }
+    if args.census {
+        bench = bench.with_census();
+    }
+    let (b, adapter) = run_script(bench, "emtsim workbench (benchmark)")?;
+    if let Some(v) = b.variant() {
+        return print_comparison(args, v, &b, &adapter);
+    }
     if b.timed_out {
         anyhow::bail!("the first accuracy result did not arrive within 60 s");
     }
@@ -191,6 +215,84 @@ fn gui_bench(args: &Args) -> Result<()> {
             "accuracy sweep on the worker:  median {sm:.1} ms, p95 {sp:.1} ms ({} compute threads)",
             crate::gui::worker::compute_threads()
         );
+    }
+    Ok(())
+}
+
+/// `emtsim bench --gui --compare`: the A and B frames' figures side by side.
+#[cfg(feature = "gui")]
+fn print_comparison(
+    args: &Args,
+    v: crate::gui::frame_budget::Variant,
+    b: &crate::gui::driver::DragBench,
+    adapter: &str,
+) -> Result<()> {
+    use crate::gui::driver::median_p95_max;
+    let split = |values: &[f64], is_b: &[bool], want: bool| -> (f64, f64, usize) {
+        let picked: Vec<f64> = values
+            .iter()
+            .zip(is_b)
+            .filter(|&(_, &x)| x == want)
+            .map(|(&t, _)| t)
+            .collect();
+        let (m, p, _) = median_p95_max(&picked);
+        (m * 1e3, p * 1e3, picked.len())
+    };
+    type Figures = (f64, f64, usize);
+    let rows: Vec<(&str, Figures, Figures)> = vec![
+        (
+            "frame time",
+            split(&b.frame_intervals_s, &b.interval_is_b, false),
+            split(&b.frame_intervals_s, &b.interval_is_b, true),
+        ),
+        (
+            "eframe CPU",
+            split(&b.frame_cpu_s, &b.cpu_is_b, false),
+            split(&b.frame_cpu_s, &b.cpu_is_b, true),
+        ),
+    ];
+    // CPU per frame of each thread group (load-independent: time on a CPU, not wall time).
+    let frames = [rows[0].1.2.max(1) as f64, rows[0].2.2.max(1) as f64];
+    let per_frame_ms = |k: usize, g: usize| b.thread_cpu[k].0[g] as f64 / 1e6 / frames[k];
+    if args.json {
+        let j = |x: (f64, f64, usize)| serde_json::json!({"median": super::common::json_num(x.0), "p95": super::common::json_num(x.1), "frames": x.2});
+        let mut out = serde_json::json!({"adapter": adapter, "variant": v.name()});
+        for (name, a, bb) in &rows {
+            out[name.replace(' ', "_")] = serde_json::json!({"a": j(*a), "b": j(*bb)});
+        }
+        for (g, name) in crate::gui::frame_budget::THREAD_GROUPS.iter().enumerate() {
+            out["cpu_ms_per_frame"][*name] = serde_json::json!({
+                "a": super::common::json_num(per_frame_ms(0, g)),
+                "b": super::common::json_num(per_frame_ms(1, g)),
+            });
+        }
+        super::common::print_json(&out)?;
+    } else {
+        println!("adapter: {adapter}");
+        println!(
+            "A: the workbench as it is; B: {} (blocks of 20 frames, alternating)",
+            v.name()
+        );
+        for (name, a, bb) in rows {
+            println!(
+                "{name:<11} A median {:.1} ms, p95 {:.1} ms ({} frames) | B median {:.1} ms, p95 {:.1} ms ({} frames) | B−A median {:+.1} ms",
+                a.0,
+                a.1,
+                a.2,
+                bb.0,
+                bb.1,
+                bb.2,
+                bb.0 - a.0
+            );
+        }
+        println!("CPU per frame by thread (time on a CPU, whatever the load):");
+        for (g, name) in crate::gui::frame_budget::THREAD_GROUPS.iter().enumerate() {
+            let (a, bb) = (per_frame_ms(0, g), per_frame_ms(1, g));
+            println!(
+                "  {name:<22} A {a:.2} ms | B {bb:.2} ms | B−A {:+.2} ms",
+                bb - a
+            );
+        }
     }
     Ok(())
 }

@@ -9,6 +9,7 @@
 use super::app::WorkbenchApp;
 use super::commands::AppCommand;
 use super::document::Document;
+use super::frame_budget::{Baseline, ThreadCpu, Variant, is_b_frame};
 use super::plots::PlotTab;
 use super::view_panel::view_drag_key;
 use super::worker::JobId;
@@ -33,6 +34,10 @@ pub trait Script {
     /// eframe's CPU time of the previous frame (UI, tessellation and painting, without the wait
     /// for presentation), seconds.
     fn previous_frame_cpu(&mut self, _seconds: f32) {}
+    /// Whether this frame draws the app (false: an empty window, to measure the floor).
+    fn draws_app(&self) -> bool {
+        true
+    }
 }
 
 /// Runs `script` in a real window until it says done; returns the script and a description of the
@@ -115,7 +120,9 @@ impl<S: Script> eframe::App for SlotApp<S> {
             }
             script.before_frame(&mut self.app, &ctx);
         }
-        self.app.workbench_ui(ui);
+        if self.closing || script.draws_app() {
+            self.app.workbench_ui(ui);
+        }
         if !self.closing && script.after_frame(&mut self.app, &ctx) == ScriptStep::Done {
             self.closing = true;
             if let (Some(s), Ok(mut g)) = (self.slot.script.take(), self.slot.out.lock()) {
@@ -166,6 +173,18 @@ pub struct DragBench {
     pub timed_out: bool,
     /// The plots tab shown while dragging (the app's default when `None`).
     tab: Option<PlotTab>,
+    /// The A/B comparison: the variant switched on in the B blocks
+    /// ([`super::frame_budget`]), and the settings of the A frames.
+    compare: Option<(Variant, Option<Baseline>)>,
+    /// Per entry of `frame_intervals_s`: whether its frame was a B frame.
+    pub interval_is_b: Vec<bool>,
+    /// Per entry of `frame_cpu_s`: whether its frame was a B frame.
+    pub cpu_is_b: Vec<bool>,
+    /// CPU time of the process's threads during the A and the B frames ([`ThreadCpu`]).
+    pub thread_cpu: [ThreadCpu; 2],
+    last_thread_cpu: Option<ThreadCpu>,
+    last_b: bool,
+    census: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -195,7 +214,32 @@ impl DragBench {
             origin: glam::DVec3::ZERO,
             timed_out: false,
             tab: None,
+            compare: None,
+            interval_is_b: Vec::new(),
+            cpu_is_b: Vec::new(),
+            thread_cpu: [ThreadCpu::default(); 2],
+            last_thread_cpu: None,
+            last_b: false,
+            census: false,
         }
+    }
+
+    /// Alternates blocks of frames with `variant` off (A) and on (B).
+    pub fn comparing(mut self, variant: Variant) -> Self {
+        self.compare = Some((variant, None));
+        self
+    }
+
+    /// Prints what egui hands the rasteriser per panel at drag frame 50
+    /// ([`super::frame_budget::census`]).
+    pub fn with_census(mut self) -> Self {
+        self.census = true;
+        self
+    }
+
+    /// The compared variant.
+    pub fn variant(&self) -> Option<Variant> {
+        self.compare.map(|(v, _)| v)
     }
 
     /// Shows `tab` in the plots panel during the benchmark.
@@ -227,13 +271,18 @@ impl DragBench {
 }
 
 impl Script for DragBench {
+    fn draws_app(&self) -> bool {
+        !(self.last_b && self.variant() == Some(Variant::Blank))
+    }
+
     fn previous_frame_cpu(&mut self, seconds: f32) {
         if self.phase == Phase::Drag && self.dragged > 0 {
             self.frame_cpu_s.push(seconds as f64);
+            self.cpu_is_b.push(self.last_b);
         }
     }
 
-    fn before_frame(&mut self, app: &mut WorkbenchApp, _ctx: &egui::Context) {
+    fn before_frame(&mut self, app: &mut WorkbenchApp, ctx: &egui::Context) {
         let now = Instant::now();
         if self.phase == Phase::Warmup
             && let Some(tab) = self.tab.take()
@@ -243,6 +292,18 @@ impl Script for DragBench {
         if self.phase == Phase::Drag {
             if let Some(last) = self.last_frame_start {
                 self.frame_intervals_s.push((now - last).as_secs_f64());
+                self.interval_is_b.push(self.last_b);
+            }
+            let cpu = ThreadCpu::sample();
+            if let Some(prev) = &self.last_thread_cpu {
+                self.thread_cpu[usize::from(self.last_b)].add(&cpu.since(prev));
+            }
+            self.last_thread_cpu = Some(cpu);
+            if let Some((variant, base)) = &mut self.compare {
+                let base = *base.get_or_insert_with(|| Baseline::of(app, ctx));
+                let b = is_b_frame(self.dragged);
+                variant.apply(app, ctx, b, &base);
+                self.last_b = b;
             }
             let k = self.dragged as f64;
             let angle = k / 60.0 * std::f64::consts::TAU;
@@ -265,8 +326,21 @@ impl Script for DragBench {
         self.frame_start = Some(now);
     }
 
-    fn after_frame(&mut self, app: &mut WorkbenchApp, _ctx: &egui::Context) -> ScriptStep {
+    fn after_frame(&mut self, app: &mut WorkbenchApp, ctx: &egui::Context) -> ScriptStep {
         let now = Instant::now();
+        if self.last_b
+            && let Some(v) = self.variant()
+        {
+            v.strip(ctx, app.view.last_rect());
+        }
+        if self.census && self.phase == Phase::Drag && self.dragged == 50 {
+            for (name, shapes, tris, area) in super::frame_budget::census(ctx, app.view.last_rect())
+            {
+                println!(
+                    "census {name}: {shapes} shapes, {tris} triangles, {area:.0} px² of triangles"
+                );
+            }
+        }
         if self.phase == Phase::Drag {
             if let Some(t) = self.frame_start {
                 self.ui_times_s.push((now - t).as_secs_f64());
@@ -297,6 +371,9 @@ impl Script for DragBench {
             }
             Phase::Drag => {
                 if self.dragged >= self.drag_frames {
+                    if let Some((variant, Some(base))) = self.compare {
+                        variant.apply(app, ctx, false, &base);
+                    }
                     app.push(AppCommand::EndEdit);
                     self.phase = Phase::Drain;
                     self.started = Instant::now();

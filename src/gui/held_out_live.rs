@@ -106,7 +106,11 @@ mod tests {
         // is the start with normalised angles, equal to rounding).
         let truth = held_out(&start, objective, options.noise, &[2, 3, 4, 5, 6]).unwrap();
         let truth = HeldOutFigures::from_core(objective, &truth);
-        for (a, b) in [(first.mean, truth.mean), (first.min, truth.min), (first.max, truth.max)] {
+        for (a, b) in [
+            (first.mean, truth.mean),
+            (first.min, truth.min),
+            (first.max, truth.max),
+        ] {
             assert!((a - b).abs() <= 1e-6 * b, "{a} vs {b}");
         }
         let exact = held_out(&o.best_layout(), objective, options.noise, &[2, 3, 4, 5, 6]);

@@ -22,6 +22,7 @@ pub mod document;
 pub mod driver;
 pub mod export;
 pub mod file_dialog;
+pub mod frame_budget;
 pub mod held_out_live;
 pub mod help;
 pub mod history;

@@ -84,6 +84,19 @@ pub fn configure_native_options(options: &mut eframe::NativeOptions) {
     options.multisampling = MULTISAMPLING;
 }
 
+static OPAQUE_PIPELINES: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether the coils and grid points are drawn without blending. Both are opaque (alpha 1), so
+/// the result is the same; blending makes a software rasteriser read every covered pixel back.
+pub fn opaque_pipelines() -> bool {
+    OPAQUE_PIPELINES.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Sets [`opaque_pipelines`] (the frame-budget comparison switches it per frame).
+pub fn set_opaque_pipelines(on: bool) {
+    OPAQUE_PIPELINES.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
 /// The uniform block shared by all pipelines (`Uniforms` in `assets/view3d.wgsl`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
@@ -216,6 +229,8 @@ pub struct View3dResources {
     mesh_pipeline: wgpu::RenderPipeline,
     point_pipeline: wgpu::RenderPipeline,
     segment_pipeline: wgpu::RenderPipeline,
+    /// The coils and points without blending ([`opaque_pipelines`]).
+    opaque: [wgpu::RenderPipeline; 2],
     cylinder_vertices: wgpu::Buffer,
     cylinder_indices: wgpu::Buffer,
     cylinder_index_count: u32,
@@ -330,6 +345,41 @@ impl View3dResources {
             })
         };
 
+        let mesh_buffers = [
+            Some(wgpu::VertexBufferLayout {
+                array_stride: size_of::<MeshVertex>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &mesh_vertex_attrs,
+            }),
+            Some(wgpu::VertexBufferLayout {
+                array_stride: size_of::<CoilGpu>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &coil_attrs,
+            }),
+        ];
+        let point_buffers = [Some(wgpu::VertexBufferLayout {
+            array_stride: size_of::<PointGpu>() as u64,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &point_attrs,
+        })];
+        let opaque = [
+            make(
+                "emtsim view3d coils (opaque)",
+                "vs_mesh",
+                "fs_mesh",
+                &mesh_buffers,
+                Some(wgpu::Face::Back),
+                wgpu::BlendState::REPLACE,
+            ),
+            make(
+                "emtsim view3d points (opaque)",
+                "vs_point",
+                "fs_point",
+                &point_buffers,
+                None,
+                wgpu::BlendState::REPLACE,
+            ),
+        ];
         let mesh_pipeline = make(
             "emtsim view3d coils",
             "vs_mesh",
@@ -397,6 +447,7 @@ impl View3dResources {
             mesh_pipeline,
             point_pipeline,
             segment_pipeline,
+            opaque,
             cylinder_vertices,
             cylinder_indices,
             cylinder_index_count: indices.len() as u32,
@@ -480,7 +531,11 @@ impl egui_wgpu::CallbackTrait for View3dCallback {
         render_pass.set_bind_group(0, &view.bind_group, &[]);
         let n_coils = self.frame.coils.len() as u32;
         if n_coils > 0 {
-            render_pass.set_pipeline(&resources.mesh_pipeline);
+            render_pass.set_pipeline(if opaque_pipelines() {
+                &resources.opaque[0]
+            } else {
+                &resources.mesh_pipeline
+            });
             render_pass.set_vertex_buffer(0, resources.cylinder_vertices.slice(..));
             render_pass.set_vertex_buffer(1, view.coils.buffer.slice(..));
             render_pass.set_index_buffer(
@@ -491,7 +546,11 @@ impl egui_wgpu::CallbackTrait for View3dCallback {
         }
         let n_points = self.frame.points.len() as u32;
         if n_points > 0 {
-            render_pass.set_pipeline(&resources.point_pipeline);
+            render_pass.set_pipeline(if opaque_pipelines() {
+                &resources.opaque[1]
+            } else {
+                &resources.point_pipeline
+            });
             render_pass.set_vertex_buffer(0, view.points.buffer.slice(..));
             render_pass.draw(0..6, 0..n_points);
         }

@@ -1,0 +1,370 @@
+//! Side-by-side measurements of the frame budget (`emtsim bench --gui --compare NAME`): one
+//! window, one run, and the frames alternate in blocks of [`BLOCK_FRAMES`] between the
+//! workbench as it is (A) and with one drawing setting switched (B), so that the load of a shared
+//! machine weighs on both alike. Each [`Variant`] names one thing a frame spends its
+//! rasterisation time on; its figures say what it costs (or what switching it buys).
+
+use super::app::WorkbenchApp;
+
+/// Frames per block of the A/B alternation.
+pub const BLOCK_FRAMES: usize = 20;
+
+/// What the B frames switch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variant {
+    /// egui's anti-aliasing feathering off (every shape edge tessellated without the 1-pixel
+    /// translucent fringe: fewer triangles, no blended fringe pixels).
+    NoFeathering,
+    /// The 3D view's ground grid (translucent lines, 50 mm squares) hidden.
+    NoGroundGrid,
+    /// The 3D view's grid points hidden (the map).
+    NoMap,
+    /// The 3D view's coil numbers and axis labels hidden (text over the view).
+    NoViewText,
+    /// The 3D view's coils and points drawn without blending (they are opaque; the blend reads
+    /// the destination for nothing).
+    OpaqueView,
+    /// No text anywhere (every text shape dropped before tessellation).
+    NoText,
+    /// The layout panel (left of the 3D view) not painted (its shapes dropped).
+    NoLayoutPanel,
+    /// The plots panel (right of the 3D view) not painted.
+    NoPlotsPanel,
+    /// The 3D view and its overlays not painted.
+    NoView,
+    /// Nothing drawn at all (an empty window cleared to the panel colour): the floor of a frame
+    /// (clear, present, egui's pass).
+    Blank,
+}
+
+impl Variant {
+    /// Every variant, in the order of `--compare all`.
+    pub const ALL: [Variant; 10] = [
+        Variant::NoFeathering,
+        Variant::NoGroundGrid,
+        Variant::NoMap,
+        Variant::NoViewText,
+        Variant::OpaqueView,
+        Variant::NoText,
+        Variant::NoLayoutPanel,
+        Variant::NoPlotsPanel,
+        Variant::NoView,
+        Variant::Blank,
+    ];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::NoFeathering => "no-feathering",
+            Variant::NoGroundGrid => "no-ground-grid",
+            Variant::NoMap => "no-map",
+            Variant::NoViewText => "no-view-text",
+            Variant::OpaqueView => "opaque-view",
+            Variant::NoText => "no-text",
+            Variant::NoLayoutPanel => "no-layout-panel",
+            Variant::NoPlotsPanel => "no-plots-panel",
+            Variant::NoView => "no-view",
+            Variant::Blank => "blank",
+        }
+    }
+
+    /// The variant called `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|v| v.name() == name)
+    }
+
+    /// Switches the variant on (`on`) or back to the workbench's setting.
+    pub fn apply(self, app: &mut WorkbenchApp, ctx: &egui::Context, on: bool, base: &Baseline) {
+        match self {
+            Variant::NoFeathering => {
+                ctx.tessellation_options_mut(|o| o.feathering = !on && base.feathering)
+            }
+            Variant::NoGroundGrid => {
+                app.view.options.show_ground_grid = !on && base.ground_grid;
+            }
+            Variant::NoMap => {
+                app.view.options.point_radius_m = if on { 0.0 } else { base.point_radius_m };
+            }
+            Variant::NoViewText => {
+                app.view.options.show_coil_numbers = !on && base.coil_numbers;
+                app.view.options.show_axes = !on && base.axes;
+            }
+            Variant::OpaqueView => {
+                super::view3d::renderer::set_opaque_pipelines(on || base.opaque);
+            }
+            // The driver skips the app's UI on the B frames, or drops shapes after it
+            // ([`Variant::strip`]).
+            Variant::Blank
+            | Variant::NoText
+            | Variant::NoLayoutPanel
+            | Variant::NoPlotsPanel
+            | Variant::NoView => {}
+        }
+    }
+}
+
+impl Variant {
+    /// After a B frame's UI: drops the shapes this variant leaves out (text, or everything
+    /// whose bounding box is centred in one panel), before eframe tessellates them. The 3D
+    /// view's rectangle `view` splits the window into the three panels.
+    pub fn strip(self, ctx: &egui::Context, view: Option<egui::Rect>) {
+        use egui::Shape;
+        let Some(view) = view else { return };
+        let drop_region = |r: egui::Rect| -> bool {
+            let x = r.center().x;
+            match self {
+                Variant::NoLayoutPanel => x < view.left(),
+                Variant::NoPlotsPanel => x > view.right(),
+                Variant::NoView => view.contains(r.center()),
+                _ => false,
+            }
+        };
+        let drop = |s: &Shape| -> bool {
+            match self {
+                Variant::NoText => matches!(s, Shape::Text(_)),
+                Variant::NoLayoutPanel | Variant::NoPlotsPanel | Variant::NoView => {
+                    drop_region(s.visual_bounding_rect())
+                }
+                _ => false,
+            }
+        };
+        if !matches!(
+            self,
+            Variant::NoText | Variant::NoLayoutPanel | Variant::NoPlotsPanel | Variant::NoView
+        ) {
+            return;
+        }
+        let layers: Vec<egui::LayerId> = ctx.memory(|m| m.layer_ids().collect());
+        ctx.graphics_mut(|g| {
+            for id in layers {
+                let Some(list) = g.get_mut(id) else { continue };
+                for i in 0..list.next_idx().0 {
+                    list.mutate_shape(egui::layers::ShapeIdx(i), |c| {
+                        if let Shape::Vec(v) = &mut c.shape {
+                            v.retain(|s| !drop(s));
+                        } else if drop(&c.shape) {
+                            c.shape = Shape::Noop;
+                        }
+                    });
+                }
+            }
+        });
+    }
+}
+
+/// The workbench's own settings, restored on the A frames.
+#[derive(Clone, Copy, Debug)]
+pub struct Baseline {
+    feathering: bool,
+    ground_grid: bool,
+    point_radius_m: f32,
+    coil_numbers: bool,
+    axes: bool,
+    opaque: bool,
+}
+
+impl Baseline {
+    /// The settings of `app` and `ctx` now.
+    pub fn of(app: &WorkbenchApp, ctx: &egui::Context) -> Self {
+        let o = &app.view.options;
+        Self {
+            feathering: ctx.tessellation_options(|t| t.feathering),
+            ground_grid: o.show_ground_grid,
+            point_radius_m: o.point_radius_m,
+            coil_numbers: o.show_coil_numbers,
+            axes: o.show_axes,
+            opaque: super::view3d::renderer::opaque_pipelines(),
+        }
+    }
+}
+
+/// Whether drag frame `k` (0-based) is a B frame: odd blocks of [`BLOCK_FRAMES`].
+pub fn is_b_frame(k: usize) -> bool {
+    (k / BLOCK_FRAMES) % 2 == 1
+}
+
+/// The groups of threads whose CPU time [`ThreadCpu`] sums.
+pub const THREAD_GROUPS: [&str; 4] = [
+    "UI thread",
+    "rasteriser (llvmpipe)",
+    "emtsim workers",
+    "other",
+];
+
+/// CPU time per thread group of this process, nanoseconds, from Linux's
+/// `/proc/self/task/*/schedstat` (time on a CPU, independent of how loaded the machine is):
+/// `[UI thread, llvmpipe's rasteriser threads, the emtsim worker threads, others]`. Zero where
+/// `/proc` cannot be read.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ThreadCpu(pub [u64; 4]);
+
+impl ThreadCpu {
+    /// The times now.
+    pub fn sample() -> Self {
+        let mut out = [0_u64; 4];
+        let pid = std::process::id().to_string();
+        let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+            return Self(out);
+        };
+        for t in tasks.flatten() {
+            let dir = t.path();
+            let (Ok(comm), Ok(stat)) = (
+                std::fs::read_to_string(dir.join("comm")),
+                std::fs::read_to_string(dir.join("schedstat")),
+            ) else {
+                continue;
+            };
+            let Some(ns) = stat
+                .split_whitespace()
+                .next()
+                .and_then(|v| v.parse::<u64>().ok())
+            else {
+                continue;
+            };
+            let comm = comm.trim();
+            let group = if t.file_name().to_str() == Some(pid.as_str()) {
+                0
+            } else if comm.starts_with("llvmpipe") || comm.starts_with("lp") {
+                1
+            } else if comm.starts_with("emtsim-") {
+                2
+            } else {
+                3
+            };
+            out[group] += ns;
+        }
+        Self(out)
+    }
+
+    /// `self − earlier`, per group (threads that ended are lost, so never below zero).
+    pub fn since(&self, earlier: &ThreadCpu) -> ThreadCpu {
+        let mut d = [0; 4];
+        for (i, v) in d.iter_mut().enumerate() {
+            *v = self.0[i].saturating_sub(earlier.0[i]);
+        }
+        ThreadCpu(d)
+    }
+
+    /// Adds `other`.
+    pub fn add(&mut self, other: &ThreadCpu) {
+        for i in 0..4 {
+            self.0[i] += other.0[i];
+        }
+    }
+}
+
+/// What egui hands the rasteriser in one frame, per panel (layout, view, plots, elsewhere):
+/// shapes, triangles after tessellation, and the triangles' summed area in pixels (overdraw,
+/// before clipping), and the layout panel's shapes by kind. Printed by
+/// `emtsim bench --gui --census`.
+pub fn census(ctx: &egui::Context, view: Option<egui::Rect>) -> Vec<(String, usize, usize, f64)> {
+    let Some(view) = view else {
+        return Vec::new();
+    };
+    let ppp = ctx.pixels_per_point();
+    let layers: Vec<egui::LayerId> = ctx.memory(|m| m.layer_ids().collect());
+    let mut regions: Vec<(String, Vec<egui::epaint::ClippedShape>)> = [
+        "layout panel",
+        "3D view",
+        "plots panel",
+        "menu, status, popups",
+    ]
+    .iter()
+    .map(|n| (n.to_string(), Vec::new()))
+    .collect();
+    let mut extra: Vec<(&str, egui::epaint::ClippedShape)> = Vec::new();
+    ctx.graphics(|g| {
+        for id in &layers {
+            let Some(list) = g.get(*id) else { continue };
+            for c in list.all_entries() {
+                let r = c.shape.visual_bounding_rect();
+                let p = r.center();
+                let k = if !(view.top()..=view.bottom()).contains(&p.y) {
+                    3
+                } else if p.x < view.left() {
+                    0
+                } else if p.x > view.right() {
+                    2
+                } else {
+                    1
+                };
+                regions[k].1.push(c.clone());
+                if k == 0 {
+                    let kind = match &c.shape {
+                        egui::Shape::Text(_) => "text",
+                        egui::Shape::Rect(r) if r.stroke.width > 0.0 => "rect+stroke",
+                        egui::Shape::Rect(_) => "rect",
+                        egui::Shape::LineSegment { .. } => "line",
+                        egui::Shape::Path(_) => "path",
+                        egui::Shape::Circle(_) => "circle",
+                        egui::Shape::Mesh(_) => "mesh",
+                        egui::Shape::Vec(_) => "vec",
+                        egui::Shape::Noop => "noop",
+                        _ => "other",
+                    };
+                    extra.push((kind, c.clone()));
+                }
+            }
+        }
+    });
+    let mut kinds: std::collections::BTreeMap<&str, Vec<egui::epaint::ClippedShape>> =
+        Default::default();
+    for (k, c) in extra {
+        kinds.entry(k).or_default().push(c);
+    }
+    for (k, v) in kinds {
+        regions.push((format!("layout panel, {k}"), v));
+    }
+    regions
+        .into_iter()
+        .map(|(name, shapes)| {
+            let n = shapes.len();
+            let prims = ctx.tessellate(shapes, ppp);
+            let draws = prims.len();
+            let (mut tris, mut area) = (0_usize, 0.0_f64);
+            for p in prims {
+                if let egui::epaint::Primitive::Mesh(m) = p.primitive {
+                    for t in m.indices.chunks_exact(3) {
+                        let [a, b, c] = [t[0], t[1], t[2]].map(|i| m.vertices[i as usize].pos);
+                        let cross = (b - a).x * (c - a).y - (b - a).y * (c - a).x;
+                        area += 0.5 * f64::from(cross.abs()) * f64::from(ppp * ppp);
+                        tris += 1;
+                    }
+                }
+            }
+            (format!("{name} ({draws} draw calls)"), n, tris, area)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn blocks_alternate_and_names_round_trip() {
+        let b: Vec<bool> = (0..4 * BLOCK_FRAMES).map(is_b_frame).collect();
+        assert_eq!(b.iter().filter(|&&x| x).count(), 2 * BLOCK_FRAMES);
+        assert!(!b[0] && !b[BLOCK_FRAMES - 1] && b[BLOCK_FRAMES] && !b[2 * BLOCK_FRAMES]);
+        for v in Variant::ALL {
+            assert_eq!(Variant::from_name(v.name()), Some(v));
+        }
+        assert_eq!(Variant::from_name("nothing"), None);
+    }
+
+    #[test]
+    fn the_ui_threads_cpu_time_grows_by_the_work_it_does() {
+        let a = ThreadCpu::sample();
+        // Busy for about 30 ms of CPU on this thread (a test thread, so "other").
+        let t = std::time::Instant::now();
+        let mut x = 0_u64;
+        while t.elapsed() < std::time::Duration::from_millis(30) {
+            x = std::hint::black_box(x.wrapping_add(1));
+        }
+        let d = ThreadCpu::sample().since(&a);
+        if a.0.iter().sum::<u64>() > 0 {
+            // At least a third of the wall time was spent on a CPU, even on a loaded machine.
+            assert!(d.0.iter().sum::<u64>() >= 10_000_000, "{d:?}");
+        }
+    }
+}
