@@ -16,6 +16,7 @@
 
 pub mod accuracy_view;
 pub mod app;
+pub mod candidate_map;
 pub mod commands;
 pub mod distorter_panel;
 pub mod distortion_map;
@@ -25,6 +26,8 @@ pub mod electronics_panel;
 pub mod export;
 pub mod extra_presets;
 pub mod file_dialog;
+pub mod frame_budget;
+pub mod held_out_live;
 pub mod help;
 pub mod history;
 pub mod layout_panel;

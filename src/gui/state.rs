@@ -143,6 +143,9 @@ pub struct UiState {
     pub display: DisplaySettings,
     /// Open the *Transmitter and sensor* section at the next frame (then cleared).
     pub open_transmitter_section: bool,
+    /// The map shows the optimisation candidate's accuracy while the Optimise tab is open or the
+    /// run computes (`candidate_map`); not saved.
+    pub candidate_map: bool,
 }
 
 /// How long a message stays in the status bar, seconds (errors stay until the next message).
