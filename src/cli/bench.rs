@@ -32,9 +32,10 @@ pub struct Args {
     pub tab: String,
     /// For `--gui`: measure one drawing setting side by side in the same run, the frames
     /// alternating in blocks of 20 between the workbench as it is (A) and with the setting
-    /// switched (B): no-feathering, no-ground-grid, no-map, no-view-text or opaque-view.
+    /// switched (B): no-feathering, no-ground-grid, no-map, no-view-text, opaque-view,
+    /// no-text, no-layout-panel, no-plots-panel, no-view or blank (an empty window).
     #[arg(long, value_name = "VARIANT", requires = "gui")]
-    pub compare: Option<String>,
+    pub gui_compare: Option<String>,
     /// For `--gui`: print, for one frame, what egui hands the rasteriser per panel (shapes,
     /// triangles, draw calls, pixels of triangles) and the layout panel's shapes by kind.
     #[arg(long, requires = "gui")]
@@ -307,12 +308,12 @@ fn gui_bench(args: &Args) -> Result<()> {
         );
     };
     let mut bench = DragBench::new(args.frames.max(10)).with_tab(tab);
-    if let Some(name) = &args.compare {
+    if let Some(name) = &args.gui_compare {
         use crate::gui::frame_budget::Variant;
         let Some(v) = Variant::from_name(name) else {
             let names: Vec<&str> = Variant::ALL.iter().map(|v| v.name()).collect();
             anyhow::bail!(
-                "--compare: unknown variant '{name}' (one of {})",
+                "--gui-compare: unknown variant '{name}' (one of {})",
                 names.join(", ")
             );
         };
@@ -379,7 +380,7 @@ fn gui_bench(args: &Args) -> Result<()> {
     Ok(())
 }
 
-/// `emtsim bench --gui --compare`: the A and B frames' figures side by side.
+/// `emtsim bench --gui --gui-compare`: the A and B frames' figures side by side.
 #[cfg(feature = "gui")]
 fn print_comparison(
     args: &Args,

@@ -1,4 +1,4 @@
-//! Side-by-side measurements of the frame budget (`emtsim bench --gui --compare NAME`): one
+//! Side-by-side measurements of the frame budget (`emtsim bench --gui --gui-compare NAME`): one
 //! window, one run, and the frames alternate in blocks of [`BLOCK_FRAMES`] between the
 //! workbench as it is (A) and with one drawing setting switched (B), so that the load of a shared
 //! machine weighs on both alike. Each [`Variant`] names one thing a frame spends its
@@ -38,7 +38,7 @@ pub enum Variant {
 }
 
 impl Variant {
-    /// Every variant, in the order of `--compare all`.
+    /// Every variant, in the order `emtsim bench --gui-compare`'s help lists them.
     pub const ALL: [Variant; 10] = [
         Variant::NoFeathering,
         Variant::NoGroundGrid,
