@@ -192,6 +192,8 @@ fn the_model_error_map_is_the_cores_mismatch_of_the_layouts_own_model() {
     let mut h = harness_on(small_doc(layout.clone()));
     wait_accuracy(&mut h);
     let job = h.state().accuracy.shown_job;
+    h.get_by_value("Monte-Carlo error").click(); // opens the map-mode picker
+    h.run();
     h.get_by_label("model error (dipole)").click();
     settle(&mut h);
     let app = h.state();

@@ -5,7 +5,7 @@ use super::panel_context::PanelContext;
 use super::state::MapMode;
 use egui::{RichText, Ui};
 
-/// The selectable *model error (dipole)* beside Monte-Carlo and CRLB.
+/// The *model error (dipole)* entry of the map-mode picker, beside Monte-Carlo and CRLB.
 pub fn map_mode_button_ui(_cx: &PanelContext<'_>, mode: &mut MapMode, ui: &mut Ui) {
     ui.selectable_value(mode, MapMode::ModelError, MapMode::ModelError.label())
         .on_hover_text(

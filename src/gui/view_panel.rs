@@ -132,27 +132,44 @@ fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             .on_hover_text("The error measure of the map, the histograms and the slice");
         let mut mode = shown.map_mode;
         let crlb_ok = cx.accuracy.shown.as_ref().is_some_and(|r| r.crlb.is_some());
-        ui.selectable_value(&mut mode, MapMode::MonteCarlo, MapMode::MonteCarlo.label())
-            .on_hover_text("Error of one noisy solve per pose (the paper's Table 3 experiment)");
-        ui.add_enabled_ui(crlb_ok || mode == MapMode::Crlb, |ui| {
-            ui.selectable_value(&mut mode, MapMode::Crlb, MapMode::Crlb.label())
-                .on_hover_text(
-                    "Cramér–Rao lower bound of the standard deviation at each pose (needs noise)",
-                );
-        });
         let metal_ok = cx
             .accuracy
             .shown
             .as_ref()
             .is_some_and(|r| r.distortion.is_some());
-        ui.add_enabled_ui(metal_ok || mode == MapMode::Distortion, |ui| {
-            ui.selectable_value(&mut mode, MapMode::Distortion, MapMode::Distortion.label())
-                .on_hover_text(
-                    "Error with the layout's distorters minus the error without (same noise \
-                     draw); rings mark the poses the tracker flags (needs a distorter)",
-                );
-        });
-        super::model_error_ui::map_mode_button_ui(cx, &mut mode, ui);
+        // One picker, not a row of buttons: four modes side by side overflow the toolbar of a
+        // narrow view (the labels wrapped inside their buttons).
+        let map_label = ui.label("map");
+        egui::ComboBox::from_id_salt("map-mode-picker")
+            .selected_text(mode.label())
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut mode, MapMode::MonteCarlo, MapMode::MonteCarlo.label())
+                    .on_hover_text(
+                        "Error of one noisy solve per pose (the paper's Table 3 experiment)",
+                    );
+                ui.add_enabled_ui(crlb_ok || mode == MapMode::Crlb, |ui| {
+                    ui.selectable_value(&mut mode, MapMode::Crlb, MapMode::Crlb.label())
+                        .on_hover_text(
+                            "Cramér–Rao lower bound of the standard deviation at each pose \
+                             (needs noise)",
+                        );
+                });
+                ui.add_enabled_ui(metal_ok || mode == MapMode::Distortion, |ui| {
+                    ui.selectable_value(
+                        &mut mode,
+                        MapMode::Distortion,
+                        MapMode::Distortion.label(),
+                    )
+                    .on_hover_text(
+                        "Error with the layout's distorters minus the error without (same noise \
+                         draw); rings mark the poses the tracker flags (needs a distorter)",
+                    );
+                });
+                super::model_error_ui::map_mode_button_ui(cx, &mut mode, ui);
+            })
+            .response
+            .labelled_by(map_label.id)
+            .on_hover_text("What the map shows at each pose");
         if measure != shown.measure || mode != shown.map_mode {
             cmds.push(AppCommand::SetDisplay(DisplaySettings {
                 measure,
