@@ -2,12 +2,14 @@
 //! it on the main thread until a signal) and the workbench (which runs it on a background thread
 //! through [`StreamServer`] until its *Stream* toggle is switched off).
 //!
-//! Sample k is taken at wall time `start + k/rate` (simulated time `t_first + k/rate`, which the
-//! message carries as its time stamp), passes through the simulated tracker
-//! ([`TrackerSimulation`]), and its messages are handed to the clients' queues `latency` later.
+//! Sample k belongs to wall time `start + k/rate` (simulated time `t_first + k/rate`, which the
+//! message carries as its time stamp). It is computed half a period ahead, passes through the
+//! simulated tracker ([`TrackerSimulation`]), and its messages are handed to the clients' queues
+//! at `start + k/rate + latency`.
 //! Lost samples (dropouts, failed solves) are not sent. A 5-DOF sensor is sent with the shortest
 //! rotation from z to its axis; a 6-DOF sensor with its solved rotation. The loop looks at its stop
-//! flag, and accepts new clients, at least every 20 ms.
+//! flag, and accepts new clients, at least every 20 ms. It sleeps until shortly before each
+//! deadline and spins the rest ([`wait_until`]), so that messages leave on time.
 
 use super::client_queue::Frame;
 use super::message::{TransformMessage, check_device_name};
@@ -190,6 +192,7 @@ pub fn run_stream(
         .duration_s
         .map(|d| (d / dt - 1e-9).ceil().max(1.0) as u64);
     let latency = Duration::from_secs_f64(options.latency_s);
+    let lead = Duration::from_secs_f64(dt / 2.0);
     let start = Instant::now();
     let mut pending: VecDeque<Pending> = VecDeque::new();
     let mut lateness_s: Vec<f64> = Vec::new();
@@ -219,7 +222,9 @@ pub fn run_stream(
             on_sent(&p.messages).map_err(StreamError::Record)?;
         }
         let scheduled = start + Duration::from_secs_f64(k as f64 * dt);
-        if !samples_done && scheduled <= now {
+        // A sample is computed up to `lead` before its time, so that a slow solve (one that falls
+        // back to the search) does not delay its sending: it waits in `pending` for its time.
+        if !samples_done && scheduled <= now + lead {
             let j = k % per_pass;
             if j == 0 && k > 0 {
                 tracker.reset();
@@ -267,17 +272,16 @@ pub fn run_stream(
             live.lost.store(lost, Ordering::Relaxed);
             continue;
         }
-        // Sleep until the next sample or the next sending, at most 20 ms (to see the stop flag
+        // Wait until the next sample or the next sending, at most 20 ms (to see the stop flag
         // and new clients).
-        let mut next = now + Duration::from_millis(20);
+        // Sending is timed to the spin margin; computing the next sample and polling need not be.
+        let mut wake = now + Duration::from_millis(20);
         if !samples_done {
-            next = next.min(scheduled);
+            wake = wake.min(scheduled.checked_sub(lead).unwrap_or(scheduled));
         }
-        if let Some(p) = pending.front() {
-            next = next.min(p.due);
-        }
-        if let Some(wait) = next.checked_duration_since(Instant::now()) {
-            std::thread::sleep(wait);
+        match pending.front() {
+            Some(p) if p.due <= wake => wait_until(p.due, spin_margin(dt)),
+            _ => wait_until(wake, Duration::ZERO),
         }
     }
     let wall_s = start.elapsed().as_secs_f64();
@@ -293,6 +297,30 @@ pub fn run_stream(
         stats,
         lateness_s,
     })
+}
+
+/// How long before a deadline [`wait_until`] stops sleeping and spins: 3 ms, at most a quarter
+/// of the sample period `dt_s` (so a 1 kHz stream spins at most 25 % of its time). A sleeping
+/// thread of a virtual machine can wake up a few ms late (its idle vCPU is halted). Measured on
+/// the 2-core development VM (`emtsim stream --preset b --rate-hz 40 --duration-s 10`, no
+/// clients): lateness p99 0.19 ms with the spin and the sample computed half a period ahead,
+/// against 2.3 ms before (README "emtsim stream").
+fn spin_margin(dt_s: f64) -> Duration {
+    Duration::from_secs_f64((dt_s / 4.0).min(3e-3))
+}
+
+/// Returns at `deadline` (or at once when it has passed): sleeps until `margin` before it, then
+/// spins, yielding the core between looks at the clock.
+fn wait_until(deadline: Instant, margin: Duration) {
+    if let Some(sleep) = deadline
+        .checked_sub(margin)
+        .and_then(|t| t.checked_duration_since(Instant::now()))
+    {
+        std::thread::sleep(sleep);
+    }
+    while Instant::now() < deadline {
+        std::thread::yield_now();
+    }
 }
 
 /// A virtual tracker serving on a background thread (the workbench's *Stream* toggle). The port
