@@ -285,6 +285,35 @@ pub fn distorters_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppComma
 }
 
 /// A label that turns red when the error names `field`.
+/// The x, y, z fields (mm) of distorter `k`'s centre or point, named `distorter {k} {what}x (mm)`
+/// and so on; `changed` becomes the id of a field that changed.
+fn xyz_fields_ui(
+    ui: &mut Ui,
+    v: &mut [f64],
+    k: usize,
+    what: &str,
+    bad: Option<&DistorterIssue>,
+    changed: &mut Option<egui::Id>,
+) {
+    for ((short, field), value) in [("x", "x_mm"), ("y", "y_mm"), ("z", "z_mm")]
+        .into_iter()
+        .zip(v.iter_mut())
+    {
+        field_label(ui, short, field, bad);
+        let r = number_field(
+            ui,
+            value,
+            1.0,
+            -5000.0..=5000.0,
+            &format!("distorter {k} {what}{short} (mm)"),
+            50.0,
+        );
+        if r.changed() {
+            *changed = Some(r.id);
+        }
+    }
+}
+
 fn field_label(ui: &mut Ui, text: &str, field: &str, bad: Option<&DistorterIssue>) {
     let mut t = RichText::new(text);
     if bad.is_some_and(|b| b.field == field) {
@@ -334,23 +363,7 @@ fn sphere_row_ui(
     ui.horizontal(|ui| {
         ui.label(num);
         ui.label(RichText::new("sphere").weak());
-        for (j, (short, field)) in [("x", "x_mm"), ("y", "y_mm"), ("z", "z_mm")]
-            .into_iter()
-            .enumerate()
-        {
-            field_label(ui, short, field, bad);
-            let r = number_field(
-                ui,
-                &mut v[j],
-                1.0,
-                -5000.0..=5000.0,
-                &format!("distorter {k} {short} (mm)"),
-                50.0,
-            );
-            if r.changed() {
-                changed = Some(r.id);
-            }
-        }
+        xyz_fields_ui(ui, &mut v[..3], k, "", bad, &mut changed);
         ui.label("mm");
     });
     ui.horizontal(|ui| {
@@ -429,23 +442,7 @@ fn plane_row_ui(
         ui.label(RichText::new("plane").weak()).on_hover_text(
             "A half-space of metal: the tracker is on the side its normal points to",
         );
-        for (j, (short, field)) in [("x", "x_mm"), ("y", "y_mm"), ("z", "z_mm")]
-            .into_iter()
-            .enumerate()
-        {
-            field_label(ui, short, field, bad);
-            let r = number_field(
-                ui,
-                &mut v[j],
-                1.0,
-                -5000.0..=5000.0,
-                &format!("distorter {k} point {short} (mm)"),
-                50.0,
-            );
-            if r.changed() {
-                changed = Some(r.id);
-            }
-        }
+        xyz_fields_ui(ui, &mut v[..3], k, "point ", bad, &mut changed);
         ui.label("mm");
     });
     let mut material = p.material;
