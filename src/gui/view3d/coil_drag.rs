@@ -106,6 +106,26 @@ impl CoilDrag {
         }
     }
 
+    /// One frame of the drag: the centre under the pointer at `pointer` with `constraint`, or
+    /// `None` when it cannot be met or equals `last_centre` (nothing to send). `last_centre`
+    /// becomes the new centre.
+    pub fn next_centre(
+        &self,
+        last_centre: &mut Option<Vec3>,
+        constraint: DragConstraint,
+        projector: &Projector,
+        pointer: egui::Pos2,
+        forward: Vec3,
+    ) -> Option<Vec3> {
+        let axis = self.axis_for(constraint, projector, pointer);
+        let c = self.centre_for(&projector.ray(pointer), forward, axis)?;
+        if *last_centre == Some(c) {
+            return None;
+        }
+        *last_centre = Some(c);
+        Some(c)
+    }
+
     /// Resolves a [`DragConstraint`] to an axis (or none for the view plane) for the pointer
     /// now at `pointer`.
     pub fn axis_for(

@@ -39,7 +39,7 @@ pub use renderer::{
 };
 
 use coil_drag::{CoilDrag, RotateDrag, WheelRotation, angles_from_axis, round_to_micrometre};
-use picking::{HandleSphere, Ray, pick};
+use picking::{HandleSphere, pick};
 
 /// Everything the view shows: rebuilt by the app when the layout or the results change.
 /// Plain data; the view keeps no reference to it between frames.
@@ -785,12 +785,13 @@ impl View3d {
                     } else {
                         let constraint = constraint_from_input(ui);
                         self.constraint_shown = Some(constraint);
-                        let axis = drag.axis_for(constraint, &projector, pointer);
-                        let ray: Ray = projector.ray(pointer);
-                        if let Some(c) = drag.centre_for(&ray, self.camera.forward(), axis)
-                            && *last_centre != Some(c)
-                        {
-                            *last_centre = Some(c);
+                        if let Some(c) = drag.next_centre(
+                            last_centre,
+                            constraint,
+                            &projector,
+                            pointer,
+                            self.camera.forward(),
+                        ) {
                             events.push(ViewEvent::MoveCoil {
                                 index: drag.index,
                                 centre_m: round_to_micrometre(c),
@@ -804,12 +805,13 @@ impl View3d {
                     } else {
                         let constraint = constraint_from_input(ui);
                         self.constraint_shown = Some(constraint);
-                        let axis = drag.axis_for(constraint, &projector, pointer);
-                        let ray: Ray = projector.ray(pointer);
-                        if let Some(c) = drag.centre_for(&ray, self.camera.forward(), axis)
-                            && *last_centre != Some(c)
-                        {
-                            *last_centre = Some(c);
+                        if let Some(c) = drag.next_centre(
+                            last_centre,
+                            constraint,
+                            &projector,
+                            pointer,
+                            self.camera.forward(),
+                        ) {
                             events.push(ViewEvent::MoveDistorter {
                                 index: drag.index,
                                 centre_m: round_to_micrometre(c),
