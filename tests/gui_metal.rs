@@ -5,6 +5,9 @@
 
 #![cfg(feature = "gui")]
 
+mod gui_common;
+use gui_common::mouse_drag;
+
 use egui::{Key, Modifiers};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -208,33 +211,6 @@ fn the_distortion_map_is_the_cores_error_difference_and_flagged_points_are_ringe
         "{hover}"
     );
     h.get_by_label_contains("poses flagged; errors > 1 mm:");
-}
-
-fn mouse_drag(
-    h: &mut Harness<'static, WorkbenchApp>,
-    from: egui::Pos2,
-    to: egui::Pos2,
-    steps: usize,
-) {
-    let press = |h: &mut Harness<'static, WorkbenchApp>, pos, pressed| {
-        h.event(egui::Event::PointerButton {
-            pos,
-            button: egui::PointerButton::Primary,
-            pressed,
-            modifiers: Modifiers::NONE,
-        })
-    };
-    h.hover_at(from);
-    h.step();
-    press(h, from, true);
-    h.step();
-    for k in 1..=steps {
-        h.hover_at(from + (to - from) * (k as f32 / steps as f32));
-        h.step();
-    }
-    press(h, to, false);
-    h.step();
-    h.step();
 }
 
 #[test]

@@ -4,6 +4,9 @@
 
 #![cfg(feature = "gui")]
 
+mod gui_common;
+use gui_common::mouse_drag;
+
 use egui::{Key, Modifiers};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -392,33 +395,6 @@ fn the_last_coil_row_is_selectable_over_its_whole_height() {
 }
 
 /// Presses the primary button at `from`, moves to `to` in `steps` frames, releases.
-fn mouse_drag(
-    h: &mut Harness<'static, WorkbenchApp>,
-    from: egui::Pos2,
-    to: egui::Pos2,
-    steps: usize,
-) {
-    let press = |h: &mut Harness<'static, WorkbenchApp>, pos, pressed| {
-        h.event(egui::Event::PointerButton {
-            pos,
-            button: egui::PointerButton::Primary,
-            pressed,
-            modifiers: Modifiers::NONE,
-        })
-    };
-    h.hover_at(from);
-    h.step();
-    press(h, from, true);
-    h.step();
-    for k in 1..=steps {
-        h.hover_at(from + (to - from) * (k as f32 / steps as f32));
-        h.step();
-    }
-    press(h, to, false);
-    h.step();
-    h.step();
-}
-
 /// The app with coil `index` of preset b selected, seen from `view`.
 fn app_looking_at(
     index: usize,
