@@ -41,13 +41,8 @@ fn one_solve(c: &mut Criterion) {
         b.iter(|| {
             j = (j + 1) % 726;
             black_box(
-                solve_with_retries(
-                    sweep.model(),
-                    &measured[j],
-                    &sweep.volume.poses[j],
-                    sweep.options,
-                )
-                .unwrap(),
+                solve_with_retries(sweep.model(), &measured[j], &sweep.pose(j), sweep.options)
+                    .unwrap(),
             )
         })
     });

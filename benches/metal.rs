@@ -29,6 +29,18 @@ fn plane() -> Distorter {
     })
 }
 
+/// A second, smaller sphere on the other side (brass-like conductivity): with [`sphere`] the
+/// metal of instruments near the volume, which distorts without defeating the fit (no solve of
+/// the paper's 726 poses fails at −100 dBW).
+fn second_sphere() -> Distorter {
+    Distorter::Sphere(SphereDistorter {
+        centre: DVec3::new(-0.2, 0.125, 0.1),
+        radius_m: 0.015,
+        conductivity_s_per_m: 1.4e6,
+        relative_permeability: 1.0,
+    })
+}
+
 fn layout_with(d: Vec<Distorter>) -> Layout {
     let mut l = preset("b").unwrap();
     l.distorters = d;
@@ -75,6 +87,9 @@ fn map_two_distorters(c: &mut Criterion) {
         .unwrap();
     for (name, d) in [
         ("map_726_undistorted_1core", vec![]),
+        ("map_726_two_spheres_1core", vec![sphere(), second_sphere()]),
+        // A perfect conductor 100 mm under the coils: the fit fails at 725 of the 726 poses and
+        // each tries all of its retry starts (the worst case, README "Speed").
         ("map_726_two_distorters_1core", vec![sphere(), plane()]),
     ] {
         let sweep = AccuracySweep::new(
@@ -116,7 +131,19 @@ fn chain(c: &mut Criterion) {
                 ..base.clone()
             },
         ),
-        // With an ADC every window is sampled.
+        // A 16-bit ADC over ±0.25 V: one step is 7.6 µV, below the 10 µV of white noise per
+        // sample, so the quantiser is dithered and the fast path draws the fit directly.
+        (
+            "chain_5000_adc16_dithered_mains",
+            Electronics {
+                adc_bits: Some(16),
+                adc_range_v: Some(0.25),
+                mains_hz: Some(50.0),
+                mains_amplitude_v: 1e-4,
+                ..base.clone()
+            },
+        ),
+        // Over ±2 V a step is 61 µV, six times the noise: not dithered, every window is sampled.
         (
             "chain_5000_adc16_mains",
             Electronics {

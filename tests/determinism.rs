@@ -4,6 +4,7 @@ mod common;
 
 use assert_cmd::Command;
 use emtsim::sim::presets::preset;
+use emtsim::sim::test_volume::GridSpec;
 use emtsim::sim::{AccuracySweep, NoiseModel, TestVolume};
 
 fn sweep_bits(threads: usize, seed: u64) -> Vec<u64> {
@@ -28,6 +29,31 @@ fn sweep_bits(threads: usize, seed: u64) -> Vec<u64> {
             })
             .collect()
     })
+}
+
+/// `AccuracySweep::over_grid` computes each true pose when it solves it instead of holding the
+/// list: the per-pose results and the summary-only sweep must equal those of the listed volume
+/// bit for bit (and the summary-only sweep the full one's summary).
+#[test]
+fn a_grid_sweep_without_its_pose_list_gives_the_same_results() {
+    let grid = GridSpec::from_ranges(
+        [-200.0, -150.0, 60.0],
+        [200.0, 150.0, 460.0],
+        [80.0, 75.0, 100.0],
+    )
+    .unwrap();
+    let layout = preset("b").unwrap();
+    let noise = NoiseModel::Dbw(-110.0);
+    let listed =
+        AccuracySweep::new(&layout, TestVolume::grid_with_sweep("g", grid), noise, 3).unwrap();
+    let lazy = AccuracySweep::over_grid(&layout, grid, noise, 3).unwrap();
+    assert_eq!(lazy.len(), grid.len());
+    let a = listed.run().unwrap();
+    let b = lazy.run().unwrap();
+    assert_eq!(a.poses, b.poses);
+    assert_eq!(a.summary, b.summary);
+    let summary_only = lazy.run_summary_with_progress(|_, _| true).unwrap();
+    assert_eq!(summary_only, a.summary);
 }
 
 #[test]

@@ -280,3 +280,74 @@ fn adc_clipping_is_an_error() {
         "{err}"
     );
 }
+
+/// A layout whose 12-bit ADC over ±`range_v` sees white noise of `sigma_in_steps` steps per sample.
+fn adc_layout(sigma_in_steps: f64, range_v: f64) -> Layout {
+    let step = 2.0 * range_v / 4096.0;
+    // σ = density · √(f_s/2), f_s = 50 kHz.
+    let mut l = fdm_layout(sigma_in_steps * step / 25_000f64.sqrt());
+    let e = l.electronics.as_mut().unwrap();
+    e.adc_bits = Some(12);
+    e.adc_range_v = Some(range_v);
+    l
+}
+
+/// With the noise at one ADC step the quantiser is dithered: `apply` draws the window's fit
+/// directly with the noise `σ² + Δ²/12` (measurement_chain.rs, "Dithered ADC fast path"); it
+/// must have the sampled window's distribution. 3000 windows of each path: each variance ratio
+/// has a relative SE of about 3.7 %, their mean over the 16 amplitudes (uncorrelated for integer
+/// cycles) about 0.9 %, so 3.5 % is 4 SE — while leaving out the quantisation's Δ²/12 would move
+/// the mean ratio by 8.3 %. The fast path's variances are also checked against the formula.
+#[test]
+fn the_dithered_adc_fast_path_has_the_sampled_windows_distribution() {
+    let l = adc_layout(1.0, 1.0);
+    let chain = MeasurementChain::new(&l).unwrap().unwrap();
+    let sampled = chain_covariance(&chain, true, 21, 3000);
+    let fast = chain_covariance(&chain, false, 22, 3000);
+    let mean_ratio = (0..16).map(|a| fast[a * 17] / sampled[a * 17]).sum::<f64>() / 16.0;
+    assert!(
+        (mean_ratio - 1.0).abs() < 0.035,
+        "mean variance ratio {mean_ratio}"
+    );
+    // For integer cycles (AᵀA)⁻¹ = (2/N) I: each amplitude's variance is (σ² + Δ²/12)·2/N.
+    let step = 2.0 / 4096.0;
+    let predicted = (step * step + step * step / 12.0) * 2.0 / 500.0;
+    let mean_sampled = (0..16).map(|a| sampled[a * 17]).sum::<f64>() / 16.0;
+    let r = mean_sampled / predicted;
+    assert!(
+        (r - 1.0).abs() < 0.035,
+        "sampled variance / (σ² + Δ²/12)·2/N = {r}"
+    );
+}
+
+/// The fast path is only for a dithered quantiser whose window cannot clip: with less noise than
+/// a step, or a signal whose peak bound comes near the range, `apply` samples the window —
+/// the same numbers as `apply_sampled` from the same stream.
+#[test]
+fn an_undithered_or_near_range_adc_window_is_sampled() {
+    for (sigma_steps, range_v) in [(0.2, 1.0), (1.0, 0.15)] {
+        let chain = MeasurementChain::new(&adc_layout(sigma_steps, range_v))
+            .unwrap()
+            .unwrap();
+        let u0: Vec<f64> = (0..8).map(|i| 0.01 * (i as f64 - 3.5)).collect();
+        let q0: Vec<f64> = (0..8).map(|i| 0.003 * (i as f64 * 0.7).sin()).collect();
+        let run = |sampled: bool| {
+            let (mut u, mut q) = (u0.clone(), q0.clone());
+            let mut rng = NoiseModel::stream(5, 3);
+            let mut sc = Default::default();
+            if sampled {
+                chain
+                    .apply_sampled(&mut u, &mut q, &mut rng, &mut sc)
+                    .unwrap();
+            } else {
+                chain.apply(&mut u, &mut q, &mut rng, &mut sc).unwrap();
+            }
+            (u, q)
+        };
+        assert_eq!(
+            run(false),
+            run(true),
+            "σ = {sigma_steps} steps, range {range_v} V"
+        );
+    }
+}

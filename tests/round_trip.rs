@@ -40,7 +40,8 @@ fn every_preset_recovers_its_726_poses_noise_free() {
         .unwrap();
         let result = sweep.run().unwrap();
         let mut worst = (0.0f64, 0.0f64);
-        for (p, truth) in result.poses.iter().zip(&sweep.volume.poses) {
+        for (j, p) in result.poses.iter().enumerate() {
+            let truth = &sweep.pose(j);
             let (e_mm, e_deg) = errors_mm_deg(truth, &p.solve.pose);
             worst = (worst.0.max(e_mm), worst.1.max(e_deg));
             assert!(

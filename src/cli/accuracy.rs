@@ -63,17 +63,18 @@ pub fn run(args: &Args) -> Result<()> {
     }
     // The 1-based line of each pose of a --poses file, for an error about one pose.
     let mut lines = Vec::new();
-    let volume = match (&args.poses, &args.grid) {
+    let sweep = match (&args.poses, &args.grid) {
         (Some(path), _) => {
             let (l, poses) = read_poses_with_lines(path)?.into_iter().unzip();
             lines = l;
-            TestVolume::from_poses(&path.display().to_string(), poses)
+            let volume = TestVolume::from_poses(&path.display().to_string(), poses);
+            AccuracySweep::new(&layout, volume, noise, args.seed)?
         }
-        (None, Some(g)) => TestVolume::grid_with_sweep("user grid", parse_grid(g)?),
-        (None, None) => TestVolume::paper(),
+        // A grid's poses are computed as they are solved, not held (10⁶ poses: 40 MB less).
+        (None, Some(g)) => AccuracySweep::over_grid(&layout, parse_grid(g)?, noise, args.seed)?,
+        (None, None) => AccuracySweep::new(&layout, TestVolume::paper(), noise, args.seed)?,
     };
-    let n = volume.len();
-    let sweep = AccuracySweep::new(&layout, volume, noise, args.seed)?;
+    let n = sweep.len();
     let bar = progress_bar(n as u64, "accuracy");
     let report = |done: usize, _| {
         bar.set_position(done as u64);

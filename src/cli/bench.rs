@@ -74,7 +74,7 @@ pub fn run(args: &Args) -> Result<()> {
     let layout = preset("b")?;
     let sweep = AccuracySweep::new(&layout, TestVolume::paper(), NoiseModel::Dbw(-100.0), 1)?;
     let model = ForwardModel::new(&layout)?;
-    let measured: Vec<Vec<f64>> = (0..sweep.volume.len())
+    let measured: Vec<Vec<f64>> = (0..sweep.len())
         .map(|j| sweep.measured(j))
         .collect::<Result<_, _>>()?;
 
@@ -88,7 +88,7 @@ pub fn run(args: &Args) -> Result<()> {
             black_box(solve_with_retries(
                 &model,
                 u,
-                &sweep.volume.poses[j],
+                &sweep.pose(j),
                 sweep.options,
             )?);
             per_solve.push(t.elapsed().as_secs_f64());
@@ -102,12 +102,12 @@ pub fn run(args: &Args) -> Result<()> {
     let reps = 200;
     let t = Instant::now();
     for _ in 0..reps {
-        for p in &sweep.volume.poses {
-            model.voltages(p, &mut out)?;
+        for j in 0..sweep.len() {
+            model.voltages(&sweep.pose(j), &mut out)?;
             black_box(&out);
         }
     }
-    let evals = (reps * sweep.volume.len() * model.n_coils()) as f64;
+    let evals = (reps * sweep.len() * model.n_coils()) as f64;
     let evals_per_s = evals / t.elapsed().as_secs_f64();
 
     // The 726-pose sweep on one thread, per pose (best of 5), against the mean solve.
@@ -117,7 +117,7 @@ pub fn run(args: &Args) -> Result<()> {
             Ok(())
         })
     })??;
-    let sweep_us = sweep_s / sweep.volume.len() as f64 * 1e6;
+    let sweep_us = sweep_s / sweep.len() as f64 * 1e6;
 
     // `solve` without --init at -100 dBW, one thread, the first 100 paper poses.
     let search = GlobalSearch::default();

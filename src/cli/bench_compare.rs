@@ -152,7 +152,7 @@ pub fn compare(
     rows.push(("search_grid_scan_x20", old, new));
 
     // The 726-pose sweep, all threads: chunks of 128 poses joined between chunks, against one loop.
-    let n = sweep.volume.len();
+    let n = sweep.len();
     let old = best_of_3(|| {
         let mut out = Vec::with_capacity(n);
         let mut start = 0;

@@ -4,7 +4,9 @@
 //! Poses run in one parallel loop with rayon (progress from an atomic counter). Each pose draws
 //! its noise from its own stream ([`NoiseModel::stream`]) and results are stored by pose index, so
 //! they are identical for a seed whatever the thread count. Without per-pose output,
-//! [`AccuracySweep::run_summary_with_progress`] keeps only the three errors of each pose.
+//! [`AccuracySweep::run_summary_with_progress`] keeps only the three errors of each pose, and a
+//! sweep over a grid ([`AccuracySweep::over_grid`]) computes each true pose when it solves it
+//! instead of holding the list: 24 bytes a pose in all (10⁶ poses in about 30 MB, README "Speed").
 
 use super::channel_buf::ChannelBuf;
 use super::error::{Result, SimError};
@@ -15,7 +17,7 @@ use super::measurement_simulator::MeasurementSimulator;
 use super::noise::NoiseModel;
 use super::pose::Pose;
 use super::pose_solver::{SolveReport, SolverOptions, solve_with_retries};
-use super::test_volume::TestVolume;
+use super::test_volume::{GridSpec, TestVolume};
 use rayon::prelude::*;
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -59,6 +61,16 @@ impl SweepResult {
     }
 }
 
+/// Where a sweep's true poses come from.
+#[derive(Clone, Debug)]
+enum PoseSource {
+    /// The poses of a test volume.
+    Volume(TestVolume),
+    /// The poses of [`TestVolume::grid_with_sweep`] on this grid, each computed when it is solved
+    /// ([`TestVolume::sweep_pose`]): the same poses without their list.
+    GridSweep(GridSpec),
+}
+
 /// A configured accuracy sweep.
 #[derive(Clone, Debug)]
 pub struct AccuracySweep {
@@ -66,7 +78,7 @@ pub struct AccuracySweep {
     /// The true system: distorters and measurement chain of the layout, if any.
     simulator: MeasurementSimulator,
     /// The true sensor poses.
-    pub volume: TestVolume,
+    poses: PoseSource,
     /// The noise added to the simulated measurement.
     pub noise: NoiseModel,
     /// The seed of the noise streams.
@@ -79,6 +91,27 @@ impl AccuracySweep {
     /// A sweep of `layout` over `volume`. Errors: an invalid layout, a noise level outside
     /// [`super::valid_range::NOISE_DBW`].
     pub fn new(layout: &Layout, volume: TestVolume, noise: NoiseModel, seed: u64) -> Result<Self> {
+        Self::with_poses(layout, PoseSource::Volume(volume), noise, seed)
+    }
+
+    /// The sweep of [`Self::new`] over `TestVolume::grid_with_sweep(_, grid)`, with each true pose
+    /// computed when it is solved rather than held: the same results, bit for bit, without the
+    /// 40 bytes a pose of the list (for the summary-only sweeps of millions of poses).
+    pub fn over_grid(
+        layout: &Layout,
+        grid: GridSpec,
+        noise: NoiseModel,
+        seed: u64,
+    ) -> Result<Self> {
+        Self::with_poses(layout, PoseSource::GridSweep(grid), noise, seed)
+    }
+
+    fn with_poses(
+        layout: &Layout,
+        poses: PoseSource,
+        noise: NoiseModel,
+        seed: u64,
+    ) -> Result<Self> {
         // With a measurement chain the noise comes from the chain (the sentinel level of
         // `measurement_simulator::CHAIN_NOISE`), not from a user's dBW.
         if let Some(db) = noise.dbw()
@@ -91,10 +124,31 @@ impl AccuracySweep {
             model: ForwardModel::new(layout)?,
             options: SolverOptions::for_noise_sigma(simulator.solver_sigma_v()),
             simulator,
-            volume,
+            poses,
             noise,
             seed,
         })
+    }
+
+    /// Number of true poses.
+    pub fn len(&self) -> usize {
+        match &self.poses {
+            PoseSource::Volume(v) => v.len(),
+            PoseSource::GridSweep(g) => g.len(),
+        }
+    }
+
+    /// True when the sweep has no pose.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// True pose `j` (`j < len()`).
+    pub fn pose(&self, j: usize) -> Pose {
+        match &self.poses {
+            PoseSource::Volume(v) => v.poses[j],
+            PoseSource::GridSweep(g) => TestVolume::sweep_pose(g, j),
+        }
     }
 
     /// The forward model of the layout.
@@ -118,14 +172,14 @@ impl AccuracySweep {
     /// [`Self::measured`] into `u` (one value per channel), without allocating where the
     /// measurement allows it ([`MeasurementSimulator::measure_in_phase`]).
     pub fn measured_into(&self, j: usize, u: &mut [f64]) -> Result<()> {
-        let pose = &self.volume.poses[j];
+        let pose = self.pose(j);
         self.simulator
-            .measure_in_phase(self.noise, self.seed, pose, j as u64, u)
+            .measure_in_phase(self.noise, self.seed, &pose, j as u64, u)
     }
 
     /// The result at pose `j`.
     pub fn run_pose(&self, j: usize) -> Result<PoseResult> {
-        let truth = self.volume.poses[j];
+        let truth = self.pose(j);
         let mut measured = ChannelBuf::<f64>::new(self.model.n_coils());
         self.measured_into(j, &mut measured)?;
         let solve = solve_with_retries(&self.model, &measured, &truth, self.options)?;
@@ -143,9 +197,7 @@ impl AccuracySweep {
 
     /// The whole sweep.
     pub fn run(&self) -> Result<SweepResult> {
-        Ok(SweepResult::from_poses(
-            self.run_range(0..self.volume.len())?,
-        ))
+        Ok(SweepResult::from_poses(self.run_range(0..self.len())?))
     }
 
     /// The whole sweep in one parallel loop; `progress(done, total)` is called on the calling
@@ -156,7 +208,7 @@ impl AccuracySweep {
         &self,
         progress: impl FnMut(usize, usize) -> bool,
     ) -> Result<SweepResult> {
-        let n = self.volume.len();
+        let n = self.len();
         let poses = with_progress(n, progress, |done, cancel| {
             (0..n)
                 .into_par_iter()
@@ -181,7 +233,7 @@ impl AccuracySweep {
         &self,
         progress: impl FnMut(usize, usize) -> bool,
     ) -> Result<ErrorSummary> {
-        let n = self.volume.len();
+        let n = self.len();
         let mut columns = ErrorColumns::zeroed(n);
         let failed = AtomicUsize::new(0);
         with_progress(n, progress, |done, cancel| {

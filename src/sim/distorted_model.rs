@@ -159,19 +159,8 @@ impl DistortedModel {
         self.direct.voltages_at(position, axis, in_phase)?;
         quadrature.iter_mut().for_each(|q| *q = 0.0);
         let n = self.n_coils();
-        let mut stack = [0.0f64; 32];
-        let mut heap = Vec::new();
-        let buf: &mut [f64] = if n <= stack.len() {
-            &mut stack[..n]
-        } else {
-            heap.resize(n, 0.0);
-            &mut heap
-        };
         for image in &self.images {
-            image.voltages_at(position, axis, buf)?;
-            for (u, v) in in_phase.iter_mut().zip(buf.iter()) {
-                *u += v;
-            }
+            image.add_voltages_at(position, axis, in_phase)?;
         }
         for s in &self.spheres {
             let d = position - s.centre;

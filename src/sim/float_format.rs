@@ -10,8 +10,68 @@
 //! `tests/float_format.rs`; the speed in `benches/core.rs` (`csv_format`).
 
 /// Appends `v` as `format!("{v}")` would write it.
+///
+/// The common cases are laid out straight from Ryū's text, whose form is known: without an
+/// exponent (`1e-5 ≤ |v| < 1e16`) it is `Display`'s already but for a trailing `.0`; with one,
+/// `d[.ddd]e[-]x` has its digits in one piece. Only a value that can be an exact tie
+/// ([`may_be_tie`]) goes the general way, which re-reads the digits ([`push_f64_general`]).
 #[inline]
 pub fn push_f64(out: &mut Vec<u8>, v: f64) {
+    if !v.is_finite() || may_be_tie(v) {
+        return push_f64_general(out, v);
+    }
+    let mut buf = ryu::Buffer::new();
+    let s = buf.format_finite(v).as_bytes();
+    let len = s.len();
+    // The exponent is at most `e-324`: its `e` is among the last five bytes.
+    let e_at = (2..=5.min(len - 1))
+        .map(|k| len - k)
+        .find(|&i| s[i] == b'e');
+    let Some(e_at) = e_at else {
+        out.extend_from_slice(s.strip_suffix(b".0").unwrap_or(s));
+        return;
+    };
+    let exp = parse_exp(&s[e_at + 1..]);
+    let (neg, mant) = match s[0] {
+        b'-' => (true, &s[1..e_at]),
+        _ => (false, &s[..e_at]),
+    };
+    if neg {
+        out.push(b'-');
+    }
+    // `mant` is `d` or `d.ddd` with d ≠ 0: value = d.ddd × 10^exp.
+    let lead = mant[0];
+    let rest = if mant.len() > 2 { &mant[2..] } else { &[][..] };
+    if exp < 0 {
+        out.extend_from_slice(b"0.");
+        out.extend(std::iter::repeat_n(b'0', (-exp - 1) as usize));
+        out.push(lead);
+        out.extend_from_slice(rest);
+    } else {
+        // Ryū uses an exponent from 1e16 up: more places than digits, so no decimal point.
+        out.push(lead);
+        out.extend_from_slice(rest);
+        out.extend(std::iter::repeat_n(b'0', exp as usize - rest.len()));
+    }
+}
+
+/// Whether `v` can be an exact tie between two shortest digit strings, where Ryū and `Display`
+/// round differently ([`round_ties_up`]): only `v = M·2^e2` (M odd) with `−27 ≤ e2 < 0`.
+#[inline]
+fn may_be_tie(v: f64) -> bool {
+    let bits = v.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i32;
+    let frac = bits & ((1u64 << 52) - 1);
+    let (m, e2) = if biased == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1u64 << 52), biased - 1075)
+    };
+    m != 0 && (-27..0).contains(&(e2 + m.trailing_zeros() as i32))
+}
+
+/// [`push_f64`] for every value: Ryū's digits re-read and laid out, ties rounded as `Display`.
+fn push_f64_general(out: &mut Vec<u8>, v: f64) {
     if !v.is_finite() {
         out.extend_from_slice(if v.is_nan() {
             b"NaN"

@@ -152,17 +152,42 @@ impl ForwardModel {
 
     /// Voltages (V) of all channels for a sensor at `position` (m) with unit axis `axis`.
     pub fn voltages_at(&self, position: DVec3, axis: DVec3, out: &mut [f64]) -> Result<()> {
+        self.each_voltage(position, axis, out, |o, u| *o = u)
+    }
+
+    /// Adds the voltages (V) of [`Self::voltages_at`] to `out`: the distorted model sums a
+    /// plane's image channels into the direct ones this way, without a buffer and a second pass
+    /// (benches/metal.rs `forward_plane_8ch`).
+    pub fn add_voltages_at(&self, position: DVec3, axis: DVec3, out: &mut [f64]) -> Result<()> {
+        self.each_voltage(position, axis, out, |o, u| *o += u)
+    }
+
+    /// Calls `put(out_i, U_i)` for every channel (eq. 3, or the channel's field model).
+    #[inline(always)]
+    fn each_voltage(
+        &self,
+        position: DVec3,
+        axis: DVec3,
+        out: &mut [f64],
+        put: impl Fn(&mut f64, f64),
+    ) -> Result<()> {
         debug_assert_eq!(out.len(), self.channels.len());
         for (i, o) in out.iter_mut().enumerate() {
             let ch = &self.channels[i];
             if let Some(f) = &ch.field {
-                *o = ch.volts_per_tesla * axis.dot(self.model_field(i, f, position)?);
+                put(
+                    o,
+                    ch.volts_per_tesla * axis.dot(self.model_field(i, f, position)?),
+                );
                 continue;
             }
             let (d, r2) = self.offset(i, position)?;
             let inv_r2 = 1.0 / r2;
             let inv_r3 = inv_r2 * inv_r2.sqrt();
-            *o = inv_r3 * (3.0 * axis.dot(d) * ch.k.dot(d) * inv_r2 - axis.dot(ch.k));
+            put(
+                o,
+                inv_r3 * (3.0 * axis.dot(d) * ch.k.dot(d) * inv_r2 - axis.dot(ch.k)),
+            );
         }
         Ok(())
     }

@@ -22,7 +22,22 @@
 //! the Cholesky factor of that covariance and projects the mains through a precomputed 2K × 6
 //! matrix (about 1 µs a pose instead of ~40 µs at N = 5000), the same distribution as sampling
 //! the window (checked in tests/measurement_chain.rs against [`MeasurementChain::apply_sampled`]);
-//! with an ADC the quantisation is not linear and the window is sampled.
+//! with an ADC the quantisation is not linear, and the window is sampled — except where the
+//! white noise dithers the quantiser (below).
+//!
+//! **Dithered ADC fast path.** When the white noise per sample is at least one ADC step
+//! (`σ ≥ Δ`), the quantisation error `e_n = Q(x_n) − x_n` of `x_n = s_n + w_n` is, given the clean
+//! signal, independent from sample to sample, of mean `O(Δ e^{−2π²σ²/Δ²})` and uncorrelated with
+//! `w_n` to the same order, and of variance `Δ²/12` (Widrow's quantisation theorem for a Gaussian
+//! input; Widrow & Kollár, *Quantization Noise*, 2008, ch. 11): at `σ = Δ` these terms are below
+//! `3·10⁻⁹` of the moments. The window then fits the clean amplitudes plus noise of covariance
+//! `(σ² + Δ²/12)(AᵀA)⁻¹` plus the projected mains, so [`MeasurementChain::apply`] draws them as
+//! on the linear path (its higher cumulants are those of a sum over the N samples, Gaussian to
+//! `O(1/N)`). Clipping is still decided exactly: the fast path is taken only when the clean
+//! signal's peak bound `Σ_k √(U_k² + Q_k²)` plus the mains' `Σ_h A/h` plus `8σ` stays within the
+//! range (a sample beyond `8σ` has probability `1.2·10⁻¹⁵`); otherwise the window is sampled. With
+//! less noise than a step the quantiser is not dithered (its error follows the signal) and every
+//! window is sampled (checked in tests/measurement_chain.rs; cost in benches/metal.rs `chain_*`).
 //!
 //! Multiplexing: every coil at its own `frequency_hz` is frequency division (FDM, one window for
 //! all, update rate `f_s/N`); all coils at one frequency is time division (TDM, one window per
@@ -152,15 +167,22 @@ pub struct MeasurementChain {
     bins: usize,
     /// Row n: `cos ω_k t_n, sin ω_k t_n` for every fitted frequency k (N × 2·bins, row-major).
     basis: Vec<f64>,
+    /// `basis` transposed (2·bins × N): a sampled window's clean signal is summed one column at
+    /// a time over all samples (vectorised), in the order of a row's dot product.
+    basis_t: Vec<f64>,
     /// `(AᵀA)⁻¹` (2·bins × 2·bins, row-major).
     normal_inverse: Vec<f64>,
-    /// Mains tables per harmonic h: row n `cos, sin` of `2π h f_m t_n` (N × 6), if mains.
+    /// Mains tables per harmonic h: `cos, sin` of `2π h f_m t_n`, transposed (6 × N: row 2h the
+    /// cosines, 2h + 1 the sines over the samples), if mains.
     mains: Option<Vec<f64>>,
     /// Lower Cholesky factor of `σ² (AᵀA)⁻¹` (2·bins × 2·bins, row-major): the fitted white
     /// noise of the linear path.
     noise_factor: Vec<f64>,
     /// `(AᵀA)⁻¹ Aᵀ T_mains` (2·bins × 6, row-major), if mains: the fitted mains of the linear path.
     mains_projection: Option<Vec<f64>>,
+    /// With an ADC dithered by the white noise (`σ ≥ Δ`): `noise_factor` scaled by
+    /// `√(1 + Δ²/(12σ²))`, the factor of `(σ² + Δ²/12)(AᵀA)⁻¹` (module documentation).
+    dithered_factor: Option<Vec<f64>>,
     warnings: Vec<String>,
     amplitude_sigma_v: f64,
 }
@@ -169,6 +191,7 @@ pub struct MeasurementChain {
 #[derive(Clone, Debug, Default)]
 pub struct ChainScratch {
     signal: Vec<f64>,
+    mains: Vec<f64>,
     coef: Vec<f64>,
     proj: Vec<f64>,
 }
@@ -277,6 +300,14 @@ impl MeasurementChain {
             }
             t6
         });
+        let transpose = |table: &[f64], cols: usize| -> Vec<f64> {
+            let rows = table.len() / cols;
+            (0..cols)
+                .flat_map(|c| (0..rows).map(move |r| table[r * cols + c]))
+                .collect()
+        };
+        let basis_t = transpose(&basis, m);
+        let mains_t = mains.as_deref().map(|t6| transpose(t6, 6));
         let sigma = e.sample_sigma_v();
         let noise_factor = if sigma > 0.0 {
             let cov = &inverse * (sigma * sigma);
@@ -304,6 +335,10 @@ impl MeasurementChain {
         let worst = (0..bins)
             .map(|b| normal_inverse[2 * b * m + 2 * b])
             .fold(0.0f64, f64::max);
+        let dithered_factor = e.adc_step_v().filter(|&step| sigma >= step).map(|step| {
+            let scale = (1.0 + step * step / (12.0 * sigma * sigma)).sqrt();
+            noise_factor.iter().map(|l| l * scale).collect()
+        });
         Ok(Some(Self {
             amplitude_sigma_v: sigma * worst.sqrt(),
             electronics: e,
@@ -311,10 +346,12 @@ impl MeasurementChain {
             n_coils: k,
             bins,
             basis,
+            basis_t,
             normal_inverse,
-            mains,
+            mains: mains_t,
             noise_factor,
             mains_projection,
+            dithered_factor,
             warnings,
         }))
     }
@@ -365,8 +402,9 @@ impl MeasurementChain {
     }
 
     /// The chain's measurement of the clean amplitudes `in_phase`, `quadrature`, in place, with
-    /// noise drawn from `rng`: the linear path without an ADC, the sampled window with one (see
-    /// the module documentation). Errors when a sample clips the ADC.
+    /// noise drawn from `rng`: the linear path without an ADC or with a dithered one whose window
+    /// cannot clip, the sampled window otherwise (see the module documentation). Errors when a
+    /// sample clips the ADC.
     pub fn apply(
         &self,
         in_phase: &mut [f64],
@@ -374,13 +412,38 @@ impl MeasurementChain {
         rng: &mut impl Rng,
         scratch: &mut ChainScratch,
     ) -> Result<()> {
-        if self.electronics.adc_step_v().is_some() {
-            return self.apply_sampled(in_phase, quadrature, rng, scratch);
-        }
+        let factor = match (self.electronics.adc_step_v(), &self.dithered_factor) {
+            (None, _) => &self.noise_factor,
+            (Some(_), Some(f)) => f,
+            (Some(_), None) => return self.apply_sampled(in_phase, quadrature, rng, scratch),
+        };
         self.each_window(in_phase, quadrature, |u, q| {
-            self.window_linear(u, q, rng, scratch);
+            if self.electronics.adc_step_v().is_some() && !self.cannot_clip(u, q) {
+                return self.window(u, q, rng, scratch);
+            }
+            self.window_linear(u, q, factor, rng, scratch);
             Ok(())
         })
+    }
+
+    /// Whether no sample of a window with these clean amplitudes can reach the ADC range: the
+    /// signal's peak bound `Σ √(U² + Q²)`, the mains' `Σ A/h` and `8σ` of white noise within it.
+    fn cannot_clip(&self, in_phase: &[f64], quadrature: &[f64]) -> bool {
+        let e = &self.electronics;
+        let Some(range) = e.adc_range_v else {
+            return true;
+        };
+        let signal: f64 = in_phase
+            .iter()
+            .zip(quadrature)
+            .map(|(u, q)| u.hypot(*q))
+            .sum();
+        let mains = if self.mains.is_some() {
+            e.mains_amplitude_v * (1.0 + 0.5 + 1.0 / 3.0)
+        } else {
+            0.0
+        };
+        signal + mains + 8.0 * e.sample_sigma_v() <= range
     }
 
     /// [`Self::apply`] by sampling every window and demodulating it, whatever the chain (the path
@@ -429,11 +492,13 @@ impl MeasurementChain {
     }
 
     /// One window by the linear path: the fitted coefficients are the clean ones plus
-    /// `L z` (z standard normal, `L Lᵀ = σ² (AᵀA)⁻¹`) plus the projected mains.
+    /// `L z` (z standard normal, `L` = `factor`: `L Lᵀ = σ² (AᵀA)⁻¹`, or with the dithered
+    /// quantiser's `Δ²/12` added to σ²) plus the projected mains.
     fn window_linear(
         &self,
         in_phase: &mut [f64],
         quadrature: &mut [f64],
+        factor: &[f64],
         rng: &mut impl Rng,
         sc: &mut ChainScratch,
     ) {
@@ -447,7 +512,7 @@ impl MeasurementChain {
             sc.coef.push(-*q);
         }
         for (r, c) in sc.coef.iter_mut().enumerate() {
-            let row = &self.noise_factor[r * m..r * m + r + 1];
+            let row = &factor[r * m..r * m + r + 1];
             *c += row.iter().zip(&sc.proj).map(|(l, z)| l * z).sum::<f64>();
         }
         if let Some(p) = &self.mains_projection {
@@ -482,24 +547,39 @@ impl MeasurementChain {
             sc.coef.push(*u);
             sc.coef.push(-*q);
         }
+        // The clean signal s_n = Σ_k c_k A_nk, one column k at a time over the samples (the
+        // products added in the order of k, as a dot product of row n would), then the white
+        // noise in sample order, then the mains Σ_h w_h T_hn.
+        sc.signal.clear();
         sc.signal.resize(n, 0.0);
+        for (col, &c) in self.basis_t.chunks_exact(n).zip(&sc.coef) {
+            for (s, a) in sc.signal.iter_mut().zip(col) {
+                *s += a * c;
+            }
+        }
         let sigma = e.sample_sigma_v();
-        for (s, row) in sc.signal.iter_mut().zip(self.basis.chunks_exact(m)) {
-            let clean: f64 = row.iter().zip(&sc.coef).map(|(a, c)| a * c).sum();
+        for s in sc.signal.iter_mut() {
             let z: f64 = StandardNormal.sample(rng);
-            *s = clean + sigma * z;
+            *s += sigma * z;
         }
         if let Some(t6) = &self.mains {
             let w = self.mains_weights(rng);
-            for (s, row) in sc.signal.iter_mut().zip(t6.chunks_exact(6)) {
-                *s += row.iter().zip(&w).map(|(a, c)| a * c).sum::<f64>();
+            sc.mains.clear();
+            sc.mains.resize(n, 0.0);
+            for (col, &c) in t6.chunks_exact(n).zip(&w) {
+                for (v, a) in sc.mains.iter_mut().zip(col) {
+                    *v += a * c;
+                }
+            }
+            for (s, v) in sc.signal.iter_mut().zip(&sc.mains) {
+                *s += v;
             }
         }
         if let (Some(step), Some(range)) = (e.adc_step_v(), e.adc_range_v) {
             let mut peak = 0.0f64;
             for s in sc.signal.iter_mut() {
                 peak = peak.max(s.abs());
-                *s = (*s / step).round() * step;
+                *s = round_half_away(*s / step) * step;
             }
             if peak > range {
                 return Err(SimError::invalid(
@@ -524,5 +604,59 @@ impl MeasurementChain {
             *q = -row_s.iter().zip(&sc.proj).map(|(a, p)| a * p).sum::<f64>();
         }
         Ok(())
+    }
+}
+
+/// `x.round()` (to the nearest integer, halves away from zero) without a call to libm's `round`,
+/// which baseline x86-64 has no instruction for: adding and subtracting 2⁵² rounds `|x| < 2⁵²`
+/// to the nearest integer with halves to even, exactly; a half rounded down to even is then moved
+/// up. Larger `|x|` are integers already.
+#[inline]
+fn round_half_away(x: f64) -> f64 {
+    const TWO52: f64 = 4_503_599_627_370_496.0;
+    let a = x.abs();
+    if a >= TWO52 {
+        return x;
+    }
+    let mut r = (a + TWO52) - TWO52;
+    if r - a == -0.5 {
+        r += 1.0;
+    }
+    r.copysign(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::round_half_away;
+
+    #[test]
+    fn round_half_away_equals_round() {
+        let mut v = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            -2.5,
+            0.49999999999999994,
+        ];
+        v.extend([
+            4503599627370495.5,
+            -4503599627370495.5,
+            4503599627370497.0,
+            1e300,
+            -7.5e15,
+        ]);
+        let mut x = 0.123_f64;
+        for _ in 0..10_000 {
+            x = (x * 3.7 + 0.61).fract();
+            v.push((x - 0.5) * 1e4);
+            v.push((x * 2e4).round() + 0.5);
+        }
+        for &x in &v {
+            assert_eq!(round_half_away(x).to_bits(), x.round().to_bits(), "{x}");
+        }
     }
 }

@@ -110,18 +110,21 @@ impl TestVolume {
 
     /// A grid whose orientation sweeps like the paper's: φ = θ = −180° + j·360°/n.
     pub fn grid_with_sweep(name: &str, grid: GridSpec) -> Self {
-        let n = grid.len();
-        let poses = (0..n)
-            .map(|j| {
-                let a = (-180.0 + j as f64 * 360.0 / n as f64).to_radians();
-                Pose::new(grid.position(j), a, a)
-            })
+        let poses = (0..grid.len())
+            .map(|j| Self::sweep_pose(&grid, j))
             .collect();
         Self {
             name: name.into(),
             poses,
             grid: Some(grid),
         }
+    }
+
+    /// Pose `j` of [`Self::grid_with_sweep`] on `grid`: at grid point j, φ = θ = −180° + j·360°/n
+    /// (n points).
+    pub fn sweep_pose(grid: &GridSpec, j: usize) -> Pose {
+        let a = (-180.0 + j as f64 * 360.0 / grid.len() as f64).to_radians();
+        Pose::new(grid.position(j), a, a)
     }
 
     /// The optimiser's 2178 poses: the 726 positions with the sensor along z (φ=0, θ=0), along x
