@@ -131,19 +131,21 @@ fn chain(c: &mut Criterion) {
                 ..base.clone()
             },
         ),
-        // A 16-bit ADC over ±0.25 V: one step is 7.6 µV, below the 10 µV of white noise per
-        // sample, so the quantiser is dithered and the fast path draws the fit directly.
+        // A 24-bit ADC over ±2 V (the sigma-delta converters of trackers): one step is 0.24 µV,
+        // far below the 10 µV of white noise per sample, so the quantiser is dithered and the
+        // fast path draws the fit directly.
         (
-            "chain_5000_adc16_dithered_mains",
+            "chain_5000_adc24_dithered_mains",
             Electronics {
-                adc_bits: Some(16),
-                adc_range_v: Some(0.25),
+                adc_bits: Some(24),
+                adc_range_v: Some(2.0),
                 mains_hz: Some(50.0),
                 mains_amplitude_v: 1e-4,
                 ..base.clone()
             },
         ),
-        // Over ±2 V a step is 61 µV, six times the noise: not dithered, every window is sampled.
+        // 16 bits over ±2 V: a step is 61 µV, six times the noise: not dithered, every window is
+        // sampled.
         (
             "chain_5000_adc16_mains",
             Electronics {

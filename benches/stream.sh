@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Benchmark of `emtsim stream` (README "emtsim stream"): the stream pinned to one core with four
 # clients (Python, on the other core) that read every message and time its arrival.
-#   benches/stream.sh RATE_HZ DURATION_S [EMTSIM]
+#   benches/stream.sh RATE_HZ DURATION_S [EMTSIM] [STREAM OPTIONS, e.g. --no-realtime]
 # Prints the stream's JSON summary (send_lateness_ms: hand-over to the clients' queues against
 # the schedule) and, per client, the messages received and the arrival jitter: arrival minus
 # (first arrival + k/rate), after removing its mean, as RMS and max |.| in ms.
 set -euo pipefail
-rate=${1:-40}; dur=${2:-10}; bin=${3:-target/release/emtsim}
+rate=${1:-40}; dur=${2:-10}; bin=${3:-target/release/emtsim}; extra=(${4:-})
 log=$(mktemp)
-taskset -c 0 "$bin" stream --preset b --port 0 --rate-hz "$rate" --duration-s "$dur" \
+taskset -c 0 "$bin" stream --preset b --port 0 --rate-hz "$rate" --duration-s "$dur" "${extra[@]}" \
   2>"$log" >"$log.json" &
 pid=$!
 for _ in $(seq 100); do grep -q '127.0.0.1:' "$log" && break; sleep 0.05; done

@@ -84,6 +84,11 @@ pub struct Args {
     /// Stop after this many seconds.
     #[arg(long, value_name = "S")]
     pub duration_s: Option<f64>,
+    /// Do not ask for real-time scheduling (SCHED_FIFO, granted to root or with CAP_SYS_NICE),
+    /// which otherwise keeps the sending times within a fraction of a millisecond when the
+    /// machine is busy.
+    #[arg(long)]
+    pub no_realtime: bool,
 }
 
 /// Header of the `--record` file.
@@ -166,6 +171,7 @@ pub fn run(args: &Args) -> Result<()> {
         repeat: args.repeat,
         latency_s: args.latency_ms * 1e-3,
         duration_s: args.duration_s,
+        realtime: !args.no_realtime,
     };
     let live = StreamLive::default();
     let mut on_sent = |sent: &[TransformMessage]| -> std::io::Result<()> {
@@ -208,7 +214,14 @@ pub fn run(args: &Args) -> Result<()> {
         wall_s,
         stats,
         lateness_s,
+        realtime,
     } = summary;
+    if !realtime && !args.no_realtime {
+        eprintln!(
+            "emtsim stream: note: real-time scheduling (SCHED_FIFO) was not granted (root or \
+             CAP_SYS_NICE gives it); on a busy machine messages may leave a few ms late"
+        );
+    }
     let ms = |v: f64| json_num(v * 1e3);
     let mean = if lateness_s.is_empty() {
         f64::NAN
@@ -231,6 +244,7 @@ pub fn run(args: &Args) -> Result<()> {
         "clients_accepted": stats.accepted,
         "clients_disconnected": stats.disconnected,
         "dropped_frames": stats.dropped_frames,
+        "realtime": realtime,
         "send_lateness_ms": {
             "mean": ms(mean), "median": ms(q(0.5)), "p99": ms(q(0.99)),
             "max": ms(lateness_s.last().copied().unwrap_or(f64::NAN)),

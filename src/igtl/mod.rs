@@ -11,6 +11,7 @@
 //! - [`client_queue`], [`server`]: the TCP side: one writer thread per client with a bounded
 //!   queue that drops the oldest message, so that a stalled client never holds up the others.
 //!
+//! - [`realtime`]: `SCHED_FIFO` for the sending thread, where the system grants it.
 //! - [`stream_server`]: the sending loop shared by `emtsim stream` and the workbench's *Stream*
 //!   toggle ([`stream_server::StreamServer`]: the loop on a background thread).
 //!
@@ -18,6 +19,7 @@
 
 pub mod client_queue;
 pub mod message;
+pub mod realtime;
 pub mod server;
 pub mod shortest_rotation;
 pub mod stream_server;

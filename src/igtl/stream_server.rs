@@ -9,7 +9,8 @@
 //! Lost samples (dropouts, failed solves) are not sent. A 5-DOF sensor is sent with the shortest
 //! rotation from z to its axis; a 6-DOF sensor with its solved rotation. The loop looks at its stop
 //! flag, and accepts new clients, at least every 20 ms. It sleeps until shortly before each
-//! deadline and spins the rest ([`wait_until`]), so that messages leave on time.
+//! deadline and spins the rest ([`wait_until`]), so that messages leave on time, and asks for
+//! real-time scheduling first ([`super::realtime`], where the system grants it).
 
 use super::client_queue::Frame;
 use super::message::{TransformMessage, check_device_name};
@@ -41,10 +42,14 @@ pub struct StreamOptions {
     /// Stop after this many seconds (`None`: at the end of the trajectory, or never with
     /// `repeat`).
     pub duration_s: Option<f64>,
+    /// Ask for `SCHED_FIFO` for the sending thread ([`super::realtime`]); refused, the stream
+    /// runs in the normal class ([`StreamSummary::realtime`] says which).
+    pub realtime: bool,
 }
 
 impl Default for StreamOptions {
-    /// 40 Hz (an NDI Aurora), device `Sensor`, looping, no latency, no end.
+    /// 40 Hz (an NDI Aurora), device `Sensor`, looping, no latency, no end, real-time scheduling
+    /// asked for.
     fn default() -> Self {
         Self {
             rate_hz: 40.0,
@@ -53,6 +58,7 @@ impl Default for StreamOptions {
             repeat: true,
             latency_s: 0.0,
             duration_s: None,
+            realtime: true,
         }
     }
 }
@@ -162,6 +168,8 @@ pub struct StreamSummary {
     pub stats: ServerStats,
     /// How late each sending was against its schedule, s, sorted ascending.
     pub lateness_s: Vec<f64>,
+    /// Whether the sending thread ran with real-time scheduling.
+    pub realtime: bool,
 }
 
 /// Messages of one sample waiting for their sending time.
@@ -184,6 +192,8 @@ pub fn run_stream(
     on_sent: &mut dyn FnMut(&[TransformMessage]) -> std::io::Result<()>,
 ) -> Result<StreamSummary, StreamError> {
     options.validate()?;
+    let realtime = options.realtime
+        && super::realtime::raise_to_realtime(super::realtime::STREAM_PRIORITY).is_ok();
     let dt = 1.0 / options.rate_hz;
     let t_first = trajectory.start_s();
     let span = trajectory.end_s() - t_first;
@@ -280,7 +290,7 @@ pub fn run_stream(
             wake = wake.min(scheduled.checked_sub(lead).unwrap_or(scheduled));
         }
         match pending.front() {
-            Some(p) if p.due <= wake => wait_until(p.due, spin_margin(dt)),
+            Some(p) if p.due <= wake => wait_until(p.due, spin_margin(dt, realtime)),
             _ => wait_until(wake, Duration::ZERO),
         }
     }
@@ -296,17 +306,20 @@ pub fn run_stream(
         wall_s,
         stats,
         lateness_s,
+        realtime,
     })
 }
 
-/// How long before a deadline [`wait_until`] stops sleeping and spins: 3 ms, at most a quarter
-/// of the sample period `dt_s` (so a 1 kHz stream spins at most 25 % of its time). A sleeping
-/// thread of a virtual machine can wake up a few ms late (its idle vCPU is halted). Measured on
-/// the 2-core development VM (`emtsim stream --preset b --rate-hz 40 --duration-s 10`, no
-/// clients): lateness p99 0.19 ms with the spin and the sample computed half a period ahead,
-/// against 2.3 ms before (README "emtsim stream").
-fn spin_margin(dt_s: f64) -> Duration {
-    Duration::from_secs_f64((dt_s / 4.0).min(3e-3))
+/// How long before a deadline [`wait_until`] stops sleeping and spins: 3 ms in the normal class,
+/// 0.5 ms with real-time scheduling (whose wake-ups are late by 0.1 ms at p99 on the VM, see
+/// [`super::realtime`]), at most a quarter of the sample period `dt_s` (so a 1 kHz stream spins
+/// at most 25 % of its time). A sleeping thread of a virtual machine can wake up a few ms late
+/// (its idle vCPU is halted). Measured on the 2-core development VM (`emtsim stream --preset b
+/// --rate-hz 40 --duration-s 10`, no clients, normal class): lateness p99 0.19 ms with the spin
+/// and the sample computed half a period ahead, against 2.3 ms before (README "emtsim stream").
+fn spin_margin(dt_s: f64, realtime: bool) -> Duration {
+    let margin = if realtime { 0.5e-3 } else { 3e-3 };
+    Duration::from_secs_f64((dt_s / 4.0).min(margin))
 }
 
 /// Returns at `deadline` (or at once when it has passed): sleeps until `margin` before it, then
