@@ -23,7 +23,8 @@ pub fn raise_to_realtime(priority: i32) -> std::io::Result<()> {
         };
         // SAFETY: `pthread_self()` is the calling thread, always valid; `param` lives across the
         // call, which only reads it.
-        let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
+        let rc =
+            unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
         if rc == 0 {
             Ok(())
         } else {
@@ -47,7 +48,8 @@ pub fn is_realtime() -> bool {
         let mut policy = 0;
         let mut param = libc::sched_param { sched_priority: 0 };
         // SAFETY: as above; both out-pointers point to live locals.
-        let rc = unsafe { libc::pthread_getschedparam(libc::pthread_self(), &mut policy, &mut param) };
+        let rc =
+            unsafe { libc::pthread_getschedparam(libc::pthread_self(), &mut policy, &mut param) };
         rc == 0 && policy == libc::SCHED_FIFO
     }
     #[cfg(not(target_os = "linux"))]

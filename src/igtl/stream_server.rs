@@ -290,7 +290,7 @@ pub fn run_stream(
             wake = wake.min(scheduled.checked_sub(lead).unwrap_or(scheduled));
         }
         match pending.front() {
-            Some(p) if p.due <= wake => wait_until(p.due, spin_margin(dt, realtime)),
+            Some(p) if p.due <= wake => wait_until(p.due, spin_margin(dt)),
             _ => wait_until(wake, Duration::ZERO),
         }
     }
@@ -310,16 +310,16 @@ pub fn run_stream(
     })
 }
 
-/// How long before a deadline [`wait_until`] stops sleeping and spins: 3 ms in the normal class,
-/// 0.5 ms with real-time scheduling (whose wake-ups are late by 0.1 ms at p99 on the VM, see
-/// [`super::realtime`]), at most a quarter of the sample period `dt_s` (so a 1 kHz stream spins
-/// at most 25 % of its time). A sleeping thread of a virtual machine can wake up a few ms late
-/// (its idle vCPU is halted). Measured on the 2-core development VM (`emtsim stream --preset b
-/// --rate-hz 40 --duration-s 10`, no clients, normal class): lateness p99 0.19 ms with the spin
-/// and the sample computed half a period ahead, against 2.3 ms before (README "emtsim stream").
-fn spin_margin(dt_s: f64, realtime: bool) -> Duration {
-    let margin = if realtime { 0.5e-3 } else { 3e-3 };
-    Duration::from_secs_f64((dt_s / 4.0).min(margin))
+/// How long before a deadline [`wait_until`] stops sleeping and spins: 3 ms, at most a quarter
+/// of the sample period `dt_s` (so a 1 kHz stream spins at most 25 % of its time). A sleeping
+/// thread of a virtual machine can wake up a few ms late (its idle vCPU is halted, or the core
+/// runs kernel code that cannot be preempted); a spinning real-time thread is not preempted by
+/// the machine's other work at all. Measured on the 2-core development VM (`emtsim stream
+/// --preset b --rate-hz 40 --duration-s 10`, no clients, normal class): lateness p99 0.19 ms
+/// with the spin and the sample computed half a period ahead, against 2.3 ms before; with
+/// four clients and builds on both cores, README "emtsim stream".
+fn spin_margin(dt_s: f64) -> Duration {
+    Duration::from_secs_f64((dt_s / 4.0).min(3e-3))
 }
 
 /// Returns at `deadline` (or at once when it has passed): sleeps until `margin` before it, then

@@ -29,7 +29,7 @@
 //! (`σ ≥ Δ`), the quantisation error `e_n = Q(x_n) − x_n` of `x_n = s_n + w_n` is, given the clean
 //! signal, independent from sample to sample, of mean `O(Δ e^{−2π²σ²/Δ²})` and uncorrelated with
 //! `w_n` to the same order, and of variance `Δ²/12` (Widrow's quantisation theorem for a Gaussian
-//! input; Widrow & Kollár, *Quantization Noise*, 2008, ch. 11): at `σ = Δ` these terms are below
+//! input; Widrow & Kollár, *Quantization Noise*, 2008, chs. 4 and 11): at `σ = Δ` these terms are below
 //! `3·10⁻⁹` of the moments. The window then fits the clean amplitudes plus noise of covariance
 //! `(σ² + Δ²/12)(AᵀA)⁻¹` plus the projected mains, so [`MeasurementChain::apply`] draws them as
 //! on the linear path (its higher cumulants are those of a sum over the N samples, Gaussian to
