@@ -15,64 +15,17 @@
 //! tenth of the length from a turn) the turns are summed exactly. The result matches the exact sum
 //! of turns to better than 1e-11 of |B| (test `solenoid_quadrature_matches_sum_of_turns`).
 
+use super::discrete_gauss::{DiscreteRule, bernstein_rho, pick_rule, rules_below};
 use super::loop_field::LoopFilament;
 use glam::{DMat3, DVec3};
-use nalgebra::{Complex, DMatrix, SymmetricEigen};
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex, OnceLock};
+use nalgebra::Complex;
+use std::sync::Arc;
 
 /// The node counts available; a point that needs more is summed exactly.
 const NODE_COUNTS: [usize; 10] = [2, 3, 4, 6, 8, 12, 16, 24, 32, 48];
 
 /// `ln(1e14)`: the error target of the quadrature is `ρ_B^(−2M) ≤ 1e-14`.
 const LN_TARGET: f64 = 32.236_191_301_916_64;
-
-/// One Gauss rule for the discrete measure on `k = 0…n−1`: nodes (fractional turn indices) and
-/// weights (summing to n).
-#[derive(Debug)]
-struct DiscreteRule {
-    nodes: Vec<f64>,
-    weights: Vec<f64>,
-}
-
-/// The M-point Gauss rule of the uniform discrete measure on n points (M ≤ n), cached.
-fn discrete_rule(n: usize, m: usize) -> Arc<DiscreteRule> {
-    type Rules = HashMap<(usize, usize), Arc<DiscreteRule>>;
-    static CACHE: OnceLock<Mutex<Rules>> = OnceLock::new();
-    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
-    if let Some(r) = cache.lock().ok().and_then(|c| c.get(&(n, m)).cloned()) {
-        return r;
-    }
-    // Monic discrete Chebyshev polynomials on 0…n−1: α_j = (n−1)/2,
-    // β_j = j² (n² − j²) / (4 (4j² − 1)); β_0 = n, the total mass.
-    let nf = n as f64;
-    let mut jac = DMatrix::<f64>::zeros(m, m);
-    for j in 0..m {
-        jac[(j, j)] = 0.5 * (nf - 1.0);
-        if j + 1 < m {
-            let k = (j + 1) as f64;
-            let beta = k * k * (nf * nf - k * k) / (4.0 * (4.0 * k * k - 1.0));
-            jac[(j, j + 1)] = beta.sqrt();
-            jac[(j + 1, j)] = beta.sqrt();
-        }
-    }
-    let eig = SymmetricEigen::new(jac);
-    let mut pairs: Vec<(f64, f64)> = (0..m)
-        .map(|i| {
-            let v0 = eig.eigenvectors[(0, i)];
-            (eig.eigenvalues[i], nf * v0 * v0)
-        })
-        .collect();
-    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let rule = Arc::new(DiscreteRule {
-        nodes: pairs.iter().map(|p| p.0).collect(),
-        weights: pairs.iter().map(|p| p.1).collect(),
-    });
-    if let Ok(mut c) = cache.lock() {
-        c.insert((n, m), rule.clone());
-    }
-    rule
-}
 
 /// One layer of turns: its radius, its turns' axial offsets, and its quadrature rules.
 #[derive(Debug, Clone)]
@@ -108,11 +61,7 @@ impl Solenoid {
         let layers = layers.max(1);
         let n = (turns / layers).max(1);
         let dz = height_m / n as f64;
-        let rules: Vec<Arc<DiscreteRule>> = NODE_COUNTS
-            .iter()
-            .filter(|&&m| m < n)
-            .map(|&m| discrete_rule(n, m))
-            .collect();
+        let rules = rules_below(n, &NODE_COUNTS);
         let layers = (0..layers)
             .map(|l| Layer {
                 filament: LoopFilament {
@@ -164,16 +113,7 @@ impl Solenoid {
         let rho = (p.x * p.x + p.y * p.y).sqrt();
         // The field as a function of the turn offset z' is singular at z' = z ± i|ρ − R|.
         let t = Complex::new(p.z, (rho - layer.filament.radius_m).abs()) / half_length.max(1e-12);
-        let w = (t * t - 1.0).sqrt();
-        let rb = (t + w).norm().max((t - w).norm());
-        if rb <= 1.0 + 1e-12 {
-            return None;
-        }
-        let need = LN_TARGET / (2.0 * rb.ln());
-        layer
-            .rules
-            .iter()
-            .position(|r| r.nodes.len() as f64 >= need)
+        pick_rule(&layer.rules, bernstein_rho(t), LN_TARGET)
     }
 
     /// Flux density (T) at `p` (m, the winding's frame). `None` within 1 µm of a turn.
@@ -248,27 +188,6 @@ impl Solenoid {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn discrete_rule_sums_polynomials_exactly() {
-        let n = 207;
-        for m in [2usize, 6, 16, 48] {
-            let r = discrete_rule(n, m);
-            for deg in 0..(2 * m).min(12) {
-                let exact: f64 = (0..n).map(|k| (k as f64 / n as f64).powi(deg as i32)).sum();
-                let quad: f64 = r
-                    .nodes
-                    .iter()
-                    .zip(&r.weights)
-                    .map(|(t, w)| w * (t / n as f64).powi(deg as i32))
-                    .sum();
-                assert!(
-                    (quad - exact).abs() <= 1e-11 * exact,
-                    "m {m} deg {deg}: {quad} vs {exact}"
-                );
-            }
-        }
-    }
 
     #[test]
     fn solenoid_quadrature_matches_sum_of_turns() {

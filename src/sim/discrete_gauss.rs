@@ -1,0 +1,127 @@
+//! Gauss quadrature for the uniform discrete measure on `t = 0…n−1`: sums `Σ_t f(t)` of a smooth
+//! `f` with a few evaluations at fractional `t` (used by [`super::solenoid`] over the turns of a
+//! layer and by [`super::segment_family`] over the turns of a spiral).
+//!
+//! The M-point rule's nodes are the zeros of the M-th discrete Chebyshev (Gram) polynomial on
+//! `0…n−1` and its weights the first components of the eigenvectors of its Jacobi matrix
+//! (Golub–Welsch; recurrence `α_j = (n−1)/2`, `β_j = j² (n² − j²)/(4 (4j² − 1))`). It sums every
+//! polynomial of degree < 2M exactly, so for an `f` analytic inside the Bernstein ellipse of
+//! parameter ρ_B about `[0, n−1]` its error falls like `ρ_B^(−2M)` (Gautschi, *Orthogonal
+//! Polynomials*, 2004, §1.4). The callers pick M from a lower bound of ρ_B at each field point.
+
+use nalgebra::{Complex, DMatrix, SymmetricEigen};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// One Gauss rule for the discrete measure on `k = 0…n−1`: nodes (fractional indices, sorted)
+/// and weights (summing to n).
+#[derive(Debug)]
+pub struct DiscreteRule {
+    /// The nodes, fractional indices in `(0, n−1)`.
+    pub nodes: Vec<f64>,
+    /// The weights, positive, summing to n.
+    pub weights: Vec<f64>,
+}
+
+/// The M-point Gauss rule of the uniform discrete measure on n points (M ≤ n), cached for the
+/// process (the solenoid and spiral models build a handful of `(n, M)` pairs).
+pub fn discrete_rule(n: usize, m: usize) -> Arc<DiscreteRule> {
+    type Rules = HashMap<(usize, usize), Arc<DiscreteRule>>;
+    static CACHE: OnceLock<Mutex<Rules>> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(r) = cache.lock().ok().and_then(|c| c.get(&(n, m)).cloned()) {
+        return r;
+    }
+    // Monic discrete Chebyshev polynomials on 0…n−1: α_j = (n−1)/2,
+    // β_j = j² (n² − j²) / (4 (4j² − 1)); β_0 = n, the total mass.
+    let nf = n as f64;
+    let mut jac = DMatrix::<f64>::zeros(m, m);
+    for j in 0..m {
+        jac[(j, j)] = 0.5 * (nf - 1.0);
+        if j + 1 < m {
+            let k = (j + 1) as f64;
+            let beta = k * k * (nf * nf - k * k) / (4.0 * (4.0 * k * k - 1.0));
+            jac[(j, j + 1)] = beta.sqrt();
+            jac[(j + 1, j)] = beta.sqrt();
+        }
+    }
+    let eig = SymmetricEigen::new(jac);
+    let mut pairs: Vec<(f64, f64)> = (0..m)
+        .map(|i| {
+            let v0 = eig.eigenvectors[(0, i)];
+            (eig.eigenvalues[i], nf * v0 * v0)
+        })
+        .collect();
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let rule = Arc::new(DiscreteRule {
+        nodes: pairs.iter().map(|p| p.0).collect(),
+        weights: pairs.iter().map(|p| p.1).collect(),
+    });
+    if let Ok(mut c) = cache.lock() {
+        c.insert((n, m), rule.clone());
+    }
+    rule
+}
+
+/// The rules with the node counts of `counts` that are below `n` (a rule with M ≥ n is no
+/// cheaper than the exact sum), in the order of `counts`.
+pub fn rules_below(n: usize, counts: &[usize]) -> Vec<Arc<DiscreteRule>> {
+    counts
+        .iter()
+        .filter(|&&m| m < n)
+        .map(|&m| discrete_rule(n, m))
+        .collect()
+}
+
+/// The Bernstein-ellipse parameter `ρ_B = |τ ± √(τ² − 1)|` (the larger) of a complex point `τ`
+/// relative to the interval `[−1, 1]`: the sum of the semi-axes of the ellipse with foci ±1
+/// through `τ`; 1 on the interval.
+pub fn bernstein_rho(tau: Complex<f64>) -> f64 {
+    let w = (tau * tau - 1.0).sqrt();
+    (tau + w).norm().max((tau - w).norm())
+}
+
+/// The index into `rules` (ascending node counts) of the first rule whose estimated error
+/// `ρ_B^(−2M)` is below `e^(−ln_target)`, or `None` (sum exactly) when none is, `rho_b ≤ 1` or
+/// `rho_b` is NaN.
+pub fn pick_rule(rules: &[Arc<DiscreteRule>], rho_b: f64, ln_target: f64) -> Option<usize> {
+    if rules.is_empty() || rho_b.partial_cmp(&(1.0 + 1e-12)) != Some(std::cmp::Ordering::Greater)
+    {
+        return None;
+    }
+    let need = ln_target / (2.0 * rho_b.ln());
+    rules.iter().position(|r| r.nodes.len() as f64 >= need)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn discrete_rule_sums_polynomials_exactly() {
+        let n = 207;
+        for m in [2usize, 6, 16, 48] {
+            let r = discrete_rule(n, m);
+            for deg in 0..(2 * m).min(12) {
+                let exact: f64 = (0..n).map(|k| (k as f64 / n as f64).powi(deg as i32)).sum();
+                let quad: f64 = r
+                    .nodes
+                    .iter()
+                    .zip(&r.weights)
+                    .map(|(t, w)| w * (t / n as f64).powi(deg as i32))
+                    .sum();
+                assert!(
+                    (quad - exact).abs() <= 1e-11 * exact,
+                    "m {m} deg {deg}: {quad} vs {exact}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn bernstein_rho_of_simple_points() {
+        assert!((bernstein_rho(Complex::new(0.0, 0.75)) - 2.0).abs() < 1e-15);
+        assert!((bernstein_rho(Complex::new(1.25, 0.0)) - 2.0).abs() < 1e-15);
+        assert!(pick_rule(&rules_below(24, &[2, 4]), 1.0, 30.0).is_none());
+    }
+}
