@@ -16,6 +16,11 @@
 //! `r2 = P − B`, `B = μ0 I/(4π) · (r1 × r2)(|r1| + |r2|) / (|r1| |r2| (|r1| |r2| + r1·r2))`, which
 //! is exact, stable far away and zero on the segment's extension; singular on the segment itself
 //! (`None` within [`MIN_WIRE_DISTANCE_M`]).
+//!
+//! [`polyline_field`] and [`polyline_field_and_gradient`] are the exact sums over every segment
+//! (one square root per vertex: neighbouring segments share their vertex's distance); the coil
+//! model sums the track's repeating turns by quadrature instead ([`super::segment_family`]),
+//! checked against these.
 
 use super::constants::MU0_OVER_4PI;
 use super::field_model::CoilGeometry;
@@ -77,25 +82,44 @@ pub fn polyline_vector_area(vertices: &[DVec3]) -> DVec3 {
     vertices.windows(2).map(|w| w[0].cross(w[1])).sum::<DVec3>() * 0.5
 }
 
-/// Field (T) of straight filaments along `vertices` (m) carrying `current_a` at `p`.
-/// `None` within 1 µm of a filament.
+/// Field (T) of straight filaments along `vertices` (m) carrying `current_a` at `p`: the exact
+/// sum over every segment. `None` within 1 µm of a filament.
 pub fn polyline_field(vertices: &[DVec3], current_a: f64, p: DVec3) -> Option<DVec3> {
+    let b = polyline_sum(vertices.len(), |k| vertices[k], p)?;
+    Some(b * (MU0_OVER_4PI * current_a))
+}
+
+/// `Σ_k (r1 × r2)(a + c)/(a c (a c + r1·r2))` over the segments of the polyline of `count`
+/// vertices `vertex(0…count−1)` at `p` (`r1 = p − v_k`, `r2 = p − v_{k+1}`, `a = |r1|`,
+/// `c = |r2|`): the field per `μ0 I/(4π)`, in m⁻¹. Neighbouring segments share their vertex's
+/// distance, so each vertex costs one square root. `None` within 1 µm of a segment.
+#[inline]
+pub(crate) fn polyline_sum(
+    count: usize,
+    vertex: impl Fn(usize) -> DVec3,
+    p: DVec3,
+) -> Option<DVec3> {
     let mut b = DVec3::ZERO;
-    for w in vertices.windows(2) {
-        let r1 = p - w[0];
-        let r2 = p - w[1];
-        let a = r1.length();
+    if count < 2 {
+        return Some(b);
+    }
+    let mut r1 = p - vertex(0);
+    let mut a = r1.length();
+    for k in 1..count {
+        let r2 = p - vertex(k);
         let c = r2.length();
         let q = a * c + r1.dot(r2);
         let v = r1.cross(r2);
-        if on_segment(w[1] - w[0], r1, v, a, c) {
+        if on_segment(r1 - r2, r1, v, a, c) {
             return None;
         }
         if q > 0.0 {
             b += v * ((a + c) / (a * c * q));
         }
+        r1 = r2;
+        a = c;
     }
-    Some(b * (MU0_OVER_4PI * current_a))
+    Some(b)
 }
 
 /// Whether a point at `r1 = P − A` is within 1 µm of the segment `l = B − A`.
@@ -111,52 +135,68 @@ fn on_segment(l: DVec3, r1: DVec3, cross: DVec3, a: f64, c: f64) -> bool {
     t > 0.0 && t < l2 && cross.length_squared() < eps * eps * l2
 }
 
-/// Field (T) and gradient `∂B_a/∂x_b` (T/m) of the polyline at `p`. `None` within 1 µm of a
-/// filament. With `f = (a + c)/(a c q)`, `a = |r1|`, `c = |r2|`, `q = a c + r1·r2`:
-/// `∂B/∂P = K (f [L]× + v ⊗ ∇f)`, `L = B − A`, `v = r1 × r2`,
+/// Field (T) and gradient `∂B_a/∂x_b` (T/m) of the polyline at `p`: the exact sum over every
+/// segment. `None` within 1 µm of a filament. With `f = (a + c)/(a c q)`, `a = |r1|`,
+/// `c = |r2|`, `q = a c + r1·r2`: `∂B/∂P = K (f [L]× + v ⊗ ∇f)`, `L = B − A`, `v = r1 × r2`,
 /// `∇f = f [(r̂1 + r̂2)/(a + c) − r1/a² − r2/c² − (c r̂1 + a r̂2 + r1 + r2)/q]`.
 pub fn polyline_field_and_gradient(
     vertices: &[DVec3],
     current_a: f64,
     p: DVec3,
 ) -> Option<(DVec3, DMat3)> {
+    let (b, g) = polyline_sum_and_gradient(vertices.len(), |k| vertices[k], p)?;
+    let k = MU0_OVER_4PI * current_a;
+    Some((b * k, g * k))
+}
+
+/// [`polyline_sum`] and its gradient (m⁻², per `μ0 I/(4π)`), one square root per vertex.
+#[inline]
+pub(crate) fn polyline_sum_and_gradient(
+    count: usize,
+    vertex: impl Fn(usize) -> DVec3,
+    p: DVec3,
+) -> Option<(DVec3, DMat3)> {
     let mut b = DVec3::ZERO;
     let mut g = DMat3::ZERO;
-    for w in vertices.windows(2) {
-        let l = w[1] - w[0];
-        let r1 = p - w[0];
-        let r2 = p - w[1];
-        let a = r1.length();
+    if count < 2 {
+        return Some((b, g));
+    }
+    let mut r1 = p - vertex(0);
+    let mut a = r1.length();
+    let mut inv_a = 1.0 / a;
+    for k in 1..count {
+        let r2 = p - vertex(k);
         let c = r2.length();
+        let inv_c = 1.0 / c;
+        let l = r1 - r2;
         let q = a * c + r1.dot(r2);
         let v = r1.cross(r2);
         if on_segment(l, r1, v, a, c) {
             return None;
         }
-        if q.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-            continue;
+        if q > 0.0 {
+            let inv_q = 1.0 / q;
+            let f = (a + c) * inv_a * inv_c * inv_q;
+            let u1 = r1 * inv_a;
+            let u2 = r2 * inv_c;
+            let grad_f = f
+                * ((u1 + u2) / (a + c)
+                    - r1 * (inv_a * inv_a)
+                    - r2 * (inv_c * inv_c)
+                    - (u1 * c + u2 * a + r1 + r2) * inv_q);
+            b += v * f;
+            // ∂v/∂P_j = L × e_j: column j of the skew matrix [L]×.
+            let skew = DMat3::from_cols(
+                DVec3::new(0.0, l.z, -l.y),
+                DVec3::new(-l.z, 0.0, l.x),
+                DVec3::new(l.y, -l.x, 0.0),
+            );
+            let outer = DMat3::from_cols(v * grad_f.x, v * grad_f.y, v * grad_f.z);
+            g += skew * f + outer;
         }
-        let inv_a = 1.0 / a;
-        let inv_c = 1.0 / c;
-        let inv_q = 1.0 / q;
-        let f = (a + c) * inv_a * inv_c * inv_q;
-        let u1 = r1 * inv_a;
-        let u2 = r2 * inv_c;
-        let grad_f = f
-            * ((u1 + u2) / (a + c)
-                - r1 * (inv_a * inv_a)
-                - r2 * (inv_c * inv_c)
-                - (u1 * c + u2 * a + r1 + r2) * inv_q);
-        b += v * f;
-        // ∂v/∂P_j = L × e_j: column j of the skew matrix [L]×.
-        let skew = DMat3::from_cols(
-            DVec3::new(0.0, l.z, -l.y),
-            DVec3::new(-l.z, 0.0, l.x),
-            DVec3::new(l.y, -l.x, 0.0),
-        );
-        let outer = DMat3::from_cols(v * grad_f.x, v * grad_f.y, v * grad_f.z);
-        g += skew * f + outer;
+        r1 = r2;
+        a = c;
+        inv_a = inv_c;
     }
-    let k = MU0_OVER_4PI * current_a;
-    Some((b * k, g * k))
+    Some((b, g))
 }
