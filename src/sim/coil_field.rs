@@ -10,9 +10,9 @@ use super::field_model::FieldModel;
 use super::layout::TransmitterCoil;
 use super::loop_field::LoopFilament;
 use super::solenoid::Solenoid;
-use super::spiral::{
-    polyline_field, polyline_field_and_gradient, polyline_vector_area, spiral_vertices,
-};
+use super::constants::MU0_OVER_4PI;
+use super::segment_family::PolylineQuadrature;
+use super::spiral::{polyline_vector_area, spiral_vertices};
 use glam::{DMat3, DVec3};
 
 /// The own-frame field source of a coil.
@@ -21,8 +21,9 @@ enum Source {
     Dipole(f64),
     Loop(LoopFilament),
     Solenoid(Solenoid),
+    /// The track (its families summed by quadrature, [`super::segment_family`]) and I_t (A).
     Spiral {
-        vertices: Vec<DVec3>,
+        track: PolylineQuadrature,
         current_a: f64,
     },
 }
@@ -66,7 +67,7 @@ impl CoilField {
                 coil.current_a,
             )),
             FieldModel::Spiral => Source::Spiral {
-                vertices: spiral_vertices(g),
+                track: PolylineQuadrature::new(spiral_vertices(g)),
                 current_a: coil.current_a,
             },
         };
@@ -98,11 +99,8 @@ impl CoilField {
                 current_a: l.current_a * current_sign,
             }),
             Source::Solenoid(s) => Source::Solenoid(s.with_current_scaled(current_sign)),
-            Source::Spiral {
-                vertices,
-                current_a,
-            } => Source::Spiral {
-                vertices: vertices.iter().map(|&p| d * p).collect(),
+            Source::Spiral { track, current_a } => Source::Spiral {
+                track: PolylineQuadrature::new(track.vertices().iter().map(|&p| d * p).collect()),
                 current_a: current_a * current_sign,
             },
         };
@@ -126,10 +124,9 @@ impl CoilField {
             Source::Dipole(m) => DVec3::Z * *m,
             Source::Loop(l) => DVec3::Z * l.moment(),
             Source::Solenoid(s) => DVec3::Z * s.moment(),
-            Source::Spiral {
-                vertices,
-                current_a,
-            } => polyline_vector_area(vertices) * *current_a,
+            Source::Spiral { track, current_a } => {
+                polyline_vector_area(track.vertices()) * *current_a
+            }
         }
     }
 
@@ -155,8 +152,8 @@ impl CoilField {
             Source::Dipole(_) => Vec::new(),
             Source::Loop(l) => vec![circle(l.radius_m, 0.0)],
             Source::Solenoid(s) => s.turns().map(|(r, z)| circle(r, z)).collect(),
-            Source::Spiral { vertices, .. } => {
-                vec![vertices.iter().map(|&p| to_world(p)).collect()]
+            Source::Spiral { track, .. } => {
+                vec![track.vertices().iter().map(|&p| to_world(p)).collect()]
             }
         }
     }
@@ -170,10 +167,7 @@ impl CoilField {
             Source::Dipole(m) => dipole_local(*m, p)?.0,
             Source::Loop(l) => l.field(p)?,
             Source::Solenoid(s) => s.field(p)?,
-            Source::Spiral {
-                vertices,
-                current_a,
-            } => polyline_field(vertices, *current_a, p)?,
+            Source::Spiral { track, current_a } => track.sum(p)? * (MU0_OVER_4PI * current_a),
         };
         Some(self.world_from_coil * b)
     }
@@ -187,10 +181,11 @@ impl CoilField {
             Source::Dipole(m) => dipole_local(*m, p)?,
             Source::Loop(l) => l.field_and_gradient(p)?,
             Source::Solenoid(s) => s.field_and_gradient(p)?,
-            Source::Spiral {
-                vertices,
-                current_a,
-            } => polyline_field_and_gradient(vertices, *current_a, p)?,
+            Source::Spiral { track, current_a } => {
+                let (b, g) = track.sum_and_gradient(p)?;
+                let k = MU0_OVER_4PI * current_a;
+                (b * k, g * k)
+            }
         };
         Some((r * b, r * g * r.transpose()))
     }
