@@ -710,3 +710,146 @@ fn field_model_keys_survive_save_and_load() {
     }
     assert_eq!(back.model_name(), "mixed");
 }
+
+/// The Frobenius norm of a 3 × 3 matrix.
+fn frobenius(m: glam::DMat3) -> f64 {
+    (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared()).sqrt()
+}
+
+#[test]
+fn spiral_quadrature_matches_the_exact_segment_sum() {
+    use emtsim::sim::segment_family::PolylineQuadrature;
+    use emtsim::sim::spiral::{polyline_field, polyline_field_and_gradient};
+    // Anser's track, rotated, and a coarser and a finer one; field points (coil frame) at random
+    // above and below the board, close to it, in its layers' planes, beside it and far away.
+    let mut geometries = vec![emtsim::sim::field_model::CoilGeometry::default()];
+    let mut g = geometries[0].clone();
+    g.spiral_angle_rad = 0.7;
+    geometries.push(g.clone());
+    g.spiral_turns = 10;
+    g.side_m = 0.04;
+    geometries.push(g.clone());
+    g.spiral_turns = 40;
+    g.side_m = 0.1;
+    g.gap_m = 0.4e-3;
+    geometries.push(g);
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let (mut worst_b, mut worst_g) = (0.0f64, 0.0f64);
+    for g in &geometries {
+        let v = spiral_vertices(g);
+        let track = PolylineQuadrature::new(v.clone());
+        let t = g.spiral_turns as usize;
+        // Two families of T − 1 turns of 4 sides, the rest (about ten segments) exact.
+        let (families, in_families, exact) = track.structure();
+        assert_eq!((families, in_families), (2, 8 * (t - 1)), "{g:?}");
+        assert_eq!(in_families + exact, v.len() - 1);
+        let s = g.side_m;
+        let half = 0.5 * g.board_m;
+        let mut pts = Vec::new();
+        for _ in 0..60 {
+            let xy = |rng: &mut ChaCha8Rng, r: f64| {
+                DVec3::new(rng.random_range(-r..r), rng.random_range(-r..r), 0.0)
+            };
+            let z = match rng.random_range(0..6) {
+                0 => rng.random_range(0.002..0.6),
+                1 => -rng.random_range(0.002..0.6),
+                2 => half + rng.random_range(1e-4..3e-3),
+                3 => [half, -half, 0.0][rng.random_range(0..3)],
+                4 => rng.random_range(-0.02..0.02),
+                _ => rng.random_range(0.03..0.1),
+            };
+            pts.push(xy(&mut rng, 0.8 * s) + DVec3::Z * z);
+            pts.push(xy(&mut rng, 6.0 * s) + DVec3::Z * z);
+        }
+        pts.push(DVec3::new(3.0, -7.0, 5.0));
+        pts.push(DVec3::new(0.1, 0.2, 10.0));
+        pts.push(DVec3::new(4.0, 0.0, 0.0));
+        for p in pts {
+            let Some(exact) = polyline_field(&v, 1.0, p) else {
+                assert!(track.sum(p).is_none(), "{p}");
+                continue;
+            };
+            let (_, g_exact) = polyline_field_and_gradient(&v, 1.0, p).unwrap();
+            let b = track.sum(p).unwrap() * MU0_OVER_4PI;
+            let (b2, gq) = track.sum_and_gradient(p).unwrap();
+            let eb = (b - exact).length() / exact.length();
+            let eb2 = (b2 * MU0_OVER_4PI - exact).length() / exact.length();
+            let eg = frobenius(gq * MU0_OVER_4PI - g_exact) / frobenius(g_exact);
+            // Metres away the exact sum itself keeps only about 12 digits (the four sides'
+            // fields, ~d/side times the track's, cancel), so the bound there is its rounding.
+            let tol = if p.length() < 1.0 { 1e-12 } else { 1e-11 };
+            assert!(eb <= tol && eb2 <= tol, "{p}: field {eb:e} {eb2:e}");
+            assert!(eg <= tol, "{p}: gradient {eg:e}");
+            if p.length() < 1.0 {
+                worst_b = worst_b.max(eb);
+                worst_g = worst_g.max(eg);
+            }
+        }
+    }
+    println!("worst relative error within 1 m: field {worst_b:e}, gradient {worst_g:e}");
+    assert!(worst_b > 0.0);
+}
+
+#[test]
+fn loop_gradient_matches_dual_numbers_and_central_differences() {
+    use emtsim::sim::loop_field::LoopFilament;
+    let l = LoopFilament {
+        radius_m: 0.015,
+        current_a: 3.0,
+    };
+    let a = l.radius_m;
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    // Random points, 1e-8·a and 1e-12·a off the axis, on it, in the plane, near the wire
+    // (1e-3·a), and out to 1e4·a.
+    let mut pts = vec![
+        DVec3::new(1e-8 * a, 0.0, 0.3 * a),
+        DVec3::new(0.0, 1e-8 * a, -2.0 * a),
+        DVec3::new(7e-13 * a, 7e-13 * a, 0.01 * a),
+        DVec3::new(0.0, 0.0, 0.5 * a),
+        DVec3::new(0.0, 0.0, 0.0),
+        DVec3::new(0.4 * a, 0.3 * a, 0.0),
+        DVec3::new(3.0 * a, 0.0, 0.0),
+        DVec3::new(a * (1.0 + 1e-3), 0.0, 0.0),
+        DVec3::new(0.0, a, 1e-3 * a),
+        DVec3::new(6e3 * a, 2e3 * a, 7e3 * a),
+        DVec3::new(1e4 * a, 0.0, 0.0),
+        DVec3::new(0.0, 1e-5 * a, 1e4 * a),
+    ];
+    for _ in 0..200 {
+        let d = DVec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        pts.push(d * a * rng.random_range(0.01..20.0));
+    }
+    let (mut worst_dual, mut worst_fd) = (0.0f64, 0.0f64);
+    for p in pts {
+        let (b, g) = l.field_and_gradient(p).unwrap();
+        let (bd, gd) = l.field_and_gradient_dual(p).unwrap();
+        let bf = l.field(p).unwrap();
+        // The gradient's scale: it vanishes at the centre.
+        let gn = frobenius(gd).max(bd.length() / a);
+        let eb = (b - bd).length().max((b - bf).length()) / bd.length();
+        let eg = frobenius(g - gd) / gn;
+        assert!(eb <= 1e-14, "{p}: field {eb:e}");
+        assert!(eg <= 1e-12, "{p}: gradient {eg:e} {g} {gd}");
+        worst_dual = worst_dual.max(eg);
+        // Central differences of the field (step 1e-5 of the distance to the wire or the
+        // centre, whichever is smaller): O(h²) ≈ 1e-10 plus rounding ≈ 1e-11.
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
+        let dist = ((rho - a).powi(2) + p.z * p.z).sqrt().min(p.length().max(a));
+        let h = 1e-5 * dist;
+        let mut gf = glam::DMat3::ZERO;
+        for k in 0..3 {
+            let mut e = DVec3::ZERO;
+            e[k] = h;
+            let col = (l.field(p + e).unwrap() - l.field(p - e).unwrap()) / (2.0 * h);
+            *gf.col_mut(k) = col;
+        }
+        let ef = frobenius(g - gf) / gn;
+        assert!(ef <= 1e-7, "{p}: central differences {ef:e}");
+        worst_fd = worst_fd.max(ef);
+    }
+    println!("loop gradient: worst vs dual numbers {worst_dual:e}, vs differences {worst_fd:e}");
+}

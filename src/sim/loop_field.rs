@@ -229,6 +229,112 @@ fn unit_loop<T: Real>(rho: T, z: T, min_dist: f64) -> Option<(T, T)> {
     Some((cz * inv, T::c(4.0) * z * x * inv / beta2))
 }
 
+/// `(B_z, B_ρ/ρ, ∂B_z/∂ρ, ∂B_z/∂z)` of a unit loop at (ρ, z) (units of the radius), divided by
+/// `μ0 I/(π a)` (the derivatives per radius). `None` within `min_dist` of the wire.
+///
+/// The same iteration as [`unit_loop`], differentiated by hand: after the hand-made first step
+/// the state `(p, e_m, e)` depends on `k_c` alone and the result `cel = (π/2)(b + a e_m)/(e_m
+/// (e_m + p))` is linear in the accumulators `(a, b)`. So
+/// `∂cel/∂ξ = cel[∂a₁/∂ξ, ∂b₁/∂ξ] + (∂cel/∂k_c)|_(a₁, b₁) · ∂k_c/∂ξ` (ξ = ρ, z): two more
+/// accumulator pairs on the plain iteration, and one derivative in `k_c` of the state and of the
+/// `B_z` pair, instead of two derivatives of everything. The closed forms used:
+/// `∂k_c/∂ρ = −2 (1 − ρ² + z²)/(α β³)`, `∂k_c/∂z = 4 ρ z/(α β³)`; with `a₁ = 2 (1 − ρ² + z²)/β²`,
+/// `∂a₁/∂ρ = −(4ρ + 2 (1 + ρ) a₁)/β²`, `∂a₁/∂z = 8 ρ z (1 + ρ)/β⁴`; with `b₁ = 4 k_c (1 − u)`,
+/// `u = 2 ρ (1 + ρ)/(β² (1 + k_c))`, `∂b₁ = 4 ∂k_c (1 − u) − 4 k_c ∂u`. Rounding aside this is the
+/// derivative of the same finite computation as the dual numbers of [`unit_loop`] (tests: the two
+/// agree to 1e-12, and both match central differences).
+#[inline]
+fn unit_loop_gradient(rho: f64, z: f64, min_dist: f64) -> Option<[f64; 4]> {
+    let omr = 1.0 - rho;
+    let opr = 1.0 + rho;
+    let z2 = z * z;
+    let alpha2 = omr * omr + z2;
+    let beta2 = opr * opr + z2;
+    let near = alpha2
+        .partial_cmp(&(min_dist * min_dist))
+        .is_none_or(|o| o == std::cmp::Ordering::Less);
+    if near || !beta2.is_finite() {
+        return None;
+    }
+    let alpha = alpha2.sqrt();
+    let beta = beta2.sqrt();
+    let ia2 = 1.0 / alpha2;
+    let ib2 = 1.0 / beta2;
+    let kc = alpha / beta;
+    let opk = 1.0 + kc;
+    let iopk = 1.0 / opk;
+    let w = 1.0 - rho * rho + z2;
+    let iab3 = 1.0 / (alpha * beta2 * beta);
+    let kc_r = -2.0 * w * iab3;
+    let kc_z = 4.0 * rho * z * iab3;
+    // First step (as in `unit_loop`) and its ρ, z derivatives at fixed k_c plus through k_c.
+    let az1 = 2.0 * w * ib2;
+    let az1_r = -(4.0 * rho + 2.0 * opr * az1) * ib2;
+    let az1_z = 8.0 * rho * z * opr * ib2 * ib2;
+    let u = 2.0 * rho * opr * ib2 * iopk;
+    let u_r = 2.0 * (1.0 + 2.0 * rho) * ib2 * iopk - u * (2.0 * opr * ib2 + kc_r * iopk);
+    let u_z = -u * (2.0 * z * ib2 + kc_z * iopk);
+    let bz1 = 4.0 * kc * (1.0 - u);
+    let bz1_r = 4.0 * (kc_r * (1.0 - u) - kc * u_r);
+    let bz1_z = 4.0 * (kc_z * (1.0 - u) - kc * u_z);
+    // Accumulators: B_z (with its k_c derivative), its ρ and z parts, and X.
+    let (mut az, mut bz, mut az_k, mut bz_k) = (az1, bz1, 0.0, 0.0);
+    let (mut ar, mut br) = (az1_r, bz1_r);
+    let (mut a_z, mut b_z) = (az1_z, bz1_z);
+    let (mut ax, mut bx) = (1.0, 2.0 * kc * iopk);
+    // The state and its k_c derivative.
+    let (mut p, mut em, mut e) = (opk, opk, kc);
+    let (mut p_k, mut em_k, mut e_k) = (1.0, 1.0, 1.0);
+    if (1.0 - kc).abs() > CEL_TOLERANCE {
+        for _ in 0..40 {
+            let sq = e.sqrt();
+            let qc = 2.0 * sq;
+            let qc_k = e_k / sq;
+            e_k = qc_k * em + qc * em_k;
+            e = qc * em;
+            let ip = 1.0 / p;
+            let ip_k = -p_k * ip * ip;
+            let (fz, fz_k, fr, fzz, fx) = (az, az_k, ar, a_z, ax);
+            az += bz * ip;
+            az_k += bz_k * ip + bz * ip_k;
+            ar += br * ip;
+            a_z += b_z * ip;
+            ax += bx * ip;
+            let g = e * ip;
+            let g_k = e_k * ip + e * ip_k;
+            bz = 2.0 * (bz + fz * g);
+            bz_k = 2.0 * (bz_k + fz_k * g + fz * g_k);
+            br = 2.0 * (br + fr * g);
+            b_z = 2.0 * (b_z + fzz * g);
+            bx = 2.0 * (bx + fx * g);
+            p += g;
+            p_k += g_k;
+            let gm = em;
+            em += qc;
+            em_k += qc_k;
+            if (gm - qc).abs() <= gm * CEL_TOLERANCE {
+                break;
+            }
+        }
+    }
+    let sum = em + p;
+    let id = 1.0 / (em * sum);
+    // −∂ln(e_m (e_m + p))/∂k_c.
+    let dl_k = -(em_k * sum + em * (em_k + p_k)) * id;
+    let half_pi = FRAC_PI_2;
+    let nz = bz + az * em;
+    let cz = half_pi * nz * id;
+    let cz_k = half_pi * id * ((bz_k + az_k * em + az * em_k) + nz * dl_k);
+    let cz_r = half_pi * (br + ar * em) * id + cz_k * kc_r;
+    let cz_z = half_pi * (b_z + a_z * em) * id + cz_k * kc_z;
+    let x = half_pi * (bx + ax * em) * id;
+    let inv = ia2 / beta;
+    // ∂(1/(β α²)) = −(1/(β α²)) (∂β²/(2β²) + ∂α²/α²).
+    let bz_r = inv * (cz_r - cz * (opr * ib2 - 2.0 * omr * ia2));
+    let bz_z = inv * (cz_z - cz * z * (ib2 + 2.0 * ia2));
+    Some([cz * inv, 4.0 * z * x * inv * ib2, bz_r, bz_z])
+}
+
 /// A circular filament: radius (m) and total current (A, N_t·I_t for the `loop` model), centred
 /// on the origin of its own frame with its normal along +z.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -256,10 +362,23 @@ impl LoopFilament {
         Some(DVec3::new(hs * p.x, hs * p.y, scale * bz))
     }
 
-    /// Flux density (T) and its gradient `G_ab = ∂B_a/∂x_b` (T/m) at `p` (the loop's frame).
-    /// `None` within 1 µm of the wire.
+    /// Flux density (T) and its gradient `G_ab = ∂B_a/∂x_b` (T/m) at `p` (the loop's frame), the
+    /// derivatives in closed form through the iteration ([`unit_loop_gradient`]). `None` within
+    /// 1 µm of the wire.
     #[inline]
     pub fn field_and_gradient(&self, p: DVec3) -> Option<(DVec3, DMat3)> {
+        let a = self.radius_m;
+        let inv_a = 1.0 / a;
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
+        let [bz, h, bz_r, bz_z] =
+            unit_loop_gradient(rho * inv_a, p.z * inv_a, MIN_WIRE_DISTANCE_M * inv_a)?;
+        let scale = MU0 * self.current_a / (PI * a);
+        Some(assemble(p, rho, scale * bz, scale * h * inv_a, scale * bz_r * inv_a, scale * bz_z * inv_a))
+    }
+
+    /// [`Self::field_and_gradient`] by forward-mode dual numbers through the iteration of
+    /// [`Self::field`]: the reference for checks (about 1.5 times the cost).
+    pub fn field_and_gradient_dual(&self, p: DVec3) -> Option<(DVec3, DMat3)> {
         let a = self.radius_m;
         let inv_a = 1.0 / a;
         let rho = (p.x * p.x + p.y * p.y).sqrt();
@@ -276,28 +395,40 @@ impl LoopFilament {
         let (bz, h) = unit_loop(rn, zn, MIN_WIRE_DISTANCE_M * inv_a)?;
         let scale = MU0 * self.current_a / (PI * a);
         // Per metre: h and the derivatives carry one more 1/a.
-        let hs = scale * h.v * inv_a;
-        let bzz = scale * bz.z * inv_a;
-        let bzr = scale * bz.r * inv_a;
-        let b = DVec3::new(hs * p.x, hs * p.y, scale * bz.v);
-        let brr = -hs - bzz; // ∂B_ρ/∂ρ from ∇·B = 0
-        let (c, s) = if rho > 0.0 {
-            (p.x / rho, p.y / rho)
-        } else {
-            (1.0, 0.0)
-        };
-        let gxx = brr * c * c + hs * s * s;
-        let gyy = brr * s * s + hs * c * c;
-        let gxy = (brr - hs) * c * s;
-        let gxz = bzr * c;
-        let gyz = bzr * s;
-        let g = DMat3::from_cols(
-            DVec3::new(gxx, gxy, gxz),
-            DVec3::new(gxy, gyy, gyz),
-            DVec3::new(gxz, gyz, bzz),
-        );
-        Some((b, g))
+        Some(assemble(
+            p,
+            rho,
+            scale * bz.v,
+            scale * h.v * inv_a,
+            scale * bz.r * inv_a,
+            scale * bz.z * inv_a,
+        ))
     }
+}
+
+/// The field and gradient at `p` (ρ = its distance from the axis) from `B_z`, `h = B_ρ/ρ`,
+/// `∂B_z/∂ρ` and `∂B_z/∂z` (T, T/m), with `∂B_ρ/∂z = ∂B_z/∂ρ` (curl-free) and
+/// `∂B_ρ/∂ρ = −h − ∂B_z/∂z` (divergence-free).
+#[inline]
+fn assemble(p: DVec3, rho: f64, bz: f64, hs: f64, bzr: f64, bzz: f64) -> (DVec3, DMat3) {
+    let b = DVec3::new(hs * p.x, hs * p.y, bz);
+    let brr = -hs - bzz;
+    let (c, s) = if rho > 0.0 {
+        (p.x / rho, p.y / rho)
+    } else {
+        (1.0, 0.0)
+    };
+    let gxx = brr * c * c + hs * s * s;
+    let gyy = brr * s * s + hs * c * c;
+    let gxy = (brr - hs) * c * s;
+    let gxz = bzr * c;
+    let gyz = bzr * s;
+    let g = DMat3::from_cols(
+        DVec3::new(gxx, gxy, gxz),
+        DVec3::new(gxy, gyy, gyz),
+        DVec3::new(gxz, gyz, bzz),
+    );
+    (b, g)
 }
 
 #[cfg(test)]
