@@ -1,5 +1,6 @@
 //! Benchmarks of the field models (README "Field models", "Speed"): one coil-point of each model,
-//! the 8-channel derivatives, one solve from a near start, and the 726-pose map on one core.
+//! the 8-channel derivatives, one solve from a near start, and the 726-pose map on one core; and
+//! the exact references of the fast paths (the loop's dual numbers, the spiral's segment sum).
 //! Run with `cargo bench --no-default-features --bench field_models`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -9,6 +10,7 @@ use emtsim::sim::forward_model::ChannelDerivatives;
 use emtsim::sim::loop_field::LoopFilament;
 use emtsim::sim::pose_solver::{SolverOptions, solve};
 use emtsim::sim::presets::preset;
+use emtsim::sim::spiral::{polyline_field, polyline_field_and_gradient, spiral_vertices};
 use emtsim::sim::{AccuracySweep, ForwardModel, Layout, NoiseModel, Pose, TestVolume};
 use glam::DVec3;
 use std::hint::black_box;
@@ -49,6 +51,33 @@ fn coil_point(c: &mut Criterion) {
         b.iter(|| {
             j = (j + 1) % pts.len();
             black_box(filament.field_and_gradient(black_box(pts[j])))
+        })
+    });
+    c.bench_function("loop_field_and_gradient_dual_one_point", |b| {
+        let mut j = 0;
+        b.iter(|| {
+            j = (j + 1) % pts.len();
+            black_box(filament.field_and_gradient_dual(black_box(pts[j])))
+        })
+    });
+    // The spiral's exact segment sum (the reference of its quadrature), coil 1 of `anser` in its
+    // own frame at the same distances.
+    let anser = preset("anser").unwrap();
+    let c0 = &anser.coils[0];
+    let vertices = spiral_vertices(&c0.geometry);
+    let local: Vec<DVec3> = pts.iter().map(|&p| p - c0.position).collect();
+    c.bench_function("spiral_exact_sum_one_point", |b| {
+        let mut j = 0;
+        b.iter(|| {
+            j = (j + 1) % local.len();
+            black_box(polyline_field(&vertices, 1.0, black_box(local[j])))
+        })
+    });
+    c.bench_function("spiral_exact_sum_and_gradient_one_point", |b| {
+        let mut j = 0;
+        b.iter(|| {
+            j = (j + 1) % local.len();
+            black_box(polyline_field_and_gradient(&vertices, 1.0, black_box(local[j])))
         })
     });
     for (name, layout) in layouts() {
