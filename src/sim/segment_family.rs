@@ -14,12 +14,15 @@
 //!
 //! **Quadrature.** The family's field `F(t) = Σ_segments B_seg(v(t))` is analytic in `t` except
 //! where `|P − X(t, s)|² = 0` for a point `X(t, s) = (1 − s) v_j(t) + s v_{j+1}(t)`, `s ∈ [0, 1]`,
-//! of a segment. Writing `t = u + i w`, such a `t` has `|w| = |P − X(u, s)|/|∂X/∂t| ≥ h/V` with
-//! `h` the distance of `P` from the family's plane and `V = max_j |d_j|`, and
-//! `|u − ū| + |w| ≥ (|P − c| − R)/V` with `c`, `R` the centre and radius of the middle member
-//! `ū = (n−1)/2`. With `τ = (t − ū)/ū` these give two lower bounds of the Bernstein-ellipse
-//! parameter `ρ_B` of every singularity ([`super::discrete_gauss`]): `y + √(1 + y²)`,
-//! `y = h/(V ū)`, and `r + √(r² − 1)`, `r = (|P − c| − R)/(√2 V ū)`. The sum over the members is
+//! of a segment. Writing `t = u + i w`, such a `t` has `|w| = |P − X(u, s)|/|∂X/∂t|` with
+//! `|∂X/∂t| ≤ V = max_j |d_j|`, and `|X(u, s) − c| ≤ R + |u − ū| V` with `c`, `R` the centre and
+//! radius of the middle member `ū = (n−1)/2`. In `τ = (t − ū)/ū = x + i y`, for a family in a
+//! plane (height `h` of `P` over it, in-plane distance `D` of `P` beyond `R` from `c`):
+//! `y² ≥ η² + max(0, δ − |x|)²`, `η = h/(V ū)`, `δ = D/(V ū)`, so the Bernstein-ellipse
+//! semi-axis `A = (|τ − 1| + |τ + 1|)/2 ≥ max(√(1 + y²), |τ|)` of every singularity is at least
+//! `max(√(1 + η²), √(η² + δ²/2))`, and `ρ_B = A + √(A² − 1)` ([`super::discrete_gauss`]);
+//! otherwise `|x| + |y| ≥ (|P − c| − R)/(V ū)` gives `ρ_B ≥ r + √(r² − 1)`,
+//! `r = (|P − c| − R)/(√2 V ū)`. The sum over the members is
 //! then the M-point Gauss rule of the discrete measure on `0…n−1` with `ρ_B^(−2M) ≤ 1e-15`
 //! (M = 2…20), evaluated at members with fractional `t`; where no rule reaches that (within
 //! about one family width of the track, and in its plane) the members are summed exactly.
@@ -27,9 +30,10 @@
 //! **Accuracy and cost.** Against the exact segment sum ([`super::spiral::polyline_field`]) the
 //! field and the gradient agree to better than 1e-12 of |B| (|∇B|) at random points above, below,
 //! beside and in the plane of the board and 10 m away (`tests/field_models.rs`,
-//! `spiral_quadrature_matches_the_exact_segment_sum`). Above the Anser board at 50–550 mm each
-//! family takes 5–9 nodes: about 60 segments instead of 203, one square root per vertex
-//! (README "Speed").
+//! `spiral_quadrature_matches_the_exact_segment_sum`; measured worst 1.3e-13 and 3.9e-13 within
+//! 1 m; metres away the exact sum itself keeps only about 12 digits). Above the Anser board at
+//! 50–550 mm each family takes 9 down to 4 nodes: 2·4·(4…9) + 10 = 42–82 segments instead of 203,
+//! one square root per vertex (README "Speed").
 
 use super::discrete_gauss::{DiscreteRule, bernstein_rho, pick_rule, rules_below};
 use super::spiral::{polyline_sum, polyline_sum_and_gradient};
@@ -92,15 +96,25 @@ impl Family {
             return None;
         }
         let half = 0.5 * (self.members - 1) as f64 * self.speed;
-        let mut rho: f64 = 1.0;
-        if let Some((n, off)) = self.plane {
-            let y = (n.dot(p) - off).abs() / half;
-            rho = rho.max(y + (1.0 + y * y).sqrt());
-        }
-        let r = (p.distance(self.centre) - self.radius) / (std::f64::consts::SQRT_2 * half);
-        if r > 1.0 {
-            rho = rho.max(bernstein_rho(Complex::new(r, 0.0)));
-        }
+        let rho = match self.plane {
+            Some((n, off)) => {
+                // η: height over the plane, δ: in-plane distance beyond the middle member, both
+                // in units of V ū; every singularity has A = (|τ − 1| + |τ + 1|)/2 at least this.
+                let dz = n.dot(p) - off;
+                let eta = dz.abs() / half;
+                let delta = ((p - n * dz).distance(self.centre) - self.radius).max(0.0) / half;
+                let a = (1.0 + eta * eta).max(eta * eta + 0.5 * delta * delta).sqrt();
+                a + (a * a - 1.0).sqrt()
+            }
+            None => {
+                let r = (p.distance(self.centre) - self.radius) / (std::f64::consts::SQRT_2 * half);
+                if r > 1.0 {
+                    bernstein_rho(Complex::new(r, 0.0))
+                } else {
+                    1.0
+                }
+            }
+        };
         pick_rule(&self.rules, rho, LN_TARGET)
     }
 }

@@ -176,14 +176,14 @@ pub(crate) fn polyline_sum_and_gradient(
         }
         if q > 0.0 {
             let inv_q = 1.0 / q;
-            let f = (a + c) * inv_a * inv_c * inv_q;
+            // f/(a + c) = 1/(a c q): no division by a + c.
+            let f_ac = inv_a * inv_c * inv_q;
+            let f = (a + c) * f_ac;
             let u1 = r1 * inv_a;
             let u2 = r2 * inv_c;
-            let grad_f = f
-                * ((u1 + u2) / (a + c)
-                    - r1 * (inv_a * inv_a)
-                    - r2 * (inv_c * inv_c)
-                    - (u1 * c + u2 * a + r1 + r2) * inv_q);
+            let grad_f = (u1 + u2) * f_ac
+                - (r1 * (inv_a * inv_a) + r2 * (inv_c * inv_c) + (u1 * c + u2 * a + r1 + r2) * inv_q)
+                    * f;
             b += v * f;
             // ∂v/∂P_j = L × e_j: column j of the skew matrix [L]×.
             let skew = DMat3::from_cols(
