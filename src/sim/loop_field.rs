@@ -17,10 +17,18 @@
 //! the far field. The relative accuracy is about 1e-15 of |B| everywhere off the wire (tests:
 //! against a direct Biot–Savart quadrature, on the axis, in the plane, at 1e4·a).
 //!
-//! The gradient comes from forward-mode derivatives of the same iteration in (ρ, z) for `B_z`,
-//! and the field's symmetry for the rest: with `h = B_ρ/ρ`, `∂B_ρ/∂z = ∂B_z/∂ρ` (curl-free) and
-//! `∂B_ρ/∂ρ = −h − ∂B_z/∂z` (divergence-free). The field is singular on the wire: every function
-//! returns `None` within [`MIN_WIRE_DISTANCE_M`] of it.
+//! The gradient needs `∂B_z/∂ρ` and `∂B_z/∂z`; the field's symmetry gives the rest: with
+//! `h = B_ρ/ρ`, `∂B_ρ/∂z = ∂B_z/∂ρ` (curl-free) and `∂B_ρ/∂ρ = −h − ∂B_z/∂z` (divergence-free).
+//! [`LoopFilament::field_and_gradient`] differentiates the iteration in closed form: after the
+//! hand-made first step the iteration's state depends on `k_c` alone and its result is linear in
+//! the two accumulators, so one derivative in `k_c` and two extra accumulator pairs give both
+//! partial derivatives (`unit_loop_gradient`; about 1.3 times the field's cost, against about
+//! 2.3 times for forward-mode dual numbers in (ρ, z), kept as
+//! [`LoopFilament::field_and_gradient_dual`] for checks). The two agree to about 1e-15 of |∇B|,
+//! also 1e-8·a and 1e-12·a off the axis, in the plane, 1e-3·a from the wire and at 1e4·a
+//! (`tests/field_models.rs`, `loop_gradient_matches_dual_numbers_and_central_differences`). The
+//! field is singular on the wire: every function returns `None` within [`MIN_WIRE_DISTANCE_M`]
+//! of it.
 //!
 //! Written by hand rather than with a general elliptic-integral crate: the stable form needs the
 //! first iteration step rewritten, and the two integrals share one iteration (one `sqrt` per step);
@@ -354,26 +362,44 @@ impl LoopFilament {
     /// Flux density (T) at `p` (m, the loop's frame). `None` within 1 µm of the wire.
     #[inline]
     pub fn field(&self, p: DVec3) -> Option<DVec3> {
-        let a = self.radius_m;
         let rho = (p.x * p.x + p.y * p.y).sqrt();
-        let (bz, h) = unit_loop(rho / a, p.z / a, MIN_WIRE_DISTANCE_M / a)?;
+        let [bz, hs] = self.axial_parts(rho, p.z)?;
+        Some(DVec3::new(hs * p.x, hs * p.y, bz))
+    }
+
+    /// `[B_z, B_ρ/ρ]` (T, T/m) at distance `rho` from the axis and height `z` (m): the field's two
+    /// functions, which a sum of coaxial loops adds before building the vector once. `None`
+    /// within 1 µm of the wire.
+    #[inline]
+    pub fn axial_parts(&self, rho: f64, z: f64) -> Option<[f64; 2]> {
+        let a = self.radius_m;
+        let (bz, h) = unit_loop(rho / a, z / a, MIN_WIRE_DISTANCE_M / a)?;
         let scale = MU0 * self.current_a / (PI * a);
-        let hs = scale * h / a;
-        Some(DVec3::new(hs * p.x, hs * p.y, scale * bz))
+        Some([scale * bz, scale * h / a])
+    }
+
+    /// `[B_z, B_ρ/ρ, ∂B_z/∂ρ, ∂B_z/∂z]` (T, T/m, T/m, T/m) at `(rho, z)` (m), the derivatives in
+    /// closed form through the iteration (`unit_loop_gradient`); [`assemble`] makes the field and
+    /// gradient of them. `None` within 1 µm of the wire.
+    #[inline]
+    pub fn axial_parts_and_derivatives(&self, rho: f64, z: f64) -> Option<[f64; 4]> {
+        let a = self.radius_m;
+        let inv_a = 1.0 / a;
+        let [bz, h, bz_r, bz_z] =
+            unit_loop_gradient(rho * inv_a, z * inv_a, MIN_WIRE_DISTANCE_M * inv_a)?;
+        let scale = MU0 * self.current_a / (PI * a);
+        let s = scale * inv_a;
+        Some([scale * bz, s * h, s * bz_r, s * bz_z])
     }
 
     /// Flux density (T) and its gradient `G_ab = ∂B_a/∂x_b` (T/m) at `p` (the loop's frame), the
-    /// derivatives in closed form through the iteration ([`unit_loop_gradient`]). `None` within
-    /// 1 µm of the wire.
+    /// derivatives in closed form through the iteration ([`Self::axial_parts_and_derivatives`]).
+    /// `None` within 1 µm of the wire.
     #[inline]
     pub fn field_and_gradient(&self, p: DVec3) -> Option<(DVec3, DMat3)> {
-        let a = self.radius_m;
-        let inv_a = 1.0 / a;
         let rho = (p.x * p.x + p.y * p.y).sqrt();
-        let [bz, h, bz_r, bz_z] =
-            unit_loop_gradient(rho * inv_a, p.z * inv_a, MIN_WIRE_DISTANCE_M * inv_a)?;
-        let scale = MU0 * self.current_a / (PI * a);
-        Some(assemble(p, rho, scale * bz, scale * h * inv_a, scale * bz_r * inv_a, scale * bz_z * inv_a))
+        let [bz, hs, bzr, bzz] = self.axial_parts_and_derivatives(rho, p.z)?;
+        Some(assemble(p, rho, bz, hs, bzr, bzz))
     }
 
     /// [`Self::field_and_gradient`] by forward-mode dual numbers through the iteration of
@@ -406,11 +432,11 @@ impl LoopFilament {
     }
 }
 
-/// The field and gradient at `p` (ρ = its distance from the axis) from `B_z`, `h = B_ρ/ρ`,
-/// `∂B_z/∂ρ` and `∂B_z/∂z` (T, T/m), with `∂B_ρ/∂z = ∂B_z/∂ρ` (curl-free) and
-/// `∂B_ρ/∂ρ = −h − ∂B_z/∂z` (divergence-free).
+/// The field (T) and gradient (T/m) of an axisymmetric field about +z at `p` (`rho` its distance
+/// from the axis, m) from `B_z`, `h = B_ρ/ρ`, `∂B_z/∂ρ` and `∂B_z/∂z` there (T, T/m), with
+/// `∂B_ρ/∂z = ∂B_z/∂ρ` (curl-free) and `∂B_ρ/∂ρ = −h − ∂B_z/∂z` (divergence-free).
 #[inline]
-fn assemble(p: DVec3, rho: f64, bz: f64, hs: f64, bzr: f64, bzz: f64) -> (DVec3, DMat3) {
+pub fn assemble(p: DVec3, rho: f64, bz: f64, hs: f64, bzr: f64, bzz: f64) -> (DVec3, DMat3) {
     let b = DVec3::new(hs * p.x, hs * p.y, bz);
     let brr = -hs - bzz;
     let (c, s) = if rho > 0.0 {

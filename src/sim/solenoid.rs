@@ -14,15 +14,21 @@
 //! (from 2 nodes far away to 48); closer to the winding than that allows (within about one
 //! tenth of the length from a turn) the turns are summed exactly. The result matches the exact sum
 //! of turns to better than 1e-11 of |B| (test `solenoid_quadrature_matches_sum_of_turns`).
+//!
+//! The gradient is the same quadrature of the turns' gradients, each from the loop's closed-form
+//! derivative ([`LoopFilament::field_and_gradient`]). Cost: M loop evaluations per layer instead of n:
+//! over the 726-pose map of layout (b) M is 4.7 on average (4 to 12; 5.25 with the former node
+//! counts 2, 3, 4, 6, 8, …).
 
 use super::discrete_gauss::{DiscreteRule, bernstein_rho, pick_rule, rules_below};
-use super::loop_field::LoopFilament;
+use super::loop_field::{LoopFilament, assemble};
 use glam::{DMat3, DVec3};
 use nalgebra::Complex;
 use std::sync::Arc;
 
 /// The node counts available; a point that needs more is summed exactly.
-const NODE_COUNTS: [usize; 10] = [2, 3, 4, 6, 8, 12, 16, 24, 32, 48];
+/// Dense at the small counts, where one node more or less is a large part of the cost.
+const NODE_COUNTS: [usize; 16] = [2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 14, 16, 20, 24, 32, 48];
 
 /// `ln(1e14)`: the error target of the quadrature is `ρ_B^(−2M) ≤ 1e-14`.
 const LN_TARGET: f64 = 32.236_191_301_916_64;
@@ -116,59 +122,64 @@ impl Solenoid {
         pick_rule(&layer.rules, bernstein_rho(t), LN_TARGET)
     }
 
-    /// Flux density (T) at `p` (m, the winding's frame). `None` within 1 µm of a turn.
+    /// Flux density (T) at `p` (m, the winding's frame). `None` within 1 µm of a turn. Every
+    /// turn is coaxial: their `(B_z, B_ρ/ρ)` are summed, the vector built once.
     pub fn field(&self, p: DVec3) -> Option<DVec3> {
-        let mut b = DVec3::ZERO;
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
+        let mut s = [0.0; 2];
+        let mut add = |f: &LoopFilament, zt: f64, w: f64| -> Option<()> {
+            let [bz, h] = f.axial_parts(rho, p.z - zt)?;
+            s[0] += w * bz;
+            s[1] += w * h;
+            Some(())
+        };
         for l in &self.layers {
             match Self::rule_for(l, p, self.half_length_m) {
                 Some(r) => {
                     let rule = &l.rules[r];
                     for (t, w) in rule.nodes.iter().zip(&rule.weights) {
-                        let zt = l.z0 + t * l.dz;
-                        b += *w * l.filament.field(p - DVec3::new(0.0, 0.0, zt))?;
+                        add(&l.filament, l.z0 + t * l.dz, *w)?;
                     }
                 }
                 None => {
                     for k in 0..l.turns {
-                        let zt = l.z0 + k as f64 * l.dz;
-                        b += l.filament.field(p - DVec3::new(0.0, 0.0, zt))?;
+                        add(&l.filament, l.z0 + k as f64 * l.dz, 1.0)?;
                     }
                 }
             }
         }
-        Some(b)
+        Some(DVec3::new(s[1] * p.x, s[1] * p.y, s[0]))
     }
 
     /// Flux density (T) and gradient `∂B_a/∂x_b` (T/m) at `p`. `None` within 1 µm of a turn.
+    /// The turns' `(B_z, B_ρ/ρ, ∂B_z/∂ρ, ∂B_z/∂z)` are summed and assembled once
+    /// ([`super::loop_field::assemble`]).
     pub fn field_and_gradient(&self, p: DVec3) -> Option<(DVec3, DMat3)> {
-        let mut b = DVec3::ZERO;
-        let mut g = DMat3::ZERO;
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
+        let mut s = [0.0; 4];
+        let mut add = |f: &LoopFilament, zt: f64, w: f64| -> Option<()> {
+            let d = f.axial_parts_and_derivatives(rho, p.z - zt)?;
+            for (si, di) in s.iter_mut().zip(d) {
+                *si += w * di;
+            }
+            Some(())
+        };
         for l in &self.layers {
             match Self::rule_for(l, p, self.half_length_m) {
                 Some(r) => {
                     let rule = &l.rules[r];
                     for (t, w) in rule.nodes.iter().zip(&rule.weights) {
-                        let zt = l.z0 + t * l.dz;
-                        let (bi, gi) = l
-                            .filament
-                            .field_and_gradient(p - DVec3::new(0.0, 0.0, zt))?;
-                        b += *w * bi;
-                        g += gi * *w;
+                        add(&l.filament, l.z0 + t * l.dz, *w)?;
                     }
                 }
                 None => {
                     for k in 0..l.turns {
-                        let zt = l.z0 + k as f64 * l.dz;
-                        let (bi, gi) = l
-                            .filament
-                            .field_and_gradient(p - DVec3::new(0.0, 0.0, zt))?;
-                        b += bi;
-                        g += gi;
+                        add(&l.filament, l.z0 + k as f64 * l.dz, 1.0)?;
                     }
                 }
             }
         }
-        Some((b, g))
+        Some(assemble(p, rho, s[0], s[1], s[2], s[3]))
     }
 
     /// The exact sum over every turn (no quadrature), for checks.
