@@ -77,7 +77,11 @@ fn coil_point(c: &mut Criterion) {
         let mut j = 0;
         b.iter(|| {
             j = (j + 1) % local.len();
-            black_box(polyline_field_and_gradient(&vertices, 1.0, black_box(local[j])))
+            black_box(polyline_field_and_gradient(
+                &vertices,
+                1.0,
+                black_box(local[j]),
+            ))
         })
     });
     for (name, layout) in layouts() {

@@ -838,7 +838,9 @@ fn loop_gradient_matches_dual_numbers_and_central_differences() {
         // Central differences of the field (step 1e-5 of the distance to the wire or the
         // centre, whichever is smaller): O(h²) ≈ 1e-10 plus rounding ≈ 1e-11.
         let rho = (p.x * p.x + p.y * p.y).sqrt();
-        let dist = ((rho - a).powi(2) + p.z * p.z).sqrt().min(p.length().max(a));
+        let dist = ((rho - a).powi(2) + p.z * p.z)
+            .sqrt()
+            .min(p.length().max(a));
         let h = 1e-5 * dist;
         let mut gf = glam::DMat3::ZERO;
         for k in 0..3 {

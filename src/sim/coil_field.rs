@@ -6,12 +6,12 @@
 //! [`super::forward_model::ForwardModel`]; this type serves the other models (and the dipole, for
 //! checks).
 
+use super::constants::MU0_OVER_4PI;
 use super::field_model::FieldModel;
 use super::layout::TransmitterCoil;
 use super::loop_field::LoopFilament;
-use super::solenoid::Solenoid;
-use super::constants::MU0_OVER_4PI;
 use super::segment_family::PolylineQuadrature;
+use super::solenoid::Solenoid;
 use super::spiral::{polyline_vector_area, spiral_vertices};
 use glam::{DMat3, DVec3};
 

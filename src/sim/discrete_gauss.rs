@@ -85,8 +85,7 @@ pub fn bernstein_rho(tau: Complex<f64>) -> f64 {
 /// `ρ_B^(−2M)` is below `e^(−ln_target)`, or `None` (sum exactly) when none is, `rho_b ≤ 1` or
 /// `rho_b` is NaN.
 pub fn pick_rule(rules: &[Arc<DiscreteRule>], rho_b: f64, ln_target: f64) -> Option<usize> {
-    if rules.is_empty() || rho_b.partial_cmp(&(1.0 + 1e-12)) != Some(std::cmp::Ordering::Greater)
-    {
+    if rules.is_empty() || rho_b.partial_cmp(&(1.0 + 1e-12)) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     let need = ln_target / (2.0 * rho_b.ln());

@@ -103,7 +103,9 @@ impl Family {
                 let dz = n.dot(p) - off;
                 let eta = dz.abs() / half;
                 let delta = ((p - n * dz).distance(self.centre) - self.radius).max(0.0) / half;
-                let a = (1.0 + eta * eta).max(eta * eta + 0.5 * delta * delta).sqrt();
+                let a = (1.0 + eta * eta)
+                    .max(eta * eta + 0.5 * delta * delta)
+                    .sqrt();
                 a + (a * a - 1.0).sqrt()
             }
             None => {
@@ -224,7 +226,8 @@ impl PolylineQuadrature {
                 Some(r) => {
                     let rule = &f.rules[r];
                     for (&t, &w) in rule.nodes.iter().zip(&rule.weights) {
-                        let (bi, gi) = polyline_sum_and_gradient(f.period + 1, |j| f.vertex(j, t), p)?;
+                        let (bi, gi) =
+                            polyline_sum_and_gradient(f.period + 1, |j| f.vertex(j, t), p)?;
                         b += bi * w;
                         g += gi * w;
                     }

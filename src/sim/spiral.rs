@@ -182,7 +182,9 @@ pub(crate) fn polyline_sum_and_gradient(
             let u1 = r1 * inv_a;
             let u2 = r2 * inv_c;
             let grad_f = (u1 + u2) * f_ac
-                - (r1 * (inv_a * inv_a) + r2 * (inv_c * inv_c) + (u1 * c + u2 * a + r1 + r2) * inv_q)
+                - (r1 * (inv_a * inv_a)
+                    + r2 * (inv_c * inv_c)
+                    + (u1 * c + u2 * a + r1 + r2) * inv_q)
                     * f;
             b += v * f;
             // ∂v/∂P_j = L × e_j: column j of the skew matrix [L]×.
