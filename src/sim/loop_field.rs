@@ -216,9 +216,11 @@ fn unit_loop<T: Real>(rho: T, z: T, min_dist: f64) -> Option<(T, T)> {
             e = qc * em;
             let fz = az;
             let fx = ax;
-            az = az + bz / p;
-            ax = ax + bx / p;
-            let g = e / p;
+            // One reciprocal for the three quotients by p.
+            let ip = one / p;
+            az = az + bz * ip;
+            ax = ax + bx * ip;
+            let g = e * ip;
             bz = two * (bz + fz * g);
             bx = two * (bx + fx * g);
             p = p + g;

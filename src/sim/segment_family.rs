@@ -25,7 +25,10 @@
 //! `r = (|P − c| − R)/(√2 V ū)`. The sum over the members is
 //! then the M-point Gauss rule of the discrete measure on `0…n−1` with `ρ_B^(−2M) ≤ 1e-15`
 //! (M = 2…20), evaluated at members with fractional `t`; where no rule reaches that (within
-//! about one family width of the track, and in its plane) the members are summed exactly.
+//! about one family width of the track, and in its plane) the members are summed exactly. A rule
+//! is used only for `ρ_B ≥ e^(34.5/40) ≈ 2.4`, i.e. `A ≥ 1.4`, which puts `P` at least about
+//! `0.9 V ū` (1 cm for Anser) from every member, real or fractional: the members at the nodes
+//! need no test for a point on the wire.
 //!
 //! **Accuracy and cost.** Against the exact segment sum ([`super::spiral::polyline_field`]) the
 //! field and the gradient agree to better than 1e-12 of |B| (|∇B|) at random points above, below,
@@ -192,19 +195,23 @@ impl PolylineQuadrature {
     pub fn sum(&self, p: DVec3) -> Option<DVec3> {
         let mut b = DVec3::ZERO;
         for &(s, e) in &self.exact {
-            b += polyline_sum(e - s + 1, |k| self.vertices[s + k], p)?;
+            b += polyline_sum::<true>(e - s + 1, |k| self.vertices[s + k], p)?;
         }
         for f in &self.families {
             match f.rule_for(p) {
                 Some(r) => {
                     let rule = &f.rules[r];
                     for (&t, &w) in rule.nodes.iter().zip(&rule.weights) {
-                        b += polyline_sum(f.period + 1, |j| f.vertex(j, t), p)? * w;
+                        b += polyline_sum::<false>(f.period + 1, |j| f.vertex(j, t), p)? * w;
                     }
                 }
                 None => {
                     let s = f.first;
-                    b += polyline_sum(f.period * f.members + 1, |k| self.vertices[s + k], p)?;
+                    b += polyline_sum::<true>(
+                        f.period * f.members + 1,
+                        |k| self.vertices[s + k],
+                        p,
+                    )?;
                 }
             }
         }
@@ -217,7 +224,8 @@ impl PolylineQuadrature {
         let mut b = DVec3::ZERO;
         let mut g = DMat3::ZERO;
         for &(s, e) in &self.exact {
-            let (bi, gi) = polyline_sum_and_gradient(e - s + 1, |k| self.vertices[s + k], p)?;
+            let (bi, gi) =
+                polyline_sum_and_gradient::<true>(e - s + 1, |k| self.vertices[s + k], p)?;
             b += bi;
             g += gi;
         }
@@ -226,15 +234,18 @@ impl PolylineQuadrature {
                 Some(r) => {
                     let rule = &f.rules[r];
                     for (&t, &w) in rule.nodes.iter().zip(&rule.weights) {
-                        let (bi, gi) =
-                            polyline_sum_and_gradient(f.period + 1, |j| f.vertex(j, t), p)?;
+                        let (bi, gi) = polyline_sum_and_gradient::<false>(
+                            f.period + 1,
+                            |j| f.vertex(j, t),
+                            p,
+                        )?;
                         b += bi * w;
                         g += gi * w;
                     }
                 }
                 None => {
                     let s = f.first;
-                    let (bi, gi) = polyline_sum_and_gradient(
+                    let (bi, gi) = polyline_sum_and_gradient::<true>(
                         f.period * f.members + 1,
                         |k| self.vertices[s + k],
                         p,

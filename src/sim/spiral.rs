@@ -85,7 +85,7 @@ pub fn polyline_vector_area(vertices: &[DVec3]) -> DVec3 {
 /// Field (T) of straight filaments along `vertices` (m) carrying `current_a` at `p`: the exact
 /// sum over every segment. `None` within 1 µm of a filament.
 pub fn polyline_field(vertices: &[DVec3], current_a: f64, p: DVec3) -> Option<DVec3> {
-    let b = polyline_sum(vertices.len(), |k| vertices[k], p)?;
+    let b = polyline_sum::<true>(vertices.len(), |k| vertices[k], p)?;
     Some(b * (MU0_OVER_4PI * current_a))
 }
 
@@ -93,8 +93,11 @@ pub fn polyline_field(vertices: &[DVec3], current_a: f64, p: DVec3) -> Option<DV
 /// vertices `vertex(0…count−1)` at `p` (`r1 = p − v_k`, `r2 = p − v_{k+1}`, `a = |r1|`,
 /// `c = |r2|`): the field per `μ0 I/(4π)`, in m⁻¹. Neighbouring segments share their vertex's
 /// distance, so each vertex costs one square root. `None` within 1 µm of a segment.
+///
+/// With `CHECK = false` the 1 µm test is left out: for points that are provably far from every
+/// segment (the quadrature's members, [`super::segment_family`]); it then never returns `None`.
 #[inline]
-pub(crate) fn polyline_sum(
+pub(crate) fn polyline_sum<const CHECK: bool>(
     count: usize,
     vertex: impl Fn(usize) -> DVec3,
     p: DVec3,
@@ -110,7 +113,7 @@ pub(crate) fn polyline_sum(
         let c = r2.length();
         let q = a * c + r1.dot(r2);
         let v = r1.cross(r2);
-        if on_segment(r1 - r2, r1, v, a, c) {
+        if CHECK && on_segment(r1 - r2, r1, v, a, c) {
             return None;
         }
         if q > 0.0 {
@@ -144,14 +147,15 @@ pub fn polyline_field_and_gradient(
     current_a: f64,
     p: DVec3,
 ) -> Option<(DVec3, DMat3)> {
-    let (b, g) = polyline_sum_and_gradient(vertices.len(), |k| vertices[k], p)?;
+    let (b, g) = polyline_sum_and_gradient::<true>(vertices.len(), |k| vertices[k], p)?;
     let k = MU0_OVER_4PI * current_a;
     Some((b * k, g * k))
 }
 
-/// [`polyline_sum`] and its gradient (m⁻², per `μ0 I/(4π)`), one square root per vertex.
+/// [`polyline_sum`] and its gradient (m⁻², per `μ0 I/(4π)`), one square root per vertex;
+/// `CHECK` as there.
 #[inline]
-pub(crate) fn polyline_sum_and_gradient(
+pub(crate) fn polyline_sum_and_gradient<const CHECK: bool>(
     count: usize,
     vertex: impl Fn(usize) -> DVec3,
     p: DVec3,
@@ -171,7 +175,7 @@ pub(crate) fn polyline_sum_and_gradient(
         let l = r1 - r2;
         let q = a * c + r1.dot(r2);
         let v = r1.cross(r2);
-        if on_segment(l, r1, v, a, c) {
+        if CHECK && on_segment(l, r1, v, a, c) {
             return None;
         }
         if q > 0.0 {
