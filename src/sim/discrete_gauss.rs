@@ -9,7 +9,7 @@
 //! parameter ρ_B about `[0, n−1]` its error falls like `ρ_B^(−2M)` (Gautschi, *Orthogonal
 //! Polynomials*, 2004, §1.4). The callers pick M from a lower bound of ρ_B at each field point.
 
-use nalgebra::{Complex, DMatrix, SymmetricEigen};
+use nalgebra::{DMatrix, SymmetricEigen};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -73,12 +73,15 @@ pub fn rules_below(n: usize, counts: &[usize]) -> Vec<Arc<DiscreteRule>> {
         .collect()
 }
 
-/// The Bernstein-ellipse parameter `ρ_B = |τ ± √(τ² − 1)|` (the larger) of a complex point `τ`
-/// relative to the interval `[−1, 1]`: the sum of the semi-axes of the ellipse with foci ±1
-/// through `τ`; 1 on the interval.
-pub fn bernstein_rho(tau: Complex<f64>) -> f64 {
-    let w = (tau * tau - 1.0).sqrt();
-    (tau + w).norm().max((tau - w).norm())
+/// The Bernstein-ellipse parameter `ρ_B = |τ ± √(τ² − 1)|` (the larger) of the complex point
+/// `τ = x + i y` relative to the interval `[−1, 1]`: the sum `A + √(A² − 1)` of the semi-axes of
+/// the ellipse with foci ±1 through `τ`, `A = (|τ − 1| + |τ + 1|)/2`; 1 on the interval. Real
+/// square roots only (a complex square root and two `hypot`s cost several times more).
+#[inline]
+pub fn bernstein_rho(x: f64, y: f64) -> f64 {
+    let y2 = y * y;
+    let a = 0.5 * (((x - 1.0) * (x - 1.0) + y2).sqrt() + ((x + 1.0) * (x + 1.0) + y2).sqrt());
+    a + (a * a - 1.0).max(0.0).sqrt()
 }
 
 /// The index into `rules` (ascending node counts) of the first rule whose estimated error
@@ -119,8 +122,10 @@ mod tests {
 
     #[test]
     fn bernstein_rho_of_simple_points() {
-        assert!((bernstein_rho(Complex::new(0.0, 0.75)) - 2.0).abs() < 1e-15);
-        assert!((bernstein_rho(Complex::new(1.25, 0.0)) - 2.0).abs() < 1e-15);
+        assert!((bernstein_rho(0.0, 0.75) - 2.0).abs() < 1e-15);
+        assert!((bernstein_rho(1.25, 0.0) - 2.0).abs() < 1e-15);
+        assert!((bernstein_rho(-1.25, 0.0) - 2.0).abs() < 1e-15);
+        assert_eq!(bernstein_rho(0.3, 0.0), 1.0);
         assert!(pick_rule(&rules_below(24, &[2, 4]), 1.0, 30.0).is_none());
     }
 }

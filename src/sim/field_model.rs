@@ -6,7 +6,7 @@
 //! | `dipole` (default) | the paper's point dipole `m = π N_t I_t R_t² n` (eq. 1, 2) |
 //! | `loop` | one circular filament of radius R_t carrying N_t·I_t ([`super::loop_field`]) |
 //! | `solenoid` | N_t coaxial circular turns in `layers` layers over the height D_t ([`super::solenoid`]) |
-//! | `spiral` | a two-layer square PCB spiral carrying I_t, Biot–Savart of its polyline ([`super::spiral`]) |
+//! | `spiral` | a two-layer square PCB spiral carrying I_t, Biot–Savart of its polyline ([`super::spiral`]), its repeating turns by quadrature ([`super::segment_family`]) |
 
 use serde::{Deserialize, Serialize};
 

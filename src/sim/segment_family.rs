@@ -41,7 +41,6 @@
 use super::discrete_gauss::{DiscreteRule, bernstein_rho, pick_rule, rules_below};
 use super::spiral::{polyline_sum, polyline_sum_and_gradient};
 use glam::{DMat3, DVec3};
-use nalgebra::Complex;
 use std::sync::Arc;
 
 /// The longest period (segments per member) looked for.
@@ -113,11 +112,7 @@ impl Family {
             }
             None => {
                 let r = (p.distance(self.centre) - self.radius) / (std::f64::consts::SQRT_2 * half);
-                if r > 1.0 {
-                    bernstein_rho(Complex::new(r, 0.0))
-                } else {
-                    1.0
-                }
+                bernstein_rho(r.max(0.0), 0.0)
             }
         };
         pick_rule(&self.rules, rho, LN_TARGET)

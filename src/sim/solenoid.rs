@@ -23,7 +23,6 @@
 use super::discrete_gauss::{DiscreteRule, bernstein_rho, pick_rule, rules_below};
 use super::loop_field::{LoopFilament, assemble};
 use glam::{DMat3, DVec3};
-use nalgebra::Complex;
 use std::sync::Arc;
 
 /// The node counts available; a point that needs more is summed exactly.
@@ -118,8 +117,9 @@ impl Solenoid {
         }
         let rho = (p.x * p.x + p.y * p.y).sqrt();
         // The field as a function of the turn offset z' is singular at z' = z ± i|ρ − R|.
-        let t = Complex::new(p.z, (rho - layer.filament.radius_m).abs()) / half_length.max(1e-12);
-        pick_rule(&layer.rules, bernstein_rho(t), LN_TARGET)
+        let h = half_length.max(1e-12);
+        let rho_b = bernstein_rho(p.z / h, (rho - layer.filament.radius_m).abs() / h);
+        pick_rule(&layer.rules, rho_b, LN_TARGET)
     }
 
     /// Flux density (T) at `p` (m, the winding's frame). `None` within 1 µm of a turn. Every
