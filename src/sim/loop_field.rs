@@ -22,8 +22,8 @@
 //! [`LoopFilament::field_and_gradient`] differentiates the iteration in closed form: after the
 //! hand-made first step the iteration's state depends on `k_c` alone and its result is linear in
 //! the two accumulators, so one derivative in `k_c` and two extra accumulator pairs give both
-//! partial derivatives (`unit_loop_gradient`; about 1.3 times the field's cost, against about
-//! 2.3 times for forward-mode dual numbers in (ρ, z), kept as
+//! partial derivatives (`unit_loop_gradient`; 1.4–1.9 times the field's cost in three runs of
+//! `benches/field_models.rs`, against 2.1–2.4 times for forward-mode dual numbers in (ρ, z), kept as
 //! [`LoopFilament::field_and_gradient_dual`] for checks). The two agree to about 1e-15 of |∇B|,
 //! also 1e-8·a and 1e-12·a off the axis, in the plane, 1e-3·a from the wire and at 1e4·a
 //! (`tests/field_models.rs`, `loop_gradient_matches_dual_numbers_and_central_differences`). The
