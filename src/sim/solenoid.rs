@@ -14,65 +14,23 @@
 //! (from 2 nodes far away to 48); closer to the winding than that allows (within about one
 //! tenth of the length from a turn) the turns are summed exactly. The result matches the exact sum
 //! of turns to better than 1e-11 of |B| (test `solenoid_quadrature_matches_sum_of_turns`).
+//!
+//! The gradient is the same quadrature of the turns' gradients, each from the loop's closed-form
+//! derivative ([`LoopFilament::field_and_gradient`]). Cost: M loop evaluations per layer instead of n:
+//! over the 726-pose map of layout (b) M is 4.7 on average (4 to 12; 5.25 with the former node
+//! counts 2, 3, 4, 6, 8, …).
 
-use super::loop_field::LoopFilament;
+use super::discrete_gauss::{DiscreteRule, bernstein_rho, pick_rule, rules_below};
+use super::loop_field::{LoopFilament, assemble};
 use glam::{DMat3, DVec3};
-use nalgebra::{Complex, DMatrix, SymmetricEigen};
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::Arc;
 
 /// The node counts available; a point that needs more is summed exactly.
-const NODE_COUNTS: [usize; 10] = [2, 3, 4, 6, 8, 12, 16, 24, 32, 48];
+/// Dense at the small counts, where one node more or less is a large part of the cost.
+const NODE_COUNTS: [usize; 16] = [2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 14, 16, 20, 24, 32, 48];
 
 /// `ln(1e14)`: the error target of the quadrature is `ρ_B^(−2M) ≤ 1e-14`.
 const LN_TARGET: f64 = 32.236_191_301_916_64;
-
-/// One Gauss rule for the discrete measure on `k = 0…n−1`: nodes (fractional turn indices) and
-/// weights (summing to n).
-#[derive(Debug)]
-struct DiscreteRule {
-    nodes: Vec<f64>,
-    weights: Vec<f64>,
-}
-
-/// The M-point Gauss rule of the uniform discrete measure on n points (M ≤ n), cached.
-fn discrete_rule(n: usize, m: usize) -> Arc<DiscreteRule> {
-    type Rules = HashMap<(usize, usize), Arc<DiscreteRule>>;
-    static CACHE: OnceLock<Mutex<Rules>> = OnceLock::new();
-    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
-    if let Some(r) = cache.lock().ok().and_then(|c| c.get(&(n, m)).cloned()) {
-        return r;
-    }
-    // Monic discrete Chebyshev polynomials on 0…n−1: α_j = (n−1)/2,
-    // β_j = j² (n² − j²) / (4 (4j² − 1)); β_0 = n, the total mass.
-    let nf = n as f64;
-    let mut jac = DMatrix::<f64>::zeros(m, m);
-    for j in 0..m {
-        jac[(j, j)] = 0.5 * (nf - 1.0);
-        if j + 1 < m {
-            let k = (j + 1) as f64;
-            let beta = k * k * (nf * nf - k * k) / (4.0 * (4.0 * k * k - 1.0));
-            jac[(j, j + 1)] = beta.sqrt();
-            jac[(j + 1, j)] = beta.sqrt();
-        }
-    }
-    let eig = SymmetricEigen::new(jac);
-    let mut pairs: Vec<(f64, f64)> = (0..m)
-        .map(|i| {
-            let v0 = eig.eigenvectors[(0, i)];
-            (eig.eigenvalues[i], nf * v0 * v0)
-        })
-        .collect();
-    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let rule = Arc::new(DiscreteRule {
-        nodes: pairs.iter().map(|p| p.0).collect(),
-        weights: pairs.iter().map(|p| p.1).collect(),
-    });
-    if let Ok(mut c) = cache.lock() {
-        c.insert((n, m), rule.clone());
-    }
-    rule
-}
 
 /// One layer of turns: its radius, its turns' axial offsets, and its quadrature rules.
 #[derive(Debug, Clone)]
@@ -108,11 +66,7 @@ impl Solenoid {
         let layers = layers.max(1);
         let n = (turns / layers).max(1);
         let dz = height_m / n as f64;
-        let rules: Vec<Arc<DiscreteRule>> = NODE_COUNTS
-            .iter()
-            .filter(|&&m| m < n)
-            .map(|&m| discrete_rule(n, m))
-            .collect();
+        let rules = rules_below(n, &NODE_COUNTS);
         let layers = (0..layers)
             .map(|l| Layer {
                 filament: LoopFilament {
@@ -163,72 +117,69 @@ impl Solenoid {
         }
         let rho = (p.x * p.x + p.y * p.y).sqrt();
         // The field as a function of the turn offset z' is singular at z' = z ± i|ρ − R|.
-        let t = Complex::new(p.z, (rho - layer.filament.radius_m).abs()) / half_length.max(1e-12);
-        let w = (t * t - 1.0).sqrt();
-        let rb = (t + w).norm().max((t - w).norm());
-        if rb <= 1.0 + 1e-12 {
-            return None;
-        }
-        let need = LN_TARGET / (2.0 * rb.ln());
-        layer
-            .rules
-            .iter()
-            .position(|r| r.nodes.len() as f64 >= need)
+        let h = half_length.max(1e-12);
+        let rho_b = bernstein_rho(p.z / h, (rho - layer.filament.radius_m).abs() / h);
+        pick_rule(&layer.rules, rho_b, LN_TARGET)
     }
 
-    /// Flux density (T) at `p` (m, the winding's frame). `None` within 1 µm of a turn.
+    /// Flux density (T) at `p` (m, the winding's frame). `None` within 1 µm of a turn. Every
+    /// turn is coaxial: their `(B_z, B_ρ/ρ)` are summed, the vector built once.
     pub fn field(&self, p: DVec3) -> Option<DVec3> {
-        let mut b = DVec3::ZERO;
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
+        let mut s = [0.0; 2];
+        let mut add = |f: &LoopFilament, zt: f64, w: f64| -> Option<()> {
+            let [bz, h] = f.axial_parts(rho, p.z - zt)?;
+            s[0] += w * bz;
+            s[1] += w * h;
+            Some(())
+        };
         for l in &self.layers {
             match Self::rule_for(l, p, self.half_length_m) {
                 Some(r) => {
                     let rule = &l.rules[r];
                     for (t, w) in rule.nodes.iter().zip(&rule.weights) {
-                        let zt = l.z0 + t * l.dz;
-                        b += *w * l.filament.field(p - DVec3::new(0.0, 0.0, zt))?;
+                        add(&l.filament, l.z0 + t * l.dz, *w)?;
                     }
                 }
                 None => {
                     for k in 0..l.turns {
-                        let zt = l.z0 + k as f64 * l.dz;
-                        b += l.filament.field(p - DVec3::new(0.0, 0.0, zt))?;
+                        add(&l.filament, l.z0 + k as f64 * l.dz, 1.0)?;
                     }
                 }
             }
         }
-        Some(b)
+        Some(DVec3::new(s[1] * p.x, s[1] * p.y, s[0]))
     }
 
     /// Flux density (T) and gradient `∂B_a/∂x_b` (T/m) at `p`. `None` within 1 µm of a turn.
+    /// The turns' `(B_z, B_ρ/ρ, ∂B_z/∂ρ, ∂B_z/∂z)` are summed and assembled once
+    /// ([`super::loop_field::assemble`]).
     pub fn field_and_gradient(&self, p: DVec3) -> Option<(DVec3, DMat3)> {
-        let mut b = DVec3::ZERO;
-        let mut g = DMat3::ZERO;
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
+        let mut s = [0.0; 4];
+        let mut add = |f: &LoopFilament, zt: f64, w: f64| -> Option<()> {
+            let d = f.axial_parts_and_derivatives(rho, p.z - zt)?;
+            for (si, di) in s.iter_mut().zip(d) {
+                *si += w * di;
+            }
+            Some(())
+        };
         for l in &self.layers {
             match Self::rule_for(l, p, self.half_length_m) {
                 Some(r) => {
                     let rule = &l.rules[r];
                     for (t, w) in rule.nodes.iter().zip(&rule.weights) {
-                        let zt = l.z0 + t * l.dz;
-                        let (bi, gi) = l
-                            .filament
-                            .field_and_gradient(p - DVec3::new(0.0, 0.0, zt))?;
-                        b += *w * bi;
-                        g += gi * *w;
+                        add(&l.filament, l.z0 + t * l.dz, *w)?;
                     }
                 }
                 None => {
                     for k in 0..l.turns {
-                        let zt = l.z0 + k as f64 * l.dz;
-                        let (bi, gi) = l
-                            .filament
-                            .field_and_gradient(p - DVec3::new(0.0, 0.0, zt))?;
-                        b += bi;
-                        g += gi;
+                        add(&l.filament, l.z0 + k as f64 * l.dz, 1.0)?;
                     }
                 }
             }
         }
-        Some((b, g))
+        Some(assemble(p, rho, s[0], s[1], s[2], s[3]))
     }
 
     /// The exact sum over every turn (no quadrature), for checks.
@@ -248,27 +199,6 @@ impl Solenoid {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn discrete_rule_sums_polynomials_exactly() {
-        let n = 207;
-        for m in [2usize, 6, 16, 48] {
-            let r = discrete_rule(n, m);
-            for deg in 0..(2 * m).min(12) {
-                let exact: f64 = (0..n).map(|k| (k as f64 / n as f64).powi(deg as i32)).sum();
-                let quad: f64 = r
-                    .nodes
-                    .iter()
-                    .zip(&r.weights)
-                    .map(|(t, w)| w * (t / n as f64).powi(deg as i32))
-                    .sum();
-                assert!(
-                    (quad - exact).abs() <= 1e-11 * exact,
-                    "m {m} deg {deg}: {quad} vs {exact}"
-                );
-            }
-        }
-    }
 
     #[test]
     fn solenoid_quadrature_matches_sum_of_turns() {
