@@ -30,6 +30,34 @@ fn pose() -> Pose {
     Pose::from_mm_deg(30.0, -40.0, 200.0, 20.0, 60.0)
 }
 
+/// Clean in-phase and quadrature amplitudes of eight coils (V).
+fn clean_amplitudes() -> (Vec<f64>, Vec<f64>) {
+    let u = (0..8).map(|i| 0.01 * (i as f64 - 3.5)).collect();
+    let q = (0..8).map(|i| 0.003 * (i as f64 * 0.7).sin()).collect();
+    (u, q)
+}
+
+/// One window of `chain` over the clean amplitudes, with noise stream (`seed`, `index`): by
+/// `apply_sampled` (`sampled`) or by `apply`.
+fn demodulate(
+    chain: &MeasurementChain,
+    sampled: bool,
+    seed: u64,
+    index: u64,
+) -> (Vec<f64>, Vec<f64>) {
+    let (mut u, mut q) = clean_amplitudes();
+    let mut rng = NoiseModel::stream(seed, index);
+    let mut sc = Default::default();
+    if sampled {
+        chain
+            .apply_sampled(&mut u, &mut q, &mut rng, &mut sc)
+            .unwrap();
+    } else {
+        chain.apply(&mut u, &mut q, &mut rng, &mut sc).unwrap();
+    }
+    (u, q)
+}
+
 #[test]
 fn per_coil_frequency_scales_the_voltage_with_omega() {
     let base = preset("b").unwrap();
@@ -57,21 +85,10 @@ fn noise_free_chain_demodulates_exactly() {
         l.electronics.as_mut().unwrap().window_samples = n;
         let chain = MeasurementChain::new(&l).unwrap().unwrap();
         assert_eq!(!chain.warnings().is_empty(), warns);
-        let u: Vec<f64> = (0..8).map(|i| 0.01 * (i as f64 - 3.5)).collect();
-        let q: Vec<f64> = (0..8).map(|i| 0.003 * (i as f64 * 0.7).sin()).collect();
-        let (u0, q0) = (u.clone(), q.clone());
+        let (u0, q0) = clean_amplitudes();
         // The sampled window demodulated, and the linear path (exact by construction).
         for sampled in [true, false] {
-            let (mut u, mut q) = (u.clone(), q.clone());
-            let mut rng = NoiseModel::stream(1, 0);
-            let mut sc = Default::default();
-            if sampled {
-                chain
-                    .apply_sampled(&mut u, &mut q, &mut rng, &mut sc)
-                    .unwrap();
-            } else {
-                chain.apply(&mut u, &mut q, &mut rng, &mut sc).unwrap();
-            }
+            let (u, q) = demodulate(&chain, sampled, 1, 0);
             for i in 0..8 {
                 assert!((u[i] - u0[i]).abs() < 1e-14, "{n}: {} {}", u[i], u0[i]);
                 assert!((q[i] - q0[i]).abs() < 1e-14, "{n}: {} {}", q[i], q0[i]);
@@ -82,21 +99,11 @@ fn noise_free_chain_demodulates_exactly() {
 
 /// The covariance of the 16 demodulated deviations from `draws` windows of one path.
 fn chain_covariance(chain: &MeasurementChain, sampled: bool, seed: u64, draws: u64) -> Vec<f64> {
-    let u0: Vec<f64> = (0..8).map(|i| 0.01 * (i as f64 - 3.5)).collect();
-    let q0: Vec<f64> = (0..8).map(|i| 0.003 * (i as f64 * 0.7).sin()).collect();
+    let (u0, q0) = clean_amplitudes();
     let mut sum = [0.0; 16];
     let mut sum2 = vec![0.0; 256];
-    let mut sc = Default::default();
     for k in 0..draws {
-        let (mut u, mut q) = (u0.clone(), q0.clone());
-        let mut rng = NoiseModel::stream(seed, k);
-        if sampled {
-            chain
-                .apply_sampled(&mut u, &mut q, &mut rng, &mut sc)
-                .unwrap();
-        } else {
-            chain.apply(&mut u, &mut q, &mut rng, &mut sc).unwrap();
-        }
+        let (u, q) = demodulate(chain, sampled, seed, k);
         let d: Vec<f64> = (0..8)
             .map(|i| u[i] - u0[i])
             .chain((0..8).map(|i| q[i] - q0[i]))
@@ -329,24 +336,9 @@ fn an_undithered_or_near_range_adc_window_is_sampled() {
         let chain = MeasurementChain::new(&adc_layout(sigma_steps, range_v))
             .unwrap()
             .unwrap();
-        let u0: Vec<f64> = (0..8).map(|i| 0.01 * (i as f64 - 3.5)).collect();
-        let q0: Vec<f64> = (0..8).map(|i| 0.003 * (i as f64 * 0.7).sin()).collect();
-        let run = |sampled: bool| {
-            let (mut u, mut q) = (u0.clone(), q0.clone());
-            let mut rng = NoiseModel::stream(5, 3);
-            let mut sc = Default::default();
-            if sampled {
-                chain
-                    .apply_sampled(&mut u, &mut q, &mut rng, &mut sc)
-                    .unwrap();
-            } else {
-                chain.apply(&mut u, &mut q, &mut rng, &mut sc).unwrap();
-            }
-            (u, q)
-        };
         assert_eq!(
-            run(false),
-            run(true),
+            demodulate(&chain, false, 5, 3),
+            demodulate(&chain, true, 5, 3),
             "σ = {sigma_steps} steps, range {range_v} V"
         );
     }
