@@ -776,11 +776,19 @@ impl View3d {
             let delta = response.drag_delta();
             let delta = Vec2::new(delta.x, delta.y);
             let pointer = latest.unwrap_or(rect.center());
+            let moving_coil = matches!(self.interaction, Interaction::Move { .. });
             match &mut self.interaction {
                 Interaction::Orbit => self.camera.orbit(delta),
                 Interaction::Pan => self.camera.pan(delta, rect.height()),
-                Interaction::Move { drag, last_centre } => {
-                    if drag.index >= scene.coils.len() {
+                // A coil or a distorter: the same drag, its own event.
+                Interaction::Move { drag, last_centre }
+                | Interaction::MoveDistorter { drag, last_centre } => {
+                    let count = if moving_coil {
+                        scene.coils.len()
+                    } else {
+                        scene.distorters.len()
+                    };
+                    if drag.index >= count {
                         self.interaction = Interaction::Idle;
                     } else {
                         let constraint = constraint_from_input(ui);
@@ -792,29 +800,11 @@ impl View3d {
                             pointer,
                             self.camera.forward(),
                         ) {
-                            events.push(ViewEvent::MoveCoil {
-                                index: drag.index,
-                                centre_m: round_to_micrometre(c),
-                            });
-                        }
-                    }
-                }
-                Interaction::MoveDistorter { drag, last_centre } => {
-                    if drag.index >= scene.distorters.len() {
-                        self.interaction = Interaction::Idle;
-                    } else {
-                        let constraint = constraint_from_input(ui);
-                        self.constraint_shown = Some(constraint);
-                        if let Some(c) = drag.next_centre(
-                            last_centre,
-                            constraint,
-                            &projector,
-                            pointer,
-                            self.camera.forward(),
-                        ) {
-                            events.push(ViewEvent::MoveDistorter {
-                                index: drag.index,
-                                centre_m: round_to_micrometre(c),
+                            let (index, centre_m) = (drag.index, round_to_micrometre(c));
+                            events.push(if moving_coil {
+                                ViewEvent::MoveCoil { index, centre_m }
+                            } else {
+                                ViewEvent::MoveDistorter { index, centre_m }
                             });
                         }
                     }
