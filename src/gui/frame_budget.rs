@@ -255,7 +255,8 @@ impl ThreadCpu {
 
 /// What egui hands the rasteriser in one frame, per panel (layout, view, plots, elsewhere):
 /// shapes, triangles after tessellation, and the triangles' summed area in pixels (overdraw,
-/// before clipping), and the layout panel's shapes by kind. Printed by
+/// before clipping), the layout panel's shapes by kind, and the whole frame in paint order (its
+/// draw calls are those the renderer issues). Printed by
 /// `emtsim bench --gui --census`.
 pub fn census(ctx: &egui::Context, view: Option<egui::Rect>) -> Vec<(String, usize, usize, f64)> {
     let Some(view) = view else {
@@ -273,10 +274,13 @@ pub fn census(ctx: &egui::Context, view: Option<egui::Rect>) -> Vec<(String, usi
     .map(|n| (n.to_string(), Vec::new()))
     .collect();
     let mut extra: Vec<(&str, egui::epaint::ClippedShape)> = Vec::new();
+    // Every shape in paint order: its tessellation is the frame's own draw calls.
+    let mut whole: Vec<egui::epaint::ClippedShape> = Vec::new();
     ctx.graphics(|g| {
         for id in &layers {
             let Some(list) = g.get(*id) else { continue };
             for c in list.all_entries() {
+                whole.push(c.clone());
                 let r = c.shape.visual_bounding_rect();
                 let p = r.center();
                 let k = if !(view.top()..=view.bottom()).contains(&p.y) {
@@ -315,6 +319,7 @@ pub fn census(ctx: &egui::Context, view: Option<egui::Rect>) -> Vec<(String, usi
     for (k, v) in kinds {
         regions.push((format!("layout panel, {k}"), v));
     }
+    regions.push(("whole frame, in paint order".to_string(), whole));
     regions
         .into_iter()
         .map(|(name, shapes)| {
