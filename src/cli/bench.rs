@@ -33,7 +33,8 @@ pub struct Args {
     /// For `--gui`: measure one drawing setting side by side in the same run, the frames
     /// alternating in blocks of 20 between the workbench as it is (A) and with the setting
     /// switched (B): no-feathering, no-ground-grid, no-map, no-view-text, opaque-view,
-    /// no-text, no-layout-panel, no-plots-panel, no-view or blank (an empty window).
+    /// no-text, no-widget-fill, no-layout-panel, no-plots-panel, no-view or blank (an empty
+    /// window).
     #[arg(long, value_name = "VARIANT", requires = "gui")]
     pub gui_compare: Option<String>,
     /// For `--gui`: print, for one frame, what egui hands the rasteriser per panel (shapes,

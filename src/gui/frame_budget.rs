@@ -26,6 +26,9 @@ pub enum Variant {
     OpaqueView,
     /// No text anywhere (every text shape dropped before tessellation).
     NoText,
+    /// Widgets at rest (the layout table's number fields, buttons) without their background
+    /// fill: what the many small widget rectangles cost.
+    NoWidgetFill,
     /// The layout panel (left of the 3D view) not painted (its shapes dropped).
     NoLayoutPanel,
     /// The plots panel (right of the 3D view) not painted.
@@ -39,13 +42,14 @@ pub enum Variant {
 
 impl Variant {
     /// Every variant, in the order `emtsim bench --gui-compare`'s help lists them.
-    pub const ALL: [Variant; 10] = [
+    pub const ALL: [Variant; 11] = [
         Variant::NoFeathering,
         Variant::NoGroundGrid,
         Variant::NoMap,
         Variant::NoViewText,
         Variant::OpaqueView,
         Variant::NoText,
+        Variant::NoWidgetFill,
         Variant::NoLayoutPanel,
         Variant::NoPlotsPanel,
         Variant::NoView,
@@ -61,6 +65,7 @@ impl Variant {
             Variant::NoViewText => "no-view-text",
             Variant::OpaqueView => "opaque-view",
             Variant::NoText => "no-text",
+            Variant::NoWidgetFill => "no-widget-fill",
             Variant::NoLayoutPanel => "no-layout-panel",
             Variant::NoPlotsPanel => "no-plots-panel",
             Variant::NoView => "no-view",
@@ -92,6 +97,13 @@ impl Variant {
             Variant::OpaqueView => {
                 super::view3d::renderer::set_opaque_pipelines(on || base.opaque);
             }
+            Variant::NoWidgetFill => ctx.all_styles_mut(|s| {
+                s.visuals.widgets.inactive.weak_bg_fill = if on {
+                    egui::Color32::TRANSPARENT
+                } else {
+                    base.widget_fill
+                };
+            }),
             // The driver skips the app's UI on the B frames, or drops shapes after it
             // ([`Variant::strip`]).
             Variant::Blank
@@ -161,6 +173,7 @@ pub struct Baseline {
     coil_numbers: bool,
     axes: bool,
     opaque: bool,
+    widget_fill: egui::Color32,
 }
 
 impl Baseline {
@@ -174,6 +187,12 @@ impl Baseline {
             coil_numbers: o.show_coil_numbers,
             axes: o.show_axes,
             opaque: super::view3d::renderer::opaque_pipelines(),
+            widget_fill: ctx
+                .style_of(ctx.theme())
+                .visuals
+                .widgets
+                .inactive
+                .weak_bg_fill,
         }
     }
 }

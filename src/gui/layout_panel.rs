@@ -212,6 +212,11 @@ fn coils_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
                 .striped(true)
                 .spacing([4.0, 3.0])
                 .show(ui, |ui| {
+                    // The fields at rest draw no background of their own (the rows' stripes
+                    // structure the table; a field shows its frame under the pointer): 72 small
+                    // rectangles less a frame, about a quarter of llvmpipe's time for the whole
+                    // window (`emtsim bench --gui --gui-compare no-widget-fill`, README).
+                    ui.visuals_mut().widgets.inactive.weak_bg_fill = egui::Color32::TRANSPARENT;
                     for (h, tip) in [
                         ("#", "Coil number (click to select)"),
                         ("x mm", "Centre x, millimetres"),
