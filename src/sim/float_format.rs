@@ -59,6 +59,13 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
 /// round differently ([`round_ties_up`]): only `v = M·2^e2` (M odd) with `−27 ≤ e2 < 0`.
 #[inline]
 fn may_be_tie(v: f64) -> bool {
+    tie_candidate(v).is_some()
+}
+
+/// `v = M·2^e2` with M odd, when `−27 ≤ e2 < 0` (the only values that can be exact ties); `None`
+/// otherwise and for zero.
+#[inline]
+fn tie_candidate(v: f64) -> Option<(u64, i32)> {
     let bits = v.to_bits();
     let biased = ((bits >> 52) & 0x7ff) as i32;
     let frac = bits & ((1u64 << 52) - 1);
@@ -67,7 +74,12 @@ fn may_be_tie(v: f64) -> bool {
     } else {
         (frac | (1u64 << 52), biased - 1075)
     };
-    m != 0 && (-27..0).contains(&(e2 + m.trailing_zeros() as i32))
+    if m == 0 {
+        return None;
+    }
+    let tz = m.trailing_zeros();
+    let e2 = e2 + tz as i32;
+    (-27..0).contains(&e2).then_some((m >> tz, e2))
 }
 
 /// [`push_f64`] for every value: Ryū's digits re-read and laid out, ties rounded as `Display`.
@@ -150,23 +162,9 @@ fn push_f64_general(out: &mut Vec<u8>, v: f64) {
 /// `M·5ᵏ < 10¹⁸` (`M` odd). Then the exact digits `M·5ᵏ` are known, and the rounded-down
 /// candidate is replaced by the rounded-up one.
 fn round_ties_up(v: f64, digits: &mut [u8; 24], n: &mut usize, point: &mut i32) {
-    let bits = v.to_bits();
-    let biased = ((bits >> 52) & 0x7ff) as i32;
-    let frac = bits & ((1u64 << 52) - 1);
-    let (mut m, mut e2) = if biased == 0 {
-        (frac, -1074)
-    } else {
-        (frac | (1u64 << 52), biased - 1075)
+    let Some((m, e2)) = tie_candidate(v) else {
+        return;
     };
-    if m == 0 {
-        return;
-    }
-    let tz = m.trailing_zeros();
-    m >>= tz;
-    e2 += tz as i32;
-    if !(-27..0).contains(&e2) {
-        return;
-    }
     let k = (-e2) as u32;
     let Some(exact) = 5u128
         .checked_pow(k)
