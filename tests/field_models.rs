@@ -772,6 +772,11 @@ fn spiral_quadrature_matches_the_exact_segment_sum() {
             let (_, g_exact) = polyline_field_and_gradient(&v, 1.0, p).unwrap();
             let b = track.sum(p).unwrap() * MU0_OVER_4PI;
             let (b2, gq) = track.sum_and_gradient(p).unwrap();
+            // The gradient along a sensor axis, as a solve uses it: (∂B/∂x)ᵀ n.
+            let n = DVec3::new(p.y - 0.3, 0.2 - p.z, p.x + 0.1).normalize();
+            let (b3, gn) = track.sum_and_axis_gradient(p, n).unwrap();
+            let egn = (gn * MU0_OVER_4PI - g_exact.transpose() * n).length() / frobenius(g_exact);
+            let eb3 = (b3 * MU0_OVER_4PI - exact).length() / exact.length();
             let eb = (b - exact).length() / exact.length();
             let eb2 = (b2 * MU0_OVER_4PI - exact).length() / exact.length();
             let eg = frobenius(gq * MU0_OVER_4PI - g_exact) / frobenius(g_exact);
@@ -780,6 +785,7 @@ fn spiral_quadrature_matches_the_exact_segment_sum() {
             let tol = if p.length() < 1.0 { 1e-12 } else { 1e-11 };
             assert!(eb <= tol && eb2 <= tol, "{p}: field {eb:e} {eb2:e}");
             assert!(eg <= tol, "{p}: gradient {eg:e}");
+            assert!(eb3 <= tol && egn <= tol, "{p}: along n {eb3:e} {egn:e}");
             if p.length() < 1.0 {
                 worst_b = worst_b.max(eb);
                 worst_g = worst_g.max(eg);

@@ -189,6 +189,24 @@ impl CoilField {
         };
         Some((r * b, r * g * r.transpose()))
     }
+
+    /// Flux density (T) at `x` (m, world) and the gradient of its component along the unit
+    /// vector `axis`, `∇(axis·B)` (T/m): the two factors of a sensor's voltage derivatives
+    /// (`∂U/∂n ∝ B`, `∂U/∂x ∝ ∇(n·B)`). With `R = world_from_coil` and `p = Rᵀ(x − r)`,
+    /// `∇_x(n·B) = R ∇_p((Rᵀn)·b)`. The spiral sums it directly (a vector per segment instead of
+    /// a 3×3 matrix); the other models contract their gradient, `(∂B/∂x)ᵀ n`.
+    #[inline]
+    pub fn field_and_axis_gradient(&self, x: DVec3, axis: DVec3) -> Option<(DVec3, DVec3)> {
+        if let Source::Spiral { track, current_a } = &self.source {
+            let r = self.world_from_coil;
+            let rt = r.transpose();
+            let (b, gn) = track.sum_and_axis_gradient(rt * (x - self.centre), rt * axis)?;
+            let k = MU0_OVER_4PI * current_a;
+            return Some((r * (b * k), r * (gn * k)));
+        }
+        let (b, g) = self.field_and_gradient(x)?;
+        Some((b, g.transpose() * axis))
+    }
 }
 
 /// The dipole `m ẑ` at `p` with its gradient (eq. 1).

@@ -84,15 +84,22 @@ pub fn bernstein_rho(x: f64, y: f64) -> f64 {
     a + (a * a - 1.0).max(0.0).sqrt()
 }
 
-/// The index into `rules` (ascending node counts) of the first rule whose estimated error
-/// `ρ_B^(−2M)` is below `e^(−ln_target)`, or `None` (sum exactly) when none is, `rho_b ≤ 1` or
-/// `rho_b` is NaN.
-pub fn pick_rule(rules: &[Arc<DiscreteRule>], rho_b: f64, ln_target: f64) -> Option<usize> {
-    if rules.is_empty() || rho_b.partial_cmp(&(1.0 + 1e-12)) != Some(std::cmp::Ordering::Greater) {
-        return None;
-    }
-    let need = ln_target / (2.0 * rho_b.ln());
-    rules.iter().position(|r| r.nodes.len() as f64 >= need)
+/// The smallest Bernstein parameter at which each rule of `rules` reaches its error target
+/// `ρ_B^(−2M) ≤ e^(−ln_target)`: `e^(ln_target/(2M))`, decreasing with M. Computed once per
+/// winding, so that choosing a rule at a field point costs comparisons, not a logarithm.
+pub fn rho_thresholds(rules: &[Arc<DiscreteRule>], ln_target: f64) -> Vec<f64> {
+    rules
+        .iter()
+        .map(|r| (ln_target / (2.0 * r.nodes.len() as f64)).exp())
+        .collect()
+}
+
+/// The index of the first rule (ascending node counts) whose threshold of [`rho_thresholds`]
+/// `rho_b` reaches, or `None` (sum exactly) when none does or `rho_b` is NaN. Every threshold
+/// is above 1, so a point on the interval (`ρ_B = 1`) is always summed exactly.
+#[inline]
+pub fn pick_rule(thresholds: &[f64], rho_b: f64) -> Option<usize> {
+    thresholds.iter().position(|&t| rho_b >= t)
 }
 
 #[cfg(test)]
@@ -126,6 +133,13 @@ mod tests {
         assert!((bernstein_rho(1.25, 0.0) - 2.0).abs() < 1e-15);
         assert!((bernstein_rho(-1.25, 0.0) - 2.0).abs() < 1e-15);
         assert_eq!(bernstein_rho(0.3, 0.0), 1.0);
-        assert!(pick_rule(&rules_below(24, &[2, 4]), 1.0, 30.0).is_none());
+        let rules = rules_below(24, &[2, 4]);
+        let thr = rho_thresholds(&rules, 30.0);
+        assert!(pick_rule(&thr, 1.0).is_none());
+        assert!(pick_rule(&thr, f64::NAN).is_none());
+        // ρ^(−2M) ≤ e^(−30): M = 2 needs ρ ≥ e^7.5, M = 4 needs ρ ≥ e^3.75.
+        assert_eq!(pick_rule(&thr, 7.5f64.exp() * (1.0 + 1e-12)), Some(0));
+        assert_eq!(pick_rule(&thr, 7.4f64.exp()), Some(1));
+        assert_eq!(pick_rule(&thr, 3.7f64.exp()), None);
     }
 }

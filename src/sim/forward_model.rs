@@ -210,15 +210,17 @@ impl ForwardModel {
         position: DVec3,
         axis: DVec3,
     ) -> Result<ChannelDerivatives> {
-        let (b, g) = f.field_and_gradient(position).ok_or(SimError::PoseOnCoil {
-            pose: 0,
-            coil: i + 1,
-        })?;
+        let (b, gn) = f
+            .field_and_axis_gradient(position, axis)
+            .ok_or(SimError::PoseOnCoil {
+                pose: 0,
+                coil: i + 1,
+            })?;
         let c = self.channels[i].volts_per_tesla;
         let d_axis = b * c;
         Ok(ChannelDerivatives {
             voltage: axis.dot(d_axis),
-            d_position: g.transpose() * axis * c,
+            d_position: gn * c,
             d_axis,
         })
     }

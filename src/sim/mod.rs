@@ -30,6 +30,7 @@ pub mod layout_file;
 pub mod loop_field;
 pub mod measurement_chain;
 pub mod measurement_simulator;
+pub mod member_lanes;
 pub mod noise;
 pub mod pose;
 pub mod pose6;

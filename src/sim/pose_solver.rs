@@ -94,6 +94,9 @@ pub struct PoseSolver<'a> {
     nu: f64,
     iterations: usize,
     finished: Option<bool>,
+    /// `derivs` hold the derivatives at the current estimate (computed by [`Self::new`] for the
+    /// first iteration, which would otherwise evaluate the voltages there twice).
+    derivs_current: bool,
     derivs: ChannelBuf<ChannelDerivatives>,
     trial: ChannelBuf<f64>,
     rows: ChannelBuf<[f64; 5]>,
@@ -133,12 +136,29 @@ impl<'a> PoseSolver<'a> {
             nu: 2.0,
             iterations: 0,
             finished: None,
+            derivs_current: false,
             derivs: ChannelBuf::new(n),
             trial: ChannelBuf::new(n),
             rows: ChannelBuf::new(n),
             residuals: ChannelBuf::new(n),
         };
-        s.cost = s.cost_at(s.position, s.axis)?;
+        // The start's cost from the derivatives the first iteration needs anyway; where they
+        // fail, the voltages decide whether the start is an error (on a coil) or only a solve
+        // that cannot step.
+        if model
+            .derivatives_at(s.position, s.axis, &mut s.derivs)
+            .is_ok()
+        {
+            s.derivs_current = true;
+            s.cost = s
+                .derivs
+                .iter()
+                .zip(measured)
+                .map(|(c, m)| (c.voltage - m) * (c.voltage - m))
+                .sum();
+        } else {
+            s.cost = s.cost_at(s.position, s.axis)?;
+        }
         Ok(s)
     }
 
@@ -189,10 +209,11 @@ impl<'a> PoseSolver<'a> {
         if self.iterations >= self.options.max_iterations {
             return self.finish(false);
         }
-        if self
-            .model
-            .derivatives_at(self.position, self.axis, &mut self.derivs)
-            .is_err()
+        if !std::mem::take(&mut self.derivs_current)
+            && self
+                .model
+                .derivatives_at(self.position, self.axis, &mut self.derivs)
+                .is_err()
         {
             return self.finish(false);
         }

@@ -38,8 +38,9 @@
 //! 50–550 mm each family takes 9 down to 4 nodes: 2·4·(4…9) + 10 = 42–82 segments instead of 203,
 //! one square root per vertex (README "Speed").
 
-use super::discrete_gauss::{DiscreteRule, bernstein_rho, pick_rule, rules_below};
-use super::spiral::{polyline_sum, polyline_sum_and_gradient};
+use super::discrete_gauss::{DiscreteRule, bernstein_rho, pick_rule, rho_thresholds, rules_below};
+use super::member_lanes::{LaneRule, members_sum, members_sum_and_axis_gradient};
+use super::spiral::{polyline_sum, polyline_sum_and_axis_gradient, polyline_sum_and_gradient};
 use glam::{DMat3, DVec3};
 use std::sync::Arc;
 
@@ -82,6 +83,10 @@ struct Family {
     speed: f64,
     /// Rules by [`NODE_COUNTS`] index (only those with M < members).
     rules: Vec<Arc<DiscreteRule>>,
+    /// [`rho_thresholds`] of `rules`.
+    thresholds: Vec<f64>,
+    /// `rules` in lanes ([`super::member_lanes`]).
+    lanes: Vec<LaneRule>,
 }
 
 impl Family {
@@ -115,7 +120,7 @@ impl Family {
                 bernstein_rho(r.max(0.0), 0.0)
             }
         };
-        pick_rule(&self.rules, rho, LN_TARGET)
+        pick_rule(&self.thresholds, rho)
     }
 }
 
@@ -194,12 +199,7 @@ impl PolylineQuadrature {
         }
         for f in &self.families {
             match f.rule_for(p) {
-                Some(r) => {
-                    let rule = &f.rules[r];
-                    for (&t, &w) in rule.nodes.iter().zip(&rule.weights) {
-                        b += polyline_sum::<false>(f.period + 1, |j| f.vertex(j, t), p)? * w;
-                    }
-                }
+                Some(r) => b += members_sum(&f.base, &f.step, &f.lanes[r], p),
                 None => {
                     let s = f.first;
                     b += polyline_sum::<true>(
@@ -213,7 +213,50 @@ impl PolylineQuadrature {
         Some(b)
     }
 
-    /// [`Self::sum`] and its gradient `∂/∂p` (m⁻²).
+    /// [`Self::sum`] and the gradient of its component along the unit vector `n`, `∇(n·B)`
+    /// (m⁻²): what a sensor along `n` needs ([`super::spiral`]'s `polyline_sum_and_axis_gradient`),
+    /// the families' members four at a time ([`super::member_lanes`]).
+    #[inline]
+    pub fn sum_and_axis_gradient(&self, p: DVec3, n: DVec3) -> Option<(DVec3, DVec3)> {
+        let mut b = DVec3::ZERO;
+        let mut gn = DVec3::ZERO;
+        let mut add = |(bi, gi): (DVec3, DVec3)| {
+            b += bi;
+            gn += gi;
+        };
+        for &(s, e) in &self.exact {
+            add(polyline_sum_and_axis_gradient::<true>(
+                e - s + 1,
+                |k| self.vertices[s + k],
+                p,
+                n,
+            )?);
+        }
+        for f in &self.families {
+            match f.rule_for(p) {
+                Some(r) => add(members_sum_and_axis_gradient(
+                    &f.base,
+                    &f.step,
+                    &f.lanes[r],
+                    p,
+                    n,
+                )),
+                None => {
+                    let s = f.first;
+                    add(polyline_sum_and_axis_gradient::<true>(
+                        f.period * f.members + 1,
+                        |k| self.vertices[s + k],
+                        p,
+                        n,
+                    )?);
+                }
+            }
+        }
+        Some((b, gn))
+    }
+
+    /// [`Self::sum`] and its gradient `∂/∂p` (m⁻²): the whole 3×3 matrix, member by member (for
+    /// checks and the field's gradient; a solve needs only [`Self::sum_and_axis_gradient`]).
     #[inline]
     pub fn sum_and_gradient(&self, p: DVec3) -> Option<(DVec3, DMat3)> {
         let mut b = DVec3::ZERO;
@@ -302,6 +345,7 @@ fn family(v: &[DVec3], k: usize, m: usize, n: usize, tol: f64) -> Family {
             }
         }
     }
+    let rules = rules_below(n, &NODE_COUNTS);
     let plane = (normal.length_squared() > 0.0)
         .then(|| normal.normalize())
         .filter(|nh| spans.iter().all(|s| nh.dot(*s).abs() <= tol))
@@ -316,6 +360,8 @@ fn family(v: &[DVec3], k: usize, m: usize, n: usize, tol: f64) -> Family {
         centre,
         radius,
         speed,
-        rules: rules_below(n, &NODE_COUNTS),
+        thresholds: rho_thresholds(&rules, LN_TARGET),
+        lanes: rules.iter().map(|r| LaneRule::new(r)).collect(),
+        rules,
     }
 }

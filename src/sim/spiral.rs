@@ -162,8 +162,50 @@ pub(crate) fn polyline_sum_and_gradient<const CHECK: bool>(
 ) -> Option<(DVec3, DMat3)> {
     let mut b = DVec3::ZERO;
     let mut g = DMat3::ZERO;
+    walk_segment_gradients::<CHECK>(count, vertex, p, |l, v, f, grad_f| {
+        b += v * f;
+        // ∂v/∂P_j = L × e_j: column j of the skew matrix [L]×.
+        let skew = DMat3::from_cols(
+            DVec3::new(0.0, l.z, -l.y),
+            DVec3::new(-l.z, 0.0, l.x),
+            DVec3::new(l.y, -l.x, 0.0),
+        );
+        let outer = DMat3::from_cols(v * grad_f.x, v * grad_f.y, v * grad_f.z);
+        g += skew * f + outer;
+    })?;
+    Some((b, g))
+}
+
+/// [`polyline_sum`] and the gradient of its component along the unit vector `n`,
+/// `∇(n·B) = Σ f (n × L) + (n·v) ∇f` (m⁻², per `μ0 I/(4π)`): the column of the Jacobian that a
+/// sensor along `n` needs, without the 3×3 matrix. `CHECK` as there.
+#[inline]
+pub(crate) fn polyline_sum_and_axis_gradient<const CHECK: bool>(
+    count: usize,
+    vertex: impl Fn(usize) -> DVec3,
+    p: DVec3,
+    n: DVec3,
+) -> Option<(DVec3, DVec3)> {
+    let mut b = DVec3::ZERO;
+    let mut gn = DVec3::ZERO;
+    walk_segment_gradients::<CHECK>(count, vertex, p, |l, v, f, grad_f| {
+        b += v * f;
+        gn += n.cross(l) * f + grad_f * n.dot(v);
+    })?;
+    Some((b, gn))
+}
+
+/// Calls `add(L, v, f, ∇f)` for every segment of the polyline at `p` with `q > 0` (the terms of
+/// [`polyline_field_and_gradient`]); `None` within 1 µm of a segment when `CHECK`.
+#[inline(always)]
+fn walk_segment_gradients<const CHECK: bool>(
+    count: usize,
+    vertex: impl Fn(usize) -> DVec3,
+    p: DVec3,
+    mut add: impl FnMut(DVec3, DVec3, f64, DVec3),
+) -> Option<()> {
     if count < 2 {
-        return Some((b, g));
+        return Some(());
     }
     let mut r1 = p - vertex(0);
     let mut a = r1.length();
@@ -190,19 +232,11 @@ pub(crate) fn polyline_sum_and_gradient<const CHECK: bool>(
                     + r2 * (inv_c * inv_c)
                     + (u1 * c + u2 * a + r1 + r2) * inv_q)
                     * f;
-            b += v * f;
-            // ∂v/∂P_j = L × e_j: column j of the skew matrix [L]×.
-            let skew = DMat3::from_cols(
-                DVec3::new(0.0, l.z, -l.y),
-                DVec3::new(-l.z, 0.0, l.x),
-                DVec3::new(l.y, -l.x, 0.0),
-            );
-            let outer = DMat3::from_cols(v * grad_f.x, v * grad_f.y, v * grad_f.z);
-            g += skew * f + outer;
+            add(l, v, f, grad_f);
         }
         r1 = r2;
         a = c;
         inv_a = inv_c;
     }
-    Some((b, g))
+    Some(())
 }
