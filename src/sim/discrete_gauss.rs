@@ -73,33 +73,34 @@ pub fn rules_below(n: usize, counts: &[usize]) -> Vec<Arc<DiscreteRule>> {
         .collect()
 }
 
-/// The Bernstein-ellipse parameter `ρ_B = |τ ± √(τ² − 1)|` (the larger) of the complex point
-/// `τ = x + i y` relative to the interval `[−1, 1]`: the sum `A + √(A² − 1)` of the semi-axes of
-/// the ellipse with foci ±1 through `τ`, `A = (|τ − 1| + |τ + 1|)/2`; 1 on the interval. Real
-/// square roots only (a complex square root and two `hypot`s cost several times more).
+/// The semi-major axis `A = (|τ − 1| + |τ + 1|)/2` of the ellipse with foci ±1 through the
+/// complex point `τ = x + i y` (1 on the interval `[−1, 1]`); its Bernstein parameter is
+/// `ρ_B = A + √(A² − 1)`. Real square roots only (a complex square root and two `hypot`s cost
+/// several times more), and no `ρ_B`: [`pick_rule`] compares `A` itself.
 #[inline]
-pub fn bernstein_rho(x: f64, y: f64) -> f64 {
+pub fn bernstein_semi_axis(x: f64, y: f64) -> f64 {
     let y2 = y * y;
-    let a = 0.5 * (((x - 1.0) * (x - 1.0) + y2).sqrt() + ((x + 1.0) * (x + 1.0) + y2).sqrt());
-    a + (a * a - 1.0).max(0.0).sqrt()
+    0.5 * (((x - 1.0) * (x - 1.0) + y2).sqrt() + ((x + 1.0) * (x + 1.0) + y2).sqrt())
 }
 
-/// The smallest Bernstein parameter at which each rule of `rules` reaches its error target
-/// `ρ_B^(−2M) ≤ e^(−ln_target)`: `e^(ln_target/(2M))`, decreasing with M. Computed once per
-/// winding, so that choosing a rule at a field point costs comparisons, not a logarithm.
-pub fn rho_thresholds(rules: &[Arc<DiscreteRule>], ln_target: f64) -> Vec<f64> {
+/// The smallest semi-axis `A` (see [`bernstein_semi_axis`]) at which each rule of `rules`
+/// reaches its error target `ρ_B^(−2M) ≤ e^(−ln_target)`: `ρ_B ≥ e^s`, `s = ln_target/(2M)`,
+/// i.e. `A = (ρ_B + 1/ρ_B)/2 ≥ cosh s`, decreasing with M. Computed once per winding, so that
+/// choosing a rule at a field point costs comparisons, not a logarithm and a square root.
+pub fn semi_axis_thresholds(rules: &[Arc<DiscreteRule>], ln_target: f64) -> Vec<f64> {
     rules
         .iter()
-        .map(|r| (ln_target / (2.0 * r.nodes.len() as f64)).exp())
+        .map(|r| (ln_target / (2.0 * r.nodes.len() as f64)).cosh())
         .collect()
 }
 
-/// The index of the first rule (ascending node counts) whose threshold of [`rho_thresholds`]
-/// `rho_b` reaches, or `None` (sum exactly) when none does or `rho_b` is NaN. Every threshold
-/// is above 1, so a point on the interval (`ρ_B = 1`) is always summed exactly.
+/// The index of the first rule (ascending node counts) whose threshold of
+/// [`semi_axis_thresholds`] the semi-axis `a` reaches, or `None` (sum exactly) when none does
+/// or `a` is NaN. Every threshold is above 1, so a point on the interval (`A = 1`) is always
+/// summed exactly.
 #[inline]
-pub fn pick_rule(thresholds: &[f64], rho_b: f64) -> Option<usize> {
-    thresholds.iter().position(|&t| rho_b >= t)
+pub fn pick_rule(thresholds: &[f64], a: f64) -> Option<usize> {
+    thresholds.iter().position(|&t| a >= t)
 }
 
 #[cfg(test)]
@@ -128,18 +129,20 @@ mod tests {
     }
 
     #[test]
-    fn bernstein_rho_of_simple_points() {
-        assert!((bernstein_rho(0.0, 0.75) - 2.0).abs() < 1e-15);
-        assert!((bernstein_rho(1.25, 0.0) - 2.0).abs() < 1e-15);
-        assert!((bernstein_rho(-1.25, 0.0) - 2.0).abs() < 1e-15);
-        assert_eq!(bernstein_rho(0.3, 0.0), 1.0);
+    fn bernstein_semi_axis_of_simple_points() {
+        // ρ_B = 2 ⇔ A = (2 + 1/2)/2 = 1.25.
+        assert!((bernstein_semi_axis(0.0, 0.75) - 1.25).abs() < 1e-15);
+        assert!((bernstein_semi_axis(1.25, 0.0) - 1.25).abs() < 1e-15);
+        assert!((bernstein_semi_axis(-1.25, 0.0) - 1.25).abs() < 1e-15);
+        assert_eq!(bernstein_semi_axis(0.3, 0.0), 1.0);
         let rules = rules_below(24, &[2, 4]);
-        let thr = rho_thresholds(&rules, 30.0);
+        let thr = semi_axis_thresholds(&rules, 30.0);
         assert!(pick_rule(&thr, 1.0).is_none());
         assert!(pick_rule(&thr, f64::NAN).is_none());
-        // ρ^(−2M) ≤ e^(−30): M = 2 needs ρ ≥ e^7.5, M = 4 needs ρ ≥ e^3.75.
-        assert_eq!(pick_rule(&thr, 7.5f64.exp() * (1.0 + 1e-12)), Some(0));
-        assert_eq!(pick_rule(&thr, 7.4f64.exp()), Some(1));
-        assert_eq!(pick_rule(&thr, 3.7f64.exp()), None);
+        // ρ^(−2M) ≤ e^(−30): M = 2 needs ρ ≥ e^7.5, M = 4 needs ρ ≥ e^3.75; A = (ρ + 1/ρ)/2.
+        let a = |ln_rho: f64| 0.5 * (ln_rho.exp() + (-ln_rho).exp());
+        assert_eq!(pick_rule(&thr, a(7.5) * (1.0 + 1e-12)), Some(0));
+        assert_eq!(pick_rule(&thr, a(7.4)), Some(1));
+        assert_eq!(pick_rule(&thr, a(3.7)), None);
     }
 }

@@ -23,6 +23,7 @@
 //! family's rule guarantees it), so no lane tests for a point on a segment; `q > 0` there.
 
 use super::discrete_gauss::DiscreteRule;
+use super::loop_field::MIN_WIRE_DISTANCE_M;
 use glam::DVec3;
 
 /// Lanes per chunk of members.
@@ -55,7 +56,7 @@ impl LaneRule {
 }
 
 /// A 3-vector in each lane.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 struct V4 {
     x: Lanes,
     y: Lanes,
@@ -63,6 +64,12 @@ struct V4 {
 }
 
 impl V4 {
+    const ZERO: Self = Self {
+        x: [0.0; LANES],
+        y: [0.0; LANES],
+        z: [0.0; LANES],
+    };
+
     /// `p − (base + step·t)` in each lane: `P` relative to the members' vertex.
     #[inline(always)]
     fn from_vertex(p: DVec3, base: DVec3, step: DVec3, t: &Lanes) -> Self {
@@ -133,117 +140,313 @@ fn members_gradient_avx2(
     members_gradient_lanes(base, step, rule, p, n)
 }
 
-/// The baseline build of [`members_sum`] (public for the bit-equality test).
-#[doc(hidden)]
+/// One segment's field per `μ0 I/(4π)`, `v f` (module docs), in one lane; 0 where `q ≤ 0` (a
+/// point on the segment; the exact segments test for it before).
 #[inline(always)]
-pub fn members_sum_lanes(base: &[DVec3], step: &[DVec3], rule: &LaneRule, p: DVec3) -> DVec3 {
-    let mut acc = V4 {
-        x: [0.0; LANES],
-        y: [0.0; LANES],
-        z: [0.0; LANES],
-    };
+fn segment_field(r1: [f64; 3], r2: [f64; 3], a: f64, c: f64) -> [f64; 3] {
+    let q = a * c + (r1[0] * r2[0] + r1[1] * r2[1] + r1[2] * r2[2]);
+    let f = if q > 0.0 { (a + c) / (a * c * q) } else { 0.0 };
+    [
+        (r1[1] * r2[2] - r1[2] * r2[1]) * f,
+        (r1[2] * r2[0] - r1[0] * r2[2]) * f,
+        (r1[0] * r2[1] - r1[1] * r2[0]) * f,
+    ]
+}
+
+/// One segment's field `v f` and `∇(n·B)` per `μ0 I/(4π)` (module docs) in one lane, given
+/// `1/a`; returns them with `1/c` (the next segment's `1/a`, valid where `q > 0`, which holds
+/// for every member of a rule). Both are 0 where `q ≤ 0` (a point on the segment, which the
+/// exact segments test for before).
+#[inline(always)]
+fn segment_gradient(
+    r1: [f64; 3],
+    r2: [f64; 3],
+    a: f64,
+    c: f64,
+    inv_a: f64,
+    n: DVec3,
+) -> ([f64; 3], [f64; 3], f64) {
+    let q = a * c + (r1[0] * r2[0] + r1[1] * r2[1] + r1[2] * r2[2]);
+    // One division for 1/c and 1/q.
+    let inv_cq = 1.0 / (c * q);
+    let ic = q * inv_cq;
+    let iq = c * inv_cq;
+    let f_ac = inv_a * inv_cq;
+    let f = (a + c) * f_ac;
+    let (ia2, ic2) = (inv_a * inv_a, ic * ic);
+    let grad_f: [f64; 3] = std::array::from_fn(|k| {
+        let (u1, u2) = (r1[k] * inv_a, r2[k] * ic);
+        (u1 + u2) * f_ac - (r1[k] * ia2 + r2[k] * ic2 + (u1 * c + u2 * a + r1[k] + r2[k]) * iq) * f
+    });
+    let v = [
+        r1[1] * r2[2] - r1[2] * r2[1],
+        r1[2] * r2[0] - r1[0] * r2[2],
+        r1[0] * r2[1] - r1[1] * r2[0],
+    ];
+    // L = B − A = r1 − r2.
+    let l = [r1[0] - r2[0], r1[1] - r2[1], r1[2] - r2[2]];
+    let nv = n.x * v[0] + n.y * v[1] + n.z * v[2];
+    let n_cross_l = [
+        n.y * l[2] - n.z * l[1],
+        n.z * l[0] - n.x * l[2],
+        n.x * l[1] - n.y * l[0],
+    ];
+    let keep = q > 0.0;
+    (
+        std::array::from_fn(|k| if keep { v[k] * f } else { 0.0 }),
+        std::array::from_fn(|k| {
+            if keep {
+                n_cross_l[k] * f + grad_f[k] * nv
+            } else {
+                0.0
+            }
+        }),
+        ic,
+    )
+}
+
+/// Lane `l` of `v` as an array.
+#[inline(always)]
+fn lane(v: &V4, l: usize) -> [f64; 3] {
+    [v.x[l], v.y[l], v.z[l]]
+}
+
+/// `acc[l] += s[l] · w[l]` for every lane.
+#[inline(always)]
+fn accumulate(acc: &mut V4, s: &V4, w: &Lanes) {
+    for l in 0..LANES {
+        acc.x[l] += s.x[l] * w[l];
+        acc.y[l] += s.y[l] * w[l];
+        acc.z[l] += s.z[l] * w[l];
+    }
+}
+
+/// `acc[l] += t` for lane `l`.
+#[inline(always)]
+fn add_lane(acc: &mut V4, l: usize, t: [f64; 3]) {
+    acc.x[l] += t[0];
+    acc.y[l] += t[1];
+    acc.z[l] += t[2];
+}
+
+/// The baseline build of [`members_sum`].
+#[inline(always)]
+fn members_sum_lanes(base: &[DVec3], step: &[DVec3], rule: &LaneRule, p: DVec3) -> DVec3 {
+    let mut acc = V4::ZERO;
     for (t, w) in rule.nodes.iter().zip(&rule.weights) {
         let mut r1 = V4::from_vertex(p, base[0], step[0], t);
         let mut a = r1.norm();
-        let mut s = V4 {
-            x: [0.0; LANES],
-            y: [0.0; LANES],
-            z: [0.0; LANES],
-        };
+        let mut s = V4::ZERO;
         for j in 1..base.len() {
             let r2 = V4::from_vertex(p, base[j], step[j], t);
             let c = r2.norm();
             for l in 0..LANES {
-                let q = a[l] * c[l] + (r1.x[l] * r2.x[l] + r1.y[l] * r2.y[l] + r1.z[l] * r2.z[l]);
-                let f = (a[l] + c[l]) / (a[l] * c[l] * q);
-                s.x[l] += (r1.y[l] * r2.z[l] - r1.z[l] * r2.y[l]) * f;
-                s.y[l] += (r1.z[l] * r2.x[l] - r1.x[l] * r2.z[l]) * f;
-                s.z[l] += (r1.x[l] * r2.y[l] - r1.y[l] * r2.x[l]) * f;
+                add_lane(
+                    &mut s,
+                    l,
+                    segment_field(lane(&r1, l), lane(&r2, l), a[l], c[l]),
+                );
             }
             r1 = r2;
             a = c;
         }
-        for l in 0..LANES {
-            acc.x[l] += s.x[l] * w[l];
-            acc.y[l] += s.y[l] * w[l];
-            acc.z[l] += s.z[l] * w[l];
-        }
+        accumulate(&mut acc, &s, w);
     }
     reduce(&acc)
 }
 
-/// The baseline build of [`members_sum_and_axis_gradient`] (public for the bit-equality test).
-#[doc(hidden)]
+/// The baseline build of [`members_sum_and_axis_gradient`].
 #[inline(always)]
-pub fn members_gradient_lanes(
+fn members_gradient_lanes(
     base: &[DVec3],
     step: &[DVec3],
     rule: &LaneRule,
     p: DVec3,
     n: DVec3,
 ) -> (DVec3, DVec3) {
-    let zero = V4 {
-        x: [0.0; LANES],
-        y: [0.0; LANES],
-        z: [0.0; LANES],
-    };
-    let (mut acc_b, mut acc_g) = (zero, zero);
+    let (mut acc_b, mut acc_g) = (V4::ZERO, V4::ZERO);
     for (t, w) in rule.nodes.iter().zip(&rule.weights) {
         let mut r1 = V4::from_vertex(p, base[0], step[0], t);
         let mut a = r1.norm();
         let mut inv_a: Lanes = std::array::from_fn(|l| 1.0 / a[l]);
-        let (mut sb, mut sg) = (zero, zero);
+        let (mut sb, mut sg) = (V4::ZERO, V4::ZERO);
         for j in 1..base.len() {
             let r2 = V4::from_vertex(p, base[j], step[j], t);
             let c = r2.norm();
-            let mut inv_c = [0.0; LANES];
             for l in 0..LANES {
-                let (r1x, r1y, r1z) = (r1.x[l], r1.y[l], r1.z[l]);
-                let (r2x, r2y, r2z) = (r2.x[l], r2.y[l], r2.z[l]);
-                let q = a[l] * c[l] + (r1x * r2x + r1y * r2y + r1z * r2z);
-                // One division for 1/c and 1/q.
-                let inv_cq = 1.0 / (c[l] * q);
-                let ic = q * inv_cq;
-                let iq = c[l] * inv_cq;
-                inv_c[l] = ic;
-                let f_ac = inv_a[l] * inv_cq;
-                let f = (a[l] + c[l]) * f_ac;
-                let (u1x, u1y, u1z) = (r1x * inv_a[l], r1y * inv_a[l], r1z * inv_a[l]);
-                let (u2x, u2y, u2z) = (r2x * ic, r2y * ic, r2z * ic);
-                let (ia2, ic2) = (inv_a[l] * inv_a[l], ic * ic);
-                let gfx = (u1x + u2x) * f_ac
-                    - (r1x * ia2 + r2x * ic2 + (u1x * c[l] + u2x * a[l] + r1x + r2x) * iq) * f;
-                let gfy = (u1y + u2y) * f_ac
-                    - (r1y * ia2 + r2y * ic2 + (u1y * c[l] + u2y * a[l] + r1y + r2y) * iq) * f;
-                let gfz = (u1z + u2z) * f_ac
-                    - (r1z * ia2 + r2z * ic2 + (u1z * c[l] + u2z * a[l] + r1z + r2z) * iq) * f;
-                let vx = r1y * r2z - r1z * r2y;
-                let vy = r1z * r2x - r1x * r2z;
-                let vz = r1x * r2y - r1y * r2x;
-                // L = B − A = r1 − r2.
-                let (lx, ly, lz) = (r1x - r2x, r1y - r2y, r1z - r2z);
-                let nv = n.x * vx + n.y * vy + n.z * vz;
-                sb.x[l] += vx * f;
-                sb.y[l] += vy * f;
-                sb.z[l] += vz * f;
-                sg.x[l] += (n.y * lz - n.z * ly) * f + gfx * nv;
-                sg.y[l] += (n.z * lx - n.x * lz) * f + gfy * nv;
-                sg.z[l] += (n.x * ly - n.y * lx) * f + gfz * nv;
+                let (b, g, ic) =
+                    segment_gradient(lane(&r1, l), lane(&r2, l), a[l], c[l], inv_a[l], n);
+                add_lane(&mut sb, l, b);
+                add_lane(&mut sg, l, g);
+                inv_a[l] = ic;
             }
             r1 = r2;
             a = c;
-            inv_a = inv_c;
         }
-        for l in 0..LANES {
-            acc_b.x[l] += sb.x[l] * w[l];
-            acc_b.y[l] += sb.y[l] * w[l];
-            acc_b.z[l] += sb.z[l] * w[l];
-            acc_g.x[l] += sg.x[l] * w[l];
-            acc_g.y[l] += sg.y[l] * w[l];
-            acc_g.z[l] += sg.z[l] * w[l];
-        }
+        accumulate(&mut acc_b, &sb, w);
+        accumulate(&mut acc_g, &sg, w);
     }
     (reduce(&acc_b), reduce(&acc_g))
+}
+
+/// Separate segments (m), four to a chunk: the parts of a track outside its families, summed
+/// exactly. The last chunk is padded with copies of the first segment at weight 0.
+#[derive(Debug, Clone)]
+pub struct SegmentLanes {
+    starts: Vec<V4>,
+    ends: Vec<V4>,
+    weights: Vec<Lanes>,
+}
+
+impl SegmentLanes {
+    /// The segments `(A, B)`.
+    pub fn new(segments: &[(DVec3, DVec3)]) -> Self {
+        let chunks = segments.len().div_ceil(LANES);
+        let pick = |k: usize, l: usize| segments.get(k * LANES + l).unwrap_or(&segments[0]);
+        let v4 = |k: usize, end: fn(&(DVec3, DVec3)) -> DVec3| V4 {
+            x: std::array::from_fn(|l| end(pick(k, l)).x),
+            y: std::array::from_fn(|l| end(pick(k, l)).y),
+            z: std::array::from_fn(|l| end(pick(k, l)).z),
+        };
+        Self {
+            starts: (0..chunks).map(|k| v4(k, |s| s.0)).collect(),
+            ends: (0..chunks).map(|k| v4(k, |s| s.1)).collect(),
+            weights: (0..chunks)
+                .map(|k| {
+                    std::array::from_fn(|l| {
+                        if k * LANES + l < segments.len() {
+                            1.0
+                        } else {
+                            0.0
+                        }
+                    })
+                })
+                .collect(),
+        }
+    }
+}
+
+/// `P − A` and `P − B` of a chunk of segments, their lengths, and whether any lane's point is
+/// within 1 µm of its segment (the test of [`super::spiral`]).
+#[inline(always)]
+fn chunk_offsets(p: DVec3, a: &V4, b: &V4) -> (V4, V4, Lanes, Lanes, bool) {
+    let r1 = V4 {
+        x: std::array::from_fn(|l| p.x - a.x[l]),
+        y: std::array::from_fn(|l| p.y - a.y[l]),
+        z: std::array::from_fn(|l| p.z - a.z[l]),
+    };
+    let r2 = V4 {
+        x: std::array::from_fn(|l| p.x - b.x[l]),
+        y: std::array::from_fn(|l| p.y - b.y[l]),
+        z: std::array::from_fn(|l| p.z - b.z[l]),
+    };
+    let (ra, rc) = (r1.norm(), r2.norm());
+    let mut on_wire = false;
+    let eps = MIN_WIRE_DISTANCE_M;
+    for l in 0..LANES {
+        let (u, w) = (lane(&r1, l), lane(&r2, l));
+        let seg = [u[0] - w[0], u[1] - w[1], u[2] - w[2]];
+        let l2 = seg[0] * seg[0] + seg[1] * seg[1] + seg[2] * seg[2];
+        let t = u[0] * seg[0] + u[1] * seg[1] + u[2] * seg[2];
+        let v = [
+            u[1] * w[2] - u[2] * w[1],
+            u[2] * w[0] - u[0] * w[2],
+            u[0] * w[1] - u[1] * w[0],
+        ];
+        let v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+        on_wire |= ra[l] < eps || rc[l] < eps || (t > 0.0 && t < l2 && v2 < eps * eps * l2);
+    }
+    (r1, r2, ra, rc, on_wire)
+}
+
+/// `Σ B_seg` over `segments` at `p` (m⁻¹, per `μ0 I/(4π)`); `None` within 1 µm of one.
+pub fn segments_sum(segments: &SegmentLanes, p: DVec3) -> Option<DVec3> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { segments_sum_avx2(segments, p) };
+    }
+    segments_sum_lanes(segments, p)
+}
+
+/// [`segments_sum`] and `∇(n·B)` (m⁻²) for the unit direction `n`.
+pub fn segments_sum_and_axis_gradient(
+    segments: &SegmentLanes,
+    p: DVec3,
+    n: DVec3,
+) -> Option<(DVec3, DVec3)> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { segments_gradient_avx2(segments, p, n) };
+    }
+    segments_gradient_lanes(segments, p, n)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn segments_sum_avx2(segments: &SegmentLanes, p: DVec3) -> Option<DVec3> {
+    segments_sum_lanes(segments, p)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn segments_gradient_avx2(segments: &SegmentLanes, p: DVec3, n: DVec3) -> Option<(DVec3, DVec3)> {
+    segments_gradient_lanes(segments, p, n)
+}
+
+/// The baseline build of [`segments_sum`].
+#[inline(always)]
+fn segments_sum_lanes(segments: &SegmentLanes, p: DVec3) -> Option<DVec3> {
+    let mut acc = V4::ZERO;
+    for ((a, b), w) in segments
+        .starts
+        .iter()
+        .zip(&segments.ends)
+        .zip(&segments.weights)
+    {
+        let (r1, r2, ra, rc, on_wire) = chunk_offsets(p, a, b);
+        if on_wire {
+            return None;
+        }
+        let mut s = V4::ZERO;
+        for l in 0..LANES {
+            add_lane(
+                &mut s,
+                l,
+                segment_field(lane(&r1, l), lane(&r2, l), ra[l], rc[l]),
+            );
+        }
+        accumulate(&mut acc, &s, w);
+    }
+    Some(reduce(&acc))
+}
+
+/// The baseline build of [`segments_sum_and_axis_gradient`].
+#[inline(always)]
+fn segments_gradient_lanes(segments: &SegmentLanes, p: DVec3, n: DVec3) -> Option<(DVec3, DVec3)> {
+    let (mut acc_b, mut acc_g) = (V4::ZERO, V4::ZERO);
+    for ((a, b), w) in segments
+        .starts
+        .iter()
+        .zip(&segments.ends)
+        .zip(&segments.weights)
+    {
+        let (r1, r2, ra, rc, on_wire) = chunk_offsets(p, a, b);
+        if on_wire {
+            return None;
+        }
+        let (mut sb, mut sg) = (V4::ZERO, V4::ZERO);
+        for l in 0..LANES {
+            let (fb, fg, _) =
+                segment_gradient(lane(&r1, l), lane(&r2, l), ra[l], rc[l], 1.0 / ra[l], n);
+            add_lane(&mut sb, l, fb);
+            add_lane(&mut sg, l, fg);
+        }
+        accumulate(&mut acc_b, &sb, w);
+        accumulate(&mut acc_g, &sg, w);
+    }
+    Some((reduce(&acc_b), reduce(&acc_g)))
 }
 
 #[cfg(test)]
@@ -308,6 +511,41 @@ mod tests {
         }
     }
 
+    /// Seven separate segments (two chunks, one padded): sums against the scalar polyline sums
+    /// segment by segment, and `None` within 1 µm of one of them.
+    #[test]
+    fn segment_lanes_equal_the_scalar_sums_and_refuse_a_point_on_a_wire() {
+        let (base, step, points) = family();
+        let segments: Vec<(DVec3, DVec3)> = (0..7)
+            .map(|k| {
+                let t = k as f64 * 3.1;
+                let j = k % 4;
+                (base[j] + step[j] * t, base[j + 1] + step[j + 1] * t)
+            })
+            .collect();
+        let lanes = SegmentLanes::new(&segments);
+        let n = DVec3::new(-0.6, 0.0, 0.8);
+        for &p in &points {
+            let (mut b, mut gn) = (DVec3::ZERO, DVec3::ZERO);
+            for &(a, e) in &segments {
+                let v = [a, e];
+                b += polyline_sum::<true>(2, |k| v[k], p).unwrap();
+                let (_, g) = polyline_sum_and_gradient::<true>(2, |k| v[k], p).unwrap();
+                gn += g.transpose() * n;
+            }
+            let bl = segments_sum(&lanes, p).unwrap();
+            let (bl2, gl) = segments_sum_and_axis_gradient(&lanes, p, n).unwrap();
+            assert!((bl - b).length() <= 1e-14 * b.length(), "{p}: {bl} {b}");
+            assert!((bl2 - b).length() <= 1e-14 * b.length(), "{p}: {bl2} {b}");
+            assert!((gl - gn).length() <= 1e-13 * gn.length(), "{p}: {gl} {gn}");
+        }
+        let (a, e) = segments[5];
+        let on_wire = a.lerp(e, 0.4) + (e - a).any_orthonormal_vector() * 0.5e-6;
+        assert!(segments_sum(&lanes, on_wire).is_none());
+        assert!(segments_sum_and_axis_gradient(&lanes, on_wire, n).is_none());
+        assert!(segments_sum(&lanes, on_wire + DVec3::Z * 1e-3).is_some());
+    }
+
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn the_avx2_lanes_equal_the_baseline_lanes_to_the_bit() {
@@ -334,6 +572,25 @@ mod tests {
                 assert_eq!(bits(b4g), bits(b2g), "{p}");
                 assert_eq!(bits(g4), bits(g2), "{p}");
             }
+        }
+        let segments: Vec<(DVec3, DVec3)> = (0..4).map(|j| (base[j], base[j + 1])).collect();
+        let lanes = SegmentLanes::new(&segments[..3]);
+        for &p in &points {
+            // SAFETY: AVX2 checked above.
+            let (b4, (b4g, g4)) = unsafe {
+                (
+                    segments_sum_avx2(&lanes, p).unwrap(),
+                    segments_gradient_avx2(&lanes, p, n).unwrap(),
+                )
+            };
+            let (b2g, g2) = segments_gradient_lanes(&lanes, p, n).unwrap();
+            assert_eq!(
+                bits(b4),
+                bits(segments_sum_lanes(&lanes, p).unwrap()),
+                "{p}"
+            );
+            assert_eq!(bits(b4g), bits(b2g), "{p}");
+            assert_eq!(bits(g4), bits(g2), "{p}");
         }
     }
 }

@@ -38,8 +38,11 @@
 //! 50–550 mm each family takes 9 down to 4 nodes: 2·4·(4…9) + 10 = 42–82 segments instead of 203,
 //! one square root per vertex (README "Speed").
 
-use super::discrete_gauss::{DiscreteRule, bernstein_rho, pick_rule, rho_thresholds, rules_below};
-use super::member_lanes::{LaneRule, members_sum, members_sum_and_axis_gradient};
+use super::discrete_gauss::{DiscreteRule, pick_rule, rules_below, semi_axis_thresholds};
+use super::member_lanes::{
+    LaneRule, SegmentLanes, members_sum, members_sum_and_axis_gradient, segments_sum,
+    segments_sum_and_axis_gradient,
+};
 use super::spiral::{polyline_sum, polyline_sum_and_axis_gradient, polyline_sum_and_gradient};
 use glam::{DMat3, DVec3};
 use std::sync::Arc;
@@ -83,7 +86,7 @@ struct Family {
     speed: f64,
     /// Rules by [`NODE_COUNTS`] index (only those with M < members).
     rules: Vec<Arc<DiscreteRule>>,
-    /// [`rho_thresholds`] of `rules`.
+    /// [`semi_axis_thresholds`] of `rules`.
     thresholds: Vec<f64>,
     /// `rules` in lanes ([`super::member_lanes`]).
     lanes: Vec<LaneRule>,
@@ -103,24 +106,21 @@ impl Family {
             return None;
         }
         let half = 0.5 * (self.members - 1) as f64 * self.speed;
-        let rho = match self.plane {
+        // The semi-axis A of the module docs (compared with the rules' thresholds on A, so
+        // neither ρ_B nor A's square root is needed in the plane).
+        let a = match self.plane {
             Some((n, off)) => {
                 // η: height over the plane, δ: in-plane distance beyond the middle member, both
                 // in units of V ū; every singularity has A = (|τ − 1| + |τ + 1|)/2 at least this.
                 let dz = n.dot(p) - off;
                 let eta = dz.abs() / half;
                 let delta = ((p - n * dz).distance(self.centre) - self.radius).max(0.0) / half;
-                let a = (1.0 + eta * eta)
-                    .max(eta * eta + 0.5 * delta * delta)
-                    .sqrt();
-                a + (a * a - 1.0).sqrt()
+                let a2 = (1.0 + eta * eta).max(eta * eta + 0.5 * delta * delta);
+                return self.thresholds.iter().position(|&t| a2 >= t * t);
             }
-            None => {
-                let r = (p.distance(self.centre) - self.radius) / (std::f64::consts::SQRT_2 * half);
-                bernstein_rho(r.max(0.0), 0.0)
-            }
+            None => (p.distance(self.centre) - self.radius) / (std::f64::consts::SQRT_2 * half),
         };
-        pick_rule(&self.thresholds, rho)
+        pick_rule(&self.thresholds, a)
     }
 }
 
@@ -132,6 +132,8 @@ pub struct PolylineQuadrature {
     families: Vec<Family>,
     /// Vertex index ranges `[start, end]` (inclusive) of the segments summed exactly.
     exact: Vec<(usize, usize)>,
+    /// The same segments four at a time ([`super::member_lanes`]); `None` when there are none.
+    exact_lanes: Option<SegmentLanes>,
 }
 
 impl PolylineQuadrature {
@@ -170,10 +172,16 @@ impl PolylineQuadrature {
         if exact_start < nseg {
             exact.push((exact_start, nseg));
         }
+        let segments: Vec<(DVec3, DVec3)> = exact
+            .iter()
+            .flat_map(|&(s, e)| (s..e).map(|k| (vertices[k], vertices[k + 1])))
+            .collect();
+        let exact_lanes = (!segments.is_empty()).then(|| SegmentLanes::new(&segments));
         Self {
             vertices,
             families,
             exact,
+            exact_lanes,
         }
     }
 
@@ -193,10 +201,10 @@ impl PolylineQuadrature {
     /// families by quadrature. `None` within 1 µm of a segment.
     #[inline]
     pub fn sum(&self, p: DVec3) -> Option<DVec3> {
-        let mut b = DVec3::ZERO;
-        for &(s, e) in &self.exact {
-            b += polyline_sum::<true>(e - s + 1, |k| self.vertices[s + k], p)?;
-        }
+        let mut b = match &self.exact_lanes {
+            Some(lanes) => segments_sum(lanes, p)?,
+            None => DVec3::ZERO,
+        };
         for f in &self.families {
             match f.rule_for(p) {
                 Some(r) => b += members_sum(&f.base, &f.step, &f.lanes[r], p),
@@ -224,13 +232,8 @@ impl PolylineQuadrature {
             b += bi;
             gn += gi;
         };
-        for &(s, e) in &self.exact {
-            add(polyline_sum_and_axis_gradient::<true>(
-                e - s + 1,
-                |k| self.vertices[s + k],
-                p,
-                n,
-            )?);
+        if let Some(lanes) = &self.exact_lanes {
+            add(segments_sum_and_axis_gradient(lanes, p, n)?);
         }
         for f in &self.families {
             match f.rule_for(p) {
@@ -360,7 +363,7 @@ fn family(v: &[DVec3], k: usize, m: usize, n: usize, tol: f64) -> Family {
         centre,
         radius,
         speed,
-        thresholds: rho_thresholds(&rules, LN_TARGET),
+        thresholds: semi_axis_thresholds(&rules, LN_TARGET),
         lanes: rules.iter().map(|r| LaneRule::new(r)).collect(),
         rules,
     }

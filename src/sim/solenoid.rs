@@ -20,7 +20,9 @@
 //! over the 726-pose map of layout (b) M is 4.7 on average (4 to 12; 5.25 with the former node
 //! counts 2, 3, 4, 6, 8, …).
 
-use super::discrete_gauss::{DiscreteRule, bernstein_rho, pick_rule, rho_thresholds, rules_below};
+use super::discrete_gauss::{
+    DiscreteRule, bernstein_semi_axis, pick_rule, rules_below, semi_axis_thresholds,
+};
 use super::loop_field::{LoopFilament, assemble};
 use glam::{DMat3, DVec3};
 use std::sync::Arc;
@@ -42,7 +44,7 @@ struct Layer {
     turns: usize,
     /// Rules by [`NODE_COUNTS`] index (only those with M < turns).
     rules: Vec<Arc<DiscreteRule>>,
-    /// [`rho_thresholds`] of `rules`.
+    /// [`semi_axis_thresholds`] of `rules`.
     thresholds: Vec<f64>,
 }
 
@@ -69,7 +71,7 @@ impl Solenoid {
         let n = (turns / layers).max(1);
         let dz = height_m / n as f64;
         let rules = rules_below(n, &NODE_COUNTS);
-        let thresholds = rho_thresholds(&rules, LN_TARGET);
+        let thresholds = semi_axis_thresholds(&rules, LN_TARGET);
         let layers = (0..layers)
             .map(|l| Layer {
                 filament: LoopFilament {
@@ -122,8 +124,8 @@ impl Solenoid {
         let rho = (p.x * p.x + p.y * p.y).sqrt();
         // The field as a function of the turn offset z' is singular at z' = z ± i|ρ − R|.
         let h = half_length.max(1e-12);
-        let rho_b = bernstein_rho(p.z / h, (rho - layer.filament.radius_m).abs() / h);
-        pick_rule(&layer.thresholds, rho_b)
+        let a = bernstein_semi_axis(p.z / h, (rho - layer.filament.radius_m).abs() / h);
+        pick_rule(&layer.thresholds, a)
     }
 
     /// Flux density (T) at `p` (m, the winding's frame). `None` within 1 µm of a turn. Every
