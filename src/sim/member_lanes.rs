@@ -29,7 +29,8 @@ use glam::DVec3;
 /// Lanes per chunk of members.
 pub const LANES: usize = 4;
 
-type Lanes = [f64; LANES];
+/// One f64 per lane.
+pub type Lanes = [f64; LANES];
 
 /// A rule's nodes and weights in chunks of [`LANES`]; the last chunk is padded with node 0 at
 /// weight 0 (a real member, so its terms are finite, times 0).
@@ -52,6 +53,18 @@ impl LaneRule {
                 .collect(),
             weights: (0..chunks).map(|k| lane(&rule.weights, 0.0, k)).collect(),
         }
+    }
+}
+
+impl LaneRule {
+    /// The nodes, four to a chunk.
+    pub fn nodes(&self) -> &[Lanes] {
+        &self.nodes
+    }
+
+    /// The weights, four to a chunk (0 in the padding).
+    pub fn weights(&self) -> &[Lanes] {
+        &self.weights
     }
 }
 
@@ -125,7 +138,7 @@ pub fn members_sum_and_axis_gradient(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn members_sum_avx2(base: &[DVec3], step: &[DVec3], rule: &LaneRule, p: DVec3) -> DVec3 {
-    members_sum_lanes(base, step, rule, p)
+    super::member_lanes_avx2::members_sum(base, step, rule, p)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -137,7 +150,7 @@ fn members_gradient_avx2(
     p: DVec3,
     n: DVec3,
 ) -> (DVec3, DVec3) {
-    members_gradient_lanes(base, step, rule, p, n)
+    super::member_lanes_avx2::members_gradient(base, step, rule, p, n)
 }
 
 /// One segment's field per `μ0 I/(4π)`, `v f` (module docs), in one lane; 0 where `q ≤ 0` (a

@@ -31,6 +31,8 @@ pub mod loop_field;
 pub mod measurement_chain;
 pub mod measurement_simulator;
 pub mod member_lanes;
+#[cfg(target_arch = "x86_64")]
+mod member_lanes_avx2;
 pub mod noise;
 pub mod pose;
 pub mod pose6;

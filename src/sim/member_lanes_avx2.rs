@@ -1,0 +1,246 @@
+//! The AVX2 build of [`super::member_lanes`]'s member sums, written with `std::arch`
+//! intrinsics: the compiler's own vectorisation of the plain lanes left half the work in
+//! 128-bit halves and spilled the lanes to the stack (measured in benches/field_models.rs,
+//! `solve_near_start_spiral`). Each function does exactly the operations of the plain lanes, in
+//! the same order and without fused multiply–add, so the two are equal to the bit
+//! (`the_avx2_lanes_equal_the_baseline_lanes_to_the_bit`); read the plain version for the
+//! formulas.
+
+use super::member_lanes::{LANES, LaneRule};
+use glam::DVec3;
+use std::arch::x86_64::{
+    __m256d, _CMP_GT_OQ, _mm256_add_pd, _mm256_and_pd, _mm256_cmp_pd, _mm256_div_pd,
+    _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_sqrt_pd,
+    _mm256_storeu_pd, _mm256_sub_pd,
+};
+
+/// Four lanes of a 3-vector.
+#[derive(Clone, Copy)]
+struct V {
+    x: __m256d,
+    y: __m256d,
+    z: __m256d,
+}
+
+#[inline]
+#[target_feature(enable = "avx2")]
+fn add(a: __m256d, b: __m256d) -> __m256d {
+    _mm256_add_pd(a, b)
+}
+
+#[inline]
+#[target_feature(enable = "avx2")]
+fn sub(a: __m256d, b: __m256d) -> __m256d {
+    _mm256_sub_pd(a, b)
+}
+
+#[inline]
+#[target_feature(enable = "avx2")]
+fn mul(a: __m256d, b: __m256d) -> __m256d {
+    _mm256_mul_pd(a, b)
+}
+
+#[inline]
+#[target_feature(enable = "avx2")]
+fn splat(v: f64) -> __m256d {
+    _mm256_set1_pd(v)
+}
+
+#[inline]
+#[target_feature(enable = "avx2")]
+fn load(v: &[f64; LANES]) -> __m256d {
+    // SAFETY: `v` holds four f64; the load is unaligned.
+    unsafe { _mm256_loadu_pd(v.as_ptr()) }
+}
+
+/// `x` where `q > 0`, else +0 (the plain lanes' `if q > 0.0 { x } else { 0.0 }`).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn where_positive(q: __m256d, x: __m256d) -> __m256d {
+    _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(q, _mm256_setzero_pd()), x)
+}
+
+/// `p − (base + step·t)`.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn offset(p: DVec3, base: DVec3, step: DVec3, t: __m256d) -> V {
+    V {
+        x: sub(splat(p.x), add(splat(base.x), mul(splat(step.x), t))),
+        y: sub(splat(p.y), add(splat(base.y), mul(splat(step.y), t))),
+        z: sub(splat(p.z), add(splat(base.z), mul(splat(step.z), t))),
+    }
+}
+
+#[inline]
+#[target_feature(enable = "avx2")]
+fn norm(v: &V) -> __m256d {
+    _mm256_sqrt_pd(add(add(mul(v.x, v.x), mul(v.y, v.y)), mul(v.z, v.z)))
+}
+
+#[inline]
+#[target_feature(enable = "avx2")]
+fn zero() -> V {
+    V {
+        x: _mm256_setzero_pd(),
+        y: _mm256_setzero_pd(),
+        z: _mm256_setzero_pd(),
+    }
+}
+
+/// `acc + s·w`.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn accumulate(acc: V, s: V, w: __m256d) -> V {
+    V {
+        x: add(acc.x, mul(s.x, w)),
+        y: add(acc.y, mul(s.y, w)),
+        z: add(acc.z, mul(s.z, w)),
+    }
+}
+
+/// The lanes of `a` summed in lane order, `((a0 + a1) + a2) + a3`.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn sum_lanes(a: __m256d) -> f64 {
+    let mut l = [0.0f64; LANES];
+    // SAFETY: `l` holds four f64; the store is unaligned.
+    unsafe { _mm256_storeu_pd(l.as_mut_ptr(), a) };
+    ((l[0] + l[1]) + l[2]) + l[3]
+}
+
+/// The lanes summed in lane order.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn reduce(v: &V) -> DVec3 {
+    DVec3::new(sum_lanes(v.x), sum_lanes(v.y), sum_lanes(v.z))
+}
+
+/// `r1 · r2`.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn dot(r1: &V, r2: &V) -> __m256d {
+    add(add(mul(r1.x, r2.x), mul(r1.y, r2.y)), mul(r1.z, r2.z))
+}
+
+/// `r1 × r2`.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn cross(r1: &V, r2: &V) -> V {
+    V {
+        x: sub(mul(r1.y, r2.z), mul(r1.z, r2.y)),
+        y: sub(mul(r1.z, r2.x), mul(r1.x, r2.z)),
+        z: sub(mul(r1.x, r2.y), mul(r1.y, r2.x)),
+    }
+}
+
+/// The members' field sum ([`super::member_lanes::members_sum`]).
+#[target_feature(enable = "avx2")]
+pub(super) fn members_sum(base: &[DVec3], step: &[DVec3], rule: &LaneRule, p: DVec3) -> DVec3 {
+    let mut acc = zero();
+    for (t, w) in rule.nodes().iter().zip(rule.weights()) {
+        let t = load(t);
+        let mut r1 = offset(p, base[0], step[0], t);
+        let mut a = norm(&r1);
+        let mut s = zero();
+        for j in 1..base.len() {
+            let r2 = offset(p, base[j], step[j], t);
+            let c = norm(&r2);
+            let q = add(mul(a, c), dot(&r1, &r2));
+            let f = where_positive(q, _mm256_div_pd(add(a, c), mul(mul(a, c), q)));
+            let v = cross(&r1, &r2);
+            s = V {
+                x: add(s.x, mul(v.x, f)),
+                y: add(s.y, mul(v.y, f)),
+                z: add(s.z, mul(v.z, f)),
+            };
+            r1 = r2;
+            a = c;
+        }
+        acc = accumulate(acc, s, load(w));
+    }
+    reduce(&acc)
+}
+
+/// One component of `∇f` (see `segment_gradient` in [`super::member_lanes`]).
+#[inline]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+fn grad_f(
+    r1: __m256d,
+    r2: __m256d,
+    a: __m256d,
+    c: __m256d,
+    inv_a: __m256d,
+    ic: __m256d,
+    ia2: __m256d,
+    ic2: __m256d,
+    iq: __m256d,
+    f_ac: __m256d,
+    f: __m256d,
+) -> __m256d {
+    let u1 = mul(r1, inv_a);
+    let u2 = mul(r2, ic);
+    let inner = add(add(add(mul(u1, c), mul(u2, a)), r1), r2);
+    sub(
+        mul(add(u1, u2), f_ac),
+        mul(add(add(mul(r1, ia2), mul(r2, ic2)), mul(inner, iq)), f),
+    )
+}
+
+/// The members' field sum and `∇(n·B)`
+/// ([`super::member_lanes::members_sum_and_axis_gradient`]).
+#[target_feature(enable = "avx2")]
+pub(super) fn members_gradient(
+    base: &[DVec3],
+    step: &[DVec3],
+    rule: &LaneRule,
+    p: DVec3,
+    n: DVec3,
+) -> (DVec3, DVec3) {
+    let (nx, ny, nz) = (splat(n.x), splat(n.y), splat(n.z));
+    let (mut acc_b, mut acc_g) = (zero(), zero());
+    for (t, w) in rule.nodes().iter().zip(rule.weights()) {
+        let t = load(t);
+        let mut r1 = offset(p, base[0], step[0], t);
+        let mut a = norm(&r1);
+        let mut inv_a = _mm256_div_pd(splat(1.0), a);
+        let (mut sb, mut sg) = (zero(), zero());
+        for j in 1..base.len() {
+            let r2 = offset(p, base[j], step[j], t);
+            let c = norm(&r2);
+            let q = add(mul(a, c), dot(&r1, &r2));
+            let inv_cq = _mm256_div_pd(splat(1.0), mul(c, q));
+            let ic = mul(q, inv_cq);
+            let iq = mul(c, inv_cq);
+            let f_ac = mul(inv_a, inv_cq);
+            let f = mul(add(a, c), f_ac);
+            let (ia2, ic2) = (mul(inv_a, inv_a), mul(ic, ic));
+            let gx = grad_f(r1.x, r2.x, a, c, inv_a, ic, ia2, ic2, iq, f_ac, f);
+            let gy = grad_f(r1.y, r2.y, a, c, inv_a, ic, ia2, ic2, iq, f_ac, f);
+            let gz = grad_f(r1.z, r2.z, a, c, inv_a, ic, ia2, ic2, iq, f_ac, f);
+            let v = cross(&r1, &r2);
+            let (lx, ly, lz) = (sub(r1.x, r2.x), sub(r1.y, r2.y), sub(r1.z, r2.z));
+            let nv = add(add(mul(nx, v.x), mul(ny, v.y)), mul(nz, v.z));
+            let ncl_x = sub(mul(ny, lz), mul(nz, ly));
+            let ncl_y = sub(mul(nz, lx), mul(nx, lz));
+            let ncl_z = sub(mul(nx, ly), mul(ny, lx));
+            sb = V {
+                x: add(sb.x, where_positive(q, mul(v.x, f))),
+                y: add(sb.y, where_positive(q, mul(v.y, f))),
+                z: add(sb.z, where_positive(q, mul(v.z, f))),
+            };
+            sg = V {
+                x: add(sg.x, where_positive(q, add(mul(ncl_x, f), mul(gx, nv)))),
+                y: add(sg.y, where_positive(q, add(mul(ncl_y, f), mul(gy, nv)))),
+                z: add(sg.z, where_positive(q, add(mul(ncl_z, f), mul(gz, nv)))),
+            };
+            r1 = r2;
+            a = c;
+            inv_a = ic;
+        }
+        let w = load(w);
+        acc_b = accumulate(acc_b, sb, w);
+        acc_g = accumulate(acc_g, sg, w);
+    }
+    (reduce(&acc_b), reduce(&acc_g))
+}
