@@ -18,8 +18,10 @@
 //! [`super::spiral`]): `r1 = P − A`, `r2 = P − B`, `a = |r1|`, `c = |r2|`, `q = a c + r1·r2`,
 //! `v = r1 × r2`, `f = (a + c)/(a c q)`, `B = v f` (per `μ0 I/(4π)`). Along a unit direction
 //! `n`: `∇(n·B) = f (n × L) + (n·v) ∇f` with `L = B − A` and
-//! `∇f = (r̂1 + r̂2)/(a c q) − f [r1/a² + r2/c² + (c r̂1 + a r̂2 + r1 + r2)/q]`; one division
-//! gives both `1/c = q/(c q)` and `1/q = c/(c q)`. The members are far from the wire (the
+//! `∇f = (r̂1 + r̂2)/(a c q) − f [r1/a² + r2/c² + (c r̂1 + a r̂2 + r1 + r2)/q] = P r1 + Q r2` with
+//! `P = 1/(a² c q) − f (1/a² + c/(a q) + 1/q)` and `Q = 1/(a c² q) − f (1/c² + a/(c q) + 1/q)`
+//! (no cancellation: the large terms near the wire share their sign); one division gives both
+//! `1/c = q/(c q)` and `1/q = c/(c q)`. The members are far from the wire (the
 //! family's rule guarantees it), so no lane tests for a point on a segment; `q > 0` there.
 
 use super::discrete_gauss::DiscreteRule;
@@ -186,11 +188,11 @@ fn segment_gradient(
     let iq = c * inv_cq;
     let f_ac = inv_a * inv_cq;
     let f = (a + c) * f_ac;
-    let (ia2, ic2) = (inv_a * inv_a, ic * ic);
-    let grad_f: [f64; 3] = std::array::from_fn(|k| {
-        let (u1, u2) = (r1[k] * inv_a, r2[k] * ic);
-        (u1 + u2) * f_ac - (r1[k] * ia2 + r2[k] * ic2 + (u1 * c + u2 * a + r1[k] + r2[k]) * iq) * f
-    });
+    // ∇f = P r1 + Q r2 (module docs): two coefficients per lane instead of ∇f's nine terms
+    // per component.
+    let pp = f_ac * inv_a - f * ((inv_a * inv_a + (c * iq) * inv_a) + iq);
+    let qq = f_ac * ic - f * ((ic * ic + (a * iq) * ic) + iq);
+    let grad_f: [f64; 3] = std::array::from_fn(|k| r1[k] * pp + r2[k] * qq);
     let v = [
         r1[1] * r2[2] - r1[2] * r2[1],
         r1[2] * r2[0] - r1[0] * r2[2],

@@ -161,32 +161,6 @@ pub(super) fn members_sum(base: &[DVec3], step: &[DVec3], rule: &LaneRule, p: DV
     reduce(&acc)
 }
 
-/// One component of `∇f` (see `segment_gradient` in [`super::member_lanes`]).
-#[inline]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-fn grad_f(
-    r1: __m256d,
-    r2: __m256d,
-    a: __m256d,
-    c: __m256d,
-    inv_a: __m256d,
-    ic: __m256d,
-    ia2: __m256d,
-    ic2: __m256d,
-    iq: __m256d,
-    f_ac: __m256d,
-    f: __m256d,
-) -> __m256d {
-    let u1 = mul(r1, inv_a);
-    let u2 = mul(r2, ic);
-    let inner = add(add(add(mul(u1, c), mul(u2, a)), r1), r2);
-    sub(
-        mul(add(u1, u2), f_ac),
-        mul(add(add(mul(r1, ia2), mul(r2, ic2)), mul(inner, iq)), f),
-    )
-}
-
 /// The members' field sum and `∇(n·B)`
 /// ([`super::member_lanes::members_sum_and_axis_gradient`]).
 #[target_feature(enable = "avx2")]
@@ -214,10 +188,17 @@ pub(super) fn members_gradient(
             let iq = mul(c, inv_cq);
             let f_ac = mul(inv_a, inv_cq);
             let f = mul(add(a, c), f_ac);
-            let (ia2, ic2) = (mul(inv_a, inv_a), mul(ic, ic));
-            let gx = grad_f(r1.x, r2.x, a, c, inv_a, ic, ia2, ic2, iq, f_ac, f);
-            let gy = grad_f(r1.y, r2.y, a, c, inv_a, ic, ia2, ic2, iq, f_ac, f);
-            let gz = grad_f(r1.z, r2.z, a, c, inv_a, ic, ia2, ic2, iq, f_ac, f);
+            let pp = sub(
+                mul(f_ac, inv_a),
+                mul(f, add(add(mul(inv_a, inv_a), mul(mul(c, iq), inv_a)), iq)),
+            );
+            let qq = sub(
+                mul(f_ac, ic),
+                mul(f, add(add(mul(ic, ic), mul(mul(a, iq), ic)), iq)),
+            );
+            let gx = add(mul(r1.x, pp), mul(r2.x, qq));
+            let gy = add(mul(r1.y, pp), mul(r2.y, qq));
+            let gz = add(mul(r1.z, pp), mul(r2.z, qq));
             let v = cross(&r1, &r2);
             let (lx, ly, lz) = (sub(r1.x, r2.x), sub(r1.y, r2.y), sub(r1.z, r2.z));
             let nv = add(add(mul(nx, v.x), mul(ny, v.y)), mul(nz, v.z));
