@@ -72,10 +72,10 @@ impl LaneRule {
 
 /// A 3-vector in each lane.
 #[derive(Clone, Copy, Debug)]
-struct V4 {
-    x: Lanes,
-    y: Lanes,
-    z: Lanes,
+pub(super) struct V4 {
+    pub(super) x: Lanes,
+    pub(super) y: Lanes,
+    pub(super) z: Lanes,
 }
 
 impl V4 {
@@ -308,9 +308,9 @@ fn members_gradient_lanes(
 /// exactly. The last chunk is padded with copies of the first segment at weight 0.
 #[derive(Debug, Clone)]
 pub struct SegmentLanes {
-    starts: Vec<V4>,
-    ends: Vec<V4>,
-    weights: Vec<Lanes>,
+    pub(super) starts: Vec<V4>,
+    pub(super) ends: Vec<V4>,
+    pub(super) weights: Vec<Lanes>,
 }
 
 impl SegmentLanes {
@@ -401,13 +401,13 @@ pub fn segments_sum_and_axis_gradient(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn segments_sum_avx2(segments: &SegmentLanes, p: DVec3) -> Option<DVec3> {
-    segments_sum_lanes(segments, p)
+    super::member_lanes_avx2::segments_sum(segments, p)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn segments_gradient_avx2(segments: &SegmentLanes, p: DVec3, n: DVec3) -> Option<(DVec3, DVec3)> {
-    segments_gradient_lanes(segments, p, n)
+    super::member_lanes_avx2::segments_gradient(segments, p, n)
 }
 
 /// The baseline build of [`segments_sum`].

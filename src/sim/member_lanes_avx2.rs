@@ -1,4 +1,4 @@
-//! The AVX2 build of [`super::member_lanes`]'s member sums, written with `std::arch`
+//! The AVX2 build of [`super::member_lanes`]'s sums (members and separate segments), written with `std::arch`
 //! intrinsics: the compiler's own vectorisation of the plain lanes left half the work in
 //! 128-bit halves and spilled the lanes to the stack (measured in benches/field_models.rs,
 //! `solve_near_start_spiral`). Each function does exactly the operations of the plain lanes, in
@@ -6,12 +6,13 @@
 //! (`the_avx2_lanes_equal_the_baseline_lanes_to_the_bit`); read the plain version for the
 //! formulas.
 
-use super::member_lanes::{LANES, LaneRule};
+use super::loop_field::MIN_WIRE_DISTANCE_M;
+use super::member_lanes::{LANES, LaneRule, SegmentLanes, V4};
 use glam::DVec3;
 use std::arch::x86_64::{
-    __m256d, _CMP_GT_OQ, _mm256_add_pd, _mm256_and_pd, _mm256_cmp_pd, _mm256_div_pd,
-    _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_sqrt_pd,
-    _mm256_storeu_pd, _mm256_sub_pd,
+    __m256d, _CMP_GT_OQ, _CMP_LT_OQ, _mm256_add_pd, _mm256_and_pd, _mm256_cmp_pd, _mm256_div_pd,
+    _mm256_loadu_pd, _mm256_movemask_pd, _mm256_mul_pd, _mm256_or_pd, _mm256_set1_pd,
+    _mm256_setzero_pd, _mm256_sqrt_pd, _mm256_storeu_pd, _mm256_sub_pd,
 };
 
 /// Four lanes of a 3-vector.
@@ -133,6 +134,196 @@ fn cross(r1: &V, r2: &V) -> V {
     }
 }
 
+/// `a + b`.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn plus(a: &V, b: &V) -> V {
+    V {
+        x: add(a.x, b.x),
+        y: add(a.y, b.y),
+        z: add(a.z, b.z),
+    }
+}
+
+/// `n` in every lane.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn splat3(n: DVec3) -> V {
+    V {
+        x: splat(n.x),
+        y: splat(n.y),
+        z: splat(n.z),
+    }
+}
+
+/// Lanes `[f64; 4]` × 3 as a vector.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn load3(v: &V4) -> V {
+    V {
+        x: load(&v.x),
+        y: load(&v.y),
+        z: load(&v.z),
+    }
+}
+
+/// One segment's `v f` (`segment_field` of the plain lanes).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn segment_field(r1: &V, r2: &V, a: __m256d, c: __m256d) -> V {
+    let q = add(mul(a, c), dot(r1, r2));
+    let f = where_positive(q, _mm256_div_pd(add(a, c), mul(mul(a, c), q)));
+    let v = cross(r1, r2);
+    V {
+        x: mul(v.x, f),
+        y: mul(v.y, f),
+        z: mul(v.z, f),
+    }
+}
+
+/// One segment's `v f`, `∇(n·B)` and `1/c` (`segment_gradient` of the plain lanes).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn segment_gradient(
+    r1: &V,
+    r2: &V,
+    a: __m256d,
+    c: __m256d,
+    inv_a: __m256d,
+    n: &V,
+) -> (V, V, __m256d) {
+    let q = add(mul(a, c), dot(r1, r2));
+    let inv_cq = _mm256_div_pd(splat(1.0), mul(c, q));
+    let ic = mul(q, inv_cq);
+    let iq = mul(c, inv_cq);
+    let f_ac = mul(inv_a, inv_cq);
+    let f = mul(add(a, c), f_ac);
+    let pp = sub(
+        mul(f_ac, inv_a),
+        mul(f, add(add(mul(inv_a, inv_a), mul(mul(c, iq), inv_a)), iq)),
+    );
+    let qq = sub(
+        mul(f_ac, ic),
+        mul(f, add(add(mul(ic, ic), mul(mul(a, iq), ic)), iq)),
+    );
+    let gx = add(mul(r1.x, pp), mul(r2.x, qq));
+    let gy = add(mul(r1.y, pp), mul(r2.y, qq));
+    let gz = add(mul(r1.z, pp), mul(r2.z, qq));
+    let v = cross(r1, r2);
+    let (lx, ly, lz) = (sub(r1.x, r2.x), sub(r1.y, r2.y), sub(r1.z, r2.z));
+    let nv = add(add(mul(n.x, v.x), mul(n.y, v.y)), mul(n.z, v.z));
+    let ncl_x = sub(mul(n.y, lz), mul(n.z, ly));
+    let ncl_y = sub(mul(n.z, lx), mul(n.x, lz));
+    let ncl_z = sub(mul(n.x, ly), mul(n.y, lx));
+    (
+        V {
+            x: where_positive(q, mul(v.x, f)),
+            y: where_positive(q, mul(v.y, f)),
+            z: where_positive(q, mul(v.z, f)),
+        },
+        V {
+            x: where_positive(q, add(mul(ncl_x, f), mul(gx, nv))),
+            y: where_positive(q, add(mul(ncl_y, f), mul(gy, nv))),
+            z: where_positive(q, add(mul(ncl_z, f), mul(gz, nv))),
+        },
+        ic,
+    )
+}
+
+/// `P − A`, `P − B`, their lengths, and whether any lane is within 1 µm of its segment
+/// (`chunk_offsets` of the plain lanes).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn chunk_offsets(p: &V, a: &V4, b: &V4) -> (V, V, __m256d, __m256d, bool) {
+    let (a, b) = (load3(a), load3(b));
+    let r1 = V {
+        x: sub(p.x, a.x),
+        y: sub(p.y, a.y),
+        z: sub(p.z, a.z),
+    };
+    let r2 = V {
+        x: sub(p.x, b.x),
+        y: sub(p.y, b.y),
+        z: sub(p.z, b.z),
+    };
+    let (ra, rc) = (norm(&r1), norm(&r2));
+    let seg = V {
+        x: sub(r1.x, r2.x),
+        y: sub(r1.y, r2.y),
+        z: sub(r1.z, r2.z),
+    };
+    let l2 = dot(&seg, &seg);
+    let t = dot(&r1, &seg);
+    let v = cross(&r1, &r2);
+    let v2 = dot(&v, &v);
+    let eps = splat(MIN_WIRE_DISTANCE_M);
+    let eps2 = splat(MIN_WIRE_DISTANCE_M * MIN_WIRE_DISTANCE_M);
+    let zero = _mm256_setzero_pd();
+    let near_end = _mm256_or_pd(
+        _mm256_cmp_pd::<_CMP_LT_OQ>(ra, eps),
+        _mm256_cmp_pd::<_CMP_LT_OQ>(rc, eps),
+    );
+    let beside = _mm256_and_pd(
+        _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_GT_OQ>(t, zero),
+            _mm256_cmp_pd::<_CMP_LT_OQ>(t, l2),
+        ),
+        _mm256_cmp_pd::<_CMP_LT_OQ>(v2, mul(eps2, l2)),
+    );
+    let on_wire = _mm256_movemask_pd(_mm256_or_pd(near_end, beside)) != 0;
+    (r1, r2, ra, rc, on_wire)
+}
+
+/// The separate segments' field sum ([`super::member_lanes::segments_sum`]).
+#[target_feature(enable = "avx2")]
+pub(super) fn segments_sum(segments: &SegmentLanes, p: DVec3) -> Option<DVec3> {
+    let p = splat3(p);
+    let mut acc = zero();
+    for ((a, b), w) in segments
+        .starts
+        .iter()
+        .zip(&segments.ends)
+        .zip(&segments.weights)
+    {
+        let (r1, r2, ra, rc, on_wire) = chunk_offsets(&p, a, b);
+        if on_wire {
+            return None;
+        }
+        let s = plus(&zero(), &segment_field(&r1, &r2, ra, rc));
+        acc = accumulate(acc, s, load(w));
+    }
+    Some(reduce(&acc))
+}
+
+/// The separate segments' field sum and `∇(n·B)`
+/// ([`super::member_lanes::segments_sum_and_axis_gradient`]).
+#[target_feature(enable = "avx2")]
+pub(super) fn segments_gradient(
+    segments: &SegmentLanes,
+    p: DVec3,
+    n: DVec3,
+) -> Option<(DVec3, DVec3)> {
+    let (p, n) = (splat3(p), splat3(n));
+    let (mut acc_b, mut acc_g) = (zero(), zero());
+    for ((a, b), w) in segments
+        .starts
+        .iter()
+        .zip(&segments.ends)
+        .zip(&segments.weights)
+    {
+        let (r1, r2, ra, rc, on_wire) = chunk_offsets(&p, a, b);
+        if on_wire {
+            return None;
+        }
+        let inv_a = _mm256_div_pd(splat(1.0), ra);
+        let (fb, fg, _) = segment_gradient(&r1, &r2, ra, rc, inv_a, &n);
+        let w = load(w);
+        acc_b = accumulate(acc_b, plus(&zero(), &fb), w);
+        acc_g = accumulate(acc_g, plus(&zero(), &fg), w);
+    }
+    Some((reduce(&acc_b), reduce(&acc_g)))
+}
+
 /// The members' field sum ([`super::member_lanes::members_sum`]).
 #[target_feature(enable = "avx2")]
 pub(super) fn members_sum(base: &[DVec3], step: &[DVec3], rule: &LaneRule, p: DVec3) -> DVec3 {
@@ -145,14 +336,7 @@ pub(super) fn members_sum(base: &[DVec3], step: &[DVec3], rule: &LaneRule, p: DV
         for j in 1..base.len() {
             let r2 = offset(p, base[j], step[j], t);
             let c = norm(&r2);
-            let q = add(mul(a, c), dot(&r1, &r2));
-            let f = where_positive(q, _mm256_div_pd(add(a, c), mul(mul(a, c), q)));
-            let v = cross(&r1, &r2);
-            s = V {
-                x: add(s.x, mul(v.x, f)),
-                y: add(s.y, mul(v.y, f)),
-                z: add(s.z, mul(v.z, f)),
-            };
+            s = plus(&s, &segment_field(&r1, &r2, a, c));
             r1 = r2;
             a = c;
         }
@@ -171,7 +355,7 @@ pub(super) fn members_gradient(
     p: DVec3,
     n: DVec3,
 ) -> (DVec3, DVec3) {
-    let (nx, ny, nz) = (splat(n.x), splat(n.y), splat(n.z));
+    let nv3 = splat3(n);
     let (mut acc_b, mut acc_g) = (zero(), zero());
     for (t, w) in rule.nodes().iter().zip(rule.weights()) {
         let t = load(t);
@@ -182,39 +366,9 @@ pub(super) fn members_gradient(
         for j in 1..base.len() {
             let r2 = offset(p, base[j], step[j], t);
             let c = norm(&r2);
-            let q = add(mul(a, c), dot(&r1, &r2));
-            let inv_cq = _mm256_div_pd(splat(1.0), mul(c, q));
-            let ic = mul(q, inv_cq);
-            let iq = mul(c, inv_cq);
-            let f_ac = mul(inv_a, inv_cq);
-            let f = mul(add(a, c), f_ac);
-            let pp = sub(
-                mul(f_ac, inv_a),
-                mul(f, add(add(mul(inv_a, inv_a), mul(mul(c, iq), inv_a)), iq)),
-            );
-            let qq = sub(
-                mul(f_ac, ic),
-                mul(f, add(add(mul(ic, ic), mul(mul(a, iq), ic)), iq)),
-            );
-            let gx = add(mul(r1.x, pp), mul(r2.x, qq));
-            let gy = add(mul(r1.y, pp), mul(r2.y, qq));
-            let gz = add(mul(r1.z, pp), mul(r2.z, qq));
-            let v = cross(&r1, &r2);
-            let (lx, ly, lz) = (sub(r1.x, r2.x), sub(r1.y, r2.y), sub(r1.z, r2.z));
-            let nv = add(add(mul(nx, v.x), mul(ny, v.y)), mul(nz, v.z));
-            let ncl_x = sub(mul(ny, lz), mul(nz, ly));
-            let ncl_y = sub(mul(nz, lx), mul(nx, lz));
-            let ncl_z = sub(mul(nx, ly), mul(ny, lx));
-            sb = V {
-                x: add(sb.x, where_positive(q, mul(v.x, f))),
-                y: add(sb.y, where_positive(q, mul(v.y, f))),
-                z: add(sb.z, where_positive(q, mul(v.z, f))),
-            };
-            sg = V {
-                x: add(sg.x, where_positive(q, add(mul(ncl_x, f), mul(gx, nv)))),
-                y: add(sg.y, where_positive(q, add(mul(ncl_y, f), mul(gy, nv)))),
-                z: add(sg.z, where_positive(q, add(mul(ncl_z, f), mul(gz, nv)))),
-            };
+            let (b, g, ic) = segment_gradient(&r1, &r2, a, c, inv_a, &nv3);
+            sb = plus(&sb, &b);
+            sg = plus(&sg, &g);
             r1 = r2;
             a = c;
             inv_a = ic;
