@@ -82,12 +82,13 @@ struct Family {
     centre: DVec3,
     /// Largest distance (m) of a middle member's vertex from `centre`.
     radius: f64,
-    /// `V = max_j |d_j|` (m per member), at least 1e-300.
-    speed: f64,
     /// Rules by [`NODE_COUNTS`] index (only those with M < members).
     rules: Vec<Arc<DiscreteRule>>,
-    /// [`semi_axis_thresholds`] of `rules`.
+    /// [`semi_axis_thresholds`] of `rules`, and their squares (compared with A²).
     thresholds: Vec<f64>,
+    thresholds_sq: Vec<f64>,
+    /// `1/(V ū)`: the unit of the bound's η and δ (module docs), m⁻¹.
+    inv_half: f64,
     /// `rules` in lanes ([`super::member_lanes`]).
     lanes: Vec<LaneRule>,
 }
@@ -105,7 +106,6 @@ impl Family {
         if self.rules.is_empty() {
             return None;
         }
-        let half = 0.5 * (self.members - 1) as f64 * self.speed;
         // The semi-axis A of the module docs (compared with the rules' thresholds on A, so
         // neither ρ_B nor A's square root is needed in the plane).
         let a = match self.plane {
@@ -113,12 +113,15 @@ impl Family {
                 // η: height over the plane, δ: in-plane distance beyond the middle member, both
                 // in units of V ū; every singularity has A = (|τ − 1| + |τ + 1|)/2 at least this.
                 let dz = n.dot(p) - off;
-                let eta = dz.abs() / half;
-                let delta = ((p - n * dz).distance(self.centre) - self.radius).max(0.0) / half;
+                let eta = dz.abs() * self.inv_half;
+                let delta =
+                    ((p - n * dz).distance(self.centre) - self.radius).max(0.0) * self.inv_half;
                 let a2 = (1.0 + eta * eta).max(eta * eta + 0.5 * delta * delta);
-                return self.thresholds.iter().position(|&t| a2 >= t * t);
+                return self.thresholds_sq.iter().position(|&t2| a2 >= t2);
             }
-            None => (p.distance(self.centre) - self.radius) / (std::f64::consts::SQRT_2 * half),
+            None => {
+                (p.distance(self.centre) - self.radius) * self.inv_half / std::f64::consts::SQRT_2
+            }
         };
         pick_rule(&self.thresholds, a)
     }
@@ -349,6 +352,7 @@ fn family(v: &[DVec3], k: usize, m: usize, n: usize, tol: f64) -> Family {
         }
     }
     let rules = rules_below(n, &NODE_COUNTS);
+    let thresholds = semi_axis_thresholds(&rules, LN_TARGET);
     let plane = (normal.length_squared() > 0.0)
         .then(|| normal.normalize())
         .filter(|nh| spans.iter().all(|s| nh.dot(*s).abs() <= tol))
@@ -362,8 +366,9 @@ fn family(v: &[DVec3], k: usize, m: usize, n: usize, tol: f64) -> Family {
         plane,
         centre,
         radius,
-        speed,
-        thresholds: semi_axis_thresholds(&rules, LN_TARGET),
+        thresholds_sq: thresholds.iter().map(|t| t * t).collect(),
+        thresholds,
+        inv_half: 1.0 / (mid * speed),
         lanes: rules.iter().map(|r| LaneRule::new(r)).collect(),
         rules,
     }
