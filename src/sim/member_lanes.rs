@@ -34,39 +34,45 @@ pub const LANES: usize = 4;
 /// One f64 per lane.
 pub type Lanes = [f64; LANES];
 
-/// A rule's nodes and weights in chunks of [`LANES`]; the last chunk is padded with node 0 at
-/// weight 0 (a real member, so its terms are finite, times 0).
+/// A family's members at a rule's nodes, in chunks of [`LANES`]: each chunk's member vertices
+/// `v_j(t) = base_j + step_j·t` (m) computed once, and its weights. The last chunk is padded
+/// with node 0 at weight 0 (a real member, so its terms are finite, times 0).
 #[derive(Debug, Clone)]
 pub struct LaneRule {
-    nodes: Vec<Lanes>,
+    /// Vertices per member (the period + 1).
+    per_member: usize,
+    /// Chunk k's vertex j at `k · per_member + j`.
+    vertices: Vec<V4>,
     weights: Vec<Lanes>,
 }
 
 impl LaneRule {
-    /// The chunks of `rule`.
-    pub fn new(rule: &DiscreteRule) -> Self {
+    /// The members of the family `base`, `step` (m) at the nodes of `rule`.
+    pub fn new(rule: &DiscreteRule, base: &[DVec3], step: &[DVec3]) -> Self {
         let chunks = rule.nodes.len().div_ceil(LANES);
         let lane = |v: &[f64], fill: f64, k: usize| -> Lanes {
             std::array::from_fn(|l| v.get(k * LANES + l).copied().unwrap_or(fill))
         };
+        let vertices = (0..chunks)
+            .flat_map(|k| {
+                let t = lane(&rule.nodes, rule.nodes[0], k);
+                base.iter().zip(step).map(move |(b, d)| V4 {
+                    x: std::array::from_fn(|l| b.x + d.x * t[l]),
+                    y: std::array::from_fn(|l| b.y + d.y * t[l]),
+                    z: std::array::from_fn(|l| b.z + d.z * t[l]),
+                })
+            })
+            .collect();
         Self {
-            nodes: (0..chunks)
-                .map(|k| lane(&rule.nodes, rule.nodes[0], k))
-                .collect(),
+            per_member: base.len(),
+            vertices,
             weights: (0..chunks).map(|k| lane(&rule.weights, 0.0, k)).collect(),
         }
     }
-}
 
-impl LaneRule {
-    /// The nodes, four to a chunk.
-    pub fn nodes(&self) -> &[Lanes] {
-        &self.nodes
-    }
-
-    /// The weights, four to a chunk (0 in the padding).
-    pub fn weights(&self) -> &[Lanes] {
-        &self.weights
+    /// The chunks: each one's member vertices and weights.
+    pub(super) fn chunks(&self) -> impl Iterator<Item = (&[V4], &Lanes)> {
+        self.vertices.chunks(self.per_member).zip(&self.weights)
     }
 }
 
@@ -85,13 +91,13 @@ impl V4 {
         z: [0.0; LANES],
     };
 
-    /// `p − (base + step·t)` in each lane: `P` relative to the members' vertex.
+    /// `p − v` in each lane: `P` relative to a vertex of the members.
     #[inline(always)]
-    fn from_vertex(p: DVec3, base: DVec3, step: DVec3, t: &Lanes) -> Self {
+    fn from_vertex(p: DVec3, v: &V4) -> Self {
         Self {
-            x: std::array::from_fn(|l| p.x - (base.x + step.x * t[l])),
-            y: std::array::from_fn(|l| p.y - (base.y + step.y * t[l])),
-            z: std::array::from_fn(|l| p.z - (base.z + step.z * t[l])),
+            x: std::array::from_fn(|l| p.x - v.x[l]),
+            y: std::array::from_fn(|l| p.y - v.y[l]),
+            z: std::array::from_fn(|l| p.z - v.z[l]),
         }
     }
 
@@ -112,47 +118,35 @@ fn reduce(acc: &V4) -> DVec3 {
 
 /// `Σ_nodes w_t Σ_j B_seg(v_j(t), v_{j+1}(t))` at `p` (m⁻¹, per `μ0 I/(4π)`), the members'
 /// vertices `v_j(t) = base[j] + step[j]·t` (m).
-pub fn members_sum(base: &[DVec3], step: &[DVec3], rule: &LaneRule, p: DVec3) -> DVec3 {
+pub fn members_sum(rule: &LaneRule, p: DVec3) -> DVec3 {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { members_sum_avx2(base, step, rule, p) };
+        return unsafe { members_sum_avx2(rule, p) };
     }
-    members_sum_lanes(base, step, rule, p)
+    members_sum_lanes(rule, p)
 }
 
 /// [`members_sum`] and `∇(n·B)` (m⁻², per `μ0 I/(4π)`) for the unit direction `n`.
-pub fn members_sum_and_axis_gradient(
-    base: &[DVec3],
-    step: &[DVec3],
-    rule: &LaneRule,
-    p: DVec3,
-    n: DVec3,
-) -> (DVec3, DVec3) {
+pub fn members_sum_and_axis_gradient(rule: &LaneRule, p: DVec3, n: DVec3) -> (DVec3, DVec3) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { members_gradient_avx2(base, step, rule, p, n) };
+        return unsafe { members_gradient_avx2(rule, p, n) };
     }
-    members_gradient_lanes(base, step, rule, p, n)
+    members_gradient_lanes(rule, p, n)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn members_sum_avx2(base: &[DVec3], step: &[DVec3], rule: &LaneRule, p: DVec3) -> DVec3 {
-    super::member_lanes_avx2::members_sum(base, step, rule, p)
+fn members_sum_avx2(rule: &LaneRule, p: DVec3) -> DVec3 {
+    super::member_lanes_avx2::members_sum(rule, p)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn members_gradient_avx2(
-    base: &[DVec3],
-    step: &[DVec3],
-    rule: &LaneRule,
-    p: DVec3,
-    n: DVec3,
-) -> (DVec3, DVec3) {
-    super::member_lanes_avx2::members_gradient(base, step, rule, p, n)
+fn members_gradient_avx2(rule: &LaneRule, p: DVec3, n: DVec3) -> (DVec3, DVec3) {
+    super::member_lanes_avx2::members_gradient(rule, p, n)
 }
 
 /// One segment's field per `μ0 I/(4π)`, `v f` (module docs), in one lane; 0 where `q ≤ 0` (a
@@ -246,14 +240,14 @@ fn add_lane(acc: &mut V4, l: usize, t: [f64; 3]) {
 
 /// The baseline build of [`members_sum`].
 #[inline(always)]
-fn members_sum_lanes(base: &[DVec3], step: &[DVec3], rule: &LaneRule, p: DVec3) -> DVec3 {
+fn members_sum_lanes(rule: &LaneRule, p: DVec3) -> DVec3 {
     let mut acc = V4::ZERO;
-    for (t, w) in rule.nodes.iter().zip(&rule.weights) {
-        let mut r1 = V4::from_vertex(p, base[0], step[0], t);
+    for (vertices, w) in rule.chunks() {
+        let mut r1 = V4::from_vertex(p, &vertices[0]);
         let mut a = r1.norm();
         let mut s = V4::ZERO;
-        for j in 1..base.len() {
-            let r2 = V4::from_vertex(p, base[j], step[j], t);
+        for v in &vertices[1..] {
+            let r2 = V4::from_vertex(p, v);
             let c = r2.norm();
             for l in 0..LANES {
                 add_lane(
@@ -272,21 +266,15 @@ fn members_sum_lanes(base: &[DVec3], step: &[DVec3], rule: &LaneRule, p: DVec3) 
 
 /// The baseline build of [`members_sum_and_axis_gradient`].
 #[inline(always)]
-fn members_gradient_lanes(
-    base: &[DVec3],
-    step: &[DVec3],
-    rule: &LaneRule,
-    p: DVec3,
-    n: DVec3,
-) -> (DVec3, DVec3) {
+fn members_gradient_lanes(rule: &LaneRule, p: DVec3, n: DVec3) -> (DVec3, DVec3) {
     let (mut acc_b, mut acc_g) = (V4::ZERO, V4::ZERO);
-    for (t, w) in rule.nodes.iter().zip(&rule.weights) {
-        let mut r1 = V4::from_vertex(p, base[0], step[0], t);
+    for (vertices, w) in rule.chunks() {
+        let mut r1 = V4::from_vertex(p, &vertices[0]);
         let mut a = r1.norm();
         let mut inv_a: Lanes = std::array::from_fn(|l| 1.0 / a[l]);
         let (mut sb, mut sg) = (V4::ZERO, V4::ZERO);
-        for j in 1..base.len() {
-            let r2 = V4::from_vertex(p, base[j], step[j], t);
+        for v in &vertices[1..] {
+            let r2 = V4::from_vertex(p, v);
             let c = r2.norm();
             for l in 0..LANES {
                 let (b, g, ic) =
@@ -502,7 +490,7 @@ mod tests {
         let n = DVec3::new(0.3, -0.4, 0.866).normalize();
         for m in [2usize, 4, 5, 7, 9] {
             let rule = discrete_rule(20, m);
-            let lanes = LaneRule::new(&rule);
+            let lanes = LaneRule::new(&rule, &base, &step);
             for &p in &points {
                 let (mut b, mut gn) = (DVec3::ZERO, DVec3::ZERO);
                 for (&t, &w) in rule.nodes.iter().zip(&rule.weights) {
@@ -511,8 +499,8 @@ mod tests {
                     let (_, g) = polyline_sum_and_gradient::<false>(base.len(), vertex, p).unwrap();
                     gn += g.transpose() * n * w;
                 }
-                let bl = members_sum(&base, &step, &lanes, p);
-                let (bl2, gl) = members_sum_and_axis_gradient(&base, &step, &lanes, p, n);
+                let bl = members_sum(&lanes, p);
+                let (bl2, gl) = members_sum_and_axis_gradient(&lanes, p, n);
                 assert!((bl - b).length() <= 1e-14 * b.length(), "{m} {p}: {bl} {b}");
                 assert!(
                     (bl2 - b).length() <= 1e-14 * b.length(),
@@ -572,17 +560,17 @@ mod tests {
         let n = DVec3::new(0.3, -0.4, 0.866).normalize();
         let bits = |v: DVec3| v.to_array().map(f64::to_bits);
         for m in [3usize, 6, 9] {
-            let lanes = LaneRule::new(&discrete_rule(24, m));
+            let lanes = LaneRule::new(&discrete_rule(24, m), &base, &step);
             for &p in &points {
                 // SAFETY: AVX2 checked above.
                 let (b4, (b4g, g4)) = unsafe {
                     (
-                        members_sum_avx2(&base, &step, &lanes, p),
-                        members_gradient_avx2(&base, &step, &lanes, p, n),
+                        members_sum_avx2(&lanes, p),
+                        members_gradient_avx2(&lanes, p, n),
                     )
                 };
-                let b2 = members_sum_lanes(&base, &step, &lanes, p);
-                let (b2g, g2) = members_gradient_lanes(&base, &step, &lanes, p, n);
+                let b2 = members_sum_lanes(&lanes, p);
+                let (b2g, g2) = members_gradient_lanes(&lanes, p, n);
                 assert_eq!(bits(b4), bits(b2), "{p}");
                 assert_eq!(bits(b4g), bits(b2g), "{p}");
                 assert_eq!(bits(g4), bits(g2), "{p}");

@@ -61,14 +61,14 @@ fn where_positive(q: __m256d, x: __m256d) -> __m256d {
     _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(q, _mm256_setzero_pd()), x)
 }
 
-/// `p − (base + step·t)`.
+/// `p − v`.
 #[inline]
 #[target_feature(enable = "avx2")]
-fn offset(p: DVec3, base: DVec3, step: DVec3, t: __m256d) -> V {
+fn offset(p: &V, v: &V4) -> V {
     V {
-        x: sub(splat(p.x), add(splat(base.x), mul(splat(step.x), t))),
-        y: sub(splat(p.y), add(splat(base.y), mul(splat(step.y), t))),
-        z: sub(splat(p.z), add(splat(base.z), mul(splat(step.z), t))),
+        x: sub(p.x, load(&v.x)),
+        y: sub(p.y, load(&v.y)),
+        z: sub(p.z, load(&v.z)),
     }
 }
 
@@ -326,15 +326,15 @@ pub(super) fn segments_gradient(
 
 /// The members' field sum ([`super::member_lanes::members_sum`]).
 #[target_feature(enable = "avx2")]
-pub(super) fn members_sum(base: &[DVec3], step: &[DVec3], rule: &LaneRule, p: DVec3) -> DVec3 {
+pub(super) fn members_sum(rule: &LaneRule, p: DVec3) -> DVec3 {
+    let p = splat3(p);
     let mut acc = zero();
-    for (t, w) in rule.nodes().iter().zip(rule.weights()) {
-        let t = load(t);
-        let mut r1 = offset(p, base[0], step[0], t);
+    for (vertices, w) in rule.chunks() {
+        let mut r1 = offset(&p, &vertices[0]);
         let mut a = norm(&r1);
         let mut s = zero();
-        for j in 1..base.len() {
-            let r2 = offset(p, base[j], step[j], t);
+        for v in &vertices[1..] {
+            let r2 = offset(&p, v);
             let c = norm(&r2);
             s = plus(&s, &segment_field(&r1, &r2, a, c));
             r1 = r2;
@@ -348,25 +348,18 @@ pub(super) fn members_sum(base: &[DVec3], step: &[DVec3], rule: &LaneRule, p: DV
 /// The members' field sum and `∇(n·B)`
 /// ([`super::member_lanes::members_sum_and_axis_gradient`]).
 #[target_feature(enable = "avx2")]
-pub(super) fn members_gradient(
-    base: &[DVec3],
-    step: &[DVec3],
-    rule: &LaneRule,
-    p: DVec3,
-    n: DVec3,
-) -> (DVec3, DVec3) {
-    let nv3 = splat3(n);
+pub(super) fn members_gradient(rule: &LaneRule, p: DVec3, n: DVec3) -> (DVec3, DVec3) {
+    let (p, n) = (splat3(p), splat3(n));
     let (mut acc_b, mut acc_g) = (zero(), zero());
-    for (t, w) in rule.nodes().iter().zip(rule.weights()) {
-        let t = load(t);
-        let mut r1 = offset(p, base[0], step[0], t);
+    for (vertices, w) in rule.chunks() {
+        let mut r1 = offset(&p, &vertices[0]);
         let mut a = norm(&r1);
         let mut inv_a = _mm256_div_pd(splat(1.0), a);
         let (mut sb, mut sg) = (zero(), zero());
-        for j in 1..base.len() {
-            let r2 = offset(p, base[j], step[j], t);
+        for v in &vertices[1..] {
+            let r2 = offset(&p, v);
             let c = norm(&r2);
-            let (b, g, ic) = segment_gradient(&r1, &r2, a, c, inv_a, &nv3);
+            let (b, g, ic) = segment_gradient(&r1, &r2, a, c, inv_a, &n);
             sb = plus(&sb, &b);
             sg = plus(&sg, &g);
             r1 = r2;

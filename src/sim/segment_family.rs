@@ -210,7 +210,7 @@ impl PolylineQuadrature {
         };
         for f in &self.families {
             match f.rule_for(p) {
-                Some(r) => b += members_sum(&f.base, &f.step, &f.lanes[r], p),
+                Some(r) => b += members_sum(&f.lanes[r], p),
                 None => {
                     let s = f.first;
                     b += polyline_sum::<true>(
@@ -240,13 +240,7 @@ impl PolylineQuadrature {
         }
         for f in &self.families {
             match f.rule_for(p) {
-                Some(r) => add(members_sum_and_axis_gradient(
-                    &f.base,
-                    &f.step,
-                    &f.lanes[r],
-                    p,
-                    n,
-                )),
+                Some(r) => add(members_sum_and_axis_gradient(&f.lanes[r], p, n)),
                 None => {
                     let s = f.first;
                     add(polyline_sum_and_axis_gradient::<true>(
@@ -353,6 +347,10 @@ fn family(v: &[DVec3], k: usize, m: usize, n: usize, tol: f64) -> Family {
     }
     let rules = rules_below(n, &NODE_COUNTS);
     let thresholds = semi_axis_thresholds(&rules, LN_TARGET);
+    let lanes = rules
+        .iter()
+        .map(|r| LaneRule::new(r, &base, &step))
+        .collect();
     let plane = (normal.length_squared() > 0.0)
         .then(|| normal.normalize())
         .filter(|nh| spans.iter().all(|s| nh.dot(*s).abs() <= tol))
@@ -369,7 +367,7 @@ fn family(v: &[DVec3], k: usize, m: usize, n: usize, tol: f64) -> Family {
         thresholds_sq: thresholds.iter().map(|t| t * t).collect(),
         thresholds,
         inv_half: 1.0 / (mid * speed),
-        lanes: rules.iter().map(|r| LaneRule::new(r)).collect(),
+        lanes,
         rules,
     }
 }
