@@ -36,7 +36,9 @@
 //! `spiral_quadrature_matches_the_exact_segment_sum`; measured worst 1.3e-13 and 3.9e-13 within
 //! 1 m; metres away the exact sum itself keeps only about 12 digits). Above the Anser board at
 //! 50–550 mm each family takes 9 down to 4 nodes: 2·4·(4…9) + 10 = 42–82 segments instead of 203,
-//! one square root per vertex (README "Speed").
+//! one square root per vertex (README "Speed"). The members and the exact segments are evaluated
+//! four at a time ([`super::member_lanes`]), so the cost goes by chunks of four nodes: at the
+//! paper's test volume 29 % of the families' evaluations take one chunk, 70 % two, 1 % three.
 
 use super::discrete_gauss::{DiscreteRule, pick_rule, rules_below, semi_axis_thresholds};
 use super::member_lanes::{
