@@ -1,18 +1,19 @@
-//! The quadrature members of a segment family ([`super::segment_family`]) four at a time: the
-//! Biot–Savart sum of each member's segments, and its gradient along one direction, evaluated
-//! in four lanes that the compiler turns into vector instructions.
+//! The quadrature members of a segment family ([`super::segment_family`]) and the track's other
+//! segments four at a time: the Biot–Savart sum of their segments, and its gradient along one
+//! direction, in four lanes.
 //!
 //! **Why by hand.** The spiral model spends its time in these sums (README "Speed"); a member at
 //! a fractional turn index differs from the next only in its vertices, so the members are
 //! independent, identical work — the case for SIMD. Rust has no stable portable SIMD, and
-//! building for a newer CPU than x86-64 would stop the binary running on older machines, so the
-//! lanes are plain `[f64; 4]` arrays written in straight-line loops and compiled twice: once
-//! for the baseline (SSE2, two lanes per instruction) and once with AVX2 enabled (four), chosen
-//! at run time by `is_x86_feature_detected!`. Both builds do the same IEEE operations in the
-//! same order — no fused multiply–add, a fixed lane count and a fixed order of the final
-//! reduction — so their results are equal to the bit on every machine
+//! building for a newer CPU than x86-64 would stop the binary running on older machines. So the
+//! lanes here are plain `[f64; 4]` arrays (any CPU; the compiler vectorises them in part), and
+//! `member_lanes_avx2.rs` does the same with AVX2 intrinsics, chosen at run time by
+//! `is_x86_feature_detected!` (the compiler's own vectorisation of the plain lanes ran half in
+//! 128-bit halves and spilled to the stack). Both do the same IEEE operations in the same order —
+//! no fused multiply–add, a fixed lane count and a fixed order of the final reduction — so their
+//! results are equal to the bit on every machine
 //! (`the_avx2_lanes_equal_the_baseline_lanes_to_the_bit`). Measured in benches/field_models.rs
-//! (`coil_field_spiral_one_point`, `derivatives_8_channels_spiral`).
+//! (`coil_field_spiral_one_point`, `derivatives_8_channels_spiral`, `solve_near_start_spiral`).
 //!
 //! **Formulas.** Per segment from `A` to `B` at `P` (Hanson & Hirshman 2002, as in
 //! [`super::spiral`]): `r1 = P − A`, `r2 = P − B`, `a = |r1|`, `c = |r2|`, `q = a c + r1·r2`,
@@ -122,7 +123,7 @@ pub fn members_sum(rule: &LaneRule, p: DVec3) -> DVec3 {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { members_sum_avx2(rule, p) };
+        return unsafe { super::member_lanes_avx2::members_sum(rule, p) };
     }
     members_sum_lanes(rule, p)
 }
@@ -132,21 +133,9 @@ pub fn members_sum_and_axis_gradient(rule: &LaneRule, p: DVec3, n: DVec3) -> (DV
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { members_gradient_avx2(rule, p, n) };
+        return unsafe { super::member_lanes_avx2::members_gradient(rule, p, n) };
     }
     members_gradient_lanes(rule, p, n)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn members_sum_avx2(rule: &LaneRule, p: DVec3) -> DVec3 {
-    super::member_lanes_avx2::members_sum(rule, p)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn members_gradient_avx2(rule: &LaneRule, p: DVec3, n: DVec3) -> (DVec3, DVec3) {
-    super::member_lanes_avx2::members_gradient(rule, p, n)
 }
 
 /// One segment's field per `μ0 I/(4π)`, `v f` (module docs), in one lane; 0 where `q ≤ 0` (a
@@ -367,7 +356,7 @@ pub fn segments_sum(segments: &SegmentLanes, p: DVec3) -> Option<DVec3> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { segments_sum_avx2(segments, p) };
+        return unsafe { super::member_lanes_avx2::segments_sum(segments, p) };
     }
     segments_sum_lanes(segments, p)
 }
@@ -381,21 +370,9 @@ pub fn segments_sum_and_axis_gradient(
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
-        return unsafe { segments_gradient_avx2(segments, p, n) };
+        return unsafe { super::member_lanes_avx2::segments_gradient(segments, p, n) };
     }
     segments_gradient_lanes(segments, p, n)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn segments_sum_avx2(segments: &SegmentLanes, p: DVec3) -> Option<DVec3> {
-    super::member_lanes_avx2::segments_sum(segments, p)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn segments_gradient_avx2(segments: &SegmentLanes, p: DVec3, n: DVec3) -> Option<(DVec3, DVec3)> {
-    super::member_lanes_avx2::segments_gradient(segments, p, n)
 }
 
 /// The baseline build of [`segments_sum`].
@@ -552,6 +529,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn the_avx2_lanes_equal_the_baseline_lanes_to_the_bit() {
+        use crate::sim::member_lanes_avx2 as avx2;
         if !std::arch::is_x86_feature_detected!("avx2") {
             eprintln!("no AVX2 on this CPU: nothing to compare");
             return;
@@ -565,8 +543,8 @@ mod tests {
                 // SAFETY: AVX2 checked above.
                 let (b4, (b4g, g4)) = unsafe {
                     (
-                        members_sum_avx2(&lanes, p),
-                        members_gradient_avx2(&lanes, p, n),
+                        avx2::members_sum(&lanes, p),
+                        avx2::members_gradient(&lanes, p, n),
                     )
                 };
                 let b2 = members_sum_lanes(&lanes, p);
@@ -582,8 +560,8 @@ mod tests {
             // SAFETY: AVX2 checked above.
             let (b4, (b4g, g4)) = unsafe {
                 (
-                    segments_sum_avx2(&lanes, p).unwrap(),
-                    segments_gradient_avx2(&lanes, p, n).unwrap(),
+                    avx2::segments_sum(&lanes, p).unwrap(),
+                    avx2::segments_gradient(&lanes, p, n).unwrap(),
                 )
             };
             let (b2g, g2) = segments_gradient_lanes(&lanes, p, n).unwrap();
