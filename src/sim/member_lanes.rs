@@ -285,9 +285,9 @@ fn members_gradient_lanes(rule: &LaneRule, p: DVec3, n: DVec3) -> (DVec3, DVec3)
 /// exactly. The last chunk is padded with copies of the first segment at weight 0.
 #[derive(Debug, Clone)]
 pub struct SegmentLanes {
-    pub(super) starts: Vec<V4>,
-    pub(super) ends: Vec<V4>,
-    pub(super) weights: Vec<Lanes>,
+    starts: Vec<V4>,
+    ends: Vec<V4>,
+    weights: Vec<Lanes>,
 }
 
 impl SegmentLanes {
@@ -315,6 +315,15 @@ impl SegmentLanes {
                 })
                 .collect(),
         }
+    }
+
+    /// The chunks: each one's segment starts, ends and weights.
+    pub(super) fn chunks(&self) -> impl Iterator<Item = (&V4, &V4, &Lanes)> {
+        self.starts
+            .iter()
+            .zip(&self.ends)
+            .zip(&self.weights)
+            .map(|((a, b), w)| (a, b, w))
     }
 }
 
@@ -379,12 +388,7 @@ pub fn segments_sum_and_axis_gradient(
 #[inline(always)]
 fn segments_sum_lanes(segments: &SegmentLanes, p: DVec3) -> Option<DVec3> {
     let mut acc = V4::ZERO;
-    for ((a, b), w) in segments
-        .starts
-        .iter()
-        .zip(&segments.ends)
-        .zip(&segments.weights)
-    {
+    for (a, b, w) in segments.chunks() {
         let (r1, r2, ra, rc, on_wire) = chunk_offsets(p, a, b);
         if on_wire {
             return None;
@@ -406,12 +410,7 @@ fn segments_sum_lanes(segments: &SegmentLanes, p: DVec3) -> Option<DVec3> {
 #[inline(always)]
 fn segments_gradient_lanes(segments: &SegmentLanes, p: DVec3, n: DVec3) -> Option<(DVec3, DVec3)> {
     let (mut acc_b, mut acc_g) = (V4::ZERO, V4::ZERO);
-    for ((a, b), w) in segments
-        .starts
-        .iter()
-        .zip(&segments.ends)
-        .zip(&segments.weights)
-    {
+    for (a, b, w) in segments.chunks() {
         let (r1, r2, ra, rc, on_wire) = chunk_offsets(p, a, b);
         if on_wire {
             return None;

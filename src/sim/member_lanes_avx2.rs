@@ -279,16 +279,12 @@ fn chunk_offsets(p: &V, a: &V4, b: &V4) -> (V, V, __m256d, __m256d, bool) {
 pub(super) fn segments_sum(segments: &SegmentLanes, p: DVec3) -> Option<DVec3> {
     let p = splat3(p);
     let mut acc = zero();
-    for ((a, b), w) in segments
-        .starts
-        .iter()
-        .zip(&segments.ends)
-        .zip(&segments.weights)
-    {
+    for (a, b, w) in segments.chunks() {
         let (r1, r2, ra, rc, on_wire) = chunk_offsets(&p, a, b);
         if on_wire {
             return None;
         }
+        // 0 + term, as the plain lanes sum it (turns a −0 into +0).
         let s = plus(&zero(), &segment_field(&r1, &r2, ra, rc));
         acc = accumulate(acc, s, load(w));
     }
@@ -305,12 +301,7 @@ pub(super) fn segments_gradient(
 ) -> Option<(DVec3, DVec3)> {
     let (p, n) = (splat3(p), splat3(n));
     let (mut acc_b, mut acc_g) = (zero(), zero());
-    for ((a, b), w) in segments
-        .starts
-        .iter()
-        .zip(&segments.ends)
-        .zip(&segments.weights)
-    {
+    for (a, b, w) in segments.chunks() {
         let (r1, r2, ra, rc, on_wire) = chunk_offsets(&p, a, b);
         if on_wire {
             return None;
