@@ -95,8 +95,8 @@ pub fn semi_axis_thresholds(rules: &[Arc<DiscreteRule>], ln_target: f64) -> Vec<
 }
 
 /// The index of the first rule (ascending node counts) whose threshold of
-/// [`semi_axis_thresholds`] the semi-axis `a` reaches, or `None` (sum exactly) when none does
-/// or `a` is NaN. Every threshold is above 1, so a point on the interval (`A = 1`) is always
+/// [`semi_axis_thresholds`] the semi-axis `a` reaches (or, given squared thresholds, whose
+/// square `a = A²` reaches), or `None` (sum exactly) when none does or `a` is NaN. Every threshold is above 1, so a point on the interval (`A = 1`) is always
 /// summed exactly.
 #[inline]
 pub fn pick_rule(thresholds: &[f64], a: f64) -> Option<usize> {

@@ -119,7 +119,7 @@ impl Family {
                 let delta =
                     ((p - n * dz).distance(self.centre) - self.radius).max(0.0) * self.inv_half;
                 let a2 = (1.0 + eta * eta).max(eta * eta + 0.5 * delta * delta);
-                return self.thresholds_sq.iter().position(|&t2| a2 >= t2);
+                return pick_rule(&self.thresholds_sq, a2);
             }
             None => {
                 (p.distance(self.centre) - self.radius) * self.inv_half / std::f64::consts::SQRT_2
