@@ -51,6 +51,74 @@ fn shifted_quadratic_4d_reaches_its_minimum() {
     assert!(end.value < 1e-11, "f = {}", end.value);
 }
 
+/// The opportunistic poll (`poll_batch`): on a separable quadratic in 8 dimensions it reaches the
+/// minimum, every evaluation is counted, improving iterations stop after the batch that improved
+/// (fewer points than the complete poll's), and the result is the same, to the bit, on 1 and 3
+/// threads (the batch size, not the thread count, decides which points are evaluated). A batch
+/// as large as the poll is the complete poll. (On this separable problem the complete poll's
+/// combined step, which moves every coordinate at once, needs fewer evaluations: 686 against
+/// 818. The batches pay where most poll points go unused, as on F2; README.)
+#[test]
+fn an_opportunistic_poll_stops_at_the_improving_batch_at_any_thread_count() {
+    let centre = [1.5, -2.25, 0.75, 3.0, -0.5, 2.0, -1.0, 0.25];
+    let poll_points = 2 * centre.len() + 4;
+    let run = |poll_batch: usize, threads: usize| {
+        let calls = AtomicUsize::new(0);
+        let f = |x: &[f64]| {
+            calls.fetch_add(1, Ordering::Relaxed);
+            (0..8)
+                .map(|k| (1.0 + k as f64) * (x[k] - centre[k]).powi(2))
+                .sum::<f64>()
+        };
+        let problem = FnProblem::new(vec![-10.0; 8], vec![10.0; 8], f);
+        let options = PatternSearchOptions {
+            poll_batch,
+            search_points: 4,
+            ..gps_options(200_000)
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut s = PatternSearch::new(problem, &[0.0; 8], options).unwrap();
+            let mut short_improving_polls = 0;
+            let mut evaluations = s.evaluations();
+            while !s.is_finished() {
+                let r = s.step();
+                let spent = r.evaluations - evaluations;
+                evaluations = r.evaluations;
+                // The poll points, and the combined step when two coordinates improved.
+                assert!(
+                    spent <= poll_points + 1,
+                    "{spent} evaluations in one iteration"
+                );
+                if r.improved && spent < poll_points {
+                    short_improving_polls += 1;
+                }
+            }
+            assert_eq!(s.stop_reason(), Some(StopReason::MeshConverged));
+            assert_eq!(calls.load(Ordering::Relaxed), s.evaluations());
+            (
+                s.best_point().to_vec(),
+                s.best_value().to_bits(),
+                s.evaluations(),
+                short_improving_polls,
+            )
+        })
+    };
+    let complete = run(0, 2);
+    assert_eq!(run(poll_points, 2), complete);
+    assert_eq!(complete.3, 0, "the complete poll evaluates every point");
+    let one = run(3, 1);
+    assert_eq!(run(3, 3), one);
+    assert!(one.3 > 0, "no improving poll stopped early");
+    for (k, (x, c)) in one.0.iter().zip(centre).enumerate() {
+        assert!((x - c).abs() < 1e-6, "x[{k}] = {x}");
+        assert!((complete.0[k] - c).abs() < 1e-6);
+    }
+}
+
 #[test]
 fn rosenbrock_2d_and_4d() {
     // f = Σ 100 (x_{k+1} − x_k²)² + (1 − x_k)², minimum 0 at (1, …, 1).
@@ -592,6 +660,42 @@ fn cli_optimize_refuses_a_start_outside_the_region() {
     assert!(!out.exists());
 }
 
+/// The search's options out of range: a one-line error naming the option and its range, exit 2,
+/// nothing written.
+#[test]
+fn cli_optimize_refuses_search_options_out_of_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("opt.toml");
+    for (flag, value, says) in [
+        ("--mesh-expansion", "0.5", "1 to 16"),
+        ("--min-rel-decrease", "0.7", "0 to 0.5"),
+        ("--min-rel-decrease", "NaN", "0 to 0.5"),
+        ("--poll-batch", "200000", "100000"),
+    ] {
+        let o = emtsim(&[
+            "optimize",
+            "--preset",
+            "b",
+            "--objective",
+            "min-rmse",
+            "--region",
+            "box",
+            flag,
+            value,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains(flag) && err.contains(says),
+            "{flag} {value}: {err}"
+        );
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(!out.exists());
+    }
+}
+
 #[test]
 fn expected_objectives_are_the_rms_of_the_crlb_map() {
     use emtsim::experiments::crlb::crlb_map;
@@ -835,17 +939,21 @@ fn restarts_stop_when_they_stop_paying() {
     }
 }
 
-/// Issue 14's check on a reduced budget (800 evaluations each, from preset b in the box, seed 1):
-/// the expected-rmse optimum scores on the 5 held-out seeds at most what the min-rmse optimum
-/// scores there, and its own value predicts its held-out F2 within 10 %. (At the full budgets,
-/// `emtsim optimize`: 0.411 mm against 0.465 mm; see README.)
+/// Issue 14's check on a reduced budget (800 evaluations each, from preset b in the box, seed 1,
+/// the same search for both: complete poll, sufficient decrease 1e-6, so that only the objective
+/// differs): the expected-rmse optimum scores on the 5 held-out seeds at most what the min-rmse
+/// optimum scores there, and its own value predicts its held-out F2 within 10 %. (At the full
+/// budgets and defaults, `emtsim optimize`: 0.411 mm against 0.469 mm; see README.)
 #[test]
 fn expected_rmse_optimum_generalises_at_least_as_well_as_the_f2_optimum() {
     use emtsim::experiments::layout_objective::{held_out, held_out_seeds};
+    use emtsim::experiments::layout_optimizer::EXPECTED_MIN_REL_DECREASE;
     let b = preset("b").unwrap();
     let run = |objective| {
         let options = OptimizerOptions {
             max_evals: 800,
+            poll_batch: 0,
+            min_rel_decrease: EXPECTED_MIN_REL_DECREASE,
             ..OptimizerOptions::for_objective(objective)
         };
         let mut o = LayoutOptimizer::new(&b, objective, Region::Box, options).unwrap();

@@ -51,6 +51,20 @@ pub struct Args {
     /// Stop when the mesh falls below this (mm and degrees).
     #[arg(long, default_value_t = 1e-3, value_name = "MM_DEG")]
     pub min_mesh: f64,
+    /// The factor on the mesh after an iteration that improved, 1 to 16 (1: the mesh never
+    /// grows) [default: 2].
+    #[arg(long, value_name = "F")]
+    pub mesh_expansion: Option<f64>,
+    /// Poll points evaluated together: the poll stops after the first batch that improves
+    /// (opportunistic), 0 evaluates every point (complete) [default: 32 for the Monte-Carlo
+    /// forms, 0 for the others].
+    #[arg(long, value_name = "N")]
+    pub poll_batch: Option<usize>,
+    /// Sufficient decrease: a step counts as a success only when it gains this share of the
+    /// value, 0 to 0.5 [default: 3e-4 for the Monte-Carlo forms, 0 for max-voltage, 1e-6 for the
+    /// Cramer-Rao forms].
+    #[arg(long, value_name = "SHARE")]
+    pub min_rel_decrease: Option<f64>,
     /// Restarts after the first search converges (budget permitting): each moves
     /// --restart-coils random coils of the best layout so far and searches again, keeping the
     /// result if it is better [default: 40].
@@ -88,9 +102,11 @@ pub struct Args {
 const OPTIMIZE_HELP: &str = "\
 Search: generalised pattern search over the 8x5 coil shifts (eq. 10), positions in mm and angles
 in degrees under one mesh size (angle shifts bounded by +-360 deg). Each iteration polls +- every
-coordinate (80 points, in parallel) plus 20 seeded two-coordinate search points, tries the
-combined step of all improving coordinates, then doubles the mesh on success and halves it on
-failure (at most 256). Points outside the bounds are clipped to them; points that break a
+coordinate (80 points, in parallel) plus 20 seeded two-coordinate search points, in a seeded
+order, tries the combined step of all improving coordinates, then doubles the mesh on success and
+halves it on failure (at most 256). The Monte-Carlo forms poll in batches of 32 and stop at the
+first batch that improves (--poll-batch), need a gain of 3e-4 of the value (--min-rel-decrease)
+and do not restart (--restarts): from preset b, F2 converges after about 10^4 evaluations. Points outside the bounds are clipped to them; points that break a
 constraint are rejected unevaluated. A search stops when the mesh falls below --min-mesh; then,
 while evaluations are left, up to --restarts new searches start from the best layout with one coil
 moved at random (seeded), and a better result replaces the best. It all stops after --max-evals
@@ -109,8 +125,10 @@ solves (axis and roll error together), and combined / min-combined weigh those i
 
 /// The options' limits and ranges, checked before the work (README "Limits", "Valid ranges").
 fn check_options(args: &Args, n_coils: usize) -> Result<()> {
-    use crate::sim::size_limits::{EVALUATIONS, RESTARTS};
-    use crate::sim::valid_range::{MESH_MM_DEG, RESTART_RADIUS_MM};
+    use crate::sim::size_limits::{EVALUATIONS, POLL_BATCH, RESTARTS};
+    use crate::sim::valid_range::{
+        MESH_EXPANSION, MESH_MM_DEG, MIN_REL_DECREASE, RESTART_RADIUS_MM,
+    };
     if let Some(n) = args.max_evals {
         EVALUATIONS.check(n as u64)?;
         if n == 0 {
@@ -130,6 +148,15 @@ fn check_options(args: &Args, n_coils: usize) -> Result<()> {
     }
     MESH_MM_DEG.check_field("--initial-mesh", args.initial_mesh)?;
     MESH_MM_DEG.check_field("--min-mesh", args.min_mesh)?;
+    if let Some(f) = args.mesh_expansion {
+        MESH_EXPANSION.check_field("--mesh-expansion", f)?;
+    }
+    if let Some(d) = args.min_rel_decrease {
+        MIN_REL_DECREASE.check_field("--min-rel-decrease", d)?;
+    }
+    if let Some(b) = args.poll_batch {
+        POLL_BATCH.check(b as u64)?;
+    }
     if args.min_mesh > args.initial_mesh {
         anyhow::bail!(
             "--min-mesh: {} is larger than --initial-mesh {}",
@@ -196,6 +223,15 @@ pub fn run(args: &Args) -> Result<()> {
     options.initial_mesh = args.initial_mesh;
     options.min_mesh = args.min_mesh;
     options.max_mesh = options.max_mesh.max(args.initial_mesh);
+    if let Some(f) = args.mesh_expansion {
+        options.expansion = f;
+    }
+    if let Some(b) = args.poll_batch {
+        options.poll_batch = b;
+    }
+    if let Some(d) = args.min_rel_decrease {
+        options.min_rel_decrease = d;
+    }
     if let Some(n) = args.restarts {
         options.restarts = n;
     }

@@ -24,8 +24,10 @@
 //! by less than [`RESTART_MIN_GAIN`] (a relative 1e-4), no further one begins.
 //!
 //! Sufficient decrease: the Monte-Carlo objectives accept a step only when it gains a relative
-//! [`MONTE_CARLO_MIN_REL_DECREASE`] (1e-6), the Cramér–Rao ones [`EXPECTED_MIN_REL_DECREASE`]
-//! (1e-6); F1 accepts any gain, as MATLAB's `patternsearch` does.
+//! [`MONTE_CARLO_MIN_REL_DECREASE`] (3e-4), the Cramér–Rao ones [`EXPECTED_MIN_REL_DECREASE`]
+//! (1e-6); F1 accepts any gain, as MATLAB's `patternsearch` does. The Monte-Carlo objectives
+//! also poll opportunistically in batches of [`MONTE_CARLO_POLL_BATCH`] (MATLAB's default poll
+//! is opportunistic too) and do not restart by default.
 //!
 //! Held-out figures ([`LayoutOptimizer::held_out`]): the best layout's objective under the seeds
 //! `seed + 1 … seed + 5`, which the search never saw.
@@ -67,6 +69,8 @@ pub struct OptimizerOptions {
     pub max_mesh: f64,
     /// Mesh factor on success (2).
     pub expansion: f64,
+    /// Poll points evaluated together; 0: the complete poll (see [`PatternSearchOptions`]).
+    pub poll_batch: usize,
     /// Mesh factor on failure (0.5).
     pub contraction: f64,
     /// Bound on every angle shift `|ΔΦ|, |ΔΘ|`, degrees.
@@ -100,7 +104,9 @@ impl OptimizerOptions {
     /// The defaults for `objective`: F1 is cheap (2178 voltages of one coil per poll point) and
     /// gets a budget of 600 000 evaluations (the first search and about 40 restarts, seconds),
     /// F2 (726 solves per point, about 2 ms) one of 20 000 — under a minute on two free cores in
-    /// a release build; its first search is still improving when the budget ends.
+    /// a release build. The Monte-Carlo forms poll in batches ([`MONTE_CARLO_POLL_BATCH`]),
+    /// accept steps that gain [`MONTE_CARLO_MIN_REL_DECREASE`] and do not restart: from preset b
+    /// F2 converges after about 10⁴ evaluations.
     pub fn for_objective(objective: Objective) -> Self {
         let max_evals = match objective {
             Objective::MaxVoltage => 600_000,
@@ -112,9 +118,19 @@ impl OptimizerOptions {
             o if o.is_monte_carlo() => MONTE_CARLO_MIN_REL_DECREASE,
             _ => EXPECTED_MIN_REL_DECREASE,
         };
+        let monte_carlo = objective.is_monte_carlo();
         Self {
             max_evals,
             min_rel_decrease,
+            poll_batch: if monte_carlo {
+                MONTE_CARLO_POLL_BATCH
+            } else {
+                0
+            },
+            // A restart of F2 costs a whole search (about 10⁴ evaluations), and what it could
+            // gain lies inside the seed's noise: the Monte-Carlo forms end when the first
+            // search converges.
+            restarts: if monte_carlo { 0 } else { 40 },
             ..Self::default()
         }
     }
@@ -130,6 +146,7 @@ impl Default for OptimizerOptions {
             min_rel_decrease: 0.0,
             max_mesh: 256.0,
             expansion: 2.0,
+            poll_batch: 0,
             contraction: 0.5,
             angle_bound_deg: 360.0,
             noise: NoiseModel::Dbw(PAPER_NOISE_DBW),
@@ -144,11 +161,21 @@ impl Default for OptimizerOptions {
 }
 
 /// The sufficient decrease of the Monte-Carlo objectives (F2 and the other `min-*`): a step must
-/// gain a relative 1e-6 (0.4 nm on an F2 of 0.4 mm). Measured from preset b (box, 20 000
-/// evaluations): 0.375 mm with it against 0.408 mm without, and 0.388 mm with 1e-4; F2's search
-/// still ends on the budget (it keeps finding gains of a few 1e-5 at 2–8 mm meshes, fitting the
-/// seed's noise).
-pub const MONTE_CARLO_MIN_REL_DECREASE: f64 = 1e-6;
+/// gain a relative 3e-4 (0.12 µm on an F2 of 0.4 mm), far inside the spread of F2 between noise
+/// seeds (held-out 0.43–0.50 mm). Smaller gains only fit the seed's noise: with 1e-6 the search
+/// kept finding gains of a few 1e-5 at 2–8 mm meshes and never converged. Measured from preset b
+/// (box, seed 1, with [`MONTE_CARLO_POLL_BATCH`]): converged after 10 168 evaluations at
+/// 0.4051 mm (held-out 0.469); 1e-4 converged after 13 063 at 0.4096 mm, 1e-3 after 8 881 at
+/// 0.4364 mm (batches of 16).
+pub const MONTE_CARLO_MIN_REL_DECREASE: f64 = 3e-4;
+
+/// The poll batch of the Monte-Carlo objectives: the poll stops after the first batch of 32 points
+/// that holds a success (see [`PatternSearchOptions::poll_batch`]). An F2 evaluation is 726
+/// solves, and the complete poll spends 101 of them on every iteration, most on points that are
+/// never used. From preset b (box, seed 1, sufficient decrease 3e-4): the complete poll converged
+/// after 19 495 evaluations (0.3737 mm, held-out 0.452), batches of 32 after 10 168 (0.4051 mm,
+/// held-out 0.469), of 16 after 11 722 (0.4138 mm, held-out 0.437).
+pub const MONTE_CARLO_POLL_BATCH: usize = 32;
 
 /// The sufficient decrease of the Cramér–Rao objectives (smooth and noise-free): a relative 1e-6.
 /// Without it the search creeps on gains of 1e-7 per iteration at meshes of 0.01–0.1 mm.
@@ -338,6 +365,7 @@ impl LayoutOptimizer {
             combine_steps: options.combine_steps,
             seed: options.seed,
             min_rel_decrease: options.min_rel_decrease,
+            poll_batch: options.poll_batch,
         };
         let search = PatternSearch::new(problem, &x0, search_options)?;
         let first = search.last_report();

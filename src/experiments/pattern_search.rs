@@ -8,9 +8,12 @@
 //!    positive basis `[I, −I]` of MATLAB's "GPS Positive basis 2N"). A poll step that would cross
 //!    a bound stops at the bound (so the search can reach a bound exactly); a point that does not
 //!    move is skipped. Points that violate the constraint callback are *rejected without being
-//!    evaluated* (the extreme barrier: f = +∞ outside the feasible set). The poll is *complete*:
-//!    every poll point is evaluated, in parallel (rayon), and the best one is taken, so the result
-//!    does not depend on the number of threads.
+//!    evaluated* (the extreme barrier: f = +∞ outside the feasible set). The poll is *complete*
+//!    by default: every poll point is evaluated, in parallel (rayon), and the best one is taken.
+//!    With [`PatternSearchOptions::poll_batch`] it is *opportunistic*: the points, in a seeded
+//!    random order, are evaluated in batches of that size, and the poll stops after the first
+//!    batch that holds a success (the best of the points evaluated is taken). The batch size
+//!    is fixed, not the thread count, so the result does not depend on the number of threads.
 //! 2. **Search** (optional, GPS's "search step": any finite set of trial points may be added
 //!    without harming the convergence theory): `search_points` points that move two randomly
 //!    chosen coordinates by ±Δ·s at once (seeded ChaCha8), evaluated together with the poll.
@@ -150,6 +153,11 @@ pub struct PatternSearchOptions {
     /// contracts and the search converges (a relative form of the forcing function of
     /// Kolda, Lewis & Torczon 2003, section 3.7).
     pub min_rel_decrease: f64,
+    /// Poll points evaluated together, in the seeded poll order; the poll stops after the first
+    /// batch that holds a success (an opportunistic poll, as MATLAB's default `CompletePoll`
+    /// off, in batches of a fixed size so that the result does not depend on the threads).
+    /// 0: the complete poll.
+    pub poll_batch: usize,
 }
 
 impl Default for PatternSearchOptions {
@@ -165,6 +173,7 @@ impl Default for PatternSearchOptions {
             combine_steps: true,
             seed: 1,
             min_rel_decrease: 0.0,
+            poll_batch: 0,
         }
     }
 }
@@ -390,15 +399,28 @@ impl<P: SearchProblem> PatternSearch<P> {
         let mut trials = self.poll_trials();
         let remaining = self.options.max_evals - self.evaluations;
         trials.truncate(remaining);
-        let problem = &self.problem;
-        let values: Vec<f64> = trials
-            .par_iter()
-            .map(|t| clean(problem.trial_value(&t.x, &t.changed)))
-            .collect();
-        self.evaluations += trials.len();
-
         // A success must reach below this (sufficient decrease; the centre itself when 0).
         let threshold = self.value - self.options.min_rel_decrease * self.value.abs();
+        let batch = match self.options.poll_batch {
+            0 => trials.len().max(1),
+            b => b,
+        };
+        let problem = &self.problem;
+        let mut values: Vec<f64> = Vec::with_capacity(trials.len());
+        for chunk in trials.chunks(batch) {
+            let first = values.len();
+            values.par_extend(
+                chunk
+                    .par_iter()
+                    .map(|t| clean(problem.trial_value(&t.x, &t.changed))),
+            );
+            if values[first..].iter().any(|&v| v < threshold) {
+                break;
+            }
+        }
+        trials.truncate(values.len());
+        self.evaluations += trials.len();
+
         let mut best: Option<(usize, f64)> = None;
         for (i, &v) in values.iter().enumerate() {
             if v < threshold && best.is_none_or(|(_, b)| v < b) {

@@ -298,7 +298,7 @@ mod tests {
             assert_eq!(built.min_rel_decrease, expected_decrease, "{choice:?}");
         }
         o.set_objective(ObjectiveChoice::MinRmse);
-        assert_eq!(o.optimizer_options().min_rel_decrease, 1e-6);
+        assert_eq!(o.optimizer_options().min_rel_decrease, 3e-4);
         assert_eq!(o.optimizer_options().max_evals, 20_000);
         // A budget typed in the tab is kept until another objective is picked.
         o.max_evals = 500;

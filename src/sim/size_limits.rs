@@ -84,6 +84,12 @@ pub const RESTARTS: SizeLimit = SizeLimit {
     counts: "restarts",
     max: 100_000,
 };
+/// `optimize --poll-batch`.
+pub const POLL_BATCH: SizeLimit = SizeLimit {
+    name: "--poll-batch",
+    counts: "points",
+    max: 100_000,
+};
 /// `calibrate --max-iterations`.
 pub const ITERATIONS: SizeLimit = SizeLimit {
     name: "--max-iterations",
@@ -92,12 +98,13 @@ pub const ITERATIONS: SizeLimit = SizeLimit {
 };
 
 /// Every limit, in the order of the README table.
-pub const ALL: [&SizeLimit; 7] = [
+pub const ALL: [&SizeLimit; 8] = [
     &COILS,
     &GRID_POSES,
     &CSV_ROWS,
     &SEARCH_GRID_POINTS,
     &EVALUATIONS,
     &RESTARTS,
+    &POLL_BATCH,
     &ITERATIONS,
 ];

@@ -220,9 +220,25 @@ pub const RESTART_RADIUS_MM: ValidRange = range(
     2000.0,
     "how far a restart moves a coil",
 );
+/// `optimize --mesh-expansion`: the factor on the mesh after a successful iteration.
+pub const MESH_EXPANSION: ValidRange = range(
+    "--mesh-expansion",
+    "",
+    1.0,
+    16.0,
+    "pattern-search mesh expansion",
+);
+/// `optimize --min-rel-decrease`: the share of the value a step must gain to count.
+pub const MIN_REL_DECREASE: ValidRange = range(
+    "--min-rel-decrease",
+    "",
+    0.0,
+    0.5,
+    "pattern-search sufficient decrease",
+);
 
 /// Every range, in the order of the README table.
-pub const ALL: [&ValidRange; 22] = [
+pub const ALL: [&ValidRange; 24] = [
     &NOISE_DBW,
     &POSITION_MM,
     &ANGLE_DEG,
@@ -245,6 +261,8 @@ pub const ALL: [&ValidRange; 22] = [
     &CALIBRATION_SCALE,
     &MESH_MM_DEG,
     &RESTART_RADIUS_MM,
+    &MESH_EXPANSION,
+    &MIN_REL_DECREASE,
 ];
 
 /// Checks every value of `layout` against its range, in the user's units; the error names the
