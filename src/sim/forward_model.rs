@@ -17,6 +17,7 @@
 use super::coil_field::CoilField;
 use super::constants::MU0_OVER_4PI;
 use super::dipole::MIN_DISTANCE_M;
+use super::dipole_lanes::DipoleLanes;
 use super::direction::{axis_derivatives, axis_from_angles};
 use super::error::{Result, SimError};
 use super::field_model::FieldModel;
@@ -46,6 +47,9 @@ struct Channel {
 pub struct ForwardModel {
     channels: Vec<Channel>,
     volts_per_tesla: f64,
+    /// The channels four at a time, when every one is a dipole and the CPU has AVX2
+    /// ([`DipoleLanes`]; the same bits as the loop over the channels).
+    lanes: Option<DipoleLanes>,
 }
 
 /// Per-channel derivatives of the voltage at one field point.
@@ -107,11 +111,30 @@ impl ForwardModel {
                     volts_per_tesla: vpt_i,
                 }
             })
-            .collect();
+            .collect::<Vec<Channel>>();
+        let lanes = channels
+            .iter()
+            .all(|c| c.field.is_none())
+            .then(|| DipoleLanes::new(channels.iter().map(|c| (c.centre, c.k))))
+            .flatten();
         Self {
             channels,
             volts_per_tesla,
+            lanes,
         }
+    }
+
+    /// Whether the channels are evaluated four at a time ([`DipoleLanes`]).
+    #[cfg(test)]
+    pub(crate) fn has_lanes(&self) -> bool {
+        self.lanes.is_some()
+    }
+
+    /// The model without its [`DipoleLanes`], for the tests that compare them with the loop.
+    #[cfg(test)]
+    pub(crate) fn without_lanes(mut self) -> Self {
+        self.lanes = None;
+        self
     }
 
     /// Replaces channel `i`'s field by `field` (a coil's exact image in a plane, which no coil of
@@ -119,6 +142,7 @@ impl ForwardModel {
     /// `U_i = −ω_i μ_core N_s A_s G (B(x) · n_s)` with that field.
     pub(crate) fn set_channel_field(&mut self, i: usize, field: CoilField) {
         self.channels[i].field = Some(Arc::new(field));
+        self.lanes = None;
     }
 
     /// Number of channels (transmitter coils).
@@ -152,6 +176,11 @@ impl ForwardModel {
 
     /// Voltages (V) of all channels for a sensor at `position` (m) with unit axis `axis`.
     pub fn voltages_at(&self, position: DVec3, axis: DVec3, out: &mut [f64]) -> Result<()> {
+        if let Some(lanes) = &self.lanes
+            && lanes.voltages(position, axis, out)
+        {
+            return Ok(());
+        }
         self.each_voltage(position, axis, out, |o, u| *o = u)
     }
 
@@ -272,6 +301,11 @@ impl ForwardModel {
         axis: DVec3,
         out: &mut [ChannelDerivatives],
     ) -> Result<()> {
+        if let Some(lanes) = &self.lanes
+            && lanes.derivatives(position, axis, out)
+        {
+            return Ok(());
+        }
         for (i, o) in out.iter_mut().enumerate() {
             if let Some(f) = &self.channels[i].field {
                 *o = self.model_derivatives(i, f, position, axis)?;

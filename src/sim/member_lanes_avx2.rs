@@ -17,33 +17,33 @@ use std::arch::x86_64::{
 
 /// Four lanes of a 3-vector.
 #[derive(Clone, Copy)]
-struct V {
-    x: __m256d,
-    y: __m256d,
-    z: __m256d,
+pub(super) struct V {
+    pub(super) x: __m256d,
+    pub(super) y: __m256d,
+    pub(super) z: __m256d,
 }
 
 #[inline]
 #[target_feature(enable = "avx2")]
-fn add(a: __m256d, b: __m256d) -> __m256d {
+pub(super) fn add(a: __m256d, b: __m256d) -> __m256d {
     _mm256_add_pd(a, b)
 }
 
 #[inline]
 #[target_feature(enable = "avx2")]
-fn sub(a: __m256d, b: __m256d) -> __m256d {
+pub(super) fn sub(a: __m256d, b: __m256d) -> __m256d {
     _mm256_sub_pd(a, b)
 }
 
 #[inline]
 #[target_feature(enable = "avx2")]
-fn mul(a: __m256d, b: __m256d) -> __m256d {
+pub(super) fn mul(a: __m256d, b: __m256d) -> __m256d {
     _mm256_mul_pd(a, b)
 }
 
 #[inline]
 #[target_feature(enable = "avx2")]
-fn splat(v: f64) -> __m256d {
+pub(super) fn splat(v: f64) -> __m256d {
     _mm256_set1_pd(v)
 }
 
@@ -119,7 +119,7 @@ fn reduce(v: &V) -> DVec3 {
 /// `r1 · r2`.
 #[inline]
 #[target_feature(enable = "avx2")]
-fn dot(r1: &V, r2: &V) -> __m256d {
+pub(super) fn dot(r1: &V, r2: &V) -> __m256d {
     add(add(mul(r1.x, r2.x), mul(r1.y, r2.y)), mul(r1.z, r2.z))
 }
 
@@ -148,7 +148,7 @@ fn plus(a: &V, b: &V) -> V {
 /// `n` in every lane.
 #[inline]
 #[target_feature(enable = "avx2")]
-fn splat3(n: DVec3) -> V {
+pub(super) fn splat3(n: DVec3) -> V {
     V {
         x: splat(n.x),
         y: splat(n.y),
@@ -159,7 +159,7 @@ fn splat3(n: DVec3) -> V {
 /// Lanes `[f64; 4]` × 3 as a vector.
 #[inline]
 #[target_feature(enable = "avx2")]
-fn load3(v: &V4) -> V {
+pub(super) fn load3(v: &V4) -> V {
     V {
         x: load(&v.x),
         y: load(&v.y),

@@ -13,6 +13,7 @@ pub mod constants;
 pub mod csv_fast_path;
 pub mod csv_io;
 pub mod dipole;
+mod dipole_lanes;
 pub mod direction;
 pub mod discrete_gauss;
 pub mod distorted_model;
