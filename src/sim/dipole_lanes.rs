@@ -124,11 +124,23 @@ mod avx2_kernels {
         l
     }
 
-    /// `d = p − c`, `r² = d·d` and whether a real lane (below `n`) is on a coil: `r² < r_min²`
-    /// or `r²` not finite (the scalar loop's test, `!(r² < ∞)` for the latter, NaN included).
+    /// What both kernels need of chunk `j`: `d = p − c`, the moments, `r⁻²`, `r⁻³`, and the
+    /// number of real lanes (coils, not padding).
+    struct Chunk {
+        d: V,
+        k: V,
+        inv_r2: __m256d,
+        inv_r3: __m256d,
+        real: usize,
+    }
+
+    /// Chunk `j` at `p`, or `None` when a real lane is on a coil: `r² < r_min²` or `r²` not
+    /// finite (the scalar loop's test, `!(r² < ∞)` for the latter, NaN included).
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn offsets(p: &V, c: &V, real_lanes: usize) -> (V, __m256d, bool) {
+    fn chunk(lanes: &DipoleLanes, j: usize, p: &V) -> Option<Chunk> {
+        let real = (lanes.n - j * LANES).min(LANES);
+        let c = load3(&lanes.centres[j]);
         let d = V {
             x: sub(p.x, c.x),
             y: sub(p.y, c.y),
@@ -139,8 +151,17 @@ mod avx2_kernels {
         let abs = _mm256_and_pd(r2, splat(f64::from_bits(!(1u64 << 63))));
         let not_finite = _mm256_cmp_pd::<_CMP_NLT_UQ>(abs, splat(f64::INFINITY));
         let bad = _mm256_movemask_pd(_mm256_or_pd(near, not_finite)) as u32;
-        let real = (1u32 << real_lanes) - 1;
-        (d, r2, bad & real != 0)
+        if bad & ((1u32 << real) - 1) != 0 {
+            return None;
+        }
+        let inv_r2 = _mm256_div_pd(splat(1.0), r2);
+        Some(Chunk {
+            d,
+            k: load3(&lanes.moments[j]),
+            inv_r2,
+            inv_r3: mul(inv_r2, _mm256_sqrt_pd(inv_r2)),
+            real,
+        })
     }
 
     /// [`DipoleLanes::voltages`]: `U = r⁻³ (3 (n·d)(k·d) r⁻² − n·k)`.
@@ -153,15 +174,11 @@ mod avx2_kernels {
     ) -> bool {
         let p = splat3(position);
         let a = splat3(axis);
-        for (j, (centre, moment)) in lanes.centres.iter().zip(&lanes.moments).enumerate() {
-            let real = (lanes.n - j * LANES).min(LANES);
-            let (d, r2, bad) = offsets(&p, &load3(centre), real);
-            if bad {
+        for j in 0..lanes.centres.len() {
+            let Some(c) = chunk(lanes, j, &p) else {
                 return false;
-            }
-            let k = load3(moment);
-            let inv_r2 = _mm256_div_pd(splat(1.0), r2);
-            let inv_r3 = mul(inv_r2, _mm256_sqrt_pd(inv_r2));
+            };
+            let (d, k, inv_r2, inv_r3, real) = (c.d, c.k, c.inv_r2, c.inv_r3, c.real);
             let u = mul(
                 inv_r3,
                 sub(
@@ -186,15 +203,11 @@ mod avx2_kernels {
         let p = splat3(position);
         let a = splat3(axis);
         let three = splat(3.0);
-        for (j, (centre, moment)) in lanes.centres.iter().zip(&lanes.moments).enumerate() {
-            let real = (lanes.n - j * LANES).min(LANES);
-            let (d, r2, bad) = offsets(&p, &load3(centre), real);
-            if bad {
+        for j in 0..lanes.centres.len() {
+            let Some(c) = chunk(lanes, j, &p) else {
                 return false;
-            }
-            let k = load3(moment);
-            let inv_r2 = _mm256_div_pd(splat(1.0), r2);
-            let inv_r3 = mul(inv_r2, _mm256_sqrt_pd(inv_r2));
+            };
+            let (d, k, inv_r2, inv_r3, real) = (c.d, c.k, c.inv_r2, c.inv_r3, c.real);
             let inv_r5 = mul(inv_r3, inv_r2);
             let kd = dot(&k, &d);
             let nd = dot(&a, &d);
