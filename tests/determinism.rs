@@ -8,11 +8,7 @@ use emtsim::sim::test_volume::GridSpec;
 use emtsim::sim::{AccuracySweep, NoiseModel, TestVolume};
 
 fn sweep_bits(threads: usize, seed: u64) -> Vec<u64> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
+    common::with_threads(threads, || {
         let sweep = AccuracySweep::new(
             &preset("b").unwrap(),
             TestVolume::paper(),

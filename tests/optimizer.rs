@@ -6,6 +6,8 @@
 //! debug build) and run by `.ci/run` in a release build:
 //! `cargo test --release --no-default-features --test optimizer -- --ignored`.
 
+mod common;
+
 use emtsim::experiments::layout_constraints::{LayoutConstraints, Region};
 use emtsim::experiments::layout_objective::{
     ChannelCache, Objective, ObjectiveEvaluator, evaluate_objective,
@@ -76,11 +78,7 @@ fn an_opportunistic_poll_stops_at_the_improving_batch_at_any_thread_count() {
             search_points: 4,
             ..gps_options(200_000)
         };
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        common::with_threads(threads, || {
             let mut s = PatternSearch::new(problem, &[0.0; 8], options).unwrap();
             let mut short_improving_polls = 0;
             let mut evaluations = s.evaluations();
@@ -863,11 +861,7 @@ fn held_out_figures_are_the_objective_on_fresh_seeds() {
 #[test]
 fn objectives_and_runs_are_byte_identical_at_one_and_two_threads() {
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        common::with_threads(threads, || {
             let b = preset("b").unwrap();
             let values: Vec<u64> = Objective::ALL
                 .iter()

@@ -45,3 +45,13 @@ pub fn random_pose(rng: &mut impl Rng) -> Pose {
 pub fn tempdir() -> tempfile::TempDir {
     tempfile::tempdir().expect("temp dir")
 }
+
+/// Runs `f` on a rayon pool of `threads` threads (the tests that check that results do not
+/// depend on the thread count).
+pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a rayon pool")
+        .install(f)
+}
