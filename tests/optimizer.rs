@@ -509,6 +509,30 @@ fn f2_box_from_b_beats_paper_d() {
     beats_paper(Objective::MinRmse, Region::Box, "b", "d");
 }
 
+/// Issue 12 item 5: with its default rules F2 converges from preset b in the box (the search
+/// ends with the mesh below its tolerance, not on the 20 000-evaluation budget), at most 0.408 mm
+/// at seed 1 (measured: 10 168 evaluations, 0.4051 mm).
+#[test]
+#[ignore = "a full optimisation: .ci/run runs it in release (--release -- --ignored)"]
+fn f2_converges_from_b_within_its_budget_at_0_408_mm_or_better() {
+    let objective = Objective::MinRmse;
+    let options = OptimizerOptions::for_objective(objective);
+    let mut opt =
+        LayoutOptimizer::new(&preset("b").unwrap(), objective, Region::Box, options).unwrap();
+    opt.run_with_progress(|_| true).unwrap();
+    println!(
+        "F2 from b: {:.4} mm after {} evaluations ({:?})",
+        opt.best_value() * 1e3,
+        opt.evaluations(),
+        opt.stop_reason()
+    );
+    assert_eq!(opt.stop_reason(), Some(StopReason::MeshConverged));
+    assert!(opt.evaluations() < options.max_evals);
+    assert_eq!(opt.first_search_converged_at(), Some(opt.evaluations()));
+    assert!(opt.best_value() <= 0.408e-3, "{} m", opt.best_value());
+    check_result(&opt, objective, Region::Box, options.seed);
+}
+
 #[test]
 #[ignore = "a full optimisation: .ci/run runs it in release (--release -- --ignored)"]
 fn f2_volume_from_f_beats_paper_h() {
