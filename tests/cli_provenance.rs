@@ -353,4 +353,9 @@ fn bench_json_carries_them_too() {
     let v = run_json("bench", &[]);
     check_provenance("bench", &cmd, &[], &v);
     assert!(v["solve_median_us"].as_f64().unwrap() > 0.0);
+    assert!(v["f2_evaluation_ms"].as_f64().unwrap() > 0.0);
+    assert!(
+        v.get("f2_search").is_none(),
+        "the F2 search runs only with --optimize"
+    );
 }

@@ -41,6 +41,11 @@ pub struct Args {
     /// triangles, draw calls, pixels of triangles) and the layout panel's shapes by kind.
     #[arg(long, requires = "gui")]
     pub census: bool,
+    /// Also run the default F2 search from preset b in the box (`emtsim optimize --preset b
+    /// --objective min-rmse --region box`: about 10^4 evaluations, tens of seconds) and report
+    /// its time, evaluations and result.
+    #[arg(long, conflicts_with = "gui")]
+    pub optimize: bool,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -151,6 +156,7 @@ pub fn run(args: &Args) -> Result<()> {
         runs.push(t.elapsed().as_secs_f64());
     }
     let table3_process_s = median(runs);
+    let f2 = super::bench_f2::F2Figures::measure(&layout, args.optimize)?;
     let compare = if args.compare {
         Some(super::bench_compare::compare(&layout, &sweep, &measured)?)
     } else {
@@ -173,6 +179,7 @@ pub fn run(args: &Args) -> Result<()> {
             "threads": rayon::current_num_threads(),
             "avx2": cfg!(target_arch = "x86_64") && avx2(),
         });
+        f2.add_json(&mut v);
         if let Some(c) = compare {
             v["compare"] = c.json();
         }
@@ -203,6 +210,7 @@ pub fn run(args: &Args) -> Result<()> {
             "emtsim table3 as a new process (median of 5):  {:.1} ms",
             table3_process_s * 1e3
         );
+        print!("{}", f2.lines());
         if let Some(c) = compare {
             print!("{}", c.table());
         }

@@ -7,6 +7,7 @@
 pub mod accuracy;
 pub mod bench;
 pub mod bench_compare;
+mod bench_f2;
 pub mod calibrate;
 pub mod coil_geometry;
 pub mod common;
@@ -59,8 +60,9 @@ pub enum Command {
     Solve(solve::Args),
     /// Every experiment for one layout as CSV files, PNG figures and an index page.
     Report(report::Args),
-    /// Timings: one solve, field evaluations per second, table3 wall time; `--gui`: frame times
-    /// of the workbench while a coil is dragged.
+    /// Timings: one solve, field evaluations per second, table3 wall time, one F2 evaluation
+    /// (`--optimize`: a whole F2 search); `--gui`: frame times of the workbench while a coil is
+    /// dragged.
     Bench(bench::Args),
     /// Screenshots of the workbench for the README (needs a display, e.g. Xvfb).
     Screenshot(screenshot::Args),
