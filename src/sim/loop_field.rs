@@ -44,7 +44,7 @@ pub const MIN_WIRE_DISTANCE_M: f64 = 1e-6;
 
 /// Convergence of Bulirsch's iteration: it stops when the arithmetic-geometric means agree to
 /// this; the error of the result is about its square (the iteration converges quadratically).
-const CEL_TOLERANCE: f64 = 1e-8;
+pub(super) const CEL_TOLERANCE: f64 = 1e-8;
 
 /// A number with its derivatives in (ρ, z): forward-mode automatic differentiation of the
 /// iteration. Two components only, so the `B_z` gradient costs about twice its value.

@@ -29,6 +29,7 @@ pub mod global_search;
 pub mod layout;
 pub mod layout_file;
 pub mod loop_field;
+mod loop_lanes;
 pub mod measurement_chain;
 pub mod measurement_simulator;
 pub mod member_lanes;

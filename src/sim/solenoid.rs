@@ -24,6 +24,7 @@ use super::discrete_gauss::{
     DiscreteRule, bernstein_semi_axis, pick_rule, rules_below, semi_axis_thresholds,
 };
 use super::loop_field::{LoopFilament, assemble};
+use super::loop_lanes::{LANES, axial_derivatives4, axial_parts4};
 use glam::{DMat3, DVec3};
 use std::sync::Arc;
 
@@ -133,26 +134,12 @@ impl Solenoid {
     pub fn field(&self, p: DVec3) -> Option<DVec3> {
         let rho = (p.x * p.x + p.y * p.y).sqrt();
         let mut s = [0.0; 2];
-        let mut add = |f: &LoopFilament, zt: f64, w: f64| -> Option<()> {
-            let [bz, h] = f.axial_parts(rho, p.z - zt)?;
-            s[0] += w * bz;
-            s[1] += w * h;
-            Some(())
-        };
         for l in &self.layers {
-            match Self::rule_for(l, p, self.half_length_m) {
-                Some(r) => {
-                    let rule = &l.rules[r];
-                    for (t, w) in rule.nodes.iter().zip(&rule.weights) {
-                        add(&l.filament, l.z0 + t * l.dz, *w)?;
-                    }
-                }
-                None => {
-                    for k in 0..l.turns {
-                        add(&l.filament, l.z0 + k as f64 * l.dz, 1.0)?;
-                    }
-                }
-            }
+            let eval = |z, real| {
+                let (bz, h) = axial_parts4(&l.filament, rho, z, real)?;
+                Some([bz, h])
+            };
+            self.layer_sum(l, p, eval, &mut s)?;
         }
         Some(DVec3::new(s[1] * p.x, s[1] * p.y, s[0]))
     }
@@ -163,29 +150,33 @@ impl Solenoid {
     pub fn field_and_gradient(&self, p: DVec3) -> Option<(DVec3, DMat3)> {
         let rho = (p.x * p.x + p.y * p.y).sqrt();
         let mut s = [0.0; 4];
-        let mut add = |f: &LoopFilament, zt: f64, w: f64| -> Option<()> {
-            let d = f.axial_parts_and_derivatives(rho, p.z - zt)?;
-            for (si, di) in s.iter_mut().zip(d) {
-                *si += w * di;
-            }
-            Some(())
-        };
         for l in &self.layers {
-            match Self::rule_for(l, p, self.half_length_m) {
-                Some(r) => {
-                    let rule = &l.rules[r];
-                    for (t, w) in rule.nodes.iter().zip(&rule.weights) {
-                        add(&l.filament, l.z0 + t * l.dz, *w)?;
-                    }
-                }
-                None => {
-                    for k in 0..l.turns {
-                        add(&l.filament, l.z0 + k as f64 * l.dz, 1.0)?;
-                    }
-                }
-            }
+            let eval = |z, real| axial_derivatives4(&l.filament, rho, z, real);
+            self.layer_sum(l, p, eval, &mut s)?;
         }
         Some(assemble(p, rho, s[0], s[1], s[2], s[3]))
+    }
+
+    /// Adds layer `l`'s `K` axial functions at `p` to `s`: over its quadrature nodes, or every
+    /// turn where no rule is accurate enough ([`Self::rule_for`]).
+    fn layer_sum<const K: usize>(
+        &self,
+        l: &Layer,
+        p: DVec3,
+        eval: impl Fn([f64; LANES], usize) -> Option<[[f64; LANES]; K]>,
+        s: &mut [f64; K],
+    ) -> Option<()> {
+        match Self::rule_for(l, p, self.half_length_m) {
+            Some(r) => {
+                let rule = &l.rules[r];
+                let turns = rule.nodes.iter().zip(&rule.weights);
+                add_turns(p.z, turns.map(|(t, w)| (l.z0 + t * l.dz, *w)), eval, s)
+            }
+            None => {
+                let turns = (0..l.turns).map(|k| (l.z0 + k as f64 * l.dz, 1.0));
+                add_turns(p.z, turns, eval, s)
+            }
+        }
     }
 
     /// The exact sum over every turn (no quadrature), for checks.
@@ -200,6 +191,43 @@ impl Solenoid {
         }
         Some(b)
     }
+}
+
+/// Adds `w·f(z − zt)` of the turns at the heights `zt` (m; `(zt, w)` pairs) to `s` (`f` one of
+/// the axial functions' sets, [`super::loop_lanes`]), evaluated four turns at a time by `eval`
+/// (heights, real lanes → `K` functions in lanes), summed in the order of `turns`. `None` on a
+/// wire.
+fn add_turns<const K: usize>(
+    z: f64,
+    turns: impl Iterator<Item = (f64, f64)>,
+    eval: impl Fn([f64; LANES], usize) -> Option<[[f64; LANES]; K]>,
+    s: &mut [f64; K],
+) -> Option<()> {
+    let mut heights = [0.0; LANES];
+    let mut weights = [0.0; LANES];
+    let mut n = 0;
+    let mut flush = |heights: &[f64; LANES], weights: &[f64; LANES], n: usize| {
+        let f = eval(*heights, n)?;
+        for l in 0..n {
+            for (si, fi) in s.iter_mut().zip(&f) {
+                *si += weights[l] * fi[l];
+            }
+        }
+        Some(())
+    };
+    for (zt, w) in turns {
+        heights[n] = z - zt;
+        weights[n] = w;
+        n += 1;
+        if n == LANES {
+            flush(&heights, &weights, n)?;
+            n = 0;
+        }
+    }
+    if n > 0 {
+        flush(&heights, &weights, n)?;
+    }
+    Some(())
 }
 
 #[cfg(test)]
