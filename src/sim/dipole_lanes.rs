@@ -106,23 +106,13 @@ fn avx2() -> bool {
 #[cfg(target_arch = "x86_64")]
 mod avx2_kernels {
     use super::super::member_lanes::LANES;
-    use super::super::member_lanes_avx2::{V, add, dot, load3, mul, splat, splat3, sub};
+    use super::super::member_lanes_avx2::{V, add, dot, load3, mul, splat, splat3, store, sub};
     use super::{ChannelDerivatives, DipoleLanes, MIN_DISTANCE_M};
     use glam::DVec3;
     use std::arch::x86_64::{
         __m256d, _CMP_LT_OQ, _CMP_NLT_UQ, _mm256_and_pd, _mm256_cmp_pd, _mm256_div_pd,
-        _mm256_movemask_pd, _mm256_or_pd, _mm256_sqrt_pd, _mm256_storeu_pd,
+        _mm256_movemask_pd, _mm256_or_pd, _mm256_sqrt_pd,
     };
-
-    /// The lanes of `v` as an array.
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    fn store(v: __m256d) -> [f64; LANES] {
-        let mut l = [0.0f64; LANES];
-        // SAFETY: `l` holds four f64; the store is unaligned.
-        unsafe { _mm256_storeu_pd(l.as_mut_ptr(), v) };
-        l
-    }
 
     /// What both kernels need of chunk `j`: `d = p − c`, the moments, `r⁻²`, `r⁻³`, and the
     /// number of real lanes (coils, not padding).

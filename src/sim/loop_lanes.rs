@@ -67,12 +67,12 @@ pub(super) fn axial_derivatives4(
 mod avx2_kernel {
     use super::super::constants::MU0;
     use super::super::loop_field::{CEL_TOLERANCE, LoopFilament, MIN_WIRE_DISTANCE_M};
-    use super::super::member_lanes_avx2::{add, mul, splat, sub};
+    use super::super::member_lanes_avx2::{add, mul, splat, store, sub};
     use super::LANES;
     use std::arch::x86_64::{
         __m256d, _CMP_GT_OQ, _CMP_LE_OQ, _CMP_NGE_UQ, _CMP_NLT_UQ, _mm256_andnot_pd,
         _mm256_blendv_pd, _mm256_cmp_pd, _mm256_div_pd, _mm256_loadu_pd, _mm256_movemask_pd,
-        _mm256_or_pd, _mm256_sqrt_pd, _mm256_storeu_pd, _mm256_xor_pd,
+        _mm256_or_pd, _mm256_sqrt_pd, _mm256_xor_pd,
     };
     use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -96,24 +96,51 @@ mod avx2_kernel {
         _mm256_blendv_pd(old, new, mask)
     }
 
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    fn store(v: __m256d) -> [f64; LANES] {
-        let mut l = [0.0f64; LANES];
-        // SAFETY: `l` holds four f64; the store is unaligned.
-        unsafe { _mm256_storeu_pd(l.as_mut_ptr(), v) };
-        l
+    /// What both kernels compute first of a unit turn at `(ρ, z)` (units of the radius):
+    /// `1 ∓ ρ`, `z²`, `α²`, `β²`, `α`, `β`, `k_c = α/β` and `1 + k_c`.
+    struct Turn {
+        omr: __m256d,
+        opr: __m256d,
+        z2: __m256d,
+        alpha2: __m256d,
+        beta2: __m256d,
+        alpha: __m256d,
+        beta: __m256d,
+        kc: __m256d,
+        opk: __m256d,
     }
 
-    /// The scalar test of a real lane (below `real`): `α² < min_dist²` or NaN ("not ≥",
-    /// unordered true), or `β²` not finite.
+    /// [`Turn`] at `(ρ, z)`, or `None` when a real lane (below `real`) fails the scalar test:
+    /// `α² < min_dist²` or NaN ("not ≥", unordered true), or `β²` not finite.
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn on_wire(alpha2: __m256d, beta2: __m256d, min_dist: f64, real: usize) -> bool {
+    fn turn(rho: __m256d, z: __m256d, min_dist: f64, real: usize) -> Option<Turn> {
+        let one = splat(1.0);
+        let omr = sub(one, rho);
+        let opr = add(one, rho);
+        let z2 = mul(z, z);
+        let alpha2 = add(mul(omr, omr), z2);
+        let beta2 = add(mul(opr, opr), z2);
         let near = _mm256_cmp_pd::<_CMP_NGE_UQ>(alpha2, splat(min_dist * min_dist));
         let not_finite = _mm256_cmp_pd::<_CMP_NLT_UQ>(abs(beta2), splat(f64::INFINITY));
         let bad = _mm256_movemask_pd(_mm256_or_pd(near, not_finite)) as u32;
-        bad & ((1u32 << real) - 1) != 0
+        if bad & ((1u32 << real) - 1) != 0 {
+            return None;
+        }
+        let alpha = _mm256_sqrt_pd(alpha2);
+        let beta = _mm256_sqrt_pd(beta2);
+        let kc = div(alpha, beta);
+        Some(Turn {
+            omr,
+            opr,
+            z2,
+            alpha2,
+            beta2,
+            alpha,
+            beta,
+            kc,
+            opk: add(one, kc),
+        })
     }
 
     /// `−x`, exactly (the sign bit flipped, as the scalar unary minus).
@@ -140,20 +167,11 @@ mod avx2_kernel {
         let min_dist = MIN_WIRE_DISTANCE_M * inv_a;
         let c = splat;
         let one = c(1.0);
-        let omr = sub(one, rho);
-        let opr = add(one, rho);
-        let z2 = mul(z, z);
-        let alpha2 = add(mul(omr, omr), z2);
-        let beta2 = add(mul(opr, opr), z2);
-        if on_wire(alpha2, beta2, min_dist, real) {
-            return None;
-        }
-        let alpha = _mm256_sqrt_pd(alpha2);
-        let beta = _mm256_sqrt_pd(beta2);
+        let t = turn(rho, z, min_dist, real)?;
+        let (omr, opr, z2, alpha2, beta2) = (t.omr, t.opr, t.z2, t.alpha2, t.beta2);
+        let (alpha, beta, kc, opk) = (t.alpha, t.beta, t.kc, t.opk);
         let ia2 = div(one, alpha2);
         let ib2 = div(one, beta2);
-        let kc = div(alpha, beta);
-        let opk = add(one, kc);
         let iopk = div(one, opk);
         let w = add(sub(one, mul(rho, rho)), z2);
         let iab3 = div(one, mul(mul(alpha, beta2), beta));
@@ -283,18 +301,9 @@ mod avx2_kernel {
         let rho = splat(rho_m / a);
         let min_dist = MIN_WIRE_DISTANCE_M / a;
         let (one, two) = (splat(1.0), splat(2.0));
-        let omr = sub(one, rho);
-        let opr = add(one, rho);
-        let z2 = mul(z, z);
-        let alpha2 = add(mul(omr, omr), z2);
-        let beta2 = add(mul(opr, opr), z2);
-        if on_wire(alpha2, beta2, min_dist, real) {
-            return None;
-        }
-        let alpha = _mm256_sqrt_pd(alpha2);
-        let beta = _mm256_sqrt_pd(beta2);
-        let kc = div(alpha, beta);
-        let opk = add(one, kc);
+        let t = turn(rho, z, min_dist, real)?;
+        let (opr, z2, alpha2, beta2, beta, kc, opk) =
+            (t.opr, t.z2, t.alpha2, t.beta2, t.beta, t.kc, t.opk);
         let mut az = div(mul(two, add(sub(one, mul(rho, rho)), z2)), beta2);
         let mut bz = mul(
             mul(splat(4.0), kc),

@@ -99,13 +99,21 @@ fn accumulate(acc: V, s: V, w: __m256d) -> V {
     }
 }
 
+/// The lanes of `v` as an array.
+#[inline]
+#[target_feature(enable = "avx2")]
+pub(super) fn store(v: __m256d) -> [f64; LANES] {
+    let mut l = [0.0f64; LANES];
+    // SAFETY: `l` holds four f64; the store is unaligned.
+    unsafe { _mm256_storeu_pd(l.as_mut_ptr(), v) };
+    l
+}
+
 /// The lanes of `a` summed in lane order, `((a0 + a1) + a2) + a3`.
 #[inline]
 #[target_feature(enable = "avx2")]
 fn sum_lanes(a: __m256d) -> f64 {
-    let mut l = [0.0f64; LANES];
-    // SAFETY: `l` holds four f64; the store is unaligned.
-    unsafe { _mm256_storeu_pd(l.as_mut_ptr(), a) };
+    let l = store(a);
     ((l[0] + l[1]) + l[2]) + l[3]
 }
 
