@@ -373,7 +373,7 @@ mod tests {
             current_a: 207.0 * 0.1,
         };
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        let mut iterations_differ = 0;
+        let mut mixed_calls = 0;
         for case in 0..4000 {
             let rho = match case % 4 {
                 0 => rng.random_range(0.0..1e-8),
@@ -400,7 +400,7 @@ mod tests {
                             z[l]
                         );
                     }
-                    iterations_differ += usize::from(z[..real].iter().any(|&v| v != z[0]));
+                    mixed_calls += usize::from(z[..real].iter().any(|&v| v != z[0]));
                 }
                 (None, None) => {}
                 (got, want) => panic!("rho {rho}, z {z:?}: {got:?} against {want:?}"),
@@ -420,10 +420,7 @@ mod tests {
                 (got, want) => panic!("rho {rho}, z {z:?}: {got:?} against {want:?}"),
             }
         }
-        assert!(
-            iterations_differ > 1000,
-            "too few calls with distinct lanes"
-        );
+        assert!(mixed_calls > 1000, "too few calls with distinct lanes");
         let z = [0.01, 2e-7, 0.02, 0.03];
         assert!(axial_parts4(&f, f.radius_m + 3e-7, z, 4).is_none());
         assert!(axial_derivatives4(&f, f.radius_m + 3e-7, z, 4).is_none());
