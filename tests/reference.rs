@@ -60,6 +60,17 @@ fn close(a: f64, b: f64, rel: f64, abs: f64) -> bool {
 /// `rel` (and an absolute floor `abs` for values that are differences, such as errors near 0),
 /// other fields equal. Rows listed in `skip` are not compared (they are checked by the caller).
 fn compare_csv(reference: &Path, got: &Path, rel: f64, abs: f64, skip: &[usize]) {
+    compare_csv_by(reference, got, |_| Some((rel, abs)), skip);
+}
+
+/// [`compare_csv`] with a tolerance `(rel, abs)` per column name; a column given `None` is not
+/// compared.
+fn compare_csv_by(
+    reference: &Path,
+    got: &Path,
+    tolerance: impl Fn(&str) -> Option<(f64, f64)>,
+    skip: &[usize],
+) {
     let (rh, rrows) = read_csv(reference);
     let (gh, grows) = read_csv(got);
     assert_eq!(rrows.len(), grows.len(), "{}: row count", got.display());
@@ -68,6 +79,9 @@ fn compare_csv(reference: &Path, got: &Path, rel: f64, abs: f64, skip: &[usize])
             .iter()
             .position(|h| h == name)
             .unwrap_or_else(|| panic!("{}: no column {name}", got.display()));
+        let Some((rel, abs)) = tolerance(name) else {
+            continue;
+        };
         for (i, (r, g)) in rrows.iter().zip(&grows).enumerate() {
             if skip.contains(&i) {
                 continue;
@@ -235,6 +249,15 @@ fn solves_from_a_guess_equal_the_recorded_ones_and_failed_rows_only_improve() {
     }
 }
 
+/// The search's answers are those recorded, to 1e-5 mm and 1e-5° and the residual to 1e-9
+/// relative (1e-13 V absolute: a noise-free residual is rounding noise); its iteration count is
+/// its work, not its answer, and is not compared.
+///
+/// Not to 1e-9 like the solves from a guess: since the search screens its candidates by a short
+/// solve (issue 12, item 4), the end that is polished can come from another candidate in the
+/// same basin. The polish stops within the solver's tolerances of the minimum (a relative cost
+/// gain below 1e-12), which under noise leaves up to about 1e-6 mm along the directions the
+/// channels barely determine (random1 at −100 dBW, row 6: 5.8e-7 mm in x).
 #[test]
 fn solves_without_a_guess_equal_the_recorded_ones() {
     let dir = common::tempdir();
@@ -260,7 +283,13 @@ fn solves_without_a_guess_equal_the_recorded_ones() {
             "{out}",
         ];
         let (_, out) = at_three_thread_counts(dir.path(), name, &args);
-        compare_csv(&data(name), &out, 1e-9, 0.0, &[]);
+        let tolerance = |column: &str| match column {
+            "x_mm" | "y_mm" | "z_mm" | "phi_deg" | "theta_deg" => Some((0.0, 1e-5)),
+            "residual_v" => Some((1e-9, 1e-13)),
+            "iterations" => None,
+            _ => Some((0.0, 0.0)),
+        };
+        compare_csv_by(&data(name), &out, tolerance, &[]);
     }
 }
 

@@ -14,28 +14,34 @@
 //!
 //! The candidates are the best local minima of each lattice (no lower point among the 26
 //! neighbours), with a quota per lattice so that the many minima of a near-field lattice do not
-//! crowd out the far field. Every candidate is refined by Levenberg–Marquardt with the retries of
-//! docs/MODEL.md ([`solve_with_retries`]; the φ-shifted and reversed-axis starts matter here, since the
-//! grid's linear axis can lie in the wrong basin), at most [`SEARCH_ITERATIONS`] iterations per
-//! start. The search stops early only on an exact fit (RMS residual below
-//! [`EXACT_FIT_RELATIVE`] of the RMS voltage): the converged flag is no stop rule, since with the
-//! default threshold (100 µV) wrong minima near a coil pass it. Otherwise the best few distinct
-//! ends are polished by longer solves (slow valleys near a coil) and the lowest residual in the
-//! half-space z ≥ 0 wins. When the first pass finds no exact fit (always, with noise) and its best
-//! end has not converged or lies in a coil's near field (within the outer radius of its lattice),
-//! a second pass lays the coils' lattices twice as finely and refines four times as many minima
-//! before the polishing.
+//! crowd out the far field. Every candidate first runs [`SCREEN_ITERATIONS`] Levenberg–Marquardt
+//! iterations from its lattice point, and only the [`SCREEN_KEPT`] with the lowest cost after them
+//! are refined in full, with the retries of docs/MODEL.md ([`solve_with_retries`]; the φ-shifted
+//! and reversed-axis starts matter here, since the grid's linear axis can lie in the wrong basin),
+//! at most [`SEARCH_ITERATIONS`] iterations per start; when none of those converges in the
+//! half-space, the candidates passed over are refined too. The search stops early only on an
+//! exact fit (RMS residual below [`EXACT_FIT_RELATIVE`] of the RMS voltage): the converged flag is
+//! no stop rule, since with the default threshold (100 µV) wrong minima near a coil pass it.
+//! Otherwise the best few distinct ends are polished by longer solves (slow valleys near a coil)
+//! and the lowest residual in the half-space z ≥ 0 wins. When the first pass finds no exact fit
+//! (always, with noise) and its best end has not converged or lies in a coil's near field (within
+//! the outer radius of its lattice), a second pass lays the coils' lattices twice as finely and
+//! screens four times as many minima before the polishing.
 //!
 //! Measured (`RAYON_NUM_THREADS=1 emtsim solve` over the 726 paper poses, release build, 2-core
-//! development machine): noise-free 2.5 ms a pose for preset b and 3.4 ms for g; at −100 dBW,
-//! where no fit is exact and poses near a coil take the second pass, 3.7 ms (b) and 9.1 ms (g,
-//! coils beside the test volume). Noise-free, all 8 × 726 poses come back within 3e-10 mm. The
-//! lattice scan (about 2·10⁴ points of 8 channels) costs about 2.5 ms of the first pass.
+//! development machine, 2026-12-17): noise-free 1.2 ms a pose for preset b and 2.0 ms for g (2.3
+//! and 3.2 ms when every candidate was refined in full); at −100 dBW, where no fit is exact and
+//! poses near a coil take the second pass, 2.6 ms (b) and 5.4 ms (g; 5.4 and 17.7 ms before).
+//! Noise-free, all 8 × 726 poses come back within 2e-10 mm. At −100 dBW the screening changes
+//! the answer of the full refinement on 6 of the 8 × 726 poses, all of preset a at z = 550 mm,
+//! where two minima have residuals within 20 % of each other. Of what remains, about a third is
+//! the lattice scan (about 2·10⁴ points of 8 channels), a fifth the local minima, the rest the
+//! solves.
 
 use super::error::Result;
 use super::forward_model::ForwardModel;
 use super::pose::Pose;
-use super::pose_solver::{PoseSolver, SolveReport, SolverOptions, solve_with_retries};
+use super::pose_solver::{PoseSolver, SolveReport, SolverOptions, StepOutcome, solve_with_retries};
 use super::search_lattice::PreparedLattice;
 use glam::DVec3;
 use std::sync::OnceLock;
@@ -55,6 +61,15 @@ const DISTINCT_M: f64 = 1e-3;
 
 /// Most iterations of each start while candidates are compared (the best are polished after).
 pub const SEARCH_ITERATIONS: usize = 40;
+
+/// Iterations of the short solve that ranks every candidate before any is refined in full.
+const SCREEN_ITERATIONS: usize = 6;
+
+/// How many candidates of a pass, the lowest costs after their short solve, are refined in full
+/// (with retries). Chosen on the 8 × 726 paper poses at −100 dBW: 6 iterations and 10 kept end at
+/// the full search's minimum, or at one whose residual is within 1.3× of it, on every pose
+/// (docs/MODEL.md "Pose solving").
+const SCREEN_KEPT: usize = 10;
 
 /// Inner and outer radius of the spherical lattice around a coil, in grid steps.
 const SHELL_RADII_STEPS: (f64, f64) = (0.5, 1.6);
@@ -274,6 +289,45 @@ impl PreparedSearch<'_> {
         all.into_iter().map(|s| s.0).collect()
     }
 
+    /// The candidates of one pass worth a full refinement, in their order in `starts`: every
+    /// start runs [`SCREEN_ITERATIONS`] LM iterations (no retries), and the [`SCREEN_KEPT`] with
+    /// the lowest cost then are kept. A short solve that already fits exactly (cost at most
+    /// `exact_cost`, V²) ends the screening with that start alone. Without this, every candidate
+    /// was refined with its retries to full precision, about 2000 iterations a pose at −100 dBW
+    /// for preset b, of which the winner needed about 20.
+    fn screened(
+        &self,
+        starts: &[Pose],
+        measured: &[f64],
+        options: SolverOptions,
+        exact_cost: f64,
+        iterations: &mut usize,
+    ) -> Vec<Pose> {
+        let mut scored: Vec<(f64, usize)> = Vec::with_capacity(starts.len());
+        for (i, start) in starts.iter().enumerate() {
+            // A start on a coil cannot be solved from; its retries may be, so it is kept last.
+            let Ok(mut solver) = PoseSolver::new(self.model, measured, start, options) else {
+                scored.push((f64::INFINITY, i));
+                continue;
+            };
+            for _ in 0..SCREEN_ITERATIONS {
+                if let StepOutcome::Finished { .. } = solver.step() {
+                    break;
+                }
+            }
+            *iterations += solver.iterations();
+            let cost = solver.cost();
+            if cost <= exact_cost && solver.current().0.z >= 0.0 {
+                return vec![*start];
+            }
+            scored.push((if cost.is_nan() { f64::INFINITY } else { cost }, i));
+        }
+        scored.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        scored.truncate(SCREEN_KEPT);
+        scored.sort_by_key(|&(_, i)| i);
+        scored.into_iter().map(|(_, i)| starts[i]).collect()
+    }
+
     /// Solves `measured` without an initial guess.
     pub fn solve(&self, measured: &[f64], options: SolverOptions) -> Result<SolveReport> {
         let model = self.model;
@@ -293,9 +347,11 @@ impl PreparedSearch<'_> {
             max_iterations: options.max_iterations.min(SEARCH_ITERATIONS),
             ..options
         };
+        let exact_cost = measured.len() as f64 * (EXACT_FIT_RELATIVE * rms_measured).powi(2);
         let mut ends: Vec<SolveReport> = Vec::with_capacity(starts.len());
         let mut found_exact = false;
-        for start in &starts {
+        let first = self.screened(&starts, measured, search, exact_cost, &mut iterations);
+        for start in &first {
             let r = solve_with_retries(model, measured, start, search)?;
             iterations += r.iterations;
             ends.push(r);
@@ -315,16 +371,40 @@ impl PreparedSearch<'_> {
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
         let second_pass = best_so_far.is_some_and(|b| !b.converged || near_coil(b.pose.position));
+        let mut fine: Vec<Pose> = Vec::new();
+        let mut fine_kept: Vec<Pose> = Vec::new();
         if !found_exact && second_pass {
             // The second, finer pass (starts already tried are skipped).
-            for start in self.candidates_at(measured, FINE, &grid) {
-                if starts
-                    .iter()
-                    .any(|s| s.position.distance(start.position) < 1e-9)
-                {
-                    continue;
+            fine = self
+                .candidates_at(measured, FINE, &grid)
+                .into_iter()
+                .filter(|f| {
+                    !starts
+                        .iter()
+                        .any(|s| s.position.distance(f.position) < 1e-9)
+                })
+                .collect();
+            fine_kept = self.screened(&fine, measured, search, exact_cost, &mut iterations);
+            for start in &fine_kept {
+                let r = solve_with_retries(model, measured, start, search)?;
+                iterations += r.iterations;
+                ends.push(r);
+                if exact(&r) {
+                    found_exact = true;
+                    break;
                 }
-                let r = solve_with_retries(model, measured, &start, search)?;
+            }
+        }
+        // The screening's safety net: when no end has converged in the half-space, every start
+        // that the screening passed over is refined too, as the search did before it had one
+        // (noise-free, preset e's paper pose 279 is found only from such a start).
+        if !found_exact && !ends.iter().any(|r| r.converged && r.pose.position.z >= 0.0) {
+            let passed_over = starts
+                .iter()
+                .filter(|s| !first.contains(s))
+                .chain(fine.iter().filter(|s| !fine_kept.contains(s)));
+            for start in passed_over {
+                let r = solve_with_retries(model, measured, start, search)?;
                 iterations += r.iterations;
                 ends.push(r);
                 if exact(&r) {

@@ -119,56 +119,63 @@ impl PreparedLattice {
 
     /// The slots whose cost is below that of all 26 neighbours (ties broken by index), with their
     /// costs, in lattice index order.
+    ///
+    /// The costs are first laid out by lattice index in an array padded by one cell on every
+    /// side, so that every point tests its 26 neighbours at fixed offsets, without bounds checks:
+    /// a neighbour without a point or an axis holds +∞ (never lower), a cell outside the lattice
+    /// holds +∞ and no index (never lower, as a missing neighbour was never compared), and along a
+    /// wrapping azimuth the padding holds the opposite end's cost and index. The two neighbours
+    /// along the fastest index are tested first, where most points already have a lower one; the
+    /// order of the tests does not change which points are minima.
     pub fn local_minima(&self, costs: &[f64], out: &mut Vec<(u32, f64)>) {
         let [n0, n1, n2] = self.dims;
-        let cost = |k: usize| match self.slot[k] {
-            NO_POINT => f64::NAN,
-            s => costs[s as usize],
-        };
-        let neighbour_cost = |k: usize| {
-            let c = cost(k);
-            if c.is_nan() { f64::INFINITY } else { c }
-        };
+        let (p0, p1, p2) = (n0 + 2, n1 + 2, n2 + 2);
+        let mut padded = vec![(f64::INFINITY, u32::MAX); p0 * p1 * p2];
+        let padded_index = |a: usize, b: usize, c: usize| ((c + 1) * p1 + b + 1) * p0 + a + 1;
         for c in 0..n2 {
             for b in 0..n1 {
                 for a in 0..n0 {
                     let k = (c * n1 + b) * n0 + a;
-                    let ck = cost(k);
-                    if ck.is_nan() {
+                    let cost = match self.slot[k] {
+                        NO_POINT => f64::INFINITY,
+                        s => costs[s as usize],
+                    };
+                    let cell = (if cost.is_nan() { f64::INFINITY } else { cost }, k as u32);
+                    padded[padded_index(a, b, c)] = cell;
+                    if self.wraps && a == 0 {
+                        padded[padded_index(n0, b, c)] = cell;
+                    }
+                    if self.wraps && a + 1 == n0 {
+                        padded[padded_index(a, b, c) - a - 1] = cell;
+                    }
+                }
+            }
+        }
+        let (s1, s2) = (p0 as isize, (p0 * p1) as isize);
+        let mut offsets: Vec<isize> = vec![-1, 1];
+        for dc in -1isize..=1 {
+            for db in -1isize..=1 {
+                if (db, dc) != (0, 0) {
+                    offsets.extend((-1isize..=1).map(|da| da + db * s1 + dc * s2));
+                }
+            }
+        }
+        for c in 0..n2 {
+            for b in 0..n1 {
+                for a in 0..n0 {
+                    let k = (c * n1 + b) * n0 + a;
+                    let slot = self.slot[k];
+                    if slot == NO_POINT || costs[slot as usize].is_nan() {
                         continue;
                     }
-                    let mut is_min = true;
-                    'n: for dc in -1i64..=1 {
-                        for db in -1i64..=1 {
-                            for da in -1i64..=1 {
-                                if (da, db, dc) == (0, 0, 0) {
-                                    continue;
-                                }
-                                let (mut ja, jb, jc) =
-                                    (a as i64 + da, b as i64 + db, c as i64 + dc);
-                                if self.wraps {
-                                    ja = ja.rem_euclid(n0 as i64);
-                                }
-                                if ja < 0
-                                    || jb < 0
-                                    || jc < 0
-                                    || ja >= n0 as i64
-                                    || jb >= n1 as i64
-                                    || jc >= n2 as i64
-                                {
-                                    continue;
-                                }
-                                let j = (jc as usize * n1 + jb as usize) * n0 + ja as usize;
-                                let cj = neighbour_cost(j);
-                                if cj < ck || (cj == ck && j < k) {
-                                    is_min = false;
-                                    break 'n;
-                                }
-                            }
-                        }
-                    }
-                    if is_min {
-                        out.push((self.slot[k], ck));
+                    let kp = padded_index(a, b, c);
+                    let ck = padded[kp].0;
+                    let lower = |&o: &isize| {
+                        let (cj, j) = padded[kp.wrapping_add_signed(o)];
+                        cj < ck || (cj == ck && j < k as u32)
+                    };
+                    if !offsets.iter().any(lower) {
+                        out.push((slot, ck));
                     }
                 }
             }
@@ -253,5 +260,101 @@ fn scan_blocks(data: &[f64], n: usize, measured: &[f64], costs: &mut [f64]) {
         for l in 0..LANES {
             out[l] = if valid[l] { cost[l] } else { f64::NAN };
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The minima by the definition, neighbour by neighbour with bounds checks and the wrap.
+    fn minima_by_definition(l: &PreparedLattice, costs: &[f64]) -> Vec<(u32, f64)> {
+        let [n0, n1, n2] = l.dims.map(|n| n as i64);
+        let cost_at = |k: i64| match l.slot[k as usize] {
+            NO_POINT => f64::NAN,
+            s => costs[s as usize],
+        };
+        let mut out = Vec::new();
+        for k in 0..n0 * n1 * n2 {
+            let (a, b, c) = (k % n0, (k / n0) % n1, k / (n0 * n1));
+            let ck = cost_at(k);
+            if ck.is_nan() {
+                continue;
+            }
+            let mut is_min = true;
+            for (da, db, dc) in (0..27).map(|i| (i % 3 - 1, (i / 3) % 3 - 1, i / 9 - 1)) {
+                let ja = if l.wraps {
+                    (a + da).rem_euclid(n0)
+                } else {
+                    a + da
+                };
+                let (jb, jc) = (b + db, c + dc);
+                let inside =
+                    (0..n0).contains(&ja) && (0..n1).contains(&jb) && (0..n2).contains(&jc);
+                if (da, db, dc) == (0, 0, 0) || !inside {
+                    continue;
+                }
+                let j = (jc * n1 + jb) * n0 + ja;
+                let cj = cost_at(j);
+                let cj = if cj.is_nan() { f64::INFINITY } else { cj };
+                if cj < ck || (cj == ck && j < k) {
+                    is_min = false;
+                }
+            }
+            if is_min {
+                out.push((l.slot[k as usize], ck));
+            }
+        }
+        out
+    }
+
+    /// The padded lattice's minima equal the definition's on random lattices: flat and wrapping,
+    /// down to one point along an index, with missing points, undetermined axes (NaN) and many
+    /// exact ties (costs drawn from a few values).
+    #[test]
+    fn padded_local_minima_equal_the_definition() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut found = 0;
+        for case in 0..400 {
+            let dims = [
+                rng.random_range(1..7),
+                rng.random_range(1..6),
+                rng.random_range(1..5),
+            ];
+            let n: usize = dims.iter().product();
+            let mut slot = Vec::with_capacity(n);
+            let mut costs = Vec::new();
+            for _ in 0..n {
+                if rng.random_bool(0.15) {
+                    slot.push(NO_POINT);
+                    continue;
+                }
+                slot.push(costs.len() as u32);
+                costs.push(match rng.random_range(0..10) {
+                    0 => f64::NAN,
+                    v => f64::from(v % (2 + case % 5)),
+                });
+            }
+            let lattice = PreparedLattice {
+                dims,
+                wraps: case % 2 == 1,
+                positions: vec![DVec3::ZERO; costs.len()],
+                slot,
+                n_coils: 0,
+                data: Vec::new(),
+            };
+            let mut got = Vec::new();
+            lattice.local_minima(&costs, &mut got);
+            let want = minima_by_definition(&lattice, &costs);
+            assert_eq!(
+                got.iter().map(|m| m.0).collect::<Vec<_>>(),
+                want.iter().map(|m| m.0).collect::<Vec<_>>(),
+                "case {case}: dims {dims:?}, wraps {}",
+                lattice.wraps
+            );
+            found += got.len();
+        }
+        assert!(found > 400, "too few minima to test the ties: {found}");
     }
 }
