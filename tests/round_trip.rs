@@ -206,6 +206,16 @@ fn global_search_finds_preset_g_paper_poses_next_to_a_coil() {
     }
 }
 
+/// Preset e's paper pose 279 (−50, −100, 250 mm), noise-free: after the search began to screen its
+/// candidates by a short solve, none of the 10 it kept converged (the best ended 100 mm away,
+/// residual 0.73 mV). Only a start the screening had passed over reaches the truth, and the search
+/// now refines those when nothing it kept converged.
+#[test]
+fn the_search_refines_the_screened_out_candidates_when_none_kept_converges() {
+    let model = ForwardModel::new(&preset("e").unwrap()).unwrap();
+    assert_search_finds(&model, &TestVolume::paper().poses[279], "paper pose 279");
+}
+
 /// Preset g's paper pose 685 lies 21 mm from coil 7, whose channel reads 177 V beside channels of
 /// 0.01–0.08 V. From the point where the search's polish used to stop (3.8 nm and 5.6e-8 rad
 /// from the truth, residual 1.3e-10 V), the geodesic acceleration was rounding noise of the big
