@@ -328,6 +328,28 @@ impl PreparedSearch<'_> {
         scored.into_iter().map(|(_, i)| starts[i]).collect()
     }
 
+    /// Refines `starts` in order, each with its retries ([`solve_with_retries`]), appending the
+    /// ends to `ends`; stops at the first end that is `exact` and says whether there was one.
+    fn refine<'s>(
+        &self,
+        starts: impl IntoIterator<Item = &'s Pose>,
+        measured: &[f64],
+        options: SolverOptions,
+        exact: &impl Fn(&SolveReport) -> bool,
+        ends: &mut Vec<SolveReport>,
+        iterations: &mut usize,
+    ) -> Result<bool> {
+        for start in starts {
+            let r = solve_with_retries(self.model, measured, start, options)?;
+            *iterations += r.iterations;
+            ends.push(r);
+            if exact(&r) {
+                return Ok(true);
+            }
+        }
+        Ok(false)
+    }
+
     /// Solves `measured` without an initial guess.
     pub fn solve(&self, measured: &[f64], options: SolverOptions) -> Result<SolveReport> {
         let model = self.model;
@@ -349,17 +371,9 @@ impl PreparedSearch<'_> {
         };
         let exact_cost = measured.len() as f64 * (EXACT_FIT_RELATIVE * rms_measured).powi(2);
         let mut ends: Vec<SolveReport> = Vec::with_capacity(starts.len());
-        let mut found_exact = false;
         let first = self.screened(&starts, measured, search, exact_cost, &mut iterations);
-        for start in &first {
-            let r = solve_with_retries(model, measured, start, search)?;
-            iterations += r.iterations;
-            ends.push(r);
-            if exact(&r) {
-                found_exact = true;
-                break;
-            }
-        }
+        let mut found_exact =
+            self.refine(&first, measured, search, &exact, &mut ends, &mut iterations)?;
         let near_coil = |p: DVec3| {
             (0..model.n_coils()).any(|i| {
                 model.coil_centre(i).distance(p) <= SHELL_RADII_STEPS.1 * self.search.step_m
@@ -385,15 +399,14 @@ impl PreparedSearch<'_> {
                 })
                 .collect();
             fine_kept = self.screened(&fine, measured, search, exact_cost, &mut iterations);
-            for start in &fine_kept {
-                let r = solve_with_retries(model, measured, start, search)?;
-                iterations += r.iterations;
-                ends.push(r);
-                if exact(&r) {
-                    found_exact = true;
-                    break;
-                }
-            }
+            found_exact = self.refine(
+                &fine_kept,
+                measured,
+                search,
+                &exact,
+                &mut ends,
+                &mut iterations,
+            )?;
         }
         // The screening's safety net: when no end has converged in the half-space, every start
         // that the screening passed over is refined too, as the search did before it had one
@@ -403,14 +416,14 @@ impl PreparedSearch<'_> {
                 .iter()
                 .filter(|s| !first.contains(s))
                 .chain(fine.iter().filter(|s| !fine_kept.contains(s)));
-            for start in passed_over {
-                let r = solve_with_retries(model, measured, start, search)?;
-                iterations += r.iterations;
-                ends.push(r);
-                if exact(&r) {
-                    break;
-                }
-            }
+            self.refine(
+                passed_over,
+                measured,
+                search,
+                &exact,
+                &mut ends,
+                &mut iterations,
+            )?;
         }
         ends.sort_by(|a, b| {
             key(a)
