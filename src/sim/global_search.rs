@@ -305,7 +305,7 @@ impl PreparedSearch<'_> {
     ) -> Vec<Pose> {
         let mut scored: Vec<(f64, usize)> = Vec::with_capacity(starts.len());
         for (i, start) in starts.iter().enumerate() {
-            // A start on a coil cannot be solved from; its retries may be, so it is kept last.
+            // A start on a coil cannot be solved from, though its retries may be: it ranks last.
             let Ok(mut solver) = PoseSolver::new(self.model, measured, start, options) else {
                 scored.push((f64::INFINITY, i));
                 continue;
