@@ -145,6 +145,13 @@ impl ForwardModel {
         self.lanes = None;
     }
 
+    /// Whether any channel has an exact field model (`loop`, `solenoid`, `spiral`, or a plane's
+    /// image): its derivatives cost about 2–2.5 field evaluations, against a few dipole ones, which
+    /// is what [`super::pose_solver::PoseSolver`] weighs when it evaluates a trial step.
+    pub fn has_exact_channels(&self) -> bool {
+        self.channels.iter().any(|c| c.field.is_some())
+    }
+
     /// Number of channels (transmitter coils).
     pub fn n_coils(&self) -> usize {
         self.channels.len()

@@ -98,6 +98,10 @@ pub struct PoseSolver<'a> {
     /// first iteration, which would otherwise evaluate the voltages there twice).
     derivs_current: bool,
     derivs: ChannelBuf<ChannelDerivatives>,
+    /// Whether a trial step is evaluated with its derivatives (layouts with an exact field model;
+    /// see [`Self::step`]); they then go to `trial_derivs`, empty otherwise.
+    derivs_at_trials: bool,
+    trial_derivs: ChannelBuf<ChannelDerivatives>,
     trial: ChannelBuf<f64>,
     rows: ChannelBuf<[f64; 5]>,
     residuals: ChannelBuf<f64>,
@@ -138,6 +142,8 @@ impl<'a> PoseSolver<'a> {
             finished: None,
             derivs_current: false,
             derivs: ChannelBuf::new(n),
+            derivs_at_trials: model.has_exact_channels(),
+            trial_derivs: ChannelBuf::new(if model.has_exact_channels() { n } else { 0 }),
             trial: ChannelBuf::new(n),
             rows: ChannelBuf::new(n),
             residuals: ChannelBuf::new(n),
@@ -170,6 +176,26 @@ impl<'a> PoseSolver<'a> {
             .zip(self.measured)
             .map(|(u, m)| (u - m) * (u - m))
             .sum())
+    }
+
+    /// The cost at a trial point from its derivatives (into `trial_derivs`), whose voltages are
+    /// those of [`Self::cost_at`] up to rounding (`c (B·n)` against `(c B)·n`).
+    fn trial_cost_with_derivatives(&mut self, position: DVec3, axis: DVec3) -> Result<f64> {
+        self.model
+            .derivatives_at(position, axis, &mut self.trial_derivs)?;
+        Ok(self
+            .trial_derivs
+            .iter()
+            .zip(self.measured)
+            .map(|(c, m)| (c.voltage - m) * (c.voltage - m))
+            .sum())
+    }
+
+    /// The solver without trial derivatives, for the test that compares the two paths.
+    #[cfg(test)]
+    fn without_trial_derivatives(mut self) -> Self {
+        self.derivs_at_trials = false;
+        self
     }
 
     /// The current estimate (not normalised until the report).
@@ -259,7 +285,7 @@ impl<'a> PoseSolver<'a> {
         self.iterations += 1;
         let diag: [f64; 5] = std::array::from_fn(|i| a[i][i].max(1e-15 * max_diag));
         // Up to a few damping increases inside one iteration, so that an iteration is a step.
-        for _ in 0..30 {
+        for round in 0..30 {
             let mut m = a;
             for i in 0..5 {
                 m[i][i] += self.lambda * diag[i];
@@ -311,30 +337,54 @@ impl<'a> PoseSolver<'a> {
             // the dominant channel (a 177 V channel beside 0.01 V ones, preset g 21 mm from
             // coil 7), and without the fallback the solve stalled nanometres from the minimum.
             let accelerated = step != delta;
-            let mut best: Option<(DVec3, DVec3, f64, f64)> = None;
-            for candidate in [Some(step), accelerated.then_some(delta)]
+            // With an exact field model the first trial of an iteration is evaluated with its
+            // derivatives, which the next iteration needs if it is accepted: one field evaluation
+            // fewer an iteration, for 1–1.5 field evaluations wasted on a rejected trial. Only at
+            // the first damping round, for a step above the step tolerance and a predicted gain
+            // above 10× the cost tolerance (below it the step ends the solve). Counted over 726
+            // near starts of the anser board: 6.6 → 4.3 field and 3.3 derivative evaluations a
+            // solve; over its −100 dBW map 10.1 → 8.1 and 3.3 (a threshold of 1e-6 of the cost
+            // saved half that, none at all wasted more derivatives). Not for the dipole: its path
+            // stays the recorded one (tests/reference.rs), and its derivatives cost more.
+            let trial_derivs = self.derivs_at_trials
+                && round == 0
+                && !small_step
+                && predicted > 10.0 * self.options.cost_tol * cost;
+            let mut best: Option<(DVec3, DVec3, f64, f64, bool)> = None;
+            for (index, candidate) in [Some(step), accelerated.then_some(delta)]
                 .into_iter()
                 .flatten()
+                .enumerate()
             {
                 let (new_position, new_axis) = retract(self.position, self.axis, &candidate);
-                let new_cost = self
-                    .cost_at(new_position, new_axis)
-                    .unwrap_or(f64::INFINITY);
+                let with_derivs = trial_derivs && index == 0;
+                let new_cost = if with_derivs {
+                    self.trial_cost_with_derivatives(new_position, new_axis)
+                } else {
+                    self.cost_at(new_position, new_axis)
+                }
+                .unwrap_or(f64::INFINITY);
                 let rho = if predicted > 0.0 {
                     (cost - new_cost) / predicted
                 } else {
                     -1.0
                 };
-                if rho > 0.0 && new_cost.is_finite() && best.is_none_or(|(_, _, c, _)| new_cost < c)
+                if rho > 0.0
+                    && new_cost.is_finite()
+                    && best.is_none_or(|(_, _, c, _, _)| new_cost < c)
                 {
-                    best = Some((new_position, new_axis, new_cost, rho));
+                    best = Some((new_position, new_axis, new_cost, rho, with_derivs));
                 }
                 let tiny_gain = cost - new_cost <= self.options.cost_tol * cost;
                 if best.is_some() && !tiny_gain {
                     break;
                 }
             }
-            if let Some((new_position, new_axis, new_cost, rho)) = best {
+            if let Some((new_position, new_axis, new_cost, rho, with_derivs)) = best {
+                if with_derivs {
+                    std::mem::swap(&mut self.derivs, &mut self.trial_derivs);
+                    self.derivs_current = true;
+                }
                 self.position = new_position;
                 self.axis = new_axis;
                 self.cost = new_cost;
@@ -500,5 +550,72 @@ pub fn solve_with_retries(
             Ok(b)
         }
         None => PoseSolver::new(model, measured, initial, options).map(|s| s.report()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::field_model::FieldModel;
+    use crate::sim::noise::NoiseModel;
+    use crate::sim::presets::preset;
+    use crate::sim::test_volume::TestVolume;
+
+    /// Evaluating a trial with its derivatives (exact models) only reorders evaluations: from near
+    /// starts, noisy and noise-free, the solves end where the field-only trials end (the voltages
+    /// differ by rounding), in the same number of iterations to 1 %.
+    /// Derivatives kept from a trial that was not the accepted one would send the next iteration
+    /// down another path.
+    #[test]
+    fn trial_derivatives_end_where_field_only_trials_end() {
+        for (id, model) in [("b", FieldModel::Loop), ("anser", FieldModel::Spiral)] {
+            let mut layout = preset(id).unwrap();
+            for c in &mut layout.coils {
+                c.model = model;
+            }
+            let forward = ForwardModel::new(&layout).unwrap();
+            let poses = TestVolume::paper().poses;
+            for noise in [NoiseModel::None, NoiseModel::Dbw(-100.0)] {
+                let (mut it_on, mut it_off) = (0, 0);
+                for (j, truth) in poses.iter().enumerate().step_by(7) {
+                    let mut measured = forward.voltages_vec(truth).unwrap();
+                    noise.apply(&mut measured, &mut NoiseModel::stream(5, j as u64));
+                    let start = Pose::new(
+                        truth.position + DVec3::new(0.003, -0.002, 0.002),
+                        truth.phi + 0.03,
+                        truth.theta - 0.02,
+                    );
+                    let options = SolverOptions::for_noise_sigma(noise.sigma_v());
+                    let on = PoseSolver::new(&forward, &measured, &start, options).unwrap();
+                    assert!(on.derivs_at_trials);
+                    let on = on.run();
+                    let off = PoseSolver::new(&forward, &measured, &start, options)
+                        .unwrap()
+                        .without_trial_derivatives()
+                        .run();
+                    // Both ends lie within the solver's tolerances of one minimum: a picometre
+                    // apart where it is well determined (most are identical), up to 1e-5 of the
+                    // error the noise makes where the valley is flat and the solve takes 15–21
+                    // iterations (anser's board seen from 300 mm to the side: 1.3e-8 m at an
+                    // error of 6.7 mm, 1.9e-6 of it, was the largest).
+                    let moved = (on.pose.position - off.pose.position).length();
+                    let error = (off.pose.position - truth.position).length();
+                    assert!(
+                        moved <= 1e-12 + 1e-5 * error && on.converged == off.converged,
+                        "{id} {noise:?} pose {j}: {moved:e} m apart (error {error:e} m), \
+                         converged {} / {}",
+                        on.converged,
+                        off.converged
+                    );
+                    it_on += on.iterations;
+                    it_off += off.iterations;
+                }
+                let ratio = it_on as f64 / it_off as f64;
+                assert!(
+                    (ratio - 1.0).abs() <= 0.01,
+                    "{id} {noise:?}: {it_on} against {it_off} iterations"
+                );
+            }
+        }
     }
 }
