@@ -50,6 +50,9 @@ pub struct ForwardModel {
     /// The channels four at a time, when every one is a dipole and the CPU has AVX2
     /// ([`DipoleLanes`]; the same bits as the loop over the channels).
     lanes: Option<DipoleLanes>,
+    /// When some coil has an exact field model: the same coils as dipoles (their moments), whose
+    /// curvature the solver's geodesic acceleration uses ([`Self::curvature_surrogate`]).
+    surrogate: Option<Box<ForwardModel>>,
 }
 
 /// Per-channel derivatives of the voltage at one field point.
@@ -112,6 +115,24 @@ impl ForwardModel {
                 }
             })
             .collect::<Vec<Channel>>();
+        let surrogate = channels.iter().any(|c| c.field.is_some()).then(|| {
+            let dipoles = channels
+                .iter()
+                .map(|c| Channel {
+                    field: None,
+                    ..c.clone()
+                })
+                .collect();
+            Box::new(Self::of_channels(dipoles, volts_per_tesla, None))
+        });
+        Self::of_channels(channels, volts_per_tesla, surrogate)
+    }
+
+    fn of_channels(
+        channels: Vec<Channel>,
+        volts_per_tesla: f64,
+        surrogate: Option<Box<ForwardModel>>,
+    ) -> Self {
         let lanes = channels
             .iter()
             .all(|c| c.field.is_none())
@@ -121,7 +142,18 @@ impl ForwardModel {
             channels,
             volts_per_tesla,
             lanes,
+            surrogate,
         }
+    }
+
+    /// The layout's coils as point dipoles of the same moments, when some coil has an exact field
+    /// model (`None` for an all-dipole model, and for a model with a plane's image channels,
+    /// which no coil of the layout describes). Its voltages differ from the exact ones by the
+    /// dipole's model error, which falls as (R/d)² (README "Field models"); the pose solver takes
+    /// from it only the curvature of its geodesic acceleration, where that error matters little,
+    /// at a few per cent of an exact evaluation's cost.
+    pub fn curvature_surrogate(&self) -> Option<&ForwardModel> {
+        self.surrogate.as_deref()
     }
 
     /// Whether the channels are evaluated four at a time ([`DipoleLanes`]).
@@ -143,6 +175,7 @@ impl ForwardModel {
     pub(crate) fn set_channel_field(&mut self, i: usize, field: CoilField) {
         self.channels[i].field = Some(Arc::new(field));
         self.lanes = None;
+        self.surrogate = None;
     }
 
     /// Whether any channel has an exact field model (`loop`, `solenoid`, `spiral`, or a plane's

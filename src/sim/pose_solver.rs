@@ -103,6 +103,12 @@ pub struct PoseSolver<'a> {
     derivs_at_trials: bool,
     trial_derivs: ChannelBuf<ChannelDerivatives>,
     trial: ChannelBuf<f64>,
+    /// The residuals' second directional derivative along the step (geodesic acceleration).
+    second: ChannelBuf<f64>,
+    /// Whether the acceleration's curvature comes from the model's dipole surrogate (see
+    /// [`Self::second_derivatives`]); then `behind` holds its voltages behind the estimate.
+    surrogate_curvature: bool,
+    behind: ChannelBuf<f64>,
     rows: ChannelBuf<[f64; 5]>,
     residuals: ChannelBuf<f64>,
 }
@@ -145,6 +151,13 @@ impl<'a> PoseSolver<'a> {
             derivs_at_trials: model.has_exact_channels(),
             trial_derivs: ChannelBuf::new(if model.has_exact_channels() { n } else { 0 }),
             trial: ChannelBuf::new(n),
+            second: ChannelBuf::new(n),
+            surrogate_curvature: model.curvature_surrogate().is_some(),
+            behind: ChannelBuf::new(if model.curvature_surrogate().is_some() {
+                n
+            } else {
+                0
+            }),
             rows: ChannelBuf::new(n),
             residuals: ChannelBuf::new(n),
         };
@@ -178,6 +191,55 @@ impl<'a> PoseSolver<'a> {
             .sum())
     }
 
+    /// The second directional derivative of the residuals along `delta`, into `second`, for the
+    /// geodesic acceleration; `false` where it cannot be evaluated (a probe on a coil).
+    ///
+    /// The exact way (Transtrum & Sethna 2012, eq. 15): `2/h ((r(x + hδ) − r(x))/h − Jδ)` from one
+    /// evaluation at the probe `x + hδ`. With an exact field model the probe costs as much as a
+    /// trial, so the curvature is taken from the coils as dipoles
+    /// ([`ForwardModel::curvature_surrogate`]) by a central difference,
+    /// `(U(x + hδ) − 2 U(x) + U(x − hδ))/h²`: three dipole evaluations. The acceleration is only a
+    /// proposal (the step is accepted on the exact cost, and the plain step is tried when it is
+    /// rejected), so the surrogate changes the path, not the minimum.
+    fn second_derivatives(
+        &mut self,
+        delta: &[f64; 5],
+        h: f64,
+        probe: (DVec3, DVec3),
+        retract: &impl Fn(DVec3, DVec3, &[f64; 5]) -> (DVec3, DVec3),
+    ) -> bool {
+        if let Some(dipoles) = self
+            .model
+            .curvature_surrogate()
+            .filter(|_| self.surrogate_curvature)
+        {
+            let (mp, mn) = retract(self.position, self.axis, &delta.map(|v| -v * h));
+            let ok = dipoles
+                .voltages_at(probe.0, probe.1, &mut self.trial)
+                .is_ok()
+                && dipoles
+                    .voltages_at(self.position, self.axis, &mut self.second)
+                    .is_ok()
+                && dipoles.voltages_at(mp, mn, &mut self.behind).is_ok();
+            if !ok {
+                return false;
+            }
+            for k in 0..self.second.len() {
+                self.second[k] = (self.trial[k] - 2.0 * self.second[k] + self.behind[k]) / (h * h);
+            }
+            return true;
+        }
+        if self.cost_at(probe.0, probe.1).is_err() {
+            return false;
+        }
+        for k in 0..self.rows.len() {
+            let jd: f64 = (0..5).map(|i| self.rows[k][i] * delta[i]).sum();
+            let r_probe = self.trial[k] - self.measured[k];
+            self.second[k] = 2.0 / h * ((r_probe - self.residuals[k]) / h - jd);
+        }
+        true
+    }
+
     /// The cost at a trial point from its derivatives (into `trial_derivs`), whose voltages are
     /// those of [`Self::cost_at`] up to rounding (`c (B·n)` against `(c B)·n`).
     fn trial_cost_with_derivatives(&mut self, position: DVec3, axis: DVec3) -> Result<f64> {
@@ -191,10 +253,12 @@ impl<'a> PoseSolver<'a> {
             .sum())
     }
 
-    /// The solver without trial derivatives, for the test that compares the two paths.
+    /// The solver without the shortcuts of exact models (trial derivatives, the surrogate's
+    /// curvature), for the test that compares the paths.
     #[cfg(test)]
-    fn without_trial_derivatives(mut self) -> Self {
-        self.derivs_at_trials = false;
+    fn without_shortcuts(mut self, trial_derivatives: bool, surrogate: bool) -> Self {
+        self.derivs_at_trials &= !trial_derivatives;
+        self.surrogate_curvature &= !surrogate;
         self
     }
 
@@ -314,14 +378,11 @@ impl<'a> PoseSolver<'a> {
             let probe = delta.map(|v| v * h);
             let (pp, pn) = retract(self.position, self.axis, &probe);
             let mut step = delta;
-            if self.cost_at(pp, pn).is_ok() {
+            if self.second_derivatives(&delta, h, (pp, pn), &retract) {
                 let mut jtr2 = [0.0f64; 5];
                 for k in 0..self.rows.len() {
-                    let jd: f64 = (0..5).map(|i| self.rows[k][i] * delta[i]).sum();
-                    let r_probe = self.trial[k] - self.measured[k];
-                    let second = 2.0 / h * ((r_probe - self.residuals[k]) / h - jd);
                     for i in 0..5 {
-                        jtr2[i] += self.rows[k][i] * second;
+                        jtr2[i] += self.rows[k][i] * self.second[k];
                     }
                 }
                 let accel = chol.solve(&jtr2.map(|v| -v));
@@ -561,13 +622,16 @@ mod tests {
     use crate::sim::presets::preset;
     use crate::sim::test_volume::TestVolume;
 
-    /// Evaluating a trial with its derivatives (exact models) only reorders evaluations: from near
-    /// starts, noisy and noise-free, the solves end where the field-only trials end (the voltages
-    /// differ by rounding), in the same number of iterations to 1 %.
+    /// The shortcuts of exact models end where the plain iteration ends: from near starts, noisy
+    /// and noise-free, a solve with trial derivatives, with the dipole surrogate's curvature, or
+    /// with both, ends at the plain solve's minimum (the exact model decides every step). Trial
+    /// derivatives only reorder evaluations: the same iterations to 1 %. The surrogate changes the
+    /// path: at most 30 % more iterations (measured over 726 near starts: +7 % for preset b as
+    /// solenoids, +24 % for anser's spirals, for a fifth of the exact field evaluations).
     /// Derivatives kept from a trial that was not the accepted one would send the next iteration
     /// down another path.
     #[test]
-    fn trial_derivatives_end_where_field_only_trials_end() {
+    fn exact_model_shortcuts_end_where_the_plain_iteration_ends() {
         for (id, model) in [("b", FieldModel::Loop), ("anser", FieldModel::Spiral)] {
             let mut layout = preset(id).unwrap();
             for c in &mut layout.coils {
@@ -576,7 +640,8 @@ mod tests {
             let forward = ForwardModel::new(&layout).unwrap();
             let poses = TestVolume::paper().poses;
             for noise in [NoiseModel::None, NoiseModel::Dbw(-100.0)] {
-                let (mut it_on, mut it_off) = (0, 0);
+                // Iterations per variant: plain, trial derivatives, surrogate, both.
+                let mut iterations = [0usize; 4];
                 for (j, truth) in poses.iter().enumerate().step_by(7) {
                     let mut measured = forward.voltages_vec(truth).unwrap();
                     noise.apply(&mut measured, &mut NoiseModel::stream(5, j as u64));
@@ -586,34 +651,36 @@ mod tests {
                         truth.theta - 0.02,
                     );
                     let options = SolverOptions::for_noise_sigma(noise.sigma_v());
-                    let on = PoseSolver::new(&forward, &measured, &start, options).unwrap();
-                    assert!(on.derivs_at_trials);
-                    let on = on.run();
-                    let off = PoseSolver::new(&forward, &measured, &start, options)
-                        .unwrap()
-                        .without_trial_derivatives()
-                        .run();
-                    // Both ends lie within the solver's tolerances of one minimum: a picometre
-                    // apart where it is well determined (most are identical), up to 1e-5 of the
-                    // error the noise makes where the valley is flat and the solve takes 15–21
-                    // iterations (anser's board seen from 300 mm to the side: 1.3e-8 m at an
-                    // error of 6.7 mm, 1.9e-6 of it, was the largest).
-                    let moved = (on.pose.position - off.pose.position).length();
-                    let error = (off.pose.position - truth.position).length();
-                    assert!(
-                        moved <= 1e-12 + 1e-5 * error && on.converged == off.converged,
-                        "{id} {noise:?} pose {j}: {moved:e} m apart (error {error:e} m), \
-                         converged {} / {}",
-                        on.converged,
-                        off.converged
-                    );
-                    it_on += on.iterations;
-                    it_off += off.iterations;
+                    let run = |off_trial: bool, off_surrogate: bool| {
+                        let s = PoseSolver::new(&forward, &measured, &start, options).unwrap();
+                        assert!(s.derivs_at_trials && s.surrogate_curvature);
+                        s.without_shortcuts(off_trial, off_surrogate).run()
+                    };
+                    let plain = run(true, true);
+                    let error = (plain.pose.position - truth.position).length();
+                    let variants = [plain, run(false, true), run(true, false), run(false, false)];
+                    for (v, r) in variants.iter().enumerate() {
+                        // Within the solver's tolerances of one minimum: a picometre apart where
+                        // it is well determined (most trial-derivative ends are identical), up to
+                        // 1e-5 of the error the noise makes where the valley is flat and a solve
+                        // takes 15–21 iterations (anser seen from 300 mm to the side: 1.3e-8 m
+                        // at an error of 6.7 mm, 1.9e-6 of it, was the largest).
+                        let moved = (r.pose.position - plain.pose.position).length();
+                        assert!(
+                            moved <= 1e-12 + 1e-5 * error && r.converged == plain.converged,
+                            "{id} {noise:?} pose {j} variant {v}: {moved:e} m from the plain end \
+                             (error {error:e} m), converged {} / {}",
+                            r.converged,
+                            plain.converged
+                        );
+                        iterations[v] += r.iterations;
+                    }
                 }
-                let ratio = it_on as f64 / it_off as f64;
+                let ratio = |v: usize| iterations[v] as f64 / iterations[0] as f64;
                 assert!(
-                    (ratio - 1.0).abs() <= 0.01,
-                    "{id} {noise:?}: {it_on} against {it_off} iterations"
+                    (ratio(1) - 1.0).abs() <= 0.01 && ratio(2) <= 1.3 && ratio(3) <= 1.3,
+                    "{id} {noise:?}: iterations plain, trial derivatives, surrogate, both: \
+                     {iterations:?}"
                 );
             }
         }
