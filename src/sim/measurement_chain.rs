@@ -12,7 +12,8 @@
 //!   `2·range/2^bits`; a sample beyond the range is clipping, an error (never silent).
 //!
 //! Demodulation is the least-squares fit of a cosine and a sine at every coil frequency over the
-//! window, `y = (AᵀA)⁻¹ Aᵀ s` with the precomputed tables `A` (N × 2K) and normal matrix; for
+//! window, `y = (AᵀA)⁻¹ Aᵀ s` with the table `A` (N × 2K, held by blocks: chain_window.rs) and
+//! the precomputed normal matrix; for
 //! integer cycles and distinct bins `AᵀA = (N/2) I`, so white noise alone gives each amplitude
 //! `σ_amp = σ √(2/N)`, the paper's AWGN model at that σ.
 //!
@@ -46,6 +47,7 @@
 //! cycles in the window still separate (the joint fit accounts for the leakage, at some noise
 //! cost): a warning.
 
+use super::chain_window::{WindowScratch, WindowTables};
 use super::error::{Result, SimError};
 use super::layout::Layout;
 use nalgebra::DMatrix;
@@ -165,16 +167,13 @@ pub struct MeasurementChain {
     n_coils: usize,
     /// Number of fitted frequencies (K in FDM, 1 in TDM).
     bins: usize,
-    /// Row n: `cos ω_k t_n, sin ω_k t_n` for every fitted frequency k (N × 2·bins, row-major).
-    basis: Vec<f64>,
-    /// `basis` transposed (2·bins × N): a sampled window's clean signal is summed one column at
-    /// a time over all samples (vectorised), in the order of a row's dot product.
-    basis_t: Vec<f64>,
+    /// The sampled window's tables: the fitted frequencies' and the mains harmonics' cosines and
+    /// sines by blocks (chain_window.rs).
+    tables: WindowTables,
     /// `(AᵀA)⁻¹` (2·bins × 2·bins, row-major).
     normal_inverse: Vec<f64>,
-    /// Mains tables per harmonic h: `cos, sin` of `2π h f_m t_n`, transposed (6 × N: row 2h the
-    /// cosines, 2h + 1 the sines over the samples), if mains.
-    mains: Option<Vec<f64>>,
+    /// Whether the mains are modelled (a frequency and an amplitude above zero).
+    has_mains: bool,
     /// Lower Cholesky factor of `σ² (AᵀA)⁻¹` (2·bins × 2·bins, row-major): the fitted white
     /// noise of the linear path.
     noise_factor: Vec<f64>,
@@ -190,8 +189,7 @@ pub struct MeasurementChain {
 /// Scratch buffers of one evaluation.
 #[derive(Clone, Debug, Default)]
 pub struct ChainScratch {
-    signal: Vec<f64>,
-    mains: Vec<f64>,
+    window: WindowScratch,
     coef: Vec<f64>,
     proj: Vec<f64>,
 }
@@ -300,14 +298,8 @@ impl MeasurementChain {
             }
             t6
         });
-        let transpose = |table: &[f64], cols: usize| -> Vec<f64> {
-            let rows = table.len() / cols;
-            (0..cols)
-                .flat_map(|c| (0..rows).map(move |r| table[r * cols + c]))
-                .collect()
-        };
-        let basis_t = transpose(&basis, m);
-        let mains_t = mains.as_deref().map(|t6| transpose(t6, 6));
+        let mains_hz = e.mains_hz.filter(|_| e.mains_amplitude_v > 0.0);
+        let tables = WindowTables::new(&fitted, mains_hz, fs, n);
         let sigma = e.sample_sigma_v();
         let noise_factor = if sigma > 0.0 {
             let cov = &inverse * (sigma * sigma);
@@ -345,10 +337,9 @@ impl MeasurementChain {
             mode,
             n_coils: k,
             bins,
-            basis,
-            basis_t,
+            tables,
             normal_inverse,
-            mains: mains_t,
+            has_mains: mains_hz.is_some(),
             noise_factor,
             mains_projection,
             dithered_factor,
@@ -393,7 +384,7 @@ impl MeasurementChain {
         let n = self.electronics.window_samples as f64;
         let q = self.electronics.adc_step_v().map_or(0.0, |s| s * s / 12.0);
         let a = self.electronics.mains_amplitude_v;
-        let mains = if self.mains.is_some() {
+        let mains = if self.has_mains {
             0.5 * a * a * (1.0 + 0.25 + 1.0 / 9.0)
         } else {
             0.0
@@ -438,7 +429,7 @@ impl MeasurementChain {
             .zip(quadrature)
             .map(|(u, q)| u.hypot(*q))
             .sum();
-        let mains = if self.mains.is_some() {
+        let mains = if self.has_mains {
             e.mains_amplitude_v * (1.0 + 0.5 + 1.0 / 3.0)
         } else {
             0.0
@@ -547,55 +538,33 @@ impl MeasurementChain {
             sc.coef.push(*u);
             sc.coef.push(-*q);
         }
-        // The clean signal s_n = Σ_k c_k A_nk, one column k at a time over the samples (the
-        // products added in the order of k, as a dot product of row n would), then the white
-        // noise in sample order, then the mains Σ_h w_h T_hn.
-        sc.signal.clear();
-        sc.signal.resize(n, 0.0);
-        for (col, &c) in self.basis_t.chunks_exact(n).zip(&sc.coef) {
-            for (s, a) in sc.signal.iter_mut().zip(col) {
-                *s += a * c;
-            }
-        }
-        let sigma = e.sample_sigma_v();
-        for s in sc.signal.iter_mut() {
-            let z: f64 = StandardNormal.sample(rng);
-            *s += sigma * z;
-        }
-        if let Some(t6) = &self.mains {
-            let w = self.mains_weights(rng);
-            sc.mains.clear();
-            sc.mains.resize(n, 0.0);
-            for (col, &c) in t6.chunks_exact(n).zip(&w) {
-                for (v, a) in sc.mains.iter_mut().zip(col) {
-                    *v += a * c;
-                }
-            }
-            for (s, v) in sc.signal.iter_mut().zip(&sc.mains) {
-                *s += v;
-            }
-        }
-        if let (Some(step), Some(range)) = (e.adc_step_v(), e.adc_range_v) {
-            let mut peak = 0.0f64;
-            for s in sc.signal.iter_mut() {
-                peak = peak.max(s.abs());
-                *s = round_half_away(*s / step) * step;
-            }
-            if peak > range {
-                return Err(SimError::invalid(
-                    "electronics: adc_range_v",
-                    format!(
-                        "the sensor signal reaches {peak:.6e} V, beyond the ADC range ±{range} V: it clips"
-                    ),
-                ));
-            }
-        }
+        // The white noise, one z a sample in sample order, then the mains weights: the noise
+        // stream of the window. The samples are then made, quantised and projected block by
+        // block (chain_window.rs).
+        let normals = &mut sc.window.normals;
+        normals.clear();
+        normals.extend((0..n).map(|_| -> f64 { StandardNormal.sample(&mut *rng) }));
+        let w = self.has_mains.then(|| self.mains_weights(rng));
         sc.proj.clear();
         sc.proj.resize(m, 0.0);
-        for (s, row) in sc.signal.iter().zip(self.basis.chunks_exact(m)) {
-            for (p, a) in sc.proj.iter_mut().zip(row) {
-                *p += a * s;
-            }
+        let step = e.adc_step_v();
+        let peak = self.tables.window(
+            &sc.coef,
+            w.as_ref(),
+            e.sample_sigma_v(),
+            step,
+            &mut sc.window,
+            &mut sc.proj,
+        );
+        if let (Some(_), Some(range)) = (step, e.adc_range_v)
+            && peak > range
+        {
+            return Err(SimError::invalid(
+                "electronics: adc_range_v",
+                format!(
+                    "the sensor signal reaches {peak:.6e} V, beyond the ADC range ±{range} V: it clips"
+                ),
+            ));
         }
         for (b, (u, q)) in in_phase.iter_mut().zip(quadrature.iter_mut()).enumerate() {
             let row_c = &self.normal_inverse[2 * b * m..(2 * b + 1) * m];
@@ -610,18 +579,15 @@ impl MeasurementChain {
 /// `x.round()` (to the nearest integer, halves away from zero) without a call to libm's `round`,
 /// which baseline x86-64 has no instruction for: adding and subtracting 2⁵² rounds `|x| < 2⁵²`
 /// to the nearest integer with halves to even, exactly; a half rounded down to even is then moved
-/// up. Larger `|x|` are integers already.
+/// up. Larger `|x|` are integers already. Selects rather than branches (speed): the loop over a
+/// block's samples (chain_window.rs) stays vectorised.
 #[inline]
-fn round_half_away(x: f64) -> f64 {
+pub(super) fn round_half_away(x: f64) -> f64 {
     const TWO52: f64 = 4_503_599_627_370_496.0;
     let a = x.abs();
-    if a >= TWO52 {
-        return x;
-    }
-    let mut r = (a + TWO52) - TWO52;
-    if r - a == -0.5 {
-        r += 1.0;
-    }
+    let r = (a + TWO52) - TWO52;
+    let r = if r - a == -0.5 { r + 1.0 } else { r };
+    let r = if a >= TWO52 { a } else { r };
     r.copysign(x)
 }
 

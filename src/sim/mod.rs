@@ -6,6 +6,7 @@
 
 pub mod accuracy_sweep;
 pub mod atomic_write;
+mod chain_window;
 pub mod channel_buf;
 pub mod coil_field;
 pub mod coil_validation;

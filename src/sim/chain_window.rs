@@ -1,0 +1,644 @@
+//! The sampled window of the measurement chain ([`super::measurement_chain`]) in blocks of
+//! [`BLOCK`] samples whose cosine and sine tables stay in the L1 cache.
+//!
+//! The window's tables `cos ω_f t_n`, `sin ω_f t_n` (t_n = n/f_s, every fitted frequency and mains
+//! harmonic f) would be N × 2F values, 1.5 MB for N = 5000 and 8 coils with mains: read twice a
+//! window (synthesis and projection), they came from beyond L2 (benches/metal.rs
+//! `chain_5000_adc16_mains`; figures in the README's "Speed"). Speed, not numerics, is why this
+//! file exists. Write the sample index `n = A + j`, with `A` a multiple of [`BLOCK`] (the block's
+//! start) and `0 ≤ j < BLOCK`. By the angle-addition formulas, with
+//! `(c_A, s_A) = (cos ω A/f_s, sin ω A/f_s)` and `(c_j, s_j)` the same at `j`:
+//!
+//! - synthesis: `a cos ω t_n + b sin ω t_n = a' c_j + b' s_j`, with the coefficients rotated to
+//!   the block's start, `a' = a c_A + b s_A`, `b' = b c_A − a s_A`;
+//! - projection: `Σ_j x_n cos ω t_n = c_A P_c − s_A P_s` and `Σ_j x_n sin ω t_n = s_A P_c + c_A P_s`
+//!   with the block's own sums `P_c = Σ_j x_n c_j`, `P_s = Σ_j x_n s_j`.
+//!
+//! So one table of [`BLOCK`] samples (the same for every block) and one anchor `(c_A, s_A)` per
+//! block and frequency replace the window's tables. All of them are exact `sin_cos` values made
+//! in [`WindowTables::new`]: there is no recurrence, and each sample's cosine is off the direct
+//! `cos ω t_n` by a few ulp, whatever N (checked against `sin_cos` in the tests below). A
+//! recurrence `e^{jω(n+1)/f_s} = e^{jωn/f_s} e^{jω/f_s}` would drift by about one ulp a step and
+//! carry a latency chain through every sample; the angle addition has neither.
+//!
+//! The two inner loops (synthesis and projection, [`BlockKernels`]) are written twice: plain
+//! loops over fixed-size arrays, and on x86-64 CPUs with AVX2 (`is_x86_feature_detected!`) the
+//! same operations in `std::arch` intrinsics, without fused multiply–add (the compiler's own
+//! vectorisation of the plain projection transposed its lanes with shuffles). Rust neither fuses
+//! nor reorders floating-point operations, so both give the same bits
+//! (`the_avx2_window_equals_the_baseline_window_to_the_bit`).
+
+use super::measurement_chain::round_half_away;
+use std::f64::consts::PI;
+
+/// Samples per block: the table of a block is `BLOCK · 2F` values, 22 KB for the 8 coils and
+/// 3 mains harmonics of the benchmark, within a 32 KB L1 data cache.
+pub(super) const BLOCK: usize = 128;
+
+/// Partial sums of one projection column (two AVX2 registers of f64).
+const LANES: usize = 8;
+
+/// Columns projected together (AVX2 kernels): four columns of [`LANES`] partial sums keep eight
+/// additions in flight.
+const GROUP: usize = 4;
+
+/// Samples synthesised together; the window's normals and each block are padded to it.
+const CHUNK: usize = 16;
+
+/// The block tables of one chain's window.
+#[derive(Clone, Debug)]
+pub(super) struct WindowTables {
+    /// Samples per window N.
+    n: usize,
+    /// Fitted frequencies K (the first 2K columns).
+    bins: usize,
+    /// Mains harmonics modelled: 0 or 3 (the last 6 columns).
+    harmonics: usize,
+    /// Column-major (2F × [`BLOCK`], F = bins + harmonics): column `2f` is `cos(2π f_f j/f_s)`,
+    /// column `2f + 1` the sine, j = 0 … BLOCK − 1; the fitted frequencies first, then the mains
+    /// harmonics h f_m.
+    local: Vec<f64>,
+    /// Per block b and frequency f, at `[2(b F + f)]`: `cos, sin` of `2π f_f (b · BLOCK)/f_s`.
+    anchors: Vec<f64>,
+}
+
+/// Scratch buffers of one window.
+#[derive(Clone, Debug, Default)]
+pub(super) struct WindowScratch {
+    /// The window's standard normals, one a sample in sample order (N, padded to [`CHUNK`]).
+    pub(super) normals: Vec<f64>,
+    /// Coefficients rotated to the block's start (2F).
+    rotated: Vec<f64>,
+    /// One block's signal.
+    block: Vec<f64>,
+    /// One block's projections (2K).
+    local_proj: Vec<f64>,
+}
+
+impl WindowTables {
+    /// The tables for the fitted frequencies `fitted` (Hz) and, if `mains_hz`, the mains
+    /// harmonics `h · mains_hz`, h = 1, 2, 3, at `sample_rate_hz` over `n` samples.
+    pub(super) fn new(
+        fitted: &[f64],
+        mains_hz: Option<f64>,
+        sample_rate_hz: f64,
+        n: usize,
+    ) -> Self {
+        let mut freqs = fitted.to_vec();
+        let harmonics = if let Some(fm) = mains_hz {
+            freqs.extend((1..=3).map(|h| h as f64 * fm));
+            3
+        } else {
+            0
+        };
+        // The phase 2π f t with t = index/f_s, as measurement_chain.rs builds its fit tables.
+        let cos_sin = |f: f64, index: usize| {
+            let (s, c) = (2.0 * PI * f * (index as f64 / sample_rate_hz)).sin_cos();
+            [c, s]
+        };
+        let mut local = vec![0.0; 2 * freqs.len() * BLOCK];
+        for (fi, &f) in freqs.iter().enumerate() {
+            for j in 0..BLOCK {
+                let [c, s] = cos_sin(f, j);
+                local[2 * fi * BLOCK + j] = c;
+                local[(2 * fi + 1) * BLOCK + j] = s;
+            }
+        }
+        let anchors = (0..n.div_ceil(BLOCK))
+            .flat_map(|b| freqs.iter().flat_map(move |&f| cos_sin(f, b * BLOCK)))
+            .collect();
+        Self {
+            n,
+            bins: fitted.len(),
+            harmonics,
+            local,
+            anchors,
+        }
+    }
+
+    /// Samples and demodulates one window into `proj` (2K): `proj = Aᵀ x` with the samples
+    /// `x_n = Q(Σ_k coef_k A_nk + σ z_n + Σ_h mains_h T_hn)`, `A` the fitted cosines and sines
+    /// (column 2k: `cos ω_k t_n`, 2k + 1: `sin ω_k t_n`), `T` the mains harmonics' (6 columns,
+    /// the same layout), z = `sc.normals` (drawn by the caller), and Q the rounding to
+    /// `step` (V) where given. Returns the largest `|x_n|` before rounding (V), for the caller's
+    /// clipping test. `mains` is needed exactly when the tables have the mains harmonics.
+    pub(super) fn window(
+        &self,
+        coef: &[f64],
+        mains: Option<&[f64; 6]>,
+        sigma: f64,
+        step: Option<f64>,
+        sc: &mut WindowScratch,
+        proj: &mut [f64],
+    ) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(k) = avx2::Kernels::new() {
+            // SAFETY: `Kernels::new` found AVX2 on this CPU.
+            return unsafe { self.window_avx2(k, coef, mains, sigma, step, sc, proj) };
+        }
+        self.window_body(Plain, coef, mains, sigma, step, sc, proj)
+    }
+
+    /// [`Self::window`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    fn window_avx2(
+        &self,
+        kernels: avx2::Kernels,
+        coef: &[f64],
+        mains: Option<&[f64; 6]>,
+        sigma: f64,
+        step: Option<f64>,
+        sc: &mut WindowScratch,
+        proj: &mut [f64],
+    ) -> f64 {
+        self.window_body(kernels, coef, mains, sigma, step, sc, proj)
+    }
+
+    /// The body of [`Self::window`], inlined into each build, with the block kernels `K`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn window_body<K: BlockKernels>(
+        &self,
+        kernels: K,
+        coef: &[f64],
+        mains: Option<&[f64; 6]>,
+        sigma: f64,
+        step: Option<f64>,
+        sc: &mut WindowScratch,
+        proj: &mut [f64],
+    ) -> f64 {
+        let m = 2 * self.bins;
+        let freqs = self.bins + self.harmonics;
+        let cols = 2 * freqs;
+        assert_eq!(coef.len(), m);
+        assert_eq!(proj.len(), m);
+        assert_eq!(mains.is_some(), self.harmonics > 0);
+        sc.normals.resize(self.n.next_multiple_of(CHUNK), 0.0);
+        sc.normals[self.n..].fill(0.0);
+        sc.rotated.resize(cols, 0.0);
+        sc.block.resize(BLOCK, 0.0);
+        sc.local_proj.resize(m, 0.0);
+        proj.fill(0.0);
+        let mut peak = [0.0f64; LANES];
+        // A step that is a power of two (a range of 2^e V, as ±2 V) has an exact reciprocal, and
+        // `v · (1/step)` is then `v / step` to the bit (both are v scaled by a power of two,
+        // rounded once): a multiplication instead of a division per sample (speed).
+        let exact_inverse = step.map(|s| (s, 1.0 / s)).and_then(|(s, inv)| {
+            let power_of_two = s.is_normal() && s.to_bits() & ((1u64 << 52) - 1) == 0;
+            (power_of_two && inv.is_normal()).then_some(inv)
+        });
+        for (b, anchors) in self.anchors.chunks_exact(cols).enumerate() {
+            let start = b * BLOCK;
+            let len = (self.n - start).min(BLOCK);
+            let padded = len.next_multiple_of(CHUNK);
+            let (fit, rest) = sc.rotated.split_at_mut(m);
+            rotate(coef, &anchors[..m], fit);
+            if let Some(w) = mains {
+                rotate(w, &anchors[m..], rest);
+            }
+            let z = &sc.normals[start..start + padded];
+            let block = &mut sc.block[..padded];
+            kernels.synthesise(self, &sc.rotated, sigma, z, block);
+            // Samples past the window (the last block's padding) are neither quantised nor fitted.
+            block[len..].fill(0.0);
+            if let Some(inverse) = exact_inverse {
+                for x in block.chunks_exact_mut(LANES) {
+                    for (p, v) in peak.iter_mut().zip(x.iter_mut()) {
+                        *p = p.max(v.abs());
+                        *v = round_half_away(*v * inverse) * step.unwrap_or(1.0);
+                    }
+                }
+            } else if let Some(step) = step {
+                for x in block.chunks_exact_mut(LANES) {
+                    for (p, v) in peak.iter_mut().zip(x.iter_mut()) {
+                        *p = p.max(v.abs());
+                        *v = round_half_away(*v / step) * step;
+                    }
+                }
+            } else {
+                for x in block.chunks_exact(LANES) {
+                    for (p, v) in peak.iter_mut().zip(x) {
+                        *p = p.max(v.abs());
+                    }
+                }
+            }
+            kernels.project(self, block, &mut sc.local_proj);
+            for ((p, l), a) in proj
+                .chunks_exact_mut(2)
+                .zip(sc.local_proj.chunks_exact(2))
+                .zip(anchors.chunks_exact(2))
+            {
+                p[0] += a[0] * l[0] - a[1] * l[1];
+                p[1] += a[1] * l[0] + a[0] * l[1];
+            }
+        }
+        peak.iter().fold(0.0f64, |a, &p| a.max(p))
+    }
+}
+
+/// The two inner loops of a block, once in plain code ([`Plain`]) and once in AVX2 intrinsics
+/// (`avx2::Kernels`): the same operations in the same order, so the same bits.
+trait BlockKernels: Copy {
+    /// One block's samples before the ADC, into `block` (a multiple of [`CHUNK`] samples): per
+    /// sample the fitted columns `Σ_k r_k A_jk` (in the order of k, from 0), then `+ σ z`, then
+    /// the mains `Σ_h r_h T_jh` summed on their own (from 0) and added — the order of the
+    /// window's formula. `rotated`: the coefficients at the block's start (2F); `z` the block's
+    /// normals.
+    fn synthesise(
+        self,
+        t: &WindowTables,
+        rotated: &[f64],
+        sigma: f64,
+        z: &[f64],
+        block: &mut [f64],
+    );
+
+    /// One block's projections `P_c = Σ_j x_j A_jc` on the 2K fitted columns, into `out`
+    /// (`block` a multiple of [`CHUNK`] samples): per column [`LANES`] partial sums (sample j
+    /// into lane j mod LANES, in sample order), then added in the order of the lanes.
+    fn project(self, t: &WindowTables, block: &[f64], out: &mut [f64]);
+}
+
+/// The plain loops, vectorised by the compiler where it can.
+#[derive(Clone, Copy)]
+struct Plain;
+
+impl BlockKernels for Plain {
+    #[inline(always)]
+    fn synthesise(
+        self,
+        t: &WindowTables,
+        rotated: &[f64],
+        sigma: f64,
+        z: &[f64],
+        block: &mut [f64],
+    ) {
+        let m = 2 * t.bins;
+        let (fit, mains) = rotated.split_at(m);
+        let (fit_cols, mains_cols) = t.local.split_at(m * BLOCK);
+        for (at, (x, z)) in (0..)
+            .step_by(CHUNK)
+            .zip(block.chunks_exact_mut(CHUNK).zip(z.chunks_exact(CHUNK)))
+        {
+            let mut s = [0.0; CHUNK];
+            for (col, &r) in fit_cols.chunks_exact(BLOCK).zip(fit) {
+                for (s, a) in s.iter_mut().zip(&col[at..at + CHUNK]) {
+                    *s += r * a;
+                }
+            }
+            for (s, z) in s.iter_mut().zip(z) {
+                *s += sigma * z;
+            }
+            if !mains.is_empty() {
+                let mut v = [0.0; CHUNK];
+                for (col, &r) in mains_cols.chunks_exact(BLOCK).zip(mains) {
+                    for (v, a) in v.iter_mut().zip(&col[at..at + CHUNK]) {
+                        *v += r * a;
+                    }
+                }
+                for (s, v) in s.iter_mut().zip(v) {
+                    *s += v;
+                }
+            }
+            x.copy_from_slice(&s);
+        }
+    }
+
+    #[inline(always)]
+    fn project(self, t: &WindowTables, block: &[f64], out: &mut [f64]) {
+        let m = 2 * t.bins;
+        let cols = &t.local[..m * BLOCK];
+        let mut acc = [0.0; LANES];
+        for (o, col) in out.iter_mut().zip(cols.chunks_exact(BLOCK)) {
+            acc.fill(0.0);
+            for (x, c) in block.chunks_exact(LANES).zip(col.chunks_exact(LANES)) {
+                for ((a, x), c) in acc.iter_mut().zip(x).zip(c) {
+                    *a += x * c;
+                }
+            }
+            *o = lanes_sum(&acc);
+        }
+    }
+}
+
+/// The [`LANES`] partial sums of a projection added in order.
+#[inline(always)]
+fn lanes_sum(acc: &[f64; LANES]) -> f64 {
+    acc.iter().fold(0.0, |s, a| s + a)
+}
+
+/// The block kernels in AVX2 intrinsics (the compiler's own vectorisation of the plain loops
+/// transposed the projection's lanes with shuffles, benches/metal.rs `chain_5000_adc16_mains`).
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::super::member_lanes_avx2::{add, mul, splat};
+    use super::{BLOCK, BlockKernels, CHUNK, GROUP, LANES, WindowTables, lanes_sum};
+
+    use std::arch::x86_64::{__m256d, _mm256_loadu_pd, _mm256_setzero_pd, _mm256_storeu_pd};
+
+    /// A token that this CPU has AVX2 (made only by [`Kernels::new`]).
+    #[derive(Clone, Copy)]
+    pub(super) struct Kernels(());
+
+    impl Kernels {
+        /// The kernels if this CPU has AVX2.
+        pub(super) fn new() -> Option<Self> {
+            std::arch::is_x86_feature_detected!("avx2").then_some(Self(()))
+        }
+    }
+
+    impl BlockKernels for Kernels {
+        #[inline(always)]
+        fn synthesise(
+            self,
+            t: &WindowTables,
+            rotated: &[f64],
+            sigma: f64,
+            z: &[f64],
+            block: &mut [f64],
+        ) {
+            // SAFETY: a `Kernels` exists only on a CPU with AVX2.
+            unsafe { synthesise(t, rotated, sigma, z, block) }
+        }
+
+        #[inline(always)]
+        fn project(self, t: &WindowTables, block: &[f64], out: &mut [f64]) {
+            // SAFETY: a `Kernels` exists only on a CPU with AVX2.
+            unsafe { project(t, block, out) }
+        }
+    }
+
+    /// Four f64 from `v[at..at + 4]`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn load(v: &[f64], at: usize) -> __m256d {
+        let v = &v[at..at + 4];
+        // SAFETY: `v` holds four f64 (sliced above); the load is unaligned.
+        unsafe { _mm256_loadu_pd(v.as_ptr()) }
+    }
+
+    /// `v[at..at + 4] = x`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn store(v: &mut [f64], at: usize, x: __m256d) {
+        let v = &mut v[at..at + 4];
+        // SAFETY: `v` holds four f64 (sliced above); the store is unaligned.
+        unsafe { _mm256_storeu_pd(v.as_mut_ptr(), x) }
+    }
+
+    /// `s_i += r · col[at + 4i..]` for the four vectors of a chunk.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn add_column(s: &mut [__m256d; 4], r: f64, col: &[f64], at: usize) {
+        let r = splat(r);
+        let col = &col[at..at + CHUNK];
+        for (i, s) in s.iter_mut().enumerate() {
+            *s = add(*s, mul(r, load(col, 4 * i)));
+        }
+    }
+
+    /// [`BlockKernels::synthesise`], [`CHUNK`] = 16 samples (four vectors) at a time.
+    #[target_feature(enable = "avx2")]
+    fn synthesise(t: &WindowTables, rotated: &[f64], sigma: f64, z: &[f64], block: &mut [f64]) {
+        const { assert!(CHUNK == 16) };
+        let m = 2 * t.bins;
+        let (fit, mains) = rotated.split_at(m);
+        let (fit_cols, mains_cols) = t.local.split_at(m * BLOCK);
+        let sigma = splat(sigma);
+        let zero = _mm256_setzero_pd();
+        for at in (0..block.len()).step_by(CHUNK) {
+            let mut s = [zero; 4];
+            for (col, &r) in fit_cols.chunks_exact(BLOCK).zip(fit) {
+                add_column(&mut s, r, col, at);
+            }
+            for (i, s) in s.iter_mut().enumerate() {
+                *s = add(*s, mul(sigma, load(z, at + 4 * i)));
+            }
+            if !mains.is_empty() {
+                let mut v = [zero; 4];
+                for (col, &r) in mains_cols.chunks_exact(BLOCK).zip(mains) {
+                    add_column(&mut v, r, col, at);
+                }
+                for (s, v) in s.iter_mut().zip(v) {
+                    *s = add(*s, v);
+                }
+            }
+            for (i, s) in s.into_iter().enumerate() {
+                store(block, at + 4 * i, s);
+            }
+        }
+    }
+
+    /// [`BlockKernels::project`]: [`GROUP`] columns at a time (a last group of 2: 2K is even).
+    #[target_feature(enable = "avx2")]
+    fn project(t: &WindowTables, block: &[f64], out: &mut [f64]) {
+        let m = 2 * t.bins;
+        let mut c0 = 0;
+        while c0 < m {
+            if m - c0 >= GROUP {
+                project_group::<GROUP>(t, block, c0, &mut out[c0..c0 + GROUP]);
+                c0 += GROUP;
+            } else {
+                project_group::<2>(t, block, c0, &mut out[c0..c0 + 2]);
+                c0 += 2;
+            }
+        }
+    }
+
+    /// The projections of the `G` columns from `c0`, each with [`LANES`] = 8 partial sums in two
+    /// vectors (with G = 4, eight independent additions in flight).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn project_group<const G: usize>(t: &WindowTables, block: &[f64], c0: usize, out: &mut [f64]) {
+        const { assert!(LANES == 8) };
+        let zero = _mm256_setzero_pd();
+        let cols: [&[f64]; G] =
+            std::array::from_fn(|g| &t.local[(c0 + g) * BLOCK..(c0 + g + 1) * BLOCK]);
+        let mut acc = [[zero; 2]; G];
+        for at in (0..block.len()).step_by(LANES) {
+            let x = [load(block, at), load(block, at + 4)];
+            for (acc, col) in acc.iter_mut().zip(&cols) {
+                for (h, (a, x)) in acc.iter_mut().zip(x).enumerate() {
+                    *a = add(*a, mul(x, load(col, at + 4 * h)));
+                }
+            }
+        }
+        for (o, acc) in out.iter_mut().zip(&acc) {
+            let mut lanes = [0.0; LANES];
+            store(&mut lanes, 0, acc[0]);
+            store(&mut lanes, 4, acc[1]);
+            *o = lanes_sum(&lanes);
+        }
+    }
+}
+
+/// The coefficients `w` (pairs `a, b` of `a cos + b sin`) rotated to a block's start by its
+/// anchors (pairs `c_A, s_A`): `a' = a c_A + b s_A`, `b' = b c_A − a s_A` (module documentation).
+#[inline(always)]
+fn rotate(w: &[f64], anchors: &[f64], out: &mut [f64]) {
+    for ((r, w), a) in out
+        .chunks_exact_mut(2)
+        .zip(w.chunks_exact(2))
+        .zip(anchors.chunks_exact(2))
+    {
+        r[0] = w[0] * a[0] + w[1] * a[1];
+        r[1] = w[1] * a[0] - w[0] * a[1];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Frequencies with integer and non-integer cycles, a window that is not a whole number of
+    /// blocks, and mains: the cases the block decomposition could get wrong.
+    fn tables() -> (WindowTables, Vec<f64>, [f64; 6], Vec<Vec<f64>>) {
+        let (fs, n) = (50_000.0, 1000 + 37);
+        let fitted = [1000.0, 1100.0, 1234.5, 2000.0, 7_777.7];
+        let mains_hz = 50.3;
+        let t = WindowTables::new(&fitted, Some(mains_hz), fs, n);
+        let coef: Vec<f64> = (0..10).map(|i| 0.01 * (i as f64 - 4.3)).collect();
+        let mains = [1e-3, -2e-3, 5e-4, 7e-4, -3e-4, 1e-4];
+        // The exact tables, one row per sample: the fitted columns, then the mains'.
+        let freqs: Vec<f64> = fitted
+            .iter()
+            .copied()
+            .chain((1..=3).map(|h| h as f64 * mains_hz))
+            .collect();
+        let rows = (0..n)
+            .map(|s| {
+                freqs
+                    .iter()
+                    .flat_map(|f| {
+                        let (sn, cs) = (2.0 * PI * f * (s as f64 / fs)).sin_cos();
+                        [cs, sn]
+                    })
+                    .collect()
+            })
+            .collect();
+        (t, coef, mains, rows)
+    }
+
+    /// The block tables' signal (rotated coefficients times one block's table) equals the
+    /// signal summed from the exact `sin_cos` of every sample, to 1e-12 of the signal's scale
+    /// `Σ |coefficients|`. The reference's own phase `2π f t_n` is rounded to an ulp of its
+    /// ~1000 rad here, 1.1e-13 rad, and the blocks' split phases less; a wrong anchor or rotation
+    /// is off by the signal itself.
+    #[test]
+    fn the_block_synthesis_equals_the_exact_sin_cos_signal() {
+        let (t, coef, mains, rows) = tables();
+        let weights: Vec<f64> = coef.iter().chain(&mains).copied().collect();
+        let scale: f64 = weights.iter().map(|w| w.abs()).sum();
+        let mut rotated = vec![0.0; weights.len()];
+        let mut block = vec![0.0; BLOCK];
+        let z = vec![0.0; BLOCK];
+        let mut worst = 0.0f64;
+        for (b, anchors) in t.anchors.chunks_exact(weights.len()).enumerate() {
+            rotate(&weights, anchors, &mut rotated);
+            Plain.synthesise(&t, &rotated, 0.0, &z, &mut block);
+            for (j, x) in block.iter().enumerate() {
+                let Some(row) = rows.get(b * BLOCK + j) else {
+                    break;
+                };
+                let fit: f64 = row[..10].iter().zip(&coef).map(|(a, c)| a * c).sum();
+                let m: f64 = row[10..].iter().zip(&mains).map(|(a, c)| a * c).sum();
+                worst = worst.max((x - (fit + m)).abs());
+            }
+        }
+        assert!(worst <= 1e-12 * scale, "worst {worst:e}, scale {scale:e}");
+    }
+
+    /// A noise-free window without an ADC: `Aᵀ x` from the blocks equals `Aᵀ A c + Aᵀ T w` from
+    /// the exact `sin_cos` tables to 1e-12 of the largest projection, and the peak is the exact
+    /// signal's to 1e-12 (the reference's phases are rounded to 1.1e-13 rad, above).
+    #[test]
+    fn a_noise_free_window_projects_like_the_exact_sin_cos_tables() {
+        let (t, coef, mains, rows) = tables();
+        let mut sc = WindowScratch {
+            normals: vec![0.0; rows.len()],
+            ..Default::default()
+        };
+        let mut proj = vec![0.0; 10];
+        let peak = t.window(&coef, Some(&mains), 0.0, None, &mut sc, &mut proj);
+        let mut exact = [0.0; 10];
+        let mut exact_peak = 0.0f64;
+        for row in &rows {
+            let x: f64 = row[..10].iter().zip(&coef).map(|(a, c)| a * c).sum::<f64>()
+                + row[10..]
+                    .iter()
+                    .zip(&mains)
+                    .map(|(a, c)| a * c)
+                    .sum::<f64>();
+            exact_peak = exact_peak.max(x.abs());
+            for (e, a) in exact.iter_mut().zip(&row[..10]) {
+                *e += a * x;
+            }
+        }
+        let largest = exact.iter().fold(0.0f64, |a, e| a.max(e.abs()));
+        for (p, e) in proj.iter().zip(&exact) {
+            assert!((p - e).abs() <= 1e-12 * largest, "{p} vs {e}");
+        }
+        assert!((peak - exact_peak).abs() <= 1e-12 * exact_peak);
+    }
+
+    /// A power-of-two ADC step's reciprocal divides to the bit (the window's multiplication
+    /// instead of a division): `v · (1/step) = v / step` for steps of 2⁻¹⁴ V (16 bits over ±2 V),
+    /// 2⁻³⁰ and 8 V, over values from far below a step to far above.
+    #[test]
+    fn a_power_of_two_steps_reciprocal_divides_to_the_bit() {
+        for step in [2f64.powi(-14), 2f64.powi(-30), 8.0] {
+            let inverse = 1.0 / step;
+            let mut x = 0.123_f64;
+            for i in 0..100_000 {
+                x = (x * 3.7 + 0.61).fract();
+                let v = (x - 0.5) * 10f64.powi(i % 24 - 12);
+                assert_eq!(
+                    (v * inverse).to_bits(),
+                    (v / step).to_bits(),
+                    "{v:e} / {step:e}"
+                );
+            }
+        }
+    }
+
+    /// The AVX2 build and the baseline build of one window, with noise, mains and an ADC, give
+    /// the same bits.
+    #[test]
+    fn the_avx2_window_equals_the_baseline_window_to_the_bit() {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(k) = avx2::Kernels::new() {
+            let (t, coef, mains, rows) = tables();
+            let mut x = 0.3_f64;
+            let mut sc = WindowScratch {
+                normals: (0..rows.len())
+                    .map(|_| {
+                        x = (x * 3.7 + 0.61).fract();
+                        (x - 0.5) * 4.0
+                    })
+                    .collect(),
+                ..Default::default()
+            };
+            let (mut p0, mut p1) = (vec![0.0; 10], vec![0.0; 10]);
+            let mut sc1 = sc.clone();
+            let k0 = t.window_body(
+                Plain,
+                &coef,
+                Some(&mains),
+                1e-3,
+                Some(1e-3),
+                &mut sc,
+                &mut p0,
+            );
+            // SAFETY: this CPU has AVX2 (checked above).
+            let k1 = unsafe {
+                t.window_avx2(k, &coef, Some(&mains), 1e-3, Some(1e-3), &mut sc1, &mut p1)
+            };
+            assert_eq!(k0.to_bits(), k1.to_bits());
+            for (a, b) in p0.iter().zip(&p1) {
+                assert_eq!(a.to_bits(), b.to_bits());
+            }
+        }
+    }
+}
