@@ -21,7 +21,8 @@
 //! amplitudes plus Gaussian noise of covariance `σ² (AᵀA)⁻¹` plus the mains' projection
 //! `(AᵀA)⁻¹ Aᵀ T_mains w(φ)`: [`MeasurementChain::apply`] then draws the 2K fitted noises through
 //! the Cholesky factor of that covariance and projects the mains through a precomputed 2K × 6
-//! matrix (about 1 µs a pose instead of ~40 µs at N = 5000), the same distribution as sampling
+//! matrix (about 1 µs a pose instead of sampling the window, about 100 µs at N = 5000 and 8 coils
+//! with mains here, benches/metal.rs), the same distribution as sampling
 //! the window (checked in tests/measurement_chain.rs against [`MeasurementChain::apply_sampled`]);
 //! with an ADC the quantisation is not linear, and the window is sampled — except where the
 //! white noise dithers the quantiser (below).

@@ -101,14 +101,13 @@ pub struct PoseSolver<'a> {
     /// Whether a trial step is evaluated with its derivatives (layouts with an exact field model;
     /// see [`Self::step`]); they then go to `trial_derivs`, empty otherwise.
     derivs_at_trials: bool,
-    trial_derivs: ChannelBuf<ChannelDerivatives>,
+    trial_derivs: Vec<ChannelDerivatives>,
     trial: ChannelBuf<f64>,
-    /// The residuals' second directional derivative along the step (geodesic acceleration).
-    second: ChannelBuf<f64>,
     /// Whether the acceleration's curvature comes from the model's dipole surrogate (see
-    /// [`Self::second_derivatives`]); then `behind` holds its voltages behind the estimate.
+    /// [`Self::surrogate_curvature`]); then `curvature` holds its three voltage vectors, empty
+    /// otherwise (a dipole solve keeps its scratch small, on the stack).
     surrogate_curvature: bool,
-    behind: ChannelBuf<f64>,
+    curvature: Vec<f64>,
     rows: ChannelBuf<[f64; 5]>,
     residuals: ChannelBuf<f64>,
 }
@@ -149,15 +148,18 @@ impl<'a> PoseSolver<'a> {
             derivs_current: false,
             derivs: ChannelBuf::new(n),
             derivs_at_trials: model.has_exact_channels(),
-            trial_derivs: ChannelBuf::new(if model.has_exact_channels() { n } else { 0 }),
-            trial: ChannelBuf::new(n),
-            second: ChannelBuf::new(n),
-            surrogate_curvature: model.curvature_surrogate().is_some(),
-            behind: ChannelBuf::new(if model.curvature_surrogate().is_some() {
-                n
+            trial_derivs: if model.has_exact_channels() {
+                vec![ChannelDerivatives::default(); n]
             } else {
-                0
-            }),
+                Vec::new()
+            },
+            trial: ChannelBuf::new(n),
+            surrogate_curvature: model.curvature_surrogate().is_some(),
+            curvature: if model.curvature_surrogate().is_some() {
+                vec![0.0; 3 * n]
+            } else {
+                Vec::new()
+            },
             rows: ChannelBuf::new(n),
             residuals: ChannelBuf::new(n),
         };
@@ -191,51 +193,35 @@ impl<'a> PoseSolver<'a> {
             .sum())
     }
 
-    /// The second directional derivative of the residuals along `delta`, into `second`, for the
-    /// geodesic acceleration; `false` where it cannot be evaluated (a probe on a coil).
-    ///
-    /// The exact way (Transtrum & Sethna 2012, eq. 15): `2/h ((r(x + hδ) − r(x))/h − Jδ)` from one
-    /// evaluation at the probe `x + hδ`. With an exact field model the probe costs as much as a
-    /// trial, so the curvature is taken from the coils as dipoles
-    /// ([`ForwardModel::curvature_surrogate`]) by a central difference,
-    /// `(U(x + hδ) − 2 U(x) + U(x − hδ))/h²`: three dipole evaluations. The acceleration is only a
-    /// proposal (the step is accepted on the exact cost, and the plain step is tried when it is
-    /// rejected), so the surrogate changes the path, not the minimum.
-    fn second_derivatives(
+    /// The second directional derivative of the voltages along `delta` from the coils as dipoles
+    /// ([`ForwardModel::curvature_surrogate`]), into the first third of `curvature`, by a central
+    /// difference `(U(x + hδ) − 2 U(x) + U(x − hδ))/h²` at `probe = x + hδ`; `false` where a point
+    /// is on a coil. With an exact field model the exact probe (see [`Self::step`]) costs as much
+    /// as a trial; these are three dipole evaluations. The acceleration is only a proposal (the
+    /// step is accepted on the exact cost, and the plain step is tried when it is rejected), so
+    /// the surrogate changes the path, not the minimum.
+    fn surrogate_curvature(
         &mut self,
         delta: &[f64; 5],
         h: f64,
         probe: (DVec3, DVec3),
         retract: &impl Fn(DVec3, DVec3, &[f64; 5]) -> (DVec3, DVec3),
     ) -> bool {
-        if let Some(dipoles) = self
-            .model
-            .curvature_surrogate()
-            .filter(|_| self.surrogate_curvature)
+        let Some(dipoles) = self.model.curvature_surrogate() else {
+            return false;
+        };
+        let n = self.trial.len();
+        let (second, rest) = self.curvature.split_at_mut(n);
+        let (here, behind) = rest.split_at_mut(n);
+        let (mp, mn) = retract(self.position, self.axis, &delta.map(|v| -v * h));
+        if dipoles.voltages_at(probe.0, probe.1, second).is_err()
+            || dipoles.voltages_at(self.position, self.axis, here).is_err()
+            || dipoles.voltages_at(mp, mn, behind).is_err()
         {
-            let (mp, mn) = retract(self.position, self.axis, &delta.map(|v| -v * h));
-            let ok = dipoles
-                .voltages_at(probe.0, probe.1, &mut self.trial)
-                .is_ok()
-                && dipoles
-                    .voltages_at(self.position, self.axis, &mut self.second)
-                    .is_ok()
-                && dipoles.voltages_at(mp, mn, &mut self.behind).is_ok();
-            if !ok {
-                return false;
-            }
-            for k in 0..self.second.len() {
-                self.second[k] = (self.trial[k] - 2.0 * self.second[k] + self.behind[k]) / (h * h);
-            }
-            return true;
-        }
-        if self.cost_at(probe.0, probe.1).is_err() {
             return false;
         }
-        for k in 0..self.rows.len() {
-            let jd: f64 = (0..5).map(|i| self.rows[k][i] * delta[i]).sum();
-            let r_probe = self.trial[k] - self.measured[k];
-            self.second[k] = 2.0 / h * ((r_probe - self.residuals[k]) / h - jd);
+        for k in 0..n {
+            second[k] = (second[k] - 2.0 * here[k] + behind[k]) / (h * h);
         }
         true
     }
@@ -378,11 +364,24 @@ impl<'a> PoseSolver<'a> {
             let probe = delta.map(|v| v * h);
             let (pp, pn) = retract(self.position, self.axis, &probe);
             let mut step = delta;
-            if self.second_derivatives(&delta, h, (pp, pn), &retract) {
+            let curved = if self.surrogate_curvature {
+                self.surrogate_curvature(&delta, h, (pp, pn), &retract)
+            } else {
+                self.cost_at(pp, pn).is_ok()
+            };
+            if curved {
                 let mut jtr2 = [0.0f64; 5];
                 for k in 0..self.rows.len() {
+                    let second = if self.surrogate_curvature {
+                        self.curvature[k]
+                    } else {
+                        // Transtrum & Sethna 2012, eq. 15, from the exact probe.
+                        let jd: f64 = (0..5).map(|i| self.rows[k][i] * delta[i]).sum();
+                        let r_probe = self.trial[k] - self.measured[k];
+                        2.0 / h * ((r_probe - self.residuals[k]) / h - jd)
+                    };
                     for i in 0..5 {
-                        jtr2[i] += self.rows[k][i] * self.second[k];
+                        jtr2[i] += self.rows[k][i] * second;
                     }
                 }
                 let accel = chol.solve(&jtr2.map(|v| -v));
@@ -443,7 +442,7 @@ impl<'a> PoseSolver<'a> {
             }
             if let Some((new_position, new_axis, new_cost, rho, with_derivs)) = best {
                 if with_derivs {
-                    std::mem::swap(&mut self.derivs, &mut self.trial_derivs);
+                    self.derivs.copy_from_slice(&self.trial_derivs);
                     self.derivs_current = true;
                 }
                 self.position = new_position;
