@@ -861,3 +861,48 @@ fn loop_gradient_matches_dual_numbers_and_central_differences() {
     }
     println!("loop gradient: worst vs dual numbers {worst_dual:e}, vs differences {worst_fd:e}");
 }
+
+/// The solver's curvature surrogate (`ForwardModel::curvature_surrogate`) is each coil as the
+/// dipole its exact field tends to: far from the layout its scaled fields approach the exact
+/// ones, and the difference shrinks with distance (from 2 m to 20 m by at least 5×; as (R/d)²
+/// for the symmetric loops and solenoids). A surrogate with the moment `π N_t I_t R_t²` instead of
+/// the model's own (a spiral's vector area, a thick solenoid's turns) stays off by the ratio of
+/// the two moments at any distance. All-dipole models have no surrogate.
+#[test]
+fn the_curvature_surrogate_is_the_far_field_of_each_coil() {
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    for layout in layouts_of_every_model() {
+        let model = ForwardModel::new(&layout).unwrap();
+        let exact_model = layout.coils[0].model != FieldModel::Dipole;
+        let Some(surrogate) = model.curvature_surrogate() else {
+            assert!(!exact_model, "{}: no surrogate", layout.name);
+            continue;
+        };
+        assert!(exact_model, "{}: a surrogate of dipoles", layout.name);
+        let n = model.n_coils();
+        let worst = |d: f64, dir: DVec3| {
+            let (mut e, mut s) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
+            model.axis_gradients_at(dir * d, &mut e).unwrap();
+            surrogate.axis_gradients_at(dir * d, &mut s).unwrap();
+            e.iter()
+                .zip(&s)
+                .map(|(e, s)| (*e - *s).length() / e.length())
+                .fold(0.0f64, f64::max)
+        };
+        for _ in 0..5 {
+            let dir = DVec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(0.2..1.0),
+            )
+            .normalize();
+            let (near, far) = (worst(2.0, dir), worst(20.0, dir));
+            assert!(
+                near <= 1e-2 && far <= near / 5.0,
+                "{} as {:?}: relative difference {near:e} at 2 m, {far:e} at 20 m",
+                layout.name,
+                layout.coils[0].model
+            );
+        }
+    }
+}

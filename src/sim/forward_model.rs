@@ -116,9 +116,14 @@ impl ForwardModel {
             })
             .collect::<Vec<Channel>>();
         let surrogate = channels.iter().any(|c| c.field.is_some()).then(|| {
+            // Each coil as the dipole its exact field tends to far away: the model's own moment
+            // (a spiral's vector area, a thick solenoid's turns), not `π N_t I_t R_t²`.
             let dipoles = channels
                 .iter()
                 .map(|c| Channel {
+                    k: c.field
+                        .as_ref()
+                        .map_or(c.k, |f| f.moment() * (c.volts_per_tesla * MU0_OVER_4PI)),
                     field: None,
                     ..c.clone()
                 })
@@ -146,12 +151,12 @@ impl ForwardModel {
         }
     }
 
-    /// The layout's coils as point dipoles of the same moments, when some coil has an exact field
-    /// model (`None` for an all-dipole model, and for a model with a plane's image channels,
-    /// which no coil of the layout describes). Its voltages differ from the exact ones by the
-    /// dipole's model error, which falls as (R/d)² (README "Field models"); the pose solver takes
-    /// from it only the curvature of its geodesic acceleration, where that error matters little,
-    /// at a few per cent of an exact evaluation's cost.
+    /// The layout's coils as point dipoles of their models' own moments ([`CoilField::moment`]),
+    /// when some coil has an exact field model (`None` for an all-dipole model, and for a model
+    /// with a plane's image channels, which no coil of the layout describes). Its voltages differ
+    /// from the exact ones by the dipole's model error, which falls as (R/d)² (README "Field
+    /// models"); the pose solver takes from it only the curvature of its geodesic acceleration,
+    /// where that error matters little, at a few per cent of an exact evaluation's cost.
     pub fn curvature_surrogate(&self) -> Option<&ForwardModel> {
         self.surrogate.as_deref()
     }

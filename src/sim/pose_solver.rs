@@ -626,7 +626,7 @@ mod tests {
     /// with both, ends at the plain solve's minimum (the exact model decides every step). Trial
     /// derivatives only reorder evaluations: the same iterations to 1 %. The surrogate changes the
     /// path: at most 30 % more iterations (measured over 726 near starts: +7 % for preset b as
-    /// solenoids, +24 % for anser's spirals, for a fifth of the exact field evaluations).
+    /// solenoids, +17 % for anser's spirals, for a quarter of the exact field evaluations).
     /// Derivatives kept from a trial that was not the accepted one would send the next iteration
     /// down another path.
     #[test]
