@@ -359,7 +359,9 @@ impl<'a> PoseSolver<'a> {
             // Geodesic acceleration (Transtrum & Sethna 2012): the second directional derivative
             // of the residuals along δ, by a finite difference, gives a second-order correction
             // `a`. It lets the step follow the curved valleys that a dominant near-field channel
-            // makes (e.g. preset g at 21 mm from a coil), where plain LM crawls.
+            // makes (e.g. preset g at 21 mm from a coil), where plain LM crawls. With an exact
+            // field model the curvature comes from the coils as dipoles
+            // ([`Self::surrogate_curvature`]).
             let h = 0.1;
             let probe = delta.map(|v| v * h);
             let (pp, pn) = retract(self.position, self.axis, &probe);
@@ -402,9 +404,9 @@ impl<'a> PoseSolver<'a> {
             // fewer an iteration, for 1–1.5 field evaluations wasted on a rejected trial. Only at
             // the first damping round, for a step above the step tolerance and a predicted gain
             // above 10× the cost tolerance (below it the step ends the solve). Counted over 726
-            // near starts of the anser board: 6.6 → 4.3 field and 3.3 derivative evaluations a
-            // solve; over its −100 dBW map 10.1 → 8.1 and 3.3 (a threshold of 1e-6 of the cost
-            // saved half that, none at all wasted more derivatives). Not for the dipole: its path
+            // near starts of the anser board, with the exact probe: 6.6 → 4.3 field and 3.3
+            // derivative evaluations a solve; over its −100 dBW map 10.1 → 8.1 and 3.3 (a
+            // threshold of 1e-6 of the cost saved half that, none at all wasted more derivatives). Not for the dipole: its path
             // stays the recorded one (tests/reference.rs), and its derivatives cost more.
             let trial_derivs = self.derivs_at_trials
                 && round == 0
