@@ -134,6 +134,8 @@ impl<'a> PoseSolver<'a> {
         options: SolverOptions,
     ) -> Result<Self> {
         let n = model.n_coils();
+        let exact = model.has_exact_channels();
+        let surrogate = model.curvature_surrogate().is_some();
         let mut s = Self {
             model,
             measured,
@@ -147,15 +149,15 @@ impl<'a> PoseSolver<'a> {
             finished: None,
             derivs_current: false,
             derivs: ChannelBuf::new(n),
-            derivs_at_trials: model.has_exact_channels(),
-            trial_derivs: if model.has_exact_channels() {
+            derivs_at_trials: exact,
+            trial_derivs: if exact {
                 vec![ChannelDerivatives::default(); n]
             } else {
                 Vec::new()
             },
             trial: ChannelBuf::new(n),
-            surrogate_curvature: model.curvature_surrogate().is_some(),
-            curvature: if model.curvature_surrogate().is_some() {
+            surrogate_curvature: surrogate,
+            curvature: if surrogate {
                 vec![0.0; 3 * n]
             } else {
                 Vec::new()
