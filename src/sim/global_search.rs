@@ -28,20 +28,29 @@
 //! the outer radius of its lattice), a second pass lays the coils' lattices twice as finely and
 //! screens four times as many minima before the polishing.
 //!
-//! Measured (`RAYON_NUM_THREADS=1 emtsim solve` over the 726 paper poses, release build, 2-core
-//! development machine, 2026-12-17): noise-free 1.2 ms a pose for preset b and 2.0 ms for g (2.3
-//! and 3.2 ms when every candidate was refined in full); at −100 dBW, where no fit is exact and
-//! poses near a coil take the second pass, 2.6 ms (b) and 5.4 ms (g; 5.4 and 17.7 ms before).
-//! Noise-free, all 8 × 726 poses come back within 2e-10 mm. At −100 dBW the screening changes
-//! the answer of the full refinement on 6 of the 8 × 726 poses, all of preset a at z = 550 mm,
-//! where two minima have residuals within 20 % of each other. Of what remains, about a third is
-//! the lattice scan (about 2·10⁴ points of 8 channels), a fifth the local minima, the rest the
-//! solves.
+//! Measured (`RAYON_NUM_THREADS=1 /usr/bin/time -f %U emtsim solve --preset b --voltages V.csv
+//! --out S.csv` over the 726 paper poses, release build, 2-core development machine while it was
+//! shared, 2026-12-17, median of three runs alternating with the build before this one): noise-free
+//! 0.9 ms a pose for preset b and 2.0 ms for g (1.4 and 2.8 ms before); at −100 dBW, where no fit
+//! is exact and poses near a coil take the second pass, 2.0 ms (b) and 5.6 ms (g; 2.7 and 6.3 ms
+//! before). The gain is the scan's (`f32` fields and the residual from the normal equations,
+//! [`super::search_scan`]) and the refinement's, which continues the screening's solves instead
+//! of repeating their iterations (352 iterations a pose for b at −100 dBW instead of 410; 2000
+//! when every candidate was refined in full). Noise-free, all 8 × 726 poses come back within
+//! 2e-10 mm; at −100 dBW the answers for b and g are those of the build before to 3e-6 mm and
+//! 1.5e-6°. At −100 dBW the screening changes the answer of the full refinement on 6 of the
+//! 8 × 726 poses, all of preset a at z = 550 mm, where two minima have residuals within 20 % of
+//! each other. Of what remains for b at −100 dBW (`perf record`), a third is the solver's
+//! iterations, 28 % the lattice scan (about 2·10⁴ points of 8 channels, bound by memory), 16 %
+//! the local minima.
 
 use super::error::Result;
 use super::forward_model::ForwardModel;
 use super::pose::Pose;
-use super::pose_solver::{PoseSolver, SolveReport, SolverOptions, StepOutcome, solve_with_retries};
+use super::pose_solver::{
+    PoseSolver, SolveReport, SolverOptions, StepOutcome, solve_with_retries,
+    solve_with_retries_from,
+};
 use super::search_lattice::PreparedLattice;
 use glam::DVec3;
 use std::sync::OnceLock;
@@ -223,6 +232,14 @@ impl GlobalSearch {
     }
 }
 
+/// A candidate that the screening kept: its index among the pass's starts, the start, and its
+/// screening solve, `None` where the start is on a coil.
+struct Screened<'s> {
+    index: usize,
+    start: Pose,
+    solver: Option<PoseSolver<'s>>,
+}
+
 /// A [`GlobalSearch`] with the lattices of one layout precomputed ([`PreparedLattice`]): the
 /// fields and `(MᵀM)⁻¹` at every point, which do not depend on the measurement.
 #[derive(Debug)]
@@ -234,7 +251,7 @@ pub struct PreparedSearch<'a> {
     fine: OnceLock<Vec<Option<PreparedLattice>>>,
 }
 
-impl PreparedSearch<'_> {
+impl<'a> PreparedSearch<'a> {
     /// The spherical lattices of every coil at `density`.
     fn shells(&self, density: Density) -> &[Option<PreparedLattice>] {
         if density == COARSE {
@@ -289,24 +306,40 @@ impl PreparedSearch<'_> {
         all.into_iter().map(|s| s.0).collect()
     }
 
-    /// The candidates of one pass worth a full refinement, in their order in `starts`: every
-    /// start runs [`SCREEN_ITERATIONS`] LM iterations (no retries), and the [`SCREEN_KEPT`] with
-    /// the lowest cost then are kept. A short solve that already fits exactly (cost at most
-    /// `exact_cost`, V²) ends the screening with that start alone. Without this, every candidate
-    /// was refined with its retries to full precision, about 2000 iterations a pose at −100 dBW
-    /// for preset b, of which the winner needed about 20.
-    fn screened(
+    /// The candidates of one pass worth a full refinement, in their order in `starts`, each with
+    /// its index there and its screening solve (`None` where the start is on a coil) to be
+    /// continued: every start runs [`SCREEN_ITERATIONS`] LM iterations (no retries), and the
+    /// [`SCREEN_KEPT`] with the lowest cost then are kept. A short solve that already fits exactly
+    /// (cost at most `exact_cost`, V²) ends the screening with that start alone. Without this,
+    /// every candidate was refined with its retries to full precision, about 2000 iterations a
+    /// pose at −100 dBW for preset b, of which the winner needed about 20.
+    fn screened<'s>(
         &self,
         starts: &[Pose],
-        measured: &[f64],
+        measured: &'s [f64],
         options: SolverOptions,
         exact_cost: f64,
         iterations: &mut usize,
-    ) -> Vec<Pose> {
+    ) -> Vec<Screened<'s>>
+    where
+        'a: 's,
+    {
+        // The screened solvers in start order, and their costs beside them: the ranking sorts
+        // the costs, and each solver (about 2 KB) moves twice, into `all` and, if kept, out of
+        // it. Sorting the solvers themselves moved them many times: `memmove` took 2.9 % of
+        // `solve` (preset b, −100 dBW, one thread, `perf record`), 1.7 % with this, and the
+        // answers are the same bytes.
+        let mut all: Vec<Screened<'s>> = Vec::with_capacity(starts.len());
         let mut scored: Vec<(f64, usize)> = Vec::with_capacity(starts.len());
         for (i, start) in starts.iter().enumerate() {
             // A start on a coil cannot be solved from, though its retries may be: it ranks last.
             let Ok(mut solver) = PoseSolver::new(self.model, measured, start, options) else {
+                let solver = None;
+                all.push(Screened {
+                    index: i,
+                    start: *start,
+                    solver,
+                });
                 scored.push((f64::INFINITY, i));
                 continue;
             };
@@ -317,15 +350,57 @@ impl PreparedSearch<'_> {
             }
             *iterations += solver.iterations();
             let cost = solver.cost();
-            if cost <= exact_cost && solver.current().0.z >= 0.0 {
-                return vec![*start];
+            let solver = Some(solver);
+            if cost <= exact_cost && solver.as_ref().is_some_and(|s| s.current().0.z >= 0.0) {
+                return vec![Screened {
+                    index: i,
+                    start: *start,
+                    solver,
+                }];
             }
-            scored.push((if cost.is_nan() { f64::INFINITY } else { cost }, i));
+            let cost = if cost.is_nan() { f64::INFINITY } else { cost };
+            all.push(Screened {
+                index: i,
+                start: *start,
+                solver,
+            });
+            scored.push((cost, i));
         }
         scored.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        scored.truncate(SCREEN_KEPT);
-        scored.sort_by_key(|&(_, i)| i);
-        scored.into_iter().map(|(_, i)| starts[i]).collect()
+        let mut kept = vec![false; all.len()];
+        for &(_, i) in scored.iter().take(SCREEN_KEPT) {
+            kept[i] = true;
+        }
+        all.into_iter().filter(|s| kept[s.index]).collect()
+    }
+
+    /// Refines `kept` (from [`Self::screened`]) in order, each continuing its screening solve with
+    /// the retries ([`solve_with_retries_from`]: the ends are those of [`solve_with_retries`] from
+    /// the start, without running the screened iterations twice, which were 58 of 410 a pose at
+    /// −100 dBW for preset b), appending the ends to `ends`; stops at the first end that is
+    /// `exact` and says whether there was one.
+    fn refine_screened<'s>(
+        &self,
+        kept: Vec<Screened<'s>>,
+        measured: &'s [f64],
+        options: SolverOptions,
+        exact: &impl Fn(&SolveReport) -> bool,
+        ends: &mut Vec<SolveReport>,
+        iterations: &mut usize,
+    ) -> Result<bool>
+    where
+        'a: 's,
+    {
+        for Screened { start, solver, .. } in kept {
+            let screened = solver.as_ref().map_or(0, PoseSolver::iterations);
+            let r = solve_with_retries_from(self.model, measured, &start, solver, options)?;
+            *iterations += r.iterations - screened;
+            ends.push(r);
+            if exact(&r) {
+                return Ok(true);
+            }
+        }
+        Ok(false)
     }
 
     /// Refines `starts` in order, each with its retries ([`solve_with_retries`]), appending the
@@ -371,9 +446,10 @@ impl PreparedSearch<'_> {
         };
         let exact_cost = measured.len() as f64 * (EXACT_FIT_RELATIVE * rms_measured).powi(2);
         let mut ends: Vec<SolveReport> = Vec::with_capacity(starts.len());
-        let first = self.screened(&starts, measured, search, exact_cost, &mut iterations);
+        let kept = self.screened(&starts, measured, search, exact_cost, &mut iterations);
+        let first: Vec<Pose> = kept.iter().map(|k| k.start).collect();
         let mut found_exact =
-            self.refine(&first, measured, search, &exact, &mut ends, &mut iterations)?;
+            self.refine_screened(kept, measured, search, &exact, &mut ends, &mut iterations)?;
         let near_coil = |p: DVec3| {
             (0..model.n_coils()).any(|i| {
                 model.coil_centre(i).distance(p) <= SHELL_RADII_STEPS.1 * self.search.step_m
@@ -398,15 +474,10 @@ impl PreparedSearch<'_> {
                         .any(|s| s.position.distance(f.position) < 1e-9)
                 })
                 .collect();
-            fine_kept = self.screened(&fine, measured, search, exact_cost, &mut iterations);
-            found_exact = self.refine(
-                &fine_kept,
-                measured,
-                search,
-                &exact,
-                &mut ends,
-                &mut iterations,
-            )?;
+            let kept = self.screened(&fine, measured, search, exact_cost, &mut iterations);
+            fine_kept = kept.iter().map(|k| k.start).collect();
+            found_exact =
+                self.refine_screened(kept, measured, search, &exact, &mut ends, &mut iterations)?;
         }
         // The screening's safety net: when no end has converged in the half-space, every start
         // that the screening passed over is refined too, as the search did before it had one

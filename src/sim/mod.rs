@@ -44,6 +44,7 @@ pub mod pose6_solver;
 pub mod pose_solver;
 pub mod presets;
 pub mod search_lattice;
+pub mod search_scan;
 pub mod segment_family;
 pub mod sensor_coils;
 pub mod size_limits;

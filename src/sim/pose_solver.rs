@@ -587,11 +587,32 @@ pub fn solve_with_retries(
     initial: &Pose,
     options: SolverOptions,
 ) -> Result<SolveReport> {
+    let first = PoseSolver::new(model, measured, initial, options).ok();
+    solve_with_retries_from(model, measured, initial, first, options)
+}
+
+/// [`solve_with_retries`] with the solve from `initial` already started: `first` is
+/// `PoseSolver::new(model, measured, initial, options)`, `None` where that failed, possibly
+/// stepped some iterations already (the global search's screening); it is run to its end and
+/// the retries follow as in [`solve_with_retries`], so that the report is the same as if it had
+/// started there. Its iterations count in the report from its start.
+pub fn solve_with_retries_from<'a>(
+    model: &'a ForwardModel,
+    measured: &'a [f64],
+    initial: &Pose,
+    first: Option<PoseSolver<'a>>,
+    options: SolverOptions,
+) -> Result<SolveReport> {
     let mut best: Option<SolveReport> = None;
     let mut iterations = 0;
     let starts = retry_starts(initial);
+    let mut first = Some(first);
     for (k, start) in starts.iter().enumerate() {
-        let Ok(solver) = PoseSolver::new(model, measured, start, options) else {
+        let solver = match first.take() {
+            Some(started) => started,
+            None => PoseSolver::new(model, measured, start, options).ok(),
+        };
+        let Some(solver) = solver else {
             continue;
         };
         let mut r = solver.run();

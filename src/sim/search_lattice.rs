@@ -1,22 +1,19 @@
 //! One lattice of the global search ([`super::global_search`]) with everything that depends only on
 //! the layout precomputed: at every point in the box, the channels' scaled fields `M(x)` and
 //! `(MᵀM)⁻¹`. Scanning it for a measurement `U` is then, per point, `n = (MᵀM)⁻¹ MᵀU` normalised and
-//! the residual `Σ (M n − U)²` — about 140 flops, no square root of a distance, no angles (those
-//! are computed only for the few local minima that become candidates).
-//!
-//! The data are stored in blocks of [`LANES`] points, component by component, so that the scan's
-//! loops run across points and vectorise (SSE2 on any x86-64; AVX2 where the CPU has it, chosen at
-//! run time). Every lane performs the same IEEE operations in the same order as the scalar code of
-//! the search before it, without fused multiply-adds, so costs and seeds are equal bit for bit
-//! (`tests/reference.rs` compares `solve` against files recorded before the change).
+//! the residual `|M n − U|²` — about 70 flops, no square root of a distance, no angles (those are
+//! computed only for the few local minima that become candidates). The kernel and its storage
+//! (`f32` fields, blocks of [`LANES`] points) are in [`super::search_scan`]; its costs differ from
+//! the residual summed in `f64` channel by channel by rounding only (about 1e-7 of the signal),
+//! so that `solve` without `--init` compares to its recorded answers to 1e-5 mm
+//! (`tests/reference.rs`).
 
 use super::direction::angles_from_axis;
 use super::forward_model::ForwardModel;
 use super::pose::Pose;
+pub use super::search_scan::LANES;
+use super::search_scan::{INVERSE_ENTRIES, apply_inverse};
 use glam::{DMat3, DVec3};
-
-/// Points per block.
-pub const LANES: usize = 4;
 
 /// Marks a lattice index with no point (outside the box, or where `MᵀM` is singular).
 const NO_POINT: u32 = u32::MAX;
@@ -28,14 +25,80 @@ pub struct PreparedLattice {
     pub dims: [usize; 3],
     /// Whether the fastest index `a` wraps around (azimuth).
     pub wraps: bool,
-    /// Per lattice index, its slot in the point data or [`NO_POINT`].
-    slot: Vec<u32>,
     /// Per slot, the position (m).
     positions: Vec<DVec3>,
     n_coils: usize,
-    /// Per block of [`LANES`] slots: per coil `fx, fy, fz` ([`LANES`] each), then the nine entries
-    /// of `(MᵀM)⁻¹` column by column ([`LANES`] each).
-    data: Vec<f64>,
+    /// Per block of [`LANES`] slots: per coil `fx, fy, fz` ([`LANES`] each).
+    fields: Vec<f32>,
+    /// Per block of [`LANES`] slots: the entries `xx, xy, xz, yy, yz, zz` of the symmetric
+    /// `(MᵀM)⁻¹` ([`LANES`] each).
+    inverse: Vec<f64>,
+    /// Where the costs go for [`Self::minima`]: the padded array's layout.
+    padding: Padding,
+}
+
+/// The lattice index laid out in an array padded by one cell on every side (see
+/// [`PreparedLattice::local_minima`]), computed once per lattice: per measurement, the costs go
+/// straight from their slots to their cells, with no pass over the lattice that maps indices to
+/// slots, and only the points are swept.
+#[derive(Clone, Debug)]
+struct Padding {
+    /// Cells of the padded array, `(n0 + 2)(n1 + 2)(n2 + 2)`.
+    len: usize,
+    /// Per slot, its cell.
+    cell: Vec<u32>,
+    /// Along a wrapping azimuth, per point at either end, its cell and the padding cell beyond
+    /// the opposite end that holds its cost.
+    wrap: Vec<(u32, u32)>,
+    /// The offsets of the 26 neighbours' cells, the two along the fastest index first.
+    offsets: [isize; 26],
+}
+
+impl Padding {
+    fn new(dims: [usize; 3], wraps: bool, slot: &[u32]) -> Self {
+        let [n0, n1, n2] = dims;
+        let (p0, p1, p2) = (n0 + 2, n1 + 2, n2 + 2);
+        let cell_of = |a: usize, b: usize, c: usize| (((c + 1) * p1 + b + 1) * p0 + a + 1) as u32;
+        let mut cell = Vec::new();
+        let mut wrap = Vec::new();
+        for c in 0..n2 {
+            for b in 0..n1 {
+                for a in 0..n0 {
+                    if slot[(c * n1 + b) * n0 + a] == NO_POINT {
+                        continue;
+                    }
+                    let here = cell_of(a, b, c);
+                    cell.push(here);
+                    if wraps && a == 0 {
+                        wrap.push((here, cell_of(n0, b, c)));
+                    }
+                    if wraps && a + 1 == n0 {
+                        wrap.push((here, here - a as u32 - 1));
+                    }
+                }
+            }
+        }
+        let (s1, s2) = (p0 as isize, (p0 * p1) as isize);
+        let mut offsets = [0isize; 26];
+        offsets[..2].copy_from_slice(&[-1, 1]);
+        let mut i = 2;
+        for dc in -1isize..=1 {
+            for db in -1isize..=1 {
+                if (db, dc) != (0, 0) {
+                    for da in -1isize..=1 {
+                        offsets[i] = da + db * s1 + dc * s2;
+                        i += 1;
+                    }
+                }
+            }
+        }
+        Self {
+            len: p0 * p1 * p2,
+            cell,
+            wrap,
+            offsets,
+        }
+    }
 }
 
 impl PreparedLattice {
@@ -69,27 +132,51 @@ impl PreparedLattice {
                 None => slot.push(NO_POINT),
             }
         }
-        let stride = (3 * n + 9) * LANES;
-        let mut data = vec![0.0; prepared.len().div_ceil(LANES) * stride];
+        let blocks = prepared.len().div_ceil(LANES);
+        let mut fields = vec![0.0f32; blocks * 3 * n * LANES];
+        let mut inverse = vec![0.0; blocks * INVERSE_ENTRIES * LANES];
         for (s, (f, inv)) in prepared.iter().enumerate() {
-            let block = &mut data[(s / LANES) * stride..][..stride];
-            let l = s % LANES;
+            let (block, l) = (s / LANES, s % LANES);
+            let fb = &mut fields[block * 3 * n * LANES..][..3 * n * LANES];
             for (k, fk) in f.iter().enumerate() {
-                block[(3 * k) * LANES + l] = fk.x;
-                block[(3 * k + 1) * LANES + l] = fk.y;
-                block[(3 * k + 2) * LANES + l] = fk.z;
+                for (c, v) in fk.to_array().into_iter().enumerate() {
+                    fb[(3 * k + c) * LANES + l] = v as f32;
+                }
             }
-            for (e, v) in inv.to_cols_array().iter().enumerate() {
-                block[(3 * n + e) * LANES + l] = *v;
+            let ib = &mut inverse[block * INVERSE_ENTRIES * LANES..][..INVERSE_ENTRIES * LANES];
+            let upper = [
+                inv.x_axis.x,
+                inv.y_axis.x,
+                inv.z_axis.x,
+                inv.y_axis.y,
+                inv.z_axis.y,
+            ];
+            for (e, v) in upper.into_iter().chain([inv.z_axis.z]).enumerate() {
+                ib[e * LANES + l] = v;
             }
         }
+        Self::with_points(dims, wraps, &slot, positions, n, (fields, inverse))
+    }
+
+    /// The lattice of `positions` with their data, `slot` giving each lattice index's slot or
+    /// [`NO_POINT`].
+    fn with_points(
+        dims: [usize; 3],
+        wraps: bool,
+        slot: &[u32],
+        positions: Vec<DVec3>,
+        n_coils: usize,
+        (fields, inverse): (Vec<f32>, Vec<f64>),
+    ) -> Self {
+        let padding = Padding::new(dims, wraps, slot);
         Self {
             dims,
             wraps,
-            slot,
             positions,
-            n_coils: n,
-            data,
+            n_coils,
+            fields,
+            inverse,
+            padding,
         }
     }
 
@@ -102,164 +189,86 @@ impl PreparedLattice {
     /// axis is undetermined (`MᵀU` in the null space).
     pub fn scan(&self, measured: &[f64], costs: &mut Vec<f64>) {
         costs.clear();
-        costs.resize(
-            self.data.len() / ((3 * self.n_coils + 9) * LANES) * LANES,
-            f64::NAN,
-        );
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
-            unsafe { scan_avx2(&self.data, self.n_coils, measured, costs) };
-            costs.truncate(self.positions.len());
-            return;
-        }
-        scan_blocks(&self.data, self.n_coils, measured, costs);
+        costs.resize(self.inverse.len() / INVERSE_ENTRIES, f64::NAN);
+        super::search_scan::scan(&self.fields, &self.inverse, self.n_coils, measured, costs);
         costs.truncate(self.positions.len());
     }
 
-    /// The slots whose cost is below that of all 26 neighbours (ties broken by index), with their
-    /// costs, in lattice index order.
+    /// The slots whose cost is below that of all 26 neighbours (ties broken by lattice index),
+    /// with their costs, in lattice index order. A point whose cost is NaN (undetermined axis) or
+    /// +∞ is never a minimum.
     ///
     /// The costs are first laid out by lattice index in an array padded by one cell on every
-    /// side, so that every point tests its 26 neighbours at fixed offsets, without bounds checks:
-    /// a neighbour without a point or an axis holds +∞ (never lower), a cell outside the lattice
-    /// holds +∞ and no index (never lower, as a missing neighbour was never compared), and along a
-    /// wrapping azimuth the padding holds the opposite end's cost and index. The two neighbours
-    /// along the fastest index are tested first, where most points already have a lower one; the
-    /// order of the tests does not change which points are minima.
+    /// side ([`Padding`]), so that every point tests its 26 neighbours at fixed offsets, without
+    /// bounds checks: a neighbour without a point or an axis holds +∞ (never lower), so does a
+    /// cell outside the lattice, and along a wrapping azimuth the padding holds the opposite
+    /// end's cost. The two neighbours along the fastest index are tested first, where most points
+    /// already have a lower one; the order of the tests does not change which points are minima.
     pub fn local_minima(&self, costs: &[f64], out: &mut Vec<(u32, f64)>) {
-        let [n0, n1, n2] = self.dims;
-        let (p0, p1, p2) = (n0 + 2, n1 + 2, n2 + 2);
-        let mut padded = vec![(f64::INFINITY, u32::MAX); p0 * p1 * p2];
-        let padded_index = |a: usize, b: usize, c: usize| ((c + 1) * p1 + b + 1) * p0 + a + 1;
-        for c in 0..n2 {
-            for b in 0..n1 {
-                for a in 0..n0 {
-                    let k = (c * n1 + b) * n0 + a;
-                    let cost = match self.slot[k] {
-                        NO_POINT => f64::INFINITY,
-                        s => costs[s as usize],
-                    };
-                    let cell = (if cost.is_nan() { f64::INFINITY } else { cost }, k as u32);
-                    padded[padded_index(a, b, c)] = cell;
-                    if self.wraps && a == 0 {
-                        padded[padded_index(n0, b, c)] = cell;
-                    }
-                    if self.wraps && a + 1 == n0 {
-                        padded[padded_index(a, b, c) - a - 1] = cell;
-                    }
-                }
+        let mut padded = vec![f64::INFINITY; self.padding.len];
+        for (&k, &cost) in self.padding.cell.iter().zip(costs) {
+            padded[k as usize] = if cost.is_nan() { f64::INFINITY } else { cost };
+        }
+        self.sweep(&mut padded, out);
+    }
+
+    /// The minima of a padded array whose points' cells hold their costs (NaN as +∞): the wrap
+    /// cells are filled from their points, then every point is compared with its 26 neighbours.
+    /// An exact tie with a finite cost is rare, so the lattice indices that break it are
+    /// computed from the cells only then.
+    fn sweep(&self, padded: &mut [f64], out: &mut Vec<(u32, f64)>) {
+        for &(from, to) in &self.padding.wrap {
+            padded[to as usize] = padded[from as usize];
+        }
+        for (s, &kp) in self.padding.cell.iter().enumerate() {
+            let kp = kp as usize;
+            let ck = padded[kp];
+            if ck == f64::INFINITY {
+                continue;
+            }
+            let lower = |&o: &isize| {
+                let j = kp.wrapping_add_signed(o);
+                let cj = padded[j];
+                cj < ck || (cj == ck && self.index_of_cell(j) < self.index_of_cell(kp))
+            };
+            if !self.padding.offsets.iter().any(lower) {
+                out.push((s as u32, ck));
             }
         }
-        let (s1, s2) = (p0 as isize, (p0 * p1) as isize);
-        let mut offsets: Vec<isize> = vec![-1, 1];
-        for dc in -1isize..=1 {
-            for db in -1isize..=1 {
-                if (db, dc) != (0, 0) {
-                    offsets.extend((-1isize..=1).map(|da| da + db * s1 + dc * s2));
-                }
-            }
-        }
-        for c in 0..n2 {
-            for b in 0..n1 {
-                for a in 0..n0 {
-                    let k = (c * n1 + b) * n0 + a;
-                    let slot = self.slot[k];
-                    if slot == NO_POINT || costs[slot as usize].is_nan() {
-                        continue;
-                    }
-                    let kp = padded_index(a, b, c);
-                    let ck = padded[kp].0;
-                    let lower = |&o: &isize| {
-                        let (cj, j) = padded[kp.wrapping_add_signed(o)];
-                        cj < ck || (cj == ck && j < k as u32)
-                    };
-                    if !offsets.iter().any(lower) {
-                        out.push((slot, ck));
-                    }
-                }
-            }
-        }
+    }
+
+    /// The lattice index of a cell of the padded array that holds a point's cost (the point's
+    /// own cell or, along a wrapping azimuth, a padding cell beyond an end).
+    fn index_of_cell(&self, cell: usize) -> usize {
+        let [n0, n1, _] = self.dims;
+        let (p0, p1) = (n0 + 2, n1 + 2);
+        let a = (cell % p0) as isize - 1;
+        let b = (cell / p0) % p1 - 1;
+        let c = cell / (p0 * p1) - 1;
+        let a = if self.wraps {
+            a.rem_euclid(n0 as isize)
+        } else {
+            a
+        } as usize;
+        (c * n1 + b) * n0 + a
     }
 
     /// The seed pose at `slot`: its position and the best axis for `measured` as angles.
     pub fn seed(&self, slot: u32, measured: &[f64]) -> Option<Pose> {
         let s = slot as usize;
-        let stride = (3 * self.n_coils + 9) * LANES;
-        let block = &self.data[(s / LANES) * stride..][..stride];
-        let l = s % LANES;
-        let at = |e: usize| block[e * LANES + l];
+        let n = self.n_coils;
+        let (block, l) = (s / LANES, s % LANES);
+        let f = &self.fields[block * 3 * n * LANES..][..3 * n * LANES];
+        let at = |e: usize| f64::from(f[e * LANES + l]);
         let mut mtu = DVec3::ZERO;
-        for (k, m) in measured.iter().enumerate().take(self.n_coils) {
+        for (k, m) in measured.iter().enumerate().take(n) {
             mtu += DVec3::new(at(3 * k), at(3 * k + 1), at(3 * k + 2)) * *m;
         }
-        let base = 3 * self.n_coils;
-        let inv = DMat3::from_cols_array(&std::array::from_fn(|e| at(base + e)));
-        let n = (inv * mtu).try_normalize()?;
+        let inv = &self.inverse[block * INVERSE_ENTRIES * LANES..][..INVERSE_ENTRIES * LANES];
+        let y = apply_inverse(std::array::from_fn(|e| inv[e * LANES + l]), mtu.to_array());
+        let n = DVec3::from_array(y).try_normalize()?;
         let (phi, theta) = angles_from_axis(n)?;
         Some(Pose::new(self.positions[s], phi, theta))
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn scan_avx2(data: &[f64], n_coils: usize, measured: &[f64], costs: &mut [f64]) {
-    scan_blocks(data, n_coils, measured, costs);
-}
-
-/// Entry `e` of a block: its [`LANES`] values.
-#[inline(always)]
-fn lanes_of(block: &[f64], e: usize) -> &[f64; LANES] {
-    block[e * LANES..(e + 1) * LANES]
-        .try_into()
-        .expect("a block holds whole lanes")
-}
-
-/// The scan of [`PreparedLattice::scan`] over all blocks; written lane-wise so that it vectorises.
-#[inline(always)]
-fn scan_blocks(data: &[f64], n: usize, measured: &[f64], costs: &mut [f64]) {
-    let stride = (3 * n + 9) * LANES;
-    for (block, out) in data.chunks_exact(stride).zip(costs.chunks_exact_mut(LANES)) {
-        let lanes = |e: usize| lanes_of(block, e);
-        let mut mx = [0.0f64; LANES];
-        let mut my = [0.0f64; LANES];
-        let mut mz = [0.0f64; LANES];
-        for (k, &m) in measured.iter().enumerate().take(n) {
-            let (fx, fy, fz) = (lanes(3 * k), lanes(3 * k + 1), lanes(3 * k + 2));
-            for l in 0..LANES {
-                mx[l] += fx[l] * m;
-                my[l] += fy[l] * m;
-                mz[l] += fz[l] * m;
-            }
-        }
-        let inv: [&[f64; LANES]; 9] = std::array::from_fn(|e| lanes(3 * n + e));
-        let mut nx = [0.0f64; LANES];
-        let mut ny = [0.0f64; LANES];
-        let mut nz = [0.0f64; LANES];
-        let mut valid = [false; LANES];
-        for l in 0..LANES {
-            // glam's `DMat3 * DVec3` (columns times components, summed in order), then
-            // `try_normalize` (`v · (1 / |v|)`).
-            let yx = inv[0][l] * mx[l] + inv[3][l] * my[l] + inv[6][l] * mz[l];
-            let yy = inv[1][l] * mx[l] + inv[4][l] * my[l] + inv[7][l] * mz[l];
-            let yz = inv[2][l] * mx[l] + inv[5][l] * my[l] + inv[8][l] * mz[l];
-            let rcp = 1.0 / (yx * yx + yy * yy + yz * yz).sqrt();
-            valid[l] = rcp.is_finite() && rcp > 0.0;
-            nx[l] = yx * rcp;
-            ny[l] = yy * rcp;
-            nz[l] = yz * rcp;
-        }
-        let mut cost = [0.0f64; LANES];
-        for (k, &m) in measured.iter().enumerate().take(n) {
-            let (fx, fy, fz) = (lanes(3 * k), lanes(3 * k + 1), lanes(3 * k + 2));
-            for l in 0..LANES {
-                let r = fx[l] * nx[l] + fy[l] * ny[l] + fz[l] * nz[l] - m;
-                cost[l] += r * r;
-            }
-        }
-        for l in 0..LANES {
-            out[l] = if valid[l] { cost[l] } else { f64::NAN };
-        }
     }
 }
 
@@ -269,9 +278,9 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     /// The minima by the definition, neighbour by neighbour with bounds checks and the wrap.
-    fn minima_by_definition(l: &PreparedLattice, costs: &[f64]) -> Vec<(u32, f64)> {
+    fn minima_by_definition(l: &PreparedLattice, slot: &[u32], costs: &[f64]) -> Vec<(u32, f64)> {
         let [n0, n1, n2] = l.dims.map(|n| n as i64);
-        let cost_at = |k: i64| match l.slot[k as usize] {
+        let cost_at = |k: i64| match slot[k as usize] {
             NO_POINT => f64::NAN,
             s => costs[s as usize],
         };
@@ -279,7 +288,7 @@ mod tests {
         for k in 0..n0 * n1 * n2 {
             let (a, b, c) = (k % n0, (k / n0) % n1, k / (n0 * n1));
             let ck = cost_at(k);
-            if ck.is_nan() {
+            if ck.is_nan() || ck == f64::INFINITY {
                 continue;
             }
             let mut is_min = true;
@@ -303,15 +312,15 @@ mod tests {
                 }
             }
             if is_min {
-                out.push((l.slot[k as usize], ck));
+                out.push((slot[k as usize], ck));
             }
         }
         out
     }
 
     /// The padded lattice's minima equal the definition's on random lattices: flat and wrapping,
-    /// down to one point along an index, with missing points, undetermined axes (NaN) and many
-    /// exact ties (costs drawn from a few values).
+    /// down to one point along an index, with missing points, undetermined axes (NaN), infinite
+    /// costs and many exact ties (costs drawn from a few values).
     #[test]
     fn padded_local_minima_equal_the_definition() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
@@ -331,22 +340,24 @@ mod tests {
                     continue;
                 }
                 slot.push(costs.len() as u32);
-                costs.push(match rng.random_range(0..10) {
+                costs.push(match rng.random_range(0..12) {
                     0 => f64::NAN,
+                    1 => f64::INFINITY,
                     v => f64::from(v % (2 + case % 5)),
                 });
             }
-            let lattice = PreparedLattice {
+            let positions = vec![DVec3::ZERO; costs.len()];
+            let lattice = PreparedLattice::with_points(
                 dims,
-                wraps: case % 2 == 1,
-                positions: vec![DVec3::ZERO; costs.len()],
-                slot,
-                n_coils: 0,
-                data: Vec::new(),
-            };
+                case % 2 == 1,
+                &slot,
+                positions,
+                0,
+                Default::default(),
+            );
             let mut got = Vec::new();
             lattice.local_minima(&costs, &mut got);
-            let want = minima_by_definition(&lattice, &costs);
+            let want = minima_by_definition(&lattice, &slot, &costs);
             assert_eq!(
                 got.iter().map(|m| m.0).collect::<Vec<_>>(),
                 want.iter().map(|m| m.0).collect::<Vec<_>>(),
