@@ -1,6 +1,6 @@
 //! Benchmarks of issue 8: the distorted forward model against the undistorted one, a 726-pose
 //! accuracy map with two distorters on one core, and the measurement chain at a 5000-sample
-//! window. Run with `cargo bench --no-default-features --bench metal`.
+//! window, and the window's normals. Run with `cargo bench --no-default-features --bench metal`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use emtsim::sim::distorted_model::DistortedModel;
@@ -171,5 +171,32 @@ fn chain(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, forward, map_two_distorters, chain);
+/// The chain's 5000 normals a window: the hand-written ziggurat over one bulk fill
+/// (src/sim/ziggurat.rs) beside `rand_distr::StandardNormal` drawn one at a time, from the same
+/// generator.
+fn normals(c: &mut Criterion) {
+    use emtsim::sim::ziggurat::Ziggurat;
+    use rand_distr::{Distribution, StandardNormal};
+    let mut g = c.benchmark_group("normals_5000");
+    let mut out = vec![0.0; 5000];
+    let mut words = Vec::new();
+    let mut rng = NoiseModel::stream(1, 2);
+    g.bench_function("ziggurat_bulk", |b| {
+        b.iter(|| {
+            Ziggurat::tables().fill(&mut rng, &mut words, &mut out);
+            black_box(&out);
+        })
+    });
+    g.bench_function("rand_distr", |b| {
+        b.iter(|| {
+            for z in out.iter_mut() {
+                *z = StandardNormal.sample(&mut rng);
+            }
+            black_box(&out);
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, forward, map_two_distorters, chain, normals);
 criterion_main!(benches);

@@ -21,12 +21,17 @@
 //! recurrence `e^{jω(n+1)/f_s} = e^{jωn/f_s} e^{jω/f_s}` would drift by about one ulp a step and
 //! carry a latency chain through every sample; the angle addition has neither.
 //!
-//! The two inner loops (synthesis and projection, [`BlockKernels`]) are written twice: plain
-//! loops over fixed-size arrays, and on x86-64 CPUs with AVX2 (`is_x86_feature_detected!`) the
-//! same operations in `std::arch` intrinsics, without fused multiply–add (the compiler's own
-//! vectorisation of the plain projection transposed its lanes with shuffles). Rust neither fuses
-//! nor reorders floating-point operations, so both give the same bits
-//! (`the_avx2_window_equals_the_baseline_window_to_the_bit`).
+//! The two inner loops (synthesis and projection, [`BlockKernels`]) are written three times:
+//! plain loops over fixed-size arrays, and on x86-64 CPUs with AVX-512F, or else AVX2 and FMA
+//! (`is_x86_feature_detected!`), the same operations in `std::arch` intrinsics (the compiler's
+//! own vectorisation of the plain projection transposed its lanes with shuffles; the AVX-512
+//! kernels are in chain_window_avx512.rs). Every multiply–add is fused, rounded once:
+//! `f64::mul_add` in the plain loops, `vfmadd` in the intrinsics. That halves the floating-point
+//! instructions of the window, which bound it (benches/metal.rs `chain_5000_adc16_mains`, README
+//! "Speed"), and keeps both paths to the same bits
+//! (`the_avx2_window_equals_the_baseline_window_to_the_bit`): Rust neither fuses nor reorders
+//! floating-point operations on its own. On a CPU without FMA, `mul_add` is exact in software and
+//! slow, so the plain path is the correct fallback, not a fast one.
 
 use super::measurement_chain::round_half_away;
 use std::f64::consts::PI;
@@ -35,15 +40,16 @@ use std::f64::consts::PI;
 /// 3 mains harmonics of the benchmark, within a 32 KB L1 data cache.
 pub(super) const BLOCK: usize = 128;
 
-/// Partial sums of one projection column (two AVX2 registers of f64).
+/// Partial sums of one projection column (two AVX2 registers of f64, or one AVX-512 register).
 const LANES: usize = 8;
 
 /// Columns projected together (AVX2 kernels): four columns of [`LANES`] partial sums keep eight
-/// additions in flight.
+/// multiply–adds in flight.
 const GROUP: usize = 4;
 
-/// Samples synthesised together; the window's normals and each block are padded to it.
-const CHUNK: usize = 16;
+/// The padding of the window's normals and of each block: a multiple of every kernel's
+/// synthesis step (the plain kernel's [`CHUNK`], AVX2's 32 samples, AVX-512's 64).
+const CHUNK: usize = 64;
 
 /// The block tables of one chain's window.
 #[derive(Clone, Debug)]
@@ -132,8 +138,13 @@ impl WindowTables {
         proj: &mut [f64],
     ) -> f64 {
         #[cfg(target_arch = "x86_64")]
+        if let Some(k) = avx512::Kernels::new() {
+            // SAFETY: `Kernels::new` found AVX-512F on this CPU.
+            return unsafe { self.window_avx512(k, coef, mains, sigma, step, sc, proj) };
+        }
+        #[cfg(target_arch = "x86_64")]
         if let Some(k) = avx2::Kernels::new() {
-            // SAFETY: `Kernels::new` found AVX2 on this CPU.
+            // SAFETY: `Kernels::new` found AVX2 and FMA on this CPU.
             return unsafe { self.window_avx2(k, coef, mains, sigma, step, sc, proj) };
         }
         self.window_body(Plain, coef, mains, sigma, step, sc, proj)
@@ -141,11 +152,28 @@ impl WindowTables {
 
     /// [`Self::window`] compiled for AVX2.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     #[allow(clippy::too_many_arguments)]
     fn window_avx2(
         &self,
         kernels: avx2::Kernels,
+        coef: &[f64],
+        mains: Option<&[f64; 6]>,
+        sigma: f64,
+        step: Option<f64>,
+        sc: &mut WindowScratch,
+        proj: &mut [f64],
+    ) -> f64 {
+        self.window_body(kernels, coef, mains, sigma, step, sc, proj)
+    }
+
+    /// [`Self::window`] compiled for AVX-512F.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    fn window_avx512(
+        &self,
+        kernels: avx512::Kernels,
         coef: &[f64],
         mains: Option<&[f64; 6]>,
         sigma: f64,
@@ -238,8 +266,8 @@ impl WindowTables {
     }
 }
 
-/// The two inner loops of a block, once in plain code ([`Plain`]) and once in AVX2 intrinsics
-/// (`avx2::Kernels`): the same operations in the same order, so the same bits.
+/// The two inner loops of a block, once in plain code ([`Plain`]) and once in AVX2 and FMA
+/// intrinsics (`avx2::Kernels`): the same fused multiply–adds in the same order, so the same bits.
 trait BlockKernels: Copy {
     /// One block's samples before the ADC, into `block` (a multiple of [`CHUNK`] samples): per
     /// sample the fitted columns `Σ_k r_k A_jk` (in the order of k, from 0), then `+ σ z`, then
@@ -285,17 +313,17 @@ impl BlockKernels for Plain {
             let mut s = [0.0; CHUNK];
             for (col, &r) in fit_cols.chunks_exact(BLOCK).zip(fit) {
                 for (s, a) in s.iter_mut().zip(&col[at..at + CHUNK]) {
-                    *s += r * a;
+                    *s = r.mul_add(*a, *s);
                 }
             }
             for (s, z) in s.iter_mut().zip(z) {
-                *s += sigma * z;
+                *s = sigma.mul_add(*z, *s);
             }
             if !mains.is_empty() {
                 let mut v = [0.0; CHUNK];
                 for (col, &r) in mains_cols.chunks_exact(BLOCK).zip(mains) {
                     for (v, a) in v.iter_mut().zip(&col[at..at + CHUNK]) {
-                        *v += r * a;
+                        *v = r.mul_add(*a, *v);
                     }
                 }
                 for (s, v) in s.iter_mut().zip(v) {
@@ -315,7 +343,7 @@ impl BlockKernels for Plain {
             acc.fill(0.0);
             for (x, c) in block.chunks_exact(LANES).zip(col.chunks_exact(LANES)) {
                 for ((a, x), c) in acc.iter_mut().zip(x).zip(c) {
-                    *a += x * c;
+                    *a = x.mul_add(*c, *a);
                 }
             }
             *o = lanes_sum(&acc);
@@ -332,20 +360,28 @@ fn lanes_sum(acc: &[f64; LANES]) -> f64 {
 /// The block kernels in AVX2 intrinsics (the compiler's own vectorisation of the plain loops
 /// transposed the projection's lanes with shuffles, benches/metal.rs `chain_5000_adc16_mains`).
 #[cfg(target_arch = "x86_64")]
+#[path = "chain_window_avx512.rs"]
+mod avx512;
+
+#[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::super::member_lanes_avx2::{add, mul, splat};
+    use super::super::member_lanes_avx2::{add, splat};
     use super::{BLOCK, BlockKernels, CHUNK, GROUP, LANES, WindowTables, lanes_sum};
 
-    use std::arch::x86_64::{__m256d, _mm256_loadu_pd, _mm256_setzero_pd, _mm256_storeu_pd};
+    use std::arch::x86_64::{
+        __m256d, _mm256_fmadd_pd, _mm256_loadu_pd, _mm256_setzero_pd, _mm256_storeu_pd,
+    };
 
-    /// A token that this CPU has AVX2 (made only by [`Kernels::new`]).
+    /// A token that this CPU has AVX2 and FMA (made only by [`Kernels::new`]).
     #[derive(Clone, Copy)]
     pub(super) struct Kernels(());
 
     impl Kernels {
-        /// The kernels if this CPU has AVX2.
+        /// The kernels if this CPU has AVX2 and FMA.
         pub(super) fn new() -> Option<Self> {
-            std::arch::is_x86_feature_detected!("avx2").then_some(Self(()))
+            (std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma"))
+            .then_some(Self(()))
         }
     }
 
@@ -388,51 +424,65 @@ mod avx2 {
         unsafe { _mm256_storeu_pd(v.as_mut_ptr(), x) }
     }
 
-    /// `s_i += r · col[at + 4i..]` for the four vectors of a chunk.
+    /// `a · b + c`, rounded once (as `f64::mul_add`).
     #[inline]
-    #[target_feature(enable = "avx2")]
-    fn add_column(s: &mut [__m256d; 4], r: f64, col: &[f64], at: usize) {
+    #[target_feature(enable = "avx2,fma")]
+    fn fmadd(a: __m256d, b: __m256d, c: __m256d) -> __m256d {
+        _mm256_fmadd_pd(a, b, c)
+    }
+
+    /// Samples synthesised together.
+    const STEP: usize = 32;
+
+    /// Vectors of a step.
+    const VECTORS: usize = STEP / 4;
+
+    /// `s_i = r · col[at + 4i..] + s_i` for the vectors of a step.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn add_column(s: &mut [__m256d; VECTORS], r: f64, col: &[f64], at: usize) {
         let r = splat(r);
-        let col = &col[at..at + CHUNK];
+        let col = &col[at..at + STEP];
         for (i, s) in s.iter_mut().enumerate() {
-            *s = add(*s, mul(r, load(col, 4 * i)));
+            *s = fmadd(r, load(col, 4 * i), *s);
         }
     }
 
-    /// [`BlockKernels::synthesise`], [`CHUNK`] = 16 samples (four vectors) at a time.
-    #[target_feature(enable = "avx2")]
+    /// [`BlockKernels::synthesise`], [`STEP`] = 32 samples (eight vectors) at a time: each
+    /// vector's sum is a chain of dependent multiply–adds, and eight chains keep the two FMA
+    /// units busy through their latency (with four, the window took about as long without FMA as
+    /// with it). The fitted sums are stored before the mains' are made, so that the sixteen
+    /// accumulators are never live at once.
+    #[target_feature(enable = "avx2,fma")]
     fn synthesise(t: &WindowTables, rotated: &[f64], sigma: f64, z: &[f64], block: &mut [f64]) {
-        const { assert!(CHUNK == 16) };
+        const { assert!(CHUNK.is_multiple_of(STEP) && BLOCK.is_multiple_of(STEP)) };
         let m = 2 * t.bins;
         let (fit, mains) = rotated.split_at(m);
         let (fit_cols, mains_cols) = t.local.split_at(m * BLOCK);
         let sigma = splat(sigma);
         let zero = _mm256_setzero_pd();
-        for at in (0..block.len()).step_by(CHUNK) {
-            let mut s = [zero; 4];
+        for at in (0..block.len()).step_by(STEP) {
+            let mut s = [zero; VECTORS];
             for (col, &r) in fit_cols.chunks_exact(BLOCK).zip(fit) {
                 add_column(&mut s, r, col, at);
             }
-            for (i, s) in s.iter_mut().enumerate() {
-                *s = add(*s, mul(sigma, load(z, at + 4 * i)));
+            for (i, s) in s.into_iter().enumerate() {
+                store(block, at + 4 * i, fmadd(sigma, load(z, at + 4 * i), s));
             }
             if !mains.is_empty() {
-                let mut v = [zero; 4];
+                let mut v = [zero; VECTORS];
                 for (col, &r) in mains_cols.chunks_exact(BLOCK).zip(mains) {
                     add_column(&mut v, r, col, at);
                 }
-                for (s, v) in s.iter_mut().zip(v) {
-                    *s = add(*s, v);
+                for (i, v) in v.into_iter().enumerate() {
+                    store(block, at + 4 * i, add(load(block, at + 4 * i), v));
                 }
-            }
-            for (i, s) in s.into_iter().enumerate() {
-                store(block, at + 4 * i, s);
             }
         }
     }
 
     /// [`BlockKernels::project`]: [`GROUP`] columns at a time (a last group of 2: 2K is even).
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     fn project(t: &WindowTables, block: &[f64], out: &mut [f64]) {
         let m = 2 * t.bins;
         let mut c0 = 0;
@@ -450,7 +500,7 @@ mod avx2 {
     /// The projections of the `G` columns from `c0`, each with [`LANES`] = 8 partial sums in two
     /// vectors (with G = 4, eight independent additions in flight).
     #[inline]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     fn project_group<const G: usize>(t: &WindowTables, block: &[f64], c0: usize, out: &mut [f64]) {
         const { assert!(LANES == 8) };
         let zero = _mm256_setzero_pd();
@@ -461,7 +511,7 @@ mod avx2 {
             let x = [load(block, at), load(block, at + 4)];
             for (acc, col) in acc.iter_mut().zip(&cols) {
                 for (h, (a, x)) in acc.iter_mut().zip(x).enumerate() {
-                    *a = add(*a, mul(x, load(col, at + 4 * h)));
+                    *a = fmadd(x, load(col, at + 4 * h), *a);
                 }
             }
         }
@@ -605,40 +655,69 @@ mod tests {
 
     /// The AVX2 build and the baseline build of one window, with noise, mains and an ADC, give
     /// the same bits.
-    #[test]
-    fn the_avx2_window_equals_the_baseline_window_to_the_bit() {
-        #[cfg(target_arch = "x86_64")]
-        if let Some(k) = avx2::Kernels::new() {
-            let (t, coef, mains, rows) = tables();
-            let mut x = 0.3_f64;
-            let mut sc = WindowScratch {
-                normals: (0..rows.len())
-                    .map(|_| {
-                        x = (x * 3.7 + 0.61).fract();
-                        (x - 0.5) * 4.0
-                    })
-                    .collect(),
-                ..Default::default()
-            };
+    /// A window with noise and mains by the plain kernels and by `simd` (a window function of the
+    /// same tables and arguments), compared to the bit: its peak and projections, with a coarse
+    /// ADC and without one (where the quantiser would hide a difference in the samples' last
+    /// bits, the unquantised projections show it).
+    fn assert_same_bits_as_plain(
+        simd: impl Fn(
+            &WindowTables,
+            &[f64],
+            &[f64; 6],
+            Option<f64>,
+            &mut WindowScratch,
+            &mut [f64],
+        ) -> f64,
+    ) {
+        let (t, coef, mains, rows) = tables();
+        let mut x = 0.3_f64;
+        let sc = WindowScratch {
+            normals: (0..rows.len())
+                .map(|_| {
+                    x = (x * 3.7 + 0.61).fract();
+                    (x - 0.5) * 4.0
+                })
+                .collect(),
+            ..Default::default()
+        };
+        for step in [Some(1e-3), None] {
             let (mut p0, mut p1) = (vec![0.0; 10], vec![0.0; 10]);
-            let mut sc1 = sc.clone();
             let k0 = t.window_body(
                 Plain,
                 &coef,
                 Some(&mains),
                 1e-3,
-                Some(1e-3),
-                &mut sc,
+                step,
+                &mut sc.clone(),
                 &mut p0,
             );
-            // SAFETY: this CPU has AVX2 (checked above).
-            let k1 = unsafe {
-                t.window_avx2(k, &coef, Some(&mains), 1e-3, Some(1e-3), &mut sc1, &mut p1)
-            };
-            assert_eq!(k0.to_bits(), k1.to_bits());
+            let k1 = simd(&t, &coef, &mains, step, &mut sc.clone(), &mut p1);
+            assert_eq!(k0.to_bits(), k1.to_bits(), "peak, step {step:?}");
             for (a, b) in p0.iter().zip(&p1) {
-                assert_eq!(a.to_bits(), b.to_bits());
+                assert_eq!(a.to_bits(), b.to_bits(), "projection, step {step:?}");
             }
+        }
+    }
+
+    #[test]
+    fn the_avx2_window_equals_the_baseline_window_to_the_bit() {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(k) = avx2::Kernels::new() {
+            assert_same_bits_as_plain(|t, coef, mains, step, sc, p| {
+                // SAFETY: this CPU has AVX2 and FMA (checked above).
+                unsafe { t.window_avx2(k, coef, Some(mains), 1e-3, step, sc, p) }
+            });
+        }
+    }
+
+    #[test]
+    fn the_avx512_window_equals_the_baseline_window_to_the_bit() {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(k) = avx512::Kernels::new() {
+            assert_same_bits_as_plain(|t, coef, mains, step, sc, p| {
+                // SAFETY: this CPU has AVX-512F (checked above).
+                unsafe { t.window_avx512(k, coef, Some(mains), 1e-3, step, sc, p) }
+            });
         }
     }
 }

@@ -21,7 +21,7 @@
 //! amplitudes plus Gaussian noise of covariance `σ² (AᵀA)⁻¹` plus the mains' projection
 //! `(AᵀA)⁻¹ Aᵀ T_mains w(φ)`: [`MeasurementChain::apply`] then draws the 2K fitted noises through
 //! the Cholesky factor of that covariance and projects the mains through a precomputed 2K × 6
-//! matrix (about 1 µs a pose instead of sampling the window, about 100 µs at N = 5000 and 8 coils
+//! matrix (about 1 µs a pose instead of sampling the window, about 60 µs at N = 5000 and 8 coils
 //! with mains here, benches/metal.rs), the same distribution as sampling
 //! the window (checked in tests/measurement_chain.rs against [`MeasurementChain::apply_sampled`]);
 //! with an ADC the quantisation is not linear, and the window is sampled — except where the
@@ -51,6 +51,7 @@
 use super::chain_window::{WindowScratch, WindowTables};
 use super::error::{Result, SimError};
 use super::layout::Layout;
+use super::ziggurat::Ziggurat;
 use nalgebra::DMatrix;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -191,6 +192,8 @@ pub struct MeasurementChain {
 #[derive(Clone, Debug, Default)]
 pub struct ChainScratch {
     window: WindowScratch,
+    /// The generator's words of a window's normals ([`Ziggurat::fill`]).
+    words: Vec<u64>,
     coef: Vec<f64>,
     proj: Vec<f64>,
 }
@@ -539,12 +542,13 @@ impl MeasurementChain {
             sc.coef.push(*u);
             sc.coef.push(-*q);
         }
-        // The white noise, one z a sample in sample order, then the mains weights: the noise
-        // stream of the window. The samples are then made, quantised and projected block by
+        // The white noise, one z a sample in sample order (the ziggurat over the stream's next
+        // words, ziggurat.rs), then the mains weights: the noise stream of the window. The samples are then made, quantised and projected block by
         // block (chain_window.rs).
         let normals = &mut sc.window.normals;
-        normals.clear();
-        normals.extend((0..n).map(|_| -> f64 { StandardNormal.sample(&mut *rng) }));
+        // Every variate is overwritten (and the padding set by the window).
+        normals.resize(n, 0.0);
+        Ziggurat::tables().fill(rng, &mut sc.words, normals);
         let w = self.has_mains.then(|| self.mains_weights(rng));
         sc.proj.clear();
         sc.proj.resize(m, 0.0);
