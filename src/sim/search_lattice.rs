@@ -50,7 +50,8 @@ struct Padding {
     /// Along a wrapping azimuth, per point at either end, its cell and the padding cell beyond
     /// the opposite end that holds its cost.
     wrap: Vec<(u32, u32)>,
-    /// The offsets of the 26 neighbours' cells, the two along the fastest index first.
+    /// The offsets of the 26 neighbours' cells, the two along the fastest index first (the tie
+    /// test's order; it does not change which points are minima).
     offsets: [isize; 26],
 }
 
@@ -202,8 +203,8 @@ impl PreparedLattice {
     /// side ([`Padding`]), so that every point tests its 26 neighbours at fixed offsets, without
     /// bounds checks: a neighbour without a point or an axis holds +∞ (never lower), so does a
     /// cell outside the lattice, and along a wrapping azimuth the padding holds the opposite
-    /// end's cost. The two neighbours along the fastest index are tested first, where most points
-    /// already have a lower one; the order of the tests does not change which points are minima.
+    /// end's cost. Only the points that no neighbour undercuts are tested one neighbour at a time
+    /// (see the sweep below).
     pub fn local_minima(&self, costs: &[f64], out: &mut Vec<(u32, f64)>) {
         let mut padded = vec![f64::INFINITY; self.padding.len];
         for (&k, &cost) in self.padding.cell.iter().zip(costs) {
@@ -213,17 +214,53 @@ impl PreparedLattice {
     }
 
     /// The minima of a padded array whose points' cells hold their costs (NaN as +∞): the wrap
-    /// cells are filled from their points, then every point is compared with its 26 neighbours.
-    /// An exact tie with a finite cost is rare, so the lattice indices that break it are
-    /// computed from the cells only then.
+    /// cells are filled from their points, then the lowest cost of every point's 3 × 3 × 3 block
+    /// is found by three separable passes (a minimum of three along each index, over the whole
+    /// array: no branch, and the compiler vectorises them), and only a point whose cost is that
+    /// lowest one — no neighbour strictly lower — is compared with its 26 neighbours one by one
+    /// for ties, which the lattice indices break (computed from the cells only then). The block's
+    /// cells are exactly the neighbours' cells the test reads, so the minima are those of the
+    /// test alone (`padded_local_minima_equal_the_definition`). The test alone, with its early
+    /// exit on the first lower neighbour, was bound by mispredicted branches: 16 % of `solve`
+    /// without `--init` (preset b, −100 dBW, one thread, `perf record`).
     fn sweep(&self, padded: &mut [f64], out: &mut Vec<(u32, f64)>) {
         for &(from, to) in &self.padding.wrap {
             padded[to as usize] = padded[from as usize];
         }
+        let len = padded.len();
+        let [n0, n1, _] = self.dims;
+        let (s1, s2) = (n0 + 2, (n0 + 2) * (n1 + 2));
+        // A point's cell has a neighbour on every side, so the passes need only the cells that
+        // are not at an end of the array; the ends of `along_a` and `along_b` are never read.
+        let min3 = |a: f64, b: f64, c: f64| {
+            let m = if b < a { b } else { a };
+            if c < m { c } else { m }
+        };
+        let mut along_a = vec![f64::INFINITY; len];
+        for (((m, &l), &c), &r) in along_a[1..len - 1]
+            .iter_mut()
+            .zip(&padded[..len - 2])
+            .zip(&padded[1..len - 1])
+            .zip(&padded[2..])
+        {
+            *m = min3(l, c, r);
+        }
+        let mut along_b = vec![f64::INFINITY; len];
+        if len > 2 * s1 {
+            for (((m, &l), &c), &r) in along_b[s1..len - s1]
+                .iter_mut()
+                .zip(&along_a[..len - 2 * s1])
+                .zip(&along_a[s1..len - s1])
+                .zip(&along_a[2 * s1..])
+            {
+                *m = min3(l, c, r);
+            }
+        }
         for (s, &kp) in self.padding.cell.iter().enumerate() {
             let kp = kp as usize;
             let ck = padded[kp];
-            if ck == f64::INFINITY {
+            let block = min3(along_b[kp - s2], along_b[kp], along_b[kp + s2]);
+            if ck == f64::INFINITY || ck > block {
                 continue;
             }
             let lower = |&o: &isize| {
