@@ -49,7 +49,7 @@ use super::forward_model::ForwardModel;
 use super::pose::Pose;
 use super::pose_solver::{
     PoseSolver, SolveReport, SolverOptions, StepOutcome, solve_with_retries,
-    solve_with_retries_from,
+    solve_with_retries_watched,
 };
 use super::search_lattice::PreparedLattice;
 use glam::DVec3;
@@ -67,6 +67,10 @@ const POLISHED: usize = 3;
 
 /// Ends closer than this (m) count as the same minimum when choosing those to polish.
 const DISTINCT_M: f64 = 1e-3;
+
+/// A refining solve whose axis has at least this cosine (1°) with that of a local minimum found
+/// already, near it, is in its basin ([`PreparedSearch::watch_known`]).
+const SAME_AXIS_COS: f64 = 0.999_847_695_156_391_2;
 
 /// Most iterations of each start while candidates are compared (the best are polished after).
 pub const SEARCH_ITERATIONS: usize = 40;
@@ -240,6 +244,16 @@ struct Screened<'s> {
     solver: Option<PoseSolver<'s>>,
 }
 
+/// What the refinements of a search have found so far: the end of every refined candidate, the
+/// local minima that any of their solves stopped at ([`PreparedSearch::watch_known`]), and the
+/// iterations of all solves.
+#[derive(Default)]
+struct Refined {
+    ends: Vec<SolveReport>,
+    known: Vec<SolveReport>,
+    iterations: usize,
+}
+
 /// A [`GlobalSearch`] with the lattices of one layout precomputed ([`PreparedLattice`]): the
 /// fields and `(MᵀM)⁻¹` at every point, which do not depend on the measurement.
 #[derive(Debug)]
@@ -375,27 +389,31 @@ impl<'a> PreparedSearch<'a> {
     }
 
     /// Refines `kept` (from [`Self::screened`]) in order, each continuing its screening solve with
-    /// the retries ([`solve_with_retries_from`]: the ends are those of [`solve_with_retries`] from
-    /// the start, without running the screened iterations twice, which were 58 of 410 a pose at
-    /// −100 dBW for preset b), appending the ends to `ends`; stops at the first end that is
-    /// `exact` and says whether there was one.
+    /// the retries ([`solve_with_retries_watched`]: the ends are those of [`solve_with_retries`]
+    /// from the start, without running the screened iterations twice, which were 58 of 410 a
+    /// pose at −100 dBW for preset b, and without following a solve into the basin of a minimum
+    /// found already, [`Self::watch_known`]), appending the ends to `out`; stops at the first end
+    /// that is `exact` and says whether there was one.
     fn refine_screened<'s>(
         &self,
         kept: Vec<Screened<'s>>,
         measured: &'s [f64],
         options: SolverOptions,
         exact: &impl Fn(&SolveReport) -> bool,
-        ends: &mut Vec<SolveReport>,
-        iterations: &mut usize,
+        out: &mut Refined,
     ) -> Result<bool>
     where
         'a: 's,
     {
         for Screened { start, solver, .. } in kept {
             let screened = solver.as_ref().map_or(0, PoseSolver::iterations);
-            let r = solve_with_retries_from(self.model, measured, &start, solver, options)?;
-            *iterations += r.iterations - screened;
-            ends.push(r);
+            let known = &mut out.known;
+            let r =
+                solve_with_retries_watched(self.model, measured, &start, solver, options, |s| {
+                    Self::watch_known(known, s)
+                })?;
+            out.iterations += r.iterations - screened;
+            out.ends.push(r);
             if exact(&r) {
                 return Ok(true);
             }
@@ -403,21 +421,50 @@ impl<'a> PreparedSearch<'a> {
         Ok(false)
     }
 
-    /// Refines `starts` in order, each with its retries ([`solve_with_retries`]), appending the
-    /// ends to `ends`; stops at the first end that is `exact` and says whether there was one.
+    /// The watch of every refining solve ([`solve_with_retries_watched`]): a solve that stops at
+    /// a local minimum adds it to `known`; a running one that has come within [`DISTINCT_M`] of
+    /// a known minimum, its axis within [`SAME_AXIS_COS`] of the minimum's, at no lower a cost,
+    /// is in that minimum's basin and would end there again, so it is abandoned with the
+    /// minimum's report. Of preset b's 10 refined candidates a pose at −100 dBW (726 paper poses),
+    /// 8.8 ended within 0.1 mm of an earlier end, and a candidate in a wrong basin retries from
+    /// nine starts, most of which end in a minimum it has found already (up to 40 iterations each
+    /// in the slow valleys near one).
+    fn watch_known(known: &mut Vec<SolveReport>, s: &PoseSolver<'_>) -> Option<SolveReport> {
+        if s.at_minimum() {
+            known.push(s.report());
+            return None;
+        }
+        let (position, axis) = s.current();
+        let cost = s.cost();
+        known
+            .iter()
+            .find(|m| {
+                m.residual_v * m.residual_v <= cost
+                    && m.pose.position.distance(position) < DISTINCT_M
+                    && m.pose.axis().dot(axis) >= SAME_AXIS_COS
+            })
+            .copied()
+    }
+
+    /// Refines `starts` in order, each with its retries ([`solve_with_retries`], watched as in
+    /// [`Self::refine_screened`]), appending the ends to `out`; stops at the first end that is
+    /// `exact` and says whether there was one.
     fn refine<'s>(
         &self,
         starts: impl IntoIterator<Item = &'s Pose>,
         measured: &[f64],
         options: SolverOptions,
         exact: &impl Fn(&SolveReport) -> bool,
-        ends: &mut Vec<SolveReport>,
-        iterations: &mut usize,
+        out: &mut Refined,
     ) -> Result<bool> {
         for start in starts {
-            let r = solve_with_retries(self.model, measured, start, options)?;
-            *iterations += r.iterations;
-            ends.push(r);
+            let first = PoseSolver::new(self.model, measured, start, options).ok();
+            let known = &mut out.known;
+            let r = solve_with_retries_watched(self.model, measured, start, first, options, |s| {
+                Self::watch_known(known, s)
+            })?;
+            out.iterations += r.iterations;
+            out.ends.push(r);
             if exact(&r) {
                 return Ok(true);
             }
@@ -439,23 +486,21 @@ impl<'a> PreparedSearch<'a> {
         };
         // Ranks a report: in the half-space first, then by residual.
         let key = |r: &SolveReport| (r.pose.position.z < 0.0, r.residual_v);
-        let mut iterations = 0;
+        let mut out = Refined::default();
         let search = SolverOptions {
             max_iterations: options.max_iterations.min(SEARCH_ITERATIONS),
             ..options
         };
         let exact_cost = measured.len() as f64 * (EXACT_FIT_RELATIVE * rms_measured).powi(2);
-        let mut ends: Vec<SolveReport> = Vec::with_capacity(starts.len());
-        let kept = self.screened(&starts, measured, search, exact_cost, &mut iterations);
+        let kept = self.screened(&starts, measured, search, exact_cost, &mut out.iterations);
         let first: Vec<Pose> = kept.iter().map(|k| k.start).collect();
-        let mut found_exact =
-            self.refine_screened(kept, measured, search, &exact, &mut ends, &mut iterations)?;
+        let mut found_exact = self.refine_screened(kept, measured, search, &exact, &mut out)?;
         let near_coil = |p: DVec3| {
             (0..model.n_coils()).any(|i| {
                 model.coil_centre(i).distance(p) <= SHELL_RADII_STEPS.1 * self.search.step_m
             })
         };
-        let best_so_far = ends.iter().min_by(|a, b| {
+        let best_so_far = out.ends.iter().min_by(|a, b| {
             key(a)
                 .partial_cmp(&key(b))
                 .unwrap_or(std::cmp::Ordering::Equal)
@@ -474,28 +519,30 @@ impl<'a> PreparedSearch<'a> {
                         .any(|s| s.position.distance(f.position) < 1e-9)
                 })
                 .collect();
-            let kept = self.screened(&fine, measured, search, exact_cost, &mut iterations);
+            let kept = self.screened(&fine, measured, search, exact_cost, &mut out.iterations);
             fine_kept = kept.iter().map(|k| k.start).collect();
-            found_exact =
-                self.refine_screened(kept, measured, search, &exact, &mut ends, &mut iterations)?;
+            found_exact = self.refine_screened(kept, measured, search, &exact, &mut out)?;
         }
         // The screening's safety net: when no end has converged in the half-space, every start
         // that the screening passed over is refined too, as the search did before it had one
         // (noise-free, preset e's paper pose 279 is found only from such a start).
-        if !found_exact && !ends.iter().any(|r| r.converged && r.pose.position.z >= 0.0) {
+        if !found_exact
+            && !out
+                .ends
+                .iter()
+                .any(|r| r.converged && r.pose.position.z >= 0.0)
+        {
             let passed_over = starts
                 .iter()
                 .filter(|s| !first.contains(s))
                 .chain(fine.iter().filter(|s| !fine_kept.contains(s)));
-            self.refine(
-                passed_over,
-                measured,
-                search,
-                &exact,
-                &mut ends,
-                &mut iterations,
-            )?;
+            self.refine(passed_over, measured, search, &exact, &mut out)?;
         }
+        let Refined {
+            mut ends,
+            mut iterations,
+            ..
+        } = out;
         ends.sort_by(|a, b| {
             key(a)
                 .partial_cmp(&key(b))

@@ -94,6 +94,9 @@ pub struct PoseSolver<'a> {
     nu: f64,
     iterations: usize,
     finished: Option<bool>,
+    /// Whether the solve stopped on its tolerances (at a local minimum, converged or not), not on
+    /// the iteration limit or a failed evaluation.
+    at_minimum: bool,
     /// `derivs` hold the derivatives at the current estimate (computed by [`Self::new`] for the
     /// first iteration, which would otherwise evaluate the voltages there twice).
     derivs_current: bool,
@@ -147,6 +150,7 @@ impl<'a> PoseSolver<'a> {
             nu: 2.0,
             iterations: 0,
             finished: None,
+            at_minimum: false,
             derivs_current: false,
             derivs: ChannelBuf::new(n),
             derivs_at_trials: exact,
@@ -270,10 +274,18 @@ impl<'a> PoseSolver<'a> {
         self.iterations
     }
 
+    /// Whether the solve has stopped on its tolerances: at a local minimum of the cost, whether
+    /// or not its residual is below the threshold of convergence (`false` while it runs, and
+    /// where it stopped on the iteration limit or a failed evaluation).
+    pub fn at_minimum(&self) -> bool {
+        self.at_minimum
+    }
+
     fn finish(&mut self, by_tolerance: bool) -> StepOutcome {
         let rms = (self.cost / self.measured.len() as f64).sqrt();
         let converged = by_tolerance && rms <= self.options.residual_tol_v;
         self.finished = Some(converged);
+        self.at_minimum = by_tolerance;
         StepOutcome::Finished { converged }
     }
 
@@ -603,6 +615,21 @@ pub fn solve_with_retries_from<'a>(
     first: Option<PoseSolver<'a>>,
     options: SolverOptions,
 ) -> Result<SolveReport> {
+    solve_with_retries_watched(model, measured, initial, first, options, |_| None)
+}
+
+/// [`solve_with_retries_from`] with a watch on every start's solve: `watch` sees the solver after
+/// each of its iterations (and after it has finished), and where it returns a report, that
+/// start's solve is abandoned and ends with that report (its iterations counted): the global
+/// search abandons a solve that has come into the basin of a minimum it already knows.
+pub fn solve_with_retries_watched<'a>(
+    model: &'a ForwardModel,
+    measured: &'a [f64],
+    initial: &Pose,
+    first: Option<PoseSolver<'a>>,
+    options: SolverOptions,
+    mut watch: impl FnMut(&PoseSolver<'a>) -> Option<SolveReport>,
+) -> Result<SolveReport> {
     let mut best: Option<SolveReport> = None;
     let mut iterations = 0;
     let starts = retry_starts(initial);
@@ -612,10 +639,21 @@ pub fn solve_with_retries_from<'a>(
             Some(started) => started,
             None => PoseSolver::new(model, measured, start, options).ok(),
         };
-        let Some(solver) = solver else {
+        let Some(mut solver) = solver else {
             continue;
         };
-        let mut r = solver.run();
+        let mut r = loop {
+            let outcome = solver.step();
+            if let Some(known) = watch(&solver) {
+                break SolveReport {
+                    iterations: solver.iterations(),
+                    ..known
+                };
+            }
+            if let StepOutcome::Finished { .. } = outcome {
+                break solver.report();
+            }
+        };
         iterations += r.iterations;
         r.starts = k + 1;
         let ok = r.converged && r.pose.position.z >= 0.0;
@@ -708,5 +746,46 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// `at_minimum` tells a solve that stopped on its tolerances from one cut off by the
+    /// iteration limit: from a start 5 mm and 0.05 rad off, noise-free, the full solve stops at
+    /// the truth (to 1e-9 m) at a minimum and converged; the same solve limited to one iteration
+    /// is neither; and at a wrong minimum (noise 1000× the convergence threshold) a solve stops
+    /// at a minimum without converging.
+    #[test]
+    fn at_minimum_tells_a_stop_on_the_tolerances_from_the_iteration_limit() {
+        let forward = ForwardModel::new(&preset("b").unwrap()).unwrap();
+        let truth = Pose::new(DVec3::new(0.02, -0.03, 0.2), 0.4, 0.9);
+        let measured = forward.voltages_vec(&truth).unwrap();
+        let start = Pose::new(
+            truth.position + DVec3::new(0.003, 0.004, 0.0),
+            truth.phi + 0.05,
+            truth.theta - 0.05,
+        );
+        let options = SolverOptions::default();
+        let mut full = PoseSolver::new(&forward, &measured, &start, options).unwrap();
+        assert!(!full.at_minimum());
+        while let StepOutcome::Running = full.step() {}
+        let r = full.report();
+        assert!(full.at_minimum() && r.converged, "{r:?}");
+        assert!((r.pose.position - truth.position).length() < 1e-9, "{r:?}");
+        let one = SolverOptions {
+            max_iterations: 1,
+            ..options
+        };
+        let mut cut = PoseSolver::new(&forward, &measured, &start, one).unwrap();
+        while let StepOutcome::Running = cut.step() {}
+        assert!(!cut.at_minimum() && !cut.report().converged);
+        let mut noisy = measured.clone();
+        NoiseModel::Dbw(-40.0).apply(&mut noisy, &mut NoiseModel::stream(3, 0));
+        let mut wrong = PoseSolver::new(&forward, &noisy, &start, options).unwrap();
+        while let StepOutcome::Running = wrong.step() {}
+        let rms = wrong.report().residual_v / (noisy.len() as f64).sqrt();
+        assert!(
+            wrong.at_minimum() && !wrong.report().converged && rms > options.residual_tol_v,
+            "rms {rms:e} V, {:?}",
+            wrong.report()
+        );
     }
 }
