@@ -14,9 +14,9 @@
 //!
 //! The candidates are the best local minima of each lattice (no lower point among the 26
 //! neighbours), with a quota per lattice so that the many minima of a near-field lattice do not
-//! crowd out the far field. Every candidate first runs [`SCREEN_ITERATIONS`] Levenberg–Marquardt
-//! iterations from its lattice point, and only the [`SCREEN_KEPT`] with the lowest cost after them
-//! are refined in full, with the retries of docs/MODEL.md ([`solve_with_retries`]; the φ-shifted
+//! crowd out the far field. Every candidate first runs three Levenberg–Marquardt iterations from
+//! its lattice point, the 20 lowest costs then run three more ([`SCREEN_STAGES`]), and only the
+//! [`SCREEN_KEPT`] with the lowest cost after them are refined in full, with the retries of docs/MODEL.md ([`solve_with_retries`]; the φ-shifted
 //! and reversed-axis starts matter here, since the grid's linear axis can lie in the wrong basin),
 //! at most [`SEARCH_ITERATIONS`] iterations per start; when none of those converges in the
 //! half-space, the candidates passed over are refined too. The search stops early only on an
@@ -42,7 +42,13 @@
 //! 8 × 726 poses, all of preset a at z = 550 mm, where two minima have residuals within 20 % of
 //! each other. Of what remains for b at −100 dBW (`perf record`), a third is the solver's
 //! iterations, 28 % the lattice scan (about 2·10⁴ points of 8 channels, bound by memory), 16 %
-//! the local minima.
+//! the local minima. Then (measured the same way on an AMD EPYC VM, 2026-12-17, three
+//! alternating runs): with the minima by a block minimum, the refinement's solves abandoned in
+//! the basin of a minimum found already ([`PreparedSearch::watch_known`]) and the screening in
+//! two stages, b at −100 dBW 0.73 → 0.60–0.61 s for the 726 poses (352 → 248 iterations a pose),
+//! g 2.14–2.17 → 1.91–1.95 s (1357 → 1101), noise-free b 0.26–0.32 s before and after; over the
+//! 8 × 726 poses at −100 dBW the answers are those before to 5e-5 mm (preset a, pose 690; the
+//! others to 3.2e-6 mm), noise-free to 1e-10 mm.
 
 use super::error::Result;
 use super::forward_model::ForwardModel;
@@ -75,8 +81,13 @@ const SAME_AXIS_COS: f64 = 0.999_847_695_156_391_2;
 /// Most iterations of each start while candidates are compared (the best are polished after).
 pub const SEARCH_ITERATIONS: usize = 40;
 
-/// Iterations of the short solve that ranks every candidate before any is refined in full.
-const SCREEN_ITERATIONS: usize = 6;
+/// The screening's stages: every candidate runs to the first stage's iterations, the lowest costs
+/// then go on to the next stage, and so on; (iterations taken by the end of the stage,
+/// candidates kept after it). Two stages of three iterations, 20 and then 10 kept, choose the
+/// same candidates as one stage of six on the 8 × 726 paper poses at −100 dBW (every answer the
+/// same) for 13 % fewer iterations (preset b); three stages (2, 4, 6 iterations; 18, 13, 10
+/// kept) lost the answer of one pose of preset a.
+const SCREEN_STAGES: [(usize, usize); 2] = [(3, 20), (6, SCREEN_KEPT)];
 
 /// How many candidates of a pass, the lowest costs after their short solve, are refined in full
 /// (with retries). Chosen on the 8 × 726 paper poses at −100 dBW: 6 iterations and 10 kept end at
@@ -322,8 +333,9 @@ impl<'a> PreparedSearch<'a> {
 
     /// The candidates of one pass worth a full refinement, in their order in `starts`, each with
     /// its index there and its screening solve (`None` where the start is on a coil) to be
-    /// continued: every start runs [`SCREEN_ITERATIONS`] LM iterations (no retries), and the
-    /// [`SCREEN_KEPT`] with the lowest cost then are kept. A short solve that already fits exactly
+    /// continued: every start runs LM iterations (no retries) in the stages of [`SCREEN_STAGES`],
+    /// and the [`SCREEN_KEPT`] with the lowest cost after the last are kept; the lowest cost of
+    /// the first stage so far runs through every stage at once. A short solve that already fits exactly
     /// (cost at most `exact_cost`, V²) ends the screening with that start alone. Without this,
     /// every candidate was refined with its retries to full precision, about 2000 iterations a
     /// pose at −100 dBW for preset b, of which the winner needed about 20.
@@ -343,47 +355,65 @@ impl<'a> PreparedSearch<'a> {
         // it. Sorting the solvers themselves moved them many times: `memmove` took 2.9 % of
         // `solve` (preset b, −100 dBW, one thread, `perf record`), 1.7 % with this, and the
         // answers are the same bytes.
-        let mut all: Vec<Screened<'s>> = Vec::with_capacity(starts.len());
-        let mut scored: Vec<(f64, usize)> = Vec::with_capacity(starts.len());
-        for (i, start) in starts.iter().enumerate() {
-            // A start on a coil cannot be solved from, though its retries may be: it ranks last.
-            let Ok(mut solver) = PoseSolver::new(self.model, measured, start, options) else {
-                let solver = None;
-                all.push(Screened {
-                    index: i,
-                    start: *start,
-                    solver,
-                });
-                scored.push((f64::INFINITY, i));
-                continue;
+        let mut all: Vec<Screened<'s>> = starts
+            .iter()
+            .enumerate()
+            .map(|(index, start)| Screened {
+                index,
+                start: *start,
+                // A start on a coil cannot be solved from, though its retries may be: it ranks
+                // last.
+                solver: PoseSolver::new(self.model, measured, start, options).ok(),
+            })
+            .collect();
+        let mut costs = vec![f64::INFINITY; all.len()];
+        let mut alive: Vec<usize> = (0..all.len()).collect();
+        let mut exact = None;
+        let last = SCREEN_STAGES[SCREEN_STAGES.len() - 1].0;
+        // Steps a screened solve until it has taken `target` iterations (or stopped) and records
+        // its cost; `true` where it fits exactly in the half-space.
+        let advance = |s: &mut Screened<'s>, costs: &mut [f64], target: usize| {
+            let Some(solver) = s.solver.as_mut() else {
+                return false;
             };
-            for _ in 0..SCREEN_ITERATIONS {
+            while solver.iterations() < target {
                 if let StepOutcome::Finished { .. } = solver.step() {
                     break;
                 }
             }
-            *iterations += solver.iterations();
             let cost = solver.cost();
-            let solver = Some(solver);
-            if cost <= exact_cost && solver.as_ref().is_some_and(|s| s.current().0.z >= 0.0) {
-                return vec![Screened {
-                    index: i,
-                    start: *start,
-                    solver,
-                }];
+            costs[s.index] = if cost.is_nan() { f64::INFINITY } else { cost };
+            cost <= exact_cost && solver.current().0.z >= 0.0
+        };
+        'stages: for (stage, &(target, keep)) in SCREEN_STAGES.iter().enumerate() {
+            let mut lowest = f64::INFINITY;
+            for &i in &alive {
+                if advance(&mut all[i], &mut costs, target) {
+                    exact = Some(i);
+                    break 'stages;
+                }
+                // The lowest cost so far goes through every stage at once, so that an exact
+                // fit (noise-free data) ends the screening as early as with one stage.
+                if stage == 0 && costs[i] < lowest {
+                    lowest = costs[i];
+                    if advance(&mut all[i], &mut costs, last) {
+                        exact = Some(i);
+                        break 'stages;
+                    }
+                }
             }
-            let cost = if cost.is_nan() { f64::INFINITY } else { cost };
-            all.push(Screened {
-                index: i,
-                start: *start,
-                solver,
-            });
-            scored.push((cost, i));
+            alive.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
+            alive.truncate(keep);
         }
-        scored.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        *iterations += all
+            .iter()
+            .filter_map(|s| s.solver.as_ref())
+            .map(PoseSolver::iterations)
+            .sum::<usize>();
         let mut kept = vec![false; all.len()];
-        for &(_, i) in scored.iter().take(SCREEN_KEPT) {
-            kept[i] = true;
+        match exact {
+            Some(i) => kept[i] = true,
+            None => alive.iter().for_each(|&i| kept[i] = true),
         }
         all.into_iter().filter(|s| kept[s.index]).collect()
     }
