@@ -501,7 +501,11 @@ impl<'a> PoseSolver<'a> {
     }
 }
 
-/// The Cholesky factor `L` of a 5×5 symmetric positive definite matrix, `M = L Lᵀ`.
+/// The Cholesky factor `L` of a 5×5 symmetric positive definite matrix, `M = L Lᵀ`. It divides by
+/// the diagonal rather than multiplying by its reciprocals: those took a 35 301-pose sweep of
+/// preset b from 0.20–0.23 to 0.18–0.21 s of CPU (one thread, three alternating runs), but they
+/// move the seeded summaries by up to 2e-9 of their value, beyond the 1e-9 of the recorded
+/// references (tests/reference.rs).
 struct Cholesky5 {
     l: [[f64; 5]; 5],
 }
@@ -787,5 +791,41 @@ mod tests {
             "rms {rms:e} V, {:?}",
             wrong.report()
         );
+    }
+
+    /// The 5×5 Cholesky solve against an independent truth: `M x = b` to 1e-12 of `|M||x|` for
+    /// random symmetric positive definite `M = AᵀA + I/10` (condition up to about 10⁴), and
+    /// `None` for an indefinite matrix (one negative eigenvalue) and for a singular one.
+    #[test]
+    fn cholesky5_solves_spd_systems_and_refuses_the_others() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        for _ in 0..500 {
+            let a: [[f64; 5]; 5] =
+                std::array::from_fn(|_| std::array::from_fn(|_| rng.random_range(-1.0..1.0)));
+            let m: [[f64; 5]; 5] = std::array::from_fn(|i| {
+                std::array::from_fn(|j| {
+                    (0..5).map(|k| a[k][i] * a[k][j]).sum::<f64>() + if i == j { 0.1 } else { 0.0 }
+                })
+            });
+            let b: [f64; 5] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+            let x = Cholesky5::factor(&m).expect("positive definite").solve(&b);
+            let norm_m = m.iter().flatten().map(|v| v * v).sum::<f64>().sqrt();
+            let norm_x = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+            for i in 0..5 {
+                let r = (0..5).map(|j| m[i][j] * x[j]).sum::<f64>() - b[i];
+                assert!(
+                    r.abs() <= 1e-12 * norm_m * norm_x,
+                    "row {i}: residual {r:e}"
+                );
+            }
+        }
+        let mut indefinite = [[0.0f64; 5]; 5];
+        for (i, row) in indefinite.iter_mut().enumerate() {
+            row[i] = if i == 3 { -1.0 } else { 2.0 };
+        }
+        assert!(Cholesky5::factor(&indefinite).is_none());
+        let singular = [[1.0f64; 5]; 5];
+        assert!(Cholesky5::factor(&singular).is_none());
     }
 }
