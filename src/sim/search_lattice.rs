@@ -236,26 +236,29 @@ impl PreparedLattice {
             let m = if b < a { b } else { a };
             if c < m { c } else { m }
         };
-        let mut along_a = vec![f64::INFINITY; len];
-        for (((m, &l), &c), &r) in along_a[1..len - 1]
-            .iter_mut()
-            .zip(&padded[..len - 2])
-            .zip(&padded[1..len - 1])
-            .zip(&padded[2..])
-        {
-            *m = min3(l, c, r);
-        }
-        let mut along_b = vec![f64::INFINITY; len];
+        // Each pass writes its array once (its ends +∞), without a first pass that fills it.
+        let mut along_a = Vec::with_capacity(len);
+        along_a.push(f64::INFINITY);
+        along_a.extend(
+            padded[..len - 2]
+                .iter()
+                .zip(&padded[1..len - 1])
+                .zip(&padded[2..])
+                .map(|((&l, &c), &r)| min3(l, c, r)),
+        );
+        along_a.push(f64::INFINITY);
+        let mut along_b = Vec::with_capacity(len);
+        along_b.resize(s1.min(len), f64::INFINITY);
         if len > 2 * s1 {
-            for (((m, &l), &c), &r) in along_b[s1..len - s1]
-                .iter_mut()
-                .zip(&along_a[..len - 2 * s1])
-                .zip(&along_a[s1..len - s1])
-                .zip(&along_a[2 * s1..])
-            {
-                *m = min3(l, c, r);
-            }
+            along_b.extend(
+                along_a[..len - 2 * s1]
+                    .iter()
+                    .zip(&along_a[s1..len - s1])
+                    .zip(&along_a[2 * s1..])
+                    .map(|((&l, &c), &r)| min3(l, c, r)),
+            );
         }
+        along_b.resize(len, f64::INFINITY);
         for (s, &kp) in self.padding.cell.iter().enumerate() {
             let kp = kp as usize;
             let ck = padded[kp];
