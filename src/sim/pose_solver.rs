@@ -604,28 +604,17 @@ pub fn solve_with_retries(
     options: SolverOptions,
 ) -> Result<SolveReport> {
     let first = PoseSolver::new(model, measured, initial, options).ok();
-    solve_with_retries_from(model, measured, initial, first, options)
-}
-
-/// [`solve_with_retries`] with the solve from `initial` already started: `first` is
-/// `PoseSolver::new(model, measured, initial, options)`, `None` where that failed, possibly
-/// stepped some iterations already (the global search's screening); it is run to its end and
-/// the retries follow as in [`solve_with_retries`], so that the report is the same as if it had
-/// started there. Its iterations count in the report from its start.
-pub fn solve_with_retries_from<'a>(
-    model: &'a ForwardModel,
-    measured: &'a [f64],
-    initial: &Pose,
-    first: Option<PoseSolver<'a>>,
-    options: SolverOptions,
-) -> Result<SolveReport> {
     solve_with_retries_watched(model, measured, initial, first, options, |_| None)
 }
 
-/// [`solve_with_retries_from`] with a watch on every start's solve: `watch` sees the solver after
-/// each of its iterations (and after it has finished), and where it returns a report, that
-/// start's solve is abandoned and ends with that report (its iterations counted): the global
-/// search abandons a solve that has come into the basin of a minimum it already knows.
+/// [`solve_with_retries`] with the solve from `initial` already started and a watch on every
+/// start's solve. `first` is `PoseSolver::new(model, measured, initial, options)`, `None` where
+/// that failed, possibly stepped some iterations already (the global search's screening): it is
+/// run to its end and the retries follow, its iterations counted from its start. `watch` sees
+/// the solver after each of its iterations (and after it has finished), and where it returns a
+/// report, that start's solve is abandoned and ends with that report (its iterations counted):
+/// the global search abandons a solve that has come into the basin of a minimum it already
+/// knows. With `|_| None` and a fresh `first`, this is [`solve_with_retries`].
 pub fn solve_with_retries_watched<'a>(
     model: &'a ForwardModel,
     measured: &'a [f64],
