@@ -9,7 +9,7 @@
 //! Lost samples (dropouts, failed solves) are not sent. A 5-DOF sensor is sent with the shortest
 //! rotation from z to its axis; a 6-DOF sensor with its solved rotation. The loop looks at its stop
 //! flag, and accepts new clients, at least every 20 ms. It sleeps until shortly before each
-//! deadline and spins the rest ([`wait_until`]), so that messages leave on time, and asks for
+//! deadline and spins the rest (`wait_until`), so that messages leave on time, and asks for
 //! real-time scheduling first ([`super::realtime`], where the system grants it).
 
 use super::client_queue::Frame;

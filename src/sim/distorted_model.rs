@@ -8,7 +8,7 @@
 //!   symmetric about its axis (the dipole, a loop, a solenoid: its turns are symmetric about
 //!   its centre plane) is the same coil at the
 //!   mirrored centre with axis `M n_i` (conductor) or `−M n_i` (ferromagnetic),
-//!   [`PlaneDistorter::image_moment`]; the images of a layout form an image layout with its own
+//!   [`PlaneDistorter::image_moment`](super::distorter::PlaneDistorter::image_moment); the images of a layout form an image layout with its own
 //!   forward model, so they use the coil's field model unchanged. A spiral's image is its track
 //!   mirrored point by point with the current reversed (conductor) or kept (ferromagnetic),
 //!   [`CoilField::mirrored`]: a spiral of the other winding sense. Plane images are real (in phase);

@@ -14,7 +14,7 @@
 /// The common cases are laid out straight from Ryū's text, whose form is known: without an
 /// exponent (`1e-5 ≤ |v| < 1e16`) it is `Display`'s already but for a trailing `.0`; with one,
 /// `d[.ddd]e[-]x` has its digits in one piece. Only a value that can be an exact tie
-/// ([`may_be_tie`]) goes the general way, which re-reads the digits ([`push_f64_general`]).
+/// (`may_be_tie`) goes the general way, which re-reads the digits (`push_f64_general`).
 #[inline]
 pub fn push_f64(out: &mut Vec<u8>, v: f64) {
     if !v.is_finite() || may_be_tie(v) {

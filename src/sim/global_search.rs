@@ -15,8 +15,9 @@
 //! The candidates are the best local minima of each lattice (no lower point among the 26
 //! neighbours), with a quota per lattice so that the many minima of a near-field lattice do not
 //! crowd out the far field. Every candidate first runs three Levenberg–Marquardt iterations from
-//! its lattice point, the 20 lowest costs then run three more ([`SCREEN_STAGES`]), and only the
-//! [`SCREEN_KEPT`] with the lowest cost after them are refined in full, with the retries of docs/MODEL.md ([`solve_with_retries`]; the φ-shifted
+//! its lattice point, the 20 lowest costs then run three more (`SCREEN_STAGES`), and only the
+//! `SCREEN_KEPT` with the lowest cost after them are refined in full, with the retries of
+//! docs/MODEL.md ([`solve_with_retries`]; the φ-shifted
 //! and reversed-axis starts matter here, since the grid's linear axis can lie in the wrong basin),
 //! at most [`SEARCH_ITERATIONS`] iterations per start; when none of those converges in the
 //! half-space, the candidates passed over are refined too. The search stops early only on an
@@ -44,7 +45,7 @@
 //! iterations, 28 % the lattice scan (about 2·10⁴ points of 8 channels, bound by memory), 16 %
 //! the local minima. Then (measured the same way on an AMD EPYC VM, 2026-12-17, three
 //! alternating runs): with the minima by a block minimum, the refinement's solves abandoned in
-//! the basin of a minimum found already ([`PreparedSearch::watch_known`]) and the screening in
+//! the basin of a minimum found already (`PreparedSearch::watch_known`) and the screening in
 //! two stages, b at −100 dBW 0.73 → 0.60–0.61 s for the 726 poses (352 → 248 iterations a pose),
 //! g 2.14–2.17 → 1.91–1.95 s (1357 → 1101), noise-free b 0.26–0.32 s before and after; over the
 //! 8 × 726 poses at −100 dBW the answers are those before to 5e-5 mm (preset a, pose 690; the

@@ -200,7 +200,7 @@ impl PreparedLattice {
     /// +∞ is never a minimum.
     ///
     /// The costs are first laid out by lattice index in an array padded by one cell on every
-    /// side ([`Padding`]), so that every point tests its 26 neighbours at fixed offsets, without
+    /// side (`Padding`), so that every point tests its 26 neighbours at fixed offsets, without
     /// bounds checks: a neighbour without a point or an axis holds +∞ (never lower), so does a
     /// cell outside the lattice, and along a wrapping azimuth the padding holds the opposite
     /// end's cost. Only the points that no neighbour undercuts are tested one neighbour at a time

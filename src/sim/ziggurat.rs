@@ -105,7 +105,7 @@ impl Ziggurat {
     /// Fills `out` with independent standard normal variates from `rng`: one bulk fill of
     /// `out.len()` words into `words` (a reused buffer), then the slow paths' words one at a time.
     /// On x86-64 CPUs with AVX2 the fast path runs four words at a time with the same operations
-    /// as [`Self::variate`], so the same variates (`the_avx2_fill_equals_the_plain_fill_to_the_bit`).
+    /// as `Ziggurat::variate`, so the same variates (`the_avx2_fill_equals_the_plain_fill_to_the_bit`).
     pub fn fill<R: RngCore + ?Sized>(&self, rng: &mut R, words: &mut Vec<u64>, out: &mut [f64]) {
         // Every word is overwritten: a buffer of the same length is reused as it is.
         words.resize(out.len(), 0);
