@@ -817,4 +817,40 @@ mod tests {
         let singular = [[1.0f64; 5]; 5];
         assert!(Cholesky5::factor(&singular).is_none());
     }
+
+    /// The watch of [`solve_with_retries_watched`] ends a start where it says so: a watch that
+    /// hands back a converged report after the first iteration ends the whole solve with that
+    /// report and one iteration counted; a watch that never answers gives the solve of
+    /// [`solve_with_retries`] to the bit.
+    #[test]
+    fn a_watched_start_ends_with_the_report_its_watch_hands_back() {
+        let forward = ForwardModel::new(&preset("b").unwrap()).unwrap();
+        let truth = Pose::new(DVec3::new(-0.05, 0.04, 0.25), 1.1, 0.7);
+        let measured = forward.voltages_vec(&truth).unwrap();
+        let start = Pose::new(truth.position + DVec3::new(0.004, 0.0, -0.003), 1.15, 0.66);
+        let options = SolverOptions::default();
+        let plain = solve_with_retries(&forward, &measured, &start, options).unwrap();
+        let first = PoseSolver::new(&forward, &measured, &start, options).ok();
+        let unwatched =
+            solve_with_retries_watched(&forward, &measured, &start, first, options, |_| None)
+                .unwrap();
+        assert_eq!(plain.pose.position, unwatched.pose.position);
+        assert_eq!(plain.iterations, unwatched.iterations);
+        assert!(plain.iterations > 1, "{plain:?}");
+        let known = SolveReport {
+            pose: truth,
+            residual_v: 0.0,
+            iterations: 99,
+            converged: true,
+            starts: 1,
+        };
+        let first = PoseSolver::new(&forward, &measured, &start, options).ok();
+        let watched =
+            solve_with_retries_watched(&forward, &measured, &start, first, options, |_| {
+                Some(known)
+            })
+            .unwrap();
+        assert_eq!(watched.pose.position, truth.position);
+        assert_eq!((watched.iterations, watched.converged), (1, true));
+    }
 }
