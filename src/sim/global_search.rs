@@ -394,7 +394,9 @@ impl<'a> PreparedSearch<'a> {
                     break 'stages;
                 }
                 // The lowest cost so far goes through every stage at once, so that an exact
-                // fit (noise-free data) ends the screening as early as with one stage.
+                // fit (noise-free data) ends the screening as early as with one stage. Its cost
+                // then ranks in this stage after its later iterations, ahead of the others'
+                // (checked on the 8 × 726 paper poses: the same kept candidates).
                 if stage == 0 && costs[i] < lowest {
                     lowest = costs[i];
                     if advance(&mut all[i], &mut costs, last) {
