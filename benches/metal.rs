@@ -195,8 +195,55 @@ fn normals(c: &mut Criterion) {
             black_box(&out);
         })
     });
+    g.bench_function("ziggurat_xoshiro_lanes", |b| {
+        use emtsim::sim::xoshiro_lanes::XoshiroLanes;
+        words.resize(out.len(), 0);
+        b.iter(|| {
+            XoshiroLanes::from_rng(&mut rng).fill(&mut words);
+            Ziggurat::tables().fill_from_words(&mut rng, &words, &mut out);
+            black_box(&out);
+        })
+    });
     g.finish();
 }
 
-criterion_group!(benches, forward, map_two_distorters, chain, normals);
+/// The 5000 words of a window's normals: from the pose's ChaCha8 stream in one bulk fill, from
+/// rand's `SmallRng` (xoshiro256++ one word at a time) seeded from it, and from eight xoshiro256++
+/// lanes seeded from it (src/sim/xoshiro_lanes.rs, what the chain uses).
+fn window_words(c: &mut Criterion) {
+    use emtsim::sim::xoshiro_lanes::XoshiroLanes;
+    use rand::{Rng, SeedableRng, rngs::SmallRng};
+    let mut g = c.benchmark_group("window_words_5000");
+    let mut words = vec![0u64; 5000];
+    let mut rng = NoiseModel::stream(1, 2);
+    g.bench_function("chacha8", |b| {
+        b.iter(|| {
+            rng.fill(&mut words[..]);
+            black_box(&words);
+        })
+    });
+    g.bench_function("small_rng", |b| {
+        b.iter(|| {
+            let mut small = SmallRng::from_rng(&mut rng);
+            small.fill(&mut words[..]);
+            black_box(&words);
+        })
+    });
+    g.bench_function("xoshiro_lanes", |b| {
+        b.iter(|| {
+            XoshiroLanes::from_rng(&mut rng).fill(&mut words);
+            black_box(&words);
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    forward,
+    map_two_distorters,
+    chain,
+    normals,
+    window_words
+);
 criterion_main!(benches);

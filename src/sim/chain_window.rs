@@ -66,6 +66,9 @@ pub(super) struct WindowTables {
     local: Vec<f64>,
     /// Per block b and frequency f, at `[2(b F + f)]`: `cos, sin` of `2π f_f (b · BLOCK)/f_s`.
     anchors: Vec<f64>,
+    /// The tables by periods when the fitted columns repeat within half the window
+    /// (chain_window_periodic.rs); the window then takes that path.
+    periodic: Option<Box<PeriodicTables>>,
 }
 
 /// Scratch buffers of one window.
@@ -79,12 +82,37 @@ pub(super) struct WindowScratch {
     block: Vec<f64>,
     /// One block's projections (2K).
     local_proj: Vec<f64>,
+    /// The periodic path's fitted signal over one period (chain_window_periodic.rs).
+    fit_signal: Vec<f64>,
+    /// The periodic path's mains signal over its period.
+    mains_signal: Vec<f64>,
+    /// The periodic path's samples folded onto one period.
+    folded: Vec<f64>,
 }
 
 impl WindowTables {
     /// The tables for the fitted frequencies `fitted` (Hz) and, if `mains_hz`, the mains
-    /// harmonics `h · mains_hz`, h = 1, 2, 3, at `sample_rate_hz` over `n` samples.
+    /// harmonics `h · mains_hz`, h = 1, 2, 3, at `sample_rate_hz` over `n` samples: by periods
+    /// when the fitted frequencies repeat within half the window, else by blocks.
     pub(super) fn new(
+        fitted: &[f64],
+        mains_hz: Option<f64>,
+        sample_rate_hz: f64,
+        n: usize,
+    ) -> Self {
+        let mut t = Self::blocks(fitted, mains_hz, sample_rate_hz, n);
+        t.periodic = PeriodicTables::new(fitted, mains_hz, sample_rate_hz, n).map(Box::new);
+        t
+    }
+
+    /// The samples of one period when the window takes the periodic path (`None`: by blocks).
+    #[cfg(test)]
+    fn period(&self) -> Option<usize> {
+        self.periodic.as_ref().map(|p| p.fit.n)
+    }
+
+    /// [`Self::new`] by blocks only, whatever the frequencies.
+    pub(super) fn blocks(
         fitted: &[f64],
         mains_hz: Option<f64>,
         sample_rate_hz: f64,
@@ -119,6 +147,58 @@ impl WindowTables {
             harmonics,
             local,
             anchors,
+            periodic: None,
+        }
+    }
+
+    /// The noise-free signal `Σ_c w_c A_jc` of this table's columns (no mains harmonics) over
+    /// its n samples, block by block, into `out` (n padded to [`CHUNK`]; the padding holds the
+    /// columns' continuation).
+    #[inline(always)]
+    fn synthesise_all<K: BlockKernels>(
+        &self,
+        kernels: K,
+        w: &[f64],
+        rotated: &mut Vec<f64>,
+        out: &mut [f64],
+    ) {
+        const ZEROS: [f64; BLOCK] = [0.0; BLOCK];
+        debug_assert_eq!(self.harmonics, 0);
+        rotated.resize(2 * self.bins, 0.0);
+        for (b, anchors) in self.anchors.chunks_exact(2 * self.bins).enumerate() {
+            let start = b * BLOCK;
+            let padded = (self.n - start).min(BLOCK).next_multiple_of(CHUNK);
+            rotate(w, anchors, rotated);
+            // σ = 0: the kernel's `σ z + s` is s itself.
+            kernels.synthesise(
+                self,
+                rotated,
+                0.0,
+                &ZEROS[..padded],
+                &mut out[start..start + padded],
+            );
+        }
+    }
+
+    /// The projections `proj = Aᵀ x` of `x` (n samples padded with zeros to [`CHUNK`]) on this
+    /// table's columns, block by block.
+    #[inline(always)]
+    fn project_all<K: BlockKernels>(
+        &self,
+        kernels: K,
+        x: &[f64],
+        local: &mut Vec<f64>,
+        proj: &mut [f64],
+    ) {
+        let m = 2 * self.bins;
+        debug_assert_eq!(self.harmonics, 0);
+        local.resize(m, 0.0);
+        proj.fill(0.0);
+        for (b, anchors) in self.anchors.chunks_exact(m).enumerate() {
+            let start = b * BLOCK;
+            let padded = (self.n - start).min(BLOCK).next_multiple_of(CHUNK);
+            kernels.project(self, &x[start..start + padded], local);
+            accumulate_block(proj, local, anchors);
         }
     }
 
@@ -197,6 +277,9 @@ impl WindowTables {
         sc: &mut WindowScratch,
         proj: &mut [f64],
     ) -> f64 {
+        if let Some(p) = &self.periodic {
+            return p.window_body(kernels, coef, mains, sigma, step, sc, proj);
+        }
         let m = 2 * self.bins;
         let freqs = self.bins + self.harmonics;
         let cols = 2 * freqs;
@@ -210,13 +293,7 @@ impl WindowTables {
         sc.local_proj.resize(m, 0.0);
         proj.fill(0.0);
         let mut peak = [0.0f64; LANES];
-        // A step that is a power of two (a range of 2^e V, as ±2 V) has an exact reciprocal, and
-        // `v · (1/step)` is then `v / step` to the bit (both are v scaled by a power of two,
-        // rounded once): a multiplication instead of a division per sample (speed).
-        let exact_inverse = step.map(|s| (s, 1.0 / s)).and_then(|(s, inv)| {
-            let power_of_two = s.is_normal() && s.to_bits() & ((1u64 << 52) - 1) == 0;
-            (power_of_two && inv.is_normal()).then_some(inv)
-        });
+        let exact_inverse = step.and_then(exact_inverse);
         for (b, anchors) in self.anchors.chunks_exact(cols).enumerate() {
             let start = b * BLOCK;
             let len = (self.n - start).min(BLOCK);
@@ -253,18 +330,38 @@ impl WindowTables {
                 }
             }
             kernels.project(self, block, &mut sc.local_proj);
-            for ((p, l), a) in proj
-                .chunks_exact_mut(2)
-                .zip(sc.local_proj.chunks_exact(2))
-                .zip(anchors.chunks_exact(2))
-            {
-                p[0] += a[0] * l[0] - a[1] * l[1];
-                p[1] += a[1] * l[0] + a[0] * l[1];
-            }
+            accumulate_block(proj, &sc.local_proj, &anchors[..m]);
         }
         peak.iter().fold(0.0f64, |a, &p| a.max(p))
     }
 }
+
+/// A step that is a power of two (a range of 2^e V, as ±2 V) has an exact reciprocal, and
+/// `v · (1/step)` is then `v / step` to the bit (both are v scaled by a power of two, rounded
+/// once): a multiplication instead of a division per sample (speed). `None` for other steps.
+fn exact_inverse(step: f64) -> Option<f64> {
+    let inverse = 1.0 / step;
+    let power_of_two = step.is_normal() && step.to_bits() & ((1u64 << 52) - 1) == 0;
+    (power_of_two && inverse.is_normal()).then_some(inverse)
+}
+
+/// Adds one block's projections `local` (pairs `P_c, P_s`), turned from the block's start to
+/// the window's by its anchors (pairs `c_A, s_A`), to `proj` (module documentation).
+#[inline(always)]
+fn accumulate_block(proj: &mut [f64], local: &[f64], anchors: &[f64]) {
+    for ((p, l), a) in proj
+        .chunks_exact_mut(2)
+        .zip(local.chunks_exact(2))
+        .zip(anchors.chunks_exact(2))
+    {
+        p[0] += a[0] * l[0] - a[1] * l[1];
+        p[1] += a[1] * l[0] + a[0] * l[1];
+    }
+}
+
+#[path = "chain_window_periodic.rs"]
+mod periodic;
+use periodic::{PeriodicTables, Quantiser, Run};
 
 /// The two inner loops of a block, once in plain code ([`Plain`]) and once in AVX2 and FMA
 /// intrinsics (`avx2::Kernels`): the same fused multiply–adds in the same order, so the same bits.
@@ -287,6 +384,14 @@ trait BlockKernels: Copy {
     /// (`block` a multiple of [`CHUNK`] samples): per column [`LANES`] partial sums (sample j
     /// into lane j mod LANES, in sample order), then added in the order of the lanes.
     fn project(self, t: &WindowTables, block: &[f64], out: &mut [f64]);
+
+    /// The periodic path's samples of one run (chain_window_periodic.rs): each
+    /// `q(σ z + s (+ m))` added to `folded`, its magnitude before `q` to `peak` (sample i of a
+    /// whole step of [`LANES`] into lane i, the samples of a last partial step into lane 0).
+    #[inline(always)]
+    fn fold(self, run: &Run, q: Quantiser, folded: &mut [f64], peak: &mut [f64; LANES]) {
+        run.fold(q, folded, peak);
+    }
 }
 
 /// The plain loops, vectorised by the compiler where it can.
@@ -366,7 +471,9 @@ mod avx512;
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::super::member_lanes_avx2::{add, splat};
-    use super::{BLOCK, BlockKernels, CHUNK, GROUP, LANES, WindowTables, lanes_sum};
+    use super::{
+        BLOCK, BlockKernels, CHUNK, GROUP, LANES, Quantiser, Run, WindowTables, lanes_sum,
+    };
 
     use std::arch::x86_64::{
         __m256d, _mm256_fmadd_pd, _mm256_loadu_pd, _mm256_setzero_pd, _mm256_storeu_pd,
@@ -404,6 +511,86 @@ mod avx2 {
             // SAFETY: a `Kernels` exists only on a CPU with AVX2.
             unsafe { project(t, block, out) }
         }
+
+        #[inline(always)]
+        fn fold(self, run: &Run, q: Quantiser, folded: &mut [f64], peak: &mut [f64; LANES]) {
+            // SAFETY: a `Kernels` exists only on a CPU with AVX2 and FMA.
+            unsafe { fold(run, q, folded, peak) }
+        }
+    }
+
+    /// [`BlockKernels::fold`] eight samples a step in two registers, each operation of the plain
+    /// `Run::fold` as one instruction (`f64::max` as `vmaxpd`: the same for values that are not
+    /// NaN), so the same bits; the samples of a last partial step by the plain code. The
+    /// compiler's own vectorisation of the plain loop reloaded its constants every step.
+    #[target_feature(enable = "avx2,fma")]
+    fn fold(run: &Run, q: Quantiser, folded: &mut [f64], peak: &mut [f64; LANES]) {
+        match q {
+            Quantiser::None => fold_with::<0>(run, 1.0, 1.0, folded, peak),
+            Quantiser::Inverse { step, inverse } => {
+                fold_with::<1>(run, step, inverse, folded, peak)
+            }
+            Quantiser::Divide { step } => fold_with::<2>(run, step, 1.0, folded, peak),
+        }
+        let whole = folded.len() - folded.len() % LANES;
+        let rest = Run {
+            fit: &run.fit[whole..],
+            mains: run.mains.map(|m| &m[whole..]),
+            z: &run.z[whole..],
+            sigma: run.sigma,
+        };
+        let mut rest_peak = [0.0; LANES];
+        rest.fold(q, &mut folded[whole..], &mut rest_peak);
+        peak[0] = peak[0].max(rest_peak[0]);
+    }
+
+    /// The whole steps of [`fold`] with the quantiser `Q`: 0 none, 1 `· inverse`, 2 `/ step`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn fold_with<const Q: u8>(
+        run: &Run,
+        step: f64,
+        inverse: f64,
+        folded: &mut [f64],
+        peak: &mut [f64; LANES],
+    ) {
+        use std::arch::x86_64::{
+            _CMP_EQ_OQ, _MM_FROUND_NO_EXC, _MM_FROUND_TO_NEAREST_INT, _mm256_and_pd,
+            _mm256_andnot_pd, _mm256_cmp_pd, _mm256_div_pd, _mm256_max_pd, _mm256_mul_pd,
+            _mm256_or_pd, _mm256_round_pd, _mm256_sub_pd,
+        };
+        let (sigma, step_v, inverse_v) = (splat(run.sigma), splat(step), splat(inverse));
+        let (sign, half_down, one) = (splat(-0.0), splat(-0.5), splat(1.0));
+        // `round_half_away` (measurement_chain.rs) on a register: |y| rounded to the nearest
+        // integer, halves to even (exact, and |y| itself from 2⁵² on); a half rounded down to
+        // even moved up; the sign of y put back.
+        let round_half_away = |y: __m256d| {
+            let a = _mm256_andnot_pd(sign, y);
+            let r = _mm256_round_pd::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(a);
+            let halves = _mm256_cmp_pd::<_CMP_EQ_OQ>(_mm256_sub_pd(r, a), half_down);
+            let r = add(r, _mm256_and_pd(halves, one));
+            _mm256_or_pd(r, _mm256_and_pd(sign, y))
+        };
+        let mut pk = [load(peak, 0), load(peak, 4)];
+        let whole = folded.len() - folded.len() % LANES;
+        for at in (0..whole).step_by(LANES) {
+            for (h, pk) in pk.iter_mut().enumerate() {
+                let i = at + 4 * h;
+                let mut v = fmadd(sigma, load(run.z, i), load(run.fit, i));
+                if let Some(m) = run.mains {
+                    v = add(v, load(m, i));
+                }
+                *pk = _mm256_max_pd(*pk, _mm256_andnot_pd(sign, v));
+                let x = match Q {
+                    0 => v,
+                    1 => _mm256_mul_pd(round_half_away(_mm256_mul_pd(v, inverse_v)), step_v),
+                    _ => _mm256_mul_pd(round_half_away(_mm256_div_pd(v, step_v)), step_v),
+                };
+                store(folded, i, add(load(folded, i), x));
+            }
+        }
+        store(peak, 0, pk[0]);
+        store(peak, 4, pk[1]);
     }
 
     /// Four f64 from `v[at..at + 4]`.
@@ -544,14 +731,24 @@ mod tests {
 
     /// Frequencies with integer and non-integer cycles, a window that is not a whole number of
     /// blocks, and mains: the cases the block decomposition could get wrong.
-    fn tables() -> (WindowTables, Vec<f64>, [f64; 6], Vec<Vec<f64>>) {
+    /// Tables, coefficients, mains weights and the exact rows of a test window.
+    type Case = (WindowTables, Vec<f64>, [f64; 6], Vec<Vec<f64>>);
+
+    fn tables() -> Case {
+        let t = tables_for(&[1000.0, 1100.0, 1234.5, 2000.0, 7_777.7], 50.3);
+        assert_eq!(t.0.period(), None);
+        t
+    }
+
+    /// Tables of `fitted` (five frequencies) and mains at `mains_hz` over 1037 samples at 50 kHz,
+    /// coefficients, mains weights and the exact `sin_cos` rows of every sample (the fitted
+    /// columns, then the mains').
+    fn tables_for(fitted: &[f64], mains_hz: f64) -> Case {
         let (fs, n) = (50_000.0, 1000 + 37);
-        let fitted = [1000.0, 1100.0, 1234.5, 2000.0, 7_777.7];
-        let mains_hz = 50.3;
-        let t = WindowTables::new(&fitted, Some(mains_hz), fs, n);
+        assert_eq!(fitted.len(), 5);
+        let t = WindowTables::new(fitted, Some(mains_hz), fs, n);
         let coef: Vec<f64> = (0..10).map(|i| 0.01 * (i as f64 - 4.3)).collect();
         let mains = [1e-3, -2e-3, 5e-4, 7e-4, -3e-4, 1e-4];
-        // The exact tables, one row per sample: the fitted columns, then the mains'.
         let freqs: Vec<f64> = fitted
             .iter()
             .copied()
@@ -569,6 +766,37 @@ mod tests {
             })
             .collect();
         (t, coef, mains, rows)
+    }
+
+    /// Fitted frequencies that repeat together every 500 samples at 50 kHz (periods 50, 500,
+    /// 25, 100 and 10), within half of the 1037-sample window: the periodic path.
+    const PERIODIC_FITTED: [f64; 5] = [1000.0, 1100.0, 2000.0, 3500.0, 5000.0];
+
+    /// Periodic fitted columns with mains that repeat too (100 Hz: every 500 samples) and with
+    /// mains that do not (50.3 Hz).
+    fn periodic_tables() -> [Case; 2] {
+        [100.0, 50.3].map(|mains_hz| {
+            let t = tables_for(&PERIODIC_FITTED, mains_hz);
+            assert_eq!(t.0.period(), Some(500));
+            let pm =
+                t.0.periodic
+                    .as_ref()
+                    .and_then(|p| p.mains.as_ref())
+                    .map(|m| m.n);
+            assert_eq!(pm, Some(if mains_hz == 100.0 { 500 } else { 1037 }));
+            t
+        })
+    }
+
+    /// Standard-normal-like values (a fixed sequence, not random: the tests compare paths).
+    fn pseudo_normals(n: usize) -> Vec<f64> {
+        let mut x = 0.3_f64;
+        (0..n)
+            .map(|_| {
+                x = (x * 3.7 + 0.61).fract();
+                (x - 0.5) * 4.0
+            })
+            .collect()
     }
 
     /// The block tables' signal (rotated coefficients times one block's table) equals the
@@ -606,21 +834,35 @@ mod tests {
     #[test]
     fn a_noise_free_window_projects_like_the_exact_sin_cos_tables() {
         let (t, coef, mains, rows) = tables();
+        assert_projects_like_exact_tables(&t, &coef, &mains, &rows);
+    }
+
+    /// The same for the periodic path, with mains that repeat and mains that do not: the
+    /// folding and the period's tables are exact to rounding.
+    #[test]
+    fn a_noise_free_periodic_window_projects_like_the_exact_sin_cos_tables() {
+        for (t, coef, mains, rows) in periodic_tables() {
+            assert_projects_like_exact_tables(&t, &coef, &mains, &rows);
+        }
+    }
+
+    fn assert_projects_like_exact_tables(
+        t: &WindowTables,
+        coef: &[f64],
+        mains: &[f64; 6],
+        rows: &[Vec<f64>],
+    ) {
         let mut sc = WindowScratch {
             normals: vec![0.0; rows.len()],
             ..Default::default()
         };
         let mut proj = vec![0.0; 10];
-        let peak = t.window(&coef, Some(&mains), 0.0, None, &mut sc, &mut proj);
+        let peak = t.window(coef, Some(mains), 0.0, None, &mut sc, &mut proj);
         let mut exact = [0.0; 10];
         let mut exact_peak = 0.0f64;
-        for row in &rows {
-            let x: f64 = row[..10].iter().zip(&coef).map(|(a, c)| a * c).sum::<f64>()
-                + row[10..]
-                    .iter()
-                    .zip(&mains)
-                    .map(|(a, c)| a * c)
-                    .sum::<f64>();
+        for row in rows {
+            let x: f64 = row[..10].iter().zip(coef).map(|(a, c)| a * c).sum::<f64>()
+                + row[10..].iter().zip(mains).map(|(a, c)| a * c).sum::<f64>();
             exact_peak = exact_peak.max(x.abs());
             for (e, a) in exact.iter_mut().zip(&row[..10]) {
                 *e += a * x;
@@ -631,6 +873,40 @@ mod tests {
             assert!((p - e).abs() <= 1e-12 * largest, "{p} vs {e}");
         }
         assert!((peak - exact_peak).abs() <= 1e-12 * exact_peak);
+    }
+
+    /// With noise and a coarse ADC (step 1 mV, the signal's scale tens of mV) the periodic path
+    /// gives the window of blocks: the same quantised samples (a sample whose value before the
+    /// ADC differs in its last bits between the paths could round the other way, one chance in
+    /// about 10¹¹ a sample), so the projections agree to 1e-12 of the largest and the peaks to
+    /// 1e-12; without an ADC likewise. The block path's own accuracy is checked above.
+    #[test]
+    fn the_periodic_window_equals_the_window_of_blocks() {
+        for (mains_hz, (t, coef, mains, rows)) in [100.0, 50.3].into_iter().zip(periodic_tables()) {
+            let blocks =
+                WindowTables::blocks(&PERIODIC_FITTED, Some(mains_hz), 50_000.0, rows.len());
+            let normals = pseudo_normals(rows.len());
+            for step in [Some(1e-3), Some(2f64.powi(-10)), None] {
+                let run = |t: &WindowTables| {
+                    let mut sc = WindowScratch {
+                        normals: normals.clone(),
+                        ..Default::default()
+                    };
+                    let mut p = vec![0.0; 10];
+                    let peak = t.window(&coef, Some(&mains), 2e-3, step, &mut sc, &mut p);
+                    (peak, p)
+                };
+                let ((k0, p0), (k1, p1)) = (run(&blocks), run(&t));
+                let largest = p0.iter().fold(0.0f64, |a, e| a.max(e.abs()));
+                assert!((k0 - k1).abs() <= 1e-12 * k0, "peak {k0} vs {k1}");
+                for (a, b) in p0.iter().zip(&p1) {
+                    assert!(
+                        (a - b).abs() <= 1e-12 * largest,
+                        "{a} vs {b}, step {step:?}"
+                    );
+                }
+            }
+        }
     }
 
     /// A power-of-two ADC step's reciprocal divides to the bit (the window's multiplication
@@ -653,12 +929,10 @@ mod tests {
         }
     }
 
-    /// The AVX2 build and the baseline build of one window, with noise, mains and an ADC, give
-    /// the same bits.
     /// A window with noise and mains by the plain kernels and by `simd` (a window function of the
     /// same tables and arguments), compared to the bit: its peak and projections, with a coarse
     /// ADC and without one (where the quantiser would hide a difference in the samples' last
-    /// bits, the unquantised projections show it).
+    /// bits, the unquantised projections show it); by blocks and by periods.
     fn assert_same_bits_as_plain(
         simd: impl Fn(
             &WindowTables,
@@ -669,32 +943,28 @@ mod tests {
             &mut [f64],
         ) -> f64,
     ) {
-        let (t, coef, mains, rows) = tables();
-        let mut x = 0.3_f64;
-        let sc = WindowScratch {
-            normals: (0..rows.len())
-                .map(|_| {
-                    x = (x * 3.7 + 0.61).fract();
-                    (x - 0.5) * 4.0
-                })
-                .collect(),
-            ..Default::default()
-        };
-        for step in [Some(1e-3), None] {
-            let (mut p0, mut p1) = (vec![0.0; 10], vec![0.0; 10]);
-            let k0 = t.window_body(
-                Plain,
-                &coef,
-                Some(&mains),
-                1e-3,
-                step,
-                &mut sc.clone(),
-                &mut p0,
-            );
-            let k1 = simd(&t, &coef, &mains, step, &mut sc.clone(), &mut p1);
-            assert_eq!(k0.to_bits(), k1.to_bits(), "peak, step {step:?}");
-            for (a, b) in p0.iter().zip(&p1) {
-                assert_eq!(a.to_bits(), b.to_bits(), "projection, step {step:?}");
+        let [periodic, aperiodic_mains] = periodic_tables();
+        for (t, coef, mains, rows) in [tables(), periodic, aperiodic_mains] {
+            let sc = WindowScratch {
+                normals: pseudo_normals(rows.len()),
+                ..Default::default()
+            };
+            for step in [Some(1e-3), Some(2f64.powi(-10)), None] {
+                let (mut p0, mut p1) = (vec![0.0; 10], vec![0.0; 10]);
+                let k0 = t.window_body(
+                    Plain,
+                    &coef,
+                    Some(&mains),
+                    1e-3,
+                    step,
+                    &mut sc.clone(),
+                    &mut p0,
+                );
+                let k1 = simd(&t, &coef, &mains, step, &mut sc.clone(), &mut p1);
+                assert_eq!(k0.to_bits(), k1.to_bits(), "peak, step {step:?}");
+                for (a, b) in p0.iter().zip(&p1) {
+                    assert_eq!(a.to_bits(), b.to_bits(), "projection, step {step:?}");
+                }
             }
         }
     }
@@ -707,6 +977,61 @@ mod tests {
                 // SAFETY: this CPU has AVX2 and FMA (checked above).
                 unsafe { t.window_avx2(k, coef, Some(mains), 1e-3, step, sc, p) }
             });
+        }
+    }
+
+    /// The AVX2 fold quantises like the plain one at the quantiser's hard cases: halves (away
+    /// from zero, either sign), the largest double below ½, ±0, integers from 2⁵² on, and a
+    /// partial last step; with a power-of-two step (multiplied by its reciprocal) and another
+    /// (divided), each sample's `round_half_away(v / step) · step` to the bit.
+    #[test]
+    fn the_avx2_fold_rounds_the_hard_cases_like_the_plain_fold() {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(k) = avx2::Kernels::new() {
+            let units = [
+                -2.5,
+                -0.5,
+                0.5,
+                1.5,
+                2.5,
+                0.499_999_999_999_999_94,
+                -0.0,
+                0.0,
+                4_503_599_627_370_497.0,
+                -3.0,
+                7.5,
+                -7.5,
+                1e-300,
+                -1e17,
+                0.5000000000000001,
+                3.4999999999999996,
+                -1.5,
+                2.0,
+                11.5,
+            ];
+            for step in [2f64.powi(-10), 0.1] {
+                let fit: Vec<f64> = units.iter().map(|u| u * step).collect();
+                let z = vec![0.0; fit.len()];
+                let run = Run {
+                    fit: &fit,
+                    mains: None,
+                    z: &z,
+                    sigma: 0.0,
+                };
+                let q = Quantiser::new(Some(step));
+                let (mut f0, mut f1) = (vec![0.0; fit.len()], vec![0.0; fit.len()]);
+                let (mut k0, mut k1) = ([0.0; LANES], [0.0; LANES]);
+                Plain.fold(&run, q, &mut f0, &mut k0);
+                k.fold(&run, q, &mut f1, &mut k1);
+                for (i, (a, b)) in f0.iter().zip(&f1).enumerate() {
+                    assert_eq!(a.to_bits(), b.to_bits(), "sample {i}, step {step}");
+                    // The fold adds each sample to a zero: −0 becomes +0.
+                    let v = 0.0f64.mul_add(0.0, fit[i]);
+                    let expected = 0.0 + round_half_away(v / step) * step;
+                    assert_eq!(a.to_bits(), expected.to_bits(), "sample {i}, step {step}");
+                }
+                assert_eq!(k0.map(f64::to_bits), k1.map(f64::to_bits));
+            }
         }
     }
 

@@ -51,6 +51,7 @@
 use super::chain_window::{WindowScratch, WindowTables};
 use super::error::{Result, SimError};
 use super::layout::Layout;
+use super::xoshiro_lanes::XoshiroLanes;
 use super::ziggurat::Ziggurat;
 use nalgebra::DMatrix;
 use rand::Rng;
@@ -542,13 +543,16 @@ impl MeasurementChain {
             sc.coef.push(*u);
             sc.coef.push(-*q);
         }
-        // The white noise, one z a sample in sample order (the ziggurat over the stream's next
-        // words, ziggurat.rs), then the mains weights: the noise stream of the window. The samples are then made, quantised and projected block by
-        // block (chain_window.rs).
+        // The white noise, one z a sample in sample order: the ziggurat (ziggurat.rs) over the
+        // words of eight xoshiro256++ lanes seeded from the stream (xoshiro_lanes.rs), its slow
+        // paths' words from the stream; then the mains weights from the stream. The samples are
+        // then made, quantised and projected (chain_window.rs).
         let normals = &mut sc.window.normals;
-        // Every variate is overwritten (and the padding set by the window).
+        // Every variate and word is overwritten (and the padding set by the window).
         normals.resize(n, 0.0);
-        Ziggurat::tables().fill(rng, &mut sc.words, normals);
+        sc.words.resize(n, 0);
+        XoshiroLanes::from_rng(rng).fill(&mut sc.words);
+        Ziggurat::tables().fill_from_words(rng, &sc.words, normals);
         let w = self.has_mains.then(|| self.mains_weights(rng));
         sc.proj.clear();
         sc.proj.resize(m, 0.0);

@@ -53,6 +53,7 @@ pub mod sphere_polarizability;
 pub mod spiral;
 pub mod test_volume;
 pub mod valid_range;
+pub mod xoshiro_lanes;
 pub mod ziggurat;
 
 pub use accuracy_sweep::{AccuracySweep, PoseResult, SweepResult};

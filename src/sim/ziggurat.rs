@@ -110,6 +110,24 @@ impl Ziggurat {
         // Every word is overwritten: a buffer of the same length is reused as it is.
         words.resize(out.len(), 0);
         rng.fill(&mut words[..]);
+        self.fill_from_words(rng, words, out);
+    }
+
+    /// [`Self::fill`] with the fast path's words given: `out[i]` from `words[i]` (uniform
+    /// 64-bit words, at least `out.len()` of them), the slow paths' words from `rng`.
+    pub fn fill_from_words<R: RngCore + ?Sized>(
+        &self,
+        rng: &mut R,
+        words: &[u64],
+        out: &mut [f64],
+    ) {
+        assert!(
+            words.len() >= out.len(),
+            "{} words for {} variates",
+            words.len(),
+            out.len()
+        );
+        let words = &words[..out.len()];
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: this CPU has AVX2.
