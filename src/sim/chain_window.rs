@@ -1,5 +1,7 @@
 //! The sampled window of the measurement chain ([`super::measurement_chain`]) in blocks of
-//! [`BLOCK`] samples whose cosine and sine tables stay in the L1 cache.
+//! [`BLOCK`] samples whose cosine and sine tables stay in the L1 cache; a window whose fitted
+//! sinusoids repeat within half of it takes the periodic path of chain_window_periodic.rs, which
+//! uses the same block tables and kernels over one period.
 //!
 //! The window's tables `cos ω_f t_n`, `sin ω_f t_n` (t_n = n/f_s, every fitted frequency and mains
 //! harmonic f) would be N × 2F values, 1.5 MB for N = 5000 and 8 coils with mains: read twice a
