@@ -169,6 +169,29 @@ fn chain(c: &mut Criterion) {
             })
         });
     }
+    // The same 16-bit window with the coils in neighbouring bins of the window (1000, 1020, …,
+    // 1140 Hz: 50, 51, … 57 cycles), which repeat together only after the whole window: the
+    // block path (src/sim/chain_window.rs), not the periodic one.
+    for (i, coil) in l.coils.iter_mut().enumerate() {
+        coil.frequency_hz = Some(1000.0 + 20.0 * i as f64);
+    }
+    l.electronics = Some(Electronics {
+        adc_bits: Some(16),
+        adc_range_v: Some(2.0),
+        mains_hz: Some(50.0),
+        mains_amplitude_v: 1e-4,
+        ..base.clone()
+    });
+    let sim = MeasurementSimulator::new(&l, CHAIN_NOISE, 1).unwrap();
+    let mut m = Measured::zeros(8);
+    c.bench_function("chain_5000_adc16_mains_adjacent_bins", |b| {
+        let mut k = 0u64;
+        b.iter(|| {
+            k += 1;
+            sim.measure(black_box(&pose), k, &mut m).unwrap();
+            black_box(&m);
+        })
+    });
 }
 
 /// The chain's 5000 normals a window: the hand-written ziggurat over one bulk fill
