@@ -22,7 +22,8 @@ pub struct Args {
     /// Seed of the noise (one stream per pose).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Output CSV (u1_v,…,uN_v, one row per pose; for a 6-DOF sensor u<c>_<i>_v).
+    /// Output CSV (u1_v,…,uN_v, one row per pose; for a 6-DOF sensor u1_1_v,…,u2_N_v: sensor
+    /// coil, then transmitter).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
     /// Add the quadrature voltages q1_v,…,qN_v after the in-phase ones (non-zero with

@@ -24,7 +24,8 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     pub layout: LayoutSource,
-    /// Measured voltages (u1_v,…, one column per coil; for a 6-DOF sensor u<c>_<i>_v).
+    /// Measured voltages (u1_v,…, one column per coil; for a 6-DOF sensor u1_1_v,…,u2_N_v:
+    /// sensor coil, then transmitter).
     #[arg(long, value_name = "FILE")]
     pub voltages: PathBuf,
     /// Initial poses, one per row of voltages (x_mm,y_mm,z_mm,phi_deg,theta_deg; for a 6-DOF
