@@ -71,6 +71,10 @@ pub(super) struct WindowTables {
     /// The tables by periods when the fitted columns repeat within half the window
     /// (chain_window_periodic.rs); the window then takes that path.
     periodic: Option<Box<PeriodicTables>>,
+    /// On the block path, the mains harmonics as three columns over their period when they
+    /// repeat within half the window (the tables then hold no mains columns): the mains signal
+    /// is made over that period once a window and added to each block's samples.
+    mains_period: Option<Box<WindowTables>>,
 }
 
 /// Scratch buffers of one window.
@@ -102,9 +106,24 @@ impl WindowTables {
         sample_rate_hz: f64,
         n: usize,
     ) -> Self {
-        let mut t = Self::blocks(fitted, mains_hz, sample_rate_hz, n);
-        t.periodic = PeriodicTables::new(fitted, mains_hz, sample_rate_hz, n).map(Box::new);
-        t
+        if let Some(p) = PeriodicTables::new(fitted, mains_hz, sample_rate_hz, n) {
+            let mut t = Self::blocks(fitted, mains_hz, sample_rate_hz, n);
+            t.periodic = Some(Box::new(p));
+            return t;
+        }
+        // Fitted columns that do not repeat, mains that do: the mains over their period, added
+        // to each block's samples, instead of six more columns a sample.
+        let harmonics = mains_hz.map(|fm| [fm, 2.0 * fm, 3.0 * fm]);
+        let mains_period = harmonics
+            .and_then(|h| Some((h, common_period(&h, sample_rate_hz, n / 2)?)))
+            .map(|(h, pm)| Box::new(Self::blocks(&h, None, sample_rate_hz, pm)));
+        match mains_period {
+            Some(m) => Self {
+                mains_period: Some(m),
+                ..Self::blocks(fitted, None, sample_rate_hz, n)
+            },
+            None => Self::blocks(fitted, mains_hz, sample_rate_hz, n),
+        }
     }
 
     /// The samples of one period when the window takes the periodic path (`None`: by blocks).
@@ -150,6 +169,7 @@ impl WindowTables {
             local,
             anchors,
             periodic: None,
+            mains_period: None,
         }
     }
 
@@ -287,9 +307,17 @@ impl WindowTables {
         let cols = 2 * freqs;
         assert_eq!(coef.len(), m);
         assert_eq!(proj.len(), m);
-        assert_eq!(mains.is_some(), self.harmonics > 0);
+        assert_eq!(
+            mains.is_some(),
+            self.harmonics > 0 || self.mains_period.is_some()
+        );
         sc.normals.resize(self.n.next_multiple_of(CHUNK), 0.0);
         sc.normals[self.n..].fill(0.0);
+        let mains_signal = self.mains_period.as_ref().zip(mains).map(|(t, w)| {
+            sc.mains_signal.resize(t.n.next_multiple_of(CHUNK), 0.0);
+            t.synthesise_all(kernels, w, &mut sc.rotated, &mut sc.mains_signal);
+            (t.n, &sc.mains_signal)
+        });
         sc.rotated.resize(cols, 0.0);
         sc.block.resize(BLOCK, 0.0);
         sc.local_proj.resize(m, 0.0);
@@ -302,12 +330,24 @@ impl WindowTables {
             let padded = len.next_multiple_of(CHUNK);
             let (fit, rest) = sc.rotated.split_at_mut(m);
             rotate(coef, &anchors[..m], fit);
-            if let Some(w) = mains {
+            if let Some(w) = mains.filter(|_| self.harmonics > 0) {
                 rotate(w, &anchors[m..], rest);
             }
             let z = &sc.normals[start..start + padded];
             let block = &mut sc.block[..padded];
             kernels.synthesise(self, &sc.rotated, sigma, z, block);
+            if let Some((pm, signal)) = mains_signal {
+                // `+ m` after `σ z + s`, as the mains columns are added in the kernels.
+                let mut j = 0;
+                while j < len {
+                    let r = (start + j) % pm;
+                    let run = (pm - r).min(len - j);
+                    for (x, m) in block[j..j + run].iter_mut().zip(&signal[r..r + run]) {
+                        *x += m;
+                    }
+                    j += run;
+                }
+            }
             // Samples past the window (the last block's padding) are neither quantised nor fitted.
             block[len..].fill(0.0);
             if let Some(inverse) = exact_inverse {
@@ -363,7 +403,7 @@ fn accumulate_block(proj: &mut [f64], local: &[f64], anchors: &[f64]) {
 
 #[path = "chain_window_periodic.rs"]
 mod periodic;
-use periodic::{PeriodicTables, Quantiser, Run};
+use periodic::{PeriodicTables, Quantiser, Run, common_period};
 
 /// The two inner loops of a block, once in plain code ([`Plain`]) and once in AVX2 and FMA
 /// intrinsics (`avx2::Kernels`): the same fused multiply–adds in the same order, so the same bits.
@@ -737,8 +777,9 @@ mod tests {
     type Case = (WindowTables, Vec<f64>, [f64; 6], Vec<Vec<f64>>);
 
     fn tables() -> Case {
-        let t = tables_for(&[1000.0, 1100.0, 1234.5, 2000.0, 7_777.7], 50.3);
+        let t = tables_for(&APERIODIC_FITTED, 50.3);
         assert_eq!(t.0.period(), None);
+        assert!(t.0.mains_period.is_none());
         t
     }
 
@@ -769,6 +810,20 @@ mod tests {
             .collect();
         (t, coef, mains, rows)
     }
+
+    /// Fitted frequencies that do not repeat within the window with mains that do (100 Hz:
+    /// every 500 samples): the block path with the mains over their period.
+    fn tables_with_periodic_mains() -> Case {
+        let t = tables_for(&APERIODIC_FITTED, 100.0);
+        assert_eq!(t.0.period(), None);
+        assert_eq!(t.0.mains_period.as_ref().map(|m| m.n), Some(500));
+        assert_eq!(t.0.harmonics, 0);
+        t
+    }
+
+    /// Fitted frequencies with integer and non-integer cycles that do not repeat within half
+    /// the window.
+    const APERIODIC_FITTED: [f64; 5] = [1000.0, 1100.0, 1234.5, 2000.0, 7_777.7];
 
     /// Fitted frequencies that repeat together every 500 samples at 50 kHz (periods 50, 500,
     /// 25, 100 and 10), within half of the 1037-sample window: the periodic path.
@@ -835,8 +890,9 @@ mod tests {
     /// signal's to 1e-12 (the reference's phases are rounded to 1.1e-13 rad, above).
     #[test]
     fn a_noise_free_window_projects_like_the_exact_sin_cos_tables() {
-        let (t, coef, mains, rows) = tables();
-        assert_projects_like_exact_tables(&t, &coef, &mains, &rows);
+        for (t, coef, mains, rows) in [tables(), tables_with_periodic_mains()] {
+            assert_projects_like_exact_tables(&t, &coef, &mains, &rows);
+        }
     }
 
     /// The same for the periodic path, with mains that repeat and mains that do not: the
@@ -881,32 +937,49 @@ mod tests {
     /// gives the window of blocks: the same quantised samples (a sample whose value before the
     /// ADC differs in its last bits between the paths could round the other way, one chance in
     /// about 10¹¹ a sample), so the projections agree to 1e-12 of the largest and the peaks to
-    /// 1e-12; without an ADC likewise. The block path's own accuracy is checked above.
+    /// 1e-12; without an ADC likewise. The same for the block path with the mains over their
+    /// period against the mains as columns. The block path's own accuracy is checked above.
     #[test]
     fn the_periodic_window_equals_the_window_of_blocks() {
-        for (mains_hz, (t, coef, mains, rows)) in [100.0, 50.3].into_iter().zip(periodic_tables()) {
-            let blocks =
-                WindowTables::blocks(&PERIODIC_FITTED, Some(mains_hz), 50_000.0, rows.len());
-            let normals = pseudo_normals(rows.len());
-            for step in [Some(1e-3), Some(2f64.powi(-10)), None] {
-                let run = |t: &WindowTables| {
-                    let mut sc = WindowScratch {
-                        normals: normals.clone(),
-                        ..Default::default()
-                    };
-                    let mut p = vec![0.0; 10];
-                    let peak = t.window(&coef, Some(&mains), 2e-3, step, &mut sc, &mut p);
-                    (peak, p)
+        let aperiodic = (APERIODIC_FITTED, tables_with_periodic_mains());
+        let periodic = periodic_tables().map(|t| (PERIODIC_FITTED, t));
+        for (mains_hz, (fitted, (t, coef, mains, rows))) in [100.0, 100.0, 50.3]
+            .into_iter()
+            .zip([aperiodic].into_iter().chain(periodic))
+        {
+            let blocks = WindowTables::blocks(&fitted, Some(mains_hz), 50_000.0, rows.len());
+            assert_same_window(&blocks, &t, &coef, &mains, rows.len());
+        }
+    }
+
+    /// The windows of `a` and `b` (tables of the same frequencies), with noise and a coarse ADC
+    /// of either kind and without one, to 1e-12 (the test above).
+    fn assert_same_window(
+        a: &WindowTables,
+        b: &WindowTables,
+        coef: &[f64],
+        mains: &[f64; 6],
+        n: usize,
+    ) {
+        let normals = pseudo_normals(n);
+        for step in [Some(1e-3), Some(2f64.powi(-10)), None] {
+            let run = |t: &WindowTables| {
+                let mut sc = WindowScratch {
+                    normals: normals.clone(),
+                    ..Default::default()
                 };
-                let ((k0, p0), (k1, p1)) = (run(&blocks), run(&t));
-                let largest = p0.iter().fold(0.0f64, |a, e| a.max(e.abs()));
-                assert!((k0 - k1).abs() <= 1e-12 * k0, "peak {k0} vs {k1}");
-                for (a, b) in p0.iter().zip(&p1) {
-                    assert!(
-                        (a - b).abs() <= 1e-12 * largest,
-                        "{a} vs {b}, step {step:?}"
-                    );
-                }
+                let mut p = vec![0.0; 10];
+                let peak = t.window(coef, Some(mains), 2e-3, step, &mut sc, &mut p);
+                (peak, p)
+            };
+            let ((k0, p0), (k1, p1)) = (run(a), run(b));
+            let largest = p0.iter().fold(0.0f64, |a, e| a.max(e.abs()));
+            assert!((k0 - k1).abs() <= 1e-12 * k0, "peak {k0} vs {k1}");
+            for (x, y) in p0.iter().zip(&p1) {
+                assert!(
+                    (x - y).abs() <= 1e-12 * largest,
+                    "{x} vs {y}, step {step:?}"
+                );
             }
         }
     }
@@ -946,7 +1019,13 @@ mod tests {
         ) -> f64,
     ) {
         let [periodic, aperiodic_mains] = periodic_tables();
-        for (t, coef, mains, rows) in [tables(), periodic, aperiodic_mains] {
+        let cases = [
+            tables(),
+            tables_with_periodic_mains(),
+            periodic,
+            aperiodic_mains,
+        ];
+        for (t, coef, mains, rows) in cases {
             let sc = WindowScratch {
                 normals: pseudo_normals(rows.len()),
                 ..Default::default()
