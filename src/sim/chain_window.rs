@@ -77,6 +77,19 @@ pub(super) struct WindowTables {
     mains_period: Option<Box<WindowTables>>,
 }
 
+/// One window's inputs ([`WindowTables::window`]).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct WindowInput<'a> {
+    /// The fitted coefficients (2K: pairs `a, b` of `a cos + b sin`, V).
+    pub(super) coef: &'a [f64],
+    /// The mains weights (6, the same layout; given exactly when the tables model mains).
+    pub(super) mains: Option<&'a [f64; 6]>,
+    /// The white noise per sample σ (V).
+    pub(super) sigma: f64,
+    /// The ADC step (V), if any.
+    pub(super) step: Option<f64>,
+}
+
 /// Scratch buffers of one window.
 #[derive(Clone, Debug, Default)]
 pub(super) struct WindowScratch {
@@ -173,6 +186,19 @@ impl WindowTables {
         }
     }
 
+    /// The blocks of the n samples: each one's first sample, its length (at most [`BLOCK`]; the
+    /// kernels take it padded to [`CHUNK`]) and its anchors (every column's frequency).
+    fn block_spans(&self) -> impl Iterator<Item = (usize, usize, &[f64])> {
+        let cols = 2 * (self.bins + self.harmonics);
+        self.anchors
+            .chunks_exact(cols)
+            .enumerate()
+            .map(move |(b, anchors)| {
+                let start = b * BLOCK;
+                (start, (self.n - start).min(BLOCK), anchors)
+            })
+    }
+
     /// The noise-free signal `Σ_c w_c A_jc` of this table's columns (no mains harmonics) over
     /// its n samples, block by block, into `out` (n padded to [`CHUNK`]; the padding holds the
     /// columns' continuation).
@@ -187,9 +213,8 @@ impl WindowTables {
         const ZEROS: [f64; BLOCK] = [0.0; BLOCK];
         debug_assert_eq!(self.harmonics, 0);
         rotated.resize(2 * self.bins, 0.0);
-        for (b, anchors) in self.anchors.chunks_exact(2 * self.bins).enumerate() {
-            let start = b * BLOCK;
-            let padded = (self.n - start).min(BLOCK).next_multiple_of(CHUNK);
+        for (start, len, anchors) in self.block_spans() {
+            let padded = len.next_multiple_of(CHUNK);
             rotate(w, anchors, rotated);
             // σ = 0: the kernel's `σ z + s` is s itself.
             kernels.synthesise(
@@ -216,92 +241,82 @@ impl WindowTables {
         debug_assert_eq!(self.harmonics, 0);
         local.resize(m, 0.0);
         proj.fill(0.0);
-        for (b, anchors) in self.anchors.chunks_exact(m).enumerate() {
-            let start = b * BLOCK;
-            let padded = (self.n - start).min(BLOCK).next_multiple_of(CHUNK);
+        for (start, len, anchors) in self.block_spans() {
+            let padded = len.next_multiple_of(CHUNK);
             kernels.project(self, &x[start..start + padded], local);
             accumulate_block(proj, local, anchors);
         }
     }
 
-    /// Samples and demodulates one window into `proj` (2K): `proj = Aᵀ x` with the samples
-    /// `x_n = Q(Σ_k coef_k A_nk + σ z_n + Σ_h mains_h T_hn)`, `A` the fitted cosines and sines
+    /// Samples and demodulates one window of `input` into `proj` (2K): `proj = Aᵀ x` with the
+    /// samples `x_n = Q(Σ_k coef_k A_nk + σ z_n + Σ_h mains_h T_hn)`, `A` the fitted cosines and sines
     /// (column 2k: `cos ω_k t_n`, 2k + 1: `sin ω_k t_n`), `T` the mains harmonics' (6 columns,
     /// the same layout), z = `sc.normals` (drawn by the caller), and Q the rounding to
     /// `step` (V) where given. Returns the largest `|x_n|` before rounding (V), for the caller's
     /// clipping test. `mains` is needed exactly when the tables have the mains harmonics.
     pub(super) fn window(
         &self,
-        coef: &[f64],
-        mains: Option<&[f64; 6]>,
-        sigma: f64,
-        step: Option<f64>,
+        input: WindowInput,
         sc: &mut WindowScratch,
         proj: &mut [f64],
     ) -> f64 {
         #[cfg(target_arch = "x86_64")]
         if let Some(k) = avx512::Kernels::new() {
             // SAFETY: `Kernels::new` found AVX-512F on this CPU.
-            return unsafe { self.window_avx512(k, coef, mains, sigma, step, sc, proj) };
+            return unsafe { self.window_avx512(k, input, sc, proj) };
         }
         #[cfg(target_arch = "x86_64")]
         if let Some(k) = avx2::Kernels::new() {
             // SAFETY: `Kernels::new` found AVX2 and FMA on this CPU.
-            return unsafe { self.window_avx2(k, coef, mains, sigma, step, sc, proj) };
+            return unsafe { self.window_avx2(k, input, sc, proj) };
         }
-        self.window_body(Plain, coef, mains, sigma, step, sc, proj)
+        self.window_body(Plain, input, sc, proj)
     }
 
     /// [`Self::window`] compiled for AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    #[allow(clippy::too_many_arguments)]
     fn window_avx2(
         &self,
         kernels: avx2::Kernels,
-        coef: &[f64],
-        mains: Option<&[f64; 6]>,
-        sigma: f64,
-        step: Option<f64>,
+        input: WindowInput,
         sc: &mut WindowScratch,
         proj: &mut [f64],
     ) -> f64 {
-        self.window_body(kernels, coef, mains, sigma, step, sc, proj)
+        self.window_body(kernels, input, sc, proj)
     }
 
     /// [`Self::window`] compiled for AVX-512F.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx2,fma")]
-    #[allow(clippy::too_many_arguments)]
     fn window_avx512(
         &self,
         kernels: avx512::Kernels,
-        coef: &[f64],
-        mains: Option<&[f64; 6]>,
-        sigma: f64,
-        step: Option<f64>,
+        input: WindowInput,
         sc: &mut WindowScratch,
         proj: &mut [f64],
     ) -> f64 {
-        self.window_body(kernels, coef, mains, sigma, step, sc, proj)
+        self.window_body(kernels, input, sc, proj)
     }
 
     /// The body of [`Self::window`], inlined into each build, with the block kernels `K`.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn window_body<K: BlockKernels>(
         &self,
         kernels: K,
-        coef: &[f64],
-        mains: Option<&[f64; 6]>,
-        sigma: f64,
-        step: Option<f64>,
+        input: WindowInput,
         sc: &mut WindowScratch,
         proj: &mut [f64],
     ) -> f64 {
         if let Some(p) = &self.periodic {
-            return p.window_body(kernels, coef, mains, sigma, step, sc, proj);
+            return p.window_body(kernels, input, sc, proj);
         }
+        let WindowInput {
+            coef,
+            mains,
+            sigma,
+            step,
+        } = input;
         let m = 2 * self.bins;
         let freqs = self.bins + self.harmonics;
         let cols = 2 * freqs;
@@ -324,9 +339,7 @@ impl WindowTables {
         proj.fill(0.0);
         let mut peak = [0.0f64; LANES];
         let exact_inverse = step.and_then(exact_inverse);
-        for (b, anchors) in self.anchors.chunks_exact(cols).enumerate() {
-            let start = b * BLOCK;
-            let len = (self.n - start).min(BLOCK);
+        for (start, len, anchors) in self.block_spans() {
             let padded = len.next_multiple_of(CHUNK);
             let (fit, rest) = sc.rotated.split_at_mut(m);
             rotate(coef, &anchors[..m], fit);
@@ -915,7 +928,13 @@ mod tests {
             ..Default::default()
         };
         let mut proj = vec![0.0; 10];
-        let peak = t.window(coef, Some(mains), 0.0, None, &mut sc, &mut proj);
+        let input = WindowInput {
+            coef,
+            mains: Some(mains),
+            sigma: 0.0,
+            step: None,
+        };
+        let peak = t.window(input, &mut sc, &mut proj);
         let mut exact = [0.0; 10];
         let mut exact_peak = 0.0f64;
         for row in rows {
@@ -969,7 +988,13 @@ mod tests {
                     ..Default::default()
                 };
                 let mut p = vec![0.0; 10];
-                let peak = t.window(coef, Some(mains), 2e-3, step, &mut sc, &mut p);
+                let input = WindowInput {
+                    coef,
+                    mains: Some(mains),
+                    sigma: 2e-3,
+                    step,
+                };
+                let peak = t.window(input, &mut sc, &mut p);
                 (peak, p)
             };
             let ((k0, p0), (k1, p1)) = (run(a), run(b));
@@ -1009,14 +1034,7 @@ mod tests {
     /// ADC and without one (where the quantiser would hide a difference in the samples' last
     /// bits, the unquantised projections show it); by blocks and by periods.
     fn assert_same_bits_as_plain(
-        simd: impl Fn(
-            &WindowTables,
-            &[f64],
-            &[f64; 6],
-            Option<f64>,
-            &mut WindowScratch,
-            &mut [f64],
-        ) -> f64,
+        simd: impl Fn(&WindowTables, WindowInput, &mut WindowScratch, &mut [f64]) -> f64,
     ) {
         let [periodic, aperiodic_mains] = periodic_tables();
         let cases = [
@@ -1032,16 +1050,14 @@ mod tests {
             };
             for step in [Some(1e-3), Some(2f64.powi(-10)), None] {
                 let (mut p0, mut p1) = (vec![0.0; 10], vec![0.0; 10]);
-                let k0 = t.window_body(
-                    Plain,
-                    &coef,
-                    Some(&mains),
-                    1e-3,
+                let input = WindowInput {
+                    coef: &coef,
+                    mains: Some(&mains),
+                    sigma: 1e-3,
                     step,
-                    &mut sc.clone(),
-                    &mut p0,
-                );
-                let k1 = simd(&t, &coef, &mains, step, &mut sc.clone(), &mut p1);
+                };
+                let k0 = t.window_body(Plain, input, &mut sc.clone(), &mut p0);
+                let k1 = simd(&t, input, &mut sc.clone(), &mut p1);
                 assert_eq!(k0.to_bits(), k1.to_bits(), "peak, step {step:?}");
                 for (a, b) in p0.iter().zip(&p1) {
                     assert_eq!(a.to_bits(), b.to_bits(), "projection, step {step:?}");
@@ -1054,9 +1070,9 @@ mod tests {
     fn the_avx2_window_equals_the_baseline_window_to_the_bit() {
         #[cfg(target_arch = "x86_64")]
         if let Some(k) = avx2::Kernels::new() {
-            assert_same_bits_as_plain(|t, coef, mains, step, sc, p| {
+            assert_same_bits_as_plain(|t, input, sc, p| {
                 // SAFETY: this CPU has AVX2 and FMA (checked above).
-                unsafe { t.window_avx2(k, coef, Some(mains), 1e-3, step, sc, p) }
+                unsafe { t.window_avx2(k, input, sc, p) }
             });
         }
     }
@@ -1120,9 +1136,9 @@ mod tests {
     fn the_avx512_window_equals_the_baseline_window_to_the_bit() {
         #[cfg(target_arch = "x86_64")]
         if let Some(k) = avx512::Kernels::new() {
-            assert_same_bits_as_plain(|t, coef, mains, step, sc, p| {
+            assert_same_bits_as_plain(|t, input, sc, p| {
                 // SAFETY: this CPU has AVX-512F (checked above).
-                unsafe { t.window_avx512(k, coef, Some(mains), 1e-3, step, sc, p) }
+                unsafe { t.window_avx512(k, input, sc, p) }
             });
         }
     }

@@ -28,7 +28,7 @@
 //! example, the size of the rounding of the direct phase `2π f t_n` itself. Windows whose fitted
 //! period exceeds half the window gain little and take the block path.
 
-use super::{BlockKernels, CHUNK, LANES, WindowScratch, WindowTables};
+use super::{BlockKernels, CHUNK, LANES, WindowInput, WindowScratch, WindowTables};
 
 /// The tables of a window whose fitted columns repeat every `fit.n` samples (module
 /// documentation).
@@ -94,17 +94,19 @@ impl PeriodicTables {
     /// [`WindowTables::window`] by the periods (module documentation), with the kernels `K`:
     /// the same arguments, the same result to rounding.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn window_body<K: BlockKernels>(
         &self,
         kernels: K,
-        coef: &[f64],
-        mains: Option<&[f64; 6]>,
-        sigma: f64,
-        step: Option<f64>,
+        input: WindowInput,
         sc: &mut WindowScratch,
         proj: &mut [f64],
     ) -> f64 {
+        let WindowInput {
+            coef,
+            mains,
+            sigma,
+            step,
+        } = input;
         let p = self.fit.n;
         assert_eq!(mains.is_some(), self.mains.is_some());
         sc.normals.resize(self.n.next_multiple_of(CHUNK), 0.0);

@@ -48,7 +48,7 @@
 //! cycles in the window still separate (the joint fit accounts for the leakage, at some noise
 //! cost): a warning.
 
-use super::chain_window::{WindowScratch, WindowTables};
+use super::chain_window::{WindowInput, WindowScratch, WindowTables};
 use super::error::{Result, SimError};
 use super::layout::Layout;
 use super::xoshiro_lanes::XoshiroLanes;
@@ -557,14 +557,13 @@ impl MeasurementChain {
         sc.proj.clear();
         sc.proj.resize(m, 0.0);
         let step = e.adc_step_v();
-        let peak = self.tables.window(
-            &sc.coef,
-            w.as_ref(),
-            e.sample_sigma_v(),
+        let input = WindowInput {
+            coef: &sc.coef,
+            mains: w.as_ref(),
+            sigma: e.sample_sigma_v(),
             step,
-            &mut sc.window,
-            &mut sc.proj,
-        );
+        };
+        let peak = self.tables.window(input, &mut sc.window, &mut sc.proj);
         if let (Some(_), Some(range)) = (step, e.adc_range_v)
             && peak > range
         {
