@@ -338,7 +338,7 @@ impl WindowTables {
         sc.local_proj.resize(m, 0.0);
         proj.fill(0.0);
         let mut peak = [0.0f64; LANES];
-        let exact_inverse = step.and_then(exact_inverse);
+        let quantiser = Quantiser::new(step);
         for (start, len, anchors) in self.block_spans() {
             let padded = len.next_multiple_of(CHUNK);
             let (fit, rest) = sc.rotated.split_at_mut(m);
@@ -363,27 +363,7 @@ impl WindowTables {
             }
             // Samples past the window (the last block's padding) are neither quantised nor fitted.
             block[len..].fill(0.0);
-            if let Some(inverse) = exact_inverse {
-                for x in block.chunks_exact_mut(LANES) {
-                    for (p, v) in peak.iter_mut().zip(x.iter_mut()) {
-                        *p = p.max(v.abs());
-                        *v = round_half_away(*v * inverse) * step.unwrap_or(1.0);
-                    }
-                }
-            } else if let Some(step) = step {
-                for x in block.chunks_exact_mut(LANES) {
-                    for (p, v) in peak.iter_mut().zip(x.iter_mut()) {
-                        *p = p.max(v.abs());
-                        *v = round_half_away(*v / step) * step;
-                    }
-                }
-            } else {
-                for x in block.chunks_exact(LANES) {
-                    for (p, v) in peak.iter_mut().zip(x) {
-                        *p = p.max(v.abs());
-                    }
-                }
-            }
+            kernels.quantise(quantiser, block, &mut peak);
             kernels.project(self, block, &mut sc.local_proj);
             accumulate_block(proj, &sc.local_proj, &anchors[..m]);
         }
@@ -446,6 +426,34 @@ trait BlockKernels: Copy {
     #[inline(always)]
     fn fold(self, run: &Run, q: Quantiser, folded: &mut [f64], peak: &mut [f64; LANES]) {
         run.fold(q, folded, peak);
+    }
+
+    /// One block's samples (a multiple of [`LANES`]) quantised by `q` in place, each one's
+    /// magnitude before it into `peak` (sample i into lane i mod [`LANES`]).
+    #[inline(always)]
+    fn quantise(self, q: Quantiser, block: &mut [f64], peak: &mut [f64; LANES]) {
+        #[inline(always)]
+        fn each(block: &mut [f64], peak: &mut [f64; LANES], q: impl Fn(f64) -> f64) {
+            for x in block.chunks_exact_mut(LANES) {
+                for (p, v) in peak.iter_mut().zip(x.iter_mut()) {
+                    *p = p.max(v.abs());
+                    *v = q(*v);
+                }
+            }
+        }
+        match q {
+            Quantiser::None => {
+                for x in block.chunks_exact(LANES) {
+                    for (p, v) in peak.iter_mut().zip(x) {
+                        *p = p.max(v.abs());
+                    }
+                }
+            }
+            Quantiser::Inverse { step, inverse } => {
+                each(block, peak, |v| round_half_away(v * inverse) * step)
+            }
+            Quantiser::Divide { step } => each(block, peak, |v| round_half_away(v / step) * step),
+        }
     }
 }
 
@@ -572,6 +580,80 @@ mod avx2 {
             // SAFETY: a `Kernels` exists only on a CPU with AVX2 and FMA.
             unsafe { fold(run, q, folded, peak) }
         }
+
+        #[inline(always)]
+        fn quantise(self, q: Quantiser, block: &mut [f64], peak: &mut [f64; LANES]) {
+            // SAFETY: a `Kernels` exists only on a CPU with AVX2 and FMA.
+            unsafe { quantise(q, block, peak) }
+        }
+    }
+
+    /// `round_half_away` (measurement_chain.rs) on a register: |y| rounded to the nearest
+    /// integer, halves to even (exact, and |y| itself from 2⁵² on); a half rounded down to even
+    /// moved up; the sign of y put back. The same value as the scalar function for every y.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn round_half_away(y: __m256d) -> __m256d {
+        use std::arch::x86_64::{
+            _CMP_EQ_OQ, _MM_FROUND_NO_EXC, _MM_FROUND_TO_NEAREST_INT, _mm256_and_pd,
+            _mm256_andnot_pd, _mm256_cmp_pd, _mm256_or_pd, _mm256_round_pd, _mm256_sub_pd,
+        };
+        let sign = splat(-0.0);
+        let a = _mm256_andnot_pd(sign, y);
+        let r = _mm256_round_pd::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(a);
+        let halves = _mm256_cmp_pd::<_CMP_EQ_OQ>(_mm256_sub_pd(r, a), splat(-0.5));
+        let r = add(r, _mm256_and_pd(halves, splat(1.0)));
+        _mm256_or_pd(r, _mm256_and_pd(sign, y))
+    }
+
+    /// `q(v)` for the quantiser `Q` (0 none, 1 `· inverse`, 2 `/ step`), then `· step`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn quantised<const Q: u8>(v: __m256d, step: __m256d, inverse: __m256d) -> __m256d {
+        use std::arch::x86_64::{_mm256_div_pd, _mm256_mul_pd};
+        match Q {
+            0 => v,
+            1 => _mm256_mul_pd(round_half_away(_mm256_mul_pd(v, inverse)), step),
+            _ => _mm256_mul_pd(round_half_away(_mm256_div_pd(v, step)), step),
+        }
+    }
+
+    /// [`BlockKernels::quantise`] eight samples a step in two registers, each operation of the
+    /// plain loop as one instruction (`f64::max` as `vmaxpd`, the same for values that are not
+    /// NaN), so the same bits.
+    #[target_feature(enable = "avx2,fma")]
+    fn quantise(q: Quantiser, block: &mut [f64], peak: &mut [f64; LANES]) {
+        match q {
+            Quantiser::None => quantise_with::<0>(1.0, 1.0, block, peak),
+            Quantiser::Inverse { step, inverse } => quantise_with::<1>(step, inverse, block, peak),
+            Quantiser::Divide { step } => quantise_with::<2>(step, 1.0, block, peak),
+        }
+    }
+
+    /// [`quantise`] with the quantiser `Q` of [`quantised`].
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn quantise_with<const Q: u8>(
+        step: f64,
+        inverse: f64,
+        block: &mut [f64],
+        peak: &mut [f64; LANES],
+    ) {
+        use std::arch::x86_64::{_mm256_andnot_pd, _mm256_max_pd};
+        let (step, inverse, sign) = (splat(step), splat(inverse), splat(-0.0));
+        let mut pk = [load(peak, 0), load(peak, 4)];
+        for at in (0..block.len()).step_by(LANES) {
+            for (h, pk) in pk.iter_mut().enumerate() {
+                let i = at + 4 * h;
+                let v = load(block, i);
+                *pk = _mm256_max_pd(*pk, _mm256_andnot_pd(sign, v));
+                if Q != 0 {
+                    store(block, i, quantised::<Q>(v, step, inverse));
+                }
+            }
+        }
+        store(peak, 0, pk[0]);
+        store(peak, 4, pk[1]);
     }
 
     /// [`BlockKernels::fold`] eight samples a step in two registers, each operation of the plain
@@ -609,23 +691,9 @@ mod avx2 {
         folded: &mut [f64],
         peak: &mut [f64; LANES],
     ) {
-        use std::arch::x86_64::{
-            _CMP_EQ_OQ, _MM_FROUND_NO_EXC, _MM_FROUND_TO_NEAREST_INT, _mm256_and_pd,
-            _mm256_andnot_pd, _mm256_cmp_pd, _mm256_div_pd, _mm256_max_pd, _mm256_mul_pd,
-            _mm256_or_pd, _mm256_round_pd, _mm256_sub_pd,
-        };
-        let (sigma, step_v, inverse_v) = (splat(run.sigma), splat(step), splat(inverse));
-        let (sign, half_down, one) = (splat(-0.0), splat(-0.5), splat(1.0));
-        // `round_half_away` (measurement_chain.rs) on a register: |y| rounded to the nearest
-        // integer, halves to even (exact, and |y| itself from 2⁵² on); a half rounded down to
-        // even moved up; the sign of y put back.
-        let round_half_away = |y: __m256d| {
-            let a = _mm256_andnot_pd(sign, y);
-            let r = _mm256_round_pd::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(a);
-            let halves = _mm256_cmp_pd::<_CMP_EQ_OQ>(_mm256_sub_pd(r, a), half_down);
-            let r = add(r, _mm256_and_pd(halves, one));
-            _mm256_or_pd(r, _mm256_and_pd(sign, y))
-        };
+        use std::arch::x86_64::{_mm256_andnot_pd, _mm256_max_pd};
+        let (sigma, step_v, inverse_v, sign) =
+            (splat(run.sigma), splat(step), splat(inverse), splat(-0.0));
         let mut pk = [load(peak, 0), load(peak, 4)];
         let whole = folded.len() - folded.len() % LANES;
         for at in (0..whole).step_by(LANES) {
@@ -636,11 +704,7 @@ mod avx2 {
                     v = add(v, load(m, i));
                 }
                 *pk = _mm256_max_pd(*pk, _mm256_andnot_pd(sign, v));
-                let x = match Q {
-                    0 => v,
-                    1 => _mm256_mul_pd(round_half_away(_mm256_mul_pd(v, inverse_v)), step_v),
-                    _ => _mm256_mul_pd(round_half_away(_mm256_div_pd(v, step_v)), step_v),
-                };
+                let x = quantised::<Q>(v, step_v, inverse_v);
                 store(folded, i, add(load(folded, i), x));
             }
         }
