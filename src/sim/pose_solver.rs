@@ -105,6 +105,11 @@ pub struct PoseSolver<'a> {
     /// see [`Self::step`]); they then go to `trial_derivs`, empty otherwise.
     derivs_at_trials: bool,
     trial_derivs: Vec<ChannelDerivatives>,
+    /// With trial derivatives: the next iteration may reuse `derivs` (the Jacobian of the
+    /// iteration before) with the voltages of the accepted point, `accepted_voltages` (a chord
+    /// step, see [`CHORD_STEP_M`]).
+    chord_ready: bool,
+    accepted_voltages: Vec<f64>,
     trial: ChannelBuf<f64>,
     /// Whether the acceleration's curvature comes from the model's dipole surrogate (see
     /// [`Self::surrogate_curvature`]); then `curvature` holds its three voltage vectors, empty
@@ -113,6 +118,24 @@ pub struct PoseSolver<'a> {
     curvature: Vec<f64>,
     rows: ChannelBuf<[f64; 5]>,
     residuals: ChannelBuf<f64>,
+}
+
+/// A step of at most this (m, and [`CHORD_STEP_RAD`] for the axis) from fresh derivatives lets
+/// the next iteration of an exact field model keep them (a *chord* step: the Jacobian of the
+/// point before with the residual of this one) instead of evaluating its derivatives: a step
+/// this small puts the estimate within about `|δ|²/d` (d the distance to the coils, ≥ 1 cm) of
+/// the minimum, and the chord's next step differs from Newton's by `|δ|·|δ_J|/d`: both below
+/// the step tolerance, so that iteration only confirms convergence, at the cost of voltages
+/// rather than derivatives (for a spiral 1.7 against 4.3 µs).
+pub const CHORD_STEP_M: f64 = 1e-7;
+
+/// The axis part of [`CHORD_STEP_M`], radians.
+pub const CHORD_STEP_RAD: f64 = 1e-6;
+
+/// Whether a tangent step `(δx, δy, δz, a, b)` is small enough for a chord iteration after it.
+fn is_chord_step(delta: &[f64; 5]) -> bool {
+    DVec3::new(delta[0], delta[1], delta[2]).length() <= CHORD_STEP_M
+        && delta[3].hypot(delta[4]) <= CHORD_STEP_RAD
 }
 
 /// What one [`PoseSolver::step`] did.
@@ -159,6 +182,8 @@ impl<'a> PoseSolver<'a> {
             } else {
                 Vec::new()
             },
+            chord_ready: false,
+            accepted_voltages: if exact { vec![0.0; n] } else { Vec::new() },
             trial: ChannelBuf::new(n),
             surrogate_curvature: surrogate,
             curvature: if surrogate {
@@ -299,13 +324,21 @@ impl<'a> PoseSolver<'a> {
         if self.iterations >= self.options.max_iterations {
             return self.finish(false);
         }
-        if !std::mem::take(&mut self.derivs_current)
-            && self
+        // A chord iteration (see [`CHORD_STEP_M`]): the derivatives of the point before, the
+        // voltages of this one. Only one in a row: its own step takes fresh derivatives.
+        let chord = std::mem::take(&mut self.chord_ready);
+        if !std::mem::take(&mut self.derivs_current) {
+            if chord {
+                for (d, &u) in self.derivs.iter_mut().zip(&self.accepted_voltages) {
+                    d.voltage = u;
+                }
+            } else if self
                 .model
                 .derivatives_at(self.position, self.axis, &mut self.derivs)
                 .is_err()
-        {
-            return self.finish(false);
+            {
+                return self.finish(false);
+            }
         }
         let (e1, e2) = tangent_basis(self.axis);
         let mut a = [[0.0f64; 5]; 5];
@@ -422,9 +455,11 @@ impl<'a> PoseSolver<'a> {
             // derivative evaluations a solve; over its −100 dBW map 10.1 → 8.1 and 3.3 (a
             // threshold of 1e-6 of the cost saved half that, none at all wasted more derivatives). Not for the dipole: its path
             // stays the recorded one (tests/reference.rs), and its derivatives cost more.
+            let chord_next = self.derivs_at_trials && !chord && is_chord_step(&delta);
             let trial_derivs = self.derivs_at_trials
                 && round == 0
                 && !small_step
+                && !chord_next
                 && predicted > 10.0 * self.options.cost_tol * cost;
             let mut best: Option<(DVec3, DVec3, f64, f64, bool)> = None;
             for (index, candidate) in [Some(step), accelerated.then_some(delta)]
@@ -450,6 +485,9 @@ impl<'a> PoseSolver<'a> {
                     && best.is_none_or(|(_, _, c, _, _)| new_cost < c)
                 {
                     best = Some((new_position, new_axis, new_cost, rho, with_derivs));
+                    if chord_next && !with_derivs {
+                        self.accepted_voltages.copy_from_slice(&self.trial);
+                    }
                 }
                 let tiny_gain = cost - new_cost <= self.options.cost_tol * cost;
                 if best.is_some() && !tiny_gain {
@@ -460,6 +498,8 @@ impl<'a> PoseSolver<'a> {
                 if with_derivs {
                     self.derivs.copy_from_slice(&self.trial_derivs);
                     self.derivs_current = true;
+                } else {
+                    self.chord_ready = chord_next;
                 }
                 self.position = new_position;
                 self.axis = new_axis;
@@ -680,7 +720,10 @@ mod tests {
     /// The shortcuts of exact models end where the plain iteration ends: from near starts, noisy
     /// and noise-free, a solve with trial derivatives, with the dipole surrogate's curvature, or
     /// with both, ends at the plain solve's minimum (the exact model decides every step). Trial
-    /// derivatives only reorder evaluations: the same iterations to 1 %. The surrogate changes the
+    /// derivatives only reorder evaluations, and the chord iteration after a small step (which
+    /// comes with them, [`CHORD_STEP_M`]) keeps the Jacobian of the point before: the same
+    /// iterations to 3 % (measured: +1.5 % for preset b as loops at −100 dBW, where a chord
+    /// step that does not end the solve is followed by a fresh one). The surrogate changes the
     /// path: at most 30 % more iterations (measured over 726 near starts: +7 % for preset b as
     /// solenoids, +17 % for anser's spirals, for a quarter of the exact field evaluations).
     /// Derivatives kept from a trial that was not the accepted one would send the next iteration
@@ -733,7 +776,7 @@ mod tests {
                 }
                 let ratio = |v: usize| iterations[v] as f64 / iterations[0] as f64;
                 assert!(
-                    (ratio(1) - 1.0).abs() <= 0.01 && ratio(2) <= 1.3 && ratio(3) <= 1.3,
+                    (ratio(1) - 1.0).abs() <= 0.03 && ratio(2) <= 1.3 && ratio(3) <= 1.3,
                     "{id} {noise:?}: iterations plain, trial derivatives, surrogate, both: \
                      {iterations:?}"
                 );
