@@ -742,6 +742,8 @@ fn spiral_quadrature_matches_the_exact_segment_sum() {
         // Two families of T − 1 turns of 4 sides, the rest (about ten segments) exact.
         let (families, in_families, exact) = track.structure();
         assert_eq!((families, in_families), (2, 8 * (t - 1)), "{g:?}");
+        // Both square spirals' families are rectilinear, also turned in the board's plane.
+        assert_eq!(track.rectilinear_families(), 2, "{g:?}");
         assert_eq!(in_families + exact, v.len() - 1);
         let s = g.side_m;
         let half = 0.5 * g.board_m;

@@ -49,7 +49,7 @@ pub(super) fn splat(v: f64) -> __m256d {
 
 #[inline]
 #[target_feature(enable = "avx2")]
-fn load(v: &[f64; LANES]) -> __m256d {
+pub(super) fn load(v: &[f64; LANES]) -> __m256d {
     // SAFETY: `v` holds four f64; the load is unaligned.
     unsafe { _mm256_loadu_pd(v.as_ptr()) }
 }
@@ -112,7 +112,7 @@ pub(super) fn store(v: __m256d) -> [f64; LANES] {
 /// The lanes of `a` summed in lane order, `((a0 + a1) + a2) + a3`.
 #[inline]
 #[target_feature(enable = "avx2")]
-fn sum_lanes(a: __m256d) -> f64 {
+pub(super) fn sum_lanes(a: __m256d) -> f64 {
     let l = store(a);
     ((l[0] + l[1]) + l[2]) + l[3]
 }

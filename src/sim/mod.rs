@@ -43,6 +43,9 @@ pub mod pose6_csv;
 pub mod pose6_solver;
 pub mod pose_solver;
 pub mod presets;
+pub mod rectilinear_lanes;
+#[cfg(target_arch = "x86_64")]
+mod rectilinear_lanes_avx2;
 pub mod search_lattice;
 pub mod search_scan;
 pub mod segment_family;

@@ -39,11 +39,17 @@
 //! one square root per vertex (README "Speed"). The members and the exact segments are evaluated
 //! four at a time ([`super::member_lanes`]), so the cost goes by chunks of four nodes: at the
 //! paper's test volume 29 % of the families' evaluations take one chunk, 70 % two, 1 % three.
+//! A family whose members lie in one plane with every segment along one of two perpendicular
+//! directions (a square spiral's) is summed in that board's frame, where most terms vanish
+//! ([`super::rectilinear_lanes`]; about a third fewer multiplications a segment).
 
 use super::discrete_gauss::{DiscreteRule, pick_rule, rules_below, semi_axis_thresholds};
 use super::member_lanes::{
     LaneRule, SegmentLanes, members_sum, members_sum_and_axis_gradient, segments_sum,
     segments_sum_and_axis_gradient,
+};
+use super::rectilinear_lanes::{
+    RectilinearRule, rectilinear_sum, rectilinear_sum_and_axis_gradient,
 };
 use super::spiral::{polyline_sum, polyline_sum_and_axis_gradient, polyline_sum_and_gradient};
 use glam::{DMat3, DVec3};
@@ -93,6 +99,9 @@ struct Family {
     inv_half: f64,
     /// `rules` in lanes ([`super::member_lanes`]).
     lanes: Vec<LaneRule>,
+    /// `rules` in the board frame, when the family is rectilinear
+    /// ([`super::rectilinear_lanes`]: a square spiral's turns); used instead of `lanes`.
+    rectilinear: Option<Vec<RectilinearRule>>,
 }
 
 impl Family {
@@ -212,7 +221,12 @@ impl PolylineQuadrature {
         };
         for f in &self.families {
             match f.rule_for(p) {
-                Some(r) => b += members_sum(&f.lanes[r], p),
+                Some(r) => {
+                    b += match &f.rectilinear {
+                        Some(rect) => rectilinear_sum(&rect[r], p),
+                        None => members_sum(&f.lanes[r], p),
+                    }
+                }
                 None => {
                     let s = f.first;
                     b += polyline_sum::<true>(
@@ -242,7 +256,10 @@ impl PolylineQuadrature {
         }
         for f in &self.families {
             match f.rule_for(p) {
-                Some(r) => add(members_sum_and_axis_gradient(&f.lanes[r], p, n)),
+                Some(r) => add(match &f.rectilinear {
+                    Some(rect) => rectilinear_sum_and_axis_gradient(&rect[r], p, n),
+                    None => members_sum_and_axis_gradient(&f.lanes[r], p, n),
+                }),
                 None => {
                     let s = f.first;
                     add(polyline_sum_and_axis_gradient::<true>(
@@ -255,6 +272,14 @@ impl PolylineQuadrature {
             }
         }
         Some((b, gn))
+    }
+
+    /// How many families are summed in their board frame ([`super::rectilinear_lanes`]).
+    pub fn rectilinear_families(&self) -> usize {
+        self.families
+            .iter()
+            .filter(|f| f.rectilinear.is_some())
+            .count()
     }
 
     /// [`Self::sum`] and its gradient `∂/∂p` (m⁻²): the whole 3×3 matrix, member by member (for
@@ -357,6 +382,12 @@ fn family(v: &[DVec3], k: usize, m: usize, n: usize, tol: f64) -> Family {
         .then(|| normal.normalize())
         .filter(|nh| spans.iter().all(|s| nh.dot(*s).abs() <= tol))
         .map(|nh| (nh, nh.dot(base[0])));
+    let rectilinear = plane.and_then(|plane| {
+        rules
+            .iter()
+            .map(|r| RectilinearRule::new(r, &base, &step, n, plane, tol))
+            .collect::<Option<Vec<_>>>()
+    });
     Family {
         first: k,
         period: m,
@@ -370,6 +401,7 @@ fn family(v: &[DVec3], k: usize, m: usize, n: usize, tol: f64) -> Family {
         thresholds,
         inv_half: 1.0 / (mid * speed),
         lanes,
+        rectilinear,
         rules,
     }
 }
