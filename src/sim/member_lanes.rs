@@ -151,6 +151,22 @@ fn segment_field(r1: [f64; 3], r2: [f64; 3], a: f64, c: f64) -> [f64; 3] {
     ]
 }
 
+/// A segment's `f = (a + c)/(a c q)` and the coefficients `P`, `Q` of `∇f = P r1 + Q r2`
+/// (module docs) from `a`, `c`, `1/a` and `q`, with `1/c` (the next segment's `1/a`): two
+/// coefficients per lane instead of ∇f's nine terms per component, and one division for both
+/// `1/c = q/(c q)` and `1/q = c/(c q)`.
+#[inline(always)]
+pub(super) fn gradient_coefficients(a: f64, c: f64, inv_a: f64, q: f64) -> (f64, f64, f64, f64) {
+    let inv_cq = 1.0 / (c * q);
+    let ic = q * inv_cq;
+    let iq = c * inv_cq;
+    let f_ac = inv_a * inv_cq;
+    let f = (a + c) * f_ac;
+    let pp = f_ac * inv_a - f * ((inv_a * inv_a + (c * iq) * inv_a) + iq);
+    let qq = f_ac * ic - f * ((ic * ic + (a * iq) * ic) + iq);
+    (f, pp, qq, ic)
+}
+
 /// One segment's field `v f` and `∇(n·B)` per `μ0 I/(4π)` (module docs) in one lane, given
 /// `1/a`; returns them with `1/c` (the next segment's `1/a`, valid where `q > 0`, which holds
 /// for every member of a rule). Both are 0 where `q ≤ 0` (a point on the segment, which the
@@ -165,16 +181,7 @@ fn segment_gradient(
     n: DVec3,
 ) -> ([f64; 3], [f64; 3], f64) {
     let q = a * c + (r1[0] * r2[0] + r1[1] * r2[1] + r1[2] * r2[2]);
-    // One division for 1/c and 1/q.
-    let inv_cq = 1.0 / (c * q);
-    let ic = q * inv_cq;
-    let iq = c * inv_cq;
-    let f_ac = inv_a * inv_cq;
-    let f = (a + c) * f_ac;
-    // ∇f = P r1 + Q r2 (module docs): two coefficients per lane instead of ∇f's nine terms
-    // per component.
-    let pp = f_ac * inv_a - f * ((inv_a * inv_a + (c * iq) * inv_a) + iq);
-    let qq = f_ac * ic - f * ((ic * ic + (a * iq) * ic) + iq);
+    let (f, pp, qq, ic) = gradient_coefficients(a, c, inv_a, q);
     let grad_f: [f64; 3] = std::array::from_fn(|k| r1[k] * pp + r2[k] * qq);
     let v = [
         r1[1] * r2[2] - r1[2] * r2[1],

@@ -189,18 +189,15 @@ fn segment_field(r1: &V, r2: &V, a: __m256d, c: __m256d) -> V {
     }
 }
 
-/// One segment's `v f`, `∇(n·B)` and `1/c` (`segment_gradient` of the plain lanes).
+/// `f`, `P`, `Q` and `1/c` of a segment (`gradient_coefficients` of the plain lanes).
 #[inline]
 #[target_feature(enable = "avx2")]
-fn segment_gradient(
-    r1: &V,
-    r2: &V,
+pub(super) fn gradient_coefficients(
     a: __m256d,
     c: __m256d,
     inv_a: __m256d,
-    n: &V,
-) -> (V, V, __m256d) {
-    let q = add(mul(a, c), dot(r1, r2));
+    q: __m256d,
+) -> (__m256d, __m256d, __m256d, __m256d) {
     let inv_cq = _mm256_div_pd(splat(1.0), mul(c, q));
     let ic = mul(q, inv_cq);
     let iq = mul(c, inv_cq);
@@ -214,6 +211,22 @@ fn segment_gradient(
         mul(f_ac, ic),
         mul(f, add(add(mul(ic, ic), mul(mul(a, iq), ic)), iq)),
     );
+    (f, pp, qq, ic)
+}
+
+/// One segment's `v f`, `∇(n·B)` and `1/c` (`segment_gradient` of the plain lanes).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn segment_gradient(
+    r1: &V,
+    r2: &V,
+    a: __m256d,
+    c: __m256d,
+    inv_a: __m256d,
+    n: &V,
+) -> (V, V, __m256d) {
+    let q = add(mul(a, c), dot(r1, r2));
+    let (f, pp, qq, ic) = gradient_coefficients(a, c, inv_a, q);
     let gx = add(mul(r1.x, pp), mul(r2.x, qq));
     let gy = add(mul(r1.y, pp), mul(r2.y, qq));
     let gz = add(mul(r1.z, pp), mul(r2.z, qq));

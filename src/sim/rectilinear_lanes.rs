@@ -24,7 +24,7 @@
 //! the general lanes to rounding (`rectilinear_lanes_equal_the_general_lanes`).
 
 use super::discrete_gauss::DiscreteRule;
-use super::member_lanes::{LANES, Lanes};
+use super::member_lanes::{LANES, Lanes, gradient_coefficients};
 use glam::DVec3;
 
 /// A family's members at a rule's nodes in board coordinates, in chunks of [`LANES`] (the last
@@ -238,14 +238,7 @@ pub(super) fn rectilinear_gradient_lanes(
                 } else {
                     y1[l] * y2[l] + (x1[l] * x1[l] + hh)
                 };
-                let q = a * c + dot;
-                let inv_cq = 1.0 / (c * q);
-                let ic = q * inv_cq;
-                let iq = c * inv_cq;
-                let f_ac = ia * inv_cq;
-                let f = (a + c) * f_ac;
-                let pp = f_ac * ia - f * ((ia * ia + (c * iq) * ia) + iq);
-                let qq = f_ac * ic - f * ((ic * ic + (a * iq) * ic) + iq);
+                let (f, pp, qq, ic) = gradient_coefficients(a, c, ia, a * c + dot);
                 let pq = pp + qq;
                 inv_a[l] = ic;
                 if rule.along_u[j - 1] {

@@ -4,7 +4,7 @@
 //! are equal to the bit (`the_avx2_rectilinear_lanes_equal_the_baseline_lanes_to_the_bit`); read
 //! the plain version for the formulas.
 
-use super::member_lanes_avx2::{add, load, mul, splat, sub, sum_lanes};
+use super::member_lanes_avx2::{add, gradient_coefficients, load, mul, splat, sub, sum_lanes};
 use super::rectilinear_lanes::RectilinearRule;
 use glam::DVec3;
 use std::arch::x86_64::{__m256d, _mm256_div_pd, _mm256_setzero_pd, _mm256_sqrt_pd};
@@ -25,6 +25,19 @@ fn vertex(
     (big_x, big_y, a)
 }
 
+/// A point in board coordinates as lanes: `P_u`, `P_w`, `h`, `h²` and `−h`.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn board_splats(pb: DVec3) -> (__m256d, __m256d, __m256d, __m256d, __m256d) {
+    (
+        splat(pb.x),
+        splat(pb.y),
+        splat(pb.z),
+        splat(pb.z * pb.z),
+        splat(-pb.z),
+    )
+}
+
 /// Three lanes' sums, each in lane order, as a vector.
 #[inline]
 #[target_feature(enable = "avx2")]
@@ -36,13 +49,7 @@ fn total(v: &[__m256d; 3]) -> DVec3 {
 #[target_feature(enable = "avx2")]
 pub(super) fn rectilinear_sum(rule: &RectilinearRule, p: DVec3) -> DVec3 {
     let pb = rule.board_from_local(p);
-    let (pbx, pby, h, hh, neg_h) = (
-        splat(pb.x),
-        splat(pb.y),
-        splat(pb.z),
-        splat(pb.z * pb.z),
-        splat(-pb.z),
-    );
+    let (pbx, pby, h, hh, neg_h) = board_splats(pb);
     let zero = _mm256_setzero_pd();
     let mut acc = [zero; 3];
     let m = rule.per_member;
@@ -79,13 +86,7 @@ pub(super) fn rectilinear_sum(rule: &RectilinearRule, p: DVec3) -> DVec3 {
 pub(super) fn rectilinear_gradient(rule: &RectilinearRule, p: DVec3, n: DVec3) -> (DVec3, DVec3) {
     let pb = rule.board_from_local(p);
     let nb = rule.board_from_local_direction(n);
-    let (pbx, pby, h, hh, neg_h) = (
-        splat(pb.x),
-        splat(pb.y),
-        splat(pb.z),
-        splat(pb.z * pb.z),
-        splat(-pb.z),
-    );
+    let (pbx, pby, h, hh, neg_h) = board_splats(pb);
     let (nbx, nby, nbz) = (splat(nb.x), splat(nb.y), splat(nb.z));
     let (nxh, nyh) = (splat(nb.x * pb.z), splat(nb.y * pb.z));
     let one = splat(1.0);
@@ -105,20 +106,7 @@ pub(super) fn rectilinear_gradient(rule: &RectilinearRule, p: DVec3, n: DVec3) -
             } else {
                 add(mul(y1, y2), add(mul(x1, x1), hh))
             };
-            let q = add(mul(a, c), dot);
-            let inv_cq = _mm256_div_pd(one, mul(c, q));
-            let ic = mul(q, inv_cq);
-            let iq = mul(c, inv_cq);
-            let f_ac = mul(inv_a, inv_cq);
-            let f = mul(add(a, c), f_ac);
-            let pp = sub(
-                mul(f_ac, inv_a),
-                mul(f, add(add(mul(inv_a, inv_a), mul(mul(c, iq), inv_a)), iq)),
-            );
-            let qq = sub(
-                mul(f_ac, ic),
-                mul(f, add(add(mul(ic, ic), mul(mul(a, iq), ic)), iq)),
-            );
+            let (f, pp, qq, ic) = gradient_coefficients(a, c, inv_a, add(mul(a, c), dot));
             let pq = add(pp, qq);
             inv_a = ic;
             if u_side {
