@@ -8,7 +8,7 @@
 use super::commands::AppCommand;
 use super::layout_panel::number_field;
 use crate::sim::Layout;
-use crate::sim::measurement_chain::{Electronics, MeasurementChain, Multiplexing};
+use crate::sim::measurement_chain::{Electronics, MeasurementChain, Multiplexing, WindowPath};
 use egui::{RichText, Ui};
 
 /// The chain a user switches on: 100 kHz, 5000-sample windows (20 updates a second with
@@ -45,6 +45,8 @@ pub enum ChainSummary {
         multiplexing: Multiplexing,
         /// The core's warnings (non-integer cycles in the window).
         warnings: Vec<String>,
+        /// How a window is made, which sets what it costs.
+        window_path: WindowPath,
     },
     /// The core rejects the chain.
     Error(String),
@@ -59,6 +61,7 @@ pub fn chain_summary(layout: &Layout) -> ChainSummary {
             amplitude_sigma_v: c.amplitude_sigma_v(),
             multiplexing: c.multiplexing(),
             warnings: c.warnings().to_vec(),
+            window_path: c.window_path(),
         },
         Err(e) => ChainSummary::Error(e.to_string()),
     }
@@ -300,6 +303,7 @@ fn summary_ui(layout: &Layout, ui: &mut Ui) {
             amplitude_sigma_v,
             multiplexing,
             warnings,
+            window_path,
         } => {
             let how = match multiplexing {
                 Multiplexing::Frequency => "frequency multiplexing",
@@ -335,6 +339,7 @@ fn summary_ui(layout: &Layout, ui: &mut Ui) {
                 .small()
                 .weak(),
             );
+            window_path_ui(window_path, ui);
             for w in warnings {
                 ui.colored_label(ui.visuals().warn_fg_color, format!("warning: {w}"));
             }
@@ -343,6 +348,36 @@ fn summary_ui(layout: &Layout, ui: &mut Ui) {
             ui.colored_label(ui.visuals().error_fg_color, format!("Error: {e}"));
         }
     }
+}
+
+/// One line on how the chain makes a window, and so what it costs: the sampled window by
+/// blocks is about four times the periodic one, which round frequencies buy.
+fn window_path_ui(path: WindowPath, ui: &mut Ui) {
+    let (text, hover) = match path {
+        WindowPath::Linear => (
+            "window: from the amplitudes (no samples drawn)".to_owned(),
+            "Without an ADC, or with one whose step is below the white noise (dithered), the \
+             amplitudes' noise follows from the window's fit directly: about 1 µs a pose.",
+        ),
+        WindowPath::SampledPeriodic { period_samples } => (
+            format!(
+                "window: every sample drawn; the frequencies repeat every {period_samples} samples"
+            ),
+            "The ADC's step is above the white noise, so each sample is drawn and rounded. The \
+             fitted frequencies repeat within half the window, so the signal is made over one \
+             period and the samples folded onto it: about 8 multiply–adds a sample.",
+        ),
+        WindowPath::SampledBlocks => (
+            "window: every sample drawn, the signal made over the whole window".to_owned(),
+            "The ADC's step is above the white noise, so each sample is drawn and rounded. The \
+             fitted frequencies do not repeat within half the window (their common period is \
+             longer), so the signal is made over the whole window: about four times the cost \
+             of frequencies that repeat (e.g. multiples of 100 Hz at 100 kHz repeat every \
+             1000 samples).",
+        ),
+    };
+    ui.label(RichText::new(text).small().weak())
+        .on_hover_text(hover);
 }
 
 #[cfg(test)]
@@ -369,7 +404,10 @@ mod tests {
                 amplitude_sigma_v,
                 multiplexing,
                 warnings,
+                window_path,
             } => {
+                // No ADC: no samples drawn.
+                assert_eq!(window_path, WindowPath::Linear);
                 // FDM: f_s/N = 20 Hz; integer cycles: σ_amp = σ_sample √(2/N) (README).
                 assert_eq!(multiplexing, Multiplexing::Frequency);
                 assert!((update_rate_hz - 20.0).abs() < 1e-12);
@@ -392,6 +430,45 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    /// A 16-bit ADC whose step is above the white noise samples every window: by periods for
+    /// coils 100 Hz apart at 100 kHz (1000 samples, within half the 5000-sample window), by
+    /// blocks for coils 20 Hz apart (their common period is the whole window); dithered by a
+    /// white noise above the step, the window is linear again.
+    #[test]
+    fn the_summary_tells_which_frequencies_make_the_sampled_window_cheap() {
+        let mut l = preset("b").unwrap();
+        let e = Electronics {
+            adc_bits: Some(16),
+            // A step of 3.05 mV, six times the samples' white noise (0.5 mV).
+            adc_range_v: Some(100.0),
+            ..default_electronics()
+        };
+        assert!(e.adc_step_v().unwrap() > e.sample_sigma_v(), "{e:?}");
+        l.electronics = Some(e.clone());
+        let path = |l: &Layout| match chain_summary(l) {
+            ChainSummary::Ready { window_path, .. } => window_path,
+            other => panic!("{other:?}"),
+        };
+        for (i, c) in l.coils.iter_mut().enumerate() {
+            c.frequency_hz = Some(1000.0 + 100.0 * i as f64);
+        }
+        assert_eq!(
+            path(&l),
+            WindowPath::SampledPeriodic {
+                period_samples: 1000
+            }
+        );
+        for (i, c) in l.coils.iter_mut().enumerate() {
+            c.frequency_hz = Some(1000.0 + 20.0 * i as f64);
+        }
+        assert_eq!(path(&l), WindowPath::SampledBlocks);
+        l.electronics = Some(Electronics {
+            noise_density_v_per_sqrt_hz: 10.0 * e.adc_step_v().unwrap() / 50_000f64.sqrt(),
+            ..e
+        });
+        assert_eq!(path(&l), WindowPath::Linear);
     }
 
     #[test]

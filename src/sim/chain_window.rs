@@ -140,8 +140,7 @@ impl WindowTables {
     }
 
     /// The samples of one period when the window takes the periodic path (`None`: by blocks).
-    #[cfg(test)]
-    fn period(&self) -> Option<usize> {
+    pub(super) fn period(&self) -> Option<usize> {
         self.periodic.as_ref().map(|p| p.fit.n)
     }
 

@@ -189,6 +189,25 @@ pub struct MeasurementChain {
     amplitude_sigma_v: f64,
 }
 
+/// How the chain makes a window's amplitudes, which sets what a window costs
+/// ([`MeasurementChain::window_path`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WindowPath {
+    /// From the clean amplitudes and the fitted noise's covariance, no samples drawn (no ADC,
+    /// or one dithered by the white noise whose window cannot clip): about a microsecond.
+    Linear,
+    /// Every sample drawn and quantised; the fitted frequencies (and the mains) repeat within
+    /// half the window, so the signal is made over one period of `period_samples` samples and
+    /// the rounded samples are folded onto it (about 8 multiply–adds a sample).
+    SampledPeriodic {
+        /// Samples of one common period of the fitted frequencies.
+        period_samples: usize,
+    },
+    /// Every sample drawn and quantised, the signal made and projected by blocks over the whole
+    /// window (about 38 multiply–adds a sample for 8 coils: some four times the periodic path).
+    SampledBlocks,
+}
+
 /// Scratch buffers of one evaluation.
 #[derive(Clone, Debug, Default)]
 pub struct ChainScratch {
@@ -365,6 +384,18 @@ impl MeasurementChain {
     /// What the chain's frequencies cost (non-integer cycles), one line each.
     pub fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+
+    /// How a window is made ([`WindowPath`]): linear without an ADC or with a dithered one,
+    /// sampled otherwise, by periods when the fitted frequencies repeat within half the window.
+    pub fn window_path(&self) -> WindowPath {
+        match (self.electronics.adc_step_v(), &self.dithered_factor) {
+            (None, _) | (Some(_), Some(_)) => WindowPath::Linear,
+            (Some(_), None) => match self.tables.period() {
+                Some(period_samples) => WindowPath::SampledPeriodic { period_samples },
+                None => WindowPath::SampledBlocks,
+            },
+        }
     }
 
     /// Updates (complete sets of K amplitudes) per second: `f_s/N` (FDM) or `f_s/(N K)` (TDM).
