@@ -71,6 +71,10 @@ const LN_TARGET: f64 = 34.538_776_394_910_684;
 /// Constant differences hold to this fraction of the track's size.
 const RELATIVE_TOLERANCE: f64 = 1e-12;
 
+/// A rectilinear family's sides run along its board's directions to this fraction of
+/// [`RELATIVE_TOLERANCE`] ([`super::rectilinear_lanes`]).
+const RECTILINEAR_TOLERANCE_FRACTION: f64 = 0.01;
+
 /// One family: `members` copies of an `period`-segment polyline whose vertices drift linearly.
 #[derive(Debug, Clone)]
 struct Family {
@@ -382,10 +386,14 @@ fn family(v: &[DVec3], k: usize, m: usize, n: usize, tol: f64) -> Family {
         .then(|| normal.normalize())
         .filter(|nh| spans.iter().all(|s| nh.dot(*s).abs() <= tol))
         .map(|nh| (nh, nh.dot(base[0])));
+    // The board frame takes each side's offset across it from its first vertex, so a side may
+    // stray from its direction only by rounding (the generated spirals' vertices, turned by
+    // `spiral_angle`, stray by about 1e-17 m): a hundredth of the families' own tolerance.
+    let rect_tol = tol * RECTILINEAR_TOLERANCE_FRACTION;
     let rectilinear = plane.and_then(|plane| {
         rules
             .iter()
-            .map(|r| RectilinearRule::new(r, &base, &step, n, plane, tol))
+            .map(|r| RectilinearRule::new(r, &base, &step, n, plane, rect_tol))
             .collect::<Option<Vec<_>>>()
     });
     Family {
