@@ -185,10 +185,11 @@ where
         use std::os::unix::fs::PermissionsExt;
         builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
-    let mut tmp = builder.tempfile_in(parent_dir(target))?;
+    let tmp = builder.tempfile_in(parent_dir(target))?;
     let _tracked = TrackedTemporary::new(tmp.path(), false);
     {
-        let mut w = std::io::BufWriter::new(tmp.as_file_mut());
+        let mut w =
+            std::io::BufWriter::new(super::early_writeback::EarlyWriteback::new(tmp.as_file()));
         fill(&mut w)?;
         w.flush()?;
     }

@@ -13,6 +13,7 @@ pub mod coil_validation;
 pub mod constants;
 pub mod csv_fast_path;
 pub mod csv_io;
+pub mod csv_stream;
 pub mod dipole;
 mod dipole_lanes;
 pub mod direction;
