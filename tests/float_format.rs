@@ -150,7 +150,20 @@ fn the_fast_reader_leaves_every_unusual_file_to_the_csv_crate() {
         "a,b\n1,2\r3,4\n",    // a lone carriage return
         "\u{feff}a,b\n1,2\n", // a byte-order mark
         "a,b\n1,\n",          // an empty field
+        "a,b\n1,NaN\n",       // not a number that is finite
+        "a,b\n1,2 \n",        // a space at the end of a line
+        "a,b\n1,2\r\r\n",     // two carriage returns
+        "a,b\n1,+\n",         // a sign alone
+        "a,b\n1,\u{ff12}\n",  // a full-width digit
+        "a,b\n1,2\n,\n",      // two empty fields
     ] {
         assert_eq!(parse_numeric(text.as_bytes(), &h), None, "{text:?}");
     }
+    // Bytes that are not UTF-8.
+    assert_eq!(parse_numeric(b"a,b\n1,\xff\n", &h), None);
+    // A carriage return ending the last line, which has no line end, as the csv crate reads it.
+    assert_eq!(
+        parse_numeric(b"a,b\n1,2\n3,4\r", &h),
+        Some(vec![1.0, 2.0, 3.0, 4.0])
+    );
 }

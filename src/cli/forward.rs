@@ -1,8 +1,12 @@
 //! `emtsim forward`: simulated voltages for poses (paper eqs. 1–3).
 
 use super::common::LayoutSource;
-use crate::sim::csv_io::{read_poses_with_lines, voltage_header, write_numeric_flat};
+use crate::sim::csv_io::{
+    pose_columns, push_fields, read_poses_with_lines, voltage_header, write_numeric_flat,
+};
+use crate::sim::csv_stream::stream_numeric_rows;
 use crate::sim::measurement_simulator::{Measured, MeasurementSimulator};
+use crate::sim::pose::Pose;
 use crate::sim::{NoiseModel, SimError};
 use anyhow::{Result, bail};
 use rayon::prelude::*;
@@ -52,8 +56,6 @@ pub fn run(args: &Args) -> Result<()> {
     if !layout.sensor_coils.is_empty() {
         return super::sixdof::forward6(&layout, &args.poses, noise, args.seed, &args.out);
     }
-    let (lines, poses): (Vec<usize>, Vec<_>) =
-        read_poses_with_lines(&args.poses)?.into_iter().unzip();
     let sim = MeasurementSimulator::new(&layout, noise, args.seed)?;
     if let Some(c) = sim.chain() {
         for w in c.warnings() {
@@ -62,6 +64,43 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let n = sim.n_coils();
     let width = if args.quadrature { 2 * n } else { n };
+    let mut header = voltage_header(n);
+    if args.quadrature {
+        header.extend((1..=n).map(|i| format!("q{i}_v")));
+    }
+    // Streamed where the poses file is plain and every pose can be measured; otherwise the
+    // whole-file path below, which reports the error.
+    let (pose_header, pose_ranges) = pose_columns();
+    let streamed = stream_numeric_rows(
+        &args.poses,
+        &pose_header,
+        &pose_ranges,
+        &args.out,
+        &header,
+        |first, rows, out| {
+            let mut m = Measured::zeros(n);
+            rows.chunks_exact(5).enumerate().all(|(k, r)| {
+                let pose = Pose::from_mm_deg(r[0], r[1], r[2], r[3], r[4]);
+                let ok = sim.measure(&pose, (first + k) as u64, &mut m).is_ok()
+                    && m.in_phase.iter().all(|v| v.is_finite())
+                    && (!args.quadrature || m.quadrature.iter().all(|v| v.is_finite()));
+                if ok {
+                    push_fields(out, &m.in_phase);
+                    if args.quadrature {
+                        out.push(b',');
+                        push_fields(out, &m.quadrature);
+                    }
+                    out.push(b'\n');
+                }
+                ok
+            })
+        },
+    )?;
+    if streamed {
+        return Ok(());
+    }
+    let (lines, poses): (Vec<usize>, Vec<_>) =
+        read_poses_with_lines(&args.poses)?.into_iter().unzip();
     let mut values = vec![0.0; poses.len() * width];
     // The first pose on a coil, if any (the lowest index, whatever the thread count).
     let on_coil = values
@@ -94,10 +133,6 @@ pub fn run(args: &Args) -> Result<()> {
             other => other,
         }
         .into());
-    }
-    let mut header = voltage_header(n);
-    if args.quadrature {
-        header.extend((1..=n).map(|i| format!("q{i}_v")));
     }
     write_numeric_flat(&args.out, &header, &values)?;
     Ok(())

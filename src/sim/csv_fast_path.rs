@@ -2,9 +2,9 @@
 //!
 //! Reading: the whole file is read once and split at line ends into chunks parsed on all threads.
 //! The fast path accepts only the plain form emtsim itself writes — the exact header, `\n` or
-//! `\r\n` line ends, fields of `0-9 + - . e E` only, the expected number of fields, finite values
-//! — and then gives exactly what the `csv` crate path gives (the same `str::parse::<f64>` on the
-//! same bytes). Anything else (quotes, spaces, blank lines, bad numbers, a short row, no rows)
+//! `\r\n` line ends, fields that `str::parse::<f64>` reads as they are (sign, digits, point,
+//! exponent: no space, no quote), the expected number of fields, finite values — and then gives
+//! exactly what the `csv` crate path gives (the same `str::parse::<f64>` on the same bytes). Anything else (quotes, spaces, blank lines, bad numbers, a short row, no rows)
 //! returns `None`, and the caller re-reads the file with the `csv` crate, whose path produces every
 //! error message; so errors are unchanged and bad files cost nothing extra to get right.
 //!
@@ -18,16 +18,28 @@ use rayon::prelude::*;
 const FORMAT_CHUNK_ROWS: usize = 4096;
 
 /// Bytes per parallel chunk when parsing (cut at the next line end).
-const PARSE_CHUNK_BYTES: usize = 1 << 18;
+pub const PARSE_CHUNK_BYTES: usize = 1 << 18;
 
 /// Parses `bytes` (a whole file) as a header equal to `expected` joined by commas and rows of
 /// `expected.len()` finite numbers. Returns the values row-major, or `None` when the file is not in
 /// the plain form described in the module documentation.
 pub fn parse_numeric(bytes: &[u8], expected: &[String]) -> Option<Vec<f64>> {
     let ncols = expected.len();
+    let chunks = plain_chunks(bytes, expected)?;
+    let chunks: Vec<Option<Vec<f64>>> = chunks.par_iter().map(|c| parse_chunk(c, ncols)).collect();
+    let mut out = Vec::with_capacity(chunks.iter().map(|c| c.as_ref().map_or(0, Vec::len)).sum());
+    for c in chunks {
+        out.extend_from_slice(&c?);
+    }
+    (!out.is_empty()).then_some(out)
+}
+
+/// The body of `bytes` (a whole file) after a header equal to `expected` joined by commas, cut
+/// into chunks of whole lines of about [`PARSE_CHUNK_BYTES`] each, in order; `None` when the
+/// header differs or no byte follows it. The chunks are not checked: [`parse_chunk`] does that.
+pub fn plain_chunks<'a>(bytes: &'a [u8], expected: &[String]) -> Option<Vec<&'a [u8]>> {
     let header_end = bytes.iter().position(|&c| c == b'\n')?;
-    let header = strip_cr(&bytes[..header_end])?;
-    if header.is_empty() || !header_matches(header, expected) {
+    if !is_plain_header(&bytes[..header_end], expected) {
         return None;
     }
     let body = &bytes[header_end + 1..];
@@ -35,7 +47,7 @@ pub fn parse_numeric(bytes: &[u8], expected: &[String]) -> Option<Vec<f64>> {
         return None;
     }
     // Chunk boundaries just after a '\n'.
-    let mut bounds = vec![0usize];
+    let mut chunks = Vec::new();
     let mut at = 0;
     while at < body.len() {
         let target = (at + PARSE_CHUNK_BYTES).min(body.len());
@@ -43,18 +55,16 @@ pub fn parse_numeric(bytes: &[u8], expected: &[String]) -> Option<Vec<f64>> {
             Some(i) => target + i + 1,
             None => body.len(),
         };
-        bounds.push(end);
+        chunks.push(&body[at..end]);
         at = end;
     }
-    let chunks: Vec<Option<Vec<f64>>> = bounds
-        .par_windows(2)
-        .map(|w| parse_chunk(&body[w[0]..w[1]], ncols))
-        .collect();
-    let mut out = Vec::with_capacity(chunks.iter().map(|c| c.as_ref().map_or(0, Vec::len)).sum());
-    for c in chunks {
-        out.extend_from_slice(&c?);
-    }
-    (!out.is_empty()).then_some(out)
+    Some(chunks)
+}
+
+/// Whether `line` (the first line of a file, without its `\n`) is the header `expected` joined
+/// by commas, as the plain form requires (a `\r` before the `\n` allowed).
+pub fn is_plain_header(line: &[u8], expected: &[String]) -> bool {
+    strip_cr(line).is_some_and(|h| !h.is_empty() && header_matches(h, expected))
 }
 
 fn header_matches(header: &[u8], expected: &[String]) -> bool {
@@ -68,33 +78,49 @@ fn strip_cr(line: &[u8]) -> Option<&[u8]> {
     (!line.contains(&b'\r')).then_some(line)
 }
 
-fn parse_chunk(chunk: &[u8], ncols: usize) -> Option<Vec<f64>> {
+/// The rows of a chunk of [`plain_chunks`]: `ncols` finite numbers a line, row-major, or `None`
+/// when a line is not in the plain form of the module documentation.
+///
+/// One pass over the bytes: the chunk is checked as UTF-8 once, and each field between commas
+/// and line ends goes to `str::parse::<f64>` as it is. That parser itself admits only what the
+/// plain form allows — an optional sign, digits, one point, an exponent — or a text that reads
+/// to a non-finite value (`inf`, `NaN`), refused here; so a space, a quote, a stray `\r` or any
+/// other byte in a field makes the parse fail and the chunk `None`, as the byte check before it
+/// did (stop 26: the check and a UTF-8 check per field were a third of the parse's time).
+pub fn parse_chunk(chunk: &[u8], ncols: usize) -> Option<Vec<f64>> {
+    let text = std::str::from_utf8(chunk).ok()?;
+    let bytes = text.as_bytes();
     let mut out = Vec::with_capacity(chunk.len() / 8);
-    for line in chunk.split_inclusive(|&c| c == b'\n') {
-        let line = line.strip_suffix(b"\n").unwrap_or(line);
-        let line = strip_cr(line)?;
-        if line.is_empty() {
-            return None;
-        }
-        let mut count = 0;
-        for field in line.split(|&c| c == b',') {
-            if field.is_empty()
-                || !field
-                    .iter()
-                    .all(|&c| c.is_ascii_digit() || matches!(c, b'+' | b'-' | b'.' | b'e' | b'E'))
-            {
+    let mut start = 0;
+    let mut row_start = 0;
+    let push = |out: &mut Vec<f64>, field: &str| -> Option<()> {
+        let v: f64 = field.parse().ok()?;
+        v.is_finite().then(|| out.push(v))
+    };
+    for (i, &c) in bytes.iter().enumerate() {
+        if c == b',' {
+            push(&mut out, &text[start..i])?;
+            start = i + 1;
+        } else if c == b'\n' {
+            // A `\r\n` line end: the field ends before the `\r`.
+            let end = if i > start && bytes[i - 1] == b'\r' {
+                i - 1
+            } else {
+                i
+            };
+            push(&mut out, &text[start..end])?;
+            start = i + 1;
+            if out.len() - row_start != ncols {
                 return None;
             }
-            // Only ASCII bytes were accepted above, so this is valid UTF-8.
-            let text = std::str::from_utf8(field).ok()?;
-            let v: f64 = text.parse().ok()?;
-            if !v.is_finite() {
-                return None;
-            }
-            out.push(v);
-            count += 1;
+            row_start = out.len();
         }
-        if count != ncols {
+    }
+    if start < bytes.len() {
+        // The last line of the file without its line end.
+        let end = bytes.len() - usize::from(bytes.ends_with(b"\r"));
+        push(&mut out, &text[start..end])?;
+        if out.len() - row_start != ncols {
             return None;
         }
     }

@@ -248,10 +248,10 @@ pub fn read_poses(path: &Path) -> Result<Vec<Pose>> {
         .collect())
 }
 
-/// The rows of a poses file (mm, degrees) with their lines, every value within its range.
-fn read_pose_rows(path: &Path) -> Result<NumericRows> {
+/// The header of a poses file and the range of each of its columns ([`super::valid_range`]).
+pub fn pose_columns() -> (Vec<String>, [&'static super::valid_range::ValidRange; 5]) {
     use super::valid_range::{ANGLE_DEG, POSITION_MM};
-    let header: Vec<String> = POSES_HEADER.iter().map(|s| s.to_string()).collect();
+    let header = POSES_HEADER.iter().map(|s| s.to_string()).collect();
     let ranges = [
         &POSITION_MM,
         &POSITION_MM,
@@ -259,6 +259,12 @@ fn read_pose_rows(path: &Path) -> Result<NumericRows> {
         &ANGLE_DEG,
         &ANGLE_DEG,
     ];
+    (header, ranges)
+}
+
+/// The rows of a poses file (mm, degrees) with their lines, every value within its range.
+fn read_pose_rows(path: &Path) -> Result<NumericRows> {
+    let (header, ranges) = pose_columns();
     read_numeric_rows(path, &header, &ranges)
 }
 
@@ -373,8 +379,8 @@ where
     })
 }
 
-/// Appends `values` comma-separated.
-fn push_fields(buf: &mut Vec<u8>, values: &[f64]) {
+/// Appends `values` comma-separated, as the writers of this module format a row of numbers.
+pub fn push_fields(buf: &mut Vec<u8>, values: &[f64]) {
     for (i, &v) in values.iter().enumerate() {
         if i > 0 {
             buf.push(b',');

@@ -21,6 +21,7 @@ pub mod discrete_gauss;
 pub mod distorted_model;
 pub mod distorter;
 pub mod distorter_file;
+pub mod early_writeback;
 pub mod electronics_file;
 pub mod error;
 pub mod error_metrics;
@@ -38,6 +39,7 @@ pub mod member_lanes;
 #[cfg(target_arch = "x86_64")]
 mod member_lanes_avx2;
 pub mod noise;
+pub mod ordered_pipeline;
 pub mod pose;
 pub mod pose6;
 pub mod pose6_csv;
