@@ -133,17 +133,27 @@ pub fn format_rows<F>(n_rows: usize, row: F) -> Vec<Vec<u8>>
 where
     F: Fn(usize, &mut Vec<u8>) + Sync,
 {
-    let n_chunks = n_rows.div_ceil(FORMAT_CHUNK_ROWS);
-    (0..n_chunks)
+    (0..format_chunks(n_rows))
         .into_par_iter()
-        .map(|c| {
-            let rows = c * FORMAT_CHUNK_ROWS..((c + 1) * FORMAT_CHUNK_ROWS).min(n_rows);
-            let mut buf = Vec::with_capacity(rows.len() * 64);
-            for j in rows {
-                row(j, &mut buf);
-                buf.push(b'\n');
-            }
-            buf
-        })
+        .map(|c| format_chunk(c, n_rows, &row))
         .collect()
+}
+
+/// How many chunks [`format_chunk`] cuts `n_rows` rows into.
+pub fn format_chunks(n_rows: usize) -> usize {
+    n_rows.div_ceil(FORMAT_CHUNK_ROWS)
+}
+
+/// Chunk `c` of [`format_rows`]: its rows formatted by `row`, each ended by `\n`.
+pub fn format_chunk<F>(c: usize, n_rows: usize, row: &F) -> Vec<u8>
+where
+    F: Fn(usize, &mut Vec<u8>),
+{
+    let rows = c * FORMAT_CHUNK_ROWS..((c + 1) * FORMAT_CHUNK_ROWS).min(n_rows);
+    let mut buf = Vec::with_capacity(rows.len() * 64);
+    for j in rows {
+        row(j, &mut buf);
+        buf.push(b'\n');
+    }
+    buf
 }

@@ -360,22 +360,25 @@ where
         })
 }
 
-/// Writes `n_rows` rows under `header`, atomically, formatting in parallel chunks
-/// ([`super::csv_fast_path::format_rows`]): `row(j, buf)` appends row `j` (comma-separated, no
+/// Writes `n_rows` rows under `header`, atomically, formatting in parallel chunks while the
+/// finished ones are written ([`super::csv_fast_path::format_chunk`],
+/// [`super::ordered_pipeline`]): `row(j, buf)` appends row `j` (comma-separated, no
 /// line end). The bytes are those of [`write_rows`] for the same fields; the caller quotes text
 /// fields as the `csv` crate would ([`push_text`]) and checks that every number is finite first.
 fn write_rows_fast<F>(path: &Path, header: &[String], n_rows: usize, row: F) -> Result<()>
 where
     F: Fn(usize, &mut Vec<u8>) + Sync,
 {
-    let chunks = super::csv_fast_path::format_rows(n_rows, row);
+    use super::csv_fast_path::{format_chunk, format_chunks};
+    // Chunks formatted on the worker threads while this one writes the finished ones in order.
     write_atomic(path, |w| {
         w.write_all(header.join(",").as_bytes())?;
         w.write_all(b"\n")?;
-        for c in &chunks {
-            w.write_all(c)?;
-        }
-        Ok(())
+        super::ordered_pipeline::run_ordered(
+            format_chunks(n_rows),
+            |c| format_chunk(c, n_rows, &row),
+            |_, chunk| w.write_all(&chunk),
+        )
     })
 }
 
