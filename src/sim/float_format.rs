@@ -4,23 +4,30 @@
 //! Both Rust's `Display` and Ryū (the `ryu` crate, Adams 2018) print the *shortest* digit string
 //! that reads back to the same `f64`, the closest to the exact value among those. They differ only in
 //! layout: Ryū writes `1e-7`, `1.0` and `1.5e16`, Rust's `Display` writes `0.0000001`, `1` and
-//! `15000000000000000` (never an exponent). So the digits come from `ryu::Buffer` on the stack and
-//! are laid out here as `Display` does: no exponent, no trailing `.0`, `-0` for negative zero, `NaN`,
-//! `inf`, `-inf`. The byte equality with `format!` is checked on random and edge-case values in
-//! `tests/float_format.rs`; the speed in `benches/core.rs` (`csv_format`).
+//! `15000000000000000` (never an exponent). So the digits come from a shortest-digits formatter
+//! on the stack and are laid out here as `Display` does: no exponent, no trailing `.0`, `-0` for
+//! negative zero, `NaN`, `inf`, `-inf`. The byte equality with `format!` is checked on random and
+//! edge-case values in `tests/float_format.rs`; the speed in `benches/core.rs` (`csv_format`).
+//!
+//! The common case takes its digits from Żmij (the `zmij` crate, Zverovich's Schubfach-based
+//! algorithm), which lays them out as Ryū does but for a `+` in positive exponents (`1.5e+16`):
+//! 26–27 against 34.5–35 ns a number for voltages of 17 digits on this VM, and the same digits as
+//! Ryū on 2·10⁷ random values, bit patterns and edge cases (checked once when it was adopted; the
+//! tests check the bytes against `Display`). The rare values that can be exact ties keep Ryū's
+//! digits, whose tie rule [`round_ties_up`] corrects.
 
 /// Appends `v` as `format!("{v}")` would write it.
 ///
-/// The common cases are laid out straight from Ryū's text, whose form is known: without an
+/// The common cases are laid out straight from Żmij's text, whose form is known: without an
 /// exponent (`1e-5 ≤ |v| < 1e16`) it is `Display`'s already but for a trailing `.0`; with one,
-/// `d[.ddd]e[-]x` has its digits in one piece. Only a value that can be an exact tie
+/// `d[.ddd]e[+-]x` has its digits in one piece. Only a value that can be an exact tie
 /// (`may_be_tie`) goes the general way, which re-reads the digits (`push_f64_general`).
 #[inline]
 pub fn push_f64(out: &mut Vec<u8>, v: f64) {
     if !v.is_finite() || may_be_tie(v) {
         return push_f64_general(out, v);
     }
-    let mut buf = ryu::Buffer::new();
+    let mut buf = zmij::Buffer::new();
     let s = buf.format_finite(v).as_bytes();
     let len = s.len();
     // The exponent is at most `e-324`: its `e` is among the last five bytes.
@@ -48,7 +55,7 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
         out.push(lead);
         out.extend_from_slice(rest);
     } else {
-        // Ryū uses an exponent from 1e16 up: more places than digits, so no decimal point.
+        // Żmij (as Ryū) uses an exponent from 1e16 up: more places than digits, so no point.
         out.push(lead);
         out.extend_from_slice(rest);
         out.extend(std::iter::repeat_n(b'0', exp as usize - rest.len()));
@@ -208,6 +215,7 @@ fn round_ties_up(v: f64, digits: &mut [u8; 24], n: &mut usize, point: &mut i32) 
 fn parse_exp(s: &[u8]) -> i32 {
     let (neg, s) = match s.first() {
         Some(b'-') => (true, &s[1..]),
+        Some(b'+') => (false, &s[1..]),
         _ => (false, s),
     };
     let e = s
