@@ -107,6 +107,19 @@ fn derivatives_and_solve(c: &mut Criterion) {
     let poses = TestVolume::paper().poses;
     for (name, layout) in layouts() {
         let model = ForwardModel::new(&layout).unwrap();
+        let mut u = vec![0.0; model.n_coils()];
+        // The voltages of all channels at one pose: the per-coil-point cost of a model is this
+        // over the 8 channels.
+        c.bench_function(&format!("voltages_8_channels_{name}"), |b| {
+            let mut j = 0;
+            b.iter(|| {
+                j = (j + 1) % poses.len();
+                model
+                    .voltages_at(poses[j].position, poses[j].axis(), &mut u)
+                    .unwrap();
+                black_box(&u);
+            })
+        });
         let mut d = vec![ChannelDerivatives::default(); model.n_coils()];
         c.bench_function(&format!("derivatives_8_channels_{name}"), |b| {
             let mut j = 0;

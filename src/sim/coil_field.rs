@@ -158,6 +158,15 @@ impl CoilField {
         }
     }
 
+    /// The loop of a `loop` coil with its centre and `world_from_coil`; `None` for the other
+    /// models ([`super::loop_channel_lanes`] evaluates such coils four at a time).
+    pub(super) fn as_loop(&self) -> Option<(&LoopFilament, DVec3, DMat3)> {
+        match &self.source {
+            Source::Loop(l) => Some((l, self.centre, self.world_from_coil)),
+            _ => None,
+        }
+    }
+
     /// Flux density (T) at `x` (m, world). `None` on a filament (within 1 µm) or at a dipole's
     /// centre.
     #[inline]

@@ -22,6 +22,7 @@ use super::direction::{axis_derivatives, axis_from_angles};
 use super::error::{Result, SimError};
 use super::field_model::FieldModel;
 use super::layout::Layout;
+use super::loop_channel_lanes::LoopChannelLanes;
 use super::pose::Pose;
 use glam::DVec3;
 use std::sync::Arc;
@@ -50,6 +51,9 @@ pub struct ForwardModel {
     /// The channels four at a time, when every one is a dipole and the CPU has AVX2
     /// ([`DipoleLanes`]; the same bits as the loop over the channels).
     lanes: Option<DipoleLanes>,
+    /// The channels four at a time when every one is a loop ([`LoopChannelLanes`]; the same
+    /// bits as the loop over the channels).
+    loop_lanes: Option<LoopChannelLanes>,
     /// When some coil has an exact field model: the same coils as dipoles (their moments), whose
     /// curvature the solver's geodesic acceleration uses ([`Self::curvature_surrogate`]).
     surrogate: Option<Box<ForwardModel>>,
@@ -143,10 +147,16 @@ impl ForwardModel {
             .all(|c| c.field.is_none())
             .then(|| DipoleLanes::new(channels.iter().map(|c| (c.centre, c.k))))
             .flatten();
+        let loop_lanes = LoopChannelLanes::new(
+            channels
+                .iter()
+                .map(|c| (c.field.as_deref(), c.volts_per_tesla)),
+        );
         Self {
             channels,
             volts_per_tesla,
             lanes,
+            loop_lanes,
             surrogate,
         }
     }
@@ -167,10 +177,18 @@ impl ForwardModel {
         self.lanes.is_some()
     }
 
-    /// The model without its [`DipoleLanes`], for the tests that compare them with the loop.
+    /// Whether the channels are loops evaluated four at a time ([`LoopChannelLanes`]).
+    #[cfg(test)]
+    pub(crate) fn has_loop_lanes(&self) -> bool {
+        self.loop_lanes.is_some()
+    }
+
+    /// The model without its [`DipoleLanes`] and [`LoopChannelLanes`], for the tests that
+    /// compare them with the loop over the channels.
     #[cfg(test)]
     pub(crate) fn without_lanes(mut self) -> Self {
         self.lanes = None;
+        self.loop_lanes = None;
         self
     }
 
@@ -180,6 +198,7 @@ impl ForwardModel {
     pub(crate) fn set_channel_field(&mut self, i: usize, field: CoilField) {
         self.channels[i].field = Some(Arc::new(field));
         self.lanes = None;
+        self.loop_lanes = None;
         self.surrogate = None;
     }
 
@@ -222,6 +241,11 @@ impl ForwardModel {
     /// Voltages (V) of all channels for a sensor at `position` (m) with unit axis `axis`.
     pub fn voltages_at(&self, position: DVec3, axis: DVec3, out: &mut [f64]) -> Result<()> {
         if let Some(lanes) = &self.lanes
+            && lanes.voltages(position, axis, out)
+        {
+            return Ok(());
+        }
+        if let Some(lanes) = &self.loop_lanes
             && lanes.voltages(position, axis, out)
         {
             return Ok(());
@@ -347,6 +371,11 @@ impl ForwardModel {
         out: &mut [ChannelDerivatives],
     ) -> Result<()> {
         if let Some(lanes) = &self.lanes
+            && lanes.derivatives(position, axis, out)
+        {
+            return Ok(());
+        }
+        if let Some(lanes) = &self.loop_lanes
             && lanes.derivatives(position, axis, out)
         {
             return Ok(());

@@ -17,45 +17,69 @@ use super::loop_field::LoopFilament;
 /// Lanes of one call.
 pub(super) const LANES: usize = 4;
 
-/// `[B_z; 4]` and `[B_ρ/ρ; 4]` (T, T/m) of `filament` at distance `rho` from the axis and the
-/// heights `z` (m) of the first `real` lanes (the others are ignored and their outputs
-/// unspecified). `None` when a real lane is within 1 µm of the wire (as
-/// [`LoopFilament::axial_parts`]).
-pub(super) fn axial_parts4(
-    filament: &LoopFilament,
-    rho: f64,
-    z: [f64; LANES],
-    real: usize,
-) -> Option<([f64; LANES], [f64; LANES])> {
+/// Four turns and a point in the frame of each, one per lane: the turns' radii (m) and currents
+/// (A), and the point's distance from each turn's axis and height above its plane (m). The
+/// turns of a winding share radius, current and distance ([`Self::coaxial`]); the coils of a
+/// layout under the `loop` model have one each ([`super::loop_channel_lanes`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct TurnLanes {
+    pub(super) radius_m: [f64; LANES],
+    pub(super) current_a: [f64; LANES],
+    pub(super) rho_m: [f64; LANES],
+    pub(super) z_m: [f64; LANES],
+}
+
+impl TurnLanes {
+    /// Four coaxial turns of `filament` at distance `rho` (m) from their axis and the heights
+    /// `z` (m).
+    pub(super) fn coaxial(filament: &LoopFilament, rho: f64, z: [f64; LANES]) -> Self {
+        Self {
+            radius_m: [filament.radius_m; LANES],
+            current_a: [filament.current_a; LANES],
+            rho_m: [rho; LANES],
+            z_m: z,
+        }
+    }
+
+    /// Lane `l`'s turn.
+    fn filament(&self, l: usize) -> LoopFilament {
+        LoopFilament {
+            radius_m: self.radius_m[l],
+            current_a: self.current_a[l],
+        }
+    }
+}
+
+/// `[B_z; 4]` and `[B_ρ/ρ; 4]` (T, T/m) of the first `real` lanes of `t` (the others are ignored
+/// and their outputs unspecified), each lane [`LoopFilament::axial_parts`] to the bit. `None`
+/// when a real lane is within 1 µm of its wire.
+pub(super) fn axial_parts4(t: &TurnLanes, real: usize) -> Option<([f64; LANES], [f64; LANES])> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: AVX2 was found on this CPU.
-        return unsafe { avx2_kernel::axial_parts4(filament, rho, z, real) };
+        return unsafe { avx2_kernel::axial_parts4(t, real) };
     }
     let (mut bz, mut h) = ([0.0; LANES], [0.0; LANES]);
     for l in 0..real {
-        [bz[l], h[l]] = filament.axial_parts(rho, z[l])?;
+        [bz[l], h[l]] = t.filament(l).axial_parts(t.rho_m[l], t.z_m[l])?;
     }
     Some((bz, h))
 }
 
-/// `[B_z, B_ρ/ρ, ∂B_z/∂ρ, ∂B_z/∂z]` (T, T/m, T/m, T/m; four lanes each) of `filament`, as
+/// `[B_z, B_ρ/ρ, ∂B_z/∂ρ, ∂B_z/∂z]` (T, T/m, T/m, T/m; four lanes each) of `t`, as
 /// [`axial_parts4`] does for [`LoopFilament::axial_parts_and_derivatives`] (the derivatives
 /// through the iteration of `loop_field::unit_loop_gradient`).
-pub(super) fn axial_derivatives4(
-    filament: &LoopFilament,
-    rho: f64,
-    z: [f64; LANES],
-    real: usize,
-) -> Option<[[f64; LANES]; 4]> {
+pub(super) fn axial_derivatives4(t: &TurnLanes, real: usize) -> Option<[[f64; LANES]; 4]> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: AVX2 was found on this CPU.
-        return unsafe { avx2_kernel::axial_derivatives4(filament, rho, z, real) };
+        return unsafe { avx2_kernel::axial_derivatives4(t, real) };
     }
     let mut out = [[0.0; LANES]; 4];
     for l in 0..real {
-        let d = filament.axial_parts_and_derivatives(rho, z[l])?;
+        let d = t
+            .filament(l)
+            .axial_parts_and_derivatives(t.rho_m[l], t.z_m[l])?;
         for (o, v) in out.iter_mut().zip(d) {
             o[l] = v;
         }
@@ -66,9 +90,9 @@ pub(super) fn axial_derivatives4(
 #[cfg(target_arch = "x86_64")]
 mod avx2_kernel {
     use super::super::constants::MU0;
-    use super::super::loop_field::{CEL_TOLERANCE, LoopFilament, MIN_WIRE_DISTANCE_M};
+    use super::super::loop_field::{CEL_TOLERANCE, MIN_WIRE_DISTANCE_M};
     use super::super::member_lanes_avx2::{add, mul, splat, store, sub};
-    use super::LANES;
+    use super::{LANES, TurnLanes};
     use std::arch::x86_64::{
         __m256d, _CMP_GT_OQ, _CMP_LE_OQ, _CMP_NGE_UQ, _CMP_NLT_UQ, _mm256_andnot_pd,
         _mm256_blendv_pd, _mm256_cmp_pd, _mm256_div_pd, _mm256_loadu_pd, _mm256_movemask_pd,
@@ -80,6 +104,14 @@ mod avx2_kernel {
     #[target_feature(enable = "avx2")]
     fn div(a: __m256d, b: __m256d) -> __m256d {
         _mm256_div_pd(a, b)
+    }
+
+    /// The four lanes of `v`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn load(v: &[f64; LANES]) -> __m256d {
+        // SAFETY: `v` holds four f64; the load is unaligned.
+        unsafe { _mm256_loadu_pd(v.as_ptr()) }
     }
 
     /// `|x|`.
@@ -111,17 +143,18 @@ mod avx2_kernel {
     }
 
     /// [`Turn`] at `(ρ, z)`, or `None` when a real lane (below `real`) fails the scalar test:
-    /// `α² < min_dist²` or NaN ("not ≥", unordered true), or `β²` not finite.
+    /// `α² < min_dist²` (`min_dist2`, per lane) or NaN ("not ≥", unordered true), or `β²` not
+    /// finite.
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn turn(rho: __m256d, z: __m256d, min_dist: f64, real: usize) -> Option<Turn> {
+    fn turn(rho: __m256d, z: __m256d, min_dist2: __m256d, real: usize) -> Option<Turn> {
         let one = splat(1.0);
         let omr = sub(one, rho);
         let opr = add(one, rho);
         let z2 = mul(z, z);
         let alpha2 = add(mul(omr, omr), z2);
         let beta2 = add(mul(opr, opr), z2);
-        let near = _mm256_cmp_pd::<_CMP_NGE_UQ>(alpha2, splat(min_dist * min_dist));
+        let near = _mm256_cmp_pd::<_CMP_NGE_UQ>(alpha2, min_dist2);
         let not_finite = _mm256_cmp_pd::<_CMP_NLT_UQ>(abs(beta2), splat(f64::INFINITY));
         let bad = _mm256_movemask_pd(_mm256_or_pd(near, not_finite)) as u32;
         if bad & ((1u32 << real) - 1) != 0 {
@@ -153,21 +186,15 @@ mod avx2_kernel {
     /// [`super::axial_derivatives4`]: `LoopFilament::axial_parts_and_derivatives` and
     /// `unit_loop_gradient` lane by lane.
     #[target_feature(enable = "avx2")]
-    pub(super) fn axial_derivatives4(
-        filament: &LoopFilament,
-        rho_m: f64,
-        z_m: [f64; LANES],
-        real: usize,
-    ) -> Option<[[f64; LANES]; 4]> {
-        let a = filament.radius_m;
-        let inv_a = 1.0 / a;
-        // SAFETY: `z_m` holds four f64; the load is unaligned.
-        let z = mul(unsafe { _mm256_loadu_pd(z_m.as_ptr()) }, splat(inv_a));
-        let rho = splat(rho_m * inv_a);
-        let min_dist = MIN_WIRE_DISTANCE_M * inv_a;
+    pub(super) fn axial_derivatives4(lanes: &TurnLanes, real: usize) -> Option<[[f64; LANES]; 4]> {
         let c = splat;
         let one = c(1.0);
-        let t = turn(rho, z, min_dist, real)?;
+        let a = load(&lanes.radius_m);
+        let inv_a = div(one, a);
+        let z = mul(load(&lanes.z_m), inv_a);
+        let rho = mul(load(&lanes.rho_m), inv_a);
+        let min_dist = mul(c(MIN_WIRE_DISTANCE_M), inv_a);
+        let t = turn(rho, z, mul(min_dist, min_dist), real)?;
         let (omr, opr, z2, alpha2, beta2) = (t.omr, t.opr, t.z2, t.alpha2, t.beta2);
         let (alpha, beta, kc, opk) = (t.alpha, t.beta, t.kc, t.opk);
         let ia2 = div(one, alpha2);
@@ -277,31 +304,28 @@ mod avx2_kernel {
         );
         let bz_z = mul(inv, sub(cz_z, mul(mul(cz, z), add(ib2, mul(c(2.0), ia2)))));
         let h = mul(mul(mul(mul(c(4.0), z), x), inv), ib2);
-        let scale = MU0 * filament.current_a / (PI * a);
-        let s = scale * inv_a;
+        let scale = div(mul(c(MU0), load(&lanes.current_a)), mul(c(PI), a));
+        let s = mul(scale, inv_a);
         Some([
-            store(mul(c(scale), mul(cz, inv))),
-            store(mul(c(s), h)),
-            store(mul(c(s), bz_r)),
-            store(mul(c(s), bz_z)),
+            store(mul(scale, mul(cz, inv))),
+            store(mul(s, h)),
+            store(mul(s, bz_r)),
+            store(mul(s, bz_z)),
         ])
     }
 
     /// [`super::axial_parts4`]: `LoopFilament::axial_parts` and `unit_loop` lane by lane.
     #[target_feature(enable = "avx2")]
     pub(super) fn axial_parts4(
-        filament: &LoopFilament,
-        rho_m: f64,
-        z_m: [f64; LANES],
+        lanes: &TurnLanes,
         real: usize,
     ) -> Option<([f64; LANES], [f64; LANES])> {
-        let a = filament.radius_m;
-        // SAFETY: `z_m` holds four f64; the load is unaligned.
-        let z = div(unsafe { _mm256_loadu_pd(z_m.as_ptr()) }, splat(a));
-        let rho = splat(rho_m / a);
-        let min_dist = MIN_WIRE_DISTANCE_M / a;
+        let a = load(&lanes.radius_m);
+        let z = div(load(&lanes.z_m), a);
+        let rho = div(load(&lanes.rho_m), a);
+        let min_dist = div(splat(MIN_WIRE_DISTANCE_M), a);
         let (one, two) = (splat(1.0), splat(2.0));
-        let t = turn(rho, z, min_dist, real)?;
+        let t = turn(rho, z, mul(min_dist, min_dist), real)?;
         let (opr, z2, alpha2, beta2, beta, kc, opk) =
             (t.opr, t.z2, t.alpha2, t.beta2, t.beta, t.kc, t.opk);
         let mut az = div(mul(two, add(sub(one, mul(rho, rho)), z2)), beta2);
@@ -347,10 +371,9 @@ mod avx2_kernel {
         let inv = div(one, mul(beta, alpha2));
         let bz_unit = mul(cz, inv);
         let h_unit = div(mul(mul(mul(splat(4.0), z), x), inv), beta2);
-        let scale = MU0 * filament.current_a / (PI * a);
-        let scale_v = splat(scale);
+        let scale_v = div(mul(splat(MU0), load(&lanes.current_a)), mul(splat(PI), a));
         let out_bz = mul(scale_v, bz_unit);
-        let out_h = div(mul(scale_v, h_unit), splat(a));
+        let out_h = div(mul(scale_v, h_unit), a);
         Some((store(out_bz), store(out_h)))
     }
 }
@@ -358,7 +381,7 @@ mod avx2_kernel {
 #[cfg(test)]
 mod tests {
     use super::super::loop_field::LoopFilament;
-    use super::{LANES, axial_derivatives4, axial_parts4};
+    use super::{LANES, TurnLanes, axial_derivatives4, axial_parts4};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -388,7 +411,7 @@ mod tests {
                 _ => rng.random_range(-150.0..150.0),
             });
             let real = 1 + case % LANES;
-            let got = axial_parts4(&f, rho, z, real);
+            let got = axial_parts4(&TurnLanes::coaxial(&f, rho, z), real);
             let want: Option<Vec<[f64; 2]>> = (0..real).map(|l| f.axial_parts(rho, z[l])).collect();
             match (got, want) {
                 (Some((bz, h)), Some(want)) => {
@@ -405,7 +428,7 @@ mod tests {
                 (None, None) => {}
                 (got, want) => panic!("rho {rho}, z {z:?}: {got:?} against {want:?}"),
             }
-            let got = axial_derivatives4(&f, rho, z, real);
+            let got = axial_derivatives4(&TurnLanes::coaxial(&f, rho, z), real);
             let want: Option<Vec<[f64; 4]>> = (0..real)
                 .map(|l| f.axial_parts_and_derivatives(rho, z[l]))
                 .collect();
@@ -422,8 +445,8 @@ mod tests {
         }
         assert!(mixed_calls > 1000, "too few calls with distinct lanes");
         let z = [0.01, 2e-7, 0.02, 0.03];
-        assert!(axial_parts4(&f, f.radius_m + 3e-7, z, 4).is_none());
-        assert!(axial_derivatives4(&f, f.radius_m + 3e-7, z, 4).is_none());
+        assert!(axial_parts4(&TurnLanes::coaxial(&f, f.radius_m + 3e-7, z), 4).is_none());
+        assert!(axial_derivatives4(&TurnLanes::coaxial(&f, f.radius_m + 3e-7, z), 4).is_none());
         assert!(f.axial_parts(f.radius_m + 3e-7, 2e-7).is_none());
     }
 }

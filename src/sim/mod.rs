@@ -31,6 +31,7 @@ pub mod forward_model;
 pub mod global_search;
 pub mod layout;
 pub mod layout_file;
+pub mod loop_channel_lanes;
 pub mod loop_field;
 mod loop_lanes;
 pub mod measurement_chain;

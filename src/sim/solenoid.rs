@@ -24,7 +24,7 @@ use super::discrete_gauss::{
     DiscreteRule, bernstein_semi_axis, pick_rule, rules_below, semi_axis_thresholds,
 };
 use super::loop_field::{LoopFilament, assemble};
-use super::loop_lanes::{LANES, axial_derivatives4, axial_parts4};
+use super::loop_lanes::{LANES, TurnLanes, axial_derivatives4, axial_parts4};
 use glam::{DMat3, DVec3};
 use std::sync::Arc;
 
@@ -136,7 +136,7 @@ impl Solenoid {
         let mut s = [0.0; 2];
         for l in &self.layers {
             let eval = |z, real| {
-                let (bz, h) = axial_parts4(&l.filament, rho, z, real)?;
+                let (bz, h) = axial_parts4(&TurnLanes::coaxial(&l.filament, rho, z), real)?;
                 Some([bz, h])
             };
             self.layer_sum(l, p, eval, &mut s)?;
@@ -151,7 +151,7 @@ impl Solenoid {
         let rho = (p.x * p.x + p.y * p.y).sqrt();
         let mut s = [0.0; 4];
         for l in &self.layers {
-            let eval = |z, real| axial_derivatives4(&l.filament, rho, z, real);
+            let eval = |z, real| axial_derivatives4(&TurnLanes::coaxial(&l.filament, rho, z), real);
             self.layer_sum(l, p, eval, &mut s)?;
         }
         Some(assemble(p, rho, s[0], s[1], s[2], s[3]))
