@@ -25,6 +25,7 @@
 //! sensor (the global search of `solve`) and aligns the sensor frame to those axes and
 //! positions (Kabsch).
 
+use super::channel_buf::ChannelBuf;
 use super::error::{Result, SimError};
 use super::forward_model::{ChannelDerivatives, ForwardModel};
 use super::global_search::GlobalSearch;
@@ -59,7 +60,8 @@ pub fn jacobian6(
     rows: &mut [[f64; 6]],
 ) -> Result<()> {
     let n = model.n_coils();
-    let mut buf = vec![ChannelDerivatives::default(); n];
+    // On the stack for up to `INLINE_CHANNELS` transmitters: no allocation an iteration.
+    let mut buf = ChannelBuf::<ChannelDerivatives>::new(n);
     for (c, coil) in coils.iter().enumerate() {
         let (p, a) = pose.coil_in_world(coil);
         let w = p - pose.position;
@@ -107,6 +109,15 @@ pub struct Pose6Solver<'a> {
     voltages: Vec<f64>,
     rows: Vec<[f64; 6]>,
     trial: Vec<f64>,
+    /// With an exact field model: the first trial of an iteration is evaluated with its
+    /// Jacobian (into `trial` and `trial_rows`), which the next iteration uses when the trial is
+    /// accepted (`jacobian_current`), as [`super::pose_solver::PoseSolver`] does: one
+    /// evaluation of the derivatives an accepted iteration instead of derivatives and voltages.
+    /// Not for dipoles, whose derivatives cost more than their voltages and whose path stays
+    /// the one it was.
+    jacobian_at_trials: bool,
+    trial_rows: Vec<[f64; 6]>,
+    jacobian_current: bool,
 }
 
 impl<'a> Pose6Solver<'a> {
@@ -149,7 +160,20 @@ impl<'a> Pose6Solver<'a> {
             voltages: vec![0.0; m],
             rows: vec![[0.0; 6]; m],
             trial: vec![0.0; m],
+            jacobian_at_trials: model.has_exact_channels(),
+            trial_rows: Vec::new(),
+            jacobian_current: false,
         };
+        if s.jacobian_at_trials {
+            s.trial_rows = vec![[0.0; 6]; m];
+            // The start's cost from the Jacobian the first iteration needs anyway.
+            let start = s.pose;
+            if s.trial_cost_with_jacobian(&start).is_ok() {
+                s.accept_trial_jacobian();
+                s.cost = s.squared_residual(&s.voltages);
+                return Ok(s);
+            }
+        }
         s.cost = s.cost_at(&s.pose.clone())?;
         Ok(s)
     }
@@ -162,6 +186,33 @@ impl<'a> Pose6Solver<'a> {
             .zip(self.measured)
             .map(|(u, m)| (u - m) * (u - m))
             .sum())
+    }
+
+    fn squared_residual(&self, u: &[f64]) -> f64 {
+        u.iter()
+            .zip(self.measured)
+            .map(|(u, m)| (u - m) * (u - m))
+            .sum()
+    }
+
+    /// The cost at `pose` from its Jacobian, into `trial` and `trial_rows` (its voltages are
+    /// those of [`Self::cost_at`] up to rounding).
+    fn trial_cost_with_jacobian(&mut self, pose: &Pose6) -> Result<f64> {
+        jacobian6(
+            self.model,
+            self.coils,
+            pose,
+            &mut self.trial,
+            &mut self.trial_rows,
+        )?;
+        Ok(self.squared_residual(&self.trial))
+    }
+
+    /// Makes the trial's voltages and Jacobian the current ones.
+    fn accept_trial_jacobian(&mut self) {
+        std::mem::swap(&mut self.voltages, &mut self.trial);
+        std::mem::swap(&mut self.rows, &mut self.trial_rows);
+        self.jacobian_current = true;
     }
 
     /// The current estimate.
@@ -191,14 +242,15 @@ impl<'a> Pose6Solver<'a> {
             return self.finish(false);
         }
         let pose = self.pose;
-        if jacobian6(
-            self.model,
-            self.coils,
-            &pose,
-            &mut self.voltages,
-            &mut self.rows,
-        )
-        .is_err()
+        if !std::mem::take(&mut self.jacobian_current)
+            && jacobian6(
+                self.model,
+                self.coils,
+                &pose,
+                &mut self.voltages,
+                &mut self.rows,
+            )
+            .is_err()
         {
             return self.finish(false);
         }
@@ -237,7 +289,7 @@ impl<'a> Pose6Solver<'a> {
         }
         self.iterations += 1;
         let diag: [f64; 6] = std::array::from_fn(|i| a[i][i].max(1e-15 * max_diag));
-        for _ in 0..30 {
+        for round in 0..30 {
             let mut m = a;
             for i in 0..6 {
                 m[i][i] += self.lambda * diag[i];
@@ -252,16 +304,31 @@ impl<'a> Pose6Solver<'a> {
             let small_step = dp.length() <= self.options.step_tol_m
                 && omega.length() <= self.options.step_tol_rad;
             let candidate = Pose6::new(pose.position + dp, quat_exp(omega) * pose.rotation);
-            let new_cost = self.cost_at(&candidate).unwrap_or(f64::INFINITY);
             let predicted: f64 = (0..6)
                 .map(|i| delta[i] * (self.lambda * diag[i] * delta[i] - g[i]))
                 .sum();
+            // With derivatives only where the next iteration will likely need them: the first
+            // damping round, a step above the step tolerance and a gain above 10× the cost
+            // tolerance (below them an accepted step ends the solve).
+            let with_jacobian = self.jacobian_at_trials
+                && round == 0
+                && !small_step
+                && predicted > 10.0 * self.options.cost_tol * cost;
+            let new_cost = if with_jacobian {
+                self.trial_cost_with_jacobian(&candidate)
+            } else {
+                self.cost_at(&candidate)
+            }
+            .unwrap_or(f64::INFINITY);
             let rho = if predicted > 0.0 {
                 (cost - new_cost) / predicted
             } else {
                 -1.0
             };
             if rho > 0.0 && new_cost.is_finite() {
+                if with_jacobian {
+                    self.accept_trial_jacobian();
+                }
                 self.pose = candidate;
                 self.cost = new_cost;
                 self.lambda *= 0.1f64.max(1.0 - (2.0 * rho - 1.0).powi(3));
@@ -487,4 +554,75 @@ pub fn crlb6_at(
         rotation_rad: std::array::from_fn(|i| cov[(i + 3, i + 3)].sqrt()),
         roll_rad: roll_var.max(0.0).sqrt(),
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::field_model::FieldModel;
+    use crate::sim::noise::NoiseModel;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// With an exact field model the trial's Jacobian only saves evaluations: from near starts
+    /// (3 mm, 2° off), noise-free and at −100 dBW, the solve ends where the plain iteration
+    /// (Jacobian at every iterate, trials by voltages) ends — within a picometre, or 1e-5 of the
+    /// noise's error — in as many iterations to 3 % (a trial's voltages from its derivatives
+    /// differ from `voltages_at`'s by rounding, which can reorder the last steps).
+    #[test]
+    fn exact_model_trial_jacobians_end_where_the_plain_iteration_ends() {
+        let mut layout = super::super::layout_file::load_layout(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/presets/b-6dof.toml"
+        )))
+        .unwrap();
+        for c in &mut layout.coils {
+            c.model = FieldModel::Loop;
+        }
+        let model = ForwardModel::new(&layout).unwrap();
+        let coils = &layout.sensor_coils;
+        let m = model.n_coils() * coils.len();
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        for noise in [NoiseModel::None, NoiseModel::from_dbw(Some(-100.0))] {
+            let opts = SolverOptions::for_noise_sigma(noise.sigma_v());
+            let (mut it_fast, mut it_plain) = (0, 0);
+            for j in 0..80 {
+                let truth = Pose6::from_zyz(
+                    DVec3::new(
+                        rng.random_range(-0.15..0.15),
+                        rng.random_range(-0.15..0.15),
+                        rng.random_range(0.08..0.4),
+                    ),
+                    rng.random_range(-3.1..3.1),
+                    rng.random_range(0.05..3.09),
+                    rng.random_range(-3.1..3.1),
+                );
+                let mut u = vec![0.0; m];
+                voltages6(&model, coils, &truth, &mut u).unwrap();
+                noise.apply_indexed(&mut u, 3, j);
+                let start = Pose6::new(
+                    truth.position + DVec3::new(0.002, -0.002, 0.001),
+                    quat_exp(DVec3::new(0.02, -0.02, 0.01)) * truth.rotation,
+                );
+                let fast = Pose6Solver::new(&model, coils, &u, &start, opts).unwrap();
+                assert!(fast.jacobian_at_trials);
+                let mut plain = Pose6Solver::new(&model, coils, &u, &start, opts).unwrap();
+                plain.jacobian_at_trials = false;
+                let (a, b) = (fast.run(), plain.run());
+                assert!(a.converged && b.converged, "pose {j}");
+                let err = (b.pose.position - truth.position).length();
+                let apart = (a.pose.position - b.pose.position).length();
+                assert!(
+                    apart <= 1e-12 + 1e-5 * err,
+                    "pose {j}: {apart} m apart, error {err} m"
+                );
+                it_fast += a.iterations;
+                it_plain += b.iterations;
+            }
+            assert!(
+                it_fast as f64 <= 1.03 * it_plain as f64,
+                "{it_fast} iterations against {it_plain}"
+            );
+        }
+    }
 }
