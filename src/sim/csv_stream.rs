@@ -2,7 +2,7 @@
 //! and writes voltages without holding either file, and reading, parsing, computing,
 //! formatting, writing and the disk's writeback all overlap.
 //!
-//! The input is read in blocks of whole lines ([`LineBlocks`], about
+//! The input is read in blocks of whole lines (`LineBlocks`, about
 //! [`PARSE_CHUNK_BYTES`] each); each block is parsed, checked, mapped and formatted on a worker
 //! thread, and the calling thread writes the finished blocks in order into the temporary file of
 //! an atomic write ([`super::ordered_pipeline`], [`super::early_writeback`]). This is a fast

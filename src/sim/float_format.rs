@@ -14,7 +14,7 @@
 //! 26–27 against 34.5–35 ns a number for voltages of 17 digits on this VM, and the same digits as
 //! Ryū on 2·10⁷ random values, bit patterns and edge cases (checked once when it was adopted; the
 //! tests check the bytes against `Display`). The rare values that can be exact ties keep Ryū's
-//! digits, whose tie rule [`round_ties_up`] corrects.
+//! digits, whose tie rule `round_ties_up` corrects.
 
 /// Appends `v` as `format!("{v}")` would write it.
 ///

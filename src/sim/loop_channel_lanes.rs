@@ -1,5 +1,5 @@
 //! The channels of a layout whose coils are all under the `loop` model, four coils at a time:
-//! each coil's turn in its own frame is one lane of [`super::loop_lanes`].
+//! each coil's turn in its own frame is one lane of `super::loop_lanes`.
 //!
 //! A loop's field at a point is Bulirsch's `cel` iteration (a square root and a division a
 //! step, each step waiting on the one before), so one coil at a time leaves the CPU's vector
