@@ -8,7 +8,7 @@
 //! best candidates (see `sim::global_search`).
 
 use super::common::{LayoutSource, progress_bar};
-use crate::sim::csv_io::{read_poses, read_voltages, write_solves};
+use crate::sim::csv_io::{read_poses, read_voltage_rows, write_solves};
 use crate::sim::global_search::{GlobalSearch, solve_from_guess};
 use crate::sim::pose_solver::SolverOptions;
 use crate::sim::size_limits::SEARCH_GRID_POINTS;
@@ -64,7 +64,9 @@ pub fn run(args: &Args) -> Result<()> {
     if !layout.sensor_coils.is_empty() {
         return super::sixdof::solve6_cli(&layout, args);
     }
-    let voltages = read_voltages(&args.voltages, model.n_coils())?;
+    // Row-major in one buffer (a vector per row cost 10⁶ allocations for 10⁶ rows).
+    let rows = read_voltage_rows(&args.voltages, model.n_coils())?;
+    let voltages = || rows.values.par_chunks_exact(model.n_coils());
     RESIDUAL_TOL_V.check_field("--residual-tol-v", args.residual_tol_v)?;
     let options = SolverOptions {
         residual_tol_v: args.residual_tol_v,
@@ -97,20 +99,20 @@ pub fn run(args: &Args) -> Result<()> {
     let init = match &args.init {
         Some(path) => {
             let init = read_poses(path)?;
-            if init.len() != voltages.len() {
+            if init.len() != rows.len() {
                 bail!(
                     "{}: {} poses, but {} has {} rows of voltages",
                     path.display(),
                     init.len(),
                     args.voltages.display(),
-                    voltages.len()
+                    rows.len()
                 );
             }
             Some(init)
         }
         None => None,
     };
-    let bar = progress_bar(voltages.len() as u64, "solve");
+    let bar = progress_bar(rows.len() as u64, "solve");
     // A row that cannot be solved gives its reason; the others go on.
     let why = |e: SimError| match e {
         SimError::PoseOnCoil { coil, .. } => format!(
@@ -123,8 +125,7 @@ pub fn run(args: &Args) -> Result<()> {
     let prepared = std::sync::OnceLock::new();
     let prepared = || prepared.get_or_init(|| search.prepare(&model));
     let reports: Vec<Result<SolveReport, String>> = match &init {
-        Some(init) => voltages
-            .par_iter()
+        Some(init) => voltages()
             .zip(init)
             .map(|(u, p)| {
                 bar.inc(1);
@@ -133,8 +134,7 @@ pub fn run(args: &Args) -> Result<()> {
             .collect(),
         None => {
             let prepared = prepared();
-            voltages
-                .par_iter()
+            voltages()
                 .map(|u| {
                     bar.inc(1);
                     prepared.solve(u, options).map_err(why)
