@@ -125,10 +125,15 @@ pub fn run(args: &Args) -> Result<()> {
     let prepared = std::sync::OnceLock::new();
     let prepared = || prepared.get_or_init(|| search.prepare(&model));
     let reports: Vec<Result<SolveReport, String>> = match &init {
+        // The bar counts in steps of 64 rows here: one increment a solve of a few µs (an atomic
+        // add on the bar's shared state) was 3.6 % of the run.
         Some(init) => voltages()
             .zip(init)
-            .map(|(u, p)| {
-                bar.inc(1);
+            .enumerate()
+            .map(|(j, (u, p))| {
+                if j % 64 == 63 {
+                    bar.inc(64);
+                }
                 solve_from_guess(&model, u, p, options, prepared).map_err(why)
             })
             .collect(),

@@ -26,12 +26,27 @@ pub const PARSE_CHUNK_BYTES: usize = 1 << 18;
 pub fn parse_numeric(bytes: &[u8], expected: &[String]) -> Option<Vec<f64>> {
     let ncols = expected.len();
     let chunks = plain_chunks(bytes, expected)?;
-    let chunks: Vec<Option<Vec<f64>>> = chunks.par_iter().map(|c| parse_chunk(c, ncols)).collect();
-    let mut out = Vec::with_capacity(chunks.iter().map(|c| c.as_ref().map_or(0, Vec::len)).sum());
-    for c in chunks {
-        out.extend_from_slice(&c?);
+    // Each chunk parses straight into its part of one buffer (its rows counted first), so the
+    // values are neither gathered per chunk nor copied together afterwards.
+    let rows: Vec<usize> = chunks.par_iter().map(|c| rows_in(c)).collect();
+    let mut out = vec![0.0; rows.iter().sum::<usize>().checked_mul(ncols)?];
+    let mut parts = Vec::with_capacity(chunks.len());
+    let mut rest = &mut out[..];
+    for &r in &rows {
+        let (part, tail) = rest.split_at_mut(r * ncols);
+        parts.push(part);
+        rest = tail;
     }
-    (!out.is_empty()).then_some(out)
+    let ok = chunks
+        .par_iter()
+        .zip(parts)
+        .all(|(c, part)| parse_chunk_into(c, ncols, part).is_some());
+    (ok && !out.is_empty()).then_some(out)
+}
+
+/// The lines of a chunk of [`plain_chunks`] (the last one possibly without its `\n`).
+fn rows_in(chunk: &[u8]) -> usize {
+    chunk.iter().filter(|&&b| b == b'\n').count() + usize::from(!chunk.ends_with(b"\n"))
 }
 
 /// The body of `bytes` (a whole file) after a header equal to `expected` joined by commas, cut
@@ -88,18 +103,41 @@ fn strip_cr(line: &[u8]) -> Option<&[u8]> {
 /// other byte in a field makes the parse fail and the chunk `None`, as the byte check before it
 /// did (stop 26: the check and a UTF-8 check per field were a third of the parse's time).
 pub fn parse_chunk(chunk: &[u8], ncols: usize) -> Option<Vec<f64>> {
+    let mut out = Vec::with_capacity(chunk.len() / 8);
+    each_value(chunk, ncols, |v| out.push(v))?;
+    Some(out)
+}
+
+/// [`parse_chunk`] into `out`, which the chunk's values must fill exactly.
+fn parse_chunk_into(chunk: &[u8], ncols: usize, out: &mut [f64]) -> Option<()> {
+    let mut at = 0;
+    let mut room = true;
+    each_value(chunk, ncols, |v| match out.get_mut(at) {
+        Some(o) => {
+            *o = v;
+            at += 1;
+        }
+        None => room = false,
+    })?;
+    (room && at == out.len()).then_some(())
+}
+
+/// Calls `put` with every value of a chunk in order (see [`parse_chunk`]); `None` when a line is
+/// not in the plain form.
+#[inline]
+fn each_value(chunk: &[u8], ncols: usize, mut put: impl FnMut(f64)) -> Option<()> {
     let text = std::str::from_utf8(chunk).ok()?;
     let bytes = text.as_bytes();
-    let mut out = Vec::with_capacity(chunk.len() / 8);
     let mut start = 0;
-    let mut row_start = 0;
-    let push = |out: &mut Vec<f64>, field: &str| -> Option<()> {
-        let v: f64 = field.parse().ok()?;
-        v.is_finite().then(|| out.push(v))
+    let mut in_row = 0;
+    let mut field = |f: &str, in_row: &mut usize| -> Option<()> {
+        let v: f64 = f.parse().ok()?;
+        *in_row += 1;
+        v.is_finite().then(|| put(v))
     };
     for (i, &c) in bytes.iter().enumerate() {
         if c == b',' {
-            push(&mut out, &text[start..i])?;
+            field(&text[start..i], &mut in_row)?;
             start = i + 1;
         } else if c == b'\n' {
             // A `\r\n` line end: the field ends before the `\r`.
@@ -108,23 +146,22 @@ pub fn parse_chunk(chunk: &[u8], ncols: usize) -> Option<Vec<f64>> {
             } else {
                 i
             };
-            push(&mut out, &text[start..end])?;
+            field(&text[start..end], &mut in_row)?;
             start = i + 1;
-            if out.len() - row_start != ncols {
+            if std::mem::take(&mut in_row) != ncols {
                 return None;
             }
-            row_start = out.len();
         }
     }
     if start < bytes.len() {
         // The last line of the file without its line end.
         let end = bytes.len() - usize::from(bytes.ends_with(b"\r"));
-        push(&mut out, &text[start..end])?;
-        if out.len() - row_start != ncols {
+        field(&text[start..end], &mut in_row)?;
+        if in_row != ncols {
             return None;
         }
     }
-    Some(out)
+    Some(())
 }
 
 /// Formats `n_rows` rows in parallel: `row(j, buf)` appends row `j` without its line end. Returns
