@@ -44,8 +44,9 @@ pub fn parse_numeric(bytes: &[u8], expected: &[String]) -> Option<Vec<f64>> {
     (ok && !out.is_empty()).then_some(out)
 }
 
-/// The lines of a chunk of [`plain_chunks`] (the last one possibly without its `\n`).
-fn rows_in(chunk: &[u8]) -> usize {
+/// The lines of a chunk of whole lines (the last one possibly without its `\n`): its rows,
+/// once it parses.
+pub fn rows_in(chunk: &[u8]) -> usize {
     chunk.iter().filter(|&&b| b == b'\n').count() + usize::from(!chunk.ends_with(b"\n"))
 }
 

@@ -17,7 +17,7 @@
 //! Measured on `emtsim forward --preset b` over 10⁶ poses (README "Speed").
 
 use super::atomic_write::{WriteTarget, write_atomic, write_target};
-use super::csv_fast_path::{PARSE_CHUNK_BYTES, is_plain_header, parse_chunk};
+use super::csv_fast_path::{PARSE_CHUNK_BYTES, is_plain_header, parse_chunk, rows_in};
 use super::error::{Result, SimError};
 use super::valid_range::ValidRange;
 use std::io::Read;
@@ -54,9 +54,9 @@ struct LineBlocks<R> {
 impl<R: Read> LineBlocks<R> {
     /// Reads the header line of `reader`; `None` when the file has no line end or cannot be
     /// read. Returns the header (without its `\n`) and the blocks that follow it.
-    fn open(mut reader: R, block_bytes: usize) -> Option<(Vec<u8>, Self)> {
-        let mut blocks = LineBlocks {
-            reader: &mut reader,
+    fn open(reader: R, block_bytes: usize) -> Option<(Vec<u8>, Self)> {
+        let mut blocks = Self {
+            reader,
             block_bytes,
             carry: Vec::new(),
             rows: 0,
@@ -65,20 +65,11 @@ impl<R: Read> LineBlocks<R> {
         let mut first = blocks.read_block().ok()?;
         let end = first.iter().position(|&c| c == b'\n')?;
         // The rest of the first block, then what it carried, comes first in the body.
-        let mut carry = first.split_off(end + 1);
-        carry.append(&mut blocks.carry);
+        let mut body = first.split_off(end + 1);
+        body.append(&mut blocks.carry);
+        blocks.carry = body;
         first.truncate(end);
-        let (rows, done) = (blocks.rows, blocks.done);
-        Some((
-            first,
-            Self {
-                reader,
-                block_bytes,
-                carry,
-                rows,
-                done,
-            },
-        ))
+        Some((first, blocks))
     }
 
     /// The carried bytes and at least `block_bytes` more (less at the end of the file), cut
@@ -124,8 +115,7 @@ impl<R: Read> Iterator for LineBlocks<R> {
             return None;
         }
         let first = self.rows;
-        self.rows +=
-            block.iter().filter(|&&b| b == b'\n').count() + usize::from(!block.ends_with(b"\n"));
+        self.rows += rows_in(&block);
         if super::size_limits::CSV_ROWS
             .check(self.rows as u64)
             .is_err()
