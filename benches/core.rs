@@ -158,6 +158,17 @@ fn csv(c: &mut Criterion) {
     g.bench_function("parse_1e5x5_poses", |b| {
         b.iter(|| black_box(parse_numeric(text.as_bytes(), &header).unwrap()))
     });
+    // Poses of full precision (17 significant digits, as random poses are written): the same
+    // grid moved by an irrational fraction of a millimetre and a degree.
+    let mut full = String::from("x_mm,y_mm,z_mm,phi_deg,theta_deg\n");
+    for (j, p) in poses.iter().enumerate() {
+        let s = (j as f64 * 0.7).sin() * std::f64::consts::FRAC_1_SQRT_2;
+        let [a, b, c, d, e] = p.to_mm_deg().map(|v| v + s);
+        full += &format!("{a},{b},{c},{d},{e}\n");
+    }
+    g.bench_function("parse_1e5x5_full_precision_poses", |b| {
+        b.iter(|| black_box(parse_numeric(full.as_bytes(), &header).unwrap()))
+    });
     g.finish();
 }
 

@@ -136,11 +136,12 @@ fn each_value(chunk: &[u8], ncols: usize, mut put: impl FnMut(f64)) -> Option<()
         *in_row += 1;
         v.is_finite().then(|| put(v))
     };
-    for (i, &c) in bytes.iter().enumerate() {
-        if c == b',' {
+    // The delimiters found by `memchr`'s vectorised search (a field is ~20 bytes: a byte loop
+    // spent half of this function's time on its compare-and-branch per byte).
+    for i in memchr::memchr2_iter(b',', b'\n', bytes) {
+        if bytes[i] == b',' {
             field(&text[start..i], &mut in_row)?;
-            start = i + 1;
-        } else if c == b'\n' {
+        } else {
             // A `\r\n` line end: the field ends before the `\r`.
             let end = if i > start && bytes[i - 1] == b'\r' {
                 i - 1
@@ -148,11 +149,11 @@ fn each_value(chunk: &[u8], ncols: usize, mut put: impl FnMut(f64)) -> Option<()
                 i
             };
             field(&text[start..end], &mut in_row)?;
-            start = i + 1;
             if std::mem::take(&mut in_row) != ncols {
                 return None;
             }
         }
+        start = i + 1;
     }
     if start < bytes.len() {
         // The last line of the file without its line end.
