@@ -47,7 +47,22 @@ pub fn parse_numeric(bytes: &[u8], expected: &[String]) -> Option<Vec<f64>> {
 /// The lines of a chunk of whole lines (the last one possibly without its `\n`): its rows,
 /// once it parses.
 pub fn rows_in(chunk: &[u8]) -> usize {
-    chunk.iter().filter(|&&b| b == b'\n').count() + usize::from(!chunk.ends_with(b"\n"))
+    line_ends_in(chunk) + usize::from(!chunk.ends_with(b"\n"))
+}
+
+/// The `\n` bytes of `bytes`, counted in byte-wide sums over 128-byte pieces (a count into a
+/// `usize` per byte vectorises four bytes an instruction; a byte-wide sum, sixteen).
+fn line_ends_in(bytes: &[u8]) -> usize {
+    let mut pieces = bytes.chunks_exact(128);
+    let whole: usize = (&mut pieces)
+        .map(|p| {
+            let in_piece = p
+                .iter()
+                .fold(0u8, |n, &b| n.wrapping_add(u8::from(b == b'\n')));
+            usize::from(in_piece)
+        })
+        .sum();
+    whole + pieces.remainder().iter().filter(|&&b| b == b'\n').count()
 }
 
 /// The body of `bytes` (a whole file) after a header equal to `expected` joined by commas, cut
@@ -195,4 +210,33 @@ where
         buf.push(b'\n');
     }
     buf
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The piecewise count against a plain count, over lengths across the 128-byte pieces and
+    /// pieces made only of line ends (a byte-wide sum must not wrap).
+    #[test]
+    fn line_ends_counted_in_pieces_match_a_plain_count() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut byte = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            [b'\n', b',', b'1', b'\r'][(state % 4) as usize]
+        };
+        for len in (0..600).chain([1000, 4096, 4097]) {
+            let bytes: Vec<u8> = (0..len).map(|_| byte()).collect();
+            let plain = bytes.iter().filter(|&&b| b == b'\n').count();
+            assert_eq!(line_ends_in(&bytes), plain, "length {len}");
+        }
+        for len in [127, 128, 129, 256, 300] {
+            assert_eq!(line_ends_in(&vec![b'\n'; len]), len);
+            assert_eq!(rows_in(&vec![b'\n'; len]), len);
+        }
+        assert_eq!(rows_in(b"1,2\n3,4"), 2);
+        assert_eq!(rows_in(b"1,2\n3,4\n"), 2);
+    }
 }
