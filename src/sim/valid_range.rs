@@ -28,22 +28,33 @@ pub struct ValidRange {
 impl ValidRange {
     /// `Ok(())` when `value` (user units) is finite and within the range; else the reason, e.g.
     /// `-15 mm is outside the valid range 0.01 to 1000 mm`.
+    /// Inlined, with the message built out of line: the CSV readers check every value of a file
+    /// (10⁶ rows of five columns in `forward`, where the call was 2 % of the CPU time).
+    #[inline]
     pub fn check(&self, value: f64) -> std::result::Result<(), String> {
+        if value.is_finite() && value >= self.min && value <= self.max {
+            Ok(())
+        } else {
+            Err(self.reason(value))
+        }
+    }
+
+    /// Why `value` fails [`Self::check`].
+    #[cold]
+    fn reason(&self, value: f64) -> String {
         if !value.is_finite() {
-            return Err(format!(
+            format!(
                 "{value} is not a finite number (valid: {})",
                 self.describe()
-            ));
-        }
-        if value < self.min || value > self.max {
-            return Err(format!(
+            )
+        } else {
+            format!(
                 "{}{} is outside the valid range {}",
                 short_number(value),
                 self.unit_suffix(),
                 self.describe()
-            ));
+            )
         }
-        Ok(())
     }
 
     /// [`Self::check`] as a [`SimError::InvalidValue`] naming `field`.
