@@ -70,10 +70,88 @@ pub fn scan(fields: &[f32], inverse: &[f64], n: usize, measured: &[f64], costs: 
     scan_blocks(fields, inverse, n, measured, costs);
 }
 
+/// [`scan_blocks`] in AVX2 intrinsics, the same operations in the same order (so the same
+/// bits; no fused multiply–add). Left to the vectoriser, the lane-wise loop kept the six sums
+/// `b` in halves of registers and spilled them to the stack, with a shuffle for every multiply
+/// (about 50 instructions a pair of channels, against 12 here).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn scan_avx2(fields: &[f32], inverse: &[f64], n: usize, measured: &[f64], costs: &mut [f64]) {
-    scan_blocks(fields, inverse, n, measured, costs);
+    use std::arch::x86_64::{
+        __m256d, _CMP_GT_OQ, _CMP_LT_OQ, _mm_loadu_ps, _mm256_add_pd, _mm256_and_pd,
+        _mm256_blendv_pd, _mm256_cmp_pd, _mm256_cvtps_pd, _mm256_div_pd, _mm256_loadu_pd,
+        _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_sqrt_pd, _mm256_storeu_pd,
+        _mm256_sub_pd,
+    };
+    if n == 0 {
+        return;
+    }
+    let used = n.min(measured.len());
+    let uu: f64 = measured[..used].iter().map(|m| m * m).sum();
+    let blocks = fields
+        .chunks_exact(3 * n * LANES)
+        .zip(inverse.chunks_exact(INVERSE_ENTRIES * LANES))
+        .zip(costs.chunks_exact_mut(LANES));
+    // Entry `e` of a block's fields, as four `f64` lanes.
+    let field = |f: &[f32], e: usize| -> __m256d {
+        let lanes: &[f32; LANES] = f[e * LANES..(e + 1) * LANES]
+            .try_into()
+            .expect("a block holds whole lanes");
+        // SAFETY: `lanes` is four readable `f32` (unaligned loads are allowed).
+        _mm256_cvtps_pd(unsafe { _mm_loadu_ps(lanes.as_ptr()) })
+    };
+    let inverse_entry = |inv: &[f64], e: usize| -> __m256d {
+        let lanes: &[f64; LANES] = inv[e * LANES..(e + 1) * LANES]
+            .try_into()
+            .expect("a block holds whole lanes");
+        // SAFETY: `lanes` is four readable `f64`.
+        unsafe { _mm256_loadu_pd(lanes.as_ptr()) }
+    };
+    let (add, mul) = (_mm256_add_pd, _mm256_mul_pd);
+    let uu4 = _mm256_set1_pd(uu);
+    let (one, two) = (_mm256_set1_pd(1.0), _mm256_set1_pd(2.0));
+    let (zero, inf, nan) = (
+        _mm256_setzero_pd(),
+        _mm256_set1_pd(f64::INFINITY),
+        _mm256_set1_pd(f64::NAN),
+    );
+    for ((f, inv), out) in blocks {
+        let mut b = [zero; 6];
+        let mut k = 0;
+        while k + 1 < used {
+            for h in 0..2 {
+                let m = _mm256_set1_pd(measured[k + h]);
+                for c in 0..3 {
+                    b[3 * h + c] = add(b[3 * h + c], mul(field(f, 3 * (k + h) + c), m));
+                }
+            }
+            k += 2;
+        }
+        if k < used {
+            let m = _mm256_set1_pd(measured[k]);
+            for c in 0..3 {
+                b[c] = add(b[c], mul(field(f, 3 * k + c), m));
+            }
+        }
+        let i: [__m256d; INVERSE_ENTRIES] = std::array::from_fn(|e| inverse_entry(inv, e));
+        let (bx, by, bz) = (add(b[0], b[3]), add(b[1], b[4]), add(b[2], b[5]));
+        let yx = add(add(mul(i[0], bx), mul(i[1], by)), mul(i[2], bz));
+        let yy = add(add(mul(i[1], bx), mul(i[3], by)), mul(i[4], bz));
+        let yz = add(add(mul(i[2], bx), mul(i[4], by)), mul(i[5], bz));
+        let s = add(add(mul(yx, bx), mul(yy, by)), mul(yz, bz));
+        let norm2 = add(add(mul(yx, yx), mul(yy, yy)), mul(yz, yz));
+        let rcp = _mm256_div_pd(one, _mm256_sqrt_pd(norm2));
+        let q = mul(s, rcp);
+        // `rcp.is_finite() && rcp > 0.0`: rcp ≥ 0 or NaN, so below ∞ and above 0 (ordered).
+        let valid = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_GT_OQ>(rcp, zero),
+            _mm256_cmp_pd::<_CMP_LT_OQ>(rcp, inf),
+        );
+        let cost = add(_mm256_sub_pd(uu4, mul(two, q)), mul(q, rcp));
+        let lanes: &mut [f64; LANES] = out.try_into().expect("a block holds whole lanes");
+        // SAFETY: `lanes` is four writable `f64`.
+        unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), _mm256_blendv_pd(nan, cost, valid)) };
+    }
 }
 
 /// The scan over all blocks; written lane-wise so that it vectorises (check with `objdump -d` for
