@@ -86,12 +86,7 @@ fn scan_avx2(fields: &[f32], inverse: &[f64], n: usize, measured: &[f64], costs:
     if n == 0 {
         return;
     }
-    let used = n.min(measured.len());
-    let uu: f64 = measured[..used].iter().map(|m| m * m).sum();
-    let blocks = fields
-        .chunks_exact(3 * n * LANES)
-        .zip(inverse.chunks_exact(INVERSE_ENTRIES * LANES))
-        .zip(costs.chunks_exact_mut(LANES));
+    let (used, uu) = used_channels(n, measured);
     // Entry `e` of a block's fields, as four `f64` lanes.
     let field = |f: &[f32], e: usize| -> __m256d {
         let lanes: &[f32; LANES] = f[e * LANES..(e + 1) * LANES]
@@ -115,7 +110,7 @@ fn scan_avx2(fields: &[f32], inverse: &[f64], n: usize, measured: &[f64], costs:
         _mm256_set1_pd(f64::INFINITY),
         _mm256_set1_pd(f64::NAN),
     );
-    for ((f, inv), out) in blocks {
+    for ((f, inv), out) in blocks(fields, inverse, n, costs) {
         let mut b = [zero; 6];
         let mut k = 0;
         while k + 1 < used {
@@ -154,6 +149,29 @@ fn scan_avx2(fields: &[f32], inverse: &[f64], n: usize, measured: &[f64], costs:
     }
 }
 
+/// The channels of `measured` that the scan uses (those beyond it count as zero, as `take(n)`
+/// in the seed) and `|U|²` over them.
+#[inline(always)]
+fn used_channels(n: usize, measured: &[f64]) -> (usize, f64) {
+    let used = n.min(measured.len());
+    (used, measured[..used].iter().map(|m| m * m).sum())
+}
+
+/// Per block of [`LANES`] points of `n` channels: its fields, its `(MᵀM)⁻¹` entries and its
+/// costs.
+#[inline(always)]
+fn blocks<'a>(
+    fields: &'a [f32],
+    inverse: &'a [f64],
+    n: usize,
+    costs: &'a mut [f64],
+) -> impl Iterator<Item = ((&'a [f32], &'a [f64]), &'a mut [f64])> {
+    fields
+        .chunks_exact(3 * n * LANES)
+        .zip(inverse.chunks_exact(INVERSE_ENTRIES * LANES))
+        .zip(costs.chunks_exact_mut(LANES))
+}
+
 /// The scan over all blocks; written lane-wise so that it vectorises (check with `objdump -d` for
 /// `vsqrtpd %ymm` in `scan_avx2`: LLVM's vectoriser is easily put off by the loops' shape). The
 /// costs go to a slice by whole blocks: handed to a closure that scattered them into the local
@@ -163,14 +181,8 @@ fn scan_blocks(fields: &[f32], inverse: &[f64], n: usize, measured: &[f64], cost
     if n == 0 {
         return;
     }
-    // Channels beyond the measurement's count as zero (as `take(n)` in the seed).
-    let used = n.min(measured.len());
-    let uu: f64 = measured[..used].iter().map(|m| m * m).sum();
-    let blocks = fields
-        .chunks_exact(3 * n * LANES)
-        .zip(inverse.chunks_exact(INVERSE_ENTRIES * LANES))
-        .zip(costs.chunks_exact_mut(LANES));
-    for ((f, inv), out) in blocks {
+    let (used, uu) = used_channels(n, measured);
+    for ((f, inv), out) in blocks(fields, inverse, n, costs) {
         // b = MᵀU, the even channels in b[0..3], the odd in b[3..6], by plain index loops
         // (written with iterators over pairs of channels, the lanes were computed one by one).
         let mut b = [[0.0f64; LANES]; 6];
