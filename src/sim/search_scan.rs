@@ -16,8 +16,10 @@
 //!   additions.
 //!
 //! The data are stored in blocks of [`LANES`] points, component by component, so that the loops
-//! run across points and vectorise (SSE2 on any x86-64; AVX2 where the CPU has it, chosen at run
-//! time). Measured against the previous kernel (`f64` data, the residual summed channel by
+//! run across points: the plain kernel for the compiler to vectorise (SSE2 on any x86-64), and
+//! where the CPU has AVX2 (chosen at run time) the same operations in intrinsics, which the
+//! vectoriser had compiled into spills and shuffles (2.2–2.4 → 1.1–1.7 ms for 20 scans of the
+//! 9261-point grid, `emtsim bench --compare`, 2026-12-17). Measured against the previous kernel (`f64` data, the residual summed channel by
 //! channel), both copied into a stand-alone program on synthetic data of 8 channels, one thread,
 //! the best of 7 runs on the 2-core development machine while it was shared: 38.7 → 23.6 ns a
 //! point for 19,000 points (the first pass's lattices) and 66 → 27 ns for 64,000 (a second
@@ -172,8 +174,8 @@ fn blocks<'a>(
         .zip(costs.chunks_exact_mut(LANES))
 }
 
-/// The scan over all blocks; written lane-wise so that it vectorises (check with `objdump -d` for
-/// `vsqrtpd %ymm` in `scan_avx2`: LLVM's vectoriser is easily put off by the loops' shape). The
+/// The scan over all blocks; written lane-wise so that it vectorises on any x86-64 (LLVM's
+/// vectoriser is easily put off by the loops' shape; `scan_avx2` does not rely on it). The
 /// costs go to a slice by whole blocks: handed to a closure that scattered them into the local
 /// minima's padded array, the lanes were computed one by one.
 #[inline(always)]
