@@ -27,14 +27,14 @@ pub struct Args {
     #[arg(long, default_value_t = 600, requires = "gui")]
     pub frames: usize,
     /// The plots tab shown while dragging for `--gui` (summary, histograms, layers, slice,
-    /// calibration, kalman, optimise).
+    /// calibration, kalman, optimise, protocol).
     #[arg(long, default_value = "summary", requires = "gui")]
     pub tab: String,
     /// For `--gui`: measure one drawing setting side by side in the same run, the frames
     /// alternating in blocks of 20 between the workbench as it is (A) and with the setting
     /// switched (B): no-feathering, no-ground-grid, no-map, no-view-text, opaque-view,
-    /// no-text, no-widget-fill, no-layout-panel, no-plots-panel, no-view or blank (an empty
-    /// window).
+    /// no-text, no-widget-fill, no-layout-panel, no-plots-panel, no-view, fine-plot-grid,
+    /// no-plot-grid or blank (an empty window).
     #[arg(long, value_name = "VARIANT", requires = "gui")]
     pub gui_compare: Option<String>,
     /// For `--gui`: print, for one frame, what egui hands the rasteriser per panel (shapes,

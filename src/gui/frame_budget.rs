@@ -5,6 +5,7 @@
 //! rasterisation time on; its figures say what it costs (or what switching it buys).
 
 use super::app::WorkbenchApp;
+use super::plots::PlotGrid;
 
 /// Frames per block of the A/B alternation.
 pub const BLOCK_FRAMES: usize = 20;
@@ -35,6 +36,11 @@ pub enum Variant {
     NoPlotsPanel,
     /// The 3D view and its overlays not painted.
     NoView,
+    /// The plots with egui_plot's default grid (lines down to 8 px apart) instead of the
+    /// workbench's coarse one: what the coarse grid buys.
+    FinePlotGrid,
+    /// The plots without grid lines.
+    NoPlotGrid,
     /// Nothing drawn at all (an empty window cleared to the panel colour): the floor of a frame
     /// (clear, present, egui's pass).
     Blank,
@@ -42,7 +48,7 @@ pub enum Variant {
 
 impl Variant {
     /// Every variant, in the order `emtsim bench --gui-compare`'s help lists them.
-    pub const ALL: [Variant; 11] = [
+    pub const ALL: [Variant; 13] = [
         Variant::NoFeathering,
         Variant::NoGroundGrid,
         Variant::NoMap,
@@ -53,6 +59,8 @@ impl Variant {
         Variant::NoLayoutPanel,
         Variant::NoPlotsPanel,
         Variant::NoView,
+        Variant::FinePlotGrid,
+        Variant::NoPlotGrid,
         Variant::Blank,
     ];
 
@@ -69,6 +77,8 @@ impl Variant {
             Variant::NoLayoutPanel => "no-layout-panel",
             Variant::NoPlotsPanel => "no-plots-panel",
             Variant::NoView => "no-view",
+            Variant::FinePlotGrid => "fine-plot-grid",
+            Variant::NoPlotGrid => "no-plot-grid",
             Variant::Blank => "blank",
         }
     }
@@ -104,6 +114,13 @@ impl Variant {
                     base.widget_fill
                 };
             }),
+            Variant::FinePlotGrid | Variant::NoPlotGrid => {
+                app.ui_state.plots.grid = match (on, self) {
+                    (false, _) => base.plot_grid,
+                    (true, Variant::FinePlotGrid) => PlotGrid::Fine,
+                    (true, _) => PlotGrid::Off,
+                };
+            }
             // The driver skips the app's UI on the B frames, or drops shapes after it
             // ([`Variant::strip`]).
             Variant::Blank
@@ -174,6 +191,7 @@ pub struct Baseline {
     axes: bool,
     opaque: bool,
     widget_fill: egui::Color32,
+    plot_grid: PlotGrid,
 }
 
 impl Baseline {
@@ -193,6 +211,7 @@ impl Baseline {
                 .widgets
                 .inactive
                 .weak_bg_fill,
+            plot_grid: app.ui_state.plots.grid,
         }
     }
 }
@@ -274,7 +293,7 @@ impl ThreadCpu {
 
 /// What egui hands the rasteriser in one frame, per panel (layout, view, plots, elsewhere):
 /// shapes, triangles after tessellation, and the triangles' summed area in pixels (overdraw,
-/// before clipping), the layout panel's shapes by kind, and the whole frame in paint order (its
+/// before clipping), the layout and plots panels' shapes by kind, and the whole frame in paint order (its
 /// draw calls are those the renderer issues). Printed by
 /// `emtsim bench --gui --census`.
 pub fn census(ctx: &egui::Context, view: Option<egui::Rect>) -> Vec<(String, usize, usize, f64)> {
@@ -292,7 +311,7 @@ pub fn census(ctx: &egui::Context, view: Option<egui::Rect>) -> Vec<(String, usi
     .iter()
     .map(|n| (n.to_string(), Vec::new()))
     .collect();
-    let mut extra: Vec<(&str, egui::epaint::ClippedShape)> = Vec::new();
+    let mut extra: Vec<(usize, &str, egui::epaint::ClippedShape)> = Vec::new();
     // Every shape in paint order: its tessellation is the frame's own draw calls.
     let mut whole: Vec<egui::epaint::ClippedShape> = Vec::new();
     ctx.graphics(|g| {
@@ -312,7 +331,7 @@ pub fn census(ctx: &egui::Context, view: Option<egui::Rect>) -> Vec<(String, usi
                     1
                 };
                 regions[k].1.push(c.clone());
-                if k == 0 {
+                if k == 0 || k == 2 {
                     let kind = match &c.shape {
                         egui::Shape::Text(_) => "text",
                         egui::Shape::Rect(r) if r.stroke.width > 0.0 => "rect+stroke",
@@ -325,18 +344,19 @@ pub fn census(ctx: &egui::Context, view: Option<egui::Rect>) -> Vec<(String, usi
                         egui::Shape::Noop => "noop",
                         _ => "other",
                     };
-                    extra.push((kind, c.clone()));
+                    extra.push((k, kind, c.clone()));
                 }
             }
         }
     });
-    let mut kinds: std::collections::BTreeMap<&str, Vec<egui::epaint::ClippedShape>> =
+    let mut kinds: std::collections::BTreeMap<(usize, &str), Vec<egui::epaint::ClippedShape>> =
         Default::default();
-    for (k, c) in extra {
-        kinds.entry(k).or_default().push(c);
+    for (region, kind, c) in extra {
+        kinds.entry((region, kind)).or_default().push(c);
     }
-    for (k, v) in kinds {
-        regions.push((format!("layout panel, {k}"), v));
+    for ((region, kind), v) in kinds {
+        let name = format!("{}, {kind}", regions[region].0);
+        regions.push((name, v));
     }
     regions.push(("whole frame, in paint order".to_string(), whole));
     regions

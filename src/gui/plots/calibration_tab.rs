@@ -1,7 +1,7 @@
 //! The calibration tab: options, Start / Cancel, the convergence (residual and summed coil errors
 //! per iteration), the outcome, and loading the calibrated layout.
 
-use super::{PlotsState, plot_title_ui, record_rect};
+use super::{PlotsState, panel_plot, plot_title_ui, record_rect};
 use crate::gui::commands::AppCommand;
 use crate::gui::export::ExportKind;
 use crate::gui::file_dialog::FilePurpose;
@@ -9,7 +9,7 @@ use crate::gui::panel_context::PanelContext;
 use crate::gui::run_events::ExperimentKind;
 use crate::gui::run_options::RunOptions;
 use egui::RichText;
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{Legend, Line, PlotPoints};
 
 /// Draws the tab.
 pub fn calibration_ui(
@@ -82,9 +82,7 @@ pub fn calibration_ui(
         .filter(|p| p.residual_v > 0.0)
         .map(|p| [p.iteration as f64, p.residual_v.log10()])
         .collect();
-    let resp = Plot::new(id)
-        .show_background(false)
-        .height(h)
+    let resp = panel_plot(id, h, plots.grid)
         .x_axis_label("iteration")
         .y_axis_label("log10 residual (V)")
         .allow_scroll(false)
@@ -116,9 +114,7 @@ pub fn calibration_ui(
             "Calibration: summed coil errors against the truth",
             cmds,
         );
-        let resp = Plot::new(id)
-            .show_background(false)
-            .height(h)
+        let resp = panel_plot(id, h, plots.grid)
             .legend(Legend::default())
             .x_axis_label("iteration")
             .y_axis_label("log10 error sum (mm, °)")

@@ -1,13 +1,13 @@
 //! Histograms of the position and orientation errors of the shown sweep. Binning is presentation;
 //! the errors come from the core.
 
-use super::{PlotsState, plot_title_ui, record_rect};
+use super::{PlotsState, panel_plot, plot_title_ui, record_rect};
 use crate::gui::accuracy_view::pose_values;
 use crate::gui::commands::AppCommand;
 use crate::gui::document::{ErrorMeasure, MapMode};
 use crate::gui::panel_context::PanelContext;
 use crate::sim::error_metrics::quantile_sorted;
-use egui_plot::{Bar, BarChart, Line, Plot, PlotPoints, VLine};
+use egui_plot::{Bar, BarChart, Line, PlotPoints, VLine};
 
 /// Equal-width bins from 0 to `upper`; values above `upper` are counted in `overflow`.
 #[derive(Clone, Debug, PartialEq)]
@@ -223,9 +223,7 @@ pub fn histograms_ui(
         let unit = measure.unit();
         let logx = scale != HistogramScale::Linear;
         let mark_x = |v: f64| if logx { v.max(1e-12).log10() } else { v };
-        let mut plot = Plot::new(id)
-            .show_background(false)
-            .height(h)
+        let mut plot = panel_plot(id, h, plots.grid)
             .x_axis_label(if logx {
                 format!("{} (log scale)", measure.label())
             } else {

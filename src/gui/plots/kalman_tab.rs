@@ -2,7 +2,7 @@
 //! over time, and the position errors over time.
 
 use super::calibration_tab::run_buttons_ui;
-use super::{PlotsState, plot_title_ui, record_rect};
+use super::{PlotsState, panel_plot, plot_title_ui, record_rect};
 use crate::gui::commands::AppCommand;
 use crate::gui::export::ExportKind;
 use crate::gui::panel_context::PanelContext;
@@ -10,7 +10,7 @@ use crate::gui::run_events::ExperimentKind;
 use crate::gui::run_options::RunOptions;
 use crate::gui::scene::PATH_COLORS;
 use egui::RichText;
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{Legend, Line, PlotPoints};
 
 const COMPONENTS: [&str; 5] = ["x (mm)", "y (mm)", "z (mm)", "φ (°)", "θ (°)"];
 
@@ -84,9 +84,7 @@ pub fn kalman_ui(
     let truth = series(&|p| p.truth.to_mm_deg());
     let raw = series(&|p| p.raw.to_mm_deg());
     let filt = series(&|p| p.filtered.to_mm_deg());
-    let resp = Plot::new(id)
-        .show_background(false)
-        .height(h)
+    let resp = panel_plot(id, h, plots.grid)
         .legend(Legend::default())
         .x_axis_label("t (s)")
         .y_axis_label(COMPONENTS[comp])
@@ -109,9 +107,7 @@ pub fn kalman_ui(
     plot_title_ui(ui, id, "Kalman: position error over time", cmds);
     let raw_e: Vec<[f64; 2]> = pts.iter().map(|p| [p.t_s, p.raw_error_mm]).collect();
     let filt_e: Vec<[f64; 2]> = pts.iter().map(|p| [p.t_s, p.filtered_error_mm]).collect();
-    let resp = Plot::new(id)
-        .show_background(false)
-        .height(h)
+    let resp = panel_plot(id, h, plots.grid)
         .legend(Legend::default())
         .x_axis_label("t (s)")
         .y_axis_label("position error (mm)")

@@ -1,11 +1,11 @@
 //! The error per z layer of the test volume: mean and 95th percentile (the core's `Stats`) of the
 //! selected measure, against the layer height.
 
-use super::{PlotsState, plot_title_ui, record_rect};
+use super::{PlotsState, panel_plot, plot_title_ui, record_rect};
 use crate::gui::accuracy_view::{layer_stats, pose_values, values_caption};
 use crate::gui::commands::AppCommand;
 use crate::gui::panel_context::PanelContext;
-use egui_plot::{Legend, Line, MarkerShape, Plot, PlotPoints, Points};
+use egui_plot::{Legend, Line, MarkerShape, PlotPoints, Points};
 
 /// Draws the per-layer plot and its table.
 pub fn layers_ui(
@@ -30,9 +30,7 @@ pub fn layers_ui(
     let mean: Vec<[f64; 2]> = layers.iter().map(|(z, st)| [*z, st.mean]).collect();
     let p95: Vec<[f64; 2]> = layers.iter().map(|(z, st)| [*z, st.p95]).collect();
     let h = (ui.available_height() * 0.6).clamp(200.0, 480.0);
-    let resp = Plot::new(id)
-        .show_background(false)
-        .height(h)
+    let resp = panel_plot(id, h, plots.grid)
         .legend(Legend::default())
         .x_axis_label("layer z (mm)")
         .y_axis_label(caption.clone())

@@ -86,6 +86,43 @@ pub struct PlotsState {
     pub histogram_scale: histograms::HistogramScale,
     /// Screen rectangles of the plots drawn in the last frame.
     pub rects: HashMap<PlotId, egui::Rect>,
+    /// How dense the plots' grid lines are.
+    pub grid: PlotGrid,
+    /// The slice map's texture.
+    pub slice_texture: Option<slice::SliceTexture>,
+}
+
+/// How dense the plots' grid lines are. egui_plot draws every decade of grid lines down to
+/// `grid_spacing`'s lower end (8 px by default), the finest ones nearly transparent; each is a
+/// feathered line across the whole plot, which a software rasteriser (llvmpipe) pays for by the
+/// tiles and 4×4 blocks it crosses rather than the pixels it colours.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PlotGrid {
+    /// Lines no closer than [`PlotGrid::COARSE_MIN_SPACING_PX`]: the decades a reader uses.
+    #[default]
+    Coarse,
+    /// egui_plot's default (lines down to 8 px apart).
+    Fine,
+    /// No grid lines (the frame-budget comparison's floor).
+    Off,
+}
+
+impl PlotGrid {
+    /// The closest spacing of the coarse grid's lines, px.
+    pub const COARSE_MIN_SPACING_PX: f32 = 24.0;
+}
+
+/// A plot of the panel `height` px high on the panel's background, without scroll zoom, with
+/// the grid `grid`.
+pub fn panel_plot<'a>(id: &str, height: f32, grid: PlotGrid) -> egui_plot::Plot<'a> {
+    let plot = egui_plot::Plot::new(id)
+        .show_background(false)
+        .height(height);
+    match grid {
+        PlotGrid::Coarse => plot.grid_spacing(PlotGrid::COARSE_MIN_SPACING_PX..=300.0),
+        PlotGrid::Fine => plot,
+        PlotGrid::Off => plot.show_grid(false),
+    }
 }
 
 impl PlotsState {

@@ -4,7 +4,7 @@
 //! accuracy, and loading the optimised layout.
 
 use super::calibration_tab::run_buttons_ui;
-use super::{PlotsState, plot_title_ui, record_rect};
+use super::{PlotsState, panel_plot, plot_title_ui, record_rect};
 use crate::experiments::OptimizerOptions;
 use crate::gui::commands::AppCommand;
 use crate::gui::export::ExportKind;
@@ -12,7 +12,7 @@ use crate::gui::panel_context::PanelContext;
 use crate::gui::run_events::{ExperimentKind, OptimisationPoint};
 use crate::gui::run_options::{ObjectiveChoice, RegionChoice, RunOptions};
 use egui::RichText;
-use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+use egui_plot::{Legend, Line, PlotPoints, Points};
 
 /// Draws the tab.
 pub fn optimisation_ui(
@@ -145,9 +145,7 @@ pub fn optimisation_ui(
     let (mean, lo, hi) = (held(|h| h.mean), held(|h| h.min), held(|h| h.max));
     let objective = o.objective();
     let h = (ui.available_height() - 60.0).clamp(200.0, 420.0);
-    let resp = Plot::new(id)
-        .show_background(false)
-        .height(h)
+    let resp = panel_plot(id, h, plots.grid)
         .legend(Legend::default())
         .x_axis_label("iteration")
         .y_axis_label(format!(

@@ -4,7 +4,7 @@
 //! error of every neighbour pair of the grid and the error of every rotation step. The run is
 //! the core's [`crate::experiments::accuracy_protocol::AccuracyProtocol`] on the worker.
 
-use super::{PlotsState, plot_title_ui, record_rect};
+use super::{PlotsState, panel_plot, plot_title_ui, record_rect};
 use crate::experiments::accuracy_protocol::aurora;
 use crate::gui::commands::AppCommand;
 use crate::gui::export::ExportKind;
@@ -15,7 +15,7 @@ use crate::gui::run_events::ExperimentKind;
 use crate::gui::run_options::RunOptions;
 use crate::gui::scene::PATH_COLORS;
 use egui::RichText;
-use egui_plot::{HLine, Legend, Line, Plot, PlotPoints, Points};
+use egui_plot::{HLine, Legend, Line, PlotPoints, Points};
 
 /// Draws the tab.
 pub fn protocol_ui(
@@ -160,9 +160,7 @@ pub fn protocol_ui(
         .enumerate()
         .map(|(k, e)| [k as f64 + 1.0, e * 1e3])
         .collect();
-    let resp = Plot::new(id)
-        .show_background(false)
-        .height(h)
+    let resp = panel_plot(id, h, plots.grid)
         .legend(Legend::default())
         .x_axis_label("neighbour pair (x, then y, then z steps)")
         .y_axis_label("distance error (mm)")
@@ -189,9 +187,7 @@ pub fn protocol_ui(
         .enumerate()
         .map(|(k, e)| [k as f64 + 1.0, e.to_degrees()])
         .collect();
-    let resp = Plot::new(id)
-        .show_background(false)
-        .height(h)
+    let resp = panel_plot(id, h, plots.grid)
         .x_axis_label("step k (φ from (k−1)·11.25° to k·11.25°)")
         .y_axis_label("step error (°)")
         .include_y(0.0)
