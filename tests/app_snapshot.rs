@@ -1,8 +1,8 @@
-//! Rendering snapshot of the whole workbench on a real wgpu device (lavapipe in `.ci/run`):
+//! Rendering snapshots of the whole workbench on a real wgpu device (lavapipe in `.ci/run`):
 //! preset (b) loaded at start, its accuracy computed on the worker and shown in the 3D view,
 //! the plots and the status bar. Needs the `snapshots` feature and a Vulkan driver:
 //! `cargo test --features snapshots --test app_snapshot` (set `UPDATE_SNAPSHOTS=1` to re-record
-//! `tests/snapshots/app_start.png` after a deliberate change).
+//! `tests/snapshots/app_start.png` and `app_slice.png` after a deliberate change).
 //!
 //! The sweep's wall time, which the app prints, is set to a fixed value before the image is
 //! taken; the tolerance below (pixels that differ by more than the threshold) is for the
@@ -13,16 +13,18 @@
 use egui_kittest::{Harness, SnapshotOptions};
 use emtsim::gui::WorkbenchApp;
 use emtsim::gui::document::Document;
+use emtsim::gui::plots::PlotTab;
 use emtsim::gui::view3d::snapshot_renderer::DepthMsaaRenderer;
 use std::time::Duration;
 
-#[test]
-fn app_start() {
+/// The workbench with preset (b)'s accuracy shown and `tab` in the plots panel, rendered.
+fn workbench_at(tab: PlotTab) -> Harness<'static, WorkbenchApp> {
     let mut renderer = DepthMsaaRenderer::new(emtsim::gui::view3d::MULTISAMPLING as u32);
     // As eframe does for the window (the panels do not fill themselves, see `gui::theme`).
     renderer.clear_color = emtsim::gui::theme::clear_color();
     eprintln!("adapter: {}", renderer.adapter_summary());
-    let app = WorkbenchApp::with_document(Document::default(), Some(&renderer.render_state));
+    let mut app = WorkbenchApp::with_document(Document::default(), Some(&renderer.render_state));
+    app.ui_state.plots.tab = tab;
     let mut h = Harness::builder()
         .with_size([1560.0, 960.0])
         .with_max_steps(10_000)
@@ -47,12 +49,30 @@ fn app_start() {
         h.step();
     }
     assert!(h.state().gpu_available);
+    h
+}
+
+/// Renders `h`, saves the image under the target's temporary folder and compares it with
+/// `tests/snapshots/NAME.png`.
+fn compare(mut h: Harness<'static, WorkbenchApp>, name: &str) {
     let image = h.render().expect("render");
-    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("app_start.png");
+    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}.png"));
     image.save(&out).expect("save");
     eprintln!("wrote {}", out.display());
     h.snapshot_options(
-        "app_start",
+        name,
         &SnapshotOptions::new().threshold(1.0).max_failed_pixels(400),
     );
+}
+
+#[test]
+fn app_start() {
+    compare(workbench_at(PlotTab::Summary), "app_start");
+}
+
+/// The slice tab: the map of one layer as one texture (a texel a grid point, the top row the
+/// largest y), its value labels and colour bar.
+#[test]
+fn app_slice_tab() {
+    compare(workbench_at(PlotTab::Slice), "app_slice");
 }
