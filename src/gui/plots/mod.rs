@@ -93,9 +93,10 @@ pub struct PlotsState {
 }
 
 /// How dense the plots' grid lines are. egui_plot draws every decade of grid lines down to
-/// `grid_spacing`'s lower end (8 px by default), the finest ones nearly transparent; each is a
-/// feathered line across the whole plot, which a software rasteriser (llvmpipe) pays for by the
-/// tiles and 4×4 blocks it crosses rather than the pixels it colours.
+/// `grid_spacing`'s lower end (8 px by default), the finest ones nearly transparent, each a
+/// feathered strip across the whole plot: with software rendering (llvmpipe) that finest decade
+/// cost the histograms tab 6.5 ms a frame (`emtsim bench --gui --tab histograms --gui-compare
+/// fine-plot-grid`, README "Screenshots and benchmark").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum PlotGrid {
     /// Lines no closer than [`PlotGrid::COARSE_MIN_SPACING_PX`]: the decades a reader uses.

@@ -176,9 +176,9 @@ fn label_color(fill: Color32) -> Color32 {
 }
 
 /// The slice's colours as a texture, one texel a grid point, drawn magnified without
-/// filtering: one quad where a mesh of two triangles a grid point cost the software rasteriser
-/// about a millisecond and a half a frame (`emtsim bench --gui --tab slice`, README). Uploaded
-/// again only when its colours change.
+/// filtering: one quad where egui_plot's heat map, a mesh of two triangles a grid point, cost
+/// the software rasteriser 1.9 ms more a frame (measured side by side on the slice tab, README
+/// "Screenshots and benchmark"). Uploaded again only when its colours change.
 pub struct SliceTexture {
     image: egui::ColorImage,
     handle: egui::TextureHandle,
@@ -192,20 +192,21 @@ impl SliceTexture {
         image: egui::ColorImage,
     ) -> egui::TextureId {
         match cached {
-            Some(t) if t.image == image => {}
             Some(t) => {
-                t.handle.set(image.clone(), egui::TextureOptions::NEAREST);
-                t.image = image;
+                if t.image != image {
+                    t.handle.set(image.clone(), egui::TextureOptions::NEAREST);
+                    t.image = image;
+                }
+                t.handle.id()
             }
             None => {
                 let handle =
                     ctx.load_texture("slice-map", image.clone(), egui::TextureOptions::NEAREST);
+                let id = handle.id();
                 *cached = Some(SliceTexture { image, handle });
+                id
             }
         }
-        cached
-            .as_ref()
-            .map_or(egui::TextureId::default(), |t| t.handle.id())
     }
 }
 
