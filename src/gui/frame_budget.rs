@@ -293,9 +293,9 @@ impl ThreadCpu {
 
 /// What egui hands the rasteriser in one frame, per panel (layout, view, plots, elsewhere):
 /// shapes, triangles after tessellation, and the triangles' summed area in pixels (overdraw,
-/// before clipping), the layout and plots panels' shapes by kind, and the whole frame in paint order (its
-/// draw calls are those the renderer issues). Printed by
-/// `emtsim bench --gui --census`.
+/// before clipping), the layout and plots panels' shapes by kind, and the whole frame in paint
+/// order (its draw calls are those the renderer issues). Printed by `emtsim bench --gui
+/// --census`.
 pub fn census(ctx: &egui::Context, view: Option<egui::Rect>) -> Vec<(String, usize, usize, f64)> {
     let Some(view) = view else {
         return Vec::new();
