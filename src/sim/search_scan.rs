@@ -19,8 +19,8 @@
 //! run across points: the plain kernel for the compiler to vectorise (SSE2 on any x86-64), and
 //! where the CPU has AVX2 (chosen at run time) the same operations in intrinsics, which the
 //! vectoriser had compiled into spills and shuffles (2.2–2.4 → 1.1–1.7 ms for 20 scans of the
-//! 9261-point grid, `emtsim bench --compare`, 2026-12-17). Measured against the previous kernel (`f64` data, the residual summed channel by
-//! channel), both copied into a stand-alone program on synthetic data of 8 channels, one thread,
+//! 9261-point grid, `emtsim bench --compare`, 2026-12-17). Measured against the previous
+//! kernel (`f64` data, the residual summed channel by channel), both copied into a stand-alone program on synthetic data of 8 channels, one thread,
 //! the best of 7 runs on the 2-core development machine while it was shared: 38.7 → 23.6 ns a
 //! point for 19,000 points (the first pass's lattices) and 66 → 27 ns for 64,000 (a second
 //! pass's). In `solve` without `--init` (preset b, −100 dBW, `perf record`) the scan's samples
