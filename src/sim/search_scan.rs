@@ -20,8 +20,9 @@
 //! where the CPU has AVX2 (chosen at run time) the same operations in intrinsics, which the
 //! vectoriser had compiled into spills and shuffles (2.2–2.4 → 1.1–1.7 ms for 20 scans of the
 //! 9261-point grid, `emtsim bench --compare`, 2026-12-17). Measured against the previous
-//! kernel (`f64` data, the residual summed channel by channel), both copied into a stand-alone program on synthetic data of 8 channels, one thread,
-//! the best of 7 runs on the 2-core development machine while it was shared: 38.7 → 23.6 ns a
+//! kernel (`f64` data, the residual summed channel by channel), both copied into a stand-alone
+//! program on synthetic data of 8 channels, one thread, the best of 7 runs on the 2-core
+//! development machine while it was shared: 38.7 → 23.6 ns a
 //! point for 19,000 points (the first pass's lattices) and 66 → 27 ns for 64,000 (a second
 //! pass's). In `solve` without `--init` (preset b, −100 dBW, `perf record`) the scan's samples
 //! went from 1.09 to 0.77 times those of `PoseSolver::step`, whose code did not change.
