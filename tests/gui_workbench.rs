@@ -574,3 +574,26 @@ fn the_kalman_export_is_the_cores_format_with_the_smoothed_track() {
     let expected = result.samples[k].smoothed.unwrap().position.x * 1e3;
     assert_eq!(smoothed_x_mm, expected);
 }
+
+#[test]
+fn the_colour_legend_covers_no_corner_of_the_volume_at_the_start() {
+    // Item 12 of issue 10: at the default camera the legend sits beside the volume, not over its
+    // corner. The legend appears with the first accuracy, after the camera's first fit.
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    settle(&mut h);
+    let app = h.state();
+    let rect = app.view.last_rect().expect("the view was drawn");
+    let legend = app.view.last_legend_rect().expect("the legend was drawn");
+    let p = app.view.camera.projector(rect);
+    let (lo, hi) = app.scene().volume_box_m.expect("the volume's box");
+    for corner in emtsim::gui::view3d::box_corners(lo, hi) {
+        let (pos, _) = p
+            .project(corner)
+            .expect("the corner is in front of the camera");
+        assert!(
+            rect.contains(pos) && !legend.expand(4.0).contains(pos),
+            "corner {corner:?} at {pos:?}: view {rect:?}, legend {legend:?}"
+        );
+    }
+}

@@ -7,7 +7,7 @@
 use egui::{Event, Modifiers, PointerButton, Pos2, pos2, vec2};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
-use emtsim::gui::view3d::{PresetView, Scene, View3d, ViewEvent, demo::demo_scene};
+use emtsim::gui::view3d::{PresetView, Scene, View3d, ViewEvent, box_corners, demo::demo_scene};
 use emtsim::sim::{TestVolume, presets};
 
 struct State {
@@ -17,6 +17,11 @@ struct State {
 }
 
 fn harness(selected: Option<usize>) -> Harness<'static, State> {
+    harness_sized(selected, vec2(900.0, 640.0))
+}
+
+/// [`harness`] in a window of `size` points.
+fn harness_sized(selected: Option<usize>, size: egui::Vec2) -> Harness<'static, State> {
     let layout = presets::preset("b").unwrap();
     let volume = TestVolume::paper();
     let values: Vec<f64> = (0..volume.poses.len()).map(|j| j as f64 * 0.001).collect();
@@ -26,15 +31,13 @@ fn harness(selected: Option<usize>) -> Harness<'static, State> {
         scene,
         events: Vec::new(),
     };
-    Harness::builder()
-        .with_size(vec2(900.0, 640.0))
-        .build_ui_state(
-            |ui, s: &mut State| {
-                let ev = s.view.ui(ui, &s.scene);
-                s.events.extend(ev);
-            },
-            state,
-        )
+    Harness::builder().with_size(size).build_ui_state(
+        |ui, s: &mut State| {
+            let ev = s.view.ui(ui, &s.scene);
+            s.events.extend(ev);
+        },
+        state,
+    )
 }
 
 fn press(h: &Harness<'_, State>, pos: Pos2, pressed: bool) {
@@ -317,30 +320,74 @@ fn the_colour_legend_does_not_cover_the_volume_at_the_default_camera() {
         .view
         .last_legend_rect()
         .expect("the demo scene has a legend");
-    let projector = s.view.camera.projector(s.view.last_rect().unwrap());
-    let (lo, hi) = s.scene.volume_box_m.unwrap();
-    let mut covered = Vec::new();
-    let mut right_edge = f32::NEG_INFINITY;
-    for i in 0..8 {
-        let corner = glam::Vec3::new(
-            if i & 1 == 0 { lo.x } else { hi.x },
-            if i & 2 == 0 { lo.y } else { hi.y },
-            if i & 4 == 0 { lo.z } else { hi.z },
-        );
-        let (p, _) = projector.project(corner).unwrap();
-        right_edge = right_edge.max(p.x);
-        if legend.contains(p) {
-            covered.push((corner, p));
-        }
-    }
-    assert!(covered.is_empty(), "legend {legend:?} covers {covered:?}");
-    // The whole box lies left of the legend (the camera keeps the legend's strip free).
+    let on_screen = box_on_screen(s);
     assert!(
-        right_edge < legend.left(),
-        "box reaches x = {right_edge}, legend {legend:?}"
+        !on_screen.intersects(legend),
+        "box {on_screen:?}, legend {legend:?}"
     );
     // And the box is still inside the view.
-    let rect = s.view.last_rect().unwrap();
-    let (p, _) = projector.project(hi).unwrap();
-    assert!(rect.contains(p));
+    assert!(s.view.last_rect().unwrap().contains_rect(on_screen));
+}
+
+/// The rectangle (points) that the volume's corners span on screen.
+fn box_on_screen(s: &State) -> egui::Rect {
+    let projector = s.view.camera.projector(s.view.last_rect().unwrap());
+    let (lo, hi) = s.scene.volume_box_m.unwrap();
+    let corners: Vec<Pos2> = box_corners(lo, hi)
+        .into_iter()
+        .map(|c| projector.project(c).unwrap().0)
+        .collect();
+    egui::Rect::from_points(&corners)
+}
+
+#[test]
+fn a_legend_that_arrives_after_the_first_fit_moves_the_volume_beside_it() {
+    // The workbench's first frames have no results and so no legend; the camera fitted then
+    // must make room when the legend comes (the bug: the legend covered the box's corner). A
+    // view narrower than tall, as in the workbench, where the box's width sets the fit.
+    let mut h = harness_sized(None, vec2(500.0, 820.0));
+    let legend = h.state_mut().scene.legend.take();
+    h.run();
+    // Fitted at the view's final size without a legend.
+    let s = h.state_mut();
+    s.view.reset_view(&s.scene);
+    h.run();
+    let before = box_on_screen(h.state());
+    h.state_mut().scene.legend = legend;
+    h.run();
+    let s = h.state();
+    let legend = s.view.last_legend_rect().unwrap();
+    let after = box_on_screen(s);
+    assert!(
+        before.intersects(legend),
+        "the test needs a fit that the legend covers"
+    );
+    assert!(
+        !after.intersects(legend),
+        "box {after:?}, legend {legend:?}"
+    );
+    assert!(
+        s.view.last_rect().unwrap().contains_rect(after),
+        "{after:?}"
+    );
+    // In a view this tall the box goes below the legend and keeps most of its size (79 %);
+    // fitted into the width left of the legend's column instead, it kept 66 %.
+    assert!(
+        after.width() > 0.72 * before.width(),
+        "{before:?} → {after:?}"
+    );
+}
+
+#[test]
+fn a_camera_the_user_has_moved_is_not_fitted_again_when_the_legend_arrives() {
+    let mut h = harness_sized(None, vec2(500.0, 820.0));
+    let legend = h.state_mut().scene.legend.take();
+    h.run();
+    let rect = h.state().view.last_rect().unwrap();
+    let from = pos2(rect.left() + 40.0, rect.bottom() - 50.0);
+    drag(&mut h, from, from + vec2(50.0, 0.0), 5);
+    let orbited = h.state().view.camera;
+    h.state_mut().scene.legend = legend;
+    h.run();
+    assert_eq!(h.state().view.camera, orbited);
 }

@@ -208,17 +208,36 @@ impl OrbitCamera {
     /// `d = max over corners of max(z + |x|/tan_x, z + |y|/tan_y)`. (The bounding sphere this
     /// replaced left the box at about half the view's height in the top view.)
     pub fn fit(&mut self, min_m: Vec3, max_m: Vec3, aspect: f32) {
-        self.target_m = 0.5 * (min_m + max_m);
         let tan_y = (0.5 * self.fov_y_rad).tan() / Self::FIT_MARGIN;
-        let tan_x = tan_y * aspect.max(1e-3);
+        self.fit_tangents(min_m, max_m, tan_y * aspect.max(1e-3), tan_y);
+    }
+
+    /// Like [`Self::fit`], into the part `into` of a viewport `view` (points): the box fits a
+    /// frustum whose half-width and half-height are those of `into` (with the same margin), and
+    /// the camera pans so that the box's centre is at the centre of `into`. The centre lands
+    /// there exactly; corners nearer or farther than it move by a little more or less
+    /// (perspective), which the margin absorbs.
+    pub fn fit_into(&mut self, min_m: Vec3, max_m: Vec3, view: egui::Rect, into: egui::Rect) {
+        let h = view.height().max(1.0);
+        let tan = (0.5 * self.fov_y_rad).tan() / Self::FIT_MARGIN;
+        self.fit_tangents(
+            min_m,
+            max_m,
+            tan * into.width().max(1.0) / h,
+            tan * into.height().max(1.0) / h,
+        );
+        let shift = into.center() - view.center();
+        self.pan(Vec2::new(shift.x, shift.y), h);
+    }
+
+    /// [`Self::fit`] for a frustum of half-width `tan_x` and half-height `tan_y` (tangents of
+    /// the half-angles, margin included).
+    fn fit_tangents(&mut self, min_m: Vec3, max_m: Vec3, tan_x: f32, tan_y: f32) {
+        self.target_m = 0.5 * (min_m + max_m);
         let (r, u, b) = (self.right(), self.up(), self.back());
         let mut d: f32 = 0.01;
-        for i in 0..8 {
-            let corner = Vec3::new(
-                if i & 1 == 0 { min_m.x } else { max_m.x },
-                if i & 2 == 0 { min_m.y } else { max_m.y },
-                if i & 4 == 0 { min_m.z } else { max_m.z },
-            ) - self.target_m;
+        for corner in box_corners(min_m, max_m) {
+            let corner = corner - self.target_m;
             let (x, y, z) = (corner.dot(r), corner.dot(u), corner.dot(b));
             d = d.max(z + x.abs() / tan_x).max(z + y.abs() / tan_y);
         }
@@ -241,6 +260,18 @@ impl OrbitCamera {
             rect,
         }
     }
+}
+
+/// The eight corners of the axis-aligned box from `min_m` to `max_m` (m): bit 0 of the index
+/// picks x, bit 1 y, bit 2 z (0 the minimum, 1 the maximum).
+pub fn box_corners(min_m: Vec3, max_m: Vec3) -> [Vec3; 8] {
+    std::array::from_fn(|i| {
+        Vec3::new(
+            if i & 1 == 0 { min_m.x } else { max_m.x },
+            if i & 2 == 0 { min_m.y } else { max_m.y },
+            if i & 4 == 0 { min_m.z } else { max_m.z },
+        )
+    })
 }
 
 /// World ↔ screen mapping for one frame: the camera's matrices and the viewport rectangle

@@ -33,9 +33,16 @@ pub fn format_value(v: f32) -> String {
     }
 }
 
-/// Draws `legend` in the top-right corner of `view_rect` and returns the rectangle it covers.
-pub fn legend_ui(ui: &egui::Ui, view_rect: egui::Rect, legend: &ColorLegend) -> egui::Rect {
-    let painter = ui.painter_at(view_rect);
+/// The legend's parts laid out in a view: its frame, title and value labels, and the bar.
+struct LegendLayout {
+    frame: egui::Rect,
+    title: std::sync::Arc<egui::Galley>,
+    labels: [String; 3],
+    bar: egui::Vec2,
+}
+
+/// Lays `legend` out in the top-right corner of `view_rect`, 12 points in from its edges.
+fn layout(painter: &egui::Painter, view_rect: egui::Rect, legend: &ColorLegend) -> LegendLayout {
     let font = egui::FontId::proportional(12.0);
     let text_color = egui::Color32::from_gray(230);
     let bar = egui::vec2(16.0, (view_rect.height() * 0.35).clamp(60.0, 220.0));
@@ -50,13 +57,42 @@ pub fn legend_ui(ui: &egui::Ui, view_rect: egui::Rect, legend: &ColorLegend) -> 
                 .x
         })
         .fold(0.0, f32::max);
-    let title = painter.layout_no_wrap(legend.title.clone(), font.clone(), text_color);
+    let title = painter.layout_no_wrap(legend.title.clone(), font, text_color);
     let width = (bar.x + 6.0 + label_w).max(title.size().x) + 2.0 * 8.0;
     let height = title.size().y + 6.0 + bar.y + 2.0 * 8.0;
     let frame = egui::Rect::from_min_size(
         egui::pos2(view_rect.right() - margin - width, view_rect.top() + margin),
         egui::vec2(width, height),
     );
+    LegendLayout {
+        frame,
+        title,
+        labels,
+        bar,
+    }
+}
+
+/// The rectangle [`legend_ui`] will cover in `view_rect` (drawing nothing), so that the camera
+/// can be fitted beside it before it is drawn.
+pub fn legend_rect(
+    painter: &egui::Painter,
+    view_rect: egui::Rect,
+    legend: &ColorLegend,
+) -> egui::Rect {
+    layout(painter, view_rect, legend).frame
+}
+
+/// Draws `legend` in the top-right corner of `view_rect` and returns the rectangle it covers.
+pub fn legend_ui(ui: &egui::Ui, view_rect: egui::Rect, legend: &ColorLegend) -> egui::Rect {
+    let painter = ui.painter_at(view_rect);
+    let font = egui::FontId::proportional(12.0);
+    let text_color = egui::Color32::from_gray(230);
+    let LegendLayout {
+        frame,
+        title,
+        labels,
+        bar,
+    } = layout(&painter, view_rect, legend);
     painter.rect_filled(frame, 4.0, egui::Color32::from_black_alpha(150));
     let title_pos = frame.min + egui::vec2(8.0, 8.0);
     painter.galley(title_pos, title.clone(), text_color);

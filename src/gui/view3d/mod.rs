@@ -28,7 +28,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::{DVec3, Vec2, Vec3};
 
-pub use camera::{OrbitCamera, PresetView, Projector};
+pub use camera::{OrbitCamera, PresetView, Projector, box_corners};
 pub use coil_drag::{DragConstraint, WorldAxis};
 pub use colormap::Colormap;
 pub use distorters::{DistorterInstance, DistorterShape};
@@ -207,9 +207,14 @@ impl Default for View3dOptions {
 /// are chosen for).
 pub const BACKGROUND: egui::Color32 = egui::Color32::from_rgb(28, 31, 38);
 
-/// The width (points) kept free on the right of the view for the colour legend when the camera
-/// fits the scene (the legend is at most about this wide with its margin).
+/// The least width (points) of the column on the right of the view that a fit keeps the volume
+/// out of, above the colour legend's bottom (the legend itself is usually narrower, and its value
+/// labels change width as the map changes).
 pub const LEGEND_RESERVE_PT: f32 = 180.0;
+
+/// The height (points) at the bottom of the view that a fit moving the volume down leaves to the
+/// scale bar ([`overlay::scale_bar_ui`]).
+pub const SCALE_BAR_RESERVE_PT: f32 = 44.0;
 
 /// Rotation per wheel notch with Ctrl (Δφ) or Shift (Δθ), and per 50 points of smooth scroll.
 pub const WHEEL_ROTATION_STEP_RAD: f64 = 5.0 * std::f64::consts::PI / 180.0;
@@ -244,7 +249,8 @@ enum Interaction {
 /// The 3D view widget: camera and interaction state. Per-frame widget state only — never saved
 /// with the layout.
 pub struct View3d {
-    /// The camera (public so the app may store or set it).
+    /// The camera (public so the app may read or set it; a camera set from outside is fitted
+    /// again when the view's size or legend changes, until the user moves it in the view).
     pub camera: OrbitCamera,
     /// Display options.
     pub options: View3dOptions,
@@ -257,6 +263,11 @@ pub struct View3d {
     last_rect: Option<egui::Rect>,
     last_bounds: Option<(Vec3, Vec3)>,
     needs_fit: bool,
+    /// While the camera is where the last fit put it (the user has not orbited, panned or zoomed
+    /// since): the view's size and whether it showed the legend then. A fit for another size or
+    /// legend is made again, so that the legend, which arrives with the first results after the
+    /// start's fit, and a resized window keep the volume beside it.
+    auto_fit: Option<(egui::Vec2, bool)>,
     legend_shown: bool,
     last_legend_rect: Option<egui::Rect>,
 }
@@ -311,6 +322,7 @@ impl View3d {
             last_rect: None,
             last_bounds: None,
             needs_fit: true,
+            auto_fit: None,
             legend_shown: false,
             last_legend_rect: None,
         }
@@ -350,28 +362,76 @@ impl View3d {
             .map_or(1.6, |r| r.width() / r.height().max(1.0))
     }
 
-    /// Fits the last bounds into the view, leaving the strip on the right where the colour
-    /// legend sits (when the scene has one) free, so that the legend does not cover the volume.
+    /// Fits the last bounds into the view and, when the scene has a colour legend, keeps the
+    /// volume clear of it ([`Self::keep_clear_of_legend`]).
     fn fit_last_bounds(&mut self) {
         if let Some((lo, hi)) = self.last_bounds {
-            let reserve = if self.legend_shown {
-                LEGEND_RESERVE_PT
-            } else {
-                0.0
-            };
-            match self.last_rect {
-                Some(r) if reserve > 0.0 && r.width() > 2.0 * reserve => {
-                    let aspect = (r.width() - reserve) / r.height().max(1.0);
-                    self.camera.fit(lo, hi, aspect);
-                    // Centre the box in what is left: move the picture left by half the strip.
-                    self.camera.pan(Vec2::new(-0.5 * reserve, 0.0), r.height());
-                }
-                _ => {
-                    let aspect = self.aspect();
-                    self.camera.fit(lo, hi, aspect);
-                }
+            let aspect = self.aspect();
+            self.camera.fit(lo, hi, aspect);
+            if let (Some(r), Some(legend), true) =
+                (self.last_rect, self.last_legend_rect, self.legend_shown)
+            {
+                self.keep_clear_of_legend(lo, hi, r, legend);
             }
             self.needs_fit = false;
+            self.auto_fit = self.last_rect.map(|r| (r.size(), self.legend_shown));
+        }
+    }
+
+    /// After a fit to the whole view `r`: where the box `lo..hi` reaches the column of the
+    /// legend `legend` (top right; at least [`LEGEND_RESERVE_PT`] wide, so that its labels may
+    /// grow), the box is fitted either into the view's width below the legend (above the scale
+    /// bar) or into its height left of that column, whichever shows it larger.
+    fn keep_clear_of_legend(&mut self, lo: Vec3, hi: Vec3, r: egui::Rect, legend: egui::Rect) {
+        let gap = 8.0;
+        let keepout = egui::Rect::from_min_max(
+            egui::pos2(legend.left().min(r.right() - LEGEND_RESERVE_PT), r.top()),
+            egui::pos2(r.right(), legend.bottom() + gap),
+        );
+        let on_screen = |camera: &OrbitCamera| {
+            let projector = camera.projector(r);
+            box_corners(lo, hi)
+                .into_iter()
+                .map(|c| projector.project(c).map(|(p, _)| p))
+                .collect::<Option<Vec<_>>>()
+                .map(|points| egui::Rect::from_points(&points))
+        };
+        if on_screen(&self.camera).is_none_or(|b| !b.intersects(keepout)) {
+            return;
+        }
+        let below = egui::Rect::from_min_max(
+            egui::pos2(r.left(), keepout.bottom()),
+            egui::pos2(r.right(), r.bottom() - SCALE_BAR_RESERVE_PT),
+        );
+        let left = egui::Rect::from_min_max(r.min, egui::pos2(keepout.left(), r.bottom()));
+        // Each region with the direction that moves the box away from the legend.
+        let fitted = [(below, Vec2::Y), (left, -Vec2::X)]
+            .into_iter()
+            .filter(|(into, _)| into.width() >= 64.0 && into.height() >= 64.0)
+            .filter_map(|(into, away)| {
+                let mut camera = self.camera;
+                camera.fit_into(lo, hi, r, into);
+                // The corners nearer or farther than the centre moved by a little more or less
+                // than it: a few pans bring the nearest edge out of the legend's column.
+                for _ in 0..4 {
+                    let b = on_screen(&camera)?;
+                    if !b.intersects(keepout) {
+                        return Some(camera);
+                    }
+                    let overlap = if away == Vec2::Y {
+                        keepout.bottom() - b.top()
+                    } else {
+                        b.right() - keepout.left()
+                    };
+                    camera.pan(away * (overlap + 0.5), r.height());
+                }
+                on_screen(&camera)
+                    .is_some_and(|b| !b.intersects(keepout))
+                    .then_some(camera)
+            })
+            .min_by(|a, b| a.distance_m.total_cmp(&b.distance_m));
+        if let Some(camera) = fitted {
+            self.camera = camera;
         }
     }
 
@@ -399,7 +459,15 @@ impl View3d {
         self.last_rect = Some(rect);
         self.last_bounds = scene_bounds(scene).or(self.last_bounds);
         self.legend_shown = scene.legend.is_some();
-        if self.needs_fit {
+        if let Some(legend) = &scene.legend {
+            // Where the legend will be drawn, for the fit below.
+            self.last_legend_rect = Some(legend::legend_rect(&ui.painter_at(rect), rect, legend));
+        }
+        if self.needs_fit
+            || self
+                .auto_fit
+                .is_some_and(|fitted| fitted != (rect.size(), self.legend_shown))
+        {
             self.fit_last_bounds();
         }
         let mut events = Vec::new();
@@ -778,8 +846,14 @@ impl View3d {
             let pointer = latest.unwrap_or(rect.center());
             let moving_coil = matches!(self.interaction, Interaction::Move { .. });
             match &mut self.interaction {
-                Interaction::Orbit => self.camera.orbit(delta),
-                Interaction::Pan => self.camera.pan(delta, rect.height()),
+                Interaction::Orbit => {
+                    self.camera.orbit(delta);
+                    self.auto_fit = None;
+                }
+                Interaction::Pan => {
+                    self.camera.pan(delta, rect.height());
+                    self.auto_fit = None;
+                }
                 // A coil or a distorter: the same drag, its own event.
                 Interaction::Move { drag, last_centre }
                 | Interaction::MoveDistorter { drag, last_centre } => {
@@ -962,6 +1036,7 @@ impl View3d {
                 };
                 let factor = (-amount_pt * 0.002).exp();
                 self.camera.zoom_towards(factor, anchor);
+                self.auto_fit = None;
             }
         }
     }
