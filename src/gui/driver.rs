@@ -107,6 +107,15 @@ impl<S: Script> eframe::App for SlotApp<S> {
         super::theme::clear_color()
     }
 
+    /// A script drives the app by commands alone: the display's pointer, wherever it rests (the
+    /// screen's centre under a fresh Xvfb, over the 3D view), would hover a grid point, put its
+    /// tooltip into the screenshots and its text into the benchmark's frames.
+    fn raw_input_hook(&mut self, _ctx: &egui::Context, raw_input: &mut egui::RawInput) {
+        if self.slot.script.is_some() {
+            raw_input.events.retain(|e| !is_pointer_event(e));
+        }
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         let cpu = frame.info().cpu_usage;
@@ -132,6 +141,19 @@ impl<S: Script> eframe::App for SlotApp<S> {
         }
         ctx.request_repaint();
     }
+}
+
+/// Whether `e` comes from the pointer (motion, buttons, the wheel).
+fn is_pointer_event(e: &egui::Event) -> bool {
+    matches!(
+        e,
+        egui::Event::PointerMoved(_)
+            | egui::Event::MouseMoved(_)
+            | egui::Event::PointerButton { .. }
+            | egui::Event::PointerGone
+            | egui::Event::MouseWheel { .. }
+            | egui::Event::Touch { .. }
+    )
 }
 
 /// Median and 95th percentile of a sample (nearest rank), and its maximum.
