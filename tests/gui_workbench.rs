@@ -597,3 +597,64 @@ fn the_colour_legend_covers_no_corner_of_the_volume_at_the_start() {
         );
     }
 }
+
+#[test]
+fn kalman_traces_of_an_earlier_layout_are_marked_and_faint() {
+    // The bug: after a coil edit (or another preset) the 3D view drew the last Kalman run's
+    // traces as if they were of the coils now shown, and the tab gave no sign.
+    use emtsim::gui::commands::AppCommand;
+    use emtsim::gui::run_events::ExperimentKind;
+    use emtsim::gui::scene::{PATH_COLORS, STALE_PATH_OPACITY};
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    h.state_mut()
+        .push(AppCommand::StartRun(ExperimentKind::Kalman));
+    for _ in 0..3000 {
+        h.step();
+        let st = h.state().runs.get(ExperimentKind::Kalman);
+        if !st.is_running() && st.outcome.is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    settle(&mut h);
+    let labels = |h: &Harness<'static, WorkbenchApp>| -> Vec<(String, egui::Rgba)> {
+        h.state()
+            .scene()
+            .paths
+            .iter()
+            .filter(|p| !p.label.is_empty())
+            .map(|p| (p.label.clone(), p.color))
+            .collect()
+    };
+    let fresh = labels(&h);
+    assert_eq!(fresh.len(), 3, "{fresh:?}");
+    assert_eq!(fresh[0].0, "true path");
+    assert_eq!(fresh[0].1, egui::Rgba::from(PATH_COLORS[0]));
+    // Move coil 3 by 10 mm: the traces are now of an earlier layout.
+    let mut coil = h.state().doc.layout.coils[2].clone();
+    coil.position.x += 0.01;
+    h.state_mut().push(AppCommand::EditCoil {
+        index: 2,
+        coil,
+        merge: None,
+    });
+    settle(&mut h);
+    let stale = labels(&h);
+    assert_eq!(stale[0].0, "true path (earlier layout)");
+    assert_eq!(
+        stale[0].1,
+        egui::Rgba::from(PATH_COLORS[0].gamma_multiply(STALE_PATH_OPACITY))
+    );
+    h.get_by_label("Kalman").click();
+    settle(&mut h);
+    h.get_by_label_contains("stale — these traces are of the layout");
+    // Undo brings back the layout of the run: its traces are current again.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    settle(&mut h);
+    assert_eq!(labels(&h), fresh);
+    assert!(
+        h.query_by_label_contains("stale — these traces").is_none(),
+        "the note stayed after undo"
+    );
+}

@@ -752,7 +752,7 @@ impl WorkbenchApp {
         match super::run_options::build_run(kind, &self.run_options, &layout, &self.doc.settings) {
             Ok(run) => {
                 let handle = self.worker.start(kind, run);
-                self.runs.get_mut(kind).started(handle);
+                self.runs.get_mut(kind).started(handle, layout);
                 self.post(format!("started the {} run", kind.label()));
             }
             Err(e) => self.post_error(format!("{}: {e}", kind.label())),

@@ -35,6 +35,9 @@ pub struct RunState {
     pub outcome: Option<RunOutcome>,
     /// Why the last run failed.
     pub error: Option<String>,
+    /// The layout the run started from: its records are of that layout, not of the document's
+    /// once it has been edited ([`Self::is_stale_for`]).
+    pub layout: Option<Layout>,
 }
 
 impl RunState {
@@ -43,14 +46,21 @@ impl RunState {
         self.handle.is_some()
     }
 
-    /// A new run started: clear the old records.
-    pub fn started(&mut self, handle: RunHandle) {
+    /// A new run started from `layout`: clear the old records.
+    pub fn started(&mut self, handle: RunHandle, layout: Layout) {
         *self = RunState {
             job: Some(handle.job),
             handle: Some(handle),
             status: "starting…".into(),
+            layout: Some(layout),
             ..Default::default()
         };
+    }
+
+    /// Whether the run's records are of another layout than `current` (edited or replaced since
+    /// the run started).
+    pub fn is_stale_for(&self, current: &Layout) -> bool {
+        self.layout.as_ref().is_some_and(|l| l != current)
     }
 
     /// Applies an event; false when it belongs to an older job.

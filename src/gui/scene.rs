@@ -27,6 +27,9 @@ pub const ERROR_ARROW_GAIN: f64 = 20.0;
 /// The longest error arrow (m); longer errors are drawn this long, in their direction.
 pub const ERROR_ARROW_MAX_M: f64 = 0.06;
 
+/// The opacity of Kalman paths run on an earlier layout than the one shown.
+pub const STALE_PATH_OPACITY: f32 = 0.35;
+
 /// Colours of the Kalman paths: true, raw, filtered.
 pub const PATH_COLORS: [Color32; 3] = [
     Color32::from_rgb(240, 240, 240),
@@ -235,7 +238,18 @@ pub fn scene_with(app: &PanelContext<'_>, cache: &PointCache) -> Scene {
     let mut paths = Vec::new();
     let k = &app.runs.kalman.kalman_points;
     if !k.is_empty() {
-        let names = ["true path", "raw (solved)", "filtered"];
+        // Traces of a run on the layout as it was before an edit are drawn faint and say so:
+        // they are not those of the coils now in the view.
+        let stale = app.runs.kalman.is_stale_for(layout);
+        let names = if stale {
+            [
+                "true path (earlier layout)",
+                "raw (earlier layout)",
+                "filtered (earlier layout)",
+            ]
+        } else {
+            ["true path", "raw (solved)", "filtered"]
+        };
         for (j, name) in names.iter().enumerate() {
             let points_m: Vec<Vec3> = k
                 .iter()
@@ -246,9 +260,14 @@ pub fn scene_with(app: &PanelContext<'_>, cache: &PointCache) -> Scene {
                 })
                 .map(|v| v.as_vec3())
                 .collect();
+            let color = if stale {
+                PATH_COLORS[j].gamma_multiply(STALE_PATH_OPACITY)
+            } else {
+                PATH_COLORS[j]
+            };
             paths.push(Polyline {
                 points_m,
-                color: Rgba::from(PATH_COLORS[j]),
+                color: Rgba::from(color),
                 label: name.to_string(),
             });
         }

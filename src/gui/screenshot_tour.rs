@@ -203,6 +203,9 @@ impl Script for Tour {
                         if let Some(m) = app.current_message().filter(|m| m.error) {
                             self.problems.push(format!("{file}: {}", m.text));
                         }
+                        // The tour's own "wrote … to DIR/…" would stand in the status bar of its
+                        // next pictures; what a scene posts after this still shows.
+                        app.ui_state.message = None;
                         self.next();
                     } else if waited > Duration::from_secs(10) {
                         self.problems

@@ -63,6 +63,13 @@ pub fn kalman_ui(
     if pts.is_empty() {
         return;
     }
+    if st.is_stale_for(&cx.doc.layout) {
+        ui.colored_label(
+            ui.visuals().warn_fg_color,
+            "stale — these traces are of the layout as it was when the run started; run it again \
+             for the layout as it is now",
+        );
+    }
     ui.horizontal(|ui| {
         ui.label("component");
         for (i, c) in COMPONENTS.iter().enumerate() {
