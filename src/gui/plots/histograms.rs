@@ -237,7 +237,10 @@ pub fn histograms_ui(
             .include_y(0.0)
             .allow_scroll(false);
         if logx {
-            plot = plot.x_axis_formatter(|m, _| from_log10(m.value));
+            // Decades on a log axis (1–2–5 steps of log10 would label 1.6, 2.5, 4.0 …).
+            plot = plot
+                .x_axis_formatter(|m, _| from_log10(m.value))
+                .x_grid_spacer(egui_plot::log_grid_spacer(10));
         } else {
             plot = plot.include_x(0.0);
         }

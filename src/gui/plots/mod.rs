@@ -1,6 +1,7 @@
 //! The plots panel: tabs of plots (egui_plot) and tables. Each exportable plot records its screen
 //! rectangle so "Export plot as PNG" can crop the window screenshot to it.
 
+pub mod axis_ticks;
 mod calibration_tab;
 mod histograms;
 mod kalman_tab;
@@ -111,6 +112,13 @@ pub enum PlotGrid {
 impl PlotGrid {
     /// The closest spacing of the coarse grid's lines, px.
     pub const COARSE_MIN_SPACING_PX: f32 = 24.0;
+
+    /// The least spacing of the labelled ticks on x, px: where egui_plot draws a tick's label at
+    /// full strength (its labels fade out from 80 to 60 px).
+    pub const X_LABEL_SPACING_PX: f32 = 80.0;
+
+    /// The same on y (egui_plot fades them from 30 to 20 px).
+    pub const Y_LABEL_SPACING_PX: f32 = 30.0;
 }
 
 /// A plot of the panel `height` px high on the panel's background, without scroll zoom, with
@@ -119,10 +127,20 @@ pub fn panel_plot<'a>(id: &str, height: f32, grid: PlotGrid) -> egui_plot::Plot<
     let plot = egui_plot::Plot::new(id)
         .show_background(false)
         .height(height);
+    // The coarse grid and the plots without one label their axes at 1–2–5 steps
+    // (axis_ticks.rs); the fine grid is egui_plot's own, for the frame-budget comparison.
+    let labelled = |plot: egui_plot::Plot<'a>| {
+        let min = PlotGrid::COARSE_MIN_SPACING_PX;
+        plot.grid_spacing(min..=300.0)
+            .x_grid_spacer(move |i| axis_ticks::ticks(i, PlotGrid::X_LABEL_SPACING_PX, min))
+            .y_grid_spacer(move |i| axis_ticks::ticks(i, PlotGrid::Y_LABEL_SPACING_PX, min))
+            .x_axis_formatter(|m, _| axis_ticks::label(m))
+            .y_axis_formatter(|m, _| axis_ticks::label(m))
+    };
     match grid {
-        PlotGrid::Coarse => plot.grid_spacing(PlotGrid::COARSE_MIN_SPACING_PX..=300.0),
+        PlotGrid::Coarse => labelled(plot),
         PlotGrid::Fine => plot,
-        PlotGrid::Off => plot.show_grid(false),
+        PlotGrid::Off => labelled(plot).show_grid(false),
     }
 }
 
