@@ -658,3 +658,15 @@ fn kalman_traces_of_an_earlier_layout_are_marked_and_faint() {
         "the note stayed after undo"
     );
 }
+
+#[test]
+fn the_help_lists_every_plot_tab() {
+    // The help's list of tabs had fallen behind the panel (no Protocol tab).
+    use emtsim::gui::plots::PlotTab;
+    let mut h = new_harness();
+    h.key_press(Key::F1);
+    settle(&mut h);
+    for tab in PlotTab::ALL {
+        h.get_by_label_contains(&format!("{} ({})", tab.label(), tab.description()));
+    }
+}

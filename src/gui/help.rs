@@ -31,9 +31,9 @@ pub fn help_window_ui(cx: &PanelContext<'_>, ctx: &egui::Context, cmds: &mut Vec
         .default_width(560.0)
         .show(ctx, |ui| {
             ui.heading("Panels");
-            ui.label("Left — the layout: preset picker, coil table (x, y, z in mm, φ, θ in degrees, radius, turns, current), transmitter and sensor parameters, noise and seed, test volume.");
-            ui.label("Centre — the 3D view: coils at their real size along their axes, the test volume, the grid coloured by the chosen error, Kalman paths.");
-            ui.label("Right — plots: summary (Table 3), histograms, error per layer, slice map, calibration, Kalman, optimisation.");
+            ui.label("Left — the layout: preset picker, coil table (x, y, z in mm, φ, θ in degrees, radius, turns, current), transmitter and sensor parameters (field model, sensor coils for 6-DOF), electronics (the measurement chain, drive frequencies), distorters (metal spheres and planes), noise and seed, test volume.");
+            ui.label("Centre — the 3D view: coils at their real size along their axes, the test volume, the grid coloured by the chosen error and map mode, distorters, Kalman paths, the ghost layouts of a running calibration or optimisation.");
+            ui.label(plot_tabs_text());
             ui.label("Bottom — status: accuracy progress, long runs with Cancel, messages.");
             ui.label("Every edit re-runs the accuracy on a worker thread; results of older edits are dropped.");
             ui.add_space(8.0);
@@ -54,4 +54,13 @@ pub fn help_window_ui(cx: &PanelContext<'_>, ctx: &egui::Context, cmds: &mut Vec
     if !open {
         cmds.push(AppCommand::ShowHelp(false));
     }
+}
+
+/// The help's line on the plots panel: every tab with what it shows.
+fn plot_tabs_text() -> String {
+    let tabs: Vec<String> = super::plots::PlotTab::ALL
+        .iter()
+        .map(|t| format!("{} ({})", t.label(), t.description()))
+        .collect();
+    format!("Right — plots, in tabs: {}.", tabs.join(", "))
 }

@@ -70,6 +70,20 @@ impl PlotTab {
             PlotTab::Protocol => "Protocol",
         }
     }
+
+    /// What the tab shows, in a few words (the help window's list of tabs).
+    pub fn description(self) -> &'static str {
+        match self {
+            PlotTab::Summary => "Table 3 of the current layout, beside the paper's",
+            PlotTab::Histograms => "the errors' distributions (linear, log bins or CDF)",
+            PlotTab::Layers => "mean and p95 per z layer",
+            PlotTab::Slice => "a heat map of one z layer",
+            PlotTab::Calibration => "the coil-pose calibration as it converges",
+            PlotTab::Kalman => "the tracking experiment's traces and errors",
+            PlotTab::Optimisation => "the layout optimiser's progress and result",
+            PlotTab::Protocol => "the standard accuracy protocol beside the NDI Aurora",
+        }
+    }
 }
 
 /// State of the plots panel.
