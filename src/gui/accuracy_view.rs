@@ -33,13 +33,25 @@ pub struct AccuracyState {
     pub last_latency_s: Option<f64>,
     /// How many results arrived.
     pub results_received: usize,
+    /// While a request is pending: since when nothing has arrived (the first pending request,
+    /// or the last result of an older one). See [`AccuracyState::looks_stale_at`].
+    pub waiting_since: Option<Instant>,
 }
+
+/// How long a pending request may go without any result before the shown figures are called
+/// stale on screen (a drag's results arrive every frame or two; a 20 000-pose grid takes
+/// seconds).
+pub const STALE_AFTER_S: f64 = 0.5;
 
 impl AccuracyState {
     /// A newer job was sent.
     pub fn requested(&mut self, job: JobId) {
+        let now = Instant::now();
+        if !self.is_running() {
+            self.waiting_since = Some(now);
+        }
         self.requested = Some(job);
-        self.requested_at = Some(Instant::now());
+        self.requested_at = Some(now);
         self.blocked = None;
     }
 
@@ -53,6 +65,19 @@ impl AccuracyState {
         self.blocked.is_some() || self.is_running() || self.failure.is_some()
     }
 
+    /// Whether the figures should be marked stale on screen at `now`: the layout cannot be
+    /// computed, the newest computation failed, or a request has been pending
+    /// [`STALE_AFTER_S`] without any result. Not while results keep coming (a drag): marking
+    /// those made the summary's warning and its paper rows flash on and off with every edit.
+    pub fn looks_stale_at(&self, now: Instant) -> bool {
+        self.blocked.is_some()
+            || self.failure.is_some()
+            || (self.is_running()
+                && self.waiting_since.is_some_and(|t| {
+                    now.saturating_duration_since(t).as_secs_f64() >= STALE_AFTER_S
+                }))
+    }
+
     /// Takes a result from the worker; returns false when it was older than the shown one.
     pub fn receive(&mut self, job: JobId, outcome: Result<Arc<AccuracyResult>, String>) -> bool {
         if job <= self.shown_job {
@@ -60,6 +85,7 @@ impl AccuracyState {
         }
         self.shown_job = job;
         self.results_received += 1;
+        self.waiting_since = self.is_running().then(Instant::now);
         if self.requested == Some(job) {
             self.progress = None;
             self.last_latency_s = self.requested_at.map(|t| t.elapsed().as_secs_f64());
@@ -165,6 +191,45 @@ mod tests {
         assert!(st.receive(3, Err("x".into())));
         assert!(!st.is_running());
         assert!(st.last_latency_s.is_some());
+    }
+
+    #[test]
+    fn figures_look_stale_only_when_results_stop_coming() {
+        use std::time::Duration;
+        let ms = Duration::from_millis;
+        // A result arrives (what it holds does not matter to the timing: an `Err` without its
+        // failure stands for an `Ok`, whose sweep is costly to build here).
+        let arrive = |st: &mut AccuracyState, job| {
+            assert!(st.receive(job, Err(String::new())));
+            st.failure = None;
+        };
+        let mut st = AccuracyState::default();
+        st.requested(1);
+        let t0 = st.waiting_since.unwrap();
+        assert!(st.is_stale() && !st.looks_stale_at(t0 + ms(100)));
+        assert!(st.looks_stale_at(t0 + ms(600)));
+        // A drag: a new request every frame, a result of an older one every frame or two; the
+        // wait restarts at each result.
+        st.requested(2);
+        assert_eq!(
+            st.waiting_since,
+            Some(t0),
+            "a newer request does not restart the wait"
+        );
+        arrive(&mut st, 1);
+        let t1 = st.waiting_since.expect("job 2 still pending");
+        assert!(t1 >= t0 && !st.looks_stale_at(t1 + ms(100)));
+        assert!(st.looks_stale_at(t1 + ms(600)));
+        arrive(&mut st, 2);
+        assert!(!st.is_running() && st.waiting_since.is_none());
+        assert!(!st.looks_stale_at(t1 + ms(600)));
+        // A failure and an invalid layout are stale at once.
+        st.requested(3);
+        assert!(st.receive(3, Err("a grid point on a coil centre".into())));
+        assert!(st.looks_stale_at(Instant::now()));
+        st.failure = None;
+        st.blocked = Some("4 coils".into());
+        assert!(st.looks_stale_at(Instant::now()));
     }
 
     #[test]

@@ -45,7 +45,8 @@ pub fn summary_ui(cx: &PanelContext<'_>, ui: &mut egui::Ui) {
         ))
         .weak(),
     );
-    if cx.accuracy.is_stale() {
+    let stale = cx.accuracy.looks_stale_at(std::time::Instant::now());
+    if stale {
         ui.colored_label(
             ui.visuals().warn_fg_color,
             "stale — these figures are not those of the layout as it is now",
@@ -55,7 +56,7 @@ pub fn summary_ui(cx: &PanelContext<'_>, ui: &mut egui::Ui) {
     let paper = cx
         .doc
         .paper_conditions()
-        .filter(|_| !cx.accuracy.is_stale())
+        .filter(|_| !stale)
         .and_then(|id| paper_table3(id).map(|p| (id, p)));
     egui::Grid::new("summary-table")
         .striped(true)
@@ -95,7 +96,7 @@ pub fn summary_ui(cx: &PanelContext<'_>, ui: &mut egui::Ui) {
         sum.failed,
         result.sweep.poses.len()
     ));
-    if cx.doc.unmodified_preset().is_some() && paper.is_none() && !cx.accuracy.is_stale() {
+    if cx.doc.unmodified_preset().is_some() && paper.is_none() && !stale {
         ui.label(RichText::new("The paper's figures are shown for the paper's conditions only: its grid and −100 dBW.").small().weak());
     }
     ui.add_space(8.0);
