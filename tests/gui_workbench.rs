@@ -252,6 +252,9 @@ fn a_bad_value_shows_its_error_in_place_and_keeps_the_last_results() {
     );
     assert!(!app.accuracy.is_running(), "nothing was sent to the worker");
     assert!(h.get_all_by_label_contains("stale").count() >= 1);
+    // Said once, with its reason, by the panel's banner; not again by the summary.
+    h.get_by_label_contains("stale: these results are of the last valid layout");
+    assert!(h.query_by_label_contains("stale — these figures").is_none());
 
     // Fewer than five coils.
     for _ in 0..4 {

@@ -46,7 +46,8 @@ pub fn summary_ui(cx: &PanelContext<'_>, ui: &mut egui::Ui) {
         .weak(),
     );
     let stale = cx.accuracy.looks_stale_at(std::time::Instant::now());
-    if stale {
+    // An invalid layout or a failed computation has the panel's banner above (with its reason).
+    if stale && cx.accuracy.blocked.is_none() && cx.accuracy.failure.is_none() {
         ui.colored_label(
             ui.visuals().warn_fg_color,
             "stale — these figures are not those of the layout as it is now",
