@@ -41,6 +41,22 @@ fn wait_accuracy(h: &mut Harness<'static, WorkbenchApp>) {
     panic!("the accuracy did not arrive within 30 s");
 }
 
+/// Starts the Kalman run and steps until it has finished (at most ~60 s).
+fn run_kalman(h: &mut Harness<'static, WorkbenchApp>) {
+    use emtsim::gui::commands::AppCommand;
+    use emtsim::gui::run_events::ExperimentKind;
+    h.state_mut()
+        .push(AppCommand::StartRun(ExperimentKind::Kalman));
+    for _ in 0..3000 {
+        h.step();
+        let st = h.state().runs.get(ExperimentKind::Kalman);
+        if !st.is_running() && st.outcome.is_some() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 fn settle(h: &mut Harness<'static, WorkbenchApp>) {
     for _ in 0..3 {
         h.step();
@@ -533,7 +549,6 @@ fn the_kalman_export_is_the_cores_format_with_the_smoothed_track() {
     use emtsim::experiments::kalman_experiment::KALMAN_CSV_HEADER;
     use emtsim::gui::commands::AppCommand;
     use emtsim::gui::export::ExportKind;
-    use emtsim::gui::run_events::ExperimentKind;
     let dir = tempfile::tempdir().unwrap();
     let mut h = new_harness();
     wait_accuracy(&mut h);
@@ -544,16 +559,7 @@ fn the_kalman_export_is_the_cores_format_with_the_smoothed_track() {
     settle(&mut h);
     assert!(!path.exists());
     assert!(h.state().current_message().is_some_and(|m| m.error));
-    h.state_mut()
-        .push(AppCommand::StartRun(ExperimentKind::Kalman));
-    for _ in 0..3000 {
-        h.step();
-        let st = h.state().runs.get(ExperimentKind::Kalman);
-        if !st.is_running() && st.outcome.is_some() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    run_kalman(&mut h);
     let result = h
         .state()
         .runs
@@ -606,20 +612,10 @@ fn kalman_traces_of_an_earlier_layout_are_marked_and_faint() {
     // The bug: after a coil edit (or another preset) the 3D view drew the last Kalman run's
     // traces as if they were of the coils now shown, and the tab gave no sign.
     use emtsim::gui::commands::AppCommand;
-    use emtsim::gui::run_events::ExperimentKind;
     use emtsim::gui::scene::{PATH_COLORS, STALE_PATH_OPACITY};
     let mut h = new_harness();
     wait_accuracy(&mut h);
-    h.state_mut()
-        .push(AppCommand::StartRun(ExperimentKind::Kalman));
-    for _ in 0..3000 {
-        h.step();
-        let st = h.state().runs.get(ExperimentKind::Kalman);
-        if !st.is_running() && st.outcome.is_some() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    run_kalman(&mut h);
     settle(&mut h);
     let labels = |h: &Harness<'static, WorkbenchApp>| -> Vec<(String, egui::Rgba)> {
         h.state()
