@@ -459,15 +459,16 @@ impl View3d {
         self.last_rect = Some(rect);
         self.last_bounds = scene_bounds(scene).or(self.last_bounds);
         self.legend_shown = scene.legend.is_some();
-        if let Some(legend) = &scene.legend {
-            // Where the legend will be drawn, for the fit below.
-            self.last_legend_rect = Some(legend::legend_rect(&ui.painter_at(rect), rect, legend));
-        }
         if self.needs_fit
             || self
                 .auto_fit
                 .is_some_and(|fitted| fitted != (rect.size(), self.legend_shown))
         {
+            if let Some(legend) = &scene.legend {
+                // Where this frame will draw the legend (the last frame's may have had none).
+                self.last_legend_rect =
+                    Some(legend::legend_rect(&ui.painter_at(rect), rect, legend));
+            }
             self.fit_last_bounds();
         }
         let mut events = Vec::new();
