@@ -41,20 +41,27 @@ fn wait_accuracy(h: &mut Harness<'static, WorkbenchApp>) {
     panic!("the accuracy did not arrive within 30 s");
 }
 
-/// Starts the Kalman run and steps until it has finished (at most ~60 s).
-fn run_kalman(h: &mut Harness<'static, WorkbenchApp>) {
+/// Starts the run of `kind` and steps until it has finished (at most ~60 s).
+fn run_to_end(
+    h: &mut Harness<'static, WorkbenchApp>,
+    kind: emtsim::gui::run_events::ExperimentKind,
+) {
     use emtsim::gui::commands::AppCommand;
-    use emtsim::gui::run_events::ExperimentKind;
-    h.state_mut()
-        .push(AppCommand::StartRun(ExperimentKind::Kalman));
+    h.state_mut().push(AppCommand::StartRun(kind));
     for _ in 0..3000 {
         h.step();
-        let st = h.state().runs.get(ExperimentKind::Kalman);
+        let st = h.state().runs.get(kind);
         if !st.is_running() && st.outcome.is_some() {
             return;
         }
         std::thread::sleep(Duration::from_millis(20));
     }
+    panic!("the {kind:?} run did not finish within 60 s");
+}
+
+/// Starts the Kalman run and steps until it has finished.
+fn run_kalman(h: &mut Harness<'static, WorkbenchApp>) {
+    run_to_end(h, emtsim::gui::run_events::ExperimentKind::Kalman);
 }
 
 fn settle(h: &mut Harness<'static, WorkbenchApp>) {
@@ -668,4 +675,106 @@ fn the_help_lists_every_plot_tab() {
     for tab in PlotTab::ALL {
         h.get_by_label_contains(&format!("{} ({})", tab.label(), tab.description()));
     }
+}
+
+#[test]
+fn calibration_ghosts_of_an_earlier_layout_are_marked_faint_and_not_drawn_once_loaded() {
+    // The bug: after a coil edit the calibration's ghost coils and error arrows stayed as if
+    // they were of the coils shown (as the Kalman traces did), and once the calibrated layout
+    // was loaded its ghost was drawn over its own coils.
+    use emtsim::gui::commands::AppCommand;
+    use emtsim::gui::plots::PlotTab;
+    use emtsim::gui::run_events::ExperimentKind;
+    use emtsim::gui::scene::{ERROR_ARROW_COLOR, GHOST_COLOR, STALE_PATH_OPACITY};
+    let kind = ExperimentKind::Calibration;
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    {
+        let o = &mut h.state_mut().run_options.calibration;
+        o.samples = 50;
+        o.scale = 10.0;
+        // With noise the estimate ends off the truth, by enough for its arrows to be drawn.
+        o.noise_dbw = Some(-80.0);
+    }
+    h.state_mut()
+        .push(AppCommand::ShowTab(PlotTab::Calibration));
+    run_to_end(&mut h, kind);
+    settle(&mut h);
+    let overlays = |h: &Harness<'static, WorkbenchApp>| {
+        let scene = h.state().scene();
+        let ghosts: Vec<egui::Rgba> = scene.ghost_coils.iter().map(|c| c.color).collect();
+        let arrows: Vec<(String, egui::Rgba)> = scene
+            .paths
+            .iter()
+            .filter(|p| p.label.starts_with("coil position error"))
+            .map(|p| (p.label.clone(), p.color))
+            .collect();
+        (ghosts, arrows)
+    };
+    let (ghosts, arrows) = overlays(&h);
+    let n = h.state().doc.layout.coils.len();
+    assert_eq!(ghosts, vec![egui::Rgba::from(GHOST_COLOR); n]);
+    assert_eq!(
+        arrows,
+        vec![(
+            "coil position error ×20".to_string(),
+            egui::Rgba::from(ERROR_ARROW_COLOR)
+        )]
+    );
+    assert!(
+        h.query_by_label_contains("stale — this calibration")
+            .is_none()
+    );
+    // Move coil 3 by 10 mm: the calibration is of an earlier layout.
+    let mut coil = h.state().doc.layout.coils[2].clone();
+    coil.position.x += 0.01;
+    h.state_mut().push(AppCommand::EditCoil {
+        index: 2,
+        coil,
+        merge: None,
+    });
+    settle(&mut h);
+    let faint = |c: egui::Color32| egui::Rgba::from(c.gamma_multiply(STALE_PATH_OPACITY));
+    let (ghosts, arrows) = overlays(&h);
+    assert_eq!(ghosts, vec![faint(GHOST_COLOR); n]);
+    assert_eq!(
+        arrows,
+        vec![(
+            "coil position error ×20 (earlier layout)".to_string(),
+            faint(ERROR_ARROW_COLOR)
+        )]
+    );
+    h.get_by_label_contains("stale — this calibration is of the layout");
+    // Undo: current again.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    settle(&mut h);
+    assert_eq!(overlays(&h).0, vec![egui::Rgba::from(GHOST_COLOR); n]);
+    // Loading the calibrated layout: its records tell how it was found (not stale), and its
+    // ghost is the layout shown, not drawn over its own coils.
+    let calibrated = h
+        .state()
+        .runs
+        .get(kind)
+        .outcome
+        .as_ref()
+        .unwrap()
+        .layout
+        .clone();
+    h.state_mut().push(AppCommand::LoadRunLayout(kind));
+    settle(&mut h);
+    assert_eq!(Some(&h.state().doc.layout), calibrated.as_ref());
+    let (ghosts, arrows) = overlays(&h);
+    assert!(
+        ghosts.is_empty(),
+        "{} ghosts over the loaded layout",
+        ghosts.len()
+    );
+    assert!(
+        arrows.iter().all(|(l, _)| !l.contains("earlier layout")),
+        "{arrows:?}"
+    );
+    assert!(
+        h.query_by_label_contains("stale — this calibration")
+            .is_none()
+    );
 }

@@ -58,9 +58,16 @@ impl RunState {
     }
 
     /// Whether the run's records are of another layout than `current` (edited or replaced since
-    /// the run started).
+    /// the run started). They are current for the layout the run started from and for the run's
+    /// own result (the calibrated or optimised layout, the ghost) once it is loaded as the
+    /// layout: they tell how that layout was found.
     pub fn is_stale_for(&self, current: &Layout) -> bool {
-        self.layout.as_ref().is_some_and(|l| l != current)
+        let own_result = self.ghost.as_ref() == Some(current)
+            || self
+                .outcome
+                .as_ref()
+                .is_some_and(|o| o.layout.as_ref() == Some(current));
+        self.layout.as_ref().is_some_and(|l| l != current) && !own_result
     }
 
     /// Applies an event; false when it belongs to an older job.

@@ -27,7 +27,8 @@ pub const ERROR_ARROW_GAIN: f64 = 20.0;
 /// The longest error arrow (m); longer errors are drawn this long, in their direction.
 pub const ERROR_ARROW_MAX_M: f64 = 0.06;
 
-/// The opacity of Kalman paths run on an earlier layout than the one shown.
+/// The opacity of Kalman paths, ghost coils and error arrows of a run on an earlier layout than
+/// the one shown.
 pub const STALE_PATH_OPACITY: f32 = 0.35;
 
 /// Colours of the Kalman paths: true, raw, filtered.
@@ -136,12 +137,16 @@ pub fn point_hover_text(accuracy: &AccuracyState, s: DisplaySettings, i: usize) 
 }
 
 /// The ghost coils and error arrows of the runs that hold a layout (calibration, optimisation):
-/// shown while the run computes and while its tab is open.
+/// shown while the run computes and while its tab is open. A run of an earlier layout than the
+/// document's ([`super::run_state::RunState::is_stale_for`]) is drawn at
+/// [`STALE_PATH_OPACITY`] and its arrows say so; a ghost that is the layout shown (the result
+/// loaded) is not drawn over its coils.
 fn run_overlays(app: &PanelContext<'_>) -> (Vec<CoilInstance>, Vec<Polyline>) {
     use super::plots::PlotTab;
     use super::run_events::ExperimentKind;
     let mut ghosts = Vec::new();
     let mut arrows = Vec::new();
+    let current = &app.doc.layout;
     for (kind, tab) in [
         (ExperimentKind::Calibration, PlotTab::Calibration),
         (ExperimentKind::Optimisation, PlotTab::Optimisation),
@@ -151,8 +156,17 @@ fn run_overlays(app: &PanelContext<'_>) -> (Vec<CoilInstance>, Vec<Polyline>) {
             continue;
         }
         let Some(ghost) = &st.ghost else { continue };
-        let color = Rgba::from(GHOST_COLOR);
-        ghosts.extend(ghost.coils.iter().map(|c| CoilInstance {
+        let stale = st.is_stale_for(current);
+        let faint = |c: Color32| {
+            Rgba::from(if stale {
+                c.gamma_multiply(STALE_PATH_OPACITY)
+            } else {
+                c
+            })
+        };
+        let color = faint(GHOST_COLOR);
+        let shown = (ghost != current).then_some(ghost.coils.as_slice());
+        ghosts.extend(shown.unwrap_or_default().iter().map(|c| CoilInstance {
             centre_m: c.position.as_vec3(),
             axis: c.axis().as_vec3(),
             radius_m: c.radius_m as f32,
@@ -162,12 +176,19 @@ fn run_overlays(app: &PanelContext<'_>) -> (Vec<CoilInstance>, Vec<Polyline>) {
         }));
         if let Some(target) = &st.target {
             for (k, (g, t)) in ghost.coils.iter().zip(&target.coils).enumerate() {
-                let label = if k == 0 {
-                    format!("coil position error ×{ERROR_ARROW_GAIN:.0}")
-                } else {
-                    String::new()
+                let label = match (k, stale) {
+                    (0, false) => format!("coil position error ×{ERROR_ARROW_GAIN:.0}"),
+                    (0, true) => {
+                        format!("coil position error ×{ERROR_ARROW_GAIN:.0} (earlier layout)")
+                    }
+                    _ => String::new(),
                 };
-                arrows.extend(error_arrow(g.position, t.position, label));
+                arrows.extend(error_arrow(
+                    g.position,
+                    t.position,
+                    faint(ERROR_ARROW_COLOR),
+                    label,
+                ));
             }
         }
     }
@@ -175,9 +196,14 @@ fn run_overlays(app: &PanelContext<'_>) -> (Vec<CoilInstance>, Vec<Polyline>) {
 }
 
 /// An arrow from `from` towards `to`, magnified by [`ERROR_ARROW_GAIN`] and at most
-/// [`ERROR_ARROW_MAX_M`] long, as polylines (shaft with one barb, the other barb); none for a
-/// vanishing error.
-pub fn error_arrow(from: glam::DVec3, to: glam::DVec3, label: String) -> Vec<Polyline> {
+/// [`ERROR_ARROW_MAX_M`] long, as polylines of `color` (shaft with one barb, the other barb);
+/// none for a vanishing error.
+pub fn error_arrow(
+    from: glam::DVec3,
+    to: glam::DVec3,
+    color: Rgba,
+    label: String,
+) -> Vec<Polyline> {
     let err = to - from;
     let len = (err.length() * ERROR_ARROW_GAIN).min(ERROR_ARROW_MAX_M);
     if len < 1e-4 {
@@ -187,7 +213,6 @@ pub fn error_arrow(from: glam::DVec3, to: glam::DVec3, label: String) -> Vec<Pol
     let tip = from + dir * len;
     let side = dir.any_orthonormal_vector();
     let barb = 0.25 * len;
-    let color = Rgba::from(ERROR_ARROW_COLOR);
     let v = |p: glam::DVec3| p.as_vec3();
     vec![
         Polyline {
@@ -302,19 +327,22 @@ mod tests {
     use super::*;
     use glam::DVec3;
 
+    const RED: Rgba = Rgba::RED;
+
     #[test]
     fn error_arrows_magnify_the_error_cap_its_length_and_vanish_at_zero() {
         // 0.5 mm error along +x: drawn 20 × 0.5 = 10 mm long, towards the target.
         let from = DVec3::new(0.1, 0.0, 0.0);
-        let a = error_arrow(from, from + DVec3::new(0.0005, 0.0, 0.0), "e".into());
+        let a = error_arrow(from, from + DVec3::new(0.0005, 0.0, 0.0), RED, "e".into());
         let tip = a[0].points_m[1];
         assert!((tip - Vec3::new(0.11, 0.0, 0.0)).length() < 1e-6, "{tip}");
         assert_eq!(a[0].label, "e");
+        assert!(a.iter().all(|line| line.color == RED));
         // 50 mm error: capped at 60 mm, still pointing at the target.
-        let b = error_arrow(DVec3::ZERO, DVec3::new(0.0, 0.05, 0.0), String::new());
+        let b = error_arrow(DVec3::ZERO, DVec3::new(0.0, 0.05, 0.0), RED, String::new());
         let tip = b[0].points_m[1];
         assert!((tip - Vec3::new(0.0, ERROR_ARROW_MAX_M as f32, 0.0)).length() < 1e-6);
         // Converged: no arrow.
-        assert!(error_arrow(from, from, String::new()).is_empty());
+        assert!(error_arrow(from, from, RED, String::new()).is_empty());
     }
 }

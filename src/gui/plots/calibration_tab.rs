@@ -1,7 +1,7 @@
 //! The calibration tab: options, Start / Cancel, the convergence (residual and summed coil errors
 //! per iteration), the outcome, and loading the calibrated layout.
 
-use super::{PlotsState, panel_plot, plot_title_ui, record_rect};
+use super::{PlotsState, panel_plot, plot_title_ui, record_rect, stale_run_note_ui};
 use crate::gui::commands::AppCommand;
 use crate::gui::export::ExportKind;
 use crate::gui::file_dialog::FilePurpose;
@@ -69,6 +69,13 @@ pub fn calibration_ui(
     if pts.is_empty() {
         return;
     }
+    stale_run_note_ui(
+        cx,
+        kind,
+        ui,
+        "this calibration is of the layout as it was when the run started (the ghost coils and \
+         arrows too); run it again for the layout as it is now",
+    );
     let h = ((ui.available_height() - 60.0) / 2.0).clamp(160.0, 360.0);
     let id = "calibration-residual";
     plot_title_ui(

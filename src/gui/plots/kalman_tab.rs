@@ -2,7 +2,7 @@
 //! over time, and the position errors over time.
 
 use super::calibration_tab::run_buttons_ui;
-use super::{PlotsState, panel_plot, plot_title_ui, record_rect};
+use super::{PlotsState, panel_plot, plot_title_ui, record_rect, stale_run_note_ui};
 use crate::gui::commands::AppCommand;
 use crate::gui::export::ExportKind;
 use crate::gui::panel_context::PanelContext;
@@ -63,13 +63,13 @@ pub fn kalman_ui(
     if pts.is_empty() {
         return;
     }
-    if st.is_stale_for(&cx.doc.layout) {
-        ui.colored_label(
-            ui.visuals().warn_fg_color,
-            "stale — these traces are of the layout as it was when the run started; run it again \
-             for the layout as it is now",
-        );
-    }
+    stale_run_note_ui(
+        cx,
+        kind,
+        ui,
+        "these traces are of the layout as it was when the run started; run it again for the \
+         layout as it is now",
+    );
     ui.horizontal(|ui| {
         ui.label("component");
         for (i, c) in COMPONENTS.iter().enumerate() {

@@ -246,6 +246,19 @@ pub fn plot_title_ui(ui: &mut egui::Ui, id: PlotId, title: &str, cmds: &mut Vec<
     });
 }
 
+/// The warning that a run's records are of an earlier layout than the document's
+/// ([`crate::gui::run_state::RunState::is_stale_for`]), followed by `what_now`.
+pub fn stale_run_note_ui(
+    cx: &PanelContext<'_>,
+    kind: crate::gui::run_events::ExperimentKind,
+    ui: &mut egui::Ui,
+    what_now: &str,
+) {
+    if cx.runs.get(kind).is_stale_for(&cx.doc.layout) {
+        ui.colored_label(ui.visuals().warn_fg_color, format!("stale — {what_now}"));
+    }
+}
+
 /// Records the rectangle of a drawn plot.
 pub fn record_rect(plots: &mut PlotsState, id: PlotId, rect: egui::Rect) {
     plots.rects.insert(id, rect);

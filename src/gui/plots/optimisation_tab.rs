@@ -4,7 +4,7 @@
 //! accuracy, and loading the optimised layout.
 
 use super::calibration_tab::run_buttons_ui;
-use super::{PlotsState, panel_plot, plot_title_ui, record_rect};
+use super::{PlotsState, panel_plot, plot_title_ui, record_rect, stale_run_note_ui};
 use crate::experiments::OptimizerOptions;
 use crate::gui::commands::AppCommand;
 use crate::gui::export::ExportKind;
@@ -121,6 +121,13 @@ pub fn optimisation_ui(
     if pts.is_empty() {
         return;
     }
+    stale_run_note_ui(
+        cx,
+        kind,
+        ui,
+        "this search started from the layout as it was before the latest edits; its result can \
+         still be loaded, or run it again from the layout as it is now",
+    );
     if let Some(last) = pts.last() {
         ui.label(RichText::new(best_and_held_out_text(last)).strong());
         ui.label(
