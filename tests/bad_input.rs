@@ -194,6 +194,29 @@ fn wrong_number_of_voltage_columns_is_rejected() {
 }
 
 #[test]
+fn a_short_row_names_its_line_and_the_columns_it_needs() {
+    // The message was the csv crate's ("CSV error: record 1 (line: 2, byte: 33): found record
+    // with 4 fields, but the previous record has 5 fields"), naming neither the columns nor the
+    // count the file needs.
+    let dir = common::tempdir();
+    let poses = write(
+        dir.path(),
+        "p.csv",
+        "x_mm,y_mm,z_mm,phi_deg,theta_deg\n0,0,200,0,30\n1,2,300,4\n",
+    );
+    let out = dir.path().join("u.csv");
+    let err = fails(
+        &["forward", "--preset", "b", "--poses"],
+        &[&poses, Path::new("--out"), &out],
+    );
+    assert!(
+        err.contains("p.csv:3: row: 4 fields, expected 5 (x_mm,y_mm,z_mm,phi_deg,theta_deg)"),
+        "{err}"
+    );
+    assert!(!out.exists(), "an output was left behind");
+}
+
+#[test]
 fn an_unknown_preset_and_a_missing_file_are_clear() {
     let err = fails(&["accuracy", "--preset", "z"], &[]);
     assert!(err.contains("unknown preset 'z'"), "{err}");

@@ -221,3 +221,37 @@ fn new_writes_a_template_that_checks_as_preset_b_and_refuses_to_overwrite() {
     let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
     assert_eq!(left.len(), 1);
 }
+
+#[test]
+fn a_layout_file_given_without_its_flag_is_checked_as_with_it() {
+    // `emtsim layout check FILE` was refused ("unexpected argument"); it now reads FILE as
+    // `--layout FILE` does, and a second source is still an error.
+    let dir = common::tempdir();
+    let path = dir.path().join("c.toml");
+    std::fs::write(&path, layout_to_toml(&preset("c").unwrap())).unwrap();
+    let stdout = |args: &[&std::ffi::OsStr]| {
+        let out = emtsim().args(args).assert().success().get_output().clone();
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let (check, flag, file) = (
+        std::ffi::OsStr::new("check"),
+        std::ffi::OsStr::new("--layout"),
+        path.as_os_str(),
+    );
+    let layout = std::ffi::OsStr::new("layout");
+    let with_flag = stdout(&[layout, check, flag, file]);
+    assert!(with_flag.contains("c.toml"), "{with_flag}");
+    assert_eq!(stdout(&[layout, check, file]), with_flag);
+    let json = check_json(&[], Some(&path));
+    assert_eq!(json["coils"].as_array().unwrap().len(), 8);
+    assert_eq!(json["valid"], true);
+    let out = emtsim()
+        .args(["layout", "check", "--preset", "b"])
+        .arg(&path)
+        .assert()
+        .code(2)
+        .get_output()
+        .clone();
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.contains("cannot be used with"), "{err}");
+}

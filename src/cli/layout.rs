@@ -35,6 +35,9 @@ pub enum Which {
 pub struct CheckArgs {
     #[command(flatten)]
     pub layout: LayoutSource,
+    /// The layout file to check: the same as `--layout FILE`.
+    #[arg(value_name = "FILE", group = "layout_source")]
+    pub file: Option<PathBuf>,
     /// Print one JSON object: {"valid", "name", "description", "source", "coils", "transmitter",
     /// "sensor", "spacing", "regions", "warnings"} (lengths mm, angles degrees).
     #[arg(long)]
@@ -61,8 +64,15 @@ pub fn run(args: &Args) -> Result<()> {
 }
 
 fn check(args: &CheckArgs) -> Result<()> {
-    let layout = args.layout.load()?;
-    let source = args.layout.describe();
+    let chosen = match &args.file {
+        Some(file) => LayoutSource {
+            preset: None,
+            layout: Some(file.clone()),
+        },
+        None => args.layout.clone(),
+    };
+    let layout = chosen.load()?;
+    let source = chosen.describe();
     if args.json {
         print_json(&report_json(&layout, &source))
     } else {

@@ -154,8 +154,11 @@ pub fn read_csv_lines(
         path: path.to_path_buf(),
         source,
     })?;
+    // Flexible: a row of another width reaches the check below, whose message names the
+    // columns, instead of the crate's "found record with 4 fields, but the previous record…".
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(true)
+        .flexible(true)
         .trim(csv::Trim::All)
         .from_reader(file);
     let header = reader
@@ -197,7 +200,12 @@ pub fn read_csv_lines(
                 path,
                 line,
                 "row",
-                format!("{} fields, expected {}", rec.len(), expected.len()),
+                format!(
+                    "{} fields, expected {} ({})",
+                    rec.len(),
+                    expected.len(),
+                    expected.join(",")
+                ),
             ));
         }
         let mut row = Vec::with_capacity(rec.len());
