@@ -180,6 +180,28 @@ fn the_map_shows_the_candidates_accuracy_computed_on_the_worker_and_back_the_doc
         },
     );
     let app = h.state();
+    // A CRLB objective is the same on every seed: no held-out figures of its own, but its
+    // Monte-Carlo counterpart measured on the held-out seeds.
+    let st = app.runs.get(OPT);
+    assert!(st.optimisation_points.iter().all(|p| p.held_out.is_none()));
+    let names: Vec<&str> = st
+        .outcome
+        .as_ref()
+        .unwrap()
+        .figures
+        .iter()
+        .map(|(n, _)| n.as_str())
+        .collect();
+    assert!(
+        !names.iter().any(|n| n.starts_with("held-out mean, seeds")),
+        "{names:?}"
+    );
+    assert!(
+        names
+            .iter()
+            .any(|n| n.starts_with("held-out ") && n.contains(" mean (")),
+        "{names:?}"
+    );
     let ghost = app.runs.get(OPT).ghost.clone().unwrap();
     assert_ne!(ghost, app.doc.layout, "the optimiser did not move any coil");
     let shown = app.candidate.accuracy.shown.clone().unwrap();
@@ -222,4 +244,43 @@ fn the_map_shows_the_candidates_accuracy_computed_on_the_worker_and_back_the_doc
     assert!(!legend.title.starts_with("best layout so far"));
     let p95 = doc_summary.position_mm.p95 as f32;
     assert!((legend.max - p95).abs() <= 1e-6 * p95);
+}
+
+#[test]
+fn a_deterministic_objective_shows_no_held_out_figures() {
+    // The bug: F1 (no noise in it) was shown with "held-out mean, seeds 2–6" and min … max rows
+    // and two held-out lines in the plot, all equal to the best value, as if noise had been drawn.
+    let mut h = new_harness();
+    step_until(&mut h, 30.0, |_| {}, accuracy_shown);
+    {
+        let o = &mut h.state_mut().run_options.optimisation;
+        o.set_objective(ObjectiveChoice::MaxVoltage);
+        o.max_evals = 200;
+    }
+    h.state_mut()
+        .push(AppCommand::ShowTab(PlotTab::Optimisation));
+    h.state_mut().push(AppCommand::StartRun(OPT));
+    step_until(&mut h, 120.0, |_| {}, run_finished);
+    let st = h.state().runs.get(OPT);
+    assert!(!st.optimisation_points.is_empty());
+    assert!(st.optimisation_points.iter().all(|p| p.held_out.is_none()));
+    let outcome = st.outcome.as_ref().unwrap();
+    assert!(
+        outcome.figures.iter().all(|(n, _)| !n.contains("held-out")),
+        "{:?}",
+        outcome.figures
+    );
+    assert!(!outcome.text.contains("held-out"), "{}", outcome.text);
+    // The best value the tab shows is the core's F1 of the best layout, evaluated here.
+    let best = outcome.layout.clone().unwrap();
+    let f1 =
+        emtsim::experiments::layout_objective::evaluate_objective(&best, Objective::MaxVoltage, 1)
+            .unwrap();
+    let last = st.optimisation_points.last().unwrap();
+    assert!(
+        (last.best_value - f1).abs() <= 1e-12 * f1,
+        "{} against {f1}",
+        last.best_value
+    );
+    assert!(h.query_by_label_contains("held-out").is_none());
 }

@@ -5,7 +5,8 @@
 //!
 //! Cost: a Monte-Carlo objective (F2 and the other `min-*`) evaluates the best layout under 5
 //! seeds, 5 evaluations against the dozens of poll points of every iteration, and only when the
-//! best layout changed; F1 and the CRLB objectives report their value (no evaluation).
+//! best layout changed. F1 and the CRLB objectives have the same value on every seed: the workbench
+//! shows no held-out figures for them (a CRLB form shows its Monte-Carlo counterpart's instead).
 
 use crate::experiments::LayoutOptimizer;
 use crate::experiments::layout_objective::{HeldOut, Objective};

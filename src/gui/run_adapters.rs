@@ -259,26 +259,42 @@ impl OptimisationRun {
         &self.options
     }
 
+    /// The held-out figures of `o`'s best layout, for a Monte-Carlo objective only: F1 and the
+    /// CRLB forms have the same value on every seed, and their "held-out" figures would only
+    /// repeat the best value as if noise had been drawn.
+    fn held_out_of(
+        held_out: &mut LiveHeldOut,
+        o: &LayoutOptimizer,
+    ) -> Result<Option<HeldOutFigures>, String> {
+        if o.objective().is_deterministic() {
+            return Ok(None);
+        }
+        held_out.refresh(o).map(Some)
+    }
+
     fn update(
         objective: Objective,
         o: &LayoutOptimizer,
         r: &OptimizerRecord,
-        held_out: HeldOutFigures,
+        held_out: Option<HeldOutFigures>,
     ) -> StepUpdate {
         let unit = objective.display_unit();
         let best = objective.display_value(r.best_value);
+        let held_text = held_out
+            .map(|h| format!(", held-out mean {:.6}", h.mean))
+            .unwrap_or_default();
         StepUpdate {
             fraction: Some(Stepper::progress(o).fraction() as f32),
             text: format!(
-                "iteration {}, {} evaluations: best {best:.6} {unit}, held-out mean {:.6}",
-                r.iteration, r.evaluations, held_out.mean
+                "iteration {}, {} evaluations: best {best:.6} {unit}{held_text}",
+                r.iteration, r.evaluations
             ),
             data: StepData::Optimisation(OptimisationPoint {
                 iteration: r.iteration,
                 evaluations: r.evaluations,
                 best_value: best,
                 mesh: r.mesh_size,
-                held_out: Some(held_out),
+                held_out,
             }),
             ghost: Some(o.best_layout()),
             target: None,
@@ -295,19 +311,23 @@ impl OptimisationRun {
         let best = self.objective.display_value(o.best_value());
         let layout = o.best_layout();
         let ok = o.constraints().satisfied(&layout);
-        let h = self.held_out.refresh(o)?;
+        let held = Self::held_out_of(&mut self.held_out, o)?;
         let mut figures = vec![
             (format!("start value ({unit})"), format!("{start:.6}")),
             (format!("best value ({unit})"), format!("{best:.6}")),
-            (
-                format!("held-out mean, {} ({unit})", h.seeds_text()),
-                format!("{:.6}", h.mean),
-            ),
-            (
-                format!("held-out min … max ({unit})"),
-                format!("{:.6} … {:.6}", h.min, h.max),
-            ),
         ];
+        if let Some(h) = held {
+            figures.extend([
+                (
+                    format!("held-out mean, {} ({unit})", h.seeds_text()),
+                    format!("{:.6}", h.mean),
+                ),
+                (
+                    format!("held-out min … max ({unit})"),
+                    format!("{:.6} … {:.6}", h.min, h.max),
+                ),
+            ]);
+        }
         // A CRLB objective's prediction, measured: its Monte-Carlo form on the same seeds.
         if let Some(mc) = o.held_out_monte_carlo() {
             let (mc, m) = mc.map_err(|e| e.to_string())?;
@@ -331,11 +351,12 @@ impl OptimisationRun {
         ]);
         Ok(RunOutcome {
             text: format!(
-                "{}: {} from {} to {best:.6} {unit} (held-out {:.6}) after {} evaluations{}",
+                "{}: {} from {} to {best:.6} {unit}{} after {} evaluations{}",
                 if finished { "finished" } else { "best so far" },
                 self.objective.name(),
                 format_args!("{start:.6}"),
-                h.mean,
+                held.map(|h| format!(" (held-out {:.6})", h.mean))
+                    .unwrap_or_default(),
                 o.evaluations(),
                 if ok { "" } else { " (constraints violated!)" }
             ),
@@ -358,7 +379,7 @@ impl ExperimentRun for OptimisationRun {
                     .history()
                     .first()
                     .ok_or("the optimiser has no start record")?;
-                let h = self.held_out.refresh(&o)?;
+                let h = Self::held_out_of(&mut self.held_out, &o)?;
                 let update = Self::update(self.objective, &o, &first, h);
                 self.optimizer = Some(o);
                 Ok(update)
@@ -366,7 +387,7 @@ impl ExperimentRun for OptimisationRun {
             Some(o) => {
                 let r = Stepper::step(o).map_err(|e| e.to_string())?;
                 self.done = Stepper::is_finished(o);
-                let h = self.held_out.refresh(o)?;
+                let h = Self::held_out_of(&mut self.held_out, o)?;
                 Ok(Self::update(self.objective, o, &r, h))
             }
         }

@@ -80,7 +80,8 @@ pub struct OptimisationPoint {
     /// Mesh size of the pattern search.
     pub mesh: f64,
     /// The best layout's objective under the 5 held-out seeds (computed on the worker when the
-    /// best layout changed), display units.
+    /// best layout changed), display units; `None` for an objective that is the same on every
+    /// seed (F1, the CRLB forms).
     pub held_out: Option<super::held_out_live::HeldOutFigures>,
 }
 
