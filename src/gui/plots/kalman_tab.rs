@@ -2,7 +2,10 @@
 //! over time, and the position errors over time.
 
 use super::calibration_tab::run_buttons_ui;
-use super::{PlotsState, panel_plot, plot_title_ui, record_rect, stale_run_note_ui};
+use super::{
+    PlotsState, legend_clear_of_rising_data, panel_plot, plot_title_ui, record_rect,
+    stale_run_note_ui,
+};
 use crate::gui::commands::AppCommand;
 use crate::gui::export::ExportKind;
 use crate::gui::panel_context::PanelContext;
@@ -10,7 +13,7 @@ use crate::gui::run_events::ExperimentKind;
 use crate::gui::run_options::RunOptions;
 use crate::gui::scene::PATH_COLORS;
 use egui::RichText;
-use egui_plot::{Legend, Line, PlotPoints};
+use egui_plot::{Line, PlotPoints};
 
 const COMPONENTS: [&str; 5] = ["x (mm)", "y (mm)", "z (mm)", "φ (°)", "θ (°)"];
 
@@ -92,7 +95,7 @@ pub fn kalman_ui(
     let raw = series(&|p| p.raw.to_mm_deg());
     let filt = series(&|p| p.filtered.to_mm_deg());
     let resp = panel_plot(id, h, plots.grid)
-        .legend(Legend::default())
+        .legend(legend_clear_of_rising_data())
         .x_axis_label("t (s)")
         .y_axis_label(COMPONENTS[comp])
         .allow_scroll(false)
@@ -115,7 +118,7 @@ pub fn kalman_ui(
     let raw_e: Vec<[f64; 2]> = pts.iter().map(|p| [p.t_s, p.raw_error_mm]).collect();
     let filt_e: Vec<[f64; 2]> = pts.iter().map(|p| [p.t_s, p.filtered_error_mm]).collect();
     let resp = panel_plot(id, h, plots.grid)
-        .legend(Legend::default())
+        .legend(legend_clear_of_rising_data())
         .x_axis_label("t (s)")
         .y_axis_label("position error (mm)")
         .include_y(0.0)

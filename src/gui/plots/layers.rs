@@ -1,11 +1,13 @@
 //! The error per z layer of the test volume: mean and 95th percentile (the core's `Stats`) of the
 //! selected measure, against the layer height.
 
-use super::{PlotsState, panel_plot, plot_title_ui, record_rect};
+use super::SECOND_SERIES_COLOR;
+use super::{PlotsState, legend_clear_of_rising_data, panel_plot, plot_title_ui, record_rect};
 use crate::gui::accuracy_view::{layer_stats, pose_values, values_caption};
 use crate::gui::commands::AppCommand;
 use crate::gui::panel_context::PanelContext;
-use egui_plot::{Legend, Line, MarkerShape, PlotPoints, Points};
+use crate::gui::scene::PATH_COLORS;
+use egui_plot::{Line, MarkerShape, PlotPoints, Points};
 
 /// Draws the per-layer plot and its table.
 pub fn layers_ui(
@@ -31,21 +33,34 @@ pub fn layers_ui(
     let p95: Vec<[f64; 2]> = layers.iter().map(|(z, st)| [*z, st.p95]).collect();
     let h = (ui.available_height() * 0.6).clamp(200.0, 480.0);
     let resp = panel_plot(id, h, plots.grid)
-        .legend(Legend::default())
+        .legend(legend_clear_of_rising_data())
         .x_axis_label("layer z (mm)")
         .y_axis_label(caption.clone())
         .include_y(0.0)
         .allow_scroll(false)
         .show(ui, |p| {
-            p.line(Line::new("mean", PlotPoints::new(mean.clone())).width(2.0));
+            // One colour for a series' line and its markers: given none, egui_plot coloured
+            // each item on its own, and the legend's swatch of two colours was grey.
+            let (mean_color, p95_color) = (PATH_COLORS[2], SECOND_SERIES_COLOR);
+            p.line(
+                Line::new("mean", PlotPoints::new(mean.clone()))
+                    .color(mean_color)
+                    .width(2.0),
+            );
             p.points(
                 Points::new("mean", PlotPoints::new(mean))
+                    .color(mean_color)
                     .radius(4.0)
                     .shape(MarkerShape::Circle),
             );
-            p.line(Line::new("95th percentile", PlotPoints::new(p95.clone())).width(2.0));
+            p.line(
+                Line::new("95th percentile", PlotPoints::new(p95.clone()))
+                    .color(p95_color)
+                    .width(2.0),
+            );
             p.points(
                 Points::new("95th percentile", PlotPoints::new(p95))
+                    .color(p95_color)
                     .radius(4.0)
                     .shape(MarkerShape::Square),
             );

@@ -228,6 +228,17 @@ fn stale_banner_ui(cx: &PanelContext<'_>, ui: &mut egui::Ui) {
     }
 }
 
+/// The colour of a plot's second series beside a first in the filtered path's blue
+/// ([`crate::gui::scene::PATH_COLORS`]): the held-out figures, the 95th percentile.
+pub const SECOND_SERIES_COLOR: egui::Color32 = egui::Color32::from_rgb(240, 170, 60);
+
+/// The legend of a plot whose curves rise from left to right (the error per layer, the Kalman
+/// run's track and errors over time): in the top-left corner, over the low early values, where
+/// egui_plot's default top-right corner hid the curves' last, highest points.
+pub fn legend_clear_of_rising_data() -> egui_plot::Legend {
+    egui_plot::Legend::default().position(egui_plot::Corner::LeftTop)
+}
+
 /// A title row above a plot with a PNG export button.
 pub fn plot_title_ui(ui: &mut egui::Ui, id: PlotId, title: &str, cmds: &mut Vec<AppCommand>) {
     ui.horizontal(|ui| {

@@ -162,10 +162,20 @@ pub fn optimisation_ui(
         ))
         .allow_scroll(false)
         .show(ui, |p| {
-            p.line(Line::new("best", PlotPoints::new(best.clone())).width(2.0));
-            p.points(Points::new("best", PlotPoints::new(best)).radius(2.5));
+            // The line and its markers in one colour (the legend's swatch was grey).
+            let best_color = crate::gui::scene::PATH_COLORS[2];
+            p.line(
+                Line::new("best", PlotPoints::new(best.clone()))
+                    .color(best_color)
+                    .width(2.0),
+            );
+            p.points(
+                Points::new("best", PlotPoints::new(best))
+                    .color(best_color)
+                    .radius(2.5),
+            );
             if !mean.is_empty() {
-                let c = egui::Color32::from_rgb(240, 170, 60);
+                let c = super::SECOND_SERIES_COLOR;
                 p.line(
                     Line::new("held-out mean (5 fresh seeds)", PlotPoints::new(mean))
                         .color(c)
