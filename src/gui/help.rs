@@ -32,7 +32,7 @@ pub fn help_window_ui(cx: &PanelContext<'_>, ctx: &egui::Context, cmds: &mut Vec
         .show(ctx, |ui| {
             ui.heading("Panels");
             ui.label("Left — the layout: preset picker, coil table (x, y, z in mm, φ, θ in degrees, radius, turns, current), transmitter and sensor parameters (field model, sensor coils for 6-DOF), electronics (the measurement chain, drive frequencies), distorters (metal spheres and planes), noise and seed, test volume.");
-            ui.label("Centre — the 3D view: coils at their real size along their axes, the test volume, the grid coloured by the chosen error and map mode, distorters, Kalman paths, the ghost layouts of a running calibration or optimisation.");
+            ui.label("Centre — the 3D view: coils at their real size along their axes, the test volume, the grid coloured by the chosen error and map mode, distorters, Kalman paths, the ghost layouts of a calibration or optimisation (while it runs or its tab is open); paths and ghosts of an earlier layout than the one shown are drawn faint.");
             ui.label(plot_tabs_text());
             ui.label("Bottom — status: accuracy progress, long runs with Cancel, messages.");
             ui.label("Every edit re-runs the accuracy on a worker thread; results of older edits are dropped.");
