@@ -778,3 +778,24 @@ fn calibration_ghosts_of_an_earlier_layout_are_marked_faint_and_not_drawn_once_l
             .is_none()
     );
 }
+
+#[test]
+fn an_edited_presets_description_says_it_was_edited() {
+    // The bug: after removing coils from preset b the panel still said "eight coils in the
+    // z = 0 plane …" under a table of seven.
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    let description = preset("b").unwrap().description;
+    h.get_by_label(&description);
+    h.get_by_label("select coil 3").click();
+    settle(&mut h);
+    h.get_by_label("Remove").click();
+    settle(&mut h);
+    assert_eq!(h.state().doc.layout.coils.len(), 7);
+    h.get_by_label(&format!("edited from {description}"));
+    // Undo: the preset as it is, described as it is.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    settle(&mut h);
+    assert_eq!(h.state().doc.layout, preset("b").unwrap());
+    h.get_by_label(&description);
+}

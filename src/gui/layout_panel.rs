@@ -2,7 +2,7 @@
 //! test volume, and the layout file buttons. It only draws and pushes [`AppCommand`]s.
 
 use super::commands::AppCommand;
-use super::document::{MAX_GRID_POSES, Settings};
+use super::document::{LayoutOrigin, MAX_GRID_POSES, Settings};
 use super::file_dialog::FilePurpose;
 use super::panel_context::PanelContext;
 use crate::sim::presets::{preset, preset_ids};
@@ -158,8 +158,18 @@ fn preset_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             cmds.push(AppCommand::ChooseFile(FilePurpose::SaveLayout));
         }
     });
-    if !cx.doc.layout.description.is_empty() {
-        ui.label(RichText::new(&cx.doc.layout.description).small());
+    let description = &cx.doc.layout.description;
+    if !description.is_empty() {
+        // A preset's description ("eight coils in the z = 0 plane …") is no longer true of it
+        // once edited.
+        let edited = matches!(cx.doc.origin, LayoutOrigin::Preset(_))
+            && cx.doc.unmodified_preset().is_none();
+        let text = if edited {
+            format!("edited from {description}")
+        } else {
+            description.clone()
+        };
+        ui.label(RichText::new(text).small());
     }
 }
 
