@@ -37,6 +37,15 @@ pub struct PreparedLattice {
     padding: Padding,
 }
 
+/// The arrays of one [`PreparedLattice::local_minima`]: the padded costs and the block minima
+/// along the first index and along the first two.
+#[derive(Default)]
+struct Sweep {
+    padded: Vec<f64>,
+    along_a: Vec<f64>,
+    along_b: Vec<f64>,
+}
+
 /// The lattice index laid out in an array padded by one cell on every side (see
 /// [`PreparedLattice::local_minima`]), computed once per lattice: per measurement, the costs go
 /// straight from their slots to their cells, with no pass over the lattice that maps indices to
@@ -205,12 +214,42 @@ impl PreparedLattice {
     /// cell outside the lattice, and along a wrapping azimuth the padding holds the opposite
     /// end's cost. Only the points that no neighbour undercuts are tested one neighbour at a time
     /// (see the sweep below).
+    ///
+    /// The arrays live in a per-thread scratch (three per lattice and pose were allocated and
+    /// filled anew), and on CPUs with AVX2 the passes are compiled for it (chosen at run time):
+    /// the same operations, so the same minima.
     pub fn local_minima(&self, costs: &[f64], out: &mut Vec<(u32, f64)>) {
-        let mut padded = vec![f64::INFINITY; self.padding.len];
+        thread_local! {
+            static SCRATCH: std::cell::RefCell<Sweep> = std::cell::RefCell::default();
+        }
+        SCRATCH.with_borrow_mut(|sc| {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above).
+                unsafe { self.local_minima_avx2(costs, out, sc) };
+                return;
+            }
+            self.local_minima_with(costs, out, sc);
+        });
+    }
+
+    /// [`Self::local_minima_with`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn local_minima_avx2(&self, costs: &[f64], out: &mut Vec<(u32, f64)>, sc: &mut Sweep) {
+        self.local_minima_with(costs, out, sc);
+    }
+
+    /// [`Self::local_minima`] with the scratch arrays `sc`.
+    #[inline(always)]
+    fn local_minima_with(&self, costs: &[f64], out: &mut Vec<(u32, f64)>, sc: &mut Sweep) {
+        let padded = &mut sc.padded;
+        padded.clear();
+        padded.resize(self.padding.len, f64::INFINITY);
         for (&k, &cost) in self.padding.cell.iter().zip(costs) {
             padded[k as usize] = if cost.is_nan() { f64::INFINITY } else { cost };
         }
-        self.sweep(&mut padded, out);
+        self.sweep(padded, &mut sc.along_a, &mut sc.along_b, out);
     }
 
     /// The minima of a padded array whose points' cells hold their costs (NaN as +∞): the wrap
@@ -223,7 +262,14 @@ impl PreparedLattice {
     /// test alone (`padded_local_minima_equal_the_definition`). The test alone, with its early
     /// exit on the first lower neighbour, was bound by mispredicted branches: 16 % of `solve`
     /// without `--init` (preset b, −100 dBW, one thread, `perf record`).
-    fn sweep(&self, padded: &mut [f64], out: &mut Vec<(u32, f64)>) {
+    #[inline(always)]
+    fn sweep(
+        &self,
+        padded: &mut [f64],
+        along_a: &mut Vec<f64>,
+        along_b: &mut Vec<f64>,
+        out: &mut Vec<(u32, f64)>,
+    ) {
         for &(from, to) in &self.padding.wrap {
             padded[to as usize] = padded[from as usize];
         }
@@ -237,7 +283,7 @@ impl PreparedLattice {
             if c < m { c } else { m }
         };
         // Each pass writes its array once (its ends +∞), without a first pass that fills it.
-        let mut along_a = Vec::with_capacity(len);
+        along_a.clear();
         along_a.push(f64::INFINITY);
         along_a.extend(
             padded[..len - 2]
@@ -247,7 +293,7 @@ impl PreparedLattice {
                 .map(|((&l, &c), &r)| min3(l, c, r)),
         );
         along_a.push(f64::INFINITY);
-        let mut along_b = Vec::with_capacity(len);
+        along_b.clear();
         along_b.resize(s1.min(len), f64::INFINITY);
         if len > 2 * s1 {
             along_b.extend(
