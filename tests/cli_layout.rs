@@ -11,6 +11,18 @@ fn emtsim() -> Command {
     Command::cargo_bin("emtsim").unwrap()
 }
 
+/// The stderr of `cmd`, which must fail with exit code 2.
+fn stderr_of_failure(cmd: &mut Command) -> String {
+    let out = cmd.assert().code(2).get_output().clone();
+    String::from_utf8(out.stderr).unwrap()
+}
+
+/// The stdout of `emtsim ARGS`, which must succeed.
+fn stdout_of(args: &[&std::ffi::OsStr]) -> String {
+    let out = emtsim().args(args).assert().success().get_output().clone();
+    String::from_utf8(out.stdout).unwrap()
+}
+
 fn check_json(args: &[&str], path: Option<&Path>) -> serde_json::Value {
     let mut cmd = emtsim();
     cmd.args(["layout", "check", "--json"]).args(args);
@@ -199,14 +211,7 @@ fn new_writes_a_template_that_checks_as_preset_b_and_refuses_to_overwrite() {
 
     // An existing file stays as it is without --force.
     std::fs::write(&path, "hand edited\n").unwrap();
-    let out = emtsim()
-        .args(["layout", "new", "--out"])
-        .arg(&path)
-        .assert()
-        .code(2)
-        .get_output()
-        .clone();
-    let err = String::from_utf8(out.stderr).unwrap();
+    let err = stderr_of_failure(emtsim().args(["layout", "new", "--out"]).arg(&path));
     assert!(err.contains("--force"), "{err}");
     assert_eq!(std::fs::read_to_string(&path).unwrap(), "hand edited\n");
     emtsim()
@@ -229,29 +234,18 @@ fn a_layout_file_given_without_its_flag_is_checked_as_with_it() {
     let dir = common::tempdir();
     let path = dir.path().join("c.toml");
     std::fs::write(&path, layout_to_toml(&preset("c").unwrap())).unwrap();
-    let stdout = |args: &[&std::ffi::OsStr]| {
-        let out = emtsim().args(args).assert().success().get_output().clone();
-        String::from_utf8(out.stdout).unwrap()
-    };
-    let (check, flag, file) = (
-        std::ffi::OsStr::new("check"),
-        std::ffi::OsStr::new("--layout"),
-        path.as_os_str(),
-    );
-    let layout = std::ffi::OsStr::new("layout");
-    let with_flag = stdout(&[layout, check, flag, file]);
+    let word = std::ffi::OsStr::new;
+    let file = path.as_os_str();
+    let with_flag = stdout_of(&[word("layout"), word("check"), word("--layout"), file]);
     assert!(with_flag.contains("c.toml"), "{with_flag}");
-    assert_eq!(stdout(&[layout, check, file]), with_flag);
+    assert_eq!(stdout_of(&[word("layout"), word("check"), file]), with_flag);
     let json = check_json(&[], Some(&path));
     assert_eq!(json["coils"].as_array().unwrap().len(), 8);
     assert_eq!(json["valid"], true);
-    let out = emtsim()
-        .args(["layout", "check", "--preset", "b"])
-        .arg(&path)
-        .assert()
-        .code(2)
-        .get_output()
-        .clone();
-    let err = String::from_utf8(out.stderr).unwrap();
+    let err = stderr_of_failure(
+        emtsim()
+            .args(["layout", "check", "--preset", "b"])
+            .arg(&path),
+    );
     assert!(err.contains("cannot be used with"), "{err}");
 }
