@@ -592,6 +592,49 @@ fn the_kalman_export_is_the_cores_format_with_the_smoothed_track() {
 }
 
 #[test]
+fn the_smoothed_kalman_track_is_plotted_and_drawn_once_the_run_has_finished() {
+    // The bug: the Kalman tab listed the smoothed RMS (and the export held the smoothed track),
+    // yet neither its plots nor the 3D view showed the smoothed estimate.
+    use emtsim::gui::plots::PlotTab;
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    h.state_mut()
+        .push(emtsim::gui::commands::AppCommand::ShowTab(PlotTab::Kalman));
+    settle(&mut h);
+    assert!(h.state().runs.kalman.smoothed_track().is_empty());
+    run_kalman(&mut h);
+    settle(&mut h);
+    let result = h
+        .state()
+        .runs
+        .kalman
+        .outcome
+        .as_ref()
+        .and_then(|o| o.kalman.clone())
+        .unwrap();
+    let track = h.state().runs.kalman.smoothed_track();
+    assert_eq!(track.len(), result.samples.len());
+    // The plotted errors give the RMS the core reports, which it computes on its own.
+    let rms = (track.iter().map(|(_, _, e)| e * e).sum::<f64>() / track.len() as f64).sqrt();
+    assert!(
+        (rms - result.smoothed.position_rms_mm).abs() <= 1e-9 * rms,
+        "{rms} against {}",
+        result.smoothed.position_rms_mm
+    );
+    // Both plots carry a "smoothed" series in their legends, and the 3D view its path.
+    assert_eq!(h.query_all_by_label("smoothed").count(), 2);
+    let scene = h.state().scene();
+    let path = scene
+        .paths
+        .iter()
+        .find(|p| p.label == "smoothed")
+        .expect("a smoothed path in the 3D view");
+    assert_eq!(path.points_m.len(), track.len());
+    let last = track.last().unwrap().1.position.as_vec3();
+    assert_eq!(*path.points_m.last().unwrap(), last);
+}
+
+#[test]
 fn the_colour_legend_covers_no_corner_of_the_volume_at_the_start() {
     // Item 12 of issue 10: at the default camera the legend sits beside the volume, not over its
     // corner. The legend appears with the first accuracy, after the camera's first fit.
@@ -634,8 +677,9 @@ fn kalman_traces_of_an_earlier_layout_are_marked_and_faint() {
             .collect()
     };
     let fresh = labels(&h);
-    assert_eq!(fresh.len(), 3, "{fresh:?}");
+    assert_eq!(fresh.len(), 4, "{fresh:?}");
     assert_eq!(fresh[0].0, "true path");
+    assert_eq!(fresh[3].0, "smoothed");
     assert_eq!(fresh[0].1, egui::Rgba::from(PATH_COLORS[0]));
     // Move coil 3 by 10 mm: the traces are now of an earlier layout.
     let mut coil = h.state().doc.layout.coils[2].clone();
@@ -648,6 +692,7 @@ fn kalman_traces_of_an_earlier_layout_are_marked_and_faint() {
     settle(&mut h);
     let stale = labels(&h);
     assert_eq!(stale[0].0, "true path (earlier layout)");
+    assert_eq!(stale[3].0, "smoothed (earlier layout)");
     assert_eq!(
         stale[0].1,
         egui::Rgba::from(PATH_COLORS[0].gamma_multiply(STALE_PATH_OPACITY))

@@ -106,12 +106,22 @@ impl ExperimentRun for CalibrationRun {
                     "max coil orientation error after (°)".into(),
                     f4(r.max_coil_orientation_error_deg.after),
                 ),
-                ("tracking RMS, nominal model (mm)".into(), f4(t.before)),
-                ("tracking RMS, calibrated model (mm)".into(), f4(t.after)),
-                ("tracking RMS, true model (mm)".into(), f4(t.unshifted)),
+                // The tracking sweeps have noise of their own, whatever the calibration's
+                // (calibration_experiment.rs): the labels say which.
+                (tracking_label("nominal"), f4(t.before)),
+                (tracking_label("calibrated"), f4(t.after)),
+                (tracking_label("true"), f4(t.unshifted)),
             ],
         })
     }
+}
+
+/// The label of one tracking-RMS row: the model, and the noise of the tracking sweeps.
+fn tracking_label(model: &str) -> String {
+    let dbw = crate::experiments::calibration_experiment::TRACKING_NOISE_DBW;
+    // A typographic minus, as the tab's other noise levels.
+    let level = format!("{dbw:.0}").replace('-', "−");
+    format!("tracking RMS at {level} dBW, {model} model (mm)")
 }
 
 /// The paper's Kalman experiment on a layout.
@@ -213,6 +223,10 @@ impl ExperimentRun for KalmanRun {
                 (
                     "filtered |Δφ|+|Δθ| RMS (°)".into(),
                     f4(r.filtered.orientation_rms_deg),
+                ),
+                (
+                    "smoothed |Δφ|+|Δθ| RMS (°)".into(),
+                    f4(r.smoothed.orientation_rms_deg),
                 ),
                 ("failed raw solves".into(), r.failed_solves.to_string()),
             ],

@@ -8,6 +8,7 @@ use super::run_events::{
 use super::worker::{JobId, RunHandle};
 use crate::experiments::calibration::CalibrationRecord;
 use crate::sim::Layout;
+use crate::sim::pose::Pose;
 
 /// One kind of run.
 #[derive(Default)]
@@ -44,6 +45,19 @@ impl RunState {
     /// True while running.
     pub fn is_running(&self) -> bool {
         self.handle.is_some()
+    }
+
+    /// The finished Kalman run's smoothed track (the RTS smoother's `x_{k|N}`, computed once
+    /// every sample is in): each sample's time (s), smoothed pose and its position error (mm).
+    /// Empty while the run goes on, after a cancel, and for the other kinds.
+    pub fn smoothed_track(&self) -> Vec<(f64, Pose, f64)> {
+        let Some(run) = self.outcome.as_ref().and_then(|o| o.kalman.as_deref()) else {
+            return Vec::new();
+        };
+        run.samples
+            .iter()
+            .filter_map(|s| Some((s.t_s, s.smoothed?, s.smoothed_errors?.position_m * 1e3)))
+            .collect()
     }
 
     /// A new run started from `layout`: clear the old records.

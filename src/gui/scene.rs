@@ -32,10 +32,11 @@ pub const ERROR_ARROW_MAX_M: f64 = 0.06;
 pub const STALE_PATH_OPACITY: f32 = 0.35;
 
 /// Colours of the Kalman paths: true, raw, filtered.
-pub const PATH_COLORS: [Color32; 3] = [
+pub const PATH_COLORS: [Color32; 4] = [
     Color32::from_rgb(240, 240, 240),
     Color32::from_rgb(230, 90, 70),
     Color32::from_rgb(80, 200, 255),
+    Color32::from_rgb(240, 110, 230),
 ];
 
 /// The cached grid points.
@@ -271,20 +272,33 @@ pub fn scene_with(app: &PanelContext<'_>, cache: &PointCache) -> Scene {
                 "true path (earlier layout)",
                 "raw (earlier layout)",
                 "filtered (earlier layout)",
+                "smoothed (earlier layout)",
             ]
         } else {
-            ["true path", "raw (solved)", "filtered"]
+            ["true path", "raw (solved)", "filtered", "smoothed"]
         };
+        // The smoothed track exists once the run has finished (the smoother runs backwards
+        // over every sample).
+        let smoothed = app.runs.kalman.smoothed_track();
         for (j, name) in names.iter().enumerate() {
-            let points_m: Vec<Vec3> = k
-                .iter()
-                .map(|p| match j {
-                    0 => p.truth.position,
-                    1 => p.raw.position,
-                    _ => p.filtered.position,
-                })
-                .map(|v| v.as_vec3())
-                .collect();
+            let points_m: Vec<Vec3> = if j == 3 {
+                smoothed
+                    .iter()
+                    .map(|(_, p, _)| p.position.as_vec3())
+                    .collect()
+            } else {
+                k.iter()
+                    .map(|p| match j {
+                        0 => p.truth.position,
+                        1 => p.raw.position,
+                        _ => p.filtered.position,
+                    })
+                    .map(|v| v.as_vec3())
+                    .collect()
+            };
+            if points_m.is_empty() {
+                continue;
+            }
             let color = if stale {
                 PATH_COLORS[j].gamma_multiply(STALE_PATH_OPACITY)
             } else {

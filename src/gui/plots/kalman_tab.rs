@@ -1,5 +1,5 @@
 //! The Kalman tab: options, Start / Cancel, the true / raw / filtered traces of one pose component
-//! over time, and the position errors over time.
+//! over time, and the position errors over time; the smoothed ones once the run has finished.
 
 use super::calibration_tab::run_buttons_ui;
 use super::{
@@ -13,7 +13,7 @@ use crate::gui::run_events::ExperimentKind;
 use crate::gui::run_options::RunOptions;
 use crate::gui::scene::PATH_COLORS;
 use egui::RichText;
-use egui_plot::{Line, PlotPoints};
+use egui_plot::{Line, LineStyle, PlotPoints};
 
 const COMPONENTS: [&str; 5] = ["x (mm)", "y (mm)", "z (mm)", "φ (°)", "θ (°)"];
 
@@ -94,6 +94,13 @@ pub fn kalman_ui(
     let truth = series(&|p| p.truth.to_mm_deg());
     let raw = series(&|p| p.raw.to_mm_deg());
     let filt = series(&|p| p.filtered.to_mm_deg());
+    // The RTS smoother's track, once the run has finished (it needs every sample).
+    let track = st.smoothed_track();
+    let smooth: Vec<[f64; 2]> = track
+        .iter()
+        .map(|(t, p, _)| [*t, p.to_mm_deg()[comp]])
+        .collect();
+    let smooth_e: Vec<[f64; 2]> = track.iter().map(|(t, _, e)| [*t, *e]).collect();
     let resp = panel_plot(id, h, plots.grid)
         .legend(legend_clear_of_rising_data())
         .x_axis_label("t (s)")
@@ -111,6 +118,7 @@ pub fn kalman_ui(
                     .color(PATH_COLORS[2])
                     .width(2.0),
             );
+            smoothed_line_ui(p, smooth);
         });
     record_rect(plots, id, resp.response.rect);
     let id = "kalman-errors";
@@ -130,6 +138,20 @@ pub fn kalman_ui(
                     .color(PATH_COLORS[2])
                     .width(2.0),
             );
+            smoothed_line_ui(p, smooth_e);
         });
     record_rect(plots, id, resp.response.rect);
+}
+
+/// The smoothed series, dashed (it lies close to the filtered one); nothing while the run goes on.
+fn smoothed_line_ui(p: &mut egui_plot::PlotUi<'_>, points: Vec<[f64; 2]>) {
+    if points.is_empty() {
+        return;
+    }
+    p.line(
+        Line::new("smoothed", PlotPoints::new(points))
+            .color(PATH_COLORS[3])
+            .style(LineStyle::dashed_dense())
+            .width(1.5),
+    );
 }
