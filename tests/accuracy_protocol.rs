@@ -27,6 +27,8 @@ fn noise_free_dipole_has_no_jitter_and_exact_distances() {
     assert_eq!(r.distance_errors_m.len(), 3 * 4 * 25);
     assert_eq!(r.rotation_errors_rad.len(), 32);
     assert_eq!(r.failed(), 0);
+    // 3 samples at 125 positions and at the 33 poses of the 32 rotation steps.
+    assert_eq!(r.solves(), 3 * (125 + 33));
     let (_, jitter_max) = r.per_position_mm(|p| p.jitter_m);
     assert!(jitter_max <= 1e-12, "jitter {jitter_max} mm");
     let d = r.distance_error_mm();

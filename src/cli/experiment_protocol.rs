@@ -173,10 +173,11 @@ pub fn run(args: &ProtocolArgs) -> Result<()> {
         format!("{pm:.4} / {px:.4}")
     );
     println!(
-        "{} neighbour pairs, {} positions, failed solves: {}",
+        "{} neighbour pairs, {} positions, failed solves: {} of {}",
         result.distance_errors_m.len(),
         result.positions.len(),
-        result.failed()
+        result.failed(),
+        result.solves()
     );
     if comparable {
         println!(

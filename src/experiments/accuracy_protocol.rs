@@ -249,6 +249,12 @@ impl ProtocolResult {
         Spread::of(&v)
     }
 
+    /// Solves over the grid and the rotation: `samples` at each grid position and each of the
+    /// `rotation_steps + 1` rotation poses.
+    pub fn solves(&self) -> usize {
+        (self.positions.len() + self.rotation_errors_rad.len() + 1) * self.config.samples
+    }
+
     /// Failed solves over the grid and the rotation.
     pub fn failed(&self) -> usize {
         self.positions.iter().map(|p| p.failed).sum::<usize>() + self.rotation_failed

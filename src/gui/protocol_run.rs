@@ -167,7 +167,7 @@ pub fn figure_rows(r: &ProtocolResult) -> Vec<FigureRow> {
         ),
         (
             "failed solves".into(),
-            r.failed().to_string(),
+            format!("{} of {}", r.failed(), r.solves()),
             String::new(),
         ),
     ]
