@@ -7,7 +7,7 @@ use crate::gui::commands::AppCommand;
 use crate::gui::document::{ErrorMeasure, MapMode};
 use crate::gui::panel_context::PanelContext;
 use crate::sim::error_metrics::quantile_sorted;
-use egui_plot::{Bar, BarChart, Line, PlotPoints, VLine};
+use egui_plot::{Bar, BarChart, Line, PlotPoint, PlotPoints, Text, VLine};
 
 /// Equal-width bins from 0 to `upper`; values above `upper` are counted in `overflow`.
 #[derive(Clone, Debug, PartialEq)]
@@ -260,12 +260,14 @@ pub fn histograms_ui(
                     .iter()
                     .enumerate()
                     .map(|(i, &c)| {
-                        Bar::new((i as f64 + 0.5) * hist.width, c as f64).width(hist.width * 0.95)
+                        bar(Bar::new((i as f64 + 0.5) * hist.width, c as f64), color)
+                            .width(hist.width * 0.95)
                     })
                     .collect();
+                let top = hist.counts.iter().copied().max().unwrap_or(0) as f64;
                 plot.show(ui, |p| {
                     p.bar_chart(BarChart::new(measure.label(), bars).color(color));
-                    marks_ui(p, marks, mark_x, unit);
+                    marks_ui(p, marks, mark_x, unit, top);
                 })
             }
             HistogramScale::Log => {
@@ -285,16 +287,20 @@ pub fn histograms_ui(
                     .iter()
                     .enumerate()
                     .map(|(i, &c)| {
-                        Bar::new(
-                            hist.lo_log10 + (i as f64 + 0.5) * hist.width_log10,
-                            c as f64,
+                        bar(
+                            Bar::new(
+                                hist.lo_log10 + (i as f64 + 0.5) * hist.width_log10,
+                                c as f64,
+                            ),
+                            color,
                         )
                         .width(hist.width_log10 * 0.95)
                     })
                     .collect();
+                let top = hist.counts.iter().copied().max().unwrap_or(0) as f64;
                 plot.show(ui, |p| {
                     p.bar_chart(BarChart::new(measure.label(), bars).color(color));
-                    marks_ui(p, marks, mark_x, unit);
+                    marks_ui(p, marks, mark_x, unit, top);
                 })
             }
             HistogramScale::Cdf => {
@@ -305,7 +311,7 @@ pub fn histograms_ui(
                 );
                 plot.include_y(1.0).show(ui, |p| {
                     p.line(Line::new(measure.label(), PlotPoints::from(pts)).color(color));
-                    marks_ui(p, marks, mark_x, unit);
+                    marks_ui(p, marks, mark_x, unit, 1.0);
                 })
             }
         };
@@ -321,25 +327,47 @@ pub fn histograms_ui(
     }
 }
 
-/// The p50, p95 and p99 marks as labelled vertical lines.
+/// One bar filled in the series' colour, without an outline: egui_plot's default (an outline
+/// over a 20 % fill) is a filled and a stroked rectangle, about twice the triangles for the
+/// software rasteriser (`emtsim bench --gui --tab histograms`, README "Speed").
+fn bar(b: Bar, color: egui::Color32) -> Bar {
+    b.fill(color.gamma_multiply(0.6)).stroke(egui::Stroke::NONE)
+}
+
+/// The p50, p95 and p99 marks as vertical lines, each named at `top_y` (the height of the data)
+/// beside it: solid, as a dashed line is a shape per dash, and named so that they are not taken
+/// for grid lines.
 fn marks_ui(
     p: &mut egui_plot::PlotUi<'_>,
     marks: Option<[f64; 3]>,
     x: impl Fn(f64) -> f64,
     unit: &str,
+    top_y: f64,
 ) {
     let Some(marks) = marks else {
         return;
     };
-    for (name, v, gray) in [
-        ("p50", marks[0], 230),
-        ("p95", marks[1], 190),
-        ("p99", marks[2], 150),
+    // The p99 line is at the right edge of the bins: its name goes on its left.
+    for (name, v, gray, side) in [
+        ("p50", marks[0], 230, egui::Align::Min),
+        ("p95", marks[1], 190, egui::Align::Min),
+        ("p99", marks[2], 150, egui::Align::Max),
     ] {
-        p.vline(
-            VLine::new(format!("{name} = {v:.3} {unit}"), x(v))
-                .color(egui::Color32::from_gray(gray))
-                .style(egui_plot::LineStyle::dashed_loose()),
+        let color = egui::Color32::from_gray(gray);
+        let label = format!("{name} = {v:.3} {unit}");
+        p.vline(VLine::new(label.clone(), x(v)).color(color).width(1.5));
+        p.text(
+            Text::new(
+                label,
+                PlotPoint::new(x(v), top_y),
+                egui::RichText::new(match side {
+                    egui::Align::Max => format!("{name} "),
+                    _ => format!(" {name}"),
+                })
+                .small()
+                .color(color),
+            )
+            .anchor(egui::Align2([side, egui::Align::Min])),
         );
     }
 }
