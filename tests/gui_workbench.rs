@@ -635,6 +635,58 @@ fn the_smoothed_kalman_track_is_plotted_and_drawn_once_the_run_has_finished() {
 }
 
 #[test]
+fn the_kalman_tab_runs_the_filter_with_the_process_noise_it_is_given() {
+    // The tab had no process noise: the workbench ran only the default filter, which the CLI's
+    // `--process-accel-mm-s2` / `--process-accel-deg-s2` tune. The run with a looser filter
+    // must be the core's run with that filter, to the bit.
+    use emtsim::experiments::kalman_experiment::KalmanExperiment;
+    let mut h = new_harness();
+    wait_accuracy(&mut h);
+    {
+        let o = &mut h.state_mut().run_options.kalman;
+        o.process_accel_mm_s2 = 5.0;
+        o.process_accel_deg_s2 = 2.0;
+    }
+    run_kalman(&mut h);
+    let gui = h
+        .state()
+        .runs
+        .kalman
+        .outcome
+        .as_ref()
+        .and_then(|o| o.kalman.clone())
+        .unwrap();
+    let config = h.state().run_options.kalman.config().unwrap();
+    assert_eq!(config.process_accel_std.position_m_s2, 5e-3);
+    assert_eq!(config.process_accel_std.angle_rad_s2, 2f64.to_radians());
+    let core_run = |config| {
+        let mut e =
+            KalmanExperiment::new(&preset("b").unwrap(), NoiseModel::Dbw(-100.0), 1, config)
+                .unwrap();
+        while e.step().is_some() {}
+        e.finish()
+    };
+    let core = core_run(config);
+    assert_eq!(gui.config, core.config);
+    assert_eq!(gui.filtered.position_rms_mm, core.filtered.position_rms_mm);
+    // A looser filter follows the raw solves more: its filtered RMS lies between the default
+    // filter's and the raw solves'.
+    let default = core_run(Default::default());
+    assert!(
+        gui.filtered.position_rms_mm > default.filtered.position_rms_mm
+            && gui.filtered.position_rms_mm < gui.raw.position_rms_mm,
+        "filtered {} mm, default filter {} mm, raw {} mm",
+        gui.filtered.position_rms_mm,
+        default.filtered.position_rms_mm,
+        gui.raw.position_rms_mm
+    );
+    // A value outside the valid range is refused with the field named.
+    h.state_mut().run_options.kalman.process_accel_mm_s2 = -1.0;
+    let e = h.state().run_options.kalman.config().unwrap_err();
+    assert!(e.starts_with("process noise (position):"), "{e}");
+}
+
+#[test]
 fn the_colour_legend_covers_no_corner_of_the_volume_at_the_start() {
     // Item 12 of issue 10: at the default camera the legend sits beside the volume, not over its
     // corner. The legend appears with the first accuracy, after the camera's first fit.

@@ -13,6 +13,7 @@ use crate::experiments::kalman_experiment::{KalmanConfig, KalmanExperiment};
 use crate::experiments::{
     LayoutOptimizer, Objective, OptimizerOptions, OptimizerRecord, Region, Stepper,
 };
+use crate::figures::accuracy_figures::short;
 use crate::sim::{Layout, NoiseModel};
 
 fn f4(v: f64) -> String {
@@ -131,10 +132,15 @@ pub struct KalmanRun {
 }
 
 impl KalmanRun {
-    /// The experiment on `layout` with `noise` and `seed` and the default filter.
-    pub fn new(layout: &Layout, noise: NoiseModel, seed: u64) -> Result<Self, String> {
-        let experiment = KalmanExperiment::new(layout, noise, seed, KalmanConfig::default())
-            .map_err(|e| e.to_string())?;
+    /// The experiment on `layout` with `noise` and `seed` and the filter `config`.
+    pub fn new(
+        layout: &Layout,
+        noise: NoiseModel,
+        seed: u64,
+        config: KalmanConfig,
+    ) -> Result<Self, String> {
+        let experiment =
+            KalmanExperiment::new(layout, noise, seed, config).map_err(|e| e.to_string())?;
         let samples = experiment.trajectory().samples.max(1);
         Ok(Self {
             experiment: Some(experiment),
@@ -194,11 +200,14 @@ impl ExperimentRun for KalmanRun {
         let r = e.finish();
         let mut outcome = RunOutcome {
             text: format!(
-                "{} samples: position RMS raw {:.2} mm, filtered {:.2} mm, smoothed {:.2} mm",
+                "{} samples: position RMS raw {:.2} mm, filtered {:.2} mm, smoothed {:.2} mm \
+                 (process noise {} mm/s², {} °/s²)",
                 r.samples.len(),
                 r.raw.position_rms_mm,
                 r.filtered.position_rms_mm,
-                r.smoothed.position_rms_mm
+                r.smoothed.position_rms_mm,
+                short(r.config.process_accel_std.position_m_s2 * 1e3),
+                short(r.config.process_accel_std.angle_rad_s2.to_degrees())
             ),
             layout: None,
             kalman: None,

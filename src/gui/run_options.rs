@@ -5,6 +5,8 @@ use super::document::Settings;
 use super::run_adapters::{CalibrationRun, KalmanRun, OptimisationRun};
 use super::run_events::{ExperimentKind, ExperimentRun};
 use crate::experiments::calibration_experiment::CalibrationExperimentConfig;
+use crate::experiments::constant_velocity_kalman::ProcessNoise;
+use crate::experiments::kalman_experiment::KalmanConfig;
 use crate::experiments::layout_objective::{
     DEFAULT_OBJECTIVE_SEED, DEFAULT_WEIGHTS, ObjectiveWeights,
 };
@@ -42,14 +44,44 @@ pub struct KalmanRunOptions {
     pub noise_dbw: f64,
     /// Seed.
     pub seed: u64,
+    /// The filter's process noise: white acceleration std of x, y, z per interval, mm/s² (the
+    /// CLI's `--process-accel-mm-s2`).
+    pub process_accel_mm_s2: f64,
+    /// The filter's process noise of φ, θ, °/s² (`--process-accel-deg-s2`).
+    pub process_accel_deg_s2: f64,
 }
 
 impl Default for KalmanRunOptions {
+    /// The paper's noise, seed 1, the core's default filter ([`KalmanConfig::default`]).
     fn default() -> Self {
+        let q = KalmanConfig::default().process_accel_std;
         Self {
             noise_dbw: crate::sim::constants::PAPER_NOISE_DBW,
             seed: 1,
+            process_accel_mm_s2: q.position_m_s2 * 1e3,
+            process_accel_deg_s2: q.angle_rad_s2.to_degrees(),
         }
+    }
+}
+
+impl KalmanRunOptions {
+    /// The filter of these options: the core's default with this process noise; an error
+    /// naming the field when a value is outside its valid range (the CLI's ranges).
+    pub fn config(&self) -> Result<KalmanConfig, String> {
+        use crate::sim::valid_range::{PROCESS_ACCEL_DEG_S2, PROCESS_ACCEL_MM_S2};
+        PROCESS_ACCEL_MM_S2
+            .check(self.process_accel_mm_s2)
+            .map_err(|e| format!("process noise (position): {e}"))?;
+        PROCESS_ACCEL_DEG_S2
+            .check(self.process_accel_deg_s2)
+            .map_err(|e| format!("process noise (angles): {e}"))?;
+        Ok(KalmanConfig {
+            process_accel_std: ProcessNoise {
+                position_m_s2: self.process_accel_mm_s2 * 1e-3,
+                angle_rad_s2: self.process_accel_deg_s2.to_radians(),
+            },
+            ..KalmanConfig::default()
+        })
     }
 }
 
@@ -234,6 +266,7 @@ pub fn build_run(
                 layout,
                 NoiseModel::Dbw(o.noise_dbw),
                 o.seed,
+                o.config()?,
             )?))
         }
         ExperimentKind::Optimisation => {

@@ -49,6 +49,7 @@ pub fn kalman_ui(
                 .labelled_by(l.id)
                 .on_hover_text("Noise seed");
         });
+        process_noise_ui(o, ui);
     });
     run_buttons_ui(cx, kind, ui, cmds, None, ExportKind::KalmanCsv);
     if st.outcome.is_some() {
@@ -141,6 +142,55 @@ pub fn kalman_ui(
             smoothed_line_ui(p, smooth_e);
         });
     record_rect(plots, id, resp.response.rect);
+}
+
+/// The filter's process noise (the CLI's `--process-accel-mm-s2`, `--process-accel-deg-s2`),
+/// on drags over their valid ranges whose speed is 1 % of the value (the useful values span
+/// decades).
+fn process_noise_ui(o: &mut crate::gui::run_options::KalmanRunOptions, ui: &mut egui::Ui) {
+    use crate::sim::valid_range::{PROCESS_ACCEL_DEG_S2, PROCESS_ACCEL_MM_S2};
+    let speeds = (
+        relative_speed(o.process_accel_mm_s2),
+        relative_speed(o.process_accel_deg_s2),
+    );
+    ui.horizontal(|ui| {
+        let l = ui.label("process noise");
+        ui.add(
+            egui::DragValue::new(&mut o.process_accel_mm_s2)
+                .range(PROCESS_ACCEL_MM_S2.min..=PROCESS_ACCEL_MM_S2.max)
+                .speed(speeds.0)
+                .suffix(" mm/s²"),
+        )
+        .labelled_by(l.id)
+        .on_hover_text(
+            "White acceleration of x, y, z per interval (mm/s²). Small: the filter trusts its \
+             constant-velocity model and averages over many samples; large: it follows the raw \
+             solves. The true motion here has constant velocity.",
+        );
+        ui.add(
+            egui::DragValue::new(&mut o.process_accel_deg_s2)
+                .range(PROCESS_ACCEL_DEG_S2.min..=PROCESS_ACCEL_DEG_S2.max)
+                .speed(speeds.1)
+                .suffix(" °/s²"),
+        )
+        .on_hover_text("White angular acceleration of φ and θ per interval (°/s²)");
+        let defaults = crate::gui::run_options::KalmanRunOptions::default();
+        let is_default = o.process_accel_mm_s2 == defaults.process_accel_mm_s2
+            && o.process_accel_deg_s2 == defaults.process_accel_deg_s2;
+        if ui
+            .add_enabled(!is_default, egui::Button::new("default").small())
+            .on_hover_text("The filter of `emtsim experiment kalman` without options")
+            .clicked()
+        {
+            o.process_accel_mm_s2 = defaults.process_accel_mm_s2;
+            o.process_accel_deg_s2 = defaults.process_accel_deg_s2;
+        }
+    });
+}
+
+/// A drag speed of 1 % of `value` a point (at least 1e-4, so that 0 can be left).
+fn relative_speed(value: f64) -> f64 {
+    (0.01 * value.abs()).max(1e-4)
 }
 
 /// The smoothed series, dashed (it lies close to the filtered one); nothing while the run goes on.
