@@ -214,6 +214,55 @@ fn the_distortion_map_is_the_cores_error_difference_and_flagged_points_are_ringe
 }
 
 #[test]
+fn a_pose_the_metal_made_more_accurate_is_coloured_below_zero_not_as_zero() {
+    // The bug: the distortion map's colour scale ran from 0 to the p95 like the error maps, so a
+    // pose whose error the metal lowered (same noise draw) took the colour of an unchanged one.
+    // Preset b's paper grid with a copper sphere beside the volume at −100 dBW: about a third of
+    // the poses have a negative difference.
+    let mut doc = Document::default();
+    doc.layout.distorters = vec![Distorter::Sphere(SphereDistorter {
+        centre: DVec3::new(0.0, 0.3, 0.25),
+        radius_m: 0.04,
+        conductivity_s_per_m: 3.5e7,
+        relative_permeability: 1.0,
+    })];
+    let mut h = harness(WorkbenchApp::with_document(doc, None));
+    wait_accuracy(&mut h);
+    h.state_mut().push(AppCommand::SetDisplay(DisplaySettings {
+        map_mode: MapMode::Distortion,
+        ..Default::default()
+    }));
+    settle(&mut h);
+    let app = h.state();
+    let shown = app.accuracy.shown.as_ref().unwrap();
+    let values = emtsim::gui::accuracy_view::pose_values(
+        shown,
+        emtsim::gui::document::ErrorMeasure::Position,
+        MapMode::Distortion,
+    );
+    let negative: Vec<usize> = (0..values.len()).filter(|&i| values[i] < -0.1).collect();
+    assert!(
+        negative.len() > 50,
+        "{} poses below −0.1 mm",
+        negative.len()
+    );
+    let scene = app.scene();
+    let legend = scene.legend.as_ref().unwrap();
+    assert_eq!(legend.min, -legend.max);
+    assert_eq!(legend.colormap, emtsim::gui::view3d::Colormap::CoolWarm);
+    // Each such point is bluer than red, and not the colour of 0.
+    let zero = legend.colormap.sample(0.5);
+    for &i in &negative {
+        let c = scene.points[i].color;
+        assert!(
+            c.b() > c.r() && c != zero,
+            "pose {i} ({} mm): {c:?}",
+            values[i]
+        );
+    }
+}
+
+#[test]
 fn a_sphere_dragged_in_the_3d_view_moves_and_the_map_follows() {
     use emtsim::gui::view3d::{DistorterShape, PresetView};
     let mut h = harness(WorkbenchApp::with_document(small_doc(vec![sphere()]), None));

@@ -7,6 +7,7 @@
 //! computes physics.
 
 use super::document::{ErrorMeasure, MapMode};
+use super::view3d::colormap::Colormap;
 use super::worker::{AccuracyResult, JobId};
 use crate::sim::Stats;
 use std::sync::Arc;
@@ -159,6 +160,20 @@ pub fn color_range(values: &[f64]) -> (f64, f64) {
     (0.0, hi)
 }
 
+/// The colours of a map of `mode`: `(lo, hi, colormap)`. Unsigned values: [`color_range`] on
+/// viridis. Signed values ([`MapMode::is_signed`]): from −a to a, a the 95th percentile of the
+/// finite values' magnitudes (larger ones saturate), on the diverging coolwarm, so that 0 is its
+/// grey middle and a negative value is not shown as 0.
+pub fn color_scale(values: &[f64], mode: MapMode) -> (f64, f64, Colormap) {
+    if !mode.is_signed() {
+        let (lo, hi) = color_range(values);
+        return (lo, hi, Colormap::Viridis);
+    }
+    let magnitudes: Vec<f64> = values.iter().map(|v| v.abs()).collect();
+    let (_, a) = color_range(&magnitudes);
+    (-a, a, Colormap::CoolWarm)
+}
+
 /// Statistics of the values per z layer of a grid: `(z_mm, stats)` for each layer.
 pub fn layer_stats(result: &AccuracyResult, values: &[f64]) -> Vec<(f64, Stats)> {
     let Some(grid) = result.request.volume.grid else {
@@ -230,6 +245,26 @@ mod tests {
         st.failure = None;
         st.blocked = Some("4 coils".into());
         assert!(st.looks_stale_at(Instant::now()));
+    }
+
+    #[test]
+    fn a_signed_map_is_coloured_symmetrically_about_zero_on_a_diverging_map() {
+        // The bug: the distortion map's colours ran from 0 to the p95, so the poses whose error
+        // the metal lowered (a third of preset b's with a sphere near the volume) were drawn as
+        // unchanged. Values −10 … 10 in steps of 0.1: the p95 of the magnitudes is 9.5.
+        let v: Vec<f64> = (-100..=100).map(|i| f64::from(i) / 10.0).collect();
+        let (lo, hi, cmap) = color_scale(&v, MapMode::Distortion);
+        assert!((hi - 9.5).abs() < 0.05, "{hi}");
+        assert_eq!(lo, -hi);
+        assert_eq!(cmap, Colormap::CoolWarm);
+        // 0 is the middle of the map; −2 is bluer than it, +2 redder.
+        let at = |x: f64| cmap.sample_srgb(((x - lo) / (hi - lo)) as f32);
+        assert_eq!(at(0.0), [0xdd, 0xdd, 0xdd]);
+        let (neg, pos) = (at(-2.0), at(2.0));
+        assert!(neg[2] > neg[0] && pos[0] > pos[2], "{neg:?} {pos:?}");
+        // Unsigned modes keep 0 … p95 on viridis.
+        let (lo, _, cmap) = color_scale(&v, MapMode::MonteCarlo);
+        assert_eq!((lo, cmap), (0.0, Colormap::Viridis));
     }
 
     #[test]

@@ -3,12 +3,12 @@
 //!
 //! The grid points are rebuilt only when their inputs change (a new result, another measure).
 
-use super::accuracy_view::{AccuracyState, color_range, pose_value, pose_values, values_caption};
+use super::accuracy_view::{AccuracyState, color_scale, pose_value, pose_values, values_caption};
 use super::document::{ErrorMeasure, MapMode};
 use super::layout_panel::layout_issue;
 use super::panel_context::PanelContext;
 use super::state::DisplaySettings;
-use super::view3d::{CoilInstance, ColorLegend, Colormap, PointInstance, Polyline, Scene};
+use super::view3d::{CoilInstance, ColorLegend, PointInstance, Polyline, Scene};
 use super::worker::JobId;
 use egui::{Color32, Rgba};
 use glam::Vec3;
@@ -75,8 +75,7 @@ impl PointCache {
         self.key = Some(key);
         self.source = Some(result.clone());
         let values = pose_values(result, s.measure, s.map_mode);
-        let (lo, hi) = color_range(&values);
-        let cmap = Colormap::Viridis;
+        let (lo, hi, cmap) = color_scale(&values, s.map_mode);
         self.points = result
             .sweep
             .poses

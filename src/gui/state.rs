@@ -77,6 +77,13 @@ impl MapMode {
             MapMode::ModelError => "model error (dipole)",
         }
     }
+
+    /// Whether the mode's values are signed (the distortion map's error with metal minus
+    /// without is negative where the metal happened to pull a noisy solve towards the truth):
+    /// such a map is coloured on a scale symmetric about 0.
+    pub fn is_signed(self) -> bool {
+        matches!(self, MapMode::Distortion)
+    }
 }
 
 /// What the map, the histograms and the slice show: a view setting, not part of the document

@@ -1,7 +1,7 @@
 //! A heat map of the selected measure over one z layer of the test grid.
 
 use super::{PlotGrid, PlotsState, panel_plot, plot_title_ui, record_rect};
-use crate::gui::accuracy_view::{color_range, pose_values, values_caption};
+use crate::gui::accuracy_view::{color_scale, pose_values, values_caption};
 use crate::gui::commands::AppCommand;
 use crate::gui::panel_context::PanelContext;
 use crate::gui::view3d::Colormap;
@@ -47,7 +47,10 @@ pub fn slice_ui(
             &mut plots.slice_common_scale,
             "same colour scale for all layers",
         )
-        .on_hover_text("Off: each layer's colours span its own values (0 to its 95th percentile)");
+        .on_hover_text(
+            "Off: each layer's colours span its own values (0 to its 95th percentile; a signed \
+             map, ± the 95th percentile of its magnitudes)",
+        );
     });
     let values = pose_values(result, s.measure, s.map_mode);
     let per_layer = grid.count[0] * grid.count[1];
@@ -56,15 +59,14 @@ pub fn slice_ui(
         .get(k * per_layer..(k + 1) * per_layer)
         .map(<[f64]>::to_vec)
         .unwrap_or_default();
-    let (lo, hi) = if plots.slice_common_scale {
-        color_range(&values)
+    let (lo, hi, cmap) = if plots.slice_common_scale {
+        color_scale(&values, s.map_mode)
     } else {
-        color_range(&layer)
+        color_scale(&layer, s.map_mode)
     };
     let caption = values_caption(s.measure, s.map_mode);
     let id = "slice";
     plot_title_ui(ui, id, &format!("Slice: {caption}"), cmds);
-    let cmap = Colormap::Viridis;
     let mapping = move |v: f64| -> Color32 {
         if v.is_finite() {
             Color32::from(cmap.sample(((v - lo) / (hi - lo)) as f32))

@@ -21,6 +21,9 @@ pub enum Colormap {
     Inferno,
     /// Grey ramp from dark grey to white, for printing.
     Greys,
+    /// matplotlib "coolwarm" (Moreland 2009, "Diverging Color Maps for Scientific
+    /// Visualization"): blue → light grey → red, for signed values with 0 in the middle.
+    CoolWarm,
 }
 
 /// The colour given to values that are not finite (NaN, ±inf): failed solves, missing data.
@@ -56,13 +59,23 @@ const INFERNO: [[u8; 3]; 5] = [
 
 const GREYS: [[u8; 3]; 2] = [[0x30, 0x30, 0x30], [0xff, 0xff, 0xff]];
 
+/// matplotlib's coolwarm at 0, ¼, ½, ¾ and 1 (its values 0.2298 0.2987 0.7537 … rounded to 8 bits).
+const COOLWARM: [[u8; 3]; 5] = [
+    [0x3b, 0x4c, 0xc0],
+    [0x8d, 0xb0, 0xfe],
+    [0xdd, 0xdd, 0xdd],
+    [0xf4, 0x9a, 0x7b],
+    [0xb4, 0x04, 0x26],
+];
+
 impl Colormap {
     /// Every map, in the order a picker shows them.
-    pub const ALL: [Colormap; 4] = [
+    pub const ALL: [Colormap; 5] = [
         Colormap::Viridis,
         Colormap::Plasma,
         Colormap::Inferno,
         Colormap::Greys,
+        Colormap::CoolWarm,
     ];
 
     /// The name shown in pickers.
@@ -72,6 +85,7 @@ impl Colormap {
             Colormap::Plasma => "plasma",
             Colormap::Inferno => "inferno",
             Colormap::Greys => "greys",
+            Colormap::CoolWarm => "coolwarm",
         }
     }
 
@@ -81,6 +95,7 @@ impl Colormap {
             Colormap::Plasma => &PLASMA,
             Colormap::Inferno => &INFERNO,
             Colormap::Greys => &GREYS,
+            Colormap::CoolWarm => &COOLWARM,
         }
     }
 

@@ -189,8 +189,9 @@ fn lerp(a: u8, b: u8, t: f32) -> u8 {
     (f32::from(a) + (f32::from(b) - f32::from(a)) * t).round() as u8
 }
 
-/// Colour of the rings around flagged grid points.
-pub const FLAG_RING_COLOR: egui::Color32 = egui::Color32::from_rgb(255, 70, 70);
+/// Colour of the rings around flagged grid points: amber, outside the distortion map's blue –
+/// grey – red scale, so that a ring stands out around a red point too.
+pub const FLAG_RING_COLOR: egui::Color32 = egui::Color32::from_rgb(255, 196, 40);
 
 /// Rings around the grid points `rings` (indices into `points`), a little larger than a point.
 pub fn draw_rings_ui(
