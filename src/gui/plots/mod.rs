@@ -228,6 +228,13 @@ fn stale_banner_ui(cx: &PanelContext<'_>, ui: &mut egui::Ui) {
     }
 }
 
+/// The hover text of a "failed solves" figure (docs/MODEL.md, "Converged and failed").
+pub const FAILED_SOLVES_HELP: &str = "A solve fails when it ends with an RMS residual above 6σ \
+     of the noise per channel, or without reaching a minimum. With distorters, or coils whose \
+     exact field is solved as a dipole, the residual also holds what the model lacks: the solver \
+     found its minimum, the model does not fit the voltages (docs/MODEL.md, \"Converged and \
+     failed\").";
+
 /// The colour of a plot's second series beside a first in the filtered path's blue
 /// ([`crate::gui::scene::PATH_COLORS`]): the held-out figures, the 95th percentile.
 pub const SECOND_SERIES_COLOR: egui::Color32 = egui::Color32::from_rgb(240, 170, 60);

@@ -129,7 +129,10 @@ pub fn protocol_ui(
             ui.strong("NDI Aurora (Hummel 2005)");
             ui.end_row();
             for (name, ours, theirs) in figure_rows(r) {
-                ui.label(name);
+                let label = ui.label(&name);
+                if name == "failed solves" {
+                    label.on_hover_text(super::FAILED_SOLVES_HELP);
+                }
                 ui.label(ours);
                 let t = RichText::new(theirs);
                 ui.label(if same { t } else { t.weak() });

@@ -96,7 +96,8 @@ pub fn summary_ui(cx: &PanelContext<'_>, ui: &mut egui::Ui) {
         "failed solves: {} of {}",
         sum.failed,
         result.sweep.poses.len()
-    ));
+    ))
+    .on_hover_text(super::FAILED_SOLVES_HELP);
     if cx.doc.unmodified_preset().is_some() && paper.is_none() && !stale {
         ui.label(RichText::new("The paper's figures are shown for the paper's conditions only: its grid and −100 dBW.").small().weak());
     }
