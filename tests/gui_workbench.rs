@@ -621,8 +621,14 @@ fn the_smoothed_kalman_track_is_plotted_and_drawn_once_the_run_has_finished() {
         "{rms} against {}",
         result.smoothed.position_rms_mm
     );
-    // Both plots carry a "smoothed" series in their legends, and the 3D view its path.
-    assert_eq!(h.query_all_by_label("smoothed").count(), 2);
+    // Both plots carry a smoothed series in their legends (the errors plot's named with the
+    // core's RMS), and the 3D view its path.
+    assert_eq!(h.query_all_by_label("smoothed").count(), 1);
+    h.get_by_label(&format!(
+        "smoothed (RMS {:.2} mm)",
+        result.smoothed.position_rms_mm
+    ));
+    h.get_by_label(&format!("raw (RMS {:.2} mm)", result.raw.position_rms_mm));
     let scene = h.state().scene();
     let path = scene
         .paths

@@ -119,11 +119,19 @@ pub fn kalman_ui(
                     .color(PATH_COLORS[2])
                     .width(2.0),
             );
-            smoothed_line_ui(p, smooth);
+            smoothed_line_ui(p, "smoothed", smooth);
         });
     record_rect(plots, id, resp.response.rect);
     let id = "kalman-errors";
     plot_title_ui(ui, id, "Kalman: position error over time", cmds);
+    // Once the run has finished, each error series is named with its RMS over the run (the
+    // core's figures, as the report's plot does); not while it runs, since egui_plot keys a
+    // series' shown/hidden state on its name.
+    let rms = st.outcome.as_ref().and_then(|o| o.kalman.as_deref());
+    let named = |name: &str, rms_mm: Option<f64>| match rms_mm {
+        Some(v) => format!("{name} (RMS {v:.2} mm)"),
+        None => name.to_string(),
+    };
     let raw_e: Vec<[f64; 2]> = pts.iter().map(|p| [p.t_s, p.raw_error_mm]).collect();
     let filt_e: Vec<[f64; 2]> = pts.iter().map(|p| [p.t_s, p.filtered_error_mm]).collect();
     let resp = panel_plot(id, h, plots.grid)
@@ -133,13 +141,26 @@ pub fn kalman_ui(
         .include_y(0.0)
         .allow_scroll(false)
         .show(ui, |p| {
-            p.line(Line::new("raw", PlotPoints::new(raw_e)).color(PATH_COLORS[1]));
             p.line(
-                Line::new("filtered", PlotPoints::new(filt_e))
-                    .color(PATH_COLORS[2])
-                    .width(2.0),
+                Line::new(
+                    named("raw", rms.map(|r| r.raw.position_rms_mm)),
+                    PlotPoints::new(raw_e),
+                )
+                .color(PATH_COLORS[1]),
             );
-            smoothed_line_ui(p, smooth_e);
+            p.line(
+                Line::new(
+                    named("filtered", rms.map(|r| r.filtered.position_rms_mm)),
+                    PlotPoints::new(filt_e),
+                )
+                .color(PATH_COLORS[2])
+                .width(2.0),
+            );
+            smoothed_line_ui(
+                p,
+                &named("smoothed", rms.map(|r| r.smoothed.position_rms_mm)),
+                smooth_e,
+            );
         });
     record_rect(plots, id, resp.response.rect);
 }
@@ -194,12 +215,12 @@ fn relative_speed(value: f64) -> f64 {
 }
 
 /// The smoothed series, dashed (it lies close to the filtered one); nothing while the run goes on.
-fn smoothed_line_ui(p: &mut egui_plot::PlotUi<'_>, points: Vec<[f64; 2]>) {
+fn smoothed_line_ui(p: &mut egui_plot::PlotUi<'_>, name: &str, points: Vec<[f64; 2]>) {
     if points.is_empty() {
         return;
     }
     p.line(
-        Line::new("smoothed", PlotPoints::new(points))
+        Line::new(name, PlotPoints::new(points))
             .color(PATH_COLORS[3])
             .style(LineStyle::dashed_dense())
             .width(1.5),
