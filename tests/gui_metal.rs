@@ -77,6 +77,15 @@ fn settle(h: &mut Harness<'static, WorkbenchApp>) {
     }
 }
 
+/// Switches the map to the distortion mode and lets the scene follow.
+fn show_distortion_map(h: &mut Harness<'static, WorkbenchApp>) {
+    h.state_mut().push(AppCommand::SetDisplay(DisplaySettings {
+        map_mode: MapMode::Distortion,
+        ..Default::default()
+    }));
+    settle(h);
+}
+
 fn undo(h: &mut Harness<'static, WorkbenchApp>) {
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     settle(h);
@@ -165,11 +174,7 @@ fn the_distortion_map_is_the_cores_error_difference_and_flagged_points_are_ringe
         None,
     ));
     wait_accuracy(&mut h);
-    h.state_mut().push(AppCommand::SetDisplay(DisplaySettings {
-        map_mode: MapMode::Distortion,
-        ..Default::default()
-    }));
-    settle(&mut h);
+    show_distortion_map(&mut h);
     let app = h.state();
     let shown = app.accuracy.shown.as_ref().unwrap();
     let map = shown.distortion.as_ref().expect("a distortion map");
@@ -228,11 +233,7 @@ fn a_pose_the_metal_made_more_accurate_is_coloured_below_zero_not_as_zero() {
     })];
     let mut h = harness(WorkbenchApp::with_document(doc, None));
     wait_accuracy(&mut h);
-    h.state_mut().push(AppCommand::SetDisplay(DisplaySettings {
-        map_mode: MapMode::Distortion,
-        ..Default::default()
-    }));
-    settle(&mut h);
+    show_distortion_map(&mut h);
     let app = h.state();
     let shown = app.accuracy.shown.as_ref().unwrap();
     let values = emtsim::gui::accuracy_view::pose_values(

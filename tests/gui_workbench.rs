@@ -59,6 +59,19 @@ fn run_to_end(
     panic!("the {kind:?} run did not finish within 60 s");
 }
 
+/// The finished Kalman run's result (with the smoothed track), as the tab holds it.
+fn finished_kalman(
+    h: &Harness<'static, WorkbenchApp>,
+) -> Box<emtsim::experiments::kalman_experiment::KalmanResult> {
+    h.state()
+        .runs
+        .kalman
+        .outcome
+        .as_ref()
+        .and_then(|o| o.kalman.clone())
+        .expect("the Kalman run has finished")
+}
+
 /// Starts the Kalman run and steps until it has finished.
 fn run_kalman(h: &mut Harness<'static, WorkbenchApp>) {
     run_to_end(h, emtsim::gui::run_events::ExperimentKind::Kalman);
@@ -567,14 +580,7 @@ fn the_kalman_export_is_the_cores_format_with_the_smoothed_track() {
     assert!(!path.exists());
     assert!(h.state().current_message().is_some_and(|m| m.error));
     run_kalman(&mut h);
-    let result = h
-        .state()
-        .runs
-        .kalman
-        .outcome
-        .as_ref()
-        .and_then(|o| o.kalman.clone())
-        .expect("the Kalman run finished within 60 s");
+    let result = finished_kalman(&h);
     h.state_mut()
         .push(AppCommand::ExportTo(ExportKind::KalmanCsv, path.clone()));
     settle(&mut h);
@@ -604,14 +610,7 @@ fn the_smoothed_kalman_track_is_plotted_and_drawn_once_the_run_has_finished() {
     assert!(h.state().runs.kalman.smoothed_track().is_empty());
     run_kalman(&mut h);
     settle(&mut h);
-    let result = h
-        .state()
-        .runs
-        .kalman
-        .outcome
-        .as_ref()
-        .and_then(|o| o.kalman.clone())
-        .unwrap();
+    let result = finished_kalman(&h);
     let track = h.state().runs.kalman.smoothed_track();
     assert_eq!(track.len(), result.samples.len());
     // The plotted errors give the RMS the core reports, which it computes on its own.
@@ -654,14 +653,7 @@ fn the_kalman_tab_runs_the_filter_with_the_process_noise_it_is_given() {
         o.process_accel_deg_s2 = 2.0;
     }
     run_kalman(&mut h);
-    let gui = h
-        .state()
-        .runs
-        .kalman
-        .outcome
-        .as_ref()
-        .and_then(|o| o.kalman.clone())
-        .unwrap();
+    let gui = finished_kalman(&h);
     let config = h.state().run_options.kalman.config().unwrap();
     assert_eq!(config.process_accel_std.position_m_s2, 5e-3);
     assert_eq!(config.process_accel_std.angle_rad_s2, 2f64.to_radians());
