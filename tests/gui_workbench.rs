@@ -59,6 +59,19 @@ fn run_to_end(
     panic!("the {kind:?} run did not finish within 60 s");
 }
 
+/// Moves coil `index` by `dx_m` along x, as one edit, and lets the app follow.
+fn move_coil_x(h: &mut Harness<'static, WorkbenchApp>, index: usize, dx_m: f64) {
+    let mut coil = h.state().doc.layout.coils[index].clone();
+    coil.position.x += dx_m;
+    h.state_mut()
+        .push(emtsim::gui::commands::AppCommand::EditCoil {
+            index,
+            coil,
+            merge: None,
+        });
+    settle(h);
+}
+
 /// The finished Kalman run's result (with the smoothed track), as the tab holds it.
 fn finished_kalman(
     h: &Harness<'static, WorkbenchApp>,
@@ -711,7 +724,6 @@ fn the_colour_legend_covers_no_corner_of_the_volume_at_the_start() {
 fn kalman_traces_of_an_earlier_layout_are_marked_and_faint() {
     // The bug: after a coil edit (or another preset) the 3D view drew the last Kalman run's
     // traces as if they were of the coils now shown, and the tab gave no sign.
-    use emtsim::gui::commands::AppCommand;
     use emtsim::gui::scene::{PATH_COLORS, STALE_PATH_OPACITY};
     let mut h = new_harness();
     wait_accuracy(&mut h);
@@ -732,14 +744,7 @@ fn kalman_traces_of_an_earlier_layout_are_marked_and_faint() {
     assert_eq!(fresh[3].0, "smoothed");
     assert_eq!(fresh[0].1, egui::Rgba::from(PATH_COLORS[0]));
     // Move coil 3 by 10 mm: the traces are now of an earlier layout.
-    let mut coil = h.state().doc.layout.coils[2].clone();
-    coil.position.x += 0.01;
-    h.state_mut().push(AppCommand::EditCoil {
-        index: 2,
-        coil,
-        merge: None,
-    });
-    settle(&mut h);
+    move_coil_x(&mut h, 2, 0.01);
     let stale = labels(&h);
     assert_eq!(stale[0].0, "true path (earlier layout)");
     assert_eq!(stale[3].0, "smoothed (earlier layout)");
@@ -821,14 +826,7 @@ fn calibration_ghosts_of_an_earlier_layout_are_marked_faint_and_not_drawn_once_l
             .is_none()
     );
     // Move coil 3 by 10 mm: the calibration is of an earlier layout.
-    let mut coil = h.state().doc.layout.coils[2].clone();
-    coil.position.x += 0.01;
-    h.state_mut().push(AppCommand::EditCoil {
-        index: 2,
-        coil,
-        merge: None,
-    });
-    settle(&mut h);
+    move_coil_x(&mut h, 2, 0.01);
     let faint = |c: egui::Color32| egui::Rgba::from(c.gamma_multiply(STALE_PATH_OPACITY));
     let (ghosts, arrows) = overlays(&h);
     assert_eq!(ghosts, vec![faint(GHOST_COLOR); n]);

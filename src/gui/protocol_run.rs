@@ -109,6 +109,9 @@ impl ExperimentRun for ProtocolRun {
     }
 }
 
+/// The name of the figures table's row of failed solves (the tab explains it on hover).
+pub const FAILED_SOLVES_ROW: &str = "failed solves";
+
 /// One row of the figures table: name, emtsim's value, the Aurora's (empty where Hummel gives
 /// none).
 pub type FigureRow = (String, String, String);
@@ -166,7 +169,7 @@ pub fn figure_rows(r: &ProtocolResult) -> Vec<FigureRow> {
             String::new(),
         ),
         (
-            "failed solves".into(),
+            FAILED_SOLVES_ROW.into(),
             format!("{} of {}", r.failed(), r.solves()),
             String::new(),
         ),

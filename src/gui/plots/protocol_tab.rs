@@ -130,7 +130,7 @@ pub fn protocol_ui(
             ui.end_row();
             for (name, ours, theirs) in figure_rows(r) {
                 let label = ui.label(&name);
-                if name == "failed solves" {
+                if name == crate::gui::protocol_run::FAILED_SOLVES_ROW {
                     label.on_hover_text(super::FAILED_SOLVES_HELP);
                 }
                 ui.label(ours);
