@@ -176,7 +176,13 @@ mod avx2_kernels {
                     dot(&a, &k),
                 ),
             );
-            out[j * LANES..j * LANES + real].copy_from_slice(&store(u)[..real]);
+            let u = store(u);
+            // A full chunk as one fixed-size copy: the slice of `real` values was a `memmove`
+            // call, 1.6 % of a solve (preset b at −100 dBW, `perf record`).
+            match out.get_mut(j * LANES..(j + 1) * LANES) {
+                Some(full) if real == LANES => full.copy_from_slice(&u),
+                _ => out[j * LANES..j * LANES + real].copy_from_slice(&u[..real]),
+            }
         }
         true
     }

@@ -352,21 +352,24 @@ impl<'a> PreparedSearch<'a> {
         'a: 's,
     {
         // The screened solvers in start order, and their costs beside them: the ranking sorts
-        // the costs, and each solver (about 2 KB) moves twice, into `all` and, if kept, out of
-        // it. Sorting the solvers themselves moved them many times: `memmove` took 2.9 % of
-        // `solve` (preset b, −100 dBW, one thread, `perf record`), 1.7 % with this, and the
-        // answers are the same bytes.
+        // the costs, and each solver (about 2 KB) is started in its place in `all` and moves
+        // once, out of it, if kept. Sorting the solvers themselves moved them many times:
+        // `memmove` took 2.9 % of `solve` (preset b, −100 dBW, one thread, `perf record`), 1.7 %
+        // with this, and the answers are the same bytes.
         let mut all: Vec<Screened<'s>> = starts
             .iter()
             .enumerate()
             .map(|(index, start)| Screened {
                 index,
                 start: *start,
-                // A start on a coil cannot be solved from, though its retries may be: it ranks
-                // last.
-                solver: PoseSolver::new(self.model, measured, start, options).ok(),
+                solver: None,
             })
             .collect();
+        for s in &mut all {
+            // A start on a coil cannot be solved from, though its retries may be: it ranks
+            // last (its slot stays `None`).
+            let _ = PoseSolver::start_in(&mut s.solver, self.model, measured, &s.start, options);
+        }
         let mut costs = vec![f64::INFINITY; all.len()];
         let mut alive: Vec<usize> = (0..all.len()).collect();
         let mut exact = None;
@@ -438,11 +441,12 @@ impl<'a> PreparedSearch<'a> {
     where
         'a: 's,
     {
-        for Screened { start, solver, .. } in kept {
+        let mut kept = kept;
+        for Screened { start, solver, .. } in &mut kept {
             let screened = solver.as_ref().map_or(0, PoseSolver::iterations);
             let known = &mut out.known;
             let r =
-                solve_with_retries_watched(self.model, measured, &start, solver, options, |s| {
+                solve_with_retries_watched(self.model, measured, start, solver, options, |s| {
                     Self::watch_known(known, s)
                 })?;
             out.iterations += r.iterations - screened;
@@ -491,11 +495,18 @@ impl<'a> PreparedSearch<'a> {
         out: &mut Refined,
     ) -> Result<bool> {
         for start in starts {
-            let first = PoseSolver::new(self.model, measured, start, options).ok();
+            let mut solver = None;
+            // An error leaves `None`: the retries decide.
+            let _ = PoseSolver::start_in(&mut solver, self.model, measured, start, options);
             let known = &mut out.known;
-            let r = solve_with_retries_watched(self.model, measured, start, first, options, |s| {
-                Self::watch_known(known, s)
-            })?;
+            let r = solve_with_retries_watched(
+                self.model,
+                measured,
+                start,
+                &mut solver,
+                options,
+                |s| Self::watch_known(known, s),
+            )?;
             out.iterations += r.iterations;
             out.ends.push(r);
             if exact(&r) {

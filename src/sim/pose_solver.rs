@@ -159,10 +159,27 @@ impl<'a> PoseSolver<'a> {
         initial: &Pose,
         options: SolverOptions,
     ) -> Result<Self> {
+        let mut slot = None;
+        Self::start_in(&mut slot, model, measured, initial, options)?;
+        Ok(slot.expect("start_in fills the slot when it succeeds"))
+    }
+
+    /// [`Self::new`] written into `slot` (its solver, if any, replaced), `None` there where it
+    /// errs. The solver is about 2 KB of stack scratch: returned by value, it was copied on its
+    /// way into the caller's `Option` and again into the retry loop, `memmove` 4.4 % of a solve
+    /// (`benches/core.rs` `solve`, preset b at −100 dBW, `perf record`); built in place, it is
+    /// not moved at all on the solve's path.
+    pub fn start_in(
+        slot: &mut Option<Self>,
+        model: &'a ForwardModel,
+        measured: &'a [f64],
+        initial: &Pose,
+        options: SolverOptions,
+    ) -> Result<()> {
         let n = model.n_coils();
         let exact = model.has_exact_channels();
         let surrogate = model.curvature_surrogate().is_some();
-        let mut s = Self {
+        let s = slot.insert(Self {
             model,
             measured,
             options,
@@ -193,7 +210,7 @@ impl<'a> PoseSolver<'a> {
             },
             rows: ChannelBuf::new(n),
             residuals: ChannelBuf::new(n),
-        };
+        });
         // The start's cost from the derivatives the first iteration needs anyway; where they
         // fail, the voltages decide whether the start is an error (on a coil) or only a solve
         // that cannot step.
@@ -209,9 +226,15 @@ impl<'a> PoseSolver<'a> {
                 .map(|(c, m)| (c.voltage - m) * (c.voltage - m))
                 .sum();
         } else {
-            s.cost = s.cost_at(s.position, s.axis)?;
+            match s.cost_at(s.position, s.axis) {
+                Ok(cost) => s.cost = cost,
+                Err(e) => {
+                    *slot = None;
+                    return Err(e);
+                }
+            }
         }
-        Ok(s)
+        Ok(())
     }
 
     fn cost_at(&mut self, position: DVec3, axis: DVec3) -> Result<f64> {
@@ -643,36 +666,38 @@ pub fn solve_with_retries(
     initial: &Pose,
     options: SolverOptions,
 ) -> Result<SolveReport> {
-    let first = PoseSolver::new(model, measured, initial, options).ok();
-    solve_with_retries_watched(model, measured, initial, first, options, |_| None)
+    let mut solver = None;
+    // An error leaves `None`: the retries decide (as for a start on a coil).
+    let _ = PoseSolver::start_in(&mut solver, model, measured, initial, options);
+    solve_with_retries_watched(model, measured, initial, &mut solver, options, |_| None)
 }
 
 /// [`solve_with_retries`] with the solve from `initial` already started and a watch on every
-/// start's solve. `first` is `PoseSolver::new(model, measured, initial, options)`, `None` where
+/// start's solve. `slot` holds `PoseSolver::new(model, measured, initial, options)`, `None` where
 /// that failed, possibly stepped some iterations already (the global search's screening): it is
-/// run to its end and the retries follow, its iterations counted from its start. `watch` sees
+/// run to its end and the retries follow, its iterations counted from its start; each retry is
+/// started in `slot` (so no solver is moved; it holds the last start's at the end). `watch` sees
 /// the solver after each of its iterations (and after it has finished), and where it returns a
 /// report, that start's solve is abandoned and ends with that report (its iterations counted):
 /// the global search abandons a solve that has come into the basin of a minimum it already
-/// knows. With `|_| None` and a fresh `first`, this is [`solve_with_retries`].
+/// knows. With `|_| None` and a fresh solver in `slot`, this is [`solve_with_retries`].
 pub fn solve_with_retries_watched<'a>(
     model: &'a ForwardModel,
     measured: &'a [f64],
     initial: &Pose,
-    first: Option<PoseSolver<'a>>,
+    slot: &mut Option<PoseSolver<'a>>,
     options: SolverOptions,
     mut watch: impl FnMut(&PoseSolver<'a>) -> Option<SolveReport>,
 ) -> Result<SolveReport> {
     let mut best: Option<SolveReport> = None;
     let mut iterations = 0;
     let starts = retry_starts(initial);
-    let mut first = Some(first);
     for (k, start) in starts.iter().enumerate() {
-        let solver = match first.take() {
-            Some(started) => started,
-            None => PoseSolver::new(model, measured, start, options).ok(),
-        };
-        let Some(mut solver) = solver else {
+        if k > 0 {
+            // An error leaves `None`: a start on a coil is skipped.
+            let _ = PoseSolver::start_in(slot, model, measured, start, options);
+        }
+        let Some(solver) = slot.as_mut() else {
             continue;
         };
         let mut r = loop {
@@ -873,9 +898,9 @@ mod tests {
         let start = Pose::new(truth.position + DVec3::new(0.004, 0.0, -0.003), 1.15, 0.66);
         let options = SolverOptions::default();
         let plain = solve_with_retries(&forward, &measured, &start, options).unwrap();
-        let first = PoseSolver::new(&forward, &measured, &start, options).ok();
+        let mut first = PoseSolver::new(&forward, &measured, &start, options).ok();
         let unwatched =
-            solve_with_retries_watched(&forward, &measured, &start, first, options, |_| None)
+            solve_with_retries_watched(&forward, &measured, &start, &mut first, options, |_| None)
                 .unwrap();
         assert_eq!(plain.pose.position, unwatched.pose.position);
         assert_eq!(plain.iterations, unwatched.iterations);
@@ -887,13 +912,39 @@ mod tests {
             converged: true,
             starts: 1,
         };
-        let first = PoseSolver::new(&forward, &measured, &start, options).ok();
+        let mut first = PoseSolver::new(&forward, &measured, &start, options).ok();
         let watched =
-            solve_with_retries_watched(&forward, &measured, &start, first, options, |_| {
+            solve_with_retries_watched(&forward, &measured, &start, &mut first, options, |_| {
                 Some(known)
             })
             .unwrap();
         assert_eq!(watched.pose.position, truth.position);
         assert_eq!((watched.iterations, watched.converged), (1, true));
     }
+
+    #[test]
+    fn a_solver_started_in_place_is_the_one_new_returns_and_a_start_on_a_coil_empties_the_slot() {
+        let layout = preset("b").unwrap();
+        let forward = ForwardModel::new(&layout).unwrap();
+        let truth = Pose::new(DVec3::new(0.03, -0.02, 0.2), 0.4, 1.2);
+        let measured = forward.voltages_vec(&truth).unwrap();
+        let start = Pose::new(truth.position + DVec3::new(0.003, 0.002, -0.004), 0.45, 1.15);
+        let options = SolverOptions::default();
+        let by_value = PoseSolver::new(&forward, &measured, &start, options)
+            .unwrap()
+            .run();
+        // The slot holds another solve first: starting in it replaces that one.
+        let mut slot = PoseSolver::new(&forward, &measured, &truth, options).ok();
+        PoseSolver::start_in(&mut slot, &forward, &measured, &start, options).unwrap();
+        let in_place = slot.take().unwrap().run();
+        assert_eq!(in_place.pose, by_value.pose);
+        assert_eq!(in_place.iterations, by_value.iterations);
+        assert!(in_place.iterations > 1 && in_place.converged, "{in_place:?}");
+        // On coil 1's centre the voltages are singular: an error, and no solver left behind.
+        let on_coil = Pose::new(layout.coils[0].position, 0.4, 1.2);
+        slot = PoseSolver::new(&forward, &measured, &start, options).ok();
+        assert!(PoseSolver::start_in(&mut slot, &forward, &measured, &on_coil, options).is_err());
+        assert!(slot.is_none());
+    }
+
 }
