@@ -702,7 +702,7 @@ pub fn solve_with_retries_watched<'a>(
         };
         let mut r = loop {
             let outcome = solver.step();
-            if let Some(known) = watch(&solver) {
+            if let Some(known) = watch(solver) {
                 break SolveReport {
                     iterations: solver.iterations(),
                     ..known
