@@ -338,9 +338,9 @@ fn kalman_figures_render_every_estimate() {
     let trace = synthetic_trace();
     let colours = [
         rgb(series_colour(0)),
-        rgb(series_colour(1)),
-        rgb(series_colour(2)),
-        rgb(series_colour(4)),
+        rgb(series_colour(kalman_figures::RAW_SERIES)),
+        rgb(series_colour(kalman_figures::FILTERED_SERIES)),
+        rgb(series_colour(kalman_figures::SMOOTHED_SERIES)),
     ];
     for (name, fig) in [
         (

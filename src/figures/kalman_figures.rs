@@ -28,8 +28,24 @@ pub struct KalmanTrace {
     pub smoothed: Vec<Pose>,
 }
 
+/// The colour of the raw solves in [`SERIES`](super::figure_style::SERIES): vermillion. The workbench's Kalman plots and 3D
+/// paths take the same hues (`gui::scene::PATH_COLORS`; the filter's in the palette's lighter
+/// blue, which reads on its dark background).
+pub const RAW_SERIES: usize = 3;
+/// The colour of the filter's estimates in [`SERIES`](super::figure_style::SERIES): blue.
+pub const FILTERED_SERIES: usize = 2;
+/// The filter's blue on a dark background (the workbench's): the palette's sky blue, since its
+/// blue is too dark there.
+pub const FILTERED_ON_DARK_SERIES: usize = 6;
+/// The colour of the smoother's estimates in [`SERIES`](super::figure_style::SERIES): bluish green.
+pub const SMOOTHED_SERIES: usize = 4;
+
 /// Names and colours of the estimates, in drawing order.
-const ESTIMATES: [(&str, usize); 3] = [("raw", 1), ("filtered", 2), ("smoothed", 4)];
+const ESTIMATES: [(&str, usize); 3] = [
+    ("raw", RAW_SERIES),
+    ("filtered", FILTERED_SERIES),
+    ("smoothed", SMOOTHED_SERIES),
+];
 
 impl KalmanTrace {
     fn estimates(&self) -> Vec<(&'static str, usize, &[Pose])> {
@@ -243,11 +259,11 @@ pub fn trajectory_3d(trace: &KalmanTrace, what: &str) -> Figure {
     // Raw markers first, the true line last so that it stays visible on top of the filter's.
     let mut s = Scatter3d::new(format!("Sensor positions in 3D — {what}"))
         .with("raw", mm(&trace.raw), SeriesStyle::Points)
-        .coloured(series_colour(1));
+        .coloured(series_colour(RAW_SERIES));
     if !trace.filtered.is_empty() {
         s = s
             .with("filtered", mm(&trace.filtered), SeriesStyle::Line)
-            .coloured(series_colour(2));
+            .coloured(series_colour(FILTERED_SERIES));
     }
     s = s
         .with("truth", mm(&trace.truth), SeriesStyle::Line)

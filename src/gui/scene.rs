@@ -10,8 +10,11 @@ use super::panel_context::PanelContext;
 use super::state::DisplaySettings;
 use super::view3d::{CoilInstance, ColorLegend, PointInstance, Polyline, Scene};
 use super::worker::JobId;
+use crate::figures::figure_style::SERIES;
+use crate::figures::kalman_figures;
 use egui::{Color32, Rgba};
 use glam::Vec3;
+use plotters::style::RGBColor;
 
 /// Colour of the coils.
 pub const COIL_COLOR: Color32 = Color32::from_rgb(196, 120, 62);
@@ -31,13 +34,22 @@ pub const ERROR_ARROW_MAX_M: f64 = 0.06;
 /// the one shown.
 pub const STALE_PATH_OPACITY: f32 = 0.35;
 
-/// Colours of the Kalman paths: true, raw, filtered.
+/// Colours of the Kalman paths and plots: true, raw, filtered, smoothed. The hues of the report's
+/// figures ([`kalman_figures`]'s Okabe–Ito series: vermillion, blue, bluish green), with the
+/// truth light grey instead of black and the filter's blue the palette's lighter one, so that
+/// both read on the dark background.
 pub const PATH_COLORS: [Color32; 4] = [
     Color32::from_rgb(240, 240, 240),
-    Color32::from_rgb(230, 90, 70),
-    Color32::from_rgb(80, 200, 255),
-    Color32::from_rgb(240, 110, 230),
+    series_color32(kalman_figures::RAW_SERIES),
+    series_color32(kalman_figures::FILTERED_ON_DARK_SERIES),
+    series_color32(kalman_figures::SMOOTHED_SERIES),
 ];
+
+/// Series `i` of the report's palette ([`SERIES`]) as an egui colour.
+const fn series_color32(i: usize) -> Color32 {
+    let RGBColor(r, g, b) = SERIES[i];
+    Color32::from_rgb(r, g, b)
+}
 
 /// The cached grid points.
 #[derive(Default)]
