@@ -264,6 +264,19 @@ fn a_pose_the_metal_made_more_accurate_is_coloured_below_zero_not_as_zero() {
 }
 
 #[test]
+fn the_layers_plot_of_the_signed_distortion_map_marks_zero_and_the_error_maps_do_not() {
+    // Per-layer means of "with metal − without" can be negative; the plot marked no zero to
+    // read them against. The error maps start at zero and need none.
+    let mut h = harness(WorkbenchApp::with_document(small_doc(vec![sphere()]), None));
+    wait_accuracy(&mut h);
+    h.get_by_label("Layers").click();
+    settle(&mut h);
+    assert_eq!(h.query_all_by_label("no change").count(), 0);
+    show_distortion_map(&mut h);
+    assert_eq!(h.query_all_by_label("no change").count(), 1);
+}
+
+#[test]
 fn a_sphere_dragged_in_the_3d_view_moves_and_the_map_follows() {
     use emtsim::gui::view3d::{DistorterShape, PresetView};
     let mut h = harness(WorkbenchApp::with_document(small_doc(vec![sphere()]), None));

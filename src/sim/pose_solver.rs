@@ -928,7 +928,11 @@ mod tests {
         let forward = ForwardModel::new(&layout).unwrap();
         let truth = Pose::new(DVec3::new(0.03, -0.02, 0.2), 0.4, 1.2);
         let measured = forward.voltages_vec(&truth).unwrap();
-        let start = Pose::new(truth.position + DVec3::new(0.003, 0.002, -0.004), 0.45, 1.15);
+        let start = Pose::new(
+            truth.position + DVec3::new(0.003, 0.002, -0.004),
+            0.45,
+            1.15,
+        );
         let options = SolverOptions::default();
         let by_value = PoseSolver::new(&forward, &measured, &start, options)
             .unwrap()
@@ -939,12 +943,14 @@ mod tests {
         let in_place = slot.take().unwrap().run();
         assert_eq!(in_place.pose, by_value.pose);
         assert_eq!(in_place.iterations, by_value.iterations);
-        assert!(in_place.iterations > 1 && in_place.converged, "{in_place:?}");
+        assert!(
+            in_place.iterations > 1 && in_place.converged,
+            "{in_place:?}"
+        );
         // On coil 1's centre the voltages are singular: an error, and no solver left behind.
         let on_coil = Pose::new(layout.coils[0].position, 0.4, 1.2);
         slot = PoseSolver::new(&forward, &measured, &start, options).ok();
         assert!(PoseSolver::start_in(&mut slot, &forward, &measured, &on_coil, options).is_err());
         assert!(slot.is_none());
     }
-
 }

@@ -7,7 +7,10 @@ use crate::gui::accuracy_view::{layer_stats, pose_values, values_caption};
 use crate::gui::commands::AppCommand;
 use crate::gui::panel_context::PanelContext;
 use crate::gui::scene::PATH_COLORS;
-use egui_plot::{Line, MarkerShape, PlotPoints, Points};
+use egui_plot::{HLine, Line, LineStyle, MarkerShape, PlotPoints, Points};
+
+/// The zero line of a signed map: the grey of the plot's frame, not a series' colour.
+const NO_CHANGE_COLOR: egui::Color32 = egui::Color32::from_gray(150);
 
 /// Draws the per-layer plot and its table.
 pub fn layers_ui(
@@ -27,6 +30,7 @@ pub fn layers_ui(
         return;
     }
     let caption = values_caption(s.measure, s.map_mode);
+    let signed = s.map_mode.is_signed();
     let id = "layers";
     plot_title_ui(ui, id, &format!("Error per layer: {caption}"), cmds);
     let mean: Vec<[f64; 2]> = layers.iter().map(|(z, st)| [*z, st.mean]).collect();
@@ -64,6 +68,16 @@ pub fn layers_ui(
                     .radius(4.0)
                     .shape(MarkerShape::Square),
             );
+            if signed {
+                // A signed map (with metal − without): above the line the metal made the layer
+                // worse, below it better.
+                p.hline(
+                    HLine::new("no change", 0.0)
+                        .color(NO_CHANGE_COLOR)
+                        .style(LineStyle::dashed_loose())
+                        .width(1.0),
+                );
+            }
         });
     record_rect(plots, id, resp.response.rect);
     ui.add_space(6.0);
