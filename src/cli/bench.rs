@@ -33,7 +33,7 @@ pub struct Args {
     /// For `--gui`: measure one drawing setting side by side in the same run, the frames
     /// alternating in blocks of 20 between the workbench as it is (A) and with the setting
     /// switched (B): no-feathering, no-ground-grid, no-map, no-view-text, opaque-view,
-    /// no-text, no-widget-fill, no-layout-panel, no-plots-panel, no-view, fine-plot-grid,
+    /// no-text, no-widget-fill, no-layout-panel, no-plots-panel, no-view, no-images, fine-plot-grid,
     /// no-plot-grid or blank (an empty window).
     #[arg(long, value_name = "VARIANT", requires = "gui")]
     pub gui_compare: Option<String>,

@@ -36,6 +36,9 @@ pub enum Variant {
     NoPlotsPanel,
     /// The 3D view and its overlays not painted.
     NoView,
+    /// Meshes with a texture of their own (the slice's map image) not painted: what sampling
+    /// an image costs beside the font atlas's shapes.
+    NoImages,
     /// The plots with egui_plot's default grid (lines down to 8 px apart) instead of the
     /// workbench's coarse one: what the coarse grid buys.
     FinePlotGrid,
@@ -48,7 +51,7 @@ pub enum Variant {
 
 impl Variant {
     /// Every variant, in the order `emtsim bench --gui-compare`'s help lists them.
-    pub const ALL: [Variant; 13] = [
+    pub const ALL: [Variant; 14] = [
         Variant::NoFeathering,
         Variant::NoGroundGrid,
         Variant::NoMap,
@@ -59,6 +62,7 @@ impl Variant {
         Variant::NoLayoutPanel,
         Variant::NoPlotsPanel,
         Variant::NoView,
+        Variant::NoImages,
         Variant::FinePlotGrid,
         Variant::NoPlotGrid,
         Variant::Blank,
@@ -77,6 +81,7 @@ impl Variant {
             Variant::NoLayoutPanel => "no-layout-panel",
             Variant::NoPlotsPanel => "no-plots-panel",
             Variant::NoView => "no-view",
+            Variant::NoImages => "no-images",
             Variant::FinePlotGrid => "fine-plot-grid",
             Variant::NoPlotGrid => "no-plot-grid",
             Variant::Blank => "blank",
@@ -127,7 +132,8 @@ impl Variant {
             | Variant::NoText
             | Variant::NoLayoutPanel
             | Variant::NoPlotsPanel
-            | Variant::NoView => {}
+            | Variant::NoView
+            | Variant::NoImages => {}
         }
     }
 }
@@ -151,6 +157,9 @@ impl Variant {
         let drop = |s: &Shape| -> bool {
             match self {
                 Variant::NoText => matches!(s, Shape::Text(_)),
+                Variant::NoImages => {
+                    matches!(s, Shape::Mesh(m) if m.texture_id != egui::TextureId::default())
+                }
                 Variant::NoLayoutPanel | Variant::NoPlotsPanel | Variant::NoView => {
                     drop_region(s.visual_bounding_rect())
                 }
@@ -159,7 +168,11 @@ impl Variant {
         };
         if !matches!(
             self,
-            Variant::NoText | Variant::NoLayoutPanel | Variant::NoPlotsPanel | Variant::NoView
+            Variant::NoText
+                | Variant::NoLayoutPanel
+                | Variant::NoPlotsPanel
+                | Variant::NoView
+                | Variant::NoImages
         ) {
             return;
         }
