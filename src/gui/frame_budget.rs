@@ -410,6 +410,46 @@ mod tests {
     }
 
     #[test]
+    fn no_images_drops_the_textured_mesh_and_keeps_the_font_atlas_shapes() {
+        let ctx = egui::Context::default();
+        let mut kept = (0, 0);
+        let mut out = ctx.run_ui(Default::default(), |ui| {
+            let rect = egui::Rect::from_min_size(egui::pos2(10.0, 10.0), egui::vec2(50.0, 50.0));
+            let mut image = egui::Mesh::with_texture(egui::TextureId::User(7));
+            image.add_rect_with_uv(rect, rect, egui::Color32::WHITE);
+            let mut cells = egui::Mesh::default();
+            cells.add_colored_rect(rect, egui::Color32::RED);
+            ui.painter().add(image);
+            ui.painter().add(cells);
+            let count = |ctx: &egui::Context| {
+                let layers: Vec<egui::LayerId> = ctx.memory(|m| m.layer_ids().collect());
+                let mut n = (0, 0);
+                ctx.graphics(|g| {
+                    for id in layers {
+                        let Some(list) = g.get(id) else { continue };
+                        for c in list.all_entries() {
+                            if let egui::Shape::Mesh(m) = &c.shape {
+                                if m.texture_id == egui::TextureId::default() {
+                                    n.0 += 1;
+                                } else {
+                                    n.1 += 1;
+                                }
+                            }
+                        }
+                    }
+                });
+                n
+            };
+            assert_eq!(count(ui.ctx()), (1, 1));
+            Variant::NoImages.strip(ui.ctx(), Some(egui::Rect::EVERYTHING));
+            kept = count(ui.ctx());
+        });
+        // The font atlas's first upload: not rendered here.
+        out.textures_delta.clear();
+        assert_eq!(kept, (1, 0));
+    }
+
+    #[test]
     fn the_ui_threads_cpu_time_grows_by_the_work_it_does() {
         let a = ThreadCpu::sample();
         // Busy for about 30 ms of CPU on this thread (a test thread, so "other").
