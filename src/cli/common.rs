@@ -185,6 +185,22 @@ pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> "),
     );
+    shown_after_a_second(bar, what)
+}
+
+/// A counter of rows done, for a stream whose length is not known before its end (`emtsim solve`
+/// reading its files block by block): shown as [`progress_bar`] is.
+pub fn progress_counter(what: &str) -> ProgressBar {
+    let bar = ProgressBar::with_draw_target(None, indicatif::ProgressDrawTarget::hidden());
+    bar.set_style(
+        ProgressStyle::with_template("{msg} {human_pos} rows ({per_sec})")
+            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+    );
+    shown_after_a_second(bar, what)
+}
+
+/// `bar` labelled `what`, drawn on stderr after a second if it is a terminal.
+fn shown_after_a_second(bar: ProgressBar, what: &str) -> ProgressBar {
     bar.set_message(what.to_string());
     let shown = bar.clone();
     std::thread::spawn(move || {

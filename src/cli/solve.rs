@@ -7,11 +7,18 @@
 //! the axis at each grid point comes from linear least squares, then Levenberg–Marquardt from the
 //! best candidates (see `sim::global_search`).
 
+use super::common::progress_counter;
 use super::common::{LayoutSource, progress_bar};
-use crate::sim::csv_io::{read_poses, read_voltage_rows, write_solves};
-use crate::sim::global_search::{GlobalSearch, solve_from_guess};
+use crate::sim::Pose;
+use crate::sim::csv_io::{
+    SOLVE_HEADER, pose_columns, push_solve_fields, read_poses, read_voltage_rows, solve_is_finite,
+    voltage_header, write_solves,
+};
+use crate::sim::csv_stream::stream_paired_rows;
+use crate::sim::global_search::{GlobalSearch, PreparedSearch, solve_from_guess};
 use crate::sim::pose_solver::SolverOptions;
 use crate::sim::size_limits::SEARCH_GRID_POINTS;
+use crate::sim::valid_range::VOLTAGE_V;
 use crate::sim::valid_range::{POSITION_MM, RESIDUAL_TOL_V, SEARCH_STEP_MM};
 use crate::sim::{ForwardModel, SimError, SolveReport};
 use anyhow::{Result, bail};
@@ -64,9 +71,6 @@ pub fn run(args: &Args) -> Result<()> {
     if !layout.sensor_coils.is_empty() {
         return super::sixdof::solve6_cli(&layout, args);
     }
-    // Row-major in one buffer (a vector per row cost 10⁶ allocations for 10⁶ rows).
-    let rows = read_voltage_rows(&args.voltages, model.n_coils())?;
-    let voltages = || rows.values.par_chunks_exact(model.n_coils());
     RESIDUAL_TOL_V.check_field("--residual-tol-v", args.residual_tol_v)?;
     let options = SolverOptions {
         residual_tol_v: args.residual_tol_v,
@@ -96,6 +100,18 @@ pub fn run(args: &Args) -> Result<()> {
         step_m: args.search_step_mm * 1e-3,
         ..GlobalSearch::default()
     };
+    // The lattices of the search depend only on the layout: prepared once for all rows, and with
+    // --init only when some row needs the fallback.
+    let prepared = std::sync::OnceLock::new();
+    let prepared = || prepared.get_or_init(|| search.prepare(&model));
+    if solve_streamed(args, &model, options, prepared)? {
+        return Ok(());
+    }
+    // The whole-file path: every check names its file, line and field; a row that cannot be
+    // solved is written with its reason. Row-major in one buffer (a vector per row cost 10⁶
+    // allocations for 10⁶ rows).
+    let rows = read_voltage_rows(&args.voltages, model.n_coils())?;
+    let voltages = || rows.values.par_chunks_exact(model.n_coils());
     let init = match &args.init {
         Some(path) => {
             let init = read_poses(path)?;
@@ -120,10 +136,6 @@ pub fn run(args: &Args) -> Result<()> {
         ),
         e => e.to_string(),
     };
-    // The lattices of the search depend only on the layout: prepared once for all rows, and with
-    // --init only when some row needs the fallback.
-    let prepared = std::sync::OnceLock::new();
-    let prepared = || prepared.get_or_init(|| search.prepare(&model));
     let reports: Vec<Result<SolveReport, String>> = match &init {
         // The bar counts in steps of 64 rows here: one increment a solve of a few µs (an atomic
         // add on the bar's shared state) was 3.6 % of the run.
@@ -165,4 +177,63 @@ pub fn run(args: &Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// `emtsim solve` streamed ([`stream_paired_rows`]): the voltages (and with `--init` the initial
+/// poses beside them) read block by block, each block solved on a worker thread and written in
+/// order, so that no file is held whole (10⁶ rows of 8 coils with `--init` held 234 MB). The
+/// bytes are those of the whole-file path. Returns `false`, having written nothing, where the
+/// files are not in emtsim's plain form, a value is out of range, the files' rows differ in
+/// number, or a row cannot be solved: the whole-file path then reports the error or writes the
+/// row with its reason.
+fn solve_streamed<'p, 'm: 'p>(
+    args: &Args,
+    model: &ForwardModel,
+    options: SolverOptions,
+    prepared: impl Fn() -> &'p PreparedSearch<'m> + Sync,
+) -> Result<bool> {
+    let n = model.n_coils();
+    let voltage_ranges = vec![&VOLTAGE_V; n];
+    let voltages = voltage_header(n);
+    let (pose_header, pose_ranges) = pose_columns();
+    let header: Vec<String> = SOLVE_HEADER.iter().map(|s| s.to_string()).collect();
+    let bar = progress_counter("solve");
+    let row = |out: &mut Vec<u8>, r: Result<SolveReport, SimError>| match r {
+        Ok(r) if solve_is_finite(&r) => {
+            push_solve_fields(out, &r);
+            out.push(b'\n');
+            true
+        }
+        _ => false,
+    };
+    let streamed = stream_paired_rows(
+        (&args.voltages, &voltages, &voltage_ranges),
+        args.init
+            .as_deref()
+            .map(|p| (p, pose_header.as_slice(), pose_ranges.as_slice())),
+        &args.out,
+        &header,
+        |_, values, guesses, out| {
+            let solved = if args.init.is_some() {
+                values
+                    .chunks_exact(n)
+                    .zip(guesses.chunks_exact(5))
+                    .all(|(u, p)| {
+                        let guess = Pose::from_mm_deg(p[0], p[1], p[2], p[3], p[4]);
+                        row(out, solve_from_guess(model, u, &guess, options, &prepared))
+                    })
+            } else {
+                values.chunks_exact(n).all(|u| {
+                    bar.inc(1);
+                    row(out, prepared().solve(u, options))
+                })
+            };
+            if args.init.is_some() {
+                bar.inc((values.len() / n) as u64);
+            }
+            solved
+        },
+    )?;
+    bar.finish_and_clear();
+    Ok(streamed)
 }

@@ -507,21 +507,31 @@ pub fn write_solves(
         return write_atomic(path, |_| Err(e));
     }
     write_rows_fast(path, &header, solves.len(), |j, buf| match &solves[j] {
-        Ok(s) => {
-            push_fields(buf, &s.pose.to_mm_deg());
-            buf.push(b',');
-            push_f64(buf, s.residual_v);
-            buf.push(b',');
-            push_usize(buf, s.iterations);
-            buf.push(b',');
-            push_bool(buf, s.converged);
-            buf.push(b',');
-        }
+        Ok(s) => push_solve_fields(buf, s),
         Err(reason) => {
             buf.extend_from_slice(b",,,,,,0,false,");
             push_text(buf, &reason.replace(['\n', '\r'], " "));
         }
     })
+}
+
+/// The fields of a solved row of a solves file ([`SOLVE_HEADER`], the reason empty), without its
+/// line end: [`write_solves`]'s and the streamed `emtsim solve`'s. The caller sees that every
+/// number is finite ([`solve_is_finite`]).
+pub fn push_solve_fields(buf: &mut Vec<u8>, s: &SolveReport) {
+    push_fields(buf, &s.pose.to_mm_deg());
+    buf.push(b',');
+    push_f64(buf, s.residual_v);
+    buf.push(b',');
+    push_usize(buf, s.iterations);
+    buf.push(b',');
+    push_bool(buf, s.converged);
+    buf.push(b',');
+}
+
+/// Whether every number of a solved row is finite (a file holds no NaN or inf).
+pub fn solve_is_finite(s: &SolveReport) -> bool {
+    s.pose.to_mm_deg().iter().all(|v| v.is_finite()) && s.residual_v.is_finite()
 }
 
 /// One accuracy-report row: true pose, estimate, errors (mm, degrees), converged.

@@ -1,6 +1,7 @@
 //! Row-by-row transforms of a numeric CSV into another, streamed: `emtsim forward` reads poses
-//! and writes voltages without holding either file, and reading, parsing, computing,
-//! formatting, writing and the disk's writeback all overlap.
+//! and writes voltages, `emtsim solve` reads voltages (and with `--init` the initial poses row
+//! for row beside them) and writes solves, without holding any of the files, and reading,
+//! parsing, computing, formatting, writing and the disk's writeback all overlap.
 //!
 //! The input is read in blocks of whole lines (`LineBlocks`, about
 //! [`PARSE_CHUNK_BYTES`] each); each block is parsed, checked, mapped and formatted on a worker
@@ -95,6 +96,84 @@ impl<R: Read> LineBlocks<R> {
     }
 }
 
+impl<R: Read> LineBlocks<R> {
+    /// The next `rows` lines of the body (each with its `\n`; the file's last line may lack it),
+    /// for a second file whose rows pair with another's; `None` on a read error or where the
+    /// body ends before.
+    fn take_lines(&mut self, rows: usize) -> Option<Vec<u8>> {
+        let mut buf = std::mem::take(&mut self.carry);
+        let (mut found, mut scanned) = (0, 0);
+        loop {
+            for (i, &c) in buf[scanned..].iter().enumerate() {
+                if c == b'\n' {
+                    found += 1;
+                    if found == rows {
+                        self.carry = buf.split_off(scanned + i + 1);
+                        return Some(buf);
+                    }
+                }
+            }
+            scanned = buf.len();
+            if self.done {
+                // The file's last line, without its line end.
+                let unterminated = buf.last().is_some_and(|&c| c != b'\n');
+                return (found + 1 == rows && unterminated).then_some(buf);
+            }
+            let want = self.block_bytes as u64;
+            let got = (&mut self.reader).take(want).read_to_end(&mut buf).ok()?;
+            self.done = (got as u64) < want;
+        }
+    }
+
+    /// Whether the body has no bytes left after the lines taken.
+    fn at_end(&mut self) -> bool {
+        if !self.carry.is_empty() {
+            return false;
+        }
+        let mut byte = [0u8; 1];
+        self.done || matches!(self.reader.read(&mut byte), Ok(0))
+    }
+}
+
+/// The blocks of one file, each with the same rows of a second file ([`stream_paired_rows`]):
+/// `(first_row, block, companion's lines)`; `None` where the stream gives up (either file
+/// unreadable, too many rows, the second file shorter or longer than the first).
+struct PairedBlocks<R> {
+    main: LineBlocks<R>,
+    companion: Option<LineBlocks<R>>,
+    ended: bool,
+}
+
+impl<R: Read> Iterator for PairedBlocks<R> {
+    type Item = Option<(usize, Vec<u8>, Vec<u8>)>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.ended {
+            return None;
+        }
+        let Some(block) = self.main.next() else {
+            self.ended = true;
+            let rows_left = self.companion.as_mut().is_some_and(|c| !c.at_end());
+            return rows_left.then_some(None);
+        };
+        let Some((first, bytes)) = block else {
+            self.ended = true;
+            return Some(None);
+        };
+        let lines = match &mut self.companion {
+            None => Vec::new(),
+            Some(c) => match c.take_lines(rows_in(&bytes)) {
+                Some(lines) => lines,
+                None => {
+                    self.ended = true;
+                    return Some(None);
+                }
+            },
+        };
+        Some(Some((first, bytes, lines)))
+    }
+}
+
 impl<R: Read> Iterator for LineBlocks<R> {
     type Item = Block;
 
@@ -146,35 +225,86 @@ pub fn stream_numeric_rows<F>(
 where
     F: Fn(usize, &[f64], &mut Vec<u8>) -> bool + Sync,
 {
+    stream_paired_rows(
+        (input, expected, ranges),
+        None,
+        output,
+        out_header,
+        |first, values, _, out| map_rows(first, values, out),
+    )
+}
+
+/// A numeric CSV to stream: its path, its header, the range of each column.
+pub type StreamedInput<'a> = (&'a Path, &'a [String], &'a [&'a ValidRange]);
+
+/// [`stream_numeric_rows`] over `input` and, row for row beside it, `companion` (`emtsim solve
+/// --init`: the voltages and the initial poses): `map_rows(first_row, values, companion_values,
+/// out)` with the same rows of both (`companion_values` empty without a companion). A companion
+/// with fewer or more rows than `input` makes the stream give up, and the whole-file path
+/// reports the mismatch.
+pub fn stream_paired_rows<F>(
+    input: StreamedInput<'_>,
+    companion: Option<StreamedInput<'_>>,
+    output: &Path,
+    out_header: &[String],
+    map_rows: F,
+) -> Result<bool>
+where
+    F: Fn(usize, &[f64], &[f64], &mut Vec<u8>) -> bool + Sync,
+{
+    let (path, expected, ranges) = input;
     let width = expected.len();
     if width == 0 || !matches!(write_target(output), Ok(WriteTarget::Replace(_))) {
         return Ok(false);
     }
-    let Ok(file) = std::fs::File::open(input) else {
+    let open = |path: &Path, expected: &[String]| {
+        let file = std::fs::File::open(path).ok()?;
+        let (header, blocks) = LineBlocks::open(file, PARSE_CHUNK_BYTES)?;
+        is_plain_header(&header, expected).then_some(blocks)
+    };
+    let Some(main) = open(path, expected) else {
         return Ok(false);
     };
-    let Some((header, blocks)) = LineBlocks::open(file, PARSE_CHUNK_BYTES) else {
-        return Ok(false);
+    let companion_blocks = match companion {
+        None => None,
+        Some((path, expected, _)) if !expected.is_empty() => match open(path, expected) {
+            Some(blocks) => Some(blocks),
+            None => return Ok(false),
+        },
+        Some(_) => return Ok(false),
     };
-    if !is_plain_header(&header, expected) {
-        return Ok(false);
+    let mut blocks = PairedBlocks {
+        main,
+        companion: companion_blocks,
+        ended: false,
     }
-    let mut blocks = blocks.peekable();
+    .peekable();
     if blocks.peek().is_none() {
         // A header and no rows: the whole-file path's error.
         return Ok(false);
     }
-    let work = |_: usize, block: Block| -> Option<Vec<u8>> {
-        let (first_row, bytes) = block?;
-        let values = parse_chunk(&bytes, width)?;
-        let in_range = values
+    let parse = |bytes: &[u8], width: usize, ranges: &[&ValidRange]| -> Option<Vec<f64>> {
+        let values = parse_chunk(bytes, width)?;
+        values
             .chunks_exact(width)
-            .all(|row| row.iter().zip(ranges).all(|(&v, r)| r.check(v).is_ok()));
-        if !in_range {
-            return None;
-        }
+            .all(|row| row.iter().zip(ranges).all(|(&v, r)| r.check(v).is_ok()))
+            .then_some(values)
+    };
+    let work = |_: usize, block: Option<(usize, Vec<u8>, Vec<u8>)>| -> Option<Vec<u8>> {
+        let (first_row, bytes, lines) = block?;
+        let values = parse(&bytes, width, ranges)?;
+        let paired = match companion {
+            None => Vec::new(),
+            Some((_, expected, ranges)) => {
+                let paired = parse(&lines, expected.len(), ranges)?;
+                if paired.len() / expected.len() != values.len() / width {
+                    return None;
+                }
+                paired
+            }
+        };
         let mut out = Vec::with_capacity(bytes.len() * 2);
-        map_rows(first_row, &values, &mut out).then_some(out)
+        map_rows(first_row, &values, &paired, &mut out).then_some(out)
     };
     let written = write_atomic(output, |w| {
         w.write_all(out_header.join(",").as_bytes())?;
@@ -237,5 +367,70 @@ mod tests {
         // A header and nothing after it: no blocks.
         let (_, mut blocks) = LineBlocks::open(&b"a,b\n"[..], 8).unwrap();
         assert!(blocks.next().is_none());
+    }
+
+    /// A second file's blocks hold its rows beside the first's, whatever the two files' line
+    /// lengths and block sizes; a second file with a row fewer or a row more gives up.
+    #[test]
+    fn paired_blocks_hold_the_same_rows_of_both_files_and_give_up_on_a_count_mismatch() {
+        let main: String = (0..300)
+            .map(|i| format!("{i},{}\n", "7".repeat(i % 29)))
+            .collect();
+        let main = format!("a,b\n{main}");
+        let beside = |rows: usize, last_end: bool| {
+            let mut s: String = (0..rows)
+                .map(|i| format!("{}\n", i * 1000 + i % 7))
+                .collect();
+            if !last_end {
+                s.pop();
+            }
+            format!("k\n{s}")
+        };
+        for block_bytes in [1, 3, 16, 97, 4096] {
+            for last_end in [true, false] {
+                let companion = beside(300, last_end);
+                let blocks = PairedBlocks {
+                    main: LineBlocks::open(main.as_bytes(), block_bytes).unwrap().1,
+                    companion: Some(
+                        LineBlocks::open(companion.as_bytes(), block_bytes)
+                            .unwrap()
+                            .1,
+                    ),
+                    ended: false,
+                };
+                let mut rows = 0;
+                for block in blocks {
+                    let (first, bytes, lines) = block.expect("the files pair up");
+                    assert_eq!(first, rows);
+                    let a: Vec<&str> = std::str::from_utf8(&bytes).unwrap().lines().collect();
+                    let b: Vec<&str> = std::str::from_utf8(&lines).unwrap().lines().collect();
+                    assert_eq!(a.len(), b.len(), "block size {block_bytes}");
+                    for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+                        let i: usize = x.split(',').next().unwrap().parse().unwrap();
+                        assert_eq!(i, first + k);
+                        assert_eq!(y.parse::<usize>().unwrap(), i * 1000 + i % 7);
+                    }
+                    rows += a.len();
+                }
+                assert_eq!(rows, 300);
+            }
+            for rows in [299, 301] {
+                let companion = beside(rows, true);
+                let blocks = PairedBlocks {
+                    main: LineBlocks::open(main.as_bytes(), block_bytes).unwrap().1,
+                    companion: Some(
+                        LineBlocks::open(companion.as_bytes(), block_bytes)
+                            .unwrap()
+                            .1,
+                    ),
+                    ended: false,
+                };
+                let all: Vec<_> = blocks.collect();
+                assert!(
+                    all.last().unwrap().is_none(),
+                    "{rows} rows beside 300, block size {block_bytes}"
+                );
+            }
+        }
     }
 }

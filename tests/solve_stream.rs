@@ -1,0 +1,168 @@
+//! `emtsim solve` streams its voltages, and with `--init` its initial poses row for row beside
+//! them, block by block (src/sim/csv_stream.rs `stream_paired_rows`): the bytes it writes are
+//! those of the whole-file path at any thread count, and files it cannot stream (rows that do
+//! not pair up) get the whole-file path's errors with nothing written.
+
+mod common;
+
+use assert_cmd::Command;
+use emtsim::sim::Pose;
+use emtsim::sim::csv_io::write_poses;
+use glam::DVec3;
+use rand::{Rng, SeedableRng};
+use std::path::Path;
+
+fn emtsim(threads: usize) -> Command {
+    let mut c = Command::cargo_bin("emtsim").unwrap();
+    c.env("RAYON_NUM_THREADS", threads.to_string());
+    c
+}
+
+/// `n` random poses of preset b's test volume with guesses 5 mm and 3° off: `(truth, guesses)`.
+fn poses_and_guesses(n: usize, seed: u64) -> (Vec<Pose>, Vec<Pose>) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let truth = Pose::from_mm_deg(
+                rng.random_range(-150.0..150.0),
+                rng.random_range(-150.0..150.0),
+                rng.random_range(60.0..400.0),
+                rng.random_range(-180.0..180.0),
+                rng.random_range(0.0..180.0),
+            );
+            let guess = Pose::new(
+                truth.position + DVec3::new(0.005, -0.003, 0.002),
+                truth.phi + 3f64.to_radians(),
+                truth.theta - 2f64.to_radians(),
+            );
+            (truth, guess)
+        })
+        .unzip()
+}
+
+/// A copy of a CSV that the fast path refuses (a space after a comma in its last row, which the
+/// `csv` crate's path trims): read whole, with the same values.
+fn not_plain_copy(from: &Path, to: &Path) {
+    let text = std::fs::read_to_string(from).unwrap();
+    let at = text.trim_end().rfind(',').unwrap();
+    std::fs::write(to, format!("{}, {}", &text[..at], &text[at + 1..])).unwrap();
+}
+
+fn solve(threads: usize, voltages: &Path, init: Option<&Path>, out: &Path) -> std::process::Output {
+    let mut c = emtsim(threads);
+    c.args(["solve", "--preset", "b", "--voltages"])
+        .arg(voltages)
+        .arg("--out")
+        .arg(out);
+    if let Some(init) = init {
+        c.arg("--init").arg(init);
+    }
+    c.output().unwrap()
+}
+
+/// Voltages at −100 dBW of `truth` (preset b) into `path`.
+fn voltages_of(truth: &[Pose], dir: &Path, path: &Path) {
+    let poses = dir.join("truth.csv");
+    write_poses(&poses, truth).unwrap();
+    let r = emtsim(2)
+        .args([
+            "forward",
+            "--preset",
+            "b",
+            "--noise-dbw",
+            "-100",
+            "--seed",
+            "3",
+            "--poses",
+        ])
+        .arg(&poses)
+        .arg("--out")
+        .arg(path)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+}
+
+#[test]
+fn streamed_solve_from_guesses_writes_the_bytes_of_the_whole_file_path_at_any_thread_count() {
+    let dir = common::tempdir();
+    let (truth, guesses) = poses_and_guesses(9000, 11);
+    let voltages = dir.path().join("voltages.csv");
+    voltages_of(&truth, dir.path(), &voltages);
+    // More than four of the stream's blocks of voltages.
+    assert!(std::fs::metadata(&voltages).unwrap().len() > 4 * 256 * 1024);
+    let init = dir.path().join("init.csv");
+    write_poses(&init, &guesses).unwrap();
+    let whole_init = dir.path().join("init_not_plain.csv");
+    not_plain_copy(&init, &whole_init);
+    let reference = dir.path().join("whole.csv");
+    let r = solve(2, &voltages, Some(&whole_init), &reference);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let expected = std::fs::read(&reference).unwrap();
+    for threads in [1, 2, 7] {
+        let out = dir.path().join(format!("streamed_{threads}.csv"));
+        let r = solve(threads, &voltages, Some(&init), &out);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        assert!(
+            std::fs::read(&out).unwrap() == expected,
+            "{threads} threads: other bytes than the whole-file path"
+        );
+    }
+    // And the answers are the poses: every row converged, the median error that of the noise
+    // (preset b's paper grid at −100 dBW: 0.59 mm, README's Table 3).
+    let text = String::from_utf8(expected).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert_eq!(rows.len(), truth.len());
+    let mut errors_mm: Vec<f64> = rows
+        .iter()
+        .zip(&truth)
+        .map(|(row, t)| {
+            let f: Vec<&str> = row.split(',').collect();
+            assert_eq!(f[7], "true", "{row}");
+            let p: Vec<f64> = f[..3].iter().map(|v| v.parse().unwrap()).collect();
+            (DVec3::new(p[0], p[1], p[2]) * 1e-3).distance(t.position) * 1e3
+        })
+        .collect();
+    errors_mm.sort_by(f64::total_cmp);
+    let median = errors_mm[errors_mm.len() / 2];
+    assert!(median > 0.05 && median < 1.5, "median error {median} mm");
+}
+
+#[test]
+fn streamed_solve_without_a_guess_writes_the_bytes_of_the_whole_file_path() {
+    let dir = common::tempdir();
+    let (truth, _) = poses_and_guesses(24, 12);
+    let voltages = dir.path().join("voltages.csv");
+    voltages_of(&truth, dir.path(), &voltages);
+    let whole = dir.path().join("voltages_not_plain.csv");
+    not_plain_copy(&voltages, &whole);
+    let reference = dir.path().join("whole.csv");
+    assert!(solve(2, &whole, None, &reference).status.success());
+    let out = dir.path().join("streamed.csv");
+    assert!(solve(2, &voltages, None, &out).status.success());
+    assert!(std::fs::read(&out).unwrap() == std::fs::read(&reference).unwrap());
+}
+
+#[test]
+fn initial_poses_a_row_short_or_long_are_the_whole_file_paths_error_and_nothing_is_written() {
+    let dir = common::tempdir();
+    let (truth, guesses) = poses_and_guesses(40, 13);
+    let voltages = dir.path().join("voltages.csv");
+    voltages_of(&truth, dir.path(), &voltages);
+    for (name, rows) in [
+        ("short", &guesses[..39]),
+        ("long", &[&guesses[..], &guesses[..1]].concat()[..]),
+    ] {
+        let init = dir.path().join(format!("init_{name}.csv"));
+        write_poses(&init, rows).unwrap();
+        let out = dir.path().join(format!("out_{name}.csv"));
+        let r = solve(2, &voltages, Some(&init), &out);
+        assert_eq!(r.status.code(), Some(2), "{name}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            err.contains(&format!("{} poses, but", rows.len())) && err.contains("has 40 rows"),
+            "{name}: {err}"
+        );
+        assert!(!out.exists(), "{name}: an output was written");
+    }
+}
