@@ -166,3 +166,44 @@ fn initial_poses_a_row_short_or_long_are_the_whole_file_paths_error_and_nothing_
         assert!(!out.exists(), "{name}: an output was written");
     }
 }
+
+#[test]
+fn rows_that_cannot_be_solved_are_written_with_their_reason_and_warned_of_as_the_whole_file_path_does()
+ {
+    let dir = common::tempdir();
+    let (truth, guesses) = poses_and_guesses(9000, 14);
+    let voltages = dir.path().join("clean.csv");
+    voltages_of(&truth, dir.path(), &voltages);
+    // Rows 5000 and 7000 (in later blocks than the first) all zero: no pose gives them.
+    let text = std::fs::read_to_string(&voltages).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    for row in [7000, 5000] {
+        lines[row + 1] = vec!["0"; 8].join(",");
+    }
+    let voltages = dir.path().join("voltages.csv");
+    std::fs::write(&voltages, lines.join("\n") + "\n").unwrap();
+    let whole = dir.path().join("voltages_not_plain.csv");
+    not_plain_copy(&voltages, &whole);
+    let init = dir.path().join("init.csv");
+    write_poses(&init, &guesses).unwrap();
+    let reference = dir.path().join("whole.csv");
+    let r = solve(2, &whole, Some(&init), &reference);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let expected_warning =
+        String::from_utf8_lossy(&r.stderr).replace("voltages_not_plain", "voltages");
+    assert!(
+        expected_warning.contains("2 of 9000 rows could not be solved")
+            && expected_warning.contains("voltages.csv:5002:"),
+        "{expected_warning}"
+    );
+    for threads in [1, 7] {
+        let out = dir.path().join(format!("streamed_{threads}.csv"));
+        let r = solve(threads, &voltages, Some(&init), &out);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        assert_eq!(String::from_utf8_lossy(&r.stderr), expected_warning);
+        assert!(
+            std::fs::read(&out).unwrap() == std::fs::read(&reference).unwrap(),
+            "{threads} threads: other bytes than the whole-file path"
+        );
+    }
+}

@@ -7,24 +7,24 @@
 //! the axis at each grid point comes from linear least squares, then Levenberg–Marquardt from the
 //! best candidates (see `sim::global_search`).
 
-use super::common::progress_counter;
-use super::common::{LayoutSource, progress_bar};
+use super::common::{LayoutSource, progress_bar, progress_counter};
 use crate::sim::Pose;
 use crate::sim::csv_io::{
-    SOLVE_HEADER, pose_columns, push_solve_fields, read_poses, read_voltage_rows, solve_is_finite,
-    voltage_header, write_solves,
+    SOLVE_HEADER, pose_columns, push_solve_fields, push_unsolved_fields, read_poses,
+    read_voltage_rows, solve_is_finite, voltage_header, write_solves,
 };
 use crate::sim::csv_stream::stream_paired_rows;
 use crate::sim::global_search::{GlobalSearch, PreparedSearch, solve_from_guess};
 use crate::sim::pose_solver::SolverOptions;
 use crate::sim::size_limits::SEARCH_GRID_POINTS;
-use crate::sim::valid_range::VOLTAGE_V;
-use crate::sim::valid_range::{POSITION_MM, RESIDUAL_TOL_V, SEARCH_STEP_MM};
+use crate::sim::valid_range::{POSITION_MM, RESIDUAL_TOL_V, SEARCH_STEP_MM, VOLTAGE_V};
 use crate::sim::{ForwardModel, SimError, SolveReport};
 use anyhow::{Result, bail};
 use glam::DVec3;
 use rayon::prelude::*;
 use std::path::PathBuf;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Options of `emtsim solve`.
 #[derive(clap::Args, Debug)]
@@ -129,13 +129,6 @@ pub fn run(args: &Args) -> Result<()> {
         None => None,
     };
     let bar = progress_bar(rows.len() as u64, "solve");
-    // A row that cannot be solved gives its reason; the others go on.
-    let why = |e: SimError| match e {
-        SimError::PoseOnCoil { coil, .. } => format!(
-            "the estimate reached the centre of coil {coil}, where the dipole field is singular"
-        ),
-        e => e.to_string(),
-    };
     let reports: Vec<Result<SolveReport, String>> = match &init {
         // The bar counts in steps of 64 rows here: one increment a solve of a few µs (an atomic
         // add on the bar's shared state) was 3.6 % of the run.
@@ -146,7 +139,7 @@ pub fn run(args: &Args) -> Result<()> {
                 if j % 64 == 63 {
                     bar.inc(64);
                 }
-                solve_from_guess(&model, u, p, options, prepared).map_err(why)
+                solve_from_guess(&model, u, p, options, prepared).map_err(unsolved_reason)
             })
             .collect(),
         None => {
@@ -154,7 +147,7 @@ pub fn run(args: &Args) -> Result<()> {
             voltages()
                 .map(|u| {
                     bar.inc(1);
-                    prepared.solve(u, options).map_err(why)
+                    prepared.solve(u, options).map_err(unsolved_reason)
                 })
                 .collect()
         }
@@ -166,26 +159,41 @@ pub fn run(args: &Args) -> Result<()> {
         .enumerate()
         .filter_map(|(i, r)| r.as_ref().err().map(|e| (i, e)))
         .collect();
-    if let Some((i, reason)) = failed.first() {
-        eprintln!(
-            "emtsim: warning: {} of {} rows could not be solved and are written as not converged \
-             with their reason (the first: {}:{}: {reason})",
-            failed.len(),
-            reports.len(),
-            args.voltages.display(),
-            i + 2
-        );
+    if let Some(&(row, reason)) = failed.first() {
+        warn_unsolved(failed.len(), reports.len(), args, row, reason);
     }
     Ok(())
+}
+
+/// Why a row could not be solved, for its row of the solves file: a row that cannot be solved
+/// gives its reason, and the others go on.
+fn unsolved_reason(e: SimError) -> String {
+    match e {
+        SimError::PoseOnCoil { coil, .. } => format!(
+            "the estimate reached the centre of coil {coil}, where the dipole field is singular"
+        ),
+        e => e.to_string(),
+    }
+}
+
+/// The warning that `count` of `total` rows could not be solved, naming the first (0-based
+/// `row`) by its line of the voltages file.
+fn warn_unsolved(count: usize, total: usize, args: &Args, row: usize, reason: &str) {
+    eprintln!(
+        "emtsim: warning: {count} of {total} rows could not be solved and are written as not \
+         converged with their reason (the first: {}:{}: {reason})",
+        args.voltages.display(),
+        row + 2
+    );
 }
 
 /// `emtsim solve` streamed ([`stream_paired_rows`]): the voltages (and with `--init` the initial
 /// poses beside them) read block by block, each block solved on a worker thread and written in
 /// order, so that no file is held whole (10⁶ rows of 8 coils with `--init` held 234 MB). The
-/// bytes are those of the whole-file path. Returns `false`, having written nothing, where the
-/// files are not in emtsim's plain form, a value is out of range, the files' rows differ in
-/// number, or a row cannot be solved: the whole-file path then reports the error or writes the
-/// row with its reason.
+/// bytes and the warning are those of the whole-file path, rows that cannot be solved written
+/// with their reason. Returns `false`, having written nothing, where the files are not in
+/// emtsim's plain form, a value is out of range or the files' rows differ in number: the
+/// whole-file path then reports the error.
 fn solve_streamed<'p, 'm: 'p>(
     args: &Args,
     model: &ForwardModel,
@@ -198,13 +206,29 @@ fn solve_streamed<'p, 'm: 'p>(
     let (pose_header, pose_ranges) = pose_columns();
     let header: Vec<String> = SOLVE_HEADER.iter().map(|s| s.to_string()).collect();
     let bar = progress_counter("solve");
-    let row = |out: &mut Vec<u8>, r: Result<SolveReport, SimError>| match r {
+    // Rows that could not be solved: how many, and the first (its row and reason).
+    let unsolved: Mutex<(usize, Option<(usize, String)>)> = Mutex::new((0, None));
+    let total = AtomicUsize::new(0);
+    let row = |out: &mut Vec<u8>, index: usize, r: Result<SolveReport, SimError>| match r {
         Ok(r) if solve_is_finite(&r) => {
             push_solve_fields(out, &r);
             out.push(b'\n');
             true
         }
-        _ => false,
+        // A non-finite answer: the whole-file path's error.
+        Ok(_) => false,
+        Err(e) => {
+            let reason = unsolved_reason(e);
+            push_unsolved_fields(out, &reason);
+            out.push(b'\n');
+            if let Ok(mut u) = unsolved.lock() {
+                u.0 += 1;
+                if u.1.as_ref().is_none_or(|(first, _)| index < *first) {
+                    u.1 = Some((index, reason));
+                }
+            }
+            true
+        }
     };
     let streamed = stream_paired_rows(
         (&args.voltages, &voltages, &voltage_ranges),
@@ -213,27 +237,38 @@ fn solve_streamed<'p, 'm: 'p>(
             .map(|p| (p, pose_header.as_slice(), pose_ranges.as_slice())),
         &args.out,
         &header,
-        |_, values, guesses, out| {
+        |first, values, guesses, out| {
+            let rows = values.len() / n;
+            total.fetch_add(rows, Ordering::Relaxed);
             let solved = if args.init.is_some() {
-                values
-                    .chunks_exact(n)
-                    .zip(guesses.chunks_exact(5))
-                    .all(|(u, p)| {
-                        let guess = Pose::from_mm_deg(p[0], p[1], p[2], p[3], p[4]);
-                        row(out, solve_from_guess(model, u, &guess, options, &prepared))
-                    })
+                (0..rows).all(|k| {
+                    let (u, p) = (&values[k * n..(k + 1) * n], &guesses[k * 5..(k + 1) * 5]);
+                    let guess = Pose::from_mm_deg(p[0], p[1], p[2], p[3], p[4]);
+                    let r = solve_from_guess(model, u, &guess, options, &prepared);
+                    row(out, first + k, r)
+                })
             } else {
-                values.chunks_exact(n).all(|u| {
+                (0..rows).all(|k| {
                     bar.inc(1);
-                    row(out, prepared().solve(u, options))
+                    row(
+                        out,
+                        first + k,
+                        prepared().solve(&values[k * n..(k + 1) * n], options),
+                    )
                 })
             };
             if args.init.is_some() {
-                bar.inc((values.len() / n) as u64);
+                bar.inc(rows as u64);
             }
             solved
         },
     )?;
     bar.finish_and_clear();
+    if streamed {
+        let (count, first) = unsolved.into_inner().unwrap_or_default();
+        if let Some((row, reason)) = first {
+            warn_unsolved(count, total.into_inner(), args, row, &reason);
+        }
+    }
     Ok(streamed)
 }

@@ -508,11 +508,15 @@ pub fn write_solves(
     }
     write_rows_fast(path, &header, solves.len(), |j, buf| match &solves[j] {
         Ok(s) => push_solve_fields(buf, s),
-        Err(reason) => {
-            buf.extend_from_slice(b",,,,,,0,false,");
-            push_text(buf, &reason.replace(['\n', '\r'], " "));
-        }
+        Err(reason) => push_unsolved_fields(buf, reason),
     })
+}
+
+/// The fields of a row of a solves file that could not be solved: no pose, 0 iterations, not
+/// converged, and `reason` (on one line), without its line end.
+pub fn push_unsolved_fields(buf: &mut Vec<u8>, reason: &str) {
+    buf.extend_from_slice(b",,,,,,0,false,");
+    push_text(buf, &reason.replace(['\n', '\r'], " "));
 }
 
 /// The fields of a solved row of a solves file ([`SOLVE_HEADER`], the reason empty), without its
