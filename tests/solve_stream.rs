@@ -178,7 +178,7 @@ fn rows_that_cannot_be_solved_are_written_with_their_reason_and_warned_of_as_the
     let text = std::fs::read_to_string(&voltages).unwrap();
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
     for row in [7000, 5000] {
-        lines[row + 1] = vec!["0"; 8].join(",");
+        lines[row + 1] = ["0"; 8].join(",");
     }
     let voltages = dir.path().join("voltages.csv");
     std::fs::write(&voltages, lines.join("\n") + "\n").unwrap();
