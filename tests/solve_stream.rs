@@ -10,7 +10,7 @@ use emtsim::sim::Pose;
 use emtsim::sim::csv_io::write_poses;
 use glam::DVec3;
 use rand::{Rng, SeedableRng};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 fn emtsim(threads: usize) -> Command {
     let mut c = Command::cargo_bin("emtsim").unwrap();
@@ -60,6 +60,15 @@ fn solve(threads: usize, voltages: &Path, init: Option<&Path>, out: &Path) -> st
     c.output().unwrap()
 }
 
+/// `n` random poses and their guesses ([`poses_and_guesses`]) and the voltages of the poses
+/// ([`voltages_of`]) in `dir/name`: `(truth, guesses, voltages file)`.
+fn measured(dir: &Path, name: &str, n: usize, seed: u64) -> (Vec<Pose>, Vec<Pose>, PathBuf) {
+    let (truth, guesses) = poses_and_guesses(n, seed);
+    let voltages = dir.join(name);
+    voltages_of(&truth, dir, &voltages);
+    (truth, guesses, voltages)
+}
+
 /// Voltages at −100 dBW of `truth` (preset b) into `path`.
 fn voltages_of(truth: &[Pose], dir: &Path, path: &Path) {
     let poses = dir.join("truth.csv");
@@ -86,9 +95,7 @@ fn voltages_of(truth: &[Pose], dir: &Path, path: &Path) {
 #[test]
 fn streamed_solve_from_guesses_writes_the_bytes_of_the_whole_file_path_at_any_thread_count() {
     let dir = common::tempdir();
-    let (truth, guesses) = poses_and_guesses(9000, 11);
-    let voltages = dir.path().join("voltages.csv");
-    voltages_of(&truth, dir.path(), &voltages);
+    let (truth, guesses, voltages) = measured(dir.path(), "voltages.csv", 9000, 11);
     // More than four of the stream's blocks of voltages.
     assert!(std::fs::metadata(&voltages).unwrap().len() > 4 * 256 * 1024);
     let init = dir.path().join("init.csv");
@@ -131,9 +138,7 @@ fn streamed_solve_from_guesses_writes_the_bytes_of_the_whole_file_path_at_any_th
 #[test]
 fn streamed_solve_without_a_guess_writes_the_bytes_of_the_whole_file_path() {
     let dir = common::tempdir();
-    let (truth, _) = poses_and_guesses(24, 12);
-    let voltages = dir.path().join("voltages.csv");
-    voltages_of(&truth, dir.path(), &voltages);
+    let (_, _, voltages) = measured(dir.path(), "voltages.csv", 24, 12);
     let whole = dir.path().join("voltages_not_plain.csv");
     not_plain_copy(&voltages, &whole);
     let reference = dir.path().join("whole.csv");
@@ -146,9 +151,7 @@ fn streamed_solve_without_a_guess_writes_the_bytes_of_the_whole_file_path() {
 #[test]
 fn initial_poses_a_row_short_or_long_are_the_whole_file_paths_error_and_nothing_is_written() {
     let dir = common::tempdir();
-    let (truth, guesses) = poses_and_guesses(40, 13);
-    let voltages = dir.path().join("voltages.csv");
-    voltages_of(&truth, dir.path(), &voltages);
+    let (_, guesses, voltages) = measured(dir.path(), "voltages.csv", 40, 13);
     for (name, rows) in [
         ("short", &guesses[..39]),
         ("long", &[&guesses[..], &guesses[..1]].concat()[..]),
@@ -171,9 +174,7 @@ fn initial_poses_a_row_short_or_long_are_the_whole_file_paths_error_and_nothing_
 fn rows_that_cannot_be_solved_are_written_with_their_reason_and_warned_of_as_the_whole_file_path_does()
  {
     let dir = common::tempdir();
-    let (truth, guesses) = poses_and_guesses(9000, 14);
-    let voltages = dir.path().join("clean.csv");
-    voltages_of(&truth, dir.path(), &voltages);
+    let (_, guesses, voltages) = measured(dir.path(), "clean.csv", 9000, 14);
     // Rows 5000 and 7000 (in later blocks than the first) all zero: no pose gives them.
     let text = std::fs::read_to_string(&voltages).unwrap();
     let mut lines: Vec<String> = text.lines().map(String::from).collect();

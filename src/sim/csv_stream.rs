@@ -144,6 +144,16 @@ struct PairedBlocks<R> {
     ended: bool,
 }
 
+impl<R: Read> PairedBlocks<R> {
+    fn new(main: LineBlocks<R>, companion: Option<LineBlocks<R>>) -> Self {
+        Self {
+            main,
+            companion,
+            ended: false,
+        }
+    }
+}
+
 impl<R: Read> Iterator for PairedBlocks<R> {
     type Item = Option<(usize, Vec<u8>, Vec<u8>)>;
 
@@ -273,12 +283,7 @@ where
         },
         Some(_) => return Ok(false),
     };
-    let mut blocks = PairedBlocks {
-        main,
-        companion: companion_blocks,
-        ended: false,
-    }
-    .peekable();
+    let mut blocks = PairedBlocks::new(main, companion_blocks).peekable();
     if blocks.peek().is_none() {
         // A header and no rows: the whole-file path's error.
         return Ok(false);
@@ -386,18 +391,16 @@ mod tests {
             }
             format!("k\n{s}")
         };
+        let paired = |main: &str, companion: &str, block_bytes| {
+            let open = |text: &str| {
+                LineBlocks::open(std::io::Cursor::new(text.as_bytes().to_vec()), block_bytes)
+            };
+            PairedBlocks::new(open(main).unwrap().1, Some(open(companion).unwrap().1))
+        };
         for block_bytes in [1, 3, 16, 97, 4096] {
             for last_end in [true, false] {
                 let companion = beside(300, last_end);
-                let blocks = PairedBlocks {
-                    main: LineBlocks::open(main.as_bytes(), block_bytes).unwrap().1,
-                    companion: Some(
-                        LineBlocks::open(companion.as_bytes(), block_bytes)
-                            .unwrap()
-                            .1,
-                    ),
-                    ended: false,
-                };
+                let blocks = paired(&main, &companion, block_bytes);
                 let mut rows = 0;
                 for block in blocks {
                     let (first, bytes, lines) = block.expect("the files pair up");
@@ -416,15 +419,7 @@ mod tests {
             }
             for rows in [299, 301] {
                 let companion = beside(rows, true);
-                let blocks = PairedBlocks {
-                    main: LineBlocks::open(main.as_bytes(), block_bytes).unwrap().1,
-                    companion: Some(
-                        LineBlocks::open(companion.as_bytes(), block_bytes)
-                            .unwrap()
-                            .1,
-                    ),
-                    ended: false,
-                };
+                let blocks = paired(&main, &companion, block_bytes);
                 let all: Vec<_> = blocks.collect();
                 assert!(
                     all.last().unwrap().is_none(),
