@@ -8,7 +8,9 @@ mod common;
 use assert_cmd::Command;
 use emtsim::sim::Pose;
 use emtsim::sim::csv_io::write_poses;
-use glam::DVec3;
+use emtsim::sim::pose6::Pose6;
+use emtsim::sim::pose6_csv::write_poses6;
+use glam::{DQuat, DVec3};
 use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
 
@@ -207,4 +209,115 @@ fn rows_that_cannot_be_solved_are_written_with_their_reason_and_warned_of_as_the
             "{threads} threads: other bytes than the whole-file path"
         );
     }
+}
+
+/// `n` random 6-DOF poses of the test volume and guesses 4 mm and about 2° off.
+fn poses6_and_guesses(n: usize, seed: u64) -> (Vec<Pose6>, Vec<Pose6>) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let truth = Pose6::from_zyz(
+                DVec3::new(
+                    rng.random_range(-0.15..0.15),
+                    rng.random_range(-0.15..0.15),
+                    rng.random_range(0.08..0.40),
+                ),
+                rng.random_range(-3.1..3.1),
+                rng.random_range(0.05..3.09),
+                rng.random_range(-3.1..3.1),
+            );
+            let tilt = DQuat::from_rotation_x(0.03) * DQuat::from_rotation_z(0.02);
+            let guess = Pose6::new(
+                truth.position + DVec3::new(0.004, 0.0, -0.002),
+                truth.rotation * tilt,
+            );
+            (truth, guess)
+        })
+        .unzip()
+}
+
+#[test]
+fn streamed_6dof_solves_write_the_bytes_of_the_whole_file_path() {
+    let dir = common::tempdir();
+    let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
+    let (truth, guesses) = poses6_and_guesses(4000, 15);
+    let poses = dir.path().join("truth6.csv");
+    write_poses6(&poses, &truth).unwrap();
+    let voltages = dir.path().join("voltages6.csv");
+    let r = emtsim(2)
+        .args([
+            "forward",
+            "--layout",
+            layout,
+            "--noise-dbw",
+            "-100",
+            "--poses",
+        ])
+        .arg(&poses)
+        .arg("--out")
+        .arg(&voltages)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(std::fs::metadata(&voltages).unwrap().len() > 4 * 256 * 1024);
+    let init = dir.path().join("init6.csv");
+    write_poses6(&init, &guesses).unwrap();
+    let whole_init = dir.path().join("init6_not_plain.csv");
+    not_plain_copy(&init, &whole_init);
+    let solve6 = |threads: usize, voltages: &Path, init: Option<&Path>, out: &Path| {
+        let mut c = emtsim(threads);
+        c.args(["solve", "--layout", layout, "--voltages"])
+            .arg(voltages)
+            .arg("--out")
+            .arg(out);
+        if let Some(init) = init {
+            c.arg("--init").arg(init);
+        }
+        let r = c.output().unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        std::fs::read(out).unwrap()
+    };
+    let expected = solve6(
+        2,
+        &voltages,
+        Some(&whole_init),
+        &dir.path().join("whole.csv"),
+    );
+    for threads in [1, 2, 7] {
+        let out = dir.path().join(format!("streamed_{threads}.csv"));
+        assert!(
+            solve6(threads, &voltages, Some(&init), &out) == expected,
+            "{threads} threads: other bytes than the whole-file path"
+        );
+    }
+    // Without --init, on the first rows: the same bytes as the whole-file path.
+    let text = std::fs::read_to_string(&voltages).unwrap();
+    let few = dir.path().join("few6.csv");
+    std::fs::write(
+        &few,
+        text.lines().take(13).collect::<Vec<_>>().join("\n") + "\n",
+    )
+    .unwrap();
+    let few_whole = dir.path().join("few6_not_plain.csv");
+    not_plain_copy(&few, &few_whole);
+    assert!(
+        solve6(2, &few, None, &dir.path().join("a.csv"))
+            == solve6(2, &few_whole, None, &dir.path().join("b.csv"))
+    );
+    // And the answers are the poses: converged, the median position error the noise's.
+    let text = String::from_utf8(expected).unwrap();
+    let mut errors_mm: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .zip(&truth)
+        .map(|(row, t)| {
+            let f: Vec<f64> = row.split(',').take(3).map(|v| v.parse().unwrap()).collect();
+            assert!(row.ends_with(",true"), "{row}");
+            (DVec3::new(f[0], f[1], f[2]) * 1e-3).distance(t.position) * 1e3
+        })
+        .collect();
+    assert_eq!(errors_mm.len(), truth.len());
+    errors_mm.sort_by(f64::total_cmp);
+    let median = errors_mm[errors_mm.len() / 2];
+    assert!(median > 0.01 && median < 2.0, "median error {median} mm");
 }

@@ -4,15 +4,21 @@
 //! Files: poses `x_mm,y_mm,z_mm,qw,qx,qy,qz`; voltages `u<c>_<i>_v` (sensor coil c, transmitter
 //! i); solve output `x_mm,y_mm,z_mm,qw,qx,qy,qz,residual_v,iterations,converged`.
 
-use super::common::{NoiseArgs, json_num, noise_label, print_json, progress_bar};
+use super::common::{NoiseArgs, json_num, noise_label, print_json, progress_bar, progress_counter};
 use crate::experiments::roll_experiment::roll_experiment;
 use crate::experiments::sixdof_accuracy::{Accuracy6Summary, accuracy6, poses6_of};
+use crate::sim::csv_stream::stream_paired_rows;
 use crate::sim::error_metrics::Stats;
 use crate::sim::global_search::GlobalSearch;
 use crate::sim::pose_solver::SolverOptions;
-use crate::sim::pose6::Pose6;
-use crate::sim::pose6_csv::{read_poses6, read_voltages6, write_solves6, write_voltages6};
-use crate::sim::pose6_solver::{Solve6Report, initial_pose_from_coils, voltages6};
+use crate::sim::pose6::{POSE6_HEADER, Pose6};
+use crate::sim::pose6_csv::{
+    SOLVE6_HEADER, push_solve6_row, read_poses6, read_voltages6, voltage6_header, write_solves6,
+    write_voltages6,
+};
+use crate::sim::pose6_solver::{Solve6Report, initial_pose_from_coils, solve6, voltages6};
+use crate::sim::sensor_coils::SensorCoilPlacement;
+use crate::sim::valid_range::ValidRange;
 use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
 use anyhow::{Result, bail};
 use rayon::prelude::*;
@@ -88,6 +94,10 @@ pub fn solve6_cli(layout: &Layout, args: &super::solve::Args) -> Result<()> {
     let (voltages_path, init, out) = (&args.voltages, args.init.as_ref(), &args.out);
     let model = ForwardModel::new(layout)?;
     let coils = &layout.sensor_coils;
+    if solve6_streamed(args, &model, coils, &search, options)? {
+        return Ok(());
+    }
+    // The whole-file path: every check names its file, line and field.
     let voltages = read_voltages6(voltages_path, coils.len(), model.n_coils())?;
     let starts: Vec<Option<Pose6>> = match init {
         Some(path) => {
@@ -115,12 +125,69 @@ pub fn solve6_cli(layout: &Layout, args: &super::solve::Args) -> Result<()> {
                 Some(p) => *p,
                 None => initial_pose_from_coils(&model, coils, u, &search, options)?,
             };
-            crate::sim::pose6_solver::solve6(&model, coils, u, &start, options)
+            solve6(&model, coils, u, &start, options)
         })
         .collect::<Result<_, SimError>>()?;
     bar.finish_and_clear();
     write_solves6(out, &reports)?;
     Ok(())
+}
+
+/// Any finite number: the columns of the 6-DOF files, which their whole-file reader does not
+/// range-check (a quaternion is normalised when read).
+const ANY_FINITE: ValidRange = ValidRange {
+    name: "",
+    unit: "",
+    min: f64::MIN,
+    max: f64::MAX,
+    what: "",
+};
+
+/// The 6-DOF `emtsim solve` streamed as the 5-DOF one is (`solve::solve_streamed`,
+/// [`stream_paired_rows`]): the voltages, and with `--init` the initial poses beside them, block
+/// by block, so that no file is held whole; the bytes of [`write_solves6`]. Returns `false`,
+/// having written nothing, where the files are not plain, do not pair up, or a row has no
+/// start or no solve: the whole-file path then reports the error.
+fn solve6_streamed(
+    args: &super::solve::Args,
+    model: &ForwardModel,
+    coils: &[SensorCoilPlacement],
+    search: &GlobalSearch,
+    options: SolverOptions,
+) -> Result<bool> {
+    let n = coils.len() * model.n_coils();
+    let voltage_header = voltage6_header(coils.len(), model.n_coils());
+    let voltage_ranges = vec![&ANY_FINITE; n];
+    let pose_header: Vec<String> = POSE6_HEADER.iter().map(|s| s.to_string()).collect();
+    let pose_ranges = [&ANY_FINITE; 7];
+    let header: Vec<String> = SOLVE6_HEADER.iter().map(|s| s.to_string()).collect();
+    let bar = progress_counter("solve");
+    let streamed = stream_paired_rows(
+        (&args.voltages, &voltage_header, &voltage_ranges),
+        args.init
+            .as_deref()
+            .map(|p| (p, pose_header.as_slice(), &pose_ranges[..])),
+        &args.out,
+        &header,
+        |_, values, guesses, out| {
+            (0..values.len() / n).all(|k| {
+                bar.inc(1);
+                let u = &values[k * n..(k + 1) * n];
+                let start = if args.init.is_some() {
+                    <[f64; 7]>::try_from(&guesses[k * 7..(k + 1) * 7])
+                        .ok()
+                        .and_then(|row| Pose6::from_mm_quat(row).ok())
+                } else {
+                    initial_pose_from_coils(model, coils, u, search, options).ok()
+                };
+                start
+                    .and_then(|start| solve6(model, coils, u, &start, options).ok())
+                    .is_some_and(|r| push_solve6_row(out, &r))
+            })
+        },
+    )?;
+    bar.finish_and_clear();
+    Ok(streamed)
 }
 
 fn stats_json(s: &Stats) -> serde_json::Value {

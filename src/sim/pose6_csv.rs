@@ -96,3 +96,23 @@ pub fn write_solves6(path: &Path, solves: &[Solve6Report]) -> Result<()> {
         }),
     )
 }
+
+/// Appends a row of a 6-DOF solves file ([`SOLVE6_HEADER`]) with its line end: the bytes of
+/// [`write_solves6`]'s row (numbers in their shortest round-trip form), for the streamed
+/// `emtsim solve`. `false`, with nothing appended, where a number is not finite (a file holds
+/// none; the whole-file writer then reports it).
+pub fn push_solve6_row(buf: &mut Vec<u8>, s: &Solve6Report) -> bool {
+    let pose = s.pose.to_mm_quat();
+    if !(pose.iter().all(|v| v.is_finite()) && s.residual_v.is_finite()) {
+        return false;
+    }
+    super::csv_io::push_fields(buf, &pose);
+    buf.push(b',');
+    super::float_format::push_f64(buf, s.residual_v);
+    buf.push(b',');
+    super::float_format::push_usize(buf, s.iterations);
+    buf.push(b',');
+    super::float_format::push_bool(buf, s.converged);
+    buf.push(b'\n');
+    true
+}
