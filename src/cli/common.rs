@@ -188,13 +188,17 @@ pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
     shown_after_a_second(bar, what)
 }
 
-/// A counter of rows done, for a stream whose length is not known before its end (`emtsim solve`
-/// reading its files block by block): shown as [`progress_bar`] is.
-pub fn progress_counter(what: &str) -> ProgressBar {
-    let bar = ProgressBar::with_draw_target(None, indicatif::ProgressDrawTarget::hidden());
+/// A progress bar over the bytes of an input file, for a stream whose rows are not counted before
+/// its end (`emtsim solve` reading its files block by block): shown as [`progress_bar`] is.
+pub fn progress_bar_bytes(total_bytes: u64, what: &str) -> ProgressBar {
+    let bar =
+        ProgressBar::with_draw_target(Some(total_bytes), indicatif::ProgressDrawTarget::hidden());
     bar.set_style(
-        ProgressStyle::with_template("{msg} {human_pos} rows ({per_sec})")
-            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+        ProgressStyle::with_template(
+            "{msg} [{bar:40}] {binary_bytes}/{binary_total_bytes} of the input ({eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
     shown_after_a_second(bar, what)
 }

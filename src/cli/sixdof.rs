@@ -4,7 +4,9 @@
 //! Files: poses `x_mm,y_mm,z_mm,qw,qx,qy,qz`; voltages `u<c>_<i>_v` (sensor coil c, transmitter
 //! i); solve output `x_mm,y_mm,z_mm,qw,qx,qy,qz,residual_v,iterations,converged`.
 
-use super::common::{NoiseArgs, json_num, noise_label, print_json, progress_bar, progress_counter};
+use super::common::{
+    NoiseArgs, json_num, noise_label, print_json, progress_bar, progress_bar_bytes,
+};
 use crate::experiments::roll_experiment::roll_experiment;
 use crate::experiments::sixdof_accuracy::{Accuracy6Summary, accuracy6, poses6_of};
 use crate::sim::csv_stream::stream_paired_rows;
@@ -161,7 +163,10 @@ fn solve6_streamed(
     let pose_header: Vec<String> = POSE6_HEADER.iter().map(|s| s.to_string()).collect();
     let pose_ranges = [&ANY_FINITE; 7];
     let header: Vec<String> = SOLVE6_HEADER.iter().map(|s| s.to_string()).collect();
-    let bar = progress_counter("solve");
+    let input_bytes = std::fs::metadata(&args.voltages).map_or(0, |m| m.len());
+    let bar = progress_bar_bytes(input_bytes, "solve");
+    // The header line, which the stream reads before its blocks (plain: the columns and a `\n`).
+    bar.inc(voltage_header.join(",").len() as u64 + 1);
     let streamed = stream_paired_rows(
         (&args.voltages, &voltage_header, &voltage_ranges),
         args.init
@@ -171,7 +176,6 @@ fn solve6_streamed(
         &header,
         |_, values, guesses, out| {
             (0..values.len() / n).all(|k| {
-                bar.inc(1);
                 let u = &values[k * n..(k + 1) * n];
                 let start = if args.init.is_some() {
                     <[f64; 7]>::try_from(&guesses[k * 7..(k + 1) * 7])
@@ -185,6 +189,7 @@ fn solve6_streamed(
                     .is_some_and(|r| push_solve6_row(out, &r))
             })
         },
+        &|bytes| bar.inc(bytes),
     )?;
     bar.finish_and_clear();
     Ok(streamed)

@@ -11,7 +11,7 @@
 //! run of any length holds a few blocks, not its files; any other file is read whole, with the
 //! errors that name its line and field.
 
-use super::common::{LayoutSource, progress_bar, progress_counter};
+use super::common::{LayoutSource, progress_bar, progress_bar_bytes};
 use crate::sim::Pose;
 use crate::sim::csv_io::{
     SOLVE_HEADER, pose_columns, push_solve_fields, push_unsolved_fields, read_poses,
@@ -209,7 +209,10 @@ fn solve_streamed<'p, 'm: 'p>(
     let voltages = voltage_header(n);
     let (pose_header, pose_ranges) = pose_columns();
     let header: Vec<String> = SOLVE_HEADER.iter().map(|s| s.to_string()).collect();
-    let bar = progress_counter("solve");
+    let input_bytes = std::fs::metadata(&args.voltages).map_or(0, |m| m.len());
+    let bar = progress_bar_bytes(input_bytes, "solve");
+    // The header line, which the stream reads before its blocks (plain: the columns and a `\n`).
+    bar.inc(voltages.join(",").len() as u64 + 1);
     // Rows that could not be solved: how many, and the first (its row and reason).
     let unsolved: Mutex<(usize, Option<(usize, String)>)> = Mutex::new((0, None));
     let total = AtomicUsize::new(0);
@@ -244,7 +247,7 @@ fn solve_streamed<'p, 'm: 'p>(
         |first, values, guesses, out| {
             let rows = values.len() / n;
             total.fetch_add(rows, Ordering::Relaxed);
-            let solved = if args.init.is_some() {
+            if args.init.is_some() {
                 (0..rows).all(|k| {
                     let (u, p) = (&values[k * n..(k + 1) * n], &guesses[k * 5..(k + 1) * 5]);
                     let guess = Pose::from_mm_deg(p[0], p[1], p[2], p[3], p[4]);
@@ -253,19 +256,12 @@ fn solve_streamed<'p, 'm: 'p>(
                 })
             } else {
                 (0..rows).all(|k| {
-                    bar.inc(1);
-                    row(
-                        out,
-                        first + k,
-                        prepared().solve(&values[k * n..(k + 1) * n], options),
-                    )
+                    let r = prepared().solve(&values[k * n..(k + 1) * n], options);
+                    row(out, first + k, r)
                 })
-            };
-            if args.init.is_some() {
-                bar.inc(rows as u64);
             }
-            solved
         },
+        &|bytes| bar.inc(bytes),
     )?;
     bar.finish_and_clear();
     if streamed {

@@ -241,6 +241,7 @@ where
         output,
         out_header,
         |first, values, _, out| map_rows(first, values, out),
+        &|_| {},
     )
 }
 
@@ -251,13 +252,16 @@ pub type StreamedInput<'a> = (&'a Path, &'a [String], &'a [&'a ValidRange]);
 /// --init`: the voltages and the initial poses): `map_rows(first_row, values, companion_values,
 /// out)` with the same rows of both (`companion_values` empty without a companion). A companion
 /// with fewer or more rows than `input` makes the stream give up, and the whole-file path
-/// reports the mismatch.
+/// reports the mismatch. `block_done(bytes)` is called with the size of each block of `input`
+/// once it is mapped, in whatever order the workers finish (a progress bar over the input
+/// file's bytes; the header line is not counted).
 pub fn stream_paired_rows<F>(
     input: StreamedInput<'_>,
     companion: Option<StreamedInput<'_>>,
     output: &Path,
     out_header: &[String],
     map_rows: F,
+    block_done: &(dyn Fn(u64) + Sync),
 ) -> Result<bool>
 where
     F: Fn(usize, &[f64], &[f64], &mut Vec<u8>) -> bool + Sync,
@@ -309,7 +313,9 @@ where
             }
         };
         let mut out = Vec::with_capacity(bytes.len() * 2);
-        map_rows(first_row, &values, &paired, &mut out).then_some(out)
+        let mapped = map_rows(first_row, &values, &paired, &mut out);
+        block_done(bytes.len() as u64);
+        mapped.then_some(out)
     };
     let written = write_atomic(output, |w| {
         w.write_all(out_header.join(",").as_bytes())?;
