@@ -1,6 +1,6 @@
 //! `emtsim forward`: simulated voltages for poses (paper eqs. 1–3).
 
-use super::common::LayoutSource;
+use super::common::{LayoutSource, progress_bar_bytes};
 use crate::sim::csv_io::{
     pose_columns, push_fields, read_poses_with_lines, voltage_header, write_numeric_flat,
 };
@@ -71,6 +71,10 @@ pub fn run(args: &Args) -> Result<()> {
     // Streamed where the poses file is plain and every pose can be measured; otherwise the
     // whole-file path below, which reports the error.
     let (pose_header, pose_ranges) = pose_columns();
+    let input_bytes = std::fs::metadata(&args.poses).map_or(0, |m| m.len());
+    let bar = progress_bar_bytes(input_bytes, "forward");
+    // The header line, which the stream reads before its blocks.
+    bar.inc(pose_header.join(",").len() as u64 + 1);
     let streamed = stream_numeric_rows(
         &args.poses,
         &pose_header,
@@ -95,7 +99,9 @@ pub fn run(args: &Args) -> Result<()> {
                 ok
             })
         },
+        &|bytes| bar.inc(bytes),
     )?;
+    bar.finish_and_clear();
     if streamed {
         return Ok(());
     }

@@ -223,7 +223,7 @@ impl<R: Read> Iterator for LineBlocks<R> {
 /// file, and `map_rows` appends the block's output lines (each ended by `\n`) to `out` or returns
 /// `false` to give up. Returns `Ok(true)` when `output` was written, `Ok(false)` when the stream
 /// gave up (see the module documentation; nothing was written then), and an error only for a
-/// failed write of `output`.
+/// failed write of `output`. `block_done` as in [`stream_paired_rows`].
 pub fn stream_numeric_rows<F>(
     input: &Path,
     expected: &[String],
@@ -231,6 +231,7 @@ pub fn stream_numeric_rows<F>(
     output: &Path,
     out_header: &[String],
     map_rows: F,
+    block_done: &(dyn Fn(u64) + Sync),
 ) -> Result<bool>
 where
     F: Fn(usize, &[f64], &mut Vec<u8>) -> bool + Sync,
@@ -241,7 +242,7 @@ where
         output,
         out_header,
         |first, values, _, out| map_rows(first, values, out),
-        &|_| {},
+        block_done,
     )
 }
 
