@@ -1,5 +1,5 @@
 //! `emtsim solve` streams its voltages, and with `--init` its initial poses row for row beside
-//! them, block by block (src/sim/csv_stream.rs `stream_paired_rows`): the bytes it writes are
+//! them, block by block (src/sim/csv_stream.rs `stream_rows`): the bytes it writes are
 //! those of the whole-file path at any thread count, and files it cannot stream (rows that do
 //! not pair up) get the whole-file path's errors with nothing written.
 

@@ -4,7 +4,7 @@ use super::common::{LayoutSource, progress_bar_bytes};
 use crate::sim::csv_io::{
     pose_columns, push_fields, read_poses_with_lines, voltage_header, write_numeric_flat,
 };
-use crate::sim::csv_stream::stream_numeric_rows;
+use crate::sim::csv_stream::stream_rows;
 use crate::sim::measurement_simulator::{Measured, MeasurementSimulator};
 use crate::sim::pose::Pose;
 use crate::sim::{NoiseModel, SimError};
@@ -75,13 +75,12 @@ pub fn run(args: &Args) -> Result<()> {
     let bar = progress_bar_bytes(input_bytes, "forward");
     // The header line, which the stream reads before its blocks.
     bar.inc(pose_header.join(",").len() as u64 + 1);
-    let streamed = stream_numeric_rows(
-        &args.poses,
-        &pose_header,
-        &pose_ranges,
+    let streamed = stream_rows(
+        (&args.poses, &pose_header, &pose_ranges),
+        None,
         &args.out,
         &header,
-        |first, rows, out| {
+        |first, rows, _, out| {
             let mut m = Measured::zeros(n);
             rows.chunks_exact(5).enumerate().all(|(k, r)| {
                 let pose = Pose::from_mm_deg(r[0], r[1], r[2], r[3], r[4]);

@@ -9,7 +9,7 @@ use super::common::{
 };
 use crate::experiments::roll_experiment::roll_experiment;
 use crate::experiments::sixdof_accuracy::{Accuracy6Summary, accuracy6, poses6_of};
-use crate::sim::csv_stream::stream_paired_rows;
+use crate::sim::csv_stream::stream_rows;
 use crate::sim::error_metrics::Stats;
 use crate::sim::global_search::GlobalSearch;
 use crate::sim::pose_solver::SolverOptions;
@@ -146,7 +146,7 @@ const ANY_FINITE: ValidRange = ValidRange {
 };
 
 /// The 6-DOF `emtsim solve` streamed as the 5-DOF one is (`solve::solve_streamed`,
-/// [`stream_paired_rows`]): the voltages, and with `--init` the initial poses beside them, block
+/// [`stream_rows`]): the voltages, and with `--init` the initial poses beside them, block
 /// by block, so that no file is held whole; the bytes of [`write_solves6`]. Returns `false`,
 /// having written nothing, where the files are not plain, do not pair up, or a row has no
 /// start or no solve: the whole-file path then reports the error.
@@ -167,7 +167,7 @@ fn solve6_streamed(
     let bar = progress_bar_bytes(input_bytes, "solve");
     // The header line, which the stream reads before its blocks (plain: the columns and a `\n`).
     bar.inc(voltage_header.join(",").len() as u64 + 1);
-    let streamed = stream_paired_rows(
+    let streamed = stream_rows(
         (&args.voltages, &voltage_header, &voltage_ranges),
         args.init
             .as_deref()

@@ -17,7 +17,7 @@ use crate::sim::csv_io::{
     SOLVE_HEADER, pose_columns, push_solve_fields, push_unsolved_fields, read_poses,
     read_voltage_rows, solve_is_finite, voltage_header, write_solves,
 };
-use crate::sim::csv_stream::stream_paired_rows;
+use crate::sim::csv_stream::stream_rows;
 use crate::sim::global_search::{GlobalSearch, PreparedSearch, solve_from_guess};
 use crate::sim::pose_solver::SolverOptions;
 use crate::sim::size_limits::SEARCH_GRID_POINTS;
@@ -191,7 +191,7 @@ fn warn_unsolved(count: usize, total: usize, args: &Args, row: usize, reason: &s
     );
 }
 
-/// `emtsim solve` streamed ([`stream_paired_rows`]): the voltages (and with `--init` the initial
+/// `emtsim solve` streamed ([`stream_rows`]): the voltages (and with `--init` the initial
 /// poses beside them) read block by block, each block solved on a worker thread and written in
 /// order, so that no file is held whole (10⁶ rows of 8 coils with `--init` held 234 MB). The
 /// bytes and the warning are those of the whole-file path, rows that cannot be solved written
@@ -237,7 +237,7 @@ fn solve_streamed<'p, 'm: 'p>(
             true
         }
     };
-    let streamed = stream_paired_rows(
+    let streamed = stream_rows(
         (&args.voltages, &voltages, &voltage_ranges),
         args.init
             .as_deref()

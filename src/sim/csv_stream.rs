@@ -135,7 +135,7 @@ impl<R: Read> LineBlocks<R> {
     }
 }
 
-/// The blocks of one file, each with the same rows of a second file ([`stream_paired_rows`]):
+/// The blocks of one file, each with the same rows of a second file ([`stream_rows`]):
 /// `(first_row, block, companion's lines)`; `None` where the stream gives up (either file
 /// unreadable, too many rows, the second file shorter or longer than the first).
 struct PairedBlocks<R> {
@@ -217,46 +217,22 @@ impl<R: Read> Iterator for LineBlocks<R> {
     }
 }
 
-/// Streams the rows of `input` (header `expected`, column `k` within `ranges[k]`) through
-/// `map_rows(first_row, values, out)` into `output` under `out_header`: `values` holds a block's
-/// rows row-major (`expected.len()` a row), `first_row` the 0-based index of its first row in the
-/// file, and `map_rows` appends the block's output lines (each ended by `\n`) to `out` or returns
-/// `false` to give up. Returns `Ok(true)` when `output` was written, `Ok(false)` when the stream
-/// gave up (see the module documentation; nothing was written then), and an error only for a
-/// failed write of `output`. `block_done` as in [`stream_paired_rows`].
-pub fn stream_numeric_rows<F>(
-    input: &Path,
-    expected: &[String],
-    ranges: &[&ValidRange],
-    output: &Path,
-    out_header: &[String],
-    map_rows: F,
-    block_done: &(dyn Fn(u64) + Sync),
-) -> Result<bool>
-where
-    F: Fn(usize, &[f64], &mut Vec<u8>) -> bool + Sync,
-{
-    stream_paired_rows(
-        (input, expected, ranges),
-        None,
-        output,
-        out_header,
-        |first, values, _, out| map_rows(first, values, out),
-        block_done,
-    )
-}
-
 /// A numeric CSV to stream: its path, its header, the range of each column.
 pub type StreamedInput<'a> = (&'a Path, &'a [String], &'a [&'a ValidRange]);
 
-/// [`stream_numeric_rows`] over `input` and, row for row beside it, `companion` (`emtsim solve
-/// --init`: the voltages and the initial poses): `map_rows(first_row, values, companion_values,
-/// out)` with the same rows of both (`companion_values` empty without a companion). A companion
-/// with fewer or more rows than `input` makes the stream give up, and the whole-file path
-/// reports the mismatch. `block_done(bytes)` is called with the size of each block of `input`
-/// once it is mapped, in whatever order the workers finish (a progress bar over the input
-/// file's bytes; the header line is not counted).
-pub fn stream_paired_rows<F>(
+/// Streams the rows of `input` (its header, each column within its range) and, row for row
+/// beside them, those of `companion` (`emtsim solve --init`: the voltages and the initial poses)
+/// through `map_rows(first_row, values, companion_values, out)` into `output` under
+/// `out_header`: `values` holds a block's rows row-major, `companion_values` the same rows of
+/// the companion (empty without one), `first_row` the 0-based index of the block's first row in
+/// the file, and `map_rows` appends the block's output lines (each ended by `\n`) to `out` or
+/// returns `false` to give up. A companion with fewer or more rows than `input` makes the stream
+/// give up, and the whole-file path reports the mismatch. `block_done(bytes)` is called with the
+/// size of each block of `input` once it is mapped, in whatever order the workers finish (a
+/// progress bar over the input file's bytes; the header line is not counted). Returns
+/// `Ok(true)` when `output` was written, `Ok(false)` when the stream gave up (see the module
+/// documentation; nothing was written then), and an error only for a failed write of `output`.
+pub fn stream_rows<F>(
     input: StreamedInput<'_>,
     companion: Option<StreamedInput<'_>>,
     output: &Path,
