@@ -2,6 +2,8 @@
 //! near start and without one, the Cramér–Rao bound of the roll against its closed-form
 //! approximation, and bad sensors.
 
+mod common;
+
 use emtsim::experiments::roll_experiment::roll_experiment;
 use emtsim::experiments::sixdof_accuracy::poses6_of;
 use emtsim::sim::ForwardModel;
@@ -13,7 +15,7 @@ use emtsim::sim::pose6_solver::{Pose6Solver, initial_pose_from_coils, jacobian6,
 use emtsim::sim::sensor_coils::SensorCoilPlacement;
 use emtsim::sim::{Layout, NoiseModel, TestVolume, presets::preset};
 use glam::DVec3;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 
@@ -25,19 +27,6 @@ fn layout_6dof() -> Layout {
     .unwrap()
 }
 
-fn random_pose(rng: &mut impl Rng) -> Pose6 {
-    Pose6::from_zyz(
-        DVec3::new(
-            rng.random_range(-0.2..0.2),
-            rng.random_range(-0.2..0.2),
-            rng.random_range(0.08..0.45),
-        ),
-        rng.random_range(-3.1..3.1),
-        rng.random_range(0.05..3.09),
-        rng.random_range(-3.1..3.1),
-    )
-}
-
 #[test]
 fn jacobian6_matches_central_finite_differences() {
     let layout = layout_6dof();
@@ -46,7 +35,7 @@ fn jacobian6_matches_central_finite_differences() {
     let m = model.n_coils() * coils.len();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     for _ in 0..20 {
-        let pose = random_pose(&mut rng);
+        let pose = common::random_pose6(&mut rng);
         let mut u = vec![0.0; m];
         let mut rows = vec![[0.0; 6]; m];
         jacobian6(&model, coils, &pose, &mut u, &mut rows).unwrap();
@@ -96,7 +85,7 @@ fn round_trip_noise_free_from_a_near_start_is_exact() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let opts = SolverOptions::for_noise_sigma(0.0);
     for _ in 0..100 {
-        let truth = random_pose(&mut rng);
+        let truth = common::random_pose6(&mut rng);
         let mut u = vec![0.0; model.n_coils() * coils.len()];
         voltages6(&model, coils, &truth, &mut u).unwrap();
         // 5 mm and 3° away.
@@ -123,7 +112,7 @@ fn round_trip_noise_free_without_a_start_is_exact() {
     let opts = SolverOptions::for_noise_sigma(0.0);
     let search = GlobalSearch::default();
     for _ in 0..10 {
-        let truth = random_pose(&mut rng);
+        let truth = common::random_pose6(&mut rng);
         let mut u = vec![0.0; model.n_coils() * coils.len()];
         voltages6(&model, coils, &truth, &mut u).unwrap();
         let start = initial_pose_from_coils(&model, coils, &u, &search, opts).unwrap();
@@ -185,7 +174,7 @@ fn forward_then_solve_without_init_through_the_cli_round_trips_6dof_poses() {
     let u = dir.path().join("u.csv");
     let est = dir.path().join("est.csv");
     let mut rng = ChaCha8Rng::seed_from_u64(21);
-    let truth: Vec<Pose6> = (0..4).map(|_| random_pose(&mut rng)).collect();
+    let truth: Vec<Pose6> = (0..4).map(|_| common::random_pose6(&mut rng)).collect();
     emtsim::sim::pose6_csv::write_poses6(&poses, &truth).unwrap();
     let run = |args: &[&str]| {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_emtsim"))

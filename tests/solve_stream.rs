@@ -11,7 +11,7 @@ use emtsim::sim::csv_io::write_poses;
 use emtsim::sim::pose6::Pose6;
 use emtsim::sim::pose6_csv::write_poses6;
 use glam::{DQuat, DVec3};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use std::path::{Path, PathBuf};
 
 fn emtsim(threads: usize) -> Command {
@@ -25,13 +25,7 @@ fn poses_and_guesses(n: usize, seed: u64) -> (Vec<Pose>, Vec<Pose>) {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     (0..n)
         .map(|_| {
-            let truth = Pose::from_mm_deg(
-                rng.random_range(-150.0..150.0),
-                rng.random_range(-150.0..150.0),
-                rng.random_range(60.0..400.0),
-                rng.random_range(-180.0..180.0),
-                rng.random_range(0.0..180.0),
-            );
+            let truth = common::random_pose(&mut rng);
             let guess = Pose::new(
                 truth.position + DVec3::new(0.005, -0.003, 0.002),
                 truth.phi + 3f64.to_radians(),
@@ -216,16 +210,7 @@ fn poses6_and_guesses(n: usize, seed: u64) -> (Vec<Pose6>, Vec<Pose6>) {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     (0..n)
         .map(|_| {
-            let truth = Pose6::from_zyz(
-                DVec3::new(
-                    rng.random_range(-0.15..0.15),
-                    rng.random_range(-0.15..0.15),
-                    rng.random_range(0.08..0.40),
-                ),
-                rng.random_range(-3.1..3.1),
-                rng.random_range(0.05..3.09),
-                rng.random_range(-3.1..3.1),
-            );
+            let truth = common::random_pose6(&mut rng);
             let tilt = DQuat::from_rotation_x(0.03) * DQuat::from_rotation_z(0.02);
             let guess = Pose6::new(
                 truth.position + DVec3::new(0.004, 0.0, -0.002),

@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+use emtsim::sim::pose6::Pose6;
 use emtsim::sim::{Layout, Pose, TransmitterCoil};
 use glam::DVec3;
 use rand::{Rng, SeedableRng};
@@ -38,6 +39,20 @@ pub fn random_pose(rng: &mut impl Rng) -> Pose {
         ),
         rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
         rng.random_range(0.05..3.09),
+    )
+}
+
+/// A random 6-DOF pose above the plane, 80–450 mm high, with a random roll.
+pub fn random_pose6(rng: &mut impl Rng) -> Pose6 {
+    Pose6::from_zyz(
+        DVec3::new(
+            rng.random_range(-0.2..0.2),
+            rng.random_range(-0.2..0.2),
+            rng.random_range(0.08..0.45),
+        ),
+        rng.random_range(-3.1..3.1),
+        rng.random_range(0.05..3.09),
+        rng.random_range(-3.1..3.1),
     )
 }
 
