@@ -284,6 +284,69 @@ fn a_far_away_pose_is_out_of_range_not_on_a_coil() {
 }
 
 #[test]
+fn a_far_away_6dof_pose_or_a_huge_quaternion_is_out_of_range_not_nan_voltages() {
+    let dir = common::tempdir();
+    let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
+    let out = dir.path().join("u.csv");
+    for (row, expected) in [
+        (
+            "1e300,0,300,1,0,0,0",
+            "p.csv:3: x_mm: 1e300 mm is outside the valid range -10000 to 10000 mm",
+        ),
+        (
+            "0,0,300,1e300,0,0,0",
+            "p.csv:3: qw: 1e300 is outside the valid range -1000 to 1000",
+        ),
+    ] {
+        let poses = write(
+            dir.path(),
+            "p.csv",
+            &format!("x_mm,y_mm,z_mm,qw,qx,qy,qz\n0,0,300,1,0,0,0\n{row}\n"),
+        );
+        for command in ["forward", "accuracy"] {
+            let mut args = vec![command, "--layout", layout, "--poses", s(&poses)];
+            if command == "forward" {
+                args.extend(["--out", s(&out)]);
+            }
+            let err = fails(&args);
+            assert!(err.contains(expected), "{command}: {err}");
+        }
+        assert!(!out.exists());
+    }
+}
+
+#[test]
+fn a_6dof_voltage_out_of_range_is_refused_naming_its_column() {
+    let dir = common::tempdir();
+    let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
+    let header: Vec<String> = (1..=2)
+        .flat_map(|c| (1..=8).map(move |i| format!("u{c}_{i}_v")))
+        .collect();
+    let mut row = vec!["0.001"; 16];
+    row[9] = "1e300";
+    let volts = write(
+        dir.path(),
+        "u.csv",
+        &format!("{}\n{}\n", header.join(","), row.join(",")),
+    );
+    let out = dir.path().join("s.csv");
+    let err = fails(&[
+        "solve",
+        "--layout",
+        layout,
+        "--voltages",
+        s(&volts),
+        "--out",
+        s(&out),
+    ]);
+    assert!(
+        err.contains("u.csv:2: u2_2_v: 1e300 V is outside the valid range -1e6 to 1e6 V"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}
+
+#[test]
 fn an_unsolvable_voltage_row_fails_that_row_not_the_run() {
     let dir = common::tempdir();
     let layout_path = b_layout(dir.path());

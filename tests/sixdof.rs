@@ -213,7 +213,7 @@ fn forward_then_solve_without_init_through_the_cli_round_trips_6dof_poses() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next(),
-        Some("x_mm,y_mm,z_mm,qw,qx,qy,qz,residual_v,iterations,converged")
+        Some("x_mm,y_mm,z_mm,qw,qx,qy,qz,residual_v,iterations,converged,reason")
     );
     let layout = layout_6dof();
     for (line, t) in lines.zip(&truth) {

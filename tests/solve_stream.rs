@@ -221,21 +221,20 @@ fn poses6_and_guesses(n: usize, seed: u64) -> (Vec<Pose6>, Vec<Pose6>) {
         .unzip()
 }
 
-#[test]
-fn streamed_6dof_solves_write_the_bytes_of_the_whole_file_path() {
-    let dir = common::tempdir();
-    let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
-    let (truth, guesses) = poses6_and_guesses(4000, 15);
-    let poses = dir.path().join("truth6.csv");
-    write_poses6(&poses, &truth).unwrap();
-    let voltages = dir.path().join("voltages6.csv");
+const B_6DOF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
+
+/// The voltages of the 6-DOF `truth` (preset b-6dof, at `noise_dbw`) into `dir/voltages6.csv`.
+fn voltages6_of(truth: &[Pose6], dir: &Path, noise_dbw: &str) -> PathBuf {
+    let poses = dir.join("truth6.csv");
+    write_poses6(&poses, truth).unwrap();
+    let voltages = dir.join("voltages6.csv");
     let r = emtsim(2)
         .args([
             "forward",
             "--layout",
-            layout,
+            B_6DOF,
             "--noise-dbw",
-            "-100",
+            noise_dbw,
             "--poses",
         ])
         .arg(&poses)
@@ -244,25 +243,36 @@ fn streamed_6dof_solves_write_the_bytes_of_the_whole_file_path() {
         .output()
         .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    voltages
+}
+
+/// `emtsim solve` of b-6dof: its output (success asserted) and its stderr.
+fn solve6(threads: usize, voltages: &Path, init: Option<&Path>, out: &Path) -> (Vec<u8>, String) {
+    let mut c = emtsim(threads);
+    c.args(["solve", "--layout", B_6DOF, "--voltages"])
+        .arg(voltages)
+        .arg("--out")
+        .arg(out);
+    if let Some(init) = init {
+        c.arg("--init").arg(init);
+    }
+    let r = c.output().unwrap();
+    let err = String::from_utf8_lossy(&r.stderr).to_string();
+    assert!(r.status.success(), "{err}");
+    (std::fs::read(out).unwrap(), err)
+}
+
+#[test]
+fn streamed_6dof_solves_write_the_bytes_of_the_whole_file_path() {
+    let dir = common::tempdir();
+    let (truth, guesses) = poses6_and_guesses(4000, 15);
+    let voltages = voltages6_of(&truth, dir.path(), "-100");
     assert!(std::fs::metadata(&voltages).unwrap().len() > 4 * 256 * 1024);
     let init = dir.path().join("init6.csv");
     write_poses6(&init, &guesses).unwrap();
     let whole_init = dir.path().join("init6_not_plain.csv");
     not_plain_copy(&init, &whole_init);
-    let solve6 = |threads: usize, voltages: &Path, init: Option<&Path>, out: &Path| {
-        let mut c = emtsim(threads);
-        c.args(["solve", "--layout", layout, "--voltages"])
-            .arg(voltages)
-            .arg("--out")
-            .arg(out);
-        if let Some(init) = init {
-            c.arg("--init").arg(init);
-        }
-        let r = c.output().unwrap();
-        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-        std::fs::read(out).unwrap()
-    };
-    let expected = solve6(
+    let (expected, _) = solve6(
         2,
         &voltages,
         Some(&whole_init),
@@ -271,7 +281,7 @@ fn streamed_6dof_solves_write_the_bytes_of_the_whole_file_path() {
     for threads in [1, 2, 7] {
         let out = dir.path().join(format!("streamed_{threads}.csv"));
         assert!(
-            solve6(threads, &voltages, Some(&init), &out) == expected,
+            solve6(threads, &voltages, Some(&init), &out).0 == expected,
             "{threads} threads: other bytes than the whole-file path"
         );
     }
@@ -286,8 +296,8 @@ fn streamed_6dof_solves_write_the_bytes_of_the_whole_file_path() {
     let few_whole = dir.path().join("few6_not_plain.csv");
     not_plain_copy(&few, &few_whole);
     assert!(
-        solve6(2, &few, None, &dir.path().join("a.csv"))
-            == solve6(2, &few_whole, None, &dir.path().join("b.csv"))
+        solve6(2, &few, None, &dir.path().join("a.csv")).0
+            == solve6(2, &few_whole, None, &dir.path().join("b.csv")).0
     );
     // And the answers are the poses: converged, the median position error the noise's.
     let text = String::from_utf8(expected).unwrap();
@@ -297,7 +307,7 @@ fn streamed_6dof_solves_write_the_bytes_of_the_whole_file_path() {
         .zip(&truth)
         .map(|(row, t)| {
             let f: Vec<f64> = row.split(',').take(3).map(|v| v.parse().unwrap()).collect();
-            assert!(row.ends_with(",true"), "{row}");
+            assert!(row.ends_with(",true,"), "{row}");
             (DVec3::new(f[0], f[1], f[2]) * 1e-3).distance(t.position) * 1e3
         })
         .collect();
@@ -305,4 +315,45 @@ fn streamed_6dof_solves_write_the_bytes_of_the_whole_file_path() {
     errors_mm.sort_by(f64::total_cmp);
     let median = errors_mm[errors_mm.len() / 2];
     assert!(median > 0.01 && median < 2.0, "median error {median} mm");
+}
+
+#[test]
+fn a_6dof_row_that_cannot_be_solved_is_written_with_its_reason_and_the_others_are_solved() {
+    let dir = common::tempdir();
+    let (truth, _) = poses6_and_guesses(9, 16);
+    let clean = voltages6_of(&truth, dir.path(), "-300");
+    // Row 4 (line 6) all zero: no pose gives it, and no coil's search finds a start.
+    let text = std::fs::read_to_string(&clean).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let width = lines[0].split(',').count();
+    lines[5] = vec!["0"; width].join(",");
+    let voltages = dir.path().join("u6.csv");
+    std::fs::write(&voltages, lines.join("\n") + "\n").unwrap();
+    let whole = dir.path().join("u6_not_plain.csv");
+    not_plain_copy(&voltages, &whole);
+    let (streamed, warning) = solve6(2, &voltages, None, &dir.path().join("a.csv"));
+    let (expected, whole_warning) = solve6(2, &whole, None, &dir.path().join("b.csv"));
+    assert!(streamed == expected, "other bytes than the whole-file path");
+    assert_eq!(warning, whole_warning.replace("u6_not_plain", "u6"));
+    assert!(
+        warning.contains("1 of 9 rows could not be solved") && warning.contains("u6.csv:6:"),
+        "{warning}"
+    );
+    let text = String::from_utf8(streamed).unwrap();
+    let rows: Vec<Vec<&str>> = text.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows[0].last(), Some(&"reason"));
+    assert_eq!(rows.len(), 10, "{text}");
+    for (k, t) in truth.iter().enumerate() {
+        let f = &rows[k + 1];
+        assert_eq!(f.len(), 11, "{:?}", f);
+        if k == 4 {
+            assert_eq!(&f[..10], &["", "", "", "", "", "", "", "", "0", "false"]);
+            assert!(!f[10].is_empty(), "no reason: {f:?}");
+        } else {
+            let x: Vec<f64> = f[..3].iter().map(|v| v.parse().unwrap()).collect();
+            let error_m = (DVec3::new(x[0], x[1], x[2]) * 1e-3).distance(t.position);
+            assert!(error_m < 1e-9, "row {k}: {error_m} m off");
+            assert_eq!((f[9], f[10]), ("true", ""));
+        }
+    }
 }

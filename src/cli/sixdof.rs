@@ -2,25 +2,27 @@
 //! `[[sensor.coil]]` tables), and `emtsim experiment roll`.
 //!
 //! Files: poses `x_mm,y_mm,z_mm,qw,qx,qy,qz`; voltages `u<c>_<i>_v` (sensor coil c, transmitter
-//! i); solve output `x_mm,y_mm,z_mm,qw,qx,qy,qz,residual_v,iterations,converged`.
+//! i); solve output `x_mm,y_mm,z_mm,qw,qx,qy,qz,residual_v,iterations,converged,reason` (a
+//! row that cannot be solved: empty numbers and its reason).
 
 use super::common::{
     NoiseArgs, json_num, noise_label, print_json, progress_bar, progress_bar_bytes,
 };
+use super::solve::{UnsolvedRows, unsolved_reason, warn_unsolved_reports};
 use crate::experiments::roll_experiment::roll_experiment;
 use crate::experiments::sixdof_accuracy::{Accuracy6Summary, accuracy6, poses6_of};
 use crate::sim::csv_stream::stream_rows;
 use crate::sim::error_metrics::Stats;
 use crate::sim::global_search::GlobalSearch;
 use crate::sim::pose_solver::SolverOptions;
-use crate::sim::pose6::{POSE6_HEADER, Pose6};
+use crate::sim::pose6::Pose6;
 use crate::sim::pose6_csv::{
-    SOLVE6_HEADER, push_solve6_row, read_poses6, read_voltages6, voltage6_header, write_solves6,
-    write_voltages6,
+    SOLVE6_HEADER, pose6_columns, read_poses6, read_voltages6, solve6_fields, voltage6_header,
+    write_solves6, write_voltages6,
 };
 use crate::sim::pose6_solver::{Solve6Report, initial_pose_from_coils, solve6, voltages6};
 use crate::sim::sensor_coils::SensorCoilPlacement;
-use crate::sim::valid_range::ValidRange;
+use crate::sim::valid_range::VOLTAGE_V;
 use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
 use anyhow::{Result, bail};
 use rayon::prelude::*;
@@ -118,38 +120,44 @@ pub fn solve6_cli(layout: &Layout, args: &super::solve::Args) -> Result<()> {
         None => vec![None; voltages.len()],
     };
     let bar = progress_bar(voltages.len() as u64, "solve");
-    let reports: Vec<Solve6Report> = voltages
+    // A row that cannot be solved is written with its reason, and the others go on (as 5-DOF).
+    let reports: Vec<Result<Solve6Report, String>> = voltages
         .par_iter()
         .zip(&starts)
         .map(|(u, start)| {
             bar.inc(1);
-            let start = match start {
-                Some(p) => *p,
-                None => initial_pose_from_coils(&model, coils, u, &search, options)?,
-            };
-            solve6(&model, coils, u, &start, options)
+            solve6_row(&model, coils, u, start.as_ref(), &search, options).map_err(unsolved_reason)
         })
-        .collect::<Result<_, SimError>>()?;
+        .collect();
     bar.finish_and_clear();
     write_solves6(out, &reports)?;
+    warn_unsolved_reports(&reports, args);
     Ok(())
 }
 
-/// Any finite number: the columns of the 6-DOF files, which their whole-file reader does not
-/// range-check (a quaternion is normalised when read).
-const ANY_FINITE: ValidRange = ValidRange {
-    name: "",
-    unit: "",
-    min: f64::MIN,
-    max: f64::MAX,
-    what: "",
-};
+/// One row of the 6-DOF `solve`: from its initial pose, or without one from the coils' 5-DOF
+/// solutions.
+fn solve6_row(
+    model: &ForwardModel,
+    coils: &[SensorCoilPlacement],
+    u: &[f64],
+    start: Option<&Pose6>,
+    search: &GlobalSearch,
+    options: SolverOptions,
+) -> Result<Solve6Report, SimError> {
+    let start = match start {
+        Some(p) => *p,
+        None => initial_pose_from_coils(model, coils, u, search, options)?,
+    };
+    solve6(model, coils, u, &start, options)
+}
 
 /// The 6-DOF `emtsim solve` streamed as the 5-DOF one is (`solve::solve_streamed`,
 /// [`stream_rows`]): the voltages, and with `--init` the initial poses beside them, block
-/// by block, so that no file is held whole; the bytes of [`write_solves6`]. Returns `false`,
-/// having written nothing, where the files are not plain, do not pair up, or a row has no
-/// start or no solve: the whole-file path then reports the error.
+/// by block, so that no file is held whole; the bytes and the warning of the whole-file path,
+/// a row that cannot be solved written with its reason. Returns `false`, having written
+/// nothing, where the files are not plain, do not pair up, or hold a value out of range or a
+/// zero quaternion: the whole-file path then reports the error.
 fn solve6_streamed(
     args: &super::solve::Args,
     model: &ForwardModel,
@@ -159,14 +167,14 @@ fn solve6_streamed(
 ) -> Result<bool> {
     let n = coils.len() * model.n_coils();
     let voltage_header = voltage6_header(coils.len(), model.n_coils());
-    let voltage_ranges = vec![&ANY_FINITE; n];
-    let pose_header: Vec<String> = POSE6_HEADER.iter().map(|s| s.to_string()).collect();
-    let pose_ranges = [&ANY_FINITE; 7];
+    let voltage_ranges = vec![&VOLTAGE_V; n];
+    let (pose_header, pose_ranges) = pose6_columns();
     let header: Vec<String> = SOLVE6_HEADER.iter().map(|s| s.to_string()).collect();
     let input_bytes = std::fs::metadata(&args.voltages).map_or(0, |m| m.len());
     let bar = progress_bar_bytes(input_bytes, "solve");
     // The header line, which the stream reads before its blocks (plain: the columns and a `\n`).
     bar.inc(voltage_header.join(",").len() as u64 + 1);
+    let unsolved = UnsolvedRows::default();
     let streamed = stream_rows(
         (&args.voltages, &voltage_header, &voltage_ranges),
         args.init
@@ -174,24 +182,30 @@ fn solve6_streamed(
             .map(|p| (p, pose_header.as_slice(), &pose_ranges[..])),
         &args.out,
         &header,
-        |_, values, guesses, out| {
-            (0..values.len() / n).all(|k| {
+        |first, values, guesses, out| {
+            (0..unsolved.count(values.len() / n)).all(|k| {
                 let u = &values[k * n..(k + 1) * n];
-                let start = if args.init.is_some() {
-                    <[f64; 7]>::try_from(&guesses[k * 7..(k + 1) * 7])
+                let start = match args.init {
+                    // A zero quaternion: the whole-file reader's error.
+                    Some(_) => match <[f64; 7]>::try_from(&guesses[k * 7..(k + 1) * 7])
                         .ok()
                         .and_then(|row| Pose6::from_mm_quat(row).ok())
-                } else {
-                    initial_pose_from_coils(model, coils, u, search, options).ok()
+                    {
+                        Some(p) => Some(p),
+                        None => return false,
+                    },
+                    None => None,
                 };
-                start
-                    .and_then(|start| solve6(model, coils, u, &start, options).ok())
-                    .is_some_and(|r| push_solve6_row(out, &r))
+                let r = solve6_row(model, coils, u, start.as_ref(), search, options);
+                unsolved.push_row(out, first + k, r.map(|r| solve6_fields(&r)))
             })
         },
         &|bytes| bar.inc(bytes),
     )?;
     bar.finish_and_clear();
+    if streamed {
+        unsolved.warn(args);
+    }
     Ok(streamed)
 }
 

@@ -14,8 +14,8 @@
 use super::common::{LayoutSource, progress_bar, progress_bar_bytes};
 use crate::sim::Pose;
 use crate::sim::csv_io::{
-    SOLVE_HEADER, pose_columns, push_solve_fields, push_unsolved_fields, read_poses,
-    read_voltage_rows, solve_is_finite, voltage_header, write_solves,
+    SOLVE_HEADER, SolvedFields, pose_columns, push_solved_fields, push_unsolved_fields, read_poses,
+    read_voltage_rows, solve_fields, solved_is_finite, voltage_header, write_solves,
 };
 use crate::sim::csv_stream::stream_rows;
 use crate::sim::global_search::{GlobalSearch, PreparedSearch, solve_from_guess};
@@ -158,20 +158,24 @@ pub fn run(args: &Args) -> Result<()> {
     };
     bar.finish_and_clear();
     write_solves(&args.out, &reports)?;
-    let failed: Vec<(usize, &String)> = reports
+    warn_unsolved_reports(&reports, args);
+    Ok(())
+}
+
+/// The warning of [`warn_unsolved`] for the rows of `reports` that could not be solved, if any.
+pub(super) fn warn_unsolved_reports<T>(reports: &[Result<T, String>], args: &Args) {
+    let mut failed = reports
         .iter()
         .enumerate()
-        .filter_map(|(i, r)| r.as_ref().err().map(|e| (i, e)))
-        .collect();
-    if let Some(&(row, reason)) = failed.first() {
-        warn_unsolved(failed.len(), reports.len(), args, row, reason);
+        .filter_map(|(i, r)| r.as_ref().err().map(|e| (i, e)));
+    if let Some((row, reason)) = failed.next() {
+        warn_unsolved(failed.count() + 1, reports.len(), args, row, reason);
     }
-    Ok(())
 }
 
 /// Why a row could not be solved, for its row of the solves file: a row that cannot be solved
 /// gives its reason, and the others go on.
-fn unsolved_reason(e: SimError) -> String {
+pub(super) fn unsolved_reason(e: SimError) -> String {
     match e {
         SimError::PoseOnCoil { coil, .. } => format!(
             "the estimate reached the centre of coil {coil}, where the dipole field is singular"
@@ -213,30 +217,7 @@ fn solve_streamed<'p, 'm: 'p>(
     let bar = progress_bar_bytes(input_bytes, "solve");
     // The header line, which the stream reads before its blocks (plain: the columns and a `\n`).
     bar.inc(voltages.join(",").len() as u64 + 1);
-    // Rows that could not be solved: how many, and the first (its row and reason).
-    let unsolved: Mutex<(usize, Option<(usize, String)>)> = Mutex::new((0, None));
-    let total = AtomicUsize::new(0);
-    let row = |out: &mut Vec<u8>, index: usize, r: Result<SolveReport, SimError>| match r {
-        Ok(r) if solve_is_finite(&r) => {
-            push_solve_fields(out, &r);
-            out.push(b'\n');
-            true
-        }
-        // A non-finite answer: the whole-file path's error.
-        Ok(_) => false,
-        Err(e) => {
-            let reason = unsolved_reason(e);
-            push_unsolved_fields(out, &reason);
-            out.push(b'\n');
-            if let Ok(mut u) = unsolved.lock() {
-                u.0 += 1;
-                if u.1.as_ref().is_none_or(|(first, _)| index < *first) {
-                    u.1 = Some((index, reason));
-                }
-            }
-            true
-        }
-    };
+    let unsolved = UnsolvedRows::default();
     let streamed = stream_rows(
         (&args.voltages, &voltages, &voltage_ranges),
         args.init
@@ -245,19 +226,18 @@ fn solve_streamed<'p, 'm: 'p>(
         &args.out,
         &header,
         |first, values, guesses, out| {
-            let rows = values.len() / n;
-            total.fetch_add(rows, Ordering::Relaxed);
+            let rows = unsolved.count(values.len() / n);
             if args.init.is_some() {
                 (0..rows).all(|k| {
                     let (u, p) = (&values[k * n..(k + 1) * n], &guesses[k * 5..(k + 1) * 5]);
                     let guess = Pose::from_mm_deg(p[0], p[1], p[2], p[3], p[4]);
                     let r = solve_from_guess(model, u, &guess, options, &prepared);
-                    row(out, first + k, r)
+                    unsolved.push_row(out, first + k, r.map(|r| solve_fields(&r)))
                 })
             } else {
                 (0..rows).all(|k| {
                     let r = prepared().solve(&values[k * n..(k + 1) * n], options);
-                    row(out, first + k, r)
+                    unsolved.push_row(out, first + k, r.map(|r| solve_fields(&r)))
                 })
             }
         },
@@ -265,10 +245,58 @@ fn solve_streamed<'p, 'm: 'p>(
     )?;
     bar.finish_and_clear();
     if streamed {
-        let (count, first) = unsolved.into_inner().unwrap_or_default();
-        if let Some((row, reason)) = first {
-            warn_unsolved(count, total.into_inner(), args, row, &reason);
-        }
+        unsolved.warn(args);
     }
     Ok(streamed)
+}
+
+/// The rows a streamed solve has seen and those it could not solve (how many, and the first:
+/// its 0-based row and reason), for [`warn_unsolved`]; 5- and 6-DOF alike.
+#[derive(Default)]
+pub(super) struct UnsolvedRows {
+    unsolved: Mutex<(usize, Option<(usize, String)>)>,
+    total: AtomicUsize,
+}
+
+impl UnsolvedRows {
+    /// Counts `rows` more rows seen, and returns it.
+    pub(super) fn count(&self, rows: usize) -> usize {
+        self.total.fetch_add(rows, Ordering::Relaxed);
+        rows
+    }
+
+    /// Appends row `index` (0-based) of a solves file with its line end: the solved fields, or
+    /// the row not solved with its reason (and counts it). `false`, with nothing appended, where
+    /// a solved number is not finite: the whole-file path's error.
+    pub(super) fn push_row<const N: usize>(
+        &self,
+        out: &mut Vec<u8>,
+        index: usize,
+        r: Result<SolvedFields<N>, SimError>,
+    ) -> bool {
+        match r {
+            Ok(f) if solved_is_finite(&f) => push_solved_fields(out, &f),
+            Ok(_) => return false,
+            Err(e) => {
+                let reason = unsolved_reason(e);
+                push_unsolved_fields(out, N, &reason);
+                if let Ok(mut u) = self.unsolved.lock() {
+                    u.0 += 1;
+                    if u.1.as_ref().is_none_or(|(first, _)| index < *first) {
+                        u.1 = Some((index, reason));
+                    }
+                }
+            }
+        }
+        out.push(b'\n');
+        true
+    }
+
+    /// The warning of [`warn_unsolved`], if some row could not be solved.
+    pub(super) fn warn(self, args: &Args) {
+        let (count, first) = self.unsolved.into_inner().unwrap_or_default();
+        if let Some((row, reason)) = first {
+            warn_unsolved(count, self.total.into_inner(), args, row, &reason);
+        }
+    }
 }

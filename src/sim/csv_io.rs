@@ -483,6 +483,20 @@ pub fn write_voltages_flat(path: &Path, n_coils: usize, voltages: &[f64]) -> Res
     write_numeric_flat(path, &voltage_header(n_coils), voltages)
 }
 
+/// The fields of a solved row of a solves file: its numbers (the pose, then the residual, in
+/// the header's order), its iterations and whether it converged.
+pub type SolvedFields<const N: usize> = ([f64; N], usize, bool);
+
+/// [`SolvedFields`] of a 5-DOF solve ([`SOLVE_HEADER`]).
+pub fn solve_fields(s: &SolveReport) -> SolvedFields<6> {
+    let p = s.pose.to_mm_deg();
+    (
+        [p[0], p[1], p[2], p[3], p[4], s.residual_v],
+        s.iterations,
+        s.converged,
+    )
+}
+
 /// Writes the solve output (`x_mm,…,residual_v,iterations,converged,reason`): a solved row with
 /// an empty reason; a row that could not be solved (`Err(reason)`) with empty pose and residual,
 /// 0 iterations, `false` and the reason.
@@ -491,51 +505,59 @@ pub fn write_solves(
     solves: &[std::result::Result<SolveReport, String>],
 ) -> Result<()> {
     let header: Vec<String> = SOLVE_HEADER.iter().map(|s| s.to_string()).collect();
-    if let Some(e) = first_non_finite(&header, solves.len(), |j| {
+    write_solve_rows(path, &header, solves, solve_fields)
+}
+
+/// Writes a solves file under `header` (the numbers of [`SolvedFields`], then `iterations`,
+/// `converged`, `reason`), atomically, for 5- and 6-DOF solves alike: a solved row (`fields`)
+/// with an empty reason, a row that could not be solved (`Err(reason)`) with empty numbers, 0
+/// iterations, `false` and the reason. A non-finite number writes nothing; the error names its
+/// line and column.
+pub fn write_solve_rows<T: Sync, const N: usize>(
+    path: &Path,
+    header: &[String],
+    solves: &[std::result::Result<T, String>],
+    fields: impl Fn(&T) -> SolvedFields<N> + Sync,
+) -> Result<()> {
+    if let Some(e) = first_non_finite(header, solves.len(), |j| {
         let values: Vec<(usize, f64)> = match &solves[j] {
-            Ok(s) => s
-                .pose
-                .to_mm_deg()
-                .into_iter()
-                .chain([s.residual_v])
-                .enumerate()
-                .collect(),
+            Ok(s) => fields(s).0.into_iter().enumerate().collect(),
             Err(_) => Vec::new(),
         };
         values
     }) {
         return write_atomic(path, |_| Err(e));
     }
-    write_rows_fast(path, &header, solves.len(), |j, buf| match &solves[j] {
-        Ok(s) => push_solve_fields(buf, s),
-        Err(reason) => push_unsolved_fields(buf, reason),
+    write_rows_fast(path, header, solves.len(), |j, buf| match &solves[j] {
+        Ok(s) => push_solved_fields(buf, &fields(s)),
+        Err(reason) => push_unsolved_fields(buf, N, reason),
     })
 }
 
-/// The fields of a row of a solves file that could not be solved: no pose, 0 iterations, not
-/// converged, and `reason` (on one line), without its line end.
-pub fn push_unsolved_fields(buf: &mut Vec<u8>, reason: &str) {
-    buf.extend_from_slice(b",,,,,,0,false,");
+/// The fields of a row of a solves file that could not be solved: `numbers` empty numbers (the
+/// pose and the residual), 0 iterations, not converged, and `reason` (on one line), without its
+/// line end.
+pub fn push_unsolved_fields(buf: &mut Vec<u8>, numbers: usize, reason: &str) {
+    buf.extend(std::iter::repeat_n(b',', numbers));
+    buf.extend_from_slice(b"0,false,");
     push_text(buf, &reason.replace(['\n', '\r'], " "));
 }
 
-/// The fields of a solved row of a solves file ([`SOLVE_HEADER`], the reason empty), without its
-/// line end: [`write_solves`]'s and the streamed `emtsim solve`'s. The caller sees that every
-/// number is finite ([`solve_is_finite`]).
-pub fn push_solve_fields(buf: &mut Vec<u8>, s: &SolveReport) {
-    push_fields(buf, &s.pose.to_mm_deg());
+/// The fields of a solved row of a solves file (the reason empty), without its line end:
+/// [`write_solve_rows`]'s and the streamed `emtsim solve`'s. The caller sees that every number
+/// is finite ([`solved_is_finite`]).
+pub fn push_solved_fields<const N: usize>(buf: &mut Vec<u8>, f: &SolvedFields<N>) {
+    push_fields(buf, &f.0);
     buf.push(b',');
-    push_f64(buf, s.residual_v);
+    push_usize(buf, f.1);
     buf.push(b',');
-    push_usize(buf, s.iterations);
-    buf.push(b',');
-    push_bool(buf, s.converged);
+    push_bool(buf, f.2);
     buf.push(b',');
 }
 
 /// Whether every number of a solved row is finite (a file holds no NaN or inf).
-pub fn solve_is_finite(s: &SolveReport) -> bool {
-    s.pose.to_mm_deg().iter().all(|v| v.is_finite()) && s.residual_v.is_finite()
+pub fn solved_is_finite<const N: usize>(f: &SolvedFields<N>) -> bool {
+    f.0.iter().all(|v| v.is_finite())
 }
 
 /// One accuracy-report row: true pose, estimate, errors (mm, degrees), converged.

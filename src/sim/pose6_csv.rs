@@ -2,14 +2,16 @@
 //! voltages with one column per sensor coil and transmitter, `u<c>_<i>_v` (sensor coil c,
 //! transmitter i, both 1-based, coil-major), and the solve output.
 
-use super::csv_io::{read_numeric_csv, write_rows};
+use super::csv_io::{NumericRows, SolvedFields, read_numeric_rows, write_rows, write_solve_rows};
 use super::error::{Result, SimError};
 use super::pose6::{POSE6_HEADER, Pose6};
 use super::pose6_solver::Solve6Report;
+use super::valid_range::{POSITION_MM, QUATERNION, VOLTAGE_V, ValidRange};
 use std::path::Path;
 
-/// Header of a 6-DOF solve output file.
-pub const SOLVE6_HEADER: [&str; 10] = [
+/// Header of a 6-DOF solve output file (as the 5-DOF one, a row that could not be solved has
+/// empty numbers and its reason).
+pub const SOLVE6_HEADER: [&str; 11] = [
     "x_mm",
     "y_mm",
     "z_mm",
@@ -20,6 +22,7 @@ pub const SOLVE6_HEADER: [&str; 10] = [
     "residual_v",
     "iterations",
     "converged",
+    "reason",
 ];
 
 /// The voltage header of a 6-DOF sensor: `u1_1_v … u1_N_v, u2_1_v …`.
@@ -29,23 +32,34 @@ pub fn voltage6_header(sensor_coils: usize, transmitters: usize) -> Vec<String> 
         .collect()
 }
 
-/// Reads a 6-DOF poses file. Errors name the file, line and column.
+/// The header of a 6-DOF poses file and the range of each of its columns
+/// ([`super::valid_range`]).
+pub fn pose6_columns() -> (Vec<String>, [&'static ValidRange; 7]) {
+    let header = POSE6_HEADER.iter().map(|s| s.to_string()).collect();
+    let q = &QUATERNION;
+    (
+        header,
+        [&POSITION_MM, &POSITION_MM, &POSITION_MM, q, q, q, q],
+    )
+}
+
+/// Reads a 6-DOF poses file, every value within its range and each quaternion non-zero (it is
+/// normalised). Errors name the file, line and column.
 pub fn read_poses6(path: &Path) -> Result<Vec<Pose6>> {
-    let header: Vec<String> = POSE6_HEADER.iter().map(|s| s.to_string()).collect();
-    read_numeric_csv(path, &header)?
-        .into_iter()
-        .enumerate()
-        .map(|(k, r)| {
+    let (header, ranges) = pose6_columns();
+    let rows: NumericRows = read_numeric_rows(path, &header, &ranges)?;
+    (0..rows.len())
+        .map(|j| {
+            let r = rows.row(j);
             Pose6::from_mm_quat(r.try_into().expect("7 columns")).map_err(|e| SimError::File {
                 path: path.to_path_buf(),
-                line: k + 2,
+                line: rows.line(j),
                 field: "qw".into(),
                 reason: e.to_string(),
             })
         })
         .collect()
 }
-
 /// Writes a 6-DOF poses file (atomically).
 pub fn write_poses6(path: &Path, poses: &[Pose6]) -> Result<()> {
     let header: Vec<String> = POSE6_HEADER.iter().map(|s| s.to_string()).collect();
@@ -56,13 +70,14 @@ pub fn write_poses6(path: &Path, poses: &[Pose6]) -> Result<()> {
     )
 }
 
-/// Reads 6-DOF voltages (`u<c>_<i>_v` columns).
+/// Reads 6-DOF voltages (`u<c>_<i>_v` columns), each within [`VOLTAGE_V`].
 pub fn read_voltages6(
     path: &Path,
     sensor_coils: usize,
     transmitters: usize,
 ) -> Result<Vec<Vec<f64>>> {
-    read_numeric_csv(path, &voltage6_header(sensor_coils, transmitters))
+    let header = voltage6_header(sensor_coils, transmitters);
+    Ok(read_numeric_rows(path, &header, &vec![&VOLTAGE_V; header.len()])?.to_rows())
 }
 
 /// Writes 6-DOF voltages (atomically).
@@ -81,38 +96,23 @@ pub fn write_voltages6(
     )
 }
 
-/// Writes 6-DOF solves (atomically).
-pub fn write_solves6(path: &Path, solves: &[Solve6Report]) -> Result<()> {
-    let header: Vec<String> = SOLVE6_HEADER.iter().map(|s| s.to_string()).collect();
-    write_rows(
-        path,
-        &header,
-        solves.iter().map(|s| {
-            let mut r: Vec<String> = s.pose.to_mm_quat().map(|v| format!("{v}")).to_vec();
-            r.push(format!("{}", s.residual_v));
-            r.push(s.iterations.to_string());
-            r.push(s.converged.to_string());
-            r
-        }),
+/// [`SolvedFields`] of a 6-DOF solve ([`SOLVE6_HEADER`]).
+pub fn solve6_fields(s: &Solve6Report) -> SolvedFields<8> {
+    let p = s.pose.to_mm_quat();
+    (
+        [p[0], p[1], p[2], p[3], p[4], p[5], p[6], s.residual_v],
+        s.iterations,
+        s.converged,
     )
 }
 
-/// Appends a row of a 6-DOF solves file ([`SOLVE6_HEADER`]) with its line end: the bytes of
-/// [`write_solves6`]'s row (numbers in their shortest round-trip form), for the streamed
-/// `emtsim solve`. `false`, with nothing appended, where a number is not finite (a file holds
-/// none; the whole-file writer then reports it).
-pub fn push_solve6_row(buf: &mut Vec<u8>, s: &Solve6Report) -> bool {
-    let pose = s.pose.to_mm_quat();
-    if !(pose.iter().all(|v| v.is_finite()) && s.residual_v.is_finite()) {
-        return false;
-    }
-    super::csv_io::push_fields(buf, &pose);
-    buf.push(b',');
-    super::float_format::push_f64(buf, s.residual_v);
-    buf.push(b',');
-    super::float_format::push_usize(buf, s.iterations);
-    buf.push(b',');
-    super::float_format::push_bool(buf, s.converged);
-    buf.push(b'\n');
-    true
+/// Writes 6-DOF solves (atomically): a row that could not be solved (`Err(reason)`) with empty
+/// numbers, 0 iterations, `false` and its reason, as the 5-DOF file
+/// ([`super::csv_io::write_solves`]).
+pub fn write_solves6(
+    path: &Path,
+    solves: &[std::result::Result<Solve6Report, String>],
+) -> Result<()> {
+    let header: Vec<String> = SOLVE6_HEADER.iter().map(|s| s.to_string()).collect();
+    write_solve_rows(path, &header, solves, solve6_fields)
 }

@@ -134,6 +134,16 @@ pub const ANGLE_DEG: ValidRange = range(
     3600.0,
     "coil and sensor axis angles",
 );
+/// A component of a 6-DOF pose's quaternion (`qw`, `qx`, `qy`, `qz`), which is normalised when
+/// read: a unit quaternion's lie within ±1, and an unnormalised one within ±1000 keeps its norm
+/// finite.
+pub const QUATERNION: ValidRange = range(
+    "qw, qx, qy, qz",
+    "",
+    -1000.0,
+    1000.0,
+    "6-DOF pose rotation (normalised when read)",
+);
 /// Transmitter coil radius R_t.
 pub const TRANSMITTER_RADIUS_MM: ValidRange =
     range("radius_mm", "mm", 0.01, 1000.0, "transmitter radius R_t");
@@ -249,10 +259,11 @@ pub const MIN_REL_DECREASE: ValidRange = range(
 );
 
 /// Every range, in the order of the README table.
-pub const ALL: [&ValidRange; 24] = [
+pub const ALL: [&ValidRange; 25] = [
     &NOISE_DBW,
     &POSITION_MM,
     &ANGLE_DEG,
+    &QUATERNION,
     &TRANSMITTER_RADIUS_MM,
     &TRANSMITTER_HEIGHT_MM,
     &TRANSMITTER_TURNS,
