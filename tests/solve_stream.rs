@@ -36,14 +36,6 @@ fn poses_and_guesses(n: usize, seed: u64) -> (Vec<Pose>, Vec<Pose>) {
         .unzip()
 }
 
-/// A copy of a CSV that the fast path refuses (a space after a comma in its last row, which the
-/// `csv` crate's path trims): read whole, with the same values.
-fn not_plain_copy(from: &Path, to: &Path) {
-    let text = std::fs::read_to_string(from).unwrap();
-    let at = text.trim_end().rfind(',').unwrap();
-    std::fs::write(to, format!("{}, {}", &text[..at], &text[at + 1..])).unwrap();
-}
-
 fn solve(threads: usize, voltages: &Path, init: Option<&Path>, out: &Path) -> std::process::Output {
     let mut c = emtsim(threads);
     c.args(["solve", "--preset", "b", "--voltages"])
@@ -97,7 +89,7 @@ fn streamed_solve_from_guesses_writes_the_bytes_of_the_whole_file_path_at_any_th
     let init = dir.path().join("init.csv");
     write_poses(&init, &guesses).unwrap();
     let whole_init = dir.path().join("init_not_plain.csv");
-    not_plain_copy(&init, &whole_init);
+    common::not_plain_copy(&init, &whole_init);
     let reference = dir.path().join("whole.csv");
     let r = solve(2, &voltages, Some(&whole_init), &reference);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
@@ -136,7 +128,7 @@ fn streamed_solve_without_a_guess_writes_the_bytes_of_the_whole_file_path() {
     let dir = common::tempdir();
     let (_, _, voltages) = measured(dir.path(), "voltages.csv", 24, 12);
     let whole = dir.path().join("voltages_not_plain.csv");
-    not_plain_copy(&voltages, &whole);
+    common::not_plain_copy(&voltages, &whole);
     let reference = dir.path().join("whole.csv");
     assert!(solve(2, &whole, None, &reference).status.success());
     let out = dir.path().join("streamed.csv");
@@ -180,7 +172,7 @@ fn rows_that_cannot_be_solved_are_written_with_their_reason_and_warned_of_as_the
     let voltages = dir.path().join("voltages.csv");
     std::fs::write(&voltages, lines.join("\n") + "\n").unwrap();
     let whole = dir.path().join("voltages_not_plain.csv");
-    not_plain_copy(&voltages, &whole);
+    common::not_plain_copy(&voltages, &whole);
     let init = dir.path().join("init.csv");
     write_poses(&init, &guesses).unwrap();
     let reference = dir.path().join("whole.csv");
@@ -271,7 +263,7 @@ fn streamed_6dof_solves_write_the_bytes_of_the_whole_file_path() {
     let init = dir.path().join("init6.csv");
     write_poses6(&init, &guesses).unwrap();
     let whole_init = dir.path().join("init6_not_plain.csv");
-    not_plain_copy(&init, &whole_init);
+    common::not_plain_copy(&init, &whole_init);
     let (expected, _) = solve6(
         2,
         &voltages,
@@ -294,7 +286,7 @@ fn streamed_6dof_solves_write_the_bytes_of_the_whole_file_path() {
     )
     .unwrap();
     let few_whole = dir.path().join("few6_not_plain.csv");
-    not_plain_copy(&few, &few_whole);
+    common::not_plain_copy(&few, &few_whole);
     assert!(
         solve6(2, &few, None, &dir.path().join("a.csv")).0
             == solve6(2, &few_whole, None, &dir.path().join("b.csv")).0
@@ -330,7 +322,7 @@ fn a_6dof_row_that_cannot_be_solved_is_written_with_its_reason_and_the_others_ar
     let voltages = dir.path().join("u6.csv");
     std::fs::write(&voltages, lines.join("\n") + "\n").unwrap();
     let whole = dir.path().join("u6_not_plain.csv");
-    not_plain_copy(&voltages, &whole);
+    common::not_plain_copy(&voltages, &whole);
     let (streamed, warning) = solve6(2, &voltages, None, &dir.path().join("a.csv"));
     let (expected, whole_warning) = solve6(2, &whole, None, &dir.path().join("b.csv"));
     assert!(streamed == expected, "other bytes than the whole-file path");

@@ -11,14 +11,15 @@ use super::common::{
 use super::solve::{UnsolvedRows, unsolved_reason, warn_unsolved_reports};
 use crate::experiments::roll_experiment::roll_experiment;
 use crate::experiments::sixdof_accuracy::{Accuracy6Summary, accuracy6, poses6_of};
+use crate::sim::csv_io::{push_fields, write_numeric_flat};
 use crate::sim::csv_stream::stream_rows;
 use crate::sim::error_metrics::Stats;
 use crate::sim::global_search::GlobalSearch;
 use crate::sim::pose_solver::SolverOptions;
 use crate::sim::pose6::Pose6;
 use crate::sim::pose6_csv::{
-    SOLVE6_HEADER, pose6_columns, read_poses6, read_voltages6, solve6_fields, voltage6_header,
-    write_solves6, write_voltages6,
+    SOLVE6_HEADER, pose6_columns, read_poses6, read_poses6_with_lines, read_voltages6,
+    solve6_fields, voltage6_header, write_solves6,
 };
 use crate::sim::pose6_solver::{Solve6Report, initial_pose_from_coils, solve6, voltages6};
 use crate::sim::sensor_coils::SensorCoilPlacement;
@@ -28,7 +29,9 @@ use anyhow::{Result, bail};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
-/// `forward` with a 6-DOF sensor.
+/// `forward` with a 6-DOF sensor: streamed block by block, as the 5-DOF `forward`, where the
+/// poses file is plain and every pose can be measured ([`forward6_streamed`]); otherwise read
+/// whole, with the error that names the line.
 pub fn forward6(
     layout: &Layout,
     poses_path: &Path,
@@ -36,32 +39,93 @@ pub fn forward6(
     seed: u64,
     out: &Path,
 ) -> Result<()> {
-    let poses = read_poses6(poses_path)?;
     let model = ForwardModel::new(layout)?;
     let coils = &layout.sensor_coils;
+    if forward6_streamed(&model, coils, poses_path, noise, seed, out)? {
+        return Ok(());
+    }
+    let poses = read_poses6_with_lines(poses_path)?;
     let m = model.n_coils() * coils.len();
-    let voltages: Vec<Vec<f64>> = poses
-        .par_iter()
+    // Row-major in one buffer; the first pose that cannot be measured (the lowest line, whatever
+    // the thread count) is the error.
+    let mut values = vec![0.0; poses.len() * m];
+    let failed = values
+        .par_chunks_mut(m)
+        .zip(poses.par_iter())
         .enumerate()
-        .map(|(j, pose)| {
-            let mut u = vec![0.0; m];
-            voltages6(&model, coils, pose, &mut u).map_err(|e| match e {
-                SimError::PoseOnCoil { coil, .. } => SimError::File {
-                    path: poses_path.to_path_buf(),
-                    line: j + 2,
-                    field: "x_mm,y_mm,z_mm".into(),
-                    reason: format!(
-                        "a sensor coil is at the centre of transmitter {coil}, where the dipole field is singular"
-                    ),
-                },
-                other => other,
-            })?;
-            noise.apply_indexed(&mut u, seed, j as u64);
-            Ok(u)
+        .filter_map(|(j, (u, (line, pose)))| {
+            if let Err(e) = voltages6(&model, coils, pose, u) {
+                return Some((*line, e));
+            }
+            noise.apply_indexed(u, seed, j as u64);
+            None
         })
-        .collect::<Result<_, SimError>>()?;
-    write_voltages6(out, coils.len(), model.n_coils(), &voltages)?;
+        .min_by_key(|(line, _)| *line);
+    if let Some((line, e)) = failed {
+        return Err(match e {
+            SimError::PoseOnCoil { coil, .. } => SimError::File {
+                path: poses_path.to_path_buf(),
+                line,
+                field: "x_mm,y_mm,z_mm".into(),
+                reason: format!(
+                    "a sensor coil is at the centre of transmitter {coil}, where the dipole field is singular"
+                ),
+            },
+            other => other,
+        }
+        .into());
+    }
+    write_numeric_flat(out, &voltage6_header(coils.len(), model.n_coils()), &values)?;
     Ok(())
+}
+
+/// The 6-DOF `forward` streamed ([`stream_rows`]), with a progress bar over the poses file's
+/// bytes: the bytes of the whole-file path's [`write_numeric_flat`]. Returns `false`, having written nothing, where the
+/// file is not plain, holds a value out of range or a zero quaternion, or a pose cannot be
+/// measured: the whole-file path then reports it.
+fn forward6_streamed(
+    model: &ForwardModel,
+    coils: &[SensorCoilPlacement],
+    poses_path: &Path,
+    noise: NoiseModel,
+    seed: u64,
+    out: &Path,
+) -> Result<bool> {
+    let m = model.n_coils() * coils.len();
+    let (pose_header, pose_ranges) = pose6_columns();
+    let header = voltage6_header(coils.len(), model.n_coils());
+    let input_bytes = std::fs::metadata(poses_path).map_or(0, |m| m.len());
+    let bar = progress_bar_bytes(input_bytes, "forward");
+    // The header line, which the stream reads before its blocks.
+    bar.inc(pose_header.join(",").len() as u64 + 1);
+    let streamed = stream_rows(
+        (poses_path, &pose_header, &pose_ranges),
+        None,
+        out,
+        &header,
+        |first, rows, _, out| {
+            let mut u = vec![0.0; m];
+            rows.chunks_exact(7).enumerate().all(|(k, r)| {
+                let measured = <[f64; 7]>::try_from(r)
+                    .ok()
+                    .and_then(|r| Pose6::from_mm_quat(r).ok())
+                    .is_some_and(|pose| voltages6(model, coils, &pose, &mut u).is_ok());
+                if !measured {
+                    return false;
+                }
+                noise.apply_indexed(&mut u, seed, (first + k) as u64);
+                if !u.iter().all(|v| v.is_finite()) {
+                    return false;
+                }
+                push_fields(out, &u);
+                out.push(b'\n');
+                true
+            })
+        },
+        &|bytes| bar.inc(bytes),
+    )?;
+    bar.finish_and_clear();
+    Ok(streamed)
 }
 
 /// `solve` with a 6-DOF sensor: from `--init` poses, or from the coils' 5-DOF solutions (the

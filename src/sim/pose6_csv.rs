@@ -46,20 +46,32 @@ pub fn pose6_columns() -> (Vec<String>, [&'static ValidRange; 7]) {
 /// Reads a 6-DOF poses file, every value within its range and each quaternion non-zero (it is
 /// normalised). Errors name the file, line and column.
 pub fn read_poses6(path: &Path) -> Result<Vec<Pose6>> {
+    Ok(read_poses6_with_lines(path)?
+        .into_iter()
+        .map(|(_, p)| p)
+        .collect())
+}
+
+/// [`read_poses6`] with the 1-based line of each pose, for errors that concern one pose.
+pub fn read_poses6_with_lines(path: &Path) -> Result<Vec<(usize, Pose6)>> {
     let (header, ranges) = pose6_columns();
     let rows: NumericRows = read_numeric_rows(path, &header, &ranges)?;
     (0..rows.len())
         .map(|j| {
             let r = rows.row(j);
-            Pose6::from_mm_quat(r.try_into().expect("7 columns")).map_err(|e| SimError::File {
-                path: path.to_path_buf(),
-                line: rows.line(j),
-                field: "qw".into(),
-                reason: e.to_string(),
-            })
+            let pose = Pose6::from_mm_quat(r.try_into().expect("7 columns")).map_err(|e| {
+                SimError::File {
+                    path: path.to_path_buf(),
+                    line: rows.line(j),
+                    field: "qw".into(),
+                    reason: e.to_string(),
+                }
+            })?;
+            Ok((rows.line(j), pose))
         })
         .collect()
 }
+
 /// Writes a 6-DOF poses file (atomically).
 pub fn write_poses6(path: &Path, poses: &[Pose6]) -> Result<()> {
     let header: Vec<String> = POSE6_HEADER.iter().map(|s| s.to_string()).collect();
@@ -78,22 +90,6 @@ pub fn read_voltages6(
 ) -> Result<Vec<Vec<f64>>> {
     let header = voltage6_header(sensor_coils, transmitters);
     Ok(read_numeric_rows(path, &header, &vec![&VOLTAGE_V; header.len()])?.to_rows())
-}
-
-/// Writes 6-DOF voltages (atomically).
-pub fn write_voltages6(
-    path: &Path,
-    sensor_coils: usize,
-    transmitters: usize,
-    voltages: &[Vec<f64>],
-) -> Result<()> {
-    write_rows(
-        path,
-        &voltage6_header(sensor_coils, transmitters),
-        voltages
-            .iter()
-            .map(|r| r.iter().map(|v| format!("{v}")).collect::<Vec<_>>()),
-    )
 }
 
 /// [`SolvedFields`] of a 6-DOF solve ([`SOLVE6_HEADER`]).

@@ -56,6 +56,14 @@ pub fn random_pose6(rng: &mut impl Rng) -> Pose6 {
     )
 }
 
+/// A copy of a CSV that the streamed readers' fast path refuses (a space after a comma in its
+/// last row, which the `csv` crate's path trims): read whole by that path, with the same values.
+pub fn not_plain_copy(from: &std::path::Path, to: &std::path::Path) {
+    let text = std::fs::read_to_string(from).unwrap();
+    let at = text.trim_end().rfind(',').unwrap();
+    std::fs::write(to, format!("{}, {}", &text[..at], &text[at + 1..])).unwrap();
+}
+
 /// A temporary directory for a test's files.
 pub fn tempdir() -> tempfile::TempDir {
     tempfile::tempdir().expect("temp dir")
