@@ -1,6 +1,6 @@
 //! `emtsim forward`: simulated voltages for poses (paper eqs. 1–3).
 
-use super::common::{LayoutSource, progress_bar_bytes};
+use super::common::{LayoutSource, progress_bar, progress_bar_bytes};
 use crate::sim::csv_io::{
     pose_columns, push_fields, read_poses_with_lines, voltage_header, write_numeric_flat,
 };
@@ -107,11 +107,19 @@ pub fn run(args: &Args) -> Result<()> {
     let (lines, poses): (Vec<usize>, Vec<_>) =
         read_poses_with_lines(&args.poses)?.into_iter().unzip();
     let mut values = vec![0.0; poses.len() * width];
+    // Counted in steps of 64 poses: an atomic add on the bar's state a pose would cost more than
+    // the dipole's measurement.
+    let bar = progress_bar(poses.len() as u64, "forward");
     // The first pose on a coil, if any (the lowest index, whatever the thread count).
     let on_coil = values
         .par_chunks_mut(width.max(1))
         .zip(poses.par_iter())
         .enumerate()
+        .inspect(|(j, _)| {
+            if j % 64 == 63 {
+                bar.inc(64);
+            }
+        })
         .map_init(
             || Measured::zeros(n),
             |m, (j, (row, pose))| match sim.measure(pose, j as u64, m) {
@@ -127,6 +135,7 @@ pub fn run(args: &Args) -> Result<()> {
         )
         .flatten()
         .min_by_key(|(j, _)| *j);
+    bar.finish_and_clear();
     if let Some((j, e)) = on_coil {
         return Err(match e {
             SimError::PoseOnCoil { coil, .. } => SimError::File {

@@ -49,10 +49,17 @@ pub fn forward6(
     // Row-major in one buffer; the first pose that cannot be measured (the lowest line, whatever
     // the thread count) is the error.
     let mut values = vec![0.0; poses.len() * m];
+    // Counted in steps of 64 poses, as the 5-DOF `forward`'s whole-file path.
+    let bar = progress_bar(poses.len() as u64, "forward");
     let failed = values
         .par_chunks_mut(m)
         .zip(poses.par_iter())
         .enumerate()
+        .inspect(|(j, _)| {
+            if j % 64 == 63 {
+                bar.inc(64);
+            }
+        })
         .filter_map(|(j, (u, (line, pose)))| {
             if let Err(e) = voltages6(&model, coils, pose, u) {
                 return Some((*line, e));
@@ -61,6 +68,7 @@ pub fn forward6(
             None
         })
         .min_by_key(|(line, _)| *line);
+    bar.finish_and_clear();
     if let Some((line, e)) = failed {
         return Err(match e {
             SimError::PoseOnCoil { coil, .. } => SimError::File {
