@@ -48,32 +48,48 @@ fn a_tiny_search_step_is_refused_by_its_limit_instead_of_aborting() {
         "u.csv",
         "u1_v,u2_v,u3_v,u4_v,u5_v,u6_v,u7_v,u8_v\n1,2,3,4,5,6,7,8\n",
     );
-    let out = dir.path().join("s.csv");
+    search_limits_are_checked(&layout, &volts, &dir.path().join("s.csv"));
+}
+
+#[test]
+fn a_tiny_6dof_search_step_is_refused_by_its_limit_as_the_5dof_one() {
+    let dir = common::tempdir();
+    let layout = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml"));
+    let header: Vec<String> = (1..=2)
+        .flat_map(|c| (1..=8).map(move |i| format!("u{c}_{i}_v")))
+        .collect();
+    let volts = write(
+        dir.path(),
+        "u.csv",
+        &format!("{}\n{}\n", header.join(","), vec!["0.001"; 16].join(",")),
+    );
+    search_limits_are_checked(layout, &volts, &dir.path().join("s.csv"));
+}
+
+/// `solve` of `layout` without `--init` refuses a step below its range and a grid over its
+/// size limit, each naming itself, and writes nothing.
+fn search_limits_are_checked(layout: &Path, volts: &Path, out: &Path) {
+    let solve = |extra: &[&str]| {
+        let mut args = vec![
+            "solve",
+            "--layout",
+            s(layout),
+            "--voltages",
+            s(volts),
+            "--out",
+            s(out),
+        ];
+        args.extend(extra);
+        fails(&args)
+    };
     // 0.01 mm was in range of nothing: the step's own range names it.
-    let err = fails(&[
-        "solve",
-        "--layout",
-        s(&layout),
-        "--voltages",
-        s(&volts),
-        "--out",
-        s(&out),
-        "--search-step-mm",
-        "0.01",
-    ]);
+    let err = solve(&["--search-step-mm", "0.01"]);
     assert!(
         err.contains("--search-step-mm") && err.contains("valid range"),
         "{err}"
     );
     // A valid step over a huge box: the grid-point limit names itself.
-    let err = fails(&[
-        "solve",
-        "--layout",
-        s(&layout),
-        "--voltages",
-        s(&volts),
-        "--out",
-        s(&out),
+    let err = solve(&[
         "--search-step-mm",
         "1",
         "--search-mm",

@@ -110,7 +110,7 @@ fn round_trip_noise_free_without_a_start_is_exact() {
     let coils = &layout.sensor_coils;
     let mut rng = ChaCha8Rng::seed_from_u64(12);
     let opts = SolverOptions::for_noise_sigma(0.0);
-    let search = GlobalSearch::default();
+    let search = GlobalSearch::default().prepare(&model);
     for _ in 0..10 {
         let truth = common::random_pose6(&mut rng);
         let mut u = vec![0.0; model.n_coils() * coils.len()];

@@ -14,7 +14,7 @@ use crate::experiments::sixdof_accuracy::{Accuracy6Summary, accuracy6, poses6_of
 use crate::sim::csv_io::{push_fields, write_numeric_flat};
 use crate::sim::csv_stream::stream_rows;
 use crate::sim::error_metrics::Stats;
-use crate::sim::global_search::GlobalSearch;
+use crate::sim::global_search::{GlobalSearch, PreparedSearch};
 use crate::sim::pose_solver::SolverOptions;
 use crate::sim::pose6::Pose6;
 use crate::sim::pose6_csv::{
@@ -138,39 +138,20 @@ fn forward6_streamed(
 
 /// `solve` with a 6-DOF sensor: from `--init` poses, or from the coils' 5-DOF solutions (the
 /// global search of `solve` over `--search-mm` per coil).
-pub fn solve6_cli(layout: &Layout, args: &super::solve::Args) -> Result<()> {
-    if !(args.residual_tol_v > 0.0 && args.residual_tol_v.is_finite()) {
-        bail!(
-            "--residual-tol-v: {} must be a positive number",
-            args.residual_tol_v
-        );
-    }
-    let options = SolverOptions {
-        residual_tol_v: args.residual_tol_v,
-        ..SolverOptions::default()
-    };
-    let b = &args.search_mm;
-    if b.len() != 6
-        || b.iter().any(|v| !v.is_finite())
-        || b[0] >= b[1]
-        || b[2] >= b[3]
-        || b[4] >= b[5]
-    {
-        bail!("--search-mm: expected xmin,xmax,ymin,ymax,zmin,zmax with each min below its max");
-    }
-    if args.search_step_mm.is_nan() || args.search_step_mm <= 0.0 {
-        bail!("--search-step-mm: {} must be positive", args.search_step_mm);
-    }
-    let search = GlobalSearch {
-        min: glam::DVec3::new(b[0], b[2], b[4]) * 1e-3,
-        max: glam::DVec3::new(b[1], b[3], b[5]) * 1e-3,
-        step_m: args.search_step_mm * 1e-3,
-        ..GlobalSearch::default()
-    };
+pub fn solve6_cli(
+    layout: &Layout,
+    args: &super::solve::Args,
+    search: &GlobalSearch,
+    options: SolverOptions,
+) -> Result<()> {
     let (voltages_path, init, out) = (&args.voltages, args.init.as_ref(), &args.out);
     let model = ForwardModel::new(layout)?;
     let coils = &layout.sensor_coils;
-    if solve6_streamed(args, &model, coils, &search, options)? {
+    // The lattices of the coils' search depend only on the layout: prepared once for all rows
+    // and coils, and only when a row has no initial pose.
+    let prepared = std::sync::OnceLock::new();
+    let prepared = || prepared.get_or_init(|| search.prepare(&model));
+    if solve6_streamed(args, &model, coils, &prepared, options)? {
         return Ok(());
     }
     // The whole-file path: every check names its file, line and field.
@@ -198,7 +179,7 @@ pub fn solve6_cli(layout: &Layout, args: &super::solve::Args) -> Result<()> {
         .zip(&starts)
         .map(|(u, start)| {
             bar.inc(1);
-            solve6_row(&model, coils, u, start.as_ref(), &search, options).map_err(unsolved_reason)
+            solve6_row(&model, coils, u, start.as_ref(), prepared, options).map_err(unsolved_reason)
         })
         .collect();
     bar.finish_and_clear();
@@ -209,17 +190,17 @@ pub fn solve6_cli(layout: &Layout, args: &super::solve::Args) -> Result<()> {
 
 /// One row of the 6-DOF `solve`: from its initial pose, or without one from the coils' 5-DOF
 /// solutions.
-fn solve6_row(
+fn solve6_row<'p, 'm: 'p>(
     model: &ForwardModel,
     coils: &[SensorCoilPlacement],
     u: &[f64],
     start: Option<&Pose6>,
-    search: &GlobalSearch,
+    prepared: impl Fn() -> &'p PreparedSearch<'m>,
     options: SolverOptions,
 ) -> Result<Solve6Report, SimError> {
     let start = match start {
         Some(p) => *p,
-        None => initial_pose_from_coils(model, coils, u, search, options)?,
+        None => initial_pose_from_coils(model, coils, u, prepared(), options)?,
     };
     solve6(model, coils, u, &start, options)
 }
@@ -230,11 +211,11 @@ fn solve6_row(
 /// a row that cannot be solved written with its reason. Returns `false`, having written
 /// nothing, where the files are not plain, do not pair up, or hold a value out of range or a
 /// zero quaternion: the whole-file path then reports the error.
-fn solve6_streamed(
+fn solve6_streamed<'p, 'm: 'p>(
     args: &super::solve::Args,
     model: &ForwardModel,
     coils: &[SensorCoilPlacement],
-    search: &GlobalSearch,
+    prepared: &(impl Fn() -> &'p PreparedSearch<'m> + Sync),
     options: SolverOptions,
 ) -> Result<bool> {
     let n = coils.len() * model.n_coils();
@@ -268,7 +249,7 @@ fn solve6_streamed(
                     },
                     None => None,
                 };
-                let r = solve6_row(model, coils, u, start.as_ref(), search, options);
+                let r = solve6_row(model, coils, u, start.as_ref(), prepared, options);
                 unsolved.push_row(out, first + k, r.map(|r| solve6_fields(&r)))
             })
         },

@@ -72,38 +72,10 @@ pub fn run(args: &Args) -> Result<()> {
     super::output_path::check_output("--out", &args.out)?;
     let layout = args.layout.load()?;
     let model = ForwardModel::new(&layout)?;
+    let (search, options) = search_and_options(args)?;
     if !layout.sensor_coils.is_empty() {
-        return super::sixdof::solve6_cli(&layout, args);
+        return super::sixdof::solve6_cli(&layout, args, &search, options);
     }
-    RESIDUAL_TOL_V.check_field("--residual-tol-v", args.residual_tol_v)?;
-    let options = SolverOptions {
-        residual_tol_v: args.residual_tol_v,
-        ..SolverOptions::default()
-    };
-    let b = &args.search_mm;
-    if b.len() != 6
-        || b.iter().any(|v| !v.is_finite())
-        || b[0] >= b[1]
-        || b[2] >= b[3]
-        || b[4] >= b[5]
-    {
-        bail!("--search-mm: expected xmin,xmax,ymin,ymax,zmin,zmax with each min below its max");
-    }
-    SEARCH_STEP_MM.check_field("--search-step-mm", args.search_step_mm)?;
-    if let Some(v) = b.iter().find(|v| POSITION_MM.check(**v).is_err()) {
-        bail!("--search-mm: {v} mm is outside {}", POSITION_MM.describe());
-    }
-    let points: f64 = [(b[0], b[1]), (b[2], b[3]), (b[4], b[5])]
-        .iter()
-        .map(|(lo, hi)| ((hi - lo) / args.search_step_mm).floor() + 1.0)
-        .product();
-    SEARCH_GRID_POINTS.check_f64(points)?;
-    let search = GlobalSearch {
-        min: DVec3::new(b[0], b[2], b[4]) * 1e-3,
-        max: DVec3::new(b[1], b[3], b[5]) * 1e-3,
-        step_m: args.search_step_mm * 1e-3,
-        ..GlobalSearch::default()
-    };
     // The lattices of the search depend only on the layout: prepared once for all rows, and with
     // --init only when some row needs the fallback.
     let prepared = std::sync::OnceLock::new();
@@ -171,6 +143,42 @@ pub(super) fn warn_unsolved_reports<T>(reports: &[Result<T, String>], args: &Arg
     if let Some((row, reason)) = failed.next() {
         warn_unsolved(failed.count() + 1, reports.len(), args, row, reason);
     }
+}
+
+/// The search without `--init` and the solver's options of `args`, each checked against its
+/// range (`--residual-tol-v`, `--search-mm`, `--search-step-mm`, the grid's size limit): 5- and
+/// 6-DOF alike.
+pub(super) fn search_and_options(args: &Args) -> Result<(GlobalSearch, SolverOptions)> {
+    RESIDUAL_TOL_V.check_field("--residual-tol-v", args.residual_tol_v)?;
+    let options = SolverOptions {
+        residual_tol_v: args.residual_tol_v,
+        ..SolverOptions::default()
+    };
+    let b = &args.search_mm;
+    if b.len() != 6
+        || b.iter().any(|v| !v.is_finite())
+        || b[0] >= b[1]
+        || b[2] >= b[3]
+        || b[4] >= b[5]
+    {
+        bail!("--search-mm: expected xmin,xmax,ymin,ymax,zmin,zmax with each min below its max");
+    }
+    SEARCH_STEP_MM.check_field("--search-step-mm", args.search_step_mm)?;
+    if let Some(v) = b.iter().find(|v| POSITION_MM.check(**v).is_err()) {
+        bail!("--search-mm: {v} mm is outside {}", POSITION_MM.describe());
+    }
+    let points: f64 = [(b[0], b[1]), (b[2], b[3]), (b[4], b[5])]
+        .iter()
+        .map(|(lo, hi)| ((hi - lo) / args.search_step_mm).floor() + 1.0)
+        .product();
+    SEARCH_GRID_POINTS.check_f64(points)?;
+    let search = GlobalSearch {
+        min: DVec3::new(b[0], b[2], b[4]) * 1e-3,
+        max: DVec3::new(b[1], b[3], b[5]) * 1e-3,
+        step_m: args.search_step_mm * 1e-3,
+        ..GlobalSearch::default()
+    };
+    Ok((search, options))
 }
 
 /// Why a row could not be solved, for its row of the solves file: a row that cannot be solved

@@ -28,7 +28,7 @@
 use super::channel_buf::ChannelBuf;
 use super::error::{Result, SimError};
 use super::forward_model::{ChannelDerivatives, ForwardModel};
-use super::global_search::GlobalSearch;
+use super::global_search::PreparedSearch;
 use super::pose_solver::SolverOptions;
 use super::pose6::{Pose6, quat_exp};
 use super::sensor_coils::SensorCoilPlacement;
@@ -444,15 +444,17 @@ pub fn solve6(
 }
 
 /// The sensor pose without an initial guess: every coil's channels are solved alone as a 5-DOF
-/// sensor ([`GlobalSearch::solve`]), giving its world position `p_c` and axis `n_c`; the rotation
-/// is the one that best turns the sensor-frame axes `a_c` onto `n_c` and the offsets `o_c − ō`
-/// onto `p_c − p̄` (Kabsch: the SVD of `Σ n_c a_cᵀ + Σ (p_c−p̄)(o_c−ō)ᵀ/L²`, `L` = 10 mm, a proper
-/// rotation), and the position the mean of `p_c − R o_c`.
+/// sensor ([`PreparedSearch::solve`]; `search` is prepared for `model` once, by
+/// [`super::global_search::GlobalSearch::prepare`], since its lattices do not depend on the
+/// measurement, and serves every row and coil), giving its world position `p_c` and axis `n_c`;
+/// the rotation is the one that best turns the sensor-frame axes `a_c` onto `n_c` and the offsets
+/// `o_c − ō` onto `p_c − p̄` (Kabsch: the SVD of `Σ n_c a_cᵀ + Σ (p_c−p̄)(o_c−ō)ᵀ/L²`, `L` = 10 mm,
+/// a proper rotation), and the position the mean of `p_c − R o_c`.
 pub fn initial_pose_from_coils(
     model: &ForwardModel,
     coils: &[SensorCoilPlacement],
     measured: &[f64],
-    search: &GlobalSearch,
+    search: &PreparedSearch<'_>,
     options: SolverOptions,
 ) -> Result<Pose6> {
     SensorCoilPlacement::check_all(coils)?;
@@ -467,7 +469,7 @@ pub fn initial_pose_from_coils(
     }
     let mut found = Vec::with_capacity(coils.len());
     for block in measured.chunks_exact(n) {
-        let r = search.solve(model, block, options)?;
+        let r = search.solve(block, options)?;
         found.push((r.pose.position, r.pose.axis()));
     }
     let p_mean = found.iter().map(|f| f.0).sum::<DVec3>() / coils.len() as f64;
