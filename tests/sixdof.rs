@@ -227,3 +227,49 @@ fn forward_then_solve_without_init_through_the_cli_round_trips_6dof_poses() {
         assert!(pe <= 1e-6 && ae <= 1e-6, "{pe} mm {ae}°");
     }
 }
+
+#[test]
+fn a_6dof_guess_in_a_wrong_basin_falls_back_on_the_coils_search() {
+    use emtsim::sim::pose6_solver::{solve6, solve6_from_guess};
+    let layout = layout_6dof();
+    let model = ForwardModel::new(&layout).unwrap();
+    let coils = &layout.sensor_coils;
+    let opts = SolverOptions::for_noise_sigma(0.0);
+    let prepared = GlobalSearch::default().prepare(&model);
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let (mut unconverged, mut searched) = (0, 0);
+    for _ in 0..40 {
+        let truth = common::random_pose6(&mut rng);
+        let mut u = vec![0.0; model.n_coils() * coils.len()];
+        voltages6(&model, coils, &truth, &mut u).unwrap();
+        // The guess turned half a turn about the sensor's x axis (its coils reversed) and 180 mm
+        // off: a wrong basin for the solve from it.
+        let guess = Pose6::new(
+            truth.position + DVec3::new(0.15, -0.1, 0.0),
+            truth.rotation * glam::DQuat::from_rotation_x(std::f64::consts::PI),
+        );
+        let plain = solve6(&model, coils, &u, &guess, opts).unwrap();
+        let mut used = false;
+        let r = solve6_from_guess(&model, coils, &u, &guess, opts, || {
+            used = true;
+            &prepared
+        })
+        .unwrap();
+        // The fallback runs exactly when the solve from the guess did not converge.
+        assert_eq!(used, !plain.converged);
+        unconverged += usize::from(!plain.converged);
+        if plain.converged {
+            assert_eq!(r, plain);
+        } else {
+            searched += 1;
+            assert!(r.converged, "{truth:?}");
+            let (p, a) = errors_deg_mm(&truth, &r.pose, &layout);
+            assert!(p <= 1e-6 && a <= 1e-6, "{truth:?}: {p} mm, {a}°");
+        }
+    }
+    assert!(
+        unconverged >= 3,
+        "only {unconverged} guesses failed: the test shows nothing"
+    );
+    assert_eq!(searched, unconverged);
+}

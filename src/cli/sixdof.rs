@@ -21,7 +21,9 @@ use crate::sim::pose6_csv::{
     SOLVE6_HEADER, pose6_columns, read_poses6, read_poses6_with_lines, read_voltages6,
     solve6_fields, voltage6_header, write_solves6,
 };
-use crate::sim::pose6_solver::{Solve6Report, initial_pose_from_coils, solve6, voltages6};
+use crate::sim::pose6_solver::{
+    Solve6Report, initial_pose_from_coils, solve6, solve6_from_guess, voltages6,
+};
 use crate::sim::sensor_coils::SensorCoilPlacement;
 use crate::sim::valid_range::VOLTAGE_V;
 use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
@@ -188,7 +190,8 @@ pub fn solve6_cli(
     Ok(())
 }
 
-/// One row of the 6-DOF `solve`: from its initial pose, or without one from the coils' 5-DOF
+/// One row of the 6-DOF `solve`: from its initial pose (falling back on the coils' search where
+/// no start from it converges, [`solve6_from_guess`]), or without one from the coils' 5-DOF
 /// solutions.
 fn solve6_row<'p, 'm: 'p>(
     model: &ForwardModel,
@@ -198,11 +201,13 @@ fn solve6_row<'p, 'm: 'p>(
     prepared: impl Fn() -> &'p PreparedSearch<'m>,
     options: SolverOptions,
 ) -> Result<Solve6Report, SimError> {
-    let start = match start {
-        Some(p) => *p,
-        None => initial_pose_from_coils(model, coils, u, prepared(), options)?,
-    };
-    solve6(model, coils, u, &start, options)
+    match start {
+        Some(p) => solve6_from_guess(model, coils, u, p, options, prepared),
+        None => {
+            let start = initial_pose_from_coils(model, coils, u, prepared(), options)?;
+            solve6(model, coils, u, &start, options)
+        }
+    }
 }
 
 /// The 6-DOF `emtsim solve` streamed as the 5-DOF one is (`solve::solve_streamed`,

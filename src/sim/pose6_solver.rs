@@ -511,6 +511,35 @@ pub fn initial_pose_from_coils(
     Ok(Pose6::new(position, rotation))
 }
 
+/// `solve --init` of a 6-DOF sensor, as the 5-DOF
+/// [`super::global_search::solve_from_guess`]: [`solve6`] from `initial`; when that does not
+/// converge, or no start from it could be evaluated (a coil at a transmitter's centre), again from
+/// the coils' own 5-DOF solutions ([`initial_pose_from_coils`] over `search()`, prepared on first
+/// need) and the better of the two: the second's end when it converged or has the lower
+/// residual. Where the second cannot be made, the first stands (or its error).
+pub fn solve6_from_guess<'p, 'm: 'p>(
+    model: &ForwardModel,
+    coils: &[SensorCoilPlacement],
+    measured: &[f64],
+    initial: &Pose6,
+    options: SolverOptions,
+    search: impl FnOnce() -> &'p PreparedSearch<'m>,
+) -> Result<Solve6Report> {
+    let from_coils = |search: &PreparedSearch<'_>| {
+        let start = initial_pose_from_coils(model, coils, measured, search, options)?;
+        solve6(model, coils, measured, &start, options)
+    };
+    let r = match solve6(model, coils, measured, initial, options) {
+        Ok(r) if r.converged => return Ok(r),
+        Ok(r) => r,
+        Err(e) => return from_coils(search()).or(Err(e)),
+    };
+    Ok(match from_coils(search()) {
+        Ok(s) if s.converged || s.residual_v < r.residual_v => s,
+        _ => r,
+    })
+}
+
 /// Cramér–Rao standard deviations of a 6-DOF pose for white noise σ (V) per channel.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Crlb6 {
