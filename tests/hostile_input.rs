@@ -285,6 +285,50 @@ fn a_pose_on_a_coil_centre_names_the_file_and_its_1_based_line() {
 }
 
 #[test]
+fn a_bad_value_after_empty_lines_names_its_own_line_not_the_first_empty_one() {
+    let dir = common::tempdir();
+    // The `csv` crate puts the first record after empty lines on the first of them
+    // (BurntSushi/rust-csv#208): 'x' on line 6 was reported on line 3.
+    for (name, text, line) in [
+        (
+            "lf.csv",
+            "x_mm,y_mm,z_mm,phi_deg,theta_deg\n0,0,300,0,0\n\n\n\nx,50,0,0,0\n",
+            6,
+        ),
+        (
+            "crlf.csv",
+            "x_mm,y_mm,z_mm,phi_deg,theta_deg\r\n0,0,300,0,0\r\n\r\n\r\nx,50,0,0,0\r\n",
+            5,
+        ),
+        (
+            "first.csv",
+            "x_mm,y_mm,z_mm,phi_deg,theta_deg\n\nx,50,0,0,0\n",
+            3,
+        ),
+        (
+            "none.csv",
+            "x_mm,y_mm,z_mm,phi_deg,theta_deg\n0,0,300,0,0\nx,50,0,0,0\n",
+            3,
+        ),
+    ] {
+        let poses = write(dir.path(), name, text);
+        let err = fails(&["accuracy", "--preset", "b", "--poses", s(&poses)]);
+        assert!(
+            err.contains(&format!("{name}:{line}: x_mm: 'x' is not a number")),
+            "{err}"
+        );
+    }
+    // And a row after them that is well formed but on a coil: its line too.
+    let poses = write(
+        dir.path(),
+        "coil.csv",
+        "x_mm,y_mm,z_mm,phi_deg,theta_deg\n0,0,300,0,0\n\n-60,50,0,0,0\n",
+    );
+    let err = fails(&["accuracy", "--preset", "b", "--poses", s(&poses)]);
+    assert!(err.contains("coil.csv:4: x_mm,y_mm,z_mm:"), "{err}");
+}
+
+#[test]
 fn a_far_away_pose_is_out_of_range_not_on_a_coil() {
     let dir = common::tempdir();
     let poses = write(
@@ -328,6 +372,42 @@ fn a_far_away_6dof_pose_or_a_huge_quaternion_is_out_of_range_not_nan_voltages() 
             assert!(err.contains(expected), "{command}: {err}");
         }
         assert!(!out.exists());
+    }
+}
+
+#[test]
+fn a_6dof_pose_on_a_transmitter_or_a_zero_quaternion_names_its_line_once() {
+    let dir = common::tempdir();
+    let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
+    // Transmitter 2 of b is at (−20, 50, 0) mm; the sensor's coil 1 sits 2 mm below its centre.
+    // After a blank line the pose is on line 4. `accuracy` said "pose 2 is on coil 2", with no
+    // file or line; a zero quaternion read "qw: qw: the quaternion is zero".
+    let poses = write(
+        dir.path(),
+        "p.csv",
+        "x_mm,y_mm,z_mm,qw,qx,qy,qz\n0,0,300,1,0,0,0\n\n-20,50,2,1,0,0,0\n",
+    );
+    let err = fails(&["accuracy", "--layout", layout, "--poses", s(&poses)]);
+    assert!(
+        err.contains("p.csv:4: x_mm,y_mm,z_mm: a sensor coil is at the centre of transmitter 2"),
+        "{err}"
+    );
+    let zero = write(
+        dir.path(),
+        "z.csv",
+        "x_mm,y_mm,z_mm,qw,qx,qy,qz\n0,0,300,0,0,0,0\n",
+    );
+    for command in ["accuracy", "forward"] {
+        let out = dir.path().join("u.csv");
+        let mut args = vec![command, "--layout", layout, "--poses", s(&zero)];
+        if command == "forward" {
+            args.extend(["--out", s(&out)]);
+        }
+        let err = fails(&args);
+        assert!(
+            err.contains("z.csv:2: qw: the quaternion is zero") && !err.contains("qw: qw"),
+            "{command}: {err}"
+        );
     }
 }
 

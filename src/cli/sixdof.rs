@@ -73,20 +73,26 @@ pub fn forward6(
     bar.finish_and_clear();
     if let Some((line, e)) = failed {
         return Err(match e {
-            SimError::PoseOnCoil { coil, .. } => SimError::File {
-                path: poses_path.to_path_buf(),
-                line,
-                field: "x_mm,y_mm,z_mm".into(),
-                reason: format!(
-                    "a sensor coil is at the centre of transmitter {coil}, where the dipole field is singular"
-                ),
-            },
+            SimError::PoseOnCoil { coil, .. } => coil_on_transmitter(poses_path, line, coil),
             other => other,
         }
         .into());
     }
     write_numeric_flat(out, &voltage6_header(coils.len(), model.n_coils()), &values)?;
     Ok(())
+}
+
+/// The error of a pose on `line` of the poses file `path` that puts a sensor coil at the centre
+/// of transmitter `coil` (1-based).
+fn coil_on_transmitter(path: &Path, line: usize, coil: usize) -> SimError {
+    SimError::File {
+        path: path.to_path_buf(),
+        line,
+        field: "x_mm,y_mm,z_mm".into(),
+        reason: format!(
+            "a sensor coil is at the centre of transmitter {coil}, where the dipole field is singular"
+        ),
+    }
 }
 
 /// The 6-DOF `forward` streamed ([`stream_rows`]), with a progress bar over the poses file's
@@ -286,11 +292,20 @@ pub fn accuracy6_cli(
     json: bool,
 ) -> Result<()> {
     let start = std::time::Instant::now();
-    let poses = match poses_path {
-        Some(p) => read_poses6(p)?,
-        None => poses6_of(&volume.unwrap_or_else(TestVolume::paper)),
+    let (lines, poses): (Vec<usize>, Vec<Pose6>) = match poses_path {
+        Some(p) => read_poses6_with_lines(p)?.into_iter().unzip(),
+        None => (
+            Vec::new(),
+            poses6_of(&volume.unwrap_or_else(TestVolume::paper)),
+        ),
     };
-    let results = accuracy6(layout, &poses, noise, seed)?;
+    // A pose of a file with a sensor coil on a transmitter: its file and line, as the 5-DOF one.
+    let results = accuracy6(layout, &poses, noise, seed).map_err(|e| match (e, poses_path) {
+        (SimError::PoseOnCoil { pose, coil }, Some(path)) if pose < lines.len() => {
+            coil_on_transmitter(path, lines[pose], coil)
+        }
+        (e, _) => e,
+    })?;
     let summary = Accuracy6Summary::of(&results);
     if let Some(path) = csv {
         let header: Vec<String> = [

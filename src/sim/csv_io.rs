@@ -57,6 +57,26 @@ fn file_err(path: &Path, line: usize, field: &str, reason: impl Into<String>) ->
     }
 }
 
+/// The 1-based line on which the record at `pos` of `bytes` begins. The `csv` crate gives the
+/// first record after empty lines the position of the first of them (BurntSushi/rust-csv#208:
+/// a bad value on line 6 after three empty lines was reported on line 3), so its line is found
+/// by stepping over the line ends from there.
+fn record_line(bytes: &[u8], pos: &csv::Position) -> usize {
+    let mut line = pos.line() as usize;
+    let mut at = pos.byte() as usize;
+    while let Some(&b) = bytes.get(at) {
+        match b {
+            b'\n' => line += 1,
+            // `\r\n` is one line end, counted at its `\n`; a lone `\r` ends a line too.
+            b'\r' if bytes.get(at + 1) != Some(&b'\n') => line += 1,
+            b'\r' => {}
+            _ => break,
+        }
+        at += 1;
+    }
+    line
+}
+
 /// Reads a CSV of finite numbers with exactly the header `expected`; rows of f64.
 pub fn read_numeric_csv(path: &Path, expected: &[String]) -> Result<Vec<Vec<f64>>> {
     Ok(read_numeric_rows(path, expected, &[])?.to_rows())
@@ -110,15 +130,18 @@ impl NumericRows {
 /// A file in the plain form emtsim writes is parsed in parallel chunks
 /// ([`super::csv_fast_path::parse_numeric`]) and its values checked against the size limit and
 /// the ranges; any other file, and every bad one, is read again by the `csv` crate path
-/// ([`read_csv_lines`]), which names the line and field of an error. Both give the same values.
+/// (`read_csv_lines`), which names the line and field of an error. Both give the same values.
 pub fn read_numeric_rows(
     path: &Path,
     expected: &[String],
     ranges: &[&super::valid_range::ValidRange],
 ) -> Result<NumericRows> {
     let width = expected.len();
+    let bytes = std::fs::read(path).map_err(|source| SimError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     if width > 0
-        && let Ok(bytes) = std::fs::read(path)
         && let Some(values) = super::csv_fast_path::parse_numeric(&bytes, expected)
         && super::size_limits::CSV_ROWS
             .check((values.len() / width) as u64)
@@ -133,7 +156,7 @@ pub fn read_numeric_rows(
             lines: None,
         });
     }
-    let rows = read_csv_lines(path, expected, ranges)?;
+    let rows = read_csv_lines(path, &bytes, expected, ranges)?;
     let lines = rows.iter().map(|(l, _)| *l).collect();
     Ok(NumericRows {
         values: rows.into_iter().flat_map(|(_, r)| r).collect(),
@@ -142,25 +165,23 @@ pub fn read_numeric_rows(
     })
 }
 
-/// [`read_numeric_csv`] with each row's 1-based line, and column `k` checked against
-/// `ranges[k]` where given (the error names the file, line and column, in the file's units).
-/// This is the `csv` crate path: every error message of the numeric files comes from here.
-pub fn read_csv_lines(
+/// The rows of `bytes`, the contents of the file `path`, as [`read_numeric_csv`] gives them,
+/// with each row's 1-based line, and column `k` checked against `ranges[k]` where given (the
+/// error names the file, line and column, in the file's units). This is the `csv` crate path:
+/// every error message of the numeric files comes from here.
+fn read_csv_lines(
     path: &Path,
+    bytes: &[u8],
     expected: &[String],
     ranges: &[&super::valid_range::ValidRange],
 ) -> Result<Vec<(usize, Vec<f64>)>> {
-    let file = std::fs::File::open(path).map_err(|source| SimError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
     // Flexible: a row of another width reaches the check below, whose message names the
     // columns, instead of the crate's "found record with 4 fields, but the previous record…".
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(true)
         .flexible(true)
         .trim(csv::Trim::All)
-        .from_reader(file);
+        .from_reader(bytes);
     let header = reader
         .headers()
         .map_err(|e| file_err(path, 1, "header", e.to_string()))?
@@ -181,8 +202,8 @@ pub fn read_csv_lines(
     let mut rows = Vec::new();
     for (i, rec) in reader.records().enumerate() {
         let line = match &rec {
-            Ok(r) => r.position().map_or(i + 2, |p| p.line() as usize),
-            Err(e) => e.position().map_or(i + 2, |p| p.line() as usize),
+            Ok(r) => r.position().map_or(i + 2, |p| record_line(bytes, p)),
+            Err(e) => e.position().map_or(i + 2, |p| record_line(bytes, p)),
         };
         let rec = rec.map_err(|e| {
             file_err(

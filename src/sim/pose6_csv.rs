@@ -60,11 +60,15 @@ pub fn read_poses6_with_lines(path: &Path) -> Result<Vec<(usize, Pose6)>> {
         .map(|j| {
             let r = rows.row(j);
             let pose = Pose6::from_mm_quat(r.try_into().expect("7 columns")).map_err(|e| {
+                let (field, reason) = match e {
+                    SimError::InvalidValue { field, reason } => (field, reason),
+                    e => ("qw".into(), e.to_string()),
+                };
                 SimError::File {
                     path: path.to_path_buf(),
                     line: rows.line(j),
-                    field: "qw".into(),
-                    reason: e.to_string(),
+                    field,
+                    reason,
                 }
             })?;
             Ok((rows.line(j), pose))
