@@ -398,6 +398,20 @@ fn cli_calibrate_end_to_end() {
         // The TOML file stores mm and degrees in Rust's round-trip form, so nothing is lost.
         assert!(e.position_mm < 1e-3 && e.orientation_deg < 1e-3, "{e:?}");
     }
+    // Each coil's `daxis_deg` is the angle its axis turned, which the true shift sets (coil 1 of
+    // b starts at the pole θ = 0°, where its φ shift alone would say nothing).
+    for (i, shift) in json["shifts"].as_array().unwrap().iter().enumerate() {
+        let turned = shift["daxis_deg"].as_f64().unwrap();
+        let true_turn = nominal.coils[i]
+            .axis()
+            .angle_between(truth.coils[i].axis())
+            .to_degrees();
+        assert!(
+            (turned - true_turn).abs() < 1e-3,
+            "coil {}: {turned}° against {true_turn}°",
+            i + 1
+        );
+    }
     let history = std::fs::read_to_string(&hist).unwrap();
     let mut lines = history.lines();
     assert_eq!(

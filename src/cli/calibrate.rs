@@ -107,6 +107,15 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let first = cal.history()[0];
     let shifts = cal.shifts();
+    // The angle each coil's axis turned, degrees: at a pole (θ = 0° or 180°, coils 1 and 7 of
+    // b) φ is undefined and its shift says nothing (b calibrated from its own voltages shifted
+    // coil 1's φ by 65.5° and turned its axis by 0.0003°).
+    let axis_turn_deg: Vec<f64> = nominal
+        .coils
+        .iter()
+        .zip(&calibrated.coils)
+        .map(|(a, b)| a.axis().angle_between(b.axis()).to_degrees())
+        .collect();
     let errors = truth
         .as_ref()
         .map(|t| (coil_errors(&nominal, t), coil_errors(&calibrated, t)));
@@ -128,9 +137,10 @@ pub fn run(args: &Args) -> Result<()> {
             "iterations": cal.iterations(),
             "converged": cal.converged(),
             "residual_v": {"before": json_num(first.residual_v), "after": json_num(cal.residual_v())},
-            "shifts": shifts.iter().map(|s| json!({
+            "shifts": shifts.iter().zip(&axis_turn_deg).map(|(s, turn)| json!({
                 "dx_mm": s[0] * 1e3, "dy_mm": s[1] * 1e3, "dz_mm": s[2] * 1e3,
                 "dphi_deg": s[3].to_degrees(), "dtheta_deg": s[4].to_degrees(),
+                "daxis_deg": turn,
             })).collect::<Vec<_>>(),
         });
         if let Some((before, after)) = &errors {
@@ -158,8 +168,8 @@ pub fn run(args: &Args) -> Result<()> {
             cal.residual_v()
         );
         let mut header = format!(
-            "{:>5}{:>11}{:>11}{:>11}{:>12}{:>12}",
-            "coil", "dx_mm", "dy_mm", "dz_mm", "dphi_deg", "dtheta_deg"
+            "{:>5}{:>11}{:>11}{:>11}{:>12}{:>12}{:>12}",
+            "coil", "dx_mm", "dy_mm", "dz_mm", "dphi_deg", "dtheta_deg", "daxis_deg"
         );
         if errors.is_some() {
             header += &format!("{:>14}{:>14}", "pos_err_mm", "axis_err_deg");
@@ -167,13 +177,14 @@ pub fn run(args: &Args) -> Result<()> {
         println!("{header}");
         for (i, s) in shifts.iter().enumerate() {
             let mut line = format!(
-                "{:>5}{:>11.4}{:>11.4}{:>11.4}{:>12.4}{:>12.4}",
+                "{:>5}{:>11.4}{:>11.4}{:>11.4}{:>12.4}{:>12.4}{:>12.4}",
                 i + 1,
                 s[0] * 1e3,
                 s[1] * 1e3,
                 s[2] * 1e3,
                 s[3].to_degrees(),
-                s[4].to_degrees()
+                s[4].to_degrees(),
+                axis_turn_deg[i]
             );
             if let Some((_, after)) = &errors {
                 line += &format!(
