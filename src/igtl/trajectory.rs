@@ -8,7 +8,8 @@
 use super::shortest_rotation::{canonical, rotation_z_to};
 use crate::experiments::kalman_experiment::Trajectory;
 use crate::sim::SimError;
-use crate::sim::csv_io::read_numeric_csv;
+use crate::sim::csv_io::read_numeric_rows;
+use crate::sim::valid_range::{ANGLE_DEG, POSITION_MM, QUATERNION, ValidRange};
 use glam::{DQuat, DVec3};
 use std::path::Path;
 
@@ -41,6 +42,15 @@ pub enum TimedTrajectory {
     Rotation(Vec<(f64, DVec3, DQuat)>),
 }
 
+/// Any finite time: its sign and order are checked after reading, with messages of their own.
+const ANY_TIME_S: ValidRange = ValidRange {
+    name: "t_s",
+    unit: "s",
+    min: f64::MIN,
+    max: f64::MAX,
+    what: "trajectory time",
+};
+
 fn file_err(path: &Path, line: usize, field: &str, reason: String) -> SimError {
     SimError::File {
         path: path.to_path_buf(),
@@ -57,7 +67,8 @@ impl TimedTrajectory {
     }
 
     /// Reads a trajectory CSV (module documentation). Errors name the file, the 1-based line and
-    /// the column: a header that is neither form, a bad number, a negative or non-increasing
+    /// the column: a header that is neither form, a bad number, a position, angle or quaternion
+    /// component outside its range ([`crate::sim::valid_range`]), a negative or non-increasing
     /// time, a zero-length quaternion.
     pub fn read_csv(path: &Path) -> Result<Self, SimError> {
         let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
@@ -77,10 +88,20 @@ impl TimedTrajectory {
         } else {
             AXIS_TRAJECTORY_HEADER.map(String::from).to_vec()
         };
-        let rows = read_numeric_csv(path, &expected)?;
+        let p = &POSITION_MM;
+        let ranges: Vec<&ValidRange> = if six {
+            let q = &QUATERNION;
+            vec![&ANY_TIME_S, p, p, p, q, q, q, q]
+        } else {
+            vec![&ANY_TIME_S, p, p, p, &ANGLE_DEG, &ANGLE_DEG]
+        };
+        let numeric = read_numeric_rows(path, &expected, &ranges)?;
+        // Each row with its own line (a file may hold empty lines).
+        let rows: Vec<(usize, &[f64])> = (0..numeric.len())
+            .map(|j| (numeric.line(j), numeric.row(j)))
+            .collect();
         let mut last_t = f64::NEG_INFINITY;
-        for (i, r) in rows.iter().enumerate() {
-            let line = i + 2;
+        for &(line, r) in &rows {
             if r[0] < 0.0 {
                 return Err(file_err(
                     path,
@@ -105,10 +126,10 @@ impl TimedTrajectory {
         let pos = |r: &[f64]| DVec3::new(r[1], r[2], r[3]) * 1e-3;
         if six {
             let mut out = Vec::with_capacity(rows.len());
-            for (i, r) in rows.iter().enumerate() {
+            for &(line, r) in &rows {
                 let q = DQuat::from_xyzw(r[5], r[6], r[7], r[4]);
                 if q.length() < 1e-9 {
-                    return Err(file_err(path, i + 2, "qw", "the quaternion is zero".into()));
+                    return Err(file_err(path, line, "qw", "the quaternion is zero".into()));
                 }
                 out.push((r[0], pos(r), canonical(q.normalize())));
             }
@@ -116,7 +137,7 @@ impl TimedTrajectory {
         } else {
             Ok(Self::Axis(
                 rows.iter()
-                    .map(|r| {
+                    .map(|&(_, r)| {
                         let n = crate::sim::direction::axis_from_angles(
                             r[4].to_radians(),
                             r[5].to_radians(),
@@ -227,6 +248,26 @@ mod tests {
         );
         let e = TimedTrajectory::read_csv(f.path()).unwrap_err().to_string();
         assert!(e.contains(":4: t_s:"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_row_after_an_empty_line_is_named_by_its_own_line_and_ranges_are_checked() {
+        // Rows were numbered i + 2, whatever the empty lines before them.
+        let f = write(
+            "t_s,x_mm,y_mm,z_mm,phi_deg,theta_deg\n0,0,0,300,0,0\n\n1,0,0,300,0,0\n1,0,0,300,0,0\n",
+        );
+        let e = TimedTrajectory::read_csv(f.path()).unwrap_err().to_string();
+        assert!(e.contains(":5: t_s:"), "{e}");
+        let f = write("t_s,x_mm,y_mm,z_mm,qw,qx,qy,qz\n0,0,0,300,1,0,0,0\n\n1,0,0,300,0,0,0,0\n");
+        let e = TimedTrajectory::read_csv(f.path()).unwrap_err().to_string();
+        assert!(e.contains(":4: qw: the quaternion is zero"), "{e}");
+        // A position out of range was read (1e300 mm) and sent.
+        let f = write("t_s,x_mm,y_mm,z_mm,phi_deg,theta_deg\n0,1e300,0,300,0,0\n");
+        let e = TimedTrajectory::read_csv(f.path()).unwrap_err().to_string();
+        assert!(
+            e.contains(":2: x_mm: 1e300 mm is outside the valid range"),
+            "{e}"
+        );
     }
 
     #[test]
