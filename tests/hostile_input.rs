@@ -498,6 +498,69 @@ fn an_unsolvable_voltage_row_fails_that_row_not_the_run() {
 }
 
 #[test]
+fn the_unsolvable_row_warning_names_its_real_line_after_empty_lines_5_and_6_dof() {
+    let dir = common::tempdir();
+    let b6 = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
+    let model = emtsim::sim::ForwardModel::new(&preset("b").unwrap()).unwrap();
+    let truth = emtsim::sim::Pose::from_mm_deg(20.0, -30.0, 250.0, 30.0, 60.0);
+    let u5 = model.voltages_vec(&truth).unwrap();
+    let layout6 = emtsim::sim::layout_file::load_layout(Path::new(b6)).unwrap();
+    let model6 = emtsim::sim::ForwardModel::new(&layout6).unwrap();
+    let truth6 =
+        emtsim::sim::pose6::Pose6::from_mm_quat([20.0, -30.0, 250.0, 1.0, 0.0, 0.0, 0.0]).unwrap();
+    let mut u6 = vec![0.0; 16];
+    emtsim::sim::pose6_solver::voltages6(&model6, &layout6.sensor_coils, &truth6, &mut u6).unwrap();
+    let join = |u: &[f64]| {
+        u.iter()
+            .map(|v| format!("{v}"))
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let header6: Vec<String> = (1..=2)
+        .flat_map(|c| (1..=8).map(move |i| format!("u{c}_{i}_v")))
+        .collect();
+    for (layout, header, row, zeros) in [
+        (
+            s(&b_layout(dir.path())).to_string(),
+            "u1_v,u2_v,u3_v,u4_v,u5_v,u6_v,u7_v,u8_v".to_string(),
+            join(&u5),
+            vec!["0"; 8].join(","),
+        ),
+        (
+            b6.to_string(),
+            header6.join(","),
+            join(&u6),
+            vec!["0"; 16].join(","),
+        ),
+    ] {
+        // The all-zero row is on line 5, after an empty line; the file is read whole.
+        let volts = write(
+            dir.path(),
+            "u.csv",
+            &format!("{header}\n{row}\n\n{row}\n{zeros}\n"),
+        );
+        let out = dir.path().join("s.csv");
+        let run = emtsim()
+            .args([
+                "solve",
+                "--layout",
+                &layout,
+                "--voltages",
+                s(&volts),
+                "--out",
+                s(&out),
+            ])
+            .assert()
+            .success();
+        let err = String::from_utf8_lossy(&run.get_output().stderr).to_string();
+        assert!(
+            err.contains("1 of 3 rows could not be solved") && err.contains("u.csv:5:"),
+            "{layout}: {err}"
+        );
+    }
+}
+
+#[test]
 fn a_10_mb_field_and_a_nul_byte_are_not_echoed() {
     let dir = common::tempdir();
     let big = "9".repeat(10_000_000) + "x";

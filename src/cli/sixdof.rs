@@ -18,7 +18,7 @@ use crate::sim::global_search::{GlobalSearch, PreparedSearch};
 use crate::sim::pose_solver::SolverOptions;
 use crate::sim::pose6::Pose6;
 use crate::sim::pose6_csv::{
-    SOLVE6_HEADER, pose6_columns, read_poses6, read_poses6_with_lines, read_voltages6,
+    SOLVE6_HEADER, pose6_columns, read_poses6, read_poses6_with_lines, read_voltage6_rows,
     solve6_fields, voltage6_header, write_solves6,
 };
 use crate::sim::pose6_solver::{
@@ -163,7 +163,8 @@ pub fn solve6_cli(
         return Ok(());
     }
     // The whole-file path: every check names its file, line and field.
-    let voltages = read_voltages6(voltages_path, coils.len(), model.n_coils())?;
+    let rows = read_voltage6_rows(voltages_path, coils.len(), model.n_coils())?;
+    let voltages = rows.to_rows();
     let starts: Vec<Option<Pose6>> = match init {
         Some(path) => {
             let init = read_poses6(path)?;
@@ -192,7 +193,7 @@ pub fn solve6_cli(
         .collect();
     bar.finish_and_clear();
     write_solves6(out, &reports)?;
-    warn_unsolved_reports(&reports, args);
+    warn_unsolved_reports(&reports, args, |j| rows.line(j));
     Ok(())
 }
 

@@ -130,18 +130,23 @@ pub fn run(args: &Args) -> Result<()> {
     };
     bar.finish_and_clear();
     write_solves(&args.out, &reports)?;
-    warn_unsolved_reports(&reports, args);
+    warn_unsolved_reports(&reports, args, |j| rows.line(j));
     Ok(())
 }
 
-/// The warning of [`warn_unsolved`] for the rows of `reports` that could not be solved, if any.
-pub(super) fn warn_unsolved_reports<T>(reports: &[Result<T, String>], args: &Args) {
+/// The warning of [`warn_unsolved`] for the rows of `reports` that could not be solved, if any;
+/// `line(j)` is the line of row `j` in the voltages file.
+pub(super) fn warn_unsolved_reports<T>(
+    reports: &[Result<T, String>],
+    args: &Args,
+    line: impl Fn(usize) -> usize,
+) {
     let mut failed = reports
         .iter()
         .enumerate()
         .filter_map(|(i, r)| r.as_ref().err().map(|e| (i, e)));
     if let Some((row, reason)) = failed.next() {
-        warn_unsolved(failed.count() + 1, reports.len(), args, row, reason);
+        warn_unsolved(failed.count() + 1, reports.len(), args, line(row), reason);
     }
 }
 
@@ -192,14 +197,13 @@ pub(super) fn unsolved_reason(e: SimError) -> String {
     }
 }
 
-/// The warning that `count` of `total` rows could not be solved, naming the first (0-based
-/// `row`) by its line of the voltages file.
-fn warn_unsolved(count: usize, total: usize, args: &Args, row: usize, reason: &str) {
+/// The warning that `count` of `total` rows could not be solved, naming the first by its
+/// 1-based `line` of the voltages file.
+fn warn_unsolved(count: usize, total: usize, args: &Args, line: usize, reason: &str) {
     eprintln!(
         "emtsim: warning: {count} of {total} rows could not be solved and are written as not \
-         converged with their reason (the first: {}:{}: {reason})",
+         converged with their reason (the first: {}:{line}: {reason})",
         args.voltages.display(),
-        row + 2
     );
 }
 
@@ -304,7 +308,8 @@ impl UnsolvedRows {
     pub(super) fn warn(self, args: &Args) {
         let (count, first) = self.unsolved.into_inner().unwrap_or_default();
         if let Some((row, reason)) = first {
-            warn_unsolved(count, self.total.into_inner(), args, row, &reason);
+            // A streamed file is plain: row `j` is on line `j + 2`.
+            warn_unsolved(count, self.total.into_inner(), args, row + 2, &reason);
         }
     }
 }

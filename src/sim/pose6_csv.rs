@@ -86,14 +86,15 @@ pub fn write_poses6(path: &Path, poses: &[Pose6]) -> Result<()> {
     )
 }
 
-/// Reads 6-DOF voltages (`u<c>_<i>_v` columns), each within [`VOLTAGE_V`].
-pub fn read_voltages6(
+/// Reads 6-DOF voltages (`u<c>_<i>_v` columns), each within [`VOLTAGE_V`], as [`NumericRows`]
+/// (row-major, with lines).
+pub fn read_voltage6_rows(
     path: &Path,
     sensor_coils: usize,
     transmitters: usize,
-) -> Result<Vec<Vec<f64>>> {
+) -> Result<NumericRows> {
     let header = voltage6_header(sensor_coils, transmitters);
-    Ok(read_numeric_rows(path, &header, &vec![&VOLTAGE_V; header.len()])?.to_rows())
+    read_numeric_rows(path, &header, &vec![&VOLTAGE_V; header.len()])
 }
 
 /// [`SolvedFields`] of a 6-DOF solve ([`SOLVE6_HEADER`]).
