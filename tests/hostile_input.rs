@@ -524,7 +524,7 @@ fn the_unsolvable_row_warning_names_its_real_line_after_empty_lines_5_and_6_dof(
             s(&b_layout(dir.path())).to_string(),
             "u1_v,u2_v,u3_v,u4_v,u5_v,u6_v,u7_v,u8_v".to_string(),
             join(&u5),
-            vec!["0"; 8].join(","),
+            ["0"; 8].join(","),
         ),
         (
             b6.to_string(),
