@@ -6,6 +6,7 @@ mod common;
 
 use assert_cmd::Command;
 use emtsim::sim::layout_file::{layout_to_toml, save_layout};
+use emtsim::sim::pose6_csv::voltage6_header;
 use emtsim::sim::presets::preset;
 use std::path::{Path, PathBuf};
 
@@ -55,9 +56,7 @@ fn a_tiny_search_step_is_refused_by_its_limit_instead_of_aborting() {
 fn a_tiny_6dof_search_step_is_refused_by_its_limit_as_the_5dof_one() {
     let dir = common::tempdir();
     let layout = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml"));
-    let header: Vec<String> = (1..=2)
-        .flat_map(|c| (1..=8).map(move |i| format!("u{c}_{i}_v")))
-        .collect();
+    let header = voltage6_header(2, 8);
     let volts = write(
         dir.path(),
         "u.csv",
@@ -415,9 +414,7 @@ fn a_6dof_pose_on_a_transmitter_or_a_zero_quaternion_names_its_line_once() {
 fn a_6dof_voltage_out_of_range_is_refused_naming_its_column() {
     let dir = common::tempdir();
     let layout = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
-    let header: Vec<String> = (1..=2)
-        .flat_map(|c| (1..=8).map(move |i| format!("u{c}_{i}_v")))
-        .collect();
+    let header = voltage6_header(2, 8);
     let mut row = vec!["0.001"; 16];
     row[9] = "1e300";
     let volts = write(
@@ -460,23 +457,10 @@ fn an_unsolvable_voltage_row_fails_that_row_not_the_run() {
         "u.csv",
         &format!("u1_v,u2_v,u3_v,u4_v,u5_v,u6_v,u7_v,u8_v\n{row}\n0,0,0,0,0,0,0,0\n{row}\n"),
     );
-    let out = dir.path().join("s.csv");
-    let run = emtsim()
-        .args([
-            "solve",
-            "--layout",
-            s(&layout_path),
-            "--voltages",
-            s(&volts),
-            "--out",
-            s(&out),
-        ])
-        .assert()
-        .success();
-    let err = String::from_utf8_lossy(&run.get_output().stderr).to_string();
+    let (err, text) =
+        solve_with_unsolvable_rows(s(&layout_path), &volts, &dir.path().join("s.csv"));
     assert!(err.contains("1 of 3 rows could not be solved"), "{err}");
     assert!(err.contains("u.csv:3:"), "{err}");
-    let text = std::fs::read_to_string(&out).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 4, "{text}");
     for k in [1, 3] {
@@ -495,6 +479,25 @@ fn an_unsolvable_voltage_row_fails_that_row_not_the_run() {
     );
     assert!(!f[8].is_empty(), "no reason: {}", lines[2]);
     assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
+}
+
+/// `solve` of `layout` on `volts` into `out`, which succeeds though rows cannot be solved: its
+/// stderr (the warning) and the solves file.
+fn solve_with_unsolvable_rows(layout: &str, volts: &Path, out: &Path) -> (String, String) {
+    let run = emtsim()
+        .args([
+            "solve",
+            "--layout",
+            layout,
+            "--voltages",
+            s(volts),
+            "--out",
+            s(out),
+        ])
+        .assert()
+        .success();
+    let err = String::from_utf8_lossy(&run.get_output().stderr).to_string();
+    (err, std::fs::read_to_string(out).unwrap())
 }
 
 #[test]
@@ -516,9 +519,7 @@ fn the_unsolvable_row_warning_names_its_real_line_after_empty_lines_5_and_6_dof(
             .collect::<Vec<_>>()
             .join(",")
     };
-    let header6: Vec<String> = (1..=2)
-        .flat_map(|c| (1..=8).map(move |i| format!("u{c}_{i}_v")))
-        .collect();
+    let header6 = voltage6_header(2, 8);
     for (layout, header, row, zeros) in [
         (
             s(&b_layout(dir.path())).to_string(),
@@ -539,20 +540,7 @@ fn the_unsolvable_row_warning_names_its_real_line_after_empty_lines_5_and_6_dof(
             "u.csv",
             &format!("{header}\n{row}\n\n{row}\n{zeros}\n"),
         );
-        let out = dir.path().join("s.csv");
-        let run = emtsim()
-            .args([
-                "solve",
-                "--layout",
-                &layout,
-                "--voltages",
-                s(&volts),
-                "--out",
-                s(&out),
-            ])
-            .assert()
-            .success();
-        let err = String::from_utf8_lossy(&run.get_output().stderr).to_string();
+        let (err, _) = solve_with_unsolvable_rows(&layout, &volts, &dir.path().join("s.csv"));
         assert!(
             err.contains("1 of 3 rows could not be solved") && err.contains("u.csv:5:"),
             "{layout}: {err}"
