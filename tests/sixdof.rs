@@ -273,3 +273,35 @@ fn a_6dof_guess_in_a_wrong_basin_falls_back_on_the_coils_search() {
     );
     assert_eq!(searched, unconverged);
 }
+
+#[test]
+fn commands_that_solve_one_coil_say_so_for_a_6dof_layout() {
+    let dir = common::tempdir();
+    let b6 = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
+    let csv = dir.path().join("crlb.csv");
+    let csv = csv.to_str().unwrap();
+    let distortion = ["experiment", "distortion", "--sphere", "0,300,250,40,3.5e7,1"];
+    let crlb = ["crlb", "--csv", csv];
+    for (command, args) in [
+        ("experiment distortion", &distortion[..]),
+        ("crlb", &crlb[..]),
+    ] {
+        for (source, layout, noted) in [("--layout", b6, true), ("--preset", "b", false)] {
+            let out = std::process::Command::new(env!("CARGO_BIN_EXE_emtsim"))
+                .args(args)
+                .args([source, layout, "--json"])
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(out.status.success(), "{command}: {err}");
+            let note = format!(
+                "emtsim: note: {command} treats the sensor as one coil (5-DOF) with the layout's \
+                 sensor parameters; the layout's 2 [[sensor.coil]] tables are not used"
+            );
+            assert_eq!(err.contains(&note), noted, "{command} {layout}: {err}");
+            // The note is on stderr only: stdout stays one JSON object.
+            let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            assert!(json.is_object());
+        }
+    }
+}

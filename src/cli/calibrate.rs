@@ -48,6 +48,7 @@ pub fn run(args: &Args) -> Result<()> {
     super::output_path::check_optional_output("--history", args.history.as_deref())?;
     crate::sim::size_limits::ITERATIONS.check(args.max_iterations as u64)?;
     let nominal = args.layout.load()?;
+    super::common::note_sensor_coils_unused(&nominal, "calibrate");
     let truth = args.truth.as_deref().map(load_layout).transpose()?;
     if let (Some(t), Some(path)) = (&truth, &args.truth)
         && t.coils.len() != nominal.coils.len()

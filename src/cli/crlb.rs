@@ -74,6 +74,7 @@ pub fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     super::output_path::check_output("--csv", &args.csv)?;
     let layout = args.layout.load()?;
+    super::common::note_sensor_coils_unused(&layout, "crlb");
     let noise = args.noise.model()?;
     let mut volume = match &args.grid {
         Some(g) => TestVolume::grid_with_sweep("grid", super::common::parse_grid(g)?),

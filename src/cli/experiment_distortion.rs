@@ -171,6 +171,7 @@ fn sweep_json(points: &[SweepPoint]) -> serde_json::Value {
 pub fn run(args: &DistortionArgs) -> Result<()> {
     let start = Instant::now();
     let mut layout = args.layout.load_or("b")?;
+    super::common::note_sensor_coils_unused(&layout, "experiment distortion");
     let own = layout.distorters.len();
     let mut file_text = None;
     if let Some(path) = &args.distorter {

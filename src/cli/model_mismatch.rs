@@ -87,6 +87,7 @@ pub fn run(args: &Args) -> Result<()> {
     let truth = parse_model("--truth", &args.truth)?;
     let model = parse_model("--model", &args.model)?;
     let layout = args.layout.load_or("b")?;
+    super::common::note_sensor_coils_unused(&layout, "experiment model-mismatch");
     let volume = parse_volume(args.grid.as_deref())?;
     if volume.is_empty() {
         bail!("--grid: no poses");

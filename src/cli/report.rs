@@ -54,6 +54,7 @@ pub fn run(args: &Args) -> Result<()> {
     check_out_dir(&args.out)?;
     report_folder::check_replaceable(&args.out)?;
     let layout = args.layout.load()?;
+    super::common::note_sensor_coils_unused(&layout, "report");
     let noise = args.noise.model()?;
     let stages = [
         "accuracy",
