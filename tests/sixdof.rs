@@ -280,7 +280,12 @@ fn commands_that_solve_one_coil_say_so_for_a_6dof_layout() {
     let b6 = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
     let csv = dir.path().join("crlb.csv");
     let csv = csv.to_str().unwrap();
-    let distortion = ["experiment", "distortion", "--sphere", "0,300,250,40,3.5e7,1"];
+    let distortion = [
+        "experiment",
+        "distortion",
+        "--sphere",
+        "0,300,250,40,3.5e7,1",
+    ];
     let crlb = ["crlb", "--csv", csv];
     for (command, args) in [
         ("experiment distortion", &distortion[..]),

@@ -8,7 +8,7 @@
 use super::common::{
     NoiseArgs, json_num, noise_label, print_json, progress_bar, progress_bar_bytes,
 };
-use super::solve::{UnsolvedRows, unsolved_reason, warn_unsolved_reports};
+use super::solve::{stream_solves, unsolved_reason, warn_unsolved_reports};
 use crate::experiments::roll_experiment::roll_experiment;
 use crate::experiments::sixdof_accuracy::{Accuracy6Summary, accuracy6, poses6_of};
 use crate::sim::csv_io::{push_fields, write_numeric_flat};
@@ -25,7 +25,6 @@ use crate::sim::pose6_solver::{
     Solve6Report, initial_pose_from_coils, solve6, solve6_from_guess, voltages6,
 };
 use crate::sim::sensor_coils::SensorCoilPlacement;
-use crate::sim::valid_range::VOLTAGE_V;
 use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
 use anyhow::{Result, bail};
 use rayon::prelude::*;
@@ -231,24 +230,14 @@ fn solve6_streamed<'p, 'm: 'p>(
     options: SolverOptions,
 ) -> Result<bool> {
     let n = coils.len() * model.n_coils();
-    let voltage_header = voltage6_header(coils.len(), model.n_coils());
-    let voltage_ranges = vec![&VOLTAGE_V; n];
     let (pose_header, pose_ranges) = pose6_columns();
-    let header: Vec<String> = SOLVE6_HEADER.iter().map(|s| s.to_string()).collect();
-    let input_bytes = std::fs::metadata(&args.voltages).map_or(0, |m| m.len());
-    let bar = progress_bar_bytes(input_bytes, "solve");
-    // The header line, which the stream reads before its blocks (plain: the columns and a `\n`).
-    bar.inc(voltage_header.join(",").len() as u64 + 1);
-    let unsolved = UnsolvedRows::default();
-    let streamed = stream_rows(
-        (&args.voltages, &voltage_header, &voltage_ranges),
-        args.init
-            .as_deref()
-            .map(|p| (p, pose_header.as_slice(), &pose_ranges[..])),
-        &args.out,
-        &header,
-        |first, values, guesses, out| {
-            (0..unsolved.count(values.len() / n)).all(|k| {
+    stream_solves(
+        args,
+        &voltage6_header(coils.len(), model.n_coils()),
+        (&pose_header, &pose_ranges),
+        &SOLVE6_HEADER,
+        |first, values, guesses, out, unsolved| {
+            (0..values.len() / n).all(|k| {
                 let u = &values[k * n..(k + 1) * n];
                 let start = match args.init {
                     // A zero quaternion: the whole-file reader's error.
@@ -265,13 +254,7 @@ fn solve6_streamed<'p, 'm: 'p>(
                 unsolved.push_row(out, first + k, r.map(|r| solve6_fields(&r)))
             })
         },
-        &|bytes| bar.inc(bytes),
-    )?;
-    bar.finish_and_clear();
-    if streamed {
-        unsolved.warn(args);
-    }
-    Ok(streamed)
+    )
 }
 
 fn stats_json(s: &Stats) -> serde_json::Value {

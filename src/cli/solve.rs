@@ -21,7 +21,7 @@ use crate::sim::csv_stream::stream_rows;
 use crate::sim::global_search::{GlobalSearch, PreparedSearch, solve_from_guess};
 use crate::sim::pose_solver::SolverOptions;
 use crate::sim::size_limits::SEARCH_GRID_POINTS;
-use crate::sim::valid_range::{POSITION_MM, RESIDUAL_TOL_V, SEARCH_STEP_MM, VOLTAGE_V};
+use crate::sim::valid_range::{POSITION_MM, RESIDUAL_TOL_V, SEARCH_STEP_MM, VOLTAGE_V, ValidRange};
 use crate::sim::{ForwardModel, SimError, SolveReport};
 use anyhow::{Result, bail};
 use glam::DVec3;
@@ -221,24 +221,14 @@ fn solve_streamed<'p, 'm: 'p>(
     prepared: impl Fn() -> &'p PreparedSearch<'m> + Sync,
 ) -> Result<bool> {
     let n = model.n_coils();
-    let voltage_ranges = vec![&VOLTAGE_V; n];
-    let voltages = voltage_header(n);
     let (pose_header, pose_ranges) = pose_columns();
-    let header: Vec<String> = SOLVE_HEADER.iter().map(|s| s.to_string()).collect();
-    let input_bytes = std::fs::metadata(&args.voltages).map_or(0, |m| m.len());
-    let bar = progress_bar_bytes(input_bytes, "solve");
-    // The header line, which the stream reads before its blocks (plain: the columns and a `\n`).
-    bar.inc(voltages.join(",").len() as u64 + 1);
-    let unsolved = UnsolvedRows::default();
-    let streamed = stream_rows(
-        (&args.voltages, &voltages, &voltage_ranges),
-        args.init
-            .as_deref()
-            .map(|p| (p, pose_header.as_slice(), pose_ranges.as_slice())),
-        &args.out,
-        &header,
-        |first, values, guesses, out| {
-            let rows = unsolved.count(values.len() / n);
+    stream_solves(
+        args,
+        &voltage_header(n),
+        (&pose_header, &pose_ranges),
+        &SOLVE_HEADER,
+        |first, values, guesses, out, unsolved| {
+            let rows = values.len() / n;
             if args.init.is_some() {
                 (0..rows).all(|k| {
                     let (u, p) = (&values[k * n..(k + 1) * n], &guesses[k * 5..(k + 1) * 5]);
@@ -252,6 +242,40 @@ fn solve_streamed<'p, 'm: 'p>(
                     unsolved.push_row(out, first + k, r.map(|r| solve_fields(&r)))
                 })
             }
+        },
+    )
+}
+
+/// A streamed `emtsim solve`, 5- or 6-DOF ([`stream_rows`]): the voltages (columns `voltages`,
+/// each within [`VOLTAGE_V`]) and, with `--init`, the initial poses (`poses`: their header and
+/// ranges) row for row beside them, into `--out` under `out_header`, with a progress bar over the
+/// voltages file's bytes. `solve_rows(first, values, guesses, out, unsolved)` appends the rows
+/// of a block (its first row's index, the voltages and the guesses row-major) through
+/// [`UnsolvedRows::push_row`], `false` to give up; the rows that could not be solved are warned
+/// of once the stream has finished. Returns `false`, having written nothing, where the stream
+/// gave up: the whole-file path then reports the error.
+pub(super) fn stream_solves<const N: usize>(
+    args: &Args,
+    voltages: &[String],
+    poses: (&[String], &[&ValidRange]),
+    out_header: &[&str; N],
+    solve_rows: impl Fn(usize, &[f64], &[f64], &mut Vec<u8>, &UnsolvedRows) -> bool + Sync,
+) -> Result<bool> {
+    let voltage_ranges = vec![&VOLTAGE_V; voltages.len()];
+    let header: Vec<String> = out_header.iter().map(|s| s.to_string()).collect();
+    let input_bytes = std::fs::metadata(&args.voltages).map_or(0, |m| m.len());
+    let bar = progress_bar_bytes(input_bytes, "solve");
+    // The header line, which the stream reads before its blocks (plain: the columns and a `\n`).
+    bar.inc(voltages.join(",").len() as u64 + 1);
+    let unsolved = UnsolvedRows::default();
+    let streamed = stream_rows(
+        (&args.voltages, voltages, &voltage_ranges),
+        args.init.as_deref().map(|p| (p, poses.0, poses.1)),
+        &args.out,
+        &header,
+        |first, values, guesses, out| {
+            unsolved.count(values.len() / voltages.len());
+            solve_rows(first, values, guesses, out, &unsolved)
         },
         &|bytes| bar.inc(bytes),
     )?;
@@ -271,10 +295,9 @@ pub(super) struct UnsolvedRows {
 }
 
 impl UnsolvedRows {
-    /// Counts `rows` more rows seen, and returns it.
-    pub(super) fn count(&self, rows: usize) -> usize {
+    /// Counts `rows` more rows seen.
+    fn count(&self, rows: usize) {
         self.total.fetch_add(rows, Ordering::Relaxed);
-        rows
     }
 
     /// Appends row `index` (0-based) of a solves file with its line end: the solved fields, or
@@ -305,7 +328,7 @@ impl UnsolvedRows {
     }
 
     /// The warning of [`warn_unsolved`], if some row could not be solved.
-    pub(super) fn warn(self, args: &Args) {
+    fn warn(self, args: &Args) {
         let (count, first) = self.unsolved.into_inner().unwrap_or_default();
         if let Some((row, reason)) = first {
             // A streamed file is plain: row `j` is on line `j + 2`.
