@@ -247,3 +247,212 @@ fn cli_crlb_writes_the_paper_poses_and_grids() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--grid"));
 }
+
+fn layout_6dof() -> emtsim::sim::Layout {
+    emtsim::sim::layout_file::load_layout(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/presets/b-6dof.toml"
+    )))
+    .unwrap()
+}
+
+/// The 6-DOF bound (`crlb6_map`) against the spread of 2000 noisy 6-DOF solves from the truth at
+/// three poses of b-6dof at −100 dBW: the RMS position, rotation-angle and roll errors within
+/// 10 % of their bounds. Statistical scatter: the sample mean of |e|² over N = 2000 draws has a
+/// relative standard error of at most √(2/N) = 3.2 % (one component, the roll) and less for the
+/// 3-D figures, so the RMS scatters by at most 1.6 %: the tolerance leaves room only for the
+/// solver's nonlinearity, as the 5-DOF check above.
+#[test]
+fn the_6dof_bound_matches_the_spread_of_noisy_6dof_solves() {
+    use emtsim::experiments::crlb::crlb6_map;
+    use emtsim::sim::pose6::{Pose6, Pose6Errors};
+    use emtsim::sim::pose6_solver::{solve6, voltages6};
+    use emtsim::sim::sensor_coils::SensorCoilPlacement;
+    use emtsim::sim::{Layout, SolverOptions};
+    use rayon::prelude::*;
+    let layout = layout_6dof();
+    let coils = &layout.sensor_coils;
+    let model = ForwardModel::new(&Layout {
+        sensor_coils: Vec::new(),
+        ..layout.clone()
+    })
+    .unwrap();
+    let mean_axis = SensorCoilPlacement::mean_axis(coils).unwrap();
+    let noise = NoiseModel::Dbw(-100.0);
+    let deg = f64::to_radians;
+    let poses = [
+        Pose6::from_zyz(
+            glam::DVec3::new(0.0, 0.0, 0.2),
+            deg(30.0),
+            deg(60.0),
+            deg(10.0),
+        ),
+        Pose6::from_zyz(
+            glam::DVec3::new(0.1, -0.15, 0.3),
+            deg(120.0),
+            deg(100.0),
+            deg(-70.0),
+        ),
+        Pose6::from_zyz(
+            glam::DVec3::new(-0.15, 0.1, 0.4),
+            deg(-60.0),
+            deg(20.0),
+            deg(150.0),
+        ),
+    ];
+    let bounds = crlb6_map(&layout, &poses, noise).unwrap();
+    let options = SolverOptions::for_noise_sigma(noise.sigma_v());
+    let draws = 2000;
+    for (k, (pose, bound)) in poses.iter().zip(&bounds).enumerate() {
+        let bound = bound.unwrap();
+        let mut clean = vec![0.0; model.n_coils() * coils.len()];
+        voltages6(&model, coils, pose, &mut clean).unwrap();
+        let squares: Vec<[f64; 3]> = (0..draws)
+            .into_par_iter()
+            .map(|d| {
+                let mut u = clean.clone();
+                noise.apply_indexed(&mut u, 31 + k as u64, d as u64);
+                let r = solve6(&model, coils, &u, pose, options).unwrap();
+                assert!(r.converged, "pose {k}, draw {d}");
+                let e = Pose6Errors::between(pose, &r.pose, mean_axis);
+                [e.position_m, e.rotation_rad, e.roll_rad].map(|v| v * v)
+            })
+            .collect();
+        let rms = |i: usize| (squares.iter().map(|s| s[i]).sum::<f64>() / draws as f64).sqrt();
+        let ratios = [
+            rms(0) / bound.position_std_m,
+            rms(1) / bound.rotation_std_rad,
+            rms(2) / bound.roll_std_rad,
+        ];
+        println!(
+            "pose {k}: bounds {:.4} mm, {:.4}°, roll {:.4}°; MC/bound {ratios:.3?}",
+            bound.position_std_m * 1e3,
+            bound.rotation_std_rad.to_degrees(),
+            bound.roll_std_rad.to_degrees()
+        );
+        for (r, name) in ratios.iter().zip(["position", "rotation", "roll"]) {
+            assert!((r - 1.0).abs() < 0.1, "pose {k}: {name} ratio {r}");
+        }
+    }
+}
+
+/// A pose that puts a sensor coil on a transmitter's centre has no 6-DOF bound (an empty entry,
+/// not an error or inf); the bound scales linearly with σ and is 0 without noise.
+#[test]
+fn the_6dof_bound_is_none_on_a_transmitter_and_linear_in_sigma() {
+    use emtsim::experiments::crlb::crlb6_map;
+    use emtsim::sim::pose6::Pose6;
+    let layout = layout_6dof();
+    let rotation = glam::DQuat::from_rotation_y(0.4);
+    let on_coil = Pose6::new(
+        layout.coils[2].position - rotation * layout.sensor_coils[1].offset_m,
+        rotation,
+    );
+    let near = Pose6::new(glam::DVec3::new(0.05, 0.02, 0.25), rotation);
+    let at_100 = crlb6_map(&layout, &[on_coil, near], NoiseModel::Dbw(-100.0)).unwrap();
+    assert_eq!(at_100[0], None);
+    let a = at_100[1].unwrap();
+    let b = crlb6_map(&layout, &[near], NoiseModel::Dbw(-80.0)).unwrap()[0].unwrap();
+    for (x, y) in [
+        (a.position_std_m, b.position_std_m),
+        (a.rotation_std_rad, b.rotation_std_rad),
+        (a.roll_std_rad, b.roll_std_rad),
+    ] {
+        assert!(x > 0.0 && (y / x - 10.0).abs() < 1e-9, "{x} {y}");
+    }
+    let z = crlb6_map(&layout, &[near], NoiseModel::None).unwrap()[0].unwrap();
+    assert_eq!(
+        (z.position_std_m, z.rotation_std_rad, z.roll_std_rad),
+        (0.0, 0.0, 0.0)
+    );
+}
+
+/// `emtsim crlb` with a 6-DOF layout writes the 6-DOF bounds: the header of the 6-DOF file, each
+/// row's quaternion that of `Rz(φ) Ry(θ) Rz(roll)` and its bounds those of `crlb6_map` (the
+/// shortest round-trip text reads back exactly), the JSON summary their statistics; `--roll-deg`
+/// with a 5-DOF layout is a one-line error.
+#[test]
+fn cli_crlb_of_a_6dof_layout_writes_the_6dof_bounds() {
+    use emtsim::experiments::crlb::crlb6_map;
+    use emtsim::sim::pose6::Pose6;
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("crlb6.csv");
+    let b6 = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
+    let o = emtsim(&[
+        "crlb",
+        "--layout",
+        b6,
+        "--grid",
+        "-100,100,100,0,50,50,150,250,100",
+        "--phi-deg",
+        "30",
+        "--theta-deg",
+        "60",
+        "--roll-deg",
+        "-20",
+        "--noise-dbw",
+        "-90",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(!err.contains("not used"), "{err}");
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("x_mm,y_mm,z_mm,qw,qx,qy,qz,position_std_mm,rotation_std_deg,roll_std_deg")
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 3 * 2 * 2);
+    assert_eq!(json["poses"], 12);
+    assert_eq!(json["sensor_coils"], 2);
+    let layout = layout_6dof();
+    let deg = f64::to_radians;
+    let poses: Vec<Pose6> = rows
+        .iter()
+        .map(|r| {
+            let p = glam::DVec3::new(r[0], r[1], r[2]) * 1e-3;
+            Pose6::from_zyz(p, deg(30.0), deg(60.0), deg(-20.0))
+        })
+        .collect();
+    let bounds = crlb6_map(&layout, &poses, NoiseModel::Dbw(-90.0)).unwrap();
+    for ((r, p), b) in rows.iter().zip(&poses).zip(&bounds) {
+        let b = b.unwrap();
+        assert_eq!(r[..7], p.to_mm_quat()[..]);
+        assert_eq!(
+            r[7..],
+            [
+                b.position_std_m * 1e3,
+                b.rotation_std_rad.to_degrees(),
+                b.roll_std_rad.to_degrees()
+            ]
+        );
+    }
+    let max = rows.iter().map(|r| r[9]).fold(0.0, f64::max);
+    assert_eq!(json["roll_std_deg"]["max"].as_f64(), Some(max));
+    let o = emtsim(&[
+        "crlb",
+        "--preset",
+        "b",
+        "--phi-deg",
+        "0",
+        "--theta-deg",
+        "0",
+        "--roll-deg",
+        "5",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("--roll-deg") && err.contains("5-DOF"), "{err}");
+    // The refused run left the 6-DOF file as it was.
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), text);
+}

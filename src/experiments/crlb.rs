@@ -22,8 +22,11 @@
 use crate::sim::direction::{angle_between, tangent_basis};
 use crate::sim::forward_model::ChannelDerivatives;
 use crate::sim::pose_solver::solve_with_retries;
+use crate::sim::pose6::Pose6;
+use crate::sim::pose6_solver::crlb6_at;
+use crate::sim::sensor_coils::SensorCoilPlacement;
 use crate::sim::{ForwardModel, Layout, NoiseModel, Pose, SimError, SolverOptions};
-use nalgebra::{Cholesky, Matrix5};
+use nalgebra::Matrix5;
 use rayon::prelude::*;
 
 /// The lower bounds at one pose.
@@ -35,9 +38,7 @@ pub struct CrlbStd {
     pub axis_std_rad: f64,
 }
 
-/// Columns are scaled to unit norm before the rank test; a reciprocal condition number below
-/// this counts as singular.
-pub const MIN_RECIPROCAL_CONDITION: f64 = 1e-12;
+pub use crate::sim::fisher_inverse::{MIN_RECIPROCAL_CONDITION, inverse_normal_matrix};
 
 /// `JᵀJ` (no σ) in the tangent parametrisation `(x, y, z, a, b)`; `None` on a coil centre.
 pub fn normal_matrix(model: &ForwardModel, pose: &Pose) -> Option<Matrix5<f64>> {
@@ -57,32 +58,6 @@ pub fn normal_matrix(model: &ForwardModel, pose: &Pose) -> Option<Matrix5<f64>> 
         }
     }
     Some(a)
-}
-
-/// `(JᵀJ)⁻¹`, or `None` when JᵀJ is singular to within [`MIN_RECIPROCAL_CONDITION`] after
-/// scaling its columns to unit norm (so that metres and radians do not bias the test).
-///
-/// The scaled matrix `B` (unit diagonal) is inverted by Cholesky; its reciprocal condition number
-/// is estimated as `1 / (tr B · tr B⁻¹)`, which lies within a factor 25 below the 2-norm one
-/// `λ_min / λ_max` (for a 5×5 positive definite matrix `λ_max ≤ tr B ≤ 5 λ_max` and
-/// `1/λ_min ≤ tr B⁻¹ ≤ 5/λ_min`). Cholesky rather than an eigendecomposition because the layout
-/// objectives invert one matrix per pose and evaluation: it is several times cheaper
-/// (`benches/optimizer.rs`, `crlb_726`).
-pub fn inverse_normal_matrix(a: &Matrix5<f64>) -> Option<Matrix5<f64>> {
-    let d: [f64; 5] = std::array::from_fn(|i| a[(i, i)].sqrt());
-    if d.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-        return None;
-    }
-    let b = Matrix5::from_fn(|i, j| a[(i, j)] / (d[i] * d[j]));
-    let b_inv = Cholesky::new(b)?.inverse();
-    let trace_inv = b_inv.trace();
-    if !(trace_inv.is_finite() && trace_inv > 0.0)
-        || 1.0 / (5.0 * trace_inv) <= MIN_RECIPROCAL_CONDITION
-        || (0..5).any(|i| b_inv[(i, i)] <= 0.0)
-    {
-        return None;
-    }
-    Some(Matrix5::from_fn(|i, j| b_inv[(i, j)] / (d[i] * d[j])))
 }
 
 /// The Cramér–Rao bounds at `pose` for noise σ = `sigma_v` volts per channel (see the module
@@ -111,6 +86,50 @@ pub fn crlb_map(
         .par_iter()
         .map(|p| crlb_at(&model, p, sigma))
         .collect())
+}
+
+/// The lower bounds at one pose of a 6-DOF sensor (a layout with `[[sensor.coil]]` tables), from
+/// the components of [`crlb6_at`]: the covariance `σ² (JᵀJ)⁻¹` of `(δx, δy, δz, ωx, ωy, ωz)`,
+/// `ω` the small rotation vector in the world frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Crlb6Std {
+    /// Lower bound of the RMS 3-D position error, metres: `√(tr Σ_p)`.
+    pub position_std_m: f64,
+    /// Lower bound of the RMS rotation angle error (the angle of `R̂ Rᵀ`, to first order `|ω|`),
+    /// radians: `√(tr Σ_ω)`.
+    pub rotation_std_rad: f64,
+    /// Lower bound of the RMS roll error about the sensor's mean coil axis `m = R ā`, radians:
+    /// `√(mᵀ Σ_ω m)`.
+    pub roll_std_rad: f64,
+}
+
+/// The 6-DOF bounds of `layout`'s sensor coils at every pose, in parallel; `None` entries where
+/// the Fisher matrix is singular or a sensor coil is on a transmitter's centre. With
+/// [`NoiseModel::None`] every bound is 0. Errors when the layout has no valid 6-DOF sensor.
+pub fn crlb6_map(
+    layout: &Layout,
+    poses: &[Pose6],
+    noise: NoiseModel,
+) -> Result<Vec<Option<Crlb6Std>>, SimError> {
+    let coils = &layout.sensor_coils;
+    SensorCoilPlacement::check_all(coils)?;
+    let model = ForwardModel::new(&Layout {
+        sensor_coils: Vec::new(),
+        ..layout.clone()
+    })?;
+    let sigma = noise.sigma_v().abs();
+    poses
+        .par_iter()
+        .map(|p| match crlb6_at(&model, coils, p, sigma) {
+            Ok(c) => Ok(c.map(|c| Crlb6Std {
+                position_std_m: c.position_m.iter().map(|s| s * s).sum::<f64>().sqrt(),
+                rotation_std_rad: c.rotation_rad.iter().map(|s| s * s).sum::<f64>().sqrt(),
+                roll_std_rad: c.roll_rad,
+            })),
+            Err(SimError::PoseOnCoil { .. }) => Ok(None),
+            Err(e) => Err(e),
+        })
+        .collect()
 }
 
 /// The spread of repeated noisy solves at one pose.

@@ -44,7 +44,7 @@ pub mod rts_smoother;
 pub mod sixdof_accuracy;
 pub mod stepper;
 
-pub use crlb::{CrlbStd, crlb_at, crlb_map};
+pub use crlb::{Crlb6Std, CrlbStd, crlb_at, crlb_map, crlb6_map};
 pub use layout_constraints::{LayoutConstraints, Region};
 pub use layout_objective::{Objective, evaluate_objective};
 pub use layout_optimizer::{LayoutOptimizer, OptimizerOptions, OptimizerRecord};

@@ -26,6 +26,7 @@ pub mod electronics_file;
 pub mod error;
 pub mod error_metrics;
 pub mod field_model;
+pub mod fisher_inverse;
 pub mod float_format;
 pub mod forward_model;
 pub mod global_search;

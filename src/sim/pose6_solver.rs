@@ -553,7 +553,8 @@ pub struct Crlb6 {
 
 /// The Cramér–Rao bound at `pose`: the covariance `σ² (JᵀJ)⁻¹` of the unbiased estimators of
 /// `(δx, δy, δz, ωx, ωy, ωz)` ([`jacobian6`]); the roll std is `√(mᵀ Σ_ω m)` with `m` the
-/// world mean axis `R ā`. `None` where `JᵀJ` is singular (an unobservable roll).
+/// world mean axis `R ā`. `None` where `JᵀJ` is singular (an unobservable roll) by the scale-free
+/// test of [`super::fisher_inverse::inverse_normal_matrix`]; an error on a transmitter's centre.
 pub fn crlb6_at(
     model: &ForwardModel,
     coils: &[SensorCoilPlacement],
@@ -569,10 +570,10 @@ pub fn crlb6_at(
         let j = nalgebra::Vector6::from_column_slice(r);
         info += j * j.transpose();
     }
-    let Some(chol) = info.cholesky() else {
+    let Some(inverse) = super::fisher_inverse::inverse_normal_matrix(&info) else {
         return Ok(None);
     };
-    let cov = chol.inverse() * (sigma_v * sigma_v);
+    let cov = inverse * (sigma_v * sigma_v);
     let Some(axis) = SensorCoilPlacement::mean_axis(coils) else {
         return Ok(None);
     };
