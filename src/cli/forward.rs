@@ -31,7 +31,7 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
     /// Add the quadrature voltages q1_v,…,qN_v after the in-phase ones (non-zero with
-    /// distorters or a measurement chain).
+    /// distorters or a measurement chain; for a 6-DOF sensor q1_1_v,…,q2_N_v).
     #[arg(long)]
     pub quadrature: bool,
 }
@@ -54,7 +54,14 @@ pub fn run(args: &Args) -> Result<()> {
         NoiseModel::from_dbw(args.noise_dbw)
     };
     if !layout.sensor_coils.is_empty() {
-        return super::sixdof::forward6(&layout, &args.poses, noise, args.seed, &args.out);
+        return super::sixdof::forward6(
+            &layout,
+            &args.poses,
+            noise,
+            args.seed,
+            &args.out,
+            args.quadrature,
+        );
     }
     let sim = MeasurementSimulator::new(&layout, noise, args.seed)?;
     if let Some(c) = sim.chain() {

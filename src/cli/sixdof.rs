@@ -10,50 +10,60 @@ use super::common::{
 };
 use super::solve::{stream_solves, unsolved_reason, warn_unsolved_reports};
 use crate::experiments::roll_experiment::roll_experiment;
-use crate::experiments::sixdof_accuracy::{Accuracy6Summary, accuracy6, poses6_of};
+use crate::experiments::sixdof_accuracy::{Accuracy6Summary, accuracy6_with, poses6_of};
 use crate::sim::csv_io::{push_fields, write_numeric_flat};
 use crate::sim::csv_stream::stream_rows;
 use crate::sim::error_metrics::Stats;
 use crate::sim::global_search::{GlobalSearch, PreparedSearch};
+use crate::sim::measurement_simulator::{Measured, MeasurementSimulator};
 use crate::sim::pose_solver::SolverOptions;
 use crate::sim::pose6::Pose6;
 use crate::sim::pose6_csv::{
     SOLVE6_HEADER, pose6_columns, read_poses6, read_poses6_with_lines, read_voltage6_rows,
     solve6_fields, voltage6_header, write_solves6,
 };
-use crate::sim::pose6_solver::{
-    Solve6Report, initial_pose_from_coils, solve6, solve6_from_guess, voltages6,
-};
+use crate::sim::pose6_solver::{Solve6Report, initial_pose_from_coils, solve6, solve6_from_guess};
 use crate::sim::sensor_coils::SensorCoilPlacement;
 use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
 use anyhow::{Result, bail};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
-/// `forward` with a 6-DOF sensor: streamed block by block, as the 5-DOF `forward`, where the
-/// poses file is plain and every pose can be measured ([`forward6_streamed`]); otherwise read
-/// whole, with the error that names the line.
+/// `forward` with a 6-DOF sensor: the layout's true system (its distorters and `[electronics]`
+/// chain, [`MeasurementSimulator::measure6_with`]), with the quadrature columns
+/// `q<c>_<i>_v` after the in-phase ones where `quadrature`. Streamed block by block, as the
+/// 5-DOF `forward`, where the poses file is plain and every pose can be measured
+/// ([`forward6_streamed`]); otherwise read whole, with the error that names the line.
 pub fn forward6(
     layout: &Layout,
     poses_path: &Path,
     noise: NoiseModel,
     seed: u64,
     out: &Path,
+    quadrature: bool,
 ) -> Result<()> {
-    let model = ForwardModel::new(layout)?;
+    let sim = MeasurementSimulator::new(layout, noise, seed)?;
+    super::experiment_protocol::print_chain_warnings(&sim);
     let coils = &layout.sensor_coils;
-    if forward6_streamed(&model, coils, poses_path, noise, seed, out)? {
+    let m = sim.n_coils() * coils.len();
+    let mut header = voltage6_header(coils.len(), sim.n_coils());
+    if quadrature {
+        header.extend(
+            (1..=coils.len()).flat_map(|c| (1..=sim.n_coils()).map(move |i| format!("q{c}_{i}_v"))),
+        );
+    }
+    let width = header.len();
+    if forward6_streamed(&sim, coils, poses_path, out, &header, quadrature)? {
         return Ok(());
     }
     let poses = read_poses6_with_lines(poses_path)?;
-    let m = model.n_coils() * coils.len();
     // Row-major in one buffer; the first pose that cannot be measured (the lowest line, whatever
     // the thread count) is the error.
-    let mut values = vec![0.0; poses.len() * m];
+    let mut values = vec![0.0; poses.len() * width];
     // Counted in steps of 64 poses, as the 5-DOF `forward`'s whole-file path.
     let bar = progress_bar(poses.len() as u64, "forward");
     let failed = values
-        .par_chunks_mut(m)
+        .par_chunks_mut(width)
         .zip(poses.par_iter())
         .enumerate()
         .inspect(|(j, _)| {
@@ -61,13 +71,15 @@ pub fn forward6(
                 bar.inc(64);
             }
         })
-        .filter_map(|(j, (u, (line, pose)))| {
-            if let Err(e) = voltages6(&model, coils, pose, u) {
-                return Some((*line, e));
-            }
-            noise.apply_indexed(u, seed, j as u64);
-            None
-        })
+        .map_init(
+            || Measured::zeros(m),
+            |meas, (j, (row, (line, pose)))| {
+                measure6_row(&sim, coils, pose, j as u64, meas, row)
+                    .err()
+                    .map(|e| (*line, e))
+            },
+        )
+        .flatten()
         .min_by_key(|(line, _)| *line);
     bar.finish_and_clear();
     if let Some((line, e)) = failed {
@@ -77,7 +89,28 @@ pub fn forward6(
         }
         .into());
     }
-    write_numeric_flat(out, &voltage6_header(coils.len(), model.n_coils()), &values)?;
+    write_numeric_flat(out, &header, &values)?;
+    Ok(())
+}
+
+/// Sample `index` of the 6-DOF `forward` at `pose` into `row`: the `C·N` in-phase amplitudes, and
+/// where `row` is twice as wide the quadrature ones after them (without them, the quadrature
+/// noise is not drawn: the in-phase values are the same either way).
+fn measure6_row(
+    sim: &MeasurementSimulator,
+    coils: &[SensorCoilPlacement],
+    pose: &Pose6,
+    index: u64,
+    meas: &mut Measured,
+    row: &mut [f64],
+) -> std::result::Result<(), SimError> {
+    let m = sim.n_coils() * coils.len();
+    if row.len() == m {
+        return sim.measure6_in_phase(sim.noise, sim.seed, coils, pose, index, row);
+    }
+    sim.measure6(coils, pose, index, meas)?;
+    row[..m].copy_from_slice(&meas.in_phase);
+    row[m..].copy_from_slice(&meas.quadrature);
     Ok(())
 }
 
@@ -99,16 +132,16 @@ fn coil_on_transmitter(path: &Path, line: usize, coil: usize) -> SimError {
 /// file is not plain, holds a value out of range or a zero quaternion, or a pose cannot be
 /// measured: the whole-file path then reports it.
 fn forward6_streamed(
-    model: &ForwardModel,
+    sim: &MeasurementSimulator,
     coils: &[SensorCoilPlacement],
     poses_path: &Path,
-    noise: NoiseModel,
-    seed: u64,
     out: &Path,
+    header: &[String],
+    quadrature: bool,
 ) -> Result<bool> {
-    let m = model.n_coils() * coils.len();
+    let m = sim.n_coils() * coils.len();
+    let width = header.len();
     let (pose_header, pose_ranges) = pose6_columns();
-    let header = voltage6_header(coils.len(), model.n_coils());
     let input_bytes = std::fs::metadata(poses_path).map_or(0, |m| m.len());
     let bar = progress_bar_bytes(input_bytes, "forward");
     // The header line, which the stream reads before its blocks.
@@ -117,19 +150,19 @@ fn forward6_streamed(
         (poses_path, &pose_header, &pose_ranges),
         None,
         out,
-        &header,
+        header,
         |first, rows, _, out| {
-            let mut u = vec![0.0; m];
+            let mut u = vec![0.0; width];
+            let mut meas = Measured::zeros(if quadrature { m } else { 0 });
             rows.chunks_exact(7).enumerate().all(|(k, r)| {
                 let measured = <[f64; 7]>::try_from(r)
                     .ok()
                     .and_then(|r| Pose6::from_mm_quat(r).ok())
-                    .is_some_and(|pose| voltages6(model, coils, &pose, &mut u).is_ok());
-                if !measured {
-                    return false;
-                }
-                noise.apply_indexed(&mut u, seed, (first + k) as u64);
-                if !u.iter().all(|v| v.is_finite()) {
+                    .is_some_and(|pose| {
+                        measure6_row(sim, coils, &pose, (first + k) as u64, &mut meas, &mut u)
+                            .is_ok()
+                    });
+                if !measured || !u.iter().all(|v| v.is_finite()) {
                     return false;
                 }
                 push_fields(out, &u);
@@ -284,7 +317,9 @@ pub fn accuracy6_cli(
         ),
     };
     // A pose of a file with a sensor coil on a transmitter: its file and line, as the 5-DOF one.
-    let results = accuracy6(layout, &poses, noise, seed).map_err(|e| match (e, poses_path) {
+    let sim = MeasurementSimulator::new(layout, noise, seed)?;
+    super::experiment_protocol::print_chain_warnings(&sim);
+    let results = accuracy6_with(layout, &sim, &poses).map_err(|e| match (e, poses_path) {
         (SimError::PoseOnCoil { pose, coil }, Some(path)) if pose < lines.len() => {
             coil_on_transmitter(path, lines[pose], coil)
         }
@@ -330,27 +365,32 @@ pub fn accuracy6_cli(
     }
     let elapsed = start.elapsed().as_secs_f64();
     if json {
-        print_json(&serde_json::json!({
+        let mut v = serde_json::json!({
             "layout": layout.name,
             "sensor_coils": layout.sensor_coils.len(),
             "poses": poses.len(),
-            "noise_dbw": noise.dbw(),
+            "noise_dbw": sim.noise_dbw(),
             "seed": seed,
             "position_mm": stats_json(&summary.position_mm),
             "rotation_deg": stats_json(&summary.rotation_deg),
             "roll_deg": stats_json(&summary.roll_deg),
             "failed": summary.failed,
             "elapsed_s": elapsed,
-        }))?;
+        });
+        if let Some(e) = sim.electronics_json() {
+            v["electronics"] = e;
+        }
+        print_json(&super::common::with_model(v, layout))?;
     } else {
         println!(
             "layout {} — 6-DOF sensor of {} coils, {} poses, {}, seed {}",
             layout.name,
             layout.sensor_coils.len(),
             poses.len(),
-            noise_label(noise),
+            super::experiment_protocol::simulator_noise_label(&sim),
             seed
         );
+
         println!(
             "{:<26}{:>10}{:>10}{:>10}{:>10}{:>10}",
             "", "mean", "rms", "max", "p95", "median"

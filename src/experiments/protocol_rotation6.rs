@@ -17,9 +17,10 @@
 //! `R̄_{k+1} R̄_kᵀ`, its error the measured step minus Δ: mean, SD (signed) and largest |error|.
 
 use super::accuracy_protocol::{ProtocolConfig, Spread};
+use crate::sim::measurement_simulator::MeasurementSimulator;
 use crate::sim::pose_solver::SolverOptions;
 use crate::sim::pose6::{Pose6, quat_log};
-use crate::sim::pose6_solver::{solve6, voltages6};
+use crate::sim::pose6_solver::solve6;
 use crate::sim::sensor_coils::SensorCoilPlacement;
 use crate::sim::{ForwardModel, Layout, NoiseModel, SimError};
 use glam::{DQuat, DVec3};
@@ -80,7 +81,8 @@ pub fn rotation6_poses(config: &ProtocolConfig, mean_axis: DVec3) -> [Vec<Pose6>
     ]
 }
 
-/// Runs both turns on the 6-DOF sensor of `layout` with white `noise` (seed, streams from
+/// Runs both turns on the 6-DOF sensor of `layout` measured by its true system (distorters, and
+/// its `[electronics]` chain unless `noise` is `None`) with `noise` (seed, streams from
 /// `first_stream`). Errors for a layout without `[[sensor.coil]]` tables, an unobservable roll,
 /// fewer than two samples or a pose on a coil.
 pub fn rotation_test6(
@@ -106,11 +108,13 @@ pub fn rotation_test6(
     }
     let mean_axis = SensorCoilPlacement::mean_axis(coils)
         .ok_or_else(|| SimError::invalid("sensor", "the coil axes cancel out"))?;
+    // The true system (distorters, chain) measures; the tracker's undistorted model solves.
+    let sim = MeasurementSimulator::new(layout, noise, seed)?;
     let model = ForwardModel::new(&Layout {
         sensor_coils: Vec::new(),
         ..layout.clone()
     })?;
-    let options = SolverOptions::for_noise_sigma(noise.sigma_v());
+    let options = SolverOptions::for_noise_sigma(sim.solver_sigma_v());
     let m = model.n_coils() * coils.len();
     let samples = config.samples as u64;
     let mut out = Rotation6Result {
@@ -126,8 +130,7 @@ pub fn rotation_test6(
                 .into_par_iter()
                 .map(|s| {
                     let mut u = vec![0.0; m];
-                    voltages6(&model, coils, truth, &mut u)?;
-                    noise.apply_indexed(&mut u, seed, base + s);
+                    sim.measure6_in_phase(noise, seed, coils, truth, base + s, &mut u)?;
                     let r = solve6(&model, coils, &u, truth, options)?;
                     Ok((r.pose.rotation, r.converged))
                 })

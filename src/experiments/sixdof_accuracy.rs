@@ -6,9 +6,10 @@
 //! the roll through the full circle as they sweep the axis.
 
 use crate::sim::error_metrics::Stats;
+use crate::sim::measurement_simulator::MeasurementSimulator;
 use crate::sim::pose_solver::SolverOptions;
 use crate::sim::pose6::{Pose6, Pose6Errors};
-use crate::sim::pose6_solver::{Solve6Report, solve6, voltages6};
+use crate::sim::pose6_solver::{Solve6Report, solve6};
 use crate::sim::sensor_coils::SensorCoilPlacement;
 use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
 use rayon::prelude::*;
@@ -61,13 +62,26 @@ impl Accuracy6Summary {
 }
 
 /// Solves every pose of `poses` from the truth with the noise of pose j (seed, stream j), in
-/// parallel (the result does not depend on the number of threads). Errors for a layout without
-/// a 6-DOF sensor or a pose on a transmitter centre.
+/// parallel (the result does not depend on the number of threads). The measurement is the
+/// layout's true system ([`MeasurementSimulator::measure6_in_phase`]: its distorters, and its
+/// `[electronics]` chain where `noise` is not `None`), the solve the tracker's undistorted model
+/// with the convergence test of the noise in use. Errors for a layout without a 6-DOF sensor or
+/// a sensor coil on a transmitter centre.
 pub fn accuracy6(
     layout: &Layout,
     poses: &[Pose6],
     noise: NoiseModel,
     seed: u64,
+) -> Result<Vec<Pose6Result>, SimError> {
+    let sim = MeasurementSimulator::new(layout, noise, seed)?;
+    accuracy6_with(layout, &sim, poses)
+}
+
+/// [`accuracy6`] with the measurement `sim` of `layout` (its noise and seed).
+pub fn accuracy6_with(
+    layout: &Layout,
+    sim: &MeasurementSimulator,
+    poses: &[Pose6],
 ) -> Result<Vec<Pose6Result>, SimError> {
     let coils = &layout.sensor_coils;
     if coils.is_empty() {
@@ -79,18 +93,14 @@ pub fn accuracy6(
     let model = ForwardModel::new(layout)?;
     let mean_axis = SensorCoilPlacement::mean_axis(coils)
         .ok_or_else(|| SimError::invalid("sensor", "the coil axes cancel out"))?;
-    let options = SolverOptions::for_noise_sigma(noise.sigma_v());
+    let options = SolverOptions::for_noise_sigma(sim.solver_sigma_v());
     let m = model.n_coils() * coils.len();
     poses
         .par_iter()
         .enumerate()
         .map(|(j, truth)| {
             let mut u = vec![0.0; m];
-            voltages6(&model, coils, truth, &mut u).map_err(|e| match e {
-                SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil { pose: j, coil },
-                other => other,
-            })?;
-            noise.apply_indexed(&mut u, seed, j as u64);
+            sim.measure6_in_phase(sim.noise, sim.seed, coils, truth, j as u64, &mut u)?;
             let solve = solve6(&model, coils, &u, truth, options)?;
             Ok(Pose6Result {
                 truth: *truth,

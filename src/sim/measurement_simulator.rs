@@ -11,6 +11,14 @@
 //!      sampled with its noise, ADC and mains, and demodulated. The chain replaces the AWGN; with
 //!      [`NoiseModel::None`] the measurement is noise-free (the chain is bypassed).
 //!
+//! A 6-DOF sensor (several coils at a fixed pose to each other, [`SensorCoilPlacement`]) is
+//! measured coil by coil ([`MeasurementSimulator::measure6_with`]): coil c's channels are those of
+//! a 5-DOF coil at its world position and axis, coil-major (`C·N` channels); the AWGN is drawn
+//! over all `C·N` in-phase amplitudes and then all quadrature ones from the sample's stream (the
+//! in-phase draw that of [`NoiseModel::apply_indexed`] over the `C·N` values), and with a chain
+//! each sensor coil is its own receive channel, sampled and demodulated coil after coil from the
+//! same stream.
+//!
 //! The solver fits the in-phase amplitudes with the tracker's own model: the undistorted,
 //! noise-free [`ForwardModel`] of the same layout. Sample `index` of a run draws its noise from
 //! its own stream ([`NoiseModel::stream`]), so runs are repeatable for a seed whatever the thread
@@ -23,6 +31,8 @@ use super::layout::Layout;
 use super::measurement_chain::{ChainScratch, MeasurementChain};
 use super::noise::NoiseModel;
 use super::pose::Pose;
+use super::pose6::Pose6;
+use super::sensor_coils::SensorCoilPlacement;
 
 /// The noise model that turns a layout's measurement chain on (with a chain, any level other
 /// than [`NoiseModel::None`] means "the chain's own noise"; the level itself is not used).
@@ -204,13 +214,7 @@ impl MeasurementSimulator {
     ) -> Result<()> {
         match &self.truth {
             Truth::Plain(m) if self.chain.is_none() || noise == NoiseModel::None => {
-                m.voltages(pose, u).map_err(|e| match e {
-                    SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil {
-                        pose: index as usize,
-                        coil,
-                    },
-                    other => other,
-                })?;
+                m.voltages(pose, u).map_err(|e| at_pose(e, index))?;
                 noise.apply_indexed(u, seed, index);
                 Ok(())
             }
@@ -234,13 +238,7 @@ impl MeasurementSimulator {
         index: u64,
         out: &mut Measured,
     ) -> Result<()> {
-        self.clean(pose, out).map_err(|e| match e {
-            SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil {
-                pose: index as usize,
-                coil,
-            },
-            other => other,
-        })?;
+        self.clean(pose, out).map_err(|e| at_pose(e, index))?;
         if noise == NoiseModel::None {
             return Ok(());
         }
@@ -258,5 +256,124 @@ impl MeasurementSimulator {
                 Ok(())
             }
         }
+    }
+
+    /// The noise-free measurement of a 6-DOF sensor with `coils` at `pose` into `out`: `C·N`
+    /// channels, coil-major, coil c's those of a 5-DOF coil at its world position and axis
+    /// ([`Pose6::coil_in_world`]; module documentation).
+    pub fn clean6(
+        &self,
+        coils: &[SensorCoilPlacement],
+        pose: &Pose6,
+        out: &mut Measured,
+    ) -> Result<()> {
+        let n = self.n_coils();
+        out.in_phase.resize(n * coils.len(), 0.0);
+        out.quadrature.resize(n * coils.len(), 0.0);
+        let blocks = out
+            .in_phase
+            .chunks_exact_mut(n)
+            .zip(out.quadrature.chunks_exact_mut(n));
+        for (coil, (u, q)) in coils.iter().zip(blocks) {
+            let (p, a) = pose.coil_in_world(coil);
+            match &self.truth {
+                Truth::Plain(m) => {
+                    m.voltages_at(p, a, u)?;
+                    q.fill(0.0);
+                }
+                Truth::Distorted(m) => m.voltages_at(p, a, u, q)?,
+            }
+        }
+        Ok(())
+    }
+
+    /// Sample `index` of a 6-DOF sensor with `coils` at `pose` into `out` (`C·N` channels,
+    /// coil-major) with the given noise model and seed: the AWGN over all in-phase amplitudes, then
+    /// all quadrature ones, or the chain (unless `noise` is `None`) on each sensor coil's channels
+    /// in turn, from the one stream of the sample (module documentation). A sensor coil on a
+    /// transmitter's centre is [`SimError::PoseOnCoil`] with `pose = index`.
+    pub fn measure6_with(
+        &self,
+        noise: NoiseModel,
+        seed: u64,
+        coils: &[SensorCoilPlacement],
+        pose: &Pose6,
+        index: u64,
+        out: &mut Measured,
+    ) -> Result<()> {
+        self.clean6(coils, pose, out)
+            .map_err(|e| at_pose(e, index))?;
+        if noise == NoiseModel::None {
+            return Ok(());
+        }
+        let mut rng = NoiseModel::stream(seed, index);
+        match &self.chain {
+            Some(c) => {
+                let n = self.n_coils();
+                let blocks = out
+                    .in_phase
+                    .chunks_exact_mut(n)
+                    .zip(out.quadrature.chunks_exact_mut(n));
+                for (u, q) in blocks {
+                    c.apply(u, q, &mut rng, &mut out.scratch)?;
+                }
+                Ok(())
+            }
+            None => {
+                noise.apply(&mut out.in_phase, &mut rng);
+                noise.apply(&mut out.quadrature, &mut rng);
+                Ok(())
+            }
+        }
+    }
+
+    /// [`Self::measure6_with`] with this simulator's noise and seed.
+    pub fn measure6(
+        &self,
+        coils: &[SensorCoilPlacement],
+        pose: &Pose6,
+        index: u64,
+        out: &mut Measured,
+    ) -> Result<()> {
+        self.measure6_with(self.noise, self.seed, coils, pose, index, out)
+    }
+
+    /// The in-phase part of [`Self::measure6_with`] into `u` (`C·N` values), the same numbers:
+    /// without allocating when the layout has no distorters and no chain is in use (then those of
+    /// [`super::pose6_solver::voltages6`] with [`NoiseModel::apply_indexed`]), through a
+    /// [`Measured`] otherwise.
+    pub fn measure6_in_phase(
+        &self,
+        noise: NoiseModel,
+        seed: u64,
+        coils: &[SensorCoilPlacement],
+        pose: &Pose6,
+        index: u64,
+        u: &mut [f64],
+    ) -> Result<()> {
+        match &self.truth {
+            Truth::Plain(m) if self.chain.is_none() || noise == NoiseModel::None => {
+                super::pose6_solver::voltages6(m, coils, pose, u).map_err(|e| at_pose(e, index))?;
+                noise.apply_indexed(u, seed, index);
+                Ok(())
+            }
+            _ => {
+                let mut m = Measured::zeros(u.len());
+                self.measure6_with(noise, seed, coils, pose, index, &mut m)?;
+                u.copy_from_slice(&m.in_phase);
+                Ok(())
+            }
+        }
+    }
+}
+
+/// `e` with the index of the sample as its pose, where it is a pose on a coil.
+fn at_pose(e: SimError, index: u64) -> SimError {
+    match e {
+        SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil {
+            pose: index as usize,
+            coil,
+        },
+        other => other,
     }
 }
