@@ -115,52 +115,133 @@ fn runs_with_a_chain_report_the_electronics() {
     );
 }
 
+const B6: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
+
+/// The sensors of the distortion tests: preset b's one coil, and the two coils of b-6dof.
+const SENSORS: [[&str; 2]; 2] = [["--preset", "b"], ["--layout", B6]];
+
 #[test]
 fn distortion_experiment_reports_detection_and_the_sweep() {
     // Noise-free: every error comes from the metal, and any distortion shows in the residual or
-    // the quadrature, so every pose over 1 mm is flagged.
-    let v = ok_json(&[
-        "experiment",
-        "distortion",
-        "--preset",
-        "b",
-        "--sphere",
-        "0,150,200,20,3.5e7,1",
-        "--sweep-distance",
-        "--no-noise",
-        "--json",
-    ]);
-    assert_eq!(v["poses"], 726);
-    let with = v["position_mm_with_metal"]["mean"].as_f64().unwrap();
-    let without = v["position_mm_without_metal"]["max"].as_f64().unwrap();
-    assert!(without < 1e-6 && with > 0.1, "{with} vs {without}");
-    let d = &v["detection"];
-    assert!(d["poses_over_1mm"].as_u64().unwrap() > 0);
-    assert_eq!(d["recall"].as_f64().unwrap(), 1.0, "{d}");
-    let sweep = v["sweep"].as_array().unwrap();
-    assert_eq!(sweep.len(), 12);
-    // The error falls with the distance (Hummel): nearest against farthest.
-    let e0 = sweep[0]["position_error_mm"].as_f64().unwrap();
-    let e1 = sweep[11]["position_error_mm"].as_f64().unwrap();
-    assert!(e0 > 10.0 * e1, "{e0} vs {e1}");
+    // the quadrature, so every pose over 1 mm is flagged; for the 5-DOF and the 6-DOF sensor.
+    for sensor in SENSORS {
+        let v = ok_json(
+            &[
+                &["experiment", "distortion"][..],
+                &sensor[..],
+                &[
+                    "--sphere",
+                    "0,150,200,20,3.5e7,1",
+                    "--sweep-distance",
+                    "--no-noise",
+                    "--json",
+                ],
+            ]
+            .concat(),
+        );
+        assert_eq!(v["poses"], 726);
+        let with = v["position_mm_with_metal"]["mean"].as_f64().unwrap();
+        let without = v["position_mm_without_metal"]["max"].as_f64().unwrap();
+        assert!(
+            without < 1e-6 && with > 0.1,
+            "{sensor:?}: {with} vs {without}"
+        );
+        let d = &v["detection"];
+        assert!(d["poses_over_1mm"].as_u64().unwrap() > 0);
+        assert_eq!(d["recall"].as_f64().unwrap(), 1.0, "{sensor:?}: {d}");
+        let sweep = v["sweep"].as_array().unwrap();
+        assert_eq!(sweep.len(), 12);
+        // The error falls with the distance (Hummel): nearest against farthest.
+        let e0 = sweep[0]["position_error_mm"].as_f64().unwrap();
+        let e1 = sweep[11]["position_error_mm"].as_f64().unwrap();
+        assert!(e0 > 10.0 * e1, "{sensor:?}: {e0} vs {e1}");
+    }
 }
 
 /// With noise and a sphere too far to matter, only the noise raises flags: each test exceeds
 /// its threshold with probability 1e-3, so about 1.5 of 726 poses are flagged; more than 8 has
-/// a Poisson probability below 1e-4.
+/// a Poisson probability below 1e-4. For the 6-DOF sensor the residual's threshold has the
+/// `16 − 6` degrees of freedom of its 16 channels and 6 unknowns.
 #[test]
 fn distortion_flags_calibrated_to_the_noise() {
-    let v = ok_json(&[
-        "experiment",
-        "distortion",
-        "--preset",
-        "b",
-        "--sphere",
-        "0,0,5000,10,3.5e7,1",
-        "--json",
-    ]);
-    let flagged = v["detection"]["flagged"].as_u64().unwrap();
-    assert!(flagged <= 8, "{}", v["detection"]);
+    for sensor in SENSORS {
+        let v = ok_json(
+            &[
+                &["experiment", "distortion"][..],
+                &sensor[..],
+                &["--sphere", "0,0,5000,10,3.5e7,1", "--json"],
+            ]
+            .concat(),
+        );
+        let flagged = v["detection"]["flagged"].as_u64().unwrap();
+        assert!(flagged <= 8, "{sensor:?}: {}", v["detection"]);
+    }
+}
+
+/// `experiment distortion` with a 6-DOF layout solves the 6-DOF sensor (it solved one coil with
+/// the layout's sensor parameters and printed that as the layout's figures): its errors with
+/// and without the metal are those of `accuracy` on the same layout with and without the sphere
+/// (the same measurement, noise draws and solves), its JSON has the rotation figures and its CSV
+/// the 6-DOF report, one row per pose.
+#[test]
+fn a_6dof_distortion_run_solves_the_6dof_sensor_not_one_coil() {
+    let dir = common::tempdir();
+    let csv = dir.path().join("d6.csv");
+    let sphere = "0,150,200,20,3.5e7,1";
+    let out = emtsim()
+        .args([
+            "experiment",
+            "distortion",
+            "--layout",
+            B6,
+            "--sphere",
+            sphere,
+            "--json",
+            "--csv",
+            csv.to_str().unwrap(),
+        ])
+        .assert()
+        .success()
+        .get_output()
+        .clone();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("not used"), "{err}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["sensor_coils"], 2);
+    let text = std::fs::read_to_string(B6).unwrap();
+    let with_sphere = write(dir.path(), "b6m.toml", &format!("{text}{SPHERE}"));
+    let accuracy = |path: &str| ok_json(&["accuracy", "--layout", path, "--json"]);
+    let (with, without) = (accuracy(with_sphere.to_str().unwrap()), accuracy(B6));
+    for (key, run) in [("with_metal", &with), ("without_metal", &without)] {
+        for stat in ["mean", "max", "median"] {
+            assert_eq!(
+                v[format!("position_mm_{key}")][stat],
+                run["position_mm"][stat],
+                "{key} {stat}"
+            );
+            assert_eq!(
+                v[format!("rotation_deg_{key}")][stat],
+                run["rotation_deg"][stat],
+                "{key} {stat}"
+            );
+        }
+    }
+    assert_eq!(v["failed"], with["failed"]);
+    let report = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = report.lines();
+    assert_eq!(
+        lines.next(),
+        Some(
+            "x_mm,y_mm,z_mm,qw,qx,qy,qz,pos_err_metal_mm,pos_err_clean_mm,rot_err_metal_deg,\
+             rot_err_clean_deg,roll_err_metal_deg,roll_err_clean_deg,residual_v,quadrature_v,\
+             flagged,converged"
+        )
+    );
+    let flagged = lines
+        .inspect(|l| assert_eq!(l.split(',').count(), 17, "{l}"))
+        .filter(|l| l.split(',').nth(15) == Some("true"))
+        .count();
+    assert_eq!(flagged as u64, v["detection"]["flagged"].as_u64().unwrap());
 }
 
 #[test]

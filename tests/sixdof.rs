@@ -277,13 +277,8 @@ fn a_6dof_guess_in_a_wrong_basin_falls_back_on_the_coils_search() {
 #[test]
 fn commands_that_solve_one_coil_say_so_for_a_6dof_layout() {
     let b6 = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
-    let distortion = [
-        "experiment",
-        "distortion",
-        "--sphere",
-        "0,300,250,40,3.5e7,1",
-    ];
-    for (command, args) in [("experiment distortion", &distortion[..])] {
+    let mismatch = ["experiment", "model-mismatch"];
+    for (command, args) in [("experiment model-mismatch", &mismatch[..])] {
         for (source, layout, noted) in [("--layout", b6, true), ("--preset", "b", false)] {
             let out = std::process::Command::new(env!("CARGO_BIN_EXE_emtsim"))
                 .args(args)

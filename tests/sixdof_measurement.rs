@@ -209,7 +209,10 @@ fn a_6dof_layout_with_a_distorter_is_measured_with_the_metal() {
         u6_whole.to_str().unwrap(),
         "--quadrature",
     ]);
-    assert_eq!(std::fs::read(&u6_whole).unwrap(), std::fs::read(&u6).unwrap());
+    assert_eq!(
+        std::fs::read(&u6_whole).unwrap(),
+        std::fs::read(&u6).unwrap()
+    );
     let (header6, rows6) = read_rows(&u6);
     assert_eq!(header6[16], "q1_1_v");
     assert_eq!(header6[31], "q2_8_v");

@@ -4,13 +4,19 @@
 use super::common::OptionalLayoutSource;
 use super::common::{NoiseArgs, json_num, parse_grid, print_json, progress_bar};
 use crate::experiments::distortion_experiment::{
-    DETECTION_ERROR_M, Detection, DistortionPose, DistortionSetup, SWEEP_DISTANCES_M, SweepPoint,
-    error_stats_mm, sweep_distance,
+    DETECTION_ERROR_M, Detection, DistortionPose, DistortionSetup, FlagThresholds, MetalPose,
+    SWEEP_DISTANCES_M, SweepPoint, error_stats_mm, sweep_distance,
 };
+use crate::experiments::distortion_experiment6::{
+    DistortionPose6, DistortionSetup6, sweep_distance6,
+};
+use crate::experiments::sixdof_accuracy::poses6_of;
 use crate::sim::csv_io::write_rows;
 use crate::sim::distorter::{Distorter, PlaneDistorter, PlaneMaterial, SphereDistorter};
 use crate::sim::distorter_file::{distorter_key_line, parse_distorters};
-use crate::sim::{Pose, SimError, TestVolume};
+use crate::sim::measurement_simulator::MeasurementSimulator;
+use crate::sim::pose6::Pose6;
+use crate::sim::{Layout, NoiseModel, Pose, SimError, TestVolume};
 use anyhow::{Context, Result, bail};
 use glam::DVec3;
 use std::path::PathBuf;
@@ -57,7 +63,8 @@ pub struct DistortionArgs {
     /// Also sweep the distance between the sensor and the (first) distorter: 5 … 300 mm.
     #[arg(long)]
     pub sweep_distance: bool,
-    /// The sensor pose of the distance sweep: x,y,z (mm),phi,theta (deg).
+    /// The sensor pose of the distance sweep: x,y,z (mm),phi,theta (deg); for a 6-DOF sensor
+    /// optionally a sixth number, its roll (deg; default: equal to phi, as the test poses).
     #[arg(
         long,
         value_name = "X,Y,Z,PHI,THETA",
@@ -148,30 +155,73 @@ pub const CSV_HEADER: [&str; 13] = [
     "converged",
 ];
 
-fn sweep_json(points: &[SweepPoint]) -> serde_json::Value {
+fn sweep_json<P: MetalPose>(points: &[SweepPoint<P>], orientation: &str) -> serde_json::Value {
     serde_json::Value::Array(
         points
             .iter()
             .map(|p| match &p.result {
-                Ok(r) => serde_json::json!({
-                    "distance_mm": p.distance_m * 1e3,
-                    "position_error_mm": json_num(r.with_metal.position_m * 1e3),
-                    "axis_error_deg": json_num(r.with_metal.axis_rad.to_degrees()),
-                    "residual_v": json_num(r.residual_v),
-                    "quadrature_v": json_num(r.quadrature_v),
-                    "flagged": r.flagged,
-                }),
+                Ok(r) => {
+                    let mut v = serde_json::json!({
+                        "distance_mm": p.distance_m * 1e3,
+                        "position_error_mm": json_num(r.position_errors_m().0 * 1e3),
+                        "residual_v": json_num(r.residual_v()),
+                        "quadrature_v": json_num(r.quadrature_v()),
+                        "flagged": r.flagged(),
+                    });
+                    v[format!("{orientation}_error_deg")] =
+                        json_num(r.orientation_error_rad().to_degrees());
+                    v
+                }
                 Err(why) => serde_json::json!({"distance_mm": p.distance_m * 1e3, "skipped": why}),
             })
             .collect(),
     )
 }
 
+/// The CSV header of the per-pose report of a 6-DOF sensor.
+pub const CSV6_HEADER: [&str; 17] = [
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "qw",
+    "qx",
+    "qy",
+    "qz",
+    "pos_err_metal_mm",
+    "pos_err_clean_mm",
+    "rot_err_metal_deg",
+    "rot_err_clean_deg",
+    "roll_err_metal_deg",
+    "roll_err_clean_deg",
+    "residual_v",
+    "quadrature_v",
+    "flagged",
+    "converged",
+];
+
+fn pose6_row(p: &DistortionPose6) -> Vec<String> {
+    let mut r: Vec<String> = p.truth.to_mm_quat().iter().map(|v| v.to_string()).collect();
+    r.extend(
+        [
+            p.with_metal.position_m * 1e3,
+            p.without_metal.position_m * 1e3,
+            p.with_metal.rotation_rad.to_degrees(),
+            p.without_metal.rotation_rad.to_degrees(),
+            p.with_metal.roll_rad.to_degrees(),
+            p.without_metal.roll_rad.to_degrees(),
+            p.residual_v,
+            p.quadrature_v,
+        ]
+        .map(|v| v.to_string()),
+    );
+    r.extend([p.flagged.to_string(), p.converged.to_string()]);
+    r
+}
+
 /// Runs `emtsim experiment distortion`.
 pub fn run(args: &DistortionArgs) -> Result<()> {
     let start = Instant::now();
     let mut layout = args.layout.load_or("b")?;
-    super::common::note_sensor_coils_unused(&layout, "experiment distortion");
     let own = layout.distorters.len();
     let mut file_text = None;
     if let Some(path) = &args.distorter {
@@ -221,6 +271,9 @@ pub fn run(args: &DistortionArgs) -> Result<()> {
         Some(g) => TestVolume::grid_with_sweep("user grid", parse_grid(g)?),
         None => TestVolume::paper(),
     };
+    if !layout.sensor_coils.is_empty() {
+        return run6(args, &layout, noise, &volume, start);
+    }
     let setup = DistortionSetup::new(&layout, noise, args.seed)?;
     super::experiment_protocol::print_chain_warnings(setup.simulator());
     let bar = progress_bar(volume.len() as u64, "distortion");
@@ -252,21 +305,55 @@ pub fn run(args: &DistortionArgs) -> Result<()> {
         let header: Vec<String> = CSV_HEADER.iter().map(|s| s.to_string()).collect();
         write_rows(path, &header, poses.iter().map(pose_row))?;
     }
-    let detection = Detection::of(&poses);
-    let (with, without) = error_stats_mm(&poses);
-    let th = setup.thresholds;
-    let sim = setup.simulator();
+    let report = Report {
+        layout: &layout,
+        sim: setup.simulator(),
+        thresholds: setup.thresholds,
+        seed: args.seed,
+        start,
+    };
     if args.json {
-        let stats = |s: &crate::sim::Stats| {
-            serde_json::json!({"mean": json_num(s.mean), "rms": json_num(s.rms), "max": json_num(s.max),
-                "p95": json_num(s.p95), "median": json_num(s.median)})
-        };
+        let mut v = report.json(&poses);
+        if let Some(s) = &sweep {
+            v["sweep"] = sweep_json(s, "axis");
+        }
+        return print_json(&v);
+    }
+    report.print(&poses);
+    if let Some(points) = &sweep {
+        print_sweep(points, &args.sensor, "axis error (deg)");
+    }
+    println!("elapsed {:.3} s", start.elapsed().as_secs_f64());
+    Ok(())
+}
+
+/// A column's statistics in the JSON summary.
+fn stats(s: &crate::sim::Stats) -> serde_json::Value {
+    serde_json::json!({"mean": json_num(s.mean), "rms": json_num(s.rms), "max": json_num(s.max),
+        "p95": json_num(s.p95), "median": json_num(s.median)})
+}
+
+/// The summary of a run, 5- or 6-DOF.
+struct Report<'a> {
+    layout: &'a Layout,
+    sim: &'a MeasurementSimulator,
+    thresholds: FlagThresholds,
+    seed: u64,
+    start: Instant,
+}
+
+impl Report<'_> {
+    /// The JSON summary of `poses` (the caller adds the sweep and what only its sensor has).
+    fn json<P: MetalPose>(&self, poses: &[P]) -> serde_json::Value {
+        let detection = Detection::of(poses);
+        let (with, without) = error_stats_mm(poses);
+        let th = self.thresholds;
         let mut v = serde_json::json!({
-            "layout": layout.name,
-            "noise_dbw": sim.noise_dbw(),
-            "seed": args.seed,
+            "layout": self.layout.name,
+            "noise_dbw": self.sim.noise_dbw(),
+            "seed": self.seed,
             "poses": poses.len(),
-            "distorters": layout.distorters.len(),
+            "distorters": self.layout.distorters.len(),
             "position_mm_with_metal": stats(&with),
             "position_mm_without_metal": stats(&without),
             "detection": {
@@ -280,89 +367,180 @@ pub fn run(args: &DistortionArgs) -> Result<()> {
                 "poses_raised_over_1mm": detection.raised_over_1mm,
                 "raised_recall": detection.raised_recall,
             },
-            "failed": poses.iter().filter(|p| !p.converged).count(),
-            "elapsed_s": start.elapsed().as_secs_f64(),
+            "failed": poses.iter().filter(|p| !p.converged()).count(),
+            "elapsed_s": self.start.elapsed().as_secs_f64(),
         });
-        if let Some(e) = sim.electronics_json() {
+        if let Some(e) = self.sim.electronics_json() {
             v["electronics"] = e;
         }
+        v
+    }
+
+    /// The text summary of `poses`.
+    fn print<P: MetalPose>(&self, poses: &[P]) {
+        let detection = Detection::of(poses);
+        let (with, without) = error_stats_mm(poses);
+        let th = self.thresholds;
+        let sensor = match self.layout.sensor_coils.len() {
+            0 => String::new(),
+            c => format!(", 6-DOF sensor of {c} coils"),
+        };
+        println!(
+            "distortion: layout {}{sensor}, {} distorter(s), {} poses, {}, seed {}",
+            self.layout.name,
+            self.layout.distorters.len(),
+            poses.len(),
+            super::experiment_protocol::simulator_noise_label(self.sim),
+            self.seed
+        );
+        println!(
+            "{:<28}{:>10}{:>10}{:>10}{:>10}{:>10}",
+            "position error (mm)", "mean", "rms", "max", "p95", "median"
+        );
+        for (name, s) in [("with metal", &with), ("without metal", &without)] {
+            println!(
+                "{name:<28}{:>10.3}{:>10.3}{:>10.3}{:>10.3}{:>10.3}",
+                s.mean, s.rms, s.max, s.p95, s.median
+            );
+        }
+        println!(
+            "flag: residual > {:.3e} V or quadrature > {:.3e} V (noise alone exceeds each with probability 1e-3)",
+            th.residual_v, th.quadrature_v
+        );
+        let percent = |r: Option<f64>| r.map_or("n/a".into(), |r| format!("{:.1} %", r * 100.0));
+        println!(
+            "poses with error > 1 mm: {}, flagged {} (recall {}); flagged with error <= 1 mm (false alarms): {}; flagged in all: {}",
+            detection.over_1mm,
+            detection.over_1mm_flagged,
+            percent(detection.recall),
+            detection.false_alarms,
+            detection.flagged
+        );
+        println!(
+            "poses whose error the metal raised by > 1 mm: {}, flagged {} (recall {})",
+            detection.raised_over_1mm,
+            detection.raised_flagged,
+            percent(detection.raised_recall),
+        );
+        println!(
+            "failed solves with metal: {}",
+            poses.iter().filter(|p| !p.converged()).count()
+        );
+    }
+}
+
+/// The distance sweep's table; `orientation` names its orientation column.
+fn print_sweep<P: MetalPose>(points: &[SweepPoint<P>], sensor: &[f64], orientation: &str) {
+    println!("distance sweep (first distorter, sensor at {sensor:?} mm/deg):");
+    println!(
+        "{:>14}{:>18}{:>22}{:>14}{:>14}{:>9}",
+        "distance (mm)", "pos error (mm)", orientation, "residual (V)", "quad (V)", "flag"
+    );
+    for p in points {
+        match &p.result {
+            Ok(r) => println!(
+                "{:>14.1}{:>18.4}{:>22.4}{:>14.3e}{:>14.3e}{:>9}",
+                p.distance_m * 1e3,
+                r.position_errors_m().0 * 1e3,
+                r.orientation_error_rad().to_degrees(),
+                r.residual_v(),
+                r.quadrature_v(),
+                if r.flagged() { "yes" } else { "no" }
+            ),
+            Err(why) => println!("{:>14.1}  skipped: {why}", p.distance_m * 1e3),
+        }
+    }
+}
+
+/// The experiment with a 6-DOF sensor: the volume's poses with the roll equal to the yaw
+/// ([`poses6_of`]), [`DistortionSetup6`].
+fn run6(
+    args: &DistortionArgs,
+    layout: &Layout,
+    noise: NoiseModel,
+    volume: &TestVolume,
+    start: Instant,
+) -> Result<()> {
+    let setup = DistortionSetup6::new(layout, noise, args.seed)?;
+    super::experiment_protocol::print_chain_warnings(setup.simulator());
+    let poses6 = poses6_of(volume);
+    let bar = progress_bar(poses6.len() as u64, "distortion");
+    let poses = setup.run_poses(&poses6, |done, _| {
+        bar.set_position(done as u64);
+        true
+    })?;
+    bar.finish_and_clear();
+    let sweep = if args.sweep_distance {
+        let s = &args.sensor;
+        if !(5..=6).contains(&s.len()) {
+            bail!("--sensor: expected x,y,z (mm),phi,theta[,roll] (deg) for a 6-DOF sensor");
+        }
+        let roll = s.get(5).copied().unwrap_or(s[3]);
+        let sensor = Pose6::from_zyz(
+            DVec3::new(s[0], s[1], s[2]) * 1e-3,
+            s[3].to_radians(),
+            s[4].to_radians(),
+            roll.to_radians(),
+        );
+        let mut base = layout.clone();
+        base.distorters.clear();
+        Some(sweep_distance6(
+            &base,
+            &layout.distorters[0],
+            &sensor,
+            &SWEEP_DISTANCES_M,
+            noise,
+            args.seed,
+        )?)
+    } else {
+        None
+    };
+    if let Some(path) = &args.csv {
+        let header: Vec<String> = CSV6_HEADER.iter().map(|s| s.to_string()).collect();
+        write_rows(path, &header, poses.iter().map(pose6_row))?;
+    }
+    let report = Report {
+        layout,
+        sim: setup.simulator(),
+        thresholds: setup.thresholds,
+        seed: args.seed,
+        start,
+    };
+    let rotation = |with: bool| {
+        crate::sim::Stats::of(
+            &poses
+                .iter()
+                .map(|p| {
+                    let e = if with { p.with_metal } else { p.without_metal };
+                    e.rotation_rad.to_degrees()
+                })
+                .collect::<Vec<_>>(),
+        )
+    };
+    let (rot_with, rot_without) = (rotation(true), rotation(false));
+    if args.json {
+        let mut v = report.json(&poses);
+        v["sensor_coils"] = serde_json::json!(layout.sensor_coils.len());
+        v["rotation_deg_with_metal"] = stats(&rot_with);
+        v["rotation_deg_without_metal"] = stats(&rot_without);
         if let Some(s) = &sweep {
-            v["sweep"] = sweep_json(s);
+            v["sweep"] = sweep_json(s, "rotation");
         }
         return print_json(&v);
     }
-    println!(
-        "distortion: layout {}, {} distorter(s), {} poses, {}, seed {}",
-        layout.name,
-        layout.distorters.len(),
-        poses.len(),
-        super::experiment_protocol::simulator_noise_label(sim),
-        args.seed
-    );
+    report.print(&poses);
     println!(
         "{:<28}{:>10}{:>10}{:>10}{:>10}{:>10}",
-        "position error (mm)", "mean", "rms", "max", "p95", "median"
+        "rotation error (deg)", "mean", "rms", "max", "p95", "median"
     );
-    for (name, s) in [("with metal", &with), ("without metal", &without)] {
+    for (name, s) in [("with metal", &rot_with), ("without metal", &rot_without)] {
         println!(
             "{name:<28}{:>10.3}{:>10.3}{:>10.3}{:>10.3}{:>10.3}",
             s.mean, s.rms, s.max, s.p95, s.median
         );
     }
-    println!(
-        "flag: residual > {:.3e} V or quadrature > {:.3e} V (noise alone exceeds each with probability 1e-3)",
-        th.residual_v, th.quadrature_v
-    );
-    println!(
-        "poses with error > 1 mm: {}, flagged {} (recall {}); flagged with error <= 1 mm (false alarms): {}; flagged in all: {}",
-        detection.over_1mm,
-        detection.over_1mm_flagged,
-        detection
-            .recall
-            .map_or("n/a".into(), |r| format!("{:.1} %", r * 100.0)),
-        detection.false_alarms,
-        detection.flagged
-    );
-    println!(
-        "poses whose error the metal raised by > 1 mm: {}, flagged {} (recall {})",
-        detection.raised_over_1mm,
-        detection.raised_flagged,
-        detection
-            .raised_recall
-            .map_or("n/a".into(), |r| format!("{:.1} %", r * 100.0)),
-    );
-    println!(
-        "failed solves with metal: {}",
-        poses.iter().filter(|p| !p.converged).count()
-    );
     if let Some(points) = &sweep {
-        println!(
-            "distance sweep (first distorter, sensor at {:?} mm/deg):",
-            args.sensor
-        );
-        println!(
-            "{:>14}{:>18}{:>18}{:>14}{:>14}{:>9}",
-            "distance (mm)",
-            "pos error (mm)",
-            "axis error (deg)",
-            "residual (V)",
-            "quad (V)",
-            "flag"
-        );
-        for p in points {
-            match &p.result {
-                Ok(r) => println!(
-                    "{:>14.1}{:>18.4}{:>18.4}{:>14.3e}{:>14.3e}{:>9}",
-                    p.distance_m * 1e3,
-                    r.with_metal.position_m * 1e3,
-                    r.with_metal.axis_rad.to_degrees(),
-                    r.residual_v,
-                    r.quadrature_v,
-                    if r.flagged { "yes" } else { "no" }
-                ),
-                Err(why) => println!("{:>14.1}  skipped: {why}", p.distance_m * 1e3),
-            }
-        }
+        print_sweep(points, &args.sensor, "rotation error (deg)");
     }
     println!("elapsed {:.3} s", start.elapsed().as_secs_f64());
     Ok(())

@@ -103,12 +103,19 @@ pub struct FlagThresholds {
 }
 
 impl FlagThresholds {
-    /// The thresholds for `k` channels with white noise `sigma_v` per amplitude.
+    /// The thresholds for `k` channels with white noise `sigma_v` per amplitude and the 5
+    /// unknowns of a 5-DOF pose.
     pub fn for_noise(k: usize, sigma_v: f64) -> Self {
+        Self::for_unknowns(k, 5, sigma_v)
+    }
+
+    /// The thresholds for `k` channels, white noise `sigma_v` per amplitude and `unknowns` pose
+    /// unknowns (6 for a 6-DOF sensor): `F/σ² ~ χ²_{k−unknowns}`, `|q|²/σ² ~ χ²_k`.
+    pub fn for_unknowns(k: usize, unknowns: usize, sigma_v: f64) -> Self {
         let t =
             |nu: usize| (sigma_v * chi2_quantile(nu, FLAG_PROBABILITY).sqrt()).max(MIN_THRESHOLD_V);
         Self {
-            residual_v: t(k.saturating_sub(5)),
+            residual_v: t(k.saturating_sub(unknowns)),
             quadrature_v: t(k),
         }
     }
@@ -138,6 +145,46 @@ pub struct DistortionPose {
     pub converged: bool,
 }
 
+/// What the detection figures, the summaries and the distance sweep read of one pose of the
+/// experiment, 5-DOF ([`DistortionPose`]) or 6-DOF
+/// ([`super::distortion_experiment6::DistortionPose6`]).
+pub trait MetalPose {
+    /// The position errors (m) with the metal and without.
+    fn position_errors_m(&self) -> (f64, f64);
+    /// The orientation error with the metal (rad): the axis angle of a 5-DOF sensor, the
+    /// rotation angle of a 6-DOF one.
+    fn orientation_error_rad(&self) -> f64;
+    /// Residual `√F` of the solve with the metal, V.
+    fn residual_v(&self) -> f64;
+    /// `|q|` with the metal, V.
+    fn quadrature_v(&self) -> f64;
+    /// The distortion flag.
+    fn flagged(&self) -> bool;
+    /// Whether the solve with the metal converged.
+    fn converged(&self) -> bool;
+}
+
+impl MetalPose for DistortionPose {
+    fn position_errors_m(&self) -> (f64, f64) {
+        (self.with_metal.position_m, self.without_metal.position_m)
+    }
+    fn orientation_error_rad(&self) -> f64 {
+        self.with_metal.axis_rad
+    }
+    fn residual_v(&self) -> f64 {
+        self.residual_v
+    }
+    fn quadrature_v(&self) -> f64 {
+        self.quadrature_v
+    }
+    fn flagged(&self) -> bool {
+        self.flagged
+    }
+    fn converged(&self) -> bool {
+        self.converged
+    }
+}
+
 /// Detection figures.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Detection {
@@ -162,18 +209,21 @@ pub struct Detection {
 
 impl Detection {
     /// The figures of `poses`.
-    pub fn of(poses: &[DistortionPose]) -> Self {
+    pub fn of<P: MetalPose>(poses: &[P]) -> Self {
         let over: Vec<_> = poses
             .iter()
-            .filter(|p| p.with_metal.position_m > DETECTION_ERROR_M)
+            .filter(|p| p.position_errors_m().0 > DETECTION_ERROR_M)
             .collect();
-        let over_flagged = over.iter().filter(|p| p.flagged).count();
-        let flagged = poses.iter().filter(|p| p.flagged).count();
+        let over_flagged = over.iter().filter(|p| p.flagged()).count();
+        let flagged = poses.iter().filter(|p| p.flagged()).count();
         let raised: Vec<_> = poses
             .iter()
-            .filter(|p| p.with_metal.position_m - p.without_metal.position_m > DETECTION_ERROR_M)
+            .filter(|p| {
+                let (with, without) = p.position_errors_m();
+                with - without > DETECTION_ERROR_M
+            })
             .collect();
-        let raised_flagged = raised.iter().filter(|p| p.flagged).count();
+        let raised_flagged = raised.iter().filter(|p| p.flagged()).count();
         Self {
             raised_over_1mm: raised.len(),
             raised_flagged,
@@ -190,10 +240,10 @@ impl Detection {
 
 /// The two measurements (with and without metal) and the tracker's model.
 pub struct DistortionSetup {
-    with_metal: MeasurementSimulator,
-    without_metal: MeasurementSimulator,
-    model: ForwardModel,
-    options: SolverOptions,
+    pub(super) with_metal: MeasurementSimulator,
+    pub(super) without_metal: MeasurementSimulator,
+    pub(super) model: ForwardModel,
+    pub(super) options: SolverOptions,
     /// The flag thresholds.
     pub thresholds: FlagThresholds,
 }
@@ -273,25 +323,26 @@ impl DistortionSetup {
 }
 
 /// Position error statistics (mm) with and without the metal.
-pub fn error_stats_mm(poses: &[DistortionPose]) -> (Stats, Stats) {
+pub fn error_stats_mm<P: MetalPose>(poses: &[P]) -> (Stats, Stats) {
     let w: Vec<f64> = poses
         .iter()
-        .map(|p| p.with_metal.position_m * 1e3)
+        .map(|p| p.position_errors_m().0 * 1e3)
         .collect();
     let wo: Vec<f64> = poses
         .iter()
-        .map(|p| p.without_metal.position_m * 1e3)
+        .map(|p| p.position_errors_m().1 * 1e3)
         .collect();
     (Stats::of(&w), Stats::of(&wo))
 }
 
-/// One point of the distance sweep.
+/// One point of the distance sweep (of a 5-DOF sensor by default, `P` =
+/// [`super::distortion_experiment6::DistortionPose6`] for a 6-DOF one).
 #[derive(Clone, Debug, PartialEq)]
-pub struct SweepPoint {
+pub struct SweepPoint<P = DistortionPose> {
     /// Distance from the sensor to the metal's surface, m.
     pub distance_m: f64,
     /// The pose result there, or why the distance was skipped (the metal overlapping a coil).
-    pub result: std::result::Result<DistortionPose, String>,
+    pub result: std::result::Result<P, String>,
 }
 
 /// The distances of `--sweep-distance`, m: 5 mm to 300 mm.
@@ -330,12 +381,33 @@ pub fn sweep_distance(
     noise: NoiseModel,
     seed: u64,
 ) -> Result<Vec<SweepPoint>> {
+    sweep_distance_with(
+        layout,
+        distorter,
+        sensor.position,
+        distances_m,
+        |l| DistortionSetup::new(l, noise, seed),
+        |setup| setup.run_pose(sensor, 0),
+    )
+}
+
+/// [`sweep_distance`] for any sensor at `sensor_position`: `setup(layout)` sets the experiment
+/// up for the layout with the placed distorter (its invalid-value errors skip the distance), and
+/// `run` runs the sensor's pose there (stream 0).
+pub(super) fn sweep_distance_with<S, P>(
+    layout: &Layout,
+    distorter: &Distorter,
+    sensor_position: DVec3,
+    distances_m: &[f64],
+    setup: impl Fn(&Layout) -> Result<S>,
+    run: impl Fn(&S) -> Result<P>,
+) -> Result<Vec<SweepPoint<P>>> {
     let mut out = Vec::with_capacity(distances_m.len());
     for &d in distances_m {
         let mut l = layout.clone();
-        l.distorters = vec![placed_at(distorter, sensor.position, d)];
-        let result = match DistortionSetup::new(&l, noise, seed) {
-            Ok(setup) => Ok(setup.run_pose(sensor, 0)?),
+        l.distorters = vec![placed_at(distorter, sensor_position, d)];
+        let result = match setup(&l) {
+            Ok(s) => Ok(run(&s)?),
             Err(SimError::InvalidValue { field, reason }) => Err(format!("{field}: {reason}")),
             Err(e @ SimError::InvalidDistorterValue { .. }) => Err(e.to_string()),
             Err(e) => return Err(e),

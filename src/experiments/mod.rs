@@ -16,7 +16,8 @@
 //! - [`model_mismatch`]: the error of a field model against another (the dipole's own error).
 //! - [`sixdof_accuracy`], [`roll_experiment`]: 6-DOF sensors (two or more coils): accuracy and
 //!   the roll error against the angle between the coils.
-//! - [`distortion_experiment`]: accuracy with metal against without, and its detection.
+//! - [`distortion_experiment`]: accuracy with metal against without, and its detection;
+//!   [`distortion_experiment6`] the same with a 6-DOF sensor.
 //! - [`accuracy_protocol`]: the standard accuracy protocol of trackers (Hummel et al. 2005);
 //!   [`protocol_rotation6`]: its rotation test for 6-DOF sensors (about z and about the own axis).
 //! - [`stepper`]: the one stepping interface ([`Stepper`]: one step, progress; [`Cancel`];
@@ -28,6 +29,7 @@ pub mod calibration_experiment;
 pub mod constant_velocity_kalman;
 pub mod crlb;
 pub mod distortion_experiment;
+pub mod distortion_experiment6;
 pub mod error_state_kalman6;
 pub mod kalman6_experiment;
 pub mod kalman_experiment;
