@@ -167,3 +167,58 @@ fn the_fast_reader_leaves_every_unusual_file_to_the_csv_crate() {
         Some(vec![1.0, 2.0, 3.0, 4.0])
     );
 }
+
+/// The 6-DOF accuracy report and poses file (now written by the parallel fast path) hold the
+/// bytes of the `csv` crate's writer with `format!` for the same values, and a non-finite value
+/// is refused with nothing written.
+#[test]
+fn the_6dof_accuracy_and_poses_writers_give_the_bytes_of_the_csv_crate_path() {
+    use emtsim::experiments::sixdof_accuracy::{
+        ACCURACY6_HEADER, accuracy6, poses6_of, write_accuracy6,
+    };
+    use emtsim::sim::csv_io::write_rows;
+    use emtsim::sim::pose6::POSE6_HEADER;
+    use emtsim::sim::pose6_csv::write_poses6;
+    use emtsim::sim::{NoiseModel, TestVolume};
+    let layout = emtsim::sim::layout_file::load_layout(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/presets/b-6dof.toml"
+    )))
+    .unwrap();
+    let poses = poses6_of(&TestVolume::paper());
+    let results = accuracy6(&layout, &poses, NoiseModel::Dbw(-100.0), 3).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let (fast, slow) = (dir.path().join("fast.csv"), dir.path().join("slow.csv"));
+    write_accuracy6(&fast, &results).unwrap();
+    let header: Vec<String> = ACCURACY6_HEADER.map(String::from).to_vec();
+    write_rows(
+        &slow,
+        &header,
+        results.iter().map(|r| {
+            let mut row: Vec<String> = r.truth.to_mm_quat().map(|v| format!("{v}")).to_vec();
+            row.extend(r.solve.pose.to_mm_quat().map(|v| format!("{v}")));
+            row.push(format!("{}", r.errors.position_m * 1e3));
+            row.push(format!("{}", r.errors.rotation_rad.to_degrees()));
+            row.push(format!("{}", r.errors.roll_rad.to_degrees()));
+            row.push(r.solve.converged.to_string());
+            row
+        }),
+    )
+    .unwrap();
+    assert_eq!(std::fs::read(&fast).unwrap(), std::fs::read(&slow).unwrap());
+    write_poses6(&fast, &poses).unwrap();
+    let header: Vec<String> = POSE6_HEADER.map(String::from).to_vec();
+    write_rows(
+        &slow,
+        &header,
+        poses.iter().map(|p| p.to_mm_quat().map(|v| format!("{v}"))),
+    )
+    .unwrap();
+    let written = std::fs::read(&fast).unwrap();
+    assert_eq!(written, std::fs::read(&slow).unwrap());
+    let mut bad = results.clone();
+    bad[3].errors.rotation_rad = f64::NAN;
+    let err = write_accuracy6(&fast, &bad).unwrap_err().to_string();
+    assert!(err.contains("line 5, column rot_err_deg"), "{err}");
+    assert_eq!(std::fs::read(&fast).unwrap(), written);
+}

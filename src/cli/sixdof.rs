@@ -10,7 +10,9 @@ use super::common::{
 };
 use super::solve::{stream_solves, unsolved_reason, warn_unsolved_reports};
 use crate::experiments::roll_experiment::roll_experiment;
-use crate::experiments::sixdof_accuracy::{Accuracy6Summary, accuracy6_with, poses6_of};
+use crate::experiments::sixdof_accuracy::{
+    Accuracy6Summary, accuracy6_with, poses6_of, write_accuracy6,
+};
 use crate::sim::csv_io::{push_fields, write_numeric_flat};
 use crate::sim::csv_stream::stream_rows;
 use crate::sim::error_metrics::Stats;
@@ -327,41 +329,7 @@ pub fn accuracy6_cli(
     })?;
     let summary = Accuracy6Summary::of(&results);
     if let Some(path) = csv {
-        let header: Vec<String> = [
-            "x_mm",
-            "y_mm",
-            "z_mm",
-            "qw",
-            "qx",
-            "qy",
-            "qz",
-            "est_x_mm",
-            "est_y_mm",
-            "est_z_mm",
-            "est_qw",
-            "est_qx",
-            "est_qy",
-            "est_qz",
-            "pos_err_mm",
-            "rot_err_deg",
-            "roll_err_deg",
-            "converged",
-        ]
-        .map(String::from)
-        .to_vec();
-        crate::sim::csv_io::write_rows(
-            path,
-            &header,
-            results.iter().map(|r| {
-                let mut row: Vec<String> = r.truth.to_mm_quat().map(|v| format!("{v}")).to_vec();
-                row.extend(r.solve.pose.to_mm_quat().map(|v| format!("{v}")));
-                row.push(format!("{}", r.errors.position_m * 1e3));
-                row.push(format!("{}", r.errors.rotation_rad.to_degrees()));
-                row.push(format!("{}", r.errors.roll_rad.to_degrees()));
-                row.push(r.solve.converged.to_string());
-                row
-            }),
-        )?;
+        write_accuracy6(path, &results)?;
     }
     let elapsed = start.elapsed().as_secs_f64();
     if json {

@@ -5,6 +5,7 @@
 //! axis and add a roll equal to its yaw: `R = Rz(φ) Ry(θ) Rz(φ)`, so the paper's 726 poses sweep
 //! the roll through the full circle as they sweep the axis.
 
+use crate::sim::csv_io::write_numbers_and_flag;
 use crate::sim::error_metrics::Stats;
 use crate::sim::measurement_simulator::MeasurementSimulator;
 use crate::sim::pose_solver::SolverOptions;
@@ -109,6 +110,49 @@ pub fn accuracy6_with(
             })
         })
         .collect()
+}
+
+/// Header of the 6-DOF accuracy report: the true pose, the estimate, the errors and
+/// `converged`.
+pub const ACCURACY6_HEADER: [&str; 18] = [
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "qw",
+    "qx",
+    "qy",
+    "qz",
+    "est_x_mm",
+    "est_y_mm",
+    "est_z_mm",
+    "est_qw",
+    "est_qx",
+    "est_qy",
+    "est_qz",
+    "pos_err_mm",
+    "rot_err_deg",
+    "roll_err_deg",
+    "converged",
+];
+
+/// Writes the 6-DOF accuracy report ([`ACCURACY6_HEADER`]) of a sweep (atomically, formatted in
+/// parallel).
+pub fn write_accuracy6(path: &std::path::Path, results: &[Pose6Result]) -> Result<(), SimError> {
+    let header: Vec<String> = ACCURACY6_HEADER.iter().map(|s| s.to_string()).collect();
+    let numbers = |j: usize| {
+        let r = &results[j];
+        let (t, e) = (r.truth.to_mm_quat(), r.solve.pose.to_mm_quat());
+        let mut row = [0.0; 17];
+        row[..7].copy_from_slice(&t);
+        row[7..14].copy_from_slice(&e);
+        row[14] = r.errors.position_m * 1e3;
+        row[15] = r.errors.rotation_rad.to_degrees();
+        row[16] = r.errors.roll_rad.to_degrees();
+        row
+    };
+    write_numbers_and_flag(path, &header, results.len(), numbers, |j| {
+        results[j].solve.converged
+    })
 }
 
 /// The two-coil sensor of `presets/b-6dof.toml` (axes ±5° from the sensor z axis, 4 mm apart).

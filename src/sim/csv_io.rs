@@ -616,14 +616,31 @@ fn accuracy_numbers(p: &PoseResult) -> [f64; 13] {
 /// Writes the accuracy report of a sweep.
 pub fn write_accuracy(path: &Path, results: &[PoseResult]) -> Result<()> {
     let header: Vec<String> = ACCURACY_HEADER.iter().map(|s| s.to_string()).collect();
-    if let Some(e) = first_non_finite(&header, results.len(), |j| {
-        accuracy_numbers(&results[j]).into_iter().enumerate()
-    }) {
+    write_numbers_and_flag(
+        path,
+        &header,
+        results.len(),
+        |j| accuracy_numbers(&results[j]),
+        |j| results[j].solve.converged,
+    )
+}
+
+/// Writes `n_rows` rows of `N` numbers (`numbers(j)`) and a last boolean column (`flag(j)`)
+/// under `header`, atomically, formatted in parallel: the bytes of [`write_rows`] for the same
+/// fields. A non-finite number is an error naming its line and column, and nothing is written.
+pub fn write_numbers_and_flag<const N: usize>(
+    path: &Path,
+    header: &[String],
+    n_rows: usize,
+    numbers: impl Fn(usize) -> [f64; N] + Sync + Send,
+    flag: impl Fn(usize) -> bool + Sync,
+) -> Result<()> {
+    if let Some(e) = first_non_finite(header, n_rows, |j| numbers(j).into_iter().enumerate()) {
         return write_atomic(path, |_| Err(e));
     }
-    write_rows_fast(path, &header, results.len(), |j, buf| {
-        push_fields(buf, &accuracy_numbers(&results[j]));
+    write_rows_fast(path, header, n_rows, |j, buf| {
+        push_fields(buf, &numbers(j));
         buf.push(b',');
-        push_bool(buf, results[j].solve.converged);
+        push_bool(buf, flag(j));
     })
 }

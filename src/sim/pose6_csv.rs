@@ -2,7 +2,9 @@
 //! voltages with one column per sensor coil and transmitter, `u<c>_<i>_v` (sensor coil c,
 //! transmitter i, both 1-based, coil-major), and the solve output.
 
-use super::csv_io::{NumericRows, SolvedFields, read_numeric_rows, write_rows, write_solve_rows};
+use super::csv_io::{
+    NumericRows, SolvedFields, read_numeric_rows, write_numeric_flat, write_solve_rows,
+};
 use super::error::{Result, SimError};
 use super::pose6::{POSE6_HEADER, Pose6};
 use super::pose6_solver::Solve6Report;
@@ -76,14 +78,12 @@ pub fn read_poses6_with_lines(path: &Path) -> Result<Vec<(usize, Pose6)>> {
         .collect()
 }
 
-/// Writes a 6-DOF poses file (atomically).
+/// Writes a 6-DOF poses file (atomically, formatted in parallel; a non-finite value is an error
+/// and nothing is written).
 pub fn write_poses6(path: &Path, poses: &[Pose6]) -> Result<()> {
     let header: Vec<String> = POSE6_HEADER.iter().map(|s| s.to_string()).collect();
-    write_rows(
-        path,
-        &header,
-        poses.iter().map(|p| p.to_mm_quat().map(|v| format!("{v}"))),
-    )
+    let values: Vec<f64> = poses.iter().flat_map(|p| p.to_mm_quat()).collect();
+    write_numeric_flat(path, &header, &values)
 }
 
 /// Reads 6-DOF voltages (`u<c>_<i>_v` columns), each within [`VOLTAGE_V`], as [`NumericRows`]
