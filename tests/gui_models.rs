@@ -346,6 +346,85 @@ fn six_dof_sensor_coils_are_listed_edited_and_coincident_axes_are_marked() {
     assert!(h.state().doc.layout.sensor_coils.is_empty());
 }
 
+/// With a 6-DOF sensor the live Monte-Carlo and CRLB maps and the summary are the core's 6-DOF
+/// sweep and bounds (they were one coil's): the worker's records equal `accuracy6` and
+/// `crlb6_map` on the document's layout, grid, noise and seed; the axis-angle choice shows the
+/// rotation angle and eq. 8's the roll, the picker lists the 6-DOF measures, the summary table
+/// shows the 6-DOF means; the distortion and model-error maps stay one coil's. Back to one coil,
+/// the map is the 5-DOF sweep's again.
+#[test]
+fn a_6dof_sensor_gets_the_6dof_map_and_summary_and_one_coil_gets_its_own_back() {
+    use emtsim::experiments::crlb::crlb6_map;
+    use emtsim::experiments::sixdof_accuracy::{accuracy6, poses6_of};
+    use emtsim::gui::accuracy_view::shown_measure;
+    let mut h = harness_on(small_doc(preset("b").unwrap()));
+    wait_accuracy(&mut h);
+    open_transmitter_section(&mut h);
+    h.get_by_label("Make 6-DOF").click();
+    settle(&mut h);
+    wait_accuracy(&mut h);
+    let app = h.state();
+    let shown = app.accuracy.shown.clone().unwrap();
+    assert_eq!(shown.request.layout.sensor_coils.len(), 2);
+    let six = shown.sixdof.as_ref().expect("a 6-DOF result");
+    let req = &shown.request;
+    let poses6 = poses6_of(&req.volume);
+    let truth = accuracy6(&req.layout, &poses6, req.noise, req.seed).unwrap();
+    assert_eq!(six.poses, truth);
+    let bounds = crlb6_map(&req.layout, &poses6, req.noise).unwrap();
+    assert_eq!(
+        pose_values(&shown, ErrorMeasure::AxisAngle, MapMode::MonteCarlo),
+        truth
+            .iter()
+            .map(|r| r.errors.rotation_rad.to_degrees())
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(
+        pose_values(&shown, ErrorMeasure::PhiThetaSum, MapMode::MonteCarlo),
+        truth
+            .iter()
+            .map(|r| r.errors.roll_rad.abs().to_degrees())
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(
+        pose_values(&shown, ErrorMeasure::Position, MapMode::Crlb),
+        bounds
+            .iter()
+            .map(|b| b.unwrap().position_std_m * 1e3)
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(
+        pose_values(&shown, ErrorMeasure::Roll, MapMode::Crlb),
+        bounds
+            .iter()
+            .map(|b| b.unwrap().roll_std_rad.to_degrees())
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(
+        shown_measure(&shown, ErrorMeasure::AxisAngle, MapMode::Distortion),
+        ErrorMeasure::AxisAngle
+    );
+    let summary = emtsim::experiments::sixdof_accuracy::Accuracy6Summary::of(&truth);
+    h.get_by_label(&format!("{:.3}", summary.rotation_deg.mean));
+    // The summary's rows are the 6-DOF measures.
+    h.get_by_label("rotation angle error (°)");
+    h.get_by_label("|roll| error (°)");
+    h.get_by_label("5-DOF").click();
+    settle(&mut h);
+    wait_accuracy(&mut h);
+    let shown = h.state().accuracy.shown.clone().unwrap();
+    assert!(shown.sixdof.is_none());
+    assert_eq!(
+        pose_values(&shown, ErrorMeasure::Rotation, MapMode::MonteCarlo),
+        shown
+            .sweep
+            .poses
+            .iter()
+            .map(|p| p.errors.axis_rad.to_degrees())
+            .collect::<Vec<_>>()
+    );
+}
+
 /// Reads one OpenIGTLink header (58 bytes) from `addr`.
 fn read_header(addr: std::net::SocketAddr) -> (TcpStream, [u8; 58]) {
     let mut client = TcpStream::connect(addr).expect("the stream listens");

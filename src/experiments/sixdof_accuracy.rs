@@ -84,6 +84,35 @@ pub fn accuracy6_with(
     sim: &MeasurementSimulator,
     poses: &[Pose6],
 ) -> Result<Vec<Pose6Result>, SimError> {
+    accuracy6_with_progress(layout, sim, poses, |_, _| true)
+}
+
+/// [`accuracy6_with`] in chunks of 128 poses (each in parallel, pose j on noise stream j as
+/// before), calling `progress(done, total)` after each; false cancels with
+/// [`SimError::Cancelled`]. The same results.
+pub fn accuracy6_with_progress(
+    layout: &Layout,
+    sim: &MeasurementSimulator,
+    poses: &[Pose6],
+    mut progress: impl FnMut(usize, usize) -> bool,
+) -> Result<Vec<Pose6Result>, SimError> {
+    let mut out = Vec::with_capacity(poses.len());
+    for (c, chunk) in poses.chunks(128).enumerate() {
+        out.extend(accuracy6_chunk(layout, sim, chunk, c * 128)?);
+        if !progress(out.len(), poses.len()) {
+            return Err(SimError::Cancelled);
+        }
+    }
+    Ok(out)
+}
+
+/// The poses of `poses`, the first on noise stream `first`.
+fn accuracy6_chunk(
+    layout: &Layout,
+    sim: &MeasurementSimulator,
+    poses: &[Pose6],
+    first: usize,
+) -> Result<Vec<Pose6Result>, SimError> {
     let coils = &layout.sensor_coils;
     if coils.is_empty() {
         return Err(SimError::invalid(
@@ -99,7 +128,8 @@ pub fn accuracy6_with(
     poses
         .par_iter()
         .enumerate()
-        .map(|(j, truth)| {
+        .map(|(k, truth)| {
+            let j = first + k;
             let mut u = vec![0.0; m];
             sim.measure6_in_phase(sim.noise, sim.seed, coils, truth, j as u64, &mut u)?;
             let solve = solve6(&model, coils, &u, truth, options)?;

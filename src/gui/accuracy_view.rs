@@ -109,8 +109,25 @@ pub fn pose_values(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode
         .collect()
 }
 
-/// The value of pose `i` in [`pose_values`] (NaN where there is none).
+/// The measure shown for the display's choice `measure` in `mode`: the Monte-Carlo and CRLB
+/// maps of a 6-DOF sensor show its measures (position, rotation, roll), every other map a
+/// 5-DOF one's (the distortion and model-error maps solve one coil) —
+/// [`ErrorMeasure::for_sensor`].
+pub fn shown_measure(
+    result: &AccuracyResult,
+    measure: ErrorMeasure,
+    mode: MapMode,
+) -> ErrorMeasure {
+    measure.for_sensor(result.is_six_dof() && matches!(mode, MapMode::MonteCarlo | MapMode::Crlb))
+}
+
+/// The value of pose `i` in [`pose_values`] (NaN where there is none), of the measure
+/// [`shown_measure`] gives for `measure`.
 pub fn pose_value(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode, i: usize) -> f64 {
+    let measure = shown_measure(result, measure, mode);
+    if let (Some(six), MapMode::MonteCarlo | MapMode::Crlb) = (&result.sixdof, mode) {
+        return six.value(measure, mode, i);
+    }
     match mode {
         MapMode::MonteCarlo => result
             .sweep
@@ -120,6 +137,8 @@ pub fn pose_value(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode,
                 ErrorMeasure::Position => p.errors.position_m * 1e3,
                 ErrorMeasure::AxisAngle => p.errors.axis_rad.to_degrees(),
                 ErrorMeasure::PhiThetaSum => p.errors.orientation_rad.to_degrees(),
+                // A one-coil result has no 6-DOF measures (`shown_measure` never gives them).
+                ErrorMeasure::Rotation | ErrorMeasure::Roll => f64::NAN,
             }),
         MapMode::Crlb => match result.crlb.as_ref().and_then(|m| m.get(i)) {
             Some(Some((pos, _))) if measure == ErrorMeasure::Position => pos * 1e3,
@@ -131,10 +150,13 @@ pub fn pose_value(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode,
     }
 }
 
-pub fn values_caption(measure: ErrorMeasure, mode: MapMode) -> String {
-    match (mode, measure) {
+/// The caption of the values [`pose_value`] gives for `measure` in `mode`.
+pub fn values_caption(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode) -> String {
+    match (mode, shown_measure(result, measure, mode)) {
         (MapMode::MonteCarlo, m) => m.label().to_string(),
         (MapMode::Crlb, ErrorMeasure::Position) => "CRLB position std (mm)".into(),
+        (MapMode::Crlb, ErrorMeasure::Rotation) => "CRLB rotation std (°)".into(),
+        (MapMode::Crlb, ErrorMeasure::Roll) => "CRLB roll std (°)".into(),
         (MapMode::Crlb, _) => "CRLB axis std (°)".into(),
         (MapMode::Distortion, m) => format!("{} with metal − without", m.label()),
         (MapMode::ModelError, m) => format!("dipole model error: {}", m.label()),

@@ -683,6 +683,8 @@ impl WorkbenchApp {
                 Some(r) => {
                     if matches!(kind, ExportKind::PosesCsv) {
                         write_poses(path, r).map_err(|e| e.to_string())
+                    } else if let Some(six) = &r.sixdof {
+                        super::export::write_summary6(path, &six.summary).map_err(|e| e.to_string())
                     } else {
                         let paper = self
                             .doc

@@ -60,6 +60,9 @@ fn measure_of(e: &PoseErrors, measure: ErrorMeasure) -> f64 {
         ErrorMeasure::Position => e.position_m * 1e3,
         ErrorMeasure::AxisAngle => e.axis_rad.to_degrees(),
         ErrorMeasure::PhiThetaSum => e.orientation_rad.to_degrees(),
+        // This map solves one coil: the 6-DOF measures stand for their 5-DOF counterparts
+        // (`accuracy_view::shown_measure`), so they never reach it.
+        ErrorMeasure::Rotation | ErrorMeasure::Roll => f64::NAN,
     }
 }
 

@@ -137,9 +137,37 @@ pub fn write_summary(
     write_rows(path, &header, rows)
 }
 
-/// Writes the per-pose report of a sweep (`sim::csv_io::write_accuracy`).
+/// Writes the per-pose report of a sweep: the core's 5-DOF accuracy report
+/// (`sim::csv_io::write_accuracy`) or, for a 6-DOF sensor, its 6-DOF one (the CLI's
+/// `accuracy --csv`, `experiments::sixdof_accuracy::write_accuracy6`).
 pub fn write_poses(path: &Path, result: &AccuracyResult) -> crate::sim::error::Result<()> {
-    write_accuracy(path, &result.sweep.poses)
+    match &result.sixdof {
+        Some(six) => crate::experiments::sixdof_accuracy::write_accuracy6(path, &six.poses),
+        None => write_accuracy(path, &result.sweep.poses),
+    }
+}
+
+/// Writes the summary of a 6-DOF sensor in the columns of [`write_summary`]: position,
+/// rotation angle and |roll| (no paper figures: the paper's sensor is one coil; its failed solves
+/// are included in the statistics).
+pub fn write_summary6(
+    path: &Path,
+    summary: &crate::experiments::sixdof_accuracy::Accuracy6Summary,
+) -> crate::sim::error::Result<()> {
+    let header: Vec<String> = SUMMARY_HEADER.iter().map(|s| s.to_string()).collect();
+    let rows = [
+        ("position", "mm", &summary.position_mm),
+        ("rotation_angle", "deg", &summary.rotation_deg),
+        ("abs_roll", "deg", &summary.roll_deg),
+    ]
+    .map(|(name, unit, s)| {
+        let mut r = vec![name.to_string(), unit.to_string()];
+        r.extend([s.mean, s.rms, s.max, s.p95, s.median].map(num));
+        r.extend(std::iter::repeat_n(String::new(), 4));
+        r.push(summary.failed.to_string());
+        r
+    });
+    write_rows(path, &header, rows)
 }
 
 /// Header of the optimisation history CSV.

@@ -47,6 +47,7 @@ pub mod scene_models;
 pub mod screenshot_models;
 pub mod screenshot_tour;
 pub mod sensor_panel;
+pub mod sixdof_map;
 pub mod state;
 pub mod status_bar;
 pub mod stream_control;

@@ -55,6 +55,9 @@ pub fn model_error_value(result: &AccuracyResult, measure: ErrorMeasure, i: usiz
         ErrorMeasure::Position => p.errors.position_m * 1e3,
         ErrorMeasure::AxisAngle => p.errors.axis_rad.to_degrees(),
         ErrorMeasure::PhiThetaSum => p.errors.orientation_rad.to_degrees(),
+        // This map solves one coil: the 6-DOF measures stand for their 5-DOF counterparts
+        // (`accuracy_view::shown_measure`), so they never reach it.
+        ErrorMeasure::Rotation | ErrorMeasure::Roll => f64::NAN,
     }
 }
 

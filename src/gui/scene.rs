@@ -112,7 +112,7 @@ impl PointCache {
             _ => Vec::new(),
         };
         self.legend = Some(ColorLegend {
-            title: values_caption(s.measure, s.map_mode),
+            title: values_caption(result, s.measure, s.map_mode),
             min: lo as f32,
             max: hi as f32,
             colormap: cmap,
@@ -127,10 +127,20 @@ pub fn point_hover_text(accuracy: &AccuracyState, s: DisplaySettings, i: usize) 
     let p = result.sweep.poses.get(i)?;
     let v = pose_value(result, s.measure, s.map_mode, i);
     let [x, y, z, phi, theta] = p.truth.to_mm_deg();
+    let one_coil = if result.is_six_dof() {
+        "one coil: "
+    } else {
+        ""
+    };
     let metal = super::distortion_map::distortion_hover_line(result, i)
         .map_or(String::new(), |l| format!("\n{l}"));
+    let six = result
+        .sixdof
+        .as_ref()
+        .and_then(|m| m.hover_line(i))
+        .map_or(String::new(), |l| format!("\n{l}"));
     Some(format!(
-        "({x:.0}, {y:.0}, {z:.0}) mm, φ {phi:.1}°, θ {theta:.1}°\nposition error {:.3} mm, axis error {:.3}°, |Δφ|+|Δθ| {:.3}°{}\n{}: {}{metal}",
+        "({x:.0}, {y:.0}, {z:.0}) mm, φ {phi:.1}°, θ {theta:.1}°\n{one_coil}position error {:.3} mm, axis error {:.3}°, |Δφ|+|Δθ| {:.3}°{}{six}\n{}: {}{metal}",
         p.errors.position_m * 1e3,
         p.errors.axis_rad.to_degrees(),
         p.errors.orientation_rad.to_degrees(),
@@ -139,7 +149,7 @@ pub fn point_hover_text(accuracy: &AccuracyState, s: DisplaySettings, i: usize) 
         } else {
             " (solve failed)"
         },
-        values_caption(s.measure, s.map_mode),
+        values_caption(result, s.measure, s.map_mode),
         if v.is_finite() {
             format!("{v:.3} {}", s.measure.unit())
         } else {

@@ -2,8 +2,8 @@
 //! with its axis φ, θ (degrees) and its offset (mm) in the sensor frame, buttons to add and
 //! remove coils, and the core's check (`SensorCoilPlacement::check_all`): with every axis parallel
 //! the roll cannot be measured, which is marked in red. Edits are [`AppCommand::EditLayout`]s
-//! (undoable). The live accuracy map stays that of one coil (the 5-DOF sweep); the 6-DOF
-//! experiments are `emtsim accuracy`/`experiment roll` (README "6-DOF sensors").
+//! (undoable). The live Monte-Carlo and CRLB maps and the summary are then the 6-DOF sensor's
+//! (`gui::sixdof_map`); the distortion and model-error maps solve one coil.
 
 use super::commands::AppCommand;
 use super::layout_panel::number_field;
@@ -180,7 +180,9 @@ pub fn sensor_coils_ui(layout: &Layout, ui: &mut Ui, cmds: &mut Vec<AppCommand>)
     } else {
         ui.label(
             RichText::new(
-                "The live map solves one coil (5-DOF); the 3D view draws the sensor as a frame.",
+                "The live map and the summary solve the 6-DOF sensor (position, rotation, roll); \
+                 the distortion and model-error maps one coil. The 3D view draws the sensor as a \
+                 frame.",
             )
             .small()
             .weak(),

@@ -18,15 +18,45 @@ pub enum ErrorMeasure {
     AxisAngle,
     /// `|Δφ| + |Δθ|` after normalising both poses (eq. 8), degrees.
     PhiThetaSum,
+    /// A 6-DOF sensor's rotation angle error, of `R_est R_trueᵀ`, degrees.
+    Rotation,
+    /// A 6-DOF sensor's |roll error| about its mean coil axis, degrees.
+    Roll,
 }
 
 impl ErrorMeasure {
-    /// All measures, in the order of the selector.
+    /// The measures of a 5-DOF sensor, in the order of the selector.
     pub const ALL: [ErrorMeasure; 3] = [
         ErrorMeasure::Position,
         ErrorMeasure::AxisAngle,
         ErrorMeasure::PhiThetaSum,
     ];
+
+    /// The measures of a 6-DOF sensor, in the order of the selector.
+    pub const ALL_6DOF: [ErrorMeasure; 3] = [
+        ErrorMeasure::Position,
+        ErrorMeasure::Rotation,
+        ErrorMeasure::Roll,
+    ];
+
+    /// The measures of the selector for a 6-DOF sensor or not.
+    pub fn all_for(six_dof: bool) -> [ErrorMeasure; 3] {
+        if six_dof { Self::ALL_6DOF } else { Self::ALL }
+    }
+
+    /// The measure shown for this choice where the values are a 6-DOF sensor's (`six_dof`) or a
+    /// 5-DOF one's: the choice kept between layouts, each orientation measure standing for its
+    /// counterpart of the other sensor (the axis angle for the rotation angle, eq. 8 for the
+    /// roll), so that switching the sensor never leaves the map without values.
+    pub fn for_sensor(self, six_dof: bool) -> Self {
+        match (self, six_dof) {
+            (ErrorMeasure::AxisAngle, true) => ErrorMeasure::Rotation,
+            (ErrorMeasure::PhiThetaSum, true) => ErrorMeasure::Roll,
+            (ErrorMeasure::Rotation, false) => ErrorMeasure::AxisAngle,
+            (ErrorMeasure::Roll, false) => ErrorMeasure::PhiThetaSum,
+            (m, _) => m,
+        }
+    }
 
     /// The label of the selector.
     pub fn label(self) -> &'static str {
@@ -34,6 +64,8 @@ impl ErrorMeasure {
             ErrorMeasure::Position => "position error (mm)",
             ErrorMeasure::AxisAngle => "axis angle error (°)",
             ErrorMeasure::PhiThetaSum => "|Δφ|+|Δθ| (°)",
+            ErrorMeasure::Rotation => "rotation angle error (°)",
+            ErrorMeasure::Roll => "|roll| error (°)",
         }
     }
 

@@ -119,11 +119,17 @@ fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
     let shown = cx.ui_state.display;
     ui.horizontal_wrapped(|ui| {
         let label = ui.label("Show");
-        let mut measure = shown.measure;
+        // A 6-DOF sensor's maps offer its measures; the choice stands for its counterpart on a
+        // one-coil map (`accuracy_view::shown_measure`).
+        let six_dof = cx.accuracy.shown.as_ref().is_some_and(|r| {
+            r.is_six_dof() && matches!(shown.map_mode, MapMode::MonteCarlo | MapMode::Crlb)
+        });
+        let mut measure = shown.measure.for_sensor(six_dof);
+        let picked = measure;
         egui::ComboBox::from_id_salt("measure-picker")
             .selected_text(measure.label())
             .show_ui(ui, |ui| {
-                for m in ErrorMeasure::ALL {
+                for m in ErrorMeasure::all_for(six_dof) {
                     ui.selectable_value(&mut measure, m, m.label());
                 }
             })
@@ -170,9 +176,15 @@ fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
             .response
             .labelled_by(map_label.id)
             .on_hover_text("What the map shows at each pose");
-        if measure != shown.measure || mode != shown.map_mode {
+        // The stored choice changes only when the user picks another measure (not because the
+        // shown one stands for it on this sensor).
+        if measure != picked || mode != shown.map_mode {
             cmds.push(AppCommand::SetDisplay(DisplaySettings {
-                measure,
+                measure: if measure != picked {
+                    measure
+                } else {
+                    shown.measure
+                },
                 map_mode: mode,
             }));
         }
@@ -218,7 +230,10 @@ fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
         }
     }
     super::model_error_ui::map_mode_note_ui(cx, ui);
-    if shown.map_mode == MapMode::Crlb && shown.measure == ErrorMeasure::PhiThetaSum {
+    let six_dof = cx.accuracy.shown.as_ref().is_some_and(|r| r.is_six_dof());
+    if shown.map_mode == MapMode::Crlb
+        && shown.measure.for_sensor(six_dof) == ErrorMeasure::PhiThetaSum
+    {
         ui.label(
             RichText::new("The CRLB bounds the axis angle; |Δφ|+|Δθ| shows the axis bound.")
                 .small()

@@ -61,6 +61,16 @@ pub struct AccuracyResult {
     /// The error with the layout's metal minus without, and the distortion flag, per pose
     /// (the core's distortion experiment); `None` without distorters.
     pub distortion: Option<Arc<super::distortion_map::DistortionMap>>,
+    /// The 6-DOF sensor's sweep and bounds; `None` when the sensor is one coil. Where present,
+    /// the Monte-Carlo and CRLB maps and the summary show it ([`super::sixdof_map`]).
+    pub sixdof: Option<Arc<super::sixdof_map::SixDofMap>>,
+}
+
+impl AccuracyResult {
+    /// Whether the map's Monte-Carlo and CRLB values are a 6-DOF sensor's.
+    pub fn is_six_dof(&self) -> bool {
+        self.sixdof.is_some()
+    }
 }
 
 /// What the worker sends back.
@@ -305,14 +315,17 @@ fn accuracy_loop(
         });
         let outcome = match outcome {
             Err(panic) => Err(panic),
-            Ok(Ok((sweep, crlb, model_error, distortion))) => Ok(Arc::new(AccuracyResult {
-                request: req,
-                sweep,
-                crlb,
-                model_error,
-                elapsed_s: t0.elapsed().as_secs_f64(),
-                distortion: distortion.map(Arc::new),
-            })),
+            Ok(Ok((sweep, crlb, model_error, distortion, sixdof))) => {
+                Ok(Arc::new(AccuracyResult {
+                    request: req,
+                    sweep,
+                    crlb,
+                    model_error,
+                    elapsed_s: t0.elapsed().as_secs_f64(),
+                    distortion: distortion.map(Arc::new),
+                    sixdof: sixdof.map(Arc::new),
+                }))
+            }
             Ok(Err(SimError::Cancelled)) => continue,
             Ok(Err(e)) => Err(e.to_string()),
         };
@@ -331,6 +344,7 @@ type AccuracyOutcome = (
     CrlbMap,
     super::model_error::ModelErrorMap,
     Option<super::distortion_map::DistortionMap>,
+    Option<super::sixdof_map::SixDofMap>,
 );
 
 fn run_accuracy(
@@ -342,12 +356,11 @@ fn run_accuracy(
     let sweep = AccuracySweep::new(&req.layout, req.volume.clone(), req.noise, req.seed)?;
     let crlb = crlb_of(req)?;
     let mut last_report = Instant::now();
-    // With distorters the distortion experiment follows the sweep; progress counts both.
-    let phases = if req.layout.distorters.is_empty() {
-        1
-    } else {
-        2
-    };
+    // With distorters the distortion experiment follows the sweep, with a 6-DOF sensor its
+    // sweep; progress counts every phase.
+    let phases = 1
+        + usize::from(!req.layout.distorters.is_empty())
+        + usize::from(!req.layout.sensor_coils.is_empty());
     let mut report = |phase: usize, done: usize, total: usize| {
         if last_report.elapsed() > Duration::from_millis(100) {
             last_report = Instant::now();
@@ -368,8 +381,16 @@ fn run_accuracy(
         req.seed,
         |done, total| report(1, done, total),
     )?;
+    let sixdof_phase = phases - 1;
+    let sixdof = super::sixdof_map::SixDofMap::compute(
+        &req.layout,
+        &req.volume,
+        req.noise,
+        req.seed,
+        |done, total| report(sixdof_phase, done, total),
+    )?;
     let model_error = super::model_error::model_error_map(req, &should_stop)?;
-    Ok((result, crlb, model_error, distortion))
+    Ok((result, crlb, model_error, distortion, sixdof))
 }
 
 /// Runs `f`, turning a panic into `Err` with its message (`internal error: …`).

@@ -182,10 +182,12 @@ pub fn histograms_ui(
     let Some(result) = &cx.accuracy.shown else {
         return;
     };
+    // Beside the position, the orientation measure shown (a 6-DOF sensor's rotation by default).
     let orientation = match cx.ui_state.display.measure {
         ErrorMeasure::Position => ErrorMeasure::AxisAngle,
         m => m,
-    };
+    }
+    .for_sensor(result.is_six_dof());
     ui.horizontal(|ui| {
         ui.label("show as");
         for s in HistogramScale::ALL {

@@ -29,7 +29,7 @@ pub fn layers_ui(
         ui.label("The test volume is not a grid, so it has no layers.");
         return;
     }
-    let caption = values_caption(s.measure, s.map_mode);
+    let caption = values_caption(result, s.measure, s.map_mode);
     let signed = s.map_mode.is_signed();
     let id = "layers";
     plot_title_ui(ui, id, &format!("Error per layer: {caption}"), cmds);

@@ -64,7 +64,7 @@ pub fn slice_ui(
     } else {
         color_scale(&layer, s.map_mode)
     };
-    let caption = values_caption(s.measure, s.map_mode);
+    let caption = values_caption(result, s.measure, s.map_mode);
     let id = "slice";
     plot_title_ui(ui, id, &format!("Slice: {caption}"), cmds);
     let mapping = move |v: f64| -> Color32 {

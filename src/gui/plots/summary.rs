@@ -54,6 +54,10 @@ pub fn summary_ui(cx: &PanelContext<'_>, ui: &mut egui::Ui) {
         );
     }
     ui.add_space(6.0);
+    if let Some(six) = &result.sixdof {
+        summary6_ui(result, six, ui);
+        return;
+    }
     let paper = cx
         .doc
         .paper_conditions()
@@ -67,13 +71,7 @@ pub fn summary_ui(cx: &PanelContext<'_>, ui: &mut egui::Ui) {
                 ui.strong(h);
             }
             ui.end_row();
-            let row = |ui: &mut egui::Ui, name: &str, s: &Stats| {
-                ui.label(name);
-                for v in [s.mean, s.rms, s.max, s.p95, s.median] {
-                    ui.label(fmt_stat(v));
-                }
-                ui.end_row();
-            };
+            let row = stats_row;
             row(ui, "position error (mm)", &sum.position_mm);
             if let Some((id, (pos, _))) = paper {
                 paper_row(ui, &format!("  paper, Table 3 ({id})"), pos);
@@ -107,6 +105,66 @@ pub fn summary_ui(cx: &PanelContext<'_>, ui: &mut egui::Ui) {
             "Position error |x_est − x_true| (eq. 7); |Δφ|+|Δθ| after normalising both poses (eq. 8); \
              axis angle: the angle between the true and estimated sensor axes. Each solve starts at the \
              true pose (docs/MODEL.md, Pose solving), so these are the errors due to noise.",
+        )
+        .small()
+        .weak(),
+    );
+}
+
+/// A statistics row of the table.
+fn stats_row(ui: &mut egui::Ui, name: &str, s: &Stats) {
+    ui.label(name);
+    for v in [s.mean, s.rms, s.max, s.p95, s.median] {
+        ui.label(fmt_stat(v));
+    }
+    ui.end_row();
+}
+
+/// The summary of a 6-DOF sensor: its position, rotation-angle and roll errors and their bounds
+/// (the core's 6-DOF sweep, [`crate::gui::sixdof_map`]).
+fn summary6_ui(
+    result: &crate::gui::worker::AccuracyResult,
+    six: &crate::gui::sixdof_map::SixDofMap,
+    ui: &mut egui::Ui,
+) {
+    let sum = &six.summary;
+    egui::Grid::new("summary-table")
+        .striped(true)
+        .spacing([12.0, 4.0])
+        .show(ui, |ui| {
+            for h in ["", "mean", "RMS", "max", "p95", "median"] {
+                ui.strong(h);
+            }
+            ui.end_row();
+            stats_row(ui, "position error (mm)", &sum.position_mm);
+            stats_row(ui, "rotation angle error (°)", &sum.rotation_deg);
+            stats_row(ui, "|roll| error (°)", &sum.roll_deg);
+            if six.crlb.is_some() {
+                for m in ErrorMeasure::ALL_6DOF {
+                    let s = finite_stats(&pose_values(result, m, MapMode::Crlb));
+                    stats_row(
+                        ui,
+                        &crate::gui::accuracy_view::values_caption(result, m, MapMode::Crlb),
+                        &s,
+                    );
+                }
+            }
+        });
+    ui.add_space(4.0);
+    ui.label(format!(
+        "failed solves: {} of {} (included in the statistics)",
+        sum.failed,
+        six.poses.len()
+    ))
+    .on_hover_text(super::FAILED_SOLVES_HELP);
+    ui.add_space(8.0);
+    ui.label(
+        RichText::new(
+            "A 6-DOF sensor of the layout's [[sensor.coil]] tables, each grid point's orientation \
+             Rz(φ) Ry(θ) Rz(φ) (the roll equal to the yaw). Position error |x_est − x_true|; \
+             rotation angle of R_est R_true^T; roll: its component about the sensor's mean coil \
+             axis. Each solve fits all coils' channels at once from the true pose (docs/MODEL.md), \
+             so these are the errors due to noise.",
         )
         .small()
         .weak(),
