@@ -179,12 +179,15 @@ fn the_distortion_map_is_the_cores_error_difference_and_flagged_points_are_ringe
     let shown = app.accuracy.shown.as_ref().unwrap();
     let map = shown.distortion.as_ref().expect("a distortion map");
     let volume = &shown.request.volume;
-    assert_eq!(map.poses.len(), volume.len());
+    assert_eq!(map.len(), volume.len());
+    let emtsim::gui::distortion_map::DistortionRecords::OneCoil(poses) = &map.records else {
+        panic!("a one-coil sensor's records");
+    };
     // Independent truth: the core's experiment, pose by pose.
     let setup = DistortionSetup::new(&shown.request.layout, shown.request.noise, 1).unwrap();
     for j in [0, 7, volume.len() - 1] {
         let direct = setup.run_pose(&volume.poses[j], j as u64).unwrap();
-        assert_eq!(map.poses[j], direct);
+        assert_eq!(poses[j], direct);
         let v = emtsim::gui::accuracy_view::pose_value(
             shown,
             emtsim::gui::document::ErrorMeasure::Position,

@@ -350,7 +350,7 @@ fn six_dof_sensor_coils_are_listed_edited_and_coincident_axes_are_marked() {
 /// sweep and bounds (they were one coil's): the worker's records equal `accuracy6` and
 /// `crlb6_map` on the document's layout, grid, noise and seed; the axis-angle choice shows the
 /// rotation angle and eq. 8's the roll, the picker lists the 6-DOF measures, the summary table
-/// shows the 6-DOF means; the distortion and model-error maps stay one coil's. Back to one coil,
+/// shows the 6-DOF means; the model-error map stays one coil's. Back to one coil,
 /// the map is the 5-DOF sweep's again.
 #[test]
 fn a_6dof_sensor_gets_the_6dof_map_and_summary_and_one_coil_gets_its_own_back() {
@@ -401,7 +401,7 @@ fn a_6dof_sensor_gets_the_6dof_map_and_summary_and_one_coil_gets_its_own_back() 
             .collect::<Vec<_>>()
     );
     assert_eq!(
-        shown_measure(&shown, ErrorMeasure::AxisAngle, MapMode::Distortion),
+        shown_measure(&shown, ErrorMeasure::AxisAngle, MapMode::ModelError),
         ErrorMeasure::AxisAngle
     );
     let summary = emtsim::experiments::sixdof_accuracy::Accuracy6Summary::of(&truth);

@@ -109,16 +109,25 @@ pub fn pose_values(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode
         .collect()
 }
 
-/// The measure shown for the display's choice `measure` in `mode`: the Monte-Carlo and CRLB
-/// maps of a 6-DOF sensor show its measures (position, rotation, roll), every other map a
-/// 5-DOF one's (the distortion and model-error maps solve one coil) —
-/// [`ErrorMeasure::for_sensor`].
+/// Whether the values of `mode` are a 6-DOF sensor's: the Monte-Carlo, CRLB and distortion
+/// maps of a layout with one; the model-error map solves one coil.
+pub fn six_dof_values(result: &AccuracyResult, mode: MapMode) -> bool {
+    match mode {
+        MapMode::MonteCarlo | MapMode::Crlb => result.is_six_dof(),
+        MapMode::Distortion => result.distortion.as_ref().is_some_and(|d| d.is_six_dof()),
+        MapMode::ModelError => false,
+    }
+}
+
+/// The measure shown for the display's choice `measure` in `mode`: a 6-DOF sensor's measures
+/// (position, rotation, roll) where the values are its ([`six_dof_values`]), a 5-DOF one's
+/// elsewhere — [`ErrorMeasure::for_sensor`].
 pub fn shown_measure(
     result: &AccuracyResult,
     measure: ErrorMeasure,
     mode: MapMode,
 ) -> ErrorMeasure {
-    measure.for_sensor(result.is_six_dof() && matches!(mode, MapMode::MonteCarlo | MapMode::Crlb))
+    measure.for_sensor(six_dof_values(result, mode))
 }
 
 /// The value of pose `i` in [`pose_values`] (NaN where there is none), of the measure

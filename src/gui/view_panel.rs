@@ -121,9 +121,11 @@ fn toolbar_ui(cx: &PanelContext<'_>, ui: &mut Ui, cmds: &mut Vec<AppCommand>) {
         let label = ui.label("Show");
         // A 6-DOF sensor's maps offer its measures; the choice stands for its counterpart on a
         // one-coil map (`accuracy_view::shown_measure`).
-        let six_dof = cx.accuracy.shown.as_ref().is_some_and(|r| {
-            r.is_six_dof() && matches!(shown.map_mode, MapMode::MonteCarlo | MapMode::Crlb)
-        });
+        let six_dof = cx
+            .accuracy
+            .shown
+            .as_ref()
+            .is_some_and(|r| super::accuracy_view::six_dof_values(r, shown.map_mode));
         let mut measure = shown.measure.for_sensor(six_dof);
         let picked = measure;
         egui::ComboBox::from_id_salt("measure-picker")
