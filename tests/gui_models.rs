@@ -179,10 +179,10 @@ fn the_paper_map_with_a_spiral_model_keeps_the_window_drawing() {
     let shown = h.state().accuracy.shown.as_ref().unwrap();
     assert_eq!(shown.request.layout, doc_layout);
     assert_eq!(shown.sweep.poses.len(), 726);
-    let map = shown
-        .model_error
-        .as_ref()
-        .expect("a spiral has a model error");
+    let Some(emtsim::gui::model_error::ModelErrorRecords::OneCoil(map)) = &shown.model_error
+    else {
+        panic!("a spiral has a model error");
+    };
     assert_eq!(map.poses.len(), 726);
 }
 
@@ -350,7 +350,8 @@ fn six_dof_sensor_coils_are_listed_edited_and_coincident_axes_are_marked() {
 /// sweep and bounds (they were one coil's): the worker's records equal `accuracy6` and
 /// `crlb6_map` on the document's layout, grid, noise and seed; the axis-angle choice shows the
 /// rotation angle and eq. 8's the roll, the picker lists the 6-DOF measures, the summary table
-/// shows the 6-DOF means; the model-error map stays one coil's. Back to one coil,
+/// shows the 6-DOF means; a map with no values of its own (no model error: every coil a dipole)
+/// keeps the 5-DOF measures. Back to one coil,
 /// the map is the 5-DOF sweep's again.
 #[test]
 fn a_6dof_sensor_gets_the_6dof_map_and_summary_and_one_coil_gets_its_own_back() {

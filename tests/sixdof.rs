@@ -277,24 +277,127 @@ fn a_6dof_guess_in_a_wrong_basin_falls_back_on_the_coils_search() {
 #[test]
 fn commands_that_solve_one_coil_say_so_for_a_6dof_layout() {
     let b6 = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
-    let mismatch = ["experiment", "model-mismatch"];
-    for (command, args) in [("experiment model-mismatch", &mismatch[..])] {
-        for (source, layout, noted) in [("--layout", b6, true), ("--preset", "b", false)] {
-            let out = std::process::Command::new(env!("CARGO_BIN_EXE_emtsim"))
-                .args(args)
-                .args([source, layout, "--json"])
-                .output()
-                .unwrap();
-            let err = String::from_utf8_lossy(&out.stderr);
-            assert!(out.status.success(), "{command}: {err}");
-            let note = format!(
-                "emtsim: note: {command} treats the sensor as one coil (5-DOF) with the layout's \
-                 sensor parameters; the layout's 2 [[sensor.coil]] tables are not used"
-            );
-            assert_eq!(err.contains(&note), noted, "{command} {layout}: {err}");
-            // The note is on stderr only: stdout stays one JSON object.
-            let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-            assert!(json.is_object());
-        }
+    let dir = common::tempdir();
+    for (source, layout, noted) in [("--layout", b6, true), ("--preset", "b", false)] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_emtsim"))
+            .args(["report", "--out"])
+            .arg(dir.path().join(if noted { "r6" } else { "r5" }))
+            .args([source, layout])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "report: {err}");
+        let note = "emtsim: note: report treats the sensor as one coil (5-DOF) with the layout's \
+                    sensor parameters; the layout's 2 [[sensor.coil]] tables are not used";
+        assert_eq!(err.contains(note), noted, "report {layout}: {err}");
+        // The note is on stderr only: stdout keeps its one line.
+        assert!(String::from_utf8_lossy(&out.stdout).starts_with("wrote "));
     }
+}
+
+/// `experiment model-mismatch` with a 6-DOF layout solves the 6-DOF sensor (it solved one coil):
+/// with the truth's own model (dipole against dipole) every noise-free solve ends on the true
+/// pose; with solenoids as the truth each estimate is a minimum of the dipole fit to the truth's
+/// voltages — no step of 1 µm or 1 µrad (about any world axis) lowers the squared residual — and
+/// the JSON has the 6-DOF figures.
+#[test]
+fn a_6dof_model_mismatch_solves_the_6dof_sensor_to_the_fits_minimum() {
+    use emtsim::experiments::model_mismatch6::ModelMismatch6;
+    use emtsim::sim::field_model::FieldModel;
+    let layout = layout_6dof();
+    let volume = TestVolume::paper();
+    let same = ModelMismatch6::new(
+        &layout,
+        FieldModel::Dipole,
+        FieldModel::Dipole,
+        volume.clone(),
+        NoiseModel::None,
+        1,
+    )
+    .unwrap()
+    .run_with_progress(|_, _| true)
+    .unwrap();
+    for r in &same {
+        assert!(r.solve.converged);
+        assert!(
+            r.errors.position_m < 1e-9 && r.errors.rotation_rad < 1e-9,
+            "{r:?}"
+        );
+    }
+    let exp = ModelMismatch6::new(
+        &layout,
+        FieldModel::Solenoid,
+        FieldModel::Dipole,
+        volume,
+        NoiseModel::None,
+        1,
+    )
+    .unwrap();
+    let truth_model = ForwardModel::new(&layout.with_model(FieldModel::Solenoid)).unwrap();
+    // The model under test carries the truth's moments (`Layout::with_model` from the truth).
+    let dipole = ForwardModel::new(
+        &layout
+            .with_model(FieldModel::Solenoid)
+            .with_model(FieldModel::Dipole),
+    )
+    .unwrap();
+    let coils = &layout.sensor_coils;
+    let m = 8 * coils.len();
+    let cost = |measured: &[f64], p: &Pose6| {
+        let mut u = vec![0.0; m];
+        voltages6(&dipole, coils, p, &mut u).unwrap();
+        u.iter()
+            .zip(measured)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+    };
+    let mut moved = 0.0f64;
+    for j in (0..exp.poses.len()).step_by(37) {
+        let r = exp.run_pose(j).unwrap();
+        assert!(r.solve.converged, "pose {j}");
+        let mut measured = vec![0.0; m];
+        voltages6(&truth_model, coils, &exp.poses[j], &mut measured).unwrap();
+        let at = cost(&measured, &r.solve.pose);
+        for k in 0..6 {
+            for sign in [-1.0, 1.0] {
+                let mut d = [0.0; 6];
+                d[k] = sign * 1e-6;
+                let p = Pose6::new(
+                    r.solve.pose.position + DVec3::new(d[0], d[1], d[2]),
+                    quat_exp(DVec3::new(d[3], d[4], d[5])) * r.solve.pose.rotation,
+                );
+                let c = cost(&measured, &p);
+                assert!(
+                    c >= at * (1.0 - 1e-9),
+                    "pose {j}, step {k} {sign}: {c} < {at}"
+                );
+            }
+        }
+        moved = moved.max(r.errors.position_m);
+    }
+    // The dipole's error is real: the fit moves the pose (about a millimetre at worst here).
+    assert!(moved > 1e-4, "{moved}");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_emtsim"))
+        .args([
+            "experiment",
+            "model-mismatch",
+            "--truth",
+            "solenoid",
+            "--json",
+            "--layout",
+        ])
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && !err.contains("not used"), "{err}");
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["sensor_coils"], 2);
+    let results = exp.run_with_progress(|_, _| true).unwrap();
+    let s = emtsim::experiments::model_mismatch6::converged_summary(&results);
+    assert_eq!(
+        json["position_mm"]["mean"].as_f64(),
+        Some(s.position_mm.mean)
+    );
+    assert_eq!(json["roll_deg"]["max"].as_f64(), Some(s.roll_deg.max));
 }

@@ -2,7 +2,8 @@
 
 use super::common::OptionalLayoutSource;
 use super::common::{NoiseArgs, json_num, noise_label, parse_grid, print_json, progress_bar};
-use crate::experiments::model_mismatch::{ModelMismatch, errors_by_layer};
+use crate::experiments::model_mismatch::{LayerError, ModelMismatch, errors_by_layer};
+use crate::experiments::model_mismatch6::{ModelMismatch6, converged_summary, errors_by_layer6};
 use crate::sim::csv_io::write_accuracy;
 use crate::sim::field_model::FieldModel;
 use crate::sim::test_volume::{GridSpec, TestVolume};
@@ -20,7 +21,12 @@ coil).
 --json prints {\"truth\", \"model\", \"layout\", \"poses\", \"noise_dbw\", \"seed\", \
 \"position_mm\": {mean, rms, max, p95, median}, \"orientation_deg\": {...}, \"axis_deg\": {...}, \
 \"by_layer\": [{\"z_mm\", \"mean_mm\", \"p95_mm\", \"max_mm\"}], \"failed\", \"elapsed_s\"}.
---csv writes the per-pose errors in the accuracy report format.";
+--csv writes the per-pose errors in the accuracy report format.
+
+With a 6-DOF layout ([[sensor.coil]] tables) every sensor coil is simulated with the truth and the
+6-DOF sensor solved with the model (each pose's roll equal to its yaw); --json then has
+\"sensor_coils\", \"rotation_deg\" and \"roll_deg\" instead of \"orientation_deg\" and \"axis_deg\",
+and --csv is the 6-DOF accuracy report.";
 
 /// Options of `emtsim experiment model-mismatch`.
 #[derive(clap::Args, Debug)]
@@ -87,12 +93,14 @@ pub fn run(args: &Args) -> Result<()> {
     let truth = parse_model("--truth", &args.truth)?;
     let model = parse_model("--model", &args.model)?;
     let layout = args.layout.load_or("b")?;
-    super::common::note_sensor_coils_unused(&layout, "experiment model-mismatch");
     let volume = parse_volume(args.grid.as_deref())?;
     if volume.is_empty() {
         bail!("--grid: no poses");
     }
     let noise = args.noise.model_or(None)?;
+    if !layout.sensor_coils.is_empty() {
+        return run6(args, &layout, truth, model, volume, noise, start);
+    }
     let exp = ModelMismatch::new(&layout, truth, model, volume, noise, args.seed)?;
     let bar = progress_bar(exp.volume.len() as u64, "model mismatch");
     let result = exp.run_with_progress(|done, _| {
@@ -107,21 +115,7 @@ pub fn run(args: &Args) -> Result<()> {
     let elapsed = start.elapsed().as_secs_f64();
     let s = &result.summary;
     if args.json {
-        let stats = |s: &crate::sim::Stats| {
-            serde_json::json!({
-                "mean": json_num(s.mean), "rms": json_num(s.rms), "max": json_num(s.max),
-                "p95": json_num(s.p95), "median": json_num(s.median),
-            })
-        };
-        let by_layer: Vec<serde_json::Value> = layers
-            .iter()
-            .map(|l| {
-                serde_json::json!({
-                    "z_mm": json_num(l.z_mm), "mean_mm": json_num(l.mean_mm),
-                    "p95_mm": json_num(l.p95_mm), "max_mm": json_num(l.max_mm),
-                })
-            })
-            .collect();
+        let by_layer = layers_json(&layers);
         return print_json(&serde_json::json!({
             "truth": truth.name(),
             "model": model.name(),
@@ -147,16 +141,114 @@ pub fn run(args: &Args) -> Result<()> {
         noise_label(noise)
     );
     print!("{}", super::common::summary_table(s));
+    print_layers(&layers);
+    if let Some(path) = &args.csv {
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// A column's statistics in the JSON summary.
+fn stats(s: &crate::sim::Stats) -> serde_json::Value {
+    serde_json::json!({
+        "mean": json_num(s.mean), "rms": json_num(s.rms), "max": json_num(s.max),
+        "p95": json_num(s.p95), "median": json_num(s.median),
+    })
+}
+
+/// The position error per layer in the JSON summary.
+fn layers_json(layers: &[LayerError]) -> Vec<serde_json::Value> {
+    layers
+        .iter()
+        .map(|l| {
+            serde_json::json!({
+                "z_mm": json_num(l.z_mm), "mean_mm": json_num(l.mean_mm),
+                "p95_mm": json_num(l.p95_mm), "max_mm": json_num(l.max_mm),
+            })
+        })
+        .collect()
+}
+
+/// The position error per layer as a table.
+fn print_layers(layers: &[LayerError]) {
     println!(
         "{:>10}{:>12}{:>12}{:>12}",
         "z (mm)", "mean (mm)", "p95 (mm)", "max (mm)"
     );
-    for l in &layers {
+    for l in layers {
         println!(
             "{:>10.1}{:>12.3}{:>12.3}{:>12.3}",
             l.z_mm, l.mean_mm, l.p95_mm, l.max_mm
         );
     }
+}
+
+/// The experiment with a 6-DOF sensor ([`ModelMismatch6`]): position, rotation-angle and |roll|
+/// errors of the converged solves; the per-pose CSV is the 6-DOF accuracy report.
+fn run6(
+    args: &Args,
+    layout: &crate::sim::Layout,
+    truth: FieldModel,
+    model: FieldModel,
+    volume: crate::sim::TestVolume,
+    noise: crate::sim::NoiseModel,
+    start: Instant,
+) -> Result<()> {
+    let exp = ModelMismatch6::new(layout, truth, model, volume, noise, args.seed)?;
+    let bar = progress_bar(exp.poses.len() as u64, "model mismatch");
+    let results = exp.run_with_progress(|done, _| {
+        bar.set_position(done as u64);
+        true
+    })?;
+    bar.finish_and_clear();
+    let layers = errors_by_layer6(&results);
+    if let Some(path) = &args.csv {
+        crate::experiments::sixdof_accuracy::write_accuracy6(path, &results)?;
+    }
+    let s = converged_summary(&results);
+    if args.json {
+        return print_json(&serde_json::json!({
+            "truth": truth.name(),
+            "model": model.name(),
+            "layout": layout.name,
+            "sensor_coils": layout.sensor_coils.len(),
+            "poses": results.len(),
+            "noise_dbw": noise.dbw(),
+            "seed": args.seed,
+            "position_mm": stats(&s.position_mm),
+            "rotation_deg": stats(&s.rotation_deg),
+            "roll_deg": stats(&s.roll_deg),
+            "by_layer": layers_json(&layers),
+            "failed": s.failed,
+            "elapsed_s": start.elapsed().as_secs_f64(),
+        }));
+    }
+    println!(
+        "Model mismatch: layout {}, 6-DOF sensor of {} coils, truth {}, solved with {}, {} poses ({}), {}",
+        layout.name,
+        layout.sensor_coils.len(),
+        truth,
+        model,
+        results.len(),
+        exp.volume().name,
+        noise_label(noise)
+    );
+    println!(
+        "{:<26}{:>10}{:>10}{:>10}{:>10}{:>10}",
+        "", "mean", "rms", "max", "p95", "median"
+    );
+    for (name, st) in [
+        ("position error (mm)", &s.position_mm),
+        ("rotation error (deg)", &s.rotation_deg),
+        ("|roll error| (deg)", &s.roll_deg),
+    ] {
+        println!(
+            "{name:<26}{:>10.4}{:>10.4}{:>10.4}{:>10.4}{:>10.4}",
+            st.mean, st.rms, st.max, st.p95, st.median
+        );
+    }
+    println!("failed solves: {} (left out of the statistics)", s.failed);
+    print_layers(&layers);
     if let Some(path) = &args.csv {
         eprintln!("wrote {}", path.display());
     }

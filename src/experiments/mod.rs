@@ -38,6 +38,7 @@ pub mod layout_objective;
 pub mod layout_objective6;
 pub mod layout_optimizer;
 pub mod model_mismatch;
+pub mod model_mismatch6;
 pub mod pattern_search;
 pub mod protocol_csv;
 pub mod protocol_rotation6;

@@ -23,8 +23,8 @@ use rayon::prelude::*;
 /// A configured model-mismatch run.
 #[derive(Clone, Debug)]
 pub struct ModelMismatch {
-    truth_model: ForwardModel,
-    test_model: ForwardModel,
+    pub(super) truth_model: ForwardModel,
+    pub(super) test_model: ForwardModel,
     /// The truth model's name.
     pub truth: FieldModel,
     /// The name of the model under test.
@@ -35,7 +35,7 @@ pub struct ModelMismatch {
     pub noise: NoiseModel,
     /// Seed of the noise streams.
     pub seed: u64,
-    options: SolverOptions,
+    pub(super) options: SolverOptions,
 }
 
 /// Mean, 95th percentile and maximum position error of one z layer (mm).
@@ -176,12 +176,21 @@ impl ModelMismatch {
 /// Position error per z layer of the converged solves (layers in increasing z; a layer is the
 /// poses whose z agrees to 1 µm), mean, p95 and max in mm.
 pub fn errors_by_layer(results: &[PoseResult]) -> Vec<LayerError> {
+    errors_by_layer_of(
+        results
+            .iter()
+            .filter(|r| r.solve.converged)
+            .map(|r| (r.truth.position.z, r.errors.position_m)),
+    )
+}
+
+/// [`errors_by_layer`] of `(z, position error)` pairs, metres.
+pub(super) fn errors_by_layer_of(results: impl Iterator<Item = (f64, f64)>) -> Vec<LayerError> {
     let mut layers: Vec<(f64, Vec<f64>)> = Vec::new();
-    for r in results.iter().filter(|r| r.solve.converged) {
-        let z = r.truth.position.z;
+    for (z, e) in results {
         match layers.iter_mut().find(|(lz, _)| (lz - z).abs() < 1e-6) {
-            Some((_, v)) => v.push(r.errors.position_m * 1e3),
-            None => layers.push((z, vec![r.errors.position_m * 1e3])),
+            Some((_, v)) => v.push(e * 1e3),
+            None => layers.push((z, vec![e * 1e3])),
         }
     }
     layers.sort_by(|a, b| a.0.total_cmp(&b.0));

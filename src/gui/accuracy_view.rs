@@ -109,13 +109,12 @@ pub fn pose_values(result: &AccuracyResult, measure: ErrorMeasure, mode: MapMode
         .collect()
 }
 
-/// Whether the values of `mode` are a 6-DOF sensor's: the Monte-Carlo, CRLB and distortion
-/// maps of a layout with one; the model-error map solves one coil.
+/// Whether the values of `mode` are a 6-DOF sensor's (every map of a layout with one).
 pub fn six_dof_values(result: &AccuracyResult, mode: MapMode) -> bool {
     match mode {
         MapMode::MonteCarlo | MapMode::Crlb => result.is_six_dof(),
         MapMode::Distortion => result.distortion.as_ref().is_some_and(|d| d.is_six_dof()),
-        MapMode::ModelError => false,
+        MapMode::ModelError => result.model_error.as_ref().is_some_and(|m| m.is_six_dof()),
     }
 }
 

@@ -31,15 +31,16 @@ pub fn map_mode_note_ui(cx: &PanelContext<'_>, ui: &mut Ui) {
             );
         }
         Some(m) => {
-            let s = &m.summary.position_mm;
+            let (s, failed) = m.position_summary();
             ui.label(
                 RichText::new(format!(
-                    "Noise-free, {} truth solved as dipoles: position error mean {:.3} mm, p95 {:.3} mm, max {:.3} mm; {} failed",
+                    "Noise-free, {} truth solved as dipoles{}: position error mean {:.3} mm, p95 {:.3} mm, max {:.3} mm; {} failed",
                     result.request.layout.model_name(),
+                    if m.is_six_dof() { " (the 6-DOF sensor)" } else { "" },
                     s.mean,
                     s.p95,
                     s.max,
-                    m.summary.failed
+                    failed
                 ))
                 .small(),
             );

@@ -3,7 +3,7 @@
 //! remove coils, and the core's check (`SensorCoilPlacement::check_all`): with every axis parallel
 //! the roll cannot be measured, which is marked in red. Edits are [`AppCommand::EditLayout`]s
 //! (undoable). The live Monte-Carlo and CRLB maps and the summary are then the 6-DOF sensor's
-//! (`gui::sixdof_map`), and so is the distortion map; the model-error map solves one coil.
+//! (`gui::sixdof_map`), and so are the distortion and model-error maps.
 
 use super::commands::AppCommand;
 use super::layout_panel::number_field;
@@ -180,8 +180,8 @@ pub fn sensor_coils_ui(layout: &Layout, ui: &mut Ui, cmds: &mut Vec<AppCommand>)
     } else {
         ui.label(
             RichText::new(
-                "The live map and the summary solve the 6-DOF sensor (position, rotation, roll); \
-                 the model-error map one coil. The 3D view draws the sensor as a frame.",
+                "The live maps and the summary solve the 6-DOF sensor (position, rotation, \
+                 roll). The 3D view draws the sensor as a frame.",
             )
             .small()
             .weak(),
