@@ -81,8 +81,8 @@ pub struct Args {
     )]
     pub roll_deg: Option<f64>,
     /// Output CSV: x_mm,y_mm,z_mm,phi_deg,theta_deg,position_std_mm,axis_std_deg; for a 6-DOF
-    /// sensor x_mm,y_mm,z_mm,qw,qx,qy,qz,position_std_mm,rotation_std_deg,roll_std_deg (empty
-    /// bounds where the Fisher matrix is singular).
+    /// sensor x_mm,y_mm,z_mm,qw,qx,qy,qz, then position_std_mm,rotation_std_deg,roll_std_deg
+    /// (empty bounds where the Fisher matrix is singular).
     #[arg(long, value_name = "OUT")]
     pub csv: PathBuf,
     /// Print one JSON summary object instead of the text summary.
