@@ -530,3 +530,75 @@ fn cli_experiment_calibration_json() {
         .unwrap();
     assert_eq!(output.status.code(), Some(2));
 }
+
+/// `calibrate` with a 6-DOF layout (it calibrated from the one-coil files, with a note): from the
+/// 6-DOF poses and voltages of b-6dof + Table 2 × 10 at 100 test poses (noise-free), every
+/// transmitter coil of the calibrated layout is on the truth to 1e-3 mm and 1e-3°; each sensor
+/// coil at each pose is one measurement, so 100 poses of the two-coil sensor give 200.
+#[test]
+fn cli_calibrate_from_a_6dof_sensor_recovers_the_coils() {
+    use emtsim::experiments::sixdof_accuracy::poses6_of;
+    use emtsim::sim::pose6_csv::{voltage6_header, write_poses6};
+    use emtsim::sim::pose6_solver::voltages6;
+    let dir = tempfile::tempdir().unwrap();
+    let b6 = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml"));
+    let nominal = load_layout(b6).unwrap();
+    let truth = nominal.shifted(&scaled_table2(10.0));
+    assert_eq!(truth.sensor_coils, nominal.sensor_coils);
+    let all = poses6_of(&TestVolume::paper());
+    let poses: Vec<_> = sample_indices(726, 100)
+        .into_iter()
+        .map(|j| all[j])
+        .collect();
+    let model = ForwardModel::new(&truth).unwrap();
+    let m = 8 * nominal.sensor_coils.len();
+    let mut values = Vec::with_capacity(poses.len() * m);
+    for p in &poses {
+        let mut u = vec![0.0; m];
+        voltages6(&model, &truth.sensor_coils, p, &mut u).unwrap();
+        values.extend(u);
+    }
+    let (poses_path, u_path, truth_path) = (
+        dir.path().join("p6.csv"),
+        dir.path().join("u6.csv"),
+        dir.path().join("true.toml"),
+    );
+    write_poses6(&poses_path, &poses).unwrap();
+    emtsim::sim::csv_io::write_numeric_flat(&u_path, &voltage6_header(2, 8), &values).unwrap();
+    save_layout(&truth, &truth_path).unwrap();
+    let out = dir.path().join("calibrated.toml");
+    let output = emtsim()
+        .args(["calibrate", "--layout"])
+        .arg(b6)
+        .arg("--poses")
+        .arg(&poses_path)
+        .arg("--voltages")
+        .arg(&u_path)
+        .arg("--out")
+        .arg(&out)
+        .arg("--truth")
+        .arg(&truth_path)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{err}");
+    assert!(!err.contains("not used"), "{err}");
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(json["converged"], true);
+    assert_eq!(json["poses"], 100);
+    assert_eq!(json["sensor_coils"], 2);
+    let calibrated = load_layout(&out).unwrap();
+    // The sensor is kept (its axes through degrees in the file: to rounding).
+    assert_eq!(calibrated.sensor_coils.len(), 2);
+    for (a, b) in calibrated.sensor_coils.iter().zip(&nominal.sensor_coils) {
+        assert!((a.axis - b.axis).length() < 1e-12 && (a.offset_m - b.offset_m).length() < 1e-15);
+    }
+    for e in coil_errors(&calibrated, &truth) {
+        assert!(e.position_mm < 1e-3 && e.orientation_deg < 1e-3, "{e:?}");
+    }
+    let before = json["max_coil_position_error_mm"]["before"]
+        .as_f64()
+        .unwrap();
+    assert!(before > 1.0, "the shifts are real: {before} mm");
+}

@@ -179,8 +179,7 @@ fn the_paper_map_with_a_spiral_model_keeps_the_window_drawing() {
     let shown = h.state().accuracy.shown.as_ref().unwrap();
     assert_eq!(shown.request.layout, doc_layout);
     assert_eq!(shown.sweep.poses.len(), 726);
-    let Some(emtsim::gui::model_error::ModelErrorRecords::OneCoil(map)) = &shown.model_error
-    else {
+    let Some(emtsim::gui::model_error::ModelErrorRecords::OneCoil(map)) = &shown.model_error else {
         panic!("a spiral has a model error");
     };
     assert_eq!(map.poses.len(), 726);

@@ -3,25 +3,34 @@
 
 use super::common::{LayoutSource, json_num, print_json, progress_bar};
 use crate::experiments::calibration::{
-    Calibration, CalibrationOptions, coil_errors, write_history_csv,
+    Calibration, CalibrationOptions, coil_errors, coil_measurements6, write_history_csv,
 };
 use crate::sim::csv_io::{read_poses, read_voltages};
 use crate::sim::layout_file::{load_layout, save_layout};
-use anyhow::{Context, Result, bail};
+use crate::sim::pose6_csv::{read_poses6, read_voltage6_rows};
+use crate::sim::sensor_coils::SensorCoilPlacement;
+use crate::sim::{Layout, Pose};
+use anyhow::{Context, Result, anyhow, bail};
 use serde_json::json;
 use std::path::PathBuf;
 
 /// Options of `emtsim calibrate`.
 #[derive(clap::Args, Debug)]
-#[command(after_help = "--preset or --layout gives the nominal layout, the starting point.")]
+#[command(
+    after_help = "--preset or --layout gives the nominal layout, the starting point. With a 6-DOF \
+layout ([[sensor.coil]] tables) the files are 6-DOF poses and voltages, and each sensor coil at each \
+pose is one measurement of the transmitters at its world position and axis."
+)]
 pub struct Args {
     /// The nominal layout, the starting point.
     #[command(flatten)]
     pub layout: LayoutSource,
-    /// The sensor poses from the reference system (x_mm,y_mm,z_mm,phi_deg,theta_deg).
+    /// The sensor poses from the reference system (x_mm,y_mm,z_mm,phi_deg,theta_deg; for a 6-DOF
+    /// sensor x_mm,y_mm,z_mm,qw,qx,qy,qz).
     #[arg(long, value_name = "P.csv")]
     pub poses: PathBuf,
-    /// The voltages measured at those poses, one row per pose (u1_v,…, one column per coil).
+    /// The voltages measured at those poses, one row per pose (u1_v,…, one column per coil; for a
+    /// 6-DOF sensor u1_1_v,…,u2_N_v).
     #[arg(long, value_name = "U.csv")]
     pub voltages: PathBuf,
     /// Write the calibrated layout here (TOML).
@@ -42,13 +51,44 @@ pub struct Args {
     pub json: bool,
 }
 
+/// The measurements of `--poses` and `--voltages`: one per pose of a one-coil sensor, or, for a
+/// 6-DOF sensor (6-DOF poses and voltages files), one per sensor coil and pose at the coil's
+/// world pose ([`coil_measurements6`]); and the number of poses in the files.
+fn read_measurements(args: &Args, nominal: &Layout) -> Result<(Vec<Pose>, Vec<Vec<f64>>, usize)> {
+    let sensor_coils = nominal.sensor_coils.len();
+    let n = nominal.coils.len();
+    let count_error = |voltages: usize, poses: usize| {
+        anyhow!(
+            "{}: {voltages} rows of voltages, but {} has {poses} poses (one row per pose is needed)",
+            args.voltages.display(),
+            args.poses.display(),
+        )
+    };
+    if sensor_coils == 0 {
+        let poses = read_poses(&args.poses)?;
+        let voltages = read_voltages(&args.voltages, n)?;
+        if poses.len() != voltages.len() {
+            return Err(count_error(voltages.len(), poses.len()));
+        }
+        let count = poses.len();
+        return Ok((poses, voltages, count));
+    }
+    SensorCoilPlacement::check_all(&nominal.sensor_coils)?;
+    let poses = read_poses6(&args.poses)?;
+    let voltages = read_voltage6_rows(&args.voltages, sensor_coils, n)?.to_rows();
+    if poses.len() != voltages.len() {
+        return Err(count_error(voltages.len(), poses.len()));
+    }
+    let (p, u) = coil_measurements6(&nominal.sensor_coils, &poses, &voltages);
+    Ok((p, u, poses.len()))
+}
+
 /// Runs `emtsim calibrate`.
 pub fn run(args: &Args) -> Result<()> {
     super::output_path::check_output("--out", &args.out)?;
     super::output_path::check_optional_output("--history", args.history.as_deref())?;
     crate::sim::size_limits::ITERATIONS.check(args.max_iterations as u64)?;
     let nominal = args.layout.load()?;
-    super::common::note_sensor_coils_unused(&nominal, "calibrate");
     let truth = args.truth.as_deref().map(load_layout).transpose()?;
     if let (Some(t), Some(path)) = (&truth, &args.truth)
         && t.coils.len() != nominal.coils.len()
@@ -61,17 +101,7 @@ pub fn run(args: &Args) -> Result<()> {
             nominal.coils.len()
         );
     }
-    let poses = read_poses(&args.poses)?;
-    let voltages = read_voltages(&args.voltages, nominal.coils.len())?;
-    if poses.len() != voltages.len() {
-        bail!(
-            "{}: {} rows of voltages, but {} has {} poses (one row per pose is needed)",
-            args.voltages.display(),
-            voltages.len(),
-            args.poses.display(),
-            poses.len()
-        );
-    }
+    let (poses, voltages, pose_count) = read_measurements(args, &nominal)?;
     if args.max_iterations == 0 {
         bail!("--max-iterations: must be at least 1");
     }
@@ -98,7 +128,7 @@ pub fn run(args: &Args) -> Result<()> {
         } else {
             &nominal.description
         },
-        poses.len(),
+        pose_count,
         cal.iterations(),
         cal.residual_v()
     );
@@ -134,7 +164,8 @@ pub fn run(args: &Args) -> Result<()> {
         };
         let mut value = json!({
             "model": nominal.model_name(),
-            "poses": poses.len(),
+            "poses": pose_count,
+            "sensor_coils": nominal.sensor_coils.len().max(1),
             "iterations": cal.iterations(),
             "converged": cal.converged(),
             "residual_v": {"before": json_num(first.residual_v), "after": json_num(cal.residual_v())},
@@ -152,10 +183,17 @@ pub fn run(args: &Args) -> Result<()> {
         }
         print_json(&value)?;
     } else {
+        let sensor = match nominal.sensor_coils.len() {
+            0 => String::new(),
+            c => format!(
+                " of a {c}-coil 6-DOF sensor ({} coil measurements)",
+                poses.len()
+            ),
+        };
         println!(
-            "calibrated {} from {} poses: {} iterations, {}",
+            "calibrated {} from {} poses{sensor}: {} iterations, {}",
             nominal.name,
-            poses.len(),
+            pose_count,
             cal.iterations(),
             if cal.converged() {
                 "converged"

@@ -47,7 +47,9 @@
 //! It has no (Φ, Θ) trap: near Θ = 0 any Φ describes nearly the same axis, so differences of Φ
 //! say nothing there.
 
-use crate::sim::direction::{angle_between, closest_equivalent};
+use crate::sim::direction::{angle_between, angles_from_axis, closest_equivalent};
+use crate::sim::pose6::Pose6;
+use crate::sim::sensor_coils::SensorCoilPlacement;
 use crate::sim::{ForwardModel, Layout, Pose, SimError};
 use glam::DVec3;
 use nalgebra::{DMatrix, DVector};
@@ -130,6 +132,31 @@ pub struct CoilError {
     pub position_mm: f64,
     /// Angle between the estimated and the true axis, degrees.
     pub orientation_deg: f64,
+}
+
+/// The measurements of a 6-DOF sensor with `coils` as those of one-coil sensors: at each pose,
+/// each sensor coil is a 5-DOF coil at its world position and axis ([`Pose6::coil_in_world`])
+/// measuring its own channels of the row (coil-major, `u<c>_<i>_v`). The transmitters' fields do
+/// not depend on the sensor frame, so the calibration of their poses from these is the
+/// calibration from the 6-DOF data; pose-major, coil c of pose p at `p·C + c`.
+pub fn coil_measurements6(
+    coils: &[SensorCoilPlacement],
+    poses: &[Pose6],
+    voltages: &[Vec<f64>],
+) -> (Vec<Pose>, Vec<Vec<f64>>) {
+    let c = coils.len().max(1);
+    let mut out_poses = Vec::with_capacity(poses.len() * c);
+    let mut out_voltages = Vec::with_capacity(poses.len() * c);
+    for (pose, row) in poses.iter().zip(voltages) {
+        let n = row.len() / c;
+        for (coil, block) in coils.iter().zip(row.chunks_exact(n.max(1))) {
+            let (position, axis) = pose.coil_in_world(coil);
+            let (phi, theta) = angles_from_axis(axis).unwrap_or((0.0, 0.0));
+            out_poses.push(Pose::new(position, phi, theta));
+            out_voltages.push(block.to_vec());
+        }
+    }
+    (out_poses, out_voltages)
 }
 
 /// The errors of every coil of `estimate` against `truth` (same coil order).
