@@ -275,21 +275,45 @@ fn a_6dof_guess_in_a_wrong_basin_falls_back_on_the_coils_search() {
 }
 
 #[test]
-fn commands_that_solve_one_coil_say_so_for_a_6dof_layout() {
+fn report_says_which_sections_solve_the_6dof_sensor() {
     let b6 = concat!(env!("CARGO_MANIFEST_DIR"), "/presets/b-6dof.toml");
     let dir = common::tempdir();
     for (source, layout, noted) in [("--layout", b6, true), ("--preset", "b", false)] {
+        let folder = dir.path().join(if noted { "r6" } else { "r5" });
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_emtsim"))
             .args(["report", "--out"])
-            .arg(dir.path().join(if noted { "r6" } else { "r5" }))
+            .arg(&folder)
             .args([source, layout])
             .output()
             .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(out.status.success(), "report: {err}");
-        let note = "emtsim: note: report treats the sensor as one coil (5-DOF) with the layout's \
-                    sensor parameters; the layout's 2 [[sensor.coil]] tables are not used";
+        let note = "emtsim: note: report solves the layout's 2-coil 6-DOF sensor in its section \
+                    \"The 6-DOF sensor\"; its other sections treat the sensor as one coil (5-DOF) \
+                    with the layout's sensor parameters";
         assert_eq!(err.contains(note), noted, "report {layout}: {err}");
+        // The 6-DOF section's files, whose figures are those of `accuracy` on the layout.
+        assert_eq!(
+            folder.join("sixdof_accuracy.csv").exists(),
+            noted,
+            "report {layout}"
+        );
+        if noted {
+            let summary = std::fs::read_to_string(folder.join("sixdof_summary.csv")).unwrap();
+            let json: serde_json::Value = serde_json::from_slice(
+                &std::process::Command::new(env!("CARGO_BIN_EXE_emtsim"))
+                    .args(["accuracy", "--json", "--layout", b6])
+                    .output()
+                    .unwrap()
+                    .stdout,
+            )
+            .unwrap();
+            let position = summary.lines().nth(1).unwrap();
+            let mean: f64 = position.split(',').nth(2).unwrap().parse().unwrap();
+            // serde_json's default float parser may miss the last bit.
+            let json_mean = json["position_mm"]["mean"].as_f64().unwrap();
+            assert!((mean / json_mean - 1.0).abs() < 1e-15, "{summary}");
+        }
         // The note is on stderr only: stdout keeps its one line.
         assert!(String::from_utf8_lossy(&out.stdout).starts_with("wrote "));
     }

@@ -216,20 +216,6 @@ fn shown_after_a_second(bar: ProgressBar, what: &str) -> ProgressBar {
     bar
 }
 
-/// For the commands whose model is a one-coil (5-DOF) sensor (`calibrate`, `crlb`, `report`,
-/// `experiment distortion`, `experiment model-mismatch`): a note on stderr when `layout` has a
-/// 6-DOF sensor, whose `[[sensor.coil]]` tables they do not use, so that their figures are not
-/// read as the 6-DOF sensor's (README "6-DOF sensors" names the commands that use them).
-pub fn note_sensor_coils_unused(layout: &crate::sim::Layout, command: &str) {
-    if !layout.sensor_coils.is_empty() {
-        eprintln!(
-            "emtsim: note: {command} treats the sensor as one coil (5-DOF) with the layout's \
-             sensor parameters; the layout's {} [[sensor.coil]] tables are not used",
-            layout.sensor_coils.len()
-        );
-    }
-}
-
 /// Prints a JSON value as one line on stdout, with the provenance keys (`emtsim_version`,
 /// `command`, `args`, …) added to an object (see [`super::provenance`]).
 pub fn print_json(value: &serde_json::Value) -> Result<()> {

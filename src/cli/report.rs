@@ -12,6 +12,7 @@ mod index;
 mod kalman_section;
 mod model_section;
 mod report_folder;
+mod sixdof_section;
 
 use super::common::{LayoutSource, NoiseArgs, noise_label};
 use crate::sim::{ErrorSummary, Layout, NoiseModel, Stats};
@@ -42,7 +43,9 @@ poses (accuracy.csv, accuracy_summary.csv/.json, per-layer error maps, histogram
 the Cramer-Rao bounds at the same poses (crlb.csv, maps, error against bound); the calibration
 experiment (Table 2 shifts x1/x10/x100; no noise, -100 and -80 dBW: calibration_history.csv,
 calibration_summary.json, calibration_convergence.png); the Kalman experiment (kalman.csv,
-kalman_summary.json, traces, errors, 3D); and index.html / index.md listing every file.
+kalman_summary.json, traces, errors, 3D); with a 6-DOF sensor ([[sensor.coil]] tables) its own
+accuracy and bounds (sixdof_accuracy.csv, sixdof_summary.csv, sixdof_crlb.csv, map, histograms;
+the other parts model one coil); and index.html / index.md listing every file.
 --noise-dbw applies to the accuracy, bounds and Kalman parts (default -100 dBW).";
 
 /// Header of the accuracy summary CSV.
@@ -54,7 +57,14 @@ pub fn run(args: &Args) -> Result<()> {
     check_out_dir(&args.out)?;
     report_folder::check_replaceable(&args.out)?;
     let layout = args.layout.load()?;
-    super::common::note_sensor_coils_unused(&layout, "report");
+    if !layout.sensor_coils.is_empty() {
+        eprintln!(
+            "emtsim: note: report solves the layout's {}-coil 6-DOF sensor in its section \
+             \"The 6-DOF sensor\"; its other sections treat the sensor as one coil (5-DOF) with \
+             the layout's sensor parameters",
+            layout.sensor_coils.len()
+        );
+    }
     let noise = args.noise.model()?;
     let stages = [
         "accuracy",
@@ -137,14 +147,10 @@ pub fn build_report_with_progress(
     let calibration =
         calibration_section::section(layout, seed, &format!("layout {}", layout.name))?;
     let model = model_section::section(layout)?;
-    let mut sections = vec![
-        layout_section(layout),
-        accuracy,
-        crlb,
-        calibration,
-        kalman,
-        model,
-    ];
+    let sixdof = sixdof_section::section(layout, noise, seed, &what)?;
+    let mut sections = vec![layout_section(layout), accuracy, crlb];
+    sections.extend(sixdof);
+    sections.extend([calibration, kalman, model]);
     // The measured errors and their bounds on one colour scale, so that the maps compare.
     share_colour_range(
         &mut sections,

@@ -135,17 +135,32 @@ fn stat_markers(values: &[f64], unit: &str) -> Vec<Marker> {
 /// The histogram of position errors (log-spaced bins) with mean, RMS and 95th percentile marked.
 pub fn position_error_histogram(results: &[PoseResult], what: &str) -> Histogram {
     let (pos, _, _) = errors(results);
-    let mut h = Histogram::new(
+    errors_histogram(
         format!("Position error over {} poses — {what}", results.len()),
         "position error (mm, log scale)",
-        HistogramSeries {
+        vec![HistogramSeries {
             name: "position error".into(),
-            values: pos.clone(),
-        },
-    );
+            values: pos,
+        }],
+        "mm",
+    )
+}
+
+/// A histogram of error `series` over poses (log-spaced bins, overlaid), with the first series'
+/// mean, RMS and 95th percentile marked in `unit`.
+pub fn errors_histogram(
+    title: String,
+    x_label: &str,
+    mut series: Vec<HistogramSeries>,
+    unit: &str,
+) -> Histogram {
+    let first = series.remove(0);
+    let markers = stat_markers(&first.values, unit);
+    let mut h = Histogram::new(title, x_label, first);
+    h.series.extend(series);
     h.y_label = "poses".into();
     h.log_x = true;
-    h.markers = stat_markers(&pos, "mm");
+    h.markers = markers;
     h
 }
 
@@ -153,22 +168,21 @@ pub fn position_error_histogram(results: &[PoseResult], what: &str) -> Histogram
 /// overlaid, with the axis angle's mean, RMS and 95th percentile marked.
 pub fn orientation_error_histogram(results: &[PoseResult], what: &str) -> Histogram {
     let (_, axis, ori) = errors(results);
-    let mut h = Histogram::new(
+    errors_histogram(
         format!("Orientation error over {} poses — {what}", results.len()),
         "orientation error (°, log scale)",
-        HistogramSeries {
-            name: "axis angle".into(),
-            values: axis.clone(),
-        },
-    );
-    h.series.push(HistogramSeries {
-        name: "|Δφ|+|Δθ| (eq. 8)".into(),
-        values: ori,
-    });
-    h.y_label = "poses".into();
-    h.log_x = true;
-    h.markers = stat_markers(&axis, "° (axis)");
-    h
+        vec![
+            HistogramSeries {
+                name: "axis angle".into(),
+                values: axis,
+            },
+            HistogramSeries {
+                name: "|Δφ|+|Δθ| (eq. 8)".into(),
+                values: ori,
+            },
+        ],
+        "° (axis)",
+    )
 }
 
 /// Position error (mm) and axis-angle error (°) against the pose index, log scale, as two
