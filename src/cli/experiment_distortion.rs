@@ -288,10 +288,8 @@ pub fn run(args: &DistortionArgs) -> Result<()> {
         }
         let s = &args.sensor;
         let sensor = Pose::from_mm_deg(s[0], s[1], s[2], s[3], s[4]);
-        let mut base = layout.clone();
-        base.distorters.clear();
         Some(sweep_distance(
-            &base,
+            &without_distorters(&layout),
             &layout.distorters[0],
             &sensor,
             &SWEEP_DISTANCES_M,
@@ -301,10 +299,6 @@ pub fn run(args: &DistortionArgs) -> Result<()> {
     } else {
         None
     };
-    if let Some(path) = &args.csv {
-        let header: Vec<String> = CSV_HEADER.iter().map(|s| s.to_string()).collect();
-        write_rows(path, &header, poses.iter().map(pose_row))?;
-    }
     let report = Report {
         layout: &layout,
         sim: setup.simulator(),
@@ -312,20 +306,28 @@ pub fn run(args: &DistortionArgs) -> Result<()> {
         seed: args.seed,
         start,
     };
-    if args.json {
-        let mut v = report.json(&poses);
-        if let Some(s) = &sweep {
-            v["sweep"] = sweep_json(s, "axis");
-        }
-        return print_json(&v);
-    }
-    report.print(&poses);
-    if let Some(points) = &sweep {
-        print_sweep(points, &args.sensor, "axis error (deg)");
-    }
-    println!("elapsed {:.3} s", start.elapsed().as_secs_f64());
-    Ok(())
+    report.finish(
+        args,
+        &poses,
+        (&CSV_HEADER, pose_row),
+        sweep.as_deref(),
+        ("axis", "axis error (deg)"),
+        serde_json::Map::new(),
+        || {},
+    )
 }
+
+/// `layout` without its distorters: the base of the distance sweep, which places the first of
+/// them alone.
+fn without_distorters(layout: &Layout) -> Layout {
+    Layout {
+        distorters: Vec::new(),
+        ..layout.clone()
+    }
+}
+
+/// The per-pose CSV of a run: its header and the row of a pose.
+type CsvFormat<'a, P> = (&'a [&'a str], fn(&P) -> Vec<String>);
 
 /// A column's statistics in the JSON summary.
 fn stats(s: &crate::sim::Stats) -> serde_json::Value {
@@ -374,6 +376,43 @@ impl Report<'_> {
             v["electronics"] = e;
         }
         v
+    }
+
+    /// The end of a run of either sensor: the per-pose CSV (`header`, `row`), then the JSON
+    /// object with `extra` added, or the text summary with `extra_text` after it; and the
+    /// distance sweep (`orientation`: its JSON key's stem and its column's title).
+    #[allow(clippy::too_many_arguments)]
+    fn finish<P: MetalPose>(
+        &self,
+        args: &DistortionArgs,
+        poses: &[P],
+        (header, row): CsvFormat<'_, P>,
+        sweep: Option<&[SweepPoint<P>]>,
+        orientation: (&str, &str),
+        extra: serde_json::Map<String, serde_json::Value>,
+        extra_text: impl FnOnce(),
+    ) -> Result<()> {
+        if let Some(path) = &args.csv {
+            let header: Vec<String> = header.iter().map(|s| s.to_string()).collect();
+            write_rows(path, &header, poses.iter().map(row))?;
+        }
+        if args.json {
+            let mut v = self.json(poses);
+            if let Some(o) = v.as_object_mut() {
+                o.extend(extra);
+            }
+            if let Some(s) = sweep {
+                v["sweep"] = sweep_json(s, orientation.0);
+            }
+            return print_json(&v);
+        }
+        self.print(poses);
+        extra_text();
+        if let Some(points) = sweep {
+            print_sweep(points, &args.sensor, orientation.1);
+        }
+        println!("elapsed {:.3} s", self.start.elapsed().as_secs_f64());
+        Ok(())
     }
 
     /// The text summary of `poses`.
@@ -482,10 +521,8 @@ fn run6(
             s[4].to_radians(),
             roll.to_radians(),
         );
-        let mut base = layout.clone();
-        base.distorters.clear();
         Some(sweep_distance6(
-            &base,
+            &without_distorters(layout),
             &layout.distorters[0],
             &sensor,
             &SWEEP_DISTANCES_M,
@@ -495,10 +532,6 @@ fn run6(
     } else {
         None
     };
-    if let Some(path) = &args.csv {
-        let header: Vec<String> = CSV6_HEADER.iter().map(|s| s.to_string()).collect();
-        write_rows(path, &header, poses.iter().map(pose6_row))?;
-    }
     let report = Report {
         layout,
         sim: setup.simulator(),
@@ -518,30 +551,28 @@ fn run6(
         )
     };
     let (rot_with, rot_without) = (rotation(true), rotation(false));
-    if args.json {
-        let mut v = report.json(&poses);
-        v["sensor_coils"] = serde_json::json!(layout.sensor_coils.len());
-        v["rotation_deg_with_metal"] = stats(&rot_with);
-        v["rotation_deg_without_metal"] = stats(&rot_without);
-        if let Some(s) = &sweep {
-            v["sweep"] = sweep_json(s, "rotation");
-        }
-        return print_json(&v);
-    }
-    report.print(&poses);
-    println!(
-        "{:<28}{:>10}{:>10}{:>10}{:>10}{:>10}",
-        "rotation error (deg)", "mean", "rms", "max", "p95", "median"
-    );
-    for (name, s) in [("with metal", &rot_with), ("without metal", &rot_without)] {
-        println!(
-            "{name:<28}{:>10.3}{:>10.3}{:>10.3}{:>10.3}{:>10.3}",
-            s.mean, s.rms, s.max, s.p95, s.median
-        );
-    }
-    if let Some(points) = &sweep {
-        print_sweep(points, &args.sensor, "rotation error (deg)");
-    }
-    println!("elapsed {:.3} s", start.elapsed().as_secs_f64());
-    Ok(())
+    let mut extra = serde_json::Map::new();
+    extra.insert("sensor_coils".into(), layout.sensor_coils.len().into());
+    extra.insert("rotation_deg_with_metal".into(), stats(&rot_with));
+    extra.insert("rotation_deg_without_metal".into(), stats(&rot_without));
+    report.finish(
+        args,
+        &poses,
+        (&CSV6_HEADER, pose6_row),
+        sweep.as_deref(),
+        ("rotation", "rotation error (deg)"),
+        extra,
+        || {
+            println!(
+                "{:<28}{:>10}{:>10}{:>10}{:>10}{:>10}",
+                "rotation error (deg)", "mean", "rms", "max", "p95", "median"
+            );
+            for (name, s) in [("with metal", &rot_with), ("without metal", &rot_without)] {
+                println!(
+                    "{name:<28}{:>10.3}{:>10.3}{:>10.3}{:>10.3}{:>10.3}",
+                    s.mean, s.rms, s.max, s.p95, s.median
+                );
+            }
+        },
+    )
 }

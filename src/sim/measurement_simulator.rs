@@ -239,17 +239,36 @@ impl MeasurementSimulator {
         out: &mut Measured,
     ) -> Result<()> {
         self.clean(pose, out).map_err(|e| at_pose(e, index))?;
+        self.add_noise(noise, seed, index, out)
+    }
+
+    /// The noise of sample `index` on the clean amplitudes of `out` (one receive channel of
+    /// [`Self::n_coils`] amplitudes, or a 6-DOF sensor's coil after coil): the AWGN over all
+    /// in-phase amplitudes, then all quadrature ones, or the chain (unless `noise` is `None`) on
+    /// each receive channel in turn, from the one stream of the sample.
+    fn add_noise(
+        &self,
+        noise: NoiseModel,
+        seed: u64,
+        index: u64,
+        out: &mut Measured,
+    ) -> Result<()> {
         if noise == NoiseModel::None {
             return Ok(());
         }
         let mut rng = NoiseModel::stream(seed, index);
         match &self.chain {
-            Some(c) => c.apply(
-                &mut out.in_phase,
-                &mut out.quadrature,
-                &mut rng,
-                &mut out.scratch,
-            ),
+            Some(c) => {
+                let n = self.n_coils();
+                let channels = out
+                    .in_phase
+                    .chunks_exact_mut(n)
+                    .zip(out.quadrature.chunks_exact_mut(n));
+                for (u, q) in channels {
+                    c.apply(u, q, &mut rng, &mut out.scratch)?;
+                }
+                Ok(())
+            }
             None => {
                 noise.apply(&mut out.in_phase, &mut rng);
                 noise.apply(&mut out.quadrature, &mut rng);
@@ -303,28 +322,7 @@ impl MeasurementSimulator {
     ) -> Result<()> {
         self.clean6(coils, pose, out)
             .map_err(|e| at_pose(e, index))?;
-        if noise == NoiseModel::None {
-            return Ok(());
-        }
-        let mut rng = NoiseModel::stream(seed, index);
-        match &self.chain {
-            Some(c) => {
-                let n = self.n_coils();
-                let blocks = out
-                    .in_phase
-                    .chunks_exact_mut(n)
-                    .zip(out.quadrature.chunks_exact_mut(n));
-                for (u, q) in blocks {
-                    c.apply(u, q, &mut rng, &mut out.scratch)?;
-                }
-                Ok(())
-            }
-            None => {
-                noise.apply(&mut out.in_phase, &mut rng);
-                noise.apply(&mut out.quadrature, &mut rng);
-                Ok(())
-            }
-        }
+        self.add_noise(noise, seed, index, out)
     }
 
     /// [`Self::measure6_with`] with this simulator's noise and seed.
