@@ -74,15 +74,8 @@ impl DistortionSetup6 {
     /// distorters. Errors without distorters or without a valid 6-DOF sensor.
     pub fn new(layout: &Layout, noise: NoiseModel, seed: u64) -> Result<Self> {
         let coils = layout.sensor_coils.clone();
-        if coils.is_empty() {
-            return Err(SimError::invalid(
-                "sensor",
-                "the layout has a 5-DOF sensor; the 6-DOF experiment needs [[sensor.coil]] tables",
-            ));
-        }
-        SensorCoilPlacement::check_all(&coils)?;
-        let mean_axis = SensorCoilPlacement::mean_axis(&coils)
-            .ok_or_else(|| SimError::invalid("sensor", "the coil axes cancel out"))?;
+        let mean_axis =
+            SensorCoilPlacement::sensor_mean_axis(&coils, "the 6-DOF distortion experiment")?;
         let base = DistortionSetup::new(layout, noise, seed)?;
         let k = base.with_metal.n_coils() * coils.len();
         let thresholds = FlagThresholds::for_unknowns(k, 6, base.with_metal.amplitude_sigma_v());

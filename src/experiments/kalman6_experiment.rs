@@ -217,15 +217,8 @@ impl Kalman6Experiment {
         config: Kalman6Config,
     ) -> Result<Self, SimError> {
         let coils = layout.sensor_coils.clone();
-        if coils.is_empty() {
-            return Err(SimError::invalid(
-                "sensor",
-                "the layout has a 5-DOF sensor; the 6-DOF Kalman experiment needs [[sensor.coil]] tables",
-            ));
-        }
-        SensorCoilPlacement::check_all(&coils)?;
-        let mean_axis = SensorCoilPlacement::mean_axis(&coils)
-            .ok_or_else(|| SimError::invalid("sensor", "the coil axes cancel out"))?;
+        let mean_axis =
+            SensorCoilPlacement::sensor_mean_axis(&coils, "the 6-DOF Kalman experiment")?;
         if let MeasurementStd::Fixed {
             position_m,
             angle_rad,

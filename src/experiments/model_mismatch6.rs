@@ -69,15 +69,8 @@ impl ModelMismatch6 {
         volume: TestVolume,
     ) -> Result<Self> {
         let coils = layout.sensor_coils.clone();
-        if coils.is_empty() {
-            return Err(SimError::invalid(
-                "sensor",
-                "the layout has a 5-DOF sensor; the 6-DOF experiment needs [[sensor.coil]] tables",
-            ));
-        }
-        SensorCoilPlacement::check_all(&coils)?;
-        let mean_axis = SensorCoilPlacement::mean_axis(&coils)
-            .ok_or_else(|| SimError::invalid("sensor", "the coil axes cancel out"))?;
+        let mean_axis =
+            SensorCoilPlacement::sensor_mean_axis(&coils, "the 6-DOF model-mismatch experiment")?;
         let poses = poses6_of(&volume);
         Ok(Self {
             base: base(volume)?,

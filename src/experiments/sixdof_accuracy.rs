@@ -114,15 +114,8 @@ fn accuracy6_chunk(
     first: usize,
 ) -> Result<Vec<Pose6Result>, SimError> {
     let coils = &layout.sensor_coils;
-    if coils.is_empty() {
-        return Err(SimError::invalid(
-            "sensor",
-            "the layout has a 5-DOF sensor; a 6-DOF sweep needs [[sensor.coil]] tables",
-        ));
-    }
+    let mean_axis = SensorCoilPlacement::sensor_mean_axis(coils, "a 6-DOF sweep")?;
     let model = ForwardModel::new(layout)?;
-    let mean_axis = SensorCoilPlacement::mean_axis(coils)
-        .ok_or_else(|| SimError::invalid("sensor", "the coil axes cancel out"))?;
     let options = SolverOptions::for_noise_sigma(sim.solver_sigma_v());
     let m = model.n_coils() * coils.len();
     poses

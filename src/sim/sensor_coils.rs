@@ -95,6 +95,21 @@ impl SensorCoilPlacement {
     pub fn mean_axis(coils: &[SensorCoilPlacement]) -> Option<DVec3> {
         coils.iter().map(|c| c.axis).sum::<DVec3>().try_normalize()
     }
+
+    /// The mean axis of a 6-DOF sensor that `what` (e.g. "the 6-DOF Kalman experiment") needs:
+    /// an error for a one-coil sensor (no coils), for coils that [`Self::check_all`] refuses, or
+    /// where the axes cancel.
+    pub fn sensor_mean_axis(coils: &[SensorCoilPlacement], what: &str) -> Result<DVec3> {
+        if coils.is_empty() {
+            return Err(SimError::invalid(
+                "sensor",
+                format!("the layout has a 5-DOF sensor; {what} needs [[sensor.coil]] tables"),
+            ));
+        }
+        Self::check_all(coils)?;
+        Self::mean_axis(coils)
+            .ok_or_else(|| SimError::invalid("sensor", "the coil axes cancel out"))
+    }
 }
 
 /// A `[[sensor.coil]]` table of the layout file (module documentation).
