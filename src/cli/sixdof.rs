@@ -35,7 +35,7 @@ use std::path::{Path, PathBuf};
 /// chain, [`MeasurementSimulator::measure6_with`]), with the quadrature columns
 /// `q<c>_<i>_v` after the in-phase ones where `quadrature`. Streamed block by block, as the
 /// 5-DOF `forward`, where the poses file is plain and every pose can be measured
-/// ([`forward6_streamed`]); otherwise read whole, with the error that names the line.
+/// (`forward6_streamed`); otherwise read whole, with the error that names the line.
 pub fn forward6(
     layout: &Layout,
     poses_path: &Path,

@@ -7,7 +7,7 @@
 //! the axis at each grid point comes from linear least squares, then Levenberg–Marquardt from the
 //! best candidates (see `sim::global_search`).
 //!
-//! Files in the plain form emtsim writes are streamed block by block ([`solve_streamed`]), so a
+//! Files in the plain form emtsim writes are streamed block by block (`solve_streamed`), so a
 //! run of any length holds a few blocks, not its files; any other file is read whole, with the
 //! errors that name its line and field.
 

@@ -164,26 +164,36 @@ pub trait MetalPose {
     fn converged(&self) -> bool;
 }
 
-impl MetalPose for DistortionPose {
-    fn position_errors_m(&self) -> (f64, f64) {
-        (self.with_metal.position_m, self.without_metal.position_m)
-    }
-    fn orientation_error_rad(&self) -> f64 {
-        self.with_metal.axis_rad
-    }
-    fn residual_v(&self) -> f64 {
-        self.residual_v
-    }
-    fn quadrature_v(&self) -> f64 {
-        self.quadrature_v
-    }
-    fn flagged(&self) -> bool {
-        self.flagged
-    }
-    fn converged(&self) -> bool {
-        self.converged
-    }
+/// [`MetalPose`] for a pose record with the fields of [`DistortionPose`] (`with_metal`,
+/// `without_metal`, `residual_v`, `quadrature_v`, `flagged`, `converged`), its orientation error
+/// the `with_metal` field named `$orientation`.
+macro_rules! impl_metal_pose {
+    ($record:ty, $orientation:ident) => {
+        impl $crate::experiments::distortion_experiment::MetalPose for $record {
+            fn position_errors_m(&self) -> (f64, f64) {
+                (self.with_metal.position_m, self.without_metal.position_m)
+            }
+            fn orientation_error_rad(&self) -> f64 {
+                self.with_metal.$orientation
+            }
+            fn residual_v(&self) -> f64 {
+                self.residual_v
+            }
+            fn quadrature_v(&self) -> f64 {
+                self.quadrature_v
+            }
+            fn flagged(&self) -> bool {
+                self.flagged
+            }
+            fn converged(&self) -> bool {
+                self.converged
+            }
+        }
+    };
 }
+pub(super) use impl_metal_pose;
+
+impl_metal_pose!(DistortionPose, axis_rad);
 
 /// Detection figures.
 #[derive(Clone, Copy, Debug, PartialEq)]

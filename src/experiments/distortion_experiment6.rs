@@ -8,7 +8,7 @@
 //! degrees of freedom (6 pose unknowns; [`FlagThresholds::for_unknowns`]).
 
 use super::distortion_experiment::{
-    DistortionSetup, FlagThresholds, MetalPose, SweepPoint, sweep_distance_with,
+    DistortionSetup, FlagThresholds, SweepPoint, impl_metal_pose, sweep_distance_with,
 };
 use crate::sim::distorter::Distorter;
 use crate::sim::error::{Result, SimError};
@@ -39,26 +39,7 @@ pub struct DistortionPose6 {
     pub converged: bool,
 }
 
-impl MetalPose for DistortionPose6 {
-    fn position_errors_m(&self) -> (f64, f64) {
-        (self.with_metal.position_m, self.without_metal.position_m)
-    }
-    fn orientation_error_rad(&self) -> f64 {
-        self.with_metal.rotation_rad
-    }
-    fn residual_v(&self) -> f64 {
-        self.residual_v
-    }
-    fn quadrature_v(&self) -> f64 {
-        self.quadrature_v
-    }
-    fn flagged(&self) -> bool {
-        self.flagged
-    }
-    fn converged(&self) -> bool {
-        self.converged
-    }
-}
+impl_metal_pose!(DistortionPose6, rotation_rad);
 
 /// The two measurements of a 6-DOF sensor (with and without metal) and the tracker's model.
 pub struct DistortionSetup6 {
