@@ -28,6 +28,8 @@ impl Default for ProtocolRunOptions {
 /// The protocol in progress.
 pub struct ProtocolRun {
     protocol: Option<AccuracyProtocol>,
+    /// A 6-DOF sensor's rotation test after the protocol: its layout, noise and seed.
+    sixdof: Option<(Layout, crate::sim::NoiseModel, u64)>,
 }
 
 impl ProtocolRun {
@@ -52,10 +54,13 @@ impl ProtocolRun {
         };
         let simulator = MeasurementSimulator::new(layout, settings.noise(), settings.seed)
             .map_err(|e| e.to_string())?;
+        let noise = simulator.noise;
         let protocol =
             AccuracyProtocol::new(layout, simulator, config).map_err(|e| e.to_string())?;
         Ok(Self {
             protocol: Some(protocol),
+            sixdof: (!layout.sensor_coils.is_empty())
+                .then(|| (layout.clone(), noise, settings.seed)),
         })
     }
 }
@@ -93,6 +98,20 @@ impl ExperimentRun for ProtocolRun {
         let r = p.finish().map_err(|e| e.to_string())?;
         let d = r.distance_error_mm();
         let (jm, _) = r.per_position_mm(|p| p.jitter_m);
+        // A 6-DOF sensor: the rotation test of its full rotation, on the streams after the
+        // protocol's, as `emtsim experiment protocol`.
+        let figures = match &self.sixdof {
+            Some((layout, noise, seed)) => {
+                let c = &r.config;
+                let first = (c.positions() + c.rotation_steps + 1) as u64 * c.samples as u64;
+                let t = crate::experiments::protocol_rotation6::rotation_test6(
+                    layout, *noise, *seed, first, c,
+                )
+                .map_err(|e| e.to_string())?;
+                rotation6_rows(&t)
+            }
+            None => Vec::new(),
+        };
         Ok(RunOutcome {
             text: format!(
                 "{} positions × {} samples: jitter {jm:.4} mm, distance error {:.4} ± {:.4} mm",
@@ -102,7 +121,7 @@ impl ExperimentRun for ProtocolRun {
                 d.sd
             ),
             layout: None,
-            figures: Vec::new(),
+            figures,
             kalman: None,
             protocol: Some(Box::new(r)),
         })
@@ -176,6 +195,27 @@ pub fn figure_rows(r: &ProtocolResult) -> Vec<FigureRow> {
     ]
 }
 
+/// The rows of a 6-DOF sensor's rotation test (the turn about z and the roll, in steps of the
+/// protocol's angle), for the Protocol tab under the protocol's figures.
+pub fn rotation6_rows(
+    t: &crate::experiments::protocol_rotation6::Rotation6Result,
+) -> Vec<(String, String)> {
+    let row = |name: &str, s: crate::experiments::accuracy_protocol::Spread| {
+        (
+            format!("6-DOF {name} step error (°), mean ± SD / max |err|"),
+            format!("{:.4} ± {:.4} / {:.4}", s.mean, s.sd, s.max_abs),
+        )
+    };
+    vec![
+        row("turn about z", t.about_z_deg()),
+        row("roll", t.roll_deg()),
+        (
+            "6-DOF rotation test failed solves".into(),
+            t.failed.to_string(),
+        ),
+    ]
+}
+
 /// Whether the Aurora's figures are meant to be compared: an unmodified preset at the paper's
 /// noise (−100 dBW), without a chain, as the CLI decides.
 pub fn comparable(doc: &super::document::Document) -> bool {
@@ -230,6 +270,37 @@ mod tests {
         let d = direct.distance_error_mm();
         assert_eq!(rows[1].1, format!("{:.4} ± {:.4}", d.mean, d.sd));
         assert_eq!(rows[1].2, "0.96 ± 0.68");
+    }
+
+    /// With a 6-DOF sensor the run ends with the core's rotation test of its full rotation (the
+    /// CLI's `rotation6`), on the streams after the protocol's.
+    #[test]
+    fn a_6dof_layout_adds_the_rotation_test_of_its_full_rotation() {
+        let mut layout = preset("b").unwrap();
+        layout.sensor_coils = super::super::sensor_panel::default_six_dof_coils();
+        let settings = Settings {
+            seed: 5,
+            ..Settings::default()
+        };
+        let opts = ProtocolRunOptions { samples: 3 };
+        let (_, outcome) = drive(ProtocolRun::new(&layout, &settings, &opts).unwrap());
+        let config = ProtocolConfig {
+            samples: 3,
+            ..ProtocolConfig::standard()
+        };
+        let first = (config.positions() + config.rotation_steps + 1) as u64 * 3;
+        let direct = crate::experiments::protocol_rotation6::rotation_test6(
+            &layout,
+            settings.noise(),
+            5,
+            first,
+            &config,
+        )
+        .unwrap();
+        assert_eq!(outcome.figures, rotation6_rows(&direct));
+        assert_eq!(outcome.figures.len(), 3);
+        let one_coil = drive(ProtocolRun::new(&preset("b").unwrap(), &settings, &opts).unwrap()).1;
+        assert!(one_coil.figures.is_empty());
     }
 
     #[test]

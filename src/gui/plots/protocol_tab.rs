@@ -138,6 +138,13 @@ pub fn protocol_ui(
                 ui.label(if same { t } else { t.weak() });
                 ui.end_row();
             }
+            // A 6-DOF sensor's rotation test, which the Aurora's figures do not cover.
+            for (name, ours) in st.outcome.iter().flat_map(|o| &o.figures) {
+                ui.label(name);
+                ui.label(ours);
+                ui.label("");
+                ui.end_row();
+            }
         });
     if !same {
         ui.label(
