@@ -425,6 +425,83 @@ fn a_6dof_sensor_gets_the_6dof_map_and_summary_and_one_coil_gets_its_own_back() 
     );
 }
 
+/// The Kalman run of a 6-DOF layout is the core's 6-DOF experiment (it ran the one-coil filter):
+/// started from the app, its result equals `Kalman6Experiment` on the document's layout with the
+/// tab's noise, seed and process noise; its figures name the rotation and roll; the smoothed
+/// track is drawn, and the CSV export writes the core's 6-DOF file; the summary export too.
+#[test]
+fn the_kalman_run_and_exports_of_a_6dof_layout_are_the_6dof_ones() {
+    use emtsim::experiments::kalman6_experiment::{
+        Kalman6Config, Kalman6Experiment, kalman6_csv_header,
+    };
+    use emtsim::gui::commands::AppCommand;
+    use emtsim::gui::export::ExportKind;
+    use emtsim::gui::run_events::ExperimentKind;
+    let mut layout = preset("b").unwrap();
+    layout.sensor_coils = emtsim::gui::sensor_panel::default_six_dof_coils();
+    let mut h = harness_on(small_doc(layout.clone()));
+    wait_accuracy(&mut h);
+    h.state_mut()
+        .push(AppCommand::StartRun(ExperimentKind::Kalman));
+    for _ in 0..3000 {
+        h.step();
+        let st = h.state().runs.get(ExperimentKind::Kalman);
+        if !st.is_running() && st.outcome.is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let app = h.state();
+    let st = app.runs.get(ExperimentKind::Kalman);
+    let outcome = st.outcome.as_ref().expect("the run finished");
+    let got = outcome.kalman6.as_deref().expect("a 6-DOF result");
+    assert!(outcome.kalman.is_none());
+    let o = &app.run_options.kalman;
+    let config = Kalman6Config {
+        process_accel_std: o.config().unwrap().process_accel_std,
+        ..Kalman6Config::default()
+    };
+    let direct = Kalman6Experiment::new(
+        &app.doc.layout,
+        NoiseModel::Dbw(o.noise_dbw),
+        o.seed,
+        config,
+    )
+    .unwrap()
+    .run()
+    .unwrap();
+    assert_eq!(got.to_json(), direct.to_json());
+    assert!(
+        outcome
+            .figures
+            .iter()
+            .any(|(n, _)| n == "smoothed roll RMS (°)")
+    );
+    assert_eq!(st.smoothed_track().len(), direct.samples.len());
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("k6.csv");
+    h.state_mut()
+        .push(AppCommand::ExportTo(ExportKind::KalmanCsv, csv.clone()));
+    settle(&mut h);
+    let text = std::fs::read_to_string(&csv).expect("the 6-DOF Kalman CSV");
+    assert_eq!(text.lines().next().unwrap(), kalman6_csv_header().join(","));
+    assert_eq!(text.lines().count(), direct.samples.len() + 1);
+    let summary = dir.path().join("summary.csv");
+    h.state_mut().push(AppCommand::ExportTo(
+        ExportKind::SummaryCsv,
+        summary.clone(),
+    ));
+    settle(&mut h);
+    let text = std::fs::read_to_string(&summary).unwrap();
+    assert!(
+        text.lines()
+            .nth(2)
+            .unwrap()
+            .starts_with("rotation_angle,deg,"),
+        "{text}"
+    );
+}
+
 /// Reads one OpenIGTLink header (58 bytes) from `addr`.
 fn read_header(addr: std::net::SocketAddr) -> (TcpStream, [u8; 58]) {
     let mut client = TcpStream::connect(addr).expect("the stream listens");

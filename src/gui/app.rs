@@ -705,16 +705,20 @@ impl WorkbenchApp {
             ExportKind::KalmanCsv => {
                 // The core's format (the CLI's `experiment kalman --csv`), smoothed track
                 // included: written from the finished run.
-                match self
-                    .runs
-                    .kalman
-                    .outcome
-                    .as_ref()
-                    .and_then(|o| o.kalman.as_deref())
-                {
-                    Some(r) => crate::experiments::kalman_experiment::write_kalman_csv(path, r)
-                        .map_err(|e| e.to_string()),
-                    None => Err(
+                let outcome = self.runs.kalman.outcome.as_ref();
+                match (
+                    outcome.and_then(|o| o.kalman.as_deref()),
+                    outcome.and_then(|o| o.kalman6.as_deref()),
+                ) {
+                    (_, Some(r)) => {
+                        crate::experiments::kalman6_experiment::write_kalman6_csv(path, r)
+                            .map_err(|e| e.to_string())
+                    }
+                    (Some(r), None) => {
+                        crate::experiments::kalman_experiment::write_kalman_csv(path, r)
+                            .map_err(|e| e.to_string())
+                    }
+                    (None, None) => Err(
                         "the Kalman run has not finished (the smoothed track is computed at \
                                  its end)"
                             .into(),

@@ -145,7 +145,7 @@ fn file_menu_ui(
                     .kalman
                     .outcome
                     .as_ref()
-                    .is_some_and(|o| o.kalman.is_some()),
+                    .is_some_and(|o| o.kalman.is_some() || o.kalman6.is_some()),
                 ExportKind::OptimisationCsv => !cx.runs.optimisation.optimisation_points.is_empty(),
                 ExportKind::ProtocolCsv => cx
                     .runs

@@ -30,6 +30,7 @@ pub mod frame_budget;
 pub mod held_out_live;
 pub mod help;
 pub mod history;
+pub mod kalman6_run;
 pub mod layout_panel;
 pub mod menu_bar;
 pub mod model_error;

@@ -123,6 +123,7 @@ impl ExperimentRun for ProtocolRun {
             layout: None,
             figures,
             kalman: None,
+            kalman6: None,
             protocol: Some(Box::new(r)),
         })
     }

@@ -89,6 +89,7 @@ impl ExperimentRun for CalibrationRun {
             ),
             layout: Some(r.calibrated),
             kalman: None,
+            kalman6: None,
             protocol: None,
             figures: vec![
                 (
@@ -211,6 +212,7 @@ impl ExperimentRun for KalmanRun {
             ),
             layout: None,
             kalman: None,
+            kalman6: None,
             protocol: None,
             figures: vec![
                 ("raw position RMS (mm)".into(), f4(r.raw.position_rms_mm)),
@@ -385,6 +387,7 @@ impl OptimisationRun {
             ),
             layout: Some(layout),
             kalman: None,
+            kalman6: None,
             protocol: None,
             figures,
         })

@@ -126,6 +126,9 @@ pub struct RunOutcome {
     pub figures: Vec<(String, String)>,
     /// The finished Kalman run (with the smoothed track), for the core's CSV writer.
     pub kalman: Option<Box<KalmanResult>>,
+    /// The finished Kalman run of a 6-DOF sensor (with the smoothed track), for the core's
+    /// 6-DOF CSV writer.
+    pub kalman6: Option<Box<crate::experiments::kalman6_experiment::Kalman6Result>>,
     /// The finished accuracy protocol, for its tab's figures and plots.
     pub protocol: Option<Box<crate::experiments::accuracy_protocol::ProtocolResult>>,
 }

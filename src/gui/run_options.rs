@@ -262,11 +262,24 @@ pub fn build_run(
                     o.noise_dbw
                 ));
             }
+            let config = o.config()?;
+            if !layout.sensor_coils.is_empty() {
+                // A 6-DOF sensor: the core's 6-DOF experiment with the tab's process noise.
+                return Ok(Box::new(super::kalman6_run::Kalman6Run::new(
+                    layout,
+                    NoiseModel::Dbw(o.noise_dbw),
+                    o.seed,
+                    crate::experiments::kalman6_experiment::Kalman6Config {
+                        process_accel_std: config.process_accel_std,
+                        ..Default::default()
+                    },
+                )?));
+            }
             Ok(Box::new(KalmanRun::new(
                 layout,
                 NoiseModel::Dbw(o.noise_dbw),
                 o.seed,
-                o.config()?,
+                config,
             )?))
         }
         ExperimentKind::Optimisation => {

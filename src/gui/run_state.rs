@@ -51,12 +51,31 @@ impl RunState {
     /// every sample is in): each sample's time (s), smoothed pose and its position error (mm).
     /// Empty while the run goes on, after a cancel, and for the other kinds.
     pub fn smoothed_track(&self) -> Vec<(f64, Pose, f64)> {
-        let Some(run) = self.outcome.as_ref().and_then(|o| o.kalman.as_deref()) else {
+        let Some(o) = self.outcome.as_ref() else {
+            return Vec::new();
+        };
+        if let Some(run) = o.kalman.as_deref() {
+            return run
+                .samples
+                .iter()
+                .filter_map(|s| Some((s.t_s, s.smoothed?, s.smoothed_errors?.position_m * 1e3)))
+                .collect();
+        }
+        // A 6-DOF sensor: its position and mean coil axis, as the run's traces.
+        let (Some(run), Some(layout)) = (o.kalman6.as_deref(), self.layout.as_ref()) else {
+            return Vec::new();
+        };
+        let Some(axis) =
+            crate::sim::sensor_coils::SensorCoilPlacement::mean_axis(&layout.sensor_coils)
+        else {
             return Vec::new();
         };
         run.samples
             .iter()
-            .filter_map(|s| Some((s.t_s, s.smoothed?, s.smoothed_errors?.position_m * 1e3)))
+            .filter_map(|s| {
+                let pose = super::kalman6_run::mean_axis_pose(&s.smoothed?, axis);
+                Some((s.t_s, pose, s.smoothed_errors?.position_m * 1e3))
+            })
             .collect()
     }
 

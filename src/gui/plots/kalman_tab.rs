@@ -52,7 +52,19 @@ pub fn kalman_ui(
         process_noise_ui(o, ui);
     });
     run_buttons_ui(cx, kind, ui, cmds, None, ExportKind::KalmanCsv);
-    if st.outcome.is_some() {
+    let six_dof = st.outcome.as_ref().is_some_and(|o| o.kalman6.is_some());
+    if six_dof {
+        ui.label(
+            RichText::new(
+                "A 6-DOF sensor: the error-state filter on SO(3) with the roll following the yaw \
+                 (the CLI's `experiment kalman` on this layout). Its traces show the position and \
+                 the direction (φ, θ) of the sensor's mean coil axis; the rotation and roll RMS \
+                 are its whole orientation's.",
+            )
+            .small()
+            .weak(),
+        );
+    } else if st.outcome.is_some() {
         ui.label(
             RichText::new(
                 "|Δφ|+|Δθ| is the paper's measure: where the axis passes a pole (θ = 0° or 180°, \
@@ -127,7 +139,24 @@ pub fn kalman_ui(
     // Once the run has finished, each error series is named with its RMS over the run (the
     // core's figures, as the report's plot does); not while it runs, since egui_plot keys a
     // series' shown/hidden state on its name.
-    let rms = st.outcome.as_ref().and_then(|o| o.kalman.as_deref());
+    // The raw, filtered and smoothed position RMS of the finished run, one- or 6-DOF.
+    let outcome = st.outcome.as_ref();
+    let rms: Option<[f64; 3]> = match (
+        outcome.and_then(|o| o.kalman.as_deref()),
+        outcome.and_then(|o| o.kalman6.as_deref()),
+    ) {
+        (Some(r), _) => Some([
+            r.raw.position_rms_mm,
+            r.filtered.position_rms_mm,
+            r.smoothed.position_rms_mm,
+        ]),
+        (None, Some(r)) => Some([
+            r.raw.position_rms_mm,
+            r.filtered.position_rms_mm,
+            r.smoothed.position_rms_mm,
+        ]),
+        (None, None) => None,
+    };
     let named = |name: &str, rms_mm: Option<f64>| match rms_mm {
         Some(v) => format!("{name} (RMS {v:.2} mm)"),
         None => name.to_string(),
@@ -142,25 +171,18 @@ pub fn kalman_ui(
         .allow_scroll(false)
         .show(ui, |p| {
             p.line(
-                Line::new(
-                    named("raw", rms.map(|r| r.raw.position_rms_mm)),
-                    PlotPoints::new(raw_e),
-                )
-                .color(PATH_COLORS[1]),
+                Line::new(named("raw", rms.map(|r| r[0])), PlotPoints::new(raw_e))
+                    .color(PATH_COLORS[1]),
             );
             p.line(
                 Line::new(
-                    named("filtered", rms.map(|r| r.filtered.position_rms_mm)),
+                    named("filtered", rms.map(|r| r[1])),
                     PlotPoints::new(filt_e),
                 )
                 .color(PATH_COLORS[2])
                 .width(2.0),
             );
-            smoothed_line_ui(
-                p,
-                &named("smoothed", rms.map(|r| r.smoothed.position_rms_mm)),
-                smooth_e,
-            );
+            smoothed_line_ui(p, &named("smoothed", rms.map(|r| r[2])), smooth_e);
         });
     record_rect(plots, id, resp.response.rect);
 }
