@@ -457,10 +457,11 @@ fn the_kalman_run_and_exports_of_a_6dof_layout_are_the_6dof_ones() {
     let got = outcome.kalman6.as_deref().expect("a 6-DOF result");
     assert!(outcome.kalman.is_none());
     let o = &app.run_options.kalman;
-    let config = Kalman6Config {
-        process_accel_std: o.config().unwrap().process_accel_std,
-        ..Kalman6Config::default()
-    };
+    // The tab's process noise left alone: the 6-DOF filter's own default (0.1 °/s², not the
+    // one-coil filter's 0.01 °/s², with which the filtered rotation was worse than the raw).
+    assert_eq!(o.process_accel_deg_s2, None);
+    let config = Kalman6Config::default();
+    assert_eq!(o.config6().unwrap(), config);
     let direct = Kalman6Experiment::new(
         &app.doc.layout,
         NoiseModel::Dbw(o.noise_dbw),

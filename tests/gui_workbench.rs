@@ -663,7 +663,7 @@ fn the_kalman_tab_runs_the_filter_with_the_process_noise_it_is_given() {
     {
         let o = &mut h.state_mut().run_options.kalman;
         o.process_accel_mm_s2 = 5.0;
-        o.process_accel_deg_s2 = 2.0;
+        o.process_accel_deg_s2 = Some(2.0);
     }
     run_kalman(&mut h);
     let gui = finished_kalman(&h);

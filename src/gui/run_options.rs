@@ -7,6 +7,7 @@ use super::run_events::{ExperimentKind, ExperimentRun};
 use crate::experiments::calibration_experiment::CalibrationExperimentConfig;
 use crate::experiments::constant_velocity_kalman::ProcessNoise;
 use crate::experiments::kalman_experiment::KalmanConfig;
+use crate::experiments::kalman6_experiment::Kalman6Config;
 use crate::experiments::layout_objective::{
     DEFAULT_OBJECTIVE_SEED, DEFAULT_WEIGHTS, ObjectiveWeights,
 };
@@ -47,8 +48,10 @@ pub struct KalmanRunOptions {
     /// The filter's process noise: white acceleration std of x, y, z per interval, mm/s² (the
     /// CLI's `--process-accel-mm-s2`).
     pub process_accel_mm_s2: f64,
-    /// The filter's process noise of φ, θ, °/s² (`--process-accel-deg-s2`).
-    pub process_accel_deg_s2: f64,
+    /// The filter's angular process noise, °/s² (`--process-accel-deg-s2`): of φ, θ for a
+    /// one-coil sensor, of the rotation vector for a 6-DOF one; `None` for the filter's own
+    /// default ([`Self::default_deg_s2`]), which differs between the two.
+    pub process_accel_deg_s2: Option<f64>,
 }
 
 impl Default for KalmanRunOptions {
@@ -59,28 +62,65 @@ impl Default for KalmanRunOptions {
             noise_dbw: crate::sim::constants::PAPER_NOISE_DBW,
             seed: 1,
             process_accel_mm_s2: q.position_m_s2 * 1e3,
-            process_accel_deg_s2: q.angle_rad_s2.to_degrees(),
+            process_accel_deg_s2: None,
         }
     }
 }
 
 impl KalmanRunOptions {
-    /// The filter of these options: the core's default with this process noise; an error
-    /// naming the field when a value is outside its valid range (the CLI's ranges).
-    pub fn config(&self) -> Result<KalmanConfig, String> {
+    /// The core's default angular process noise (°/s²) of the one-coil filter
+    /// ([`KalmanConfig::default`]: the paper's angles move at constant rates) or of the 6-DOF
+    /// one ([`Kalman6Config::default`]: the 6-DOF trajectory's rotation vector turns).
+    pub fn default_deg_s2(six_dof: bool) -> f64 {
+        if six_dof {
+            Kalman6Config::default()
+                .process_accel_std
+                .angle_rad_s2
+                .to_degrees()
+        } else {
+            KalmanConfig::default()
+                .process_accel_std
+                .angle_rad_s2
+                .to_degrees()
+        }
+    }
+
+    /// The angular process noise in use for a 6-DOF sensor or not, °/s².
+    pub fn deg_s2_for(&self, six_dof: bool) -> f64 {
+        self.process_accel_deg_s2
+            .unwrap_or_else(|| Self::default_deg_s2(six_dof))
+    }
+
+    /// The process noise of these options for a 6-DOF sensor or not; an error naming the field
+    /// when a value is outside its valid range (the CLI's ranges).
+    fn process_noise(&self, six_dof: bool) -> Result<ProcessNoise, String> {
         use crate::sim::valid_range::{PROCESS_ACCEL_DEG_S2, PROCESS_ACCEL_MM_S2};
         PROCESS_ACCEL_MM_S2
             .check(self.process_accel_mm_s2)
             .map_err(|e| format!("process noise (position): {e}"))?;
+        let deg = self.deg_s2_for(six_dof);
         PROCESS_ACCEL_DEG_S2
-            .check(self.process_accel_deg_s2)
+            .check(deg)
             .map_err(|e| format!("process noise (angles): {e}"))?;
+        Ok(ProcessNoise {
+            position_m_s2: self.process_accel_mm_s2 * 1e-3,
+            angle_rad_s2: deg.to_radians(),
+        })
+    }
+
+    /// The one-coil filter of these options: the core's default with this process noise.
+    pub fn config(&self) -> Result<KalmanConfig, String> {
         Ok(KalmanConfig {
-            process_accel_std: ProcessNoise {
-                position_m_s2: self.process_accel_mm_s2 * 1e-3,
-                angle_rad_s2: self.process_accel_deg_s2.to_radians(),
-            },
+            process_accel_std: self.process_noise(false)?,
             ..KalmanConfig::default()
+        })
+    }
+
+    /// The 6-DOF filter of these options: the core's default with this process noise.
+    pub fn config6(&self) -> Result<Kalman6Config, String> {
+        Ok(Kalman6Config {
+            process_accel_std: self.process_noise(true)?,
+            ..Kalman6Config::default()
         })
     }
 }
@@ -262,24 +302,20 @@ pub fn build_run(
                     o.noise_dbw
                 ));
             }
-            let config = o.config()?;
             if !layout.sensor_coils.is_empty() {
                 // A 6-DOF sensor: the core's 6-DOF experiment with the tab's process noise.
                 return Ok(Box::new(super::kalman6_run::Kalman6Run::new(
                     layout,
                     NoiseModel::Dbw(o.noise_dbw),
                     o.seed,
-                    crate::experiments::kalman6_experiment::Kalman6Config {
-                        process_accel_std: config.process_accel_std,
-                        ..Default::default()
-                    },
+                    o.config6()?,
                 )?));
             }
             Ok(Box::new(KalmanRun::new(
                 layout,
                 NoiseModel::Dbw(o.noise_dbw),
                 o.seed,
-                config,
+                o.config()?,
             )?))
         }
         ExperimentKind::Optimisation => {

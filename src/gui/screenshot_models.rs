@@ -12,7 +12,7 @@ use crate::sim::field_model::FieldModel;
 use crate::sim::presets::preset;
 
 /// Anser with its test grid and the model-error map; layout b as solenoids; b with a 6-DOF
-/// sensor on the Kalman path; the stream running.
+/// sensor and its Kalman run; the stream running.
 pub fn models_tour() -> Vec<TourStep> {
     use TourStep::*;
     let model_error = DisplaySettings {
@@ -61,6 +61,11 @@ pub fn models_tour() -> Vec<TourStep> {
         Do(AppCommand::ShowTab(PlotTab::Kalman)),
         Do(AppCommand::OpenTransmitterSection),
         WaitAccuracy,
+        // The 6-DOF sensor's own Kalman run (the one before was of the one-coil layout).
+        Do(AppCommand::StartRun(
+            super::run_events::ExperimentKind::Kalman,
+        )),
+        WaitRun(super::run_events::ExperimentKind::Kalman, 60.0),
         Frames(10),
         Shot("sixdof.png", ExportKind::WindowPng),
         Do(AppCommand::SetStreamSettings(StreamSettings {

@@ -49,7 +49,7 @@ pub fn kalman_ui(
                 .labelled_by(l.id)
                 .on_hover_text("Noise seed");
         });
-        process_noise_ui(o, ui);
+        process_noise_ui(o, !cx.doc.layout.sensor_coils.is_empty(), ui);
     });
     run_buttons_ui(cx, kind, ui, cmds, None, ExportKind::KalmanCsv);
     let six_dof = st.outcome.as_ref().is_some_and(|o| o.kalman6.is_some());
@@ -190,12 +190,16 @@ pub fn kalman_ui(
 /// The filter's process noise (the CLI's `--process-accel-mm-s2`, `--process-accel-deg-s2`),
 /// on drags over their valid ranges whose speed is 1 % of the value (the useful values span
 /// decades).
-fn process_noise_ui(o: &mut crate::gui::run_options::KalmanRunOptions, ui: &mut egui::Ui) {
+fn process_noise_ui(
+    o: &mut crate::gui::run_options::KalmanRunOptions,
+    six_dof: bool,
+    ui: &mut egui::Ui,
+) {
+    use crate::gui::run_options::KalmanRunOptions;
     use crate::sim::valid_range::{PROCESS_ACCEL_DEG_S2, PROCESS_ACCEL_MM_S2};
-    let speeds = (
-        relative_speed(o.process_accel_mm_s2),
-        relative_speed(o.process_accel_deg_s2),
-    );
+    // The angular noise shown is the filter's default for the sensor until it is set.
+    let mut deg = o.deg_s2_for(six_dof);
+    let speeds = (relative_speed(o.process_accel_mm_s2), relative_speed(deg));
     ui.horizontal(|ui| {
         let l = ui.label("process noise");
         ui.add(
@@ -210,23 +214,32 @@ fn process_noise_ui(o: &mut crate::gui::run_options::KalmanRunOptions, ui: &mut 
              constant-velocity model and averages over many samples; large: it follows the raw \
              solves. The true motion here has constant velocity.",
         );
-        ui.add(
-            egui::DragValue::new(&mut o.process_accel_deg_s2)
-                .range(PROCESS_ACCEL_DEG_S2.min..=PROCESS_ACCEL_DEG_S2.max)
-                .speed(speeds.1)
-                .suffix(" °/s²"),
-        )
-        .on_hover_text("White angular acceleration of φ and θ per interval (°/s²)");
-        let defaults = crate::gui::run_options::KalmanRunOptions::default();
+        let angles = ui
+            .add(
+                egui::DragValue::new(&mut deg)
+                    .range(PROCESS_ACCEL_DEG_S2.min..=PROCESS_ACCEL_DEG_S2.max)
+                    .speed(speeds.1)
+                    .suffix(" °/s²"),
+            )
+            .on_hover_text(if six_dof {
+                "White angular acceleration of the rotation vector per interval (°/s²; the \
+                 6-DOF filter's default 0.1: this trajectory's rotation turns by about 0.09 °/s²)"
+            } else {
+                "White angular acceleration of φ and θ per interval (°/s²)"
+            });
+        if angles.changed() {
+            o.process_accel_deg_s2 = Some(deg);
+        }
+        let defaults = KalmanRunOptions::default();
         let is_default = o.process_accel_mm_s2 == defaults.process_accel_mm_s2
-            && o.process_accel_deg_s2 == defaults.process_accel_deg_s2;
+            && o.process_accel_deg_s2.is_none();
         if ui
             .add_enabled(!is_default, egui::Button::new("default").small())
             .on_hover_text("The filter of `emtsim experiment kalman` without options")
             .clicked()
         {
             o.process_accel_mm_s2 = defaults.process_accel_mm_s2;
-            o.process_accel_deg_s2 = defaults.process_accel_deg_s2;
+            o.process_accel_deg_s2 = None;
         }
     });
 }
