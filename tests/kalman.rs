@@ -459,3 +459,76 @@ fn cli_experiment_kalman_json_and_csv() {
     assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
     assert!(stderr.contains("/nonexistent/layout.toml"), "{stderr}");
 }
+
+/// The Kalman experiment measures the layout's metal (it measured with the plain model, so a
+/// layout's distorters changed nothing): noise-free, each raw solve is the minimum of the
+/// undistorted fit to the distorted voltages, so its error is the distortion experiment's error
+/// with the metal at that pose (solved from the truth there, from the previous estimate here; to
+/// 1e-6 mm), and a sphere 5 m away changes nothing. The same for the 6-DOF experiment.
+#[test]
+fn the_kalman_experiments_measure_the_layouts_metal() {
+    use emtsim::experiments::distortion_experiment::DistortionSetup;
+    use emtsim::experiments::distortion_experiment6::DistortionSetup6;
+    use emtsim::experiments::kalman6_experiment::{Kalman6Config, Kalman6Experiment};
+    use emtsim::sim::distorter::{Distorter, SphereDistorter};
+    use glam::DVec3;
+    let sphere = |centre_mm: [f64; 3]| {
+        Distorter::Sphere(SphereDistorter {
+            centre: DVec3::from_array(centre_mm) * 1e-3,
+            radius_m: 0.02,
+            conductivity_s_per_m: 3.5e7,
+            relative_permeability: 1.0,
+        })
+    };
+    let mut near = preset("b").unwrap();
+    near.distorters = vec![sphere([50.0, 160.0, 500.0])];
+    let mut far = preset("b").unwrap();
+    far.distorters = vec![sphere([0.0, 0.0, 5000.0])];
+    let run = |layout: &emtsim::sim::Layout| {
+        let mut e =
+            KalmanExperiment::new(layout, NoiseModel::None, 1, KalmanConfig::default()).unwrap();
+        while e.step().is_some() {}
+        assert_eq!(e.error(), None);
+        e.finish()
+    };
+    let (with, away, plain) = (run(&near), run(&far), run(&preset("b").unwrap()));
+    let setup = DistortionSetup::new(&near, NoiseModel::None, 1).unwrap();
+    let mut largest: f64 = 0.0;
+    for (k, s) in with.samples.iter().enumerate() {
+        let d = setup.run_pose(&s.truth, k as u64).unwrap();
+        assert!(
+            (s.raw_errors.position_m - d.with_metal.position_m).abs() < 1e-9,
+            "sample {k}: {} against {} m",
+            s.raw_errors.position_m,
+            d.with_metal.position_m
+        );
+        largest = largest.max(s.raw_errors.position_m);
+    }
+    assert!(largest > 1e-4, "the metal moves the solves: {largest} m");
+    for (a, b) in away.samples.iter().zip(&plain.samples) {
+        assert!((a.raw_errors.position_m - b.raw_errors.position_m).abs() < 1e-9);
+    }
+    // The 6-DOF experiment, its sensor's coils each measured with the metal.
+    let mut near6 = near.clone();
+    near6.sensor_coils = emtsim::sim::layout_file::load_layout(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/presets/b-6dof.toml"
+    )))
+    .unwrap()
+    .sensor_coils;
+    let r6 = Kalman6Experiment::new(&near6, NoiseModel::None, 1, Kalman6Config::default())
+        .unwrap()
+        .run()
+        .unwrap();
+    let setup6 = DistortionSetup6::new(&near6, NoiseModel::None, 1).unwrap();
+    for (k, s) in r6.samples.iter().enumerate() {
+        let d = setup6.run_pose(&s.truth, k as u64).unwrap();
+        assert!(
+            (s.raw_errors.position_m - d.with_metal.position_m).abs() < 1e-9,
+            "6-DOF sample {k}: {} against {} m",
+            s.raw_errors.position_m,
+            d.with_metal.position_m
+        );
+    }
+    assert!(r6.raw.position_rms_mm > 0.1, "{}", r6.raw.position_rms_mm);
+}

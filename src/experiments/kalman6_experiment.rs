@@ -22,9 +22,10 @@
 use super::constant_velocity_kalman::ProcessNoise;
 use super::error_state_kalman6::{ErrorStateKalman6, FilterStep6, Measurement6Cov, rts_smooth6};
 use super::kalman_experiment::{MeasurementStd, RateStd, Trajectory};
+use crate::sim::measurement_simulator::MeasurementSimulator;
 use crate::sim::pose_solver::SolverOptions;
 use crate::sim::pose6::{Pose6, Pose6Errors};
-use crate::sim::pose6_solver::{jacobian6, solve6, voltages6};
+use crate::sim::pose6_solver::{jacobian6, solve6};
 use crate::sim::sensor_coils::SensorCoilPlacement;
 use crate::sim::{ForwardModel, Layout, NoiseModel, SimError};
 use glam::DVec3;
@@ -193,6 +194,8 @@ impl Kalman6Result {
 #[derive(Clone, Debug)]
 pub struct Kalman6Experiment {
     model: ForwardModel,
+    /// The layout's true system (its distorters) with the experiment's white noise.
+    truth: MeasurementSimulator,
     coils: Vec<SensorCoilPlacement>,
     mean_axis: DVec3,
     noise: NoiseModel,
@@ -255,6 +258,7 @@ impl Kalman6Experiment {
                 sensor_coils: Vec::new(),
                 ..layout.clone()
             })?,
+            truth: MeasurementSimulator::with_awgn(layout, noise, seed)?,
             previous_raw: trajectory.pose(0.0, mean_axis),
             coils,
             mean_axis,
@@ -294,12 +298,16 @@ impl Kalman6Experiment {
         let k = self.samples.len();
         let t_s = k as f64 * self.config.dt_s;
         let truth = self.trajectory.pose(t_s, self.mean_axis);
+        // The layout's metal included; the same numbers as the plain model where it has none.
         let mut u = vec![0.0; self.model.n_coils() * self.coils.len()];
-        voltages6(&self.model, &self.coils, &truth, &mut u).map_err(|e| match e {
-            SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil { pose: k, coil },
-            other => other,
-        })?;
-        self.noise.apply_indexed(&mut u, self.seed, k as u64);
+        self.truth.measure6_in_phase(
+            self.noise,
+            self.seed,
+            &self.coils,
+            &truth,
+            k as u64,
+            &mut u,
+        )?;
         let solve = solve6(
             &self.model,
             &self.coils,

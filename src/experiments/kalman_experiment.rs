@@ -34,6 +34,7 @@ use super::constant_velocity_kalman::{
 use super::rts_smoother::rts_smooth;
 use crate::sim::direction::{closest_equivalent, wrap_angle};
 use crate::sim::error_metrics::PoseErrors;
+use crate::sim::measurement_simulator::MeasurementSimulator;
 use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
 use crate::sim::{ForwardModel, Layout, NoiseModel, Pose, SimError};
 use glam::DVec3;
@@ -247,6 +248,8 @@ impl KalmanResult {
 #[derive(Clone, Debug)]
 pub struct KalmanExperiment {
     model: ForwardModel,
+    /// The layout's true system (its distorters) with the experiment's white noise.
+    truth: MeasurementSimulator,
     noise: NoiseModel,
     seed: u64,
     config: KalmanConfig,
@@ -321,6 +324,7 @@ impl KalmanExperiment {
         )?;
         Ok(Self {
             model: ForwardModel::new(layout)?,
+            truth: MeasurementSimulator::with_awgn(layout, noise, seed)?,
             noise,
             seed,
             config,
@@ -414,11 +418,10 @@ impl KalmanExperiment {
         let k = self.samples.len();
         let t_s = k as f64 * self.config.dt_s;
         let truth = self.trajectory.pose(t_s);
-        let mut u = self.model.voltages_vec(&truth).map_err(|e| match e {
-            SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil { pose: k, coil },
-            other => other,
-        })?;
-        self.noise.apply_indexed(&mut u, self.seed, k as u64);
+        // The layout's metal included; the same numbers as the plain model where it has none.
+        let mut u = vec![0.0; self.model.n_coils()];
+        self.truth
+            .measure_in_phase(self.noise, self.seed, &truth, k as u64, &mut u)?;
         let solve = solve_with_retries(&self.model, &u, &self.previous_raw, self.options)?;
         self.previous_raw = solve.pose;
         let (phi, theta) = match &self.filter {
