@@ -20,9 +20,10 @@ use crate::experiments::constant_velocity_kalman::{
 };
 use crate::experiments::kalman_experiment::measurement_cov_from_noise;
 use crate::sim::direction::{axis_from_angles, closest_equivalent};
+use crate::sim::measurement_simulator::MeasurementSimulator;
 use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
 use crate::sim::pose6::Pose6;
-use crate::sim::pose6_solver::{solve6, voltages6};
+use crate::sim::pose6_solver::solve6;
 use crate::sim::sensor_coils::SensorCoilPlacement;
 use crate::sim::{ForwardModel, Layout, NoiseModel, Pose, SimError};
 use glam::{DQuat, DVec3};
@@ -67,6 +68,8 @@ pub struct TrackedSample {
 /// The simulated tracker (module documentation).
 pub struct TrackerSimulation {
     model: ForwardModel,
+    /// The layout's true system (its distorters) with the stream's white noise.
+    truth: MeasurementSimulator,
     noise: NoiseModel,
     seed: u64,
     dropout_rate: f64,
@@ -113,6 +116,7 @@ impl TrackerSimulation {
         let model = ForwardModel::new(layout)?;
         let n = model.n_coils() * layout.sensor_coils.len().max(1);
         Ok(Self {
+            truth: MeasurementSimulator::with_awgn(layout, noise, seed)?,
             model,
             noise,
             seed,
@@ -143,8 +147,14 @@ impl TrackerSimulation {
 
     /// Sample `k` of a 6-DOF sensor at the true pose: `None` when lost (module documentation).
     fn sample6(&mut self, k: u64, truth: Pose6) -> Result<Option<TrackedSample>, SimError> {
-        voltages6(&self.model, &self.coils, &truth, &mut self.voltages)?;
-        self.noise.apply_indexed(&mut self.voltages, self.seed, k);
+        self.truth.measure6_in_phase(
+            self.noise,
+            self.seed,
+            &self.coils,
+            &truth,
+            k,
+            &mut self.voltages,
+        )?;
         if self.dropout_rate > 0.0 && self.dropout_rng.random::<f64>() < self.dropout_rate {
             return Ok(None);
         }
@@ -179,8 +189,14 @@ impl TrackerSimulation {
             return self.sample6(k, Pose6::new(position, rotation));
         }
         let axis = rotation * DVec3::Z;
-        self.model.voltages_at(position, axis, &mut self.voltages)?;
-        self.noise.apply_indexed(&mut self.voltages, self.seed, k);
+        self.truth.measure_at_in_phase(
+            self.noise,
+            self.seed,
+            position,
+            axis,
+            k,
+            &mut self.voltages,
+        )?;
         let lost = self.dropout_rate > 0.0 && self.dropout_rng.random::<f64>() < self.dropout_rate;
         let raw = if lost {
             None
@@ -291,6 +307,46 @@ mod tests {
         assert!((s.raw.0 - p).length() < 1e-9);
         assert!((s.raw.1 * DVec3::Z - axis).length() < 1e-9);
         assert!(s.filtered.is_none());
+    }
+
+    /// The stream measures the layout's metal (it streamed the plain model's solves): a sample
+    /// near a sphere is the distortion experiment's solve with the metal at that pose (the same
+    /// noise draw and start), and it differs from the solve without the metal.
+    #[test]
+    fn a_stream_near_metal_streams_the_distorted_solve() {
+        use crate::experiments::distortion_experiment::DistortionSetup;
+        use crate::sim::distorter::{Distorter, SphereDistorter};
+        let mut layout = preset("b").unwrap();
+        layout.distorters = vec![Distorter::Sphere(SphereDistorter {
+            centre: DVec3::new(0.1, 0.0, 0.3),
+            radius_m: 0.02,
+            conductivity_s_per_m: 3.5e7,
+            relative_permeability: 1.0,
+        })];
+        let noise = NoiseModel::Dbw(-100.0);
+        let axis = DVec3::new(0.3, 0.4, 0.5).normalize();
+        let p = DVec3::new(0.0, 0.0, 0.3);
+        let sample = |layout: &Layout| {
+            TrackerSimulation::new(layout, noise, 1, 0.0, 0.025, None)
+                .unwrap()
+                .sample(0, p, rotation_z_to(axis))
+                .unwrap()
+                .expect("a converged solve")
+        };
+        let (with, without) = (sample(&layout), sample(&preset("b").unwrap()));
+        let (phi, theta) = crate::sim::direction::angles_from_axis(axis).unwrap();
+        let d = DistortionSetup::new(&layout, noise, 1)
+            .unwrap()
+            .run_pose(&Pose::new(p, phi, theta), 0)
+            .unwrap();
+        let (e_with, e_without) = ((with.raw.0 - p).length(), (without.raw.0 - p).length());
+        assert!(
+            (e_with - d.with_metal.position_m).abs() < 1e-9
+                && (e_without - d.without_metal.position_m).abs() < 1e-9,
+            "{e_with} {e_without} against {:?}",
+            d
+        );
+        assert!((e_with - e_without).abs() > 1e-5, "{e_with} {e_without}");
     }
 
     #[test]

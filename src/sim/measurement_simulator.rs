@@ -33,6 +33,7 @@ use super::noise::NoiseModel;
 use super::pose::Pose;
 use super::pose6::Pose6;
 use super::sensor_coils::SensorCoilPlacement;
+use glam::DVec3;
 
 /// The noise model that turns a layout's measurement chain on (with a chain, any level other
 /// than [`NoiseModel::None`] means "the chain's own noise"; the level itself is not used).
@@ -192,21 +193,54 @@ impl MeasurementSimulator {
 
     /// The noise-free measurement at `pose` into `out`.
     pub fn clean(&self, pose: &Pose, out: &mut Measured) -> Result<()> {
+        self.clean_at(pose.position, pose.axis(), out)
+    }
+
+    /// The noise-free measurement of a coil at `position` (m) with unit `axis` into `out`.
+    pub fn clean_at(&self, position: DVec3, axis: DVec3, out: &mut Measured) -> Result<()> {
         let n = self.n_coils();
         out.in_phase.resize(n, 0.0);
         out.quadrature.resize(n, 0.0);
         match &self.truth {
             Truth::Plain(m) => {
-                m.voltages(pose, &mut out.in_phase)?;
+                m.voltages_at(position, axis, &mut out.in_phase)?;
                 out.quadrature.iter_mut().for_each(|q| *q = 0.0);
                 Ok(())
             }
-            Truth::Distorted(m) => m.voltages_at(
-                pose.position,
-                pose.axis(),
-                &mut out.in_phase,
-                &mut out.quadrature,
-            ),
+            Truth::Distorted(m) => {
+                m.voltages_at(position, axis, &mut out.in_phase, &mut out.quadrature)
+            }
+        }
+    }
+
+    /// [`Self::measure_in_phase`] of a sensor at `position` (m) with unit `axis`, for callers that
+    /// hold the axis rather than its angles (the stream): the same numbers as the plain model's
+    /// `voltages_at` with [`NoiseModel::apply_indexed`] where the layout has no distorters and no
+    /// chain is in use.
+    pub fn measure_at_in_phase(
+        &self,
+        noise: NoiseModel,
+        seed: u64,
+        position: DVec3,
+        axis: DVec3,
+        index: u64,
+        u: &mut [f64],
+    ) -> Result<()> {
+        match &self.truth {
+            Truth::Plain(m) if self.chain.is_none() || noise == NoiseModel::None => {
+                m.voltages_at(position, axis, u)
+                    .map_err(|e| at_pose(e, index))?;
+                noise.apply_indexed(u, seed, index);
+                Ok(())
+            }
+            _ => {
+                let mut out = Measured::zeros(u.len());
+                self.clean_at(position, axis, &mut out)
+                    .map_err(|e| at_pose(e, index))?;
+                self.add_noise(noise, seed, index, &mut out)?;
+                u.copy_from_slice(&out.in_phase);
+                Ok(())
+            }
         }
     }
 
