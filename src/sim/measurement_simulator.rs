@@ -214,9 +214,9 @@ impl MeasurementSimulator {
     }
 
     /// [`Self::measure_in_phase`] of a sensor at `position` (m) with unit `axis`, for callers that
-    /// hold the axis rather than its angles (the stream): the same numbers as the plain model's
-    /// `voltages_at` with [`NoiseModel::apply_indexed`] where the layout has no distorters and no
-    /// chain is in use.
+    /// hold the axis rather than its angles (the stream): the plain model's `voltages_at` with
+    /// [`NoiseModel::apply_indexed`], without allocating, where the layout has no distorters and
+    /// no chain is in use; [`Self::clean_at`] and the sample's noise otherwise.
     pub fn measure_at_in_phase(
         &self,
         noise: NoiseModel,
@@ -252,6 +252,7 @@ impl MeasurementSimulator {
     /// The in-phase part of [`Self::measure_with`] into `u` (one value per channel), the same
     /// numbers: without allocating when the layout has no distorters and no chain is in use (the
     /// sweeps' common case), through a [`Measured`] otherwise.
+    #[inline]
     pub fn measure_in_phase(
         &self,
         noise: NoiseModel,
@@ -260,19 +261,7 @@ impl MeasurementSimulator {
         index: u64,
         u: &mut [f64],
     ) -> Result<()> {
-        match &self.truth {
-            Truth::Plain(m) if self.chain.is_none() || noise == NoiseModel::None => {
-                m.voltages(pose, u).map_err(|e| at_pose(e, index))?;
-                noise.apply_indexed(u, seed, index);
-                Ok(())
-            }
-            _ => {
-                let mut m = Measured::zeros(u.len());
-                self.measure_with(noise, seed, pose, index, &mut m)?;
-                u.copy_from_slice(&m.in_phase);
-                Ok(())
-            }
-        }
+        self.measure_at_in_phase(noise, seed, pose.position, pose.axis(), index, u)
     }
 
     /// Sample `index` at `pose` with the given noise model and seed (a chain, if any, is used
