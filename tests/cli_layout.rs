@@ -64,12 +64,12 @@ fn check_of_a_preset_shows_its_coils_parameters_and_spacing() {
     let coils = v["coils"].as_array().unwrap();
     assert_eq!(coils.len(), 8);
     for (c, coil) in coils.iter().zip(&b.coils) {
-        // serde_json reads floats to within an ulp or so, not bit for bit.
-        assert!((c["y_mm"].as_f64().unwrap() - coil.position.y * 1e3).abs() < 1e-12);
-        assert!((c["theta_deg"].as_f64().unwrap() - coil.theta.to_degrees()).abs() < 1e-12);
+        // The JSON's numbers read back bit for bit (serde_json's float_roundtrip).
+        assert_eq!(c["y_mm"].as_f64().unwrap(), coil.position.y * 1e3);
+        assert_eq!(c["theta_deg"].as_f64().unwrap(), coil.theta.to_degrees());
         let n = coil.axis();
         let axis = c["axis"].as_array().unwrap();
-        assert!((axis[2].as_f64().unwrap() - n.z).abs() < 1e-15);
+        assert_eq!(axis[2].as_f64().unwrap(), n.z);
     }
     // The sensor's volts per tesla: -2 pi f mu N pi R^2 G (eq. 3).
     let s = &b.sensor;

@@ -652,8 +652,10 @@ fn cli_optimize_writes_a_loadable_layout_and_its_history() {
     assert_eq!(held, best);
     assert!(h.lines().nth(1).unwrap().ends_with(",,,"));
     let last = h.lines().last().unwrap();
-    // (serde_json's default float parser may be off by one ulp.)
-    assert!((last.split(',').nth(2).unwrap().parse::<f64>().unwrap() / best - 1.0).abs() < 1e-15);
+    assert_eq!(
+        last.split(',').nth(2).unwrap().parse::<f64>().unwrap(),
+        best
+    );
 }
 
 #[test]
