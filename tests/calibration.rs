@@ -193,7 +193,7 @@ fn noisy_errors_shrink_with_more_samples() {
                 samples,
                 seed: 7,
             };
-            let r = run_calibration_experiment(&cfg).unwrap();
+            let r = run_calibration_experiment(&preset("b").unwrap(), &cfg).unwrap();
             assert!(r.converged);
             (
                 r.max_coil_position_error_mm.after,
@@ -272,7 +272,7 @@ fn tracking_after_calibration_returns_to_the_unshifted_level() {
         samples: 726,
         seed: 1,
     };
-    let r = run_calibration_experiment(&cfg).unwrap();
+    let r = run_calibration_experiment(&preset("b").unwrap(), &cfg).unwrap();
     let t = r.tracking_position_rms_mm;
     assert!((t.after - t.unshifted).abs() < 1e-3 * t.unshifted, "{t:?}");
     assert!(t.before > 2.0 * t.unshifted, "{t:?}");

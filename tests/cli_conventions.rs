@@ -32,8 +32,9 @@ fn subcommands() -> Vec<(String, clap::Command)> {
 }
 
 /// The commands known to take a layout; the walk must find at least these.
-const TAKE_A_LAYOUT: [&str; 16] = [
+const TAKE_A_LAYOUT: [&str; 17] = [
     "accuracy",
+    "experiment calibration",
     "coil-geometry",
     "stream",
     "experiment model-mismatch",

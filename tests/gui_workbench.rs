@@ -873,6 +873,61 @@ fn calibration_ghosts_of_an_earlier_layout_are_marked_faint_and_not_drawn_once_l
 }
 
 #[test]
+fn the_calibration_tab_calibrates_the_layout_being_edited_not_preset_b() {
+    // The bug: the tab always ran the paper's experiment on preset b, so with preset c (plus a
+    // copper sphere) loaded, "Load calibrated layout" replaced it by b's coils.
+    use emtsim::gui::commands::AppCommand;
+    use emtsim::gui::run_events::ExperimentKind;
+    use emtsim::sim::distorter::{Distorter, SphereDistorter};
+    let kind = ExperimentKind::Calibration;
+    let mut doc = Document::from_preset("c").unwrap();
+    doc.layout
+        .distorters
+        .push(Distorter::Sphere(SphereDistorter {
+            centre: glam::DVec3::new(0.0, 0.15, 0.2),
+            radius_m: 0.02,
+            conductivity_s_per_m: 5.8e7,
+            relative_permeability: 1.0,
+        }));
+    let mut h = harness(WorkbenchApp::with_document(doc.clone(), None));
+    wait_accuracy(&mut h);
+    {
+        let o = &mut h.state_mut().run_options.calibration;
+        o.samples = 50;
+        o.scale = 10.0;
+        o.noise_dbw = None;
+    }
+    h.state_mut().push(AppCommand::ShowTab(
+        emtsim::gui::plots::PlotTab::Calibration,
+    ));
+    run_to_end(&mut h, kind);
+    settle(&mut h);
+    let calibrated = h
+        .state()
+        .runs
+        .get(kind)
+        .outcome
+        .as_ref()
+        .and_then(|o| o.layout.clone())
+        .expect("a calibrated layout");
+    // Preset c's coils, each moved by its Table 2 row × 10 (noise-free: to 1e-6 mm), and c's
+    // sphere kept.
+    let t = emtsim::experiments::calibration::table2_shifts();
+    for (i, (est, nominal)) in calibrated.coils.iter().zip(&doc.layout.coils).enumerate() {
+        let want = nominal.position + glam::DVec3::new(t[i][0], t[i][1], t[i][2]) * 10.0;
+        assert!(
+            (est.position - want).length() < 1e-9,
+            "coil {}: {:?} vs {want:?}",
+            i + 1,
+            est.position
+        );
+    }
+    assert_eq!(calibrated.distorters, doc.layout.distorters);
+    h.get_by_label_contains("calibration (paper section 2.2) of this layout");
+    h.get_by_label_contains("metal and electronics are left out");
+}
+
+#[test]
 fn an_edited_presets_description_says_it_was_edited() {
     // The bug: after removing coils from preset b the panel still said "eight coils in the
     // z = 0 plane …" under a table of seven.

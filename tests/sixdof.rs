@@ -289,8 +289,8 @@ fn report_says_which_sections_solve_the_6dof_sensor() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(out.status.success(), "report: {err}");
         let note = "emtsim: note: report solves the layout's 2-coil 6-DOF sensor in its section \
-                    \"The 6-DOF sensor\"; its other sections treat the sensor as one coil (5-DOF) \
-                    with the layout's sensor parameters";
+                    \"The 6-DOF sensor\" and calibrates from its coils; its other sections treat \
+                    the sensor as one coil (5-DOF) with the layout's sensor parameters";
         assert_eq!(err.contains(note), noted, "report {layout}: {err}");
         // The 6-DOF section's files, whose figures are those of `accuracy` on the layout.
         assert_eq!(
@@ -310,9 +310,35 @@ fn report_says_which_sections_solve_the_6dof_sensor() {
             .unwrap();
             let position = summary.lines().nth(1).unwrap();
             let mean: f64 = position.split(',').nth(2).unwrap().parse().unwrap();
-            // serde_json's default float parser may miss the last bit.
+            // The same f64 in both files (the JSON read back bit for bit).
             let json_mean = json["position_mm"]["mean"].as_f64().unwrap();
-            assert!((mean / json_mean - 1.0).abs() < 1e-15, "{summary}");
+            assert_eq!(mean, json_mean, "{summary}");
+            // The calibration section is the 6-DOF sensor's experiment (it calibrated one
+            // coil): its noise-free ×1 run is `run_calibration_experiment` on the layout.
+            use emtsim::experiments::calibration_experiment::{
+                CalibrationExperimentConfig, run_calibration_experiment,
+            };
+            let cal: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(folder.join("calibration_summary.json")).unwrap(),
+            )
+            .unwrap();
+            let run = &cal["runs"][0];
+            assert_eq!(run["scale"], 1.0);
+            assert!(run["noise_dbw"].is_null());
+            let direct = run_calibration_experiment(
+                &load_layout(Path::new(b6)).unwrap(),
+                &CalibrationExperimentConfig {
+                    scale: 1.0,
+                    noise: NoiseModel::None,
+                    samples: 726,
+                    seed: 1,
+                },
+            )
+            .unwrap();
+            assert_eq!(
+                run["tracking_position_rms_mm"]["unshifted"].as_f64(),
+                Some(direct.tracking_position_rms_mm.unshifted)
+            );
         }
         // The note is on stderr only: stdout keeps its one line.
         assert!(String::from_utf8_lossy(&out.stdout).starts_with("wrote "));

@@ -26,9 +26,10 @@ pub struct Args {
 /// The experiments.
 #[derive(clap::Subcommand, Debug)]
 pub enum Which {
-    /// Calibration of the transmitter pose errors: layout (b) shifted by Table 2 × scale,
-    /// calibrated from the 726 test poses (or a subset) measured without noise unless
-    /// --noise-dbw is given, judged by tracking sweeps at −100 dBW.
+    /// Calibration of the transmitter pose errors: a layout (the paper's b, or --preset /
+    /// --layout) shifted by Table 2 × scale, calibrated from the 726 test poses (or a subset)
+    /// measured without noise unless --noise-dbw is given, judged by tracking sweeps at
+    /// −100 dBW.
     Calibration(CalibrationArgs),
     /// Kalman filtering of a tracked constant-velocity trajectory (100 samples at 1 Hz).
     Kalman(KalmanArgs),
@@ -48,7 +49,16 @@ pub enum Which {
 
 /// Options of `emtsim experiment calibration`.
 #[derive(clap::Args, Debug)]
+#[command(
+    after_help = "--preset or --layout gives the nominal layout (default: the paper's b). The true \
+                  layout is it with coil i shifted by row i mod 8 of Table 2, times --scale; the \
+                  layout's distorters and [electronics] are left out (the experiment isolates the \
+                  coil pose errors). A 6-DOF sensor ([[sensor.coil]]) is calibrated from each of \
+                  its coils at the 6-DOF test poses, and its tracking sweeps are 6-DOF solves."
+)]
 pub struct CalibrationArgs {
+    #[command(flatten)]
+    pub layout: OptionalLayoutSource,
     /// Factor on the Table 2 shifts (the paper uses 1, 10 and 100; valid 0 to 1000).
     #[arg(long, default_value_t = 1.0, value_name = "K")]
     pub scale: f64,
@@ -147,6 +157,13 @@ fn run_calibration(args: &CalibrationArgs) -> Result<()> {
     if args.history.is_some() && samples.len() > 1 {
         bail!("--history: only with a single --samples count");
     }
+    let layout = args.layout.load_or("b")?;
+    if crate::experiments::calibration_experiment::leaves_out_anything(&layout) {
+        eprintln!(
+            "emtsim: note: the calibration experiment models the coil pose errors alone: the \
+             layout's distorters and [electronics] are left out"
+        );
+    }
     let start = Instant::now();
     let bar = progress_bar(samples.len() as u64, "calibration");
     let mut results = Vec::with_capacity(samples.len());
@@ -157,7 +174,7 @@ fn run_calibration(args: &CalibrationArgs) -> Result<()> {
             samples: n,
             seed: args.seed,
         };
-        let mut exp = CalibrationExperiment::new(&cfg)?;
+        let mut exp = CalibrationExperiment::new(&layout, &cfg)?;
         crate::experiments::run_steps(&mut exp, &crate::experiments::Cancel::new(), |_, _| {})?;
         results.push(exp.finish()?);
         bar.inc(1);
@@ -172,7 +189,7 @@ fn run_calibration(args: &CalibrationArgs) -> Result<()> {
             .max_by_key(|r| r.config.samples)
             .expect("at least one run");
         let mut value = main.to_json();
-        value["model"] = serde_json::json!(crate::sim::presets::preset("b")?.model_name());
+        value["model"] = serde_json::json!(layout.model_name());
         if results.len() > 1 {
             value["by_samples"] = serde_json::Value::Array(
                 results
@@ -184,15 +201,22 @@ fn run_calibration(args: &CalibrationArgs) -> Result<()> {
         print_json(&value)?;
         return Ok(());
     }
+    let sensor = if layout.sensor_coils.is_empty() {
+        String::new()
+    } else {
+        format!(" ({}-coil 6-DOF sensor)", layout.sensor_coils.len())
+    };
     println!(
-        "calibration experiment: layout b, Table 2 shifts x {}, measured with {}, seed {}",
+        "calibration experiment: {}{sensor}, Table 2 shifts x {}, measured with {}, seed {}",
+        args.layout.describe_or("b"),
         args.scale,
         noise_label(noise),
         args.seed
     );
     println!(
-        "coil errors: max over the 8 coils (position |r_est - r_true|, orientation = angle between axes); \
-         tracking: RMS position error over the 726 test poses at {TRACKING_NOISE_DBW} dBW, measured with the true layout"
+        "coil errors: max over the {} coils (position |r_est - r_true|, orientation = angle between axes); \
+         tracking: RMS position error over the 726 test poses at {TRACKING_NOISE_DBW} dBW, measured with the true layout",
+        layout.coils.len()
     );
     println!(
         "{:>8}{:>6}{:>6} |{:>12}{:>12} |{:>12}{:>12} |{:>10}{:>10}{:>10}",

@@ -45,7 +45,8 @@ experiment (Table 2 shifts x1/x10/x100; no noise, -100 and -80 dBW: calibration_
 calibration_summary.json, calibration_convergence.png); the Kalman experiment (kalman.csv,
 kalman_summary.json, traces, errors, 3D); with a 6-DOF sensor ([[sensor.coil]] tables) its own
 accuracy and bounds (sixdof_accuracy.csv, sixdof_summary.csv, sixdof_crlb.csv, map, histograms;
-the other parts model one coil); and index.html / index.md listing every file.
+the calibration uses its coils too; the other parts model one coil); and index.html / index.md
+listing every file.
 --noise-dbw applies to the accuracy, bounds and Kalman parts (default -100 dBW).";
 
 /// Header of the accuracy summary CSV.
@@ -60,8 +61,8 @@ pub fn run(args: &Args) -> Result<()> {
     if !layout.sensor_coils.is_empty() {
         eprintln!(
             "emtsim: note: report solves the layout's {}-coil 6-DOF sensor in its section \
-             \"The 6-DOF sensor\"; its other sections treat the sensor as one coil (5-DOF) with \
-             the layout's sensor parameters",
+             \"The 6-DOF sensor\" and calibrates from its coils; its other sections treat the \
+             sensor as one coil (5-DOF) with the layout's sensor parameters",
             layout.sensor_coils.len()
         );
     }

@@ -1,18 +1,25 @@
-//! The paper's calibration experiment (sections 4.2, 5.2; docs/MODEL.md "Calibration").
+//! The paper's calibration experiment (sections 4.2, 5.2; docs/MODEL.md "Calibration"), on the
+//! paper's layout (b) or any other.
 //!
-//! - Nominal layout: preset (b). True layout: nominal shifted by the Table 2 shifts × `scale`.
+//! - Nominal layout: the layout given (the paper: preset b) as a model of its coils alone
+//!   ([`coils_only`]: its distorters and `[electronics]` chain left out, so the experiment
+//!   isolates the coil pose errors). True layout: nominal shifted by the Table 2 shifts × `scale`
+//!   ([`table2_shifts_for`]: coil i gets row i mod 8 of the table's eight).
 //! - "Measured" voltages: the true layout's voltages at the chosen test poses, plus the noise of
 //!   `noise` drawn with `seed` (pose j of the 726 draws from stream j, so a subset sees the same
-//!   noise as the full set at its poses).
+//!   noise as the full set at its poses). A 6-DOF sensor (`[[sensor.coil]]`) is at the 6-DOF
+//!   test poses of [`poses6_of`]; each of its coils at each pose is one measurement of the
+//!   transmitters ([`coil_measurements6`]).
 //! - Samples: `samples` of the 726 test poses, evenly spaced in index ([`sample_indices`]). The
 //!   test volume's index runs x fastest, then y, then z, with the orientation sweeping with the
 //!   index, so an even spacing covers all layers and orientations.
 //! - The calibration ([`Calibration`]) starts at the nominal layout.
 //! - Coil errors before/after: the largest over the coils of `|r_est − r_true|` (mm) and of the
 //!   angle between the estimated and the true axis (degrees); "before" is the nominal layout.
-//! - Tracking error ([`tracking_summary`]): all 726 test poses, measured with the TRUE layout at
-//!   −100 dBW ([`TRACKING_NOISE_DBW`], seed `seed + 1`, the same noise for the three models),
-//!   solved from the true pose with retries (docs/MODEL.md "Pose solving") using as model
+//! - Tracking error ([`tracking_summary`], or for a 6-DOF sensor the 6-DOF sweep of
+//!   [`accuracy6_with`]): all 726 test poses, measured with the TRUE layout at −100 dBW
+//!   ([`TRACKING_NOISE_DBW`], seed `seed + 1`, the same noise for the three models), solved from
+//!   the true pose with retries (docs/MODEL.md "Pose solving") using as model
 //!   - `before`: the nominal layout (what a user has without calibration),
 //!   - `after`: the calibrated layout,
 //!   - `unshifted`: the true layout itself, i.e. a system whose model has no pose error: the
@@ -21,11 +28,16 @@
 //!   `tracking_position_rms_mm` is the RMS position error (eq. 7) of each sweep.
 
 use super::calibration::{
-    Calibration, CalibrationOptions, CalibrationRecord, CoilError, coil_errors, table2_shifts,
+    Calibration, CalibrationOptions, CalibrationRecord, CoilError, coil_errors, coil_measurements6,
+    table2_shifts,
 };
+use super::sixdof_accuracy::{Accuracy6Summary, accuracy6_with, poses6_of};
 use crate::sim::constants::PAPER_NOISE_DBW;
 use crate::sim::error_metrics::{ErrorSummary, PoseErrors};
+use crate::sim::measurement_simulator::MeasurementSimulator;
 use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
+use crate::sim::pose6::Pose6;
+use crate::sim::pose6_solver::voltages6;
 use crate::sim::presets::preset;
 use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
 use rayon::prelude::*;
@@ -108,7 +120,8 @@ pub struct CalibrationExperimentResult {
     pub tracking_position_rms_mm: TrackingRms,
     /// The calibration history (record 0 = nominal).
     pub history: Vec<CalibrationRecord>,
-    /// The calibrated layout.
+    /// The calibrated layout: the layout given with the estimated coil poses (its distorters
+    /// and electronics kept).
     pub calibrated: Layout,
     /// Wall time of the calibration (without the tracking sweeps), seconds.
     pub calibration_s: f64,
@@ -148,12 +161,34 @@ pub fn sample_indices(total: usize, n: usize) -> Vec<usize> {
     (0..n).map(|k| k * total / n).collect()
 }
 
-/// Table 2 × `scale`.
+/// Table 2 × `scale` (the paper's eight coils).
 pub fn scaled_table2(scale: f64) -> Vec<[f64; 5]> {
-    table2_shifts()
-        .into_iter()
-        .map(|s| s.map(|v| v * scale))
+    table2_shifts_for(8, scale)
+}
+
+/// The true shifts of the experiment for a layout of `n_coils` coils, SI: Table 2 × `scale`,
+/// coil i getting row i mod 8 of the table's eight (so the paper's layout b gets Table 2 itself,
+/// and any layout shifts of the paper's sizes, 0.04–0.49 mm and 0.03–0.49° × `scale`).
+pub fn table2_shifts_for(n_coils: usize, scale: f64) -> Vec<[f64; 5]> {
+    let table = table2_shifts();
+    (0..n_coils)
+        .map(|i| table[i % table.len()].map(|v| v * scale))
         .collect()
+}
+
+/// `layout` as the experiment models it: its coils, field models and sensor, without its
+/// distorters and `[electronics]` chain (the experiment isolates the coil pose errors, and its
+/// noise is the white-noise level of its configuration).
+pub fn coils_only(layout: &Layout) -> Layout {
+    let mut l = layout.clone();
+    l.distorters.clear();
+    l.electronics = None;
+    l
+}
+
+/// Whether [`coils_only`] leaves anything of `layout` out (what a caller tells its user).
+pub fn leaves_out_anything(layout: &Layout) -> bool {
+    !layout.distorters.is_empty() || layout.electronics.is_some()
 }
 
 /// The accuracy sweep of `volume` measured with `truth` (plus `noise` with `seed`, stream = pose
@@ -199,6 +234,8 @@ pub fn tracking_summary(
 #[derive(Clone, Debug)]
 pub struct CalibrationExperiment {
     config: CalibrationExperimentConfig,
+    /// The layout given, with its distorters and electronics.
+    layout: Layout,
     nominal: Layout,
     truth: Layout,
     true_shifts: Vec<[f64; 5]>,
@@ -207,9 +244,16 @@ pub struct CalibrationExperiment {
 }
 
 impl CalibrationExperiment {
-    /// Sets up the experiment (measured voltages, calibration at the nominal layout).
-    /// Errors: `samples` outside 5 … 726, a non-finite scale.
-    pub fn new(config: &CalibrationExperimentConfig) -> Result<Self, SimError> {
+    /// The paper's experiment: [`Self::new`] on preset (b).
+    pub fn paper(config: &CalibrationExperimentConfig) -> Result<Self, SimError> {
+        Self::new(&preset("b")?, config)
+    }
+
+    /// Sets up the experiment on `layout` (module documentation): the measured voltages, the
+    /// calibration at the nominal layout ([`coils_only`]`(layout)`).
+    /// Errors: an invalid layout, `samples` outside 5 … 726, a non-finite scale, a test pose on a
+    /// transmitter's centre.
+    pub fn new(layout: &Layout, config: &CalibrationExperimentConfig) -> Result<Self, SimError> {
         let volume = TestVolume::paper();
         if !config.scale.is_finite() {
             return Err(SimError::invalid(
@@ -227,25 +271,50 @@ impl CalibrationExperiment {
                 ),
             ));
         }
-        let nominal = preset("b")?;
-        let true_shifts = scaled_table2(config.scale);
+        layout.validate()?;
+        let nominal = coils_only(layout);
+        let true_shifts = table2_shifts_for(nominal.coils.len(), config.scale);
         let truth = nominal.shifted(&true_shifts);
         let truth_model = ForwardModel::new(&truth)?;
         let indices = sample_indices(volume.len(), config.samples);
-        let poses: Vec<_> = indices.iter().map(|&j| volume.poses[j]).collect();
-        let measured = indices
-            .iter()
-            .map(|&j| {
-                let mut u = truth_model.voltages_vec(&volume.poses[j])?;
-                config.noise.apply_indexed(&mut u, config.seed, j as u64);
-                Ok(u)
-            })
-            .collect::<Result<Vec<_>, SimError>>()?;
+        let (poses, measured) = if nominal.sensor_coils.is_empty() {
+            let poses: Vec<_> = indices.iter().map(|&j| volume.poses[j]).collect();
+            let measured = indices
+                .iter()
+                .map(|&j| {
+                    let mut u = truth_model.voltages_vec(&volume.poses[j])?;
+                    config.noise.apply_indexed(&mut u, config.seed, j as u64);
+                    Ok(u)
+                })
+                .collect::<Result<Vec<_>, SimError>>()?;
+            (poses, measured)
+        } else {
+            // A 6-DOF sensor: the noise over all C·N amplitudes of pose j from its stream, as
+            // the 6-DOF accuracy sweep draws it.
+            let coils = &nominal.sensor_coils;
+            let all6 = poses6_of(&volume);
+            let poses6: Vec<Pose6> = indices.iter().map(|&j| all6[j]).collect();
+            let measured6 = indices
+                .iter()
+                .zip(&poses6)
+                .map(|(&j, p)| {
+                    let mut u = vec![0.0; truth_model.n_coils() * coils.len()];
+                    voltages6(&truth_model, coils, p, &mut u).map_err(|e| match e {
+                        SimError::PoseOnCoil { coil, .. } => SimError::PoseOnCoil { pose: j, coil },
+                        other => other,
+                    })?;
+                    config.noise.apply_indexed(&mut u, config.seed, j as u64);
+                    Ok(u)
+                })
+                .collect::<Result<Vec<_>, SimError>>()?;
+            coil_measurements6(coils, &poses6, &measured6)
+        };
         let calibration =
             Calibration::new(&nominal, &poses, &measured, CalibrationOptions::default())?
                 .with_truth(&truth);
         Ok(Self {
             config: *config,
+            layout: layout.clone(),
             nominal,
             truth,
             true_shifts,
@@ -272,12 +341,12 @@ impl CalibrationExperiment {
         &self.calibration
     }
 
-    /// The true layout (nominal + Table 2 × scale).
+    /// The true layout (nominal + the shifts of [`table2_shifts_for`]).
     pub fn truth(&self) -> &Layout {
         &self.truth
     }
 
-    /// The nominal layout (preset b).
+    /// The nominal layout ([`coils_only`] of the layout given).
     pub fn nominal(&self) -> &Layout {
         &self.nominal
     }
@@ -285,21 +354,32 @@ impl CalibrationExperiment {
     /// Runs the three tracking sweeps and gathers the result (from the calibration's state as it
     /// is; call after [`Self::is_finished`] for the converged figures).
     pub fn finish(self) -> Result<CalibrationExperimentResult, SimError> {
-        let calibrated = self.calibration.current_layout();
+        let estimate = self.calibration.current_layout();
         let before = coil_errors(&self.nominal, &self.truth);
-        let after = coil_errors(&calibrated, &self.truth);
+        let after = coil_errors(&estimate, &self.truth);
         let max = |e: &[CoilError], f: fn(&CoilError) -> f64| e.iter().map(f).fold(0.0, f64::max);
         let volume = TestVolume::paper();
         let noise = NoiseModel::Dbw(TRACKING_NOISE_DBW);
         let seed = self.config.seed.wrapping_add(1);
+        let poses6 = (!self.truth.sensor_coils.is_empty()).then(|| poses6_of(&volume));
         let rms = |model: &Layout| -> Result<f64, SimError> {
-            Ok(tracking_summary(model, &self.truth, &volume, noise, seed)?
-                .position_mm
-                .rms)
+            Ok(match &poses6 {
+                None => {
+                    tracking_summary(model, &self.truth, &volume, noise, seed)?
+                        .position_mm
+                        .rms
+                }
+                Some(poses6) => {
+                    let sim = MeasurementSimulator::new(&self.truth, noise, seed)?;
+                    Accuracy6Summary::of(&accuracy6_with(model, &sim, poses6)?)
+                        .position_mm
+                        .rms
+                }
+            })
         };
         let tracking = TrackingRms {
             before: rms(&self.nominal)?,
-            after: rms(&calibrated)?,
+            after: rms(&estimate)?,
             unshifted: rms(&self.truth)?,
         };
         Ok(CalibrationExperimentResult {
@@ -320,37 +400,44 @@ impl CalibrationExperiment {
             estimated_shifts: self.calibration.shifts(),
             tracking_position_rms_mm: tracking,
             history: self.calibration.history().to_vec(),
-            calibrated,
+            // The layout given with the estimated coil poses: its distorters and electronics
+            // are kept (a user who loads it loses nothing of the layout).
+            calibrated: Layout {
+                coils: estimate.coils,
+                ..self.layout
+            },
             calibration_s: self.calibration_s,
         })
     }
 }
 
-/// Runs the experiment to the end.
+/// Runs the experiment on `layout` to the end.
 pub fn run_calibration_experiment(
+    layout: &Layout,
     cfg: &CalibrationExperimentConfig,
 ) -> Result<CalibrationExperimentResult, SimError> {
-    let mut exp = CalibrationExperiment::new(cfg)?;
+    let mut exp = CalibrationExperiment::new(layout, cfg)?;
     while !exp.is_finished() {
         exp.step();
     }
     exp.finish()
 }
 
-/// The experiment for each sample count in `samples` (the paper's Figure 8 sweep), `cfg.samples`
-/// ignored. `progress(done, total)` is called after each run; returning false cancels with
-/// [`SimError::Cancelled`].
+/// The experiment on `layout` for each sample count in `samples` (the paper's Figure 8 sweep),
+/// `cfg.samples` ignored. `progress(done, total)` is called after each run; returning false
+/// cancels with [`SimError::Cancelled`].
 pub fn run_calibration_sweep(
+    layout: &Layout,
     cfg: &CalibrationExperimentConfig,
     samples: &[usize],
     mut progress: impl FnMut(usize, usize) -> bool,
 ) -> Result<Vec<CalibrationExperimentResult>, SimError> {
     let mut out = Vec::with_capacity(samples.len());
     for (k, &n) in samples.iter().enumerate() {
-        out.push(run_calibration_experiment(&CalibrationExperimentConfig {
-            samples: n,
-            ..*cfg
-        })?);
+        out.push(run_calibration_experiment(
+            layout,
+            &CalibrationExperimentConfig { samples: n, ..*cfg },
+        )?);
         if !progress(k + 1, samples.len()) {
             return Err(SimError::Cancelled);
         }

@@ -20,16 +20,17 @@ fn f4(v: f64) -> String {
     format!("{v:.4}")
 }
 
-/// The paper's calibration experiment (layout b, Table 2 shifts × scale).
+/// The paper's calibration experiment on the layout being edited (Table 2 shifts × scale;
+/// [`CalibrationExperiment::new`]).
 pub struct CalibrationRun {
     experiment: Option<CalibrationExperiment>,
     initial_sent: bool,
 }
 
 impl CalibrationRun {
-    /// Sets the experiment up (simulates the measured voltages).
-    pub fn new(config: &CalibrationExperimentConfig) -> Result<Self, String> {
-        let experiment = CalibrationExperiment::new(config).map_err(|e| e.to_string())?;
+    /// Sets the experiment up on `layout` (simulates the measured voltages).
+    pub fn new(layout: &Layout, config: &CalibrationExperimentConfig) -> Result<Self, String> {
+        let experiment = CalibrationExperiment::new(layout, config).map_err(|e| e.to_string())?;
         Ok(Self {
             experiment: Some(experiment),
             initial_sent: false,

@@ -291,7 +291,7 @@ pub fn build_run(
                 samples: o.samples,
                 seed: o.seed,
             };
-            Ok(Box::new(CalibrationRun::new(&config)?))
+            Ok(Box::new(CalibrationRun::new(layout, &config)?))
         }
         ExperimentKind::Kalman => {
             layout.validate().map_err(|e| e.to_string())?;

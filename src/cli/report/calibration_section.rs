@@ -1,19 +1,20 @@
 //! The calibration section of the report: the paper's calibration experiment (sections 2.2, 4.2,
 //! Fig. 7; docs/MODEL.md "Calibration") applied to the report's layout.
 //!
-//! The true layout is the report's layout plus the Table 2 shifts × 1, × 10 and × 100 (coil i gets
-//! row i mod 8 of the table when the layout does not have 8 coils); the "measured" voltages are the
-//! true layout's at the 726 test poses, noise-free, at −100 dBW and at −80 dBW; the calibration
-//! starts at the nominal layout. The tracking RMS (−100 dBW, seed + 1) before, after and with the
-//! true layout as model judges each result, as `emtsim experiment calibration` does.
+//! Each run is `emtsim experiment calibration` on the report's layout
+//! ([`run_calibration_experiment`], all 726 test poses): the true layout is the report's layout
+//! plus the Table 2 shifts × 1, × 10 and × 100 (coil i gets row i mod 8 of the table); the
+//! "measured" voltages are the true layout's at the 726 test poses, noise-free, at −100 dBW and
+//! at −80 dBW (a 6-DOF sensor's from each of its coils); the calibration starts at the nominal
+//! layout. The tracking RMS (−100 dBW, seed + 1) before, after and with the true layout as model
+//! judges each result.
 
 use super::{ReportFile, Section, cell, csv_text, f3};
-use crate::experiments::calibration::{
-    Calibration, CalibrationOptions, coil_errors, table2_shifts,
+use crate::experiments::calibration_experiment::{
+    CalibrationExperimentConfig, run_calibration_experiment,
 };
-use crate::experiments::calibration_experiment::{TRACKING_NOISE_DBW, tracking_summary};
 use crate::figures::calibration_figures::{CalibrationPoint, CalibrationRun, convergence};
-use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
+use crate::sim::{Layout, NoiseModel, SimError, TestVolume};
 use anyhow::{Context, Result};
 use rayon::prelude::*;
 use serde_json::{Value, json};
@@ -43,59 +44,30 @@ struct Run {
     tracking: (f64, f64, f64),
 }
 
-/// Table 2 × `scale` for `n` coils (row i mod 8 for coil i).
-fn shifts_for(n: usize, scale: f64) -> Vec<[f64; 5]> {
-    let t = table2_shifts();
-    (0..n).map(|i| t[i % t.len()].map(|v| v * scale)).collect()
-}
-
 fn run_one(nominal: &Layout, scale: f64, noise: NoiseModel, seed: u64) -> Result<Run, SimError> {
-    let volume = TestVolume::paper();
-    let truth = nominal.shifted(&shifts_for(nominal.coils.len(), scale));
-    let truth_model = ForwardModel::new(&truth)?;
-    let measured = volume
-        .poses
-        .iter()
-        .enumerate()
-        .map(|(j, p)| {
-            let mut u = truth_model.voltages_vec(p)?;
-            noise.apply_indexed(&mut u, seed, j as u64);
-            Ok(u)
-        })
-        .collect::<Result<Vec<_>, SimError>>()?;
-    let cal = Calibration::new(
-        nominal,
-        &volume.poses,
-        &measured,
-        CalibrationOptions::default(),
-    )?
-    .with_truth(&truth)
-    .run();
-    let calibrated = cal.current_layout();
-    let max = |l: &Layout| {
-        let e = coil_errors(l, &truth);
-        (
-            e.iter().map(|c| c.position_mm).fold(0.0, f64::max),
-            e.iter().map(|c| c.orientation_deg).fold(0.0, f64::max),
-        )
+    let config = CalibrationExperimentConfig {
+        scale,
+        noise,
+        samples: TestVolume::paper().len(),
+        seed,
     };
-    let tracking_noise = NoiseModel::Dbw(TRACKING_NOISE_DBW);
-    let rms = |model: &Layout| -> Result<f64, SimError> {
-        Ok(
-            tracking_summary(model, &truth, &volume, tracking_noise, seed.wrapping_add(1))?
-                .position_mm
-                .rms,
-        )
-    };
+    let r = run_calibration_experiment(nominal, &config)?;
+    let t = r.tracking_position_rms_mm;
     Ok(Run {
         scale,
         noise,
-        history: cal.history().to_vec(),
-        iterations: cal.iterations(),
-        converged: cal.converged(),
-        max_before: max(nominal),
-        max_after: max(&calibrated),
-        tracking: (rms(nominal)?, rms(&calibrated)?, rms(&truth)?),
+        iterations: r.iterations,
+        converged: r.converged,
+        max_before: (
+            r.max_coil_position_error_mm.before,
+            r.max_coil_orientation_error_deg.before,
+        ),
+        max_after: (
+            r.max_coil_position_error_mm.after,
+            r.max_coil_orientation_error_deg.after,
+        ),
+        tracking: (t.before, t.after, t.unshifted),
+        history: r.history,
     })
 }
 
@@ -180,12 +152,26 @@ pub fn section(layout: &Layout, seed: u64, what: &str) -> Result<Section> {
         .collect();
     Ok(Section {
         title: "Calibration of the coil poses".into(),
-        note: "The paper's calibration experiment on this layout: the true coils are the nominal ones \
-               shifted by Table 2 × 1, × 10 and × 100; the voltages measured at the 726 test poses \
-               (noise-free, −100 dBW, −80 dBW) are fitted by the 8 × 5 coil shifts, starting at the \
-               nominal layout. Errors are summed over the coils against the true layout (Fig. 7). \
-               Tracking RMS: all 726 poses at −100 dBW solved with each model."
-            .into(),
+        note: format!(
+            "The paper's calibration experiment on this layout (`emtsim experiment calibration`): \
+             the true coils are the nominal ones shifted by Table 2 × 1, × 10 and × 100 (coil i by \
+             row i mod 8); the voltages measured {} at the 726 test poses (noise-free, −100 dBW, \
+             −80 dBW) are fitted by the {} × 5 coil shifts, starting at the nominal layout. The \
+             layout's metal and electronics are left out. Errors are summed over the coils against \
+             the true layout (Fig. 7). Tracking RMS: all 726 poses at −100 dBW solved with each \
+             model{}.",
+            if layout.sensor_coils.is_empty() {
+                "with the sensor"
+            } else {
+                "with each coil of the 6-DOF sensor"
+            },
+            layout.coils.len(),
+            if layout.sensor_coils.is_empty() {
+                ""
+            } else {
+                " (6-DOF solves)"
+            }
+        ),
         numbers,
         files: vec![
             ReportFile::text(
@@ -196,7 +182,10 @@ pub fn section(layout: &Layout, seed: u64, what: &str) -> Result<Section> {
             ReportFile::text(
                 "calibration_summary.json",
                 "per run: iterations, largest coil errors before/after, tracking RMS before/after/true layout",
-                format!("{}\n", serde_json::to_string_pretty(&crate::cli::provenance::stamp_made_by(&summary))?),
+                format!(
+                    "{}\n",
+                    serde_json::to_string_pretty(&crate::cli::provenance::stamp_made_by(&summary))?
+                ),
             ),
             ReportFile::png(
                 "calibration_convergence.png",

@@ -152,8 +152,9 @@ pub fn section(
              to its yaw (R = Rz(φ) Ry(θ) Rz(φ)), simulated with noise and solved from the true pose \
              by the 6-DOF solver over all {} channels; rotation error: the angle of R_est R_trueᵀ; \
              roll: its component about the sensor's mean coil axis. The bounds are the 6-DOF \
-             Cramér–Rao bounds (`emtsim crlb`). The other sections model the sensor as one coil \
-             of the [sensor] parameters. {} failed solves (in the statistics).",
+             Cramér–Rao bounds (`emtsim crlb`). The calibration section calibrates from this \
+             sensor's coils; the other sections model the sensor as one coil of the [sensor] \
+             parameters. {} failed solves (in the statistics).",
             coils * layout.coils.len(),
             s.failed
         ),

@@ -22,10 +22,24 @@ pub fn calibration_ui(
     let kind = ExperimentKind::Calibration;
     let st = cx.runs.get(kind);
     let o = &mut options.calibration;
-    ui.label(RichText::new(
-        "Bien & Rose calibration (paper section 2.2): the true layout is layout (b) shifted by the paper's Table 2 shifts × scale; \
-         voltages measured at known sensor poses; the 8 × 5 coil shifts are estimated so the model matches them.",
-    ).small());
+    let layout = &cx.doc.layout;
+    let n = layout.coils.len();
+    let left_out = if crate::experiments::calibration_experiment::leaves_out_anything(layout) {
+        " The layout's metal and electronics are left out: the run isolates the coil pose errors."
+    } else {
+        ""
+    };
+    let sensor = if layout.sensor_coils.is_empty() {
+        "the sensor"
+    } else {
+        "each coil of the 6-DOF sensor"
+    };
+    ui.label(RichText::new(format!(
+        "Bien & Rose calibration (paper section 2.2) of this layout: the true layout is it with \
+         coil i shifted by row i mod 8 of the paper's Table 2, × scale; voltages measured with \
+         {sensor} at known poses; the {n} × 5 coil shifts are estimated so the model matches \
+         them.{left_out}"
+    )).small());
     ui.add_enabled_ui(!st.is_running(), |ui| {
         egui::Grid::new("calibration-options")
             .num_columns(2)
