@@ -113,10 +113,7 @@ pub fn run(args: &Args) -> Result<()> {
             summary_json(&layout.name, n, noise, args.seed, &summary, elapsed),
             &layout,
         );
-        if let Some(e) = sim.electronics_json() {
-            v["noise_dbw"] = serde_json::json!(sim.noise_dbw());
-            v["electronics"] = e;
-        }
+        super::experiment_protocol::add_chain_json(&mut v, sim);
         print_json(&v)?;
     } else {
         println!(

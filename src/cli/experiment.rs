@@ -255,7 +255,8 @@ fn run_kalman(args: &KalmanArgs) -> Result<()> {
     let start = Instant::now();
     super::output_path::check_optional_output("--csv", args.csv.as_deref())?;
     let layout = args.layout.load_or("b")?;
-    let noise = args.noise.model()?;
+    // With `[electronics]` the layout's chain sets the noise (as in `accuracy`).
+    let noise = args.noise.model_for(&layout)?;
     use crate::sim::valid_range::{
         MEASUREMENT_STD_DEG, MEASUREMENT_STD_MM, PROCESS_ACCEL_DEG_S2, PROCESS_ACCEL_MM_S2,
     };
@@ -303,17 +304,21 @@ fn run_kalman(args: &KalmanArgs) -> Result<()> {
         bail!("the run stopped after {} samples: {e}", exp.samples().len());
     }
     stepped?;
+    let sim = exp.simulator().clone();
+    super::experiment_protocol::print_chain_warnings(&sim);
     let result = exp.finish();
     if let Some(path) = &args.csv {
         write_kalman_csv(path, &result)?;
     }
     if args.json {
-        return print_json(&super::common::with_model(result.to_json(), &layout));
+        let mut v = super::common::with_model(result.to_json(), &layout);
+        super::experiment_protocol::add_chain_json(&mut v, &sim);
+        return print_json(&v);
     }
     println!(
         "Kalman experiment: layout {}, {}, seed {}, {} samples at {} Hz",
         layout.name,
-        noise_label(noise),
+        super::experiment_protocol::simulator_noise_label(&sim),
         args.seed,
         result.samples.len(),
         1.0 / config.dt_s

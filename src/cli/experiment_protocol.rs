@@ -40,6 +40,15 @@ pub fn simulator_noise_label(sim: &MeasurementSimulator) -> String {
     }
 }
 
+/// With a chain in use: `noise_dbw` (the AWGN level of its white-noise prediction) and
+/// `"electronics": {"update_rate_hz", "amplitude_sigma_v"}` into the JSON summary `v`.
+pub fn add_chain_json(v: &mut serde_json::Value, sim: &MeasurementSimulator) {
+    if let Some(e) = sim.electronics_json() {
+        v["noise_dbw"] = serde_json::json!(sim.noise_dbw());
+        v["electronics"] = e;
+    }
+}
+
 /// Prints the chain's warnings on stderr.
 pub fn print_chain_warnings(sim: &MeasurementSimulator) {
     if let Some(c) = sim.chain() {

@@ -2,7 +2,7 @@
 //! multiplicative filter of [`crate::experiments::kalman6_experiment`] on the paper's trajectory
 //! with roll.
 
-use super::common::{noise_label, print_json, progress_bar};
+use super::common::{print_json, progress_bar};
 use super::experiment::KalmanArgs;
 use crate::experiments::constant_velocity_kalman::ProcessNoise;
 use crate::experiments::kalman_experiment::MeasurementStd;
@@ -49,18 +49,22 @@ pub fn run_kalman6(
     if let Err(e) = stepped {
         anyhow::bail!("the run stopped after {} samples: {e}", exp.samples().len());
     }
+    let sim = exp.simulator().clone();
+    super::experiment_protocol::print_chain_warnings(&sim);
     let result = exp.finish();
     if let Some(path) = &args.csv {
         write_kalman6_csv(path, &result)?;
     }
     if args.json {
-        return print_json(&super::common::with_model(result.to_json(), layout));
+        let mut v = super::common::with_model(result.to_json(), layout);
+        super::experiment_protocol::add_chain_json(&mut v, &sim);
+        return print_json(&v);
     }
     println!(
         "Kalman experiment (6-DOF sensor of {} coils): layout {}, {}, seed {}, {} samples at {} Hz",
         result.sensor_coils,
         layout.name,
-        noise_label(noise),
+        super::experiment_protocol::simulator_noise_label(&sim),
         args.seed,
         result.samples.len(),
         1.0 / config.dt_s

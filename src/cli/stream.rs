@@ -126,7 +126,8 @@ pub fn run(args: &Args) -> Result<()> {
         check_device_name(&raw_device).context("--device (with the suffix Raw)")?;
     }
     let layout = args.layout.load()?;
-    let noise = args.noise.model()?;
+    // With `[electronics]` the layout's chain sets the noise (as in `accuracy`).
+    let noise = args.noise.model_for(&layout)?;
     let trajectory = if args.trajectory == "kalman" {
         TimedTrajectory::paper()
     } else {
@@ -136,6 +137,7 @@ pub fn run(args: &Args) -> Result<()> {
     let filter = (args.filter == FilterKind::Kalman).then(StreamFilter::default);
     let tracker = TrackerSimulation::new(&layout, noise, args.seed, args.dropout_rate, dt, filter)
         .context("--dropout-rate")?;
+    super::experiment_protocol::print_chain_warnings(tracker.simulator());
     let mut record = match &args.record {
         Some(path) => {
             let f = std::fs::File::create(path)
@@ -160,8 +162,10 @@ pub fn run(args: &Args) -> Result<()> {
         devices += &format!(", {raw_device}");
     }
     eprintln!(
-        "emtsim stream: OpenIGTLink on {bound}, devices {devices}, {} Hz, layout {} (Ctrl+C ends)",
-        args.rate_hz, layout.name
+        "emtsim stream: OpenIGTLink on {bound}, devices {devices}, {} Hz, layout {}, {} (Ctrl+C ends)",
+        args.rate_hz,
+        layout.name,
+        super::experiment_protocol::simulator_noise_label(tracker.simulator())
     );
 
     let options = StreamOptions {

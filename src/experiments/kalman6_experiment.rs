@@ -12,7 +12,8 @@
 //! ([`Kalman6Config::default`]).
 //!
 //! At each sample k (t = k·Δt): the true pose's voltages of every coil–transmitter channel plus
-//! noise (seed, stream k); the raw 6-DOF solve ([`solve6`]) from the previous raw estimate
+//! noise (seed, stream k), as the layout's true system measures them (its distorters, and its
+//! `[electronics]` chain where it has one: σ is then the chain's prediction); the raw 6-DOF solve ([`solve6`]) from the previous raw estimate
 //! (sample 0: from the truth); the measurement covariance `R₆ = (JᵀJ/σ² + prior)⁻¹` with `J` the
 //! solver's Jacobian ([`jacobian6`], in exactly the filter's error coordinates) and a prior of
 //! 1 m and π rad per coordinate; then predict + update. [`Kalman6Experiment::finish`] runs the
@@ -194,11 +195,14 @@ impl Kalman6Result {
 #[derive(Clone, Debug)]
 pub struct Kalman6Experiment {
     model: ForwardModel,
-    /// The layout's true system (its distorters) with the experiment's white noise.
+    /// The layout's true system: its distorters and, unless the noise is off, its
+    /// `[electronics]` chain (else the experiment's white noise).
     truth: MeasurementSimulator,
     coils: Vec<SensorCoilPlacement>,
     mean_axis: DVec3,
     noise: NoiseModel,
+    /// The noise per channel the solver and `R₆` assume (V; [`MeasurementSimulator::solver_sigma_v`]).
+    sigma_v: f64,
     seed: u64,
     config: Kalman6Config,
     trajectory: Trajectory6,
@@ -253,24 +257,33 @@ impl Kalman6Experiment {
             config.dt_s,
             config.process_accel_std,
         )?;
+        let truth = MeasurementSimulator::new(layout, noise, seed)?;
+        let sigma_v = truth.solver_sigma_v();
         Ok(Self {
             model: ForwardModel::new(&Layout {
                 sensor_coils: Vec::new(),
                 ..layout.clone()
             })?,
-            truth: MeasurementSimulator::with_awgn(layout, noise, seed)?,
+            truth,
             previous_raw: trajectory.pose(0.0, mean_axis),
             coils,
             mean_axis,
             noise,
+            sigma_v,
             seed,
             config,
             trajectory,
-            options: SolverOptions::for_noise_sigma(noise.sigma_v()),
+            options: SolverOptions::for_noise_sigma(sigma_v),
             filter: None,
             steps: Vec::with_capacity(trajectory.base.samples),
             samples: Vec::with_capacity(trajectory.base.samples),
         })
+    }
+
+    /// The true system: its noise, and its measurement chain where one is in use (for the
+    /// caller's labels and JSON).
+    pub fn simulator(&self) -> &MeasurementSimulator {
+        &self.truth
     }
 
     /// The measurement covariance at the raw pose `z`.
@@ -284,7 +297,7 @@ impl Kalman6Experiment {
                 Measurement6Cov::from_diagonal(&nalgebra::Vector6::new(p2, p2, p2, a2, a2, a2))
             }
             MeasurementStd::FromNoiseLevel => {
-                measurement_cov6_from_noise(&self.model, &self.coils, self.noise, z)
+                measurement_cov6_from_sigma(&self.model, &self.coils, self.sigma_v, z)
             }
         }
     }
@@ -435,7 +448,18 @@ pub fn measurement_cov6_from_noise(
     noise: NoiseModel,
     z: &Pose6,
 ) -> Measurement6Cov {
-    let sigma = noise.sigma_v().max(1e-9);
+    measurement_cov6_from_sigma(model, coils, noise.sigma_v(), z)
+}
+
+/// [`measurement_cov6_from_noise`] for the noise `sigma_v` per channel (V; floored at 1 nV): a
+/// measurement chain's ([`MeasurementSimulator::solver_sigma_v`]) or the white noise's.
+pub fn measurement_cov6_from_sigma(
+    model: &ForwardModel,
+    coils: &[SensorCoilPlacement],
+    sigma_v: f64,
+    z: &Pose6,
+) -> Measurement6Cov {
+    let sigma = sigma_v.max(1e-9);
     let m = model.n_coils() * coils.len();
     let (mut u, mut rows) = (vec![0.0; m], vec![[0.0; 6]; m]);
     let a = 1.0 / (PI * PI);

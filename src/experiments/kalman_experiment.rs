@@ -3,7 +3,10 @@
 //! Layout (b), −100 dBW, 1 Hz, 100 samples. The sensor moves from (0, 0, 350) mm at
 //! (1, 2, 3) mm/s, its angles from (φ, θ) = (−180°, −180°) at (1, 2) °/s ([`Trajectory::paper`]).
 //! At each sample k (t = k·Δt):
-//! 1. the true pose's voltages plus noise (seed, stream k);
+//! 1. the true pose's voltages plus noise (seed, stream k), as the layout's true system measures
+//!    them ([`MeasurementSimulator`]: its distorters, and its `[electronics]` chain where it has
+//!    one — the noise is then the chain's, and σ below the chain's prediction
+//!    [`MeasurementSimulator::solver_sigma_v`]);
 //! 2. the raw solve with [`solve_with_retries`] from the previous raw estimate (sample 0: from the
 //!    true start pose), as a tracker would;
 //! 3. the raw angles unwrapped with [`closest_equivalent`] to the filter's prediction (sample 0:
@@ -248,9 +251,13 @@ impl KalmanResult {
 #[derive(Clone, Debug)]
 pub struct KalmanExperiment {
     model: ForwardModel,
-    /// The layout's true system (its distorters) with the experiment's white noise.
+    /// The layout's true system: its distorters and, unless the noise is off, its
+    /// `[electronics]` chain (else the experiment's white noise).
     truth: MeasurementSimulator,
     noise: NoiseModel,
+    /// The noise per channel the solver and `R` assume (V): the chain's or the white noise's
+    /// ([`MeasurementSimulator::solver_sigma_v`]).
+    sigma_v: f64,
     seed: u64,
     config: KalmanConfig,
     trajectory: Trajectory,
@@ -322,13 +329,16 @@ impl KalmanExperiment {
             config.dt_s,
             config.process_accel_std,
         )?;
+        let truth = MeasurementSimulator::new(layout, noise, seed)?;
+        let sigma_v = truth.solver_sigma_v();
         Ok(Self {
             model: ForwardModel::new(layout)?,
-            truth: MeasurementSimulator::with_awgn(layout, noise, seed)?,
+            truth,
             noise,
+            sigma_v,
             seed,
             config,
-            options: SolverOptions::for_noise_sigma(noise.sigma_v()),
+            options: SolverOptions::for_noise_sigma(sigma_v),
             filter: None,
             previous_raw: trajectory.start,
             trajectory,
@@ -377,6 +387,12 @@ impl KalmanExperiment {
         best
     }
 
+    /// The true system: its noise, and its measurement chain where one is in use (for the
+    /// caller's labels and JSON).
+    pub fn simulator(&self) -> &MeasurementSimulator {
+        &self.truth
+    }
+
     /// The measurement covariance at the raw pose `z` (unwrapped angles).
     fn measurement_cov(&self, z: &Pose) -> MeasurementCov {
         match self.config.measurement_std {
@@ -388,7 +404,7 @@ impl KalmanExperiment {
                 MeasurementCov::from_diagonal(&Measurement::new(p2, p2, p2, a2, a2))
             }
             MeasurementStd::FromNoiseLevel => {
-                measurement_cov_from_noise(&self.model, self.noise, z)
+                measurement_cov_from_sigma(&self.model, self.sigma_v, z)
             }
         }
     }
@@ -659,7 +675,13 @@ pub fn measurement_cov_from_noise(
     noise: NoiseModel,
     z: &Pose,
 ) -> MeasurementCov {
-    let sigma = noise.sigma_v().max(1e-9);
+    measurement_cov_from_sigma(model, noise.sigma_v(), z)
+}
+
+/// [`measurement_cov_from_noise`] for the noise `sigma_v` per channel (V; floored at 1 nV): a
+/// measurement chain's ([`MeasurementSimulator::solver_sigma_v`]) or the white noise's.
+pub fn measurement_cov_from_sigma(model: &ForwardModel, sigma_v: f64, z: &Pose) -> MeasurementCov {
+    let sigma = sigma_v.max(1e-9);
     let n = model.n_coils();
     let mut u = vec![0.0; n];
     let mut jac = vec![[0.0; 5]; n];

@@ -1,8 +1,9 @@
 //! The simulated tracker behind `emtsim stream`: what a real 5-DOF tracker does at each update.
 //!
 //! At sample k (time `t_k`), from the true pose of the trajectory:
-//! 1. the layout's voltages at the true pose plus the noise of sample k (seed, stream k, as in
-//!    every experiment);
+//! 1. the layout's voltages at the true pose, as its true system measures them (its distorters;
+//!    its `[electronics]` chain, or the white noise of the level given), with the noise of sample
+//!    k (seed, stream k, as in every experiment);
 //! 2. a dropout with probability `dropout_rate` (its own random stream): the solve is lost and
 //!    nothing is reported, as a real tracker marks a missing sample;
 //! 3. the solve ([`solve_with_retries`]) from the previous estimate (the first sample and the
@@ -18,7 +19,7 @@ use super::shortest_rotation::rotation_z_to;
 use crate::experiments::constant_velocity_kalman::{
     ConstantVelocityKalman, Measurement, MeasurementCov, ProcessNoise,
 };
-use crate::experiments::kalman_experiment::measurement_cov_from_noise;
+use crate::experiments::kalman_experiment::measurement_cov_from_sigma;
 use crate::sim::direction::{axis_from_angles, closest_equivalent};
 use crate::sim::measurement_simulator::MeasurementSimulator;
 use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
@@ -68,9 +69,13 @@ pub struct TrackedSample {
 /// The simulated tracker (module documentation).
 pub struct TrackerSimulation {
     model: ForwardModel,
-    /// The layout's true system (its distorters) with the stream's white noise.
+    /// The layout's true system: its distorters and, unless the noise is off, its
+    /// `[electronics]` chain (else the stream's white noise).
     truth: MeasurementSimulator,
     noise: NoiseModel,
+    /// The noise per channel the solver and the filter assume (V;
+    /// [`MeasurementSimulator::solver_sigma_v`]).
+    sigma_v: f64,
     seed: u64,
     dropout_rate: f64,
     dt_s: f64,
@@ -115,14 +120,17 @@ impl TrackerSimulation {
         }
         let model = ForwardModel::new(layout)?;
         let n = model.n_coils() * layout.sensor_coils.len().max(1);
+        let truth = MeasurementSimulator::new(layout, noise, seed)?;
+        let sigma_v = truth.solver_sigma_v();
         Ok(Self {
-            truth: MeasurementSimulator::with_awgn(layout, noise, seed)?,
+            truth,
             model,
             noise,
+            sigma_v,
             seed,
             dropout_rate,
             dt_s,
-            options: SolverOptions::for_noise_sigma(noise.sigma_v()),
+            options: SolverOptions::for_noise_sigma(sigma_v),
             filter_config: filter,
             filter: None,
             previous: None,
@@ -286,9 +294,14 @@ impl TrackerSimulation {
         }
     }
 
-    /// `R` at `z`: [`measurement_cov_from_noise`], as the Kalman experiment linearises it.
+    /// `R` at `z`: [`measurement_cov_from_sigma`], as the Kalman experiment linearises it.
     fn measurement_cov(&self, z: &Pose) -> MeasurementCov {
-        measurement_cov_from_noise(&self.model, self.noise, z)
+        measurement_cov_from_sigma(&self.model, self.sigma_v, z)
+    }
+
+    /// The true system: its noise, and its chain where one is in use.
+    pub fn simulator(&self) -> &MeasurementSimulator {
+        &self.truth
     }
 }
 

@@ -119,20 +119,6 @@ impl MeasurementSimulator {
         })
     }
 
-    /// The true system of `layout` with its distorters but with the white noise `noise` per
-    /// amplitude instead of its `[electronics]` chain: for the runs whose noise is a level (the
-    /// Kalman experiments, the stream).
-    pub fn with_awgn(layout: &Layout, noise: NoiseModel, seed: u64) -> Result<Self> {
-        Self::new(
-            &Layout {
-                electronics: None,
-                ..layout.clone()
-            },
-            noise,
-            seed,
-        )
-    }
-
     /// Number of channels.
     pub fn n_coils(&self) -> usize {
         match &self.truth {

@@ -36,14 +36,25 @@ pub fn kalman_ui(
     ui.add_enabled_ui(!st.is_running(), |ui| {
         ui.horizontal(|ui| {
             let l = ui.label("noise");
-            ui.add(
-                egui::DragValue::new(&mut o.noise_dbw)
-                    .speed(0.5)
-                    .range(-250.0..=0.0)
-                    .suffix(" dBW"),
-            )
-            .labelled_by(l.id)
-            .on_hover_text("Noise per channel in dBW (the paper: −100 dBW)");
+            if cx.doc.layout.electronics.is_some() {
+                // The chain sets the noise (as `emtsim experiment kalman` on such a layout).
+                ui.label("the layout's measurement chain")
+                    .labelled_by(l.id)
+                    .on_hover_text(
+                        "The layout has [electronics]: each sample is sampled, demodulated and \
+                         quantised by its chain (Electronics section), and the filter's R \
+                         follows the chain's noise",
+                    );
+            } else {
+                ui.add(
+                    egui::DragValue::new(&mut o.noise_dbw)
+                        .speed(0.5)
+                        .range(-250.0..=0.0)
+                        .suffix(" dBW"),
+                )
+                .labelled_by(l.id)
+                .on_hover_text("Noise per channel in dBW (the paper: −100 dBW)");
+            }
             let l = ui.label("seed");
             ui.add(egui::DragValue::new(&mut o.seed))
                 .labelled_by(l.id)
