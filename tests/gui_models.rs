@@ -501,6 +501,27 @@ fn the_kalman_run_and_exports_of_a_6dof_layout_are_the_6dof_ones() {
             .starts_with("rotation_angle,deg,"),
         "{text}"
     );
+    // The error plot shows the 6-DOF errors over time: each sample's raw and filtered errors
+    // are the core's, and with "roll" picked the plot is the roll error with the run's RMS in
+    // its legend (it showed the position error only).
+    let points = &h.state().runs.get(ExperimentKind::Kalman).kalman_points;
+    assert_eq!(points.len(), direct.samples.len());
+    for (p, s) in points.iter().zip(&direct.samples) {
+        assert_eq!(p.errors6, Some([s.raw_errors, s.filtered_errors]));
+    }
+    h.state_mut()
+        .push(AppCommand::ShowTab(emtsim::gui::plots::PlotTab::Kalman));
+    settle(&mut h);
+    h.get_by_label("roll").click();
+    settle(&mut h);
+    h.get_by_label_contains("Kalman: roll error (°) over time");
+    h.get_by_label_contains(&format!(
+        "smoothed (RMS {:.2} °)",
+        direct.smoothed.roll_rms_deg
+    ));
+    h.get_by_label("rotation").click();
+    settle(&mut h);
+    h.get_by_label_contains(&format!("raw (RMS {:.2} °)", direct.raw.rotation_rms_deg));
 }
 
 /// Reads one OpenIGTLink header (58 bytes) from `addr`.

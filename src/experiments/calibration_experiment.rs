@@ -38,7 +38,6 @@ use crate::sim::measurement_simulator::MeasurementSimulator;
 use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
 use crate::sim::pose6::Pose6;
 use crate::sim::pose6_solver::voltages6;
-use crate::sim::presets::preset;
 use crate::sim::{ForwardModel, Layout, NoiseModel, SimError, TestVolume};
 use rayon::prelude::*;
 use serde_json::{Value, json};
@@ -244,11 +243,6 @@ pub struct CalibrationExperiment {
 }
 
 impl CalibrationExperiment {
-    /// The paper's experiment: [`Self::new`] on preset (b).
-    pub fn paper(config: &CalibrationExperimentConfig) -> Result<Self, SimError> {
-        Self::new(&preset("b")?, config)
-    }
-
     /// Sets up the experiment on `layout` (module documentation): the measured voltages, the
     /// calibration at the nominal layout ([`coils_only`]`(layout)`).
     /// Errors: an invalid layout, `samples` outside 5 … 726, a non-finite scale, a test pose on a

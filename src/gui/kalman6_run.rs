@@ -2,7 +2,8 @@
 //! of the workbench: a thin adapter over the core's step-wise [`Kalman6Experiment`] (the CLI's
 //! `experiment kalman` on a 6-DOF layout: the error-state filter on SO(3) and its RTS smoother).
 //! The Kalman tab's traces show the sensor's position and the direction (φ, θ) of its mean coil
-//! axis, the one-coil view of its rotation; the figures are the 6-DOF RMS errors.
+//! axis, the one-coil view of its rotation; its error plot the 6-DOF errors over time (position,
+//! rotation angle, signed roll); the figures are the 6-DOF RMS errors.
 
 use super::run_events::{ExperimentRun, KalmanPoint, RunOutcome, StepData, StepUpdate};
 use crate::experiments::kalman6_experiment::{
@@ -67,6 +68,7 @@ impl ExperimentRun for Kalman6Run {
             filtered: mean_axis_pose(&s.filtered, self.mean_axis),
             raw_error_mm: s.raw_errors.position_m * 1e3,
             filtered_error_mm: s.filtered_errors.position_m * 1e3,
+            errors6: Some([s.raw_errors, s.filtered_errors]),
         };
         let done = e.samples().len();
         Ok(StepUpdate {

@@ -167,6 +167,7 @@ impl ExperimentRun for KalmanRun {
                     filtered: s.filtered,
                     raw_error_mm: s.raw_errors.position_m * 1e3,
                     filtered_error_mm: s.filtered_errors.position_m * 1e3,
+                    errors6: None,
                 };
                 let progress = Stepper::progress(e);
                 let done = progress.done;

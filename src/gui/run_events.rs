@@ -66,6 +66,9 @@ pub struct KalmanPoint {
     pub raw_error_mm: f64,
     /// Position error of the filtered pose, mm.
     pub filtered_error_mm: f64,
+    /// A 6-DOF sensor's errors of the raw and the filtered pose (position, rotation angle,
+    /// signed roll); `None` for one coil.
+    pub errors6: Option<[crate::sim::pose6::Pose6Errors; 2]>,
 }
 
 /// One iteration of the optimiser.

@@ -1,5 +1,6 @@
 //! The Kalman tab: options, Start / Cancel, the true / raw / filtered traces of one pose component
-//! over time, and the position errors over time; the smoothed ones once the run has finished.
+//! over time, and the position errors over time (a 6-DOF sensor: its position, rotation or roll
+//! error); the smoothed ones once the run has finished.
 
 use super::calibration_tab::run_buttons_ui;
 use super::{
@@ -16,6 +17,57 @@ use egui::RichText;
 use egui_plot::{Line, LineStyle, PlotPoints};
 
 const COMPONENTS: [&str; 5] = ["x (mm)", "y (mm)", "z (mm)", "φ (°)", "θ (°)"];
+
+/// The error a 6-DOF sensor's error plot shows over time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum KalmanError6 {
+    /// `|x_est − x_true|`, mm.
+    #[default]
+    Position,
+    /// The rotation angle of `R_est R_trueᵀ`, degrees.
+    Rotation,
+    /// The signed roll error about the true mean coil axis, degrees.
+    Roll,
+}
+
+impl KalmanError6 {
+    const ALL: [KalmanError6; 3] = [Self::Position, Self::Rotation, Self::Roll];
+
+    fn label(self) -> &'static str {
+        match self {
+            Self::Position => "position",
+            Self::Rotation => "rotation",
+            Self::Roll => "roll",
+        }
+    }
+
+    /// The axis label and unit.
+    fn axis(self) -> (&'static str, &'static str) {
+        match self {
+            Self::Position => ("position error (mm)", "mm"),
+            Self::Rotation => ("rotation error (°)", "°"),
+            Self::Roll => ("roll error (°)", "°"),
+        }
+    }
+
+    /// The error in display units.
+    fn of(self, e: &crate::sim::pose6::Pose6Errors) -> f64 {
+        match self {
+            Self::Position => e.position_m * 1e3,
+            Self::Rotation => e.rotation_rad.to_degrees(),
+            Self::Roll => e.roll_rad.to_degrees(),
+        }
+    }
+
+    /// Its RMS in `r`.
+    fn rms(self, r: &crate::experiments::kalman6_experiment::Rms6Errors) -> f64 {
+        match self {
+            Self::Position => r.position_rms_mm,
+            Self::Rotation => r.rotation_rms_deg,
+            Self::Roll => r.roll_rms_deg,
+        }
+    }
+}
 
 /// Draws the tab.
 pub fn kalman_ui(
@@ -69,8 +121,8 @@ pub fn kalman_ui(
             RichText::new(
                 "A 6-DOF sensor: the error-state filter on SO(3) with the roll following the yaw \
                  (the CLI's `experiment kalman` on this layout). Its traces show the position and \
-                 the direction (φ, θ) of the sensor's mean coil axis; the rotation and roll RMS \
-                 are its whole orientation's.",
+                 the direction (φ, θ) of the sensor's mean coil axis; the error plot and the \
+                 rotation and roll RMS are its whole orientation's.",
             )
             .small()
             .weak(),
@@ -145,39 +197,71 @@ pub fn kalman_ui(
             smoothed_line_ui(p, "smoothed", smooth);
         });
     record_rect(plots, id, resp.response.rect);
+    let six_dof_points = pts.iter().all(|p| p.errors6.is_some());
+    let measure = if six_dof_points {
+        ui.horizontal(|ui| {
+            ui.label("error");
+            for m in KalmanError6::ALL {
+                ui.selectable_value(&mut plots.kalman_error6, m, m.label());
+            }
+        });
+        plots.kalman_error6
+    } else {
+        KalmanError6::Position
+    };
+    let (y_label, unit) = measure.axis();
     let id = "kalman-errors";
-    plot_title_ui(ui, id, "Kalman: position error over time", cmds);
+    plot_title_ui(ui, id, &format!("Kalman: {} over time", y_label), cmds);
     // Once the run has finished, each error series is named with its RMS over the run (the
     // core's figures, as the report's plot does); not while it runs, since egui_plot keys a
     // series' shown/hidden state on its name.
-    // The raw, filtered and smoothed position RMS of the finished run, one- or 6-DOF.
+    // The raw, filtered and smoothed RMS of the finished run, one- or 6-DOF.
     let outcome = st.outcome.as_ref();
-    let rms: Option<[f64; 3]> = match (
-        outcome.and_then(|o| o.kalman.as_deref()),
-        outcome.and_then(|o| o.kalman6.as_deref()),
-    ) {
+    let run6 = outcome.and_then(|o| o.kalman6.as_deref());
+    let rms: Option<[f64; 3]> = match (outcome.and_then(|o| o.kalman.as_deref()), run6) {
         (Some(r), _) => Some([
             r.raw.position_rms_mm,
             r.filtered.position_rms_mm,
             r.smoothed.position_rms_mm,
         ]),
         (None, Some(r)) => Some([
-            r.raw.position_rms_mm,
-            r.filtered.position_rms_mm,
-            r.smoothed.position_rms_mm,
+            measure.rms(&r.raw),
+            measure.rms(&r.filtered),
+            measure.rms(&r.smoothed),
         ]),
         (None, None) => None,
     };
-    let named = |name: &str, rms_mm: Option<f64>| match rms_mm {
-        Some(v) => format!("{name} (RMS {v:.2} mm)"),
+    let named = |name: &str, rms: Option<f64>| match rms {
+        Some(v) => format!("{name} (RMS {v:.2} {unit})"),
         None => name.to_string(),
     };
-    let raw_e: Vec<[f64; 2]> = pts.iter().map(|p| [p.t_s, p.raw_error_mm]).collect();
-    let filt_e: Vec<[f64; 2]> = pts.iter().map(|p| [p.t_s, p.filtered_error_mm]).collect();
+    let (raw_e, filt_e, smooth_e): (Vec<[f64; 2]>, Vec<[f64; 2]>, Vec<[f64; 2]>) = if six_dof_points
+    {
+        let pick = |k: usize| -> Vec<[f64; 2]> {
+            pts.iter()
+                .filter_map(|p| Some([p.t_s, measure.of(&p.errors6?[k])]))
+                .collect()
+        };
+        let smooth = run6
+            .map(|r| {
+                r.samples
+                    .iter()
+                    .filter_map(|s| Some([s.t_s, measure.of(&s.smoothed_errors?)]))
+                    .collect()
+            })
+            .unwrap_or_default();
+        (pick(0), pick(1), smooth)
+    } else {
+        (
+            pts.iter().map(|p| [p.t_s, p.raw_error_mm]).collect(),
+            pts.iter().map(|p| [p.t_s, p.filtered_error_mm]).collect(),
+            smooth_e,
+        )
+    };
     let resp = panel_plot(id, h, plots.grid)
         .legend(legend_clear_of_rising_data())
         .x_axis_label("t (s)")
-        .y_axis_label("position error (mm)")
+        .y_axis_label(y_label)
         .include_y(0.0)
         .allow_scroll(false)
         .show(ui, |p| {

@@ -4,7 +4,7 @@
 pub mod axis_ticks;
 mod calibration_tab;
 mod histograms;
-mod kalman_tab;
+pub mod kalman_tab;
 mod layers;
 mod optimisation_tab;
 mod protocol_tab;
@@ -97,6 +97,8 @@ pub struct PlotsState {
     pub slice_common_scale: bool,
     /// Which Kalman component is plotted (0..5: x, y, z, φ, θ).
     pub kalman_component: usize,
+    /// Which error a 6-DOF sensor's Kalman error plot shows.
+    pub kalman_error6: kalman_tab::KalmanError6,
     /// Linear bins, log bins or CDF in the histograms tab.
     pub histogram_scale: histograms::HistogramScale,
     /// Screen rectangles of the plots drawn in the last frame.
