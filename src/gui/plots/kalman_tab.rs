@@ -235,8 +235,8 @@ pub fn kalman_ui(
         Some(v) => format!("{name} (RMS {v:.2} {unit})"),
         None => name.to_string(),
     };
-    let (raw_e, filt_e, smooth_e): (Vec<[f64; 2]>, Vec<[f64; 2]>, Vec<[f64; 2]>) = if six_dof_points
-    {
+    type Series = Vec<[f64; 2]>;
+    let (raw_e, filt_e, smooth_e): (Series, Series, Series) = if six_dof_points {
         let pick = |k: usize| -> Vec<[f64; 2]> {
             pts.iter()
                 .filter_map(|p| Some([p.t_s, measure.of(&p.errors6?[k])]))
