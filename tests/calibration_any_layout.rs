@@ -217,3 +217,55 @@ fn cli_experiment_calibration_takes_a_preset_or_a_layout_file() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn the_experiments_that_model_the_coils_alone_say_so_for_a_layout_with_metal() {
+    // The bug: `experiment roll` and `experiment model-mismatch` solved a layout with a sphere
+    // (or a chain) as if it had none, without a word.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("c7-metal.toml");
+    let mut metal = c7();
+    metal.distorters.push(copper_sphere());
+    save_layout(&metal, &path).unwrap();
+    let runs: [&[&str]; 3] = [
+        &[
+            "experiment",
+            "roll",
+            "--pose-stride",
+            "100",
+            "--draws",
+            "2",
+            "--coil-angles",
+            "90",
+        ],
+        &[
+            "experiment",
+            "model-mismatch",
+            "--truth",
+            "solenoid",
+            "--model",
+            "dipole",
+            "--grid",
+            "-50,50,100,-50,50,100,250,250,100",
+        ],
+        &["experiment", "calibration", "--samples", "20"],
+    ];
+    for args in runs {
+        for (layout, noted) in [(Some(&path), true), (None, false)] {
+            let mut cmd = emtsim();
+            cmd.args(args);
+            if let Some(p) = layout {
+                cmd.arg("--layout").arg(p);
+            }
+            let out = cmd.output().unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(out.status.success(), "{args:?}: {err}");
+            assert_eq!(
+                err.contains("models the coils alone")
+                    && err.contains("distorters and [electronics] are left out"),
+                noted,
+                "{args:?} {layout:?}: {err}"
+            );
+        }
+    }
+}

@@ -216,6 +216,18 @@ fn shown_after_a_second(bar: ProgressBar, what: &str) -> ProgressBar {
     bar
 }
 
+/// Tells the user on stderr that `command` models the coils of `layout` alone, for `reason`,
+/// when the layout has distorters or an `[electronics]` chain that the command leaves out
+/// ([`crate::experiments::calibration_experiment::leaves_out_anything`]).
+pub fn note_coils_only(layout: &Layout, command: &str, reason: &str) {
+    if crate::experiments::calibration_experiment::leaves_out_anything(layout) {
+        eprintln!(
+            "emtsim: note: {command} models the coils alone ({reason}): the layout's distorters \
+             and [electronics] are left out"
+        );
+    }
+}
+
 /// Prints a JSON value as one line on stdout, with the provenance keys (`emtsim_version`,
 /// `command`, `args`, …) added to an object (see [`super::provenance`]).
 pub fn print_json(value: &serde_json::Value) -> Result<()> {

@@ -158,12 +158,11 @@ fn run_calibration(args: &CalibrationArgs) -> Result<()> {
         bail!("--history: only with a single --samples count");
     }
     let layout = args.layout.load_or("b")?;
-    if crate::experiments::calibration_experiment::leaves_out_anything(&layout) {
-        eprintln!(
-            "emtsim: note: the calibration experiment models the coil pose errors alone: the \
-             layout's distorters and [electronics] are left out"
-        );
-    }
+    super::common::note_coils_only(
+        &layout,
+        "the calibration experiment",
+        "it isolates the coil pose errors",
+    );
     let start = Instant::now();
     let bar = progress_bar(samples.len() as u64, "calibration");
     let mut results = Vec::with_capacity(samples.len());

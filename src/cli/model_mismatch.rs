@@ -93,6 +93,11 @@ pub fn run(args: &Args) -> Result<()> {
     let truth = parse_model("--truth", &args.truth)?;
     let model = parse_model("--model", &args.model)?;
     let layout = args.layout.load_or("b")?;
+    super::common::note_coils_only(
+        &layout,
+        "experiment model-mismatch",
+        "it compares the field models themselves",
+    );
     let volume = parse_volume(args.grid.as_deref())?;
     if volume.is_empty() {
         bail!("--grid: no poses");

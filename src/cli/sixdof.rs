@@ -414,6 +414,11 @@ pub struct RollArgs {
 /// Runs `emtsim experiment roll`.
 pub fn run_roll(args: &RollArgs) -> Result<()> {
     let layout = args.layout.load_or("b")?;
+    super::common::note_coils_only(
+        &layout,
+        "experiment roll",
+        "its Monte-Carlo is compared with the Cramér–Rao bound of white noise",
+    );
     if args.pose_stride == 0 {
         bail!("--pose-stride: must be at least 1");
     }
