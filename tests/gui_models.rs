@@ -589,3 +589,70 @@ fn the_stream_toggle_serves_transforms_shows_its_clients_and_stops() {
         "the app's exit closed the port"
     );
 }
+
+#[test]
+fn the_kalman_tab_runs_at_the_chains_update_rate_through_the_chain() {
+    // The Kalman tab of a layout with a measurement chain: the noise is the chain's (the tab's
+    // dBW level unused, as the CLI refuses one), and "chain's rate" samples the track at the
+    // chain's update rate. The run is the core's experiment at that rate.
+    use emtsim::experiments::kalman_experiment::{KalmanExperiment, Trajectory};
+    use emtsim::gui::commands::AppCommand;
+    use emtsim::gui::run_events::ExperimentKind;
+    use emtsim::sim::measurement_chain::Electronics;
+    use emtsim::sim::measurement_simulator::CHAIN_NOISE;
+    let mut layout = preset("b").unwrap();
+    for (i, c) in layout.coils.iter_mut().enumerate() {
+        c.frequency_hz = Some(1000.0 + 100.0 * i as f64);
+    }
+    // 50 kHz over 2500 samples: 20 updates a second.
+    layout.electronics = Some(Electronics {
+        sample_rate_hz: 50_000.0,
+        window_samples: 2500,
+        noise_density_v_per_sqrt_hz: 1e-6,
+        adc_bits: None,
+        adc_range_v: None,
+        mains_hz: None,
+        mains_amplitude_v: 0.0,
+    });
+    let mut h = harness_on(small_doc(layout.clone()));
+    wait_accuracy(&mut h);
+    h.state_mut()
+        .push(AppCommand::ShowTab(emtsim::gui::plots::PlotTab::Kalman));
+    settle(&mut h);
+    h.get_by_label("the layout's measurement chain");
+    h.get_by_label("chain's rate").click();
+    settle(&mut h);
+    assert_eq!(h.state().run_options.kalman.rate_hz, 20.0);
+    h.get_by_label("2000 samples");
+    h.state_mut()
+        .push(AppCommand::StartRun(ExperimentKind::Kalman));
+    for _ in 0..3000 {
+        h.step();
+        let st = h.state().runs.get(ExperimentKind::Kalman);
+        if !st.is_running() && st.outcome.is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let app = h.state();
+    let got = app
+        .runs
+        .get(ExperimentKind::Kalman)
+        .outcome
+        .as_ref()
+        .unwrap();
+    let got = got.kalman.as_deref().expect("a one-coil result");
+    let config = app.run_options.kalman.config().unwrap();
+    assert_eq!(config.dt_s, 0.05);
+    let direct = KalmanExperiment::with_trajectory(
+        &app.doc.layout,
+        CHAIN_NOISE,
+        app.run_options.kalman.seed,
+        config,
+        Trajectory::paper_every(0.05).unwrap(),
+    )
+    .unwrap()
+    .run();
+    assert_eq!(got.samples.len(), 2000);
+    assert_eq!(got.to_json(), direct.to_json());
+}

@@ -10,6 +10,9 @@
 //! error of about 7 % (5-DOF position: three coordinates), two such runs' ratio about 10 %; the
 //! bounds [0.7, 1.43] are over 3 standard errors wide. At −100 dBW (what the runs used before)
 //! the errors are ten times smaller, far outside them.
+//!
+//! `--rate-hz` samples the paper's 100 s track at the tracker's rate (`chain`: the chain's
+//! update rate): the raw errors keep their distribution, the filter averages more samples.
 
 use assert_cmd::Command;
 use emtsim::experiments::kalman6_experiment::{Kalman6Config, Kalman6Experiment};
@@ -25,22 +28,27 @@ use glam::{DQuat, DVec3};
 const SIGMA_AMP_V: f64 = 1e-4;
 
 /// `base` with 8 coils at 1000…1700 Hz and a white-noise chain of 50 kHz, 500 samples (100 Hz
-/// bins): σ_amp = density·√(fs/N) = 10·density.
-fn with_chain(mut l: Layout) -> Layout {
+/// bins): σ_amp = density·√(fs/N) = 10·density, [`SIGMA_AMP_V`].
+fn with_chain(l: Layout) -> Layout {
+    with_chain_sigma(l, SIGMA_AMP_V)
+}
+
+/// [`with_chain`] with the amplitude σ `sigma_amp_v`.
+fn with_chain_sigma(mut l: Layout, sigma_amp_v: f64) -> Layout {
     for (i, c) in l.coils.iter_mut().enumerate() {
         c.frequency_hz = Some(1000.0 + 100.0 * i as f64);
     }
     l.electronics = Some(Electronics {
         sample_rate_hz: 50_000.0,
         window_samples: 500,
-        noise_density_v_per_sqrt_hz: SIGMA_AMP_V / 10.0,
+        noise_density_v_per_sqrt_hz: sigma_amp_v / 10.0,
         adc_bits: None,
         adc_range_v: None,
         mains_hz: None,
         mains_amplitude_v: 0.0,
     });
     let sim = MeasurementSimulator::new(&l, CHAIN_NOISE, 1).unwrap();
-    assert!((sim.amplitude_sigma_v() / SIGMA_AMP_V - 1.0).abs() < 1e-12);
+    assert!((sim.amplitude_sigma_v() / sigma_amp_v - 1.0).abs() < 1e-12);
     l
 }
 
@@ -167,5 +175,101 @@ fn the_stream_is_measured_through_the_layouts_chain() {
             .simulator()
             .chain()
             .is_some()
+    );
+}
+
+#[test]
+fn the_paper_track_at_a_rate_keeps_its_100_s() {
+    use emtsim::experiments::kalman_experiment::{PAPER_DURATION_S, Trajectory};
+    assert_eq!(Trajectory::paper_every(1.0), Some(Trajectory::paper()));
+    assert_eq!(Trajectory::paper().samples as f64, PAPER_DURATION_S);
+    assert_eq!(Trajectory::paper_every(0.08).unwrap().samples, 1250);
+    assert_eq!(Trajectory::paper_every(1e9).unwrap().samples, 2);
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert_eq!(Trajectory::paper_every(bad), None, "{bad}");
+    }
+}
+
+#[test]
+fn the_kalman_experiment_at_the_chains_update_rate_filters_more_samples() {
+    // σ_amp = 10 µV (−100 dBW), where the raw errors are a few mm and the linearised filter
+    // holds (at 100 µV, tens of mm, it gains far less from more samples).
+    let dir = tempfile::tempdir().unwrap();
+    let chain = with_chain_sigma(preset("b").unwrap(), 1e-5);
+    let path = dir.path().join("chain.toml");
+    save_layout(&chain, &path).unwrap();
+    let rate = MeasurementSimulator::new(&chain, CHAIN_NOISE, 1)
+        .unwrap()
+        .chain()
+        .unwrap()
+        .update_rate_hz();
+    assert_eq!(rate, 100.0, "50 kHz / 500 samples");
+    // `chain` is the chain's update rate: the same run as the number itself.
+    let mut by_name = kalman_json(&["--rate-hz", "chain"], &path);
+    let mut by_number = kalman_json(&["--rate-hz", "100"], &path);
+    assert_eq!(by_name["args"]["rate_hz"], "chain");
+    by_name["args"] = serde_json::Value::Null;
+    by_number["args"] = serde_json::Value::Null;
+    assert_eq!(by_name, by_number);
+    assert_eq!(by_name["samples"], 10_000);
+    assert_eq!(by_name["rate_hz"], 100.0);
+    // Against the paper's 1 Hz: each raw sample is one window as before (its RMS within the
+    // statistics), and the filter, averaging 100 times as many, ends far below.
+    let paper = kalman_json(&[], &path);
+    let rms = |v: &serde_json::Value, what: &str| v[what]["position_rms_mm"].as_f64().unwrap();
+    within_statistics(
+        rms(&by_name, "raw"),
+        rms(&paper, "raw"),
+        "raw RMS at 100 Hz / 1 Hz",
+    );
+    assert!(
+        rms(&by_name, "filtered") < 0.5 * rms(&paper, "filtered"),
+        "filtered {} at 100 Hz vs {} at 1 Hz",
+        rms(&by_name, "filtered"),
+        rms(&paper, "filtered")
+    );
+    // The 6-DOF experiment along the same track at 10 Hz: 1000 samples, the filtered rotation
+    // below the 1 Hz one.
+    let b6 = load_layout(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/presets/b-6dof.toml"
+    )))
+    .unwrap();
+    use emtsim::experiments::kalman6_experiment::Trajectory6;
+    let run6 = |dt_s: f64| {
+        Kalman6Experiment::with_trajectory(
+            &b6,
+            NoiseModel::Dbw(-100.0),
+            1,
+            Kalman6Config {
+                dt_s,
+                ..Kalman6Config::default()
+            },
+            Trajectory6::paper_every(dt_s).unwrap(),
+        )
+        .unwrap()
+        .run()
+        .unwrap()
+    };
+    let (slow, fast) = (run6(1.0), run6(0.1));
+    assert_eq!((slow.samples.len(), fast.samples.len()), (100, 1000));
+    assert_eq!(
+        slow.to_json(),
+        Kalman6Experiment::new(&b6, NoiseModel::Dbw(-100.0), 1, Kalman6Config::default())
+            .unwrap()
+            .run()
+            .unwrap()
+            .to_json()
+    );
+    within_statistics(
+        fast.raw.position_rms_mm,
+        slow.raw.position_rms_mm,
+        "6-DOF raw RMS at 10 Hz / 1 Hz",
+    );
+    assert!(
+        fast.filtered.rotation_rms_deg < 0.6 * slow.filtered.rotation_rms_deg,
+        "{} vs {}",
+        fast.filtered.rotation_rms_deg,
+        slow.filtered.rotation_rms_deg
     );
 }

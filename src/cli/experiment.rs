@@ -122,9 +122,44 @@ pub struct KalmanArgs {
     /// 6-DOF sensor: poses as x_mm,y_mm,z_mm,qw,qx,qy,qz, errors as position, rotation, roll).
     #[arg(long, value_name = "OUT")]
     pub csv: Option<PathBuf>,
-    /// Print one JSON object {"samples", "raw", "filtered", "smoothed"}.
+    /// Samples per second along the paper's 100 s track (the paper: 1 Hz, 100 samples; valid
+    /// 0.01 to 1000 Hz), or `chain`: the update rate of the layout's measurement chain
+    /// (`[electronics]`: one demodulation window a sample). The filter's Δt is its inverse.
+    #[arg(long, value_name = "HZ|chain", default_value = "1")]
+    pub rate_hz: String,
+    /// Print one JSON object {"samples", "rate_hz", "raw", "filtered", "smoothed"}.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The samples per second of `--rate-hz` on `layout`: a number in its valid range, or `chain`,
+/// the update rate of the layout's measurement chain. A rate above the chain's is allowed (each
+/// sample is still one window) with a warning that no tracker with that chain delivers it.
+pub fn kalman_rate_hz(value: &str, layout: &crate::sim::Layout) -> Result<f64> {
+    let chain = crate::sim::measurement_chain::MeasurementChain::new(layout)?;
+    let chain_rate = chain.as_ref().map(|c| c.update_rate_hz());
+    let rate = if value.trim() == "chain" {
+        chain_rate.ok_or_else(|| {
+            anyhow::anyhow!(
+                "--rate-hz: chain needs a layout with [electronics] (a measurement chain)"
+            )
+        })?
+    } else {
+        let r: f64 = value.trim().parse().map_err(|_| {
+            anyhow::anyhow!("--rate-hz: {value:?} is neither a number of Hz nor `chain`")
+        })?;
+        crate::sim::valid_range::KALMAN_RATE_HZ.check_field("--rate-hz", r)?;
+        r
+    };
+    if let Some(c) = chain_rate
+        && rate > c * (1.0 + 1e-12)
+    {
+        eprintln!(
+            "warning: --rate-hz {rate} is above the measurement chain's update rate {c:.6} Hz: \
+             each sample is one window, but a tracker with this chain delivers at most {c:.6} Hz"
+        );
+    }
+    Ok(rate)
 }
 
 /// Runs `emtsim experiment …`.
@@ -274,8 +309,9 @@ fn run_kalman(args: &KalmanArgs) -> Result<()> {
         }
         _ => MeasurementStd::FromNoiseLevel,
     };
+    let rate_hz = kalman_rate_hz(&args.rate_hz, &layout)?;
     if !layout.sensor_coils.is_empty() {
-        return super::kalman6::run_kalman6(args, &layout, noise, measurement_std, start);
+        return super::kalman6::run_kalman6(args, &layout, noise, measurement_std, rate_hz, start);
     }
     let process_accel_deg_s2 = args.process_accel_deg_s2.unwrap_or_else(|| {
         KalmanConfig::default()
@@ -289,9 +325,12 @@ fn run_kalman(args: &KalmanArgs) -> Result<()> {
             angle_rad_s2: process_accel_deg_s2.to_radians(),
         },
         measurement_std,
+        dt_s: 1.0 / rate_hz,
         ..KalmanConfig::default()
     };
-    let mut exp = KalmanExperiment::new(&layout, noise, args.seed, config)?;
+    let trajectory = crate::experiments::kalman_experiment::Trajectory::paper_every(config.dt_s)
+        .ok_or_else(|| anyhow::anyhow!("--rate-hz: {rate_hz} Hz is not a rate"))?;
+    let mut exp = KalmanExperiment::with_trajectory(&layout, noise, args.seed, config, trajectory)?;
     let n = exp.trajectory().samples;
     let bar = progress_bar(n as u64, "kalman");
     let stepped =
@@ -352,9 +391,11 @@ fn run_kalman(args: &KalmanArgs) -> Result<()> {
     row("raw", &result.raw);
     row("filtered", &result.filtered);
     row("smoothed", &result.smoothed);
-    println!(
-        "paper: raw 5.28 mm / 5.51 deg, filtered 0.82 mm / 0.69 deg (orientation as |dphi|+|dtheta|)"
-    );
+    if config.dt_s == 1.0 {
+        println!(
+            "paper: raw 5.28 mm / 5.51 deg, filtered 0.82 mm / 0.69 deg (orientation as |dphi|+|dtheta|)"
+        );
+    }
     println!(
         "note: |dphi|+|dtheta| is dominated by the samples where the true axis sits on a pole \
          (theta = 0 or 180 deg), where phi is undefined; the axis angle has no such trap"

@@ -20,6 +20,7 @@ pub fn run_kalman6(
     layout: &Layout,
     noise: NoiseModel,
     measurement_std: MeasurementStd,
+    rate_hz: f64,
     start: Instant,
 ) -> Result<()> {
     let defaults = Kalman6Config::default();
@@ -32,9 +33,12 @@ pub fn run_kalman6(
             angle_rad_s2: deg_s2.to_radians(),
         },
         measurement_std,
+        dt_s: 1.0 / rate_hz,
         ..defaults
     };
-    let mut exp = Kalman6Experiment::new(layout, noise, args.seed, config)?;
+    let trajectory = crate::experiments::kalman6_experiment::Trajectory6::paper_every(config.dt_s)
+        .ok_or_else(|| anyhow::anyhow!("--rate-hz: {rate_hz} Hz is not a rate"))?;
+    let mut exp = Kalman6Experiment::with_trajectory(layout, noise, args.seed, config, trajectory)?;
     let n = exp.trajectory().base.samples;
     let bar = progress_bar(n as u64, "kalman");
     let mut stepped = Ok(());

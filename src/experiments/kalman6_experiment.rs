@@ -82,6 +82,12 @@ impl Trajectory6 {
         }
     }
 
+    /// The paper's trajectory with the roll following the yaw, sampled every `dt_s` seconds over
+    /// its 100 s ([`Trajectory::paper_every`]).
+    pub fn paper_every(dt_s: f64) -> Option<Self> {
+        Trajectory::paper_every(dt_s).map(|base| Self { base })
+    }
+
     /// The true pose at time `t_s`, for a sensor whose mean coil axis is `mean_axis` (sensor
     /// frame): the rotation `Rz(φ) Ry(θ) Rz(φ)` that takes the sensor z axis along the paper's
     /// axis, after the fixed rotation taking `mean_axis` to z.
@@ -174,14 +180,17 @@ pub struct Kalman6Result {
     pub failed_solves: usize,
     /// The number of sensor coils.
     pub sensor_coils: usize,
+    /// The sample interval Δt, s.
+    pub dt_s: f64,
 }
 
 impl Kalman6Result {
-    /// `{"samples", "sensor_coils", "raw": {"position_rms_mm", "rotation_rms_deg",
+    /// `{"samples", "rate_hz", "sensor_coils", "raw": {"position_rms_mm", "rotation_rms_deg",
     /// "roll_rms_deg"}, "filtered": {…}, "smoothed": {…}, "failed_solves"}`.
     pub fn to_json(&self) -> Value {
         json!({
             "samples": self.samples.len(),
+            "rate_hz": 1.0 / self.dt_s,
             "sensor_coils": self.sensor_coils,
             "raw": self.raw.to_json(),
             "filtered": self.filtered.to_json(),
@@ -223,6 +232,18 @@ impl Kalman6Experiment {
         seed: u64,
         config: Kalman6Config,
     ) -> Result<Self, SimError> {
+        Self::with_trajectory(layout, noise, seed, config, Trajectory6::paper())
+    }
+
+    /// [`Self::new`] along any trajectory of the paper's form (e.g. [`Trajectory6::paper_every`]
+    /// at the tracker's update interval, with `config.dt_s` that interval).
+    pub fn with_trajectory(
+        layout: &Layout,
+        noise: NoiseModel,
+        seed: u64,
+        config: Kalman6Config,
+        trajectory: Trajectory6,
+    ) -> Result<Self, SimError> {
         let coils = layout.sensor_coils.clone();
         let mean_axis =
             SensorCoilPlacement::sensor_mean_axis(&coils, "the 6-DOF Kalman experiment")?;
@@ -248,7 +269,6 @@ impl Kalman6Experiment {
         {
             return Err(SimError::invalid("initial rate std", "must be positive"));
         }
-        let trajectory = Trajectory6::paper();
         // Checks Δt and the process noise.
         ErrorStateKalman6::from_measurement(
             &trajectory.pose(0.0, mean_axis),
@@ -425,6 +445,7 @@ impl Kalman6Experiment {
             ),
             failed_solves: self.samples.iter().filter(|s| !s.raw_converged).count(),
             sensor_coils: self.coils.len(),
+            dt_s: self.config.dt_s,
             samples: self.samples,
         }
     }

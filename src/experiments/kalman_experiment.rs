@@ -112,6 +112,9 @@ impl Default for KalmanConfig {
     }
 }
 
+/// The duration of the paper's track: 100 samples at 1 Hz, s.
+pub const PAPER_DURATION_S: f64 = 100.0;
+
 /// A constant-velocity trajectory of the sensor.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Trajectory {
@@ -135,6 +138,17 @@ impl Trajectory {
             angular_rate_rad_s: [1f64.to_radians(), 2f64.to_radians()],
             samples: 100,
         }
+    }
+
+    /// The paper's motion sampled every `dt_s` seconds over its duration ([`PAPER_DURATION_S`]):
+    /// `round(100 s / dt_s)` samples, at least 2 (`dt_s` = 1 s is [`Self::paper`]). A tracker's
+    /// own update rate (a measurement chain's window) with the paper's track. `None` for a
+    /// non-positive or non-finite `dt_s`.
+    pub fn paper_every(dt_s: f64) -> Option<Self> {
+        (dt_s > 0.0 && dt_s.is_finite()).then(|| Self {
+            samples: ((PAPER_DURATION_S / dt_s).round() as usize).max(2),
+            ..Self::paper()
+        })
     }
 
     /// The (unnormalised) pose at time `t_s`.
@@ -235,11 +249,13 @@ pub struct KalmanResult {
 }
 
 impl KalmanResult {
-    /// The JSON object of issue 3 item 6: `{"samples", "raw": {"position_rms_mm", "axis_rms_deg",
-    /// "orientation_rms_deg"}, "filtered": {…}, "smoothed": {…}}`.
+    /// The JSON object of issue 3 item 6: `{"samples", "rate_hz", "raw": {"position_rms_mm",
+    /// "axis_rms_deg", "orientation_rms_deg"}, "filtered": {…}, "smoothed": {…}}` (`rate_hz`:
+    /// samples per second, 1/Δt).
     pub fn to_json(&self) -> Value {
         json!({
             "samples": self.samples.len(),
+            "rate_hz": 1.0 / self.config.dt_s,
             "raw": self.raw.to_json(),
             "filtered": self.filtered.to_json(),
             "smoothed": self.smoothed.to_json(),

@@ -7,7 +7,7 @@
 
 use super::run_events::{ExperimentRun, KalmanPoint, RunOutcome, StepData, StepUpdate};
 use crate::experiments::kalman6_experiment::{
-    Kalman6Config, Kalman6Experiment, Kalman6Result, Rms6Errors,
+    Kalman6Config, Kalman6Experiment, Kalman6Result, Rms6Errors, Trajectory6,
 };
 use crate::sim::direction::angles_from_axis;
 use crate::sim::pose6::Pose6;
@@ -36,8 +36,12 @@ impl Kalman6Run {
             "the 6-DOF Kalman experiment",
         )
         .map_err(|e| e.to_string())?;
+        // The paper's track sampled every `config.dt_s` (the tab's rate).
+        let trajectory = Trajectory6::paper_every(config.dt_s)
+            .ok_or_else(|| format!("{} s is not a sample interval", config.dt_s))?;
         let experiment =
-            Kalman6Experiment::new(layout, noise, seed, config).map_err(|e| e.to_string())?;
+            Kalman6Experiment::with_trajectory(layout, noise, seed, config, trajectory)
+                .map_err(|e| e.to_string())?;
         let samples = experiment.trajectory().base.samples.max(1);
         Ok(Self {
             experiment: Some(experiment),

@@ -9,7 +9,7 @@ use super::run_events::{
 use crate::experiments::calibration_experiment::{
     CalibrationExperiment, CalibrationExperimentConfig,
 };
-use crate::experiments::kalman_experiment::{KalmanConfig, KalmanExperiment};
+use crate::experiments::kalman_experiment::{KalmanConfig, KalmanExperiment, Trajectory};
 use crate::experiments::{
     LayoutOptimizer, Objective, OptimizerOptions, OptimizerRecord, Region, Stepper,
 };
@@ -134,15 +134,18 @@ pub struct KalmanRun {
 }
 
 impl KalmanRun {
-    /// The experiment on `layout` with `noise` and `seed` and the filter `config`.
+    /// The experiment on `layout` with `noise` and `seed` and the filter `config`, along the
+    /// paper's track sampled every `config.dt_s` ([`Trajectory::paper_every`]).
     pub fn new(
         layout: &Layout,
         noise: NoiseModel,
         seed: u64,
         config: KalmanConfig,
     ) -> Result<Self, String> {
-        let experiment =
-            KalmanExperiment::new(layout, noise, seed, config).map_err(|e| e.to_string())?;
+        let trajectory = Trajectory::paper_every(config.dt_s)
+            .ok_or_else(|| format!("{} s is not a sample interval", config.dt_s))?;
+        let experiment = KalmanExperiment::with_trajectory(layout, noise, seed, config, trajectory)
+            .map_err(|e| e.to_string())?;
         let samples = experiment.trajectory().samples.max(1);
         Ok(Self {
             experiment: Some(experiment),

@@ -52,6 +52,8 @@ pub struct KalmanRunOptions {
     /// one-coil sensor, of the rotation vector for a 6-DOF one; `None` for the filter's own
     /// default ([`Self::default_deg_s2`]), which differs between the two.
     pub process_accel_deg_s2: Option<f64>,
+    /// Samples per second along the paper's 100 s track (the CLI's `--rate-hz`; the paper: 1).
+    pub rate_hz: f64,
 }
 
 impl Default for KalmanRunOptions {
@@ -63,6 +65,7 @@ impl Default for KalmanRunOptions {
             seed: 1,
             process_accel_mm_s2: q.position_m_s2 * 1e3,
             process_accel_deg_s2: None,
+            rate_hz: 1.0,
         }
     }
 }
@@ -108,18 +111,29 @@ impl KalmanRunOptions {
         })
     }
 
-    /// The one-coil filter of these options: the core's default with this process noise.
+    /// The filter's interval Δt = 1 / rate, s; an error when the rate is outside its range.
+    fn dt_s(&self) -> Result<f64, String> {
+        crate::sim::valid_range::KALMAN_RATE_HZ
+            .check(self.rate_hz)
+            .map_err(|e| format!("rate: {e}"))?;
+        Ok(1.0 / self.rate_hz)
+    }
+
+    /// The one-coil filter of these options: the core's default with this process noise and
+    /// rate.
     pub fn config(&self) -> Result<KalmanConfig, String> {
         Ok(KalmanConfig {
             process_accel_std: self.process_noise(false)?,
+            dt_s: self.dt_s()?,
             ..KalmanConfig::default()
         })
     }
 
-    /// The 6-DOF filter of these options: the core's default with this process noise.
+    /// The 6-DOF filter of these options: the core's default with this process noise and rate.
     pub fn config6(&self) -> Result<Kalman6Config, String> {
         Ok(Kalman6Config {
             process_accel_std: self.process_noise(true)?,
+            dt_s: self.dt_s()?,
             ..Kalman6Config::default()
         })
     }

@@ -193,6 +193,8 @@ pub const PROCESS_ACCEL_MM_S2: ValidRange = range(
     1e6,
     "Kalman process noise (position)",
 );
+/// `experiment kalman --rate-hz`: samples per second along the paper's track.
+pub const KALMAN_RATE_HZ: ValidRange = range("--rate-hz", "Hz", 0.01, 1000.0, "Kalman sample rate");
 /// `experiment kalman --process-accel-deg-s2`.
 pub const PROCESS_ACCEL_DEG_S2: ValidRange = range(
     "--process-accel-deg-s2",
@@ -259,7 +261,7 @@ pub const MIN_REL_DECREASE: ValidRange = range(
 );
 
 /// Every range, in the order of the README table.
-pub const ALL: [&ValidRange; 25] = [
+pub const ALL: [&ValidRange; 26] = [
     &NOISE_DBW,
     &POSITION_MM,
     &ANGLE_DEG,
@@ -277,6 +279,7 @@ pub const ALL: [&ValidRange; 25] = [
     &RESIDUAL_TOL_V,
     &SEARCH_STEP_MM,
     &PROCESS_ACCEL_MM_S2,
+    &KALMAN_RATE_HZ,
     &PROCESS_ACCEL_DEG_S2,
     &MEASUREMENT_STD_MM,
     &MEASUREMENT_STD_DEG,

@@ -13,6 +13,7 @@ use crate::gui::panel_context::PanelContext;
 use crate::gui::run_events::ExperimentKind;
 use crate::gui::run_options::RunOptions;
 use crate::gui::scene::PATH_COLORS;
+use crate::sim::Layout;
 use egui::RichText;
 use egui_plot::{Line, LineStyle, PlotPoints};
 
@@ -81,9 +82,10 @@ pub fn kalman_ui(
     let st = cx.runs.get(kind);
     let o = &mut options.kalman;
     ui.label(RichText::new(
-        "Tracking a moving sensor with the current layout (paper section 4.3): 100 samples at 1 Hz from (0, 0, 350) mm at \
-         (1, 2, 3) mm/s, angles from (−180°, −180°) at (1, 2) °/s; each solve starts at the previous estimate; a \
-         constant-velocity Kalman filter smooths the raw poses.",
+        "Tracking a moving sensor with the current layout (paper section 4.3): 100 s from (0, 0, 350) mm at \
+         (1, 2, 3) mm/s, angles from (−180°, −180°) at (1, 2) °/s, sampled at the rate below (the paper: 1 Hz, \
+         100 samples); each solve starts at the previous estimate; a constant-velocity Kalman filter smooths \
+         the raw poses.",
     ).small());
     ui.add_enabled_ui(!st.is_running(), |ui| {
         ui.horizontal(|ui| {
@@ -112,6 +114,7 @@ pub fn kalman_ui(
                 .labelled_by(l.id)
                 .on_hover_text("Noise seed");
         });
+        rate_ui(o, &cx.doc.layout, ui);
         process_noise_ui(o, !cx.doc.layout.sensor_coils.is_empty(), ui);
     });
     run_buttons_ui(cx, kind, ui, cmds, None, ExportKind::KalmanCsv);
@@ -280,6 +283,52 @@ pub fn kalman_ui(
             smoothed_line_ui(p, &named("smoothed", rms.map(|r| r[2])), smooth_e);
         });
     record_rect(plots, id, resp.response.rect);
+}
+
+/// The samples per second along the track (the CLI's `--rate-hz`), on a logarithmic drag over
+/// its valid range; with a measurement chain, a button for the chain's update rate.
+fn rate_ui(o: &mut crate::gui::run_options::KalmanRunOptions, layout: &Layout, ui: &mut egui::Ui) {
+    use crate::sim::valid_range::KALMAN_RATE_HZ;
+    let speed = relative_speed(o.rate_hz);
+    ui.horizontal(|ui| {
+        let l = ui.label("rate");
+        ui.add(
+            egui::DragValue::new(&mut o.rate_hz)
+                .range(KALMAN_RATE_HZ.min..=KALMAN_RATE_HZ.max)
+                .speed(speed)
+                .suffix(" Hz"),
+        )
+        .labelled_by(l.id)
+        .on_hover_text(
+            "Samples per second along the track's 100 s (the paper: 1 Hz). Each sample is an \
+             independent measurement, so a faster tracker gives the filter more to average.",
+        );
+        let samples =
+            crate::experiments::kalman_experiment::Trajectory::paper_every(1.0 / o.rate_hz)
+                .map_or(0, |t| t.samples);
+        ui.label(RichText::new(format!("{samples} samples")).weak());
+        if layout.electronics.is_some()
+            && ui
+                .button("chain's rate")
+                .on_hover_text(
+                    "The update rate of the layout's measurement chain (Electronics section): one \
+                     demodulation window a sample",
+                )
+                .clicked()
+            && let crate::gui::electronics_panel::ChainSummary::Ready { update_rate_hz, .. } =
+                crate::gui::electronics_panel::chain_summary(layout)
+        {
+            o.rate_hz = update_rate_hz;
+        }
+        if o.rate_hz != 1.0
+            && ui
+                .add(egui::Button::new("paper's").small())
+                .on_hover_text("1 Hz, 100 samples")
+                .clicked()
+        {
+            o.rate_hz = 1.0;
+        }
+    });
 }
 
 /// The filter's process noise (the CLI's `--process-accel-mm-s2`, `--process-accel-deg-s2`),
