@@ -220,14 +220,14 @@ fn cli_experiment_calibration_takes_a_preset_or_a_layout_file() {
 
 #[test]
 fn the_experiments_that_model_the_coils_alone_say_so_for_a_layout_with_metal() {
-    // The bug: `experiment roll` and `experiment model-mismatch` solved a layout with a sphere
-    // (or a chain) as if it had none, without a word.
+    // The bug: `experiment roll`, `experiment model-mismatch` and `evaluate-objective` (and
+    // `optimize`) solved a layout with a sphere (or a chain) as if it had none, without a word.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("c7-metal.toml");
     let mut metal = c7();
     metal.distorters.push(copper_sphere());
     save_layout(&metal, &path).unwrap();
-    let runs: [&[&str]; 3] = [
+    let runs: [&[&str]; 4] = [
         &[
             "experiment",
             "roll",
@@ -249,14 +249,16 @@ fn the_experiments_that_model_the_coils_alone_say_so_for_a_layout_with_metal() {
             "-50,50,100,-50,50,100,250,250,100",
         ],
         &["experiment", "calibration", "--samples", "20"],
+        &["evaluate-objective", "--objective", "min-rmse"],
     ];
     for args in runs {
         for (layout, noted) in [(Some(&path), true), (None, false)] {
             let mut cmd = emtsim();
             cmd.args(args);
-            if let Some(p) = layout {
-                cmd.arg("--layout").arg(p);
-            }
+            match layout {
+                Some(p) => cmd.arg("--layout").arg(p),
+                None => cmd.args(["--preset", "c"]),
+            };
             let out = cmd.output().unwrap();
             let err = String::from_utf8_lossy(&out.stderr);
             assert!(out.status.success(), "{args:?}: {err}");
@@ -267,5 +269,31 @@ fn the_experiments_that_model_the_coils_alone_say_so_for_a_layout_with_metal() {
                 "{args:?} {layout:?}: {err}"
             );
         }
+    }
+}
+
+#[test]
+fn crlb_says_that_its_bound_leaves_the_metal_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("c7-metal.toml");
+    let mut metal = c7();
+    metal.distorters.push(copper_sphere());
+    save_layout(&metal, &path).unwrap();
+    for (layout, noted) in [(&path, true), (&dir.path().join("none"), false)] {
+        let mut cmd = emtsim();
+        cmd.args(["crlb", "--csv"]).arg(dir.path().join("c.csv"));
+        if noted {
+            cmd.arg("--layout").arg(layout);
+        } else {
+            cmd.args(["--preset", "c"]);
+        }
+        let out = cmd.output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{err}");
+        assert_eq!(
+            err.contains("the layout's distorters are left out"),
+            noted,
+            "{err}"
+        );
     }
 }

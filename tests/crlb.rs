@@ -456,3 +456,59 @@ fn cli_crlb_of_a_6dof_layout_writes_the_6dof_bounds() {
     // The refused run left the 6-DOF file as it was.
     assert_eq!(std::fs::read_to_string(&csv).unwrap(), text);
 }
+
+#[test]
+fn crlb_with_a_chain_is_the_bound_of_the_chains_white_noise() {
+    // The bug: `crlb` on a layout with [electronics] gave the bound at the default −100 dBW,
+    // whatever the chain (the workbench's CRLB map used the chain's σ). A white-noise chain of
+    // σ_amp = 100 µV (50 kHz, 500 samples, 1e-5 V/√Hz: σ_amp = density·√(fs/N)) bounds as the
+    // AWGN at −80 dBW on the same coils.
+    use emtsim::sim::layout_file::save_layout;
+    use emtsim::sim::measurement_chain::Electronics;
+    let dir = tempfile::tempdir().unwrap();
+    let mut chain = emtsim::sim::presets::preset("b").unwrap();
+    for (i, c) in chain.coils.iter_mut().enumerate() {
+        c.frequency_hz = Some(1000.0 + 100.0 * i as f64);
+    }
+    let plain = chain.clone();
+    chain.electronics = Some(Electronics {
+        sample_rate_hz: 50_000.0,
+        window_samples: 500,
+        noise_density_v_per_sqrt_hz: 1e-5,
+        adc_bits: None,
+        adc_range_v: None,
+        mains_hz: None,
+        mains_amplitude_v: 0.0,
+    });
+    let (chain_path, plain_path) = (dir.path().join("chain.toml"), dir.path().join("plain.toml"));
+    save_layout(&chain, &chain_path).unwrap();
+    save_layout(&plain, &plain_path).unwrap();
+    let run = |layout: &std::path::Path, extra: &[&str]| -> serde_json::Value {
+        let out = assert_cmd::Command::cargo_bin("emtsim")
+            .unwrap()
+            .args(["crlb", "--json", "--csv"])
+            .arg(dir.path().join("c.csv"))
+            .arg("--layout")
+            .arg(layout)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let c = run(&chain_path, &[]);
+    let a = run(&plain_path, &["--noise-dbw", "-80"]);
+    let mean = |v: &serde_json::Value| v["position_std_mm"]["mean"].as_f64().unwrap();
+    assert!(
+        (mean(&c) / mean(&a) - 1.0).abs() < 1e-12,
+        "{} vs {}",
+        mean(&c),
+        mean(&a)
+    );
+    assert!((c["noise_dbw"].as_f64().unwrap() + 80.0).abs() < 1e-9);
+    assert!((c["electronics"]["amplitude_sigma_v"].as_f64().unwrap() / 1e-4 - 1.0).abs() < 1e-12);
+}

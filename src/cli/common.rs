@@ -221,11 +221,22 @@ fn shown_after_a_second(bar: ProgressBar, what: &str) -> ProgressBar {
 /// ([`crate::experiments::calibration_experiment::leaves_out_anything`]).
 pub fn note_coils_only(layout: &Layout, command: &str, reason: &str) {
     if crate::experiments::calibration_experiment::leaves_out_anything(layout) {
-        eprintln!(
-            "emtsim: note: {command} models the coils alone ({reason}): the layout's distorters \
-             and [electronics] are left out"
-        );
+        note_left_out(command, reason, "distorters and [electronics] are");
     }
+}
+
+/// Tells the user on stderr that `command` leaves the distorters of `layout` out, for `reason`
+/// (a command that uses the layout's chain but not its metal).
+pub fn note_metal_left_out(layout: &Layout, command: &str, reason: &str) {
+    if !layout.distorters.is_empty() {
+        note_left_out(command, reason, "distorters are");
+    }
+}
+
+fn note_left_out(command: &str, reason: &str, what: &str) {
+    eprintln!(
+        "emtsim: note: {command} models the coils alone ({reason}): the layout's {what} left out"
+    );
 }
 
 /// Prints a JSON value as one line on stdout, with the provenance keys (`emtsim_version`,

@@ -5,6 +5,7 @@
 use super::common::{LayoutSource, NoiseArgs, noise_label, print_json};
 use crate::experiments::crlb::{crlb_map, crlb6_map};
 use crate::sim::csv_io::write_rows;
+use crate::sim::measurement_simulator::MeasurementSimulator;
 use crate::sim::pose6::Pose6;
 use crate::sim::{Layout, NoiseModel, Pose, Stats, TestVolume};
 use anyhow::{Result, bail};
@@ -106,7 +107,11 @@ pub fn run(args: &Args) -> Result<()> {
     let start = Instant::now();
     super::output_path::check_output("--csv", &args.csv)?;
     let layout = args.layout.load()?;
-    let noise = args.noise.model()?;
+    // With `[electronics]` the bound is that of the chain's white-noise amplitude σ (as the
+    // workbench's CRLB map); the metal is not in the tracker's model, so not in its bound.
+    let bound = BoundNoise::of(&layout, &args.noise)?;
+    let noise = bound.noise;
+    super::common::note_metal_left_out(&layout, "crlb", "the bound of the tracker's own model");
     let mut volume = match &args.grid {
         Some(g) => TestVolume::grid_with_sweep("grid", super::common::parse_grid(g)?),
         None => TestVolume::paper(),
@@ -119,7 +124,7 @@ pub fn run(args: &Args) -> Result<()> {
         }
     }
     if !layout.sensor_coils.is_empty() {
-        return run6(args, &layout, noise, &volume, start);
+        return run6(args, &layout, &bound, &volume, start);
     }
     if args.roll_deg.is_some() {
         bail!(
@@ -158,10 +163,10 @@ pub fn run(args: &Args) -> Result<()> {
     if args.json {
         let stats = stats_json;
         print_json(&super::common::with_model(
-            serde_json::json!({
+            bound.with_electronics(serde_json::json!({
                 "layout": layout.name, "poses": bounds.len(), "noise_dbw": noise.dbw(), "singular": singular,
                 "position_std_mm": stats(&ps), "axis_std_deg": stats(&axs), "elapsed_s": elapsed,
-            }),
+            })),
             &layout,
         ))?;
     } else {
@@ -169,7 +174,7 @@ pub fn run(args: &Args) -> Result<()> {
             "layout {}: CRLB at {} poses, {} -> {}",
             layout.name,
             bounds.len(),
-            noise_label(noise),
+            bound.label,
             args.csv.display()
         );
         println!(
@@ -185,6 +190,41 @@ pub fn run(args: &Args) -> Result<()> {
     Ok(())
 }
 
+/// The amplitude noise a bound is of: the white-noise level given, or with `[electronics]` the
+/// chain's white-noise amplitude σ (its `noise_dbw`, as the workbench's CRLB map).
+struct BoundNoise {
+    noise: NoiseModel,
+    label: String,
+    electronics: Option<serde_json::Value>,
+}
+
+impl BoundNoise {
+    fn of(layout: &Layout, args: &NoiseArgs) -> Result<Self> {
+        if layout.electronics.is_none() {
+            let noise = args.model()?;
+            return Ok(Self {
+                noise,
+                label: noise_label(noise),
+                electronics: None,
+            });
+        }
+        let sim = MeasurementSimulator::new(layout, args.model_for(layout)?, 0)?;
+        Ok(Self {
+            noise: sim.noise_dbw().map_or(NoiseModel::None, NoiseModel::Dbw),
+            label: super::experiment_protocol::simulator_noise_label(&sim),
+            electronics: sim.electronics_json(),
+        })
+    }
+
+    /// `v` with `"electronics"` where a chain sets the noise.
+    fn with_electronics(&self, mut v: serde_json::Value) -> serde_json::Value {
+        if let Some(e) = &self.electronics {
+            v["electronics"] = e.clone();
+        }
+        v
+    }
+}
+
 /// The summary of a column of bounds in the JSON object.
 fn stats_json(s: &Stats) -> serde_json::Value {
     serde_json::json!({"mean": s.mean, "rms": s.rms, "max": s.max, "median": s.median})
@@ -195,10 +235,11 @@ fn stats_json(s: &Stats) -> serde_json::Value {
 fn run6(
     args: &Args,
     layout: &Layout,
-    noise: NoiseModel,
+    bound: &BoundNoise,
     volume: &TestVolume,
     start: Instant,
 ) -> Result<()> {
+    let noise = bound.noise;
     if let Some(roll) = args.roll_deg {
         crate::sim::valid_range::ANGLE_DEG.check_field("--roll-deg", roll)?;
     }
@@ -235,12 +276,12 @@ fn run6(
     let elapsed = start.elapsed().as_secs_f64();
     if args.json {
         print_json(&super::common::with_model(
-            serde_json::json!({
+            bound.with_electronics(serde_json::json!({
                 "layout": layout.name, "sensor_coils": layout.sensor_coils.len(),
                 "poses": bounds.len(), "noise_dbw": noise.dbw(), "singular": singular,
                 "position_std_mm": stats_json(&ps), "rotation_std_deg": stats_json(&rot),
                 "roll_std_deg": stats_json(&roll), "elapsed_s": elapsed,
-            }),
+            })),
             layout,
         ))?;
     } else {
@@ -249,7 +290,7 @@ fn run6(
             layout.name,
             layout.sensor_coils.len(),
             bounds.len(),
-            noise_label(noise),
+            bound.label,
             args.csv.display()
         );
         for (name, s) in [

@@ -69,6 +69,11 @@ pub fn run(args: &Args) -> Result<()> {
     let objective = weighted_objective(args.objective, args.weights)?;
     let noise = noise_model(args.noise_dbw)?;
     let layout = args.layout.load()?;
+    super::common::note_coils_only(
+        &layout,
+        "evaluate-objective",
+        "its objectives are the paper's, of the coils with white noise",
+    );
     let value = evaluate_objective_with_noise(&layout, objective, args.seed, noise)?;
     let shown = objective.display_value(value);
     if args.json {

@@ -213,6 +213,11 @@ pub fn run(args: &Args) -> Result<()> {
     let objective = weighted_objective(args.objective, args.weights)?;
     let noise = noise_model(args.noise_dbw)?;
     let start = args.layout.load()?;
+    super::common::note_coils_only(
+        &start,
+        "optimize",
+        "its objectives are the paper's, of the coils with white noise",
+    );
     check_options(args, start.coils.len())?;
     let mut options = OptimizerOptions::for_objective(objective);
     options.noise = noise;
