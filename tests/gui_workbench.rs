@@ -925,6 +925,12 @@ fn the_calibration_tab_calibrates_the_layout_being_edited_not_preset_b() {
     assert_eq!(calibrated.distorters, doc.layout.distorters);
     h.get_by_label_contains("calibration (paper section 2.2) of this layout");
     h.get_by_label_contains("metal and electronics are left out");
+    // The optimiser's objectives leave the sphere out too, and its tab says so.
+    h.state_mut().push(AppCommand::ShowTab(
+        emtsim::gui::plots::PlotTab::Optimisation,
+    ));
+    settle(&mut h);
+    h.get_by_label_contains("the layout's metal and electronics are left out");
 }
 
 #[test]

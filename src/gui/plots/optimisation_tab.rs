@@ -25,10 +25,18 @@ pub fn optimisation_ui(
     let kind = ExperimentKind::Optimisation;
     let st = cx.runs.get(kind);
     let o = &mut options.optimisation;
-    ui.label(RichText::new(
-        "Pattern search over the 8 × 5 coil shifts (paper section 3.3), starting from the current layout, under the \
-         constraints of eq. 11 (coil spacing), coils outside the test volume, and for the box region z below 70 mm.",
-    ).small());
+    let layout = &cx.doc.layout;
+    let left_out = if crate::experiments::calibration_experiment::leaves_out_anything(layout) {
+        " Its objectives are the paper's, of the coils with white noise: the layout's metal and \
+         electronics are left out."
+    } else {
+        ""
+    };
+    ui.label(RichText::new(format!(
+        "Pattern search over the {} × 5 coil shifts (paper section 3.3), starting from the current layout, under the \
+         constraints of eq. 11 (coil spacing), coils outside the test volume, and for the box region z below 70 mm.{left_out}",
+        layout.coils.len()
+    )).small());
     ui.add_enabled_ui(!st.is_running(), |ui| {
         egui::Grid::new("optimisation-options").num_columns(2).show(ui, |ui| {
             let l = ui.label("objective");
