@@ -362,3 +362,67 @@ fn report_for_a_six_coil_layout_without_noise() {
     assert!(out.join("crlb.csv").is_file());
     assert!(!out.join("crlb_position_map.png").exists());
 }
+
+#[test]
+fn a_report_on_a_layout_with_a_chain_measures_and_bounds_with_the_chain() {
+    // The bug: the report's intro said −100 dBW, its accuracy JSON 0 dBW (the chain's
+    // placeholder) and its bounds were at −100 dBW, while the chain (σ_amp = 100 µV, the AWGN
+    // of −80 dBW) measured the errors they are compared with.
+    use emtsim::sim::measurement_chain::Electronics;
+    let dir = common::tempdir();
+    let mut l = preset("b").unwrap();
+    for (i, c) in l.coils.iter_mut().enumerate() {
+        c.frequency_hz = Some(1000.0 + 100.0 * i as f64);
+    }
+    l.electronics = Some(Electronics {
+        sample_rate_hz: 50_000.0,
+        window_samples: 500,
+        noise_density_v_per_sqrt_hz: 1e-5,
+        adc_bits: None,
+        adc_range_v: None,
+        mains_hz: None,
+        mains_amplitude_v: 0.0,
+    });
+    let path = dir.path().join("chain.toml");
+    save_layout(&l, &path).unwrap();
+    let out = dir.path().join("r");
+    emtsim()
+        .args(["report", "--out"])
+        .arg(&out)
+        .arg("--layout")
+        .arg(&path)
+        .assert()
+        .success();
+    // The bounds: those of `crlb` on the layout (the chain's white noise).
+    let crlb = dir.path().join("crlb.csv");
+    emtsim()
+        .args(["crlb", "--csv"])
+        .arg(&crlb)
+        .arg("--layout")
+        .arg(&path)
+        .assert()
+        .success();
+    assert_eq!(
+        std::fs::read_to_string(out.join("crlb.csv")).unwrap(),
+        std::fs::read_to_string(&crlb).unwrap()
+    );
+    // The accuracy summary: that of `accuracy --json` on the layout, level and chain included.
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("accuracy_summary.json")).unwrap())
+            .unwrap();
+    let direct: serde_json::Value = serde_json::from_slice(
+        &emtsim()
+            .args(["accuracy", "--json", "--layout"])
+            .arg(&path)
+            .output()
+            .unwrap()
+            .stdout,
+    )
+    .unwrap();
+    for key in ["noise_dbw", "electronics", "position_mm", "axis_deg"] {
+        assert_eq!(report[key], direct[key], "{key}");
+    }
+    assert!((report["noise_dbw"].as_f64().unwrap() + 80.0).abs() < 1e-9);
+    let index = std::fs::read_to_string(out.join("index.md")).unwrap();
+    assert!(index.contains("noise measurement chain"), "{index}");
+}

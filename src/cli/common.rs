@@ -129,11 +129,21 @@ impl NoiseArgs {
     /// The noise of a run on `layout`: with a measurement chain (`[electronics]`) the chain's
     /// noise unless --no-noise (an explicit --noise-dbw is an error), else [`Self::model`].
     pub fn model_for(&self, layout: &Layout) -> Result<NoiseModel> {
-        Ok(crate::sim::measurement_simulator::noise_for_layout(
+        let noise = crate::sim::measurement_simulator::noise_for_layout(
             layout,
             self.requested()?,
             self.model()?,
-        )?)
+        )?;
+        // The JSON's `noise_dbw`: with a chain in use, the AWGN level of its white-noise
+        // amplitude σ (not the default level, which the chain replaces).
+        if noise != NoiseModel::None
+            && let Some(chain) = crate::sim::measurement_chain::MeasurementChain::new(layout)?
+        {
+            let sigma = chain.amplitude_sigma_v();
+            let dbw = (sigma > 0.0).then(|| 20.0 * sigma.log10());
+            super::provenance::note("noise_dbw", serde_json::json!(dbw));
+        }
+        Ok(noise)
     }
 
     /// The noise model with `default` when neither option is given.

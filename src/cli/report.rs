@@ -14,7 +14,7 @@ mod model_section;
 mod report_folder;
 mod sixdof_section;
 
-use super::common::{LayoutSource, NoiseArgs, noise_label};
+use super::common::{LayoutSource, NoiseArgs};
 use crate::sim::{ErrorSummary, Layout, NoiseModel, Stats};
 use anyhow::{Result, bail};
 pub use index::{Contents, Report, ReportFile, Section};
@@ -47,7 +47,8 @@ kalman_summary.json, traces, errors, 3D); with a 6-DOF sensor ([[sensor.coil]] t
 accuracy and bounds (sixdof_accuracy.csv, sixdof_summary.csv, sixdof_crlb.csv, map, histograms;
 the calibration uses its coils too; the other parts model one coil); and index.html / index.md
 listing every file.
---noise-dbw applies to the accuracy, bounds and Kalman parts (default -100 dBW).";
+--noise-dbw applies to the accuracy, bounds and Kalman parts (default -100 dBW); with [electronics]
+the layout's measurement chain sets their noise and the bounds are of its white noise.";
 
 /// Header of the accuracy summary CSV.
 pub const SUMMARY_HEADER: [&str; 7] = ["measure", "unit", "mean", "rms", "max", "p95", "median"];
@@ -66,7 +67,8 @@ pub fn run(args: &Args) -> Result<()> {
             layout.sensor_coils.len()
         );
     }
-    let noise = args.noise.model()?;
+    // With `[electronics]` the chain sets the noise (`--noise-dbw` beside it is refused).
+    let noise = args.noise.model_for(&layout)?;
     let stages = [
         "accuracy",
         "bounds",
@@ -137,18 +139,32 @@ pub fn build_report_with_progress(
     seed: u64,
     stage: &mut dyn FnMut(usize),
 ) -> Result<Report> {
-    let what = format!("layout {}, {}", layout.name, short_noise(noise));
+    // With `[electronics]` the chain measures every sample (noise is then the chain's, any
+    // level but none meaning "on"), and the bounds are of its white-noise amplitude σ, as in
+    // `crlb` and the workbench: `bound_noise` is that level (the noise itself without a chain).
+    let sim = crate::sim::measurement_simulator::MeasurementSimulator::new(layout, noise, seed)?;
+    let bound_noise = sim.noise_dbw().map_or(NoiseModel::None, NoiseModel::Dbw);
+    let what = format!(
+        "layout {}, {}{}",
+        layout.name,
+        short_noise(bound_noise),
+        if sim.chain().is_some() {
+            " (chain)"
+        } else {
+            ""
+        }
+    );
     stage(0);
     let (accuracy, errors_mm) = accuracy_section::section(layout, noise, seed, &what)?;
     stage(1);
-    let crlb = crlb_section::section(layout, noise, &errors_mm, &what)?;
+    let crlb = crlb_section::section(layout, bound_noise, &errors_mm, &what)?;
     stage(2);
     let kalman = kalman_section::section(layout, noise, seed, &what)?;
     stage(3);
     let calibration =
         calibration_section::section(layout, seed, &format!("layout {}", layout.name))?;
     let model = model_section::section(layout)?;
-    let sixdof = sixdof_section::section(layout, noise, seed, &what)?;
+    let sixdof = sixdof_section::section(layout, noise, bound_noise, seed, &what)?;
     let mut sections = vec![layout_section(layout), accuracy, crlb];
     sections.extend(sixdof);
     sections.extend([calibration, kalman, model]);
@@ -173,7 +189,7 @@ pub fn build_report_with_progress(
             } else {
                 format!(" ({})", layout.description)
             },
-            noise_label(noise),
+            super::experiment_protocol::simulator_noise_label(&sim),
             seed,
             env!("CARGO_PKG_VERSION"),
         ),

@@ -18,12 +18,15 @@ pub fn section(
     let volume = TestVolume::paper();
     let grid = volume.grid.expect("the paper's volume is a grid");
     let n = volume.len();
-    let result = AccuracySweep::new(layout, volume, noise, seed)?.run()?;
+    let sweep = AccuracySweep::new(layout, volume, noise, seed)?;
+    let result = sweep.run()?;
     let s = result.summary;
     // The report's files are reproducible: the same inputs give the same bytes, so the summary
     // leaves out `elapsed_s` (the wall time, which `emtsim accuracy --json` reports).
     let mut json =
         crate::cli::common::with_model(summary_json(&layout.name, n, noise, seed, &s, 0.0), layout);
+    // With a chain: its level and `electronics`, as `emtsim accuracy --json` gives them.
+    crate::cli::experiment_protocol::add_chain_json(&mut json, sweep.simulator());
     if let Some(o) = json.as_object_mut() {
         o.remove("elapsed_s");
     }

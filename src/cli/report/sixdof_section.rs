@@ -17,9 +17,12 @@ use crate::sim::{Layout, NoiseModel, Stats, TestVolume};
 use anyhow::Result;
 
 /// The section, or `None` when the layout's sensor is one coil.
+/// `noise` measures (with a chain: the chain's), `bound_noise` is the white noise of the bounds
+/// (the chain's white-noise amplitude σ, or `noise` itself without a chain).
 pub fn section(
     layout: &Layout,
     noise: NoiseModel,
+    bound_noise: NoiseModel,
     seed: u64,
     what: &str,
 ) -> Result<Option<Section>> {
@@ -31,7 +34,7 @@ pub fn section(
     let poses = poses6_of(&volume);
     let results = accuracy6(layout, &poses, noise, seed)?;
     let s = Accuracy6Summary::of(&results);
-    let bounds = crlb6_map(layout, &poses, noise)?;
+    let bounds = crlb6_map(layout, &poses, bound_noise)?;
     let crlb_rows: Vec<Vec<String>> = poses
         .iter()
         .zip(&bounds)
