@@ -68,7 +68,9 @@ pub enum Command {
     Screenshot(screenshot::Args),
     /// Calibrate the transmitter poses from measured voltages at known poses (paper section 2.2).
     Calibrate(calibrate::Args),
-    /// The paper's experiments: calibration (section 4.2) and Kalman filtering (section 4.3).
+    /// The experiments: the paper's calibration (section 4.2) and Kalman filtering (section 4.3),
+    /// and the model mismatch, the roll of a 6-DOF sensor, the standard accuracy protocol and
+    /// metal distortion.
     Experiment(experiment::Args),
     /// Layout optimisation by generalised pattern search (paper section 3.3): F1 or F2.
     Optimize(optimize::Args),
