@@ -72,6 +72,10 @@ fn the_calibration_experiment_calibrates_the_layout_it_is_given_not_preset_b() {
     let truth = shifted_by_hand(&nominal, 10.0);
     let r = run_calibration_experiment(&nominal, &noise_free(10.0, 200)).unwrap();
     assert!(r.converged);
+    assert_eq!(
+        r.tracking_rotation_rms_deg, None,
+        "one coil has no rotation"
+    );
     assert_eq!(r.calibrated.coils.len(), 7);
     assert_eq!(r.calibrated.name, nominal.name);
     for e in coil_errors(&r.calibrated, &truth) {
@@ -140,7 +144,8 @@ fn a_6dof_calibration_experiment_calibrates_from_both_sensor_coils() {
         2,
     )
     .unwrap();
-    let unshifted = Accuracy6Summary::of(&sweep).position_mm.rms;
+    let summary = Accuracy6Summary::of(&sweep);
+    let unshifted = summary.position_mm.rms;
     let t = r.tracking_position_rms_mm;
     assert!(
         (t.unshifted - unshifted).abs() < 1e-12 * unshifted,
@@ -148,6 +153,20 @@ fn a_6dof_calibration_experiment_calibrates_from_both_sensor_coils() {
     );
     assert!((t.after - t.unshifted).abs() < 1e-6 * t.unshifted, "{t:?}");
     assert!(t.before > 2.0 * t.unshifted, "{t:?}");
+    // And their rotation RMS: the same sweep's, calibrated back to the true layout's level.
+    let rot = r
+        .tracking_rotation_rms_deg
+        .expect("a 6-DOF sensor's rotation RMS");
+    let unshifted = summary.rotation_deg.rms;
+    assert!(
+        (rot.unshifted - unshifted).abs() < 1e-12 * unshifted,
+        "{rot:?} vs {unshifted}"
+    );
+    assert!(
+        (rot.after - rot.unshifted).abs() < 1e-6 * rot.unshifted,
+        "{rot:?}"
+    );
+    assert!(rot.before > 2.0 * rot.unshifted, "{rot:?}");
 }
 
 fn emtsim() -> Command {

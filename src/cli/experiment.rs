@@ -280,6 +280,12 @@ fn run_calibration(args: &CalibrationArgs) -> Result<()> {
             r.tracking_position_rms_mm.after,
             r.tracking_position_rms_mm.unshifted
         );
+        if let Some(t) = &r.tracking_rotation_rms_deg {
+            println!(
+                "{:>20} |{:>50} |{:>10.3}{:>10.3}{:>10.3}  (6-DOF rotation RMS, deg)",
+                "", "", t.before, t.after, t.unshifted
+            );
+        }
     }
     println!("elapsed {:.3} s", start.elapsed().as_secs_f64());
     Ok(())

@@ -117,6 +117,9 @@ pub struct CalibrationExperimentResult {
     pub estimated_shifts: Vec<[f64; 5]>,
     /// Tracking RMS position errors, mm.
     pub tracking_position_rms_mm: TrackingRms,
+    /// A 6-DOF sensor's tracking RMS rotation-angle errors (of `R_est R_trueᵀ`) in the same
+    /// sweeps, degrees; `None` for one coil.
+    pub tracking_rotation_rms_deg: Option<TrackingRms>,
     /// The calibration history (record 0 = nominal).
     pub history: Vec<CalibrationRecord>,
     /// The calibrated layout: the layout given with the estimated coil poses (its distorters
@@ -129,10 +132,12 @@ pub struct CalibrationExperimentResult {
 impl CalibrationExperimentResult {
     /// The JSON object of issue 3 item 6: `{"scale", "noise_dbw", "samples", "iterations",
     /// "max_coil_position_error_mm": {"before", "after"}, "max_coil_orientation_error_deg":
-    /// {"before", "after"}, "tracking_position_rms_mm": {"before", "after", "unshifted"}}`.
+    /// {"before", "after"}, "tracking_position_rms_mm": {"before", "after", "unshifted"}}`, and
+    /// for a 6-DOF sensor `"tracking_rotation_rms_deg"` alike.
     pub fn to_json(&self) -> Value {
         let num = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
-        json!({
+        let tracking = |t: &TrackingRms| json!({"before": num(t.before), "after": num(t.after), "unshifted": num(t.unshifted)});
+        let mut v = json!({
             "scale": num(self.config.scale),
             "noise_dbw": self.config.noise.dbw(),
             "samples": self.config.samples,
@@ -145,12 +150,12 @@ impl CalibrationExperimentResult {
                 "before": num(self.max_coil_orientation_error_deg.before),
                 "after": num(self.max_coil_orientation_error_deg.after),
             },
-            "tracking_position_rms_mm": {
-                "before": num(self.tracking_position_rms_mm.before),
-                "after": num(self.tracking_position_rms_mm.after),
-                "unshifted": num(self.tracking_position_rms_mm.unshifted),
-            },
-        })
+            "tracking_position_rms_mm": tracking(&self.tracking_position_rms_mm),
+        });
+        if let Some(t) = &self.tracking_rotation_rms_deg {
+            v["tracking_rotation_rms_deg"] = tracking(t);
+        }
+        v
     }
 }
 
@@ -356,26 +361,32 @@ impl CalibrationExperiment {
         let noise = NoiseModel::Dbw(TRACKING_NOISE_DBW);
         let seed = self.config.seed.wrapping_add(1);
         let poses6 = (!self.truth.sensor_coils.is_empty()).then(|| poses6_of(&volume));
-        let rms = |model: &Layout| -> Result<f64, SimError> {
+        // (position RMS mm, a 6-DOF sensor's rotation RMS deg) of the sweep with `model`.
+        let rms = |model: &Layout| -> Result<(f64, f64), SimError> {
             Ok(match &poses6 {
                 None => {
-                    tracking_summary(model, &self.truth, &volume, noise, seed)?
-                        .position_mm
-                        .rms
+                    let s = tracking_summary(model, &self.truth, &volume, noise, seed)?;
+                    (s.position_mm.rms, f64::NAN)
                 }
                 Some(poses6) => {
                     let sim = MeasurementSimulator::new(&self.truth, noise, seed)?;
-                    Accuracy6Summary::of(&accuracy6_with(model, &sim, poses6)?)
-                        .position_mm
-                        .rms
+                    let s = Accuracy6Summary::of(&accuracy6_with(model, &sim, poses6)?);
+                    (s.position_mm.rms, s.rotation_deg.rms)
                 }
             })
         };
+        let (rms_before, rms_after, rms_true) =
+            (rms(&self.nominal)?, rms(&estimate)?, rms(&self.truth)?);
         let tracking = TrackingRms {
-            before: rms(&self.nominal)?,
-            after: rms(&estimate)?,
-            unshifted: rms(&self.truth)?,
+            before: rms_before.0,
+            after: rms_after.0,
+            unshifted: rms_true.0,
         };
+        let tracking_rotation = poses6.is_some().then_some(TrackingRms {
+            before: rms_before.1,
+            after: rms_after.1,
+            unshifted: rms_true.1,
+        });
         Ok(CalibrationExperimentResult {
             config: self.config,
             iterations: self.calibration.iterations(),
@@ -393,6 +404,7 @@ impl CalibrationExperiment {
             true_shifts: self.true_shifts,
             estimated_shifts: self.calibration.shifts(),
             tracking_position_rms_mm: tracking,
+            tracking_rotation_rms_deg: tracking_rotation,
             history: self.calibration.history().to_vec(),
             // The layout given with the estimated coil poses: its distorters and electronics
             // are kept (a user who loads it loses nothing of the layout).

@@ -114,7 +114,25 @@ impl ExperimentRun for CalibrationRun {
                 (tracking_label("nominal"), f4(t.before)),
                 (tracking_label("calibrated"), f4(t.after)),
                 (tracking_label("true"), f4(t.unshifted)),
-            ],
+            ]
+            .into_iter()
+            .chain(r.tracking_rotation_rms_deg.iter().flat_map(|t| {
+                [
+                    (
+                        "6-DOF rotation RMS, nominal model (°)".to_string(),
+                        f4(t.before),
+                    ),
+                    (
+                        "6-DOF rotation RMS, calibrated model (°)".to_string(),
+                        f4(t.after),
+                    ),
+                    (
+                        "6-DOF rotation RMS, true model (°)".to_string(),
+                        f4(t.unshifted),
+                    ),
+                ]
+            }))
+            .collect(),
         })
     }
 }
