@@ -339,6 +339,10 @@ fn report_says_which_sections_solve_the_6dof_sensor() {
                 run["tracking_position_rms_mm"]["unshifted"].as_f64(),
                 Some(direct.tracking_position_rms_mm.unshifted)
             );
+            assert_eq!(
+                run["tracking_rotation_rms_deg"]["after"].as_f64(),
+                direct.tracking_rotation_rms_deg.map(|t| t.after)
+            );
         }
         // The note is on stderr only: stdout keeps its one line.
         assert!(String::from_utf8_lossy(&out.stdout).starts_with("wrote "));

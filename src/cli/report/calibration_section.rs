@@ -42,6 +42,8 @@ struct Run {
     max_before: (f64, f64),
     max_after: (f64, f64),
     tracking: (f64, f64, f64),
+    /// A 6-DOF sensor's tracking rotation RMS, degrees.
+    tracking_rotation: Option<(f64, f64, f64)>,
 }
 
 fn run_one(nominal: &Layout, scale: f64, noise: NoiseModel, seed: u64) -> Result<Run, SimError> {
@@ -67,13 +69,16 @@ fn run_one(nominal: &Layout, scale: f64, noise: NoiseModel, seed: u64) -> Result
             r.max_coil_orientation_error_deg.after,
         ),
         tracking: (t.before, t.after, t.unshifted),
+        tracking_rotation: r
+            .tracking_rotation_rms_deg
+            .map(|t| (t.before, t.after, t.unshifted)),
         history: r.history,
     })
 }
 
 fn run_json(r: &Run) -> Value {
     let num = crate::cli::common::json_num;
-    json!({
+    let mut v = json!({
         "scale": num(r.scale),
         "noise_dbw": r.noise.dbw(),
         "samples": 726,
@@ -84,7 +89,13 @@ fn run_json(r: &Run) -> Value {
         "tracking_position_rms_mm": {
             "before": num(r.tracking.0), "after": num(r.tracking.1), "unshifted": num(r.tracking.2),
         },
-    })
+    });
+    // As `experiment calibration --json` gives it for a 6-DOF sensor.
+    if let Some((before, after, unshifted)) = r.tracking_rotation {
+        v["tracking_rotation_rms_deg"] =
+            json!({"before": num(before), "after": num(after), "unshifted": num(unshifted)});
+    }
+    v
 }
 
 fn noise_name(noise: NoiseModel) -> String {
