@@ -508,7 +508,21 @@ fn the_kalman_run_and_exports_of_a_6dof_layout_are_the_6dof_ones() {
     assert_eq!(points.len(), direct.samples.len());
     for (p, s) in points.iter().zip(&direct.samples) {
         assert_eq!(p.errors6, Some([s.raw_errors, s.filtered_errors]));
+        assert_eq!(p.truth_rotation, Some(s.truth.rotation));
     }
+    // The 3D view's sensor frames along the path are the true 6-DOF poses, roll included (they
+    // were the shortest rotation onto the mean coil axis, without the roll): the first frame's
+    // x axis is R·x of the first sample.
+    let scene = h.state().scene();
+    let x_axis = scene
+        .paths
+        .iter()
+        .find(|l| l.label == "6-DOF sensor frame (x, y, z)")
+        .expect("the first frame, labelled");
+    let d = (x_axis.points_m[1] - x_axis.points_m[0]).normalize();
+    let want = (direct.samples[0].truth.rotation * glam::DVec3::X).as_vec3();
+    assert!((d - want).length() < 1e-5, "{d:?} vs {want:?}");
+    assert!((x_axis.points_m[0] - direct.samples[0].truth.position.as_vec3()).length() < 1e-6);
     h.state_mut()
         .push(AppCommand::ShowTab(emtsim::gui::plots::PlotTab::Kalman));
     settle(&mut h);

@@ -73,6 +73,7 @@ impl ExperimentRun for Kalman6Run {
             raw_error_mm: s.raw_errors.position_m * 1e3,
             filtered_error_mm: s.filtered_errors.position_m * 1e3,
             errors6: Some([s.raw_errors, s.filtered_errors]),
+            truth_rotation: Some(s.truth.rotation),
         };
         let done = e.samples().len();
         Ok(StepUpdate {

@@ -189,6 +189,7 @@ impl ExperimentRun for KalmanRun {
                     raw_error_mm: s.raw_errors.position_m * 1e3,
                     filtered_error_mm: s.filtered_errors.position_m * 1e3,
                     errors6: None,
+                    truth_rotation: None,
                 };
                 let progress = Stepper::progress(e);
                 let done = progress.done;

@@ -69,6 +69,9 @@ pub struct KalmanPoint {
     /// A 6-DOF sensor's errors of the raw and the filtered pose (position, rotation angle,
     /// signed roll); `None` for one coil.
     pub errors6: Option<[crate::sim::pose6::Pose6Errors; 2]>,
+    /// A 6-DOF sensor's true rotation `world_from_sensor` (the roll included, which `truth`,
+    /// the mean coil axis's direction, leaves out); `None` for one coil.
+    pub truth_rotation: Option<glam::DQuat>,
 }
 
 /// One iteration of the optimiser.

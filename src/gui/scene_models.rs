@@ -132,8 +132,9 @@ pub fn sensor_frame(
     out
 }
 
-/// Where the 6-DOF frames are drawn: along the Kalman run's true path, else at the centre of the
-/// test volume with the sensor's z up. Empty for a 5-DOF sensor.
+/// Where the 6-DOF frames are drawn: along the Kalman run's true path (the true rotation of a
+/// 6-DOF run, roll included), else at the centre of the test volume with the sensor's z up.
+/// Empty for a 5-DOF sensor.
 pub fn sensor_frames(cx: &PanelContext<'_>) -> Vec<Polyline> {
     let coils = &cx.doc.layout.sensor_coils;
     if coils.is_empty() {
@@ -153,9 +154,14 @@ pub fn sensor_frames(cx: &PanelContext<'_>) -> Vec<Polyline> {
         if idx.last() != Some(&(n - 1)) {
             idx.push(n - 1);
         }
+        // The sensor's true rotation, its roll included (a 6-DOF run's points carry it); a
+        // one-coil run's path has only the axis.
         poses.extend(idx.into_iter().map(|i| {
             let t = &path[i].truth;
-            (t.position, rotation_z_to(t.axis()))
+            let rotation = path[i]
+                .truth_rotation
+                .unwrap_or_else(|| rotation_z_to(t.axis()));
+            (t.position, rotation)
         }));
     }
     poses
