@@ -2,6 +2,8 @@
 //! under the choice of angle parametrisation, singular cases, and the bound against the
 //! Monte-Carlo spread of repeated noisy solves (the check), plus `emtsim crlb`.
 
+mod common;
+
 use emtsim::experiments::crlb::{
     crlb_at, crlb_map, inverse_normal_matrix, monte_carlo_spread, normal_matrix,
 };
@@ -464,22 +466,12 @@ fn crlb_with_a_chain_is_the_bound_of_the_chains_white_noise() {
     // σ_amp = 100 µV (50 kHz, 500 samples, 1e-5 V/√Hz: σ_amp = density·√(fs/N)) bounds as the
     // AWGN at −80 dBW on the same coils.
     use emtsim::sim::layout_file::save_layout;
-    use emtsim::sim::measurement_chain::Electronics;
     let dir = tempfile::tempdir().unwrap();
-    let mut chain = emtsim::sim::presets::preset("b").unwrap();
-    for (i, c) in chain.coils.iter_mut().enumerate() {
-        c.frequency_hz = Some(1000.0 + 100.0 * i as f64);
-    }
-    let plain = chain.clone();
-    chain.electronics = Some(Electronics {
-        sample_rate_hz: 50_000.0,
-        window_samples: 500,
-        noise_density_v_per_sqrt_hz: 1e-5,
-        adc_bits: None,
-        adc_range_v: None,
-        mains_hz: None,
-        mains_amplitude_v: 0.0,
-    });
+    let chain = common::with_white_chain(emtsim::sim::presets::preset("b").unwrap(), 500, 1e-5);
+    let plain = emtsim::sim::Layout {
+        electronics: None,
+        ..chain.clone()
+    };
     let (chain_path, plain_path) = (dir.path().join("chain.toml"), dir.path().join("plain.toml"));
     save_layout(&chain, &chain_path).unwrap();
     save_layout(&plain, &plain_path).unwrap();

@@ -4,6 +4,8 @@
 
 #![cfg(feature = "gui")]
 
+mod common;
+
 use egui::{Key, Modifiers};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -612,22 +614,9 @@ fn the_kalman_tab_runs_at_the_chains_update_rate_through_the_chain() {
     use emtsim::experiments::kalman_experiment::{KalmanExperiment, Trajectory};
     use emtsim::gui::commands::AppCommand;
     use emtsim::gui::run_events::ExperimentKind;
-    use emtsim::sim::measurement_chain::Electronics;
     use emtsim::sim::measurement_simulator::CHAIN_NOISE;
-    let mut layout = preset("b").unwrap();
-    for (i, c) in layout.coils.iter_mut().enumerate() {
-        c.frequency_hz = Some(1000.0 + 100.0 * i as f64);
-    }
     // 50 kHz over 2500 samples: 20 updates a second.
-    layout.electronics = Some(Electronics {
-        sample_rate_hz: 50_000.0,
-        window_samples: 2500,
-        noise_density_v_per_sqrt_hz: 1e-6,
-        adc_bits: None,
-        adc_range_v: None,
-        mains_hz: None,
-        mains_amplitude_v: 0.0,
-    });
+    let layout = common::with_white_chain(preset("b").unwrap(), 2500, 1e-6);
     let mut h = harness_on(small_doc(layout.clone()));
     wait_accuracy(&mut h);
     h.state_mut()

@@ -14,11 +14,12 @@
 //! `--rate-hz` samples the paper's 100 s track at the tracker's rate (`chain`: the chain's
 //! update rate): the raw errors keep their distribution, the filter averages more samples.
 
+mod common;
+
 use assert_cmd::Command;
 use emtsim::experiments::kalman6_experiment::{Kalman6Config, Kalman6Experiment};
 use emtsim::igtl::tracker_simulation::TrackerSimulation;
 use emtsim::sim::layout_file::{load_layout, save_layout};
-use emtsim::sim::measurement_chain::Electronics;
 use emtsim::sim::measurement_simulator::{CHAIN_NOISE, MeasurementSimulator};
 use emtsim::sim::presets::preset;
 use emtsim::sim::{Layout, NoiseModel};
@@ -34,19 +35,8 @@ fn with_chain(l: Layout) -> Layout {
 }
 
 /// [`with_chain`] with the amplitude σ `sigma_amp_v`.
-fn with_chain_sigma(mut l: Layout, sigma_amp_v: f64) -> Layout {
-    for (i, c) in l.coils.iter_mut().enumerate() {
-        c.frequency_hz = Some(1000.0 + 100.0 * i as f64);
-    }
-    l.electronics = Some(Electronics {
-        sample_rate_hz: 50_000.0,
-        window_samples: 500,
-        noise_density_v_per_sqrt_hz: sigma_amp_v / 10.0,
-        adc_bits: None,
-        adc_range_v: None,
-        mains_hz: None,
-        mains_amplitude_v: 0.0,
-    });
+fn with_chain_sigma(l: Layout, sigma_amp_v: f64) -> Layout {
+    let l = common::with_white_chain(l, 500, sigma_amp_v / 10.0);
     let sim = MeasurementSimulator::new(&l, CHAIN_NOISE, 1).unwrap();
     assert!((sim.amplitude_sigma_v() / sigma_amp_v - 1.0).abs() < 1e-12);
     l

@@ -368,21 +368,8 @@ fn a_report_on_a_layout_with_a_chain_measures_and_bounds_with_the_chain() {
     // The bug: the report's intro said −100 dBW, its accuracy JSON 0 dBW (the chain's
     // placeholder) and its bounds were at −100 dBW, while the chain (σ_amp = 100 µV, the AWGN
     // of −80 dBW) measured the errors they are compared with.
-    use emtsim::sim::measurement_chain::Electronics;
     let dir = common::tempdir();
-    let mut l = preset("b").unwrap();
-    for (i, c) in l.coils.iter_mut().enumerate() {
-        c.frequency_hz = Some(1000.0 + 100.0 * i as f64);
-    }
-    l.electronics = Some(Electronics {
-        sample_rate_hz: 50_000.0,
-        window_samples: 500,
-        noise_density_v_per_sqrt_hz: 1e-5,
-        adc_bits: None,
-        adc_range_v: None,
-        mains_hz: None,
-        mains_amplitude_v: 0.0,
-    });
+    let l = common::with_white_chain(preset("b").unwrap(), 500, 1e-5);
     let path = dir.path().join("chain.toml");
     save_layout(&l, &path).unwrap();
     let out = dir.path().join("r");

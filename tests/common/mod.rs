@@ -78,3 +78,22 @@ pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T 
         .expect("a rayon pool")
         .install(f)
 }
+
+/// `base` with its coils at 1000, 1100, … Hz (frequency multiplexing) and a white-noise-only
+/// measurement chain of 50 kHz over `window_samples` samples with `density` V/√Hz: each
+/// amplitude's σ is `density·√(f_s/N)` (docs/MODEL.md "The measurement chain").
+pub fn with_white_chain(mut base: Layout, window_samples: usize, density: f64) -> Layout {
+    for (i, c) in base.coils.iter_mut().enumerate() {
+        c.frequency_hz = Some(1000.0 + 100.0 * i as f64);
+    }
+    base.electronics = Some(emtsim::sim::measurement_chain::Electronics {
+        sample_rate_hz: 50_000.0,
+        window_samples,
+        noise_density_v_per_sqrt_hz: density,
+        adc_bits: None,
+        adc_range_v: None,
+        mains_hz: None,
+        mains_amplitude_v: 0.0,
+    });
+    base
+}
