@@ -53,6 +53,23 @@ fn settle(h: &mut Harness<'static, WorkbenchApp>) {
     }
 }
 
+/// Starts the Kalman run and steps until its outcome arrives (at most ~60 s).
+fn run_kalman_to_end(h: &mut Harness<'static, WorkbenchApp>) {
+    use emtsim::gui::commands::AppCommand;
+    use emtsim::gui::run_events::ExperimentKind;
+    h.state_mut()
+        .push(AppCommand::StartRun(ExperimentKind::Kalman));
+    for _ in 0..3000 {
+        h.step();
+        let st = h.state().runs.get(ExperimentKind::Kalman);
+        if !st.is_running() && st.outcome.is_some() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    panic!("the Kalman run did not finish within 60 s");
+}
+
 /// A document on `layout` with a small user grid (3 × 3 × 2 poses), to keep the debug build quick.
 fn small_doc(layout: emtsim::sim::Layout) -> Document {
     let mut doc = Document {
@@ -443,16 +460,7 @@ fn the_kalman_run_and_exports_of_a_6dof_layout_are_the_6dof_ones() {
     layout.sensor_coils = emtsim::gui::sensor_panel::default_six_dof_coils();
     let mut h = harness_on(small_doc(layout.clone()));
     wait_accuracy(&mut h);
-    h.state_mut()
-        .push(AppCommand::StartRun(ExperimentKind::Kalman));
-    for _ in 0..3000 {
-        h.step();
-        let st = h.state().runs.get(ExperimentKind::Kalman);
-        if !st.is_running() && st.outcome.is_some() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    run_kalman_to_end(&mut h);
     let app = h.state();
     let st = app.runs.get(ExperimentKind::Kalman);
     let outcome = st.outcome.as_ref().expect("the run finished");
@@ -627,16 +635,7 @@ fn the_kalman_tab_runs_at_the_chains_update_rate_through_the_chain() {
     settle(&mut h);
     assert_eq!(h.state().run_options.kalman.rate_hz, 20.0);
     h.get_by_label("2000 samples");
-    h.state_mut()
-        .push(AppCommand::StartRun(ExperimentKind::Kalman));
-    for _ in 0..3000 {
-        h.step();
-        let st = h.state().runs.get(ExperimentKind::Kalman);
-        if !st.is_running() && st.outcome.is_some() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    run_kalman_to_end(&mut h);
     let app = h.state();
     let got = app
         .runs
