@@ -1,6 +1,8 @@
 //! The calibration experiment on layouts other than the paper's (b): any coil count, a 6-DOF
 //! sensor, a layout with metal (docs/MODEL.md "Calibration").
 
+mod common;
+
 use assert_cmd::Command;
 use emtsim::experiments::calibration::{coil_errors, table2_shifts};
 use emtsim::experiments::calibration_experiment::{
@@ -175,26 +177,17 @@ fn emtsim() -> Command {
 
 #[test]
 fn cli_experiment_calibration_takes_a_preset_or_a_layout_file() {
-    let out = emtsim()
-        .args([
-            "experiment",
-            "calibration",
-            "--preset",
-            "a",
-            "--samples",
-            "50",
-            "--scale",
-            "10",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let json = common::emtsim_json([
+        "experiment",
+        "calibration",
+        "--preset",
+        "a",
+        "--samples",
+        "50",
+        "--scale",
+        "10",
+        "--json",
+    ]);
     assert_eq!(json["layout"], "a");
     let a = preset("a").unwrap();
     let direct = run_calibration_experiment(&a, &noise_free(10.0, 50)).unwrap();

@@ -476,21 +476,15 @@ fn crlb_with_a_chain_is_the_bound_of_the_chains_white_noise() {
     save_layout(&chain, &chain_path).unwrap();
     save_layout(&plain, &plain_path).unwrap();
     let run = |layout: &std::path::Path, extra: &[&str]| -> serde_json::Value {
-        let out = assert_cmd::Command::cargo_bin("emtsim")
-            .unwrap()
-            .args(["crlb", "--json", "--csv"])
-            .arg(dir.path().join("c.csv"))
-            .arg("--layout")
-            .arg(layout)
-            .args(extra)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        serde_json::from_slice(&out.stdout).unwrap()
+        let mut args: Vec<std::ffi::OsString> =
+            ["crlb", "--json", "--csv"].iter().map(Into::into).collect();
+        args.extend([
+            dir.path().join("c.csv").into(),
+            "--layout".into(),
+            layout.into(),
+        ]);
+        args.extend(extra.iter().map(Into::into));
+        common::emtsim_json(args)
     };
     let c = run(&chain_path, &[]);
     let a = run(&plain_path, &["--noise-dbw", "-80"]);

@@ -58,19 +58,13 @@ fn within_statistics(chain: f64, awgn: f64, what: &str) {
 }
 
 fn kalman_json(args: &[&str], layout: &std::path::Path) -> serde_json::Value {
-    let out = Command::cargo_bin("emtsim")
-        .unwrap()
-        .args(["experiment", "kalman", "--json", "--layout"])
-        .arg(layout)
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    let mut all: Vec<std::ffi::OsString> = ["experiment", "kalman", "--json", "--layout"]
+        .iter()
+        .map(Into::into)
+        .collect();
+    all.push(layout.into());
+    all.extend(args.iter().map(Into::into));
+    common::emtsim_json(all)
 }
 
 #[test]

@@ -97,3 +97,20 @@ pub fn with_white_chain(mut base: Layout, window_samples: usize, density: f64) -
     });
     base
 }
+
+/// Runs the emtsim binary with `args`, asserts that it succeeded (its stderr in the message) and
+/// parses its stdout as one JSON object.
+pub fn emtsim_json<S: AsRef<std::ffi::OsStr>>(
+    args: impl IntoIterator<Item = S>,
+) -> serde_json::Value {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_emtsim"))
+        .args(args)
+        .output()
+        .expect("emtsim runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
+}
