@@ -111,13 +111,27 @@ impl KalmanRunOptions {
         })
     }
 
-    /// The filter's interval Δt = 1 / rate, s; an error when the rate is outside its range.
+    /// The filter's interval Δt = 1 / rate, s; an error when the rate is outside its range or
+    /// above [`KalmanRunOptions::MAX_RATE_HZ`].
     fn dt_s(&self) -> Result<f64, String> {
         crate::sim::valid_range::KALMAN_RATE_HZ
             .check(self.rate_hz)
             .map_err(|e| format!("rate: {e}"))?;
+        if self.rate_hz > Self::MAX_RATE_HZ {
+            return Err(format!(
+                "rate: {} Hz is above the workbench's {} Hz ({} samples, which its plots and 3D \
+                 view draw each frame); `emtsim experiment kalman --rate-hz` runs up to 1000 Hz",
+                self.rate_hz,
+                Self::MAX_RATE_HZ,
+                (100.0 * Self::MAX_RATE_HZ) as usize
+            ));
+        }
         Ok(1.0 / self.rate_hz)
     }
+
+    /// The workbench's highest sample rate, Hz: 10 000 samples over the 100 s track, each drawn
+    /// every frame by the traces and the 3D view's paths (the CLI's limit is 1000 Hz).
+    pub const MAX_RATE_HZ: f64 = 100.0;
 
     /// The one-coil filter of these options: the core's default with this process noise and
     /// rate.
@@ -431,5 +445,29 @@ mod tests {
                 .count()
                 == 2
         );
+    }
+
+    /// The tab's rate sets the filter's Δt (the CLI's `--rate-hz`), within the CLI's range and
+    /// the workbench's own limit, each refused with a message naming the field.
+    #[test]
+    fn the_kalman_rate_sets_the_interval_within_the_workbenchs_limit() {
+        let at = |rate_hz: f64| KalmanRunOptions {
+            rate_hz,
+            ..KalmanRunOptions::default()
+        };
+        assert_eq!(KalmanRunOptions::default().config().unwrap().dt_s, 1.0);
+        assert_eq!(at(20.0).config().unwrap().dt_s, 0.05);
+        assert_eq!(at(20.0).config6().unwrap().dt_s, 0.05);
+        assert_eq!(
+            at(KalmanRunOptions::MAX_RATE_HZ).config().unwrap().dt_s,
+            0.01
+        );
+        let too_fast = at(500.0).config().unwrap_err();
+        assert!(
+            too_fast.starts_with("rate:") && too_fast.contains("1000 Hz"),
+            "{too_fast}"
+        );
+        assert!(at(0.0).config6().unwrap_err().starts_with("rate:"));
+        assert!(at(f64::NAN).config().is_err());
     }
 }

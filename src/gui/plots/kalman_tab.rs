@@ -288,20 +288,22 @@ pub fn kalman_ui(
 /// The samples per second along the track (the CLI's `--rate-hz`), on a logarithmic drag over
 /// its valid range; with a measurement chain, a button for the chain's update rate.
 fn rate_ui(o: &mut crate::gui::run_options::KalmanRunOptions, layout: &Layout, ui: &mut egui::Ui) {
+    use crate::gui::run_options::KalmanRunOptions;
     use crate::sim::valid_range::KALMAN_RATE_HZ;
     let speed = relative_speed(o.rate_hz);
     ui.horizontal(|ui| {
         let l = ui.label("rate");
         ui.add(
             egui::DragValue::new(&mut o.rate_hz)
-                .range(KALMAN_RATE_HZ.min..=KALMAN_RATE_HZ.max)
+                .range(KALMAN_RATE_HZ.min..=KalmanRunOptions::MAX_RATE_HZ)
                 .speed(speed)
                 .suffix(" Hz"),
         )
         .labelled_by(l.id)
         .on_hover_text(
-            "Samples per second along the track's 100 s (the paper: 1 Hz). Each sample is an \
-             independent measurement, so a faster tracker gives the filter more to average.",
+            "Samples per second along the track's 100 s (the paper: 1 Hz; here at most 100 Hz, \
+             the CLI's `--rate-hz` to 1000 Hz). Each sample is an independent measurement, so a \
+             faster tracker gives the filter more to average.",
         );
         let samples =
             crate::experiments::kalman_experiment::Trajectory::paper_every(1.0 / o.rate_hz)
@@ -312,13 +314,13 @@ fn rate_ui(o: &mut crate::gui::run_options::KalmanRunOptions, layout: &Layout, u
                 .button("chain's rate")
                 .on_hover_text(
                     "The update rate of the layout's measurement chain (Electronics section): one \
-                     demodulation window a sample",
+                     demodulation window a sample (at most 100 Hz here)",
                 )
                 .clicked()
             && let crate::gui::electronics_panel::ChainSummary::Ready { update_rate_hz, .. } =
                 crate::gui::electronics_panel::chain_summary(layout)
         {
-            o.rate_hz = update_rate_hz;
+            o.rate_hz = update_rate_hz.min(KalmanRunOptions::MAX_RATE_HZ);
         }
         if o.rate_hz != 1.0
             && ui
