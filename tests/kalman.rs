@@ -532,3 +532,118 @@ fn the_kalman_experiments_measure_the_layouts_metal() {
     }
     assert!(r6.raw.position_rms_mm > 0.1, "{}", r6.raw.position_rms_mm);
 }
+
+/// The filtered position RMS of one run of the paper's track at `rate_hz` (b, −100 dBW).
+fn filtered_rms_at_rate_mm(layout: &emtsim::sim::Layout, seed: u64, rate_hz: f64) -> f64 {
+    use emtsim::experiments::kalman_experiment::Trajectory;
+    let dt_s = 1.0 / rate_hz;
+    KalmanExperiment::with_trajectory(
+        layout,
+        NoiseModel::Dbw(-100.0),
+        seed,
+        KalmanConfig {
+            dt_s,
+            ..KalmanConfig::default()
+        },
+        Trajectory::paper_every(dt_s).unwrap(),
+    )
+    .unwrap()
+    .run()
+    .filtered
+    .position_rms_mm
+}
+
+/// A filter limited by its measurement noise gains as `Δt^{3/8}` from a higher rate (the
+/// Kalman–Bucy filter of a double integrator: steady-state position variance `√2 q^{1/4} r^{3/4}`
+/// with `r = σ²Δt`), so from 1 to 100 Hz its error falls to 100^{−3/8} = 0.18. The (φ, θ) chart's
+/// second-order bias, which reached the position through the correlations of R, did not average
+/// away and held it at 0.28 (b, −100 dBW, seeds 0–7: 0.205 mm at 100 Hz against 0.67 mm at 1 Hz);
+/// taken off (`pose_measurement::chart_bias`), 0.16. The bound 0.22 allows for the spread of
+/// eight seeds.
+#[test]
+fn the_5dof_filter_at_a_trackers_rate_is_not_held_back_by_the_chart_bias() {
+    let layout = preset("b").unwrap();
+    let (mut slow, mut fast) = (0.0, 0.0);
+    for seed in 0..8 {
+        slow += filtered_rms_at_rate_mm(&layout, seed, 1.0);
+        fast += filtered_rms_at_rate_mm(&layout, seed, 100.0);
+    }
+    let ratio = fast / slow;
+    assert!(
+        ratio <= 0.22,
+        "filtered RMS at 100 Hz / 1 Hz = {ratio} (mean {} / {} mm)",
+        fast / 8.0,
+        slow / 8.0
+    );
+}
+
+/// The measurement covariance keeps both tangent directions of the axis at a pole: its position
+/// block is the Cramér–Rao position variance there (`crlb_at`, from the normal matrix of the
+/// tangent parametrisation), the same in every chart of that axis. Linearised in (φ, θ), whose φ
+/// column vanishes at a pole, it came out as if the axis were known across the meridian (b at
+/// (0, 0, 350) mm, θ = 0: σ_x 0.9 mm against σ_y 4.4 mm). Away from the pole it is the chart's
+/// own first-order covariance `σ² (J_χᵀ J_χ)⁻¹`, `J_χ` from `ForwardModel::jacobian`.
+#[test]
+fn the_measurement_covariance_at_a_pole_keeps_both_tangent_directions() {
+    use emtsim::experiments::crlb::crlb_at;
+    use emtsim::experiments::kalman_experiment::measurement_cov_from_sigma;
+    use emtsim::sim::{ForwardModel, Pose};
+    use glam::DVec3;
+    let layout = preset("b").unwrap();
+    let model = ForwardModel::new(&layout).unwrap();
+    let sigma = NoiseModel::Dbw(-100.0).sigma_v();
+    let x = DVec3::new(0.0, 0.02, 0.35);
+    let bound = crlb_at(&model, &Pose::new(x, 0.0, 0.0), sigma)
+        .unwrap()
+        .position_std_m;
+    let traces: Vec<f64> = [
+        (0.0, 0.0),
+        (0.7, 0.0),
+        (-2.0, 0.0),
+        (1.0, 2.0 * std::f64::consts::PI),
+    ]
+    .iter()
+    .map(|&(phi, theta)| {
+        let r = measurement_cov_from_sigma(&model, sigma, &Pose::new(x, phi, theta));
+        assert!(
+            r[(3, 3)].sqrt() > 1e3,
+            "φ undefined at a pole: {}",
+            r[(3, 3)]
+        );
+        r[(0, 0)] + r[(1, 1)] + r[(2, 2)]
+    })
+    .collect();
+    for t in &traces {
+        // The prior of 1 m² against an information of ~1e6 m⁻²: 1e-4 relative is ample.
+        assert!(
+            (t.sqrt() / bound - 1.0).abs() < 1e-4,
+            "position std {} mm against the bound {} mm",
+            t.sqrt() * 1e3,
+            bound * 1e3
+        );
+        assert!((t / traces[0] - 1.0).abs() < 1e-9);
+    }
+    // Away from a pole: the chart's own linearisation.
+    let z = Pose::new(x, 0.4, 0.6);
+    let mut u = vec![0.0; model.n_coils()];
+    let mut jac = vec![[0.0; 5]; model.n_coils()];
+    model.jacobian(&z, &mut u, &mut jac).unwrap();
+    let mut info = MeasurementCov::zeros();
+    for row in &jac {
+        let j = Measurement::from_column_slice(row);
+        info += j * j.transpose() / (sigma * sigma);
+    }
+    let direct = info.try_inverse().unwrap();
+    let r = measurement_cov_from_sigma(&model, sigma, &z);
+    for i in 0..5 {
+        for j in 0..5 {
+            let scale = (direct[(i, i)] * direct[(j, j)]).sqrt();
+            assert!(
+                (r[(i, j)] - direct[(i, j)]).abs() < 1e-4 * scale,
+                "R[{i}][{j}] = {} against {}",
+                r[(i, j)],
+                direct[(i, j)]
+            );
+        }
+    }
+}

@@ -9,10 +9,11 @@
 //!    [`MeasurementSimulator::solver_sigma_v`]);
 //! 2. the raw solve with [`solve_with_retries`] from the previous raw estimate (sample 0: from the
 //!    true start pose), as a tracker would;
-//! 3. the raw angles unwrapped with [`closest_equivalent`] to the filter's prediction (sample 0:
-//!    to the true start angles), so that the filtered (φ, θ) series is continuous;
-//! 4. the measurement covariance `R` ([`MeasurementStd`]);
-//! 5. the filter: initialised from sample 0, then predict + update.
+//! 3. the raw solve as the filter's measurement ([`PoseMeasurement`]: sample 0 with its angles
+//!    written next to the true start angles; later samples in the chart of the filter's
+//!    prediction, `R` ([`MeasurementStd`]) linearised at the prediction, the second-order bias of
+//!    the (φ, θ) chart taken off, φ left out near the poles);
+//! 4. the filter: initialised from sample 0, then predict + update.
 //!
 //! [`KalmanExperiment::finish`] runs the RTS smoother over the steps. Errors (eqs. 7, 8 and the axis
 //! angle) are computed after normalising the poses ([`PoseErrors::between`]).
@@ -20,10 +21,10 @@
 //! # Measurement noise derived from the noise level
 //! The solve is a least-squares estimate from voltages with white noise σ (V), so to first order
 //! its covariance is the Gauss–Newton / Cramér–Rao covariance `σ² (JᵀJ)⁻¹`, `J = ∂U/∂(x, y, z, φ, θ)`
-//! ([`ForwardModel::jacobian`]) at the solved pose in the unwrapped angles. It grows with the
-//! distance to the coils (the x std is ≈ 0.3 mm at z = 350 mm and ≈ 5–6 mm at z ≈ 600 mm for
-//! layout b at −100 dBW; it also depends on the sensor axis), which
-//! a constant R cannot follow. Where θ is near 0 or π the φ column of J vanishes (φ is undefined
+//! ([`ForwardModel::jacobian`]), linearised at the filter's prediction (sample 0: at the solve).
+//! It grows with the distance to the coils (the x std is ≈ 0.3 mm at z = 350 mm and ≈ 5–6 mm at
+//! z ≈ 600 mm for layout b at −100 dBW; it also depends on the sensor axis), which a constant R
+//! cannot follow. Where θ is near 0 or π the φ column of J vanishes (φ is undefined
 //! there); a weak prior of 1 m and π rad per coordinate is added to `JᵀJ/σ²` so that R stays finite
 //! and the filter then simply ignores the raw φ, and uses the position and θ of such a sample with
 //! their cross-covariance dropped (the linearisation's coupling is not to be trusted there: with
@@ -34,8 +35,10 @@
 use super::constant_velocity_kalman::{
     ConstantVelocityKalman, FilterStep, Measurement, MeasurementCov, ProcessNoise, State,
 };
+use super::crlb::normal_matrix;
+use super::pose_measurement::{PoseMeasurement, state_pose};
 use super::rts_smoother::rts_smooth;
-use crate::sim::direction::{closest_equivalent, wrap_angle};
+use crate::sim::direction::{closest_equivalent, tangent_basis};
 use crate::sim::error_metrics::PoseErrors;
 use crate::sim::measurement_simulator::MeasurementSimulator;
 use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
@@ -286,9 +289,23 @@ pub struct KalmanExperiment {
     error: Option<String>,
 }
 
-/// The pose of the first five state components.
-fn state_pose(x: &State) -> Pose {
-    Pose::new(DVec3::new(x[0], x[1], x[2]), x[3], x[4])
+/// The measurement covariance of `std` at the pose `z` (in the filter's chart).
+fn measurement_cov(
+    std: MeasurementStd,
+    model: &ForwardModel,
+    sigma_v: f64,
+    z: &Pose,
+) -> MeasurementCov {
+    match std {
+        MeasurementStd::Fixed {
+            position_m,
+            angle_rad,
+        } => {
+            let (p2, a2) = (position_m * position_m, angle_rad * angle_rad);
+            MeasurementCov::from_diagonal(&Measurement::new(p2, p2, p2, a2, a2))
+        }
+        MeasurementStd::FromNoiseLevel => measurement_cov_from_sigma(model, sigma_v, z),
+    }
 }
 
 impl KalmanExperiment {
@@ -364,65 +381,10 @@ impl KalmanExperiment {
         })
     }
 
-    /// The representation of the raw axis `(φ, θ)` to filter: of the candidates
-    /// `(φ + 2πk, θ + 2πm)` and `(φ + π + 2πk, −θ + 2πm)` nearest to the prediction (as in
-    /// [`closest_equivalent`]), the one with the smaller Mahalanobis distance
-    /// `νᵀ (P_pred + R)⁻¹ ν` over the angle block. Near θ = 0 or π, where φ is uncertain, this picks
-    /// the chart point the filter expects instead of the one with the smaller `|Δφ| + |Δθ|`.
-    fn unwrap_to_prediction(&self, f: &ConstantVelocityKalman, raw: &Pose) -> (f64, f64) {
-        let prior = f.transition() * f.state();
-        let p_pred =
-            f.transition() * f.covariance() * f.transition().transpose() + f.process_covariance();
-        let (ref_phi, ref_theta) = (prior[3], prior[4]);
-        let near = |p: f64, t: f64| {
-            (
-                ref_phi + wrap_angle(p - ref_phi),
-                ref_theta + wrap_angle(t - ref_theta),
-            )
-        };
-        let candidates = [near(raw.phi, raw.theta), near(raw.phi + PI, -raw.theta)];
-        let mut best = candidates[0];
-        let mut best_d = f64::INFINITY;
-        for c in candidates {
-            let r = self.measurement_cov(&Pose::new(raw.position, c.0, c.1));
-            let s = nalgebra::Matrix2::new(
-                p_pred[(3, 3)] + r[(3, 3)],
-                p_pred[(3, 4)] + r[(3, 4)],
-                p_pred[(4, 3)] + r[(4, 3)],
-                p_pred[(4, 4)] + r[(4, 4)],
-            );
-            let nu = nalgebra::Vector2::new(c.0 - ref_phi, c.1 - ref_theta);
-            let d = s
-                .cholesky()
-                .map_or(f64::INFINITY, |ch| nu.dot(&ch.solve(&nu)));
-            if d < best_d {
-                best_d = d;
-                best = c;
-            }
-        }
-        best
-    }
-
     /// The true system: its noise, and its measurement chain where one is in use (for the
     /// caller's labels and JSON).
     pub fn simulator(&self) -> &MeasurementSimulator {
         &self.truth
-    }
-
-    /// The measurement covariance at the raw pose `z` (unwrapped angles).
-    fn measurement_cov(&self, z: &Pose) -> MeasurementCov {
-        match self.config.measurement_std {
-            MeasurementStd::Fixed {
-                position_m,
-                angle_rad,
-            } => {
-                let (p2, a2) = (position_m * position_m, angle_rad * angle_rad);
-                MeasurementCov::from_diagonal(&Measurement::new(p2, p2, p2, a2, a2))
-            }
-            MeasurementStd::FromNoiseLevel => {
-                measurement_cov_from_sigma(&self.model, self.sigma_v, z)
-            }
-        }
     }
 
     /// ONE sample: measure, solve from the previous estimate, unwrap, filter. `None` when the
@@ -456,43 +418,33 @@ impl KalmanExperiment {
             .measure_in_phase(self.noise, self.seed, &truth, k as u64, &mut u)?;
         let solve = solve_with_retries(&self.model, &u, &self.previous_raw, self.options)?;
         self.previous_raw = solve.pose;
-        let (phi, theta) = match &self.filter {
-            None => closest_equivalent(solve.pose.phi, solve.pose.theta, truth.phi, truth.theta),
-            Some(f) => self.unwrap_to_prediction(f, &solve.pose),
-        };
-        let raw_unwrapped = Pose::new(solve.pose.position, phi, theta);
-        let z = Measurement::new(
-            raw_unwrapped.position.x,
-            raw_unwrapped.position.y,
-            raw_unwrapped.position.z,
-            phi,
-            theta,
-        );
-        let mut r = self.measurement_cov(&raw_unwrapped);
-        let use_phi = r[(3, 3)].sqrt() <= self.config.max_phi_std_rad;
-        if !use_phi {
-            // Near a pole the linearised covariance couples position and θ strongly (the φ
-            // column of J vanishes), and the filter, trusting that coupling, let one raw sample's
-            // position error through in full (layout b, seed 64, t = 89 s: the filtered y moved
-            // 7.7 mm on a 4.5 mm-std measurement and stayed off). There the position and angle
-            // blocks are used as independent.
-            for i in 0..3 {
-                for j in 3..5 {
-                    r[(i, j)] = 0.0;
-                    r[(j, i)] = 0.0;
-                }
-            }
-        }
-        let cfg = &self.config;
-        let step = match &mut self.filter {
+        let max_phi = self.config.max_phi_std_rad;
+        let (model, sigma_v, std) = (&self.model, self.sigma_v, self.config.measurement_std);
+        let r_at = |p: &Pose| measurement_cov(std, model, sigma_v, p);
+        let (m, prior) = match &mut self.filter {
             None => {
+                let (phi, theta) =
+                    closest_equivalent(solve.pose.phi, solve.pose.theta, truth.phi, truth.theta);
+                let raw = Pose::new(solve.pose.position, phi, theta);
+                (PoseMeasurement::first(&raw, max_phi, r_at), None)
+            }
+            Some(f) => {
+                let (x, p) = f.predict();
+                let (x, p) = (*x, *p);
+                let m = PoseMeasurement::at_prediction(&solve.pose, &x, &p, max_phi, r_at);
+                (m, Some((x, p)))
+            }
+        };
+        let cfg = &self.config;
+        let step = match (&mut self.filter, prior) {
+            (None, _) => {
                 let rates = [
                     cfg.initial_rate_std.position_m_s,
                     cfg.initial_rate_std.angle_rad_s,
                 ];
                 let f = ConstantVelocityKalman::from_measurement(
-                    &z,
-                    &r,
+                    &m.z,
+                    &m.r,
                     rates,
                     cfg.dt_s,
                     cfg.process_accel_std,
@@ -506,13 +458,10 @@ impl KalmanExperiment {
                 self.filter = Some(f);
                 step
             }
-            Some(f) => {
-                let (prior_state, prior_cov) = {
-                    let (x, p) = f.predict();
-                    (*x, *p)
-                };
+            (Some(f), prior) => {
+                let (prior_state, prior_cov) = prior.expect("a prediction for a running filter");
                 // A measurement the filter cannot use (non-finite R) leaves the prediction.
-                let _ = f.update_components(&z, &r, [true, true, true, use_phi, true]);
+                let _ = f.update_components(&m.z, &m.r, [true, true, true, m.use_phi, true]);
                 FilterStep {
                     prior_state,
                     prior_cov,
@@ -534,7 +483,7 @@ impl KalmanExperiment {
             filtered_errors: PoseErrors::between(&truth, &filtered),
             smoothed_errors: None,
             raw_converged: solve.converged,
-            measurement_std: std::array::from_fn(|i| r[(i, i)].sqrt()),
+            measurement_std: std::array::from_fn(|i| m.r[(i, i)].sqrt()),
             filtered_std: std,
         });
         Ok(())
@@ -681,11 +630,20 @@ pub fn write_kalman_csv(path: &std::path::Path, result: &KalmanResult) -> Result
     crate::sim::csv_io::write_rows(path, &header, kalman_csv_rows(result))
 }
 
-/// The linearised measurement covariance of a 5-DOF solve at the pose `z` (unwrapped angles):
-/// `R = (JᵀJ/σ² + prior)⁻¹`, with `J` the analytic Jacobian of the voltages (eq. 4), σ the
+/// The linearised measurement covariance of a 5-DOF solve at the pose `z` (in the filter's chart
+/// of the angles), m² and rad²: the first-order covariance of the solve on the sphere,
+/// `C = (JₜᵀJₜ/σ² + prior)⁻¹` with `Jₜ` the analytic Jacobian of the voltages (eq. 4) in the
+/// solver's tangent parameters `(x, y, z, a, b)` (the axis moving as `n + a e1 + b e2`), σ the
 /// noise per channel (floored at 1 nV) and a prior of 1 m and π rad per coordinate that keeps the
-/// information matrix positive definite (the fallback is the prior itself, e.g. on a coil).
-/// Units m² and rad².
+/// information matrix positive definite (the fallback is the prior itself, e.g. on a coil);
+/// then mapped to the chart, `R = T C Tᵀ`, where `δθ = t·e_θ` and `δφ = t·ê_φ / sin θ` for the
+/// tangent step `t = a e1 + b e2`.
+///
+/// Linearised in the tangent plane, the position block is the same at every chart point of the
+/// axis, the pole included: linearised in (φ, θ) itself, the φ column of `J` vanishes at a pole
+/// and the position block came out as if the axis were known across the meridian (preset b at
+/// θ = 0: σ_x 0.9 mm against σ_y 4.4 mm, the raw errors 4.4 mm both; `tests/kalman.rs`). At a
+/// pole `R_φφ` is huge (|sin θ| floored at 1e-9), as φ is undefined there.
 pub fn measurement_cov_from_noise(
     model: &ForwardModel,
     noise: NoiseModel,
@@ -698,19 +656,29 @@ pub fn measurement_cov_from_noise(
 /// measurement chain's ([`MeasurementSimulator::solver_sigma_v`]) or the white noise's.
 pub fn measurement_cov_from_sigma(model: &ForwardModel, sigma_v: f64, z: &Pose) -> MeasurementCov {
     let sigma = sigma_v.max(1e-9);
-    let n = model.n_coils();
-    let mut u = vec![0.0; n];
-    let mut jac = vec![[0.0; 5]; n];
+    let (e1, e2) = tangent_basis(z.axis());
     let prior = Measurement::new(1.0, 1.0, 1.0, 1.0 / (PI * PI), 1.0 / (PI * PI));
     let mut info = MeasurementCov::from_diagonal(&prior);
-    if model.jacobian(z, &mut u, &mut jac).is_ok() {
-        for row in &jac {
-            let j = Measurement::from_column_slice(row);
-            info += j * j.transpose() / (sigma * sigma);
-        }
+    if let Some(a) = normal_matrix(model, z) {
+        info += a / (sigma * sigma);
     }
-    info.cholesky().map_or_else(
+    let tangent = info.cholesky().map_or_else(
         || MeasurementCov::from_diagonal(&prior.map(|v| 1.0 / v)),
         |c| c.inverse(),
-    )
+    );
+    let (sp, cp) = z.phi.sin_cos();
+    let (st, ct) = z.theta.sin_cos();
+    let e_phi_unit = DVec3::new(-sp, cp, 0.0);
+    let e_theta = DVec3::new(ct * cp, ct * sp, -st);
+    let st = if st.abs() < 1e-9 {
+        1e-9f64.copysign(st)
+    } else {
+        st
+    };
+    let mut t = MeasurementCov::identity();
+    t[(3, 3)] = e_phi_unit.dot(e1) / st;
+    t[(3, 4)] = e_phi_unit.dot(e2) / st;
+    t[(4, 3)] = e_theta.dot(e1);
+    t[(4, 4)] = e_theta.dot(e2);
+    t * tangent * t.transpose()
 }

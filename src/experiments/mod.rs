@@ -40,6 +40,7 @@ pub mod layout_optimizer;
 pub mod model_mismatch;
 pub mod model_mismatch6;
 pub mod pattern_search;
+pub mod pose_measurement;
 pub mod protocol_csv;
 pub mod protocol_rotation6;
 pub mod roll_experiment;

@@ -10,17 +10,17 @@
 //!    first after [`TrackerSimulation::reset`]: from the true pose); a solve that does not
 //!    converge is lost too;
 //! 4. optionally a constant-velocity Kalman filter on `(x, y, z, φ, θ)`
-//!    ([`ConstantVelocityKalman`]) at the stream's interval: the raw angles are unwrapped to the
-//!    prediction ([`closest_equivalent`]), `R = (JᵀJ/σ² + prior)⁻¹` at the raw pose (as the Kalman
-//!    experiment's `FromNoiseLevel`), φ left out of an update where its std exceeds 10° (near the
-//!    poles) with the position–angle coupling of `R` dropped there. A lost sample only predicts.
+//!    ([`ConstantVelocityKalman`]) at the stream's interval, the raw solve made its measurement as
+//!    in the Kalman experiment ([`PoseMeasurement`]: in the chart of the prediction,
+//!    `R = (JᵀJ/σ² + prior)⁻¹` at the prediction, the chart's second-order bias taken off, φ left
+//!    out of an update where its std exceeds 10° (near the poles), with the position–angle
+//!    coupling of `R` dropped there). A lost sample only predicts.
 
 use super::shortest_rotation::rotation_z_to;
-use crate::experiments::constant_velocity_kalman::{
-    ConstantVelocityKalman, Measurement, MeasurementCov, ProcessNoise,
-};
-use crate::experiments::kalman_experiment::measurement_cov_from_sigma;
-use crate::sim::direction::{axis_from_angles, closest_equivalent};
+use crate::experiments::constant_velocity_kalman::{ConstantVelocityKalman, ProcessNoise};
+use crate::experiments::kalman_experiment::{KalmanConfig, measurement_cov_from_sigma};
+use crate::experiments::pose_measurement::PoseMeasurement;
+use crate::sim::direction::axis_from_angles;
 use crate::sim::measurement_simulator::MeasurementSimulator;
 use crate::sim::pose_solver::{SolverOptions, solve_with_retries};
 use crate::sim::pose6::Pose6;
@@ -245,19 +245,16 @@ impl TrackerSimulation {
             }
             return Ok(None);
         };
+        // φ left out where its std exceeds the Kalman experiment's limit (10°).
+        let max_phi = KalmanConfig::default().max_phi_std_rad;
+        let (model, sigma_v) = (&self.model, self.sigma_v);
+        let r_at = |z: &Pose| measurement_cov_from_sigma(model, sigma_v, z);
         match &mut self.filter {
             None => {
-                let z = Measurement::new(
-                    raw.position.x,
-                    raw.position.y,
-                    raw.position.z,
-                    raw.phi,
-                    raw.theta,
-                );
-                let r = self.measurement_cov(&raw);
+                let m = PoseMeasurement::first(&raw, max_phi, r_at);
                 let f = ConstantVelocityKalman::from_measurement(
-                    &z,
-                    &r,
+                    &m.z,
+                    &m.r,
                     cfg.initial_rate_std,
                     self.dt_s,
                     cfg.process,
@@ -266,37 +263,15 @@ impl TrackerSimulation {
                 self.filter = Some(f);
                 Ok(Some(out))
             }
-            Some(_) => {
-                let prior = {
-                    let f = self.filter.as_mut().expect("filter present");
-                    f.predict();
-                    *f.state()
-                };
-                let (phi, theta) = closest_equivalent(raw.phi, raw.theta, prior[3], prior[4]);
-                let unwrapped = Pose::new(raw.position, phi, theta);
-                let mut r = self.measurement_cov(&unwrapped);
-                let use_phi = r[(3, 3)].sqrt() <= 10f64.to_radians();
-                if !use_phi {
-                    for i in 0..3 {
-                        for j in 3..5 {
-                            r[(i, j)] = 0.0;
-                            r[(j, i)] = 0.0;
-                        }
-                    }
-                }
-                let z =
-                    Measurement::new(raw.position.x, raw.position.y, raw.position.z, phi, theta);
-                let f = self.filter.as_mut().expect("filter present");
+            Some(f) => {
+                let (x, p) = f.predict();
+                let (x, p) = (*x, *p);
+                let m = PoseMeasurement::at_prediction(&raw, &x, &p, max_phi, r_at);
                 // A measurement the filter cannot use (non-finite R) leaves the prediction.
-                let _ = f.update_components(&z, &r, [true, true, true, use_phi, true]);
+                let _ = f.update_components(&m.z, &m.r, [true, true, true, m.use_phi, true]);
                 Ok(Some(state_pose(f)))
             }
         }
-    }
-
-    /// `R` at `z`: [`measurement_cov_from_sigma`], as the Kalman experiment linearises it.
-    fn measurement_cov(&self, z: &Pose) -> MeasurementCov {
-        measurement_cov_from_sigma(&self.model, self.sigma_v, z)
     }
 
     /// The true system: its noise, and its chain where one is in use.
