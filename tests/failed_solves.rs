@@ -142,3 +142,56 @@ fn f2_counts_a_failed_solve_as_at_least_a_metre_not_as_its_small_error() {
     );
     assert!(f2 >= FAILED_SOLVE_PENALTY_M * (failed as f64 / 726.0).sqrt());
 }
+
+/// Where the signal is below the noise (preset b at −60 dBW, σ = 1 mV, the poses at z = 550 mm),
+/// the least-squares fit can lie at infinity, where the model's voltages vanish and the residual
+/// is the noise's own norm, within the 6σ threshold: the solver walked out to 1e11 m and reported
+/// it converged, and `accuracy` counted such solves (mean position error 2.2e11 mm, max
+/// 1.6e14 mm). A solve that ends beyond `MAX_RANGE_M` of every coil is no measurement and is
+/// reported as failed, so the statistics are of the solves that are measurements.
+#[test]
+fn a_solve_that_walks_off_to_infinity_below_the_noise_is_not_converged() {
+    use emtsim::sim::pose_solver::{MAX_RANGE_M, PoseSolver, retry_starts};
+    use emtsim::sim::presets::preset;
+    use emtsim::sim::{AccuracySweep, NoiseModel, TestVolume};
+    let sweep = AccuracySweep::new(
+        &preset("b").unwrap(),
+        TestVolume::paper(),
+        NoiseModel::Dbw(-60.0),
+        1,
+    )
+    .unwrap();
+    let result = sweep.run().unwrap();
+    let model = sweep.model();
+    let nearest = |x: DVec3| {
+        (0..model.n_coils())
+            .map(|i| (x - model.coil_centre(i)).length())
+            .fold(f64::INFINITY, f64::min)
+    };
+    for (j, p) in result.poses.iter().enumerate() {
+        let d = nearest(p.solve.pose.position);
+        assert!(
+            d <= MAX_RANGE_M || !p.solve.converged,
+            "pose {j}: converged {d:e} m from the nearest coil"
+        );
+    }
+    // The case is real: from one of the retry starts around the true pose, a solve walks out
+    // there and stops on its tolerances, converged by its residual.
+    let options = sweep.options;
+    let walked_off = (0..sweep.len())
+        .filter(|&j| {
+            let measured = sweep.measured(j).unwrap();
+            retry_starts(&sweep.pose(j)).iter().any(|start| {
+                PoseSolver::new(model, &measured, start, options).is_ok_and(|s| {
+                    let r = s.run();
+                    r.converged && nearest(r.pose.position) > MAX_RANGE_M
+                })
+            })
+        })
+        .count();
+    assert!(walked_off >= 1, "no solve walked off");
+    // Every statistic is of measurements: the worst error is below the range itself.
+    let s = result.summary;
+    assert!(s.position_mm.max < MAX_RANGE_M * 1e3, "{s:?}");
+    eprintln!("{walked_off} solves walked off; {s:?}");
+}

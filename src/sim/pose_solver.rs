@@ -657,9 +657,25 @@ pub fn retry_starts(initial: &Pose) -> [Pose; RETRY_STARTS] {
     ]
 }
 
-/// docs/MODEL.md "Pose solving": solve from `initial`; when the solve fails or ends with z < 0, retry from
-/// [`retry_starts`] and keep the first start that converges in the half-space z ≥ 0, else the
-/// lowest residual. Iterations are summed over the starts tried.
+/// A solve that ends farther than this from every coil centre (m) is no measurement, whatever
+/// its residual: where the signal is below the noise (σ = 1 mV for preset b at z = 550 mm), the
+/// least-squares fit of the noise is at infinity, where the model's voltages vanish and the
+/// residual is the noise's own norm, within the threshold; the solver walked out to 1e11 m and
+/// reported that as converged. A coil's dipole field 10 m away is 1e-9 of its field at 10 cm:
+/// no electromagnetic tracker measures there. [`solve_with_retries`] counts such an end as
+/// failed.
+pub const MAX_RANGE_M: f64 = 10.0;
+
+/// Whether `x` is within [`MAX_RANGE_M`] of a coil centre of `model`.
+pub fn within_range(model: &ForwardModel, x: DVec3) -> bool {
+    (0..model.n_coils())
+        .any(|i| (x - model.coil_centre(i)).length_squared() <= MAX_RANGE_M * MAX_RANGE_M)
+}
+
+/// docs/MODEL.md "Pose solving": solve from `initial`; when the solve fails, ends with z < 0 or
+/// beyond [`MAX_RANGE_M`] of every coil, retry from [`retry_starts`] and keep the first start
+/// that converges in the half-space z ≥ 0 within range, else the lowest residual (reported as
+/// not converged). Iterations are summed over the starts tried.
 pub fn solve_with_retries(
     model: &ForwardModel,
     measured: &[f64],
@@ -714,7 +730,7 @@ pub fn solve_with_retries_watched<'a>(
         };
         iterations += r.iterations;
         r.starts = k + 1;
-        let ok = r.converged && r.pose.position.z >= 0.0;
+        let ok = r.converged && r.pose.position.z >= 0.0 && within_range(model, r.pose.position);
         if ok {
             r.iterations = iterations;
             return Ok(r);
