@@ -52,6 +52,32 @@ fn the_json_summary_shows_no_statistic_when_every_solve_failed() {
 }
 
 #[test]
+fn the_text_summary_shows_a_dash_not_nan_when_every_solve_failed() {
+    let truth = Pose::from_mm_deg(0.0, 0.0, 300.0, 10.0, 20.0);
+    let s = SweepResult::from_poses(vec![result(truth, truth, false)]).summary;
+    let text = emtsim::cli::common::summary_table(&s);
+    assert!(!text.to_lowercase().contains("nan"), "{text}");
+    let row = text
+        .lines()
+        .find(|l| l.starts_with("position error"))
+        .unwrap();
+    assert_eq!(
+        row.split_whitespace().filter(|c| *c == "-").count(),
+        5,
+        "{row}"
+    );
+    // A statistic that exists is printed as a number.
+    let off = Pose::from_mm_deg(3.0, 4.0, 300.0, 10.0, 20.0);
+    let s = SweepResult::from_poses(vec![result(truth, off, true)]).summary;
+    let text = emtsim::cli::common::summary_table(&s);
+    let row = text
+        .lines()
+        .find(|l| l.starts_with("position error"))
+        .unwrap();
+    assert!(row.contains("5.000"), "{row}");
+}
+
+#[test]
 fn a_moved_coil_model_equals_a_full_model_and_checks_that_coil() {
     let mut layout = common::random_layout(11, 12);
     let full = ForwardModel::new(&layout).unwrap();

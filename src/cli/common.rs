@@ -305,25 +305,39 @@ pub fn with_model(mut value: serde_json::Value, layout: &Layout) -> serde_json::
     value
 }
 
-/// The text table of one accuracy summary.
+/// The text table of one accuracy summary: [`stats_table`] of its three error measures and the
+/// count of failed solves.
 pub fn summary_table(summary: &crate::sim::ErrorSummary) -> String {
+    let mut out = stats_table(
+        &[
+            ("position error (mm)", &summary.position_mm),
+            ("|dphi|+|dtheta| (deg)", &summary.orientation_deg),
+            ("axis angle error (deg)", &summary.axis_deg),
+        ],
+        3,
+    );
+    out += &format!("failed solves: {}\n", summary.failed);
+    out
+}
+
+/// A table of statistics, a row per `(name, stats)`: mean, RMS, max, p95 and median with
+/// `decimals` decimals. Columns stay apart however large a value is (scientific notation from
+/// 1e6 on); a statistic that does not exist (every solve failed: NaN) is a dash.
+pub fn stats_table(rows: &[(&str, &crate::sim::error_metrics::Stats)], decimals: usize) -> String {
     let mut out = format!(
         "{:<26}{:>10}{:>10}{:>10}{:>10}{:>10}\n",
         "", "mean", "rms", "max", "p95", "median"
     );
-    for (name, s) in [
-        ("position error (mm)", &summary.position_mm),
-        ("|dphi|+|dtheta| (deg)", &summary.orientation_deg),
-        ("axis angle error (deg)", &summary.axis_deg),
-    ] {
-        // Columns stay apart however large a value is (a diverged solve can be 1e21 mm off).
-        let cell = |v: f64| {
-            if v.abs() < 1e6 || !v.is_finite() {
-                format!("{v:>10.3}")
-            } else {
-                format!("{v:>10.3e}")
-            }
-        };
+    let cell = |v: f64| {
+        if v.is_nan() {
+            format!("{:>10}", "-")
+        } else if v.abs() < 1e6 || !v.is_finite() {
+            format!("{v:>10.decimals$}")
+        } else {
+            format!("{v:>10.3e}")
+        }
+    };
+    for (name, s) in rows {
         out += &format!(
             "{name:<26}{}{}{}{}{}\n",
             cell(s.mean),
@@ -333,7 +347,6 @@ pub fn summary_table(summary: &crate::sim::ErrorSummary) -> String {
             cell(s.median)
         );
     }
-    out += &format!("failed solves: {}\n", summary.failed);
     out
 }
 

@@ -238,20 +238,17 @@ fn run6(
         exp.volume().name,
         noise_label(noise)
     );
-    println!(
-        "{:<26}{:>10}{:>10}{:>10}{:>10}{:>10}",
-        "", "mean", "rms", "max", "p95", "median"
+    print!(
+        "{}",
+        super::common::stats_table(
+            &[
+                ("position error (mm)", &s.position_mm),
+                ("rotation error (deg)", &s.rotation_deg),
+                ("|roll error| (deg)", &s.roll_deg),
+            ],
+            4,
+        )
     );
-    for (name, st) in [
-        ("position error (mm)", &s.position_mm),
-        ("rotation error (deg)", &s.rotation_deg),
-        ("|roll error| (deg)", &s.roll_deg),
-    ] {
-        println!(
-            "{name:<26}{:>10.4}{:>10.4}{:>10.4}{:>10.4}{:>10.4}",
-            st.mean, st.rms, st.max, st.p95, st.median
-        );
-    }
     println!("failed solves: {} (left out of the statistics)", s.failed);
     print_layers(&layers);
     if let Some(path) = &args.csv {

@@ -359,20 +359,17 @@ pub fn accuracy6_cli(
             seed
         );
 
-        println!(
-            "{:<26}{:>10}{:>10}{:>10}{:>10}{:>10}",
-            "", "mean", "rms", "max", "p95", "median"
+        print!(
+            "{}",
+            super::common::stats_table(
+                &[
+                    ("position error (mm)", &summary.position_mm),
+                    ("rotation error (deg)", &summary.rotation_deg),
+                    ("|roll error| (deg)", &summary.roll_deg),
+                ],
+                4,
+            )
         );
-        for (name, s) in [
-            ("position error (mm)", &summary.position_mm),
-            ("rotation error (deg)", &summary.rotation_deg),
-            ("|roll error| (deg)", &summary.roll_deg),
-        ] {
-            println!(
-                "{name:<26}{:>10.4}{:>10.4}{:>10.4}{:>10.4}{:>10.4}",
-                s.mean, s.rms, s.max, s.p95, s.median
-            );
-        }
         println!("failed solves: {}", summary.failed);
         println!("elapsed {elapsed:.3} s");
     }
