@@ -111,7 +111,8 @@ pub struct KalmanArgs {
     #[arg(long, value_name = "DEG_S2")]
     pub process_accel_deg_s2: Option<f64>,
     /// A constant measurement std of x, y, z (mm) instead of the one derived from the noise level
-    /// (σ²(JᵀJ)⁻¹ at each solve; valid 1e-6 to 10000 mm); give --measurement-std-deg with it.
+    /// (σ²(JᵀJ)⁻¹ at each sample: 5-DOF at the filter's prediction, 6-DOF at the solve; valid
+    /// 1e-6 to 10000 mm); give --measurement-std-deg with it.
     #[arg(long, value_name = "MM", requires = "measurement_std_deg")]
     pub measurement_std_mm: Option<f64>,
     /// A constant measurement std of φ, θ (degrees; valid 1e-6 to 360); give --measurement-std-mm
@@ -373,7 +374,7 @@ fn run_kalman(args: &KalmanArgs) -> Result<()> {
         process_accel_deg_s2,
         match measurement_std {
             MeasurementStd::FromNoiseLevel =>
-                "from the noise level, sigma^2 (J^T J)^-1 per solve".to_string(),
+                "from the noise level, sigma^2 (J^T J)^-1 at each sample's prediction".to_string(),
             MeasurementStd::Fixed {
                 position_m,
                 angle_rad,
