@@ -75,6 +75,11 @@ fn the_text_summary_shows_a_dash_not_nan_when_every_solve_failed() {
         .find(|l| l.starts_with("position error"))
         .unwrap();
     assert!(row.contains("5.000"), "{row}");
+    // The cell the per-layer tables share: a dash, a number, a large number apart.
+    use emtsim::cli::common::stat_cell;
+    assert_eq!(stat_cell(f64::NAN, 12, 3), format!("{:>12}", "-"));
+    assert_eq!(stat_cell(5.0, 12, 3), "       5.000");
+    assert_eq!(stat_cell(2.5e11, 10, 3), "  2.500e11");
 }
 
 #[test]

@@ -328,15 +328,7 @@ pub fn stats_table(rows: &[(&str, &crate::sim::error_metrics::Stats)], decimals:
         "{:<26}{:>10}{:>10}{:>10}{:>10}{:>10}\n",
         "", "mean", "rms", "max", "p95", "median"
     );
-    let cell = |v: f64| {
-        if v.is_nan() {
-            format!("{:>10}", "-")
-        } else if v.abs() < 1e6 || !v.is_finite() {
-            format!("{v:>10.decimals$}")
-        } else {
-            format!("{v:>10.3e}")
-        }
-    };
+    let cell = |v: f64| stat_cell(v, 10, decimals);
     for (name, s) in rows {
         out += &format!(
             "{name:<26}{}{}{}{}{}\n",
@@ -348,6 +340,19 @@ pub fn stats_table(rows: &[(&str, &crate::sim::error_metrics::Stats)], decimals:
         );
     }
     out
+}
+
+/// One statistic right-aligned in `width` columns with `decimals` decimals (scientific notation
+/// from 1e6 on, so that columns stay apart); a dash where it does not exist (NaN: every solve
+/// failed).
+pub fn stat_cell(v: f64, width: usize, decimals: usize) -> String {
+    if v.is_nan() {
+        format!("{:>width$}", "-")
+    } else if v.abs() < 1e6 || !v.is_finite() {
+        format!("{v:>width$.decimals$}")
+    } else {
+        format!("{v:>width$.3e}")
+    }
 }
 
 /// A description of a noise level for people.

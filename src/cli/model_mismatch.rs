@@ -181,9 +181,13 @@ fn print_layers(layers: &[LayerError]) {
         "z (mm)", "mean (mm)", "p95 (mm)", "max (mm)"
     );
     for l in layers {
+        let cell = |v: f64| super::common::stat_cell(v, 12, 3);
         println!(
-            "{:>10.1}{:>12.3}{:>12.3}{:>12.3}",
-            l.z_mm, l.mean_mm, l.p95_mm, l.max_mm
+            "{:>10.1}{}{}{}",
+            l.z_mm,
+            cell(l.mean_mm),
+            cell(l.p95_mm),
+            cell(l.max_mm)
         );
     }
 }
