@@ -320,6 +320,19 @@ pub fn summary_table(summary: &crate::sim::ErrorSummary) -> String {
     out
 }
 
+/// The text table of a 6-DOF accuracy summary: [`stats_table`] of its position, rotation and
+/// roll errors with four decimals.
+pub fn summary6_table(s: &crate::experiments::sixdof_accuracy::Accuracy6Summary) -> String {
+    stats_table(
+        &[
+            ("position error (mm)", &s.position_mm),
+            ("rotation error (deg)", &s.rotation_deg),
+            ("|roll error| (deg)", &s.roll_deg),
+        ],
+        4,
+    )
+}
+
 /// A table of statistics, a row per `(name, stats)`: mean, RMS, max, p95 and median with
 /// `decimals` decimals. Columns stay apart however large a value is (scientific notation from
 /// 1e6 on); a statistic that does not exist (every solve failed: NaN) is a dash.

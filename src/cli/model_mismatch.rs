@@ -242,17 +242,7 @@ fn run6(
         exp.volume().name,
         noise_label(noise)
     );
-    print!(
-        "{}",
-        super::common::stats_table(
-            &[
-                ("position error (mm)", &s.position_mm),
-                ("rotation error (deg)", &s.rotation_deg),
-                ("|roll error| (deg)", &s.roll_deg),
-            ],
-            4,
-        )
-    );
+    print!("{}", super::common::summary6_table(&s));
     println!("failed solves: {} (left out of the statistics)", s.failed);
     print_layers(&layers);
     if let Some(path) = &args.csv {

@@ -359,17 +359,7 @@ pub fn accuracy6_cli(
             seed
         );
 
-        print!(
-            "{}",
-            super::common::stats_table(
-                &[
-                    ("position error (mm)", &summary.position_mm),
-                    ("rotation error (deg)", &summary.rotation_deg),
-                    ("|roll error| (deg)", &summary.roll_deg),
-                ],
-                4,
-            )
-        );
+        print!("{}", super::common::summary6_table(&summary));
         println!("failed solves: {}", summary.failed);
         println!("elapsed {elapsed:.3} s");
     }
