@@ -226,3 +226,33 @@ fn a_solve_that_walks_off_to_infinity_below_the_noise_is_not_converged() {
     assert!(s.position_mm.max < MAX_RANGE_M * 1e3, "{s:?}");
     eprintln!("{walked_off} solves walked off; {s:?}");
 }
+
+/// The search without a guess ranks its ends within the coils' range before the others: at
+/// −60 dBW on preset b's paper poses at z = 550 mm it answered one of the 121 (pose 616) with a
+/// pose 1e9 m away (its lowest residual). Now no answer lies beyond `MAX_RANGE_M` (and a
+/// polished end out there would not be called converged).
+#[test]
+fn the_search_answers_within_the_coils_range_below_the_noise() {
+    use emtsim::sim::global_search::GlobalSearch;
+    use emtsim::sim::pose_solver::{MAX_RANGE_M, SolverOptions};
+    use emtsim::sim::presets::preset;
+    use emtsim::sim::{AccuracySweep, NoiseModel, TestVolume};
+    let noise = NoiseModel::Dbw(-60.0);
+    let sweep = AccuracySweep::new(&preset("b").unwrap(), TestVolume::paper(), noise, 1).unwrap();
+    let model = sweep.model();
+    let search = GlobalSearch::default().prepare(model);
+    let options = SolverOptions::for_noise_sigma(noise.sigma_v());
+    let mut solved = 0;
+    for j in (0..sweep.len()).filter(|&j| sweep.pose(j).position.z > 0.5) {
+        let r = search.solve(&sweep.measured(j).unwrap(), options).unwrap();
+        let d = (0..model.n_coils())
+            .map(|i| (r.pose.position - model.coil_centre(i)).length())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            d <= MAX_RANGE_M,
+            "pose {j}: answered {d:e} m from the nearest coil"
+        );
+        solved += 1;
+    }
+    assert_eq!(solved, 121);
+}

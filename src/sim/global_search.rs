@@ -56,7 +56,7 @@ use super::forward_model::ForwardModel;
 use super::pose::Pose;
 use super::pose_solver::{
     PoseSolver, SolveReport, SolverOptions, StepOutcome, solve_with_retries,
-    solve_with_retries_watched,
+    solve_with_retries_watched, within_range,
 };
 use super::search_lattice::PreparedLattice;
 use glam::DVec3;
@@ -528,8 +528,14 @@ impl<'a> PreparedSearch<'a> {
                 && r.residual_v / (measured.len() as f64).sqrt()
                     <= EXACT_FIT_RELATIVE * rms_measured
         };
-        // Ranks a report: in the half-space first, then by residual.
-        let key = |r: &SolveReport| (r.pose.position.z < 0.0, r.residual_v);
+        // Ranks a report: in the half-space and within range of the coils first, then by
+        // residual.
+        let key = |r: &SolveReport| {
+            (
+                r.pose.position.z < 0.0 || !within_range(model, r.pose.position),
+                r.residual_v,
+            )
+        };
         let mut out = Refined::default();
         let search = SolverOptions {
             max_iterations: options.max_iterations.min(SEARCH_ITERATIONS),
@@ -624,6 +630,9 @@ impl<'a> PreparedSearch<'a> {
             }
         }
         best.iterations = iterations;
+        // A polished end is a plain solve's: beyond the coils' range it is no measurement
+        // ([`super::pose_solver::MAX_RANGE_M`]).
+        best.converged &= within_range(model, best.pose.position);
         Ok(best)
     }
 }
