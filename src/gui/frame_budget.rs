@@ -449,19 +449,31 @@ mod tests {
         assert_eq!(kept, (1, 0));
     }
 
+    /// Busy work on this thread (a test thread, so "other") shows in the process's CPU time.
+    /// Waits for 30 ms of CPU (within 20 s) rather than spinning for 30 ms of wall time: on a
+    /// machine loaded by the other tests, the process had 9 ms of CPU in those 30 ms, and the
+    /// test failed on the scheduler, not on the counter.
     #[test]
     fn the_ui_threads_cpu_time_grows_by_the_work_it_does() {
         let a = ThreadCpu::sample();
-        // Busy for about 30 ms of CPU on this thread (a test thread, so "other").
+        if a.0.iter().sum::<u64>() == 0 {
+            return; // No per-thread CPU clock on this platform.
+        }
         let t = std::time::Instant::now();
         let mut x = 0_u64;
-        while t.elapsed() < std::time::Duration::from_millis(30) {
-            x = std::hint::black_box(x.wrapping_add(1));
+        let mut d = ThreadCpu::sample().since(&a);
+        while d.0.iter().sum::<u64>() < 30_000_000
+            && t.elapsed() < std::time::Duration::from_secs(20)
+        {
+            for _ in 0..100_000 {
+                x = std::hint::black_box(x.wrapping_add(1));
+            }
+            d = ThreadCpu::sample().since(&a);
         }
-        let d = ThreadCpu::sample().since(&a);
-        if a.0.iter().sum::<u64>() > 0 {
-            // At least a third of the wall time was spent on a CPU, even on a loaded machine.
-            assert!(d.0.iter().sum::<u64>() >= 10_000_000, "{d:?}");
-        }
+        assert!(
+            d.0.iter().sum::<u64>() >= 30_000_000,
+            "{d:?} after {:?}",
+            t.elapsed()
+        );
     }
 }
