@@ -648,35 +648,20 @@ fn the_measurement_covariance_at_a_pole_keeps_both_tangent_directions() {
     }
 }
 
-/// A raw solve that failed is not filtered (a tracker drops it, as the stream's does): at such a
-/// sample the filter's posterior is its prior, bit for bit, and the next solve starts from the
-/// last converged estimate. Fed to the filter, the failed solves of b at −50 dBW (19 of 100 for
-/// seed 1, raw errors of half a metre) pulled it further off: filtered position RMS over seeds
-/// 0–19 653.7 mm with them, 572.2 mm without.
+/// The JSON of a 5-DOF run counts its failed raw solves, as the text and the 6-DOF JSON do (it
+/// left them out): b at −50 dBW, seed 1, where raw errors are half a metre and solves fail.
 #[test]
-fn a_failed_raw_solve_does_not_update_the_filter() {
-    let layout = preset("b").unwrap();
-    let mut exp =
-        KalmanExperiment::new(&layout, NoiseModel::Dbw(-50.0), 1, KalmanConfig::default()).unwrap();
-    while exp.step().is_some() {}
-    let (samples, steps) = (exp.samples(), exp.steps());
-    assert_eq!(samples.len(), steps.len());
-    let mut failed = 0;
-    for (k, (s, st)) in samples.iter().zip(steps).enumerate().skip(1) {
-        let unchanged = st.posterior_state == st.prior_state && st.posterior_cov == st.prior_cov;
-        if s.raw_converged {
-            assert!(
-                !unchanged,
-                "sample {k}: a converged solve left the prediction"
-            );
-        } else {
-            failed += 1;
-            assert!(unchanged, "sample {k}: a failed solve updated the filter");
-        }
-    }
+fn the_kalman_json_counts_the_failed_raw_solves() {
+    let r = KalmanExperiment::new(
+        &preset("b").unwrap(),
+        NoiseModel::Dbw(-50.0),
+        1,
+        KalmanConfig::default(),
+    )
+    .unwrap()
+    .run();
+    let failed = r.samples.iter().filter(|s| !s.raw_converged).count();
     assert!(failed >= 5, "{failed} failed solves");
-    let all_failed = samples.iter().filter(|s| !s.raw_converged).count();
-    let r = exp.finish();
-    assert_eq!(r.failed_solves, all_failed);
-    assert_eq!(r.to_json()["failed_solves"], all_failed);
+    assert_eq!(r.failed_solves, failed);
+    assert_eq!(r.to_json()["failed_solves"], failed);
 }

@@ -7,15 +7,13 @@
 //!    them ([`MeasurementSimulator`]: its distorters, and its `[electronics]` chain where it has
 //!    one — the noise is then the chain's, and σ below the chain's prediction
 //!    [`MeasurementSimulator::solver_sigma_v`]);
-//! 2. the raw solve with [`solve_with_retries`] from the previous converged raw estimate (sample
-//!    0: from the true start pose), as a tracker would;
+//! 2. the raw solve with [`solve_with_retries`] from the previous raw estimate (sample 0: from the
+//!    true start pose), as a tracker would;
 //! 3. the raw solve as the filter's measurement ([`PoseMeasurement`]: sample 0 with its angles
 //!    written next to the true start angles; later samples in the chart of the filter's
 //!    prediction, `R` ([`MeasurementStd`]) linearised at the prediction, the second-order bias of
 //!    the (φ, θ) chart taken off, φ left out near the poles);
-//! 4. the filter: initialised from sample 0, then predict + update; a raw solve that failed (not
-//!    converged) only predicts, as a tracker drops it (the stream's tracker likewise). It still
-//!    counts in the raw errors and in [`KalmanResult::failed_solves`].
+//! 4. the filter: initialised from sample 0, then predict + update.
 //!
 //! [`KalmanExperiment::finish`] runs the RTS smoother over the steps. Errors (eqs. 7, 8 and the axis
 //! angle) are computed after normalising the poses ([`PoseErrors::between`]).
@@ -421,10 +419,7 @@ impl KalmanExperiment {
         self.truth
             .measure_in_phase(self.noise, self.seed, &truth, k as u64, &mut u)?;
         let solve = solve_with_retries(&self.model, &u, &self.previous_raw, self.options)?;
-        // A tracker starts from its last good estimate and does not filter a failed solve.
-        if solve.converged {
-            self.previous_raw = solve.pose;
-        }
+        self.previous_raw = solve.pose;
         let max_phi = self.config.max_phi_std_rad;
         let (model, sigma_v, std) = (&self.model, self.sigma_v, self.config.measurement_std);
         let r_at = |p: &Pose| measurement_cov(std, model, sigma_v, p);
@@ -467,11 +462,8 @@ impl KalmanExperiment {
             }
             (Some(f), prior) => {
                 let (prior_state, prior_cov) = prior.expect("a prediction for a running filter");
-                // A measurement the filter cannot use (non-finite R) leaves the prediction, and
-                // so does a failed solve.
-                if solve.converged {
-                    let _ = f.update_components(&m.z, &m.r, [true, true, true, m.use_phi, true]);
-                }
+                // A measurement the filter cannot use (non-finite R) leaves the prediction.
+                let _ = f.update_components(&m.z, &m.r, [true, true, true, m.use_phi, true]);
                 FilterStep {
                     prior_state,
                     prior_cov,
@@ -497,12 +489,6 @@ impl KalmanExperiment {
             filtered_std: std,
         });
         Ok(())
-    }
-
-    /// The filter's prior and posterior at each sample so far (the smoother's input): at a
-    /// failed raw solve the posterior is the prior.
-    pub fn steps(&self) -> &[FilterStep] {
-        &self.steps
     }
 
     /// True when every sample of the trajectory has been processed, or the run stopped early.
