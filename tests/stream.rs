@@ -474,3 +474,67 @@ fn a_six_dof_sensor_streams_its_rotation_with_roll() {
     assert!(got > 0);
     assert_eq!(json(&out)["samples"], 51);
 }
+
+/// `--unpaced` runs the session on a simulated clock: the same samples, dropouts, latency and
+/// record bytes as at the rate, only as fast as it computes (100 s of track end well within
+/// `finish`'s 20 s, where a paced stream takes the 100 s); without an end it is refused.
+#[test]
+fn an_unpaced_stream_records_what_a_paced_one_sends() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, extra: &[&str]| {
+        let record = dir.path().join(name);
+        let out = Command::new(env!("CARGO_BIN_EXE_emtsim"))
+            .args(["stream", "--preset", "b", "--port", "0", "--rate-hz", "100"])
+            .args(["--seed", "3", "--filter", "kalman", "--dropout-rate", "0.1"])
+            .args(["--latency-ms", "20", "--record"])
+            .arg(&record)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0), "{out:?}");
+        let summary = json(&String::from_utf8(out.stdout).unwrap());
+        (std::fs::read(&record).unwrap(), summary)
+    };
+    let (paced, s_paced) = run("paced.csv", &["--duration-s", "1"]);
+    let (unpaced, s_unpaced) = run("unpaced.csv", &["--duration-s", "1", "--unpaced"]);
+    assert_eq!(paced, unpaced, "the records differ");
+    for key in ["samples", "lost", "messages"] {
+        assert_eq!(s_paced[key], s_unpaced[key], "{key}");
+    }
+    assert_eq!(
+        (s_paced["paced"].clone(), s_unpaced["paced"].clone()),
+        (true.into(), false.into())
+    );
+    assert!(s_unpaced["lost"].as_u64().unwrap() > 0, "dropouts happened");
+    // The whole 100 s track, and nothing left to wait for.
+    let long = dir.path().join("long.csv");
+    let s = start(&[
+        "--preset",
+        "b",
+        "--rate-hz",
+        "100",
+        "--unpaced",
+        "--record",
+        long.to_str().unwrap(),
+    ]);
+    let (code, out) = finish(s);
+    assert_eq!(code, 0, "{out}");
+    assert_eq!(json(&out)["samples"], 10_001);
+    // Looping for ever without pacing has no end: refused, one line, exit 2.
+    let out = Command::new(env!("CARGO_BIN_EXE_emtsim"))
+        .args([
+            "stream",
+            "--preset",
+            "b",
+            "--port",
+            "0",
+            "--loop",
+            "--unpaced",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("--unpaced"), "{err}");
+}

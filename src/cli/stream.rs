@@ -89,6 +89,10 @@ pub struct Args {
     /// machine is busy.
     #[arg(long)]
     pub no_realtime: bool,
+    /// Compute and send as fast as possible instead of at the rate: the same samples, time
+    /// stamps and `--record`, for scripts (needs an end: `--duration-s`, or no `--loop`).
+    #[arg(long)]
+    pub unpaced: bool,
 }
 
 /// Header of the `--record` file.
@@ -119,6 +123,9 @@ pub fn run(args: &Args) -> Result<()> {
         && !(d > 0.0 && d.is_finite())
     {
         bail!("--duration-s: {d} must be a positive number");
+    }
+    if args.unpaced && args.repeat && args.duration_s.is_none() {
+        bail!("--unpaced: a stream without pacing needs an end (--duration-s, or no --loop)");
     }
     check_device_name(&args.device).context("--device")?;
     let raw_device = format!("{}Raw", args.device);
@@ -176,6 +183,7 @@ pub fn run(args: &Args) -> Result<()> {
         latency_s: args.latency_ms * 1e-3,
         duration_s: args.duration_s,
         realtime: !args.no_realtime,
+        paced: !args.unpaced,
     };
     let live = StreamLive::default();
     let mut on_sent = |sent: &[TransformMessage]| -> std::io::Result<()> {
@@ -220,7 +228,7 @@ pub fn run(args: &Args) -> Result<()> {
         lateness_s,
         realtime,
     } = summary;
-    if !realtime && !args.no_realtime {
+    if !realtime && !args.no_realtime && !args.unpaced {
         eprintln!(
             "emtsim stream: note: real-time scheduling (SCHED_FIFO) was not granted (root or \
              CAP_SYS_NICE gives it); on a busy machine messages may leave a few ms late"
@@ -249,6 +257,7 @@ pub fn run(args: &Args) -> Result<()> {
         "clients_disconnected": stats.disconnected,
         "dropped_frames": stats.dropped_frames,
         "realtime": realtime,
+        "paced": !args.unpaced,
         "send_lateness_ms": {
             "mean": ms(mean), "median": ms(q(0.5)), "p99": ms(q(0.99)),
             "max": ms(lateness_s.last().copied().unwrap_or(f64::NAN)),

@@ -45,6 +45,12 @@ pub struct StreamOptions {
     /// Ask for `SCHED_FIFO` for the sending thread ([`super::realtime`]); refused, the stream
     /// runs in the normal class ([`StreamSummary::realtime`] says which).
     pub realtime: bool,
+    /// Send each sample at its time (`start + k/rate + latency`). Without pacing the loop runs
+    /// on a simulated clock, as fast as it computes: the same samples, time stamps and order,
+    /// for recording a session in a script (a client then gets the messages in a burst); it
+    /// needs an end (a duration, or a trajectory that does not repeat) and never asks for
+    /// real-time scheduling.
+    pub paced: bool,
 }
 
 impl Default for StreamOptions {
@@ -59,6 +65,7 @@ impl Default for StreamOptions {
             latency_s: 0.0,
             duration_s: None,
             realtime: true,
+            paced: true,
         }
     }
 }
@@ -84,6 +91,11 @@ impl StreamOptions {
             return Err(StreamError::Option(format!(
                 "duration: {d} s must be a positive number"
             )));
+        }
+        if !self.paced && self.repeat && self.duration_s.is_none() {
+            return Err(StreamError::Option(
+                "unpaced: a stream without pacing needs an end (a duration, or no repeat)".into(),
+            ));
         }
         check_device_name(&self.device).map_err(|e| StreamError::Option(format!("device: {e}")))?;
         if let Some(raw) = &self.raw_device {
@@ -192,7 +204,9 @@ pub fn run_stream(
     on_sent: &mut dyn FnMut(&[TransformMessage]) -> std::io::Result<()>,
 ) -> Result<StreamSummary, StreamError> {
     options.validate()?;
+    let paced = options.paced;
     let realtime = options.realtime
+        && paced
         && super::realtime::raise_to_realtime(super::realtime::STREAM_PRIORITY).is_ok();
     let dt = 1.0 / options.rate_hz;
     let t_first = trajectory.start_s();
@@ -204,6 +218,9 @@ pub fn run_stream(
     let latency = Duration::from_secs_f64(options.latency_s);
     let lead = Duration::from_secs_f64(dt / 2.0);
     let start = Instant::now();
+    // Without pacing, the time the loop acts on: it jumps to the next deadline instead of
+    // waiting for it.
+    let mut clock = start;
     let mut pending: VecDeque<Pending> = VecDeque::new();
     let mut lateness_s: Vec<f64> = Vec::new();
     let (mut k, mut lost, mut messages) = (0u64, 0u64, 0u64);
@@ -221,11 +238,12 @@ pub fn run_stream(
         server.accept_pending();
         server.remove_dead();
         live.clients.store(server.client_count(), Ordering::Relaxed);
-        let now = Instant::now();
+        let now = if paced { Instant::now() } else { clock };
         // Send what is due, in order.
         while pending.front().is_some_and(|p| p.due <= now) {
             let p = pending.pop_front().expect("front exists");
-            lateness_s.push(Instant::now().duration_since(p.due).as_secs_f64());
+            let sent_at = if paced { Instant::now() } else { clock };
+            lateness_s.push(sent_at.duration_since(p.due).as_secs_f64());
             server.broadcast(&p.frames);
             messages += p.frames.len() as u64;
             live.messages.store(messages, Ordering::Relaxed);
@@ -289,9 +307,14 @@ pub fn run_stream(
         if !samples_done {
             wake = wake.min(scheduled.checked_sub(lead).unwrap_or(scheduled));
         }
-        match pending.front() {
-            Some(p) if p.due <= wake => wait_until(p.due, spin_margin(dt)),
-            _ => wait_until(wake, Duration::ZERO),
+        let (until, margin) = match pending.front() {
+            Some(p) if p.due <= wake => (p.due, spin_margin(dt)),
+            _ => (wake, Duration::ZERO),
+        };
+        if paced {
+            wait_until(until, margin);
+        } else {
+            clock = clock.max(until);
         }
     }
     let wall_s = start.elapsed().as_secs_f64();
