@@ -182,7 +182,7 @@ fn f2_counts_a_failed_solve_as_at_least_a_metre_not_as_its_small_error() {
 /// reported as failed, so the statistics are of the solves that are measurements.
 #[test]
 fn a_solve_that_walks_off_to_infinity_below_the_noise_is_not_converged() {
-    use emtsim::sim::pose_solver::{MAX_RANGE_M, PoseSolver, retry_starts};
+    use emtsim::sim::pose_solver::{MAX_RANGE_M, PoseSolver, StepOutcome, retry_starts};
     use emtsim::sim::presets::preset;
     use emtsim::sim::{AccuracySweep, NoiseModel, TestVolume};
     let sweep = AccuracySweep::new(
@@ -207,16 +207,26 @@ fn a_solve_that_walks_off_to_infinity_below_the_noise_is_not_converged() {
         );
     }
     // The case is real: from one of the retry starts around the true pose, a solve walks out
-    // there and stops on its tolerances, converged by its residual.
+    // there and stops on its tolerances with a residual within the threshold (converged by
+    // the residual, but not called converged).
     let options = sweep.options;
     let walked_off = (0..sweep.len())
         .filter(|&j| {
             let measured = sweep.measured(j).unwrap();
             retry_starts(&sweep.pose(j)).iter().any(|start| {
-                PoseSolver::new(model, &measured, start, options).is_ok_and(|s| {
-                    let r = s.run();
-                    r.converged && nearest(r.pose.position) > MAX_RANGE_M
-                })
+                let Ok(mut s) = PoseSolver::new(model, &measured, start, options) else {
+                    return false;
+                };
+                while let StepOutcome::Running = s.step() {}
+                let rms = (s.cost() / measured.len() as f64).sqrt();
+                let beyond = nearest(s.current().0) > MAX_RANGE_M;
+                if beyond {
+                    assert!(
+                        !s.report().converged,
+                        "pose {j}: converged beyond the range"
+                    );
+                }
+                beyond && s.at_minimum() && rms <= options.residual_tol_v
             })
         })
         .count();

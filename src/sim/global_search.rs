@@ -630,9 +630,6 @@ impl<'a> PreparedSearch<'a> {
             }
         }
         best.iterations = iterations;
-        // A polished end is a plain solve's: beyond the coils' range it is no measurement
-        // ([`super::pose_solver::MAX_RANGE_M`]).
-        best.converged &= within_range(model, best.pose.position);
         Ok(best)
     }
 }

@@ -227,7 +227,10 @@ impl<'a> Pose6Solver<'a> {
 
     fn finish(&mut self, by_tolerance: bool) -> super::pose_solver::StepOutcome {
         let rms = (self.cost / self.measured.len() as f64).sqrt();
-        let converged = by_tolerance && rms <= self.options.residual_tol_v;
+        // Beyond the coils' range a fit is of the noise alone (as for 5 DOF).
+        let converged = by_tolerance
+            && rms <= self.options.residual_tol_v
+            && super::pose_solver::within_range(self.model, self.pose.position);
         self.finished = Some(converged);
         super::pose_solver::StepOutcome::Finished { converged }
     }
@@ -404,10 +407,10 @@ fn cholesky_solve(m: &[[f64; 6]; 6], b: &[f64; 6]) -> Option<[f64; 6]> {
     Some(x)
 }
 
-/// One 6-DOF solve from `initial`; when it does not converge (or ends beyond
-/// [`super::pose_solver::MAX_RANGE_M`] of every coil), again from starts 10 mm and 1° away (as
-/// the model's (docs/MODEL.md) retries), keeping the first that converges, else the lowest
-/// residual.
+/// One 6-DOF solve from `initial`; when it does not converge (an end beyond
+/// [`super::pose_solver::MAX_RANGE_M`] of every coil does not), again from starts 10 mm and 1°
+/// away (as the model's (docs/MODEL.md) retries), keeping the first that converges, else the
+/// lowest residual.
 pub fn solve6(
     model: &ForwardModel,
     coils: &[SensorCoilPlacement],
@@ -431,8 +434,6 @@ pub fn solve6(
         let mut r = solver.run();
         iterations += r.iterations;
         r.iterations = iterations;
-        // Beyond the range of every coil a fit is of the noise alone (as for 5 DOF).
-        r.converged &= super::pose_solver::within_range(model, r.pose.position);
         if r.converged {
             return Ok(r);
         }

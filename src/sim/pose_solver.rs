@@ -74,7 +74,8 @@ pub struct SolveReport {
     pub residual_v: f64,
     /// LM iterations taken (summed over all starts by [`solve_with_retries`]).
     pub iterations: usize,
-    /// Stopped on the step criterion with an RMS residual below the threshold.
+    /// Stopped on the step criterion with an RMS residual below the threshold, within
+    /// [`MAX_RANGE_M`] of a coil.
     pub converged: bool,
     /// Number of starts tried (1 when the first start succeeded).
     pub starts: usize,
@@ -331,7 +332,9 @@ impl<'a> PoseSolver<'a> {
 
     fn finish(&mut self, by_tolerance: bool) -> StepOutcome {
         let rms = (self.cost / self.measured.len() as f64).sqrt();
-        let converged = by_tolerance && rms <= self.options.residual_tol_v;
+        let converged = by_tolerance
+            && rms <= self.options.residual_tol_v
+            && within_range(self.model, self.position);
         self.finished = Some(converged);
         self.at_minimum = by_tolerance;
         StepOutcome::Finished { converged }
@@ -662,8 +665,8 @@ pub fn retry_starts(initial: &Pose) -> [Pose; RETRY_STARTS] {
 /// least-squares fit of the noise is at infinity, where the model's voltages vanish and the
 /// residual is the noise's own norm, within the threshold; the solver walked out to 1e11 m and
 /// reported that as converged. A coil's dipole field 10 m away is 1e-9 of its field at 10 cm:
-/// no electromagnetic tracker measures there. [`solve_with_retries`] counts such an end as
-/// failed.
+/// no electromagnetic tracker measures there. A [`PoseSolver`] that ends there has not
+/// converged, so [`solve_with_retries`] tries its other starts.
 pub const MAX_RANGE_M: f64 = 10.0;
 
 /// Whether `x` is within [`MAX_RANGE_M`] of a coil centre of `model`.
@@ -730,7 +733,7 @@ pub fn solve_with_retries_watched<'a>(
         };
         iterations += r.iterations;
         r.starts = k + 1;
-        let ok = r.converged && r.pose.position.z >= 0.0 && within_range(model, r.pose.position);
+        let ok = r.converged && r.pose.position.z >= 0.0;
         if ok {
             r.iterations = iterations;
             return Ok(r);
